@@ -1,0 +1,208 @@
+//! The one error type of the core.
+//!
+//! Every variant names what was wrong and where: the configuration key, the limb
+//! (1-based in messages, as in the paper), the sample index of a batch and the time
+//! of a simulation. Nothing here allocates, so errors can be built on the hot path.
+
+use std::fmt;
+
+/// Which kind of singularity was met.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SingularityKind {
+    /// `det J_x = 0`: parallel (type II) singularity, the platform gains a freedom.
+    Parallel,
+    /// `J_theta,ii = 0`: serial (type I) singularity of limb `i`, the arm and the distal link
+    /// are aligned so the limb loses a freedom.
+    Serial,
+}
+
+impl fmt::Display for SingularityKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SingularityKind::Parallel => write!(f, "parallel (type II)"),
+            SingularityKind::Serial => write!(f, "serial (type I)"),
+        }
+    }
+}
+
+/// A sample index that may be absent (single call) or present (batch).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct At(pub Option<usize>);
+
+impl fmt::Display for At {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.0 {
+            Some(k) => write!(f, " at sample {k}"),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Limb number as printed: 1-based, as in the paper.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LimbNo(pub usize);
+
+impl fmt::Display for LimbNo {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.0 + 1)
+    }
+}
+
+/// Errors of the core. Limb indices are 0-based in the fields, 1-based in messages.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum Error {
+    /// A parameter value is out of its range (`key` is the TOML key, e.g. `geometry.b`).
+    #[error("parameter `{key}`{limb_txt} = {value}: {reason}", limb_txt = LimbKey(*limb))]
+    Parameter {
+        key: &'static str,
+        /// 0-based limb for per-limb keys.
+        limb: Option<usize>,
+        value: f64,
+        reason: &'static str,
+    },
+    /// An input array value is not finite.
+    #[error("{what} has a non-finite value {value} in component {component}{sample}")]
+    NonFinite {
+        what: &'static str,
+        component: usize,
+        value: f64,
+        sample: At,
+    },
+    /// The pose cannot be reached by one limb: the loop-closure discriminant is negative.
+    #[error(
+        "pose (x, y, z, phi) = ({:.6} m, {:.6} m, {:.6} m, {:.6} rad) is unreachable for limb {limb}{sample}: \
+         discriminant I^2 + J^2 - K^2 = {discriminant:.3e} m^4 < 0",
+        pose[0], pose[1], pose[2], pose[3]
+    )]
+    Unreachable {
+        limb: LimbNo,
+        sample: At,
+        pose: [f64; 4],
+        discriminant: f64,
+    },
+    /// A Jacobian that must be inverted is (nearly) singular.
+    #[error(
+        "{kind} singularity{limb_txt}{sample}: measure {measure:.3e} below the threshold {threshold:.1e} \
+         (pose ({:.6} m, {:.6} m, {:.6} m, {:.6} rad))",
+        pose[0], pose[1], pose[2], pose[3], limb_txt = LimbOpt(*limb)
+    )]
+    Singular {
+        kind: SingularityKind,
+        limb: Option<usize>,
+        measure: f64,
+        threshold: f64,
+        sample: At,
+        pose: [f64; 4],
+    },
+    /// Forward geometry did not converge.
+    #[error(
+        "forward geometry did not converge{sample}: loop residual {residual:.3e} m^2 after {iterations} \
+         Newton iterations (theta = ({:.6}, {:.6}, {:.6}, {:.6}) rad)",
+        theta[0], theta[1], theta[2], theta[3]
+    )]
+    NoConvergence {
+        iterations: usize,
+        residual: f64,
+        sample: At,
+        theta: [f64; 4],
+    },
+    /// Forward geometry converged to a pose in which limb `limb` is not in the requested mode.
+    #[error(
+        "forward geometry{sample}: the assembly found puts limb {limb} in the other working mode \
+         (the joint angles do not belong to working mode {mode}); pass a guess near the intended pose"
+    )]
+    WrongMode {
+        limb: LimbNo,
+        sample: At,
+        mode: crate::kinematics::Mode,
+    },
+    /// An array has the wrong length or shape (raised at the binding boundary).
+    #[error("{what}: expected {expected} values, got {got}")]
+    Shape {
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    },
+    /// A simulation left its valid region (non-finite state or runaway error).
+    #[error("simulation diverged at t = {time:.6} s (step {step}): {reason} (value {value:.3e})")]
+    Diverged {
+        time: f64,
+        step: usize,
+        value: f64,
+        reason: &'static str,
+    },
+}
+
+struct LimbKey(Option<usize>);
+impl fmt::Display for LimbKey {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.0 {
+            Some(i) => write!(f, " of limb {}", i + 1),
+            None => Ok(()),
+        }
+    }
+}
+
+struct LimbOpt(Option<usize>);
+impl fmt::Display for LimbOpt {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.0 {
+            Some(i) => write!(f, " of limb {}", i + 1),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Error {
+    /// Attach a batch sample index to an error raised by a per-sample function.
+    pub fn at_sample(mut self, k: usize) -> Self {
+        match &mut self {
+            Error::NonFinite { sample, .. }
+            | Error::Unreachable { sample, .. }
+            | Error::Singular { sample, .. }
+            | Error::NoConvergence { sample, .. }
+            | Error::WrongMode { sample, .. } => *sample = At(Some(k)),
+            Error::Parameter { .. } | Error::Shape { .. } | Error::Diverged { .. } => {}
+        }
+        self
+    }
+
+    /// The batch sample index, if any.
+    pub fn sample(&self) -> Option<usize> {
+        match self {
+            Error::NonFinite { sample, .. }
+            | Error::Unreachable { sample, .. }
+            | Error::Singular { sample, .. }
+            | Error::NoConvergence { sample, .. }
+            | Error::WrongMode { sample, .. } => sample.0,
+            _ => None,
+        }
+    }
+
+    /// The 0-based limb, if the error concerns one.
+    pub fn limb(&self) -> Option<usize> {
+        match self {
+            Error::Parameter { limb, .. } | Error::Singular { limb, .. } => *limb,
+            Error::Unreachable { limb, .. } | Error::WrongMode { limb, .. } => Some(limb.0),
+            _ => None,
+        }
+    }
+}
+
+/// Result alias of the core.
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// Check that every component of `v` is finite.
+pub(crate) fn check_finite(what: &'static str, v: &[f64]) -> Result<()> {
+    for (component, &value) in v.iter().enumerate() {
+        if !value.is_finite() {
+            return Err(Error::NonFinite {
+                what,
+                component,
+                value,
+                sample: At(None),
+            });
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,225 @@
+//! Velocity and acceleration maps (paper Eq. 5-13; DESIGN §3) and singularity measures.
+//!
+//! `J_x pose_dot = J_theta theta_dot`, `pose_dot = J theta_dot` with `J = J_x^-1 J_theta` (Eq. 8);
+//! `J_x pose_ddot = J_theta theta_ddot + beta` (acceleration bias).
+
+use nalgebra::{Matrix4, Vector3, Vector4};
+
+use crate::error::{check_finite, Result};
+use crate::kinematics::{LoopGeometry, Mode, Model};
+use crate::params::N_LIMBS;
+
+/// The Jacobians of one configuration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Jacobians {
+    /// Forward Jacobian `J_x` (Eq. 6a, 7a) [m, m, m, m^2/rad per row].
+    pub jx: Matrix4<f64>,
+    /// Diagonal of the inverse Jacobian `J_theta` (Eq. 6b, 7b) [m^2/rad].
+    pub jtheta: Vector4<f64>,
+    /// `J_x^-1`.
+    pub jx_inv: Matrix4<f64>,
+    /// Kinematic Jacobian `J = J_x^-1 J_theta` (Eq. 8): `pose_dot = J theta_dot`.
+    pub j: Matrix4<f64>,
+}
+
+/// `H_u` of Eq. 9a: velocity of the upper sub-platform `(x, y, z + h phi / 2pi, 0)`.
+#[inline]
+pub fn h_upper(lead: f64) -> Matrix4<f64> {
+    let mut h = Matrix4::zeros();
+    h[(0, 0)] = 1.0;
+    h[(1, 1)] = 1.0;
+    h[(2, 2)] = 1.0;
+    h[(2, 3)] = lead;
+    h
+}
+
+/// `H_l` of Eq. 9b: `diag(1, 1, 1, 0)`.
+#[inline]
+pub fn h_lower() -> Matrix4<f64> {
+    Matrix4::from_diagonal(&Vector4::new(1.0, 1.0, 1.0, 0.0))
+}
+
+/// Singularity measures of one configuration (all dimensionless but `det_jx`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SingularityMeasures {
+    /// `det J_x` [m^4 * (m/rad)].
+    pub det_jx: f64,
+    /// `det(J_x diag(1,1,1,1/L)) / l^4`, the quantity checked against `singularity.parallel_threshold`.
+    pub det_jx_normalized: f64,
+    /// `min_i |J_theta,ii| / (b l)`, checked against `singularity.serial_threshold`.
+    pub min_jtheta_normalized: f64,
+    /// Limb (0-based) with the smallest `|J_theta,ii|`.
+    pub min_jtheta_limb: usize,
+    /// Inverse condition number of `J_x diag(1,1,1,1/L)`, in `[0, 1]`.
+    pub jx_inverse_condition: f64,
+    /// Condition number of the dimensionally consistent `diag(1,1,1,L) J`, in `[1, inf)`.
+    pub j_condition: f64,
+}
+
+impl Model {
+    /// Jacobians of a consistent `(pose, theta)`; `SingularityError` past the thresholds.
+    #[inline]
+    pub fn jacobians_of(&self, geo: &LoopGeometry, pose: &Vector4<f64>) -> Result<Jacobians> {
+        let jx = self.jx(geo);
+        self.check_singular(&jx, geo, pose)?;
+        let jtheta = Vector4::from_fn(|i, _| geo.links[i].dot(&geo.tangents[i]));
+        // The threshold check above guarantees invertibility.
+        let jx_inv = jx.try_inverse().unwrap_or_else(Matrix4::zeros);
+        let mut j = jx_inv;
+        for c in 0..N_LIMBS {
+            for r in 0..N_LIMBS {
+                j[(r, c)] *= jtheta[c];
+            }
+        }
+        Ok(Jacobians {
+            jx,
+            jtheta,
+            jx_inv,
+            j,
+        })
+    }
+
+    /// Jacobians at `pose` (inverse geometry in `mode` first).
+    pub fn jacobians(
+        &self,
+        pose: &Vector4<f64>,
+        mode: Mode,
+    ) -> Result<(Vector4<f64>, LoopGeometry, Jacobians)> {
+        let theta = self.inverse_kinematics(pose, mode)?;
+        let geo = self.loop_geometry(pose, &theta);
+        let jac = self.jacobians_of(&geo, pose)?;
+        Ok((theta, geo, jac))
+    }
+
+    /// Acceleration bias `beta` (DESIGN §3):
+    /// `beta_i = theta_dot_i^2 n_i . (u_i x (u_i x (B_i - A_i))) - |Cdot_i - Bdot_i|^2`,
+    /// with `pose_dot` the platform velocity consistent with `theta_dot`.
+    #[inline]
+    pub fn bias(
+        &self,
+        geo: &LoopGeometry,
+        theta_dot: &Vector4<f64>,
+        pose_dot: &Vector4<f64>,
+    ) -> Vector4<f64> {
+        let mut beta = Vector4::zeros();
+        for i in 0..N_LIMBS {
+            let lf = &self.limbs[i];
+            let ba = geo.elbows[i] - lf.a;
+            let centripetal = lf.u.cross(&lf.u.cross(&ba));
+            let b_dot = geo.tangents[i] * theta_dot[i];
+            let c_dot = self.platform_joint_velocity(i, pose_dot);
+            let rel = c_dot - b_dot;
+            beta[i] =
+                theta_dot[i] * theta_dot[i] * geo.links[i].dot(&centripetal) - rel.norm_squared();
+        }
+        beta
+    }
+
+    /// `Cdot_i` for a platform velocity `pose_dot` [m/s].
+    #[inline]
+    pub fn platform_joint_velocity(&self, i: usize, pose_dot: &Vector4<f64>) -> Vector3<f64> {
+        Vector3::new(
+            pose_dot[0],
+            pose_dot[1],
+            pose_dot[2] + self.limbs[i].s * self.lead * pose_dot[3],
+        )
+    }
+
+    /// Exact joint reference of one Cartesian sample: `theta` by inverse geometry,
+    /// `theta_dot = J_theta^-1 J_x pose_dot`, `theta_ddot = J_theta^-1 (J_x pose_ddot - beta)`.
+    pub fn joint_reference(
+        &self,
+        pose: &Vector4<f64>,
+        pose_dot: &Vector4<f64>,
+        pose_ddot: &Vector4<f64>,
+        mode: Mode,
+    ) -> Result<[Vector4<f64>; 3]> {
+        check_finite("pose_dot", pose_dot.as_slice())?;
+        check_finite("pose_ddot", pose_ddot.as_slice())?;
+        let (theta, geo, jac) = self.jacobians(pose, mode)?;
+        let a = jac.jx * pose_dot;
+        let theta_dot = a.component_div(&jac.jtheta);
+        let beta = self.bias(&geo, &theta_dot, pose_dot);
+        let theta_ddot = (jac.jx * pose_ddot - beta).component_div(&jac.jtheta);
+        Ok([theta, theta_dot, theta_ddot])
+    }
+
+    /// Singularity measures of a consistent `(pose, theta)`; never fails (a singular
+    /// configuration gives zero or infinite measures).
+    pub fn singularity_measures(&self, geo: &LoopGeometry) -> SingularityMeasures {
+        let jx = self.jx(geo);
+        let big_l = self.params.singularity.characteristic_length;
+        let (det_n, _) = self.normalized_measures(&jx, geo);
+        let g = &self.params.geometry;
+        let (mut min_v, mut min_i) = (f64::INFINITY, 0);
+        for i in 0..N_LIMBS {
+            let v = geo.links[i].dot(&geo.tangents[i]).abs() / (g.b * g.l);
+            if v < min_v {
+                min_v = v;
+                min_i = i;
+            }
+        }
+        let mut jxs = jx / g.l;
+        for r in 0..N_LIMBS {
+            jxs[(r, 3)] /= big_l;
+        }
+        let sv = jxs.singular_values();
+        let jx_inverse_condition = if sv.max() > 0.0 {
+            sv.min() / sv.max()
+        } else {
+            0.0
+        };
+        let j_condition = match jx.try_inverse() {
+            Some(inv) => {
+                let mut j = inv;
+                for c in 0..N_LIMBS {
+                    let jt = geo.links[c].dot(&geo.tangents[c]);
+                    for r in 0..N_LIMBS {
+                        j[(r, c)] *= jt;
+                    }
+                }
+                for c in 0..N_LIMBS {
+                    j[(3, c)] *= big_l;
+                }
+                let sj = j.singular_values();
+                if sj.min() > 0.0 {
+                    sj.max() / sj.min()
+                } else {
+                    f64::INFINITY
+                }
+            }
+            None => f64::INFINITY,
+        };
+        SingularityMeasures {
+            det_jx: jx.determinant(),
+            det_jx_normalized: det_n,
+            min_jtheta_normalized: min_v,
+            min_jtheta_limb: min_i,
+            jx_inverse_condition,
+            j_condition,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::RobotParams;
+
+    #[test]
+    fn j_maps_rates_to_pose_velocity() {
+        let m = Model::new(RobotParams::prototype()).unwrap();
+        let pose = m.home + Vector4::new(0.03, -0.02, 0.01, 0.3);
+        let (theta, _, jac) = m.jacobians(&pose, m.params.mode).unwrap();
+        let td = Vector4::new(0.3, -0.2, 0.5, 0.1);
+        let eps = 1e-6;
+        let p1 = m
+            .forward_kinematics(&(theta + td * eps), Some(&pose), m.params.mode)
+            .unwrap();
+        let p0 = m
+            .forward_kinematics(&(theta - td * eps), Some(&pose), m.params.mode)
+            .unwrap();
+        let fd = (p1 - p0) / (2.0 * eps);
+        assert!((fd - jac.j * td).amax() < 1e-7, "{fd} vs {}", jac.j * td);
+    }
+}

@@ -1,0 +1,658 @@
+//! Inverse and forward geometry, working modes (paper Eq. 1-4; DESIGN §3).
+//!
+//! Limb `i` (0-based here, 1-based in messages): arm frame `R_i = Rz(pan_i) Ry(tilt_i)`,
+//! actuated axis `u_i = R_i e_z`, arm direction `e_i(theta) = R_i (cos theta, sin theta, 0)`,
+//! elbow `B_i = A_i + b e_i`, platform joint
+//! `C_i = p + r (cos g_i, sin g_i, 0) + s_i (z0 + h phi / 2 pi) e_z`, loop constraint
+//! `|C_i - B_i| = l` (Eq. 2).
+
+use std::f64::consts::{PI, TAU};
+use std::fmt;
+use std::str::FromStr;
+
+use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
+
+use crate::error::{check_finite, At, Error, LimbNo, Result, SingularityKind};
+use crate::params::{RobotParams, N_LIMBS};
+
+/// A working mode: the IK branch of every limb (`+` or `-` in Eq. 3).
+///
+/// Geometrically, `+` puts the elbow `B_i` counter-clockwise about `u_i` of the line from
+/// `A_i` to `C_i` (projected on the arm's plane of motion): `u_i . ((C_i - A_i) x (B_i - A_i)) > 0`;
+/// `-` puts it clockwise.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Mode(pub [bool; N_LIMBS]);
+
+impl Mode {
+    /// The default mode of the prototype, `"-+-+"`: every elbow outboard (limbs 1 and 2 towards
+    /// +y, limbs 3 and 4 towards -y), so the arms that share a plane (1 with 4, 2 with 3) never
+    /// cross, and `J` is best conditioned of the 16 modes. See `docs/kinematics.md`.
+    pub const PROTOTYPE: Mode = Mode([false, true, false, true]);
+
+    /// All 16 modes, in the order of their index (`bit i` set = limb `i` is `+`).
+    pub fn all() -> [Mode; 16] {
+        core::array::from_fn(|k| Mode::from_index(k as u8))
+    }
+
+    /// The mode with index `k` (`bit i` set = limb `i` is `+`).
+    pub fn from_index(k: u8) -> Mode {
+        Mode(core::array::from_fn(|i| (k >> i) & 1 == 1))
+    }
+
+    /// Index of the mode, inverse of [`Mode::from_index`].
+    pub fn index(self) -> u8 {
+        self.0
+            .iter()
+            .enumerate()
+            .fold(0u8, |acc, (i, &plus)| acc | ((plus as u8) << i))
+    }
+
+    /// Sign of limb `i`: `+1.0` or `-1.0`.
+    #[inline]
+    pub fn sign(self, i: usize) -> f64 {
+        if self.0[i] {
+            1.0
+        } else {
+            -1.0
+        }
+    }
+}
+
+impl fmt::Display for Mode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for &plus in &self.0 {
+            write!(f, "{}", if plus { '+' } else { '-' })?;
+        }
+        Ok(())
+    }
+}
+
+/// A mode string that is not four `+`/`-` characters.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ModeParseError;
+
+impl fmt::Display for ModeParseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "a working mode is four characters '+' or '-', one per limb, e.g. \"+--+\""
+        )
+    }
+}
+
+impl FromStr for Mode {
+    type Err = ModeParseError;
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
+        let b = s.as_bytes();
+        if b.len() != N_LIMBS {
+            return Err(ModeParseError);
+        }
+        let mut m = [false; N_LIMBS];
+        for i in 0..N_LIMBS {
+            m[i] = match b[i] {
+                b'+' => true,
+                b'-' => false,
+                _ => return Err(ModeParseError),
+            };
+        }
+        Ok(Mode(m))
+    }
+}
+
+/// Precomputed frame of one limb.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LimbFrame {
+    /// `A_i` [m].
+    pub a: Vector3<f64>,
+    /// `R_i = Rz(pan) Ry(tilt)`.
+    pub rot: Matrix3<f64>,
+    /// `R_i^T`.
+    pub rot_t: Matrix3<f64>,
+    /// Actuated axis `u_i = R_i e_z`.
+    pub u: Vector3<f64>,
+    /// Platform-joint offset `r (cos g_i, sin g_i, 0)` [m].
+    pub attach: Vector3<f64>,
+    /// `s_i`: 1 for a limb on the upper sub-platform, 0 for the lower.
+    pub s: f64,
+}
+
+/// The immutable robot model: parameters plus precomputed frames. Every algorithm of the core
+/// takes it by reference and allocates nothing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Model {
+    pub params: RobotParams,
+    pub limbs: [LimbFrame; N_LIMBS],
+    /// `h / 2 pi`: sub-platform travel per radian of `phi` [m/rad].
+    pub lead: f64,
+    /// A reachable, well-conditioned pose on the vertical axis below the base centre, found at
+    /// construction (proof that the geometry assembles).
+    pub home: Vector4<f64>,
+}
+
+/// Positions along each loop for one configuration (`pose` and `theta` consistent).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoopGeometry {
+    /// Elbows `B_i` [m].
+    pub elbows: [Vector3<f64>; N_LIMBS],
+    /// Platform joints `C_i` [m].
+    pub joints: [Vector3<f64>; N_LIMBS],
+    /// Distal link vectors `n_i = C_i - B_i` [m].
+    pub links: [Vector3<f64>; N_LIMBS],
+    /// Elbow velocity per unit joint rate `t_i = u_i x (B_i - A_i)` [m/rad].
+    pub tangents: [Vector3<f64>; N_LIMBS],
+}
+
+#[inline]
+fn wrap_angle(a: f64) -> f64 {
+    // Into (-pi, pi].
+    let mut x = a % TAU;
+    if x <= -PI {
+        x += TAU;
+    } else if x > PI {
+        x -= TAU;
+    }
+    x
+}
+
+/// `Rz(pan) Ry(tilt)`.
+fn arm_frame(pan: f64, tilt: f64) -> Matrix3<f64> {
+    let (sp, cp) = pan.sin_cos();
+    let (st, ct) = tilt.sin_cos();
+    let rz = Matrix3::new(cp, -sp, 0.0, sp, cp, 0.0, 0.0, 0.0, 1.0);
+    let ry = Matrix3::new(ct, 0.0, st, 0.0, 1.0, 0.0, -st, 0.0, ct);
+    rz * ry
+}
+
+const FK_MAX_ITERATIONS: usize = 60;
+
+impl Model {
+    /// Validate the parameters, precompute the frames and check that the robot assembles
+    /// (some pose below the base centre is reachable in the working mode).
+    pub fn new(params: RobotParams) -> Result<Model> {
+        params.validate()?;
+        let g = &params.geometry;
+        let limbs = core::array::from_fn(|i| {
+            let lp = &params.limbs[i];
+            let rot = arm_frame(lp.pan, lp.tilt);
+            let (sg, cg) = lp.attach_angle.sin_cos();
+            LimbFrame {
+                a: Vector3::from(lp.base),
+                rot,
+                rot_t: rot.transpose(),
+                u: rot.column(2).into_owned(),
+                attach: Vector3::new(g.r * cg, g.r * sg, 0.0),
+                s: if lp.upper { 1.0 } else { 0.0 },
+            }
+        });
+        let mut model = Model {
+            params,
+            limbs,
+            lead: g.h / TAU,
+            home: Vector4::zeros(),
+        };
+        model.home = model.find_home()?;
+        Ok(model)
+    }
+
+    /// Scan the vertical axis below the base centre (`x = y = phi = 0`) for the interval that is
+    /// reachable in the working mode with both singularity measures at least ten times their
+    /// thresholds, and return its midpoint.
+    fn find_home(&self) -> Result<Vector4<f64>> {
+        let g = &self.params.geometry;
+        let sp = &self.params.singularity;
+        let top = self
+            .limbs
+            .iter()
+            .map(|lf| lf.a.z)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let reach = g.b + g.l + g.z0.abs();
+        let n = 400;
+        // The longest run of good samples.
+        let (mut best, mut run_start) = ((0usize, 0usize), None::<usize>);
+        for k in 1..=n {
+            let good = k < n && {
+                let pose = Vector4::new(0.0, 0.0, top - reach * k as f64 / n as f64, 0.0);
+                match self.inverse_kinematics(&pose, self.params.mode) {
+                    Ok(theta) => {
+                        let geo = self.loop_geometry(&pose, &theta);
+                        let (det_n, serial_n) = self.normalized_measures(&self.jx(&geo), &geo);
+                        det_n.abs() > 10.0 * sp.parallel_threshold
+                            && serial_n > 10.0 * sp.serial_threshold
+                    }
+                    Err(_) => false,
+                }
+            };
+            match (good, run_start) {
+                (true, None) => run_start = Some(k),
+                (false, Some(s)) => {
+                    if k - s > best.1 - best.0 {
+                        best = (s, k);
+                    }
+                    run_start = None;
+                }
+                _ => {}
+            }
+        }
+        if best.1 - best.0 < 2 {
+            return Err(Error::Parameter {
+                key: "geometry",
+                limb: None,
+                value: g.l,
+                reason: "the robot cannot assemble: no pose below the base centre is reachable \
+                         and non-singular in the working mode (check b, l, r and the limb bases)",
+            });
+        }
+        let k_mid = (best.0 + best.1 - 1) as f64 / 2.0;
+        Ok(Vector4::new(0.0, 0.0, top - reach * k_mid / n as f64, 0.0))
+    }
+
+    /// Arm direction `e_i(theta)` (unit) in the base frame.
+    #[inline]
+    pub fn arm_direction(&self, i: usize, theta: f64) -> Vector3<f64> {
+        let (s, c) = theta.sin_cos();
+        let r = &self.limbs[i].rot;
+        Vector3::new(
+            r[(0, 0)] * c + r[(0, 1)] * s,
+            r[(1, 0)] * c + r[(1, 1)] * s,
+            r[(2, 0)] * c + r[(2, 1)] * s,
+        )
+    }
+
+    /// Elbow `B_i = A_i + b e_i(theta_i)` [m] (Eq. 1b).
+    #[inline]
+    pub fn elbow(&self, i: usize, theta: f64) -> Vector3<f64> {
+        self.limbs[i].a + self.params.geometry.b * self.arm_direction(i, theta)
+    }
+
+    /// Platform joint `C_i` [m] (Eq. 1c).
+    #[inline]
+    pub fn platform_joint(&self, i: usize, pose: &Vector4<f64>) -> Vector3<f64> {
+        let lf = &self.limbs[i];
+        let w = lf.s * (self.params.geometry.z0 + self.lead * pose[3]);
+        Vector3::new(
+            pose[0] + lf.attach.x,
+            pose[1] + lf.attach.y,
+            pose[2] + lf.attach.z + w,
+        )
+    }
+
+    /// Inverse geometry of one limb for the platform joint `c`: Eq. 3 with DESIGN's Eq. 4.
+    #[inline]
+    fn limb_ik(&self, i: usize, c: &Vector3<f64>, plus: bool, pose: &Vector4<f64>) -> Result<f64> {
+        let g = &self.params.geometry;
+        let lf = &self.limbs[i];
+        let d = lf.rot_t * (c - lf.a);
+        let ii = -2.0 * g.b * d.y;
+        let jj = -2.0 * g.b * d.x;
+        let kk = d.norm_squared() + g.b * g.b - g.l * g.l;
+        let disc = ii * ii + jj * jj - kk * kk;
+        if !(disc >= 0.0) {
+            return Err(Error::Unreachable {
+                limb: LimbNo(i),
+                sample: At(None),
+                pose: [pose[0], pose[1], pose[2], pose[3]],
+                discriminant: disc,
+            });
+        }
+        let root = if plus { disc.sqrt() } else { -disc.sqrt() };
+        Ok(wrap_angle(2.0 * (-ii + root).atan2(kk - jj)))
+    }
+
+    /// Inverse geometry: joint angles `theta` [rad] of `pose = (x, y, z, phi)` [m, m, m, rad]
+    /// in working mode `mode` (Eq. 3). Angles are in `(-pi, pi]`.
+    pub fn inverse_kinematics(&self, pose: &Vector4<f64>, mode: Mode) -> Result<Vector4<f64>> {
+        check_finite("pose", pose.as_slice())?;
+        let mut theta = Vector4::zeros();
+        for i in 0..N_LIMBS {
+            let c = self.platform_joint(i, pose);
+            theta[i] = self.limb_ik(i, &c, mode.0[i], pose)?;
+        }
+        Ok(theta)
+    }
+
+    /// Positions of every loop for a consistent `(pose, theta)`.
+    #[inline]
+    pub fn loop_geometry(&self, pose: &Vector4<f64>, theta: &Vector4<f64>) -> LoopGeometry {
+        let b = self.params.geometry.b;
+        let mut geo = LoopGeometry {
+            elbows: [Vector3::zeros(); N_LIMBS],
+            joints: [Vector3::zeros(); N_LIMBS],
+            links: [Vector3::zeros(); N_LIMBS],
+            tangents: [Vector3::zeros(); N_LIMBS],
+        };
+        for i in 0..N_LIMBS {
+            let e = self.arm_direction(i, theta[i]);
+            let bi = self.limbs[i].a + b * e;
+            let ci = self.platform_joint(i, pose);
+            geo.elbows[i] = bi;
+            geo.joints[i] = ci;
+            geo.links[i] = ci - bi;
+            geo.tangents[i] = b * self.limbs[i].u.cross(&e);
+        }
+        geo
+    }
+
+    /// `J_x` (Eq. 6a, 7a): row `i` is `(n_i^T, s_i h/2pi n_i . e_z)`.
+    #[inline]
+    pub fn jx(&self, geo: &LoopGeometry) -> Matrix4<f64> {
+        let mut jx = Matrix4::zeros();
+        for i in 0..N_LIMBS {
+            let n = &geo.links[i];
+            jx[(i, 0)] = n.x;
+            jx[(i, 1)] = n.y;
+            jx[(i, 2)] = n.z;
+            jx[(i, 3)] = self.limbs[i].s * self.lead * n.z;
+        }
+        jx
+    }
+
+    /// Dimensionless singularity measures used by the checks:
+    /// `(det(J_x diag(1,1,1,1/L)) / l^4, min_i |J_theta,ii| / (b l))`.
+    #[inline]
+    pub fn normalized_measures(&self, jx: &Matrix4<f64>, geo: &LoopGeometry) -> (f64, f64) {
+        let g = &self.params.geometry;
+        let big_l = self.params.singularity.characteristic_length;
+        let l2 = g.l * g.l;
+        let det_n = jx.determinant() / (l2 * l2 * big_l);
+        let mut serial = f64::INFINITY;
+        for i in 0..N_LIMBS {
+            serial = serial.min((geo.links[i].dot(&geo.tangents[i])).abs() / (g.b * g.l));
+        }
+        (det_n, serial)
+    }
+
+    /// Geometric working mode of a consistent `(pose, theta)` (see [`Mode`]).
+    pub fn mode_of(&self, geo: &LoopGeometry) -> Mode {
+        Mode(core::array::from_fn(|i| {
+            let lf = &self.limbs[i];
+            lf.u.dot(&(geo.joints[i] - lf.a).cross(&(geo.elbows[i] - lf.a))) > 0.0
+        }))
+    }
+
+    /// A start for forward geometry: platform centred under the elbows, distal links hanging
+    /// down (the assembly mode of a pick-and-place robot).
+    fn fk_start(&self, elbows: &[Vector3<f64>; N_LIMBS]) -> Vector4<f64> {
+        let l = self.params.geometry.l;
+        let mut xy = nalgebra::Vector2::zeros();
+        for i in 0..N_LIMBS {
+            xy += (elbows[i] - self.limbs[i].attach).xy();
+        }
+        xy /= N_LIMBS as f64;
+        let (mut z_lower, mut n_lower, mut z_upper, mut n_upper) = (0.0, 0.0, 0.0, 0.0);
+        for i in 0..N_LIMBS {
+            let dh = (xy + self.limbs[i].attach.xy() - elbows[i].xy()).norm();
+            let drop = (l * l - dh * dh).max(0.25 * l * l).sqrt();
+            let z = elbows[i].z - drop;
+            if self.limbs[i].s > 0.0 {
+                z_upper += z;
+                n_upper += 1.0;
+            } else {
+                z_lower += z;
+                n_lower += 1.0;
+            }
+        }
+        let pz = z_lower / n_lower;
+        let w = z_upper / n_upper - pz;
+        let phi = (w - self.params.geometry.z0) / self.lead;
+        Vector4::new(xy.x, xy.y, pz, phi)
+    }
+
+    #[inline]
+    fn loop_residual(&self, elbows: &[Vector3<f64>; N_LIMBS], pose: &Vector4<f64>) -> Vector4<f64> {
+        let l2 = self.params.geometry.l * self.params.geometry.l;
+        Vector4::from_fn(|i, _| (self.platform_joint(i, pose) - elbows[i]).norm_squared() - l2)
+    }
+
+    /// Forward geometry: the pose [m, m, m, rad] of joint angles `theta` [rad], by damped Newton
+    /// on the loop constraints (Eq. 2) from `guess` or from a start with the links hanging below
+    /// the elbows. The result is checked: converged, non-singular and in working mode `mode`.
+    pub fn forward_kinematics(
+        &self,
+        theta: &Vector4<f64>,
+        guess: Option<&Vector4<f64>>,
+        mode: Mode,
+    ) -> Result<Vector4<f64>> {
+        check_finite("theta", theta.as_slice())?;
+        if let Some(g) = guess {
+            check_finite("guess", g.as_slice())?;
+        }
+        let geo_l = self.params.geometry.l;
+        let elbows: [Vector3<f64>; N_LIMBS] = core::array::from_fn(|i| self.elbow(i, theta[i]));
+        let mut x = match guess {
+            Some(g) => *g,
+            None => self.fk_start(&elbows),
+        };
+        let tol = 1e-14 * geo_l * geo_l;
+        let mut f = self.loop_residual(&elbows, &x);
+        let mut fnorm = f.amax();
+        let mut iterations = 0;
+        while fnorm > tol {
+            if iterations == FK_MAX_ITERATIONS {
+                return Err(Error::NoConvergence {
+                    iterations,
+                    residual: fnorm,
+                    sample: At(None),
+                    theta: [theta[0], theta[1], theta[2], theta[3]],
+                });
+            }
+            iterations += 1;
+            let mut jac = Matrix4::zeros();
+            for i in 0..N_LIMBS {
+                let n = self.platform_joint(i, &x) - elbows[i];
+                jac[(i, 0)] = 2.0 * n.x;
+                jac[(i, 1)] = 2.0 * n.y;
+                jac[(i, 2)] = 2.0 * n.z;
+                jac[(i, 3)] = 2.0 * self.limbs[i].s * self.lead * n.z;
+            }
+            let Some(dx) = jac.lu().solve(&(-f)) else {
+                return Err(Error::NoConvergence {
+                    iterations,
+                    residual: fnorm,
+                    sample: At(None),
+                    theta: [theta[0], theta[1], theta[2], theta[3]],
+                });
+            };
+            // Backtracking on the max-norm of the residual.
+            let mut step = 1.0;
+            loop {
+                let xn = x + step * dx;
+                let fn_ = self.loop_residual(&elbows, &xn);
+                let nn = fn_.amax();
+                if nn < fnorm || step < 1e-6 {
+                    x = xn;
+                    f = fn_;
+                    fnorm = nn;
+                    break;
+                }
+                step *= 0.5;
+            }
+            if !fnorm.is_finite() {
+                break;
+            }
+        }
+        if !fnorm.is_finite() {
+            return Err(Error::NoConvergence {
+                iterations,
+                residual: fnorm,
+                sample: At(None),
+                theta: [theta[0], theta[1], theta[2], theta[3]],
+            });
+        }
+        let geo = self.loop_geometry(&x, theta);
+        let jx = self.jx(&geo);
+        self.check_singular(&jx, &geo, &x)?;
+        let found = self.mode_of(&geo);
+        for i in 0..N_LIMBS {
+            if found.0[i] != mode.0[i] {
+                return Err(Error::WrongMode {
+                    limb: LimbNo(i),
+                    sample: At(None),
+                    mode,
+                });
+            }
+        }
+        Ok(x)
+    }
+
+    /// `SingularityError` if `J_x` or `J_theta` is past its threshold (DESIGN §4).
+    #[inline]
+    pub fn check_singular(
+        &self,
+        jx: &Matrix4<f64>,
+        geo: &LoopGeometry,
+        pose: &Vector4<f64>,
+    ) -> Result<()> {
+        let sp = &self.params.singularity;
+        let g = &self.params.geometry;
+        let pose_a = [pose[0], pose[1], pose[2], pose[3]];
+        for i in 0..N_LIMBS {
+            let m = geo.links[i].dot(&geo.tangents[i]).abs() / (g.b * g.l);
+            if !(m > sp.serial_threshold) {
+                return Err(Error::Singular {
+                    kind: SingularityKind::Serial,
+                    limb: Some(i),
+                    measure: m,
+                    threshold: sp.serial_threshold,
+                    sample: At(None),
+                    pose: pose_a,
+                });
+            }
+        }
+        let l2 = g.l * g.l;
+        let det_n = (jx.determinant() / (l2 * l2 * sp.characteristic_length)).abs();
+        if !(det_n > sp.parallel_threshold) {
+            return Err(Error::Singular {
+                kind: SingularityKind::Parallel,
+                limb: None,
+                measure: det_n,
+                threshold: sp.parallel_threshold,
+                sample: At(None),
+                pose: pose_a,
+            });
+        }
+        Ok(())
+    }
+
+    /// Joint-limit check of `theta`: the first joint out of `[theta_min, theta_max]`.
+    pub fn joint_limit_violation(&self, theta: &Vector4<f64>) -> Option<usize> {
+        let lim = &self.params.limits;
+        (0..N_LIMBS).find(|&i| theta[i] < lim.theta_min[i] || theta[i] > lim.theta_max[i])
+    }
+}
+
+/// Shortest distance between segments `p0-p1` and `q0-q1` [m].
+pub fn segment_distance(
+    p0: &Vector3<f64>,
+    p1: &Vector3<f64>,
+    q0: &Vector3<f64>,
+    q1: &Vector3<f64>,
+) -> f64 {
+    let d1 = p1 - p0;
+    let d2 = q1 - q0;
+    let r = p0 - q0;
+    let a = d1.dot(&d1);
+    let e = d2.dot(&d2);
+    let f = d2.dot(&r);
+    let (s, t);
+    if a <= f64::EPSILON && e <= f64::EPSILON {
+        return r.norm();
+    }
+    if a <= f64::EPSILON {
+        s = 0.0;
+        t = (f / e).clamp(0.0, 1.0);
+    } else {
+        let c = d1.dot(&r);
+        if e <= f64::EPSILON {
+            t = 0.0;
+            s = (-c / a).clamp(0.0, 1.0);
+        } else {
+            let b = d1.dot(&d2);
+            let denom = a * e - b * b;
+            let mut s0 = if denom > 1e-300 {
+                ((b * f - c * e) / denom).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let mut t0 = (b * s0 + f) / e;
+            if t0 < 0.0 {
+                t0 = 0.0;
+                s0 = (-c / a).clamp(0.0, 1.0);
+            } else if t0 > 1.0 {
+                t0 = 1.0;
+                s0 = ((b - c) / a).clamp(0.0, 1.0);
+            }
+            s = s0;
+            t = t0;
+        }
+    }
+    ((p0 + d1 * s) - (q0 + d2 * t)).norm()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model() -> Model {
+        Model::new(RobotParams::prototype()).unwrap()
+    }
+
+    #[test]
+    fn mode_strings_round_trip() {
+        for m in Mode::all() {
+            let s = m.to_string();
+            assert_eq!(s.parse::<Mode>().unwrap(), m);
+            assert_eq!(Mode::from_index(m.index()), m);
+        }
+        assert!("++-".parse::<Mode>().is_err());
+        assert!("++-x".parse::<Mode>().is_err());
+        assert_eq!(Mode::PROTOTYPE.to_string(), "-+-+");
+    }
+
+    #[test]
+    fn ik_satisfies_loop_constraints_in_every_mode() {
+        let m = model();
+        let pose = Vector4::new(0.05, -0.02, m.home[2] + 0.03, 0.4);
+        for mode in Mode::all() {
+            let th = m.inverse_kinematics(&pose, mode).unwrap();
+            let geo = m.loop_geometry(&pose, &th);
+            for i in 0..N_LIMBS {
+                assert!((geo.links[i].norm() - m.params.geometry.l).abs() < 1e-12);
+            }
+            assert_eq!(m.mode_of(&geo), mode);
+        }
+    }
+
+    #[test]
+    fn fk_inverts_ik() {
+        let m = model();
+        let pose = Vector4::new(0.1, 0.03, m.home[2] - 0.05, -0.7);
+        let th = m.inverse_kinematics(&pose, m.params.mode).unwrap();
+        let back = m.forward_kinematics(&th, None, m.params.mode).unwrap();
+        assert!((back - pose).amax() < 1e-10, "{back} vs {pose}");
+    }
+
+    #[test]
+    fn unreachable_names_the_limb() {
+        let m = model();
+        let pose = Vector4::new(0.0, 0.0, -5.0, 0.0);
+        let e = m.inverse_kinematics(&pose, m.params.mode).unwrap_err();
+        assert!(matches!(e, Error::Unreachable { .. }));
+        assert!(e.to_string().contains("limb 1"), "{e}");
+        let e = m
+            .inverse_kinematics(&Vector4::new(0.0, f64::NAN, -0.5, 0.0), m.params.mode)
+            .unwrap_err();
+        assert!(matches!(e, Error::NonFinite { component: 1, .. }));
+    }
+
+    #[test]
+    fn segment_distance_cases() {
+        let o = Vector3::zeros();
+        let x = Vector3::new(1.0, 0.0, 0.0);
+        let q0 = Vector3::new(0.5, -1.0, 0.3);
+        let q1 = Vector3::new(0.5, 1.0, 0.3);
+        assert!((segment_distance(&o, &x, &q0, &q1) - 0.3).abs() < 1e-15);
+        let q0 = Vector3::new(2.0, 0.0, 0.0);
+        let q1 = Vector3::new(3.0, 0.0, 0.0);
+        assert!((segment_distance(&o, &x, &q0, &q1) - 1.0).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,19 @@
+//! # schoenflies
+//!
+//! Kinematics, dynamics and control of four-limb parallel Schoenflies-motion generators
+//! (Ragnar, Quattro/Par4, H4, Heli4), starting with the Ragnar-architecture robot with a
+//! screw-pair mobile platform of the seed paper.
+//!
+//! The core is Python-free and allocation-free: an immutable [`Model`] built once from
+//! [`RobotParams`], and free functions / methods that work on fixed-size nalgebra types.
+//! SI units everywhere: m, rad, s, kg, N m. Pose `(x, y, z, phi)`, joints `theta_1..theta_4`.
+
+pub mod error;
+pub mod jacobian;
+pub mod kinematics;
+pub mod params;
+
+pub use error::{Error, Result, SingularityKind};
+pub use jacobian::{Jacobians, SingularityMeasures};
+pub use kinematics::{LoopGeometry, Mode, Model};
+pub use params::{RobotParams, N_LIMBS};
