@@ -8,6 +8,10 @@
 //! [`RobotParams`], and free functions / methods that work on fixed-size nalgebra types.
 //! SI units everywhere: m, rad, s, kg, N m. Pose `(x, y, z, phi)`, joints `theta_1..theta_4`.
 
+// Indexed loops mirror the per-limb equations of the paper; `!(x > t)` is deliberate: it is
+// true for NaN, which must fail the check.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod error;
 pub mod jacobian;
 pub mod kinematics;
