@@ -1,0 +1,71 @@
+"""Exception tree of schoenflies.
+
+Every error is a :class:`SchoenfliesError` and also the matching built-in, so callers can
+catch either. Messages name the bad value, the limit and where it was (config key, limb,
+sample index, time). The native core raises these classes directly (see
+``crates/schoenflies-py/src/errors.rs``), with the attributes below filled in.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "SchoenfliesError",
+    "ParameterError",
+    "UnreachablePoseError",
+    "SingularityError",
+    "ConvergenceError",
+    "WorkingModeError",
+    "TrajectoryError",
+    "SimulationDivergedError",
+]
+
+
+class SchoenfliesError(Exception):
+    """Base class of every schoenflies error.
+
+    Attributes (``None`` where they do not apply):
+        key: configuration key (e.g. ``"geometry.b"``).
+        limb: 1-based limb number, as in the paper.
+        sample: 0-based index of the sample in a batch.
+        time: simulation or trajectory time [s].
+        value: the offending value.
+    """
+
+    key: str | None = None
+    limb: int | None = None
+    sample: int | None = None
+    time: float | None = None
+    value: object = None
+
+    def __init__(self, message: str, **fields: object) -> None:
+        super().__init__(message)
+        for name, val in fields.items():
+            setattr(self, name, val)
+
+
+class ParameterError(SchoenfliesError, ValueError):
+    """A robot parameter, controller gain, option or config entry is invalid."""
+
+
+class UnreachablePoseError(SchoenfliesError, ValueError):
+    """A pose is outside the workspace: the loop of ``limb`` cannot close."""
+
+
+class SingularityError(SchoenfliesError, ValueError):
+    """A configuration is at or too near a serial or parallel singularity."""
+
+
+class ConvergenceError(SchoenfliesError, ArithmeticError):
+    """An iterative solve (forward geometry) did not converge."""
+
+
+class WorkingModeError(SchoenfliesError, ValueError):
+    """Forward geometry found an assembly outside the requested working mode."""
+
+
+class TrajectoryError(SchoenfliesError, ValueError):
+    """A trajectory is malformed, or leaves the workspace at ``time``/``sample``."""
+
+
+class SimulationDivergedError(SchoenfliesError, RuntimeError):
+    """A simulation produced a non-finite or runaway state at ``time``."""
