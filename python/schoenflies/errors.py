@@ -9,14 +9,14 @@ sample index, time). The native core raises these classes directly (see
 from __future__ import annotations
 
 __all__ = [
-    "SchoenfliesError",
-    "ParameterError",
-    "UnreachablePoseError",
-    "SingularityError",
     "ConvergenceError",
-    "WorkingModeError",
-    "TrajectoryError",
+    "ParameterError",
+    "SchoenfliesError",
     "SimulationDivergedError",
+    "SingularityError",
+    "TrajectoryError",
+    "UnreachablePoseError",
+    "WorkingModeError",
 ]
 
 

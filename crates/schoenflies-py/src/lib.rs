@@ -1,1 +1,19 @@
+//! Python bindings of the schoenflies core: conversion only (numpy <-> core types,
+//! core errors -> `schoenflies.errors` exceptions). No model code lives here.
 
+mod conv;
+mod errors;
+mod model;
+
+use pyo3::prelude::*;
+
+/// Native core of schoenflies (private: use the `schoenflies` package).
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<model::Model>()?;
+    m.add_function(wrap_pyfunction!(model::prototype_params, m)?)?;
+    m.add_function(wrap_pyfunction!(model::arm_pairs, m)?)?;
+    m.add_function(wrap_pyfunction!(model::all_modes, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

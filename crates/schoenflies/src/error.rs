@@ -206,3 +206,8 @@ pub(crate) fn check_finite(what: &'static str, v: &[f64]) -> Result<()> {
     }
     Ok(())
 }
+
+/// [`check_finite`] for sample `k` of a batch.
+pub fn check_finite_at(what: &'static str, v: &[f64], k: usize) -> Result<()> {
+    check_finite(what, v).map_err(|e| e.at_sample(k))
+}

@@ -540,6 +540,21 @@ impl Model {
     }
 }
 
+/// Limb pairs (0-based) of [`Model::arm_distances`].
+pub const ARM_PAIRS: [(usize, usize); 6] = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)];
+
+impl Model {
+    /// Shortest distance between the proximal-arm segments `A_i B_i` of each pair in
+    /// [`ARM_PAIRS`] [m]. Arms that share a plane of motion (1 and 4, 2 and 3 in the prototype)
+    /// cross when it is zero; any pair collides when it is below `limits.arm_clearance`.
+    pub fn arm_distances(&self, theta: &Vector4<f64>) -> [f64; 6] {
+        let elbows: [Vector3<f64>; N_LIMBS] = core::array::from_fn(|i| self.elbow(i, theta[i]));
+        ARM_PAIRS.map(|(i, j)| {
+            segment_distance(&self.limbs[i].a, &elbows[i], &self.limbs[j].a, &elbows[j])
+        })
+    }
+}
+
 /// Shortest distance between segments `p0-p1` and `q0-q1` [m].
 pub fn segment_distance(
     p0: &Vector3<f64>,

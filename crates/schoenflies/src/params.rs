@@ -227,6 +227,14 @@ impl RobotParams {
         non_negative("inertia.payload", None, m.payload)?;
         non_negative("inertia.payload_inertia", None, m.payload_inertia)?;
         non_negative("inertia.gravity", None, m.gravity)?;
+        if m.arm_com > g.b {
+            return Err(Error::Parameter {
+                key: "inertia.arm_com",
+                limb: None,
+                value: m.arm_com,
+                reason: "lies beyond the elbow (greater than geometry.b)",
+            });
+        }
         if m.arm_inertia + 1e-15 < m.arm_mass * m.arm_com * m.arm_com {
             return Err(Error::Parameter {
                 key: "inertia.arm_inertia",

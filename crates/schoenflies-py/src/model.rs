@@ -1,0 +1,422 @@
+//! `schoenflies._core.Model`: the core model with batch geometry functions.
+//!
+//! Every function takes `(N, 4)` float64 arrays (the Python layer reshapes single samples),
+//! loops over the core's per-sample functions without the GIL, and returns new arrays.
+//! Errors carry the sample index.
+
+use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use schoenflies::jacobian::{h_lower, h_upper};
+use schoenflies::kinematics::{Mode, ARM_PAIRS};
+use schoenflies::{Error, N_LIMBS};
+
+use crate::conv::{self, row, rows4, same_len};
+use crate::errors::to_pyerr;
+
+/// The immutable robot model of the core.
+#[pyclass(frozen, module = "schoenflies._core")]
+pub struct Model {
+    pub inner: schoenflies::Model,
+}
+
+impl Model {
+    fn mode(&self, mode: Option<&str>) -> PyResult<Mode> {
+        match mode {
+            None => Ok(self.inner.params.mode),
+            Some(s) => conv::mode(s, "mode"),
+        }
+    }
+}
+
+fn put4(out: &mut Array2<f64>, k: usize, v: &nalgebra::Vector4<f64>) {
+    for c in 0..N_LIMBS {
+        out[(k, c)] = v[c];
+    }
+}
+
+fn put44(out: &mut Array3<f64>, k: usize, m: &nalgebra::Matrix4<f64>) {
+    for r in 0..N_LIMBS {
+        for c in 0..N_LIMBS {
+            out[(k, r, c)] = m[(r, c)];
+        }
+    }
+}
+
+#[pymethods]
+impl Model {
+    /// Build from a flat dict of dotted parameter keys (see `schoenflies.params`).
+    #[new]
+    fn new(params: &Bound<'_, PyDict>) -> PyResult<Self> {
+        let p = conv::params_from_dict(params)?;
+        let inner = schoenflies::Model::new(p).map_err(to_pyerr)?;
+        Ok(Model { inner })
+    }
+
+    /// The parameters as a flat dict of dotted keys.
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        conv::params_to_dict(py, &self.inner.params)
+    }
+
+    /// Home pose (x, y, z, phi) [m, m, m, rad].
+    #[getter]
+    fn home<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        Array1::from_iter(self.inner.home.iter().copied()).into_pyarray(py)
+    }
+
+    /// The working mode, e.g. `"-+-+"`.
+    #[getter]
+    fn working_mode(&self) -> String {
+        self.inner.params.mode.to_string()
+    }
+
+    /// Screw lead over 2 pi [m/rad].
+    #[getter]
+    fn lead(&self) -> f64 {
+        self.inner.lead
+    }
+
+    #[pyo3(signature = (pose, mode=None))]
+    fn inverse_kinematics<'py>(
+        &self,
+        py: Python<'py>,
+        pose: PyReadonlyArray2<'py, f64>,
+        mode: Option<&str>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let mode = self.mode(mode)?;
+        let pv = rows4(&pose, "pose")?;
+        let m = &self.inner;
+        let out = py
+            .detach(|| -> Result<Array2<f64>, Error> {
+                let n = pv.nrows();
+                let mut out = Array2::zeros((n, N_LIMBS));
+                for k in 0..n {
+                    let th = m.inverse_kinematics(&row(&pv, k), mode).map_err(|e| e.at_sample(k))?;
+                    put4(&mut out, k, &th);
+                }
+                Ok(out)
+            })
+            .map_err(to_pyerr)?;
+        Ok(out.into_pyarray(py))
+    }
+
+    #[pyo3(signature = (theta, guess=None, mode=None))]
+    fn forward_kinematics<'py>(
+        &self,
+        py: Python<'py>,
+        theta: PyReadonlyArray2<'py, f64>,
+        guess: Option<PyReadonlyArray2<'py, f64>>,
+        mode: Option<&str>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let mode = self.mode(mode)?;
+        let tv = rows4(&theta, "theta")?;
+        let gv = match &guess {
+            Some(g) => {
+                let v = rows4(g, "guess")?;
+                same_len(tv.nrows(), v.nrows(), "guess")?;
+                Some(v)
+            }
+            None => None,
+        };
+        let m = &self.inner;
+        let out = py
+            .detach(|| -> Result<Array2<f64>, Error> {
+                let n = tv.nrows();
+                let mut out = Array2::zeros((n, N_LIMBS));
+                for k in 0..n {
+                    let g = gv.as_ref().map(|g| row(g, k));
+                    let p = m
+                        .forward_kinematics(&row(&tv, k), g.as_ref(), mode)
+                        .map_err(|e| e.at_sample(k))?;
+                    put4(&mut out, k, &p);
+                }
+                Ok(out)
+            })
+            .map_err(to_pyerr)?;
+        Ok(out.into_pyarray(py))
+    }
+
+    /// Jacobians at each pose: dict with `theta (N,4)`, `jx, j, j_upper, j_lower (N,4,4)`,
+    /// `jtheta (N,4)` (diagonal of `J_theta`).
+    #[pyo3(signature = (pose, mode=None))]
+    fn jacobians<'py>(
+        &self,
+        py: Python<'py>,
+        pose: PyReadonlyArray2<'py, f64>,
+        mode: Option<&str>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let mode = self.mode(mode)?;
+        let pv = rows4(&pose, "pose")?;
+        let m = &self.inner;
+        type Out = (Array2<f64>, Array3<f64>, Array2<f64>, Array3<f64>, Array3<f64>, Array3<f64>);
+        let (theta, jx, jt, j, ju, jl) = py
+            .detach(|| -> Result<Out, Error> {
+                let n = pv.nrows();
+                let mut o: Out = (
+                    Array2::zeros((n, 4)),
+                    Array3::zeros((n, 4, 4)),
+                    Array2::zeros((n, 4)),
+                    Array3::zeros((n, 4, 4)),
+                    Array3::zeros((n, 4, 4)),
+                    Array3::zeros((n, 4, 4)),
+                );
+                let (hu, hl) = (h_upper(m.lead), h_lower());
+                for k in 0..n {
+                    let (th, _, jac) = m.jacobians(&row(&pv, k), mode).map_err(|e| e.at_sample(k))?;
+                    put4(&mut o.0, k, &th);
+                    put44(&mut o.1, k, &jac.jx);
+                    put4(&mut o.2, k, &jac.jtheta);
+                    put44(&mut o.3, k, &jac.j);
+                    put44(&mut o.4, k, &(hu * jac.j));
+                    put44(&mut o.5, k, &(hl * jac.j));
+                }
+                Ok(o)
+            })
+            .map_err(to_pyerr)?;
+        let d = PyDict::new(py);
+        d.set_item("theta", theta.into_pyarray(py))?;
+        d.set_item("jx", jx.into_pyarray(py))?;
+        d.set_item("jtheta", jt.into_pyarray(py))?;
+        d.set_item("j", j.into_pyarray(py))?;
+        d.set_item("j_upper", ju.into_pyarray(py))?;
+        d.set_item("j_lower", jl.into_pyarray(py))?;
+        Ok(d)
+    }
+
+    /// Acceleration bias `beta (N,4)` at `pose` for joint rates `theta_dot`.
+    #[pyo3(signature = (pose, theta_dot, mode=None))]
+    fn bias<'py>(
+        &self,
+        py: Python<'py>,
+        pose: PyReadonlyArray2<'py, f64>,
+        theta_dot: PyReadonlyArray2<'py, f64>,
+        mode: Option<&str>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let mode = self.mode(mode)?;
+        let pv = rows4(&pose, "pose")?;
+        let tdv = rows4(&theta_dot, "theta_dot")?;
+        same_len(pv.nrows(), tdv.nrows(), "theta_dot")?;
+        let m = &self.inner;
+        let out = py
+            .detach(|| -> Result<Array2<f64>, Error> {
+                let n = pv.nrows();
+                let mut out = Array2::zeros((n, N_LIMBS));
+                for k in 0..n {
+                    let p = row(&pv, k);
+                    let td = row(&tdv, k);
+                    schoenflies::error::check_finite_at("theta_dot", td.as_slice(), k)?;
+                    let (_, geo, jac) = m.jacobians(&p, mode).map_err(|e| e.at_sample(k))?;
+                    let pd = jac.j * td;
+                    put4(&mut out, k, &m.bias(&geo, &td, &pd));
+                }
+                Ok(out)
+            })
+            .map_err(to_pyerr)?;
+        Ok(out.into_pyarray(py))
+    }
+
+    /// Exact joint reference `(theta, theta_dot, theta_ddot)` of a Cartesian batch.
+    #[pyo3(signature = (pose, pose_dot, pose_ddot, mode=None))]
+    #[allow(clippy::type_complexity)]
+    fn joint_reference<'py>(
+        &self,
+        py: Python<'py>,
+        pose: PyReadonlyArray2<'py, f64>,
+        pose_dot: PyReadonlyArray2<'py, f64>,
+        pose_ddot: PyReadonlyArray2<'py, f64>,
+        mode: Option<&str>,
+    ) -> PyResult<(
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray2<f64>>,
+    )> {
+        let mode = self.mode(mode)?;
+        let pv = rows4(&pose, "pose")?;
+        let pdv = rows4(&pose_dot, "pose_dot")?;
+        let pddv = rows4(&pose_ddot, "pose_ddot")?;
+        same_len(pv.nrows(), pdv.nrows(), "pose_dot")?;
+        same_len(pv.nrows(), pddv.nrows(), "pose_ddot")?;
+        let m = &self.inner;
+        let (a, b, c) = py
+            .detach(|| -> Result<(Array2<f64>, Array2<f64>, Array2<f64>), Error> {
+                let n = pv.nrows();
+                let mut o = (
+                    Array2::zeros((n, 4)),
+                    Array2::zeros((n, 4)),
+                    Array2::zeros((n, 4)),
+                );
+                for k in 0..n {
+                    let [th, td, tdd] = m
+                        .joint_reference(&row(&pv, k), &row(&pdv, k), &row(&pddv, k), mode)
+                        .map_err(|e| e.at_sample(k))?;
+                    put4(&mut o.0, k, &th);
+                    put4(&mut o.1, k, &td);
+                    put4(&mut o.2, k, &tdd);
+                }
+                Ok(o)
+            })
+            .map_err(to_pyerr)?;
+        Ok((a.into_pyarray(py), b.into_pyarray(py), c.into_pyarray(py)))
+    }
+
+    /// Singularity measures of each pose, never raising: dict of `(N,)` arrays
+    /// `reachable` (bool), `unreachable_limb` (1-based, 0 if reachable), `det_jx`,
+    /// `det_jx_normalized`, `min_jtheta_normalized`, `min_jtheta_limb` (1-based),
+    /// `jx_inverse_condition`, `j_condition`, `min_arm_distance` [m]; NaN where unreachable.
+    #[pyo3(signature = (pose, mode=None))]
+    fn singularity_measures<'py>(
+        &self,
+        py: Python<'py>,
+        pose: PyReadonlyArray2<'py, f64>,
+        mode: Option<&str>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let mode = self.mode(mode)?;
+        let pv = rows4(&pose, "pose")?;
+        let m = &self.inner;
+        let n = pv.nrows();
+        let (reach, limb, vals) = py.detach(|| {
+            let mut reach = Array1::from_elem(n, false);
+            let mut limb = Array1::<i64>::zeros(n);
+            let mut vals = Array2::from_elem((7, n), f64::NAN);
+            for k in 0..n {
+                let p = row(&pv, k);
+                match m.inverse_kinematics(&p, mode) {
+                    Ok(th) => {
+                        let geo = m.loop_geometry(&p, &th);
+                        let s = m.singularity_measures(&geo);
+                        reach[k] = true;
+                        vals[(0, k)] = s.det_jx;
+                        vals[(1, k)] = s.det_jx_normalized;
+                        vals[(2, k)] = s.min_jtheta_normalized;
+                        vals[(3, k)] = (s.min_jtheta_limb + 1) as f64;
+                        vals[(4, k)] = s.jx_inverse_condition;
+                        vals[(5, k)] = s.j_condition;
+                        vals[(6, k)] = m.arm_distances(&th).iter().copied().fold(f64::INFINITY, f64::min);
+                    }
+                    Err(e) => limb[k] = e.limb().map_or(0, |l| l as i64 + 1),
+                }
+            }
+            (reach, limb, vals)
+        });
+        let d = PyDict::new(py);
+        d.set_item("reachable", reach.into_pyarray(py))?;
+        d.set_item("unreachable_limb", limb.into_pyarray(py))?;
+        let names = [
+            "det_jx",
+            "det_jx_normalized",
+            "min_jtheta_normalized",
+            "min_jtheta_limb",
+            "jx_inverse_condition",
+            "j_condition",
+            "min_arm_distance",
+        ];
+        for (i, name) in names.iter().enumerate() {
+            d.set_item(*name, vals.row(i).to_owned().into_pyarray(py))?;
+        }
+        Ok(d)
+    }
+
+    /// `(theta (N,4), elbows (N,4,3), joints (N,4,3))` at each pose [rad, m, m].
+    #[pyo3(signature = (pose, mode=None))]
+    #[allow(clippy::type_complexity)]
+    fn loop_geometry<'py>(
+        &self,
+        py: Python<'py>,
+        pose: PyReadonlyArray2<'py, f64>,
+        mode: Option<&str>,
+    ) -> PyResult<(
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray3<f64>>,
+        Bound<'py, PyArray3<f64>>,
+    )> {
+        let mode = self.mode(mode)?;
+        let pv = rows4(&pose, "pose")?;
+        let m = &self.inner;
+        let (th, el, jo) = py
+            .detach(|| -> Result<(Array2<f64>, Array3<f64>, Array3<f64>), Error> {
+                let n = pv.nrows();
+                let mut o = (
+                    Array2::zeros((n, 4)),
+                    Array3::zeros((n, 4, 3)),
+                    Array3::zeros((n, 4, 3)),
+                );
+                for k in 0..n {
+                    let p = row(&pv, k);
+                    let th = m.inverse_kinematics(&p, mode).map_err(|e| e.at_sample(k))?;
+                    let geo = m.loop_geometry(&p, &th);
+                    put4(&mut o.0, k, &th);
+                    for i in 0..N_LIMBS {
+                        for c in 0..3 {
+                            o.1[(k, i, c)] = geo.elbows[i][c];
+                            o.2[(k, i, c)] = geo.joints[i][c];
+                        }
+                    }
+                }
+                Ok(o)
+            })
+            .map_err(to_pyerr)?;
+        Ok((th.into_pyarray(py), el.into_pyarray(py), jo.into_pyarray(py)))
+    }
+
+    /// Shortest distance between the proximal-arm segments of each pair in `arm_pairs()`,
+    /// `(N, 6)` [m].
+    fn arm_distances<'py>(
+        &self,
+        py: Python<'py>,
+        theta: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let tv = rows4(&theta, "theta")?;
+        let m = &self.inner;
+        let out = py
+            .detach(|| -> Result<Array2<f64>, Error> {
+                let n = tv.nrows();
+                let mut out = Array2::zeros((n, ARM_PAIRS.len()));
+                for k in 0..n {
+                    let t = row(&tv, k);
+                    schoenflies::error::check_finite_at("theta", t.as_slice(), k)?;
+                    for (c, d) in m.arm_distances(&t).iter().enumerate() {
+                        out[(k, c)] = *d;
+                    }
+                }
+                Ok(out)
+            })
+            .map_err(to_pyerr)?;
+        Ok(out.into_pyarray(py))
+    }
+
+    /// Geometric working mode of each consistent `(pose, theta)` sample.
+    fn mode_of(
+        &self,
+        pose: PyReadonlyArray2<'_, f64>,
+        theta: PyReadonlyArray2<'_, f64>,
+    ) -> PyResult<Vec<String>> {
+        let pv = rows4(&pose, "pose")?;
+        let tv = rows4(&theta, "theta")?;
+        same_len(pv.nrows(), tv.nrows(), "theta")?;
+        Ok((0..pv.nrows())
+            .map(|k| {
+                let geo = self.inner.loop_geometry(&row(&pv, k), &row(&tv, k));
+                self.inner.mode_of(&geo).to_string()
+            })
+            .collect())
+    }
+}
+
+/// The limb pairs (1-based) of the columns of `Model.arm_distances`.
+#[pyfunction]
+pub fn arm_pairs() -> Vec<(usize, usize)> {
+    ARM_PAIRS.iter().map(|&(a, b)| (a + 1, b + 1)).collect()
+}
+
+/// The core's built-in prototype parameters (flat dict), to check `data/prototype.toml` against.
+#[pyfunction]
+pub fn prototype_params(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    conv::params_to_dict(py, &schoenflies::RobotParams::prototype())
+}
+
+/// All 16 working modes.
+#[pyfunction]
+pub fn all_modes() -> Vec<String> {
+    Mode::all().iter().map(|m| m.to_string()).collect()
+}

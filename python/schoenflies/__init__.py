@@ -1,0 +1,40 @@
+"""schoenflies: dynamics and control of four-limb parallel Schoenflies-motion robots.
+
+Start with :meth:`Robot.prototype` (the Ragnar-architecture robot of the seed paper) or
+:meth:`Robot.from_toml`. SI units inside (m, rad, s, kg, N m); pose ``(x, y, z, phi)``.
+"""
+
+from __future__ import annotations
+
+from ._core import __version__
+from .errors import (
+    ConvergenceError,
+    ParameterError,
+    SchoenfliesError,
+    SimulationDivergedError,
+    SingularityError,
+    TrajectoryError,
+    UnreachablePoseError,
+    WorkingModeError,
+)
+from .robot import ALL_MODES, ArmPair, Jacobians, LimbMode, ModeDescription, Robot
+from .workspace import WorkspaceMap
+
+__all__ = [
+    "ALL_MODES",
+    "ArmPair",
+    "ConvergenceError",
+    "Jacobians",
+    "LimbMode",
+    "ModeDescription",
+    "ParameterError",
+    "Robot",
+    "SchoenfliesError",
+    "SimulationDivergedError",
+    "SingularityError",
+    "TrajectoryError",
+    "UnreachablePoseError",
+    "WorkingModeError",
+    "WorkspaceMap",
+    "__version__",
+]

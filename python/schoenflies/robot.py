@@ -1,0 +1,377 @@
+"""The :class:`Robot`: a validated robot description with its kinematics.
+
+Every array function takes one sample, shape ``(4,)``, or a batch, ``(N, 4)``, and returns
+the same leading shape. Units are SI: pose ``(x, y, z, phi)`` in m and rad, joints in rad.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _core
+from .errors import ParameterError
+from .params import dump_toml, flat_to_nested, load_toml, nested_to_flat, resolve_key
+
+__all__ = ["ALL_MODES", "ArmPair", "Jacobians", "LimbMode", "ModeDescription", "Robot"]
+
+FloatArray = NDArray[np.float64]
+
+#: The 16 working modes, ``"----"`` .. ``"++++"`` (one sign per limb).
+ALL_MODES: tuple[str, ...] = tuple(_core.all_modes())
+_ARM_PAIRS: tuple[tuple[int, int], ...] = tuple(_core.arm_pairs())
+
+
+def as_batch(x: ArrayLike, what: str) -> tuple[FloatArray, bool]:
+    """``(4,)`` or ``(N, 4)`` -> C-contiguous float64 ``(N, 4)`` and whether it was one sample."""
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{what} must be an array of numbers", key=what) from None
+    if a.ndim == 1 and a.shape[0] == 4:
+        return np.ascontiguousarray(a[None, :]), True
+    if a.ndim == 2 and a.shape[1] == 4:
+        return np.ascontiguousarray(a), False
+    raise ParameterError(
+        f"{what} must have shape (4,) or (N, 4), got {a.shape}", key=what, value=a.shape
+    )
+
+
+def _out(a: np.ndarray, single: bool) -> Any:
+    return a[0] if single else a
+
+
+@dataclass(frozen=True)
+class Jacobians:
+    """Jacobians of one configuration or a batch (leading ``N`` dimension for a batch).
+
+    Attributes:
+        theta: joint angles [rad], ``(4,)``.
+        jx: forward Jacobian ``J_x`` (Eq. 6a), ``(4, 4)``.
+        jtheta: diagonal of the inverse Jacobian ``J_theta`` (Eq. 6b), ``(4,)``.
+        j: ``J = J_x^-1 J_theta`` (Eq. 8): ``pose_dot = J theta_dot``.
+        j_upper: ``J_up = H_u J`` (Eq. 11), velocity of the upper sub-platform.
+        j_lower: ``J_low = H_l J`` (Eq. 11), velocity of the lower sub-platform.
+    """
+
+    theta: FloatArray
+    jx: FloatArray
+    jtheta: FloatArray
+    j: FloatArray
+    j_upper: FloatArray
+    j_lower: FloatArray
+
+
+@dataclass(frozen=True)
+class LimbMode:
+    """Where one limb's elbow lies in a working mode."""
+
+    limb: int  # 1-based
+    sign: str  # "+" or "-"
+    elbow: FloatArray  # B_i [m]
+    outboard: bool  # the elbow points away from the base centre
+
+    @property
+    def side(self) -> str:
+        return "counter-clockwise" if self.sign == "+" else "clockwise"
+
+
+@dataclass(frozen=True)
+class ArmPair:
+    """Two proximal arms: their distance and whether they cross or collide."""
+
+    limbs: tuple[int, int]  # 1-based
+    distance: float  # [m]
+    coplanar: bool  # the arms move in one plane
+    crossing: bool  # coplanar arms whose segments intersect
+    collision: bool  # distance below limits.arm_clearance
+
+
+@dataclass(frozen=True)
+class ModeDescription:
+    """Geometric description of a working mode at one pose (see :meth:`Robot.describe_mode`)."""
+
+    mode: str
+    pose: FloatArray
+    theta: FloatArray
+    limbs: tuple[LimbMode, ...]
+    pairs: tuple[ArmPair, ...]
+
+    @property
+    def crossing(self) -> bool:
+        return any(p.crossing for p in self.pairs)
+
+    @property
+    def collision(self) -> bool:
+        return any(p.collision for p in self.pairs)
+
+    def __str__(self) -> str:
+        lines = [f"working mode {self.mode}"]
+        for lm in self.limbs:
+            e = lm.elbow * 1e3
+            lines.append(
+                f"  limb {lm.limb}: {lm.sign} ({lm.side} of A->C about u), elbow at "
+                f"({e[0]:.1f}, {e[1]:.1f}, {e[2]:.1f}) mm, "
+                f"{'outboard' if lm.outboard else 'inboard'}"
+            )
+        for p in self.pairs:
+            flag = "CROSSING" if p.crossing else ("COLLISION" if p.collision else "clear")
+            lines.append(
+                f"  arms {p.limbs[0]}-{p.limbs[1]}: {p.distance * 1e3:.1f} mm "
+                f"{'(same plane) ' if p.coplanar else ''}{flag}"
+            )
+        return "\n".join(lines)
+
+
+class Robot:
+    """A four-limb Schoenflies-motion robot: parameters, validated, with its kinematics.
+
+    Build with :meth:`prototype`, :meth:`from_toml` or :meth:`from_dict`; derive changed
+    copies with :meth:`replace`. Immutable.
+    """
+
+    def __init__(self, params: Mapping[str, Any]):
+        """``params``: the flat dict of dotted keys (see :mod:`schoenflies.params`)."""
+        self._flat = copy.deepcopy(dict(params))
+        self._model = _core.Model(self._flat)
+
+    # ----------------------------------------------------------------- construction
+    @classmethod
+    def prototype(cls) -> Robot:
+        """The default robot: the seed paper's prototype (``data/prototype.toml``)."""
+        ref = resources.files("schoenflies").joinpath("data/prototype.toml")
+        with resources.as_file(ref) as path:
+            return cls.from_toml(path)
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Robot:
+        """Read a robot file (SI, documented keys; see ``docs/parameters.md``)."""
+        return cls(load_toml(path))
+
+    @classmethod
+    def from_dict(cls, doc: Mapping[str, Any]) -> Robot:
+        """From the nested structure of a TOML document (sections and ``limb`` list)."""
+        return cls(nested_to_flat(doc, source="dict"))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The nested TOML structure; ``Robot.from_dict(r.to_dict())`` equals ``r``."""
+        return flat_to_nested(self._flat)
+
+    def to_toml(self, path: str | Path | None = None) -> str:
+        """Write (if ``path`` is given) and return the TOML text; reads back exactly."""
+        text = dump_toml(self._flat)
+        if path is not None:
+            Path(path).write_text(text, encoding="utf-8")
+        return text
+
+    @property
+    def params(self) -> dict[str, Any]:
+        """A copy of the flat parameter dict."""
+        return copy.deepcopy(self._flat)
+
+    def replace(self, changes: Mapping[str, Any] | None = None, /, **kw: Any) -> Robot:
+        """A changed copy. Keys are dotted (``{"geometry.b": 0.31}``) or unique leaf names
+        (``payload=0.5``); per-limb keys take 4 values. The copy is validated anew."""
+        flat = self.params
+        for name, value in {**(changes or {}), **kw}.items():
+            flat[resolve_key(name)] = value
+        doc = flat_to_nested(flat)
+        return Robot(nested_to_flat(doc, source="replace()"))
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Robot) and self._flat == other._flat
+
+    def __hash__(self) -> int:
+        return hash(dump_toml(self._flat))
+
+    def __repr__(self) -> str:
+        g = self._flat
+        return (
+            f"Robot(b={g['geometry.b']} m, l={g['geometry.l']} m, r={g['geometry.r']} m, "
+            f"h={g['geometry.h']} m/rev, mode={self.working_mode!r}, "
+            f"payload={g['inertia.payload']} kg)"
+        )
+
+    # -------------------------------------------------------------------- properties
+    @property
+    def working_mode(self) -> str:
+        """Working mode of the robot, e.g. ``"-+-+"``."""
+        return str(self._model.working_mode)
+
+    @property
+    def home(self) -> FloatArray:
+        """A reachable, well-conditioned pose on the axis below the base centre [m, m, m, rad]."""
+        return np.asarray(self._model.home)
+
+    @property
+    def lead(self) -> float:
+        """``h / 2 pi`` [m/rad]."""
+        return float(self._model.lead)
+
+    @property
+    def joint_limits(self) -> tuple[FloatArray, FloatArray]:
+        """``(theta_min, theta_max)`` [rad]."""
+        f = self._flat
+        return np.array(f["limits.theta_min"]), np.array(f["limits.theta_max"])
+
+    @property
+    def torque_limits(self) -> FloatArray:
+        """Actuator peak torque per joint [N m]."""
+        return np.array(self._flat["limits.torque_max"])
+
+    @property
+    def singularity_thresholds(self) -> dict[str, float]:
+        """Thresholds of the singularity checks: ``parallel`` (normalised ``det J_x``),
+        ``serial`` (normalised ``J_theta,ii``); see ``docs/kinematics.md``."""
+        f = self._flat
+        return {
+            "parallel": f["singularity.parallel_threshold"],
+            "serial": f["singularity.serial_threshold"],
+        }
+
+    # -------------------------------------------------------------------- kinematics
+    def _mode(self, mode: str | None) -> str | None:
+        if mode is not None and mode not in ALL_MODES:
+            raise ParameterError(
+                f"mode = {mode!r}: a working mode is four characters '+' or '-', e.g. '-+-+'",
+                key="mode",
+                value=mode,
+            )
+        return mode
+
+    def inverse_kinematics(self, pose: ArrayLike, mode: str | None = None) -> FloatArray:
+        """Joint angles [rad] of ``pose`` [m, m, m, rad] (Eq. 3), in ``(-pi, pi]``.
+
+        ``mode`` defaults to the robot's working mode. Raises
+        :class:`~schoenflies.UnreachablePoseError` naming the limb (and the sample index).
+        """
+        p, single = as_batch(pose, "pose")
+        return _out(self._model.inverse_kinematics(p, self._mode(mode)), single)
+
+    def forward_kinematics(
+        self, theta: ArrayLike, guess: ArrayLike | None = None, mode: str | None = None
+    ) -> FloatArray:
+        """Pose [m, m, m, rad] of joint angles ``theta`` [rad], by Newton on the loop
+        constraints from ``guess`` (default: links hanging below the elbows).
+
+        The result is in the robot's working mode; otherwise, or without convergence, or at a
+        singularity, an error is raised: never a wrong pose.
+        """
+        t, single = as_batch(theta, "theta")
+        g = None
+        if guess is not None:
+            g, _ = as_batch(guess, "guess")
+            if g.shape != t.shape:
+                raise ParameterError(f"guess has shape {g.shape}, theta has {t.shape}", key="guess")
+        return _out(self._model.forward_kinematics(t, g, self._mode(mode)), single)
+
+    def jacobians(
+        self,
+        pose: ArrayLike | None = None,
+        *,
+        theta: ArrayLike | None = None,
+        mode: str | None = None,
+    ) -> Jacobians:
+        """Jacobians at ``pose`` (or at joint angles ``theta``, through forward geometry).
+
+        Raises :class:`~schoenflies.SingularityError` past ``singularity.*`` thresholds.
+        """
+        if (pose is None) == (theta is None):
+            raise ParameterError("give exactly one of pose and theta", key="pose")
+        if pose is None:
+            pose = self.forward_kinematics(theta, mode=mode)  # type: ignore[arg-type]
+        p, single = as_batch(pose, "pose")
+        d = self._model.jacobians(p, self._mode(mode))
+        return Jacobians(**{k: _out(np.asarray(v), single) for k, v in d.items()})
+
+    def bias(self, pose: ArrayLike, theta_dot: ArrayLike, mode: str | None = None) -> FloatArray:
+        """Acceleration bias ``beta`` [m^2/s^2]: ``J_x pose_ddot = J_theta theta_ddot + beta``."""
+        p, single = as_batch(pose, "pose")
+        td, _ = as_batch(theta_dot, "theta_dot")
+        return _out(self._model.bias(p, td, self._mode(mode)), single)
+
+    def joint_reference(
+        self,
+        pose: ArrayLike,
+        pose_dot: ArrayLike,
+        pose_ddot: ArrayLike,
+        mode: str | None = None,
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Exact ``(theta, theta_dot, theta_ddot)`` [rad, rad/s, rad/s^2] of a Cartesian
+        reference (Jacobians and bias, no finite differences)."""
+        p, single = as_batch(pose, "pose")
+        pd, _ = as_batch(pose_dot, "pose_dot")
+        pdd, _ = as_batch(pose_ddot, "pose_ddot")
+        a, b, c = self._model.joint_reference(p, pd, pdd, self._mode(mode))
+        return _out(a, single), _out(b, single), _out(c, single)
+
+    def singularity_measures(
+        self, pose: ArrayLike, mode: str | None = None
+    ) -> dict[str, FloatArray]:
+        """Measures at each pose, never raising (NaN where unreachable): ``reachable``,
+        ``unreachable_limb`` (1-based, 0 if reachable), ``det_jx``, ``det_jx_normalized``,
+        ``min_jtheta_normalized``, ``min_jtheta_limb``, ``jx_inverse_condition``,
+        ``j_condition`` (of ``diag(1,1,1,L) J``), ``min_arm_distance`` [m]."""
+        p, single = as_batch(pose, "pose")
+        d = self._model.singularity_measures(p, self._mode(mode))
+        return {k: _out(np.asarray(v), single) for k, v in d.items()}
+
+    def loop_geometry(
+        self, pose: ArrayLike, mode: str | None = None
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(theta, elbows B_i, platform joints C_i)``, shapes ``(4,)``, ``(4, 3)``, ``(4, 3)``
+        [rad, m, m]."""
+        p, single = as_batch(pose, "pose")
+        a, b, c = self._model.loop_geometry(p, self._mode(mode))
+        return _out(a, single), _out(b, single), _out(c, single)
+
+    def arm_distances(self, theta: ArrayLike) -> FloatArray:
+        """Shortest distance between the proximal-arm segments of the pairs
+        ``(1,2), (1,3), (1,4), (2,3), (2,4), (3,4)`` [m]."""
+        t, single = as_batch(theta, "theta")
+        return _out(self._model.arm_distances(t), single)
+
+    def describe_mode(
+        self, pose: ArrayLike | None = None, mode: str | None = None
+    ) -> ModeDescription:
+        """Where each elbow lies in ``mode`` at ``pose`` (default: home), and which arms cross
+        or collide."""
+        mode = self._mode(mode) or self.working_mode
+        p = self.home if pose is None else np.asarray(pose, dtype=np.float64)
+        theta, elbows, _ = self.loop_geometry(p, mode)
+        bases = np.array(self._flat["limb.base"])
+        limbs = []
+        for i in range(4):
+            outward = float(np.dot(elbows[i, :2] - bases[i, :2], bases[i, :2])) > 0.0
+            limbs.append(LimbMode(i + 1, mode[i], elbows[i], outward))
+        dist = self.arm_distances(theta)
+        tilt = np.array(self._flat["limb.tilt"])
+        pan = np.array(self._flat["limb.pan"])
+        axes = np.stack(
+            [np.cos(pan) * np.sin(tilt), np.sin(pan) * np.sin(tilt), np.cos(tilt)], axis=1
+        )
+        clearance = float(self._flat["limits.arm_clearance"])
+        pairs = []
+        for (a, b), d in zip(_ARM_PAIRS, dist, strict=True):
+            ua, ub = axes[a - 1], axes[b - 1]
+            coplanar = bool(
+                abs(abs(np.dot(ua, ub)) - 1.0) < 1e-9
+                and abs(np.dot(ua, bases[a - 1] - bases[b - 1])) < 1e-9
+            )
+            pairs.append(
+                ArmPair((a, b), float(d), coplanar, coplanar and d < 1e-9, bool(d < clearance))
+            )
+        return ModeDescription(mode, p, theta, tuple(limbs), tuple(pairs))
+
+    def workspace(self, **kw: Any) -> Any:
+        """The reachable, non-singular region on a grid; see ``schoenflies.workspace``."""
+        from .workspace import workspace
+
+        return workspace(self, **kw)

@@ -1,0 +1,144 @@
+"""Workspace maps: the reachable, non-singular region on x-y grids at several heights."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import ParameterError
+
+if TYPE_CHECKING:
+    from .robot import Robot
+
+__all__ = ["WorkspaceMap", "workspace"]
+
+
+@dataclass(frozen=True)
+class WorkspaceMap:
+    """Measures on a grid of poses ``(x, y, z, phi)``; arrays are ``(nz, ny, nx)``.
+
+    ``reachable``: every loop closes in the working mode. ``usable``: reachable, both
+    singularity measures above ``threshold_factor`` times their thresholds, within joint
+    limits and with no two arms closer than ``limits.arm_clearance``.
+    """
+
+    x: NDArray[np.float64]  # [m]
+    y: NDArray[np.float64]  # [m]
+    z: NDArray[np.float64]  # [m]
+    phi: float  # [rad]
+    mode: str
+    reachable: NDArray[np.bool_]
+    usable: NDArray[np.bool_]
+    measures: dict[str, NDArray[np.float64]] = field(repr=False)
+
+    def area(self) -> NDArray[np.float64]:
+        """Usable area of each z slice [m^2]."""
+        dx = float(self.x[1] - self.x[0]) if self.x.size > 1 else 0.0
+        dy = float(self.y[1] - self.y[0]) if self.y.size > 1 else 0.0
+        return self.usable.sum(axis=(1, 2)) * dx * dy
+
+    def plot(self, measure: str = "j_condition", axes: Any = None) -> Any:
+        """One panel per z slice: ``measure`` where usable (log colour for condition
+        numbers), unreachable region blank, usable boundary outlined. Returns the figure."""
+        import matplotlib.pyplot as plt
+        from matplotlib.colors import LogNorm
+
+        nz = self.z.size
+        if axes is None:
+            fig, axes = plt.subplots(
+                1, nz, figsize=(3.6 * nz + 1.0, 3.6), squeeze=False, constrained_layout=True
+            )
+            axes = axes[0]
+        else:
+            fig = np.atleast_1d(axes)[0].figure
+        vals = np.where(self.usable, self.measures[measure], np.nan)
+        finite = vals[np.isfinite(vals)]
+        norm = None
+        if measure == "j_condition" and finite.size:
+            norm = LogNorm(vmin=max(finite.min(), 1.0), vmax=finite.max())
+        im = None
+        for k, ax in enumerate(np.atleast_1d(axes)):
+            im = ax.pcolormesh(
+                self.x * 1e3, self.y * 1e3, vals[k], shading="nearest", cmap="viridis", norm=norm
+            )
+            ax.contour(
+                self.x * 1e3,
+                self.y * 1e3,
+                self.usable[k].astype(float),
+                levels=[0.5],
+                colors="k",
+                linewidths=0.8,
+            )
+            ax.set_title(f"z = {self.z[k] * 1e3:.0f} mm, phi = {np.degrees(self.phi):.0f} deg")
+            ax.set_xlabel("x [mm]")
+            ax.set_aspect("equal")
+        np.atleast_1d(axes)[0].set_ylabel("y [mm]")
+        if im is not None:
+            label = {
+                "j_condition": "condition number of diag(1,1,1,L) J [-]",
+                "min_jtheta_normalized": "min |J_theta,ii| / (b l) [-]",
+                "det_jx_normalized": "det J_x' [-]",
+                "min_arm_distance": "closest arms [m]",
+            }.get(measure, measure)
+            fig.colorbar(im, ax=list(np.atleast_1d(axes)), label=label, shrink=0.9)
+        return fig
+
+
+def workspace(
+    robot: Robot,
+    z: Sequence[float] | None = None,
+    phi: float = 0.0,
+    x: tuple[float, float] = (-0.7, 0.7),
+    y: tuple[float, float] = (-0.5, 0.5),
+    resolution: float = 0.01,
+    threshold_factor: float = 10.0,
+    mode: str | None = None,
+) -> WorkspaceMap:
+    """Evaluate the workspace of ``robot`` on x-y grids at heights ``z`` [m] (default: home
+    and +-100 mm), end-effector angle ``phi`` [rad], grid step ``resolution`` [m]."""
+    if not (np.isfinite(resolution) and resolution > 0.0):
+        raise ParameterError(f"resolution = {resolution} m must be positive", key="resolution")
+    for name, (lo, hi) in (("x", x), ("y", y)):
+        if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
+            raise ParameterError(f"{name} range ({lo}, {hi}) m must be increasing", key=name)
+    if not np.isfinite(phi):
+        raise ParameterError(f"phi = {phi} rad must be finite", key="phi")
+    if z is None:
+        zc = float(robot.home[2])
+        z = (zc + 0.1, zc, zc - 0.1)
+    zs = np.asarray(z, dtype=np.float64).reshape(-1)
+    if zs.size == 0 or not np.all(np.isfinite(zs)):
+        raise ParameterError(f"z = {z}: need finite heights in m", key="z")
+    xs = np.arange(x[0], x[1] + 0.5 * resolution, resolution)
+    ys = np.arange(y[0], y[1] + 0.5 * resolution, resolution)
+    if xs.size * ys.size * zs.size > 5_000_000:
+        raise ParameterError(
+            f"grid of {xs.size}x{ys.size}x{zs.size} poses is too large; raise resolution",
+            key="resolution",
+        )
+    zz, yy, xx = np.meshgrid(zs, ys, xs, indexing="ij")
+    poses = np.stack([xx.ravel(), yy.ravel(), zz.ravel(), np.full(xx.size, phi)], axis=1)
+    m = robot.singularity_measures(poses, mode=mode)
+    shape = zz.shape
+    measures = {k: np.asarray(v, dtype=np.float64).reshape(shape) for k, v in m.items()}
+    reachable = np.asarray(m["reachable"], dtype=bool).reshape(shape)
+    th = robot.singularity_thresholds
+    lo, hi = robot.joint_limits
+    usable = reachable.copy()
+    with np.errstate(invalid="ignore"):
+        usable &= np.abs(measures["det_jx_normalized"]) > threshold_factor * th["parallel"]
+        usable &= measures["min_jtheta_normalized"] > threshold_factor * th["serial"]
+        usable &= measures["min_arm_distance"] >= robot.params["limits.arm_clearance"]
+    if np.any(reachable):
+        theta = np.full((poses.shape[0], 4), np.nan)
+        flat_ok = reachable.ravel()
+        theta[flat_ok] = robot.inverse_kinematics(poses[flat_ok], mode=mode)
+        within = np.all((theta >= lo) & (theta <= hi), axis=1).reshape(shape)
+        usable &= within
+    return WorkspaceMap(
+        xs, ys, zs, float(phi), mode or robot.working_mode, reachable, usable, measures
+    )

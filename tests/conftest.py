@@ -1,0 +1,61 @@
+"""Shared fixtures and an independent numpy implementation of the paper's geometry (Eq. 1-2),
+used as the reference the native core is tested against."""
+
+from __future__ import annotations
+
+import os
+
+import matplotlib
+import numpy as np
+import pytest
+from hypothesis import settings
+
+import schoenflies as sf
+
+matplotlib.use("Agg")
+
+settings.register_profile("ci", max_examples=200, deadline=None, derandomize=True)
+settings.register_profile("dev", max_examples=100, deadline=None)
+settings.load_profile("ci" if os.environ.get("CI") else "dev")
+
+
+@pytest.fixture(scope="session")
+def robot() -> sf.Robot:
+    return sf.Robot.prototype()
+
+
+def ref_points(params: dict, pose: np.ndarray, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Elbows B_i and platform joints C_i, (4, 3) each, straight from DESIGN §3 / Eq. 1."""
+    b = params["geometry.b"]
+    r = params["geometry.r"]
+    h = params["geometry.h"]
+    z0 = params["geometry.z0"]
+    elbows = np.zeros((4, 3))
+    joints = np.zeros((4, 3))
+    for i in range(4):
+        pan, tilt = params["limb.pan"][i], params["limb.tilt"][i]
+        rz = np.array([[np.cos(pan), -np.sin(pan), 0], [np.sin(pan), np.cos(pan), 0], [0, 0, 1]])
+        ry = np.array(
+            [[np.cos(tilt), 0, np.sin(tilt)], [0, 1, 0], [-np.sin(tilt), 0, np.cos(tilt)]]
+        )
+        e = rz @ ry @ np.array([np.cos(theta[i]), np.sin(theta[i]), 0.0])
+        elbows[i] = np.array(params["limb.base"][i]) + b * e
+        g = params["limb.attach_angle"][i]
+        s = 1.0 if params["limb.upper"][i] else 0.0
+        offset = np.array([r * np.cos(g), r * np.sin(g), s * (z0 + h * pose[3] / (2 * np.pi))])
+        joints[i] = pose[:3] + offset
+    return elbows, joints
+
+
+def random_poses(robot: sf.Robot, n: int, seed: int = 0) -> np.ndarray:
+    """Poses in the box around home that the test cycle and the workspace maps use."""
+    rng = np.random.default_rng(seed)
+    h = robot.home
+    return np.column_stack(
+        [
+            h[0] + rng.uniform(-0.25, 0.25, n),
+            h[1] + rng.uniform(-0.15, 0.15, n),
+            h[2] + rng.uniform(-0.08, 0.08, n),
+            rng.uniform(-3.0, 3.0, n),
+        ]
+    )

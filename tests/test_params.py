@@ -1,0 +1,165 @@
+"""Robot description: TOML format, defaults, round trips and every kind of bad input."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import schoenflies as sf
+from schoenflies import _core
+from schoenflies.params import SCHEMA, dump_toml, flat_to_nested
+
+
+def test_prototype_file_matches_core_defaults(robot):
+    # data/prototype.toml and RobotParams::prototype() must not drift apart.
+    assert robot.params == _core.prototype_params()
+
+
+def test_prototype_follows_the_paper(robot):
+    p = robot.params
+    q = math.pi / 4
+    assert p["limb.base"] == [
+        [0.28, 0.114, 0.0],
+        [-0.28, 0.114, 0.0],
+        [-0.28, -0.114, 0.0],
+        [0.28, -0.114, 0.0],
+    ]
+    assert p["limb.tilt"] == [-q, q, q, -q]
+    assert p["limb.attach_angle"] == [(2 * i + 1) * q for i in range(4)]
+    assert p["limb.upper"] == [True, False, True, False]
+    assert (p["geometry.b"], p["geometry.l"], p["geometry.r"]) == (0.30, 0.60, 0.10)
+
+
+def test_toml_round_trip_is_exact(robot, tmp_path):
+    path = tmp_path / "r.toml"
+    changed = robot.replace({"geometry.b": 0.1 + 0.2, "inertia.payload": 1 / 3})
+    changed.to_toml(path)
+    back = sf.Robot.from_toml(path)
+    assert back == changed
+    assert back.params["geometry.b"] == 0.1 + 0.2  # 0.30000000000000004, bit for bit
+    assert sf.Robot.from_dict(changed.to_dict()) == changed
+
+
+def test_every_key_is_documented_with_a_unit(robot):
+    text = robot.to_toml()
+    for k in SCHEMA:
+        assert k.unit and k.doc
+        assert f"{k.leaf} = " in text
+    doc = Path(__file__).parents[1] / "docs" / "parameters.md"
+    body = doc.read_text()
+    for k in SCHEMA:
+        assert f"`{k.name}`" in body, f"{k.name} missing from docs/parameters.md"
+
+
+def test_replace_derives_a_validated_copy(robot):
+    r2 = robot.replace(payload=0.5)
+    assert r2.params["inertia.payload"] == 0.5
+    assert robot.params["inertia.payload"] == 1.0
+    with pytest.raises(sf.ParameterError, match="unknown parameter `nope`"):
+        robot.replace(nope=1.0)
+    with pytest.raises(sf.ParameterError, match=r"inertia\.payload") as ei:
+        robot.replace(payload=-1.0)
+    assert ei.value.key == "inertia.payload"
+    assert ei.value.value == -1.0
+
+
+def _write(tmp_path, doc) -> Path:
+    p = tmp_path / "bad.toml"
+    p.write_text(dump_toml_nested(doc))
+    return p
+
+
+def dump_toml_nested(doc) -> str:
+    # Write an arbitrary (possibly malformed) document: flat_to_nested's inverse by hand.
+    lines = []
+    for section, table in doc.items():
+        if section == "limb":
+            continue
+        lines.append(f"[{section}]")
+        for k, v in table.items():
+            lines.append(f"{k} = {_toml(v)}")
+    for limb in doc.get("limb", []):
+        lines.append("[[limb]]")
+        for k, v in limb.items():
+            lines.append(f"{k} = {_toml(v)}")
+    return "\n".join(lines) + "\n"
+
+
+def _toml(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float) and math.isnan(v):
+        return "nan"
+    if isinstance(v, str):
+        return f'"{v}"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml(x) for x in v) + "]"
+    return repr(v)
+
+
+@pytest.mark.parametrize(
+    ("edit", "key", "text"),
+    [
+        (lambda d: d["geometry"].update(b=-0.3), "geometry.b", "must be positive"),
+        (lambda d: d["geometry"].update(l=0.0), "geometry.l", "must be positive"),
+        (lambda d: d["geometry"].update(r=float("nan")), "geometry.r", "finite"),
+        (lambda d: d["inertia"].update(arm_mass=-0.16), "inertia.arm_mass", "negative"),
+        (lambda d: d["inertia"].update(upper_mass=0.0), "inertia.upper_mass", "positive"),
+        (lambda d: d["friction"].update(viscous=[0.1, 0.1, 0.1]), "friction.viscous", "4 values"),
+        (
+            lambda d: d["limits"].update(torque_max=[1.0, 1.0, -1.0, 1.0]),
+            "limits.torque_max",
+            "positive",
+        ),
+        (lambda d: d["geometry"].update(working_mode="-+-"), "geometry.working_mode", "four"),
+        (lambda d: d["geometry"].update(bee=1.0), "geometry.bee", "unknown key"),
+        (lambda d: d["geometry"].pop("h"), "geometry.h", "missing key"),
+        (lambda d: d.pop("friction"), "friction", "missing section"),
+        (lambda d: d.update(extra={"a": 1}), "extra", "unknown section"),
+        (lambda d: d["limb"].pop(), "limb", "expected 4 [[limb]]"),
+        (lambda d: d["limb"][2].update(tilt="45deg"), "limb[3].tilt", "must be a number"),
+        (lambda d: d["limb"][1].update(base=[0.1, 0.2]), "limb[2].base", "point"),
+        (lambda d: d["limb"][0].pop("upper"), "limb.upper", "missing key `upper` in limb 1"),
+        (lambda d: d["limb"][1].update(upper=True), "limb.upper", "exactly two limbs"),
+        (lambda d: d["geometry"].update(h=0.0), "geometry.h", "non-zero"),
+        (lambda d: d["geometry"].update(b=0.15, l=0.05), "geometry", "cannot assemble"),
+        (lambda d: d["inertia"].update(arm_com=0.31), "inertia.arm_com", "beyond the elbow"),
+        (lambda d: d["inertia"].update(arm_inertia=1e-5), "inertia.arm_inertia", "parallel-axis"),
+        (
+            lambda d: d["limits"].update(theta_max=[3.0, 3.0, -4.0, 3.0]),
+            "limits.theta_max",
+            "greater than",
+        ),
+    ],
+)
+def test_bad_robot_files_name_the_key(robot, tmp_path, edit, key, text):
+    doc = robot.to_dict()
+    edit(doc)
+    path = _write(tmp_path, doc)
+    with pytest.raises(sf.ParameterError) as ei:
+        sf.Robot.from_toml(path)
+    msg = str(ei.value)
+    assert text in msg, msg
+    assert ei.value.key == key, (ei.value.key, msg)
+    assert isinstance(ei.value, ValueError)
+
+
+def test_unreadable_and_invalid_toml(tmp_path):
+    with pytest.raises(sf.ParameterError, match="cannot read robot file"):
+        sf.Robot.from_toml(tmp_path / "missing.toml")
+    p = tmp_path / "broken.toml"
+    p.write_text("[geometry\nb = 1")
+    with pytest.raises(sf.ParameterError, match="not valid TOML"):
+        sf.Robot.from_toml(p)
+
+
+def test_dump_is_loadable_for_the_prototype(robot, tmp_path):
+    text = dump_toml(robot.params)
+    assert flat_to_nested(robot.params)["limb"][0]["upper"] is True
+    p = tmp_path / "p.toml"
+    p.write_text(text)
+    assert sf.Robot.from_toml(p).params == robot.params
+    assert np.isfinite(sf.Robot.from_toml(p).home).all()

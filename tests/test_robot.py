@@ -1,0 +1,244 @@
+"""Robot kinematics against independent references (numpy re-implementation of Eq. 1-2,
+finite differences), round trips over the workspace in all modes, and bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import schoenflies as sf
+from conftest import random_poses, ref_points
+
+
+@pytest.mark.parametrize("mode", sf.ALL_MODES)
+def test_ik_residual_and_fk_round_trip_in_every_mode(robot, mode):
+    # 16 modes x 700 poses = 11,200 random poses (the Rust proptest adds 10,000 more).
+    poses = random_poses(robot, 700, seed=hash(mode) % 2**32)
+    m = robot.singularity_measures(poses, mode=mode)
+    ok = m["reachable"] & (m["j_condition"] < 1e3) & (m["min_jtheta_normalized"] > 1e-2)
+    assert ok.mean() > 0.95
+    poses = poses[ok]
+    theta = robot.inverse_kinematics(poses, mode=mode)
+    link = robot.params["geometry.l"]
+    for k in range(0, len(poses), 7):
+        elbows, joints = ref_points(robot.params, poses[k], theta[k])
+        assert np.max(np.abs(np.linalg.norm(joints - elbows, axis=1) - link)) <= 1e-12
+    assert robot._model.mode_of(poses, theta) == [mode] * len(poses)
+    back = robot.forward_kinematics(theta, mode=mode)
+    assert np.max(np.abs(back - poses)) <= 1e-10
+
+
+@given(
+    x=st.floats(-0.25, 0.25),
+    y=st.floats(-0.15, 0.15),
+    dz=st.floats(-0.08, 0.08),
+    phi=st.floats(-3.0, 3.0),
+    mode=st.sampled_from(sf.ALL_MODES),
+)
+def test_round_trip_property(robot, x, y, dz, phi, mode):
+    pose = np.array([x, y, robot.home[2] + dz, phi])
+    m = robot.singularity_measures(pose, mode=mode)
+    if not (m["reachable"] and m["j_condition"] < 1e3 and m["min_jtheta_normalized"] > 1e-2):
+        return
+    theta = robot.inverse_kinematics(pose, mode=mode)
+    np.testing.assert_allclose(robot.forward_kinematics(theta, mode=mode), pose, rtol=0, atol=1e-10)
+
+
+def test_batch_equals_loop_bit_for_bit(robot):
+    poses = random_poses(robot, 50, seed=3)
+    theta = robot.inverse_kinematics(poses)
+    assert np.array_equal(theta, np.stack([robot.inverse_kinematics(p) for p in poses]))
+    back = robot.forward_kinematics(theta)
+    assert np.array_equal(back, np.stack([robot.forward_kinematics(t) for t in theta]))
+    jb = robot.jacobians(poses)
+    for k in (0, 17, 49):
+        js = robot.jacobians(poses[k])
+        for name in ("theta", "jx", "jtheta", "j", "j_upper", "j_lower"):
+            assert np.array_equal(getattr(jb, name)[k], getattr(js, name))
+    td = np.random.default_rng(1).normal(size=(50, 4))
+    beta = robot.bias(poses, td)
+    assert np.array_equal(beta[5], robot.bias(poses[5], td[5]))
+    ref = robot.joint_reference(poses, td, td)
+    single = robot.joint_reference(poses[9], td[9], td[9])
+    for a, b in zip(ref, single, strict=True):
+        assert np.array_equal(a[9], b)
+
+
+def _fk(robot, theta, guess):
+    return robot.forward_kinematics(theta, guess=guess)
+
+
+@pytest.mark.parametrize("k", range(4))
+def test_jacobians_against_central_differences(robot, k):
+    pose = random_poses(robot, 4, seed=11)[k]
+    jac = robot.jacobians(pose)
+    eps = 1e-6
+    lead = robot.lead
+    for j in range(4):
+        d = np.zeros(4)
+        d[j] = eps
+        col = (_fk(robot, jac.theta + d, pose) - _fk(robot, jac.theta - d, pose)) / (2 * eps)
+        np.testing.assert_allclose(jac.j[:, j], col, rtol=1e-6, atol=1e-8)
+        up = np.array([col[0], col[1], col[2] + lead * col[3], 0.0])
+        low = np.array([col[0], col[1], col[2], 0.0])
+        np.testing.assert_allclose(jac.j_upper[:, j], up, rtol=1e-6, atol=1e-8)
+        np.testing.assert_allclose(jac.j_lower[:, j], low, rtol=1e-6, atol=1e-8)
+
+    # J_x and J_theta from the reference loop constraints Phi_i = |C_i - B_i|^2 / 2.
+    def phi(p, t):
+        e, c = ref_points(robot.params, p, t)
+        return 0.5 * np.sum((c - e) ** 2, axis=1)
+
+    for c in range(4):
+        d = np.zeros(4)
+        d[c] = eps
+        np.testing.assert_allclose(
+            jac.jx[:, c],
+            (phi(pose + d, jac.theta) - phi(pose - d, jac.theta)) / (2 * eps),
+            atol=1e-9,
+        )
+        dt = (phi(pose, jac.theta + d) - phi(pose, jac.theta - d)) / (2 * eps)
+        expect = np.zeros(4)
+        expect[c] = -jac.jtheta[c]
+        np.testing.assert_allclose(dt, expect, atol=1e-9)
+
+
+def test_bias_and_joint_reference_against_differences(robot):
+    pose = robot.home + np.array([0.12, 0.05, -0.03, 0.9])
+    jac = robot.jacobians(pose)
+    td = np.array([1.5, -2.0, 0.7, 2.5])
+    tdd = np.array([10.0, -5.0, 3.0, 8.0])
+    h = 1e-4
+
+    # theta(t) = theta + td t + tdd t^2 / 2; pose(t) by forward geometry.
+    def pose_at(t):
+        return _fk(robot, jac.theta + td * t + 0.5 * tdd * t * t, pose)
+
+    p1, p0, pm = pose_at(h), pose, pose_at(-h)
+    pose_ddot = (p1 - 2 * p0 + pm) / h**2
+    beta = robot.bias(pose, td)
+    np.testing.assert_allclose(jac.jx @ pose_ddot, jac.jtheta * tdd + beta, rtol=1e-5, atol=1e-5)
+    th, thd, thdd = robot.joint_reference(pose, jac.j @ td, pose_ddot)
+    np.testing.assert_allclose(th, jac.theta, atol=1e-12)
+    np.testing.assert_allclose(thd, td, atol=1e-9)
+    np.testing.assert_allclose(thdd, tdd, rtol=1e-4, atol=1e-3)
+
+
+def test_jacobians_from_theta(robot):
+    pose = robot.home + np.array([0.05, 0.02, 0.01, -0.4])
+    a = robot.jacobians(pose)
+    b = robot.jacobians(theta=a.theta)
+    np.testing.assert_allclose(b.j, a.j, atol=1e-10)
+    with pytest.raises(sf.ParameterError, match="exactly one"):
+        robot.jacobians()
+
+
+def test_unreachable_pose_names_limb_and_sample(robot):
+    poses = np.tile(robot.home, (5, 1))
+    poses[3, 0] = 2.0  # 2 m off to +x
+    with pytest.raises(sf.UnreachablePoseError) as ei:
+        robot.inverse_kinematics(poses)
+    e = ei.value
+    assert e.sample == 3
+    assert e.limb in (1, 2, 3, 4)
+    assert f"limb {e.limb}" in str(e) and "sample 3" in str(e)
+    assert "2.000000 m" in str(e)
+    assert isinstance(e, ValueError) and isinstance(e, sf.SchoenfliesError)
+
+
+def test_non_finite_and_bad_shapes(robot):
+    with pytest.raises(sf.ParameterError, match="non-finite") as ei:
+        robot.inverse_kinematics([0.0, np.nan, -0.5, 0.0])
+    assert ei.value.sample == 0
+    with pytest.raises(sf.ParameterError, match=r"shape \(4,\) or \(N, 4\)"):
+        robot.inverse_kinematics([0.0, 0.0, -0.5])
+    with pytest.raises(sf.ParameterError, match="array of numbers"):
+        robot.inverse_kinematics(["a", "b", "c", "d"])
+    with pytest.raises(sf.ParameterError, match="mode"):
+        robot.inverse_kinematics(robot.home, mode="++")
+    with pytest.raises(sf.ParameterError, match="guess"):
+        robot.forward_kinematics(np.zeros((2, 4)), guess=np.zeros((3, 4)))
+    with pytest.raises(sf.ParameterError, match="theta_dot"):
+        robot.bias(np.tile(robot.home, (2, 1)), np.zeros((3, 4)))
+    with pytest.raises(sf.ParameterError, match="non-finite"):
+        robot.bias(robot.home, [np.inf, 0, 0, 0])
+
+
+def _boundary_pose(robot):
+    lo, hi = robot.home[2] - 1.0, robot.home[2]
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        try:
+            robot.inverse_kinematics([0.0, 0.0, mid, 0.0])
+            hi = mid
+        except sf.UnreachablePoseError:
+            lo = mid
+    return np.array([0.0, 0.0, hi, 0.0])
+
+
+def test_singular_pose_raises_singularity_error(robot):
+    pose = _boundary_pose(robot)
+    with pytest.raises(sf.SingularityError, match="serial") as ei:
+        robot.jacobians(pose)
+    assert ei.value.limb in (1, 2, 3, 4)
+    assert ei.value.value < robot.singularity_thresholds["serial"]
+    with pytest.raises(sf.SingularityError):
+        robot.joint_reference(pose, np.zeros(4), np.zeros(4))
+    m = robot.singularity_measures(pose)
+    assert m["min_jtheta_normalized"] < 1e-6  # measures never raise
+
+
+def test_fk_never_returns_a_wrong_pose(robot):
+    # Joint angles of another working mode: FK must refuse, not answer.
+    theta = robot.inverse_kinematics(robot.home, mode="+-+-")
+    with pytest.raises(sf.WorkingModeError, match="limb"):
+        robot.forward_kinematics(theta)
+    assert np.allclose(robot.forward_kinematics(theta, mode="+-+-"), robot.home, atol=1e-10)
+    with pytest.raises((sf.ConvergenceError, sf.WorkingModeError, sf.SingularityError)):
+        robot.forward_kinematics([3.0, 3.0, 3.0, 3.0])
+
+
+def test_default_mode_is_elbows_out_without_crossing(robot):
+    d = robot.describe_mode()
+    assert d.mode == "-+-+" == robot.working_mode
+    assert all(lm.outboard for lm in d.limbs)
+    assert not d.crossing and not d.collision
+    coplanar = {p.limbs for p in d.pairs if p.coplanar}
+    assert coplanar == {(1, 4), (2, 3)}
+    # The paper's label "--++" in our sign convention crosses arms 2 and 3 (DESIGN §3).
+    crossed = robot.describe_mode(mode="--++")
+    assert crossed.crossing
+    assert {p.limbs for p in crossed.pairs if p.crossing} == {(2, 3)}
+    assert "outboard" in str(d) and "CROSSING" in str(crossed)
+
+
+def test_default_mode_is_the_only_clear_one_and_well_conditioned(robot):
+    # At home only "-+-+" has no crossing or colliding arms; along the workspace box its
+    # conditioning is within 5 % of the best of all 16 modes (most of which cross).
+    clear = [m for m in sf.ALL_MODES if not robot.describe_mode(mode=m).collision]
+    assert clear == ["-+-+"]
+    poses = random_poses(robot, 200, seed=5)
+    conds = {
+        m: np.nanmedian(robot.singularity_measures(poses, mode=m)["j_condition"])
+        for m in sf.ALL_MODES
+    }
+    assert conds["-+-+"] <= min(conds.values()) * 1.05
+
+
+def test_workspace_map(robot):
+    w = robot.workspace(resolution=0.05)
+    assert w.usable.shape == (3, w.y.size, w.x.size)
+    assert w.usable.any() and not w.usable.all()
+    assert np.all(w.usable <= w.reachable)
+    k = np.argmin(np.abs(w.z - robot.home[2]))
+    ix, iy = np.argmin(np.abs(w.x)), np.argmin(np.abs(w.y))
+    assert w.usable[k, iy, ix]
+    assert (w.area() > 0.1).all()
+    fig = w.plot()
+    assert fig.axes[0].get_xlabel() == "x [mm]"
+    with pytest.raises(sf.ParameterError, match="resolution"):
+        robot.workspace(resolution=0.0)
+    with pytest.raises(sf.ParameterError, match="increasing"):
+        robot.workspace(x=(0.1, -0.1))
