@@ -116,6 +116,14 @@ pub enum Error {
         sample: At,
         mode: crate::kinematics::Mode,
     },
+    /// The joint-space mass matrix `M(theta)` failed its Cholesky factorisation (not positive
+    /// definite: a negative mass or inertia in the mass model, or a non-finite state).
+    #[error(
+        "mass matrix M(theta) is not positive definite{sample} (pose ({:.6} m, {:.6} m, {:.6} m, {:.6} rad)); \
+         check the masses and inertias of the mass model",
+        pose[0], pose[1], pose[2], pose[3]
+    )]
+    NotPositiveDefinite { sample: At, pose: [f64; 4] },
     /// An array has the wrong length or shape (raised at the binding boundary).
     #[error("{what}: expected {expected} values, got {got}")]
     Shape {
@@ -161,7 +169,8 @@ impl Error {
             | Error::Unreachable { sample, .. }
             | Error::Singular { sample, .. }
             | Error::NoConvergence { sample, .. }
-            | Error::WrongMode { sample, .. } => *sample = At(Some(k)),
+            | Error::WrongMode { sample, .. }
+            | Error::NotPositiveDefinite { sample, .. } => *sample = At(Some(k)),
             Error::Parameter { .. } | Error::Shape { .. } | Error::Diverged { .. } => {}
         }
         self
@@ -174,7 +183,8 @@ impl Error {
             | Error::Unreachable { sample, .. }
             | Error::Singular { sample, .. }
             | Error::NoConvergence { sample, .. }
-            | Error::WrongMode { sample, .. } => sample.0,
+            | Error::WrongMode { sample, .. }
+            | Error::NotPositiveDefinite { sample, .. } => sample.0,
             _ => None,
         }
     }

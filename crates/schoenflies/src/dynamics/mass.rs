@@ -1,0 +1,222 @@
+//! Mass models: the coefficients of every kinetic- and potential-energy term the assembler
+//! sums (DESIGN §3; paper Eq. 15, 21-22). See `docs/model.md`.
+//!
+//! A [`MassModel`] is a list of coefficients, not code: the same assembler
+//! ([`Model::dynamics_terms`](crate::Model::dynamics_terms)) serves the lumped model of the
+//! paper and the rigid plant.
+//!
+//! Terms, per limb `i`:
+//! - everything rigid with the proximal arm: a scalar inertia `axis_inertia` about `u_i`
+//!   (no potential), a point mass `com_mass` at `A_i + com_distance e_i` and a point mass
+//!   `elbow_mass` at `B_i`;
+//! - a point mass `link_mid_mass` at the midpoint `(B_i + C_i) / 2` of the distal link.
+//!
+//! and for the mobile platform:
+//! - the upper sub-platform, mass `upper_mass`, velocity `H_u pose_dot` (Eq. 9a), height
+//!   `z + z0 + h phi / 2 pi`;
+//! - the lower sub-platform with the end effector, mass `lower_mass`, velocity `H_l pose_dot`
+//!   (Eq. 9b), height `z`;
+//! - a rotary inertia `yaw_inertia` about `e_z` turning with `phi`.
+//!
+//! Point masses at the platform joints `C_i` are folded into `upper_mass` / `lower_mass`.
+
+use nalgebra::{Matrix4, Vector4};
+
+use crate::params::{RobotParams, N_LIMBS};
+
+/// How the rigid model represents the distal parallelogram of mass `m_d` (both rods).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum DistalModel {
+    /// Slender rods, spin about their own axis ignored: `T = m_d/6 (|Bdot|^2 + Bdot.Cdot + |Cdot|^2)`,
+    /// exactly `m_d/6` at `B_i` and `C_i` plus `2 m_d/3` at the midpoint. The plant's default.
+    #[default]
+    SlenderRod,
+    /// The paper's lumping: `m_d/2` at each end (`T = m_d/4 (|Bdot|^2 + |Cdot|^2)`). This is
+    /// the rod's translational energy plus three times its rotational energy
+    /// (`T_end - T_rod = m_d/12 |Cdot - Bdot|^2`), not "the rod without rotation".
+    EndMasses,
+}
+
+/// Options of [`MassModel::rigid`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct RigidOptions {
+    /// Distal-link representation (default: slender rods).
+    pub distal: DistalModel,
+}
+
+/// Coefficients of the energy terms of one mass model (SI: kg, m, kg m^2, m/s^2).
+///
+/// Fields are public so a controller can use a perturbed model; keep masses and inertias
+/// non-negative, or `M(theta)` may lose positive definiteness
+/// ([`Error::NotPositiveDefinite`](crate::Error::NotPositiveDefinite)).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MassModel {
+    /// Inertia about `u_i` of the parts rigid with arm `i` beyond the point masses below
+    /// (arm about its centre of mass + reflected rotor) [kg m^2].
+    pub axis_inertia: [f64; N_LIMBS],
+    /// Point mass of arm `i` at its centre of mass [kg].
+    pub com_mass: [f64; N_LIMBS],
+    /// Distance of that centre of mass from `A_i` along `e_i` [m].
+    pub com_distance: [f64; N_LIMBS],
+    /// Point mass at the elbow `B_i` [kg].
+    pub elbow_mass: [f64; N_LIMBS],
+    /// Point mass at the distal-link midpoint `(B_i + C_i) / 2` [kg].
+    pub link_mid_mass: [f64; N_LIMBS],
+    /// Upper sub-platform plus the point masses at the upper platform joints [kg].
+    pub upper_mass: f64,
+    /// Lower sub-platform plus end effector, payload and the point masses at the lower
+    /// platform joints [kg].
+    pub lower_mass: f64,
+    /// Inertia about `e_z` of what turns with `phi` (end effector and payload) [kg m^2].
+    pub yaw_inertia: f64,
+    /// Gravitational acceleration `g` along `-e_z` [m/s^2].
+    pub gravity: f64,
+    /// `b` [m] (the elbow radius), copied from the geometry.
+    pub arm_length: f64,
+    /// `h / 2 pi` [m/rad], copied from the geometry.
+    pub lead: f64,
+    /// `z0` [m], copied from the geometry (only the potential energy uses it).
+    pub z0: f64,
+    /// Pose-space mass matrix of the platform terms,
+    /// `W = m_u H_u^T H_u + m_l H_l^T H_l + I_z e_4 e_4^T` (derived; see [`MassModel::refresh`]).
+    pub pose_mass: Matrix4<f64>,
+    /// Pose-space gravity gradient `dV/dpose = g (H_u^T m_u + H_l^T m_l) e_z` (derived).
+    pub pose_gravity: Vector4<f64>,
+}
+
+impl MassModel {
+    /// The paper's lumped model (Eq. 15, 21-22) with DESIGN's fixes: arm inertia
+    /// `(m_b/3 + m_l) b^2`, `m_l = m_d/2` at each end of the distal link, upper sub-platform
+    /// `m_pu + 2 m_l`, lower `m_pl + 2 m_l + payload`, arm potential `(m_b/2 + m_l) g b e_i.e_z`.
+    ///
+    /// Stored as: arm point mass `m_b` at `b/2` plus `m_b b^2/12` about the axis (together
+    /// exactly `m_b b^2/3` and `m_b g b/2 e_i.e_z`), `m_l` at the elbow, and `m_l` at each
+    /// platform joint folded into its sub-platform. No end-effector mass or yaw inertia.
+    pub fn lumped(params: &RobotParams) -> MassModel {
+        let m = &params.mass;
+        let b = params.geometry.b;
+        let ml = 0.5 * m.distal_mass;
+        let (mut upper, mut lower) = (m.upper_mass, m.lower_mass + m.payload);
+        for lp in &params.limbs {
+            if lp.upper {
+                upper += ml;
+            } else {
+                lower += ml;
+            }
+        }
+        MassModel {
+            axis_inertia: [m.arm_mass * b * b / 12.0; N_LIMBS],
+            com_mass: [m.arm_mass; N_LIMBS],
+            com_distance: [0.5 * b; N_LIMBS],
+            elbow_mass: [ml; N_LIMBS],
+            link_mid_mass: [0.0; N_LIMBS],
+            upper_mass: upper,
+            lower_mass: lower,
+            yaw_inertia: 0.0,
+            ..MassModel::platform_only(params)
+        }
+        .refresh()
+    }
+
+    /// The rigid plant: arm inertia about its axis plus reflected rotor inertia, arm centre of
+    /// mass at `arm_com`, distal parallelograms per `options.distal`, sub-platforms, and an end
+    /// effector (`ee_mass + payload`, `ee_inertia + payload_inertia` about z) moving with the
+    /// lower sub-platform and turning with `phi`.
+    ///
+    /// With `rotor_inertia = ee_mass = ee_inertia = payload_inertia = 0`,
+    /// `arm_inertia = m_b b^2/3`, `arm_com = b/2` and [`DistalModel::EndMasses`] it equals
+    /// [`MassModel::lumped`].
+    pub fn rigid(params: &RobotParams, options: RigidOptions) -> MassModel {
+        let m = &params.mass;
+        let md = m.distal_mass;
+        let (end, mid) = match options.distal {
+            DistalModel::SlenderRod => (md / 6.0, 2.0 * md / 3.0),
+            DistalModel::EndMasses => (0.5 * md, 0.0),
+        };
+        let (mut upper, mut lower) = (m.upper_mass, m.lower_mass + m.ee_mass + m.payload);
+        for lp in &params.limbs {
+            if lp.upper {
+                upper += end;
+            } else {
+                lower += end;
+            }
+        }
+        MassModel {
+            axis_inertia: [m.arm_inertia - m.arm_mass * m.arm_com * m.arm_com + m.rotor_inertia;
+                N_LIMBS],
+            com_mass: [m.arm_mass; N_LIMBS],
+            com_distance: [m.arm_com; N_LIMBS],
+            elbow_mass: [end; N_LIMBS],
+            link_mid_mass: [mid; N_LIMBS],
+            upper_mass: upper,
+            lower_mass: lower,
+            yaw_inertia: m.ee_inertia + m.payload_inertia,
+            ..MassModel::platform_only(params)
+        }
+        .refresh()
+    }
+
+    /// All-zero masses with the geometry copied (a base for hand-built models).
+    pub fn platform_only(params: &RobotParams) -> MassModel {
+        MassModel {
+            axis_inertia: [0.0; N_LIMBS],
+            com_mass: [0.0; N_LIMBS],
+            com_distance: [0.0; N_LIMBS],
+            elbow_mass: [0.0; N_LIMBS],
+            link_mid_mass: [0.0; N_LIMBS],
+            upper_mass: 0.0,
+            lower_mass: 0.0,
+            yaw_inertia: 0.0,
+            gravity: params.mass.gravity,
+            arm_length: params.geometry.b,
+            lead: params.geometry.h / std::f64::consts::TAU,
+            z0: params.geometry.z0,
+            pose_mass: Matrix4::zeros(),
+            pose_gravity: Vector4::zeros(),
+        }
+    }
+
+    /// Recompute the derived pose-space terms (`pose_mass`, `pose_gravity`) after editing the
+    /// coefficients.
+    #[must_use]
+    pub fn refresh(mut self) -> MassModel {
+        let (mu, ml, k) = (self.upper_mass, self.lower_mass, self.lead);
+        // H_u^T H_u: identity on x, y; [[1, k], [k, k^2]] on (z, phi). H_l^T H_l = diag(1,1,1,0).
+        let mut w = Matrix4::zeros();
+        w[(0, 0)] = mu + ml;
+        w[(1, 1)] = mu + ml;
+        w[(2, 2)] = mu + ml;
+        w[(2, 3)] = mu * k;
+        w[(3, 2)] = mu * k;
+        w[(3, 3)] = mu * k * k + self.yaw_inertia;
+        self.pose_mass = w;
+        self.pose_gravity = Vector4::new(0.0, 0.0, (mu + ml) * self.gravity, mu * k * self.gravity);
+        self
+    }
+
+    /// Joint-space diagonal inertia of limb `i`:
+    /// `axis_inertia + com_mass com_distance^2 + elbow_mass b^2` [kg m^2].
+    #[inline]
+    pub fn joint_inertia(&self, i: usize) -> f64 {
+        let b = self.arm_length;
+        self.axis_inertia[i]
+            + self.com_mass[i] * self.com_distance[i] * self.com_distance[i]
+            + self.elbow_mass[i] * b * b
+    }
+
+    /// First moment of the arm-fixed masses of limb `i` about `A_i` along `e_i`,
+    /// `com_mass com_distance + elbow_mass b` [kg m]; their potential is `g * this * e_i.e_z`.
+    #[inline]
+    pub fn arm_moment(&self, i: usize) -> f64 {
+        self.com_mass[i] * self.com_distance[i] + self.elbow_mass[i] * self.arm_length
+    }
+
+    /// Total moving mass [kg].
+    pub fn total_mass(&self) -> f64 {
+        let mut m = self.upper_mass + self.lower_mass;
+        for i in 0..N_LIMBS {
+            m += self.com_mass[i] + self.elbow_mass[i] + self.link_mid_mass[i];
+        }
+        m
+    }
+}
