@@ -1,0 +1,95 @@
+//! Dynamics benchmarks (single thread): `M`, `C theta_dot`, `G` of the lumped and rigid
+//! models, inverse and forward dynamics, at a generic moving state near `home`.
+//! Run: `cargo bench -p schoenflies --bench dynamics`. Results: `docs/benchmarks-dynamics.md`.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::Vector4;
+use schoenflies::{Friction, MassModel, Model, RigidOptions, RobotParams};
+
+fn bench(c: &mut Criterion) {
+    let model = Model::new(RobotParams::prototype()).unwrap();
+    let pose = model.home + Vector4::new(0.04, -0.02, 0.03, 0.4);
+    let theta = model.inverse_kinematics(&pose, model.params.mode).unwrap();
+    let theta_dot = Vector4::new(1.5, -2.0, 0.7, 1.1);
+    let theta_ddot = Vector4::new(20.0, -10.0, 5.0, 30.0);
+    let lumped = MassModel::lumped(&model.params);
+    let rigid = MassModel::rigid(&model.params, RigidOptions::default());
+    let friction = Friction::from_params(&model.params.friction, 0.5);
+    let tau = model
+        .inverse_dynamics(&rigid, &friction, &pose, &theta, &theta_dot, &theta_ddot)
+        .unwrap();
+
+    let mut g = c.benchmark_group("dynamics");
+    g.bench_function("terms_lumped", |b| {
+        b.iter(|| {
+            model
+                .dynamics_terms(
+                    black_box(&lumped),
+                    black_box(&pose),
+                    black_box(&theta),
+                    black_box(&theta_dot),
+                )
+                .unwrap()
+        })
+    });
+    g.bench_function("terms_rigid", |b| {
+        b.iter(|| {
+            model
+                .dynamics_terms(
+                    black_box(&rigid),
+                    black_box(&pose),
+                    black_box(&theta),
+                    black_box(&theta_dot),
+                )
+                .unwrap()
+        })
+    });
+    g.bench_function("inverse_dynamics_rigid_friction", |b| {
+        b.iter(|| {
+            model
+                .inverse_dynamics(
+                    black_box(&rigid),
+                    black_box(&friction),
+                    black_box(&pose),
+                    black_box(&theta),
+                    black_box(&theta_dot),
+                    black_box(&theta_ddot),
+                )
+                .unwrap()
+        })
+    });
+    g.bench_function("forward_dynamics_rigid_friction", |b| {
+        b.iter(|| {
+            model
+                .forward_dynamics(
+                    black_box(&rigid),
+                    black_box(&friction),
+                    black_box(&pose),
+                    black_box(&theta),
+                    black_box(&theta_dot),
+                    black_box(&tau),
+                )
+                .unwrap()
+        })
+    });
+    g.bench_function("forward_dynamics_lumped", |b| {
+        b.iter(|| {
+            model
+                .forward_dynamics(
+                    black_box(&lumped),
+                    black_box(&Friction::none()),
+                    black_box(&pose),
+                    black_box(&theta),
+                    black_box(&theta_dot),
+                    black_box(&tau),
+                )
+                .unwrap()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
