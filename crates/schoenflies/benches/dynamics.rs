@@ -22,6 +22,13 @@ fn bench(c: &mut Criterion) {
         .unwrap();
 
     let mut g = c.benchmark_group("dynamics");
+    // The kinematic part every call pays: loop geometry + J_x, J_x^-1, J (with singularity checks).
+    g.bench_function("geometry_and_jacobians", |b| {
+        b.iter(|| {
+            let geo = model.loop_geometry(black_box(&pose), black_box(&theta));
+            model.jacobians_of(&geo, black_box(&pose)).unwrap()
+        })
+    });
     g.bench_function("terms_lumped", |b| {
         b.iter(|| {
             model
