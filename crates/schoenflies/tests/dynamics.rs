@@ -340,7 +340,7 @@ fn power_balance_along_trajectory() {
             let de = d4(|s| energy(t + s), 1e-4);
             let scale = thd.norm() * tau.norm();
             assert!(
-                (power - de).abs() <= 1e-7 * scale,
+                (power - de).abs() <= 1e-9 * scale,
                 "t = {t}: power {power} vs dE/dt {de}"
             );
         }
