@@ -170,9 +170,10 @@ def _evaluate_moves(
         pose[done] += m.delta
         if np.any(running):
             tau = (t[running] - m.t0) / dur
+            rate = m.delta / dur  # in this order: no overflow for tiny moves
             pose[running] += law.q(tau)[:, None] * m.delta
-            vel[running] += (law.dq(tau) / dur)[:, None] * m.delta
-            acc[running] += (law.ddq(tau) / dur**2)[:, None] * m.delta
+            vel[running] += law.dq(tau)[:, None] * rate
+            acc[running] += (law.ddq(tau) / dur)[:, None] * rate
     return pose, vel, acc
 
 
@@ -593,12 +594,12 @@ def _check_times(t: Array, where: str, row_offset: int | None = None) -> None:
     bad = ~np.isfinite(t)
     if np.any(bad):
         k = int(np.argmax(bad))
-        raise TrajectoryError(f"time at {loc(k)} is {t[k]!r}", sample=k, value=float(t[k]))
+        raise TrajectoryError(f"time at {loc(k)} is {float(t[k])!r}", sample=k, value=float(t[k]))
     steps = np.diff(t)
     if np.any(steps <= 0.0):
         k = int(np.argmax(steps <= 0.0)) + 1
         raise TrajectoryError(
-            f"time is not strictly increasing at {loc(k)}: t = {t[k]!r} s after {t[k - 1]!r} s",
+            f"time is not strictly increasing at {loc(k)}: t = {float(t[k])!r} s after {float(t[k - 1])!r} s",
             sample=k,
             time=float(t[k]),
             value=float(t[k]),
@@ -992,8 +993,8 @@ def _check_times_rows(t: Array, lines: list[int], path: Any) -> None:
     if np.any(steps <= 0.0):
         k = int(np.argmax(steps <= 0.0)) + 1
         raise TrajectoryError(
-            f"{path}, row {lines[k]}: time t = {t[k]!r} s is not after the previous "
-            f"row's {t[k - 1]!r} s (time must increase strictly)",
+            f"{path}, row {lines[k]}: time t = {float(t[k])!r} s is not after the previous "
+            f"row's {float(t[k - 1])!r} s (time must increase strictly)",
             sample=k,
             time=float(t[k]),
             value=float(t[k]),
