@@ -459,11 +459,13 @@ class CartesianTrajectory:
         turning = bool(np.ptp(self.pose[:, 3]) > 0.0)
         if turning:
             ax_phi = ax_pos.twinx()
-            ax_phi.plot(t, np.degrees(self.pose[:, 3]), color="C3", ls="--", label="phi")
+            ax_phi.plot(
+                t, np.degrees(self.pose[:, 3]), color="C3", ls="--", label="phi (right axis)"
+            )
             ax_phi.set_ylabel("phi [deg]", color="C3")
             _merge_legends(ax_pos, ax_phi)
         else:
-            ax_pos.legend(loc="upper left", fontsize="small")
+            ax_pos.legend(**_LEGEND_OUTSIDE)
 
         ax_vel.plot(t, u_dot, color="C0", label="horizontal")
         ax_vel.plot(t, self.pose_dot[:, 2], color="C1", label="z")
@@ -472,11 +474,13 @@ class CartesianTrajectory:
         ax_vel.set_ylabel("velocity [m/s]")
         if turning:
             ax_rate = ax_vel.twinx()
-            ax_rate.plot(t, np.degrees(self.pose_dot[:, 3]), color="C3", ls="--", label="phi")
+            ax_rate.plot(
+                t, np.degrees(self.pose_dot[:, 3]), color="C3", ls="--", label="phi (right axis)"
+            )
             ax_rate.set_ylabel("phi_dot [deg/s]", color="C3")
             _merge_legends(ax_vel, ax_rate)
         else:
-            ax_vel.legend(loc="upper left", fontsize="small")
+            ax_vel.legend(**_LEGEND_OUTSIDE)
 
         ax_acc.plot(t, u_ddot, color="C0", label="horizontal")
         ax_acc.plot(t, self.pose_ddot[:, 2], color="C1", label="z")
@@ -486,11 +490,13 @@ class CartesianTrajectory:
         ax_acc.set_xlabel("t [s]")
         if turning:
             ax_aa = ax_acc.twinx()
-            ax_aa.plot(t, np.degrees(self.pose_ddot[:, 3]), color="C3", ls="--", label="phi")
+            ax_aa.plot(
+                t, np.degrees(self.pose_ddot[:, 3]), color="C3", ls="--", label="phi (right axis)"
+            )
             ax_aa.set_ylabel("phi_ddot [deg/s^2]", color="C3")
             _merge_legends(ax_acc, ax_aa)
         else:
-            ax_acc.legend(loc="upper left", fontsize="small")
+            ax_acc.legend(**_LEGEND_OUTSIDE)
         for a in axes:
             a.grid(True, alpha=0.3)
         for a in (ax_pos, ax_vel, ax_acc):
@@ -524,10 +530,13 @@ def _principal_direction(xy: Array) -> Array:
     return d if d[np.argmax(np.abs(d))] > 0 else -d
 
 
+_LEGEND_OUTSIDE = {"loc": "upper left", "bbox_to_anchor": (1.1, 1.0), "fontsize": "small"}
+
+
 def _merge_legends(a: Any, b: Any) -> None:
     h1, l1 = a.get_legend_handles_labels()
     h2, l2 = b.get_legend_handles_labels()
-    a.legend(h1 + h2, l1 + l2, loc="upper left", fontsize="small")
+    a.legend(h1 + h2, l1 + l2, **_LEGEND_OUTSIDE)
 
 
 # --------------------------------------------------------------------------------------------
