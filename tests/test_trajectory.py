@@ -462,8 +462,7 @@ def test_industrial_cycle_passes_on_the_prototype():
 
 def test_cycle_out_of_the_prototype_workspace_fails_with_its_time():
     robot = _prototype()
-    # Lift the cycle until the top of the loops cannot close: find the first unreachable
-    # height by the robot itself at one pose, then expect the cycle to fail on its lift.
+    # 2 m above home no loop can close (b + l = 0.9 m): the very first sample is unreachable.
     home = robot.home
     traj = pick_and_place_cycle(centre=home + [0.0, 0.0, 2.0, 0.0], robot=robot)
     with pytest.raises(TrajectoryError, match="unreachable") as info:
