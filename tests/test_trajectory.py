@@ -270,9 +270,14 @@ def test_cycle_properties(cpm, length, height, dwell_fraction, rotation, blend_f
     assert traj.period == pytest.approx(period, rel=1e-14)
     assert_continuous(traj, tol=1e-9 * max(1.0, 1.0 / period**2))
     assert_wraps(traj, tol=1e-9 * max(1.0, 1.0 / period**2))
+    # Exact dimensions, evaluated where the lift ends and at the place point (the top may be
+    # reached only for an instant, between samples, when the lift is capped).
+    top, _, _ = traj.sample(traj.meta["lift_duration"])
+    place, _, _ = traj.sample(period / 2)
+    assert top[2] - traj.pose[0, 2] == pytest.approx(height, abs=1e-14)
+    assert np.linalg.norm(place[:2] - traj.pose[0, :2]) == pytest.approx(length, abs=1e-14)
     s = traj.summary()
-    assert s["rise"] == pytest.approx(height, abs=1e-14)
-    assert s["span"] == pytest.approx(length, abs=1e-14)
+    assert s["rise"] <= height + 1e-14 and s["span"] <= length + 1e-14
     assert s["rotation"] == pytest.approx(abs(rotation), rel=1e-13, abs=1e-14)
     place, v, _ = traj.sample(period / 2 - traj.meta["dwell"])
     assert place[3] - traj.pose[0, 3] == pytest.approx(rotation, abs=1e-13)
