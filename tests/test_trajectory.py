@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.optimize import brentq
+
 from schoenflies.errors import ParameterError, TrajectoryError, UnreachablePoseError
 from schoenflies.trajectory import (
     DEFAULT_CENTRE,
@@ -19,7 +21,6 @@ from schoenflies.trajectory import (
     from_waypoints,
     pick_and_place_cycle,
 )
-from scipy.optimize import brentq
 
 LAWS = sorted(MOTION_LAWS)
 
@@ -384,7 +385,7 @@ def test_parallel_singularity_gives_its_time():
 
 def test_serial_singularity_names_the_limb():
     robot = FakeRobot(y_sing=0.005)
-    with pytest.raises(TrajectoryError, match="serial .* limb 3") as info:
+    with pytest.raises(TrajectoryError, match=r"serial .* limb 3") as info:
         check(pick_and_place_cycle(), robot)
     assert info.value.time == 0.0 and info.value.limb == 3
 

@@ -18,11 +18,20 @@ from .errors import (
     WorkingModeError,
 )
 from .robot import ALL_MODES, ArmPair, Jacobians, LimbMode, ModeDescription, Robot
+from .trajectory import (
+    CartesianTrajectory,
+    CheckReport,
+    from_csv,
+    from_waypoints,
+    pick_and_place_cycle,
+)
 from .workspace import WorkspaceMap
 
 __all__ = [
     "ALL_MODES",
     "ArmPair",
+    "CartesianTrajectory",
+    "CheckReport",
     "ConvergenceError",
     "Jacobians",
     "LimbMode",
@@ -37,4 +46,7 @@ __all__ = [
     "WorkingModeError",
     "WorkspaceMap",
     "__version__",
+    "from_csv",
+    "from_waypoints",
+    "pick_and_place_cycle",
 ]

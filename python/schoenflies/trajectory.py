@@ -309,7 +309,10 @@ class CartesianTrajectory:
         y = np.stack([self.pose, self.pose_dot, self.pose_ddot], axis=1)  # (N, 3, 4)
         spline = BPoly.from_derivatives(self.t, y)
         d1, d2 = spline.derivative(1), spline.derivative(2)
-        evaluator: _Evaluator = lambda t, side: (spline(t), d1(t), d2(t))
+
+        def evaluator(t: Any, side: str) -> Any:
+            return spline(t), d1(t), d2(t)
+
         object.__setattr__(self, "_evaluator", evaluator)
         return evaluator
 
@@ -608,7 +611,8 @@ def _check_times(t: Array, where: str, row_offset: int | None = None) -> None:
     if np.any(steps <= 0.0):
         k = int(np.argmax(steps <= 0.0)) + 1
         raise TrajectoryError(
-            f"time is not strictly increasing at {loc(k)}: t = {float(t[k])!r} s after {float(t[k - 1])!r} s",
+            f"time is not strictly increasing at {loc(k)}: "
+            f"t = {float(t[k])!r} s after {float(t[k - 1])!r} s",
             sample=k,
             time=float(t[k]),
             value=float(t[k]),
