@@ -5,7 +5,18 @@ from typing import Any, final
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Model", "__version__", "all_modes", "arm_pairs", "prototype_params"]
+__all__ = [
+    "Model",
+    "__version__",
+    "all_modes",
+    "arm_pairs",
+    "dynamics_terms",
+    "energy",
+    "forward_dynamics",
+    "inverse_dynamics",
+    "prototype_params",
+    "torque_profile",
+]
 
 __version__: str
 
@@ -40,3 +51,30 @@ class Model:
 def prototype_params() -> dict[str, Any]: ...
 def arm_pairs() -> list[tuple[int, int]]: ...
 def all_modes() -> list[str]: ...
+def dynamics_terms(
+    model: Model, pose: _F, theta: _F, theta_dot: _F, mass_model: str = "lumped"
+) -> tuple[_F, _F, _F]: ...
+def inverse_dynamics(
+    model: Model,
+    pose: _F,
+    theta: _F,
+    theta_dot: _F,
+    theta_ddot: _F,
+    mass_model: str = "rigid",
+    friction: str = "none",
+    lam: float = 0.0,
+) -> _F: ...
+def forward_dynamics(
+    model: Model,
+    pose: _F,
+    theta: _F,
+    theta_dot: _F,
+    tau: _F,
+    mass_model: str = "rigid",
+    friction: str = "none",
+    lam: float = 0.0,
+) -> _F: ...
+def energy(
+    model: Model, pose: _F, theta: _F, theta_dot: _F, mass_model: str = "rigid"
+) -> tuple[_F, _F]: ...
+def torque_profile(tau: _F, theta_dot: _F) -> dict[str, list[float]]: ...

@@ -66,12 +66,18 @@ fn arr4<T: for<'a, 'py> FromPyObject<'a, 'py> + Copy + Default>(
     key: &str,
 ) -> PyResult<[T; N_LIMBS]> {
     let v: Vec<T> = item(d, key)?.extract().map_err(|_| {
-        parameter_error(key, format!("parameter `{key}` must be a list of 4 values, one per limb"))
+        parameter_error(
+            key,
+            format!("parameter `{key}` must be a list of 4 values, one per limb"),
+        )
     })?;
     if v.len() != N_LIMBS {
         return Err(parameter_error(
             key,
-            format!("parameter `{key}` must have 4 values, one per limb, got {}", v.len()),
+            format!(
+                "parameter `{key}` must have 4 values, one per limb, got {}",
+                v.len()
+            ),
         ));
     }
     let mut out = [T::default(); N_LIMBS];
@@ -82,12 +88,18 @@ fn arr4<T: for<'a, 'py> FromPyObject<'a, 'py> + Copy + Default>(
 /// A flat dict of dotted keys (`geometry.b`, `limb.tilt` (4 values), ...) -> `RobotParams`.
 pub fn params_from_dict(d: &Bound<'_, PyDict>) -> PyResult<RobotParams> {
     let bases: Vec<[f64; 3]> = item(d, "limb.base")?.extract().map_err(|_| {
-        parameter_error("limb.base", "parameter `limb.base` must be 4 points [x, y, z] in m".into())
+        parameter_error(
+            "limb.base",
+            "parameter `limb.base` must be 4 points [x, y, z] in m".into(),
+        )
     })?;
     if bases.len() != N_LIMBS {
         return Err(parameter_error(
             "limb.base",
-            format!("parameter `limb.base` must have 4 points, got {}", bases.len()),
+            format!(
+                "parameter `limb.base` must have 4 points, got {}",
+                bases.len()
+            ),
         ));
     }
     let pan: [f64; 4] = arr4(d, "limb.pan")?;
@@ -102,7 +114,10 @@ pub fn params_from_dict(d: &Bound<'_, PyDict>) -> PyResult<RobotParams> {
         upper: upper[i],
     });
     let mode_s: String = item(d, "geometry.working_mode")?.extract().map_err(|_| {
-        parameter_error("geometry.working_mode", "geometry.working_mode must be a string".into())
+        parameter_error(
+            "geometry.working_mode",
+            "geometry.working_mode must be a string".into(),
+        )
     })?;
     Ok(RobotParams {
         limbs,
@@ -154,7 +169,10 @@ pub fn params_to_dict<'py>(py: Python<'py>, p: &RobotParams) -> PyResult<Bound<'
     d.set_item("limb.base", bases)?;
     d.set_item("limb.pan", p.limbs.map(|l| l.pan).to_vec())?;
     d.set_item("limb.tilt", p.limbs.map(|l| l.tilt).to_vec())?;
-    d.set_item("limb.attach_angle", p.limbs.map(|l| l.attach_angle).to_vec())?;
+    d.set_item(
+        "limb.attach_angle",
+        p.limbs.map(|l| l.attach_angle).to_vec(),
+    )?;
     d.set_item("limb.upper", p.limbs.map(|l| l.upper).to_vec())?;
     let g = &p.geometry;
     d.set_item("geometry.b", g.b)?;
@@ -179,9 +197,18 @@ pub fn params_to_dict<'py>(py: Python<'py>, p: &RobotParams) -> PyResult<Bound<'
         ("inertia.gravity", m.gravity),
         ("friction.velocity_scale", p.friction.velocity_scale),
         ("limits.arm_clearance", p.limits.arm_clearance),
-        ("singularity.characteristic_length", p.singularity.characteristic_length),
-        ("singularity.parallel_threshold", p.singularity.parallel_threshold),
-        ("singularity.serial_threshold", p.singularity.serial_threshold),
+        (
+            "singularity.characteristic_length",
+            p.singularity.characteristic_length,
+        ),
+        (
+            "singularity.parallel_threshold",
+            p.singularity.parallel_threshold,
+        ),
+        (
+            "singularity.serial_threshold",
+            p.singularity.serial_threshold,
+        ),
     ] {
         d.set_item(k, v)?;
     }

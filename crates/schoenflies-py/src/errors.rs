@@ -15,9 +15,9 @@ pub fn to_pyerr(e: Error) -> PyErr {
 fn build(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
     let class = match e {
         Error::Parameter { .. } | Error::Shape { .. } => "ParameterError",
-        Error::NonFinite { .. } => "ParameterError",
+        Error::NonFinite { .. } | Error::Inconsistent { .. } => "ParameterError",
         Error::Unreachable { .. } => "UnreachablePoseError",
-        Error::Singular { .. } => "SingularityError",
+        Error::Singular { .. } | Error::NotPositiveDefinite { .. } => "SingularityError",
         Error::NoConvergence { .. } => "ConvergenceError",
         Error::WrongMode { .. } => "WorkingModeError",
         Error::Diverged { .. } => "SimulationDivergedError",
@@ -46,12 +46,16 @@ fn build(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
             kw.set_item("time", *time)?;
             kw.set_item("value", *value)?;
         }
+        Error::Inconsistent { difference, .. } => {
+            kw.set_item("key", "pose")?;
+            kw.set_item("value", *difference)?;
+        }
         Error::Unreachable { discriminant, .. } => kw.set_item("value", *discriminant)?,
         Error::Shape { what, got, .. } => {
             kw.set_item("key", *what)?;
             kw.set_item("value", *got)?;
         }
-        Error::WrongMode { .. } => {}
+        Error::WrongMode { .. } | Error::NotPositiveDefinite { .. } => {}
     }
     let inst = cls.call((e.to_string(),), Some(&kw))?;
     Ok(PyErr::from_value(inst))

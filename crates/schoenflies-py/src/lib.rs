@@ -2,6 +2,7 @@
 //! core errors -> `schoenflies.errors` exceptions). No model code lives here.
 
 mod conv;
+mod dynamics;
 mod errors;
 mod model;
 
@@ -14,6 +15,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(model::prototype_params, m)?)?;
     m.add_function(wrap_pyfunction!(model::arm_pairs, m)?)?;
     m.add_function(wrap_pyfunction!(model::all_modes, m)?)?;
+    m.add_function(wrap_pyfunction!(dynamics::dynamics_terms, m)?)?;
+    m.add_function(wrap_pyfunction!(dynamics::inverse_dynamics, m)?)?;
+    m.add_function(wrap_pyfunction!(dynamics::forward_dynamics, m)?)?;
+    m.add_function(wrap_pyfunction!(dynamics::energy, m)?)?;
+    m.add_function(wrap_pyfunction!(dynamics::torque_profile, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -92,7 +92,9 @@ impl Model {
                 let n = pv.nrows();
                 let mut out = Array2::zeros((n, N_LIMBS));
                 for k in 0..n {
-                    let th = m.inverse_kinematics(&row(&pv, k), mode).map_err(|e| e.at_sample(k))?;
+                    let th = m
+                        .inverse_kinematics(&row(&pv, k), mode)
+                        .map_err(|e| e.at_sample(k))?;
                     put4(&mut out, k, &th);
                 }
                 Ok(out)
@@ -149,7 +151,14 @@ impl Model {
         let mode = self.mode(mode)?;
         let pv = rows4(&pose, "pose")?;
         let m = &self.inner;
-        type Out = (Array2<f64>, Array3<f64>, Array2<f64>, Array3<f64>, Array3<f64>, Array3<f64>);
+        type Out = (
+            Array2<f64>,
+            Array3<f64>,
+            Array2<f64>,
+            Array3<f64>,
+            Array3<f64>,
+            Array3<f64>,
+        );
         let (theta, jx, jt, j, ju, jl) = py
             .detach(|| -> Result<Out, Error> {
                 let n = pv.nrows();
@@ -163,7 +172,9 @@ impl Model {
                 );
                 let (hu, hl) = (h_upper(m.lead), h_lower());
                 for k in 0..n {
-                    let (th, _, jac) = m.jacobians(&row(&pv, k), mode).map_err(|e| e.at_sample(k))?;
+                    let (th, _, jac) = m
+                        .jacobians(&row(&pv, k), mode)
+                        .map_err(|e| e.at_sample(k))?;
                     put4(&mut o.0, k, &th);
                     put44(&mut o.1, k, &jac.jx);
                     put4(&mut o.2, k, &jac.jtheta);
@@ -239,23 +250,25 @@ impl Model {
         same_len(pv.nrows(), pddv.nrows(), "pose_ddot")?;
         let m = &self.inner;
         let (a, b, c) = py
-            .detach(|| -> Result<(Array2<f64>, Array2<f64>, Array2<f64>), Error> {
-                let n = pv.nrows();
-                let mut o = (
-                    Array2::zeros((n, 4)),
-                    Array2::zeros((n, 4)),
-                    Array2::zeros((n, 4)),
-                );
-                for k in 0..n {
-                    let [th, td, tdd] = m
-                        .joint_reference(&row(&pv, k), &row(&pdv, k), &row(&pddv, k), mode)
-                        .map_err(|e| e.at_sample(k))?;
-                    put4(&mut o.0, k, &th);
-                    put4(&mut o.1, k, &td);
-                    put4(&mut o.2, k, &tdd);
-                }
-                Ok(o)
-            })
+            .detach(
+                || -> Result<(Array2<f64>, Array2<f64>, Array2<f64>), Error> {
+                    let n = pv.nrows();
+                    let mut o = (
+                        Array2::zeros((n, 4)),
+                        Array2::zeros((n, 4)),
+                        Array2::zeros((n, 4)),
+                    );
+                    for k in 0..n {
+                        let [th, td, tdd] = m
+                            .joint_reference(&row(&pv, k), &row(&pdv, k), &row(&pddv, k), mode)
+                            .map_err(|e| e.at_sample(k))?;
+                        put4(&mut o.0, k, &th);
+                        put4(&mut o.1, k, &td);
+                        put4(&mut o.2, k, &tdd);
+                    }
+                    Ok(o)
+                },
+            )
             .map_err(to_pyerr)?;
         Ok((a.into_pyarray(py), b.into_pyarray(py), c.into_pyarray(py)))
     }
@@ -292,7 +305,11 @@ impl Model {
                         vals[(3, k)] = (s.min_jtheta_limb + 1) as f64;
                         vals[(4, k)] = s.jx_inverse_condition;
                         vals[(5, k)] = s.j_condition;
-                        vals[(6, k)] = m.arm_distances(&th).iter().copied().fold(f64::INFINITY, f64::min);
+                        vals[(6, k)] = m
+                            .arm_distances(&th)
+                            .iter()
+                            .copied()
+                            .fold(f64::INFINITY, f64::min);
                     }
                     Err(e) => limb[k] = e.limb().map_or(0, |l| l as i64 + 1),
                 }
@@ -334,29 +351,35 @@ impl Model {
         let pv = rows4(&pose, "pose")?;
         let m = &self.inner;
         let (th, el, jo) = py
-            .detach(|| -> Result<(Array2<f64>, Array3<f64>, Array3<f64>), Error> {
-                let n = pv.nrows();
-                let mut o = (
-                    Array2::zeros((n, 4)),
-                    Array3::zeros((n, 4, 3)),
-                    Array3::zeros((n, 4, 3)),
-                );
-                for k in 0..n {
-                    let p = row(&pv, k);
-                    let th = m.inverse_kinematics(&p, mode).map_err(|e| e.at_sample(k))?;
-                    let geo = m.loop_geometry(&p, &th);
-                    put4(&mut o.0, k, &th);
-                    for i in 0..N_LIMBS {
-                        for c in 0..3 {
-                            o.1[(k, i, c)] = geo.elbows[i][c];
-                            o.2[(k, i, c)] = geo.joints[i][c];
+            .detach(
+                || -> Result<(Array2<f64>, Array3<f64>, Array3<f64>), Error> {
+                    let n = pv.nrows();
+                    let mut o = (
+                        Array2::zeros((n, 4)),
+                        Array3::zeros((n, 4, 3)),
+                        Array3::zeros((n, 4, 3)),
+                    );
+                    for k in 0..n {
+                        let p = row(&pv, k);
+                        let th = m.inverse_kinematics(&p, mode).map_err(|e| e.at_sample(k))?;
+                        let geo = m.loop_geometry(&p, &th);
+                        put4(&mut o.0, k, &th);
+                        for i in 0..N_LIMBS {
+                            for c in 0..3 {
+                                o.1[(k, i, c)] = geo.elbows[i][c];
+                                o.2[(k, i, c)] = geo.joints[i][c];
+                            }
                         }
                     }
-                }
-                Ok(o)
-            })
+                    Ok(o)
+                },
+            )
             .map_err(to_pyerr)?;
-        Ok((th.into_pyarray(py), el.into_pyarray(py), jo.into_pyarray(py)))
+        Ok((
+            th.into_pyarray(py),
+            el.into_pyarray(py),
+            jo.into_pyarray(py),
+        ))
     }
 
     /// Shortest distance between the proximal-arm segments of each pair in `arm_pairs()`,

@@ -124,6 +124,16 @@ pub enum Error {
         pose[0], pose[1], pose[2], pose[3]
     )]
     NotPositiveDefinite { sample: At, pose: [f64; 4] },
+    /// A `pose` given with `theta` is not the same configuration.
+    #[error(
+        "pose and theta are not one configuration{sample}: theta of limb {limb} differs by \
+         {difference:.3e} rad from the inverse geometry of the pose"
+    )]
+    Inconsistent {
+        limb: LimbNo,
+        sample: At,
+        difference: f64,
+    },
     /// An array has the wrong length or shape (raised at the binding boundary).
     #[error("{what}: expected {expected} values, got {got}")]
     Shape {
@@ -170,7 +180,8 @@ impl Error {
             | Error::Singular { sample, .. }
             | Error::NoConvergence { sample, .. }
             | Error::WrongMode { sample, .. }
-            | Error::NotPositiveDefinite { sample, .. } => *sample = At(Some(k)),
+            | Error::NotPositiveDefinite { sample, .. }
+            | Error::Inconsistent { sample, .. } => *sample = At(Some(k)),
             Error::Parameter { .. } | Error::Shape { .. } | Error::Diverged { .. } => {}
         }
         self
@@ -184,7 +195,8 @@ impl Error {
             | Error::Singular { sample, .. }
             | Error::NoConvergence { sample, .. }
             | Error::WrongMode { sample, .. }
-            | Error::NotPositiveDefinite { sample, .. } => sample.0,
+            | Error::NotPositiveDefinite { sample, .. }
+            | Error::Inconsistent { sample, .. } => sample.0,
             _ => None,
         }
     }
@@ -193,7 +205,9 @@ impl Error {
     pub fn limb(&self) -> Option<usize> {
         match self {
             Error::Parameter { limb, .. } | Error::Singular { limb, .. } => *limb,
-            Error::Unreachable { limb, .. } | Error::WrongMode { limb, .. } => Some(limb.0),
+            Error::Unreachable { limb, .. }
+            | Error::WrongMode { limb, .. }
+            | Error::Inconsistent { limb, .. } => Some(limb.0),
             _ => None,
         }
     }

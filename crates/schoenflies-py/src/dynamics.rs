@@ -1,0 +1,296 @@
+//! Batch dynamics: `dynamics_terms`, `inverse_dynamics`, `forward_dynamics`, `energy`,
+//! `torque_profile`. Conversion only; the model lives in `schoenflies::dynamics`.
+
+use nalgebra::Vector4;
+use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use schoenflies::dynamics::{Friction, MassModel, RigidOptions};
+use schoenflies::{Error, N_LIMBS};
+
+use crate::conv::{row, rows4, same_len};
+use crate::errors::{parameter_error, to_pyerr};
+use crate::model::Model;
+
+/// `"lumped"` (the paper's Eq. 21-22) or `"rigid"` (the plant) -> the mass model.
+pub fn mass_model(model: &schoenflies::Model, name: &str) -> PyResult<MassModel> {
+    match name {
+        "lumped" => Ok(MassModel::lumped(&model.params)),
+        "rigid" => Ok(MassModel::rigid(&model.params, RigidOptions::default())),
+        _ => Err(parameter_error(
+            "model",
+            format!("model = {name:?}: expected \"lumped\" or \"rigid\""),
+        )),
+    }
+}
+
+/// `"none"` or `"plant"` (the `[friction]` of the robot file), plus the paper's `lambda` term.
+pub fn friction(model: &schoenflies::Model, name: &str, lam: f64) -> PyResult<Friction> {
+    if !lam.is_finite() {
+        return Err(parameter_error(
+            "lam",
+            format!("lam = {lam}: must be finite"),
+        ));
+    }
+    match name {
+        "none" => Ok(Friction::paper(lam)),
+        "plant" => Ok(Friction::from_params(&model.params.friction, lam)),
+        _ => Err(parameter_error(
+            "friction",
+            format!("friction = {name:?}: expected \"none\" or \"plant\""),
+        )),
+    }
+}
+
+fn put4(out: &mut Array2<f64>, k: usize, v: &Vector4<f64>) {
+    for c in 0..N_LIMBS {
+        out[(k, c)] = v[c];
+    }
+}
+
+/// Check that `pose` and `theta` describe one configuration (IK of the pose equals theta).
+fn consistent(
+    m: &schoenflies::Model,
+    pose: &Vector4<f64>,
+    theta: &Vector4<f64>,
+    k: usize,
+) -> Result<(), Error> {
+    schoenflies::error::check_finite_at("theta", theta.as_slice(), k)?;
+    let ik = m
+        .inverse_kinematics(pose, m.params.mode)
+        .map_err(|e| e.at_sample(k))?;
+    for i in 0..N_LIMBS {
+        let d = (ik[i] - theta[i]).rem_euclid(std::f64::consts::TAU);
+        let d = d.min(std::f64::consts::TAU - d);
+        if d > 1e-7 {
+            return Err(Error::Inconsistent {
+                limb: schoenflies::error::LimbNo(i),
+                sample: schoenflies::error::At(Some(k)),
+                difference: d,
+            });
+        }
+    }
+    Ok(())
+}
+
+struct Batch<'a> {
+    pose: numpy::ndarray::ArrayView2<'a, f64>,
+    theta: numpy::ndarray::ArrayView2<'a, f64>,
+    theta_dot: numpy::ndarray::ArrayView2<'a, f64>,
+}
+
+fn batch<'a>(
+    pose: &'a PyReadonlyArray2<'_, f64>,
+    theta: &'a PyReadonlyArray2<'_, f64>,
+    theta_dot: &'a PyReadonlyArray2<'_, f64>,
+) -> PyResult<Batch<'a>> {
+    let b = Batch {
+        pose: rows4(pose, "pose")?,
+        theta: rows4(theta, "theta")?,
+        theta_dot: rows4(theta_dot, "theta_dot")?,
+    };
+    same_len(b.pose.nrows(), b.theta.nrows(), "theta")?;
+    same_len(b.pose.nrows(), b.theta_dot.nrows(), "theta_dot")?;
+    Ok(b)
+}
+
+/// `(M (N,4,4), c = C theta_dot (N,4), G (N,4))` of a consistent batch.
+#[pyfunction]
+#[pyo3(signature = (model, pose, theta, theta_dot, mass_model="lumped"))]
+#[allow(clippy::type_complexity)]
+pub fn dynamics_terms<'py>(
+    py: Python<'py>,
+    model: PyRef<'py, Model>,
+    pose: PyReadonlyArray2<'py, f64>,
+    theta: PyReadonlyArray2<'py, f64>,
+    theta_dot: PyReadonlyArray2<'py, f64>,
+    mass_model: &str,
+) -> PyResult<(
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+)> {
+    let m = &model.inner;
+    let mm = self::mass_model(m, mass_model)?;
+    let b = batch(&pose, &theta, &theta_dot)?;
+    let (mo, co, go) = py
+        .detach(
+            || -> Result<(Array3<f64>, Array2<f64>, Array2<f64>), Error> {
+                let n = b.pose.nrows();
+                let mut o = (
+                    Array3::zeros((n, 4, 4)),
+                    Array2::zeros((n, 4)),
+                    Array2::zeros((n, 4)),
+                );
+                for k in 0..n {
+                    let (p, t, td) = (row(&b.pose, k), row(&b.theta, k), row(&b.theta_dot, k));
+                    consistent(m, &p, &t, k)?;
+                    schoenflies::error::check_finite_at("theta_dot", td.as_slice(), k)?;
+                    let d = m
+                        .dynamics_terms(&mm, &p, &t, &td)
+                        .map_err(|e| e.at_sample(k))?;
+                    for r in 0..4 {
+                        for c in 0..4 {
+                            o.0[(k, r, c)] = d.m[(r, c)];
+                        }
+                    }
+                    put4(&mut o.1, k, &d.c);
+                    put4(&mut o.2, k, &d.g);
+                }
+                Ok(o)
+            },
+        )
+        .map_err(to_pyerr)?;
+    Ok((
+        mo.into_pyarray(py),
+        co.into_pyarray(py),
+        go.into_pyarray(py),
+    ))
+}
+
+/// Joint torques `tau = M theta_ddot + c + G + f` [N m] (Eq. 23).
+#[pyfunction]
+#[pyo3(signature = (model, pose, theta, theta_dot, theta_ddot, mass_model="rigid", friction="none", lam=0.0))]
+#[allow(clippy::too_many_arguments)]
+pub fn inverse_dynamics<'py>(
+    py: Python<'py>,
+    model: PyRef<'py, Model>,
+    pose: PyReadonlyArray2<'py, f64>,
+    theta: PyReadonlyArray2<'py, f64>,
+    theta_dot: PyReadonlyArray2<'py, f64>,
+    theta_ddot: PyReadonlyArray2<'py, f64>,
+    mass_model: &str,
+    friction: &str,
+    lam: f64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let m = &model.inner;
+    let mm = self::mass_model(m, mass_model)?;
+    let fr = self::friction(m, friction, lam)?;
+    let b = batch(&pose, &theta, &theta_dot)?;
+    let tdd = rows4(&theta_ddot, "theta_ddot")?;
+    same_len(b.pose.nrows(), tdd.nrows(), "theta_ddot")?;
+    let out = py
+        .detach(|| -> Result<Array2<f64>, Error> {
+            let n = b.pose.nrows();
+            let mut out = Array2::zeros((n, 4));
+            for k in 0..n {
+                let (p, t, td, a) = (
+                    row(&b.pose, k),
+                    row(&b.theta, k),
+                    row(&b.theta_dot, k),
+                    row(&tdd, k),
+                );
+                consistent(m, &p, &t, k)?;
+                schoenflies::error::check_finite_at("theta_dot", td.as_slice(), k)?;
+                schoenflies::error::check_finite_at("theta_ddot", a.as_slice(), k)?;
+                let tau = m
+                    .inverse_dynamics(&mm, &fr, &p, &t, &td, &a)
+                    .map_err(|e| e.at_sample(k))?;
+                put4(&mut out, k, &tau);
+            }
+            Ok(out)
+        })
+        .map_err(to_pyerr)?;
+    Ok(out.into_pyarray(py))
+}
+
+/// Joint accelerations `theta_ddot = M^-1 (tau - c - G - f)` [rad/s^2].
+#[pyfunction]
+#[pyo3(signature = (model, pose, theta, theta_dot, tau, mass_model="rigid", friction="none", lam=0.0))]
+#[allow(clippy::too_many_arguments)]
+pub fn forward_dynamics<'py>(
+    py: Python<'py>,
+    model: PyRef<'py, Model>,
+    pose: PyReadonlyArray2<'py, f64>,
+    theta: PyReadonlyArray2<'py, f64>,
+    theta_dot: PyReadonlyArray2<'py, f64>,
+    tau: PyReadonlyArray2<'py, f64>,
+    mass_model: &str,
+    friction: &str,
+    lam: f64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let m = &model.inner;
+    let mm = self::mass_model(m, mass_model)?;
+    let fr = self::friction(m, friction, lam)?;
+    let b = batch(&pose, &theta, &theta_dot)?;
+    let tv = rows4(&tau, "tau")?;
+    same_len(b.pose.nrows(), tv.nrows(), "tau")?;
+    let out = py
+        .detach(|| -> Result<Array2<f64>, Error> {
+            let n = b.pose.nrows();
+            let mut out = Array2::zeros((n, 4));
+            for k in 0..n {
+                let (p, t, td, u) = (
+                    row(&b.pose, k),
+                    row(&b.theta, k),
+                    row(&b.theta_dot, k),
+                    row(&tv, k),
+                );
+                consistent(m, &p, &t, k)?;
+                schoenflies::error::check_finite_at("theta_dot", td.as_slice(), k)?;
+                schoenflies::error::check_finite_at("tau", u.as_slice(), k)?;
+                let a = m
+                    .forward_dynamics(&mm, &fr, &p, &t, &td, &u)
+                    .map_err(|e| e.at_sample(k))?;
+                put4(&mut out, k, &a);
+            }
+            Ok(out)
+        })
+        .map_err(to_pyerr)?;
+    Ok(out.into_pyarray(py))
+}
+
+/// `(T (N,), V (N,))`: kinetic and potential energy [J] of a consistent batch.
+#[pyfunction]
+#[pyo3(signature = (model, pose, theta, theta_dot, mass_model="rigid"))]
+pub fn energy<'py>(
+    py: Python<'py>,
+    model: PyRef<'py, Model>,
+    pose: PyReadonlyArray2<'py, f64>,
+    theta: PyReadonlyArray2<'py, f64>,
+    theta_dot: PyReadonlyArray2<'py, f64>,
+    mass_model: &str,
+) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    let m = &model.inner;
+    let mm = self::mass_model(m, mass_model)?;
+    let b = batch(&pose, &theta, &theta_dot)?;
+    let (t_out, v_out) = py
+        .detach(|| -> Result<(Array1<f64>, Array1<f64>), Error> {
+            let n = b.pose.nrows();
+            let (mut t_out, mut v_out) = (Array1::zeros(n), Array1::zeros(n));
+            for k in 0..n {
+                let (p, t, td) = (row(&b.pose, k), row(&b.theta, k), row(&b.theta_dot, k));
+                consistent(m, &p, &t, k)?;
+                schoenflies::error::check_finite_at("theta_dot", td.as_slice(), k)?;
+                let (tk, vk) = m.energy(&mm, &p, &t, &td).map_err(|e| e.at_sample(k))?;
+                t_out[k] = tk;
+                v_out[k] = vk;
+            }
+            Ok((t_out, v_out))
+        })
+        .map_err(to_pyerr)?;
+    Ok((t_out.into_pyarray(py), v_out.into_pyarray(py)))
+}
+
+/// Motor-sizing figures of a torque history: dict of `(4,)` arrays `peak_torque` [N m],
+/// `rms_torque` [N m], `peak_speed` [rad/s], `peak_power` [W].
+#[pyfunction]
+pub fn torque_profile<'py>(
+    py: Python<'py>,
+    tau: PyReadonlyArray2<'py, f64>,
+    theta_dot: PyReadonlyArray2<'py, f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let tv = rows4(&tau, "tau")?;
+    let sv = rows4(&theta_dot, "theta_dot")?;
+    same_len(tv.nrows(), sv.nrows(), "theta_dot")?;
+    let tau: Vec<Vector4<f64>> = (0..tv.nrows()).map(|k| row(&tv, k)).collect();
+    let td: Vec<Vector4<f64>> = (0..sv.nrows()).map(|k| row(&sv, k)).collect();
+    let p = schoenflies::dynamics::torque_profile(&tau, &td).map_err(to_pyerr)?;
+    let d = PyDict::new(py);
+    d.set_item("peak_torque", p.peak_torque.as_slice().to_vec())?;
+    d.set_item("rms_torque", p.rms_torque.as_slice().to_vec())?;
+    d.set_item("peak_speed", p.peak_speed.as_slice().to_vec())?;
+    d.set_item("peak_power", p.peak_power.as_slice().to_vec())?;
+    Ok(d)
+}
