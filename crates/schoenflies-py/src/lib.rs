@@ -1,6 +1,9 @@
 //! Python bindings of the schoenflies core: conversion only (numpy <-> core types,
 //! core errors -> `schoenflies.errors` exceptions). No model code lives here.
 
+// Batch functions return tuples of numpy arrays; their types read best spelled out.
+#![allow(clippy::type_complexity)]
+
 mod conv;
 mod dynamics;
 mod errors;
