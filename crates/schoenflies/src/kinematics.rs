@@ -142,16 +142,16 @@ pub struct LoopGeometry {
     pub tangents: [Vector3<f64>; N_LIMBS],
 }
 
+/// Into `(-pi, pi]`, for `a` in `[-2 pi, 2 pi]` (the range of `2 atan2`): no `fmod`.
 #[inline]
-fn wrap_angle(a: f64) -> f64 {
-    // Into (-pi, pi].
-    let mut x = a % TAU;
-    if x <= -PI {
-        x += TAU;
-    } else if x > PI {
-        x -= TAU;
+fn wrap_half_turns(a: f64) -> f64 {
+    if a > PI {
+        a - TAU
+    } else if a <= -PI {
+        a + TAU
+    } else {
+        a
     }
-    x
 }
 
 /// `Rz(pan) Ry(tilt)`.
@@ -295,7 +295,9 @@ impl Model {
             });
         }
         let root = if plus { disc.sqrt() } else { -disc.sqrt() };
-        Ok(wrap_angle(2.0 * (-ii + root).atan2(kk - jj)))
+        Ok(wrap_half_turns(
+            2.0 * crate::fastmath::atan2(-ii + root, kk - jj),
+        ))
     }
 
     /// Inverse geometry: joint angles `theta` [rad] of `pose = (x, y, z, phi)` [m, m, m, rad]

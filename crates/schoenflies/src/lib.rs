@@ -14,6 +14,7 @@
 
 pub mod dynamics;
 pub mod error;
+mod fastmath;
 pub mod jacobian;
 pub mod kinematics;
 pub mod params;
