@@ -22,6 +22,80 @@ pub struct Jacobians {
     pub j: Matrix4<f64>,
 }
 
+/// Adjugate and determinant of a 4x4 matrix by cofactors (`inverse = adj / det`); the same
+/// expansion nalgebra's `try_inverse` uses, without computing the determinant twice.
+#[inline]
+pub fn adjugate_det(a: &Matrix4<f64>) -> (Matrix4<f64>, f64) {
+    let m = a.as_slice(); // column-major; the formulas hold for either layout
+    let mut inv = [0.0f64; 16];
+    inv[0] = m[5] * m[10] * m[15] - m[5] * m[11] * m[14] - m[9] * m[6] * m[15]
+        + m[9] * m[7] * m[14]
+        + m[13] * m[6] * m[11]
+        - m[13] * m[7] * m[10];
+    inv[4] = -m[4] * m[10] * m[15] + m[4] * m[11] * m[14] + m[8] * m[6] * m[15]
+        - m[8] * m[7] * m[14]
+        - m[12] * m[6] * m[11]
+        + m[12] * m[7] * m[10];
+    inv[8] = m[4] * m[9] * m[15] - m[4] * m[11] * m[13] - m[8] * m[5] * m[15]
+        + m[8] * m[7] * m[13]
+        + m[12] * m[5] * m[11]
+        - m[12] * m[7] * m[9];
+    inv[12] = -m[4] * m[9] * m[14] + m[4] * m[10] * m[13] + m[8] * m[5] * m[14]
+        - m[8] * m[6] * m[13]
+        - m[12] * m[5] * m[10]
+        + m[12] * m[6] * m[9];
+    inv[1] = -m[1] * m[10] * m[15] + m[1] * m[11] * m[14] + m[9] * m[2] * m[15]
+        - m[9] * m[3] * m[14]
+        - m[13] * m[2] * m[11]
+        + m[13] * m[3] * m[10];
+    inv[5] = m[0] * m[10] * m[15] - m[0] * m[11] * m[14] - m[8] * m[2] * m[15]
+        + m[8] * m[3] * m[14]
+        + m[12] * m[2] * m[11]
+        - m[12] * m[3] * m[10];
+    inv[9] = -m[0] * m[9] * m[15] + m[0] * m[11] * m[13] + m[8] * m[1] * m[15]
+        - m[8] * m[3] * m[13]
+        - m[12] * m[1] * m[11]
+        + m[12] * m[3] * m[9];
+    inv[13] = m[0] * m[9] * m[14] - m[0] * m[10] * m[13] - m[8] * m[1] * m[14]
+        + m[8] * m[2] * m[13]
+        + m[12] * m[1] * m[10]
+        - m[12] * m[2] * m[9];
+    inv[2] = m[1] * m[6] * m[15] - m[1] * m[7] * m[14] - m[5] * m[2] * m[15]
+        + m[5] * m[3] * m[14]
+        + m[13] * m[2] * m[7]
+        - m[13] * m[3] * m[6];
+    inv[6] = -m[0] * m[6] * m[15] + m[0] * m[7] * m[14] + m[4] * m[2] * m[15]
+        - m[4] * m[3] * m[14]
+        - m[12] * m[2] * m[7]
+        + m[12] * m[3] * m[6];
+    inv[10] = m[0] * m[5] * m[15] - m[0] * m[7] * m[13] - m[4] * m[1] * m[15]
+        + m[4] * m[3] * m[13]
+        + m[12] * m[1] * m[7]
+        - m[12] * m[3] * m[5];
+    inv[14] = -m[0] * m[5] * m[14] + m[0] * m[6] * m[13] + m[4] * m[1] * m[14]
+        - m[4] * m[2] * m[13]
+        - m[12] * m[1] * m[6]
+        + m[12] * m[2] * m[5];
+    inv[3] = -m[1] * m[6] * m[11] + m[1] * m[7] * m[10] + m[5] * m[2] * m[11]
+        - m[5] * m[3] * m[10]
+        - m[9] * m[2] * m[7]
+        + m[9] * m[3] * m[6];
+    inv[7] = m[0] * m[6] * m[11] - m[0] * m[7] * m[10] - m[4] * m[2] * m[11]
+        + m[4] * m[3] * m[10]
+        + m[8] * m[2] * m[7]
+        - m[8] * m[3] * m[6];
+    inv[11] = -m[0] * m[5] * m[11] + m[0] * m[7] * m[9] + m[4] * m[1] * m[11]
+        - m[4] * m[3] * m[9]
+        - m[8] * m[1] * m[7]
+        + m[8] * m[3] * m[5];
+    inv[15] = m[0] * m[5] * m[10] - m[0] * m[6] * m[9] - m[4] * m[1] * m[10]
+        + m[4] * m[2] * m[9]
+        + m[8] * m[1] * m[6]
+        - m[8] * m[2] * m[5];
+    let det = m[0] * inv[0] + m[1] * inv[4] + m[2] * inv[8] + m[3] * inv[12];
+    (Matrix4::from_column_slice(&inv), det)
+}
+
 /// `H_u` of Eq. 9a: velocity of the upper sub-platform `(x, y, z + h phi / 2pi, 0)`.
 #[inline]
 pub fn h_upper(lead: f64) -> Matrix4<f64> {
@@ -61,10 +135,11 @@ impl Model {
     #[inline]
     pub fn jacobians_of(&self, geo: &LoopGeometry, pose: &Vector4<f64>) -> Result<Jacobians> {
         let jx = self.jx(geo);
-        self.check_singular(&jx, geo, pose)?;
+        // One cofactor expansion gives both the determinant for the check and the inverse.
+        let (adj, det) = adjugate_det(&jx);
+        self.check_singular_det(det, geo, pose)?;
         let jtheta = Vector4::from_fn(|i, _| geo.links[i].dot(&geo.tangents[i]));
-        // The threshold check above guarantees invertibility.
-        let jx_inv = jx.try_inverse().unwrap_or_else(Matrix4::zeros);
+        let jx_inv = adj / det;
         let mut j = jx_inv;
         for c in 0..N_LIMBS {
             for r in 0..N_LIMBS {
@@ -205,6 +280,17 @@ impl Model {
 mod tests {
     use super::*;
     use crate::params::RobotParams;
+
+    #[test]
+    fn adjugate_inverts() {
+        let a = Matrix4::new(
+            0.3, -1.2, 0.5, 2.0, 1.1, 0.4, -0.7, 0.2, -0.6, 0.9, 1.5, -0.3, 0.8, 0.1, -0.4, 1.7,
+        );
+        let (adj, det) = adjugate_det(&a);
+        assert!((det - a.determinant()).abs() < 1e-13);
+        assert!((a * adj / det - Matrix4::identity()).amax() < 1e-14);
+        assert!((adj / det - a.try_inverse().unwrap()).amax() < 1e-13);
+    }
 
     #[test]
     fn j_maps_rates_to_pose_velocity() {

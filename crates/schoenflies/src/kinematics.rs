@@ -504,6 +504,17 @@ impl Model {
         geo: &LoopGeometry,
         pose: &Vector4<f64>,
     ) -> Result<()> {
+        self.check_singular_det(jx.determinant(), geo, pose)
+    }
+
+    /// [`Model::check_singular`] with `det J_x` already computed.
+    #[inline]
+    pub fn check_singular_det(
+        &self,
+        det_jx: f64,
+        geo: &LoopGeometry,
+        pose: &Vector4<f64>,
+    ) -> Result<()> {
         let sp = &self.params.singularity;
         let g = &self.params.geometry;
         let pose_a = [pose[0], pose[1], pose[2], pose[3]];
@@ -521,7 +532,7 @@ impl Model {
             }
         }
         let l2 = g.l * g.l;
-        let det_n = (jx.determinant() / (l2 * l2 * sp.characteristic_length)).abs();
+        let det_n = (det_jx / (l2 * l2 * sp.characteristic_length)).abs();
         if !(det_n > sp.parallel_threshold) {
             return Err(Error::Singular {
                 kind: SingularityKind::Parallel,
