@@ -1,0 +1,260 @@
+"""Controller gain optimisation (the paper's Eq. 26).
+
+``minimise  f = integral_0^T |e(t)|_2 dt   over  0 < k_p, k_D <= 1000,  0 < lambda <= 10``
+
+with ``e = theta - theta_d`` from a closed-loop simulation of the computed-torque controller
+(Eq. 24-25) on the plant. The default search is scipy's differential evolution (seeded,
+bounded, global) with a local L-BFGS-B polish, its simulations spread over all cores: each
+simulation is one native call that releases the GIL, so a thread pool runs them in
+parallel without pickling anything.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from collections.abc import Callable, Mapping
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from scipy.optimize import OptimizeResult, differential_evolution
+
+from .errors import ParameterError, SimulationDivergedError
+
+if TYPE_CHECKING:
+    from .robot import Robot
+    from .trajectory import CartesianTrajectory
+
+__all__ = ["DEFAULT_BOUNDS", "OBJECTIVES", "GainOptimizationResult", "optimize_gains"]
+
+#: The paper's bounds (Eq. 26), with the open lower ends closed at a small positive value.
+DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
+    "kp": (1.0, 1000.0),
+    "kd": (1.0, 1000.0),
+    "lam": (1e-3, 10.0),
+}
+_NAMES = ("kp", "kd", "lam")
+
+#: Penalty base for a diverged simulation (much larger than any finite objective value of a
+#: simulation that stays on track; grows the earlier it diverges).
+DIVERGED_PENALTY = 1e3
+
+
+def _iae(res: Any, robot: Robot) -> float:
+    """Eq. 26: integral of |e(t)|_2 dt [rad s]."""
+    return float(res.metrics["iae_rad_s"])
+
+
+def _ise(res: Any, robot: Robot) -> float:
+    """Integral of |e(t)|_2^2 dt [rad^2 s]."""
+    return float(res.metrics["ise_rad2_s"])
+
+
+def _itae(res: Any, robot: Robot) -> float:
+    """Integral of t |e(t)|_2 dt [rad s^2]."""
+    return float(res.metrics["itae_rad_s2"])
+
+
+def _max_pose_error(res: Any, robot: Robot) -> float:
+    """Largest platform pose error [m]: ``max(|dx|, |dy|, |dz|, L |dphi|)`` with ``L`` the
+    robot's ``singularity.characteristic_length``."""
+    pe = np.asarray(res.pose_error)
+    length = float(robot.params["singularity.characteristic_length"])
+    return float(max(np.max(np.abs(pe[:, :3])), length * np.max(np.abs(pe[:, 3]))))
+
+
+#: Named objectives: ``f(result, robot) -> float``.
+OBJECTIVES: dict[str, Callable[[Any, Any], float]] = {
+    "iae": _iae,
+    "ise": _ise,
+    "itae": _itae,
+    "max_pose_error": _max_pose_error,
+}
+
+
+class GainOptimizationResult(OptimizeResult):
+    """Result of :func:`optimize_gains` (a :class:`scipy.optimize.OptimizeResult`).
+
+    Keys: ``x`` (best ``kp, kd, lam`` in that order), ``kp``, ``kd``, ``lam``, ``fun`` (the
+    objective there), ``objective`` (its name), ``nsim`` (simulations run), ``ndiverged``
+    (of which diverged), ``wall_time`` [s], ``history`` (``(nsim, 4)``: ``kp, kd, lam, f`` of
+    every simulation in order), ``success``, ``message``, ``nit``, ``bounds``, ``controller``
+    (the best controller, ready for :func:`schoenflies.simulate`).
+    """
+
+
+def _check_bounds(
+    bounds: Mapping[str, tuple[float, float]] | None,
+) -> dict[str, tuple[float, float]]:
+    b = dict(DEFAULT_BOUNDS)
+    if bounds is not None:
+        for k, v in bounds.items():
+            if k not in DEFAULT_BOUNDS:
+                raise ParameterError(
+                    f"bounds: unknown gain {k!r} (known: kp, kd, lam)", key=f"bounds.{k}"
+                )
+            try:
+                lo, hi = float(v[0]), float(v[1])
+            except (TypeError, ValueError, IndexError):
+                raise ParameterError(
+                    f"bounds[{k!r}] = {v!r}: expected (low, high)", key=f"bounds.{k}"
+                ) from None
+            b[k] = (lo, hi)
+    for k, (lo, hi) in b.items():
+        if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 <= lo <= hi):
+            raise ParameterError(
+                f"bounds[{k!r}] = ({lo}, {hi}): need finite 0 <= low <= high",
+                key=f"bounds.{k}",
+                value=(lo, hi),
+            )
+        if k != "lam" and hi <= 0.0:
+            raise ParameterError(f"bounds[{k!r}]: the upper gain must be positive", key=k)
+    return b
+
+
+def optimize_gains(
+    robot: Robot,
+    trajectory: CartesianTrajectory,
+    *,
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+    objective: str | Callable[[Any], float] = "iae",
+    controller: Any = None,
+    seed: int | None = 0,
+    maxiter: int = 25,
+    popsize: int = 8,
+    tol: float = 1e-3,
+    polish: bool = True,
+    workers: int | None = None,
+    callback: Callable[[int, float], None] | None = None,
+    **simulate_kwargs: Any,
+) -> GainOptimizationResult:
+    """Optimise ``kp, kd, lam`` of a computed-torque controller on ``trajectory``.
+
+    ``controller``: the template :class:`~schoenflies.ComputedTorque` whose gains are varied
+    (default: the paper's, lumped model). ``objective``: ``"iae"`` (Eq. 26), ``"ise"``,
+    ``"itae"``, ``"max_pose_error"`` or a callable of a
+    :class:`~schoenflies.simulation.SimulationResult`. A bound with ``low == high`` fixes
+    that gain. ``workers``: threads (default: all cores). ``callback(nsim, best_f)`` is
+    called after every generation (progress bars). Other keywords go to
+    :func:`schoenflies.simulate` (``plant``, ``control_rate``, ...). Diverging simulations
+    are penalised, not raised.
+    """
+    from .control import ComputedTorque
+    from .simulation import simulate
+
+    b = _check_bounds(bounds)
+    if isinstance(objective, str):
+        if objective not in OBJECTIVES:
+            raise ParameterError(
+                f"objective = {objective!r}: expected one of {sorted(OBJECTIVES)} or a callable",
+                key="objective",
+            )
+        named = OBJECTIVES[objective]
+        obj_name = objective
+
+        def obj(res: Any) -> float:
+            return named(res, robot)
+
+    elif callable(objective):
+        obj_name, obj = getattr(objective, "__name__", "custom"), objective
+    else:
+        raise ParameterError("objective must be a name or a callable", key="objective")
+    for name, val, lo in (("maxiter", maxiter, 1), ("popsize", popsize, 2)):
+        if not isinstance(val, int) or val < lo:
+            raise ParameterError(f"{name} = {val!r}: need an integer >= {lo}", key=name)
+    if not (np.isfinite(tol) and tol > 0):
+        raise ParameterError(f"tol = {tol}: must be positive", key="tol")
+    template = controller if controller is not None else ComputedTorque()
+    n_workers = workers if workers is not None else (os.cpu_count() or 1)
+    if not isinstance(n_workers, int) or n_workers < 1:
+        raise ParameterError(f"workers = {workers!r}: need a positive integer", key="workers")
+
+    free = [k for k in _NAMES if b[k][1] > b[k][0]]
+    fixed = {k: b[k][0] for k in _NAMES if b[k][1] == b[k][0]}
+    lock = threading.Lock()
+    history: list[tuple[float, float, float, float]] = []
+    n_diverged = 0
+    duration = float(trajectory.t[-1] - trajectory.t[0]) * simulate_kwargs.get("cycles", 1)
+
+    def gains_of(x: np.ndarray) -> dict[str, float]:
+        g = dict(fixed)
+        g.update({k: float(v) for k, v in zip(free, x, strict=True)})
+        return g
+
+    def f(x: np.ndarray) -> float:
+        nonlocal n_diverged
+        g = gains_of(x)
+        ctrl = replace(template, **g)
+        try:
+            res = simulate(robot, trajectory, ctrl, **simulate_kwargs)
+            val = float(obj(res))
+            if not np.isfinite(val):
+                raise SimulationDivergedError("objective is not finite", time=duration)
+        except SimulationDivergedError as e:
+            # Earlier divergence -> larger penalty, so the search is pushed back to stability.
+            t_div = e.time if e.time is not None else 0.0
+            val = DIVERGED_PENALTY * (2.0 - min(t_div / max(duration, 1e-12), 1.0))
+            with lock:
+                n_diverged += 1
+        with lock:
+            history.append((g["kp"], g["kd"], g["lam"], val))
+        return val
+
+    t0 = time.perf_counter()
+    if not free:
+        val = f(np.zeros(0))
+        best = gains_of(np.zeros(0))
+        res = GainOptimizationResult(
+            x=np.array([best[k] for k in _NAMES]),
+            fun=val,
+            nit=0,
+            success=True,
+            message="all gains fixed by their bounds",
+        )
+    else:
+        best_f = [np.inf]
+
+        def de_callback(intermediate_result: OptimizeResult) -> None:
+            best_f[0] = float(intermediate_result.fun)
+            if callback is not None:
+                callback(len(history), best_f[0])
+
+        with ThreadPoolExecutor(max_workers=n_workers) as pool:
+            de = differential_evolution(
+                f,
+                bounds=[b[k] for k in free],
+                seed=seed,
+                maxiter=maxiter,
+                popsize=popsize,
+                tol=tol,
+                polish=polish,
+                init="sobol",
+                updating="deferred",
+                workers=pool.map,
+                callback=de_callback,
+            )
+        best = gains_of(de.x)
+        res = GainOptimizationResult(
+            x=np.array([best[k] for k in _NAMES]),
+            fun=float(de.fun),
+            nit=int(de.nit),
+            success=bool(de.success),
+            message=str(de.message),
+        )
+    wall = time.perf_counter() - t0
+    res.update(
+        kp=best["kp"],
+        kd=best["kd"],
+        lam=best["lam"],
+        objective=obj_name,
+        nsim=len(history),
+        ndiverged=n_diverged,
+        wall_time=wall,
+        history=np.array(history, dtype=np.float64).reshape(-1, 4),
+        bounds=b,
+        controller=replace(template, **best),
+    )
+    return res
