@@ -154,6 +154,34 @@ def workspace(
         console.print(f"wrote {out / 'workspace.png'} and .svg")
 
 
+# ---- MuJoCo (issue #7): export-mjcf, animate -------------------------------------------------
+@app.command("export-mjcf")
+def export_mjcf(
+    out: Annotated[Path | None, typer.Argument(help="MJCF file to write (default: stdout)")] = None,
+    x: Annotated[float, typer.Option(help="assembly pose x [mm]")] = 0.0,
+    y: Annotated[float, typer.Option(help="assembly pose y [mm]")] = 0.0,
+    z: Annotated[float | None, typer.Option(help="assembly z [mm] (default: home)")] = None,
+    phi: Annotated[float, typer.Option(help="assembly end-effector angle [deg]")] = 0.0,
+    friction: Annotated[
+        bool, typer.Option(help="write the viscous joint friction as hinge damping")
+    ] = True,
+    robot: RobotOpt = None,
+) -> None:
+    """Write the robot as a MuJoCo MJCF model, assembled at a pose (docs/mujoco.md)."""
+    r = _robot(robot)
+    xml = r.to_mjcf(_pose_si(x, y, z, phi, r), friction=friction)
+    if out is None:
+        sys.stdout.write(xml)
+    else:
+        out.write_text(xml, encoding="utf-8")
+        err_console.print(
+            f"wrote {out} (MJCF, assembled at {_fmt_pose(_pose_si(x, y, z, phi, r))})"
+        )
+
+
+# ---- end of the MuJoCo block --------------------------------------------------------------
+
+
 def main() -> None:
     """Entry point: typer reports usage errors itself (exit 2); schoenflies errors and OS
     errors become one line on stderr and exit status 2, never a traceback."""

@@ -375,3 +375,10 @@ class Robot:
         from .workspace import workspace
 
         return workspace(self, **kw)
+
+    def to_mjcf(self, pose: ArrayLike | None = None, **kw: Any) -> str:
+        """The robot as a MuJoCo MJCF model assembled at ``pose``; see
+        :func:`schoenflies.mujoco.to_mjcf` (needs no ``mujoco`` package)."""
+        from .mujoco import to_mjcf
+
+        return to_mjcf(self, pose, **kw)
