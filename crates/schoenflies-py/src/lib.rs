@@ -1,7 +1,11 @@
 //! Python bindings of the schoenflies core: conversion only (numpy <-> core types,
 //! core errors -> `schoenflies.errors` exceptions). No model code lives here.
 
+// Batch functions return tuples of numpy arrays; their types read best spelled out.
+#![allow(clippy::type_complexity)]
+
 mod conv;
+mod dynamics;
 mod errors;
 mod model;
 
@@ -14,6 +18,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(model::prototype_params, m)?)?;
     m.add_function(wrap_pyfunction!(model::arm_pairs, m)?)?;
     m.add_function(wrap_pyfunction!(model::all_modes, m)?)?;
+    m.add_function(wrap_pyfunction!(dynamics::dynamics_terms, m)?)?;
+    m.add_function(wrap_pyfunction!(dynamics::inverse_dynamics, m)?)?;
+    m.add_function(wrap_pyfunction!(dynamics::forward_dynamics, m)?)?;
+    m.add_function(wrap_pyfunction!(dynamics::energy, m)?)?;
+    m.add_function(wrap_pyfunction!(dynamics::torque_profile, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
