@@ -314,11 +314,17 @@ def to_mjcf(
                 f'    <connect name="loop{n}{side}" body1="rod{n}{side}" body2="{plat}" '
                 f'anchor="{geo.link!r} 0 0" solref="{solref}" solimp="{solimp}"/>'
             )
-    add(
-        f'    <joint name="screw" joint1="screw" joint2="phi" polycoef="0 {geo.lead!r} 0 0 0" '
-        f'solref="{solref}" solimp="{solimp}"/>'
-    )
+    # The screw as a fixed tendon z_rel - (h/2pi) phi held at its assembly length (a tendon
+    # equality's impedance is scaled by the tendon's true inverse weight; a joint equality's
+    # is not scaled by the coefficient and came out 2 % soft here).
+    add(f'    <tendon name="screw" tendon1="screw" solref="{solref}" solimp="{solimp}"/>')
     add("  </equality>")
+    add("  <tendon>")
+    add('    <fixed name="screw">')
+    add('      <joint joint="screw" coef="1"/>')
+    add(f'      <joint joint="phi" coef="{-geo.lead!r}"/>')
+    add("    </fixed>")
+    add("  </tendon>")
     add("  <actuator>")
     for i in range(4):
         add(f'    <motor name="motor{i + 1}" joint="theta{i + 1}" gear="1"/>')

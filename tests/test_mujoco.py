@@ -1,0 +1,155 @@
+"""Independent validation of the core's kinematics and rigid dynamics in MuJoCo (issue #7).
+
+MuJoCo integrates the multibody mechanism of ``schoenflies.mujoco.to_mjcf`` (a tree closed
+by equality constraints); it shares only the parameters with the core's projected model.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+import schoenflies
+from schoenflies import Robot, pick_and_place_cycle
+
+pytestmark = pytest.mark.mujoco
+mujoco = pytest.importorskip("mujoco")
+
+from schoenflies.mujoco import MujocoPlant, run_open_loop  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def robot() -> Robot:
+    return Robot.prototype()
+
+
+def _states(robot: Robot, n: int, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        pose = robot.home + np.array([0.12, 0.06, 0.04, 1.0]) * rng.uniform(-1, 1, 4)
+        pose_dot = np.array([1.0, 1.0, 1.0, 10.0]) * rng.uniform(-1, 1, 4)
+        yield pose, pose_dot, rng.uniform(-20, 20, 4)
+
+
+def test_mjcf_needs_no_mujoco_and_has_the_mechanism(robot: Robot) -> None:
+    code = (
+        "import sys, schoenflies; x = schoenflies.Robot.prototype().to_mjcf(); "
+        "assert 'mujoco' not in sys.modules, 'to_mjcf imported mujoco'; print(len(x))"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+    root = ET.fromstring(robot.to_mjcf())
+    joints = root.findall(".//joint")
+    kinds = [j.get("type") for j in joints]
+    assert kinds.count("hinge") == 5  # four arms and phi
+    assert kinds.count("ball") == 8  # two rods per parallelogram
+    assert kinds.count("slide") == 4  # x, y, z and the screw
+    assert len(root.findall("./equality/connect")) == 8
+    assert len(root.findall("./equality/tendon")) == 1
+    assert root.find("./option").get("gravity") == "0 0 -9.81"
+
+
+def test_assembled_state_satisfies_every_constraint(robot: Robot) -> None:
+    plant = MujocoPlant(robot, friction=False)
+    plant.reset()
+    res = plant.residuals()
+    assert res["connect"] < 1e-12 and res["loop"] < 1e-12 and res["screw"] < 1e-12
+    for pose, pose_dot, _ in _states(robot, 4):
+        plant.reset(pose, pose_dot)
+        res = plant.residuals()
+        assert res["connect"] < 1e-12, res
+        assert res["loop"] < 1e-12, res
+        assert res["velocity"] < 1e-12, res
+        np.testing.assert_allclose(plant.theta, robot.inverse_kinematics(pose), atol=1e-13)
+
+
+def test_energy_equals_the_core_rigid_model(robot: Robot) -> None:
+    plant = MujocoPlant(robot, friction=False)
+    plant.model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
+    for pose, pose_dot, _ in _states(robot, 5, seed=1):
+        plant.reset(pose, pose_dot)
+        kin, pot = robot.energy(plant.theta, plant.theta_dot, model="rigid", pose=pose)
+        assert plant.data.energy[1] == pytest.approx(kin, rel=1e-12)
+        assert plant.data.energy[0] == pytest.approx(pot, rel=1e-12)
+
+
+def test_hard_constrained_mujoco_dynamics_equal_the_core(robot: Robot) -> None:
+    """MuJoCo's own M, constraint Jacobian and bias forces, with the loop constraints hard
+    (``J qacc = -Jdot qvel``), give the core's rigid forward dynamics."""
+    plant = MujocoPlant(robot, friction=False)
+    m, d = plant.model, plant.data
+    eps = 1e-6
+    for pose, pose_dot, tau in _states(robot, 3, seed=2):
+        plant.reset(pose, pose_dot)
+        qpos, qvel = d.qpos.copy(), d.qvel.copy()
+        jac = []
+        for sgn in (1.0, -1.0):
+            q = qpos.copy()
+            mujoco.mj_integratePos(m, q, qvel, sgn * eps)
+            d.qpos[:] = q
+            mujoco.mj_forward(m, d)
+            jac.append(d.efc_J.reshape(d.nefc, m.nv).copy())
+        jdot_v = (jac[0] - jac[1]) @ qvel / (2 * eps)
+        d.qpos[:] = qpos
+        d.ctrl[:] = tau
+        mujoco.mj_forward(m, d)
+        mass = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, mass)
+        j = d.efc_J.reshape(d.nefc, m.nv)
+        force = d.qfrc_actuator + d.qfrc_passive - d.qfrc_bias
+        kkt = np.block([[mass, j.T], [j, np.zeros((d.nefc, d.nefc))]])
+        sol = np.linalg.lstsq(kkt, np.concatenate([force, -jdot_v]), rcond=None)[0]
+        theta_ddot = sol[: m.nv][plant._v_theta]
+        core = robot.forward_dynamics(
+            plant.theta, plant.theta_dot, tau, model="rigid", friction="none", pose=pose
+        )
+        np.testing.assert_allclose(theta_ddot, core, rtol=1e-6, atol=1e-6 * np.abs(core).max())
+
+
+def test_loop_closure_stays_small_in_a_passive_drop(robot: Robot) -> None:
+    plant = MujocoPlant(robot, friction=True)
+    plant.reset()
+    plant.step(np.zeros(4), 0.1)  # falls from rest under gravity, arms swinging
+    res = plant.residuals()
+    assert plant.pose[2] < robot.home[2] - 0.02  # it did move
+    assert res["connect"] < 1e-7 and res["loop"] < 1e-7 and res["screw"] < 1e-7, res
+
+
+def test_rigid_inverse_dynamics_torques_reproduce_the_motion_open_loop(robot: Robot) -> None:
+    traj = pick_and_place_cycle()
+    n = round(0.05 / float(traj.t[1] - traj.t[0])) + 1  # 50 ms
+    theta, theta_dot, theta_ddot = traj.joint_reference(robot)
+    tau = robot.inverse_dynamics(
+        theta[:n],
+        theta_dot[:n],
+        theta_ddot[:n],
+        model="rigid",
+        friction="none",
+        pose=traj.pose[:n],
+    )
+    plant = MujocoPlant(robot, friction=False)
+    res = run_open_loop(plant, traj.t[:n], tau, traj.pose[0], traj.pose_dot[0])
+    moved = np.abs(theta[n - 1] - theta[0]).max()
+    assert moved > 0.05  # the reference really moves in the window [rad]
+    assert np.abs(res.theta - theta[:n]).max() < 5e-5  # drift [rad] (measured 7e-6)
+    assert np.abs(res.pose[:, :3] - traj.pose[:n, :3]).max() < 1e-5  # [m] (measured 1.6e-6)
+    assert res.residual.max() < 1e-7
+
+
+def test_cli_export_mjcf_loads_in_mujoco(tmp_path) -> None:
+    from typer.testing import CliRunner
+
+    from schoenflies.cli import app
+
+    out = tmp_path / "robot.xml"
+    result = CliRunner().invoke(app, ["export-mjcf", str(out), "--x", "40", "--phi", "20"])
+    assert result.exit_code == 0, result.output
+    m = mujoco.MjModel.from_xml_path(str(out))
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    assert np.abs(d.efc_pos).max() < 1e-12
+    assert d.qpos[m.jnt_qposadr[m.joint("x").id]] == pytest.approx(0.04)
+    assert schoenflies.__version__
