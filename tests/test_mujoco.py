@@ -153,3 +153,24 @@ def test_cli_export_mjcf_loads_in_mujoco(tmp_path) -> None:
     assert np.abs(d.efc_pos).max() < 1e-12
     assert d.qpos[m.jnt_qposadr[m.joint("x").id]] == pytest.approx(0.04)
     assert schoenflies.__version__
+
+
+def test_closed_loop_computed_torque_on_mujoco_matches_the_rigid_plant(robot: Robot) -> None:
+    """The paper's controller (lumped model, kp = 955, kd = 1000, lam = 0.5) at 4 kHz with
+    zero-order hold, closed over MuJoCo and over the core's rigid plant (+ friction), along
+    the first 0.2 s of the test cycle (lift and acceleration)."""
+    from schoenflies.mujoco import computed_torque, run_closed_loop, run_closed_loop_core
+
+    traj = pick_and_place_cycle()
+    n = 801
+    t = traj.t[:n]
+    ref = [a[:n] for a in traj.joint_reference(robot)]
+    core = run_closed_loop_core(robot, t, computed_torque(robot, *ref), traj.pose[0])
+    mj = run_closed_loop(MujocoPlant(robot), t, computed_torque(robot, *ref), traj.pose[0])
+    peak_core, peak_mj = np.abs(core.tau).max(0), np.abs(mj.tau).max(0)
+    np.testing.assert_allclose(peak_mj, peak_core, rtol=0.01)  # measured 1e-5
+    err_core = np.abs(core.pose - traj.pose[:n]).max(0)
+    err_mj = np.abs(mj.pose - traj.pose[:n]).max(0)
+    np.testing.assert_allclose(err_mj, err_core, rtol=0.02, atol=1e-6)
+    assert np.abs(mj.theta - core.theta).max() < 1e-5
+    assert mj.residual.max() < 1e-7
