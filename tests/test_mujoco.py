@@ -174,3 +174,24 @@ def test_closed_loop_computed_torque_on_mujoco_matches_the_rigid_plant(robot: Ro
     np.testing.assert_allclose(err_mj, err_core, rtol=0.02, atol=1e-6)
     assert np.abs(mj.theta - core.theta).max() < 1e-5
     assert mj.residual.max() < 1e-7
+
+
+def test_animate_matplotlib_gif_and_png(robot: Robot, tmp_path) -> None:
+    from PIL import Image
+
+    from schoenflies.animate import animate
+
+    gif, used = animate(robot, tmp_path / "c.gif", renderer="matplotlib", fps=20, duration=0.1)
+    assert used == "matplotlib"
+    with Image.open(gif) as im:
+        assert im.n_frames == 3
+    png, _ = animate(robot, tmp_path / "c.png", renderer="matplotlib", duration=0.1)
+    with Image.open(png) as im:
+        assert im.size[0] > 300
+
+
+def test_animate_rejects_bad_output(robot: Robot, tmp_path) -> None:
+    from schoenflies.animate import animate
+
+    with pytest.raises(schoenflies.ParameterError, match="gif"):
+        animate(robot, tmp_path / "c.avi")

@@ -179,6 +179,26 @@ def export_mjcf(
         )
 
 
+@app.command()
+def animate(
+    out: Annotated[Path, typer.Argument(help="output .gif, .mp4 (needs ffmpeg) or .png (a frame)")],
+    renderer: Annotated[
+        str, typer.Option(help="auto (MuJoCo if it renders here), mujoco or matplotlib")
+    ] = "auto",
+    fps: Annotated[float, typer.Option(help="frames per second [1/s]")] = 25.0,
+    duration: Annotated[
+        float | None, typer.Option(help="render only the first DURATION [s]")
+    ] = None,
+    robot: RobotOpt = None,
+) -> None:
+    """Render the robot running the pick-and-place test cycle, desired path drawn."""
+    from .animate import animate as run
+
+    r = _robot(robot)
+    path, used = run(r, out, renderer=renderer, fps=fps, duration=duration)
+    console.print(f"wrote {path} ({used} renderer)")
+
+
 # ---- end of the MuJoCo block --------------------------------------------------------------
 
 

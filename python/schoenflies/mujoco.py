@@ -245,7 +245,16 @@ def to_mjcf(
     )
     add('    <flag contact="disable"/>')
     add("  </option>")
-    add('  <visual><global offwidth="960" offheight="720"/></visual>')
+    add("  <visual>")
+    add('    <global offwidth="960" offheight="720"/>')
+    add('    <headlight ambient="0.35 0.35 0.35" diffuse="0.6 0.6 0.6" specular="0.1 0.1 0.1"/>')
+    add("  </visual>")
+    add("  <asset>")
+    add(
+        '    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.92 0.94 0.97" '
+        'rgb2="0.7 0.75 0.82" width="256" height="256"/>'
+    )
+    add("  </asset>")
     add("  <default>")
     add('    <geom contype="0" conaffinity="0" group="1"/>')
     add("  </default>")

@@ -1,0 +1,247 @@
+"""Pictures of the robot running a trajectory: a GIF (Pillow) or MP4 (ffmpeg) animation.
+
+Two renderers:
+
+- ``"matplotlib"`` (works anywhere matplotlib does): a 3-D line drawing in mm of the base,
+  the actuated axes, the arms, both rods of every parallelogram, the two sub-platforms, the
+  end effector, the desired path and the path traced so far;
+- ``"mujoco"``: MuJoCo's offscreen renderer on the MJCF of :mod:`schoenflies.mujoco` (needs
+  the ``mujoco`` extra and an OpenGL context, e.g. ``MUJOCO_GL=egl`` on a headless machine),
+  with the desired path drawn as markers.
+
+``"auto"`` tries MuJoCo and falls back to matplotlib. The motion is the trajectory's poses
+assembled by the core's kinematics (``loop_geometry``), i.e. the desired motion.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import ParameterError
+
+if TYPE_CHECKING:
+    from .robot import Robot
+    from .trajectory import CartesianTrajectory
+
+__all__ = ["animate", "draw_frame"]
+
+FloatArray = NDArray[np.float64]
+_UPPER = "#d9733a"
+_LOWER = "#3f8cd9"
+
+
+def _frames(traj: CartesianTrajectory, fps: float, duration: float | None) -> FloatArray:
+    end = traj.t[0] + (traj.duration if duration is None else min(duration, traj.duration))
+    return np.arange(traj.t[0], end + 1e-12, 1.0 / fps)
+
+
+def draw_frame(
+    ax: Any, robot: Robot, pose: FloatArray, path: FloatArray, trace: FloatArray
+) -> None:
+    """Draw the robot at ``pose`` [m, m, m, rad] on a 3-D axes (mm), with the desired
+    ``path`` (N, 3) [m] and the ``trace`` (M, 3) [m] of the platform centre so far."""
+    from .mujoco import BAR_HALF_WIDTH, _Geometry
+
+    geo = _Geometry.of(robot)
+    f = robot.params
+    _, elbows, joints = robot.loop_geometry(pose)
+    mm = 1e3
+    base = geo.base * mm
+    ring = np.vstack([base[[0, 1, 2, 3, 0]]])
+    ax.plot(*ring.T, color="0.45", lw=2.5, label="base (A_i)")
+    for i in range(4):
+        u = geo.frames[i][:, 2]
+        a = geo.base[i]
+        axis = np.array([a - 0.05 * u, a + 0.05 * u]) * mm
+        ax.plot(*axis.T, color="0.6", lw=1.2, label="actuated axes u_i" if i == 0 else None)
+        arm = np.array([a, elbows[i]]) * mm
+        ax.plot(*arm.T, color="k", lw=3.0, label="proximal arms" if i == 0 else None)
+        for k, sgn in enumerate((1.0, -1.0)):
+            w = sgn * BAR_HALF_WIDTH * u
+            rod = np.array([elbows[i] + w, joints[i] + w]) * mm
+            ax.plot(
+                *rod.T,
+                color=_UPPER if geo.upper[i] else _LOWER,
+                lw=1.0,
+                alpha=0.9,
+                label=(
+                    "rods to upper sub-platform" if geo.upper[i] else "rods to lower sub-platform"
+                )
+                if i < 2 and k == 0
+                else None,
+            )
+    for upper, colour, name in ((True, _UPPER, "upper"), (False, _LOWER, "lower")):
+        idx = [i for i in range(4) if geo.upper[i] == upper]
+        p = pose[:3] + np.array([0.0, 0.0, (geo.z0 + geo.lead * pose[3]) if upper else 0.0])
+        pts = np.array([p, joints[idx[0]], p, joints[idx[1]], p]) * mm
+        ax.plot(*pts.T, color=colour, lw=4.0, solid_capstyle="round", label=f"{name} sub-platform")
+    r = float(f["geometry.r"])
+    c = pose[:3]
+    tip = np.array([c, c + [0, 0, -0.08]]) * mm
+    ax.plot(*tip.T, color="0.3", lw=3.0)
+    head = np.array(
+        [c + [0, 0, -0.08], c + [0.6 * r * np.cos(pose[3]), 0.6 * r * np.sin(pose[3]), -0.08]]
+    )
+    ax.plot(*(head * mm).T, color="#c0392b", lw=2.5, label="end effector (phi)")
+    ax.plot(*(path * mm).T, color="#2ca02c", lw=1.2, ls="--", label="desired path")
+    if trace.shape[0] > 1:
+        ax.plot(*(trace * mm).T, color="#2ca02c", lw=2.5, label="path so far")
+
+
+def _style(ax: Any, robot: Robot, path: FloatArray, elbows: FloatArray) -> None:
+    pts = np.vstack([np.asarray(robot.params["limb.base"], dtype=float), path, elbows])
+    lo = pts.min(0) * 1e3 - [40.0, 40.0, 140.0]
+    hi = pts.max(0) * 1e3 + [40.0, 40.0, 60.0]
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_zlim(lo[2], hi[2])
+    ax.set_box_aspect(tuple(hi - lo))  # equal aspect: one mm is one mm on every axis
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.set_zlabel("z [mm]")
+    ax.view_init(elev=18, azim=-62)
+
+
+def _matplotlib(
+    robot: Robot, traj: CartesianTrajectory, times: FloatArray, out: Path, fps: float, dpi: int
+) -> Path:
+    import matplotlib
+
+    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "ps", "cairo"):
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib import animation
+
+    poses, _, _ = traj.sample(times)
+    path = traj.pose[:, :3]
+    _, elbows, _ = robot.loop_geometry(poses)
+    elbows = elbows.reshape(-1, 3)
+    fig = plt.figure(figsize=(8.0, 6.4))
+    ax = fig.add_subplot(projection="3d")
+
+    def update(k: int) -> list[Any]:
+        ax.cla()
+        draw_frame(ax, robot, poses[k], path, poses[: k + 1, :3])
+        _style(ax, robot, path, elbows)
+        ax.set_title(f"schoenflies: pick-and-place cycle, t = {times[k] * 1e3:5.0f} ms")
+        ax.legend(loc="upper left", bbox_to_anchor=(0.0, 1.0), fontsize=7, framealpha=0.8)
+        return []
+
+    if out.suffix.lower() == ".png":
+        update(len(times) // 3)
+        fig.savefig(out, dpi=dpi)
+    else:
+        anim = animation.FuncAnimation(fig, update, frames=len(times), blit=False)
+        if out.suffix.lower() == ".mp4":
+            writer: Any = animation.FFMpegWriter(fps=fps)
+        else:
+            writer = animation.PillowWriter(fps=fps)
+        anim.save(out, writer=writer, dpi=dpi)
+    plt.close(fig)
+    return out
+
+
+def _mujoco(
+    robot: Robot, traj: CartesianTrajectory, times: FloatArray, out: Path, fps: float
+) -> Path:
+    import mujoco
+
+    from .mujoco import MujocoPlant
+
+    plant = MujocoPlant(robot, friction=False)
+    m, d = plant.model, plant.data
+    width, height = 640, 480
+    renderer = mujoco.Renderer(m, height, width)
+    cam = mujoco.MjvCamera()
+    cam.lookat[:] = [0.0, 0.0, -0.3]
+    cam.distance, cam.azimuth, cam.elevation = 1.9, 120.0, -20.0
+    poses, _, _ = traj.sample(times)
+    path = traj.pose[:: max(1, len(traj) // 120), :3]
+    images = []
+    for k in range(len(times)):
+        plant.reset(poses[k])
+        renderer.update_scene(d, cam)
+        scn = renderer.scene
+        for pnt in path:
+            if scn.ngeom >= scn.maxgeom:
+                break
+            mujoco.mjv_initGeom(
+                scn.geoms[scn.ngeom],
+                mujoco.mjtGeom.mjGEOM_SPHERE,
+                np.array([0.004, 0.0, 0.0]),
+                pnt,
+                np.eye(3).reshape(-1),
+                np.array([0.1, 0.9, 0.1, 1.0], dtype=np.float32),
+            )
+            scn.ngeom += 1
+        images.append(renderer.render().copy())
+    renderer.close()
+    if out.suffix.lower() == ".png":
+        from PIL import Image
+
+        Image.fromarray(images[len(images) // 3]).save(out)
+        return out
+    if out.suffix.lower() == ".mp4":
+        import matplotlib.pyplot as plt
+        from matplotlib import animation
+
+        fig = plt.figure(figsize=(width / 100, height / 100), dpi=100)
+        im = fig.figimage(images[0])
+        anim = animation.FuncAnimation(
+            fig, lambda k: [im.set_data(images[k])], frames=len(images), blit=False
+        )
+        anim.save(out, writer=animation.FFMpegWriter(fps=fps))
+        plt.close(fig)
+        return out
+    from PIL import Image
+
+    frames = [Image.fromarray(a) for a in images]
+    frames[0].save(out, save_all=True, append_images=frames[1:], duration=round(1000 / fps), loop=0)
+    return out
+
+
+def animate(
+    robot: Robot,
+    out: str | os.PathLike[str],
+    trajectory: CartesianTrajectory | None = None,
+    *,
+    renderer: str = "auto",
+    fps: float = 25.0,
+    duration: float | None = None,
+    dpi: int = 90,
+) -> tuple[Path, str]:
+    """Render ``robot`` running ``trajectory`` (default: the test cycle) to ``out``.
+
+    ``out`` ending in ``.gif`` (Pillow), ``.mp4`` (needs ffmpeg) or ``.png`` (one frame).
+    ``renderer``: ``"auto"`` (MuJoCo if it renders here, else matplotlib), ``"mujoco"`` or
+    ``"matplotlib"``. Returns ``(path written, renderer used)``.
+    """
+    from .trajectory import pick_and_place_cycle
+
+    path = Path(out)
+    suffix = path.suffix.lower()
+    if suffix not in (".gif", ".mp4", ".png"):
+        raise ParameterError(f"out = {str(path)!r}: expected a .gif, .mp4 or .png file", key="out")
+    if suffix == ".mp4" and shutil.which("ffmpeg") is None:
+        raise ParameterError("MP4 needs ffmpeg on the PATH; write a .gif instead", key="out")
+    if renderer not in ("auto", "mujoco", "matplotlib"):
+        raise ParameterError(
+            f"renderer = {renderer!r}: expected 'auto', 'mujoco' or 'matplotlib'", key="renderer"
+        )
+    if not fps > 0:
+        raise ParameterError(f"fps = {fps!r} must be > 0", key="fps")
+    traj = pick_and_place_cycle(robot=robot) if trajectory is None else trajectory
+    times = _frames(traj, fps, duration)
+    if renderer in ("auto", "mujoco"):
+        try:
+            return _mujoco(robot, traj, times, path, fps), "mujoco"
+        except Exception:
+            if renderer == "mujoco":
+                raise
+    return _matplotlib(robot, traj, times, path, fps, dpi), "matplotlib"
