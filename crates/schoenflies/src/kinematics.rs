@@ -142,16 +142,16 @@ pub struct LoopGeometry {
     pub tangents: [Vector3<f64>; N_LIMBS],
 }
 
+/// Into `(-pi, pi]`, for `a` in `[-2 pi, 2 pi]` (the range of `2 atan2`): no `fmod`.
 #[inline]
-fn wrap_angle(a: f64) -> f64 {
-    // Into (-pi, pi].
-    let mut x = a % TAU;
-    if x <= -PI {
-        x += TAU;
-    } else if x > PI {
-        x -= TAU;
+fn wrap_half_turns(a: f64) -> f64 {
+    if a > PI {
+        a - TAU
+    } else if a <= -PI {
+        a + TAU
+    } else {
+        a
     }
-    x
 }
 
 /// `Rz(pan) Ry(tilt)`.
@@ -295,7 +295,9 @@ impl Model {
             });
         }
         let root = if plus { disc.sqrt() } else { -disc.sqrt() };
-        Ok(wrap_angle(2.0 * (-ii + root).atan2(kk - jj)))
+        Ok(wrap_half_turns(
+            2.0 * crate::fastmath::atan2(-ii + root, kk - jj),
+        ))
     }
 
     /// Inverse geometry: joint angles `theta` [rad] of `pose = (x, y, z, phi)` [m, m, m, rad]
@@ -502,6 +504,17 @@ impl Model {
         geo: &LoopGeometry,
         pose: &Vector4<f64>,
     ) -> Result<()> {
+        self.check_singular_det(jx.determinant(), geo, pose)
+    }
+
+    /// [`Model::check_singular`] with `det J_x` already computed.
+    #[inline]
+    pub fn check_singular_det(
+        &self,
+        det_jx: f64,
+        geo: &LoopGeometry,
+        pose: &Vector4<f64>,
+    ) -> Result<()> {
         let sp = &self.params.singularity;
         let g = &self.params.geometry;
         let pose_a = [pose[0], pose[1], pose[2], pose[3]];
@@ -519,7 +532,7 @@ impl Model {
             }
         }
         let l2 = g.l * g.l;
-        let det_n = (jx.determinant() / (l2 * l2 * sp.characteristic_length)).abs();
+        let det_n = (det_jx / (l2 * l2 * sp.characteristic_length)).abs();
         if !(det_n > sp.parallel_threshold) {
             return Err(Error::Singular {
                 kind: SingularityKind::Parallel,
