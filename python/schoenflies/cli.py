@@ -154,6 +154,54 @@ def workspace(
         console.print(f"wrote {out / 'workspace.png'} and .svg")
 
 
+# ---- MuJoCo (issue #7): export-mjcf, animate -------------------------------------------------
+@app.command("export-mjcf")
+def export_mjcf(
+    out: Annotated[Path | None, typer.Argument(help="MJCF file to write (default: stdout)")] = None,
+    x: Annotated[float, typer.Option(help="assembly pose x [mm]")] = 0.0,
+    y: Annotated[float, typer.Option(help="assembly pose y [mm]")] = 0.0,
+    z: Annotated[float | None, typer.Option(help="assembly z [mm] (default: home)")] = None,
+    phi: Annotated[float, typer.Option(help="assembly end-effector angle [deg]")] = 0.0,
+    friction: Annotated[
+        bool, typer.Option(help="write the viscous joint friction as hinge damping")
+    ] = True,
+    robot: RobotOpt = None,
+) -> None:
+    """Write the robot as a MuJoCo MJCF model, assembled at a pose (docs/mujoco.md)."""
+    r = _robot(robot)
+    xml = r.to_mjcf(_pose_si(x, y, z, phi, r), friction=friction)
+    if out is None:
+        sys.stdout.write(xml)
+    else:
+        out.write_text(xml, encoding="utf-8")
+        err_console.print(
+            f"wrote {out} (MJCF, assembled at {_fmt_pose(_pose_si(x, y, z, phi, r))})"
+        )
+
+
+@app.command()
+def animate(
+    out: Annotated[Path, typer.Argument(help="output .gif, .mp4 (needs ffmpeg) or .png (a frame)")],
+    renderer: Annotated[
+        str, typer.Option(help="auto (MuJoCo if it renders here), mujoco or matplotlib")
+    ] = "auto",
+    fps: Annotated[float, typer.Option(help="frames per second [1/s]")] = 25.0,
+    duration: Annotated[
+        float | None, typer.Option(help="render only the first DURATION [s]")
+    ] = None,
+    robot: RobotOpt = None,
+) -> None:
+    """Render the robot running the pick-and-place test cycle, desired path drawn."""
+    from .animate import animate as run
+
+    r = _robot(robot)
+    path, used = run(r, out, renderer=renderer, fps=fps, duration=duration)
+    console.print(f"wrote {path} ({used} renderer)")
+
+
+# ---- end of the MuJoCo block --------------------------------------------------------------
+
+
 def main() -> None:
     """Entry point: typer reports usage errors itself (exit 2); schoenflies errors and OS
     errors become one line on stderr and exit status 2, never a traceback."""
