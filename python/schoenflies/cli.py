@@ -154,6 +154,215 @@ def workspace(
         console.print(f"wrote {out / 'workspace.png'} and .svg")
 
 
+# ---- simulation, optimisation, the paper's pipeline -------------------------------------------
+_CONTROLLERS = ("ct", "pd", "pdg", "pdff")
+
+
+def _controller(kind: str, kp: float, kd: float, lam: float, model: str) -> object:
+    from .control import PD, ComputedTorque, PDFeedforward, PDGravity
+
+    if kind == "ct":
+        return ComputedTorque(kp=kp, kd=kd, lam=lam, model=model)
+    if kind == "pd":
+        return PD(kp=kp, kd=kd)
+    if kind == "pdg":
+        return PDGravity(kp=kp, kd=kd, model=model)
+    if kind == "pdff":
+        return PDFeedforward(kp=kp, kd=kd, model=model)
+    raise typer.BadParameter(f"controller {kind!r}: expected one of {', '.join(_CONTROLLERS)}")
+
+
+def _cycle(robot: Robot, cpm: float) -> object:
+    from .trajectory import pick_and_place_cycle
+
+    return pick_and_place_cycle(cpm=cpm, robot=robot)
+
+
+def _save_figures(figs: dict[str, object], out: Path, prefix: str) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    for name, fig in figs.items():
+        for ext in ("png", "svg"):
+            fig.savefig(out / f"{prefix}{name}.{ext}", dpi=150)  # type: ignore[attr-defined]
+
+
+def _metrics_table(res: object, title: str) -> Table:
+    m = res.metrics  # type: ignore[attr-defined]
+    table = Table(title=title)
+    table.add_column("quantity")
+    for i in range(4):
+        table.add_column(f"joint {i + 1}", justify="right")
+    table.add_row("peak |e| [mrad]", *[f"{1e3 * v:.4f}" for v in m["peak_e_rad"]])
+    table.add_row("peak |e_dot| [mrad/s]", *[f"{1e3 * v:.3f}" for v in m["peak_e_dot_rad_s"]])
+    table.add_row("peak |tau| [N m]", *[f"{v:.3f}" for v in m["peak_tau_Nm"]])
+    table.add_row("RMS tau [N m]", *[f"{v:.3f}" for v in m["rms_tau_Nm"]])
+    table.add_row("saturated samples", *[str(int(v)) for v in m["saturation_counts"]])
+    return table
+
+
+def _pose_line(res: object) -> str:
+    m = res.metrics  # type: ignore[attr-defined]
+    e = m["position_error_at_peak_mm"]
+    return (
+        f"peak pose error: x {e[0]:+.4f} mm, y {e[1]:+.4f} mm, z {e[2]:+.4f} mm, "
+        f"phi {m['peak_orientation_error_deg']:.4f} deg; "
+        f"integral |e|_2 dt = {1e3 * m['iae_rad_s']:.4f} mrad s"
+    )
+
+
+@app.command()
+def simulate(
+    controller: Annotated[
+        str,
+        typer.Option(help="ct (computed torque), pd, pdg (PD + gravity), pdff (PD + feedforward)"),
+    ] = "ct",
+    kp: Annotated[float, typer.Option(help="proportional gain [1/s^2]")] = 955.0,
+    kd: Annotated[float, typer.Option(help="derivative gain [1/s]")] = 1000.0,
+    lam: Annotated[float, typer.Option(help="lambda of Eq. 23 [N m]")] = 0.5,
+    model: Annotated[str, typer.Option(help="controller model: lumped or rigid")] = "lumped",
+    plant: Annotated[str, typer.Option(help="plant: rigid, lumped or mujoco")] = "rigid",
+    rate: Annotated[float, typer.Option(help="control rate [Hz]; 0 = continuous time")] = 4000.0,
+    cpm: Annotated[float, typer.Option(help="test cycles per minute")] = 120.0,
+    cycles: Annotated[int, typer.Option(help="number of cycles")] = 1,
+    out: Annotated[Path | None, typer.Option(help="write CSV and figures here")] = None,
+    robot: RobotOpt = None,
+) -> None:
+    """Closed-loop simulation of the pick-and-place test cycle (mm, deg, N m in the tables)."""
+    from .simulation import simulate as run
+
+    r = _robot(robot)
+    ctrl = _controller(controller, kp, kd, lam, model)
+    res = run(r, _cycle(r, cpm), ctrl, plant=plant, control_rate=rate or None, cycles=cycles)
+    console.print(_metrics_table(res, f"{type(ctrl).__name__} on the {plant} plant"))
+    console.print(_pose_line(res))
+    if out is not None:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        out.mkdir(parents=True, exist_ok=True)
+        res.to_csv(out / "timeseries.csv")
+        _save_figures(res.plot(), out, "sim_")
+        console.print(f"wrote {out}/timeseries.csv and sim_*.png/svg")
+
+
+@app.command()
+def optimize(
+    objective: Annotated[str, typer.Option(help="iae (Eq. 26), ise, itae, max_pose_error")] = "iae",
+    maxiter: Annotated[int, typer.Option(help="differential-evolution generations")] = 25,
+    popsize: Annotated[int, typer.Option(help="population per free gain")] = 8,
+    seed: Annotated[int, typer.Option(help="random seed")] = 0,
+    workers: Annotated[int | None, typer.Option(help="threads (default: all cores)")] = None,
+    cpm: Annotated[float, typer.Option(help="test cycles per minute")] = 120.0,
+    robot: RobotOpt = None,
+) -> None:
+    """Optimise kp, kd, lambda of computed torque on the test cycle (Eq. 26)."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from .optimize import optimize_gains
+
+    r = _robot(robot)
+    with Progress(
+        TextColumn("optimising"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total} gen"),
+        TextColumn("best {task.fields[best]}"),
+        TimeElapsedColumn(),
+        console=console,
+    ) as bar:
+        task = bar.add_task("opt", total=maxiter, best="-")
+
+        def cb(nsim: int, best: float) -> None:
+            bar.update(task, advance=1, best=f"{best:.4g}")
+
+        res = optimize_gains(
+            r,
+            _cycle(r, cpm),
+            objective=objective,
+            maxiter=maxiter,
+            popsize=popsize,
+            seed=seed,
+            workers=workers,
+            callback=cb,
+        )
+    table = Table(title=f"optimal gains ({objective})")
+    for col in ("k_p [1/s^2]", "k_D [1/s]", "lambda [N m]", "objective", "simulations", "time [s]"):
+        table.add_column(col, justify="right")
+    table.add_row(
+        f"{res.kp:.2f}",
+        f"{res.kd:.2f}",
+        f"{res.lam:.4f}",
+        f"{res.fun:.6g}",
+        str(res.nsim),
+        f"{res.wall_time:.1f}",
+    )
+    console.print(table)
+
+
+@app.command()
+def reproduce(
+    out: Annotated[Path, typer.Option(help="output directory")] = Path("out"),
+    maxiter: Annotated[int, typer.Option(help="optimiser generations")] = 25,
+    popsize: Annotated[int, typer.Option(help="optimiser population per gain")] = 8,
+    seed: Annotated[int, typer.Option(help="random seed")] = 0,
+    robot: RobotOpt = None,
+) -> None:
+    """The paper's pipeline: optimise the gains, simulate the test cycle with them and with
+    the paper's, write figures (PNG, SVG), time series (CSV), summary.json and report.md."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from .report import reproduce as run
+
+    r = _robot(robot)
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TimeElapsedColumn(),
+        console=console,
+    ) as bar:
+        task = bar.add_task("optimising gains (generations)", total=maxiter)
+
+        def cb(stage: str, nsim: int, best: float) -> None:
+            bar.update(task, advance=1)
+
+        result = run(out, r, maxiter=maxiter, popsize=popsize, seed=seed, progress=cb)
+        bar.update(task, completed=maxiter, description="figures and report written")
+    s = result.summary
+    table = Table(title="the paper beside ours (paper's gains / optimised gains)")
+    table.add_column("quantity")
+    table.add_column("paper", justify="right")
+    table.add_column("paper's gains", justify="right")
+    table.add_column("optimised", justify="right")
+    pg, og, op = s["paper_gains"], s["optimized_gains"], s["optimization"]
+    table.add_row(
+        "k_p, k_D, lambda",
+        "955, 1000, 0.5",
+        "955, 1000, 0.5",
+        f"{op['kp']:.1f}, {op['kd']:.1f}, {op['lam']:.3f}",
+    )
+    table.add_row(
+        "peak torque [N m]",
+        "~48 (joints 2, 4)",
+        f"{max(pg['peak_tau_Nm']):.2f}",
+        f"{max(og['peak_tau_Nm']):.2f}",
+    )
+    table.add_row(
+        "peak z error [mm]",
+        "-0.491",
+        f"{pg['position_error_at_peak_mm'][2]:+.4f}",
+        f"{og['position_error_at_peak_mm'][2]:+.4f}",
+    )
+    table.add_row(
+        "peak orientation error [deg]",
+        "0.8",
+        f"{pg['peak_orientation_error_deg']:.4f}",
+        f"{og['peak_orientation_error_deg']:.4f}",
+    )
+    console.print(table)
+    console.print(
+        f"wrote {len(result.files)} files to {out}/ (report.md, summary.json, figures, CSV)"
+    )
+
+
 # ---- MuJoCo (issue #7): export-mjcf, animate -------------------------------------------------
 @app.command("export-mjcf")
 def export_mjcf(

@@ -27,7 +27,7 @@ from .errors import ParameterError
 from .optimize import optimize_gains
 from .robot import Robot
 from .simulation import SimulationResult, simulate
-from .trajectory import CartesianTrajectory, pick_and_place_cycle
+from .trajectory import pick_and_place_cycle
 
 __all__ = ["PAPER", "ReproduceResult", "reproduce"]
 
@@ -86,8 +86,9 @@ def _optimizer_figure(opt: Any) -> Any:
     f = h[:, 3]
     ok = f < 1e3  # diverged simulations carry the penalty
     a.semilogy(np.arange(1, len(f) + 1)[ok], f[ok], ".", ms=3, color="0.6", label="simulation")
-    a.semilogy(np.arange(1, len(f) + 1), np.minimum.accumulate(f), color="C3", lw=1.5,
-               label="best so far")
+    a.semilogy(
+        np.arange(1, len(f) + 1), np.minimum.accumulate(f), color="C3", lw=1.5, label="best so far"
+    )
     a.set_xlabel("simulations")
     a.set_ylabel(r"$\int |e|_2\,dt$ [rad s]")
     a.legend(frameon=False)
@@ -99,8 +100,9 @@ def _optimizer_figure(opt: Any) -> Any:
     b.set_ylabel(r"$k_D$ [1/s]")
     b.legend(frameon=False, loc="lower left")
     fig.colorbar(sc, ax=b, label=r"log$_{10}$ objective [rad s]")
-    fig.suptitle("Gain optimisation (Eq. 26): differential evolution + L-BFGS-B polish",
-                 fontsize=10)
+    fig.suptitle(
+        "Gain optimisation (Eq. 26): differential evolution + L-BFGS-B polish", fontsize=10
+    )
     return fig
 
 
@@ -123,8 +125,9 @@ def reproduce(
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        raise ParameterError(f"cannot create output directory {out}: {e.strerror}",
-                             key="out") from None
+        raise ParameterError(
+            f"cannot create output directory {out}: {e.strerror}", key="out"
+        ) from None
     robot = robot or Robot.prototype()
     cycle = pick_and_place_cycle(cpm=120.0, robot=robot)
     check = cycle.check(robot)
@@ -135,14 +138,15 @@ def reproduce(
         if progress is not None:
             progress("optimize", nsim, best)
 
-    opt = optimize_gains(robot, cycle, seed=seed, maxiter=maxiter, popsize=popsize,
-                         workers=workers, callback=cb)
+    opt = optimize_gains(
+        robot, cycle, seed=seed, maxiter=maxiter, popsize=popsize, workers=workers, callback=cb
+    )
     paper_ctrl = ComputedTorque(kp=PAPER["kp"], kd=PAPER["kd"], lam=PAPER["lam"])
     res_paper = simulate(robot, cycle, paper_ctrl)
     res_opt = simulate(robot, cycle, opt.controller)
     baselines = {
         "computed torque (lumped model)": res_paper,
-        "PD + feedforward (lumped)": simulate(robot, cycle, PDFeedforward(kp=PAPER["kp"] * 0 + 955.0, kd=1000.0)),
+        "PD + feedforward (lumped)": simulate(robot, cycle, PDFeedforward(kp=955.0, kd=1000.0)),
         "PD + gravity (lumped)": simulate(robot, cycle, PDGravity(kp=955.0, kd=1000.0)),
         "PD": simulate(robot, cycle, PD(kp=955.0, kd=1000.0)),
     }
@@ -167,25 +171,46 @@ def reproduce(
     s = cycle.summary()
     summary: dict[str, Any] = {
         "schoenflies_version": __import__("schoenflies").__version__,
-        "machine": {"processor": platform.processor() or platform.machine(),
-                    "python": platform.python_version()},
+        "machine": {
+            "processor": platform.processor() or platform.machine(),
+            "python": platform.python_version(),
+        },
         "elapsed_s": elapsed,
-        "robot": {"working_mode": robot.working_mode, "home_mm": [1e3 * v for v in robot.home[:3]],
-                  "payload_kg": robot.params["inertia.payload"],
-                  "screw_lead_m_per_rev": robot.params["geometry.h"]},
-        "cycle": {"cpm": 120.0, "period_s": float(s["period"]), "span_mm": 1e3 * float(s["span"]),
-                  "rise_mm": 1e3 * float(s["rise"]), "path_length_mm": 1e3 * float(s["path_length"]),
-                  "peak_speed_m_s": float(s["peak_speed"]),
-                  "peak_acceleration_m_s2": float(s["peak_acceleration"]),
-                  "min_j_condition_margin": str(check).splitlines()[0] if check is not None else ""},
-        "setup": {"controller_model": "lumped", "plant": "rigid + joint friction",
-                  "control_rate_Hz": 4000.0},
+        "robot": {
+            "working_mode": robot.working_mode,
+            "home_mm": [1e3 * v for v in robot.home[:3]],
+            "payload_kg": robot.params["inertia.payload"],
+            "screw_lead_m_per_rev": robot.params["geometry.h"],
+        },
+        "cycle": {
+            "cpm": 120.0,
+            "period_s": float(s["period"]),
+            "span_mm": 1e3 * float(s["span"]),
+            "rise_mm": 1e3 * float(s["rise"]),
+            "path_length_mm": 1e3 * float(s["path_length"]),
+            "peak_speed_m_s": float(s["peak_speed"]),
+            "peak_acceleration_m_s2": float(s["peak_acceleration"]),
+            "min_j_condition_margin": str(check).splitlines()[0] if check is not None else "",
+        },
+        "setup": {
+            "controller_model": "lumped",
+            "plant": "rigid + joint friction",
+            "control_rate_Hz": 4000.0,
+        },
         "paper": PAPER,
-        "optimization": {"kp": float(opt.kp), "kd": float(opt.kd), "lam": float(opt.lam),
-                         "objective": opt.objective, "fun_rad_s": float(opt.fun),
-                         "nsim": int(opt.nsim), "ndiverged": int(opt.ndiverged),
-                         "wall_time_s": float(opt.wall_time), "seed": seed,
-                         "maxiter": maxiter, "popsize": popsize},
+        "optimization": {
+            "kp": float(opt.kp),
+            "kd": float(opt.kd),
+            "lam": float(opt.lam),
+            "objective": opt.objective,
+            "fun_rad_s": float(opt.fun),
+            "nsim": int(opt.nsim),
+            "ndiverged": int(opt.ndiverged),
+            "wall_time_s": float(opt.wall_time),
+            "seed": seed,
+            "maxiter": maxiter,
+            "popsize": popsize,
+        },
         "paper_gains": _metrics_json(res_paper),
         "optimized_gains": _metrics_json(res_opt),
         "baselines": {k: _metrics_json(v) for k, v in baselines.items()},
@@ -216,7 +241,8 @@ def render_report(s: dict[str, Any]) -> str:
         "## Setup",
         "",
         f"- Robot: the default prototype (`data/prototype.toml`), working mode "
-        f"`{s['robot']['working_mode']}`, screw lead {s['robot']['screw_lead_m_per_rev'] * 1e3:.0f} mm/rev, "
+        f"`{s['robot']['working_mode']}`, screw lead "
+        f"{s['robot']['screw_lead_m_per_rev'] * 1e3:.0f} mm/rev, "
         f"payload {s['robot']['payload_kg']:g} kg.",
         f"- Test cycle: {cyc['rise_mm']:.1f} mm up, {cyc['span_mm']:.1f} mm across, down and back "
         f"at {cyc['cpm']:g} cycles/min (period {cyc['period_s']:.3f} s); path "
@@ -245,7 +271,8 @@ def render_report(s: dict[str, Any]) -> str:
         paper_e = f"{pa['peak_position_error_mm']:g}" if ax == pa["peak_position_axis"] else "-"
         lines.append(
             f"| peak position error {ax} [mm] | {paper_e} | "
-            f"{_f(pg['position_error_at_peak_mm'][j], 4)} | {_f(og['position_error_at_peak_mm'][j], 4)} |"
+            f"{_f(pg['position_error_at_peak_mm'][j], 4)} | "
+            f"{_f(og['position_error_at_peak_mm'][j], 4)} |"
         )
     lines += [
         f"| peak orientation error [deg] | {pa['peak_orientation_error_deg']:g} | "
@@ -260,13 +287,14 @@ def render_report(s: dict[str, Any]) -> str:
         "",
         "## Baselines at the paper's gains",
         "",
-        "| controller | peak abs(e) [mrad] | peak position error [mm] | peak orientation error [deg] | "
-        "integral abs(e)_2 dt [mrad s] |",
+        "| controller | peak abs(e) [mrad] | peak position error [mm] | "
+        "peak orientation error [deg] | integral abs(e)_2 dt [mrad s] |",
         "|---|---|---|---|---|",
     ]
     for name, m in s["baselines"].items():
         lines.append(
-            f"| {name} | {_f(max(m['peak_e_mrad']), 3)} | {_f(max(m['peak_position_error_mm']), 4)} | "
+            f"| {name} | {_f(max(m['peak_e_mrad']), 3)} | "
+            f"{_f(max(m['peak_position_error_mm']), 4)} | "
             f"{_f(m['peak_orientation_error_deg'], 4)} | {_f(1e3 * m['iae_rad_s'], 4)} |"
         )
     lines += [
