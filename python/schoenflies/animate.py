@@ -239,8 +239,16 @@ def animate(
     traj = pick_and_place_cycle(robot=robot) if trajectory is None else trajectory
     times = _frames(traj, fps, duration)
     if renderer in ("auto", "mujoco"):
+        import os
+        import warnings
+
+        # Headless machine: EGL, not GLFW (which needs a display); set before mujoco loads.
+        if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+            os.environ["MUJOCO_GL"] = "egl"
         try:
-            return _mujoco(robot, traj, times, path, fps), "mujoco"
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                return _mujoco(robot, traj, times, path, fps), "mujoco"
         except Exception:
             if renderer == "mujoco":
                 raise
