@@ -16,6 +16,8 @@ fn build(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
     let class = match e {
         Error::Parameter { .. } | Error::Shape { .. } => "ParameterError",
         Error::NonFinite { .. } => "ParameterError",
+        // A mass model with a negative mass or inertia (or a non-finite state).
+        Error::NotPositiveDefinite { .. } => "ParameterError",
         Error::Unreachable { .. } => "UnreachablePoseError",
         Error::Singular { .. } => "SingularityError",
         Error::NoConvergence { .. } => "ConvergenceError",
@@ -51,7 +53,7 @@ fn build(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
             kw.set_item("key", *what)?;
             kw.set_item("value", *got)?;
         }
-        Error::WrongMode { .. } => {}
+        Error::WrongMode { .. } | Error::NotPositiveDefinite { .. } => {}
     }
     let inst = cls.call((e.to_string(),), Some(&kw))?;
     Ok(PyErr::from_value(inst))
