@@ -13,10 +13,10 @@ fn poses(m: &Model) -> Vec<Vector4<f64>> {
             let s = k as f64 / 64.0;
             m.home
                 + Vector4::new(
-                    0.15 * (6.283 * s).sin(),
+                    0.15 * (std::f64::consts::TAU * s).sin(),
                     0.05 * (12.57 * s).cos(),
                     0.025 * (18.85 * s).sin(),
-                    1.0 * (6.283 * s).cos(),
+                    1.0 * (std::f64::consts::TAU * s).cos(),
                 )
         })
         .collect()
@@ -26,7 +26,10 @@ fn bench(c: &mut Criterion) {
     let m = Model::new(RobotParams::prototype()).unwrap();
     let ps = poses(&m);
     let mode = m.params.mode;
-    let thetas: Vec<_> = ps.iter().map(|p| m.inverse_kinematics(p, mode).unwrap()).collect();
+    let thetas: Vec<_> = ps
+        .iter()
+        .map(|p| m.inverse_kinematics(p, mode).unwrap())
+        .collect();
     let td = Vector4::new(1.0, -2.0, 0.5, 1.5);
 
     let mut k = 0usize;
@@ -48,14 +51,20 @@ fn bench(c: &mut Criterion) {
     c.bench_function("forward_kinematics_default_start", |b| {
         b.iter(|| {
             k = (k + 1) & 63;
-            black_box(m.forward_kinematics(black_box(&thetas[k]), None, mode).unwrap())
+            black_box(
+                m.forward_kinematics(black_box(&thetas[k]), None, mode)
+                    .unwrap(),
+            )
         })
     });
     c.bench_function("forward_kinematics_warm_start", |b| {
         b.iter(|| {
             k = (k + 1) & 63;
             let guess = ps[(k + 1) & 63] * 0.02 + ps[k] * 0.98;
-            black_box(m.forward_kinematics(black_box(&thetas[k]), Some(&guess), mode).unwrap())
+            black_box(
+                m.forward_kinematics(black_box(&thetas[k]), Some(&guess), mode)
+                    .unwrap(),
+            )
         })
     });
 }
