@@ -12,12 +12,15 @@
 // true for NaN, which must fail the check.
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod control;
 pub mod dynamics;
 pub mod error;
 pub mod jacobian;
 pub mod kinematics;
 pub mod params;
+pub mod sim;
 
+pub use control::{Controller, JointState, Law, Reference};
 pub use dynamics::{
     torque_profile, DistalModel, DynamicsTerms, Friction, MassModel, RigidOptions, TorqueProfile,
 };

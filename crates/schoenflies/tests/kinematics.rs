@@ -61,7 +61,8 @@ proptest! {
 }
 
 fn fk(m: &Model, theta: &Vector4<f64>, guess: &Vector4<f64>) -> Vector4<f64> {
-    m.forward_kinematics(theta, Some(guess), m.params.mode).unwrap()
+    m.forward_kinematics(theta, Some(guess), m.params.mode)
+        .unwrap()
 }
 
 #[test]
@@ -90,7 +91,9 @@ fn jacobians_match_central_differences() {
         }
         // J_x and J_theta: derivatives of the loop constraints Phi_i = |C_i - B_i|^2 / 2.
         let phi = |p: &Vector4<f64>, t: &Vector4<f64>| -> Vector4<f64> {
-            Vector4::from_fn(|i, _| 0.5 * (m.platform_joint(i, p) - m.elbow(i, t[i])).norm_squared())
+            Vector4::from_fn(|i, _| {
+                0.5 * (m.platform_joint(i, p) - m.elbow(i, t[i])).norm_squared()
+            })
         };
         for c in 0..4 {
             let mut d = Vector4::zeros();
@@ -122,9 +125,14 @@ fn acceleration_bias_matches_second_differences() {
     let pose_dot = jac.j * theta_dot;
     let beta = m.bias(&geo, &theta_dot, &pose_dot);
     let lhs = jac.jx * pose_ddot;
-    assert!((lhs - beta).amax() < 1e-5 * (1.0 + beta.amax()), "{lhs} vs {beta}");
+    assert!(
+        (lhs - beta).amax() < 1e-5 * (1.0 + beta.amax()),
+        "{lhs} vs {beta}"
+    );
     // And the joint reference inverts it: theta_ddot of (pose, pose_dot, pose_ddot) is 0.
-    let [t, td, tdd] = m.joint_reference(&pose, &pose_dot, &pose_ddot, m.params.mode).unwrap();
+    let [t, td, tdd] = m
+        .joint_reference(&pose, &pose_dot, &pose_ddot, m.params.mode)
+        .unwrap();
     assert!((t - theta).amax() < 1e-12);
     assert!((td - theta_dot).amax() < 1e-9);
     assert!(tdd.amax() < 1e-3 * theta_dot.norm_squared(), "{tdd}");
@@ -137,7 +145,9 @@ fn singular_configurations_are_errors() {
     let (mut lo, mut hi) = (m.home[2] - 1.0, m.home[2]);
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
-        if m.inverse_kinematics(&Vector4::new(0.0, 0.0, mid, 0.0), m.params.mode).is_ok() {
+        if m.inverse_kinematics(&Vector4::new(0.0, 0.0, mid, 0.0), m.params.mode)
+            .is_ok()
+        {
             hi = mid;
         } else {
             lo = mid;
@@ -145,11 +155,16 @@ fn singular_configurations_are_errors() {
     }
     let pose = Vector4::new(0.0, 0.0, hi, 0.0);
     match m.jacobians(&pose, m.params.mode) {
-        Err(Error::Singular { kind: schoenflies::SingularityKind::Serial, .. }) => {}
+        Err(Error::Singular {
+            kind: schoenflies::SingularityKind::Serial,
+            ..
+        }) => {}
         other => panic!("expected a serial singularity, got {other:?}"),
     }
     let theta = m.inverse_kinematics(&pose, m.params.mode).unwrap();
-    assert!(m.forward_kinematics(&theta, Some(&pose), m.params.mode).is_err());
+    assert!(m
+        .forward_kinematics(&theta, Some(&pose), m.params.mode)
+        .is_err());
 }
 
 #[test]
