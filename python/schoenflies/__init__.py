@@ -7,6 +7,7 @@ Start with :meth:`Robot.prototype` (the Ragnar-architecture robot of the seed pa
 from __future__ import annotations
 
 from ._core import __version__
+from .control import PD, ComputedTorque, PDFeedforward, PDGravity
 from .errors import (
     ConvergenceError,
     ParameterError,
@@ -18,6 +19,7 @@ from .errors import (
     WorkingModeError,
 )
 from .robot import ALL_MODES, ArmPair, Jacobians, LimbMode, ModeDescription, Robot
+from .simulation import SimulationResult, simulate
 from .trajectory import (
     CartesianTrajectory,
     CheckReport,
@@ -29,17 +31,22 @@ from .workspace import WorkspaceMap
 
 __all__ = [
     "ALL_MODES",
+    "PD",
     "ArmPair",
     "CartesianTrajectory",
     "CheckReport",
+    "ComputedTorque",
     "ConvergenceError",
     "Jacobians",
     "LimbMode",
     "ModeDescription",
+    "PDFeedforward",
+    "PDGravity",
     "ParameterError",
     "Robot",
     "SchoenfliesError",
     "SimulationDivergedError",
+    "SimulationResult",
     "SingularityError",
     "TrajectoryError",
     "UnreachablePoseError",
@@ -49,4 +56,5 @@ __all__ = [
     "from_csv",
     "from_waypoints",
     "pick_and_place_cycle",
+    "simulate",
 ]

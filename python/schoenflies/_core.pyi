@@ -5,7 +5,15 @@ from typing import Any, final
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Model", "__version__", "all_modes", "arm_pairs", "prototype_params"]
+__all__ = [
+    "Controller",
+    "Model",
+    "__version__",
+    "all_modes",
+    "arm_pairs",
+    "prototype_params",
+    "simulate",
+]
 
 __version__: str
 
@@ -40,3 +48,87 @@ class Model:
 def prototype_params() -> dict[str, Any]: ...
 def arm_pairs() -> list[tuple[int, int]]: ...
 def all_modes() -> list[str]: ...
+
+class Controller:
+    """One controller of the core (see ``schoenflies.control``) with saturation counters.
+
+    ``law``: ``"computed_torque"``, ``"pd"``, ``"pd_gravity"`` or ``"pd_feedforward"``;
+    ``kp`` [1/s^2 for computed torque, N m/rad otherwise], ``kd`` [1/s or N m s/rad];
+    ``lam``: lambda of ``lam (sin theta - sin theta_dot)`` [N m]; ``mass_model``:
+    ``"lumped"`` or ``"rigid"``; ``friction``: ``"paper"``, ``"params"`` or ``"none"``;
+    ``payload``: the payload the controller's model assumes [kg]; ``torque_limits``: 4 values
+    [N m] (default the robot's ``limits.torque_max``).
+    """
+
+    def __new__(
+        cls,
+        model: Model,
+        law: str,
+        kp: float,
+        kd: float,
+        *,
+        lam: float = 0.0,
+        mass_model: str = "lumped",
+        friction: str = "paper",
+        payload: float | None = None,
+        torque_limits: list[float] | None = None,
+    ) -> Controller: ...
+    def torque(
+        self,
+        theta: _F,
+        theta_dot: _F,
+        theta_d: _F,
+        theta_dot_d: _F,
+        theta_ddot_d: _F,
+        *,
+        pose: _F | None = None,
+        pose_d: _F | None = None,
+    ) -> _F:
+        """One control step: the saturated torque (4,) [N m] for the measured ``theta`` [rad],
+        ``theta_dot`` [rad/s] and the reference ``theta_d``, ``theta_dot_d``, ``theta_ddot_d``
+        (each (4,) float64). ``pose``: the platform pose consistent with ``theta`` (computed by
+        forward geometry, warm-started at the previous call's, when omitted and the law needs
+        it); ``pose_d``: the same for ``theta_d`` (only ``pd_feedforward`` reads it)."""
+    @property
+    def saturation_counts(self) -> NDArray[np.uint64]: ...
+    def reset(self) -> None: ...
+    @property
+    def law(self) -> str: ...
+    @property
+    def kp(self) -> float: ...
+    @property
+    def kd(self) -> float: ...
+    @property
+    def lam(self) -> float: ...
+    @property
+    def torque_limits(self) -> _F: ...
+
+def simulate(
+    model: Model,
+    controller: Controller,
+    t0: float,
+    dt_ref: float,
+    pose: _F,
+    pose_dot: _F,
+    pose_ddot: _F,
+    *,
+    period: float,
+    steps: int,
+    substeps: int = 1,
+    continuous: bool = False,
+    plant_model: str = "rigid",
+    plant_friction: str | dict[str, Any] | None = None,
+    plant_payload: float | None = None,
+    encoder_counts: int | None = None,
+    velocity_estimator: str = "exact",
+    velocity_cutoff: float | None = None,
+    delay: bool = False,
+    torque_noise: float = 0.0,
+    seed: int = 0,
+    max_error: float = 0.5,
+    initial_offset: _F | None = None,
+) -> dict[str, Any]:
+    """One closed-loop run without the GIL; the reference is (N, 4) C-contiguous float64 on
+    the grid ``t0 + k dt_ref``. Returns the logs (``t``, ``theta``, ``theta_dot``,
+    ``theta_d``, ``theta_dot_d``, ``theta_ddot_d``, ``tau``, ``pose``, ``pose_dot``,
+    ``pose_d``), ``saturation`` (4,) and ``rhs_evaluations``."""

@@ -1,0 +1,463 @@
+"""Closed-loop simulation: one native call per run (see ``docs/simulation.md``).
+
+:func:`simulate` samples the Cartesian reference on the control grid, hands it to the native
+loop (task-space RK4 plant, quintic Hermite reference between the nodes, controller with a
+zero-order hold or at every integrator stage) and wraps the logs in a
+:class:`SimulationResult` with the tracking errors, metrics, a summary table, CSV/pandas
+export and the paper's Figures 7-9.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from . import _core
+from .control import ComputedTorque, Controller
+from .errors import ParameterError
+
+__all__ = ["SimulationResult", "simulate"]
+
+Array = np.ndarray
+
+#: One colour per joint / axis, the same in every figure.
+JOINT_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
+AXIS_COLOURS = {"x": "tab:blue", "y": "tab:orange", "z": "tab:green", "phi": "tab:purple"}
+
+
+def _positive(name: str, value: Any) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} = {value!r} must be a number", key=name) from None
+    if not math.isfinite(v) or v <= 0.0:
+        raise ParameterError(f"{name} = {v!r} must be finite and > 0", key=name, value=v)
+    return v
+
+
+def _int(name: str, value: Any, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ParameterError(f"{name} = {value!r} must be an integer >= {minimum}", key=name)
+    return int(value)
+
+
+def _wrap(a: Array) -> Array:
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """Logs of one closed-loop run, sampled at the control (or sample) rate.
+
+    Attributes:
+        t: time (N,) [s].
+        theta, theta_dot: plant joint angles [rad] and rates [rad/s], (N, 4).
+        theta_d, theta_dot_d, theta_ddot_d: the joint reference, (N, 4).
+        tau: applied torque after noise and saturation, held over ``[t_k, t_k+1)`` (N, 4) [N m].
+        pose, pose_dot: plant platform pose [m, m, m, rad] and rate, (N, 4).
+        pose_d: reference pose (N, 4).
+        saturation: per joint, the number of control samples whose command was clipped (4,).
+        options: the settings of the run (controller, plant, rates, ...).
+    """
+
+    t: Array
+    theta: Array
+    theta_dot: Array
+    theta_d: Array
+    theta_dot_d: Array
+    theta_ddot_d: Array
+    tau: Array
+    pose: Array
+    pose_dot: Array
+    pose_d: Array
+    saturation: Array
+    options: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def e(self) -> Array:
+        """Joint error ``theta - theta_d`` (N, 4) [rad], wrapped into ``[-pi, pi)``."""
+        return _wrap(self.theta - self.theta_d)
+
+    @property
+    def e_dot(self) -> Array:
+        """Joint-rate error ``theta_dot - theta_dot_d`` (N, 4) [rad/s]."""
+        return self.theta_dot - self.theta_dot_d
+
+    @property
+    def pose_error(self) -> Array:
+        """``pose - pose_d`` (N, 4): x, y, z [m], phi [rad] (wrapped)."""
+        d = self.pose - self.pose_d
+        d[:, 3] = _wrap(d[:, 3])
+        return d
+
+    @cached_property
+    def metrics(self) -> dict[str, Any]:
+        """Tracking and effort metrics; the unit is in each key.
+
+        - ``peak_e_rad``, ``peak_e_dot_rad_s``: ``max |e_i|``, ``max |e_dot_i|`` per joint (4,).
+        - ``peak_tau_Nm``, ``rms_tau_Nm``: per joint (4,).
+        - ``peak_position_error_mm``: ``max |pose_error|`` per axis x, y, z (3,);
+          ``position_error_at_peak_mm``: the signed error at that sample (3,).
+        - ``peak_orientation_error_deg``: ``max |phi - phi_d|``.
+        - ``iae_rad_s``: ``integral |e(t)|_2 dt`` (the objective of Eq. 26);
+          ``ise_rad2_s``: ``integral |e|_2^2 dt``; ``itae_rad_s2``: ``integral t |e|_2 dt``
+          (trapezoidal rule).
+        - ``saturation_counts``: per joint (4,).
+        """
+        e, ed, tau, pe = self.e, self.e_dot, self.tau, self.pose_error
+        norm = np.linalg.norm(e, axis=1)
+        t = self.t
+        rel = t - t[0]
+        k = np.argmax(np.abs(pe[:, :3]), axis=0)
+        return {
+            "peak_e_rad": np.max(np.abs(e), axis=0),
+            "peak_e_dot_rad_s": np.max(np.abs(ed), axis=0),
+            "peak_tau_Nm": np.max(np.abs(tau), axis=0),
+            "rms_tau_Nm": np.sqrt(np.mean(tau**2, axis=0)),
+            "peak_position_error_mm": 1e3 * np.max(np.abs(pe[:, :3]), axis=0),
+            "position_error_at_peak_mm": 1e3 * pe[k, np.arange(3)],
+            "peak_orientation_error_deg": float(np.degrees(np.max(np.abs(pe[:, 3])))),
+            "iae_rad_s": float(np.trapezoid(norm, t)),
+            "ise_rad2_s": float(np.trapezoid(norm**2, t)),
+            "itae_rad_s2": float(np.trapezoid(rel * norm, t)),
+            "saturation_counts": np.asarray(self.saturation).copy(),
+        }
+
+    def summary(self) -> str:
+        """A plain-text table of the metrics with units (prints as-is, also through rich)."""
+        m = self.metrics
+        rows = [
+            ("peak |e|", "mrad", 1e3 * m["peak_e_rad"]),
+            ("peak |e_dot|", "mrad/s", 1e3 * m["peak_e_dot_rad_s"]),
+            ("peak |tau|", "N m", m["peak_tau_Nm"]),
+            ("rms tau", "N m", m["rms_tau_Nm"]),
+            ("saturated samples", "-", m["saturation_counts"]),
+        ]
+        head = "".join(f"{f'joint {i}':>11}" for i in range(1, 5))
+        lines = [f"{'per joint':<20}{'unit':<8}" + head]
+        for name, unit, v in rows:
+            lines.append(f"{name:<20}{unit:<8}" + "".join(f"{x:>11.4g}" for x in v))
+        pe, at = m["peak_position_error_mm"], m["position_error_at_peak_mm"]
+        lines.append("")
+        lines.append(
+            "peak position error [mm]: "
+            + ", ".join(
+                f"{a} {p:.4g} (signed {s:+.4g})" for a, p, s in zip("xyz", pe, at, strict=True)
+            )
+        )
+        lines.append(f"peak orientation error: {m['peak_orientation_error_deg']:.4g} deg")
+        lines.append(
+            f"integral |e|_2 dt (Eq. 26): {m['iae_rad_s']:.4e} rad s; "
+            f"ISE {m['ise_rad2_s']:.4e} rad^2 s; ITAE {m['itae_rad_s2']:.4e} rad s^2"
+        )
+        o = self.options
+        if o:
+            lines.append(
+                f"{o.get('controller')!r}; plant {o.get('plant')!r}; "
+                + (
+                    f"control rate {o['control_rate']:g} Hz"
+                    if o.get("control_rate")
+                    else f"continuous time, {o.get('sample_rate'):g} Hz samples"
+                )
+                + f", {o.get('substeps')} RK4 steps per sample"
+            )
+        return "\n".join(lines)
+
+    def __str__(self) -> str:
+        return self.summary()
+
+    # ---- export ----------------------------------------------------------------------------
+
+    def _columns(self) -> dict[str, Array]:
+        cols: dict[str, Array] = {"t_s": self.t}
+        for name, unit, a in (
+            ("theta", "rad", self.theta),
+            ("theta_dot", "rad_s", self.theta_dot),
+            ("theta_d", "rad", self.theta_d),
+            ("theta_dot_d", "rad_s", self.theta_dot_d),
+            ("theta_ddot_d", "rad_s2", self.theta_ddot_d),
+            ("e", "rad", self.e),
+            ("e_dot", "rad_s", self.e_dot),
+            ("tau", "Nm", self.tau),
+        ):
+            for i in range(4):
+                cols[f"{name}_{i + 1}_{unit}"] = a[:, i]
+        poses = (("pose", self.pose), ("pose_d", self.pose_d), ("pose_error", self.pose_error))
+        for name, a in poses:
+            for j, (axis, unit) in enumerate((("x", "m"), ("y", "m"), ("z", "m"), ("phi", "rad"))):
+                cols[f"{name}_{axis}_{unit}"] = a[:, j]
+        return cols
+
+    def to_csv(self, path: str | os.PathLike[str]) -> None:
+        """Write every log column (SI, the unit in each header) to a CSV file."""
+        cols = self._columns()
+        data = np.column_stack(list(cols.values()))
+        np.savetxt(path, data, delimiter=",", header=",".join(cols), comments="", fmt="%.17g")
+
+    def to_pandas(self) -> Any:
+        """The logs as a ``pandas.DataFrame`` indexed by ``t_s`` (needs pandas)."""
+        try:
+            import pandas as pd
+        except ImportError as exc:
+            raise ImportError(
+                "SimulationResult.to_pandas() needs pandas: pip install pandas"
+            ) from exc
+        cols = self._columns()
+        t = cols.pop("t_s")
+        return pd.DataFrame(cols, index=pd.Index(t, name="t_s"))
+
+    # ---- figures ---------------------------------------------------------------------------
+
+    def plot(self) -> dict[str, Any]:
+        """The paper's figures as matplotlib ``Figure`` objects (no pyplot state):
+
+        - ``"joints"`` (Figure 7): joint errors [mrad] and torques [N m] vs time;
+        - ``"rates"`` (Figure 8): joint-rate errors [mrad/s];
+        - ``"pose"`` (Figure 9): platform position errors x, y, z [mm] and orientation [deg].
+
+        One colour per joint (and per axis), the same in every figure.
+        """
+        from matplotlib.figure import Figure
+
+        t = self.t
+        title = self._title()
+
+        def joint_axis(ax: Any, y: Array, ylabel: str) -> None:
+            for i in range(4):
+                ax.plot(t, y[:, i], color=JOINT_COLOURS[i], lw=1.2, label=f"joint {i + 1}")
+            ax.set_ylabel(ylabel)
+            ax.grid(True, alpha=0.3)
+            ax.axhline(0.0, color="0.5", lw=0.6)
+            ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
+            ax.set_xlim(t[0], t[-1])
+
+        f7 = Figure(figsize=(8.0, 6.0), layout="constrained")
+        a, b = f7.subplots(2, 1, sharex=True)
+        joint_axis(a, 1e3 * self.e, r"$\theta - \theta_d$ [mrad]")
+        a.set_title("(a) joint errors")
+        joint_axis(b, self.tau, r"$\tau$ [N m]")
+        b.set_title("(b) joint torques")
+        b.set_xlabel("t [s]")
+        f7.suptitle(f"Joint errors and torques (cf. paper Fig. 7) - {title}", fontsize=10)
+
+        f8 = Figure(figsize=(8.0, 3.6), layout="constrained")
+        ax = f8.subplots()
+        joint_axis(ax, 1e3 * self.e_dot, r"$\dot\theta - \dot\theta_d$ [mrad/s]")
+        ax.set_xlabel("t [s]")
+        f8.suptitle(f"Joint-rate errors (cf. paper Fig. 8) - {title}", fontsize=10)
+
+        pe = self.pose_error
+        f9 = Figure(figsize=(8.0, 6.0), layout="constrained")
+        a, b = f9.subplots(2, 1, sharex=True)
+        for j, axis in enumerate("xyz"):
+            a.plot(t, 1e3 * pe[:, j], color=AXIS_COLOURS[axis], lw=1.2, label=f"δ{axis}")
+        a.set_ylabel("position error [mm]")
+        a.set_title("(a) position")
+        b.plot(t, np.degrees(pe[:, 3]), color=AXIS_COLOURS["phi"], lw=1.2, label="δφ")
+        b.set_ylabel("orientation error [deg]")
+        b.set_title("(b) orientation")
+        b.set_xlabel("t [s]")
+        for ax in (a, b):
+            ax.grid(True, alpha=0.3)
+            ax.axhline(0.0, color="0.5", lw=0.6)
+            ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
+            ax.set_xlim(t[0], t[-1])
+        f9.suptitle(f"Platform pose errors (cf. paper Fig. 9) - {title}", fontsize=10)
+        return {"joints": f7, "rates": f8, "pose": f9}
+
+    def _title(self) -> str:
+        o = self.options
+        c = o.get("controller")
+        if isinstance(c, Controller):
+            name = type(c).__name__
+            gains = f"kp={c.kp:g}, kd={c.kd:g}"
+            lam = getattr(c, "lam", None)
+            if lam:
+                gains += f", λ={lam:g}"
+            model = getattr(c, "model", None)
+            head = f"{name}({gains}{', ' + model if model else ''})"
+        else:
+            head = "controller"
+        return f"{head}, plant {o.get('plant', '?')}"
+
+
+def simulate(
+    robot: Any,
+    trajectory: Any,
+    controller: Controller | None = None,
+    *,
+    plant: str = "rigid",
+    plant_friction: str | dict[str, Any] = "params",
+    plant_payload: float | None = None,
+    control_rate: float | None = 4000.0,
+    sample_rate: float | None = None,
+    substeps: int = 1,
+    cycles: int = 1,
+    torque_limits: Any = None,
+    encoder_counts: int | None = None,
+    velocity_estimator: str = "exact",
+    velocity_cutoff: float | None = None,
+    delay: bool = False,
+    torque_noise: float = 0.0,
+    seed: int = 0,
+    controller_payload: float | None = None,
+    initial_offset: Any = None,
+    max_error: float = 0.5,
+) -> SimulationResult:
+    """Simulate ``robot`` tracking ``trajectory`` in closed loop (one native call).
+
+    The defaults are the paper's situation: :class:`ComputedTorque` ``(955, 1000, 0.5)`` with
+    the lumped model, rigid plant with the robot's friction, 4 kHz control.
+
+    Args:
+        robot: a :class:`schoenflies.Robot`.
+        trajectory: a :class:`CartesianTrajectory` (e.g. :func:`pick_and_place_cycle`);
+            sampled exactly with ``trajectory.sample`` on the control grid.
+        controller: a controller dataclass (default :class:`ComputedTorque`).
+        plant: the plant's mass model, ``"rigid"`` or ``"lumped"``.
+        plant_friction: ``"params"`` (viscous + Coulomb of the robot), ``"none"``, or a dict
+            with any of ``viscous`` (4,) [N m s/rad], ``coulomb`` (4,) [N m],
+            ``velocity_scale`` [rad/s], ``lambda`` [N m] overriding the robot's values.
+        plant_payload: the plant's payload [kg] (default the robot's).
+        control_rate: controller rate [Hz] with a zero-order hold; ``None``: continuous time
+            (the controller at every RK4 stage).
+        sample_rate: log rate [Hz] in continuous time (default 4000); with a control rate the
+            log is at the control rate and ``sample_rate`` must be None or equal to it.
+        substeps: RK4 steps per sample (>= 1).
+        cycles: how many times the trajectory is run back to back (it must be closed if > 1).
+        torque_limits: per-joint limits (4,) [N m]; default ``limits.torque_max``.
+        encoder_counts: encoder resolution [counts/rev] (None: exact angles).
+        velocity_estimator: ``"exact"``, ``"difference"`` (backward difference of the measured
+            angles) or ``"filtered"`` (that through a first-order low-pass at ``velocity_cutoff``
+            Hz); the estimators need a control rate.
+        delay: one-sample computation delay (needs a control rate).
+        torque_noise: std of white Gaussian torque noise per joint, held per sample [N m].
+        seed: seed of the noise (runs are bit-for-bit repeatable).
+        controller_payload: the payload [kg] the controller's model assumes (mismatch).
+        initial_offset: initial pose offset from the reference (x, y, z, phi) [m, m, m, rad].
+        max_error: divergence threshold on ``max |e_i|`` [rad].
+
+    Raises:
+        ParameterError: a bad option (naming it).
+        SimulationDivergedError: non-finite or runaway state, unreachable or singular plant
+            pose; ``.time`` is the time [s].
+    """
+    if controller is None:
+        controller = ComputedTorque()
+    if not isinstance(controller, Controller):
+        raise ParameterError(
+            f"controller = {controller!r} must be a schoenflies.control controller",
+            key="controller",
+        )
+    if control_rate is not None:
+        rate = _positive("control_rate", control_rate)
+        if sample_rate is not None and _positive("sample_rate", sample_rate) != rate:
+            raise ParameterError(
+                f"sample_rate = {sample_rate!r} Hz: with a control rate the log is at the "
+                f"control rate ({rate!r} Hz); give sample_rate only in continuous time",
+                key="sample_rate",
+                value=sample_rate,
+            )
+    else:
+        rate = _positive("sample_rate", 4000.0 if sample_rate is None else sample_rate)
+    substeps = _int("substeps", substeps, 1)
+    cycles = _int("cycles", cycles, 1)
+    if encoder_counts is not None:
+        encoder_counts = _int("encoder_counts", encoder_counts, 4)
+    if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
+        raise ParameterError(f"seed = {seed!r} must be an integer >= 0", key="seed")
+    if plant not in ("rigid", "lumped"):
+        raise ParameterError(
+            f"plant = {plant!r}: expected 'rigid' or 'lumped'", key="plant", value=plant
+        )
+    ctrl = controller.build(robot, torque_limits=torque_limits, payload=controller_payload)
+
+    t0 = float(trajectory.t[0])
+    span = float(trajectory.duration)
+    total = cycles * span
+    steps = math.floor(total * rate + 1e-9)
+    if steps < 1:
+        raise ParameterError(
+            f"the trajectory ({total!r} s) is shorter than one sample (1/{rate!r} s)",
+            key="control_rate",
+            value=rate,
+        )
+    if cycles > 1:
+        p0, v0, _ = trajectory.sample(t0)
+        p1, v1, _ = trajectory.sample(t0 + span)
+        if not (np.allclose(p0, p1, atol=1e-9) and np.allclose(v0, v1, atol=1e-9)):
+            raise ParameterError(
+                f"cycles = {cycles}: the trajectory does not end where it starts, so it cannot "
+                "be repeated",
+                key="cycles",
+                value=cycles,
+            )
+    k = np.arange(steps + 1)
+    local = (k / rate) % span if cycles > 1 else k / rate
+    if cycles > 1:
+        # The end of each cycle is the start of the next.
+        local[np.isclose(local, span, rtol=0.0, atol=1e-12)] = 0.0
+    pose, pose_dot, pose_ddot = trajectory.sample(t0 + np.minimum(local, span))
+
+    offset = None
+    if initial_offset is not None:
+        offset = np.ascontiguousarray(np.asarray(initial_offset, dtype=float).reshape(4))
+    raw = _core.simulate(
+        robot._model,
+        ctrl,
+        t0,
+        1.0 / rate,
+        np.ascontiguousarray(pose),
+        np.ascontiguousarray(pose_dot),
+        np.ascontiguousarray(pose_ddot),
+        period=1.0 / rate,
+        steps=steps,
+        substeps=substeps,
+        continuous=control_rate is None,
+        plant_model=plant,
+        plant_friction=plant_friction,
+        plant_payload=None if plant_payload is None else float(plant_payload),
+        encoder_counts=encoder_counts,
+        velocity_estimator=velocity_estimator,
+        velocity_cutoff=velocity_cutoff,
+        delay=bool(delay),
+        torque_noise=float(torque_noise),
+        seed=int(seed),
+        max_error=float(max_error),
+        initial_offset=offset,
+    )
+    options = {
+        "controller": controller,
+        "plant": plant,
+        "plant_friction": plant_friction,
+        "control_rate": None if control_rate is None else rate,
+        "sample_rate": rate,
+        "substeps": substeps,
+        "cycles": cycles,
+        "encoder_counts": encoder_counts,
+        "velocity_estimator": velocity_estimator,
+        "delay": bool(delay),
+        "torque_noise": float(torque_noise),
+        "seed": int(seed),
+        "controller_payload": controller_payload,
+        "rhs_evaluations": int(raw["rhs_evaluations"]),
+    }
+    return SimulationResult(
+        t=raw["t"],
+        theta=raw["theta"],
+        theta_dot=raw["theta_dot"],
+        theta_d=raw["theta_d"],
+        theta_dot_d=raw["theta_dot_d"],
+        theta_ddot_d=raw["theta_ddot_d"],
+        tau=raw["tau"],
+        pose=raw["pose"],
+        pose_dot=raw["pose_dot"],
+        pose_d=raw["pose_d"],
+        saturation=raw["saturation"].astype(np.int64),
+        options=options,
+    )
