@@ -76,7 +76,7 @@ impl Controller {
         })?;
         let mut params = m.params;
         if let Some(p) = payload {
-            if !(p >= 0.0) || !p.is_finite() {
+            if !(p.is_finite() && p >= 0.0) {
                 return Err(parameter_error(
                     "payload",
                     format!("controller payload = {p} kg must be finite and >= 0"),
@@ -281,7 +281,7 @@ fn friction_spec(params: &RobotParams, spec: &Bound<'_, PyAny>) -> PyResult<Fric
             }
             "velocity_scale" => {
                 let x: f64 = v.extract().map_err(|_| bad("a number > 0"))?;
-                if !(x > 0.0) || !x.is_finite() {
+                if !(x.is_finite() && x > 0.0) {
                     return Err(bad("a number > 0 [rad/s]"));
                 }
                 f.velocity_scale = x;
@@ -355,7 +355,7 @@ pub fn simulate<'py>(
     let m = model.inner;
     let mut params = m.params;
     if let Some(p) = plant_payload {
-        if !(p >= 0.0) || !p.is_finite() {
+        if !(p.is_finite() && p >= 0.0) {
             return Err(parameter_error(
                 "plant_payload",
                 format!("plant payload = {p} kg must be finite and >= 0"),
