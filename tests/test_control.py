@@ -1,0 +1,105 @@
+"""Controller dataclasses and the native one-step controller."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import schoenflies as sf
+from schoenflies import _core
+from schoenflies.control import PD, ComputedTorque, PDFeedforward, PDGravity
+
+
+def test_defaults_are_the_papers():
+    c = ComputedTorque()
+    assert (c.kp, c.kd, c.lam, c.model, c.friction) == (955.0, 1000.0, 0.5, "lumped", "paper")
+
+
+@pytest.mark.parametrize(
+    ("make", "key"),
+    [
+        (lambda: ComputedTorque(kp=-1.0), "kp"),
+        (lambda: ComputedTorque(kd=math.nan), "kd"),
+        (lambda: ComputedTorque(lam=math.inf), "lam"),
+        (lambda: ComputedTorque(kp="1"), "kp"),
+        (lambda: ComputedTorque(kp=True), "kp"),
+        (lambda: ComputedTorque(model="exact"), "model"),
+        (lambda: ComputedTorque(friction="coulomb"), "friction"),
+        (lambda: PD(kp=1.0, kd=-2.0), "kd"),
+        (lambda: PDGravity(kp=1.0, kd=1.0, model="x"), "model"),
+        (lambda: PDFeedforward(kp=-1.0, kd=1.0), "kp"),
+    ],
+)
+def test_bad_gains_name_the_field(make, key):
+    with pytest.raises(sf.ParameterError) as ei:
+        make()
+    assert ei.value.key == key
+    assert key in str(ei.value)
+
+
+def test_native_validation_names_the_value(robot):
+    with pytest.raises(sf.ParameterError, match="kp") as ei:
+        _core.Controller(robot._model, "pd", -1.0, 1.0)
+    assert ei.value.key == "kp"
+    with pytest.raises(sf.ParameterError) as ei:
+        _core.Controller(robot._model, "pid", 1.0, 1.0)
+    assert ei.value.key == "law"
+    with pytest.raises(sf.ParameterError) as ei:
+        ComputedTorque().build(robot, torque_limits=[1.0, 1.0, 0.0, 1.0])
+    assert ei.value.key == "torque_limits"
+    assert ei.value.limb == 3
+    with pytest.raises(sf.ParameterError) as ei:
+        ComputedTorque().build(robot, payload=-1.0)
+    assert ei.value.key == "payload"
+
+
+@pytest.fixture(scope="module")
+def state(robot):
+    pose = robot.home + np.array([0.02, -0.01, 0.01, 0.2])
+    pd = np.array([0.3, 0.1, -0.2, 0.5])
+    pdd = np.array([2.0, -1.0, 3.0, 4.0])
+    th, thd, thdd = robot.joint_reference(pose, pd, pdd)
+    return pose, th, thd, thdd
+
+
+def test_on_the_reference_every_model_law_gives_the_inverse_dynamics(robot, state):
+    pose, th, thd, thdd = state
+    ct = ComputedTorque().build(robot)
+    ff = PDFeedforward(kp=10.0, kd=1.0, friction="paper", lam=0.5).build(robot)
+    a = ct.torque(th, thd, th, thd, thdd, pose=pose)
+    b = ff.torque(th, thd, th, thd, thdd, pose_d=pose)
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-10)
+    # Without the pose the controller finds it by forward geometry.
+    np.testing.assert_allclose(ct.torque(th, thd, th, thd, thdd), a, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ff.torque(th, thd, th, thd, thdd), a, rtol=0, atol=1e-9)
+    # Static: gravity only; PD + gravity gives the same at rest on the reference.
+    z = np.zeros(4)
+    g = PDGravity(kp=10.0, kd=1.0).build(robot).torque(th, z, th, z, z)
+    np.testing.assert_allclose(ComputedTorque(lam=0.0).build(robot).torque(th, z, th, z, z), g)
+    assert np.all(np.abs(g) > 0.1)
+
+
+def test_pd_law_saturation_and_counters(robot, state):
+    _, th, thd, thdd = state
+    c = PD(kp=100.0, kd=10.0).build(robot, torque_limits=[1.0, 50.0, 50.0, 50.0])
+    e = np.array([0.02, -0.01, 0.0, 0.0])
+    tau = c.torque(th + e, thd, th, thd, thdd)
+    np.testing.assert_allclose(tau, [-1.0, 1.0, 0.0, 0.0], atol=1e-12)
+    assert list(c.saturation_counts) == [1, 0, 0, 0]
+    c.reset()
+    assert list(c.saturation_counts) == [0, 0, 0, 0]
+    assert c.law == "pd" and c.kp == 100.0 and c.kd == 10.0
+    np.testing.assert_array_equal(c.torque_limits, [1.0, 50.0, 50.0, 50.0])
+
+
+def test_torque_checks_its_inputs(robot, state):
+    _, th, thd, thdd = state
+    c = PD(kp=1.0, kd=1.0).build(robot)
+    with pytest.raises(sf.ParameterError, match="theta_dot"):
+        c.torque(th, thd[:3], th, thd, thdd)
+    bad = thd.copy()
+    bad[2] = np.nan
+    with pytest.raises(sf.ParameterError, match="theta_dot_d"):
+        c.torque(th, thd, th, bad, thdd)
