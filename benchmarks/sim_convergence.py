@@ -24,7 +24,7 @@ def main() -> None:
     ):
         ref = sf.simulate(robot, cycle, substeps=64, **kw)
         print(f"\n{label}: max |e| = {1e3 * np.abs(ref.e).max():.4f} mrad (64 substeps)\n")
-        print("| substeps | step [us] | max abs theta error vs 64 [rad] | observed order | time [ms] |")
+        print("| substeps | step [us] | max theta error vs 64 [rad] | order | time [ms] |")
         print("|---|---|---|---|---|")
         prev = None
         for n in (1, 2, 4, 8, 16):
