@@ -692,3 +692,11 @@ def test_plot(tmp_path):
     fig, ax = plt.subplots(4)
     assert traj.plot(ax=ax) is fig
     plt.close(fig)
+
+
+def test_zero_and_subnormal_length_give_a_finite_cycle():
+    # Regression: a subnormal length made height / length overflow and the timing NaN.
+    for length in (0.0, 2.225073858507e-311, 1e-300):
+        traj = pick_and_place_cycle(cpm=10.0, length=length, height=0.0625)
+        assert np.all(np.isfinite(traj.pose)) and np.all(np.isfinite(traj.pose_ddot))
+        assert_continuous(traj)

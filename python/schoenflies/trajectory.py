@@ -788,11 +788,10 @@ def _stroke_timing(
         return 0.0, 0.0
     sigma = law.inverse(1.0 - blend / height)
     cap = 1.0 / (2.0 * (1.0 + sigma))  # T_v <= stroke / (2 (1 + sigma))
-    if length == 0.0:
-        frac = cap
-    else:
-        r = math.sqrt(height / length)
-        frac = min(r / (1.0 + 2.0 * sigma * r), cap)
+    # r / (1 + 2 sigma r) written with 1/r = sqrt(length / height), so that a zero or
+    # subnormal length (r -> inf) gives the cap instead of inf/inf.
+    denom = math.sqrt(length / height) + 2.0 * sigma
+    frac = cap if denom == 0.0 else min(1.0 / denom, cap)
     t_v = frac * stroke
     return t_v, sigma * t_v
 
