@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import schoenflies
-from schoenflies import Robot, pick_and_place_cycle
+from schoenflies import ParameterError, Robot, pick_and_place_cycle, simulate
 
 pytestmark = pytest.mark.mujoco
 mujoco = pytest.importorskip("mujoco")
@@ -156,24 +156,24 @@ def test_cli_export_mjcf_loads_in_mujoco(tmp_path) -> None:
 
 
 def test_closed_loop_computed_torque_on_mujoco_matches_the_rigid_plant(robot: Robot) -> None:
-    """The paper's controller (lumped model, kp = 955, kd = 1000, lam = 0.5) at 4 kHz with
-    zero-order hold, closed over MuJoCo and over the core's rigid plant (+ friction), along
-    the first 0.2 s of the test cycle (lift and acceleration)."""
-    from schoenflies.mujoco import computed_torque, run_closed_loop, run_closed_loop_core
-
-    traj = pick_and_place_cycle()
-    n = 801
-    t = traj.t[:n]
-    ref = [a[:n] for a in traj.joint_reference(robot)]
-    core = run_closed_loop_core(robot, t, computed_torque(robot, *ref), traj.pose[0])
-    mj = run_closed_loop(MujocoPlant(robot), t, computed_torque(robot, *ref), traj.pose[0])
-    peak_core, peak_mj = np.abs(core.tau).max(0), np.abs(mj.tau).max(0)
-    np.testing.assert_allclose(peak_mj, peak_core, rtol=0.01)  # measured 1e-5
-    err_core = np.abs(core.pose - traj.pose[:n]).max(0)
-    err_mj = np.abs(mj.pose - traj.pose[:n]).max(0)
-    np.testing.assert_allclose(err_mj, err_core, rtol=0.02, atol=1e-6)
-    assert np.abs(mj.theta - core.theta).max() < 1e-5
-    assert mj.residual.max() < 1e-7
+    """``simulate(plant="mujoco")`` against ``simulate(plant="rigid")``: the paper's controller
+    (lumped model, kp = 955, kd = 1000, lam = 0.5, the same core controller) at 4 kHz with
+    zero-order hold over the whole test cycle, plant friction on both."""
+    traj = pick_and_place_cycle(robot=robot)
+    core = simulate(robot, traj, plant="rigid")
+    mj = simulate(robot, traj, plant="mujoco")
+    mc, mm = core.metrics, mj.metrics
+    np.testing.assert_allclose(mm["peak_tau_Nm"], mc["peak_tau_Nm"], rtol=0.02)  # meas. 1e-5
+    np.testing.assert_allclose(
+        mm["peak_position_error_mm"], mc["peak_position_error_mm"], rtol=0.05, atol=1e-3
+    )
+    assert mm["peak_orientation_error_deg"] == pytest.approx(
+        mc["peak_orientation_error_deg"], rel=0.05
+    )
+    assert np.abs(mj.theta - core.theta).max() < 1e-5  # measured 8e-7 rad
+    assert mj.options["max_loop_residual_m"] < 1e-7  # measured 3e-8 m
+    with pytest.raises(ParameterError, match="does not support delay"):
+        simulate(robot, traj, plant="mujoco", delay=True)
 
 
 def test_animate_matplotlib_gif_and_png(robot: Robot, tmp_path) -> None:

@@ -7,7 +7,8 @@ Start with :meth:`Robot.prototype` (the Ragnar-architecture robot of the seed pa
 from __future__ import annotations
 
 from ._core import __version__
-from .control import PD, ComputedTorque, PDFeedforward, PDGravity
+from .control import PD, ComputedTorque, Controller, PDFeedforward, PDGravity
+from .dynamics import DynamicsTerms, TorqueProfile
 from .errors import (
     ConvergenceError,
     ParameterError,
@@ -18,6 +19,7 @@ from .errors import (
     UnreachablePoseError,
     WorkingModeError,
 )
+from .optimize import GainOptimizationResult, optimize_gains
 from .robot import ALL_MODES, ArmPair, Jacobians, LimbMode, ModeDescription, Robot
 from .simulation import SimulationResult, simulate
 from .trajectory import (
@@ -36,7 +38,10 @@ __all__ = [
     "CartesianTrajectory",
     "CheckReport",
     "ComputedTorque",
+    "Controller",
     "ConvergenceError",
+    "DynamicsTerms",
+    "GainOptimizationResult",
     "Jacobians",
     "LimbMode",
     "ModeDescription",
@@ -48,6 +53,7 @@ __all__ = [
     "SimulationDivergedError",
     "SimulationResult",
     "SingularityError",
+    "TorqueProfile",
     "TrajectoryError",
     "UnreachablePoseError",
     "WorkingModeError",
@@ -55,6 +61,7 @@ __all__ = [
     "__version__",
     "from_csv",
     "from_waypoints",
+    "optimize_gains",
     "pick_and_place_cycle",
     "simulate",
 ]

@@ -24,8 +24,11 @@ app = typer.Typer(
     help="Kinematics, dynamics and control of four-limb Schoenflies-motion robots.",
     pretty_exceptions_enable=False,
 )
-console = Console()
-err_console = Console(stderr=True)
+# No console markup: units are written in brackets ("z [mm]"), which rich would take for
+# style tags. Piped or captured output gets a width that keeps every table header on one
+# line; a terminal keeps its own width.
+console = Console(markup=False, width=None if sys.stdout.isatty() else 140)
+err_console = Console(stderr=True, markup=False, width=None if sys.stderr.isatty() else 400)
 
 RobotOpt = Annotated[
     Path | None,

@@ -51,10 +51,8 @@ __all__ = [
     "Controller",
     "MujocoPlant",
     "OpenLoopResult",
-    "computed_torque",
     "loop_residuals",
     "run_closed_loop",
-    "run_closed_loop_core",
     "run_open_loop",
     "to_mjcf",
 ]
@@ -606,40 +604,6 @@ def loop_residuals(robot: Robot, pose: ArrayLike | None = None) -> dict[str, flo
 Controller = Callable[[int, float, FloatArray, FloatArray], FloatArray]
 
 
-def computed_torque(
-    robot: Robot,
-    theta_ref: ArrayLike,
-    theta_dot_ref: ArrayLike,
-    theta_ddot_ref: ArrayLike,
-    *,
-    kp: float = 955.0,
-    kd: float = 1000.0,
-    lam: float = 0.5,
-    model: str = "lumped",
-) -> Controller:
-    """The paper's computed-torque law (Eq. 24-25) in Python, on the core's ``model``:
-    ``tau = M u + C theta_dot + G + lam (sin theta - sin theta_dot)``,
-    ``u = theta_ddot_d - kp e - kd e_dot``, with the reference sample ``k`` of the arrays
-    (one per control instant). Stand-in for the core's per-step controller."""
-    th_r = np.asarray(theta_ref, dtype=float)
-    thd_r = np.asarray(theta_dot_ref, dtype=float)
-    thdd_r = np.asarray(theta_ddot_ref, dtype=float)
-    last = {"pose": None}
-
-    def control(k: int, t: float, theta: FloatArray, theta_dot: FloatArray) -> FloatArray:
-        e = theta - th_r[k]
-        e_dot = theta_dot - thd_r[k]
-        u = thdd_r[k] - kp * e - kd * e_dot
-        guess = last["pose"]
-        pose = robot.forward_kinematics(theta, guess=guess)
-        last["pose"] = pose
-        terms = robot.dynamics_terms(theta, theta_dot, model=model, pose=pose)
-        f = lam * (np.sin(theta) - np.sin(theta_dot))
-        return np.asarray(terms.M @ u + terms.c + terms.g + f)
-
-    return control
-
-
 @dataclass(frozen=True)
 class ClosedLoopResult:
     """A sampled-data closed-loop run, one row per control instant.
@@ -699,54 +663,3 @@ def run_closed_loop(
         m.opt.timestep = plant.timestep
     wall = time.perf_counter() - start
     return ClosedLoopResult(tt, th, thd, tq, ps, rs, wall, "mujoco")
-
-
-def run_closed_loop_core(
-    robot: Robot,
-    t: ArrayLike,
-    controller: Controller,
-    pose0: ArrayLike,
-    *,
-    substeps: int = 1,
-    friction: bool = True,
-) -> ClosedLoopResult:
-    """The same loop on the core's rigid plant (``forward_dynamics(model="rigid")``),
-    integrated by classical RK4 in joint space with ``substeps`` steps per control period.
-    A Python reference for the comparison until ``schoenflies.simulate`` exists."""
-    tt = np.asarray(t, dtype=float).reshape(-1)
-    n = tt.shape[0]
-    period = float(tt[1] - tt[0])
-    h = period / substeps
-    fr = "plant" if friction else "none"
-    theta = robot.inverse_kinematics(np.asarray(pose0, dtype=float))
-    theta_dot = np.zeros(4)
-    pose = np.asarray(pose0, dtype=float)
-    th, thd, tq, ps = (np.zeros((n, 4)) for _ in range(4))
-    start = time.perf_counter()
-
-    def accel(q: FloatArray, qd: FloatArray, tau: FloatArray, guess: FloatArray) -> Any:
-        p = robot.forward_kinematics(q, guess=guess)
-        return robot.forward_dynamics(q, qd, tau, model="rigid", friction=fr, pose=p), p
-
-    for k in range(n):
-        th[k], thd[k], ps[k] = theta, theta_dot, pose
-        tq[k] = controller(k, float(tt[k]), theta, theta_dot)
-        if k + 1 == n:
-            break
-        for _ in range(substeps):
-            a1, pose = accel(theta, theta_dot, tq[k], pose)
-            a2, _ = accel(theta + h / 2 * theta_dot, theta_dot + h / 2 * a1, tq[k], pose)
-            v2 = theta_dot + h / 2 * a1
-            v3 = theta_dot + h / 2 * a2
-            a3, _ = accel(theta + h / 2 * v2, v3, tq[k], pose)
-            v4 = theta_dot + h * a3
-            a4, _ = accel(theta + h * v3, v4, tq[k], pose)
-            theta = theta + h / 6 * (theta_dot + 2 * v2 + 2 * v3 + v4)
-            theta_dot = theta_dot + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
-        pose = robot.forward_kinematics(theta, guess=pose)
-        if not np.all(np.isfinite(theta)):
-            raise SimulationDivergedError(
-                f"core plant state is not finite at t = {tt[k]:.6f} s", time=float(tt[k])
-            )
-    wall = time.perf_counter() - start
-    return ClosedLoopResult(tt, th, thd, tq, ps, np.zeros(n), wall, "core")

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from .control import PD, ComputedTorque, PDFeedforward, PDGravity
-from .errors import ParameterError
+from .errors import ParameterError, SimulationDivergedError
 from .optimize import optimize_gains
 from .robot import Robot
 from .simulation import SimulationResult, simulate
@@ -53,6 +53,17 @@ class ReproduceResult:
     optimized: SimulationResult
     optimization: Any
     files: list[Path]
+
+
+def machine_name() -> str:
+    """The CPU model (``/proc/cpuinfo``), else the platform's machine type."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
 
 
 def _metrics_json(res: SimulationResult) -> dict[str, Any]:
@@ -91,14 +102,14 @@ def _optimizer_figure(opt: Any) -> Any:
     )
     a.set_xlabel("simulations")
     a.set_ylabel(r"$\int |e|_2\,dt$ [rad s]")
-    a.legend(frameon=False)
+    a.legend(framealpha=0.9)
     a.grid(True, alpha=0.3)
     sc = b.scatter(h[ok, 0], h[ok, 1], c=np.log10(f[ok]), s=8, cmap="viridis")
     b.plot([opt.kp], [opt.kd], "*", color="C3", ms=14, label="optimum")
     b.plot([PAPER["kp"]], [PAPER["kd"]], "P", color="k", ms=9, label="paper (Eq. 27)")
     b.set_xlabel(r"$k_p$ [1/s$^2$]")
     b.set_ylabel(r"$k_D$ [1/s]")
-    b.legend(frameon=False, loc="lower left")
+    b.legend(loc="lower left", framealpha=0.9)
     fig.colorbar(sc, ax=b, label=r"log$_{10}$ objective [rad s]")
     fig.suptitle(
         "Gain optimisation (Eq. 26): differential evolution + L-BFGS-B polish", fontsize=10
@@ -144,12 +155,28 @@ def reproduce(
     paper_ctrl = ComputedTorque(kp=PAPER["kp"], kd=PAPER["kd"], lam=PAPER["lam"])
     res_paper = simulate(robot, cycle, paper_ctrl)
     res_opt = simulate(robot, cycle, opt.controller)
-    baselines = {
-        "computed torque (lumped model)": res_paper,
-        "PD + feedforward (lumped)": simulate(robot, cycle, PDFeedforward(kp=955.0, kd=1000.0)),
-        "PD + gravity (lumped)": simulate(robot, cycle, PDGravity(kp=955.0, kd=1000.0)),
-        "PD": simulate(robot, cycle, PD(kp=955.0, kd=1000.0)),
+    # Baselines at equivalent gains: the PD laws act on torque, so their gains are the paper's
+    # times the mean joint inertia of the lumped model at home (same closed-loop bandwidth).
+    theta_home = robot.inverse_kinematics(robot.home)
+    m_bar = float(
+        np.mean(np.diag(robot.dynamics_terms(theta_home, np.zeros(4), pose=robot.home).M))
+    )
+    kp_eq, kd_eq = PAPER["kp"] * m_bar, PAPER["kd"] * m_bar
+    baseline_ctrls = {
+        "computed torque (lumped model, paper's lambda)": paper_ctrl,
+        "computed torque (lumped model, lambda = 0)": ComputedTorque(
+            kp=PAPER["kp"], kd=PAPER["kd"], lam=0.0
+        ),
+        "PD + feedforward (lumped)": PDFeedforward(kp=kp_eq, kd=kd_eq),
+        "PD + gravity (lumped)": PDGravity(kp=kp_eq, kd=kd_eq),
+        "PD": PD(kp=kp_eq, kd=kd_eq),
     }
+    baselines: dict[str, dict[str, Any]] = {}
+    for name, ctrl in baseline_ctrls.items():
+        try:
+            baselines[name] = _metrics_json(simulate(robot, cycle, ctrl))
+        except SimulationDivergedError as e:
+            baselines[name] = {"diverged_at_s": e.time, "message": str(e)}
     elapsed = time.perf_counter() - t0
 
     # Figures.
@@ -213,7 +240,12 @@ def reproduce(
         },
         "paper_gains": _metrics_json(res_paper),
         "optimized_gains": _metrics_json(res_opt),
-        "baselines": {k: _metrics_json(v) for k, v in baselines.items()},
+        "baselines": baselines,
+        "baseline_gains": {
+            "mean_joint_inertia_kg_m2": m_bar,
+            "kp_Nm_per_rad": kp_eq,
+            "kd_Nm_s_per_rad": kd_eq,
+        },
     }
     p = out / "summary.json"
     p.write_text(json.dumps(summary, indent=2))
@@ -226,6 +258,24 @@ def reproduce(
 
 def _f(v: float, nd: int = 3) -> str:
     return f"{v:.{nd}f}"
+
+
+def _lambda_bullet(s: dict[str, Any]) -> str:
+    base = s["baselines"]
+    with_lam = base.get("computed torque (lumped model, paper's lambda)", {})
+    no_lam = base.get("computed torque (lumped model, lambda = 0)", {})
+    if "iae_rad_s" not in with_lam or "iae_rad_s" not in no_lam:
+        return "- **The paper's lambda term**: see the baselines table."
+    return (
+        "- **The paper's lambda term costs accuracy on our plant**: "
+        "`lambda (sin theta - sin theta_dot)` (our reading of Eq. 23) is not zero at rest, so "
+        "the controller adds torque that our plant (viscous + Coulomb friction) does not ask "
+        f"for; with lambda = 0 the objective of Eq. 26 is {_f(1e3 * no_lam['iae_rad_s'], 4)} "
+        f"instead of {_f(1e3 * with_lam['iae_rad_s'], 4)} mrad s and the peak x error "
+        f"{_f(no_lam['peak_position_error_mm'][0], 3)} instead of "
+        f"{_f(with_lam['peak_position_error_mm'][0], 3)} mm. On the paper's Simscape plant it "
+        "may have modelled a real disturbance."
+    )
 
 
 def render_report(s: dict[str, Any]) -> str:
@@ -281,17 +331,33 @@ def render_report(s: dict[str, Any]) -> str:
         f"{_f(1e3 * og['iae_rad_s'], 4)} |",
         "",
         f"The optimiser ({op['objective']}, differential evolution seeded with {op['seed']}, "
-        f"{op['maxiter']} generations of {op['popsize']} x 3, then L-BFGS-B) ran {op['nsim']} "
-        f"simulations ({op['ndiverged']} diverged and were penalised) in {op['wall_time_s']:.1f} s "
-        "(`optimization.png`).",
+        f"at most {op['maxiter']} generations of {op['popsize']} x 3, then L-BFGS-B) ran "
+        f"{op['nsim']} simulations ({op['ndiverged']} of them "
+        f"{'diverged and was' if op['ndiverged'] == 1 else 'diverged and were'} penalised) in "
+        f"{op['wall_time_s']:.1f} s (`optimization.png`). The optimum lowers the objective of "
+        f"Eq. 26 by {100 * (1 - og['iae_rad_s'] / pg['iae_rad_s']):.0f} % against the paper's "
+        f"gains; the peak orientation error goes from {_f(pg['peak_orientation_error_deg'], 3)} "
+        f"to {_f(og['peak_orientation_error_deg'], 3)} deg: Eq. 26 weighs the four joint errors "
+        "alike, while `phi` follows the difference between the upper and the lower limbs' "
+        "errors, amplified by the screw (the last row of `J` is about 20 rad/rad). "
+        "`--objective max_pose_error` optimises the pose instead.",
         "",
-        "## Baselines at the paper's gains",
+        "## Baselines",
+        "",
+        "At the paper's gains; the PD laws act on torque, so they get the paper's gains times "
+        f"the mean joint inertia of the lumped model at home "
+        f"({s['baseline_gains']['mean_joint_inertia_kg_m2']:.4f} kg m^2): "
+        f"k_p = {s['baseline_gains']['kp_Nm_per_rad']:.1f} N m/rad, "
+        f"k_D = {s['baseline_gains']['kd_Nm_s_per_rad']:.1f} N m s/rad.",
         "",
         "| controller | peak abs(e) [mrad] | peak position error [mm] | "
         "peak orientation error [deg] | integral abs(e)_2 dt [mrad s] |",
         "|---|---|---|---|---|",
     ]
     for name, m in s["baselines"].items():
+        if "diverged_at_s" in m:
+            lines.append(f"| {name} | diverged at t = {m['diverged_at_s']:.3f} s | | | |")
+            continue
         lines.append(
             f"| {name} | {_f(max(m['peak_e_mrad']), 3)} | "
             f"{_f(max(m['peak_position_error_mm']), 4)} | "
@@ -321,6 +387,7 @@ def render_report(s: dict[str, Any]) -> str:
         f"sub-platforms is {360.0 / (s['robot']['screw_lead_m_per_rev'] * 1e3):.1f} deg of "
         "end-effector rotation), so the lead we chose sets the ratio of orientation to position "
         "error.",
+        _lambda_bullet(s),
         "- **Joints 2 and 4 carry the largest torques**, as in the paper: they are the limbs on "
         "the lower sub-platform, which carries the end effector and the payload.",
         "",

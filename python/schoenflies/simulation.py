@@ -308,6 +308,7 @@ def simulate(
     controller_payload: float | None = None,
     initial_offset: Any = None,
     max_error: float = 0.5,
+    mujoco_timestep: float | None = None,
 ) -> SimulationResult:
     """Simulate ``robot`` tracking ``trajectory`` in closed loop (one native call).
 
@@ -319,7 +320,9 @@ def simulate(
         trajectory: a :class:`CartesianTrajectory` (e.g. :func:`pick_and_place_cycle`);
             sampled exactly with ``trajectory.sample`` on the control grid.
         controller: a controller dataclass (default :class:`ComputedTorque`).
-        plant: the plant's mass model, ``"rigid"`` or ``"lumped"``.
+        plant: the plant's mass model, ``"rigid"`` or ``"lumped"``, or ``"mujoco"``: the
+            mechanism of ``schoenflies.mujoco`` (hinges, rods, ball joints, loop and screw
+            constraints) closed by the same core controller (needs the ``mujoco`` extra).
         plant_friction: ``"params"`` (viscous + Coulomb of the robot), ``"none"``, or a dict
             with any of ``viscous`` (4,) [N m s/rad], ``coulomb`` (4,) [N m],
             ``velocity_scale`` [rad/s], ``lambda`` [N m] overriding the robot's values.
@@ -341,6 +344,8 @@ def simulate(
         controller_payload: the payload [kg] the controller's model assumes (mismatch).
         initial_offset: initial pose offset from the reference (x, y, z, phi) [m, m, m, rad].
         max_error: divergence threshold on ``max |e_i|`` [rad].
+        mujoco_timestep: MuJoCo's physics step [s] with ``plant="mujoco"`` (default
+            ``schoenflies.mujoco.SOLVER["timestep"]``).
 
     Raises:
         ParameterError: a bad option (naming it).
@@ -371,10 +376,27 @@ def simulate(
         encoder_counts = _int("encoder_counts", encoder_counts, 4)
     if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
         raise ParameterError(f"seed = {seed!r} must be an integer >= 0", key="seed")
-    if plant not in ("rigid", "lumped"):
+    if plant not in ("rigid", "lumped", "mujoco"):
         raise ParameterError(
-            f"plant = {plant!r}: expected 'rigid' or 'lumped'", key="plant", value=plant
+            f"plant = {plant!r}: expected 'rigid', 'lumped' or 'mujoco'", key="plant", value=plant
         )
+    if plant == "mujoco":
+        unsupported = {
+            "control_rate=None (continuous time)": control_rate is None,
+            "encoder_counts": encoder_counts is not None,
+            "velocity_estimator": velocity_estimator != "exact",
+            "delay": bool(delay),
+            "torque_noise": float(torque_noise) != 0.0,
+            "plant_payload": plant_payload is not None,
+            "initial_offset": initial_offset is not None,
+            "plant_friction (a dict)": isinstance(plant_friction, dict),
+        }
+        bad = [k for k, v in unsupported.items() if v]
+        if bad:
+            raise ParameterError(
+                f"plant = 'mujoco' does not support {', '.join(bad)}: use the core plant",
+                key=bad[0].split(" ")[0],
+            )
     ctrl = controller.build(robot, torque_limits=torque_limits, payload=controller_payload)
 
     t0 = float(trajectory.t[0])
@@ -404,6 +426,21 @@ def simulate(
         local[np.isclose(local, span, rtol=0.0, atol=1e-12)] = 0.0
     pose, pose_dot, pose_ddot = trajectory.sample(t0 + np.minimum(local, span))
 
+    if plant == "mujoco":
+        return _simulate_mujoco(
+            robot,
+            controller,
+            ctrl,
+            t0,
+            rate,
+            pose,
+            pose_dot,
+            pose_ddot,
+            plant_friction,
+            max_error,
+            cycles,
+            mujoco_timestep,
+        )
     offset = None
     if initial_offset is not None:
         offset = np.ascontiguousarray(np.asarray(initial_offset, dtype=float).reshape(4))
@@ -460,4 +497,83 @@ def simulate(
         pose_d=raw["pose_d"],
         saturation=raw["saturation"].astype(np.int64),
         options=options,
+    )
+
+
+def _simulate_mujoco(
+    robot: Any,
+    controller: Controller,
+    ctrl: Any,
+    t0: float,
+    rate: float,
+    pose: Array,
+    pose_dot: Array,
+    pose_ddot: Array,
+    plant_friction: Any,
+    max_error: float,
+    cycles: int,
+    timestep: float | None,
+) -> SimulationResult:
+    """The same core controller closed over MuJoCo (``schoenflies.mujoco``) at the control
+    rate with a zero-order hold; the controller finds the pose from the measured angles by
+    forward geometry, as on the real machine."""
+    from .errors import SimulationDivergedError
+    from .mujoco import MujocoPlant, run_closed_loop
+
+    if plant_friction not in ("params", "none"):
+        raise ParameterError(
+            f"plant_friction = {plant_friction!r}: expected 'params' or 'none'",
+            key="plant_friction",
+        )
+    th_d, thd_d, thdd_d = robot.joint_reference(pose, pose_dot, pose_ddot)
+    t = t0 + np.arange(pose.shape[0]) / rate
+    if timestep is None:
+        mj = MujocoPlant(robot, friction=plant_friction == "params")
+    else:
+        mj = MujocoPlant(
+            robot,
+            friction=plant_friction == "params",
+            timestep=_positive("mujoco_timestep", timestep),
+        )
+
+    def law(k: int, tk: float, theta: Array, theta_dot: Array) -> Array:
+        e = _wrap(theta - th_d[k])
+        worst = float(np.max(np.abs(e))) if np.all(np.isfinite(e)) else math.inf
+        if not worst <= max_error:
+            raise SimulationDivergedError(
+                f"simulation diverged at t = {tk:.6f} s (step {k}): max |e| = {worst:.3e} rad "
+                f"exceeds max_error = {max_error} rad (MuJoCo plant)",
+                time=tk,
+                sample=k,
+                value=worst,
+            )
+        return np.asarray(
+            ctrl.torque(theta, theta_dot, th_d[k], thd_d[k], thdd_d[k], pose_d=pose[k])
+        )
+
+    run = run_closed_loop(mj, t, law, pose[0], pose_dot[0])
+    jac = robot.jacobians(run.pose)
+    measured_pose_dot = np.einsum("nij,nj->ni", jac.j, run.theta_dot)
+    return SimulationResult(
+        t=run.t,
+        theta=run.theta,
+        theta_dot=run.theta_dot,
+        theta_d=th_d,
+        theta_dot_d=thd_d,
+        theta_ddot_d=thdd_d,
+        tau=run.tau,
+        pose=run.pose,
+        pose_dot=measured_pose_dot,
+        pose_d=pose,
+        saturation=np.asarray(ctrl.saturation_counts, dtype=np.int64),
+        options={
+            "controller": controller,
+            "plant": "mujoco",
+            "plant_friction": plant_friction,
+            "control_rate": rate,
+            "sample_rate": rate,
+            "cycles": cycles,
+            "max_loop_residual_m": float(np.max(run.residual)),
+            "wall_time_s": float(run.wall),
+        },
     )

@@ -1,0 +1,82 @@
+"""The reproduce pipeline: every file is written, and the numbers of report.md and
+summary.json are those of the result objects."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import schoenflies as sf
+from schoenflies.report import PAPER, render_report, reproduce
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce")
+    return out, reproduce(out, maxiter=2, popsize=3)
+
+
+def test_files(run):
+    out, res = run
+    names = {p.name for p in res.files}
+    for stem in (
+        "fig5_trajectory",
+        "fig7_joint_errors_torques_paper_gains",
+        "fig7_joint_errors_torques_optimized",
+        "fig8_rate_errors_paper_gains",
+        "fig9_pose_errors_optimized",
+        "workspace",
+        "optimization",
+    ):
+        for ext in ("png", "svg"):
+            assert f"{stem}.{ext}" in names
+            assert (out / f"{stem}.{ext}").stat().st_size > 5000
+    assert (out / "fig5_trajectory.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (out / "workspace.svg").read_text().lstrip().startswith("<?xml")
+    for name in ("report.md", "summary.json", "timeseries_paper_gains.csv"):
+        assert name in names
+
+
+def test_json_numbers_are_the_result_objects(run):
+    out, res = run
+    s = json.loads((out / "summary.json").read_text())
+    m = res.paper_gains.metrics
+    assert s["paper_gains"]["peak_tau_Nm"] == pytest.approx(m["peak_tau_Nm"].tolist(), rel=1e-15)
+    assert s["paper_gains"]["iae_rad_s"] == m["iae_rad_s"]
+    assert (
+        s["optimized_gains"]["peak_orientation_error_deg"]
+        == (res.optimized.metrics["peak_orientation_error_deg"])
+    )
+    assert s["optimization"]["kp"] == res.optimization.kp
+    assert s["optimization"]["nsim"] == res.optimization.nsim
+    assert s["paper"] == json.loads(json.dumps(PAPER))
+    # The paper-gains run really used the paper's gains.
+    c = res.paper_gains.options["controller"]
+    assert (c.kp, c.kd, c.lam) == (955.0, 1000.0, 0.5)
+
+
+def test_report_is_rendered_from_the_json(run):
+    out, _ = run
+    s = json.loads((out / "summary.json").read_text())
+    text = (out / "report.md").read_text()
+    assert text == render_report(s)
+    pg = s["paper_gains"]
+    assert f"| {pg['peak_tau_Nm'][1]:.2f} |" in text
+    assert f"{pg['position_error_at_peak_mm'][2]:.4f}" in text
+    assert f"{s['optimized_gains']['peak_orientation_error_deg']:.4f}" in text
+    assert "| -0.491 |" in text and "~48" in text
+
+
+def test_csv_round_trip(run):
+    out, res = run
+    data = np.genfromtxt(out / "timeseries_paper_gains.csv", delimiter=",", names=True)
+    assert data.shape[0] == res.paper_gains.t.shape[0]
+
+
+def test_bad_output_directory(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(sf.ParameterError, match="cannot create output directory"):
+        reproduce(blocker / "sub", maxiter=1, popsize=2)
