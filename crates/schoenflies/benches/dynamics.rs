@@ -1,6 +1,6 @@
 //! Dynamics benchmarks (single thread): `M`, `C theta_dot`, `G` of the lumped and rigid
 //! models, inverse and forward dynamics, at a generic moving state near `home`.
-//! Run: `cargo bench -p schoenflies --bench dynamics`. Results: `docs/benchmarks-dynamics.md`.
+//! Run: `cargo bench -p schoenflies --bench dynamics`. Results: `docs/benchmarks.md`.
 
 use std::hint::black_box;
 

@@ -1,7 +1,7 @@
 //! Simulation benchmark (single thread): one 0.5 s cycle at 4 kHz control (2000 periods, one
 //! RK4 step each), rigid plant with friction, the paper's computed-torque controller (lumped
 //! model, kp = 955, kd = 1000, lambda = 0.5), sampled and continuous-time.
-//! Run: `cargo bench -p schoenflies --bench sim`. Results: `docs/benchmarks-sim.md`.
+//! Run: `cargo bench -p schoenflies --bench sim`. Results: `docs/benchmarks.md`.
 
 use std::f64::consts::TAU;
 use std::hint::black_box;
