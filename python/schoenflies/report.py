@@ -186,7 +186,7 @@ def reproduce(
         _save(figs["joints"], out, f"fig7_joint_errors_torques_{tag}", files)
         _save(figs["rates"], out, f"fig8_rate_errors_{tag}", files)
         _save(figs["pose"], out, f"fig9_pose_errors_{tag}", files)
-    _save(robot.workspace().plot(), out, "workspace", files)
+    _save(robot.workspace().plot(path=cycle.pose), out, "workspace", files)
     _save(_optimizer_figure(opt), out, "optimization", files)
 
     # Time series.

@@ -41,16 +41,18 @@ class WorkspaceMap:
         dy = float(self.y[1] - self.y[0]) if self.y.size > 1 else 0.0
         return self.usable.sum(axis=(1, 2)) * dx * dy
 
-    def plot(self, measure: str = "j_condition", axes: Any = None) -> Any:
+    def plot(self, measure: str = "j_condition", axes: Any = None, path: Any = None) -> Any:
         """One panel per z slice: ``measure`` where usable (log colour for condition
-        numbers), unreachable region blank, usable boundary outlined. Returns the figure."""
+        numbers), unreachable region blank, usable boundary outlined; ``path`` (poses
+        ``(N, 4)`` [m], e.g. a trajectory's) is drawn in the x-y plane on the slice nearest to
+        its mean height. Returns the figure."""
         import matplotlib.pyplot as plt
         from matplotlib.colors import LogNorm
 
         nz = self.z.size
         if axes is None:
             fig, axes = plt.subplots(
-                1, nz, figsize=(3.6 * nz + 1.0, 3.6), squeeze=False, constrained_layout=True
+                1, nz, figsize=(3.4 * nz + 1.2, 3.6), squeeze=False, constrained_layout=True
             )
             axes = axes[0]
         else:
@@ -77,6 +79,12 @@ class WorkspaceMap:
             ax.set_xlabel("x [mm]")
             ax.set_aspect("equal")
         np.atleast_1d(axes)[0].set_ylabel("y [mm]")
+        if path is not None:
+            pts = np.asarray(path, dtype=np.float64).reshape(-1, 4)
+            k = int(np.argmin(np.abs(self.z - pts[:, 2].mean())))
+            ax = np.atleast_1d(axes)[k]
+            ax.plot(pts[:, 0] * 1e3, pts[:, 1] * 1e3, color="C3", lw=2.5, label="test cycle")
+            ax.legend(loc="lower center", fontsize="small", framealpha=0.9)
         if im is not None:
             label = {
                 "j_condition": "condition number of diag(1,1,1,L) J [-]",
@@ -84,7 +92,7 @@ class WorkspaceMap:
                 "det_jx_normalized": "det J_x' [-]",
                 "min_arm_distance": "closest arms [m]",
             }.get(measure, measure)
-            fig.colorbar(im, ax=list(np.atleast_1d(axes)), label=label, shrink=0.9)
+            fig.colorbar(im, ax=list(np.atleast_1d(axes)), label=label, shrink=0.85, pad=0.02)
         return fig
 
 
@@ -93,7 +101,7 @@ def workspace(
     z: Sequence[float] | None = None,
     phi: float = 0.0,
     x: tuple[float, float] = (-0.7, 0.7),
-    y: tuple[float, float] = (-0.5, 0.5),
+    y: tuple[float, float] = (-0.7, 0.7),
     resolution: float = 0.01,
     threshold_factor: float = 10.0,
     mode: str | None = None,
