@@ -2,7 +2,7 @@
 //! `torque_profile`. Conversion only; the model lives in `schoenflies::dynamics`.
 
 use nalgebra::Vector4;
-use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::ndarray::{Array1, Array2, Array3, ArrayView2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -80,6 +80,43 @@ struct Batch<'a> {
     theta_dot: numpy::ndarray::ArrayView2<'a, f64>,
 }
 
+impl Batch<'_> {
+    /// Every sample in turn: `pose` and `theta` one configuration, `theta_dot` (and `extra`,
+    /// named for errors) finite; then `f(k, pose, theta, theta_dot, extra)`.
+    fn for_each(
+        &self,
+        m: &schoenflies::Model,
+        extra: Option<(&ArrayView2<'_, f64>, &'static str)>,
+        mut f: impl FnMut(
+            usize,
+            &Vector4<f64>,
+            &Vector4<f64>,
+            &Vector4<f64>,
+            &Vector4<f64>,
+        ) -> Result<(), Error>,
+    ) -> Result<(), Error> {
+        for k in 0..self.pose.nrows() {
+            let (p, t, td) = (
+                row(&self.pose, k),
+                row(&self.theta, k),
+                row(&self.theta_dot, k),
+            );
+            consistent(m, &p, &t, k)?;
+            schoenflies::error::check_finite_at("theta_dot", td.as_slice(), k)?;
+            let x = match extra {
+                Some((v, what)) => {
+                    let x = row(v, k);
+                    schoenflies::error::check_finite_at(what, x.as_slice(), k)?;
+                    x
+                }
+                None => Vector4::zeros(),
+            };
+            f(k, &p, &t, &td, &x)?;
+        }
+        Ok(())
+    }
+}
+
 fn batch<'a>(
     pose: &'a PyReadonlyArray2<'_, f64>,
     theta: &'a PyReadonlyArray2<'_, f64>,
@@ -123,12 +160,9 @@ pub fn dynamics_terms<'py>(
                     Array2::zeros((n, 4)),
                     Array2::zeros((n, 4)),
                 );
-                for k in 0..n {
-                    let (p, t, td) = (row(&b.pose, k), row(&b.theta, k), row(&b.theta_dot, k));
-                    consistent(m, &p, &t, k)?;
-                    schoenflies::error::check_finite_at("theta_dot", td.as_slice(), k)?;
+                b.for_each(m, None, |k, p, t, td, _| {
                     let d = m
-                        .dynamics_terms(&mm, &p, &t, &td)
+                        .dynamics_terms(&mm, p, t, td)
                         .map_err(|e| e.at_sample(k))?;
                     for r in 0..4 {
                         for c in 0..4 {
@@ -137,7 +171,8 @@ pub fn dynamics_terms<'py>(
                     }
                     put4(&mut o.1, k, &d.c);
                     put4(&mut o.2, k, &d.g);
-                }
+                    Ok(())
+                })?;
                 Ok(o)
             },
         )
@@ -172,23 +207,14 @@ pub fn inverse_dynamics<'py>(
     same_len(b.pose.nrows(), tdd.nrows(), "theta_ddot")?;
     let out = py
         .detach(|| -> Result<Array2<f64>, Error> {
-            let n = b.pose.nrows();
-            let mut out = Array2::zeros((n, 4));
-            for k in 0..n {
-                let (p, t, td, a) = (
-                    row(&b.pose, k),
-                    row(&b.theta, k),
-                    row(&b.theta_dot, k),
-                    row(&tdd, k),
-                );
-                consistent(m, &p, &t, k)?;
-                schoenflies::error::check_finite_at("theta_dot", td.as_slice(), k)?;
-                schoenflies::error::check_finite_at("theta_ddot", a.as_slice(), k)?;
+            let mut out = Array2::zeros((b.pose.nrows(), 4));
+            b.for_each(m, Some((&tdd, "theta_ddot")), |k, p, t, td, a| {
                 let tau = m
-                    .inverse_dynamics(&mm, &fr, &p, &t, &td, &a)
+                    .inverse_dynamics(&mm, &fr, p, t, td, a)
                     .map_err(|e| e.at_sample(k))?;
                 put4(&mut out, k, &tau);
-            }
+                Ok(())
+            })?;
             Ok(out)
         })
         .map_err(to_pyerr)?;
@@ -218,23 +244,14 @@ pub fn forward_dynamics<'py>(
     same_len(b.pose.nrows(), tv.nrows(), "tau")?;
     let out = py
         .detach(|| -> Result<Array2<f64>, Error> {
-            let n = b.pose.nrows();
-            let mut out = Array2::zeros((n, 4));
-            for k in 0..n {
-                let (p, t, td, u) = (
-                    row(&b.pose, k),
-                    row(&b.theta, k),
-                    row(&b.theta_dot, k),
-                    row(&tv, k),
-                );
-                consistent(m, &p, &t, k)?;
-                schoenflies::error::check_finite_at("theta_dot", td.as_slice(), k)?;
-                schoenflies::error::check_finite_at("tau", u.as_slice(), k)?;
+            let mut out = Array2::zeros((b.pose.nrows(), 4));
+            b.for_each(m, Some((&tv, "tau")), |k, p, t, td, u| {
                 let a = m
-                    .forward_dynamics(&mm, &fr, &p, &t, &td, &u)
+                    .forward_dynamics(&mm, &fr, p, t, td, u)
                     .map_err(|e| e.at_sample(k))?;
                 put4(&mut out, k, &a);
-            }
+                Ok(())
+            })?;
             Ok(out)
         })
         .map_err(to_pyerr)?;
@@ -259,14 +276,10 @@ pub fn energy<'py>(
         .detach(|| -> Result<(Array1<f64>, Array1<f64>), Error> {
             let n = b.pose.nrows();
             let (mut t_out, mut v_out) = (Array1::zeros(n), Array1::zeros(n));
-            for k in 0..n {
-                let (p, t, td) = (row(&b.pose, k), row(&b.theta, k), row(&b.theta_dot, k));
-                consistent(m, &p, &t, k)?;
-                schoenflies::error::check_finite_at("theta_dot", td.as_slice(), k)?;
-                let (tk, vk) = m.energy(&mm, &p, &t, &td).map_err(|e| e.at_sample(k))?;
-                t_out[k] = tk;
-                v_out[k] = vk;
-            }
+            b.for_each(m, None, |k, p, t, td, _| {
+                (t_out[k], v_out[k]) = m.energy(&mm, p, t, td).map_err(|e| e.at_sample(k))?;
+                Ok(())
+            })?;
             Ok((t_out, v_out))
         })
         .map_err(to_pyerr)?;
