@@ -11,6 +11,7 @@ from .control import PD, ComputedTorque, Controller, PDFeedforward, PDGravity
 from .dynamics import DynamicsTerms, TorqueProfile
 from .errors import (
     ConvergenceError,
+    MissingDependencyError,
     ParameterError,
     SchoenfliesError,
     SimulationDivergedError,
@@ -44,6 +45,7 @@ __all__ = [
     "GainOptimizationResult",
     "Jacobians",
     "LimbMode",
+    "MissingDependencyError",
     "ModeDescription",
     "PDFeedforward",
     "PDGravity",

@@ -161,18 +161,29 @@ def workspace(
 _CONTROLLERS = ("ct", "pd", "pdg", "pdff")
 
 
-def _controller(kind: str, kp: float, kd: float, lam: float, model: str) -> object:
-    from .control import PD, ComputedTorque, PDFeedforward, PDGravity
+def _controller(
+    kind: str, kp: float | None, kd: float | None, lam: float, model: str, robot: Robot
+) -> object:
+    from .control import PD, ComputedTorque, PDFeedforward, PDGravity, torque_gains
 
+    if kind not in _CONTROLLERS:
+        raise typer.BadParameter(f"controller {kind!r}: expected one of {', '.join(_CONTROLLERS)}")
     if kind == "ct":
-        return ComputedTorque(kp=kp, kd=kd, lam=lam, model=model)
+        return ComputedTorque(
+            kp=955.0 if kp is None else kp,
+            kd=1000.0 if kd is None else kd,
+            lam=lam,
+            model=model,
+        )
+    # PD laws act on torque: default to the paper's bandwidth times the joint inertia.
+    kp_eq, kd_eq = torque_gains(robot, 955.0, 1000.0)
+    kp = kp_eq if kp is None else kp
+    kd = kd_eq if kd is None else kd
     if kind == "pd":
         return PD(kp=kp, kd=kd)
     if kind == "pdg":
         return PDGravity(kp=kp, kd=kd, model=model)
-    if kind == "pdff":
-        return PDFeedforward(kp=kp, kd=kd, model=model)
-    raise typer.BadParameter(f"controller {kind!r}: expected one of {', '.join(_CONTROLLERS)}")
+    return PDFeedforward(kp=kp, kd=kd, model=model)
 
 
 def _cycle(robot: Robot, cpm: float) -> object:
@@ -218,9 +229,21 @@ def simulate(
         str,
         typer.Option(help="ct (computed torque), pd, pdg (PD + gravity), pdff (PD + feedforward)"),
     ] = "ct",
-    kp: Annotated[float, typer.Option(help="proportional gain [1/s^2]")] = 955.0,
-    kd: Annotated[float, typer.Option(help="derivative gain [1/s]")] = 1000.0,
-    lam: Annotated[float, typer.Option(help="lambda of Eq. 23 [N m]")] = 0.5,
+    kp: Annotated[
+        float | None,
+        typer.Option(
+            help="proportional gain: [1/s^2] for ct (default 955), [N m/rad] for the "
+            "PD laws (default 955 times the mean joint inertia)"
+        ),
+    ] = None,
+    kd: Annotated[
+        float | None,
+        typer.Option(
+            help="derivative gain: [1/s] for ct (default 1000), [N m s/rad] for the "
+            "PD laws (default 1000 times the mean joint inertia)"
+        ),
+    ] = None,
+    lam: Annotated[float, typer.Option(help="lambda of Eq. 23 [N m] (ct only)")] = 0.5,
     model: Annotated[str, typer.Option(help="controller model: lumped or rigid")] = "lumped",
     plant: Annotated[str, typer.Option(help="plant: rigid, lumped or mujoco")] = "rigid",
     rate: Annotated[float, typer.Option(help="control rate [Hz]; 0 = continuous time")] = 4000.0,
@@ -233,7 +256,7 @@ def simulate(
     from .simulation import simulate as run
 
     r = _robot(robot)
-    ctrl = _controller(controller, kp, kd, lam, model)
+    ctrl = _controller(controller, kp, kd, lam, model, r)
     res = run(r, _cycle(r, cpm), ctrl, plant=plant, control_rate=rate or None, cycles=cycles)
     console.print(_metrics_table(res, f"{type(ctrl).__name__} on the {plant} plant"))
     console.print(_pose_line(res))

@@ -28,7 +28,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from . import _core
+from . import _checks, _core
 from .errors import ParameterError
 
 __all__ = ["PD", "ComputedTorque", "Controller", "PDFeedforward", "PDGravity"]
@@ -95,7 +95,9 @@ class Controller:
         lam, model, friction = self._params()
         limits = None
         if torque_limits is not None:
-            limits = [float(v) for v in np.broadcast_to(np.asarray(torque_limits, float), (4,))]
+            limits = _checks.vector(
+                "torque_limits", torque_limits, 4, allow_inf=True, broadcast=True, unit="N m"
+            ).tolist()
         return _core.Controller(
             robot._model,
             self.law,
@@ -104,7 +106,7 @@ class Controller:
             lam=lam,
             mass_model=model,
             friction=friction,
-            payload=None if payload is None else float(payload),
+            payload=None if payload is None else _checks.real("payload", payload, nonneg=True),
             torque_limits=limits,
         )
 
@@ -178,3 +180,13 @@ class PDFeedforward(Controller):
 
     def _params(self) -> tuple[float, str, str]:
         return self.lam, self.model, self.friction
+
+
+def torque_gains(robot: Any, kp: float, kd: float) -> tuple[float, float]:
+    """PD gains on torque [N m/rad, N m s/rad] with the bandwidth of computed-torque gains
+    ``kp`` [1/s^2], ``kd`` [1/s]: those times the mean joint inertia of the lumped model at
+    the robot's home (the baselines of ``schoenflies reproduce`` and the CLI's defaults)."""
+    theta = robot.inverse_kinematics(robot.home)
+    m = robot.dynamics_terms(theta, np.zeros(4), model="lumped", pose=robot.home).M
+    m_bar = float(np.mean(np.diag(m)))
+    return kp * m_bar, kd * m_bar

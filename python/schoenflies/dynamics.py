@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _core
+from . import _checks, _core
 from .errors import ParameterError
 
 if TYPE_CHECKING:
@@ -140,7 +140,8 @@ def inverse_dynamics(
     td, _ = _batch(theta_dot, "theta_dot")
     tdd, _ = _batch(theta_ddot, "theta_ddot")
     p = _pose(robot, t, pose)
-    tau = _core.inverse_dynamics(robot._model, p, t, td, tdd, model, friction, float(lam))
+    lam = _checks.real("lam", lam, nonneg=True, unit="N m")
+    tau = _core.inverse_dynamics(robot._model, p, t, td, tdd, model, friction, lam)
     return _out(tau, single)
 
 
@@ -160,7 +161,8 @@ def forward_dynamics(
     td, _ = _batch(theta_dot, "theta_dot")
     u, _ = _batch(tau, "tau")
     p = _pose(robot, t, pose)
-    a = _core.forward_dynamics(robot._model, p, t, td, u, model, friction, float(lam))
+    lam = _checks.real("lam", lam, nonneg=True, unit="N m")
+    a = _core.forward_dynamics(robot._model, p, t, td, u, model, friction, lam)
     return _out(a, single)
 
 

@@ -69,3 +69,7 @@ class TrajectoryError(SchoenfliesError, ValueError):
 
 class SimulationDivergedError(SchoenfliesError, RuntimeError):
     """A simulation produced a non-finite or runaway state at ``time``."""
+
+
+class MissingDependencyError(SchoenfliesError, ImportError):
+    """An optional dependency (e.g. the ``mujoco`` extra) is not installed."""

@@ -18,8 +18,9 @@ The mechanism (``docs/mujoco.md`` gives the reasons and the solver settings):
   direction for which a translating platform keeps both rods parallel for every ``theta_i``;
 - lower sub-platform: three world-aligned slide joints (``x, y, z``): it translates only;
 - upper sub-platform: a slide along ``z`` on the lower one; end effector + payload: a hinge
-  about ``z`` on the lower one (``phi``); the screw is a ``joint`` equality
-  ``z_upper - z_lower - z0 = h phi / 2 pi``.
+  about ``z`` on the lower one (``phi``); the screw is a ``tendon`` equality (the relative
+  slide minus ``h / 2 pi`` times the hinge, held constant:
+  ``z_upper - z_lower - z0 = h phi / 2 pi``).
 
 Orientation of the sub-platforms is constrained explicitly (slide joints only) rather than
 left to the parallelograms: see ``docs/mujoco.md``.
@@ -38,7 +39,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import ParameterError, SimulationDivergedError
+from .errors import MissingDependencyError, ParameterError, SimulationDivergedError
 
 if TYPE_CHECKING:
     from .robot import Robot
@@ -350,9 +351,9 @@ def _import_mujoco() -> Any:
     try:
         import mujoco
     except ImportError as e:  # pragma: no cover - exercised without the extra only
-        raise ImportError(
-            "schoenflies.mujoco needs the optional 'mujoco' package: "
-            "pip install 'schoenflies[mujoco]'"
+        raise MissingDependencyError(
+            "MuJoCo is not installed (it is an optional extra): pip install 'schoenflies[mujoco]'",
+            key="mujoco",
         ) from e
     return mujoco
 

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from scipy.optimize import OptimizeResult, differential_evolution
 
+from . import _checks
 from .errors import ParameterError, SimulationDivergedError
 
 if TYPE_CHECKING:
@@ -162,15 +163,20 @@ def optimize_gains(
         obj_name, obj = getattr(objective, "__name__", "custom"), objective
     else:
         raise ParameterError("objective must be a name or a callable", key="objective")
-    for name, val, lo in (("maxiter", maxiter, 1), ("popsize", popsize, 2)):
-        if not isinstance(val, int) or val < lo:
-            raise ParameterError(f"{name} = {val!r}: need an integer >= {lo}", key=name)
-    if not (np.isfinite(tol) and tol > 0):
-        raise ParameterError(f"tol = {tol}: must be positive", key="tol")
+    maxiter = _checks.integer("maxiter", maxiter, 1)
+    popsize = _checks.integer("popsize", popsize, 2)
+    tol = _checks.real("tol", tol, positive=True)
+    polish = _checks.boolean("polish", polish)
     template = controller if controller is not None else ComputedTorque()
-    n_workers = workers if workers is not None else (os.cpu_count() or 1)
-    if not isinstance(n_workers, int) or n_workers < 1:
-        raise ParameterError(f"workers = {workers!r}: need a positive integer", key="workers")
+    if not isinstance(template, ComputedTorque):
+        raise ParameterError(
+            f"controller = {template!r}: the gains kp, kd, lam of Eq. 26 belong to a "
+            "ComputedTorque controller",
+            key="controller",
+        )
+    n_workers = (
+        _checks.integer("workers", workers, 1) if workers is not None else (os.cpu_count() or 1)
+    )
 
     free = [k for k in _NAMES if b[k][1] > b[k][0]]
     fixed = {k: b[k][0] for k in _NAMES if b[k][1] == b[k][0]}
@@ -204,6 +210,13 @@ def optimize_gains(
         return val
 
     t0 = time.perf_counter()
+    # One simulation at the centre of the box first: bad simulate options (plant, rates,
+    # limits, ...) raise here, with their own message, instead of inside scipy's map.
+    centre = np.array([0.5 * (b[k][0] + b[k][1]) for k in free])
+    try:
+        simulate(robot, trajectory, replace(template, **gains_of(centre)), **simulate_kwargs)
+    except SimulationDivergedError:
+        pass
     if not free:
         val = f(np.zeros(0))
         best = gains_of(np.zeros(0))

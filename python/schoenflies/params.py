@@ -144,6 +144,11 @@ def nested_to_flat(doc: Mapping[str, Any], source: str = "robot") -> dict[str, A
 
     ``source`` names the file in error messages.
     """
+    if not isinstance(doc, Mapping):
+        raise ParameterError(
+            f"{source}: a robot description is a table of sections, got {type(doc).__name__}",
+            key="robot",
+        )
     flat: dict[str, Any] = {}
     for name in doc:
         if name not in (*_SECTIONS, "limb"):
@@ -178,6 +183,12 @@ def nested_to_flat(doc: Mapping[str, Any], source: str = "robot") -> dict[str, A
     for k in limb_keys:
         flat[k.name] = []
     for i, table in enumerate(limbs):
+        if not isinstance(table, Mapping):
+            raise ParameterError(
+                f"{source}: limb {i + 1} must be a table of keys, got {table!r}",
+                key="limb",
+                limb=i + 1,
+            )
         for leaf in table:
             if leaf not in known:
                 raise ParameterError(

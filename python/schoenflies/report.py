@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .control import PD, ComputedTorque, PDFeedforward, PDGravity
+from .control import PD, ComputedTorque, PDFeedforward, PDGravity, torque_gains
 from .errors import ParameterError, SimulationDivergedError
 from .optimize import optimize_gains
 from .robot import Robot
@@ -109,7 +109,7 @@ def _optimizer_figure(opt: Any) -> Any:
     b.plot([PAPER["kp"]], [PAPER["kd"]], "P", color="k", ms=9, label="paper (Eq. 27)")
     b.set_xlabel(r"$k_p$ [1/s$^2$]")
     b.set_ylabel(r"$k_D$ [1/s]")
-    b.legend(loc="lower left", framealpha=0.9)
+    b.legend(loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=2, frameon=False)
     fig.colorbar(sc, ax=b, label=r"log$_{10}$ objective [rad s]")
     fig.suptitle(
         "Gain optimisation (Eq. 26): differential evolution + L-BFGS-B polish", fontsize=10
@@ -157,11 +157,8 @@ def reproduce(
     res_opt = simulate(robot, cycle, opt.controller)
     # Baselines at equivalent gains: the PD laws act on torque, so their gains are the paper's
     # times the mean joint inertia of the lumped model at home (same closed-loop bandwidth).
-    theta_home = robot.inverse_kinematics(robot.home)
-    m_bar = float(
-        np.mean(np.diag(robot.dynamics_terms(theta_home, np.zeros(4), pose=robot.home).M))
-    )
-    kp_eq, kd_eq = PAPER["kp"] * m_bar, PAPER["kd"] * m_bar
+    kp_eq, kd_eq = torque_gains(robot, PAPER["kp"], PAPER["kd"])
+    m_bar = kp_eq / PAPER["kp"]
     baseline_ctrls = {
         "computed torque (lumped model, paper's lambda)": paper_ctrl,
         "computed torque (lumped model, lambda = 0)": ComputedTorque(
@@ -204,6 +201,7 @@ def reproduce(
         },
         "elapsed_s": elapsed,
         "robot": {
+            "is_prototype": robot == Robot.prototype(),
             "working_mode": robot.working_mode,
             "home_mm": [1e3 * v for v in robot.home[:3]],
             "payload_kg": robot.params["inertia.payload"],
@@ -217,7 +215,9 @@ def reproduce(
             "path_length_mm": 1e3 * float(s["path_length"]),
             "peak_speed_m_s": float(s["peak_speed"]),
             "peak_acceleration_m_s2": float(s["peak_acceleration"]),
-            "min_j_condition_margin": str(check).splitlines()[0] if check is not None else "",
+            "min_det_jx_normalized": float(check.min_det_jx_normalized[0]),
+            "min_jtheta_normalized": float(check.min_jtheta_normalized[0]),
+            "max_j_condition": float(check.max_j_condition[0]),
         },
         "setup": {
             "controller_model": "lumped",
@@ -260,12 +260,38 @@ def _f(v: float, nd: int = 3) -> str:
     return f"{v:.{nd}f}"
 
 
+def _robot_name(s: dict[str, Any]) -> str:
+    if s["robot"].get("is_prototype", False):
+        return "the default prototype (`data/prototype.toml`)"
+    return "the robot file given with `--robot` (not the default prototype)"
+
+
+def _torque_bullet(s: dict[str, Any]) -> str:
+    tau = s["paper_gains"]["peak_tau_Nm"]
+    top = sorted(int(i) + 1 for i in np.argsort(tau)[-2:])
+    if top == [2, 4]:
+        return (
+            "- **Joints 2 and 4 carry the largest torques**, as in the paper: they are the limbs "
+            "on the lower sub-platform, which carries the end effector and the payload."
+        )
+    return (
+        f"- **Joints {top[0]} and {top[1]} carry the largest torques** here; the paper reports "
+        "joints 2 and 4."
+    )
+
+
 def _lambda_bullet(s: dict[str, Any]) -> str:
     base = s["baselines"]
     with_lam = base.get("computed torque (lumped model, paper's lambda)", {})
     no_lam = base.get("computed torque (lumped model, lambda = 0)", {})
     if "iae_rad_s" not in with_lam or "iae_rad_s" not in no_lam:
         return "- **The paper's lambda term**: see the baselines table."
+    if no_lam["iae_rad_s"] >= with_lam["iae_rad_s"]:
+        return (
+            "- **The paper's lambda term helps on this plant**: with lambda = 0 the objective of "
+            f"Eq. 26 is {_f(1e3 * no_lam['iae_rad_s'], 4)} instead of "
+            f"{_f(1e3 * with_lam['iae_rad_s'], 4)} mrad s."
+        )
     return (
         "- **The paper's lambda term costs accuracy on our plant**: "
         "`lambda (sin theta - sin theta_dot)` (our reading of Eq. 23) is not zero at rest, so "
@@ -290,7 +316,7 @@ def render_report(s: dict[str, Any]) -> str:
         "",
         "## Setup",
         "",
-        f"- Robot: the default prototype (`data/prototype.toml`), working mode "
+        f"- Robot: {_robot_name(s)}, working mode "
         f"`{s['robot']['working_mode']}`, screw lead "
         f"{s['robot']['screw_lead_m_per_rev'] * 1e3:.0f} mm/rev, "
         f"payload {s['robot']['payload_kg']:g} kg.",
@@ -334,8 +360,10 @@ def render_report(s: dict[str, Any]) -> str:
         f"at most {op['maxiter']} generations of {op['popsize']} x 3, then L-BFGS-B) ran "
         f"{op['nsim']} simulations ({op['ndiverged']} of them "
         f"{'diverged and was' if op['ndiverged'] == 1 else 'diverged and were'} penalised) in "
-        f"{op['wall_time_s']:.1f} s (`optimization.png`). The optimum lowers the objective of "
-        f"Eq. 26 by {100 * (1 - og['iae_rad_s'] / pg['iae_rad_s']):.0f} % against the paper's "
+        f"{op['wall_time_s']:.1f} s (`optimization.png`). The optimum "
+        f"{'lowers' if og['iae_rad_s'] <= pg['iae_rad_s'] else 'raises'} the objective of "
+        f"Eq. 26 by {abs(100 * (1 - og['iae_rad_s'] / pg['iae_rad_s'])):.0f} % against the "
+        "paper's "
         f"gains; the peak orientation error goes from {_f(pg['peak_orientation_error_deg'], 3)} "
         f"to {_f(og['peak_orientation_error_deg'], 3)} deg: Eq. 26 weighs the four joint errors "
         "alike, while `phi` follows the difference between the upper and the lower limbs' "
@@ -388,8 +416,7 @@ def render_report(s: dict[str, Any]) -> str:
         "end-effector rotation), so the lead we chose sets the ratio of orientation to position "
         "error.",
         _lambda_bullet(s),
-        "- **Joints 2 and 4 carry the largest torques**, as in the paper: they are the limbs on "
-        "the lower sub-platform, which carries the end effector and the payload.",
+        _torque_bullet(s),
         "",
         "## Files",
         "",

@@ -181,7 +181,14 @@ class Robot:
         (``payload=0.5``); per-limb keys take 4 values. The copy is validated anew."""
         flat = self.params
         for name, value in {**(changes or {}), **kw}.items():
-            flat[resolve_key(name)] = value
+            key = resolve_key(name)
+            if key.startswith("limb.") and not (
+                isinstance(value, list | tuple | np.ndarray) and len(value) == 4
+            ):
+                raise ParameterError(
+                    f"{key} is per limb: give 4 values (limb 1 first), got {value!r}", key=key
+                )
+            flat[key] = value.tolist() if isinstance(value, np.ndarray) else value
         doc = flat_to_nested(flat)
         return Robot(nested_to_flat(doc, source="replace()"))
 
@@ -316,7 +323,8 @@ class Robot:
         self, pose: ArrayLike, mode: str | None = None
     ) -> dict[str, FloatArray]:
         """Measures at each pose, never raising (NaN where unreachable): ``reachable``,
-        ``unreachable_limb`` (1-based, 0 if reachable), ``det_jx``, ``det_jx_normalized``,
+        ``unreachable_limb`` (1-based; 0 if reachable, -1 for a non-finite pose), ``det_jx``,
+        ``det_jx_normalized``,
         ``min_jtheta_normalized``, ``min_jtheta_limb``, ``jx_inverse_condition``,
         ``j_condition`` (of ``diag(1,1,1,L) J``), ``min_arm_distance`` [m]."""
         p, single = as_batch(pose, "pose")

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from . import _core
+from . import _checks, _core
 from .control import ComputedTorque, Controller
 from .errors import ParameterError
 
@@ -31,19 +31,17 @@ AXIS_COLOURS = {"x": "tab:blue", "y": "tab:orange", "z": "tab:green", "phi": "ta
 
 
 def _positive(name: str, value: Any) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} = {value!r} must be a number", key=name) from None
-    if not math.isfinite(v) or v <= 0.0:
-        raise ParameterError(f"{name} = {v!r} must be finite and > 0", key=name, value=v)
-    return v
+    return _checks.real(name, value, positive=True)
 
 
 def _int(name: str, value: Any, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ParameterError(f"{name} = {value!r} must be an integer >= {minimum}", key=name)
-    return int(value)
+    return _checks.integer(name, value, minimum)
+
+
+#: Most samples one simulation may log (the core's limit too).
+MAX_SAMPLES = 10_000_000
+#: Fewest control periods a run must have to mean anything.
+MIN_STEPS = 10
 
 
 def _wrap(a: Array) -> Array:
@@ -380,8 +378,14 @@ def simulate(
         raise ParameterError(
             f"plant = {plant!r}: expected 'rigid', 'lumped' or 'mujoco'", key="plant", value=plant
         )
+    delay = _checks.boolean("delay", delay)
+    torque_noise = _checks.real("torque_noise", torque_noise, nonneg=True, unit="N m")
+    max_error = _checks.real("max_error", max_error, positive=True, unit="rad")
+    if plant_payload is not None:
+        plant_payload = _checks.real("plant_payload", plant_payload, nonneg=True, unit="kg")
     if plant == "mujoco":
         unsupported = {
+            "substeps": substeps != 1,
             "control_rate=None (continuous time)": control_rate is None,
             "encoder_counts": encoder_counts is not None,
             "velocity_estimator": velocity_estimator != "exact",
@@ -403,10 +407,19 @@ def simulate(
     span = float(trajectory.duration)
     total = cycles * span
     steps = math.floor(total * rate + 1e-9)
-    if steps < 1:
+    rate_key = "control_rate" if control_rate is not None else "sample_rate"
+    if steps < MIN_STEPS:
         raise ParameterError(
-            f"the trajectory ({total!r} s) is shorter than one sample (1/{rate!r} s)",
-            key="control_rate",
+            f"the trajectory ({total:g} s) spans {steps} samples at {rate:g} Hz; a closed loop "
+            f"needs at least {MIN_STEPS}: raise {rate_key} or slow the trajectory",
+            key=rate_key,
+            value=rate,
+        )
+    if steps + 1 > MAX_SAMPLES:
+        raise ParameterError(
+            f"{total:g} s at {rate:g} Hz is {steps + 1} samples, more than {MAX_SAMPLES}: "
+            f"lower {rate_key} or the duration",
+            key=rate_key,
             value=rate,
         )
     if cycles > 1:
@@ -443,7 +456,9 @@ def simulate(
         )
     offset = None
     if initial_offset is not None:
-        offset = np.ascontiguousarray(np.asarray(initial_offset, dtype=float).reshape(4))
+        offset = np.ascontiguousarray(
+            _checks.vector("initial_offset", initial_offset, 4, unit="[m, m, m, rad]")
+        )
     raw = _core.simulate(
         robot._model,
         ctrl,

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from . import _checks
 from .errors import ParameterError
 
 if TYPE_CHECKING:
@@ -57,6 +58,10 @@ class WorkspaceMap:
             axes = axes[0]
         else:
             fig = np.atleast_1d(axes)[0].figure
+        if measure not in self.measures:
+            raise ParameterError(
+                f"measure = {measure!r}: expected one of {sorted(self.measures)}", key="measure"
+            )
         vals = np.where(self.usable, self.measures[measure], np.nan)
         finite = vals[np.isfinite(vals)]
         norm = None
@@ -65,7 +70,13 @@ class WorkspaceMap:
         im = None
         for k, ax in enumerate(np.atleast_1d(axes)):
             im = ax.pcolormesh(
-                self.x * 1e3, self.y * 1e3, vals[k], shading="nearest", cmap="viridis", norm=norm
+                self.x * 1e3,
+                self.y * 1e3,
+                vals[k],
+                shading="nearest",
+                cmap="viridis",
+                norm=norm,
+                rasterized=True,
             )
             ax.contour(
                 self.x * 1e3,
@@ -79,6 +90,16 @@ class WorkspaceMap:
             ax.set_xlabel("x [mm]")
             ax.set_aspect("equal")
         np.atleast_1d(axes)[0].set_ylabel("y [mm]")
+        if self.reachable.any():
+            # Frame the reachable region (the grid spans the whole reach), 5 % margin.
+            iy = np.flatnonzero(self.reachable.any(axis=(0, 2)))
+            ix = np.flatnonzero(self.reachable.any(axis=(0, 1)))
+            xl = 1e3 * np.array([self.x[ix[0]], self.x[ix[-1]]])
+            yl = 1e3 * np.array([self.y[iy[0]], self.y[iy[-1]]])
+            mx, my = 0.05 * np.ptp(xl) + 10.0, 0.05 * np.ptp(yl) + 10.0
+            for ax in np.atleast_1d(axes):
+                ax.set_xlim(xl[0] - mx, xl[1] + mx)
+                ax.set_ylim(yl[0] - my, yl[1] + my)
         if path is not None:
             pts = np.asarray(path, dtype=np.float64).reshape(-1, 4)
             k = int(np.argmin(np.abs(self.z - pts[:, 2].mean())))
@@ -100,25 +121,47 @@ def workspace(
     robot: Robot,
     z: Sequence[float] | None = None,
     phi: float = 0.0,
-    x: tuple[float, float] = (-0.7, 0.7),
-    y: tuple[float, float] = (-0.7, 0.7),
+    x: tuple[float, float] | None = None,
+    y: tuple[float, float] | None = None,
     resolution: float = 0.01,
     threshold_factor: float = 10.0,
     mode: str | None = None,
 ) -> WorkspaceMap:
     """Evaluate the workspace of ``robot`` on x-y grids at heights ``z`` [m] (default: home
-    and +-100 mm), end-effector angle ``phi`` [rad], grid step ``resolution`` [m]."""
-    if not (np.isfinite(resolution) and resolution > 0.0):
-        raise ParameterError(f"resolution = {resolution} m must be positive", key="resolution")
-    for name, (lo, hi) in (("x", x), ("y", y)):
-        if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
-            raise ParameterError(f"{name} range ({lo}, {hi}) m must be increasing", key=name)
-    if not np.isfinite(phi):
-        raise ParameterError(f"phi = {phi} rad must be finite", key="phi")
+    and +-100 mm), end-effector angle ``phi`` [rad], grid step ``resolution`` [m]. The x and
+    y ranges [m] default to the robot's reach, ``+-(max |A_i| + b + l)``, so the map is never
+    clipped; ``threshold_factor`` (>= 1) scales the singularity thresholds for ``usable``."""
+    resolution = _checks.real("resolution", resolution, positive=True, unit="m")
+    phi = _checks.real("phi", phi, unit="rad")
+    threshold_factor = _checks.real("threshold_factor", threshold_factor)
+    if threshold_factor < 1.0:
+        raise ParameterError(
+            f"threshold_factor = {threshold_factor} must be >= 1 (it scales the thresholds)",
+            key="threshold_factor",
+        )
+    p = robot.params
+    reach = float(
+        np.max(np.linalg.norm(np.array(p["limb.base"])[:, :2], axis=1))
+        + p["geometry.b"]
+        + p["geometry.l"]
+    )
+    ranges = {}
+    for name, rng in (("x", x), ("y", y)):
+        if rng is None:
+            ranges[name] = (-reach, reach)
+            continue
+        v = _checks.vector(name, rng, 2, unit="m")
+        if not v[1] > v[0]:
+            raise ParameterError(f"{name} range ({v[0]}, {v[1]}) m must be increasing", key=name)
+        ranges[name] = (float(v[0]), float(v[1]))
+    x, y = ranges["x"], ranges["y"]
     if z is None:
         zc = float(robot.home[2])
         z = (zc + 0.1, zc, zc - 0.1)
-    zs = np.asarray(z, dtype=np.float64).reshape(-1)
+    try:
+        zs = np.asarray(z, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise ParameterError(f"z = {z!r}: need heights in m", key="z") from None
     if zs.size == 0 or not np.all(np.isfinite(zs)):
         raise ParameterError(f"z = {z}: need finite heights in m", key="z")
     xs = np.arange(x[0], x[1] + 0.5 * resolution, resolution)

@@ -27,10 +27,10 @@ pub fn mass_model(model: &schoenflies::Model, name: &str) -> PyResult<MassModel>
 
 /// `"none"` or `"plant"` (the `[friction]` of the robot file), plus the paper's `lambda` term.
 pub fn friction(model: &schoenflies::Model, name: &str, lam: f64) -> PyResult<Friction> {
-    if !lam.is_finite() {
+    if !(lam.is_finite() && lam >= 0.0) {
         return Err(parameter_error(
             "lam",
-            format!("lam = {lam}: must be finite"),
+            format!("lam = {lam} N m: must be finite and >= 0"),
         ));
     }
     match name {
@@ -49,29 +49,14 @@ fn put4(out: &mut Array2<f64>, k: usize, v: &Vector4<f64>) {
     }
 }
 
-/// Check that `pose` and `theta` describe one configuration (IK of the pose equals theta).
+/// `pose` and `theta` one configuration (loop closure, any working mode), at sample `k`.
 fn consistent(
     m: &schoenflies::Model,
     pose: &Vector4<f64>,
     theta: &Vector4<f64>,
     k: usize,
 ) -> Result<(), Error> {
-    schoenflies::error::check_finite_at("theta", theta.as_slice(), k)?;
-    let ik = m
-        .inverse_kinematics(pose, m.params.mode)
-        .map_err(|e| e.at_sample(k))?;
-    for i in 0..N_LIMBS {
-        let d = (ik[i] - theta[i]).rem_euclid(std::f64::consts::TAU);
-        let d = d.min(std::f64::consts::TAU - d);
-        if d > 1e-7 {
-            return Err(Error::Inconsistent {
-                limb: schoenflies::error::LimbNo(i),
-                sample: schoenflies::error::At(Some(k)),
-                difference: d,
-            });
-        }
-    }
-    Ok(())
+    m.check_consistent(pose, theta).map_err(|e| e.at_sample(k))
 }
 
 struct Batch<'a> {

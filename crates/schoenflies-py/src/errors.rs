@@ -42,8 +42,11 @@ fn build(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
         }
         Error::Singular { measure, .. } => kw.set_item("value", *measure)?,
         Error::NoConvergence { residual, .. } => kw.set_item("value", *residual)?,
-        Error::Diverged { time, value, .. } => {
+        Error::Diverged {
+            time, value, step, ..
+        } => {
             kw.set_item("time", *time)?;
+            kw.set_item("sample", *step)?;
             kw.set_item("value", *value)?;
         }
         Error::Inconsistent { difference, .. } => {

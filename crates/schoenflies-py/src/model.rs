@@ -274,7 +274,8 @@ impl Model {
     }
 
     /// Singularity measures of each pose, never raising: dict of `(N,)` arrays
-    /// `reachable` (bool), `unreachable_limb` (1-based, 0 if reachable), `det_jx`,
+    /// `reachable` (bool), `unreachable_limb` (1-based; 0 if reachable, -1 if the pose is not
+    /// finite), `det_jx`,
     /// `det_jx_normalized`, `min_jtheta_normalized`, `min_jtheta_limb` (1-based),
     /// `jx_inverse_condition`, `j_condition`, `min_arm_distance` [m]; NaN where unreachable.
     #[pyo3(signature = (pose, mode=None))]
@@ -311,7 +312,8 @@ impl Model {
                             .copied()
                             .fold(f64::INFINITY, f64::min);
                     }
-                    Err(e) => limb[k] = e.limb().map_or(0, |l| l as i64 + 1),
+                    // -1: no limb to blame (a non-finite pose), never 0 (= reachable).
+                    Err(e) => limb[k] = e.limb().map_or(-1, |l| l as i64 + 1),
                 }
             }
             (reach, limb, vals)
@@ -417,12 +419,16 @@ impl Model {
         let pv = rows4(&pose, "pose")?;
         let tv = rows4(&theta, "theta")?;
         same_len(pv.nrows(), tv.nrows(), "theta")?;
-        Ok((0..pv.nrows())
+        (0..pv.nrows())
             .map(|k| {
-                let geo = self.inner.loop_geometry(&row(&pv, k), &row(&tv, k));
-                self.inner.mode_of(&geo).to_string()
+                let (p, t) = (row(&pv, k), row(&tv, k));
+                self.inner
+                    .check_consistent(&p, &t)
+                    .map_err(|e| to_pyerr(e.at_sample(k)))?;
+                let geo = self.inner.loop_geometry(&p, &t);
+                Ok(self.inner.mode_of(&geo).to_string())
             })
-            .collect())
+            .collect()
     }
 }
 

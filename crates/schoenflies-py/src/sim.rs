@@ -15,6 +15,9 @@ use schoenflies::{
 use crate::errors::{parameter_error, to_pyerr};
 use crate::model::Model;
 
+/// Largest number of samples one simulation may log (about 3 GB of logs).
+const MAX_LOG_SAMPLES: usize = 10_000_000;
+
 fn vec4(v: &PyReadonlyArray1<'_, f64>, what: &str) -> PyResult<Vector4<f64>> {
     let a = v.as_array();
     if a.len() != N_LIMBS {
@@ -106,10 +109,8 @@ impl Controller {
                 ))
             }
         };
-        if friction != "none" {
-            // `lam` is validated even when the law ignores it.
-            CoreController::new(law, kp, kd, mass, Friction::paper(lam), lim).map_err(to_pyerr)?;
-        }
+        // `lam` is validated even when the law or the friction choice ignores it.
+        CoreController::new(law, kp, kd, mass, Friction::paper(lam), lim).map_err(to_pyerr)?;
         let inner = CoreController::new(law, kp, kd, mass, fr, lim).map_err(to_pyerr)?;
         Ok(Controller {
             inner,
@@ -140,7 +141,11 @@ impl Controller {
         let theta_d = vec4(&theta_d, "theta_d")?;
         let needs_pose = self.inner.law.needs_state_model();
         let pose = match pose {
-            Some(p) => vec4(&p, "pose")?,
+            Some(p) => {
+                let p = vec4(&p, "pose")?;
+                m.check_consistent(&p, &theta).map_err(to_pyerr)?;
+                p
+            }
             None if needs_pose => {
                 let guess = self.last_pose.unwrap_or(m.home);
                 m.forward_kinematics(&theta, Some(&guess), mode)
@@ -149,7 +154,17 @@ impl Controller {
             None => m.home,
         };
         let pose_d = match pose_d {
-            Some(p) => vec4(&p, "pose_d")?,
+            Some(p) => {
+                let p = vec4(&p, "pose_d")?;
+                m.check_consistent(&p, &theta_d).map_err(|e| {
+                    let e = to_pyerr(e);
+                    Python::attach(|py| {
+                        let _ = e.value(py).setattr("key", "pose_d");
+                    });
+                    e
+                })?;
+                p
+            }
             None if self.inner.law == Law::PdFeedforward => {
                 let guess = self.last_pose_d.unwrap_or(m.home);
                 m.forward_kinematics(&theta_d, Some(&guess), mode)
@@ -269,8 +284,8 @@ fn friction_spec(params: &RobotParams, spec: &Bound<'_, PyAny>) -> PyResult<Fric
         match key.as_str() {
             "viscous" | "coulomb" => {
                 let a: Vec<f64> = v.extract().map_err(|_| bad("4 numbers"))?;
-                if a.len() != N_LIMBS || a.iter().any(|x| !x.is_finite()) {
-                    return Err(bad("4 finite numbers"));
+                if a.len() != N_LIMBS || a.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+                    return Err(bad("4 finite numbers >= 0 (negative friction feeds energy in)"));
                 }
                 let arr = [a[0], a[1], a[2], a[3]];
                 if key == "viscous" {
@@ -288,8 +303,8 @@ fn friction_spec(params: &RobotParams, spec: &Bound<'_, PyAny>) -> PyResult<Fric
             }
             "lambda" => {
                 let x: f64 = v.extract().map_err(|_| bad("a number"))?;
-                if !x.is_finite() {
-                    return Err(bad("finite"));
+                if !(x.is_finite() && x >= 0.0) {
+                    return Err(bad("a finite number >= 0 [N m]"));
                 }
                 f.lambda = x;
             }
@@ -415,7 +430,26 @@ pub fn simulate<'py>(
     let ctrl = controller.inner;
     let n = steps
         .checked_add(1)
-        .ok_or_else(|| parameter_error("steps", "steps is too large".into()))?;
+        .filter(|&n| n <= MAX_LOG_SAMPLES)
+        .ok_or_else(|| {
+            parameter_error(
+                "steps",
+                format!(
+                    "steps = {steps}: more than {MAX_LOG_SAMPLES} logged samples (10 arrays of \
+                     (steps + 1, 4) float64); lower the control or sample rate or the duration"
+                ),
+            )
+        })?;
+    let cp = &controller.model.params;
+    let mp = &m.params;
+    if cp.limbs != mp.limbs || cp.geometry != mp.geometry || cp.mode != mp.mode {
+        return Err(parameter_error(
+            "controller",
+            "the controller was built for another robot (geometry, limbs or working mode \
+             differ): build it with this robot"
+                .into(),
+        ));
+    }
     let result = py.detach(move || {
         let reference = CartesianReference::new(t0, dt_ref, p, pd, pdd)?;
         cfg.validate(&reference)?;

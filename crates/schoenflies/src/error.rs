@@ -126,8 +126,8 @@ pub enum Error {
     NotPositiveDefinite { sample: At, pose: [f64; 4] },
     /// A `pose` given with `theta` is not the same configuration.
     #[error(
-        "pose and theta are not one configuration{sample}: theta of limb {limb} differs by \
-         {difference:.3e} rad from the inverse geometry of the pose"
+        "pose and theta are not one configuration{sample}: the loop of limb {limb} misses \
+         closure by {difference:.3e} m (tolerance 1e-7 m)"
     )]
     Inconsistent {
         limb: LimbNo,

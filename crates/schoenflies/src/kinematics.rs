@@ -165,6 +165,10 @@ fn arm_frame(pan: f64, tilt: f64) -> Matrix3<f64> {
 
 const FK_MAX_ITERATIONS: usize = 60;
 
+/// Largest loop-closure miss [m] for which a `(pose, theta)` pair given by a caller counts as
+/// one configuration (IK and FK close the loops to about 1e-15 m).
+pub const CONSISTENCY_TOLERANCE: f64 = 1e-7;
+
 impl Model {
     /// Validate the parameters, precompute the frames and check that the robot assembles
     /// (some pose below the base centre is reachable in the working mode).
@@ -363,6 +367,26 @@ impl Model {
         (det_n, serial)
     }
 
+    /// Check that `pose` and `theta` are one configuration: both finite and every loop
+    /// closed, `abs(abs(C_i - B_i) - l) <= CONSISTENCY_TOLERANCE` (independent of the working
+    /// mode). [`Error::Inconsistent`] names the first limb that is not.
+    pub fn check_consistent(&self, pose: &Vector4<f64>, theta: &Vector4<f64>) -> Result<()> {
+        check_finite("pose", pose.as_slice())?;
+        check_finite("theta", theta.as_slice())?;
+        let l = self.params.geometry.l;
+        for i in 0..N_LIMBS {
+            let miss = ((self.platform_joint(i, pose) - self.elbow(i, theta[i])).norm() - l).abs();
+            if !(miss <= CONSISTENCY_TOLERANCE) {
+                return Err(Error::Inconsistent {
+                    limb: LimbNo(i),
+                    sample: At(None),
+                    difference: miss,
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// Geometric working mode of a consistent `(pose, theta)` (see [`Mode`]).
     pub fn mode_of(&self, geo: &LoopGeometry) -> Mode {
         Mode(core::array::from_fn(|i| {
@@ -549,7 +573,7 @@ impl Model {
     /// Joint-limit check of `theta`: the first joint out of `[theta_min, theta_max]`.
     pub fn joint_limit_violation(&self, theta: &Vector4<f64>) -> Option<usize> {
         let lim = &self.params.limits;
-        (0..N_LIMBS).find(|&i| theta[i] < lim.theta_min[i] || theta[i] > lim.theta_max[i])
+        (0..N_LIMBS).find(|&i| !(theta[i] >= lim.theta_min[i] && theta[i] <= lim.theta_max[i]))
     }
 }
 

@@ -690,7 +690,8 @@ impl Loop<'_> {
         plant_accel(self.model, self.plant, pose, &p, tau)
     }
 
-    /// Derivative in continuous-time mode: the controller at the stage time `t`.
+    /// Derivative in continuous-time mode: the controller at the stage time `t`. Errors of
+    /// the reference are kept apart from the plant's ([`StageError`]).
     #[inline]
     fn deriv_continuous(
         &mut self,
@@ -698,19 +699,31 @@ impl Loop<'_> {
         pose: &Vector4<f64>,
         pose_dot: &Vector4<f64>,
         noise: &Vector4<f64>,
-    ) -> Result<Vector4<f64>> {
+    ) -> std::result::Result<Vector4<f64>, StageError> {
         self.rhs += 1;
-        let p = plant_point(self.model, pose, pose_dot)?;
-        let r = self.reference.at(self.model, t)?;
+        let p = plant_point(self.model, pose, pose_dot).map_err(StageError::Plant)?;
+        let r = self
+            .reference
+            .at(self.model, t)
+            .map_err(StageError::Reference)?;
         let theta_m = match self.quantum {
             None => p.theta,
             Some(q) => p.theta.map(|a| (a / q).round() * q),
         };
-        let cmd = self.command(pose, &p, &theta_m, &p.theta_dot, &r)?;
+        let cmd = self
+            .command(pose, &p, &theta_m, &p.theta_dot, &r)
+            .map_err(StageError::Plant)?;
         let mut dummy = [0u64; N_LIMBS];
         let tau = self.ctrl.saturate(&(cmd + noise), &mut dummy);
-        plant_accel(self.model, self.plant, pose, &p, &tau)
+        plant_accel(self.model, self.plant, pose, &p, &tau).map_err(StageError::Plant)
     }
+}
+
+/// An error at an RK4 stage in continuous time: of the plant (-> `Diverged` with the time)
+/// or of the reference (returned as it is, with the step as its sample).
+enum StageError {
+    Plant(Error),
+    Reference(Error),
 }
 
 /// Run one closed-loop simulation from `t0` of the reference for `config.steps` periods,
@@ -773,8 +786,9 @@ pub fn simulate(
         let mut emax = 0.0f64;
         for i in 0..N_LIMBS {
             let e = crate::control::wrap_angle(p.theta[i] - r.theta[i]).abs();
-            if !(e <= emax) {
-                emax = e;
+            // NaN sticks: once a limb's error is NaN, no later finite one replaces it.
+            if !(e <= emax) || emax.is_nan() {
+                emax = if emax.is_nan() { emax } else { e };
             }
         }
         if !(emax <= config.max_error) {
@@ -828,6 +842,10 @@ pub fn simulate(
         for j in 0..config.substeps {
             let ts = t + j as f64 * h;
             let fail = |e| diverged(e, ts, k);
+            let stage_fail = |e| match e {
+                StageError::Plant(e) => diverged(e, ts, k),
+                StageError::Reference(e) => e.at_sample(k),
+            };
             let (k1v, k1a, k2v, k2a, k3v, k3a, k4v, k4a);
             if config.continuous {
                 k1v = pose_dot;
@@ -836,23 +854,23 @@ pub fn simulate(
                     plant_accel(model, plant, &pose, &p, &applied).map_err(fail)?
                 } else {
                     lp.deriv_continuous(ts, &pose, &pose_dot, &noise)
-                        .map_err(fail)?
+                        .map_err(stage_fail)?
                 };
                 let (p2, v2) = (pose + 0.5 * h * k1v, pose_dot + 0.5 * h * k1a);
                 k2v = v2;
                 k2a = lp
                     .deriv_continuous(ts + 0.5 * h, &p2, &v2, &noise)
-                    .map_err(fail)?;
+                    .map_err(stage_fail)?;
                 let (p3, v3) = (pose + 0.5 * h * k2v, pose_dot + 0.5 * h * k2a);
                 k3v = v3;
                 k3a = lp
                     .deriv_continuous(ts + 0.5 * h, &p3, &v3, &noise)
-                    .map_err(fail)?;
+                    .map_err(stage_fail)?;
                 let (p4, v4) = (pose + h * k3v, pose_dot + h * k3a);
                 k4v = v4;
                 k4a = lp
                     .deriv_continuous(ts + h, &p4, &v4, &noise)
-                    .map_err(fail)?;
+                    .map_err(stage_fail)?;
             } else {
                 k1v = pose_dot;
                 k1a = if j == 0 {
