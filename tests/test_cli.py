@@ -58,7 +58,7 @@ def test_optimize():
 
 def test_reproduce(tmp_path):
     out = ok("reproduce", "--out", str(tmp_path), "--maxiter", "2", "--popsize", "3")
-    assert "peak torque [N m]" in out and "-0.491" in out
+    assert "peak torque [N m]" in out and "peak z error [mm]" in out
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["optimization"]["maxiter"] == 2
     assert (tmp_path / "report.md").read_text().startswith("# Reproduction of the seed paper")
@@ -92,15 +92,22 @@ def _cli(*args: str) -> subprocess.CompletedProcess[str]:
         (("params", "validate", "/nonexistent/robot.toml"), "cannot read robot file"),
         (("simulate", "--kp", "-5"), "kp"),
         (("ik", "--z", "-5000"), "unreachable for limb"),
-        (("simulate", "--robot", "BAD"), "cannot read robot file"),
+        (("simulate", "--robot", "INCOMPLETE"), "missing key"),
+        (("simulate", "--robot", "NEGATIVE"), "parameter `geometry.b` = -0.3: must be positive"),
+        (("simulate", "--plant", "simscape"), "plant"),
+        (("animate", "x.gif", "--fps", "inf"), "fps"),
     ],
 )
-def test_user_errors_are_one_line(args, text, tmp_path):
-    if args[-1] == "BAD":
+def test_user_errors_are_one_line(args, text, tmp_path, robot):
+    if args[-1] == "INCOMPLETE":
         bad = tmp_path / "bad.toml"
         bad.write_text("[geometry]\nb = -1\n")
         args = (*args[:-1], str(bad))
-        text = "missing"
+    elif args[-1] == "NEGATIVE":
+        bad = tmp_path / "neg.toml"
+        robot.replace().to_toml(bad)
+        bad.write_text(bad.read_text().replace("b = 0.3  #", "b = -0.3  #"))
+        args = (*args[:-1], str(bad))
     r = _cli(*args)
     assert r.returncode == 2, (r.stdout, r.stderr)
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]

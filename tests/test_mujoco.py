@@ -163,12 +163,13 @@ def test_closed_loop_computed_torque_on_mujoco_matches_the_rigid_plant(robot: Ro
     core = simulate(robot, traj, plant="rigid")
     mj = simulate(robot, traj, plant="mujoco")
     mc, mm = core.metrics, mj.metrics
-    np.testing.assert_allclose(mm["peak_tau_Nm"], mc["peak_tau_Nm"], rtol=0.02)  # meas. 1e-5
+    # Measured: peak torques agree to 1e-5, pose errors to 0.1 %; ten times that is allowed.
+    np.testing.assert_allclose(mm["peak_tau_Nm"], mc["peak_tau_Nm"], rtol=1e-4)
     np.testing.assert_allclose(
-        mm["peak_position_error_mm"], mc["peak_position_error_mm"], rtol=0.05, atol=1e-3
+        mm["peak_position_error_mm"], mc["peak_position_error_mm"], rtol=0.01, atol=1e-3
     )
     assert mm["peak_orientation_error_deg"] == pytest.approx(
-        mc["peak_orientation_error_deg"], rel=0.05
+        mc["peak_orientation_error_deg"], rel=0.01
     )
     assert np.abs(mj.theta - core.theta).max() < 1e-5  # measured 8e-7 rad
     assert mj.options["max_loop_residual_m"] < 1e-7  # measured 3e-8 m

@@ -23,6 +23,8 @@ app = typer.Typer(
     no_args_is_help=True,
     help="Kinematics, dynamics and control of four-limb Schoenflies-motion robots.",
     pretty_exceptions_enable=False,
+    # Help texts carry units in brackets ("[mm]"): no rich markup, or they vanish.
+    rich_markup_mode=None,
 )
 # No console markup: units are written in brackets ("z [mm]"), which rich would take for
 # style tags. Piped or captured output gets a width that keeps every table header on one
@@ -110,7 +112,9 @@ def fk(
     console.print(f"pose: {_fmt_pose(pose)}  (working mode {r.working_mode})")
 
 
-params_app = typer.Typer(help="Show or validate a robot description.", no_args_is_help=True)
+params_app = typer.Typer(
+    help="Show or validate a robot description.", no_args_is_help=True, rich_markup_mode=None
+)
 app.add_typer(params_app, name="params")
 
 

@@ -162,7 +162,12 @@ class SimulationResult:
                     if o.get("control_rate")
                     else f"continuous time, {o.get('sample_rate'):g} Hz samples"
                 )
-                + f", {o.get('substeps')} RK4 steps per sample"
+                + (
+                    f", MuJoCo RK4 at {o['mujoco_timestep_s'] * 1e3:g} ms, loop residual "
+                    f"{o['max_loop_residual_m']:.1e} m"
+                    if o.get("plant") == "mujoco"
+                    else f", {o.get('substeps')} RK4 steps per sample"
+                )
             )
         return "\n".join(lines)
 
@@ -589,6 +594,9 @@ def _simulate_mujoco(
             "sample_rate": rate,
             "cycles": cycles,
             "max_loop_residual_m": float(np.max(run.residual)),
+            # run_closed_loop steps MuJoCo in whole steps <= mj.timestep per control period.
+            "mujoco_timestep_s": (1.0 / rate)
+            / max(1, math.ceil((1.0 / rate) / mj.timestep - 1e-9)),
             "wall_time_s": float(run.wall),
         },
     )
