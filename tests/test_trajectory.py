@@ -700,3 +700,113 @@ def test_zero_and_subnormal_length_give_a_finite_cycle():
         traj = pick_and_place_cycle(cpm=10.0, length=length, height=0.0625)
         assert np.all(np.isfinite(traj.pose)) and np.all(np.isfinite(traj.pose_ddot))
         assert_continuous(traj)
+
+
+# ---------------------------------------------------------------------------------------------
+# Argument types: booleans and strings are not numbers; numpy real scalars are
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "key"),
+    [
+        ({"cpm": True}, "cpm"),
+        ({"cpm": "120"}, "cpm"),
+        ({"cpm": np.bool_(True)}, "cpm"),
+        ({"cpm": 120.0 + 0j}, "cpm"),
+        ({"length": False}, "length"),
+        ({"height": "0.025"}, "height"),
+        ({"rotation": "x"}, "rotation"),
+        ({"direction": True}, "direction"),
+        ({"dwell": b"0"}, "dwell"),
+        ({"blend": True}, "blend"),
+        ({"sample_rate": True}, "sample_rate"),
+        ({"dt": "1e-3"}, "dt"),
+        ({"sample_rate": None, "dt": [1e-3]}, "dt"),
+    ],
+)
+def test_cycle_rejects_booleans_and_strings(kwargs, key):
+    with pytest.raises(ParameterError) as info:
+        pick_and_place_cycle(**kwargs)
+    assert info.value.key == key
+    assert key in str(info.value)
+
+
+def test_cycle_accepts_numpy_real_scalars():
+    ref = pick_and_place_cycle(cpm=120.0, length=0.305, dt=1e-3)
+    traj = pick_and_place_cycle(cpm=np.int64(120), length=np.float64(0.305), dt=np.float64(1e-3))
+    assert len(traj) == len(ref)
+    np.testing.assert_allclose(traj.pose, ref.pose, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "key"),
+    [
+        ({"durations": [0.1, 0.1, 0.1], "sample_rate": True}, "sample_rate"),
+        ({"durations": [0.1, 0.1, 0.1], "dt": "0.001"}, "dt"),
+    ],
+)
+def test_waypoints_reject_booleans_and_strings(kwargs, key):
+    with pytest.raises(ParameterError) as info:
+        from_waypoints(WAYPOINTS, **kwargs)
+    assert info.value.key == key
+
+
+@pytest.mark.parametrize("smoothing", [True, "0.001", ["0", "0", "0", "0"], [True, 0.0, 0.0, 0.0]])
+def test_csv_smoothing_rejects_booleans_and_strings(tmp_path, smoothing):
+    path = write(tmp_path, "t,x,y,z,phi\n" + GOOD_ROWS)
+    with pytest.raises(ParameterError) as info:
+        from_csv(path, smoothing=smoothing)
+    assert info.value.key == "smoothing"
+
+
+def test_csv_smoothing_accepts_numpy_scalars(tmp_path):
+    path = write(tmp_path, "t,x,y,z,phi\n" + GOOD_ROWS)
+    assert len(from_csv(path, smoothing=np.float64(0.0))) == 8
+    assert len(from_csv(path, smoothing=np.zeros(4))) == 8
+
+
+# ---------------------------------------------------------------------------------------------
+# Sample counts are bounded (checked before allocating)
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "key"),
+    [
+        ({"sample_rate": 1e10}, "sample_rate"),
+        ({"sample_rate": 2e8}, "sample_rate"),
+        ({"dt": 1e-12}, "dt"),
+        ({"cpm": 1e-9}, "cpm"),
+        ({"cpm": 1e-300}, "cpm"),
+        ({"cycles": 10**9}, "cycles"),
+        ({"cpm": 1e-9, "sample_rate": 1.0}, "cpm"),
+    ],
+)
+def test_cycle_sample_count_is_bounded(kwargs, key):
+    with pytest.raises(ParameterError, match="samples") as info:
+        pick_and_place_cycle(**kwargs)
+    assert info.value.key == key
+    assert key in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "key"),
+    [
+        ({"durations": [1e9, 0.1, 0.1]}, "durations"),
+        ({"durations": [1e308, 1e308, 1e308]}, "durations"),
+        ({"times": [0.0, 0.1, 0.2, 1e9]}, "times"),
+        ({"durations": [0.1, 0.1, 0.1], "sample_rate": 1e12}, "sample_rate"),
+        ({"durations": [0.1, 0.1, 0.1], "dt": 1e-15}, "dt"),
+    ],
+)
+def test_waypoint_sample_count_is_bounded(kwargs, key):
+    with pytest.raises(ParameterError, match="samples") as info:
+        from_waypoints(WAYPOINTS, **kwargs)
+    assert info.value.key == key
+
+
+def test_resample_count_is_bounded():
+    with pytest.raises(ParameterError, match="samples") as info:
+        pick_and_place_cycle(dt=1e-3).resample(sample_rate=1e12)
+    assert info.value.key == "sample_rate"

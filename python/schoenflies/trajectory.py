@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import math
+import numbers
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -324,7 +325,7 @@ class CartesianTrajectory:
             raise ParameterError("give exactly one of t and sample_rate", key="t")
         if t is None:
             dt = 1.0 / _positive("sample_rate", sample_rate)
-            t = self.t[0] + _grid(self.duration, dt)
+            t = self.t[0] + _grid(self.duration, dt, "sample_rate")
         tt = np.asarray(t, dtype=float).reshape(-1)
         pose, vel, acc = self.sample(tt)
         return CartesianTrajectory(
@@ -547,11 +548,55 @@ def _merge_legends(a: Any, b: Any) -> None:
 # --------------------------------------------------------------------------------------------
 
 
-def _finite(key: str, value: Any) -> float:
+def _is_real(value: Any) -> bool:
+    """A real number: int, float or a numpy integer/floating scalar (or 0-d array), not a
+    ``bool`` (nor ``np.bool_``), a string or a complex."""
+    if isinstance(value, (bool, np.bool_)):
+        return False
+    if isinstance(value, numbers.Real):
+        return True
+    return isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf"
+
+
+def _has_bool(value: Any) -> bool:
+    """Whether a (nested) list or tuple holds a ``bool`` (numpy would silently make it 0/1)."""
+    if isinstance(value, (bool, np.bool_)):
+        return True
+    if isinstance(value, (list, tuple)):
+        return any(_has_bool(v) for v in value)
+    return False
+
+
+def _real_array(key: str, value: Any) -> Array:
+    """``value`` as a float array, if it holds real numbers only (no strings, booleans,
+    complex or ragged nesting); otherwise :class:`ParameterError` naming ``key``."""
     try:
-        v = float(value)
+        a = np.asarray(value)
     except (TypeError, ValueError):
-        raise ParameterError(f"{key} = {value!r} is not a number", key=key, value=value) from None
+        a = None
+    if a is None or a.dtype.kind not in "iuf" or _has_bool(value):
+        kind = "ragged or non-numeric" if a is None else f"{a.dtype} (not real numbers)"
+        raise ParameterError(
+            f"{key} must be real numbers, got {_short(value)} of type {kind}",
+            key=key,
+            value=value,
+        )
+    return a.astype(float)
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _finite(key: str, value: Any) -> float:
+    if not _is_real(value):
+        raise ParameterError(
+            f"{key} = {_short(value)} is not a real number ({type(value).__name__})",
+            key=key,
+            value=value,
+        )
+    v = float(value)
     if not math.isfinite(v):
         raise ParameterError(f"{key} = {v!r} must be finite", key=key, value=v)
     return v
@@ -574,7 +619,7 @@ def _non_negative(key: str, value: Any) -> float:
 def _time_step(sample_rate: float | None, dt: float | None) -> float:
     if sample_rate is not None and dt is not None:
         raise ParameterError(
-            f"give sample_rate ({sample_rate!r} Hz) or dt ({dt!r} s), not both",
+            f"give sample_rate ({_short(sample_rate)} Hz) or dt ({_short(dt)} s), not both",
             key="dt",
             value=dt,
         )
@@ -585,10 +630,42 @@ def _time_step(sample_rate: float | None, dt: float | None) -> float:
     )
 
 
-def _grid(duration: float, dt: float) -> Array:
+#: Largest number of samples a trajectory grid may have (10**8 samples of (t, 3 x 4 poses)
+#: are ~10 GB): a bigger one is a mistake in the sample rate or the duration.
+_MAX_SAMPLES = 10**8
+
+
+def _grid_key(
+    duration: float,
+    sample_rate: float | None,
+    dt: float | None,
+    duration_key: str,
+) -> str:
+    """Which argument to blame for a too-long grid: the duration (``duration_key``) when it is
+    too long at the default sample rate, else the sampling argument the caller gave."""
+    if duration * _DEFAULT_SAMPLE_RATE > _MAX_SAMPLES or (sample_rate is None and dt is None):
+        return duration_key
+    return "dt" if dt is not None else "sample_rate"
+
+
+def _grid(duration: float, dt: float, key: str = "dt") -> Array:
     """``0, dt, 2 dt, ...`` up to ``duration``; the end is included when it is on the grid
-    (to 1e-9 of a step), otherwise appended, so the last sample is always at ``duration``."""
-    n = math.floor(duration / dt + 1e-9)
+    (to 1e-9 of a step), otherwise appended, so the last sample is always at ``duration``.
+
+    Raises:
+        ParameterError: more than :data:`_MAX_SAMPLES` samples, naming ``key`` (checked before
+            anything is allocated).
+    """
+    steps = duration / dt
+    if not steps <= _MAX_SAMPLES - 2:  # also inf and NaN
+        raise ParameterError(
+            f"{key}: {duration:.6g} s sampled every {dt:.6g} s ({1.0 / dt:.6g} Hz) would be "
+            f"{steps:.3g} samples, more than the limit of {_MAX_SAMPLES:.0e}; "
+            "lower the sample rate or shorten the trajectory",
+            key=key,
+            value=steps,
+        )
+    n = math.floor(steps + 1e-9)
     t = np.arange(n + 1) * dt
     if duration - t[-1] > 1e-9 * dt:
         t = np.append(t, duration)
@@ -747,11 +824,13 @@ def pick_and_place_cycle(
             moves.append(_Move(t0, t0 + stroke, sign * turn))
     evaluator = _periodic_evaluator(moves, law, start, period)
 
+    total = cycles * period
+    blame = "cycles" if cycles > 1 and period * _DEFAULT_SAMPLE_RATE <= _MAX_SAMPLES else "cpm"
+    t = _grid(total, step, _grid_key(total, sample_rate, dt, blame))
     breaks = sorted({m.t0 for m in moves} | {m.t1 for m in moves} | {0.0, period / 2.0})
     junctions = np.unique(
         np.concatenate([np.array(breaks) + k * period for k in range(cycles)] + [[cycles * period]])
     )
-    t = _grid(cycles * period, step)
     pose, vel, acc = evaluator(t, 1)
     meta = {
         "kind": "pick_and_place_cycle",
@@ -861,14 +940,16 @@ def from_waypoints(
             raise TrajectoryError(
                 f"durations[{k}] = {d[k]!r} s must be finite and > 0", sample=k, value=d[k]
             )
-        tk = np.concatenate([[0.0], np.cumsum(d)])
+        with np.errstate(over="ignore"):  # an infinite total is caught by _grid
+            tk = np.concatenate([[0.0], np.cumsum(d)])
     moves = [_Move(tk[k], tk[k + 1], p[k + 1] - p[k]) for k in range(p.shape[0] - 1)]
     t0, t_end = float(tk[0]), float(tk[-1])
 
     def evaluator(t: Array, side: int) -> tuple[Array, Array, Array]:
         return _evaluate_moves(moves, law, p[0], t, side)
 
-    t = t0 + _grid(t_end - t0, step)
+    span_key = "times" if times is not None else "durations"
+    t = t0 + _grid(t_end - t0, step, _grid_key(t_end - t0, sample_rate, dt, span_key))
     t[-1] = t_end
     pose, vel, acc = evaluator(t, 1)
     meta = {"kind": "from_waypoints", "motion_law": law.name, "waypoints": p, "times": tk}
@@ -908,8 +989,8 @@ def from_csv(
 
     if isinstance(degree, bool) or degree not in (3, 4, 5):
         raise ParameterError(f"degree = {degree!r} must be 3, 4 or 5", key="degree", value=degree)
-    sm = np.asarray(smoothing, dtype=float).reshape(-1) if _is_number_seq(smoothing) else None
-    if sm is None or sm.shape[0] not in (1, 4) or np.any(~np.isfinite(sm) | (sm < 0.0)):
+    sm = _real_array("smoothing", smoothing).reshape(-1)
+    if sm.shape[0] not in (1, 4) or np.any(~np.isfinite(sm) | (sm < 0.0)):
         raise ParameterError(
             f"smoothing = {smoothing!r} must be one or four finite values >= 0",
             key="smoothing",
@@ -940,14 +1021,6 @@ def from_csv(
     knots = splines[0][0].get_knots()
     meta = {"kind": "from_csv", "path": os.fspath(path), "smoothing": sm.copy(), "degree": degree}
     return CartesianTrajectory(t, pose, vel, acc, None, knots, meta, evaluator)
-
-
-def _is_number_seq(value: Any) -> bool:
-    try:
-        np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        return False
-    return True
 
 
 def _read_csv(path: str | os.PathLike[str]) -> tuple[Array, list[int]]:
