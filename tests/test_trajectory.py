@@ -810,3 +810,127 @@ def test_resample_count_is_bounded():
     with pytest.raises(ParameterError, match="samples") as info:
         pick_and_place_cycle(dt=1e-3).resample(sample_rate=1e12)
     assert info.value.key == "sample_rate"
+
+
+# ---------------------------------------------------------------------------------------------
+# The container rejects non-finite and non-numeric data
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["pose", "pose_dot", "pose_ddot"])
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_container_rejects_non_finite_samples(name, bad):
+    t = np.linspace(0.0, 0.4, 5)
+    arrays = {k: np.zeros((5, 4)) for k in ("pose", "pose_dot", "pose_ddot")}
+    arrays[name][3, 2] = bad
+    arrays[name][4, 0] = bad
+    with pytest.raises(TrajectoryError, match=rf"{name}\[3\].*t = 0\.3 s") as info:
+        CartesianTrajectory(t, **arrays)
+    assert info.value.key == name
+    assert info.value.sample == 3 and info.value.time == pytest.approx(0.3)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_container_rejects_non_finite_times(bad):
+    with pytest.raises(TrajectoryError, match=r"t\[2\]") as info:
+        CartesianTrajectory([0.0, 0.1, bad, 0.3], *(np.zeros((4, 4)),) * 3)
+    assert info.value.key == "t" and info.value.sample == 2
+
+
+@pytest.mark.parametrize("period", [0.0, -1.0, np.nan, np.inf, True, "1"])
+def test_container_rejects_bad_period(period):
+    with pytest.raises(ParameterError) as info:
+        CartesianTrajectory(np.linspace(0, 1, 3), *(np.zeros((3, 4)),) * 3, period=period)
+    assert info.value.key == "period"
+
+
+@pytest.mark.parametrize("name", ["t", "pose", "pose_dot", "pose_ddot"])
+@pytest.mark.parametrize("bad", ["a", "0.5", None, [1, [2, 3]]])
+def test_container_rejects_non_numeric_arrays(name, bad):
+    arrays = {
+        "t": np.linspace(0, 1, 3),
+        "pose": np.zeros((3, 4)),
+        "pose_dot": np.zeros((3, 4)),
+        "pose_ddot": np.zeros((3, 4)),
+    }
+    values = np.asarray(arrays[name], dtype=object)
+    values.flat[1] = bad
+    arrays[name] = values.tolist()
+    with pytest.raises(ParameterError) as info:
+        CartesianTrajectory(**arrays)
+    assert info.value.key == name
+
+
+def test_single_sample_container_still_resamples():
+    one = CartesianTrajectory([0.0], np.zeros(4), np.zeros(4), np.zeros(4))
+    assert one.period == 0.0
+    assert len(one.resample([0.0])) == 1
+
+
+# ---------------------------------------------------------------------------------------------
+# Non-numeric arguments name the argument
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("centre", ["abc", ["0", "0", "-0.5", "0"], [0.0, 0.0, True], [0, [0, 1]]])
+def test_non_numeric_centre(centre):
+    with pytest.raises(ParameterError) as info:
+        pick_and_place_cycle(centre=centre)
+    assert info.value.key == "centre"
+
+
+@pytest.mark.parametrize("t", ["a", ["0.1"], [0.1, None], True, 0.1 + 0j])
+def test_non_numeric_sample_time(t):
+    traj = pick_and_place_cycle(dt=1e-3)
+    with pytest.raises(ParameterError) as info:
+        traj.sample(t)
+    assert info.value.key == "t"
+
+
+def test_sample_accepts_numpy_scalars():
+    traj = pick_and_place_cycle(dt=1e-3)
+    np.testing.assert_array_equal(traj.sample(np.float64(0.1))[0], traj.sample(0.1)[0])
+    np.testing.assert_array_equal(traj.sample(np.int64(0))[0], traj.sample(0.0)[0])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "key"),
+    [
+        ({"poses": "abc", "durations": [0.1]}, "poses"),
+        ({"poses": [["0"] * 4, ["1"] * 4], "durations": [0.1]}, "poses"),
+        ({"poses": [[0.0] * 4, [0.0, 1]], "durations": [0.1]}, "poses"),
+        ({"poses": WAYPOINTS[:2], "times": ["0", "1"]}, "times"),
+        ({"poses": WAYPOINTS[:2], "times": "ab"}, "times"),
+        ({"poses": WAYPOINTS[:2], "durations": ["0.1"]}, "durations"),
+        ({"poses": WAYPOINTS[:2], "durations": [True]}, "durations"),
+    ],
+)
+def test_non_numeric_waypoint_arguments(kwargs, key):
+    with pytest.raises(ParameterError) as info:
+        from_waypoints(**kwargs)
+    assert info.value.key == key
+
+
+# ---------------------------------------------------------------------------------------------
+# Messages print plain numbers, not numpy reprs
+# ---------------------------------------------------------------------------------------------
+
+
+def test_messages_print_plain_floats():
+    traj = pick_and_place_cycle()
+    with pytest.raises(TrajectoryError) as info:
+        traj.sample(np.array([0.1, 0.6]))
+    assert "t[1] = 0.6 s" in str(info.value) and "np." not in str(info.value)
+    with pytest.raises(TrajectoryError) as info:
+        from_waypoints(WAYPOINTS, durations=np.array([0.1, -0.2, 0.1]))
+    assert "durations[1] = -0.2 s" in str(info.value) and "np." not in str(info.value)
+    assert type(info.value.value) is float
+    with pytest.raises(TrajectoryError) as info:
+        from_waypoints(WAYPOINTS, times=np.array([0.0, 0.1, 0.1, 0.2]))
+    assert "np." not in str(info.value)
+    with pytest.raises(ParameterError) as info:
+        pick_and_place_cycle(sample_rate=np.float64(1e3), dt=np.float64(1e-3))
+    assert "np." not in str(info.value)
+    with pytest.raises(ParameterError) as info:
+        pick_and_place_cycle(cpm=np.float64(-1.0))
+    assert "cpm = -1.0 " in str(info.value)

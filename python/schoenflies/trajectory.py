@@ -132,7 +132,7 @@ def _law(motion_law: str | MotionLaw) -> MotionLaw:
         return MOTION_LAWS[motion_law]
     except (KeyError, TypeError):
         raise ParameterError(
-            f"motion_law = {motion_law!r} is not one of {sorted(MOTION_LAWS)}",
+            f"motion_law = {_short(motion_law)} is not one of {sorted(MOTION_LAWS)}",
             key="motion_law",
             value=motion_law,
         ) from None
@@ -229,29 +229,46 @@ class CartesianTrajectory:
     _evaluator: _Evaluator | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
-        t = np.asarray(self.t, dtype=float).reshape(-1)
+        t = _real_array("t", self.t).reshape(-1)
         arrays = {}
         for name in ("pose", "pose_dot", "pose_ddot"):
-            a = np.asarray(getattr(self, name), dtype=float)
+            a = _real_array(name, getattr(self, name))
             if a.ndim == 1:
                 a = a.reshape(1, -1)
             if a.shape != (t.shape[0], 4):
                 raise TrajectoryError(
                     f"{name} has shape {a.shape}, expected ({t.shape[0]}, 4) to match t",
+                    key=name,
                     value=a.shape,
                 )
             a.setflags(write=False)
             arrays[name] = a
         if t.shape[0] < 1:
-            raise TrajectoryError("a trajectory needs at least one sample", value=0)
+            raise TrajectoryError("a trajectory needs at least one sample", key="t", value=0)
         _check_times(t, "t")
+        for name, a in arrays.items():
+            bad = ~np.all(np.isfinite(a), axis=1)
+            if np.any(bad):
+                k = int(np.argmax(bad))
+                raise TrajectoryError(
+                    f"{name}[{k}] = {_floats(a[k])} at t = {float(t[k]):.6g} s is not finite",
+                    key=name,
+                    sample=k,
+                    time=float(t[k]),
+                    value=a[k].copy(),
+                )
+        if self.period is None:
+            period = float(t[-1] - t[0])
+        else:
+            period = _positive("period", self.period)
         t.setflags(write=False)
         object.__setattr__(self, "t", t)
         for name, a in arrays.items():
             object.__setattr__(self, name, a)
-        if self.period is None:
-            object.__setattr__(self, "period", float(t[-1] - t[0]))
-        junctions = np.asarray(self.junctions, dtype=float).reshape(-1)
+        object.__setattr__(self, "period", period)
+        junctions = _real_array("junctions", self.junctions).reshape(-1)
+        if not np.all(np.isfinite(junctions)):
+            raise ParameterError("junctions must be finite", key="junctions", value=junctions)
         junctions.setflags(write=False)
         object.__setattr__(self, "junctions", junctions)
 
@@ -277,7 +294,7 @@ class CartesianTrajectory:
         """
         if side not in ("left", "right"):
             raise ParameterError(f"side = {side!r}, expected 'left' or 'right'", key="side")
-        tt = np.asarray(t, dtype=float)
+        tt = _real_array("t", t)
         scalar = tt.ndim == 0
         tt = tt.reshape(-1)
         tol = 1e-12 * max(1.0, abs(self.t[-1]))
@@ -285,8 +302,9 @@ class CartesianTrajectory:
         if np.any(bad):
             k = int(np.argmax(bad))
             raise TrajectoryError(
-                f"sample time t[{k}] = {tt[k]!r} s is outside the trajectory "
+                f"sample time t[{k}] = {float(tt[k])!r} s is outside the trajectory "
                 f"[{self.t[0]:.6g}, {self.t[-1]:.6g}] s",
+                key="t",
                 sample=k,
                 time=float(tt[k]),
                 value=float(tt[k]),
@@ -326,10 +344,11 @@ class CartesianTrajectory:
         if t is None:
             dt = 1.0 / _positive("sample_rate", sample_rate)
             t = self.t[0] + _grid(self.duration, dt, "sample_rate")
-        tt = np.asarray(t, dtype=float).reshape(-1)
+        tt = _real_array("t", t).reshape(-1)
         pose, vel, acc = self.sample(tt)
+        period = self.period or None  # a single-sample trajectory has period 0
         return CartesianTrajectory(
-            tt, pose, vel, acc, self.period, self.junctions, dict(self.meta), self._evaluator
+            tt, pose, vel, acc, period, self.junctions, dict(self.meta), self._evaluator
         )
 
     # ---- robot -----------------------------------------------------------------------------
@@ -585,8 +604,16 @@ def _real_array(key: str, value: Any) -> Array:
 
 
 def _short(value: Any, limit: int = 60) -> str:
+    """``repr`` for messages, with numpy real scalars printed as plain numbers."""
+    if _is_real(value):
+        value = int(value) if isinstance(value, numbers.Integral) else float(value)
     text = repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _floats(a: Array) -> str:
+    """``(0.1, nan, ...)``: an array's values as plain numbers."""
+    return "(" + ", ".join(repr(float(v)) for v in np.asarray(a).reshape(-1)) + ")"
 
 
 def _finite(key: str, value: Any) -> float:
@@ -683,13 +710,16 @@ def _check_times(t: Array, where: str, row_offset: int | None = None) -> None:
     bad = ~np.isfinite(t)
     if np.any(bad):
         k = int(np.argmax(bad))
-        raise TrajectoryError(f"time at {loc(k)} is {float(t[k])!r}", sample=k, value=float(t[k]))
+        raise TrajectoryError(
+            f"time at {loc(k)} is {float(t[k])!r}", key=where, sample=k, value=float(t[k])
+        )
     steps = np.diff(t)
     if np.any(steps <= 0.0):
         k = int(np.argmax(steps <= 0.0)) + 1
         raise TrajectoryError(
             f"time is not strictly increasing at {loc(k)}: "
             f"t = {float(t[k])!r} s after {float(t[k - 1])!r} s",
+            key=where,
             sample=k,
             time=float(t[k]),
             value=float(t[k]),
@@ -700,7 +730,7 @@ def _centre(centre: ArrayLike | None, robot: Any) -> Array:
     if centre is None:
         c = np.asarray(robot.home, dtype=float) if robot is not None else DEFAULT_CENTRE
     else:
-        c = np.asarray(centre, dtype=float)
+        c = _real_array("centre", centre)
     if c.shape == (3,):
         c = np.append(c, 0.0)
     if c.shape != (4,):
@@ -710,7 +740,7 @@ def _centre(centre: ArrayLike | None, robot: Any) -> Array:
             value=c,
         )
     if not np.all(np.isfinite(c)):
-        raise ParameterError(f"centre = {c} must be finite", key="centre", value=c)
+        raise ParameterError(f"centre = {_floats(c)} must be finite", key="centre", value=c)
     return c.copy()
 
 
@@ -781,7 +811,7 @@ def pick_and_place_cycle(
     dwell = _non_negative("dwell", dwell)
     law = _law(motion_law)
     if isinstance(cycles, bool) or not isinstance(cycles, (int, np.integer)) or cycles < 1:
-        raise ParameterError(f"cycles = {cycles!r} must be an integer >= 1", key="cycles")
+        raise ParameterError(f"cycles = {_short(cycles)} must be an integer >= 1", key="cycles")
     period = 60.0 / cpm
     if dwell >= period / 2.0:
         raise ParameterError(
@@ -908,37 +938,45 @@ def from_waypoints(
     """
     law = _law(motion_law)
     step = _time_step(sample_rate, dt)
-    p = np.asarray(poses, dtype=float)
+    p = _real_array("poses", poses)
     if p.ndim != 2 or p.shape[1] != 4 or p.shape[0] < 2:
         raise TrajectoryError(
-            f"poses has shape {p.shape}, expected (K, 4) with K >= 2", value=p.shape
+            f"poses has shape {p.shape}, expected (K, 4) with K >= 2", key="poses", value=p.shape
         )
     bad = ~np.all(np.isfinite(p), axis=1)
     if np.any(bad):
         k = int(np.argmax(bad))
-        raise TrajectoryError(f"poses[{k}] = {p[k]} is not finite", sample=k, value=p[k])
+        raise TrajectoryError(
+            f"poses[{k}] = {_floats(p[k])} is not finite", key="poses", sample=k, value=p[k]
+        )
     if (times is None) == (durations is None):
         raise ParameterError("give exactly one of times and durations", key="times")
     if times is not None:
-        tk = np.asarray(times, dtype=float).reshape(-1)
+        tk = _real_array("times", times).reshape(-1)
         if tk.shape[0] != p.shape[0]:
             raise TrajectoryError(
-                f"times has {tk.shape[0]} entries for {p.shape[0]} waypoints", value=tk.shape
+                f"times has {tk.shape[0]} entries for {p.shape[0]} waypoints",
+                key="times",
+                value=tk.shape,
             )
         _check_times(tk, "times")
     else:
-        d = np.asarray(durations, dtype=float).reshape(-1)
+        d = _real_array("durations", durations).reshape(-1)
         if d.shape[0] != p.shape[0] - 1:
             raise TrajectoryError(
                 f"durations has {d.shape[0]} entries for {p.shape[0]} waypoints "
                 f"(expected {p.shape[0] - 1})",
+                key="durations",
                 value=d.shape,
             )
         bad_d = ~np.isfinite(d) | (d <= 0.0)
         if np.any(bad_d):
             k = int(np.argmax(bad_d))
             raise TrajectoryError(
-                f"durations[{k}] = {d[k]!r} s must be finite and > 0", sample=k, value=d[k]
+                f"durations[{k}] = {float(d[k])!r} s must be finite and > 0",
+                key="durations",
+                sample=k,
+                value=float(d[k]),
             )
         with np.errstate(over="ignore"):  # an infinite total is caught by _grid
             tk = np.concatenate([[0.0], np.cumsum(d)])
@@ -988,11 +1026,13 @@ def from_csv(
     from scipy.interpolate import UnivariateSpline
 
     if isinstance(degree, bool) or degree not in (3, 4, 5):
-        raise ParameterError(f"degree = {degree!r} must be 3, 4 or 5", key="degree", value=degree)
+        raise ParameterError(
+            f"degree = {_short(degree)} must be 3, 4 or 5", key="degree", value=degree
+        )
     sm = _real_array("smoothing", smoothing).reshape(-1)
     if sm.shape[0] not in (1, 4) or np.any(~np.isfinite(sm) | (sm < 0.0)):
         raise ParameterError(
-            f"smoothing = {smoothing!r} must be one or four finite values >= 0",
+            f"smoothing = {_short(smoothing)} must be one or four finite values >= 0",
             key="smoothing",
             value=smoothing,
         )
