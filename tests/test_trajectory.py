@@ -934,3 +934,31 @@ def test_messages_print_plain_floats():
     with pytest.raises(ParameterError) as info:
         pick_and_place_cycle(cpm=np.float64(-1.0))
     assert "cpm = -1.0 " in str(info.value)
+
+
+def test_plot_uses_the_simulation_axis_colours():
+    from matplotlib.colors import same_color
+
+    from schoenflies.simulation import AXIS_COLOURS
+
+    fig = pick_and_place_cycle(rotation=math.pi / 2).plot()
+    seen = set()
+    for ax in fig.get_axes()[1:]:
+        for line in ax.get_lines():
+            label = line.get_label()
+            axis = (
+                "x"
+                if label.startswith("horizontal")
+                else "z"
+                if label.startswith("z")
+                else "phi"
+                if label.startswith("phi")
+                else None
+            )
+            if axis is not None:
+                seen.add(axis)
+                assert same_color(line.get_color(), AXIS_COLOURS[axis]), (label, axis)
+            else:  # speed, path length: not the colour of an axis
+                assert not any(same_color(line.get_color(), c) for c in AXIS_COLOURS.values())
+    assert seen == {"x", "z", "phi"}
+    plt.close(fig)

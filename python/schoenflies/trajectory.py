@@ -437,6 +437,9 @@ class CartesianTrajectory:
         """
         import matplotlib.pyplot as plt
 
+        from .simulation import AXIS_COLOURS  # the same colour per axis in every figure
+
+        c_u, c_z, c_phi = AXIS_COLOURS["x"], AXIS_COLOURS["z"], AXIS_COLOURS["phi"]
         if ax is None:
             fig = plt.figure(figsize=(10.0, 9.0), layout="constrained")
             grid = fig.add_gridspec(4, 1, height_ratios=(1.1, 1.0, 1.0, 1.0))
@@ -458,8 +461,8 @@ class CartesianTrajectory:
         u_dot = self.pose_dot[:, :2] @ d
         u_ddot = self.pose_ddot[:, :2] @ d
         along = "x" if abs(d[0]) > 0.999 else f"{math.degrees(math.atan2(d[1], d[0])):.0f} deg"
-        ax_path.plot((u - u_mid) * 1e3, p[:, 2] * 1e3, color="C0", lw=2.0, label="path of p")
-        ax_path.plot((u[0] - u_mid) * 1e3, p[0, 2] * 1e3, "o", color="C2", label="start")
+        ax_path.plot((u - u_mid) * 1e3, p[:, 2] * 1e3, color="0.2", lw=2.0, label="path of p")
+        ax_path.plot((u[0] - u_mid) * 1e3, p[0, 2] * 1e3, "o", color="tab:red", label="start")
         if len(self.junctions):
             pj, _, _ = self.sample(self.junctions)
             uj = (pj[:, :2] - p[0, :2]) @ d
@@ -474,8 +477,8 @@ class CartesianTrajectory:
         ax_path.set_title("Path in the vertical plane (axes not to scale)")
         ax_path.legend(loc="lower center", fontsize="small", ncols=3)
 
-        ax_pos.plot(t, (u - u[0]) * 1e3, color="C0", label="horizontal, along " + along)
-        ax_pos.plot(t, (p[:, 2] - p[0, 2]) * 1e3, color="C1", label="z, from start")
+        ax_pos.plot(t, (u - u[0]) * 1e3, color=c_u, label="horizontal, along " + along)
+        ax_pos.plot(t, (p[:, 2] - p[0, 2]) * 1e3, color=c_z, label="z, from start")
         ax_pos.plot(t, self.path_length() * 1e3, color="0.5", lw=1.0, ls=":", label="path length")
         ax_pos.set_ylabel("position [mm]")
         ax_pos.set_title("Motion law")
@@ -483,30 +486,30 @@ class CartesianTrajectory:
         if turning:
             ax_phi = ax_pos.twinx()
             ax_phi.plot(
-                t, np.degrees(self.pose[:, 3]), color="C3", ls="--", label="phi (right axis)"
+                t, np.degrees(self.pose[:, 3]), color=c_phi, ls="--", label="phi (right axis)"
             )
-            ax_phi.set_ylabel("phi [deg]", color="C3")
+            ax_phi.set_ylabel("phi [deg]", color=c_phi)
             _merge_legends(ax_pos, ax_phi)
         else:
             ax_pos.legend(**_LEGEND_OUTSIDE)
 
-        ax_vel.plot(t, u_dot, color="C0", label="horizontal")
-        ax_vel.plot(t, self.pose_dot[:, 2], color="C1", label="z")
+        ax_vel.plot(t, u_dot, color=c_u, label="horizontal")
+        ax_vel.plot(t, self.pose_dot[:, 2], color=c_z, label="z")
         speed = np.linalg.norm(self.pose_dot[:, :3], axis=1)
         ax_vel.plot(t, speed, color="k", lw=1.0, alpha=0.6, label="speed |p_dot|")
         ax_vel.set_ylabel("velocity [m/s]")
         if turning:
             ax_rate = ax_vel.twinx()
             ax_rate.plot(
-                t, np.degrees(self.pose_dot[:, 3]), color="C3", ls="--", label="phi (right axis)"
+                t, np.degrees(self.pose_dot[:, 3]), color=c_phi, ls="--", label="phi (right axis)"
             )
-            ax_rate.set_ylabel("phi_dot [deg/s]", color="C3")
+            ax_rate.set_ylabel("phi_dot [deg/s]", color=c_phi)
             _merge_legends(ax_vel, ax_rate)
         else:
             ax_vel.legend(**_LEGEND_OUTSIDE)
 
-        ax_acc.plot(t, u_ddot, color="C0", label="horizontal")
-        ax_acc.plot(t, self.pose_ddot[:, 2], color="C1", label="z")
+        ax_acc.plot(t, u_ddot, color=c_u, label="horizontal")
+        ax_acc.plot(t, self.pose_ddot[:, 2], color=c_z, label="z")
         acc = np.linalg.norm(self.pose_ddot[:, :3], axis=1)
         ax_acc.plot(t, acc, color="k", lw=1.0, alpha=0.6, label="|p_ddot|")
         ax_acc.set_ylabel("acceleration [m/s^2]")
@@ -514,9 +517,9 @@ class CartesianTrajectory:
         if turning:
             ax_aa = ax_acc.twinx()
             ax_aa.plot(
-                t, np.degrees(self.pose_ddot[:, 3]), color="C3", ls="--", label="phi (right axis)"
+                t, np.degrees(self.pose_ddot[:, 3]), color=c_phi, ls="--", label="phi (right axis)"
             )
-            ax_aa.set_ylabel("phi_ddot [deg/s^2]", color="C3")
+            ax_aa.set_ylabel("phi_ddot [deg/s^2]", color=c_phi)
             _merge_legends(ax_acc, ax_aa)
         else:
             ax_acc.legend(**_LEGEND_OUTSIDE)
