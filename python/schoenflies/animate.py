@@ -15,6 +15,8 @@ assembled by the core's kinematics (``loop_geometry``), i.e. the desired motion.
 
 from __future__ import annotations
 
+import math
+import numbers
 import os
 import shutil
 from pathlib import Path
@@ -34,10 +36,31 @@ __all__ = ["animate", "draw_frame"]
 FloatArray = NDArray[np.float64]
 _UPPER = "#d9733a"
 _LOWER = "#3f8cd9"
+_MAX_FRAMES = 100_000  # ~1 h at 25 frames/s
+
+
+def _positive(key: str, value: Any, unit: str) -> float:
+    """A finite real number > 0 (not a bool nor a string), else ParameterError(key=key)."""
+    ok = isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+    v = float(value) if ok else math.nan
+    if not (math.isfinite(v) and v > 0.0):
+        shown = repr(v) if ok else repr(value)
+        raise ParameterError(
+            f"{key} = {shown} {unit}: expected a finite number > 0", key=key, value=value
+        )
+    return v
 
 
 def _frames(traj: CartesianTrajectory, fps: float, duration: float | None) -> FloatArray:
-    end = traj.t[0] + (traj.duration if duration is None else min(duration, traj.duration))
+    span = traj.duration if duration is None else min(duration, traj.duration)
+    if span * fps > _MAX_FRAMES:
+        raise ParameterError(
+            f"fps = {fps!r} frames/s over {span:.6g} s is {span * fps:.3g} frames, more than "
+            f"{_MAX_FRAMES}; lower fps or give a shorter duration",
+            key="fps",
+            value=fps,
+        )
+    end = traj.t[0] + span
     return np.arange(traj.t[0], end + 1e-12, 1.0 / fps)
 
 
@@ -108,31 +131,45 @@ def _style(ax: Any, robot: Robot, path: FloatArray, elbows: FloatArray) -> None:
     ax.view_init(elev=18, azim=-62)
 
 
-def _matplotlib(
-    robot: Robot, traj: CartesianTrajectory, times: FloatArray, out: Path, fps: float, dpi: int
-) -> Path:
+def _matplotlib_figure(
+    robot: Robot, traj: CartesianTrajectory, times: FloatArray
+) -> tuple[Any, Any, Any]:
+    """``(figure, 3-D axes, update(k))``: ``update`` draws frame ``k``. The legend is a figure
+    legend right of the 3-D axes (inside them it hid the base and an arm)."""
     import matplotlib
 
     if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "ps", "cairo"):
         matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib import animation
 
     poses, _, _ = traj.sample(times)
     path = traj.pose[:, :3]
     _, elbows, _ = robot.loop_geometry(poses)
     elbows = elbows.reshape(-1, 3)
-    fig = plt.figure(figsize=(8.0, 6.4))
-    ax = fig.add_subplot(projection="3d")
+    fig = plt.figure(figsize=(10.0, 6.4))
+    ax = fig.add_axes((0.0, 0.02, 0.72, 0.92), projection="3d")
 
     def update(k: int) -> list[Any]:
         ax.cla()
+        for legend in list(fig.legends):
+            legend.remove()
         draw_frame(ax, robot, poses[k], path, poses[: k + 1, :3])
         _style(ax, robot, path, elbows)
         ax.set_title(f"schoenflies: pick-and-place cycle, t = {times[k] * 1e3:5.0f} ms")
-        ax.legend(loc="upper left", bbox_to_anchor=(0.0, 1.0), fontsize=7, framealpha=0.8)
+        handles, labels = ax.get_legend_handles_labels()
+        fig.legend(handles, labels, loc="center right", fontsize=8, frameon=False)
         return []
 
+    return fig, ax, update
+
+
+def _matplotlib(
+    robot: Robot, traj: CartesianTrajectory, times: FloatArray, out: Path, fps: float, dpi: int
+) -> Path:
+    import matplotlib.pyplot as plt
+    from matplotlib import animation
+
+    fig, _, update = _matplotlib_figure(robot, traj, times)
     if out.suffix.lower() == ".png":
         update(len(times) // 3)
         fig.savefig(out, dpi=dpi)
@@ -220,7 +257,13 @@ def animate(
 
     ``out`` ending in ``.gif`` (Pillow), ``.mp4`` (needs ffmpeg) or ``.png`` (one frame).
     ``renderer``: ``"auto"`` (MuJoCo if it renders here, else matplotlib), ``"mujoco"`` or
-    ``"matplotlib"``. Returns ``(path written, renderer used)``.
+    ``"matplotlib"``. ``fps`` [1/s] and ``duration`` [s] (default: the whole trajectory) are
+    finite and > 0. Returns ``(path written, renderer used)``.
+
+    Raises:
+        ParameterError: a bad argument, naming it (``key``); with ``renderer="mujoco"``, also
+            when MuJoCo cannot render here (not installed, no OpenGL context), with the
+            original error as ``__cause__``.
     """
     from .trajectory import pick_and_place_cycle
 
@@ -234,12 +277,12 @@ def animate(
         raise ParameterError(
             f"renderer = {renderer!r}: expected 'auto', 'mujoco' or 'matplotlib'", key="renderer"
         )
-    if not fps > 0:
-        raise ParameterError(f"fps = {fps!r} must be > 0", key="fps")
+    fps = _positive("fps", fps, "frames/s")
+    if duration is not None:
+        duration = _positive("duration", duration, "s")
     traj = pick_and_place_cycle(robot=robot) if trajectory is None else trajectory
     times = _frames(traj, fps, duration)
     if renderer in ("auto", "mujoco"):
-        import os
         import warnings
 
         # Headless machine: EGL, not GLFW (which needs a display); set before mujoco loads.
@@ -249,7 +292,15 @@ def animate(
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 return _mujoco(robot, traj, times, path, fps), "mujoco"
-        except Exception:
+        except Exception as e:
             if renderer == "mujoco":
-                raise
+                gl = os.environ.get("MUJOCO_GL", "unset")
+                raise ParameterError(
+                    f"renderer = 'mujoco' failed: {type(e).__name__}: {e} (MUJOCO_GL={gl}). "
+                    "It needs the mujoco package (pip install 'schoenflies[mujoco]') and an "
+                    "OpenGL context: on a headless machine set MUJOCO_GL=egl, or use "
+                    "renderer='matplotlib' (--renderer matplotlib on the command line)",
+                    key="renderer",
+                    value=renderer,
+                ) from e
     return _matplotlib(robot, traj, times, path, fps, dpi), "matplotlib"
