@@ -700,3 +700,265 @@ def test_zero_and_subnormal_length_give_a_finite_cycle():
         traj = pick_and_place_cycle(cpm=10.0, length=length, height=0.0625)
         assert np.all(np.isfinite(traj.pose)) and np.all(np.isfinite(traj.pose_ddot))
         assert_continuous(traj)
+
+
+# ---------------------------------------------------------------------------------------------
+# Argument types: booleans and strings are not numbers; numpy real scalars are
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "key"),
+    [
+        ({"cpm": True}, "cpm"),
+        ({"cpm": "120"}, "cpm"),
+        ({"cpm": np.bool_(True)}, "cpm"),
+        ({"cpm": 120.0 + 0j}, "cpm"),
+        ({"length": False}, "length"),
+        ({"height": "0.025"}, "height"),
+        ({"rotation": "x"}, "rotation"),
+        ({"direction": True}, "direction"),
+        ({"dwell": b"0"}, "dwell"),
+        ({"blend": True}, "blend"),
+        ({"sample_rate": True}, "sample_rate"),
+        ({"dt": "1e-3"}, "dt"),
+        ({"sample_rate": None, "dt": [1e-3]}, "dt"),
+    ],
+)
+def test_cycle_rejects_booleans_and_strings(kwargs, key):
+    with pytest.raises(ParameterError) as info:
+        pick_and_place_cycle(**kwargs)
+    assert info.value.key == key
+    assert key in str(info.value)
+
+
+def test_cycle_accepts_numpy_real_scalars():
+    ref = pick_and_place_cycle(cpm=120.0, length=0.305, dt=1e-3)
+    traj = pick_and_place_cycle(cpm=np.int64(120), length=np.float64(0.305), dt=np.float64(1e-3))
+    assert len(traj) == len(ref)
+    np.testing.assert_allclose(traj.pose, ref.pose, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "key"),
+    [
+        ({"durations": [0.1, 0.1, 0.1], "sample_rate": True}, "sample_rate"),
+        ({"durations": [0.1, 0.1, 0.1], "dt": "0.001"}, "dt"),
+    ],
+)
+def test_waypoints_reject_booleans_and_strings(kwargs, key):
+    with pytest.raises(ParameterError) as info:
+        from_waypoints(WAYPOINTS, **kwargs)
+    assert info.value.key == key
+
+
+@pytest.mark.parametrize("smoothing", [True, "0.001", ["0", "0", "0", "0"], [True, 0.0, 0.0, 0.0]])
+def test_csv_smoothing_rejects_booleans_and_strings(tmp_path, smoothing):
+    path = write(tmp_path, "t,x,y,z,phi\n" + GOOD_ROWS)
+    with pytest.raises(ParameterError) as info:
+        from_csv(path, smoothing=smoothing)
+    assert info.value.key == "smoothing"
+
+
+def test_csv_smoothing_accepts_numpy_scalars(tmp_path):
+    path = write(tmp_path, "t,x,y,z,phi\n" + GOOD_ROWS)
+    assert len(from_csv(path, smoothing=np.float64(0.0))) == 8
+    assert len(from_csv(path, smoothing=np.zeros(4))) == 8
+
+
+# ---------------------------------------------------------------------------------------------
+# Sample counts are bounded (checked before allocating)
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "key"),
+    [
+        ({"sample_rate": 1e10}, "sample_rate"),
+        ({"sample_rate": 2e8}, "sample_rate"),
+        ({"dt": 1e-12}, "dt"),
+        ({"cpm": 1e-9}, "cpm"),
+        ({"cpm": 1e-300}, "cpm"),
+        ({"cycles": 10**9}, "cycles"),
+        ({"cpm": 1e-9, "sample_rate": 1.0}, "cpm"),
+    ],
+)
+def test_cycle_sample_count_is_bounded(kwargs, key):
+    with pytest.raises(ParameterError, match="samples") as info:
+        pick_and_place_cycle(**kwargs)
+    assert info.value.key == key
+    assert key in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "key"),
+    [
+        ({"durations": [1e9, 0.1, 0.1]}, "durations"),
+        ({"durations": [1e308, 1e308, 1e308]}, "durations"),
+        ({"times": [0.0, 0.1, 0.2, 1e9]}, "times"),
+        ({"durations": [0.1, 0.1, 0.1], "sample_rate": 1e12}, "sample_rate"),
+        ({"durations": [0.1, 0.1, 0.1], "dt": 1e-15}, "dt"),
+    ],
+)
+def test_waypoint_sample_count_is_bounded(kwargs, key):
+    with pytest.raises(ParameterError, match="samples") as info:
+        from_waypoints(WAYPOINTS, **kwargs)
+    assert info.value.key == key
+
+
+def test_resample_count_is_bounded():
+    with pytest.raises(ParameterError, match="samples") as info:
+        pick_and_place_cycle(dt=1e-3).resample(sample_rate=1e12)
+    assert info.value.key == "sample_rate"
+
+
+# ---------------------------------------------------------------------------------------------
+# The container rejects non-finite and non-numeric data
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["pose", "pose_dot", "pose_ddot"])
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_container_rejects_non_finite_samples(name, bad):
+    t = np.linspace(0.0, 0.4, 5)
+    arrays = {k: np.zeros((5, 4)) for k in ("pose", "pose_dot", "pose_ddot")}
+    arrays[name][3, 2] = bad
+    arrays[name][4, 0] = bad
+    with pytest.raises(TrajectoryError, match=rf"{name}\[3\].*t = 0\.3 s") as info:
+        CartesianTrajectory(t, **arrays)
+    assert info.value.key == name
+    assert info.value.sample == 3 and info.value.time == pytest.approx(0.3)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_container_rejects_non_finite_times(bad):
+    with pytest.raises(TrajectoryError, match=r"t\[2\]") as info:
+        CartesianTrajectory([0.0, 0.1, bad, 0.3], *(np.zeros((4, 4)),) * 3)
+    assert info.value.key == "t" and info.value.sample == 2
+
+
+@pytest.mark.parametrize("period", [0.0, -1.0, np.nan, np.inf, True, "1"])
+def test_container_rejects_bad_period(period):
+    with pytest.raises(ParameterError) as info:
+        CartesianTrajectory(np.linspace(0, 1, 3), *(np.zeros((3, 4)),) * 3, period=period)
+    assert info.value.key == "period"
+
+
+@pytest.mark.parametrize("name", ["t", "pose", "pose_dot", "pose_ddot"])
+@pytest.mark.parametrize("bad", ["a", "0.5", None, [1, [2, 3]]])
+def test_container_rejects_non_numeric_arrays(name, bad):
+    arrays = {
+        "t": np.linspace(0, 1, 3),
+        "pose": np.zeros((3, 4)),
+        "pose_dot": np.zeros((3, 4)),
+        "pose_ddot": np.zeros((3, 4)),
+    }
+    values = np.asarray(arrays[name], dtype=object)
+    values.flat[1] = bad
+    arrays[name] = values.tolist()
+    with pytest.raises(ParameterError) as info:
+        CartesianTrajectory(**arrays)
+    assert info.value.key == name
+
+
+def test_single_sample_container_still_resamples():
+    one = CartesianTrajectory([0.0], np.zeros(4), np.zeros(4), np.zeros(4))
+    assert one.period == 0.0
+    assert len(one.resample([0.0])) == 1
+
+
+# ---------------------------------------------------------------------------------------------
+# Non-numeric arguments name the argument
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("centre", ["abc", ["0", "0", "-0.5", "0"], [0.0, 0.0, True], [0, [0, 1]]])
+def test_non_numeric_centre(centre):
+    with pytest.raises(ParameterError) as info:
+        pick_and_place_cycle(centre=centre)
+    assert info.value.key == "centre"
+
+
+@pytest.mark.parametrize("t", ["a", ["0.1"], [0.1, None], True, 0.1 + 0j])
+def test_non_numeric_sample_time(t):
+    traj = pick_and_place_cycle(dt=1e-3)
+    with pytest.raises(ParameterError) as info:
+        traj.sample(t)
+    assert info.value.key == "t"
+
+
+def test_sample_accepts_numpy_scalars():
+    traj = pick_and_place_cycle(dt=1e-3)
+    np.testing.assert_array_equal(traj.sample(np.float64(0.1))[0], traj.sample(0.1)[0])
+    np.testing.assert_array_equal(traj.sample(np.int64(0))[0], traj.sample(0.0)[0])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "key"),
+    [
+        ({"poses": "abc", "durations": [0.1]}, "poses"),
+        ({"poses": [["0"] * 4, ["1"] * 4], "durations": [0.1]}, "poses"),
+        ({"poses": [[0.0] * 4, [0.0, 1]], "durations": [0.1]}, "poses"),
+        ({"poses": WAYPOINTS[:2], "times": ["0", "1"]}, "times"),
+        ({"poses": WAYPOINTS[:2], "times": "ab"}, "times"),
+        ({"poses": WAYPOINTS[:2], "durations": ["0.1"]}, "durations"),
+        ({"poses": WAYPOINTS[:2], "durations": [True]}, "durations"),
+    ],
+)
+def test_non_numeric_waypoint_arguments(kwargs, key):
+    with pytest.raises(ParameterError) as info:
+        from_waypoints(**kwargs)
+    assert info.value.key == key
+
+
+# ---------------------------------------------------------------------------------------------
+# Messages print plain numbers, not numpy reprs
+# ---------------------------------------------------------------------------------------------
+
+
+def test_messages_print_plain_floats():
+    traj = pick_and_place_cycle()
+    with pytest.raises(TrajectoryError) as info:
+        traj.sample(np.array([0.1, 0.6]))
+    assert "t[1] = 0.6 s" in str(info.value) and "np." not in str(info.value)
+    with pytest.raises(TrajectoryError) as info:
+        from_waypoints(WAYPOINTS, durations=np.array([0.1, -0.2, 0.1]))
+    assert "durations[1] = -0.2 s" in str(info.value) and "np." not in str(info.value)
+    assert type(info.value.value) is float
+    with pytest.raises(TrajectoryError) as info:
+        from_waypoints(WAYPOINTS, times=np.array([0.0, 0.1, 0.1, 0.2]))
+    assert "np." not in str(info.value)
+    with pytest.raises(ParameterError) as info:
+        pick_and_place_cycle(sample_rate=np.float64(1e3), dt=np.float64(1e-3))
+    assert "np." not in str(info.value)
+    with pytest.raises(ParameterError) as info:
+        pick_and_place_cycle(cpm=np.float64(-1.0))
+    assert "cpm = -1.0 " in str(info.value)
+
+
+def test_plot_uses_the_simulation_axis_colours():
+    from matplotlib.colors import same_color
+
+    from schoenflies.simulation import AXIS_COLOURS
+
+    fig = pick_and_place_cycle(rotation=math.pi / 2).plot()
+    seen = set()
+    for ax in fig.get_axes()[1:]:
+        for line in ax.get_lines():
+            label = line.get_label()
+            axis = (
+                "x"
+                if label.startswith("horizontal")
+                else "z"
+                if label.startswith("z")
+                else "phi"
+                if label.startswith("phi")
+                else None
+            )
+            if axis is not None:
+                seen.add(axis)
+                assert same_color(line.get_color(), AXIS_COLOURS[axis]), (label, axis)
+            else:  # speed, path length: not the colour of an axis
+                assert not any(same_color(line.get_color(), c) for c in AXIS_COLOURS.values())
+    assert seen == {"x", "z", "phi"}
+    plt.close(fig)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import math
+import numbers
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -131,7 +132,7 @@ def _law(motion_law: str | MotionLaw) -> MotionLaw:
         return MOTION_LAWS[motion_law]
     except (KeyError, TypeError):
         raise ParameterError(
-            f"motion_law = {motion_law!r} is not one of {sorted(MOTION_LAWS)}",
+            f"motion_law = {_short(motion_law)} is not one of {sorted(MOTION_LAWS)}",
             key="motion_law",
             value=motion_law,
         ) from None
@@ -228,29 +229,46 @@ class CartesianTrajectory:
     _evaluator: _Evaluator | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
-        t = np.asarray(self.t, dtype=float).reshape(-1)
+        t = _real_array("t", self.t).reshape(-1)
         arrays = {}
         for name in ("pose", "pose_dot", "pose_ddot"):
-            a = np.asarray(getattr(self, name), dtype=float)
+            a = _real_array(name, getattr(self, name))
             if a.ndim == 1:
                 a = a.reshape(1, -1)
             if a.shape != (t.shape[0], 4):
                 raise TrajectoryError(
                     f"{name} has shape {a.shape}, expected ({t.shape[0]}, 4) to match t",
+                    key=name,
                     value=a.shape,
                 )
             a.setflags(write=False)
             arrays[name] = a
         if t.shape[0] < 1:
-            raise TrajectoryError("a trajectory needs at least one sample", value=0)
+            raise TrajectoryError("a trajectory needs at least one sample", key="t", value=0)
         _check_times(t, "t")
+        for name, a in arrays.items():
+            bad = ~np.all(np.isfinite(a), axis=1)
+            if np.any(bad):
+                k = int(np.argmax(bad))
+                raise TrajectoryError(
+                    f"{name}[{k}] = {_floats(a[k])} at t = {float(t[k]):.6g} s is not finite",
+                    key=name,
+                    sample=k,
+                    time=float(t[k]),
+                    value=a[k].copy(),
+                )
+        if self.period is None:
+            period = float(t[-1] - t[0])
+        else:
+            period = _positive("period", self.period)
         t.setflags(write=False)
         object.__setattr__(self, "t", t)
         for name, a in arrays.items():
             object.__setattr__(self, name, a)
-        if self.period is None:
-            object.__setattr__(self, "period", float(t[-1] - t[0]))
-        junctions = np.asarray(self.junctions, dtype=float).reshape(-1)
+        object.__setattr__(self, "period", period)
+        junctions = _real_array("junctions", self.junctions).reshape(-1)
+        if not np.all(np.isfinite(junctions)):
+            raise ParameterError("junctions must be finite", key="junctions", value=junctions)
         junctions.setflags(write=False)
         object.__setattr__(self, "junctions", junctions)
 
@@ -276,7 +294,7 @@ class CartesianTrajectory:
         """
         if side not in ("left", "right"):
             raise ParameterError(f"side = {side!r}, expected 'left' or 'right'", key="side")
-        tt = np.asarray(t, dtype=float)
+        tt = _real_array("t", t)
         scalar = tt.ndim == 0
         tt = tt.reshape(-1)
         tol = 1e-12 * max(1.0, abs(self.t[-1]))
@@ -284,8 +302,9 @@ class CartesianTrajectory:
         if np.any(bad):
             k = int(np.argmax(bad))
             raise TrajectoryError(
-                f"sample time t[{k}] = {tt[k]!r} s is outside the trajectory "
+                f"sample time t[{k}] = {float(tt[k])!r} s is outside the trajectory "
                 f"[{self.t[0]:.6g}, {self.t[-1]:.6g}] s",
+                key="t",
                 sample=k,
                 time=float(tt[k]),
                 value=float(tt[k]),
@@ -324,11 +343,12 @@ class CartesianTrajectory:
             raise ParameterError("give exactly one of t and sample_rate", key="t")
         if t is None:
             dt = 1.0 / _positive("sample_rate", sample_rate)
-            t = self.t[0] + _grid(self.duration, dt)
-        tt = np.asarray(t, dtype=float).reshape(-1)
+            t = self.t[0] + _grid(self.duration, dt, "sample_rate")
+        tt = _real_array("t", t).reshape(-1)
         pose, vel, acc = self.sample(tt)
+        period = self.period or None  # a single-sample trajectory has period 0
         return CartesianTrajectory(
-            tt, pose, vel, acc, self.period, self.junctions, dict(self.meta), self._evaluator
+            tt, pose, vel, acc, period, self.junctions, dict(self.meta), self._evaluator
         )
 
     # ---- robot -----------------------------------------------------------------------------
@@ -417,6 +437,9 @@ class CartesianTrajectory:
         """
         import matplotlib.pyplot as plt
 
+        from .simulation import AXIS_COLOURS  # the same colour per axis in every figure
+
+        c_u, c_z, c_phi = AXIS_COLOURS["x"], AXIS_COLOURS["z"], AXIS_COLOURS["phi"]
         if ax is None:
             fig = plt.figure(figsize=(10.0, 9.0), layout="constrained")
             grid = fig.add_gridspec(4, 1, height_ratios=(1.1, 1.0, 1.0, 1.0))
@@ -438,8 +461,8 @@ class CartesianTrajectory:
         u_dot = self.pose_dot[:, :2] @ d
         u_ddot = self.pose_ddot[:, :2] @ d
         along = "x" if abs(d[0]) > 0.999 else f"{math.degrees(math.atan2(d[1], d[0])):.0f} deg"
-        ax_path.plot((u - u_mid) * 1e3, p[:, 2] * 1e3, color="C0", lw=2.0, label="path of p")
-        ax_path.plot((u[0] - u_mid) * 1e3, p[0, 2] * 1e3, "o", color="C2", label="start")
+        ax_path.plot((u - u_mid) * 1e3, p[:, 2] * 1e3, color="0.2", lw=2.0, label="path of p")
+        ax_path.plot((u[0] - u_mid) * 1e3, p[0, 2] * 1e3, "o", color="tab:red", label="start")
         if len(self.junctions):
             pj, _, _ = self.sample(self.junctions)
             uj = (pj[:, :2] - p[0, :2]) @ d
@@ -454,8 +477,8 @@ class CartesianTrajectory:
         ax_path.set_title("Path in the vertical plane (axes not to scale)")
         ax_path.legend(loc="lower center", fontsize="small", ncols=3)
 
-        ax_pos.plot(t, (u - u[0]) * 1e3, color="C0", label="horizontal, along " + along)
-        ax_pos.plot(t, (p[:, 2] - p[0, 2]) * 1e3, color="C1", label="z, from start")
+        ax_pos.plot(t, (u - u[0]) * 1e3, color=c_u, label="horizontal, along " + along)
+        ax_pos.plot(t, (p[:, 2] - p[0, 2]) * 1e3, color=c_z, label="z, from start")
         ax_pos.plot(t, self.path_length() * 1e3, color="0.5", lw=1.0, ls=":", label="path length")
         ax_pos.set_ylabel("position [mm]")
         ax_pos.set_title("Motion law")
@@ -463,30 +486,30 @@ class CartesianTrajectory:
         if turning:
             ax_phi = ax_pos.twinx()
             ax_phi.plot(
-                t, np.degrees(self.pose[:, 3]), color="C3", ls="--", label="phi (right axis)"
+                t, np.degrees(self.pose[:, 3]), color=c_phi, ls="--", label="phi (right axis)"
             )
-            ax_phi.set_ylabel("phi [deg]", color="C3")
+            ax_phi.set_ylabel("phi [deg]", color=c_phi)
             _merge_legends(ax_pos, ax_phi)
         else:
             ax_pos.legend(**_LEGEND_OUTSIDE)
 
-        ax_vel.plot(t, u_dot, color="C0", label="horizontal")
-        ax_vel.plot(t, self.pose_dot[:, 2], color="C1", label="z")
+        ax_vel.plot(t, u_dot, color=c_u, label="horizontal")
+        ax_vel.plot(t, self.pose_dot[:, 2], color=c_z, label="z")
         speed = np.linalg.norm(self.pose_dot[:, :3], axis=1)
         ax_vel.plot(t, speed, color="k", lw=1.0, alpha=0.6, label="speed |p_dot|")
         ax_vel.set_ylabel("velocity [m/s]")
         if turning:
             ax_rate = ax_vel.twinx()
             ax_rate.plot(
-                t, np.degrees(self.pose_dot[:, 3]), color="C3", ls="--", label="phi (right axis)"
+                t, np.degrees(self.pose_dot[:, 3]), color=c_phi, ls="--", label="phi (right axis)"
             )
-            ax_rate.set_ylabel("phi_dot [deg/s]", color="C3")
+            ax_rate.set_ylabel("phi_dot [deg/s]", color=c_phi)
             _merge_legends(ax_vel, ax_rate)
         else:
             ax_vel.legend(**_LEGEND_OUTSIDE)
 
-        ax_acc.plot(t, u_ddot, color="C0", label="horizontal")
-        ax_acc.plot(t, self.pose_ddot[:, 2], color="C1", label="z")
+        ax_acc.plot(t, u_ddot, color=c_u, label="horizontal")
+        ax_acc.plot(t, self.pose_ddot[:, 2], color=c_z, label="z")
         acc = np.linalg.norm(self.pose_ddot[:, :3], axis=1)
         ax_acc.plot(t, acc, color="k", lw=1.0, alpha=0.6, label="|p_ddot|")
         ax_acc.set_ylabel("acceleration [m/s^2]")
@@ -494,9 +517,9 @@ class CartesianTrajectory:
         if turning:
             ax_aa = ax_acc.twinx()
             ax_aa.plot(
-                t, np.degrees(self.pose_ddot[:, 3]), color="C3", ls="--", label="phi (right axis)"
+                t, np.degrees(self.pose_ddot[:, 3]), color=c_phi, ls="--", label="phi (right axis)"
             )
-            ax_aa.set_ylabel("phi_ddot [deg/s^2]", color="C3")
+            ax_aa.set_ylabel("phi_ddot [deg/s^2]", color=c_phi)
             _merge_legends(ax_acc, ax_aa)
         else:
             ax_acc.legend(**_LEGEND_OUTSIDE)
@@ -547,11 +570,63 @@ def _merge_legends(a: Any, b: Any) -> None:
 # --------------------------------------------------------------------------------------------
 
 
-def _finite(key: str, value: Any) -> float:
+def _is_real(value: Any) -> bool:
+    """A real number: int, float or a numpy integer/floating scalar (or 0-d array), not a
+    ``bool`` (nor ``np.bool_``), a string or a complex."""
+    if isinstance(value, (bool, np.bool_)):
+        return False
+    if isinstance(value, numbers.Real):
+        return True
+    return isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf"
+
+
+def _has_bool(value: Any) -> bool:
+    """Whether a (nested) list or tuple holds a ``bool`` (numpy would silently make it 0/1)."""
+    if isinstance(value, (bool, np.bool_)):
+        return True
+    if isinstance(value, (list, tuple)):
+        return any(_has_bool(v) for v in value)
+    return False
+
+
+def _real_array(key: str, value: Any) -> Array:
+    """``value`` as a float array, if it holds real numbers only (no strings, booleans,
+    complex or ragged nesting); otherwise :class:`ParameterError` naming ``key``."""
     try:
-        v = float(value)
+        a = np.asarray(value)
     except (TypeError, ValueError):
-        raise ParameterError(f"{key} = {value!r} is not a number", key=key, value=value) from None
+        a = None
+    if a is None or a.dtype.kind not in "iuf" or _has_bool(value):
+        kind = "ragged or non-numeric" if a is None else f"{a.dtype} (not real numbers)"
+        raise ParameterError(
+            f"{key} must be real numbers, got {_short(value)} of type {kind}",
+            key=key,
+            value=value,
+        )
+    return a.astype(float)
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    """``repr`` for messages, with numpy real scalars printed as plain numbers."""
+    if _is_real(value):
+        value = int(value) if isinstance(value, numbers.Integral) else float(value)
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _floats(a: Array) -> str:
+    """``(0.1, nan, ...)``: an array's values as plain numbers."""
+    return "(" + ", ".join(repr(float(v)) for v in np.asarray(a).reshape(-1)) + ")"
+
+
+def _finite(key: str, value: Any) -> float:
+    if not _is_real(value):
+        raise ParameterError(
+            f"{key} = {_short(value)} is not a real number ({type(value).__name__})",
+            key=key,
+            value=value,
+        )
+    v = float(value)
     if not math.isfinite(v):
         raise ParameterError(f"{key} = {v!r} must be finite", key=key, value=v)
     return v
@@ -574,7 +649,7 @@ def _non_negative(key: str, value: Any) -> float:
 def _time_step(sample_rate: float | None, dt: float | None) -> float:
     if sample_rate is not None and dt is not None:
         raise ParameterError(
-            f"give sample_rate ({sample_rate!r} Hz) or dt ({dt!r} s), not both",
+            f"give sample_rate ({_short(sample_rate)} Hz) or dt ({_short(dt)} s), not both",
             key="dt",
             value=dt,
         )
@@ -585,10 +660,42 @@ def _time_step(sample_rate: float | None, dt: float | None) -> float:
     )
 
 
-def _grid(duration: float, dt: float) -> Array:
+#: Largest number of samples a trajectory grid may have (10**8 samples of (t, 3 x 4 poses)
+#: are ~10 GB): a bigger one is a mistake in the sample rate or the duration.
+_MAX_SAMPLES = 10**8
+
+
+def _grid_key(
+    duration: float,
+    sample_rate: float | None,
+    dt: float | None,
+    duration_key: str,
+) -> str:
+    """Which argument to blame for a too-long grid: the duration (``duration_key``) when it is
+    too long at the default sample rate, else the sampling argument the caller gave."""
+    if duration * _DEFAULT_SAMPLE_RATE > _MAX_SAMPLES or (sample_rate is None and dt is None):
+        return duration_key
+    return "dt" if dt is not None else "sample_rate"
+
+
+def _grid(duration: float, dt: float, key: str = "dt") -> Array:
     """``0, dt, 2 dt, ...`` up to ``duration``; the end is included when it is on the grid
-    (to 1e-9 of a step), otherwise appended, so the last sample is always at ``duration``."""
-    n = math.floor(duration / dt + 1e-9)
+    (to 1e-9 of a step), otherwise appended, so the last sample is always at ``duration``.
+
+    Raises:
+        ParameterError: more than :data:`_MAX_SAMPLES` samples, naming ``key`` (checked before
+            anything is allocated).
+    """
+    steps = duration / dt
+    if not steps <= _MAX_SAMPLES - 2:  # also inf and NaN
+        raise ParameterError(
+            f"{key}: {duration:.6g} s sampled every {dt:.6g} s ({1.0 / dt:.6g} Hz) would be "
+            f"{steps:.3g} samples, more than the limit of {_MAX_SAMPLES:.0e}; "
+            "lower the sample rate or shorten the trajectory",
+            key=key,
+            value=steps,
+        )
+    n = math.floor(steps + 1e-9)
     t = np.arange(n + 1) * dt
     if duration - t[-1] > 1e-9 * dt:
         t = np.append(t, duration)
@@ -606,13 +713,16 @@ def _check_times(t: Array, where: str, row_offset: int | None = None) -> None:
     bad = ~np.isfinite(t)
     if np.any(bad):
         k = int(np.argmax(bad))
-        raise TrajectoryError(f"time at {loc(k)} is {float(t[k])!r}", sample=k, value=float(t[k]))
+        raise TrajectoryError(
+            f"time at {loc(k)} is {float(t[k])!r}", key=where, sample=k, value=float(t[k])
+        )
     steps = np.diff(t)
     if np.any(steps <= 0.0):
         k = int(np.argmax(steps <= 0.0)) + 1
         raise TrajectoryError(
             f"time is not strictly increasing at {loc(k)}: "
             f"t = {float(t[k])!r} s after {float(t[k - 1])!r} s",
+            key=where,
             sample=k,
             time=float(t[k]),
             value=float(t[k]),
@@ -623,7 +733,7 @@ def _centre(centre: ArrayLike | None, robot: Any) -> Array:
     if centre is None:
         c = np.asarray(robot.home, dtype=float) if robot is not None else DEFAULT_CENTRE
     else:
-        c = np.asarray(centre, dtype=float)
+        c = _real_array("centre", centre)
     if c.shape == (3,):
         c = np.append(c, 0.0)
     if c.shape != (4,):
@@ -633,7 +743,7 @@ def _centre(centre: ArrayLike | None, robot: Any) -> Array:
             value=c,
         )
     if not np.all(np.isfinite(c)):
-        raise ParameterError(f"centre = {c} must be finite", key="centre", value=c)
+        raise ParameterError(f"centre = {_floats(c)} must be finite", key="centre", value=c)
     return c.copy()
 
 
@@ -704,7 +814,7 @@ def pick_and_place_cycle(
     dwell = _non_negative("dwell", dwell)
     law = _law(motion_law)
     if isinstance(cycles, bool) or not isinstance(cycles, (int, np.integer)) or cycles < 1:
-        raise ParameterError(f"cycles = {cycles!r} must be an integer >= 1", key="cycles")
+        raise ParameterError(f"cycles = {_short(cycles)} must be an integer >= 1", key="cycles")
     period = 60.0 / cpm
     if dwell >= period / 2.0:
         raise ParameterError(
@@ -747,11 +857,13 @@ def pick_and_place_cycle(
             moves.append(_Move(t0, t0 + stroke, sign * turn))
     evaluator = _periodic_evaluator(moves, law, start, period)
 
+    total = cycles * period
+    blame = "cycles" if cycles > 1 and period * _DEFAULT_SAMPLE_RATE <= _MAX_SAMPLES else "cpm"
+    t = _grid(total, step, _grid_key(total, sample_rate, dt, blame))
     breaks = sorted({m.t0 for m in moves} | {m.t1 for m in moves} | {0.0, period / 2.0})
     junctions = np.unique(
         np.concatenate([np.array(breaks) + k * period for k in range(cycles)] + [[cycles * period]])
     )
-    t = _grid(cycles * period, step)
     pose, vel, acc = evaluator(t, 1)
     meta = {
         "kind": "pick_and_place_cycle",
@@ -829,46 +941,56 @@ def from_waypoints(
     """
     law = _law(motion_law)
     step = _time_step(sample_rate, dt)
-    p = np.asarray(poses, dtype=float)
+    p = _real_array("poses", poses)
     if p.ndim != 2 or p.shape[1] != 4 or p.shape[0] < 2:
         raise TrajectoryError(
-            f"poses has shape {p.shape}, expected (K, 4) with K >= 2", value=p.shape
+            f"poses has shape {p.shape}, expected (K, 4) with K >= 2", key="poses", value=p.shape
         )
     bad = ~np.all(np.isfinite(p), axis=1)
     if np.any(bad):
         k = int(np.argmax(bad))
-        raise TrajectoryError(f"poses[{k}] = {p[k]} is not finite", sample=k, value=p[k])
+        raise TrajectoryError(
+            f"poses[{k}] = {_floats(p[k])} is not finite", key="poses", sample=k, value=p[k]
+        )
     if (times is None) == (durations is None):
         raise ParameterError("give exactly one of times and durations", key="times")
     if times is not None:
-        tk = np.asarray(times, dtype=float).reshape(-1)
+        tk = _real_array("times", times).reshape(-1)
         if tk.shape[0] != p.shape[0]:
             raise TrajectoryError(
-                f"times has {tk.shape[0]} entries for {p.shape[0]} waypoints", value=tk.shape
+                f"times has {tk.shape[0]} entries for {p.shape[0]} waypoints",
+                key="times",
+                value=tk.shape,
             )
         _check_times(tk, "times")
     else:
-        d = np.asarray(durations, dtype=float).reshape(-1)
+        d = _real_array("durations", durations).reshape(-1)
         if d.shape[0] != p.shape[0] - 1:
             raise TrajectoryError(
                 f"durations has {d.shape[0]} entries for {p.shape[0]} waypoints "
                 f"(expected {p.shape[0] - 1})",
+                key="durations",
                 value=d.shape,
             )
         bad_d = ~np.isfinite(d) | (d <= 0.0)
         if np.any(bad_d):
             k = int(np.argmax(bad_d))
             raise TrajectoryError(
-                f"durations[{k}] = {d[k]!r} s must be finite and > 0", sample=k, value=d[k]
+                f"durations[{k}] = {float(d[k])!r} s must be finite and > 0",
+                key="durations",
+                sample=k,
+                value=float(d[k]),
             )
-        tk = np.concatenate([[0.0], np.cumsum(d)])
+        with np.errstate(over="ignore"):  # an infinite total is caught by _grid
+            tk = np.concatenate([[0.0], np.cumsum(d)])
     moves = [_Move(tk[k], tk[k + 1], p[k + 1] - p[k]) for k in range(p.shape[0] - 1)]
     t0, t_end = float(tk[0]), float(tk[-1])
 
     def evaluator(t: Array, side: int) -> tuple[Array, Array, Array]:
         return _evaluate_moves(moves, law, p[0], t, side)
 
-    t = t0 + _grid(t_end - t0, step)
+    span_key = "times" if times is not None else "durations"
+    t = t0 + _grid(t_end - t0, step, _grid_key(t_end - t0, sample_rate, dt, span_key))
     t[-1] = t_end
     pose, vel, acc = evaluator(t, 1)
     meta = {"kind": "from_waypoints", "motion_law": law.name, "waypoints": p, "times": tk}
@@ -907,11 +1029,13 @@ def from_csv(
     from scipy.interpolate import UnivariateSpline
 
     if isinstance(degree, bool) or degree not in (3, 4, 5):
-        raise ParameterError(f"degree = {degree!r} must be 3, 4 or 5", key="degree", value=degree)
-    sm = np.asarray(smoothing, dtype=float).reshape(-1) if _is_number_seq(smoothing) else None
-    if sm is None or sm.shape[0] not in (1, 4) or np.any(~np.isfinite(sm) | (sm < 0.0)):
         raise ParameterError(
-            f"smoothing = {smoothing!r} must be one or four finite values >= 0",
+            f"degree = {_short(degree)} must be 3, 4 or 5", key="degree", value=degree
+        )
+    sm = _real_array("smoothing", smoothing).reshape(-1)
+    if sm.shape[0] not in (1, 4) or np.any(~np.isfinite(sm) | (sm < 0.0)):
+        raise ParameterError(
+            f"smoothing = {_short(smoothing)} must be one or four finite values >= 0",
             key="smoothing",
             value=smoothing,
         )
@@ -940,14 +1064,6 @@ def from_csv(
     knots = splines[0][0].get_knots()
     meta = {"kind": "from_csv", "path": os.fspath(path), "smoothing": sm.copy(), "degree": degree}
     return CartesianTrajectory(t, pose, vel, acc, None, knots, meta, evaluator)
-
-
-def _is_number_seq(value: Any) -> bool:
-    try:
-        np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        return False
-    return True
 
 
 def _read_csv(path: str | os.PathLike[str]) -> tuple[Array, list[int]]:
