@@ -599,9 +599,18 @@ def test_bad_csv(tmp_path, text, match):
 
 
 def test_csv_columns_in_any_order_with_comments(tmp_path):
-    rows = "".join(f"0,{k * 0.01},0,-0.5,{k * 0.001}\n" for k in range(8))
-    traj = from_csv(write(tmp_path, "# units: SI\nphi,t,x,y,z,extra\n" + rows.replace("0,", "", 0)))
+    # Columns phi, t, x, y, z, extra: each value must land in its own column of the pose.
+    rows = "".join(
+        f"{0.1 * k},{0.01 * k},{0.001 * k},{0.002 * k},{-0.5 + 0.003 * k},99\n" for k in range(8)
+    )
+    traj = from_csv(write(tmp_path, "# units: SI\nphi,t,x,y,z,extra\n" + rows))
     assert len(traj) == 8
+    k = np.arange(8)
+    np.testing.assert_allclose(traj.t, 0.01 * k, atol=1e-15)
+    np.testing.assert_allclose(traj.pose[:, 0], 0.001 * k, atol=1e-12)
+    np.testing.assert_allclose(traj.pose[:, 1], 0.002 * k, atol=1e-12)
+    np.testing.assert_allclose(traj.pose[:, 2], -0.5 + 0.003 * k, atol=1e-12)
+    np.testing.assert_allclose(traj.pose[:, 3], 0.1 * k, atol=1e-12)
 
 
 @pytest.mark.parametrize("smoothing", [-1.0, float("nan"), [0.0, 0.0], "a"])
