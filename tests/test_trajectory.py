@@ -440,15 +440,13 @@ def test_joint_reference_goes_through_the_robot():
 
 
 # ---------------------------------------------------------------------------------------------
-# The real robot (the lead's schoenflies.Robot)
+# The real robot
 # ---------------------------------------------------------------------------------------------
 
 
 def _prototype():
     import schoenflies
 
-    if not hasattr(schoenflies, "Robot"):
-        pytest.skip("schoenflies.Robot is not available in this checkout yet")
     return schoenflies.Robot.prototype()
 
 

@@ -336,6 +336,8 @@ def simulate(
             log is at the control rate and ``sample_rate`` must be None or equal to it.
         substeps: RK4 steps per sample (>= 1).
         cycles: how many times the trajectory is run back to back (it must be closed if > 1).
+            The run covers ``floor(cycles * duration * rate)`` periods (at least 10): a
+            trajectory whose duration is not a whole number of periods ends at the last one.
         torque_limits: per-joint limits (4,) [N m]; default ``limits.torque_max``.
         encoder_counts: encoder resolution [counts/rev] (None: exact angles).
         velocity_estimator: ``"exact"``, ``"difference"`` (backward difference of the measured
