@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
+from . import dynamics as _dynamics
 from .errors import ParameterError
 from .params import dump_toml, flat_to_nested, load_toml, nested_to_flat, resolve_key
 
@@ -379,74 +380,12 @@ class Robot:
         return ModeDescription(mode, p, theta, tuple(limbs), tuple(pairs))
 
     # ---------------------------------------------------------------------- dynamics
-    def dynamics_terms(
-        self,
-        theta: ArrayLike,
-        theta_dot: ArrayLike,
-        model: str = "lumped",
-        pose: ArrayLike | None = None,
-    ) -> Any:
-        """``(M, c, g)`` of mass ``model``; see :func:`schoenflies.dynamics.dynamics_terms`."""
-        from .dynamics import dynamics_terms
-
-        return dynamics_terms(self, theta, theta_dot, model, pose)
-
-    def inverse_dynamics(
-        self,
-        theta: ArrayLike,
-        theta_dot: ArrayLike,
-        theta_ddot: ArrayLike,
-        model: str = "rigid",
-        friction: str = "none",
-        lam: float = 0.0,
-        pose: ArrayLike | None = None,
-    ) -> FloatArray:
-        """Joint torques [N m]; see :func:`schoenflies.dynamics.inverse_dynamics`."""
-        from .dynamics import inverse_dynamics
-
-        return inverse_dynamics(self, theta, theta_dot, theta_ddot, model, friction, lam, pose)
-
-    def forward_dynamics(
-        self,
-        theta: ArrayLike,
-        theta_dot: ArrayLike,
-        tau: ArrayLike,
-        model: str = "rigid",
-        friction: str = "none",
-        lam: float = 0.0,
-        pose: ArrayLike | None = None,
-    ) -> FloatArray:
-        """Joint accelerations [rad/s^2]; see :func:`schoenflies.dynamics.forward_dynamics`."""
-        from .dynamics import forward_dynamics
-
-        return forward_dynamics(self, theta, theta_dot, tau, model, friction, lam, pose)
-
-    def energy(
-        self,
-        theta: ArrayLike,
-        theta_dot: ArrayLike,
-        model: str = "rigid",
-        pose: ArrayLike | None = None,
-    ) -> tuple[Any, Any]:
-        """``(T, V)`` [J]; see :func:`schoenflies.dynamics.energy`."""
-        from .dynamics import energy
-
-        return energy(self, theta, theta_dot, model, pose)
-
-    def torque_profile(
-        self,
-        theta: ArrayLike,
-        theta_dot: ArrayLike,
-        theta_ddot: ArrayLike,
-        model: str = "rigid",
-        friction: str = "plant",
-        lam: float = 0.0,
-        pose: ArrayLike | None = None,
-    ) -> Any:
-        """Peak/RMS torque, peak speed and power per joint along a joint motion."""
-        from .dynamics import torque_profile
-
-        return torque_profile(self, theta, theta_dot, theta_ddot, model, friction, lam, pose)
+    # The functions of schoenflies.dynamics take the robot first, so they are its methods.
+    dynamics_terms = _dynamics.dynamics_terms
+    inverse_dynamics = _dynamics.inverse_dynamics
+    forward_dynamics = _dynamics.forward_dynamics
+    energy = _dynamics.energy
+    torque_profile = _dynamics.torque_profile
 
     def workspace(self, **kw: Any) -> Any:
         """The reachable, non-singular region on a grid; see ``schoenflies.workspace``."""
