@@ -145,41 +145,40 @@ class PD(Controller):
 
 
 @dataclass(frozen=True)
-class PDGravity(Controller):
-    """PD plus gravity (and friction) compensation at the measured state.
-
-    ``kp`` [N m/rad], ``kd`` [N m s/rad]; ``model``, ``friction``, ``lam`` as in
-    :class:`ComputedTorque` (default: no friction compensation).
-    """
+class _ModelPD(Controller):
+    """PD plus a model term; ``model``, ``friction``, ``lam`` as in :class:`ComputedTorque`
+    (default: no friction compensation)."""
 
     kp: float
     kd: float
     model: str = "lumped"
     friction: str = "none"
     lam: float = 0.0
-    law: ClassVar[str] = "pd_gravity"
 
     def _params(self) -> tuple[float, str, str]:
         return self.lam, self.model, self.friction
 
 
 @dataclass(frozen=True)
-class PDFeedforward(Controller):
+class PDGravity(_ModelPD):
+    """PD plus gravity (and friction) compensation at the measured state.
+
+    ``kp`` [N m/rad], ``kd`` [N m s/rad]; ``model``, ``friction``, ``lam`` as in
+    :class:`ComputedTorque` (default: no friction compensation).
+    """
+
+    law: ClassVar[str] = "pd_gravity"
+
+
+@dataclass(frozen=True)
+class PDFeedforward(_ModelPD):
     """PD plus the controller model's inverse dynamics along the reference (feedforward).
 
     ``kp`` [N m/rad], ``kd`` [N m s/rad]; ``model``, ``friction``, ``lam`` as in
     :class:`ComputedTorque` (default: no friction compensation).
     """
 
-    kp: float
-    kd: float
-    model: str = "lumped"
-    friction: str = "none"
-    lam: float = 0.0
     law: ClassVar[str] = "pd_feedforward"
-
-    def _params(self) -> tuple[float, str, str]:
-        return self.lam, self.model, self.friction
 
 
 def torque_gains(robot: Any, kp: float, kd: float) -> tuple[float, float]:

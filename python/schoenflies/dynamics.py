@@ -108,6 +108,28 @@ def _out(a: Any, single: bool) -> Any:
     return a[0] if single else a
 
 
+def _second_order(
+    core_fn: Any,
+    robot: Robot,
+    theta: ArrayLike,
+    theta_dot: ArrayLike,
+    x: ArrayLike,
+    x_name: str,
+    model: str,
+    friction: str,
+    lam: float,
+    pose: ArrayLike | None,
+) -> FloatArray:
+    """The shared body of inverse and forward dynamics (``x``: ``theta_ddot`` or ``tau``)."""
+    _check(model, friction)
+    t, single = _batch(theta, "theta")
+    td, _ = _batch(theta_dot, "theta_dot")
+    xb, _ = _batch(x, x_name)
+    p = _pose(robot, t, pose)
+    lam = _checks.real("lam", lam, nonneg=True, unit="N m")
+    return _out(core_fn(robot._model, p, t, td, xb, model, friction, lam), single)
+
+
 def dynamics_terms(
     robot: Robot,
     theta: ArrayLike,
@@ -135,14 +157,18 @@ def inverse_dynamics(
     pose: ArrayLike | None = None,
 ) -> FloatArray:
     """Joint torques ``tau`` [N m] (Eq. 23) for joint motion [rad, rad/s, rad/s^2]."""
-    _check(model, friction)
-    t, single = _batch(theta, "theta")
-    td, _ = _batch(theta_dot, "theta_dot")
-    tdd, _ = _batch(theta_ddot, "theta_ddot")
-    p = _pose(robot, t, pose)
-    lam = _checks.real("lam", lam, nonneg=True, unit="N m")
-    tau = _core.inverse_dynamics(robot._model, p, t, td, tdd, model, friction, lam)
-    return _out(tau, single)
+    return _second_order(
+        _core.inverse_dynamics,
+        robot,
+        theta,
+        theta_dot,
+        theta_ddot,
+        "theta_ddot",
+        model,
+        friction,
+        lam,
+        pose,
+    )
 
 
 def forward_dynamics(
@@ -156,14 +182,9 @@ def forward_dynamics(
     pose: ArrayLike | None = None,
 ) -> FloatArray:
     """Joint accelerations [rad/s^2] under torques ``tau`` [N m] (Cholesky of ``M``)."""
-    _check(model, friction)
-    t, single = _batch(theta, "theta")
-    td, _ = _batch(theta_dot, "theta_dot")
-    u, _ = _batch(tau, "tau")
-    p = _pose(robot, t, pose)
-    lam = _checks.real("lam", lam, nonneg=True, unit="N m")
-    a = _core.forward_dynamics(robot._model, p, t, td, u, model, friction, lam)
-    return _out(a, single)
+    return _second_order(
+        _core.forward_dynamics, robot, theta, theta_dot, tau, "tau", model, friction, lam, pose
+    )
 
 
 def energy(

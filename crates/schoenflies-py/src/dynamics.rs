@@ -169,6 +169,53 @@ pub fn dynamics_terms<'py>(
     ))
 }
 
+/// A core dynamics function of one sample: `(mm, friction, pose, theta, theta_dot, x) -> y`
+/// (`Model::inverse_dynamics` with `x = theta_ddot`, `Model::forward_dynamics` with `x = tau`).
+type SampleFn = fn(
+    &schoenflies::Model,
+    &MassModel,
+    &Friction,
+    &Vector4<f64>,
+    &Vector4<f64>,
+    &Vector4<f64>,
+    &Vector4<f64>,
+) -> Result<Vector4<f64>, Error>;
+
+/// The batch loop shared by inverse and forward dynamics; `x_name` names `x` in errors.
+#[allow(clippy::too_many_arguments)]
+fn second_order<'py>(
+    py: Python<'py>,
+    model: &Model,
+    pose: &PyReadonlyArray2<'py, f64>,
+    theta: &PyReadonlyArray2<'py, f64>,
+    theta_dot: &PyReadonlyArray2<'py, f64>,
+    x: &PyReadonlyArray2<'py, f64>,
+    x_name: &'static str,
+    mass_model: &str,
+    friction: &str,
+    lam: f64,
+    f: SampleFn,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let m = &model.inner;
+    let mm = self::mass_model(m, mass_model)?;
+    let fr = self::friction(m, friction, lam)?;
+    let b = batch(pose, theta, theta_dot)?;
+    let xv = rows4(x, x_name)?;
+    same_len(b.pose.nrows(), xv.nrows(), x_name)?;
+    let out = py
+        .detach(|| -> Result<Array2<f64>, Error> {
+            let mut out = Array2::zeros((b.pose.nrows(), 4));
+            b.for_each(m, Some((&xv, x_name)), |k, p, t, td, xk| {
+                let y = f(m, &mm, &fr, p, t, td, xk).map_err(|e| e.at_sample(k))?;
+                put4(&mut out, k, &y);
+                Ok(())
+            })?;
+            Ok(out)
+        })
+        .map_err(to_pyerr)?;
+    Ok(out.into_pyarray(py))
+}
+
 /// Joint torques `tau = M theta_ddot + c + G + f` [N m] (Eq. 23).
 #[pyfunction]
 #[pyo3(signature = (model, pose, theta, theta_dot, theta_ddot, mass_model="rigid", friction="none", lam=0.0))]
@@ -184,26 +231,19 @@ pub fn inverse_dynamics<'py>(
     friction: &str,
     lam: f64,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let m = &model.inner;
-    let mm = self::mass_model(m, mass_model)?;
-    let fr = self::friction(m, friction, lam)?;
-    let b = batch(&pose, &theta, &theta_dot)?;
-    let tdd = rows4(&theta_ddot, "theta_ddot")?;
-    same_len(b.pose.nrows(), tdd.nrows(), "theta_ddot")?;
-    let out = py
-        .detach(|| -> Result<Array2<f64>, Error> {
-            let mut out = Array2::zeros((b.pose.nrows(), 4));
-            b.for_each(m, Some((&tdd, "theta_ddot")), |k, p, t, td, a| {
-                let tau = m
-                    .inverse_dynamics(&mm, &fr, p, t, td, a)
-                    .map_err(|e| e.at_sample(k))?;
-                put4(&mut out, k, &tau);
-                Ok(())
-            })?;
-            Ok(out)
-        })
-        .map_err(to_pyerr)?;
-    Ok(out.into_pyarray(py))
+    second_order(
+        py,
+        &model,
+        &pose,
+        &theta,
+        &theta_dot,
+        &theta_ddot,
+        "theta_ddot",
+        mass_model,
+        friction,
+        lam,
+        schoenflies::Model::inverse_dynamics,
+    )
 }
 
 /// Joint accelerations `theta_ddot = M^-1 (tau - c - G - f)` [rad/s^2].
@@ -221,26 +261,19 @@ pub fn forward_dynamics<'py>(
     friction: &str,
     lam: f64,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let m = &model.inner;
-    let mm = self::mass_model(m, mass_model)?;
-    let fr = self::friction(m, friction, lam)?;
-    let b = batch(&pose, &theta, &theta_dot)?;
-    let tv = rows4(&tau, "tau")?;
-    same_len(b.pose.nrows(), tv.nrows(), "tau")?;
-    let out = py
-        .detach(|| -> Result<Array2<f64>, Error> {
-            let mut out = Array2::zeros((b.pose.nrows(), 4));
-            b.for_each(m, Some((&tv, "tau")), |k, p, t, td, u| {
-                let a = m
-                    .forward_dynamics(&mm, &fr, p, t, td, u)
-                    .map_err(|e| e.at_sample(k))?;
-                put4(&mut out, k, &a);
-                Ok(())
-            })?;
-            Ok(out)
-        })
-        .map_err(to_pyerr)?;
-    Ok(out.into_pyarray(py))
+    second_order(
+        py,
+        &model,
+        &pose,
+        &theta,
+        &theta_dot,
+        &tau,
+        "tau",
+        mass_model,
+        friction,
+        lam,
+        schoenflies::Model::forward_dynamics,
+    )
 }
 
 /// `(T (N,), V (N,))`: kinetic and potential energy [J] of a consistent batch.
