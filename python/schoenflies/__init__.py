@@ -11,6 +11,7 @@ from .control import PD, ComputedTorque, Controller, PDFeedforward, PDGravity
 from .dynamics import DynamicsTerms, TorqueProfile
 from .errors import (
     ConvergenceError,
+    InfeasiblePathError,
     MissingDependencyError,
     ParameterError,
     SchoenfliesError,
@@ -43,6 +44,7 @@ __all__ = [
     "ConvergenceError",
     "DynamicsTerms",
     "GainOptimizationResult",
+    "InfeasiblePathError",
     "Jacobians",
     "LimbMode",
     "MissingDependencyError",

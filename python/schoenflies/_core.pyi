@@ -15,8 +15,10 @@ __all__ = [
     "energy",
     "forward_dynamics",
     "inverse_dynamics",
+    "profile_sample",
     "prototype_params",
     "simulate",
+    "time_optimal",
     "torque_profile",
 ]
 
@@ -166,3 +168,19 @@ def energy(
     model: Model, pose: _F, theta: _F, theta_dot: _F, mass_model: str = "rigid"
 ) -> tuple[_F, _F]: ...
 def torque_profile(tau: _F, theta_dot: _F) -> dict[str, list[float]]: ...
+def time_optimal(
+    model: Model,
+    s: _F,
+    pose: _F,
+    pose_s: _F,
+    pose_ss: _F,
+    torque_limits: list[float],
+    speed_limits: list[float],
+    mass_model: str = "rigid",
+    friction: str = "plant",
+    s_dot_start: float = 0.0,
+    s_dot_end: float = 0.0,
+) -> dict[str, Any]: ...
+def profile_sample(
+    s: _F, x: _F, u_start: _F, u_end: _F, t: _F, times: _F, right: bool = True
+) -> tuple[_F, _F, _F]: ...

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 __all__ = [
     "ConvergenceError",
+    "InfeasiblePathError",
     "ParameterError",
     "SchoenfliesError",
     "SimulationDivergedError",
@@ -65,6 +66,15 @@ class WorkingModeError(SchoenfliesError, ValueError):
 
 class TrajectoryError(SchoenfliesError, ValueError):
     """A trajectory is malformed, or leaves the workspace at ``time``/``sample``."""
+
+
+class InfeasiblePathError(TrajectoryError):
+    """A path cannot be followed at any speed within the torque (and speed) limits: the
+    gravity load exceeds a joint's limit, or the joints' limits admit no path acceleration.
+    ``s`` [m] is the place along the path, ``sample`` the grid point, ``time`` the time of
+    the given trajectory there, ``limb`` the joint, ``value`` what it needs [N m]."""
+
+    s: float | None = None
 
 
 class SimulationDivergedError(SchoenfliesError, RuntimeError):

@@ -21,6 +21,7 @@ fn build(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
         Error::NoConvergence { .. } => "ConvergenceError",
         Error::WrongMode { .. } => "WorkingModeError",
         Error::Diverged { .. } => "SimulationDivergedError",
+        Error::PathInfeasible { .. } => "InfeasiblePathError",
     };
     let module = py.import("schoenflies.errors")?;
     let cls = module.getattr(class)?;
@@ -57,6 +58,10 @@ fn build(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
         Error::Shape { what, got, .. } => {
             kw.set_item("key", *what)?;
             kw.set_item("value", *got)?;
+        }
+        Error::PathInfeasible { needed, s, .. } => {
+            kw.set_item("value", *needed)?;
+            kw.set_item("s", *s)?;
         }
         Error::WrongMode { .. } | Error::NotPositiveDefinite { .. } => {}
     }

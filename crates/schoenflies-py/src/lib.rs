@@ -9,6 +9,7 @@ mod dynamics;
 mod errors;
 mod model;
 mod sim;
+mod topp;
 
 use pyo3::prelude::*;
 
@@ -26,6 +27,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dynamics::forward_dynamics, m)?)?;
     m.add_function(wrap_pyfunction!(dynamics::energy, m)?)?;
     m.add_function(wrap_pyfunction!(dynamics::torque_profile, m)?)?;
+    m.add_function(wrap_pyfunction!(topp::time_optimal, m)?)?;
+    m.add_function(wrap_pyfunction!(topp::profile_sample, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -141,6 +141,22 @@ pub enum Error {
         expected: usize,
         got: usize,
     },
+    /// A path cannot be followed at any speed within the limits (time-optimal
+    /// parameterisation, `topp`): at grid point `sample`, `s` [m] along the path, `limb`
+    /// needs `torque` [N m] (or rad/s for a speed limit) beyond `limit`.
+    #[error(
+        "path cannot be followed{sample}, s = {s:.6} m along the path: {reason}{limb_txt} \
+         (needs {needed:.4}, limit {limit:.4})",
+        limb_txt = LimbOpt(*limb)
+    )]
+    PathInfeasible {
+        sample: At,
+        s: f64,
+        limb: Option<usize>,
+        needed: f64,
+        limit: f64,
+        reason: &'static str,
+    },
     /// A simulation left its valid region (non-finite state or runaway error).
     #[error("simulation diverged at t = {time:.6} s (step {step}): {reason} (value {value:.3e})")]
     Diverged {
@@ -181,7 +197,8 @@ impl Error {
             | Error::NoConvergence { sample, .. }
             | Error::WrongMode { sample, .. }
             | Error::NotPositiveDefinite { sample, .. }
-            | Error::Inconsistent { sample, .. } => *sample = At(Some(k)),
+            | Error::Inconsistent { sample, .. }
+            | Error::PathInfeasible { sample, .. } => *sample = At(Some(k)),
             Error::Parameter { .. } | Error::Shape { .. } | Error::Diverged { .. } => {}
         }
         self
@@ -196,7 +213,8 @@ impl Error {
             | Error::NoConvergence { sample, .. }
             | Error::WrongMode { sample, .. }
             | Error::NotPositiveDefinite { sample, .. }
-            | Error::Inconsistent { sample, .. } => sample.0,
+            | Error::Inconsistent { sample, .. }
+            | Error::PathInfeasible { sample, .. } => sample.0,
             _ => None,
         }
     }
@@ -204,7 +222,9 @@ impl Error {
     /// The 0-based limb, if the error concerns one.
     pub fn limb(&self) -> Option<usize> {
         match self {
-            Error::Parameter { limb, .. } | Error::Singular { limb, .. } => *limb,
+            Error::Parameter { limb, .. }
+            | Error::Singular { limb, .. }
+            | Error::PathInfeasible { limb, .. } => *limb,
             Error::Unreachable { limb, .. }
             | Error::WrongMode { limb, .. }
             | Error::Inconsistent { limb, .. } => Some(limb.0),

@@ -20,6 +20,7 @@ pub mod jacobian;
 pub mod kinematics;
 pub mod params;
 pub mod sim;
+pub mod topp;
 
 pub use control::{Controller, JointState, Law, Reference};
 pub use dynamics::{
