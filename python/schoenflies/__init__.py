@@ -21,6 +21,15 @@ from .errors import (
     UnreachablePoseError,
     WorkingModeError,
 )
+from .maxrate import (
+    MaxRateResult,
+    SizingReport,
+    Verification,
+    max_rate,
+    max_rate_curve,
+    sizing,
+    time_optimal,
+)
 from .optimize import GainOptimizationResult, optimize_gains
 from .robot import ALL_MODES, ArmPair, Jacobians, LimbMode, ModeDescription, Robot
 from .simulation import SimulationResult, simulate
@@ -47,6 +56,7 @@ __all__ = [
     "InfeasiblePathError",
     "Jacobians",
     "LimbMode",
+    "MaxRateResult",
     "MissingDependencyError",
     "ModeDescription",
     "PDFeedforward",
@@ -57,15 +67,21 @@ __all__ = [
     "SimulationDivergedError",
     "SimulationResult",
     "SingularityError",
+    "SizingReport",
     "TorqueProfile",
     "TrajectoryError",
     "UnreachablePoseError",
+    "Verification",
     "WorkingModeError",
     "WorkspaceMap",
     "__version__",
     "from_csv",
     "from_waypoints",
+    "max_rate",
+    "max_rate_curve",
     "optimize_gains",
     "pick_and_place_cycle",
     "simulate",
+    "sizing",
+    "time_optimal",
 ]

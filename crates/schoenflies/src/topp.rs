@@ -71,6 +71,36 @@ impl PathPoint {
     }
 }
 
+impl PathPoint {
+    /// The quadratic interpolant through `self` (at 0), `mid` (at 1/2) and `end` (at 1),
+    /// evaluated at `w` in `[0, 1]`.
+    pub fn quadratic(&self, mid: &PathPoint, end: &PathPoint, w: f64) -> PathPoint {
+        let (l0, lm, l1) = (
+            2.0 * (w - 0.5) * (w - 1.0),
+            -4.0 * w * (w - 1.0),
+            2.0 * w * (w - 0.5),
+        );
+        let f = |a: &Vector4<f64>, b: &Vector4<f64>, c: &Vector4<f64>| a * l0 + b * lm + c * l1;
+        PathPoint {
+            theta: f(&self.theta, &mid.theta, &end.theta),
+            theta_s: f(&self.theta_s, &mid.theta_s, &end.theta_s),
+            theta_ss: f(&self.theta_ss, &mid.theta_ss, &end.theta_ss),
+            a: f(&self.a, &mid.a, &end.a),
+            b: f(&self.b, &mid.b, &end.b),
+            c: f(&self.c, &mid.c, &end.c),
+            d: f(&self.d, &mid.d, &end.d),
+            // The Coulomb sign does not interpolate: that of the nearer end.
+            f: Vector4::from_fn(|j, _| {
+                if w < 0.5 {
+                    self.f[j]
+                } else {
+                    end.f[j]
+                }
+            }),
+        }
+    }
+}
+
 impl Model {
     /// The path dynamics at one path point: `pose` [m, m, m, rad], `pose_s = d pose/ds`
     /// [-, -, -, rad/m], `pose_ss = d^2 pose/ds^2` [1/m, 1/m, 1/m, rad/m^2] in working mode
@@ -909,11 +939,15 @@ fn check_ratios(
         let h = prof.s[i + 1] - prof.s[i];
         let mut ti = Vector4::<f64>::zeros();
         let mut si = Vector4::<f64>::zeros();
-        for (p, uu, xx) in [
-            (&points[i], a, prof.x[i]),
-            (&mid[i], 0.5 * (a + b), prof.x[i] + 0.25 * h * (3.0 * a + b)),
-            (&points[i + 1], b, prof.x[i + 1]),
-        ] {
+        // The grid points, the middle, and the quarters (path dynamics interpolated through
+        // the three: O(ds^3), far below the torque's own variation).
+        let (p0, pm, p1) = (&points[i], &mid[i], &points[i + 1]);
+        let q1 = p0.quadratic(pm, p1, 0.25);
+        let q3 = p0.quadratic(pm, p1, 0.75);
+        for (p, w) in [(p0, 0.0), (&q1, 0.25), (pm, 0.5), (&q3, 0.75), (p1, 1.0)] {
+            let sig = w * h;
+            let uu = a + (b - a) * w;
+            let xx = prof.x[i] + 2.0 * a * sig + (b - a) / h * sig * sig;
             let y = xx.max(0.0).sqrt();
             let (t0, t1) = (p.torque(uu, y, 0.0), p.torque(uu, y, 1.0));
             for j in 0..N_LIMBS {

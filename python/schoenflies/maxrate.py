@@ -1,0 +1,988 @@
+"""The fastest cycle the motors allow: time-optimal timing of a path under torque and speed
+limits, the maximum cycle rate of the pick-and-place cycle, and motor sizing.
+
+- :func:`time_optimal`: the fastest timing of a Cartesian path (any
+  :class:`~schoenflies.CartesianTrajectory`: its geometry is kept, its timing replaced) such
+  that the joint torques of the rigid model with friction and payload stay within
+  ``margin * torque_limits`` and the joint speeds within ``speed_limits``, by the reachability
+  method of TOPP-RA in the core (``schoenflies::topp``: exact path dynamics, viscous and
+  Coulomb friction). The result is a ``CartesianTrajectory`` like any other.
+- :func:`max_rate`: the shortest period of the 25/305/25 mm cycle with (a) the time-optimal
+  timing and (b) the standard motion laws of :func:`~schoenflies.pick_and_place_cycle`
+  (bisection on cpm per law), each verified in closed loop (computed torque on the rigid
+  plant, saturation counted, tracking error reported).
+- :func:`sizing`: peak and RMS torque and peak speed per joint for a target rate and payload,
+  against the motor limits; which joint and which instant limit the cycle.
+
+See ``docs/maxrate.md``. SI units inside; reports give N m, rpm, mm, cycles/min.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _checks, _core
+from .errors import (
+    InfeasiblePathError,
+    ParameterError,
+    SingularityError,
+    TrajectoryError,
+    UnreachablePoseError,
+)
+
+__all__ = [
+    "MaxRateResult",
+    "SizingReport",
+    "Verification",
+    "max_rate",
+    "max_rate_curve",
+    "sizing",
+    "time_optimal",
+]
+
+Array = NDArray[np.float64]
+
+#: Grid points per rest-to-rest segment of the path (TOPP-RA stages).
+DEFAULT_GRID = 2000
+_MOTION_LAWS = ("cycloidal", "poly5", "poly7")
+_MODELS = ("rigid", "lumped")
+_FRICTIONS = ("plant", "none")
+
+
+# --------------------------------------------------------------------------------------------
+# Path geometry: rest-to-rest segments of a trajectory, parameterised by weighted arc length
+# --------------------------------------------------------------------------------------------
+
+
+class _Segment:
+    """One rest-to-rest piece ``[t0, t1]`` of a trajectory, as a path ``sigma -> pose`` with
+    ``sigma`` the arc length of ``(x, y, z, L phi)`` [m]; ``at(sigma)`` gives the pose and its
+    first and second derivatives with respect to ``sigma``."""
+
+    def __init__(self, traj: Any, t0: float, t1: float, length_scale: float, n: int) -> None:
+        self.traj, self.t0, self.t1 = traj, t0, t1
+        self.w = np.array([1.0, 1.0, 1.0, length_scale])
+        m = max(2 * n, 2000)
+        t = np.linspace(t0, t1, m + 1)
+        _, v, a = traj.sample(t)
+        sd, sdd = self._rates(v, a)
+        h = np.diff(t)
+        # Trapezoid corrected with the end slopes (Euler-Maclaurin, O(h^4)).
+        inc = 0.5 * h * (sd[:-1] + sd[1:]) + h * h / 12.0 * (sdd[:-1] - sdd[1:])
+        self.t_tab = t
+        self.sd_tab = sd
+        self.sig_tab = np.concatenate([[0.0], np.cumsum(inc)])
+        self.length = float(self.sig_tab[-1])
+        self.sd_max = float(np.max(sd))
+
+    def _rates(self, v: Array, a: Array) -> tuple[Array, Array]:
+        wv, wa = v * self.w, a * self.w
+        sd = np.linalg.norm(wv, axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            sdd = np.where(sd > 0.0, np.sum(wv * wa, axis=1) / sd, 0.0)
+        return sd, sdd
+
+    def time_of(self, sig: Array) -> Array:
+        """Time of the given trajectory at arc length ``sig``: Newton on the cubic Hermite
+        interpolant of ``sigma(t)`` (exact slopes), started from linear interpolation."""
+        sig = np.clip(sig, 0.0, self.length)
+        k = np.clip(np.searchsorted(self.sig_tab, sig, side="right") - 1, 0, len(self.t_tab) - 2)
+        ta, tb = self.t_tab[k], self.t_tab[k + 1]
+        sa, sb = self.sig_tab[k], self.sig_tab[k + 1]
+        da, db = self.sd_tab[k], self.sd_tab[k + 1]
+        h = tb - ta
+        span = sb - sa
+        with np.errstate(invalid="ignore", divide="ignore"):
+            r = np.where(span > 0.0, (sig - sa) / span, 0.0)
+        for _ in range(8):
+            r2, r3 = r * r, r * r * r
+            h00, h10, h01, h11 = 2 * r3 - 3 * r2 + 1, r3 - 2 * r2 + r, -2 * r3 + 3 * r2, r3 - r2
+            val = h00 * sa + h10 * h * da + h01 * sb + h11 * h * db - sig
+            d = (6 * r2 - 6 * r) * sa + (3 * r2 - 4 * r + 1) * h * da
+            d += (-6 * r2 + 6 * r) * sb + (3 * r2 - 2 * r) * h * db
+            with np.errstate(invalid="ignore", divide="ignore"):
+                step = np.where(d > 0.0, val / d, 0.0)
+            r = np.clip(r - step, 0.0, 1.0)
+        return ta + r * h
+
+    def at(self, sig: Array) -> tuple[Array, Array, Array, Array]:
+        """``(t, pose, pose_s, pose_ss)`` at arc lengths ``sig`` (N,)."""
+        t = self.time_of(sig)
+        pose, v, a = self.traj.sample(t)
+        pose, v, a = np.atleast_2d(pose), np.atleast_2d(v), np.atleast_2d(a)
+        sd, sdd = self._rates(v, a)
+        good = sd > 1e-7 * self.sd_max
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ps = v / sd[:, None]
+            pss = (a - ps * sdd[:, None]) / (sd * sd)[:, None]
+        if not np.all(good):
+            # At a rest point the arc-length derivatives are limits: take them a hair
+            # inside the piece (an error of O(1e-6 length) at that one point).
+            bad = ~good
+            inner = np.clip(sig[bad], 1e-6 * self.length, self.length * (1 - 1e-6))
+            ti = self.time_of(inner)
+            _, vi, ai = self.traj.sample(ti)
+            vi, ai = np.atleast_2d(vi), np.atleast_2d(ai)
+            sdi, sddi = self._rates(vi, ai)
+            ps[bad] = vi / sdi[:, None]
+            pss[bad] = (ai - ps[bad] * sddi[:, None]) / (sdi * sdi)[:, None]
+        return t, pose, ps, pss
+
+
+def _segments(traj: Any, length_scale: float) -> list[tuple[float, float]]:
+    """Rest-to-rest pieces ``(t0, t1)`` of ``traj``: maximal runs of motion between samples
+    (or junctions) where the platform is at rest."""
+    t = np.asarray(traj.t)
+    v = np.asarray(traj.pose_dot) * np.array([1.0, 1.0, 1.0, length_scale])
+    sd = np.linalg.norm(v, axis=1)
+    top = float(np.max(sd)) if len(sd) else 0.0
+    if not top > 0.0:
+        raise TrajectoryError(
+            "the path does not move (pose_dot is zero at every sample)", key="path"
+        )
+    rest = sd <= 1e-9 * top
+    junctions = np.asarray(getattr(traj, "junctions", np.zeros(0)), dtype=float)
+    out: list[tuple[float, float]] = []
+    k, n = 0, len(t)
+    while k < n:
+        if rest[k]:
+            k += 1
+            continue
+        a = k
+        while k < n and not rest[k]:
+            k += 1
+        b = k - 1
+        t0 = float(t[a - 1]) if a > 0 else float(t[0])
+        t1 = float(t[b + 1]) if b + 1 < n else float(t[-1])
+        # A rest instant between samples (a junction with zero speed) is the exact boundary.
+        for lo, hi, pick in ((t0, float(t[a]), max), (float(t[b]), t1, min)):
+            inside = junctions[(junctions >= lo) & (junctions <= hi)]
+            if len(inside):
+                _, vj, _ = traj.sample(inside)
+                sj = np.linalg.norm(np.atleast_2d(vj) * np.array([1, 1, 1, length_scale]), axis=1)
+                still = inside[sj <= 1e-9 * top]
+                if len(still):
+                    if pick is max:
+                        t0 = float(pick(still))
+                    else:
+                        t1 = float(pick(still))
+        out.append((t0, t1))
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Time-optimal parameterisation
+# --------------------------------------------------------------------------------------------
+
+
+def _robot_for(robot: Any, payload: float | None) -> Any:
+    if payload is None:
+        return robot
+    p = _checks.real("payload", payload, nonneg=True, unit="kg")
+    return robot.replace(payload=p)
+
+
+def _limits(
+    robot: Any, torque_limits: Any, speed_limits: Any, margin: float
+) -> tuple[Array, Array]:
+    margin = _checks.real("margin", margin, positive=True)
+    if margin > 1.0:
+        raise ParameterError(
+            f"margin = {margin} must be in (0, 1] (the share of torque_limits the timing may use)",
+            key="margin",
+            value=margin,
+        )
+    if torque_limits is None:
+        tl = np.asarray(robot.torque_limits, dtype=float)
+    else:
+        tl = _checks.vector("torque_limits", torque_limits, 4, broadcast=True, unit="N m")
+    bad = ~(tl > 0.0)
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise ParameterError(
+            f"torque_limits[{i}] = {tl[i]} N m must be > 0", key="torque_limits", value=tl[i]
+        )
+    if speed_limits is None:
+        sl = np.full(4, np.inf)
+    else:
+        sl = _checks.vector(
+            "speed_limits", speed_limits, 4, allow_inf=True, broadcast=True, unit="rad/s"
+        )
+        bad = ~(sl > 0.0)
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            raise ParameterError(
+                f"speed_limits[{i}] = {sl[i]} rad/s must be > 0", key="speed_limits", value=sl[i]
+            )
+    return margin * tl, sl
+
+
+def _length_scale(robot: Any) -> float:
+    try:
+        return float(robot.params["singularity.characteristic_length"])
+    except (KeyError, TypeError):
+        return 0.1
+
+
+def time_optimal(
+    robot: Any,
+    path: Any,
+    *,
+    payload: float | None = None,
+    torque_limits: ArrayLike | None = None,
+    speed_limits: ArrayLike | None = None,
+    margin: float = 1.0,
+    model: str = "rigid",
+    friction: str = "plant",
+    dwell: float = 0.0,
+    grid: int = DEFAULT_GRID,
+    sample_rate: float = 4000.0,
+) -> Any:
+    """The fastest timing of the geometric path of ``path`` within the torque and speed limits.
+
+    The path is split where it comes to rest (for the pick-and-place cycle: at pick and at
+    place, where it reverses); each rest-to-rest piece is parameterised by the arc length of
+    ``(x, y, z, L phi)`` (``L`` = the robot's ``singularity.characteristic_length``) and timed
+    by TOPP-RA in the core, from rest to rest. Between grid points the torques are checked
+    too, so the limits hold along the whole motion.
+
+    Args:
+        robot: a :class:`~schoenflies.Robot`.
+        path: a :class:`~schoenflies.CartesianTrajectory`; only its geometry is used.
+        payload: payload [kg] (default the robot's).
+        torque_limits: per-joint torque limits (4,) [N m] (default ``limits.torque_max``).
+        speed_limits: per-joint speed limits (4,) [rad/s] (default none).
+        margin: the share of ``torque_limits`` the timing may use, in (0, 1] (e.g. 0.9 leaves
+            10 % for the feedback of the controller).
+        model: mass model of the dynamics, ``"rigid"`` (the plant's, default) or ``"lumped"``.
+        friction: ``"plant"`` (the robot's viscous + Coulomb friction) or ``"none"``.
+        dwell: rest at each stop (pick, place) [s] (>= 0).
+        grid: grid points per rest-to-rest piece (>= 10).
+        sample_rate: samples per second of the result [Hz].
+
+    Returns:
+        A ``CartesianTrajectory`` (exact evaluator behind :meth:`sample`); ``meta`` holds
+        ``kind = "time_optimal"``, the limits, and per piece its duration, length, grid
+        ``s`` [m], ``s_dot`` [m/s] and the largest torque ratio on the check points.
+
+    Raises:
+        TrajectoryError: the path leaves the workspace, meets a singularity or a joint limit
+            (from :func:`~schoenflies.trajectory.check`: time, sample, limb).
+        UnreachablePoseError, SingularityError: the same found along the arc-length grid
+            (``time`` of ``path``, ``s`` [m], ``limb``).
+        InfeasiblePathError: no speed follows the path within the limits, e.g. a torque
+            limit below the gravity load (``s`` [m], ``time`` of ``path``, ``limb``).
+        ParameterError: a bad option.
+    """
+    from .trajectory import CartesianTrajectory, check
+
+    if not isinstance(path, CartesianTrajectory):
+        raise ParameterError(
+            f"path = {type(path).__name__} must be a CartesianTrajectory", key="path"
+        )
+    if model not in _MODELS:
+        raise ParameterError(f"model = {model!r}: expected one of {_MODELS}", key="model")
+    if friction not in _FRICTIONS:
+        raise ParameterError(
+            f"friction = {friction!r}: expected one of {_FRICTIONS}", key="friction"
+        )
+    grid = _checks.integer("grid", grid, 10)
+    dwell = _checks.real("dwell", dwell, nonneg=True, unit="s")
+    rate = _checks.real("sample_rate", sample_rate, positive=True, unit="Hz")
+    rob = _robot_for(robot, payload)
+    tl, sl = _limits(rob, torque_limits, speed_limits, margin)
+    check(path, rob)
+    scale = _length_scale(rob)
+    pieces = []
+    for t0, t1 in _segments(path, scale):
+        seg = _Segment(path, t0, t1, scale, grid)
+        sig = np.linspace(0.0, seg.length, 2 * grid - 1)
+        t_at, pose, ps, pss = seg.at(sig)
+        try:
+            prof = _core.time_optimal(
+                rob._model,
+                sig,
+                np.ascontiguousarray(pose),
+                np.ascontiguousarray(ps),
+                np.ascontiguousarray(pss),
+                tl.tolist(),
+                sl.tolist(),
+                mass_model=model,
+                friction=friction,
+            )
+        except (UnreachablePoseError, SingularityError) as exc:
+            k = int(exc.sample) if exc.sample is not None else 0
+            raise type(exc)(
+                f"{exc} (path point at s = {sig[k]:.6f} m of {seg.length:.6f} m, "
+                f"t = {t_at[k]:.6f} s of the given trajectory)",
+                sample=k,
+                time=float(t_at[k]),
+                limb=exc.limb,
+                value=exc.value,
+                s=float(sig[k]),
+            ) from exc
+        except InfeasiblePathError as exc:
+            k = 2 * int(exc.sample) if exc.sample is not None else 0
+            raise InfeasiblePathError(
+                f"{exc}; at t = {t_at[k]:.6f} s of the given trajectory, pose "
+                f"({1e3 * pose[k, 0]:.2f}, {1e3 * pose[k, 1]:.2f}, {1e3 * pose[k, 2]:.2f}) mm, "
+                f"{math.degrees(pose[k, 3]):.2f} deg; torque limits {_fmt(tl)} N m",
+                sample=exc.sample,
+                time=float(t_at[k]) if exc.sample is not None else None,
+                limb=exc.limb,
+                value=exc.value,
+                s=exc.s,
+            ) from exc
+        pieces.append((seg, prof))
+    return _assemble(path, pieces, dwell, rate, tl, sl, margin, model, friction, rob)
+
+
+def _fmt(v: Array) -> str:
+    return "(" + ", ".join(f"{x:.4g}" for x in v) + ")"
+
+
+def _assemble(
+    path: Any,
+    pieces: list[tuple[_Segment, dict[str, Any]]],
+    dwell: float,
+    rate: float,
+    tl: Array,
+    sl: Array,
+    margin: float,
+    model: str,
+    friction: str,
+    rob: Any,
+) -> Any:
+    """The timed trajectory: pieces one after the other, each followed by ``dwell``."""
+    from .trajectory import CartesianTrajectory
+
+    starts = []
+    total = 0.0
+    for _, prof in pieces:
+        starts.append(total)
+        total += float(prof["t"][-1]) + dwell
+    starts_a = np.array(starts)
+    durations = np.array([float(p["t"][-1]) for _, p in pieces])
+    first_pose = pieces[0][0].at(np.array([0.0]))[1][0]
+
+    def evaluate(tt: Array, side: int) -> tuple[Array, Array, Array]:
+        tt = np.asarray(tt, dtype=float).reshape(-1)
+        pose = np.empty((len(tt), 4))
+        vel = np.zeros((len(tt), 4))
+        acc = np.zeros((len(tt), 4))
+        which = np.searchsorted(starts_a, tt, side="right" if side > 0 else "left") - 1
+        which = np.clip(which, 0, len(pieces) - 1)
+        for j, (seg, prof) in enumerate(pieces):
+            sel = np.flatnonzero(which == j)
+            if not len(sel):
+                continue
+            local = np.clip(tt[sel] - starts_a[j], 0.0, None)
+            moving = local < durations[j]
+            if side < 0:
+                moving = local <= durations[j]
+            loc = np.minimum(local, durations[j])
+            sig, sd, sdd = _core.profile_sample(
+                prof["s"], prof["x"], prof["u_start"], prof["u_end"], prof["t"], loc, side > 0
+            )
+            sd = np.where(moving, sd, 0.0)
+            sdd = np.where(moving, sdd, 0.0)
+            _, p, ps, pss = seg.at(sig)
+            pose[sel] = p
+            vel[sel] = ps * sd[:, None]
+            acc[sel] = ps * sdd[:, None] + pss * (sd * sd)[:, None]
+        return pose, vel, acc
+
+    n = math.floor(total * rate + 1e-9)
+    t = np.arange(n + 1) / rate
+    if t[-1] < total - 1e-12:
+        t = np.append(t, total)
+    else:
+        t[-1] = total
+    pose, vel, acc = evaluate(t, 1)
+    last_pose = pose[-1]
+    closed = bool(np.allclose(first_pose, last_pose, atol=1e-9))
+    junctions = np.unique(np.concatenate([starts_a, starts_a + durations, [total]]))
+    meta = {
+        "kind": "time_optimal",
+        "source": dict(getattr(path, "meta", {})).get("kind", "trajectory"),
+        "payload": float(rob.params.get("inertia.payload", np.nan)),
+        "torque_limits": tl.copy(),
+        "speed_limits": sl.copy(),
+        "margin": margin,
+        "model": model,
+        "friction": friction,
+        "dwell": dwell,
+        "closed": closed,
+        "pieces": [
+            {
+                "duration": float(prof["t"][-1]),
+                "length": seg.length,
+                "t_source": (seg.t0, seg.t1),
+                "s": np.asarray(prof["s"]),
+                "s_dot": np.sqrt(np.maximum(np.asarray(prof["x"]), 0.0)),
+                "t": np.asarray(prof["t"]),
+                "torque_ratio": np.asarray(prof["torque_ratio"]),
+                "speed_ratio": np.asarray(prof["speed_ratio"]),
+                "passes": int(prof["passes"]),
+            }
+            for seg, prof in pieces
+        ],
+    }
+    if "cpm" in getattr(path, "meta", {}):
+        meta["cpm"] = 60.0 / total
+    return CartesianTrajectory(t, pose, vel, acc, total, junctions, meta, _evaluator=evaluate)
+
+
+# --------------------------------------------------------------------------------------------
+# Motor sizing
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SizingReport:
+    """What one motion asks of each motor, against its limits.
+
+    Attributes:
+        cpm: cycle rate [cycles/min] (``nan`` for a trajectory without one).
+        payload: payload [kg].
+        peak_torque, rms_torque: per joint [N m] (RMS over one period).
+        peak_speed: per joint [rad/s].
+        peak_power: per joint [W].
+        torque_limits: per joint [N m]; speed_limits [rad/s] (``inf``: none);
+            rms_limits: continuous (RMS) torque per joint [N m] or ``None``.
+        limiting_joint: 1-based joint closest to (or beyond) a limit, ``limiting_kind``
+            ``"torque"``, ``"speed"`` or ``"rms"``, at ``limiting_time`` [s] with
+            ``limiting_ratio`` = demand / limit.
+        t, tau, theta_dot: the torque-speed history (N,), (N, 4) [s, N m, rad/s].
+    """
+
+    cpm: float
+    payload: float
+    peak_torque: Array
+    rms_torque: Array
+    peak_speed: Array
+    peak_power: Array
+    torque_limits: Array
+    speed_limits: Array
+    rms_limits: Array | None
+    limiting_joint: int
+    limiting_kind: str
+    limiting_time: float
+    limiting_ratio: float
+    t: Array = field(repr=False)
+    tau: Array = field(repr=False)
+    theta_dot: Array = field(repr=False)
+
+    @property
+    def within_limits(self) -> bool:
+        """True if no peak torque, peak speed or RMS torque exceeds its limit."""
+        return bool(self.limiting_ratio <= 1.0 + 1e-9)
+
+    def rows(self) -> list[tuple[str, list[float]]]:
+        """The table as ``(label with unit, 4 values)`` rows."""
+        rpm = 60.0 / (2.0 * math.pi)
+        rows = [
+            ("peak |tau| [N m]", list(self.peak_torque)),
+            ("torque limit [N m]", list(self.torque_limits)),
+            ("RMS tau [N m]", list(self.rms_torque)),
+        ]
+        if self.rms_limits is not None:
+            rows.append(("RMS limit [N m]", list(self.rms_limits)))
+        rows.append(("peak |theta_dot| [rpm]", list(self.peak_speed * rpm)))
+        if np.any(np.isfinite(self.speed_limits)):
+            rows.append(("speed limit [rpm]", list(self.speed_limits * rpm)))
+        rows.append(("peak |power| [W]", list(self.peak_power)))
+        return rows
+
+    def __str__(self) -> str:
+        head = f"{'':24s}" + "".join(f"{'joint ' + str(i + 1):>12s}" for i in range(4))
+        lines = [head]
+        for label, vals in self.rows():
+            lines.append(f"{label:24s}" + "".join(f"{v:12.3f}" for v in vals))
+        lines.append(
+            f"limited by joint {self.limiting_joint} ({self.limiting_kind}) at "
+            f"t = {self.limiting_time:.4f} s: {100.0 * self.limiting_ratio:.1f} % of its limit"
+        )
+        return "\n".join(lines)
+
+    def plot(self, axes: Any = None, label: str | None = None) -> Any:
+        """Torque-speed plot per joint (|theta_dot| [rpm] against tau [N m]) with the limits.
+        ``axes``: four matplotlib axes to draw into (default: a new 2 x 2 figure)."""
+        import matplotlib.pyplot as plt
+
+        fig = None
+        if axes is None:
+            fig, grid = plt.subplots(2, 2, figsize=(9, 7), sharex=False, sharey=True)
+            axes = grid.ravel()
+        rpm = 60.0 / (2.0 * math.pi)
+        for j, ax in enumerate(axes):
+            ax.plot(self.theta_dot[:, j] * rpm, self.tau[:, j], lw=1.0, label=label)
+            lim = self.torque_limits[j]
+            ax.axhline(lim, color="k", lw=0.8, ls="--")
+            ax.axhline(-lim, color="k", lw=0.8, ls="--")
+            if np.isfinite(self.speed_limits[j]):
+                ax.axvline(self.speed_limits[j] * rpm, color="k", lw=0.8, ls=":")
+                ax.axvline(-self.speed_limits[j] * rpm, color="k", lw=0.8, ls=":")
+            ax.set_title(f"joint {j + 1}", fontsize="medium")
+            ax.set_xlabel("joint speed [rpm]")
+            ax.set_ylabel("torque [N m]")
+            ax.grid(True, lw=0.3)
+        if fig is not None:
+            fig.suptitle(
+                f"Torque-speed demand at {self.cpm:.0f} cycles/min, payload {self.payload:g} kg "
+                "(dashed: torque limit)",
+                fontsize="medium",
+            )
+            fig.tight_layout()
+            return fig
+        return axes
+
+
+def _joint_motion(rob: Any, traj: Any) -> tuple[Array, Array, Array]:
+    return rob.joint_reference(traj.pose, traj.pose_dot, traj.pose_ddot)
+
+
+def sizing(
+    robot: Any,
+    trajectory: Any = None,
+    *,
+    cpm: float | None = None,
+    payload: float | None = None,
+    torque_limits: ArrayLike | None = None,
+    speed_limits: ArrayLike | None = None,
+    rms_limits: ArrayLike | None = None,
+    motion_law: str = "cycloidal",
+    friction: str = "plant",
+) -> SizingReport:
+    """Peak and RMS torque, peak speed and power per joint for a motion, against the motor
+    limits, and which joint and which instant limit it.
+
+    Args:
+        robot: a :class:`~schoenflies.Robot`.
+        trajectory: the motion (a ``CartesianTrajectory``, e.g. from :func:`time_optimal`);
+            default the test cycle at ``cpm`` with ``motion_law``.
+        cpm: cycle rate for the default test cycle [cycles/min] (default 120).
+        payload: payload [kg] (default the robot's).
+        torque_limits: peak torque per joint [N m] (default ``limits.torque_max``).
+        speed_limits: speed per joint [rad/s] (default none).
+        rms_limits: continuous (RMS) torque per joint [N m] (default none).
+        motion_law: law of the default test cycle.
+        friction: ``"plant"`` (the robot's friction) or ``"none"``.
+
+    Returns:
+        A :class:`SizingReport` (rigid model, the robot's friction).
+    """
+    from .trajectory import CartesianTrajectory, pick_and_place_cycle
+
+    rob = _robot_for(robot, payload)
+    tl, sl = _limits(rob, torque_limits, speed_limits, 1.0)
+    rl = None
+    if rms_limits is not None:
+        rl = _checks.vector("rms_limits", rms_limits, 4, broadcast=True, unit="N m")
+    if friction not in _FRICTIONS:
+        raise ParameterError(
+            f"friction = {friction!r}: expected one of {_FRICTIONS}", key="friction"
+        )
+    if trajectory is None:
+        rate = 120.0 if cpm is None else _checks.real("cpm", cpm, positive=True)
+        trajectory = pick_and_place_cycle(cpm=rate, motion_law=motion_law, robot=rob)
+    elif not isinstance(trajectory, CartesianTrajectory):
+        raise ParameterError(
+            f"trajectory = {type(trajectory).__name__} must be a CartesianTrajectory",
+            key="trajectory",
+        )
+    th, thd, thdd = _joint_motion(rob, trajectory)
+    tau = np.atleast_2d(
+        rob.inverse_dynamics(th, thd, thdd, model="rigid", friction=friction, pose=trajectory.pose)
+    )
+    thd = np.atleast_2d(thd)
+    t = np.asarray(trajectory.t)
+    # One period, uniform samples: drop the closing sample of a closed motion for the RMS.
+    body = slice(0, len(t) - 1) if len(t) > 2 else slice(0, len(t))
+    prof = _core.torque_profile(np.ascontiguousarray(tau[body]), np.ascontiguousarray(thd[body]))
+    peak = np.max(np.abs(tau), axis=0)
+    speed = np.max(np.abs(thd), axis=0)
+    ratios = np.abs(tau) / tl
+    k, j = np.unravel_index(int(np.argmax(ratios)), ratios.shape)
+    kind, when, ratio, joint = "torque", float(t[k]), float(ratios[k, j]), int(j)
+    if np.any(np.isfinite(sl)):
+        sr = np.abs(thd) / sl
+        ks, js = np.unravel_index(int(np.argmax(sr)), sr.shape)
+        if sr[ks, js] > ratio:
+            kind, when, ratio, joint = "speed", float(t[ks]), float(sr[ks, js]), int(js)
+    rms = np.asarray(prof["rms_torque"])
+    if rl is not None:
+        rr = rms / rl
+        if np.max(rr) > ratio:
+            kind, when, ratio, joint = "rms", float("nan"), float(np.max(rr)), int(np.argmax(rr))
+    meta = getattr(trajectory, "meta", {})
+    rate_meta = meta.get("cpm", 60.0 / trajectory.period if trajectory.period else math.nan)
+    return SizingReport(
+        cpm=float(rate_meta),
+        payload=float(rob.params.get("inertia.payload", math.nan)),
+        peak_torque=peak,
+        rms_torque=rms,
+        peak_speed=speed,
+        peak_power=np.asarray(prof["peak_power"]),
+        torque_limits=tl,
+        speed_limits=sl,
+        rms_limits=rl,
+        limiting_joint=joint + 1,
+        limiting_kind=kind,
+        limiting_time=when,
+        limiting_ratio=ratio,
+        t=t,
+        tau=tau,
+        theta_dot=thd,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Closed-loop verification and maximum rate
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Verification:
+    """A closed-loop run at one rate: computed torque on the rigid plant, torques clipped at
+    ``torque_limits`` (not the margin).
+
+    Attributes:
+        cpm: the rate [cycles/min].
+        saturation: per joint, control samples whose command was clipped (4,).
+        peak_torque_ratio: per joint, peak |tau| / torque limit in the run (4,).
+        peak_position_error_mm: x, y, z (3,) [mm]; peak_orientation_error_deg [deg].
+        peak_joint_error_mrad: per joint (4,) [mrad].
+        result: the :class:`~schoenflies.SimulationResult`.
+    """
+
+    cpm: float
+    saturation: Array
+    peak_torque_ratio: Array
+    peak_position_error_mm: Array
+    peak_orientation_error_deg: float
+    peak_joint_error_mrad: Array
+    result: Any = field(repr=False)
+
+    @property
+    def saturated(self) -> bool:
+        """True if any command was clipped."""
+        return bool(np.sum(self.saturation) > 0)
+
+    def __str__(self) -> str:
+        pe = self.peak_position_error_mm
+        return (
+            f"closed loop at {self.cpm:.1f} cycles/min: saturated samples "
+            f"{[int(v) for v in self.saturation]}, peak torque "
+            f"{100.0 * float(np.max(self.peak_torque_ratio)):.1f} % of the limit, peak error "
+            f"({pe[0]:.3f}, {pe[1]:.3f}, {pe[2]:.3f}) mm, "
+            f"{self.peak_orientation_error_deg:.3f} deg"
+        )
+
+
+def default_controller() -> Any:
+    """The verification controller: computed torque with the plant's own (rigid) model and
+    friction compensation, the paper's gains ``kp = 955 1/s^2``, ``kd = 1000 1/s``."""
+    from .control import ComputedTorque
+
+    return ComputedTorque(kp=955.0, kd=1000.0, lam=0.0, model="rigid", friction="params")
+
+
+def verify(
+    robot: Any,
+    trajectory: Any,
+    *,
+    torque_limits: ArrayLike | None = None,
+    controller: Any = None,
+    cycles: int = 2,
+) -> Verification:
+    """Run ``trajectory`` in closed loop (rigid plant with the robot's friction, 4 kHz) with
+    ``controller`` (default :func:`default_controller`), torques clipped at
+    ``torque_limits`` (default ``limits.torque_max``)."""
+    from .simulation import simulate
+
+    tl, _ = _limits(robot, torque_limits, None, 1.0)
+    ctrl = default_controller() if controller is None else controller
+    res = simulate(robot, trajectory, ctrl, plant="rigid", torque_limits=tl, cycles=cycles)
+    m = res.metrics
+    return Verification(
+        cpm=60.0 / float(trajectory.period),
+        saturation=np.asarray(res.saturation),
+        peak_torque_ratio=np.max(np.abs(res.tau), axis=0) / tl,
+        peak_position_error_mm=np.asarray(m["peak_position_error_mm"]),
+        peak_orientation_error_deg=float(m["peak_orientation_error_deg"]),
+        peak_joint_error_mrad=1e3 * np.asarray(m["peak_e_rad"]),
+        result=res,
+    )
+
+
+@dataclass(frozen=True)
+class MaxRateResult:
+    """The fastest 25/305/25 mm cycle a robot can run with a payload and its motors.
+
+    Attributes:
+        payload: [kg]; torque_limits: the motors' peak torque (4,) [N m]; margin: the share
+            of it the timings may use; speed_limits (4,) [rad/s].
+        cpm_time_optimal: cycles/min of the time-optimal timing (TOPP-RA).
+        cpm_standard: cycles/min of the best standard motion law (``standard_law``), by
+            bisection; cpm_by_law: each law's.
+        time_optimal, standard: the two trajectories (``CartesianTrajectory``).
+        verification_time_optimal, verification_standard: their closed-loop runs
+            (:class:`Verification`, ``None`` if not verified).
+        sizing_time_optimal, sizing_standard: their motor demands (:class:`SizingReport`).
+    """
+
+    payload: float
+    torque_limits: Array
+    margin: float
+    speed_limits: Array
+    cpm_time_optimal: float
+    cpm_standard: float
+    standard_law: str
+    cpm_by_law: dict[str, float]
+    time_optimal: Any = field(repr=False)
+    standard: Any = field(repr=False)
+    verification_time_optimal: Verification | None = field(repr=False)
+    verification_standard: Verification | None = field(repr=False)
+    sizing_time_optimal: SizingReport = field(repr=False)
+    sizing_standard: SizingReport = field(repr=False)
+
+    @property
+    def period_time_optimal(self) -> float:
+        """[s]"""
+        return 60.0 / self.cpm_time_optimal
+
+    @property
+    def period_standard(self) -> float:
+        """[s]"""
+        return 60.0 / self.cpm_standard
+
+    @property
+    def gain(self) -> float:
+        """``cpm_time_optimal / cpm_standard - 1`` (the rate the time-optimal timing adds)."""
+        return self.cpm_time_optimal / self.cpm_standard - 1.0
+
+    def summary(self) -> dict[str, Any]:
+        """Plain numbers (units in the keys), for JSON."""
+        out: dict[str, Any] = {
+            "payload_kg": self.payload,
+            "torque_limits_Nm": [float(v) for v in self.torque_limits],
+            "margin": self.margin,
+            "cpm_time_optimal": self.cpm_time_optimal,
+            "cpm_standard": self.cpm_standard,
+            "standard_law": self.standard_law,
+            "cpm_by_law": dict(self.cpm_by_law),
+            "period_time_optimal_s": self.period_time_optimal,
+            "period_standard_s": self.period_standard,
+            "limiting_joint_time_optimal": self.sizing_time_optimal.limiting_joint,
+            "limiting_joint_standard": self.sizing_standard.limiting_joint,
+        }
+        for name, v in (
+            ("time_optimal", self.verification_time_optimal),
+            ("standard", self.verification_standard),
+        ):
+            if v is not None:
+                out[f"closed_loop_{name}"] = {
+                    "saturated_samples": [int(x) for x in v.saturation],
+                    "peak_torque_ratio": [float(x) for x in v.peak_torque_ratio],
+                    "peak_position_error_mm": [float(x) for x in v.peak_position_error_mm],
+                    "peak_orientation_error_deg": v.peak_orientation_error_deg,
+                }
+        return out
+
+    def __str__(self) -> str:
+        lines = [
+            f"payload {self.payload:g} kg, torque limits {_fmt(self.torque_limits)} N m, "
+            f"margin {100.0 * self.margin:.0f} %",
+            f"  time-optimal: {self.cpm_time_optimal:7.1f} cycles/min "
+            f"(period {1e3 * self.period_time_optimal:.1f} ms, limited by joint "
+            f"{self.sizing_time_optimal.limiting_joint})",
+            f"  standard ({self.standard_law}): {self.cpm_standard:7.1f} cycles/min "
+            f"(period {1e3 * self.period_standard:.1f} ms, limited by joint "
+            f"{self.sizing_standard.limiting_joint}); time-optimal gains "
+            f"{100.0 * self.gain:.1f} %",
+        ]
+        for name, v in (
+            ("time-optimal", self.verification_time_optimal),
+            ("standard", self.verification_standard),
+        ):
+            if v is not None:
+                lines.append(f"  {name} {v}")
+        return "\n".join(lines)
+
+
+def _peak_ratio(rob: Any, traj: Any, tl: Array, sl: Array, friction: str) -> float:
+    th, thd, thdd = _joint_motion(rob, traj)
+    tau = rob.inverse_dynamics(th, thd, thdd, model="rigid", friction=friction, pose=traj.pose)
+    r = float(np.max(np.abs(tau) / tl))
+    if np.any(np.isfinite(sl)):
+        r = max(r, float(np.max(np.abs(thd) / sl)))
+    return r
+
+
+def _bisect_cpm(
+    rob: Any,
+    law: str,
+    tl: Array,
+    sl: Array,
+    friction: str,
+    start: float,
+    rtol: float,
+    cycle: dict[str, Any],
+) -> float:
+    """Largest cpm whose standard cycle with ``law`` keeps every torque (and speed) within the
+    limits (inverse dynamics at 4 kHz)."""
+    from .trajectory import pick_and_place_cycle
+
+    def ok(cpm: float) -> bool:
+        traj = pick_and_place_cycle(cpm=cpm, motion_law=law, robot=rob, **cycle)
+        return _peak_ratio(rob, traj, tl, sl, friction) <= 1.0
+
+    lo, hi = start, start
+    if ok(start):
+        hi = 2.0 * start
+        while ok(hi):
+            lo, hi = hi, 2.0 * hi
+            if hi > 1e5:
+                raise ParameterError(
+                    f"the {law} cycle stays within the limits beyond 1e5 cycles/min: "
+                    "check torque_limits",
+                    key="torque_limits",
+                )
+    else:
+        lo = 0.5 * start
+        while not ok(lo):
+            hi, lo = lo, 0.5 * lo
+            if lo < 1e-3:
+                raise InfeasiblePathError(
+                    f"the {law} cycle exceeds the limits even at {lo:.2g} cycles/min "
+                    "(torque limits below the gravity load?)",
+                    key="torque_limits",
+                )
+    while hi - lo > rtol * lo:
+        mid = 0.5 * (lo + hi)
+        if ok(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def max_rate(
+    robot: Any,
+    payload: float | None = None,
+    torque_limits: ArrayLike | None = None,
+    *,
+    margin: float = 0.9,
+    speed_limits: ArrayLike | None = None,
+    motion_laws: Sequence[str] = _MOTION_LAWS,
+    path_law: str = "cycloidal",
+    controller: Any = None,
+    verify_closed_loop: bool = True,
+    friction: str = "plant",
+    grid: int = DEFAULT_GRID,
+    rtol: float = 1e-4,
+    length: float = 0.305,
+    height: float = 0.025,
+    blend: float | None = None,
+    centre: ArrayLike | None = None,
+) -> MaxRateResult:
+    """The shortest period of the pick-and-place cycle (``height`` up, ``length`` across,
+    ``height`` down and back; default 25/305/25 mm) within ``margin * torque_limits``:
+
+    (a) time-optimal timing (:func:`time_optimal`) of the path of
+    ``pick_and_place_cycle(motion_law=path_law)`` (its corner blends), and (b) each standard
+    motion law of :func:`~schoenflies.pick_and_place_cycle` at the highest cpm whose
+    inverse-dynamics torques stay within the same limits (bisection on cpm to ``rtol``).
+    Each is then run in closed loop (:func:`verify`: computed torque on the rigid plant,
+    torques clipped at the full ``torque_limits``, saturation counted, tracking errors).
+
+    Args:
+        robot: a :class:`~schoenflies.Robot`.
+        payload: [kg] (default the robot's).
+        torque_limits: motor peak torque per joint (4,) [N m] (default ``limits.torque_max``).
+        margin: share of ``torque_limits`` the timings may use (0 < margin <= 1; the rest is
+            the controller's).
+        speed_limits: joint speed limits (4,) [rad/s] (default none).
+        motion_laws: the standard laws to bisect.
+        path_law: the law whose cycle gives the time-optimal path's geometry.
+        controller: the closed-loop controller (default :func:`default_controller`).
+        verify_closed_loop: run the closed-loop verifications.
+        friction: ``"plant"`` or ``"none"`` in the timing models.
+        grid: TOPP-RA grid points per stroke.
+        rtol: relative tolerance of the bisection on cpm.
+        length, height, blend, centre: the cycle (as :func:`~schoenflies.pick_and_place_cycle`).
+
+    Raises:
+        InfeasiblePathError: the cycle cannot be run at any rate within the limits.
+        TrajectoryError: the cycle leaves the workspace.
+        ParameterError: a bad option.
+    """
+    from .trajectory import pick_and_place_cycle
+
+    rob = _robot_for(robot, payload)
+    tl_full, sl = _limits(rob, torque_limits, speed_limits, 1.0)
+    _, _ = _limits(rob, tl_full, None, margin)  # validates margin
+    tl = margin * tl_full
+    rtol = _checks.real("rtol", rtol, positive=True)
+    laws = list(motion_laws)
+    if not laws or any(law not in _MOTION_LAWS for law in laws):
+        raise ParameterError(
+            f"motion_laws = {laws!r}: expected a non-empty subset of {_MOTION_LAWS}",
+            key="motion_laws",
+        )
+    cycle = {"length": length, "height": height, "blend": blend, "centre": centre}
+    path = pick_and_place_cycle(cpm=120.0, motion_law=path_law, robot=rob, **cycle)
+    fast = time_optimal(rob, path, torque_limits=tl, speed_limits=sl, friction=friction, grid=grid)
+    cpm_opt = 60.0 / float(fast.period)
+    by_law = {
+        law: _bisect_cpm(rob, law, tl, sl, friction, 0.7 * cpm_opt, rtol, cycle) for law in laws
+    }
+    best = max(by_law, key=lambda k: by_law[k])
+    std = pick_and_place_cycle(cpm=by_law[best], motion_law=best, robot=rob, **cycle)
+    v_opt = v_std = None
+    if verify_closed_loop:
+        v_opt = verify(rob, fast, torque_limits=tl_full, controller=controller)
+        v_std = verify(rob, std, torque_limits=tl_full, controller=controller)
+    return MaxRateResult(
+        payload=float(rob.params.get("inertia.payload", math.nan)),
+        torque_limits=tl_full,
+        margin=margin,
+        speed_limits=sl,
+        cpm_time_optimal=cpm_opt,
+        cpm_standard=by_law[best],
+        standard_law=best,
+        cpm_by_law=by_law,
+        time_optimal=fast,
+        standard=std,
+        verification_time_optimal=v_opt,
+        verification_standard=v_std,
+        sizing_time_optimal=sizing(rob, fast, torque_limits=tl_full, speed_limits=sl),
+        sizing_standard=sizing(rob, std, torque_limits=tl_full, speed_limits=sl),
+    )
+
+
+def max_rate_curve(
+    robot: Any,
+    payloads: Iterable[float],
+    *,
+    progress: Any = None,
+    **options: Any,
+) -> list[MaxRateResult]:
+    """:func:`max_rate` for each payload [kg] (``options`` as there); ``progress(k, n)`` is
+    called after each."""
+    loads = [_checks.real("payloads", p, nonneg=True, unit="kg") for p in payloads]
+    if not loads:
+        raise ParameterError("payloads is empty", key="payloads")
+    out = []
+    for k, p in enumerate(loads):
+        out.append(max_rate(robot, p, **options))
+        if progress is not None:
+            progress(k + 1, len(loads))
+    return out

@@ -1,0 +1,245 @@
+"""Time-optimal timing, maximum cycle rate and motor sizing (schoenflies.maxrate).
+
+References independent of the TOPP-RA core: the model's own inverse dynamics on the resampled
+trajectory, finite differences of the timed motion, brute-force bisection of uniformly scaled
+standard laws, and the toppra library (friction-free case, same limits).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import schoenflies as sf
+
+LIMIT = 80.0
+
+
+@pytest.fixture(scope="module")
+def cycle(robot):
+    return sf.pick_and_place_cycle(cpm=120, robot=robot)
+
+
+@pytest.fixture(scope="module")
+def fast(robot, cycle):
+    return sf.time_optimal(robot, cycle, payload=1.0)
+
+
+def torques(robot, traj, friction="plant"):
+    th, thd, thdd = robot.joint_reference(traj.pose, traj.pose_dot, traj.pose_ddot)
+    tau = robot.inverse_dynamics(th, thd, thdd, model="rigid", friction=friction, pose=traj.pose)
+    return np.asarray(tau), np.asarray(thd)
+
+
+def test_time_optimal_torques_touch_the_limit_and_never_exceed_it(robot, fast):
+    tau, _ = torques(robot, fast)
+    ratio = np.max(np.abs(tau) / LIMIT, axis=1)
+    assert np.all(ratio <= 1.0 + 1e-6), ratio.max()
+    # Away from the rest points (pick, place), one joint is at its limit.
+    t = fast.t
+    rests = np.concatenate([[0.0], np.cumsum([p["duration"] for p in fast.meta["pieces"]])])
+    away = np.min(np.abs(t[:, None] - rests[None, :]), axis=1) > 2e-3
+    inner = ratio[away]
+    share = np.mean(inner >= 0.995)
+    assert share >= 0.97, f"{share:.3f} of the samples within 0.5 % of the limit"
+    assert inner.min() >= 0.9, inner.min()
+
+
+def test_time_optimal_is_a_consistent_closed_trajectory(robot, cycle, fast):
+    assert isinstance(fast, sf.CartesianTrajectory)
+    assert fast.meta["kind"] == "time_optimal" and fast.meta["closed"]
+    assert len(fast.meta["pieces"]) == 2  # out-stroke and return stroke, rest to rest
+    np.testing.assert_allclose(fast.pose[0], cycle.pose[0], atol=1e-9)
+    np.testing.assert_allclose(fast.pose[-1], cycle.pose[0], atol=1e-9)
+    np.testing.assert_allclose(fast.pose_dot[[0, -1]], 0.0, atol=1e-9)
+    # Same geometry: every timed pose lies on the original path (nearest original sample).
+    dense = cycle.resample(sample_rate=40000.0)
+    d = np.min(np.linalg.norm(fast.pose[::20, None, :3] - dense.pose[None, :, :3], axis=2), axis=1)
+    assert d.max() < 2e-4, d.max()
+    # The derivatives are those of the motion: central differences of the exact sampler.
+    t = np.linspace(0.01, fast.period - 0.01, 300)
+    h = 1e-6
+    p_m, v_m, _ = fast.sample(t - h)
+    p_p, v_p, _ = fast.sample(t + h)
+    _, v, a = fast.sample(t)
+    np.testing.assert_allclose((p_p - p_m) / (2 * h), v, atol=1e-5 * np.abs(v).max())
+    jumps = np.abs((v_p - v_m) / (2 * h) - a).max(axis=1)
+    # s_ddot jumps at grid points, so compare where the difference is smooth (most points).
+    assert np.median(jumps) < 1e-3 * np.abs(a).max()
+
+
+def test_time_optimal_agrees_with_toppra_without_friction(robot, cycle):
+    ta = pytest.importorskip("toppra")
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    from schoenflies.maxrate import _Segment
+
+    ours = sf.time_optimal(robot, cycle, friction="none")
+    piece = ours.meta["pieces"][0]
+    seg = _Segment(cycle, *piece["t_source"], 0.1, 2000)
+    s = piece["s"]
+    _, pose, ps, pss = seg.at(s)
+    theta, _, _ = robot.joint_reference(pose, ps, pss)
+    path = ta.SplineInterpolator(s, theta)
+
+    def inv_dyn(q, qd, qdd):
+        return robot.inverse_dynamics(q, qd, qdd, model="rigid", friction="none")
+
+    pc = constraint.JointTorqueConstraint(
+        inv_dyn,
+        np.array([[-LIMIT, LIMIT]] * 4),
+        np.zeros(4),
+        discretization_scheme=constraint.DiscretizationType.Interpolation,
+    )
+    grid = np.linspace(0.0, s[-1], 601)
+    inst = algo.TOPPRA([pc], path, gridpoints=grid, parametrizer="ParametrizeConstAccel")
+    _, sd, _, _ = inst.compute_parameterization(0.0, 0.0, return_data=True)
+    duration = inst.compute_trajectory(0.0, 0.0).duration
+    assert abs(duration - piece["duration"]) < 0.01 * duration, (duration, piece["duration"])
+    mine = np.interp(grid, s, piece["s_dot"])
+    assert np.max(np.abs(sd - mine)) < 0.02 * np.max(mine)
+
+
+def test_time_optimal_beats_every_standard_law_bisected_independently(robot, fast):
+    period_opt = fast.period
+    for law in ("cycloidal", "poly5", "poly7"):
+        lo, hi = 50.0, 600.0  # cpm: brute-force bisection on the uniformly scaled law
+        for _ in range(30):
+            mid = 0.5 * (lo + hi)
+            tau, _ = torques(robot, sf.pick_and_place_cycle(cpm=mid, motion_law=law, robot=robot))
+            if np.max(np.abs(tau)) <= LIMIT:
+                lo = mid
+            else:
+                hi = mid
+        assert period_opt <= 60.0 / lo, (law, period_opt, 60.0 / lo)
+
+
+def test_speed_limits_hold_and_bind(robot, cycle, fast):
+    _, thd_free = torques(robot, fast)
+    limit = 0.6 * np.max(np.abs(thd_free))
+    slow = sf.time_optimal(robot, cycle, speed_limits=limit)
+    _, thd = torques(robot, slow)
+    assert np.max(np.abs(thd)) <= limit * (1 + 1e-6)
+    assert np.max(np.abs(thd)) >= 0.99 * limit
+    assert slow.period > fast.period
+
+
+def test_dwell_and_margin(robot, cycle, fast):
+    rested = sf.time_optimal(robot, cycle, dwell=0.05)
+    assert rested.period == pytest.approx(fast.period + 0.1, rel=1e-9)
+    gentle = sf.time_optimal(robot, cycle, margin=0.8)
+    tau, _ = torques(robot, gentle)
+    assert np.max(np.abs(tau)) <= 0.8 * LIMIT * (1 + 1e-6)
+    assert gentle.period > fast.period
+
+
+def test_user_path_with_stops(robot):
+    home = robot.home
+    way = np.array([home + [-0.1, 0, 0, 0], home + [0.0, 0.05, 0.03, 0.5], home + [0.1, 0, 0, 0]])
+    path = sf.from_waypoints(way, durations=[0.5, 0.5])
+    timed = sf.time_optimal(robot, path)
+    assert len(timed.meta["pieces"]) == 2 and not timed.meta["closed"]
+    np.testing.assert_allclose(timed.pose[-1], way[-1], atol=1e-9)
+    tau, _ = torques(robot, timed)
+    assert np.max(np.abs(tau)) <= LIMIT * (1 + 1e-6)
+
+
+def test_torque_limit_below_gravity_is_a_typed_error_naming_where(robot, cycle):
+    theta = robot.inverse_kinematics(cycle.pose[0])
+    g = robot.dynamics_terms(theta, np.zeros(4), model="rigid", pose=cycle.pose[0]).g
+    with pytest.raises(sf.InfeasiblePathError) as info:
+        sf.time_optimal(robot, cycle, torque_limits=0.5 * np.max(np.abs(g)))
+    e = info.value
+    assert isinstance(e, sf.TrajectoryError)
+    assert e.limb in (1, 2, 3, 4) and e.s is not None and e.time is not None
+    assert e.sample is not None
+    assert "s = " in str(e) and "limb" in str(e) and "t = " in str(e)
+
+
+def test_path_out_of_the_workspace_names_the_time(robot):
+    far = sf.pick_and_place_cycle(cpm=60, length=2.0, robot=robot)
+    with pytest.raises(sf.TrajectoryError) as info:
+        sf.time_optimal(robot, far)
+    assert info.value.time is not None and info.value.sample is not None
+
+
+@pytest.mark.parametrize(
+    ("kw", "key"),
+    [
+        ({"margin": 0.0}, "margin"),
+        ({"margin": 1.5}, "margin"),
+        ({"torque_limits": [80, 80, -1, 80]}, "torque_limits"),
+        ({"torque_limits": [80, 80, 80]}, "torque_limits"),
+        ({"speed_limits": 0.0}, "speed_limits"),
+        ({"speed_limits": np.nan}, "speed_limits"),
+        ({"grid": 3}, "grid"),
+        ({"friction": "lots"}, "friction"),
+        ({"model": "cad"}, "model"),
+        ({"payload": -1.0}, "payload"),
+        ({"dwell": -0.1}, "dwell"),
+    ],
+)
+def test_bad_options_are_parameter_errors(robot, cycle, kw, key):
+    with pytest.raises(sf.ParameterError) as info:
+        sf.time_optimal(robot, cycle, **kw)
+    assert info.value.key == key
+
+
+def test_path_must_be_a_trajectory(robot):
+    with pytest.raises(sf.ParameterError):
+        sf.time_optimal(robot, np.zeros((10, 4)))
+
+
+def test_max_rate_at_1kg(robot):
+    res = sf.max_rate(robot, payload=1.0)
+    assert res.cpm_time_optimal >= res.cpm_standard > 0.0
+    assert res.standard_law in res.cpm_by_law
+    assert res.cpm_standard == max(res.cpm_by_law.values())
+    # The bisection found the edge: 0.1 % faster, the best law leaves the 90 % limits.
+    rp = robot.replace(payload=1.0)
+    over = sf.pick_and_place_cycle(
+        cpm=res.cpm_standard * 1.001, motion_law=res.standard_law, robot=rp
+    )
+    tau, _ = torques(rp, over)
+    assert np.max(np.abs(tau)) > 0.9 * LIMIT
+    tau, _ = torques(rp, res.standard)
+    assert np.max(np.abs(tau)) <= 0.9 * LIMIT
+    tau, _ = torques(rp, res.time_optimal)
+    assert np.max(np.abs(tau)) <= 0.9 * LIMIT * (1 + 1e-6)
+    for v in (res.verification_time_optimal, res.verification_standard):
+        assert v is not None
+        assert v.saturation.shape == (4,) and v.saturation.dtype.kind in "iu"
+        assert np.all(np.isfinite(v.peak_position_error_mm)) and v.peak_orientation_error_deg >= 0
+        assert np.all(v.peak_torque_ratio <= 1.0 + 1e-9)  # clipped at the full limit
+    # The standard law leaves the controller its 10 %: no saturation, sub-mm tracking.
+    assert not res.verification_standard.saturated
+    assert np.max(res.verification_standard.peak_position_error_mm) < 1.0
+    assert "cycles/min" in str(res) and res.summary()["cpm_time_optimal"] == res.cpm_time_optimal
+
+
+def test_max_rate_falls_with_payload(robot):
+    curve = sf.max_rate_curve(robot, [0.0, 3.0], verify_closed_loop=False)
+    assert curve[0].cpm_time_optimal > curve[1].cpm_time_optimal
+    assert curve[0].cpm_standard > curve[1].cpm_standard
+    with pytest.raises(sf.ParameterError):
+        sf.max_rate_curve(robot, [])
+    with pytest.raises(sf.ParameterError):
+        sf.max_rate(robot, 1.0, motion_laws=["trapezoid"])
+
+
+def test_sizing_against_independent_inverse_dynamics(robot):
+    rep = sf.sizing(robot, cpm=120.0, payload=1.0, rms_limits=[79.0] * 4)
+    traj = sf.pick_and_place_cycle(cpm=120.0, robot=robot)
+    tau, thd = torques(robot.replace(payload=1.0), traj)
+    np.testing.assert_allclose(rep.peak_torque, np.max(np.abs(tau), axis=0), rtol=1e-12)
+    np.testing.assert_allclose(rep.peak_speed, np.max(np.abs(thd), axis=0), rtol=1e-12)
+    np.testing.assert_allclose(rep.rms_torque, np.sqrt(np.mean(tau[:-1] ** 2, axis=0)), rtol=1e-9)
+    k, j = np.unravel_index(np.argmax(np.abs(tau)), tau.shape)
+    assert rep.within_limits
+    assert rep.limiting_joint == j + 1 and rep.limiting_time == pytest.approx(traj.t[k])
+    assert "limited by joint" in str(rep)
+    tight = sf.sizing(robot, cpm=120.0, rms_limits=[1.0] * 4)
+    assert tight.limiting_kind == "rms" and not tight.within_limits
+    fig = rep.plot()
+    assert len(fig.axes) == 4 and "N m" in fig.axes[0].get_ylabel()
