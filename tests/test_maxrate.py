@@ -243,3 +243,24 @@ def test_sizing_against_independent_inverse_dynamics(robot):
     assert tight.limiting_kind == "rms" and not tight.within_limits
     fig = rep.plot()
     assert len(fig.axes) == 4 and "N m" in fig.axes[0].get_ylabel()
+
+
+def test_cli_max_rate(tmp_path):
+    from typer.testing import CliRunner
+
+    from schoenflies.cli import app
+
+    out = tmp_path / "mr"
+    r = CliRunner().invoke(
+        app, ["max-rate", "--payload", "0.5", "--payload", "2", "--no-verify", "--out", str(out)]
+    )
+    assert r.exit_code == 0, r.output
+    assert "time-optimal [cpm]" in r.output and "payload [kg]" in r.output
+    import json
+
+    rows = json.loads((out / "max_rate.json").read_text())
+    assert [row["payload_kg"] for row in rows] == [0.5, 2.0]
+    assert rows[0]["cpm_time_optimal"] > rows[1]["cpm_time_optimal"]
+    assert (out / "max_rate.png").stat().st_size > 0 and (out / "torque_speed.png").exists()
+    bad = CliRunner().invoke(app, ["max-rate", "--margin", "2"])
+    assert bad.exit_code != 0

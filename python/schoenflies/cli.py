@@ -441,6 +441,99 @@ def animate(
 # ---- end of the MuJoCo block --------------------------------------------------------------
 
 
+# ---- max-rate block (issue 13): time-optimal cycle rate and motor sizing -------------------
+
+
+@app.command("max-rate")
+def max_rate_cmd(
+    payload: Annotated[
+        list[float] | None,
+        typer.Option(help="payload [kg]; repeat for several (default 0, 0.5, ..., 3)"),
+    ] = None,
+    torque: Annotated[
+        float | None, typer.Option(help="motor peak torque [N m] (default limits.torque_max)")
+    ] = None,
+    speed: Annotated[
+        float | None, typer.Option(help="motor speed limit [rpm] (default none)")
+    ] = None,
+    margin: Annotated[
+        float, typer.Option(help="share of the torque the timing may use, in (0, 1]")
+    ] = 0.9,
+    verify: Annotated[
+        bool, typer.Option(help="verify each rate in closed loop (computed torque, rigid plant)")
+    ] = True,
+    out: Annotated[
+        Path | None, typer.Option(help="write max_rate.json and the figures (PNG) here")
+    ] = None,
+    robot: RobotOpt = None,
+) -> None:
+    """Fastest 25/305/25 mm cycle per payload: time-optimal vs standard motion laws (cpm)."""
+    import json
+
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from .maxrate import max_rate_curve
+
+    r = _robot(robot)
+    loads = list(payload) if payload else [0.5 * k for k in range(7)]
+    limits = None if torque is None else [torque] * 4
+    speeds = None if speed is None else [speed * 2.0 * np.pi / 60.0] * 4
+    with Progress(
+        TextColumn("max rate"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total} payloads"),
+        TimeElapsedColumn(),
+        console=console,
+    ) as bar:
+        task = bar.add_task("rate", total=len(loads))
+        curve = max_rate_curve(
+            r,
+            loads,
+            torque_limits=limits,
+            speed_limits=speeds,
+            margin=margin,
+            verify_closed_loop=verify,
+            progress=lambda k, n: bar.update(task, completed=k),
+        )
+    table = Table(title=f"maximum cycle rate, 25/305/25 mm cycle, {100 * margin:.0f} % of torque")
+    cols = ["payload [kg]", "time-optimal [cpm]", "standard [cpm]", "law", "gain [%]", "joint"]
+    if verify:
+        cols += ["sat. TO/std [samples]", "peak error TO/std [mm]"]
+    for col in cols:
+        table.add_column(col, justify="right")
+    for res in curve:
+        row = [
+            f"{res.payload:g}",
+            f"{res.cpm_time_optimal:.1f}",
+            f"{res.cpm_standard:.1f}",
+            res.standard_law,
+            f"{100 * res.gain:.1f}",
+            str(res.sizing_time_optimal.limiting_joint),
+        ]
+        vo, vs = res.verification_time_optimal, res.verification_standard
+        if vo is not None and vs is not None:
+            row.append(f"{int(np.sum(vo.saturation))}/{int(np.sum(vs.saturation))}")
+            eo = float(np.max(vo.peak_position_error_mm))
+            es = float(np.max(vs.peak_position_error_mm))
+            row.append(f"{eo:.3f}/{es:.3f}")
+        table.add_row(*row)
+    console.print(table)
+    if out is not None:
+        from .maxrate import plot_max_rate
+
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "max_rate.json").write_text(
+            json.dumps([res.summary() for res in curve], indent=2) + "\n"
+        )
+        figs = plot_max_rate(curve)
+        for name, fig in figs.items():
+            fig.savefig(out / f"{name}.png", dpi=120)
+        console.print(f"wrote max_rate.json and {', '.join(f'{n}.png' for n in figs)} to {out}")
+
+
+# ---- end of the max-rate block --------------------------------------------------------------
+
+
 def main() -> None:
     """Entry point: typer reports usage errors itself (exit 2); schoenflies errors and OS
     errors become one line on stderr and exit status 2, never a traceback."""

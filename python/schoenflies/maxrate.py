@@ -42,6 +42,7 @@ __all__ = [
     "Verification",
     "max_rate",
     "max_rate_curve",
+    "plot_max_rate",
     "sizing",
     "time_optimal",
 ]
@@ -986,3 +987,39 @@ def max_rate_curve(
         if progress is not None:
             progress(k + 1, len(loads))
     return out
+
+
+def plot_max_rate(curve: Sequence[MaxRateResult]) -> dict[str, Any]:
+    """Figures of a max-rate curve: ``"max_rate"`` (max cpm against payload for both timings)
+    and ``"torque_speed"`` (each joint's torque-speed demand at the maximum rates of the
+    heaviest payload, against the limits)."""
+    import matplotlib.pyplot as plt
+
+    loads = np.array([r.payload for r in curve])
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ax.plot(loads, [r.cpm_time_optimal for r in curve], "o-", label="time-optimal (TOPP-RA)")
+    ax.plot(
+        loads,
+        [r.cpm_standard for r in curve],
+        "s--",
+        label="best standard motion law (bisection)",
+    )
+    ax.set_xlabel("payload [kg]")
+    ax.set_ylabel("maximum rate [cycles/min]")
+    margin = curve[0].margin
+    ax.set_title(f"Maximum rate of the 25/305/25 mm cycle ({100 * margin:.0f} % of motor torque)")
+    ax.grid(True, lw=0.3)
+    ax.legend()
+    fig.tight_layout()
+    heavy = curve[int(np.argmax(loads))]
+    ts = heavy.sizing_standard.plot(label=f"standard, {heavy.cpm_standard:.0f} cpm")
+    heavy.sizing_time_optimal.plot(
+        axes=ts.axes, label=f"time-optimal, {heavy.cpm_time_optimal:.0f} cpm"
+    )
+    ts.axes[0].legend(fontsize="small", loc="lower left")
+    ts.suptitle(
+        f"Torque-speed demand per joint at the maximum rates, payload {heavy.payload:g} kg "
+        "(dashed: torque limit)",
+        fontsize="medium",
+    )
+    return {"max_rate": fig, "torque_speed": ts}

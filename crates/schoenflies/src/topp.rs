@@ -90,13 +90,7 @@ impl PathPoint {
             c: f(&self.c, &mid.c, &end.c),
             d: f(&self.d, &mid.d, &end.d),
             // The Coulomb sign does not interpolate: that of the nearer end.
-            f: Vector4::from_fn(|j, _| {
-                if w < 0.5 {
-                    self.f[j]
-                } else {
-                    end.f[j]
-                }
-            }),
+            f: Vector4::from_fn(|j, _| if w < 0.5 { self.f[j] } else { end.f[j] }),
         }
     }
 }
@@ -300,7 +294,7 @@ fn interval_time(y: f64, z: f64, u: f64, u_end: f64, k: f64, ds: f64) -> Option<
             return None;
         }
     }
-    let mut tau = guess.clamp(lo, hi);
+    let mut tau = guess.max(lo).min(hi);
     for _ in 0..100 {
         let (sg, sd, _) = interval_motion(y, u, k, tau);
         let f = sg - ds;
@@ -773,10 +767,19 @@ fn solve_pass(
         let (l1, u1) = next.u_bounds(z);
         // Split u_i + u'_i = total at the same fraction of both admissible ranges: on an
         // acceleration arc both at the upper bound, on a braking arc both at the lower.
+        // Strictly inside (a switch, or riding the velocity limit), the one closest to a
+        // constant s_ddot over the interval: no node-to-node zig-zag of s_ddot.
         let (lo_sum, hi_sum) = (l0 + l1, u0 + u1);
         let (mut a, mut b) = if lo_sum.is_finite() && hi_sum.is_finite() && hi_sum > lo_sum {
             let lam = ((total - lo_sum) / (hi_sum - lo_sum)).clamp(0.0, 1.0);
-            (l0 + lam * (u0 - l0), l1 + lam * (u1 - l1))
+            if lam > 1e-6 && lam < 1.0 - 1e-6 {
+                let a = (0.5 * total)
+                    .max(l0.max(total - u1))
+                    .min(u0.min(total - l1));
+                (a, total - a)
+            } else {
+                (l0 + lam * (u0 - l0), l1 + lam * (u1 - l1))
+            }
         } else {
             (0.5 * total, 0.5 * total)
         };
