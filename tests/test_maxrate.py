@@ -216,6 +216,11 @@ def test_max_rate_at_1kg(robot):
     assert not res.verification_standard.saturated
     assert np.max(res.verification_standard.peak_position_error_mm) < 1.0
     assert "cycles/min" in str(res) and res.summary()["cpm_time_optimal"] == res.cpm_time_optimal
+    # The section `reproduce` adds to report.md, rendered from the summary.
+    from schoenflies.report import _max_rate_lines
+
+    text = "\n".join(_max_rate_lines({"max_rate_1kg": res.summary()}))
+    assert f"**{res.cpm_time_optimal:.1f} cycles/min**" in text and res.standard_law in text
 
 
 def test_max_rate_falls_with_payload(robot):

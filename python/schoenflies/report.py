@@ -247,6 +247,7 @@ def reproduce(
             "kd_Nm_s_per_rad": kd_eq,
         },
     }
+    summary["max_rate_1kg"] = _max_rate_summary(robot)  # issue 13
     p = out / "summary.json"
     p.write_text(json.dumps(summary, indent=2))
     files.append(p)
@@ -254,6 +255,49 @@ def reproduce(
     p.write_text(render_report(summary))
     files.append(p)
     return ReproduceResult(summary, res_paper, res_opt, opt, files)
+
+
+# ---- issue 13: the maximum rate at 1 kg in `reproduce` ---------------------------------------
+
+
+def _max_rate_summary(robot: Robot) -> dict[str, Any]:
+    """The robot's maximum rate at 1 kg: time-optimal and standard laws, both verified in
+    closed loop (``summary["max_rate_1kg"]``)."""
+    from .maxrate import max_rate
+
+    return max_rate(robot, payload=1.0).summary()
+
+
+def _max_rate_lines(s: dict[str, Any]) -> list[str]:
+    """The section of ``report.md`` on ``s["max_rate_1kg"]`` (none if absent)."""
+    m = s.get("max_rate_1kg")
+    if not m:
+        return []
+    vo, vs = m["closed_loop_time_optimal"], m["closed_loop_standard"]
+    gain = 100.0 * (m["cpm_time_optimal"] / m["cpm_standard"] - 1.0)
+    return [
+        "## Maximum rate at 1 kg",
+        "",
+        f"Within {100 * m['margin']:.0f} % of the motor torque "
+        f"({', '.join(f'{v:g}' for v in m['torque_limits_Nm'])} N m; the rest is the "
+        "controller's), the 25/305/25 mm cycle with a 1 kg payload runs at "
+        f"**{m['cpm_time_optimal']:.1f} cycles/min** with the time-optimal timing (TOPP-RA on "
+        f"the rigid model with friction) and {m['cpm_standard']:.1f} cycles/min with the best "
+        f"standard motion law ({m['standard_law']}, bisection on cpm): +{gain:.1f} %; the "
+        "paper runs it at 120 cycles/min. Closed loop (computed torque with the rigid model, "
+        "rigid plant, torques clipped at the limits): time-optimal "
+        f"{sum(vo['saturated_samples'])} saturated samples, peak position error "
+        f"{max(vo['peak_position_error_mm']):.3f} mm; standard "
+        f"{sum(vs['saturated_samples'])} saturated samples, "
+        f"{max(vs['peak_position_error_mm']):.3f} mm. Limited by joint "
+        f"{m['limiting_joint_time_optimal']} (time-optimal) and "
+        f"{m['limiting_joint_standard']} (standard); see `schoenflies max-rate` and "
+        "`docs/maxrate.md`.",
+        "",
+    ]
+
+
+# ---- end of issue 13 ----------------------------------------------------------------------
 
 
 def _f(v: float, nd: int = 3) -> str:
@@ -428,4 +472,5 @@ def render_report(s: dict[str, Any]) -> str:
         "number of this report.",
         "",
     ]
+    lines += _max_rate_lines(s)  # issue 13
     return "\n".join(lines)
