@@ -101,7 +101,7 @@ class _Segment:
         span = sb - sa
         with np.errstate(invalid="ignore", divide="ignore"):
             r = np.where(span > 0.0, (sig - sa) / span, 0.0)
-        for _ in range(8):
+        for _ in range(5):  # Newton from the chord: quadratic convergence, round-off in 4
             r2, r3 = r * r, r * r * r
             h00, h10, h01, h11 = 2 * r3 - 3 * r2 + 1, r3 - 2 * r2 + r, -2 * r3 + 3 * r2, r3 - r2
             val = h00 * sa + h10 * h * da + h01 * sb + h11 * h * db - sig
