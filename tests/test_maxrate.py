@@ -157,11 +157,34 @@ def test_torque_limit_below_gravity_is_a_typed_error_naming_where(robot, cycle):
     assert "s = " in str(e) and "limb" in str(e) and "t = " in str(e)
 
 
-def test_path_out_of_the_workspace_names_the_time(robot):
+def test_path_out_of_the_workspace_names_where(robot):
     far = sf.pick_and_place_cycle(cpm=60, length=2.0, robot=robot)
-    with pytest.raises(sf.TrajectoryError) as info:
+    with pytest.raises(sf.UnreachablePoseError) as info:
         sf.time_optimal(robot, far)
-    assert info.value.time is not None and info.value.sample is not None
+    e = info.value
+    assert e.time is not None and e.sample is not None and e.s is not None
+    assert e.limb in (1, 2, 3, 4) and "s = " in str(e)
+    # The time is where the given trajectory leaves the workspace (its own check agrees).
+    with pytest.raises(sf.TrajectoryError) as ref:
+        far.check(robot)
+    assert abs(e.time - ref.value.time) < 2.0 / 4000.0 + 1e-3
+
+
+def test_path_through_a_singularity_names_where(robot):
+    # Straight down below the workspace's singular boundary: serial or parallel singularity
+    # or unreachable, whichever comes first, named with its place on the path.
+    way = np.array([robot.home, robot.home + [0.0, 0.0, -0.5, 0.0]])
+    with pytest.raises((sf.SingularityError, sf.UnreachablePoseError)) as info:
+        sf.time_optimal(robot, sf.from_waypoints(way, durations=[1.0]))
+    assert info.value.s is not None and info.value.time is not None
+
+
+def test_joint_limits_are_checked(robot, cycle):
+    lo, hi = robot.joint_limits
+    tight = robot.replace({"limits.theta_max": list(np.full(4, 0.0))})
+    with pytest.raises(sf.TrajectoryError) as info:
+        sf.time_optimal(tight, cycle)
+    assert info.value.limb in (1, 2, 3, 4) and "joint limits" in str(info.value)
 
 
 @pytest.mark.parametrize(

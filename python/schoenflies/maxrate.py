@@ -273,15 +273,15 @@ def time_optimal(
         ``s`` [m], ``s_dot`` [m/s] and the largest torque ratio on the check points.
 
     Raises:
-        TrajectoryError: the path leaves the workspace, meets a singularity or a joint limit
-            (from :func:`~schoenflies.trajectory.check`: time, sample, limb).
-        UnreachablePoseError, SingularityError: the same found along the arc-length grid
-            (``time`` of ``path``, ``s`` [m], ``limb``).
+        UnreachablePoseError, SingularityError: the path leaves the workspace or meets a
+            singularity (the robot's thresholds): ``time`` of ``path``, ``s`` [m], ``sample``
+            of the arc-length grid, ``limb``.
+        TrajectoryError: the path leaves the joint limits (the same fields).
         InfeasiblePathError: no speed follows the path within the limits, e.g. a torque
             limit below the gravity load (``s`` [m], ``time`` of ``path``, ``limb``).
         ParameterError: a bad option.
     """
-    from .trajectory import CartesianTrajectory, check
+    from .trajectory import CartesianTrajectory
 
     if not isinstance(path, CartesianTrajectory):
         raise ParameterError(
@@ -298,7 +298,7 @@ def time_optimal(
     rate = _checks.real("sample_rate", sample_rate, positive=True, unit="Hz")
     rob = _robot_for(robot, payload)
     tl, sl = _limits(rob, torque_limits, speed_limits, margin)
-    check(path, rob)
+    lim_lo, lim_hi = (np.asarray(a, dtype=float) for a in rob.joint_limits)
     scale = _length_scale(rob)
     pieces = []
     for t0, t1 in _segments(path, scale):
@@ -340,6 +340,22 @@ def time_optimal(
                 value=exc.value,
                 s=exc.s,
             ) from exc
+        theta = np.asarray(prof["theta"])
+        bad = ~((theta >= lim_lo) & (theta <= lim_hi))
+        if np.any(bad):
+            k = int(np.argmax(np.any(bad, axis=1)))
+            j = int(np.argmax(bad[k]))
+            raise TrajectoryError(
+                f"the path leaves the joint limits at s = {sig[2 * k]:.6f} m of "
+                f"{seg.length:.6f} m (t = {t_at[2 * k]:.6f} s of the given trajectory): "
+                f"theta_{j + 1} = {math.degrees(theta[k, j]):.2f} deg outside "
+                f"[{math.degrees(lim_lo[j]):.2f}, {math.degrees(lim_hi[j]):.2f}] deg",
+                sample=k,
+                time=float(t_at[2 * k]),
+                limb=j + 1,
+                value=float(theta[k, j]),
+                s=float(sig[2 * k]),
+            )
         pieces.append((seg, prof))
     return _assemble(path, pieces, dwell, rate, tl, sl, margin, model, friction, rob)
 
