@@ -180,7 +180,6 @@ def test_path_through_a_singularity_names_where(robot):
 
 
 def test_joint_limits_are_checked(robot, cycle):
-    lo, hi = robot.joint_limits
     tight = robot.replace({"limits.theta_max": list(np.full(4, 0.0))})
     with pytest.raises(sf.TrajectoryError) as info:
         sf.time_optimal(tight, cycle)
