@@ -101,7 +101,7 @@ class _Segment:
         span = sb - sa
         with np.errstate(invalid="ignore", divide="ignore"):
             r = np.where(span > 0.0, (sig - sa) / span, 0.0)
-        for _ in range(5):  # Newton from the chord: quadratic convergence, round-off in 4
+        for _ in range(3):  # Newton from the chord: quadratic convergence, round-off in 3
             r2, r3 = r * r, r * r * r
             h00, h10, h01, h11 = 2 * r3 - 3 * r2 + 1, r3 - 2 * r2 + r, -2 * r3 + 3 * r2, r3 - r2
             val = h00 * sa + h10 * h * da + h01 * sb + h11 * h * db - sig
@@ -224,9 +224,9 @@ def _limits(
     return margin * tl, sl
 
 
-def _length_scale(robot: Any) -> float:
+def _length_scale(params: dict[str, Any]) -> float:
     try:
-        return float(robot.params["singularity.characteristic_length"])
+        return float(params["singularity.characteristic_length"])
     except (KeyError, TypeError):
         return 0.1
 
@@ -299,7 +299,8 @@ def time_optimal(
     rob = _robot_for(robot, payload)
     tl, sl = _limits(rob, torque_limits, speed_limits, margin)
     lim_lo, lim_hi = (np.asarray(a, dtype=float) for a in rob.joint_limits)
-    scale = _length_scale(rob)
+    params = rob.params  # one copy
+    scale = _length_scale(params)
     pieces = []
     for t0, t1 in _segments(path, scale):
         seg = _Segment(path, t0, t1, scale, grid)
@@ -357,7 +358,8 @@ def time_optimal(
                 s=float(sig[2 * k]),
             )
         pieces.append((seg, prof))
-    return _assemble(path, pieces, dwell, rate, tl, sl, margin, model, friction, rob)
+    payload_kg = float(params.get("inertia.payload", math.nan))
+    return _assemble(path, pieces, dwell, rate, tl, sl, margin, model, friction, payload_kg)
 
 
 def _fmt(v: Array) -> str:
@@ -374,7 +376,7 @@ def _assemble(
     margin: float,
     model: str,
     friction: str,
-    rob: Any,
+    payload_kg: float,
 ) -> Any:
     """The timed trajectory: pieces one after the other, each followed by ``dwell``."""
     from .trajectory import CartesianTrajectory
@@ -428,7 +430,7 @@ def _assemble(
     meta = {
         "kind": "time_optimal",
         "source": dict(getattr(path, "meta", {})).get("kind", "trajectory"),
-        "payload": float(rob.params.get("inertia.payload", np.nan)),
+        "payload": payload_kg,
         "torque_limits": tl.copy(),
         "speed_limits": sl.copy(),
         "margin": margin,
