@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import schoenflies
-from schoenflies import ParameterError, Robot, pick_and_place_cycle, simulate
+from schoenflies import Robot, pick_and_place_cycle, simulate
 
 pytestmark = pytest.mark.mujoco
 mujoco = pytest.importorskip("mujoco")
@@ -173,8 +173,6 @@ def test_closed_loop_computed_torque_on_mujoco_matches_the_rigid_plant(robot: Ro
     )
     assert np.abs(mj.theta - core.theta).max() < 1e-5  # measured 8e-7 rad
     assert mj.options["max_loop_residual_m"] < 1e-7  # measured 3e-8 m
-    with pytest.raises(ParameterError, match="does not support delay"):
-        simulate(robot, traj, plant="mujoco", delay=True)
 
 
 def test_animate_matplotlib_gif_and_png(robot: Robot, tmp_path) -> None:

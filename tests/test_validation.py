@@ -55,14 +55,15 @@ def test_simulate_options(robot, cycle, kwargs, key):
 def test_core_simulate_caps_the_log_and_checks_the_robot(robot):
     pose = np.tile(robot.home, (11, 1))
     zero = np.zeros((11, 4))
-    ctrl = _core.Controller(robot._model, "computed_torque", 955.0, 1000.0)
+    ctrl = _core.Controller(robot._model, "computed_torque", {"kp": 955.0, "kd": 1000.0})
     with pytest.raises(sf.ParameterError, match="logged samples") as ei:
         _core.simulate(robot._model, ctrl, 0.0, 1e-3, pose, zero, zero, period=1e-300, steps=2**40)
     assert ei.value.key == "steps"
     other = robot.replace({"geometry.b": 0.32})
-    foreign = _core.Controller(other._model, "computed_torque", 955.0, 1000.0)
-    with pytest.raises(sf.ParameterError, match="another robot"):
+    foreign = _core.Controller(other._model, "computed_torque", {"kp": 955.0, "kd": 1000.0})
+    with pytest.raises(sf.ParameterError, match="another geometry") as ei:
         _core.simulate(robot._model, foreign, 0.0, 1e-3, pose, zero, zero, period=1e-3, steps=10)
+    assert ei.value.key == "controller_robot"
 
 
 def test_controller_torque_checks_a_given_pose(robot):

@@ -7,12 +7,21 @@ Start with :meth:`Robot.prototype` (the Ragnar-architecture robot of the seed pa
 from __future__ import annotations
 
 from ._core import __version__
-from .control import PD, ComputedTorque, Controller, PDFeedforward, PDGravity
+from .control import (
+    PD,
+    ComputedTorque,
+    Controller,
+    PDFeedforward,
+    PDGravity,
+    PIDComputedTorque,
+)
 from .dynamics import DynamicsTerms, TorqueProfile
 from .errors import (
+    ControllerError,
     ConvergenceError,
     MissingDependencyError,
     ParameterError,
+    PlantError,
     SchoenfliesError,
     SimulationDivergedError,
     SingularityError,
@@ -40,6 +49,7 @@ __all__ = [
     "CheckReport",
     "ComputedTorque",
     "Controller",
+    "ControllerError",
     "ConvergenceError",
     "DynamicsTerms",
     "GainOptimizationResult",
@@ -49,7 +59,9 @@ __all__ = [
     "ModeDescription",
     "PDFeedforward",
     "PDGravity",
+    "PIDComputedTorque",
     "ParameterError",
+    "PlantError",
     "Robot",
     "SchoenfliesError",
     "SimulationDivergedError",

@@ -8,9 +8,11 @@ from numpy.typing import NDArray
 __all__ = [
     "Controller",
     "Model",
+    "Reference",
     "__version__",
     "all_modes",
     "arm_pairs",
+    "control_laws",
     "dynamics_terms",
     "energy",
     "forward_dynamics",
@@ -56,24 +58,25 @@ def all_modes() -> list[str]: ...
 
 @final
 class Controller:
-    """One controller of the core (see ``schoenflies.control``) with saturation counters.
+    """A law of the core's registry (see ``schoenflies.control`` and ``control_laws()``) with
+    its model, torque limits and saturation counters.
 
-    ``law``: ``"computed_torque"``, ``"pd"``, ``"pd_gravity"`` or ``"pd_feedforward"``;
-    ``kp`` [1/s^2 for computed torque, N m/rad otherwise], ``kd`` [1/s or N m s/rad];
-    ``lam``: lambda of ``lam (sin theta - sin theta_dot)`` [N m]; ``mass_model``:
-    ``"lumped"`` or ``"rigid"``; ``friction``: ``"paper"``, ``"params"`` or ``"none"``;
-    ``payload``: the payload the controller's model assumes [kg]; ``torque_limits``: 4 values
-    [N m] (default the robot's ``limits.torque_max``).
+    ``law``: a registered name (``"computed_torque"``, ``"pid_computed_torque"``, ``"pd"``,
+    ``"pd_gravity"``, ``"pd_feedforward"``); ``gains``: its named gains (``kp``, ``kd``,
+    ``ki`` [1/s^3], ``integral_limit`` [rad s], ``lam`` [N m]; units per law in
+    ``control_laws()``); ``mass_model``: ``"lumped"`` or ``"rigid"``; ``friction``:
+    ``"paper"``, ``"params"`` or ``"none"`` (``lam`` adds the paper's term to it); ``payload``:
+    the payload the controller's model assumes [kg]; ``torque_limits``: 4 values [N m]
+    (default the robot's ``limits.torque_max``). ``model`` is the robot the controller's model
+    comes from: in a run its geometry must be the plant's.
     """
 
     def __new__(
         cls,
         model: Model,
         law: str,
-        kp: float,
-        kd: float,
+        gains: dict[str, float],
         *,
-        lam: float = 0.0,
         mass_model: str = "lumped",
         friction: str = "paper",
         payload: float | None = None,
@@ -89,29 +92,47 @@ class Controller:
         *,
         pose: _F | None = None,
         pose_d: _F | None = None,
+        t: float = 0.0,
+        period: float = 0.0,
     ) -> _F:
         """One control step: the saturated torque (4,) [N m] for the measured ``theta`` [rad],
         ``theta_dot`` [rad/s] and the reference ``theta_d``, ``theta_dot_d``, ``theta_ddot_d``
         (each (4,) float64). ``pose``: the platform pose consistent with ``theta`` (computed by
         forward geometry, warm-started at the previous call's, when omitted and the law needs
-        it); ``pose_d``: the same for ``theta_d`` (only ``pd_feedforward`` reads it)."""
+        it); ``pose_d``: the same for ``theta_d`` (only ``pd_feedforward`` reads it); ``t``
+        [s]; ``period`` [s]: the step by which a law with state (the integral of
+        ``pid_computed_torque``) advances (0: it does not)."""
     @property
     def saturation_counts(self) -> NDArray[np.uint64]: ...
     def reset(self) -> None: ...
     @property
     def law(self) -> str: ...
     @property
-    def kp(self) -> float: ...
-    @property
-    def kd(self) -> float: ...
-    @property
-    def lam(self) -> float: ...
+    def gains(self) -> dict[str, float]: ...
     @property
     def torque_limits(self) -> _F: ...
 
+@final
+class Reference:
+    """The reference a Python controller's ``torque(t, theta, theta_dot, reference)`` gets."""
+
+    @property
+    def theta_d(self) -> _F: ...
+    @property
+    def theta_dot_d(self) -> _F: ...
+    @property
+    def theta_ddot_d(self) -> _F: ...
+    @property
+    def pose(self) -> _F: ...
+    @property
+    def pose_dot(self) -> _F: ...
+
+def control_laws() -> dict[str, tuple[str, list[tuple[str, str, float | None]]]]:
+    """The registered laws: name -> (summary, [(gain, unit, default or None if required)])."""
+
 def simulate(
     model: Model,
-    controller: Controller,
+    controller: Any,
     t0: float,
     dt_ref: float,
     pose: _F,
@@ -122,22 +143,29 @@ def simulate(
     steps: int,
     substeps: int = 1,
     continuous: bool = False,
-    plant_model: str = "rigid",
+    plant: Any = None,
     plant_friction: str | dict[str, Any] | None = None,
     plant_payload: float | None = None,
     encoder_counts: int | None = None,
     velocity_estimator: str = "exact",
     velocity_cutoff: float | None = None,
-    delay: bool = False,
+    sensor_delay: int = 0,
+    angle_noise: float = 0.0,
+    torque_limits: list[float] | None = None,
+    delay: int = 0,
     torque_noise: float = 0.0,
     seed: int = 0,
     max_error: float = 0.5,
     initial_offset: _F | None = None,
 ) -> dict[str, Any]:
     """One closed-loop run without the GIL; the reference is (N, 4) C-contiguous float64 on
-    the grid ``t0 + k dt_ref``. Returns the logs (``t``, ``theta``, ``theta_dot``,
-    ``theta_d``, ``theta_dot_d``, ``theta_ddot_d``, ``tau``, ``pose``, ``pose_dot``,
-    ``pose_d``), ``saturation`` (4,) and ``rhs_evaluations``."""
+    the grid ``t0 + k dt_ref``. ``controller``: a :class:`Controller` or an object with
+    ``torque(t, theta, theta_dot, reference)`` (called back once per period); ``plant``:
+    ``"rigid"`` (default), ``"lumped"`` or an object with ``reset(pose, pose_dot)`` and
+    ``step(tau, period)`` returning the (4, 4) state (rows theta, theta_dot, pose,
+    pose_dot). Ctrl-C is checked every 256 periods. Returns the logs (``t``, ``theta``,
+    ``theta_dot``, ``theta_d``, ``theta_dot_d``, ``theta_ddot_d``, ``tau``, ``pose``,
+    ``pose_dot``, ``pose_d``), ``saturation`` (4,) and ``rhs_evaluations``."""
 
 def dynamics_terms(
     model: Model, pose: _F, theta: _F, theta_dot: _F, mass_model: str = "lumped"

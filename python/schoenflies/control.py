@@ -1,4 +1,5 @@
-"""Controllers (paper Eq. 24-25) as frozen dataclasses, built into the native controller.
+"""Controllers (paper Eq. 24-25): the laws of the native core as frozen dataclasses, and the
+base class :class:`Controller` for controllers written in Python.
 
 Every law works on ``e = theta - theta_d``, ``e_dot = theta_dot - theta_dot_d`` with scalar
 gains ``K_p = kp I``, ``K_D = kd I``:
@@ -8,6 +9,9 @@ gains ``K_p = kp I``, ``K_D = kd I``:
   ``"rigid"``) and friction compensation ``f`` (``"paper"``: ``lam (sin theta - sin theta_dot)``
   only, as Eq. 23; ``"params"``: the robot's viscous + Coulomb friction plus that term;
   ``"none"``). Gains in 1/s^2 and 1/s.
+- :class:`PIDComputedTorque`: the same with integral action, ``u -= ki integral e dt``
+  (``ki`` [1/s^3], stable with a perfect model for ``kd kp > ki``), with anti-windup
+  (conditional integration while the actuator saturates, ``|integral| <= integral_limit``).
 - :class:`PD`: ``tau = -kp e - kd e_dot``, no model; gains in N m/rad and N m s/rad.
 - :class:`PDGravity`: PD plus ``G(theta) + f(theta, theta_dot)`` of the controller's model.
 - :class:`PDFeedforward`: PD plus the inverse dynamics of the controller's model along the
@@ -15,9 +19,11 @@ gains ``K_p = kp I``, ``K_D = kd I``:
 
 ``controller.build(robot)`` gives the native :class:`schoenflies._core.Controller`, whose
 ``torque(theta, theta_dot, theta_d, theta_dot_d, theta_ddot_d, pose=..., pose_d=...)`` is one
-control step (for a plant written in Python, e.g. MuJoCo) and which :func:`schoenflies.simulate`
-runs in the native loop. The torque is clipped to the robot's ``limits.torque_max`` (or
-``torque_limits``).
+control step, and which :func:`schoenflies.simulate` runs in the native loop.
+
+A controller written in Python subclasses :class:`Controller` and overrides
+:meth:`Controller.torque` (and :meth:`Controller.reset` if it keeps state); the native loop
+calls it once per control period (``docs/simulation.md``).
 """
 
 from __future__ import annotations
@@ -31,17 +37,24 @@ import numpy as np
 from . import _checks, _core
 from .errors import ParameterError
 
-__all__ = ["PD", "ComputedTorque", "Controller", "PDFeedforward", "PDGravity"]
+__all__ = [
+    "PD",
+    "ComputedTorque",
+    "Controller",
+    "PDFeedforward",
+    "PDGravity",
+    "PIDComputedTorque",
+]
 
 MODELS = ("lumped", "rigid")
 FRICTIONS = ("paper", "params", "none")
 
 
-def _gain(name: str, value: Any) -> float:
+def _gain(name: str, value: Any, allow_inf: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ParameterError(f"{name} = {value!r} must be a number", key=name, value=value)
     v = float(value)
-    if not math.isfinite(v) or v < 0.0:
+    if math.isnan(v) or (math.isinf(v) and not allow_inf) or v < 0.0:
         raise ParameterError(f"{name} = {v!r} must be finite and >= 0", key=name, value=v)
     return v
 
@@ -57,20 +70,59 @@ def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:
 
 
 class Controller:
-    """Base of the controller dataclasses: validation and :meth:`build`."""
+    """Base of every controller.
 
-    law: ClassVar[str]
-    kp: float
-    kd: float
+    The built-in laws are its frozen dataclasses below (they run natively). A controller
+    written in Python subclasses it and overrides :meth:`torque`::
 
-    def _params(self) -> tuple[float, str, str]:
-        """(lam, model, friction) passed to the native controller."""
-        return 0.0, "lumped", "none"
+        class MyPD(sf.Controller):
+            def torque(self, t, theta, theta_dot, reference):
+                e = theta - reference.theta_d
+                return -40.0 * e - 2.0 * (theta_dot - reference.theta_dot_d)
+
+    and runs in the same native loop as the built-in laws (every plant, sensor and actuator
+    option; a control rate is needed). Its output is saturated by the actuator like theirs.
+    """
+
+    #: Name of the native law (built-in laws only).
+    law: ClassVar[str | None] = None
+
+    def torque(
+        self, t: float, theta: np.ndarray, theta_dot: np.ndarray, reference: _core.Reference
+    ) -> Any:
+        """The command (4,) [N m] at time ``t`` [s] from the measured ``theta`` (4,) [rad],
+        ``theta_dot`` (4,) [rad/s] and the reference (``reference.theta_d`` [rad],
+        ``theta_dot_d`` [rad/s], ``theta_ddot_d`` [rad/s^2], ``pose`` [m, m, m, rad],
+        ``pose_dot`` [m/s, rad/s]). Called once per control period, in time order."""
+        raise NotImplementedError(
+            f"{type(self).__name__} must override torque(t, theta, theta_dot, reference)"
+        )
+
+    def reset(self) -> None:
+        """Forget any state (called at the start of every run). Default: nothing."""
+
+    @property
+    def is_native(self) -> bool:
+        """True for the built-in laws (run in the core), False for a Python ``torque``."""
+        return self.law is not None and type(self).torque is Controller.torque
+
+    # ---- built-in laws ---------------------------------------------------------------------
+    def _model_options(self) -> tuple[str, str]:
+        """(mass model, friction) passed to the native controller."""
+        return "lumped", "none"
+
+    def gains(self) -> dict[str, float]:
+        """The native law's named gains."""
+        raise NotImplementedError(f"{type(self).__name__} is not a built-in law")
 
     def __post_init__(self) -> None:
-        for name in ("kp", "kd", "lam"):
+        for name in ("kp", "kd", "lam", "ki"):
             if hasattr(self, name):
                 object.__setattr__(self, name, _gain(name, getattr(self, name)))
+        if hasattr(self, "integral_limit"):
+            object.__setattr__(
+                self, "integral_limit", _gain("integral_limit", self.integral_limit, True)
+            )
         if hasattr(self, "model"):
             _choice("model", self.model, MODELS)  # type: ignore[attr-defined]
         if hasattr(self, "friction"):
@@ -83,16 +135,23 @@ class Controller:
         torque_limits: Any = None,
         payload: float | None = None,
     ) -> _core.Controller:
-        """The native controller for ``robot``.
+        """The native controller of a built-in law for ``robot``.
 
         Args:
-            robot: a :class:`schoenflies.Robot`.
-            torque_limits: per-joint limits (4,) [N m] (``inf`` for none); default the robot's
-                ``limits.torque_max``.
+            robot: a :class:`schoenflies.Robot`: the controller's model of the machine (it may
+                differ from the plant's robot in masses and friction, not in geometry).
+            torque_limits: per-joint limits (4,) [N m] (``inf`` for none) of
+                ``_core.Controller.torque``; default the robot's ``limits.torque_max``.
             payload: payload [kg] the controller's model assumes (default the robot's): a
                 mismatch between controller and plant.
         """
-        lam, model, friction = self._params()
+        if not self.is_native:
+            raise ParameterError(
+                f"{type(self).__name__} is written in Python (it overrides torque): it has no "
+                "native controller to build",
+                key="controller",
+            )
+        model, friction = self._model_options()
         limits = None
         if torque_limits is not None:
             limits = _checks.vector(
@@ -100,15 +159,20 @@ class Controller:
             ).tolist()
         return _core.Controller(
             robot._model,
-            self.law,
-            self.kp,
-            self.kd,
-            lam=lam,
+            str(self.law),
+            self.gains(),
             mass_model=model,
             friction=friction,
             payload=None if payload is None else _checks.real("payload", payload, nonneg=True),
             torque_limits=limits,
         )
+
+
+def _with_lam(c: Any, gains: dict[str, float]) -> dict[str, float]:
+    # With friction="none" there is no compensation at all: lam is not used.
+    if c.friction != "none":
+        gains["lam"] = c.lam
+    return gains
 
 
 @dataclass(frozen=True)
@@ -131,8 +195,44 @@ class ComputedTorque(Controller):
     friction: str = "paper"
     law: ClassVar[str] = "computed_torque"
 
-    def _params(self) -> tuple[float, str, str]:
-        return self.lam, self.model, self.friction
+    def _model_options(self) -> tuple[str, str]:
+        return self.model, self.friction
+
+    def gains(self) -> dict[str, float]:
+        return _with_lam(self, {"kp": self.kp, "kd": self.kd})
+
+
+@dataclass(frozen=True)
+class PIDComputedTorque(Controller):
+    """Computed torque with integral action and anti-windup.
+
+    ``u = theta_ddot_d - kp e - kd e_dot - ki z``, ``z = integral e dt`` (advanced once per
+    control period), ``tau = M u + C theta_dot + G + f``. With a perfect model the error obeys
+    ``e''' + kd e'' + kp e' + ki e = 0``, stable for ``kd kp > ki``. Anti-windup: a joint stops
+    integrating while the actuator clipped its last command and the integral would grow, and
+    ``|z_i| <= integral_limit`` always.
+
+    Attributes:
+        kp [1/s^2], kd [1/s], lam [N m], model, friction: as :class:`ComputedTorque`.
+        ki: integral gain [1/s^3] (>= 0; 0 is :class:`ComputedTorque`).
+        integral_limit: bound on ``|z_i|`` [rad s] (``inf``: none).
+    """
+
+    kp: float = 955.0
+    kd: float = 1000.0
+    ki: float = 0.0
+    lam: float = 0.5
+    integral_limit: float = math.inf
+    model: str = "lumped"
+    friction: str = "paper"
+    law: ClassVar[str] = "pid_computed_torque"
+
+    def _model_options(self) -> tuple[str, str]:
+        return self.model, self.friction
+
+    def gains(self) -> dict[str, float]:
+        g = {"kp": self.kp, "kd": self.kd, "ki": self.ki, "integral_limit": self.integral_limit}
+        return _with_lam(self, g)
 
 
 @dataclass(frozen=True)
@@ -142,6 +242,9 @@ class PD(Controller):
     kp: float
     kd: float
     law: ClassVar[str] = "pd"
+
+    def gains(self) -> dict[str, float]:
+        return {"kp": self.kp, "kd": self.kd}
 
 
 @dataclass(frozen=True)
@@ -155,8 +258,11 @@ class _ModelPD(Controller):
     friction: str = "none"
     lam: float = 0.0
 
-    def _params(self) -> tuple[float, str, str]:
-        return self.lam, self.model, self.friction
+    def _model_options(self) -> tuple[str, str]:
+        return self.model, self.friction
+
+    def gains(self) -> dict[str, float]:
+        return _with_lam(self, {"kp": self.kp, "kd": self.kd})
 
 
 @dataclass(frozen=True)

@@ -9,8 +9,11 @@ sample index, time). The native core raises these classes directly (see
 from __future__ import annotations
 
 __all__ = [
+    "ControllerError",
     "ConvergenceError",
+    "MissingDependencyError",
     "ParameterError",
+    "PlantError",
     "SchoenfliesError",
     "SimulationDivergedError",
     "SingularityError",
@@ -73,3 +76,19 @@ class SimulationDivergedError(SchoenfliesError, RuntimeError):
 
 class MissingDependencyError(SchoenfliesError, ImportError):
     """An optional dependency (e.g. the ``mujoco`` extra) is not installed."""
+
+
+class ControllerError(SchoenfliesError, RuntimeError):
+    """A controller written in Python failed during a run: it raised, returned the wrong
+    shape or a non-finite torque. ``time`` is the simulation time [s], ``controller`` the
+    controller's class name; the original exception, if any, is the ``__cause__``."""
+
+    controller: str | None = None
+
+
+class PlantError(SchoenfliesError, RuntimeError):
+    """A plant written in Python failed during a run (raised an exception that is not a
+    schoenflies error, or returned a malformed state) at ``time`` [s]; ``plant`` is its class
+    name and the original exception the ``__cause__``."""
+
+    plant: str | None = None

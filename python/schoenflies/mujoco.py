@@ -1,4 +1,5 @@
-"""Independent validation in MuJoCo: MJCF export, assembly, and MuJoCo as a plant.
+"""Independent validation in MuJoCo: MJCF export, assembly, and MuJoCo as a plant of the
+native closed loop (``schoenflies.simulate(..., plant="mujoco")``).
 
 The paper checked its model against a Simscape multibody testbed; this module plays that role
 with MuJoCo (``pip install 'schoenflies[mujoco]'``). MuJoCo integrates the full multibody
@@ -32,7 +33,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -48,12 +48,9 @@ __all__ = [
     "BAR_HALF_WIDTH",
     "ROD_TUBE_RADIUS",
     "SOLVER",
-    "ClosedLoopResult",
-    "Controller",
     "MujocoPlant",
     "OpenLoopResult",
     "loop_residuals",
-    "run_closed_loop",
     "run_open_loop",
     "to_mjcf",
 ]
@@ -365,18 +362,29 @@ class MujocoPlant:
     Build with ``MujocoPlant(robot)``; :meth:`reset` assembles any reachable pose (positions
     and velocities satisfy every equality). ``theta``/``theta_dot`` read the arm hinges.
 
+    It is a plant of the native closed loop (``schoenflies.simulate(..., plant="mujoco")`` or
+    ``plant=MujocoPlant(...)``): :meth:`reset` and :meth:`step` return the state as a (4, 4)
+    array of rows ``theta`` [rad], ``theta_dot`` [rad/s], ``pose`` [m, m, m, rad],
+    ``pose_dot`` [m/s, rad/s], which the loop reads once per control period.
+
     Attributes:
         robot: the robot the model was built from.
         friction: apply the plant's joint friction (viscous as hinge damping in the MJCF,
             smoothed Coulomb ``coulomb tanh(theta_dot / velocity_scale)`` as
             ``qfrc_applied`` updated every physics step).
         timestep: physics step [s].
+        lam: the paper's unmodelled term ``lam (sin theta - sin theta_dot)`` [N m] on the
+            plant's joints (as ``plant_friction={"lambda": ...}`` of the built-in plants),
+            applied with the Coulomb part.
+        max_residual: largest loop-closure (``connect``) error since the last :meth:`reset`
+            [m], sampled after every :meth:`step`.
     """
 
     robot: Robot
     friction: bool = True
     timestep: float = SOLVER["timestep"]
     pose0: FloatArray | None = None
+    lam: float = 0.0
     model: Any = field(init=False, repr=False)
     data: Any = field(init=False, repr=False)
 
@@ -410,6 +418,8 @@ class MujocoPlant:
         f = self.robot.params
         self._coulomb = np.asarray(f["friction.coulomb"], dtype=float)
         self._vscale = float(f["friction.velocity_scale"])
+        self._eq = None
+        self.max_residual = 0.0
         self.time = 0.0
 
     # ---- state ---------------------------------------------------------------------------
@@ -431,10 +441,23 @@ class MujocoPlant:
     def pose_dot(self) -> FloatArray:
         return np.array(self.data.qvel[self._v_pose])
 
-    def reset(self, pose: ArrayLike | None = None, pose_dot: ArrayLike | None = None) -> None:
+    def state(self) -> FloatArray:
+        """The state as rows ``theta``, ``theta_dot``, ``pose``, ``pose_dot`` (4, 4)."""
+        d = self.data
+        return np.stack(
+            (
+                d.qpos[self._q_theta],
+                d.qvel[self._v_theta],
+                d.qpos[self._q_pose],
+                d.qvel[self._v_pose],
+            )
+        )
+
+    def reset(self, pose: ArrayLike | None = None, pose_dot: ArrayLike | None = None) -> FloatArray:
         """Assemble the mechanism at ``pose`` moving with ``pose_dot`` (default: the model's
         reference pose, at rest): hinge angles and rates from the core's kinematics, rod
-        orientations from ``B_i, C_i``, rod rates from ``Cdot_i - Bdot_i`` (no spin)."""
+        orientations from ``B_i, C_i``, rod rates from ``Cdot_i - Bdot_i`` (no spin). Returns
+        :meth:`state`."""
         mj, m, d, geo = self._mj, self.model, self.data, self._geo
         p = np.asarray(
             self.robot.home
@@ -471,28 +494,47 @@ class MujocoPlant:
         d.qfrc_applied[:] = 0.0
         self.time = 0.0
         mj.mj_forward(m, d)
+        self._eq = d.efc_type == mj.mjtConstraint.mjCNSTR_EQUALITY
+        self.max_residual = float(np.max(np.abs(d.efc_pos[self._eq][:24])))
+        return self.state()
 
     # ---- stepping ------------------------------------------------------------------------
     def _coulomb_torque(self) -> FloatArray:
         return self._coulomb * np.tanh(self.theta_dot / self._vscale)
 
-    def step(self, tau: ArrayLike, duration: float | None = None) -> None:
-        """Hold ``tau`` [N m] for ``duration`` [s] (default: one physics step), in whole
-        physics steps; Coulomb friction (if enabled) is updated every step."""
+    def _joint_torque(self) -> FloatArray:
+        """Joint torques MuJoCo has no MJCF form for: smoothed Coulomb friction and the
+        ``lam`` term, as ``qfrc_applied`` (sign: applied to the joints)."""
+        tau = -self._coulomb_torque() if self.friction else np.zeros(4)
+        if self.lam:
+            th, thd = self.theta, self.theta_dot
+            tau = tau - self.lam * (np.sin(th) - np.sin(thd))
+        return tau
+
+    def step(self, tau: ArrayLike, period: float | None = None) -> FloatArray:
+        """Hold ``tau`` [N m] for ``period`` [s] (default: one physics step), in whole
+        physics steps of ``timestep``; Coulomb friction and ``lam`` are updated every step.
+        Returns :meth:`state`; :class:`SimulationDivergedError` if MuJoCo's state is not
+        finite."""
         mj, m, d = self._mj, self.model, self.data
-        n = 1 if duration is None else max(1, round(duration / m.opt.timestep))
+        n = 1 if period is None else max(1, round(period / m.opt.timestep))
         d.ctrl[:] = np.asarray(tau, dtype=float)
+        applied = self.friction or self.lam
         for _ in range(n):
-            if self.friction:
-                d.qfrc_applied[self._v_theta] = -self._coulomb_torque()
+            if applied:
+                d.qfrc_applied[self._v_theta] = self._joint_torque()
             mj.mj_step(m, d)
         self.time += n * m.opt.timestep
-        if not np.all(np.isfinite(d.qpos)):
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
             raise SimulationDivergedError(
                 f"MuJoCo state is not finite at t = {self.time:.6f} s",
                 time=self.time,
                 value=float("nan"),
             )
+        if self._eq is not None:
+            res = float(np.max(np.abs(d.efc_pos[self._eq][:24])))
+            self.max_residual = max(self.max_residual, res)
+        return self.state()
 
     def residuals(self) -> dict[str, float]:
         """Loop-closure errors of the current state (after ``mj_forward``).
@@ -574,8 +616,8 @@ def run_open_loop(
             m.opt.timestep = h
             mid = now + h / 2
             d.ctrl[:] = [np.interp(mid, tt, tq[:, j]) for j in range(4)]
-            if plant.friction:
-                d.qfrc_applied[plant._v_theta] = -plant._coulomb_torque()
+            if plant.friction or plant.lam:
+                d.qfrc_applied[plant._v_theta] = plant._joint_torque()
             mj.mj_step(m, d)
             now += h
         mj.mj_forward(m, d)
@@ -597,70 +639,3 @@ def loop_residuals(robot: Robot, pose: ArrayLike | None = None) -> dict[str, flo
     plant = MujocoPlant(robot, pose0=None if pose is None else np.asarray(pose, dtype=float))
     plant.reset()
     return plant.residuals()
-
-
-# ------------------------------------------------------------------------------ closed loop
-#: A per-step controller: ``(k, t, theta, theta_dot) -> tau`` at control instant ``k``
-#: (time ``t`` [s]) from the measured arm state [rad, rad/s]; returns ``tau`` (4,) [N m].
-Controller = Callable[[int, float, FloatArray, FloatArray], FloatArray]
-
-
-@dataclass(frozen=True)
-class ClosedLoopResult:
-    """A sampled-data closed-loop run, one row per control instant.
-
-    Attributes:
-        t: (N,) [s]; theta, theta_dot: (N, 4) measured arm state; tau: (N, 4) the torque
-        held over ``[t_k, t_k+1)`` [N m]; pose: (N, 4) platform pose [m, m, m, rad];
-        residual: (N,) largest loop-closure error (MuJoCo: ``connect``; core: 0) [m];
-        wall: wall-clock seconds of the run; plant: ``"mujoco"`` or ``"core"``.
-    """
-
-    t: FloatArray
-    theta: FloatArray
-    theta_dot: FloatArray
-    tau: FloatArray
-    pose: FloatArray
-    residual: FloatArray
-    wall: float
-    plant: str
-
-
-def run_closed_loop(
-    plant: MujocoPlant,
-    t: ArrayLike,
-    controller: Controller,
-    pose0: ArrayLike,
-    pose_dot0: ArrayLike | None = None,
-) -> ClosedLoopResult:
-    """Close ``controller`` over MuJoCo's arm hinges at the instants ``t`` (uniform, the
-    control period) with a zero-order hold: at ``t_k`` read ``theta, theta_dot``, command
-    ``tau_k``, step MuJoCo over ``[t_k, t_k+1)`` in whole physics steps (the physics step is
-    the largest ``<= plant.timestep`` dividing the period)."""
-    mj, m, d = plant._mj, plant.model, plant.data
-    tt = np.asarray(t, dtype=float).reshape(-1)
-    period = float(tt[1] - tt[0]) if tt.shape[0] > 1 else plant.timestep
-    sub = max(1, math.ceil(period / plant.timestep - 1e-9))
-    plant.reset(pose0, pose_dot0)
-    m.opt.timestep = period / sub
-    eq = d.efc_type == mj.mjtConstraint.mjCNSTR_EQUALITY
-    n = tt.shape[0]
-    th, thd, tq, ps, rs = (
-        np.zeros((n, 4)),
-        np.zeros((n, 4)),
-        np.zeros((n, 4)),
-        np.zeros((n, 4)),
-        np.zeros(n),
-    )
-    start = time.perf_counter()
-    try:
-        for k in range(n):
-            th[k], thd[k], ps[k] = plant.theta, plant.theta_dot, plant.pose
-            rs[k] = float(np.max(np.abs(d.efc_pos[eq][:24])))
-            tq[k] = controller(k, float(tt[k]), th[k], thd[k])
-            if k + 1 < n:
-                plant.step(tq[k], period)
-    finally:
-        m.opt.timestep = plant.timestep
-    wall = time.perf_counter() - start
-    return ClosedLoopResult(tt, th, thd, tq, ps, rs, wall, "mujoco")

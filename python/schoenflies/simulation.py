@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import os
+import time
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -289,12 +290,69 @@ class SimulationResult:
         return f"{head}, plant {o.get('plant', '?')}"
 
 
+def _plant_robot(robot: Any, plant_friction: Any, plant_payload: float | None) -> Any:
+    """The robot a MuJoCo plant is built from: ``robot`` with the plant's payload and friction
+    overrides (the ``lambda`` key is applied by the plant itself)."""
+    changes: dict[str, Any] = {}
+    if plant_payload is not None:
+        changes["mass.payload"] = plant_payload
+    if isinstance(plant_friction, dict):
+        for k, v in plant_friction.items():
+            if k in ("viscous", "coulomb"):
+                changes[f"friction.{k}"] = _checks.vector(
+                    f"plant_friction.{k}", v, 4, nonneg=True, unit="N m (s/rad)"
+                ).tolist()
+            elif k == "velocity_scale":
+                changes["friction.velocity_scale"] = _checks.real(
+                    "plant_friction.velocity_scale", v, positive=True, unit="rad/s"
+                )
+            elif k != "lambda":
+                raise ParameterError(
+                    f"plant_friction: unknown key {k!r} (viscous, coulomb, velocity_scale, lambda)",
+                    key="plant_friction",
+                )
+    return robot.replace(changes) if changes else robot
+
+
+def _mujoco_plant(
+    robot: Any, plant_friction: Any, plant_payload: float | None, rate: float, timestep: Any
+) -> Any:
+    from .mujoco import SOLVER, MujocoPlant
+
+    if not (plant_friction in ("params", "none") or isinstance(plant_friction, dict)):
+        raise ParameterError(
+            f"plant_friction = {plant_friction!r}: expected 'params', 'none' or a dict",
+            key="plant_friction",
+        )
+    lam = 0.0
+    if isinstance(plant_friction, dict) and "lambda" in plant_friction:
+        lam = _checks.real("plant_friction.lambda", plant_friction["lambda"], nonneg=True)
+    ts = SOLVER["timestep"] if timestep is None else _positive("mujoco_timestep", timestep)
+    # Whole physics steps per control period: the largest step <= the requested one.
+    period = 1.0 / rate
+    n = max(1, math.ceil(period / ts - 1e-9))
+    return MujocoPlant(
+        _plant_robot(robot, plant_friction, plant_payload),
+        friction=plant_friction != "none",
+        timestep=period / n,
+        lam=lam,
+    )
+
+
+def _delay(key: str, value: Any) -> int:
+    """A delay in control periods: True = 1, False = 0, or an integer >= 0."""
+    if isinstance(value, bool | np.bool_):
+        return int(bool(value))
+    return _int(key, value, 0)
+
+
 def simulate(
     robot: Any,
     trajectory: Any,
     controller: Controller | None = None,
     *,
-    plant: str = "rigid",
+    controller_robot: Any = None,
+    plant: Any = "rigid",
     plant_friction: str | dict[str, Any] = "params",
     plant_payload: float | None = None,
     control_rate: float | None = 4000.0,
@@ -305,7 +363,9 @@ def simulate(
     encoder_counts: int | None = None,
     velocity_estimator: str = "exact",
     velocity_cutoff: float | None = None,
-    delay: bool = False,
+    sensor_delay: int = 0,
+    angle_noise: float = 0.0,
+    delay: bool | int = False,
     torque_noise: float = 0.0,
     seed: int = 0,
     controller_payload: float | None = None,
@@ -315,53 +375,79 @@ def simulate(
 ) -> SimulationResult:
     """Simulate ``robot`` tracking ``trajectory`` in closed loop (one native call).
 
-    The defaults are the paper's situation: :class:`ComputedTorque` ``(955, 1000, 0.5)`` with
-    the lumped model, rigid plant with the robot's friction, 4 kHz control.
+    The loop (``docs/simulation.md``): reference -> controller -> actuator -> plant ->
+    sensor -> controller, the same parts for every plant. The defaults are the paper's
+    situation: :class:`ComputedTorque` ``(955, 1000, 0.5)`` with the lumped model, rigid plant
+    with the robot's friction, 4 kHz control.
 
     Args:
-        robot: a :class:`schoenflies.Robot`.
+        robot: a :class:`schoenflies.Robot`: the plant's machine (and the reference's
+            kinematics).
         trajectory: a :class:`CartesianTrajectory` (e.g. :func:`pick_and_place_cycle`);
             sampled exactly with ``trajectory.sample`` on the control grid.
-        controller: a controller dataclass (default :class:`ComputedTorque`).
-        plant: the plant's mass model, ``"rigid"`` or ``"lumped"``, or ``"mujoco"``: the
-            mechanism of ``schoenflies.mujoco`` (hinges, rods, ball joints, loop and screw
-            constraints) closed by the same core controller (needs the ``mujoco`` extra).
+        controller: a built-in controller (:class:`ComputedTorque` by default,
+            :class:`PIDComputedTorque`, :class:`PD`, ...) or a subclass of
+            :class:`schoenflies.Controller` written in Python (its ``torque`` is called once
+            per control period; needs a control rate).
+        controller_robot: the robot the built-in controller's model is built from (default
+            ``robot``): other masses, payload or friction than the plant's, e.g. an identified
+            model; a different geometry raises :class:`ParameterError` (key
+            ``controller_robot``).
+        plant: ``"rigid"`` or ``"lumped"`` (the core's task-space RK4 plant with that mass
+            model), ``"mujoco"`` (the multibody mechanism of ``schoenflies.mujoco``, needs the
+            ``mujoco`` extra), or a plant object with ``reset(pose, pose_dot)`` and
+            ``step(tau, period)`` returning the (4, 4) state (e.g. a
+            :class:`schoenflies.mujoco.MujocoPlant`).
         plant_friction: ``"params"`` (viscous + Coulomb of the robot), ``"none"``, or a dict
             with any of ``viscous`` (4,) [N m s/rad], ``coulomb`` (4,) [N m],
             ``velocity_scale`` [rad/s], ``lambda`` [N m] overriding the robot's values.
         plant_payload: the plant's payload [kg] (default the robot's).
         control_rate: controller rate [Hz] with a zero-order hold; ``None``: continuous time
-            (the controller at every RK4 stage).
+            (the controller at every RK4 stage; built-in plants and controllers only).
         sample_rate: log rate [Hz] in continuous time (default 4000); with a control rate the
             log is at the control rate and ``sample_rate`` must be None or equal to it.
-        substeps: RK4 steps per sample (>= 1).
+        substeps: RK4 steps per sample (>= 1) of the built-in plants (MuJoCo's step is
+            ``mujoco_timestep``).
         cycles: how many times the trajectory is run back to back (it must be closed if > 1).
             The run covers ``floor(cycles * duration * rate)`` periods (at least 10): a
             trajectory whose duration is not a whole number of periods ends at the last one.
-        torque_limits: per-joint limits (4,) [N m]; default ``limits.torque_max``.
+            :meth:`SimulationResult.cycle` cuts the result into cycles.
+        torque_limits: actuator limits per joint (4,) [N m]; default ``limits.torque_max``.
         encoder_counts: encoder resolution [counts/rev] (None: exact angles).
         velocity_estimator: ``"exact"``, ``"difference"`` (backward difference of the measured
             angles) or ``"filtered"`` (that through a first-order low-pass at ``velocity_cutoff``
             Hz); the estimators need a control rate.
-        delay: one-sample computation delay (needs a control rate).
+        sensor_delay: the controller sees the measurement of this many control periods ago
+            (needs a control rate).
+        angle_noise: std of white Gaussian noise on every measured angle [rad], drawn per
+            control period (needs a control rate).
+        delay: computation delay of the actuator in control periods (``True`` = 1): the
+            torque computed at ``t_k`` acts over ``[t_k+d, t_k+d+1)`` (needs a control rate).
         torque_noise: std of white Gaussian torque noise per joint, held per sample [N m].
-        seed: seed of the noise (runs are bit-for-bit repeatable).
+        seed: seed of the noises (runs are bit-for-bit repeatable).
         controller_payload: the payload [kg] the controller's model assumes (mismatch).
         initial_offset: initial pose offset from the reference (x, y, z, phi) [m, m, m, rad].
         max_error: divergence threshold on ``max |e_i|`` [rad].
         mujoco_timestep: MuJoCo's physics step [s] with ``plant="mujoco"`` (default
-            ``schoenflies.mujoco.SOLVER["timestep"]``).
+            ``schoenflies.mujoco.SOLVER["timestep"]``; the period is split into whole steps
+            no longer than it).
 
     Raises:
         ParameterError: a bad option (naming it).
         SimulationDivergedError: non-finite or runaway state, unreachable or singular plant
             pose; ``.time`` is the time [s].
+        ControllerError: a Python controller raised, returned a wrong shape or a non-finite
+            torque (``.time``, ``.controller``).
+        PlantError: a Python plant failed (``.time``, ``.plant``).
+        KeyboardInterrupt: Ctrl-C during the run (checked every 256 periods), with a note of
+            the time reached.
     """
     if controller is None:
         controller = ComputedTorque()
     if not isinstance(controller, Controller):
         raise ParameterError(
-            f"controller = {controller!r} must be a schoenflies.control controller",
+            f"controller = {controller!r} must be a schoenflies.Controller (a built-in law or "
+            "a subclass overriding torque)",
             key="controller",
         )
     if control_rate is not None:
@@ -381,34 +467,53 @@ def simulate(
         encoder_counts = _int("encoder_counts", encoder_counts, 4)
     if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
         raise ParameterError(f"seed = {seed!r} must be an integer >= 0", key="seed")
-    if plant not in ("rigid", "lumped", "mujoco"):
+    plant_name = plant if isinstance(plant, str) else type(plant).__name__
+    if isinstance(plant, str) and plant not in ("rigid", "lumped", "mujoco"):
         raise ParameterError(
-            f"plant = {plant!r}: expected 'rigid', 'lumped' or 'mujoco'", key="plant", value=plant
+            f"plant = {plant!r}: expected 'rigid', 'lumped', 'mujoco' or a plant object",
+            key="plant",
+            value=plant,
         )
-    delay = _checks.boolean("delay", delay)
+    delay = _delay("delay", delay)
+    sensor_delay = _delay("sensor_delay", sensor_delay)
     torque_noise = _checks.real("torque_noise", torque_noise, nonneg=True, unit="N m")
+    angle_noise = _checks.real("angle_noise", angle_noise, nonneg=True, unit="rad")
     max_error = _checks.real("max_error", max_error, positive=True, unit="rad")
     if plant_payload is not None:
         plant_payload = _checks.real("plant_payload", plant_payload, nonneg=True, unit="kg")
-    if plant == "mujoco":
-        unsupported = {
-            "substeps": substeps != 1,
-            "control_rate=None (continuous time)": control_rate is None,
-            "encoder_counts": encoder_counts is not None,
-            "velocity_estimator": velocity_estimator != "exact",
-            "delay": bool(delay),
-            "torque_noise": float(torque_noise) != 0.0,
-            "plant_payload": plant_payload is not None,
-            "initial_offset": initial_offset is not None,
-            "plant_friction (a dict)": isinstance(plant_friction, dict),
-        }
-        bad = [k for k, v in unsupported.items() if v]
-        if bad:
-            raise ParameterError(
-                f"plant = 'mujoco' does not support {', '.join(bad)}: use the core plant",
-                key=bad[0].split(" ")[0],
-            )
-    ctrl = controller.build(robot, torque_limits=torque_limits, payload=controller_payload)
+    limits = _checks.vector(
+        "torque_limits",
+        robot.torque_limits if torque_limits is None else torque_limits,
+        4,
+        allow_inf=True,
+        broadcast=True,
+        unit="N m",
+    )
+    if np.any(limits <= 0.0):
+        i = int(np.argmax(limits <= 0.0))
+        raise ParameterError(
+            f"torque_limits[{i}] = {limits[i]} N m must be > 0 (inf for none)",
+            key="torque_limits",
+            value=float(limits[i]),
+        )
+    if controller.is_native:
+        ctrl = controller.build(
+            robot if controller_robot is None else controller_robot,
+            torque_limits=limits,
+            payload=controller_payload,
+        )
+    else:
+        for key, given in (
+            ("controller_robot", controller_robot is not None),
+            ("controller_payload", controller_payload is not None),
+        ):
+            if given:
+                raise ParameterError(
+                    f"{key} configures a built-in controller's model; "
+                    f"{type(controller).__name__} is written in Python",
+                    key=key,
+                )
+        ctrl = controller
 
     t0 = float(trajectory.t[0])
     span = float(trajectory.duration)
@@ -446,26 +551,35 @@ def simulate(
         local[np.isclose(local, span, rtol=0.0, atol=1e-12)] = 0.0
     pose, pose_dot, pose_ddot = trajectory.sample(t0 + np.minimum(local, span))
 
-    if plant == "mujoco":
-        return _simulate_mujoco(
-            robot,
-            controller,
-            ctrl,
-            t0,
-            rate,
-            pose,
-            pose_dot,
-            pose_ddot,
-            plant_friction,
-            max_error,
-            cycles,
-            mujoco_timestep,
-        )
     offset = None
     if initial_offset is not None:
         offset = np.ascontiguousarray(
             _checks.vector("initial_offset", initial_offset, 4, unit="[m, m, m, rad]")
         )
+    core_plant: Any = plant
+    friction_arg: Any = plant_friction
+    payload_arg = plant_payload
+    if plant == "mujoco":
+        if substeps != 1:
+            raise ParameterError(
+                f"substeps = {substeps}: MuJoCo's integration step is mujoco_timestep, not "
+                "RK4 substeps",
+                key="substeps",
+                value=substeps,
+            )
+        core_plant = _mujoco_plant(robot, plant_friction, plant_payload, rate, mujoco_timestep)
+        friction_arg, payload_arg = None, None
+    elif not isinstance(plant, str):
+        if plant_friction != "params" or plant_payload is not None:
+            raise ParameterError(
+                "plant_friction and plant_payload configure a built-in plant; a plant object "
+                "carries its own",
+                key="plant_friction" if plant_friction != "params" else "plant_payload",
+            )
+        friction_arg = None
+    if isinstance(controller, Controller) and not controller.is_native:
+        controller.reset()
+    wall = time.perf_counter()
     raw = _core.simulate(
         robot._model,
         ctrl,
@@ -478,34 +592,48 @@ def simulate(
         steps=steps,
         substeps=substeps,
         continuous=control_rate is None,
-        plant_model=plant,
-        plant_friction=plant_friction,
-        plant_payload=None if plant_payload is None else float(plant_payload),
+        plant=core_plant,
+        plant_friction=friction_arg,
+        plant_payload=None if payload_arg is None else float(payload_arg),
         encoder_counts=encoder_counts,
         velocity_estimator=velocity_estimator,
         velocity_cutoff=velocity_cutoff,
-        delay=bool(delay),
+        sensor_delay=sensor_delay,
+        angle_noise=angle_noise,
+        torque_limits=limits.tolist(),
+        delay=delay,
         torque_noise=float(torque_noise),
         seed=int(seed),
         max_error=float(max_error),
         initial_offset=offset,
     )
-    options = {
+    wall = time.perf_counter() - wall
+    options: dict[str, Any] = {
         "controller": controller,
-        "plant": plant,
+        "controller_robot": controller_robot,
+        "plant": plant_name,
         "plant_friction": plant_friction,
+        "plant_payload": plant_payload,
         "control_rate": None if control_rate is None else rate,
         "sample_rate": rate,
         "substeps": substeps,
         "cycles": cycles,
+        "cycle_duration_s": span,
+        "torque_limits": limits,
         "encoder_counts": encoder_counts,
         "velocity_estimator": velocity_estimator,
-        "delay": bool(delay),
+        "sensor_delay": sensor_delay,
+        "angle_noise": float(angle_noise),
+        "delay": delay,
         "torque_noise": float(torque_noise),
         "seed": int(seed),
         "controller_payload": controller_payload,
         "rhs_evaluations": int(raw["rhs_evaluations"]),
+        "wall_time_s": wall,
     }
+    if hasattr(core_plant, "max_residual"):
+        options["max_loop_residual_m"] = float(core_plant.max_residual)
+        options["mujoco_timestep_s"] = float(core_plant.model.opt.timestep)
     return SimulationResult(
         t=raw["t"],
         theta=raw["theta"],
@@ -519,86 +647,4 @@ def simulate(
         pose_d=raw["pose_d"],
         saturation=raw["saturation"].astype(np.int64),
         options=options,
-    )
-
-
-def _simulate_mujoco(
-    robot: Any,
-    controller: Controller,
-    ctrl: Any,
-    t0: float,
-    rate: float,
-    pose: Array,
-    pose_dot: Array,
-    pose_ddot: Array,
-    plant_friction: Any,
-    max_error: float,
-    cycles: int,
-    timestep: float | None,
-) -> SimulationResult:
-    """The same core controller closed over MuJoCo (``schoenflies.mujoco``) at the control
-    rate with a zero-order hold; the controller finds the pose from the measured angles by
-    forward geometry, as on the real machine."""
-    from .errors import SimulationDivergedError
-    from .mujoco import MujocoPlant, run_closed_loop
-
-    if plant_friction not in ("params", "none"):
-        raise ParameterError(
-            f"plant_friction = {plant_friction!r}: expected 'params' or 'none'",
-            key="plant_friction",
-        )
-    th_d, thd_d, thdd_d = robot.joint_reference(pose, pose_dot, pose_ddot)
-    t = t0 + np.arange(pose.shape[0]) / rate
-    if timestep is None:
-        mj = MujocoPlant(robot, friction=plant_friction == "params")
-    else:
-        mj = MujocoPlant(
-            robot,
-            friction=plant_friction == "params",
-            timestep=_positive("mujoco_timestep", timestep),
-        )
-
-    def law(k: int, tk: float, theta: Array, theta_dot: Array) -> Array:
-        e = _wrap(theta - th_d[k])
-        worst = float(np.max(np.abs(e))) if np.all(np.isfinite(e)) else math.inf
-        if not worst <= max_error:
-            raise SimulationDivergedError(
-                f"simulation diverged at t = {tk:.6f} s (step {k}): max |e| = {worst:.3e} rad "
-                f"exceeds max_error = {max_error} rad (MuJoCo plant)",
-                time=tk,
-                sample=k,
-                value=worst,
-            )
-        return np.asarray(
-            ctrl.torque(theta, theta_dot, th_d[k], thd_d[k], thdd_d[k], pose_d=pose[k])
-        )
-
-    run = run_closed_loop(mj, t, law, pose[0], pose_dot[0])
-    jac = robot.jacobians(run.pose)
-    measured_pose_dot = np.einsum("nij,nj->ni", jac.j, run.theta_dot)
-    return SimulationResult(
-        t=run.t,
-        theta=run.theta,
-        theta_dot=run.theta_dot,
-        theta_d=th_d,
-        theta_dot_d=thd_d,
-        theta_ddot_d=thdd_d,
-        tau=run.tau,
-        pose=run.pose,
-        pose_dot=measured_pose_dot,
-        pose_d=pose,
-        saturation=np.asarray(ctrl.saturation_counts, dtype=np.int64),
-        options={
-            "controller": controller,
-            "plant": "mujoco",
-            "plant_friction": plant_friction,
-            "control_rate": rate,
-            "sample_rate": rate,
-            "cycles": cycles,
-            "max_loop_residual_m": float(np.max(run.residual)),
-            # run_closed_loop steps MuJoCo in whole steps <= mj.timestep per control period.
-            "mujoco_timestep_s": (1.0 / rate)
-            / max(1, math.ceil((1.0 / rate) / mj.timestep - 1e-9)),
-            "wall_time_s": float(run.wall),
-        },
     )

@@ -4,6 +4,7 @@
 // Batch functions return tuples of numpy arrays; their types read best spelled out.
 #![allow(clippy::type_complexity)]
 
+mod callback;
 mod conv;
 mod dynamics;
 mod errors;
@@ -17,7 +18,9 @@ use pyo3::prelude::*;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::Model>()?;
     m.add_class::<sim::Controller>()?;
+    m.add_class::<callback::PyReference>()?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::control_laws, m)?)?;
     m.add_function(wrap_pyfunction!(model::prototype_params, m)?)?;
     m.add_function(wrap_pyfunction!(model::arm_pairs, m)?)?;
     m.add_function(wrap_pyfunction!(model::all_modes, m)?)?;

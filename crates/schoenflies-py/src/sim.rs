@@ -1,22 +1,33 @@
-//! `schoenflies._core.Controller` (one control step, for plants written in Python) and
-//! `schoenflies._core.simulate` (one closed-loop run as one native call, without the GIL).
+//! `schoenflies._core.Controller` (a law of the core's registry: one control step, or the
+//! controller of a run) and `schoenflies._core.simulate` (one closed-loop run as one native call
+//! without the GIL; a plant or controller written in Python is called back per control period).
+
+use std::sync::Mutex;
 
 use nalgebra::Vector4;
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyDictMethods};
-use schoenflies::sim::{CartesianReference, Plant, SimConfig, SimLog, VelocityEstimator};
+use schoenflies::control::{self, ControllerModel, LAWS};
+use schoenflies::sim::{
+    actuator, ActuatorConfig, CartesianReference, Plant, SensorConfig, SimConfig, SimLog,
+    TaskSpacePlant, VelocityEstimator,
+};
 use schoenflies::{
-    Controller as CoreController, Friction, JointState, Law, MassModel, Reference, RobotParams,
+    ControlInput, ControlLaw, Error, Friction, JointState, MassModel, Reference, RobotParams,
     N_LIMBS,
 };
 
+use crate::callback::{add_note, Failure, PyLaw, PyPlant};
 use crate::errors::{parameter_error, to_pyerr};
 use crate::model::Model;
 
 /// Largest number of samples one simulation may log (about 3 GB of logs).
 const MAX_LOG_SAMPLES: usize = 10_000_000;
+
+/// Periods between two checks for Ctrl-C (about 1 ms of the built-in loop at 4 kHz).
+const SIGNAL_CHECK_EVERY: usize = 256;
 
 fn vec4(v: &PyReadonlyArray1<'_, f64>, what: &str) -> PyResult<Vector4<f64>> {
     let a = v.as_array();
@@ -40,43 +51,87 @@ fn mass_model(params: &RobotParams, which: &str, key: &str) -> PyResult<MassMode
     }
 }
 
-/// A controller of the core with its saturation counters and the warm starts of the forward
-/// geometry it runs when the caller gives no pose.
+fn limits(v: Option<Vec<f64>>, default: [f64; N_LIMBS]) -> PyResult<[f64; N_LIMBS]> {
+    match v {
+        None => Ok(default),
+        Some(v) if v.len() == N_LIMBS => Ok([v[0], v[1], v[2], v[3]]),
+        Some(v) => Err(parameter_error(
+            "torque_limits",
+            format!("torque_limits: expected 4 values [N m], got {}", v.len()),
+        )),
+    }
+}
+
+/// A registry error with the name the caller used (the core's key is static).
+fn law_error(e: Error, law: &str, gains: &[(String, f64)]) -> PyErr {
+    if let Error::Parameter {
+        key: "gains",
+        value,
+        ..
+    } = e
+    {
+        let name = gains
+            .get(value as usize)
+            .map(|g| g.0.as_str())
+            .unwrap_or("?");
+        let known: Vec<&str> = control::law_spec(law)
+            .map(|s| s.gains.iter().map(|g| g.name).collect())
+            .unwrap_or_default();
+        return parameter_error(
+            name,
+            format!(
+                "law {law:?} has no gain {name:?} (its gains: {})",
+                known.join(", ")
+            ),
+        );
+    }
+    if let Error::Parameter { key: "law", .. } = e {
+        let names: Vec<&str> = LAWS.iter().map(|s| s.name).collect();
+        return parameter_error(
+            "law",
+            format!("law = {law:?}: expected one of {}", names.join(", ")),
+        );
+    }
+    to_pyerr(e)
+}
+
+/// A law of the core's registry with its model and torque limits.
 #[pyclass(module = "schoenflies._core")]
 pub struct Controller {
-    inner: CoreController,
-    model: schoenflies::Model,
+    name: String,
+    gains: Vec<(String, f64)>,
+    cmodel: ControllerModel,
+    torque_max: [f64; N_LIMBS],
+    law: Mutex<Box<dyn ControlLaw + Send>>,
     saturation: [u64; N_LIMBS],
     last_pose: Option<Vector4<f64>>,
     last_pose_d: Option<Vector4<f64>>,
+}
+
+impl Controller {
+    /// A fresh law of the same spec (a run starts from the law as built).
+    fn build_law(&self) -> PyResult<Box<dyn ControlLaw + Send>> {
+        let g: Vec<(&str, f64)> = self.gains.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+        control::build(&self.name, &g, &self.cmodel)
+            .map_err(|e| law_error(e, &self.name, &self.gains))
+    }
 }
 
 #[pymethods]
 impl Controller {
     /// See `_core.pyi`.
     #[new]
-    #[pyo3(signature = (model, law, kp, kd, *, lam=0.0, mass_model="lumped", friction="paper", payload=None, torque_limits=None))]
-    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (model, law, gains, *, mass_model="lumped", friction="paper", payload=None, torque_limits=None))]
     fn new(
         model: PyRef<'_, Model>,
         law: &str,
-        kp: f64,
-        kd: f64,
-        lam: f64,
+        gains: Bound<'_, PyDict>,
         mass_model: &str,
         friction: &str,
         payload: Option<f64>,
         torque_limits: Option<Vec<f64>>,
     ) -> PyResult<Self> {
         let m = model.inner;
-        let law = Law::from_name(law).ok_or_else(|| {
-            parameter_error(
-                "law",
-                format!(
-                    "law = {law:?}: expected \"computed_torque\", \"pd\", \"pd_gravity\" or \"pd_feedforward\""
-                ),
-            )
-        })?;
         let mut params = m.params;
         if let Some(p) = payload {
             if !(p.is_finite() && p >= 0.0) {
@@ -89,8 +144,8 @@ impl Controller {
         }
         let mass = self::mass_model(&params, mass_model, "model")?;
         let fr = match friction {
-            "paper" => Friction::paper(lam),
-            "params" => Friction::from_params(&params.friction, lam),
+            "paper" => Friction::paper(0.0),
+            "params" => Friction::from_params(&params.friction, 0.0),
             "none" => Friction::none(),
             other => {
                 return Err(parameter_error(
@@ -99,22 +154,31 @@ impl Controller {
                 ))
             }
         };
-        let lim = match torque_limits {
-            None => params.limits.torque_max,
-            Some(v) if v.len() == N_LIMBS => [v[0], v[1], v[2], v[3]],
-            Some(v) => {
-                return Err(parameter_error(
-                    "torque_limits",
-                    format!("torque_limits: expected 4 values [N m], got {}", v.len()),
-                ))
-            }
-        };
-        // `lam` is validated even when the law or the friction choice ignores it.
-        CoreController::new(law, kp, kd, mass, Friction::paper(lam), lim).map_err(to_pyerr)?;
-        let inner = CoreController::new(law, kp, kd, mass, fr, lim).map_err(to_pyerr)?;
-        Ok(Controller {
-            inner,
+        let mut g = Vec::with_capacity(gains.len());
+        for (k, v) in gains.iter() {
+            let key: String = k.extract()?;
+            let val: f64 = v.extract().map_err(|_| {
+                parameter_error(&key, format!("gain {key} = {v}: must be a number"))
+            })?;
+            g.push((key, val));
+        }
+        let torque_max = limits(torque_limits, params.limits.torque_max)?;
+        ActuatorConfig::limited(torque_max)
+            .validate(false)
+            .map_err(to_pyerr)?;
+        let cmodel = ControllerModel {
             model: m,
+            mass,
+            friction: fr,
+        };
+        let gv: Vec<(&str, f64)> = g.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+        let built = control::build(law, &gv, &cmodel).map_err(|e| law_error(e, law, &g))?;
+        Ok(Controller {
+            name: law.to_string(),
+            gains: g,
+            cmodel,
+            torque_max,
+            law: Mutex::new(built),
             saturation: [0; N_LIMBS],
             last_pose: None,
             last_pose_d: None,
@@ -122,7 +186,7 @@ impl Controller {
     }
 
     /// See `_core.pyi`.
-    #[pyo3(signature = (theta, theta_dot, theta_d, theta_dot_d, theta_ddot_d, *, pose=None, pose_d=None))]
+    #[pyo3(signature = (theta, theta_dot, theta_d, theta_dot_d, theta_ddot_d, *, pose=None, pose_d=None, t=0.0, period=0.0))]
     #[allow(clippy::too_many_arguments)]
     fn torque<'py>(
         &mut self,
@@ -134,12 +198,22 @@ impl Controller {
         theta_ddot_d: PyReadonlyArray1<'py, f64>,
         pose: Option<PyReadonlyArray1<'py, f64>>,
         pose_d: Option<PyReadonlyArray1<'py, f64>>,
+        t: f64,
+        period: f64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let m = &self.model;
+        let m = &self.cmodel.model;
         let mode = m.params.mode;
         let theta = vec4(&theta, "theta")?;
         let theta_d = vec4(&theta_d, "theta_d")?;
-        let needs_pose = self.inner.law.needs_state_model();
+        if !(period.is_finite() && period >= 0.0) {
+            return Err(parameter_error(
+                "period",
+                format!("period = {period} s must be finite and >= 0"),
+            ));
+        }
+        let mut law = self.law.lock().expect("not poisoned");
+        let needs_pose = law.needs_pose();
+        let needs_pose_d = self.name == "pd_feedforward";
         let pose = match pose {
             Some(p) => {
                 let p = vec4(&p, "pose")?;
@@ -158,14 +232,12 @@ impl Controller {
                 let p = vec4(&p, "pose_d")?;
                 m.check_consistent(&p, &theta_d).map_err(|e| {
                     let e = to_pyerr(e);
-                    Python::attach(|py| {
-                        let _ = e.value(py).setattr("key", "pose_d");
-                    });
+                    let _ = e.value(py).setattr("key", "pose_d");
                     e
                 })?;
                 p
             }
-            None if self.inner.law == Law::PdFeedforward => {
+            None if needs_pose_d => {
                 let guess = self.last_pose_d.unwrap_or(m.home);
                 m.forward_kinematics(&theta_d, Some(&guess), mode)
                     .map_err(to_pyerr)?
@@ -200,12 +272,20 @@ impl Controller {
                 }));
             }
         }
-        let cmd = self.inner.command(m, &state, &r).map_err(to_pyerr)?;
-        let tau = self.inner.saturate(&cmd, &mut self.saturation);
+        let input = ControlInput {
+            t,
+            period,
+            sample: true,
+            state,
+            kinematics: None,
+            saturated: [false; N_LIMBS],
+        };
+        let cmd = law.command(&input, &r).map_err(to_pyerr)?;
+        let tau = actuator::saturate(&self.torque_max, &cmd, &mut self.saturation);
         if needs_pose {
             self.last_pose = Some(pose);
         }
-        if self.inner.law == Law::PdFeedforward {
+        if needs_pose_d {
             self.last_pose_d = Some(pose_d);
         }
         Ok(Array1::from_iter(tau.iter().copied()).into_pyarray(py))
@@ -217,42 +297,51 @@ impl Controller {
         Array1::from_iter(self.saturation.iter().copied()).into_pyarray(py)
     }
 
-    /// Zero the saturation counters and forget the forward-geometry warm starts.
+    /// Zero the saturation counters, reset the law's state (integrators), forget the
+    /// forward-geometry warm starts.
     fn reset(&mut self) {
         self.saturation = [0; N_LIMBS];
         self.last_pose = None;
         self.last_pose_d = None;
+        self.law.lock().expect("not poisoned").reset();
     }
 
     /// The law's name.
     #[getter]
-    fn law(&self) -> &'static str {
-        self.inner.law.name()
+    fn law(&self) -> &str {
+        &self.name
     }
 
-    /// `k_p`.
+    /// The gains as given (name -> value).
     #[getter]
-    fn kp(&self) -> f64 {
-        self.inner.kp
-    }
-
-    /// `k_d`.
-    #[getter]
-    fn kd(&self) -> f64 {
-        self.inner.kd
-    }
-
-    /// `lambda` of the friction compensation [N m].
-    #[getter]
-    fn lam(&self) -> f64 {
-        self.inner.friction.lambda
+    fn gains<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (k, v) in &self.gains {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
     }
 
     /// Per-joint torque limits [N m].
     #[getter]
     fn torque_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        Array1::from_iter(self.inner.torque_max.iter().copied()).into_pyarray(py)
+        Array1::from_iter(self.torque_max.iter().copied()).into_pyarray(py)
     }
+}
+
+/// The registered laws: name -> (summary, [(gain, unit, default or None)]).
+#[pyfunction]
+pub fn control_laws(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    for s in LAWS {
+        let gains: Vec<(&str, &str, Option<f64>)> = s
+            .gains
+            .iter()
+            .map(|g| (g.name, g.unit, g.default))
+            .collect();
+        d.set_item(s.name, (s.summary, gains))?;
+    }
+    Ok(d)
 }
 
 fn friction_spec(params: &RobotParams, spec: &Bound<'_, PyAny>) -> PyResult<Friction> {
@@ -333,19 +422,33 @@ fn flat<'a>(a: &'a PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<&'a [f64]>
         .map_err(|_| parameter_error(what, format!("{what} must be C-contiguous")))
 }
 
+/// Either plant of a run (one per run: its size does not matter).
+#[allow(clippy::large_enum_variant)]
+enum AnyPlant {
+    Native(Box<TaskSpacePlant>),
+    Python(PyPlant),
+}
+
+/// Either controller of a run.
+enum AnyLaw {
+    Native(Box<dyn ControlLaw + Send>),
+    Python(PyLaw),
+}
+
 /// One closed-loop simulation (see `_core.pyi` and `schoenflies.simulate`).
 #[pyfunction]
 #[pyo3(signature = (
     model, controller, t0, dt_ref, pose, pose_dot, pose_ddot, *, period, steps, substeps=1,
-    continuous=false, plant_model="rigid", plant_friction=None, plant_payload=None,
-    encoder_counts=None, velocity_estimator="exact", velocity_cutoff=None, delay=false,
-    torque_noise=0.0, seed=0, max_error=0.5, initial_offset=None
+    continuous=false, plant=None, plant_friction=None, plant_payload=None,
+    encoder_counts=None, velocity_estimator="exact", velocity_cutoff=None, sensor_delay=0,
+    angle_noise=0.0, torque_limits=None, delay=0, torque_noise=0.0, seed=0, max_error=0.5,
+    initial_offset=None
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
     model: PyRef<'py, Model>,
-    controller: PyRef<'py, Controller>,
+    controller: Bound<'py, PyAny>,
     t0: f64,
     dt_ref: f64,
     pose: PyReadonlyArray2<'py, f64>,
@@ -355,13 +458,16 @@ pub fn simulate<'py>(
     steps: usize,
     substeps: usize,
     continuous: bool,
-    plant_model: &str,
+    plant: Option<Bound<'py, PyAny>>,
     plant_friction: Option<Bound<'py, PyAny>>,
     plant_payload: Option<f64>,
     encoder_counts: Option<u64>,
     velocity_estimator: &str,
     velocity_cutoff: Option<f64>,
-    delay: bool,
+    sensor_delay: usize,
+    angle_noise: f64,
+    torque_limits: Option<Vec<f64>>,
+    delay: usize,
     torque_noise: f64,
     seed: u64,
     max_error: f64,
@@ -378,12 +484,71 @@ pub fn simulate<'py>(
         }
         params.mass.payload = p;
     }
-    let plant = Plant {
-        mass: mass_model(&params, plant_model, "plant")?,
-        friction: match &plant_friction {
+    let plant = match plant {
+        Some(p) => p,
+        None => pyo3::types::PyString::new(py, "rigid").into_any(),
+    };
+    let mut the_plant = if let Ok(kind) = plant.extract::<String>() {
+        let mass = mass_model(&params, &kind, "plant")?;
+        let friction = match &plant_friction {
             None => Friction::from_params(&params.friction, 0.0),
             Some(spec) => friction_spec(&params, spec)?,
-        },
+        };
+        AnyPlant::Native(Box::new(
+            TaskSpacePlant::new(&m, mass, friction, substeps).map_err(to_pyerr)?,
+        ))
+    } else {
+        for (key, given) in [
+            ("plant_friction", plant_friction.is_some()),
+            ("plant_payload", plant_payload.is_some()),
+            ("substeps", substeps != 1),
+        ] {
+            if given {
+                return Err(parameter_error(
+                    key,
+                    format!("{key} belongs to a built-in plant; a plant object carries its own"),
+                ));
+            }
+        }
+        for method in ["reset", "step"] {
+            if !plant.hasattr(method)? {
+                return Err(parameter_error(
+                    "plant",
+                    format!(
+                        "plant = {}: expected \"rigid\", \"lumped\" or an object with reset(pose, \
+                         pose_dot) and step(tau, period)",
+                        plant.repr()?
+                    ),
+                ));
+            }
+        }
+        AnyPlant::Python(PyPlant::new(&plant)?)
+    };
+    let (mut the_law, default_limits) = if let Ok(c) = controller.cast::<Controller>() {
+        let c = c.borrow();
+        (AnyLaw::Native(c.build_law()?), c.torque_max)
+    } else if controller.hasattr("torque")? {
+        if continuous {
+            return Err(parameter_error(
+                "control_rate",
+                "a controller written in Python runs once per control period: it needs a \
+                 control rate (continuous time calls the law at every integrator stage)"
+                    .into(),
+            ));
+        }
+        (
+            AnyLaw::Python(PyLaw::new(&controller)?),
+            params.limits.torque_max,
+        )
+    } else {
+        return Err(parameter_error(
+            "controller",
+            format!(
+                "controller = {}: expected a _core.Controller or an object with torque(t, theta, \
+                 theta_dot, reference)",
+                controller.repr()?
+            ),
+        ));
     };
     let velocity = match (velocity_estimator, velocity_cutoff) {
         ("exact", None) => VelocityEstimator::Exact,
@@ -411,14 +576,21 @@ pub fn simulate<'py>(
         }
     };
     let mut cfg = SimConfig::new(period, steps);
-    cfg.substeps = substeps;
     cfg.continuous = continuous;
-    cfg.encoder_counts = encoder_counts;
-    cfg.velocity = velocity;
-    cfg.delay = delay;
-    cfg.torque_noise = torque_noise;
+    cfg.sensor = SensorConfig {
+        encoder_counts,
+        velocity,
+        delay: sensor_delay,
+        angle_noise,
+    };
+    cfg.actuator = ActuatorConfig {
+        torque_max: limits(torque_limits, default_limits)?,
+        delay,
+        torque_noise,
+    };
     cfg.seed = seed;
     cfg.max_error = max_error;
+    cfg.monitor_every = SIGNAL_CHECK_EVERY;
     if let Some(o) = &initial_offset {
         cfg.initial_offset = vec4(o, "initial_offset")?;
     }
@@ -427,7 +599,6 @@ pub fn simulate<'py>(
         flat(&pose_dot, "pose_dot")?,
         flat(&pose_ddot, "pose_ddot")?,
     );
-    let ctrl = controller.inner;
     let n = steps
         .checked_add(1)
         .filter(|&n| n <= MAX_LOG_SAMPLES)
@@ -440,17 +611,8 @@ pub fn simulate<'py>(
                 ),
             )
         })?;
-    let cp = &controller.model.params;
-    let mp = &m.params;
-    if cp.limbs != mp.limbs || cp.geometry != mp.geometry || cp.mode != mp.mode {
-        return Err(parameter_error(
-            "controller",
-            "the controller was built for another robot (geometry, limbs or working mode \
-             differ): build it with this robot"
-                .into(),
-        ));
-    }
-    let result = py.detach(move || {
+    let mut interrupted = Failure::default();
+    let result = py.detach(|| {
         let reference = CartesianReference::new(t0, dt_ref, p, pd, pdd)?;
         cfg.validate(&reference)?;
         let z = || Array2::<f64>::zeros((n, N_LIMBS));
@@ -471,10 +633,51 @@ pub fn simulate<'py>(
                 pose_dot: pose_dot.as_slice_mut().expect("contiguous"),
                 pose_d: pose_d.as_slice_mut().expect("contiguous"),
             };
-            schoenflies::sim::simulate(&m, &plant, &ctrl, &reference, &cfg, &mut log)?
+            let mut monitor = |k: usize, time: f64| -> schoenflies::Result<()> {
+                Python::attach(|py| {
+                    py.check_signals().map_err(|e| {
+                        add_note(
+                            py,
+                            &e,
+                            format!("simulation interrupted at t = {time:.6} s (step {k})"),
+                        );
+                        interrupted.keep(e, "interrupt", time)
+                    })
+                })
+            };
+            let plant: &mut dyn Plant = match &mut the_plant {
+                AnyPlant::Native(p) => &mut **p,
+                AnyPlant::Python(p) => p,
+            };
+            let law: &mut dyn ControlLaw = match &mut the_law {
+                AnyLaw::Native(l) => l,
+                AnyLaw::Python(l) => l,
+            };
+            schoenflies::sim::simulate_monitored(
+                &m,
+                plant,
+                law,
+                &reference,
+                &cfg,
+                &mut log,
+                &mut monitor,
+            )?
         };
         Ok::<_, schoenflies::Error>((t, b, summary))
     });
+    let kept = interrupted
+        .take()
+        .or_else(|| match &mut the_law {
+            AnyLaw::Python(l) => l.failure.take(),
+            AnyLaw::Native(_) => None,
+        })
+        .or_else(|| match &mut the_plant {
+            AnyPlant::Python(p) => p.failure.take(),
+            AnyPlant::Native(_) => None,
+        });
+    if let Some(e) = kept {
+        return Err(e);
+    }
     let (t, b, summary) = result.map_err(to_pyerr)?;
     let out = PyDict::new(py);
     out.set_item("t", t.into_pyarray(py))?;

@@ -8,8 +8,11 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use nalgebra::Vector4;
-use schoenflies::sim::{simulate, CartesianReference, Plant, SimConfig, SimLog};
-use schoenflies::{Controller, Model, RobotParams};
+use schoenflies::control::{self, ControllerModel};
+use schoenflies::sim::{
+    simulate, ActuatorConfig, CartesianReference, SimConfig, SimLog, TaskSpacePlant,
+};
+use schoenflies::{Model, RobotParams};
 
 fn bench(c: &mut Criterion) {
     let model = Model::new(RobotParams::prototype()).unwrap();
@@ -39,8 +42,13 @@ fn bench(c: &mut Criterion) {
         ]);
     }
     let reference = CartesianReference::new(0.0, 1.0 / rate, &p, &v, &a).unwrap();
-    let plant = Plant::rigid(&model);
-    let ctrl = Controller::paper(&model, 955.0, 1000.0, 0.5).unwrap();
+    let mut plant = TaskSpacePlant::rigid(&model);
+    let mut ctrl = control::build(
+        "computed_torque",
+        &[("kp", 955.0), ("kd", 1000.0)],
+        &ControllerModel::paper(&model, 0.5),
+    )
+    .unwrap();
     let n = steps + 1;
     let mut bufs: Vec<Vec<f64>> = (0..9).map(|_| vec![0.0; 4 * n]).collect();
     let mut t = vec![0.0; n];
@@ -53,6 +61,7 @@ fn bench(c: &mut Criterion) {
     ] {
         let mut cfg = SimConfig::new(1.0 / rate, steps);
         cfg.continuous = continuous;
+        cfg.actuator = ActuatorConfig::limited(model.params.limits.torque_max);
         g.bench_function(name, |b| {
             b.iter(|| {
                 let [th, thd, thr, thdr, thddr, tau, pose, posed, posr] = &mut bufs[..] else {
@@ -70,7 +79,15 @@ fn bench(c: &mut Criterion) {
                     pose_dot: posed,
                     pose_d: posr,
                 };
-                simulate(&model, &plant, &ctrl, black_box(&reference), &cfg, &mut log).unwrap()
+                simulate(
+                    &model,
+                    &mut plant,
+                    &mut ctrl,
+                    black_box(&reference),
+                    &cfg,
+                    &mut log,
+                )
+                .unwrap()
             })
         });
     }

@@ -21,7 +21,7 @@ pub mod kinematics;
 pub mod params;
 pub mod sim;
 
-pub use control::{Controller, JointState, Law, Reference};
+pub use control::{ControlInput, ControlLaw, ControllerModel, JointState, Reference};
 pub use dynamics::{
     torque_profile, DistalModel, DynamicsTerms, Friction, MassModel, RigidOptions, TorqueProfile,
 };

@@ -1,13 +1,19 @@
 //! Closed-loop simulation: exact tracking with a perfect model, the zero-order-hold order,
-//! model mismatch, saturation, the sampled stability limit, determinism, option checks.
+//! model mismatch, saturation, the sampled stability limit, determinism, option checks, the
+//! parts behind their traits (a plant with `step` only, integral action, a controller model of
+//! another robot, sensor delay and noise, the monitor).
 
 use std::f64::consts::TAU;
 
 use nalgebra::Vector4;
+use schoenflies::control::{self, ControllerModel};
 use schoenflies::sim::{
-    simulate, CartesianReference, Plant, SimConfig, SimLog, SimSummary, VelocityEstimator,
+    simulate_monitored, ActuatorConfig, CartesianReference, Plant, PlantState, SimConfig, SimLog,
+    SimSummary, TaskSpacePlant, VelocityEstimator,
 };
-use schoenflies::{Controller, Error, Friction, Law, MassModel, Model, RobotParams};
+use schoenflies::{
+    ControlLaw, Error, Friction, Jacobians, LoopGeometry, MassModel, Model, RobotParams,
+};
 
 /// A smooth closed test cycle of period `T = 0.5 s` around home: 150 mm across in x, 25 mm
 /// up in z (twice per cycle), 0.2 rad in phi; exact derivatives.
@@ -70,12 +76,15 @@ impl Run {
     }
 }
 
-fn run(
+type Law = Box<dyn ControlLaw + Send>;
+
+fn run_on(
     model: &Model,
-    plant: &Plant,
-    ctrl: &Controller,
+    plant: &mut dyn Plant,
+    ctrl: &mut Law,
     cfg: &SimConfig,
     dt_ref: f64,
+    monitor: &mut dyn FnMut(usize, f64) -> Result<(), Error>,
 ) -> Result<Run, Error> {
     let duration = cfg.steps as f64 * cfg.period;
     let g = grid(model, dt_ref, duration);
@@ -97,7 +106,7 @@ fn run(
         pose_dot: &mut pose_dot,
         pose_d: &mut pose_d,
     };
-    let summary = simulate(model, plant, ctrl, &reference, cfg, &mut log)?;
+    let summary = simulate_monitored(model, plant, ctrl, &reference, cfg, &mut log, monitor)?;
     Ok(Run {
         summary,
         t,
@@ -108,33 +117,65 @@ fn run(
     })
 }
 
+fn run(
+    model: &Model,
+    plant: &TaskSpacePlant,
+    ctrl: &LawDef,
+    cfg: &SimConfig,
+    dt_ref: f64,
+) -> Result<Run, Error> {
+    let mut plant = plant.clone();
+    let mut law = ctrl.build();
+    run_on(model, &mut plant, &mut law, cfg, dt_ref, &mut |_, _| Ok(()))
+}
+
+/// A law of these tests by name, gains and model: built fresh for every run (what
+/// `control::build` is for).
+#[derive(Clone)]
+struct LawDef {
+    name: &'static str,
+    gains: Vec<(&'static str, f64)>,
+    model: ControllerModel,
+}
+
+impl LawDef {
+    fn build(&self) -> Law {
+        control::build(self.name, &self.gains, &self.model).unwrap()
+    }
+}
+
+fn law(name: &'static str, gains: &[(&'static str, f64)], model: ControllerModel) -> LawDef {
+    let def = LawDef {
+        name,
+        gains: gains.to_vec(),
+        model,
+    };
+    def.build();
+    def
+}
+
 fn model() -> Model {
     Model::new(RobotParams::prototype()).unwrap()
 }
 
 /// Plant = controller model (rigid), no friction anywhere.
-fn matched(model: &Model, kp: f64, kd: f64) -> (Plant, Controller) {
+fn matched(model: &Model, kp: f64, kd: f64) -> (TaskSpacePlant, LawDef) {
     let mass = MassModel::rigid(&model.params, Default::default());
-    let plant = Plant {
+    let plant = TaskSpacePlant::new(model, mass, Friction::none(), 1).unwrap();
+    let cm = ControllerModel {
+        model: *model,
         mass,
         friction: Friction::none(),
     };
-    let ctrl = Controller::new(
-        Law::ComputedTorque,
-        kp,
-        kd,
-        mass,
-        Friction::none(),
-        model.params.limits.torque_max,
-    )
-    .unwrap();
-    (plant, ctrl)
+    (plant, law("computed_torque", &[("kp", kp), ("kd", kd)], cm))
 }
 
 const T_CYCLE: f64 = 0.5;
 
 fn cfg(rate: f64) -> SimConfig {
-    SimConfig::new(1.0 / rate, (T_CYCLE * rate).round() as usize)
+    let mut c = SimConfig::new(1.0 / rate, (T_CYCLE * rate).round() as usize);
+    c.actuator = ActuatorConfig::limited(model().params.limits.torque_max);
+    c
 }
 
 #[test]
@@ -171,8 +212,12 @@ fn sampled_error_falls_at_the_zero_order_hold_order() {
     }
 }
 
-fn paper_situation(m: &Model, kp: f64, kd: f64) -> (Plant, Controller) {
-    (Plant::rigid(m), Controller::paper(m, kp, kd, 0.5).unwrap())
+fn paper_situation(m: &Model, kp: f64, kd: f64) -> (TaskSpacePlant, LawDef) {
+    let cm = ControllerModel::paper(m, 0.5);
+    (
+        TaskSpacePlant::rigid(m),
+        law("computed_torque", &[("kp", kp), ("kd", kd)], cm),
+    )
 }
 
 #[test]
@@ -188,15 +233,11 @@ fn model_mismatch_costs_accuracy_and_higher_gains_buy_it_back() {
     let e2 = run(&m, &plant, &stiff, &c, 2.5e-4).unwrap().max_error();
     let e3 = run(&m, &plant, &stiffer, &c, 2.5e-4).unwrap().max_error();
     // PD with the same stiffness per unit inertia, no model at all.
-    let pd = Controller::new(
-        Law::Pd,
-        955.0 * 0.05,
-        1000.0 * 0.05,
-        ctrl.mass,
-        Friction::none(),
-        ctrl.torque_max,
-    )
-    .unwrap();
+    let pd = law(
+        "pd",
+        &[("kp", 955.0 * 0.05), ("kd", 1000.0 * 0.05)],
+        ControllerModel::paper(&m, 0.0),
+    );
     let epd = run(&m, &plant, &pd, &c, 2.5e-4).unwrap().max_error();
     println!("mismatch: exact {exact:.3e}, paper {base:.3e}, x4 {e2:.3e}, x16 {e3:.3e}, PD {epd:.3e} rad");
     assert!(base > 10.0 * exact);
@@ -207,20 +248,14 @@ fn model_mismatch_costs_accuracy_and_higher_gains_buy_it_back() {
 #[test]
 fn low_torque_limits_saturate_and_say_so() {
     let m = model();
-    let (plant, mut ctrl) = paper_situation(&m, 955.0, 1000.0);
-    ctrl.torque_max = [5.0; 4];
-    let r = run(&m, &plant, &ctrl, &cfg(4000.0), 2.5e-4).unwrap();
+    let (plant, ctrl) = paper_situation(&m, 955.0, 1000.0);
+    let mut c = cfg(4000.0);
+    c.actuator.torque_max = [5.0; 4];
+    let r = run(&m, &plant, &ctrl, &c, 2.5e-4).unwrap();
     println!("saturation at 5 N m: {:?}", r.summary.saturation);
     assert!(r.summary.saturation.iter().all(|&n| n > 0));
     assert!(r.tau.iter().all(|v| v.abs() <= 5.0));
-    let free = run(
-        &m,
-        &plant,
-        &paper_situation(&m, 955.0, 1000.0).1,
-        &cfg(4000.0),
-        2.5e-4,
-    )
-    .unwrap();
+    let free = run(&m, &plant, &ctrl, &cfg(4000.0), 2.5e-4).unwrap();
     assert_eq!(free.summary.saturation, [0; 4]);
     assert!(r.max_error() > 3.0 * free.max_error());
 }
@@ -228,14 +263,18 @@ fn low_torque_limits_saturate_and_say_so() {
 #[test]
 fn the_sampled_loop_loses_stability_near_kd_dt_2() {
     let m = model();
-    let (plant, mut ctrl) = matched(&m, 955.0, 1000.0);
-    ctrl.torque_max = [f64::INFINITY; 4];
+    let (plant, ctrl) = matched(&m, 955.0, 1000.0);
     // Perfect model, zero-order hold: per joint `e_ddot = u` held over T, so
     // (e, e_dot)_(k+1) = A (e, e_dot)_k with trace A = 2 - kd T - kp T^2/2, det A = 1 - kd T + kp T^2/2.
     // Jury: 1 + trace + det = 4 - 2 kd T > 0, i.e. stable iff kd T < 2 (500 Hz at kd = 1000).
     // Just past it (490 Hz, root -1.04) the growth over one cycle is too slow to trip the limit.
+    let free = |rate: f64| {
+        let mut c = cfg(rate);
+        c.actuator = ActuatorConfig::ideal();
+        c
+    };
     for rate in [1000.0, 700.0, 560.0, 520.0] {
-        match run(&m, &plant, &ctrl, &cfg(rate), 1.0 / rate) {
+        match run(&m, &plant, &ctrl, &free(rate), 1.0 / rate) {
             Ok(r) => println!(
                 "{rate} Hz (kd T = {:.2}): stable, max |e| {:.3e}",
                 1000.0 / rate,
@@ -245,7 +284,7 @@ fn the_sampled_loop_loses_stability_near_kd_dt_2() {
         }
     }
     for rate in [450.0, 400.0] {
-        match run(&m, &plant, &ctrl, &cfg(rate), 1.0 / rate) {
+        match run(&m, &plant, &ctrl, &free(rate), 1.0 / rate) {
             Err(Error::Diverged {
                 time,
                 step,
@@ -267,11 +306,13 @@ fn same_inputs_same_outputs_bit_for_bit() {
     let m = model();
     let (plant, ctrl) = paper_situation(&m, 955.0, 1000.0);
     let mut c = cfg(4000.0);
-    c.torque_noise = 0.5;
+    c.actuator.torque_noise = 0.5;
     c.seed = 11;
-    c.encoder_counts = Some(1 << 16);
-    c.velocity = VelocityEstimator::Filtered { cutoff: 500.0 };
-    c.delay = true;
+    c.sensor.encoder_counts = Some(1 << 16);
+    c.sensor.velocity = VelocityEstimator::Filtered { cutoff: 500.0 };
+    c.sensor.angle_noise = 1e-5;
+    c.sensor.delay = 1;
+    c.actuator.delay = 1;
     let a = run(&m, &plant, &ctrl, &c, 2.5e-4).unwrap();
     let b = run(&m, &plant, &ctrl, &c, 2.5e-4).unwrap();
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
@@ -291,23 +332,248 @@ fn bad_options_name_the_value() {
         Err(Error::Parameter { key, .. }) => key,
         other => panic!("{:?}", other.map(|r| r.summary)),
     };
+    assert!(matches!(
+        TaskSpacePlant::new(&m, plant.mass, plant.friction, 0),
+        Err(Error::Parameter {
+            key: "substeps",
+            ..
+        })
+    ));
+    let mut neg = plant.friction;
+    neg.viscous[2] = -0.1;
+    assert!(matches!(
+        TaskSpacePlant::new(&m, plant.mass, neg, 1),
+        Err(Error::Parameter {
+            key: "plant_friction",
+            ..
+        })
+    ));
     let mut c = cfg(4000.0);
-    c.substeps = 0;
-    assert_eq!(key(c), "substeps");
-    let mut c = cfg(4000.0);
-    c.torque_noise = -1.0;
+    c.actuator.torque_noise = -1.0;
     assert_eq!(key(c), "torque_noise");
     let mut c = cfg(4000.0);
-    c.encoder_counts = Some(2);
+    c.sensor.encoder_counts = Some(2);
     assert_eq!(key(c), "encoder_counts");
     let mut c = cfg(4000.0);
     c.continuous = true;
-    c.delay = true;
+    c.actuator.delay = 1;
     assert_eq!(key(c), "delay");
     let mut c = cfg(4000.0);
-    c.velocity = VelocityEstimator::Filtered { cutoff: 0.0 };
+    c.continuous = true;
+    c.sensor.delay = 1;
+    assert_eq!(key(c), "sensor_delay");
+    let mut c = cfg(4000.0);
+    c.sensor.angle_noise = f64::NAN;
+    assert_eq!(key(c), "angle_noise");
+    let mut c = cfg(4000.0);
+    c.sensor.velocity = VelocityEstimator::Filtered { cutoff: 0.0 };
     assert_eq!(key(c), "velocity_cutoff");
     let mut c = cfg(4000.0);
     c.max_error = f64::NAN;
     assert_eq!(key(c), "max_error");
+    let mut c = cfg(4000.0);
+    c.actuator.torque_max[3] = 0.0;
+    assert_eq!(key(c), "torque_limits");
+}
+
+/// The built-in plant seen only through `reset`, `state` and `step`, as a plant outside the
+/// core (MuJoCo, a C callback) is: no kinematics, so the controller runs forward geometry of
+/// the measured angles.
+struct StepOnly(TaskSpacePlant);
+
+impl Plant for StepOnly {
+    fn reset(&mut self, t: f64, pose: &Vector4<f64>, pose_dot: &Vector4<f64>) -> Result<(), Error> {
+        self.0.reset(t, pose, pose_dot)
+    }
+    fn state(&self) -> PlantState {
+        self.0.state()
+    }
+    fn step(&mut self, t: f64, period: f64, tau: &Vector4<f64>) -> Result<(), Error> {
+        self.0.step(t, period, tau)
+    }
+}
+
+#[test]
+fn a_plant_with_only_step_runs_every_option_and_agrees_with_the_built_in() {
+    let m = model();
+    let (plant, ctrl) = paper_situation(&m, 955.0, 1000.0);
+    let mut c = cfg(4000.0);
+    c.actuator.torque_noise = 0.2;
+    c.actuator.delay = 1;
+    c.sensor.velocity = VelocityEstimator::Difference;
+    c.sensor.delay = 2;
+    let a = run(&m, &plant, &ctrl, &c, 2.5e-4).unwrap();
+    let mut other = StepOnly(plant.clone());
+    let b = run_on(
+        &m,
+        &mut other,
+        &mut ctrl.build(),
+        &c,
+        2.5e-4,
+        &mut |_, _| Ok(()),
+    )
+    .unwrap();
+    let d = a
+        .tau
+        .iter()
+        .zip(&b.tau)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    println!("step-only plant vs built-in: max |d tau| = {d:.3e} N m");
+    assert!(d < 1e-8, "{d}");
+    // Kinematics through `Plant::kinematics` are only an optimisation.
+    let none: Option<(&LoopGeometry, &Jacobians)> = other.kinematics();
+    assert!(none.is_none());
+    // Continuous time needs the torque at every stage: refused by name.
+    c.actuator.delay = 0;
+    c.sensor = Default::default();
+    c.continuous = true;
+    let e = run_on(
+        &m,
+        &mut other,
+        &mut ctrl.build(),
+        &c,
+        2.5e-4,
+        &mut |_, _| Ok(()),
+    );
+    assert!(
+        matches!(
+            e,
+            Err(Error::Parameter {
+                key: "control_rate",
+                ..
+            })
+        ),
+        "{:?}",
+        e.err()
+    );
+}
+
+#[test]
+fn integral_action_removes_the_error_of_a_wrong_payload() {
+    // The controller believes in no payload, the plant carries 1.5 kg more: a slowly varying
+    // disturbance. Over 4 cycles the integral of `pid_computed_torque` brings the last cycle's
+    // peak error well below computed torque's at the same kp, kd.
+    let m = model();
+    let mut heavy = m.params;
+    heavy.mass.payload += 1.5;
+    let hm = Model::new(heavy).unwrap();
+    let plant = TaskSpacePlant::new(
+        &hm,
+        MassModel::rigid(&heavy, Default::default()),
+        Friction::none(),
+        1,
+    )
+    .unwrap();
+    let cm = ControllerModel {
+        model: m,
+        mass: MassModel::rigid(&m.params, Default::default()),
+        friction: Friction::none(),
+    };
+    let rate = 2000.0;
+    let mut c = SimConfig::new(1.0 / rate, (4.0 * T_CYCLE * rate) as usize);
+    c.actuator = ActuatorConfig::ideal();
+    let last_peak = |r: &Run| {
+        let per = (T_CYCLE * rate) as usize;
+        let start = 4 * (r.t.len() - 1 - per);
+        r.theta[start..]
+            .iter()
+            .zip(&r.theta_d[start..])
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    };
+    let (kp, kd) = (100.0, 20.0);
+    let ct = law("computed_torque", &[("kp", kp), ("kd", kd)], cm);
+    let pid = law(
+        "pid_computed_torque",
+        &[("kp", kp), ("kd", kd), ("ki", 400.0)],
+        cm,
+    );
+    let e_ct = last_peak(&run(&hm, &plant, &ct, &c, 1.0 / rate).unwrap());
+    let e_pid = last_peak(&run(&hm, &plant, &pid, &c, 1.0 / rate).unwrap());
+    // Anti-windup: a tight integral limit bounds the integral's effect.
+    let clamped = law(
+        "pid_computed_torque",
+        &[
+            ("kp", kp),
+            ("kd", kd),
+            ("ki", 400.0),
+            ("integral_limit", 1e-6),
+        ],
+        cm,
+    );
+    let e_clamped = last_peak(&run(&hm, &plant, &clamped, &c, 1.0 / rate).unwrap());
+    println!(
+        "wrong payload, last cycle: CT {e_ct:.3e}, PID-CT {e_pid:.3e}, clamped {e_clamped:.3e} rad"
+    );
+    assert!(e_pid < 0.7 * e_ct, "{e_pid} vs {e_ct}");
+    assert!((e_clamped - e_ct).abs() < 0.05 * e_ct);
+}
+
+#[test]
+fn the_controller_model_may_come_from_another_robot_with_the_same_geometry() {
+    let m = model();
+    let plant = TaskSpacePlant::rigid(&m);
+    let mut p = m.params;
+    p.mass.payload += 0.5;
+    let other = Model::new(p).unwrap();
+    let ct = law(
+        "computed_torque",
+        &[("kp", 955.0), ("kd", 1000.0)],
+        ControllerModel::paper(&other, 0.5),
+    );
+    let r = run(&m, &plant, &ct, &cfg(4000.0), 2.5e-4).unwrap();
+    let (_, own) = paper_situation(&m, 955.0, 1000.0);
+    let r0 = run(&m, &plant, &own, &cfg(4000.0), 2.5e-4).unwrap();
+    assert!(r.max_error() != r0.max_error());
+    p.geometry.b *= 1.02;
+    let bent = Model::new(p).unwrap();
+    let ct = law(
+        "computed_torque",
+        &[("kp", 955.0), ("kd", 1000.0)],
+        ControllerModel::paper(&bent, 0.5),
+    );
+    assert!(matches!(
+        run(&m, &plant, &ct, &cfg(4000.0), 2.5e-4),
+        Err(Error::Parameter {
+            key: "controller_robot",
+            ..
+        })
+    ));
+}
+
+#[test]
+fn sensor_delay_costs_accuracy_and_the_monitor_can_stop_the_run() {
+    let m = model();
+    let (plant, ctrl) = paper_situation(&m, 955.0, 1000.0);
+    let base = run(&m, &plant, &ctrl, &cfg(4000.0), 2.5e-4)
+        .unwrap()
+        .max_error();
+    let mut c = cfg(4000.0);
+    c.sensor.delay = 4;
+    let late = run(&m, &plant, &ctrl, &c, 2.5e-4).unwrap().max_error();
+    println!("sensor delay 4 samples: max |e| {late:.3e} vs {base:.3e} rad");
+    assert!(late > 1.2 * base);
+    let mut p = plant.clone();
+    let mut calls = vec![];
+    let stop = Error::Parameter {
+        key: "interrupt",
+        limb: None,
+        value: 0.0,
+        reason: "stop",
+    };
+    let mut c = cfg(4000.0);
+    c.monitor_every = 100;
+    let r = run_on(&m, &mut p, &mut ctrl.build(), &c, 2.5e-4, &mut |k, t| {
+        calls.push((k, t));
+        if k >= 300 {
+            Err(stop)
+        } else {
+            Ok(())
+        }
+    });
+    assert_eq!(r.err(), Some(stop));
+    assert_eq!(calls.len(), 3);
+    assert_eq!(calls[0].0, 100);
+    assert!((calls[2].1 - 300.0 / 4000.0).abs() < 1e-12);
 }

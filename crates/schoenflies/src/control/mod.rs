@@ -1,0 +1,533 @@
+//! Joint-space control laws (paper Eq. 24-25; DESIGN §3) behind one trait, [`ControlLaw`].
+//!
+//! Every law works on the tracking error `e = theta - theta_d`, `e_dot = theta_dot - theta_dot_d`
+//! (Eq. 25; `e` wrapped into `(-pi, pi]`) with scalar gains `K_p = k_p I_4`, `K_D = k_d I_4`.
+//! The laws, one file each, registered by name in [`LAWS`]:
+//!
+//! | name | file | command |
+//! |---|---|---|
+//! | `computed_torque` | `computed_torque.rs` | `M u + C theta_dot + G + f`, `u = theta_ddot_d - k_p e - k_d e_dot` (Eq. 24-25) |
+//! | `pid_computed_torque` | `pid_computed_torque.rs` | the same with `u -= k_i integral e dt` (anti-windup) |
+//! | `pd` | `pd.rs` | `-k_p e - k_d e_dot` |
+//! | `pd_gravity` | `pd_gravity.rs` | `-k_p e - k_d e_dot + G(theta) + f` |
+//! | `pd_feedforward` | `pd_feedforward.rs` | `tau_id(theta_d, theta_dot_d, theta_ddot_d) - k_p e - k_d e_dot` |
+//!
+//! A law is stateful (`command(&mut self, ..)`, [`ControlLaw::reset`]); it returns the
+//! unsaturated command: saturation, delay and noise belong to the actuator
+//! ([`crate::sim::actuator`]). Its model ([`ControllerModel`]: mass model, friction
+//! compensation, and the kinematic [`Model`] of the robot it was built for) may come from another
+//! robot than the plant's, with the same geometry ([`check_same_geometry`]).
+//!
+//! Build a law by name with named gains ([`build`]); adding a law is one new file with a
+//! [`LawSpec`] plus one line in [`LAWS`] (`docs/architecture.md`). Nothing here allocates after
+//! construction.
+
+use std::f64::consts::{PI, TAU};
+
+use nalgebra::Vector4;
+
+use crate::dynamics::{Friction, MassModel};
+use crate::error::{Error, Result};
+use crate::jacobian::Jacobians;
+use crate::kinematics::{LoopGeometry, Model};
+use crate::params::N_LIMBS;
+
+mod computed_torque;
+mod pd;
+mod pd_feedforward;
+mod pd_gravity;
+mod pid_computed_torque;
+
+pub use computed_torque::ComputedTorque;
+pub use pd::Pd;
+pub use pd_feedforward::PdFeedforward;
+pub use pd_gravity::PdGravity;
+pub use pid_computed_torque::PidComputedTorque;
+
+/// A measured (or true) joint state with the platform pose consistent with `theta`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointState {
+    /// Platform pose `(x, y, z, phi)` [m, m, m, rad] consistent with `theta` (only meaningful
+    /// for the laws whose [`ControlLaw::needs_pose`] is true).
+    pub pose: Vector4<f64>,
+    /// Joint angles [rad].
+    pub theta: Vector4<f64>,
+    /// Joint rates [rad/s].
+    pub theta_dot: Vector4<f64>,
+}
+
+/// The reference at one instant: Cartesian and joint (the joint part from
+/// [`Model::joint_reference`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reference {
+    /// `pose_d` [m, m, m, rad].
+    pub pose: Vector4<f64>,
+    /// `pose_dot_d` [m/s, rad/s].
+    pub pose_dot: Vector4<f64>,
+    /// `theta_d` [rad].
+    pub theta: Vector4<f64>,
+    /// `theta_dot_d` [rad/s].
+    pub theta_dot: Vector4<f64>,
+    /// `theta_ddot_d` [rad/s^2].
+    pub theta_ddot: Vector4<f64>,
+}
+
+/// What a law sees at one evaluation.
+#[derive(Clone, Copy, Debug)]
+pub struct ControlInput<'a> {
+    /// Time [s].
+    pub t: f64,
+    /// Control period `T` [s] (the integration step of a law with state).
+    pub period: f64,
+    /// True at a control sample: the law may advance its state (integrators). False at the
+    /// intermediate integrator stages of a continuous-time run: the law must not change state.
+    pub sample: bool,
+    /// The measured state.
+    pub state: JointState,
+    /// Loop geometry and Jacobians of `(state.pose, state.theta)`, when already computed
+    /// (the built-in plants with exact sensors); the law computes them otherwise.
+    pub kinematics: Option<(&'a LoopGeometry, &'a Jacobians)>,
+    /// Per joint: whether the actuator clipped the previous command (for anti-windup).
+    pub saturated: [bool; N_LIMBS],
+}
+
+/// A joint-space control law: stateful, one command per call.
+pub trait ControlLaw {
+    /// The registered name (e.g. `"computed_torque"`).
+    fn name(&self) -> &'static str;
+
+    /// The unsaturated command [N m] for `input` and the reference `r`.
+    fn command(&mut self, input: &ControlInput<'_>, r: &Reference) -> Result<Vector4<f64>>;
+
+    /// Forget all state (integrators, filters): the law as built.
+    fn reset(&mut self) {}
+
+    /// True if the law evaluates its model at the measured state (it needs `state.pose`).
+    fn needs_pose(&self) -> bool {
+        false
+    }
+
+    /// The kinematic model the law was built for, if it has one (checked against the plant's
+    /// geometry before a run).
+    fn model(&self) -> Option<&Model> {
+        None
+    }
+}
+
+impl<L: ControlLaw + ?Sized> ControlLaw for Box<L> {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+    fn command(&mut self, input: &ControlInput<'_>, r: &Reference) -> Result<Vector4<f64>> {
+        (**self).command(input, r)
+    }
+    fn reset(&mut self) {
+        (**self).reset()
+    }
+    fn needs_pose(&self) -> bool {
+        (**self).needs_pose()
+    }
+    fn model(&self) -> Option<&Model> {
+        (**self).model()
+    }
+}
+
+/// The controller's own model of the robot: kinematics (of the robot it was built for), mass
+/// model and friction compensation (incl. the paper's `lambda` term).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControllerModel {
+    /// Kinematic model (its geometry must equal the plant's).
+    pub model: Model,
+    /// Mass model (unused by `pd`).
+    pub mass: MassModel,
+    /// Friction compensation (unused by `pd`).
+    pub friction: Friction,
+}
+
+impl ControllerModel {
+    /// The paper's controller model (Eq. 24): lumped masses, `lambda (sin theta - sin theta_dot)`.
+    pub fn paper(model: &Model, lambda: f64) -> ControllerModel {
+        ControllerModel {
+            model: *model,
+            mass: MassModel::lumped(&model.params),
+            friction: Friction::paper(lambda),
+        }
+    }
+
+    /// `M`, `C theta_dot`, `G` at the measured state, with the given kinematics or computed.
+    #[inline]
+    pub(crate) fn terms(&self, input: &ControlInput<'_>) -> Result<crate::DynamicsTerms> {
+        let s = &input.state;
+        Ok(match input.kinematics {
+            Some((geo, jac)) => self.model.assemble(&self.mass, geo, jac, &s.theta_dot),
+            None => {
+                let geo = self.model.loop_geometry(&s.pose, &s.theta);
+                let jac = self.model.jacobians_of(&geo, &s.pose)?;
+                self.model.assemble(&self.mass, &geo, &jac, &s.theta_dot)
+            }
+        })
+    }
+}
+
+/// `Error::Parameter` with key `controller_robot` unless `a` and `b` have the same geometry
+/// (limbs, geometry, working mode): a controller may use other masses and friction than the
+/// plant, never another mechanism.
+pub fn check_same_geometry(plant: &Model, controller: &Model) -> Result<()> {
+    let (p, c) = (&plant.params, &controller.params);
+    if p.limbs != c.limbs || p.geometry != c.geometry || p.mode != c.mode {
+        return Err(Error::Parameter {
+            key: "controller_robot",
+            limb: None,
+            value: f64::NAN,
+            reason: "the controller's robot has another geometry than the plant's (limbs, \
+                     geometry or working mode differ); only masses and friction may differ",
+        });
+    }
+    Ok(())
+}
+
+/// Wrap an angle difference into `(-pi, pi]`.
+#[inline]
+pub fn wrap_angle(a: f64) -> f64 {
+    if a > -PI && a <= PI {
+        return a;
+    }
+    let mut x = a % TAU;
+    if x <= -PI {
+        x += TAU;
+    } else if x > PI {
+        x -= TAU;
+    }
+    x
+}
+
+/// `(e, e_dot)` of Eq. 25, `e` wrapped.
+#[inline]
+pub fn tracking_error(state: &JointState, r: &Reference) -> (Vector4<f64>, Vector4<f64>) {
+    let e = Vector4::from_fn(|i, _| wrap_angle(state.theta[i] - r.theta[i]));
+    (e, state.theta_dot - r.theta_dot)
+}
+
+// --------------------------------------------------------------------------------------------
+// Registry
+// --------------------------------------------------------------------------------------------
+
+/// Most gains a law may declare.
+pub const MAX_GAINS: usize = 6;
+
+/// One gain of a law: its name, unit and default (`None`: required).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GainSpec {
+    /// Name (`kp`, `kd`, ...).
+    pub name: &'static str,
+    /// Unit, for messages and docs (e.g. `"1/s^2"`).
+    pub unit: &'static str,
+    /// Default value; `None` for a required gain. `lam` defaults to the model's `lambda`.
+    pub default: Option<f64>,
+}
+
+/// The resolved gains of one law, in the order of its [`LawSpec::gains`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gains(pub [f64; MAX_GAINS]);
+
+impl Gains {
+    /// The gain at `index` of the law's spec.
+    #[inline]
+    pub fn get(&self, index: usize) -> f64 {
+        self.0[index]
+    }
+}
+
+/// A registered law: name, gains and constructor.
+#[derive(Clone, Copy)]
+pub struct LawSpec {
+    /// Registered name.
+    pub name: &'static str,
+    /// One line of what the law computes.
+    pub summary: &'static str,
+    /// Its gains in order (at most [`MAX_GAINS`]); every gain must be finite and >= 0
+    /// (`integral_limit` may be infinite).
+    pub gains: &'static [GainSpec],
+    /// Build the law from validated gains and its model.
+    pub build: fn(&Gains, &ControllerModel) -> Result<Box<dyn ControlLaw + Send>>,
+}
+
+impl std::fmt::Debug for LawSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LawSpec")
+            .field("name", &self.name)
+            .field("gains", &self.gains)
+            .finish()
+    }
+}
+
+/// Every law, by name. Registration of a new law: one line here.
+pub const LAWS: &[LawSpec] = &[
+    computed_torque::SPEC,
+    pd::SPEC,
+    pd_gravity::SPEC,
+    pd_feedforward::SPEC,
+    pid_computed_torque::SPEC,
+];
+
+/// The spec of the law called `name`.
+pub fn law_spec(name: &str) -> Option<&'static LawSpec> {
+    LAWS.iter().find(|s| s.name == name)
+}
+
+/// Gain names that may be infinite (limits).
+const MAY_BE_INFINITE: &[&str] = &["integral_limit"];
+
+/// Resolve `gains` (name, value) against the law's spec: `Error::Parameter` with key `gains`
+/// (`value` = the index of the entry) for a name no law knows, with the gain's name as key for
+/// a gain of another law, a missing required gain, a repeated one or a bad value (not finite
+/// or < 0).
+pub fn resolve_gains(
+    spec: &LawSpec,
+    gains: &[(&str, f64)],
+    model: &ControllerModel,
+) -> Result<Gains> {
+    let mut out = [f64::NAN; MAX_GAINS];
+    let mut seen = [false; MAX_GAINS];
+    for (index, &(name, value)) in gains.iter().enumerate() {
+        let Some(j) = spec.gains.iter().position(|g| g.name == name) else {
+            let other = LAWS
+                .iter()
+                .flat_map(|s| s.gains.iter())
+                .find(|g| g.name == name);
+            return Err(match other {
+                Some(g) => Error::Parameter {
+                    key: g.name,
+                    limb: None,
+                    value,
+                    reason: "not a gain of this control law",
+                },
+                None => Error::Parameter {
+                    key: "gains",
+                    limb: None,
+                    value: index as f64,
+                    reason: "unknown gain name (value = its index in the list)",
+                },
+            });
+        };
+        let g = &spec.gains[j];
+        if seen[j] {
+            return Err(Error::Parameter {
+                key: g.name,
+                limb: None,
+                value,
+                reason: "given twice",
+            });
+        }
+        let infinite_ok = MAY_BE_INFINITE.contains(&g.name) && value == f64::INFINITY;
+        if !((value.is_finite() || infinite_ok) && value >= 0.0) {
+            return Err(Error::Parameter {
+                key: g.name,
+                limb: None,
+                value,
+                reason: "a gain must be finite and >= 0",
+            });
+        }
+        seen[j] = true;
+        out[j] = value;
+    }
+    for (j, g) in spec.gains.iter().enumerate() {
+        if !seen[j] {
+            out[j] = match (g.name, g.default) {
+                ("lam", _) => model.friction.lambda,
+                (_, Some(d)) => d,
+                (_, None) => {
+                    return Err(Error::Parameter {
+                        key: g.name,
+                        limb: None,
+                        value: f64::NAN,
+                        reason: "missing: this control law needs it",
+                    })
+                }
+            };
+        }
+    }
+    Ok(Gains(out))
+}
+
+/// Build the law `name` with named `gains` and the controller's `model`.
+///
+/// Errors (`Error::Parameter`): key `law` for an unknown name; the gain keys of
+/// [`resolve_gains`]; key `lam` for a bad friction `lambda` of the model.
+pub fn build(
+    name: &str,
+    gains: &[(&str, f64)],
+    model: &ControllerModel,
+) -> Result<Box<dyn ControlLaw + Send>> {
+    let spec = law_spec(name).ok_or(Error::Parameter {
+        key: "law",
+        limb: None,
+        value: f64::NAN,
+        reason: "unknown control law (computed_torque, pid_computed_torque, pd, pd_gravity, \
+                 pd_feedforward)",
+    })?;
+    let g = resolve_gains(spec, gains, model)?;
+    let lam = model.friction.lambda;
+    if !(lam.is_finite() && lam >= 0.0) {
+        return Err(Error::Parameter {
+            key: "lam",
+            limb: None,
+            value: lam,
+            reason: "must be finite and >= 0",
+        });
+    }
+    (spec.build)(&g, model)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::RobotParams;
+
+    pub(super) fn setup() -> (Model, JointState, Reference) {
+        let model = Model::new(RobotParams::prototype()).unwrap();
+        let pose = model.home + Vector4::new(0.02, -0.01, 0.01, 0.2);
+        let pd = Vector4::new(0.3, 0.1, -0.2, 0.5);
+        let pdd = Vector4::new(2.0, -1.0, 3.0, 4.0);
+        let [theta, theta_dot, theta_ddot] = model
+            .joint_reference(&pose, &pd, &pdd, model.params.mode)
+            .unwrap();
+        let state = JointState {
+            pose,
+            theta,
+            theta_dot,
+        };
+        let r = Reference {
+            pose,
+            pose_dot: pd,
+            theta,
+            theta_dot,
+            theta_ddot,
+        };
+        (model, state, r)
+    }
+
+    pub(super) fn input(state: JointState) -> ControlInput<'static> {
+        ControlInput {
+            t: 0.0,
+            period: 2.5e-4,
+            sample: true,
+            state,
+            kinematics: None,
+            saturated: [false; N_LIMBS],
+        }
+    }
+
+    #[test]
+    fn on_the_reference_the_model_laws_are_inverse_dynamics_and_pd_is_zero() {
+        let (model, state, r) = setup();
+        let cm = ControllerModel::paper(&model, 0.5);
+        let id = model
+            .inverse_dynamics(
+                &cm.mass,
+                &cm.friction,
+                &state.pose,
+                &state.theta,
+                &state.theta_dot,
+                &r.theta_ddot,
+            )
+            .unwrap();
+        for name in ["computed_torque", "pd_feedforward", "pid_computed_torque"] {
+            let mut law = build(
+                name,
+                &[("kp", 955.0), ("kd", 1000.0), ("ki", 50.0)]
+                    [..if name == "pid_computed_torque" { 3 } else { 2 }],
+                &cm,
+            )
+            .unwrap();
+            let tau = law.command(&input(state), &r).unwrap();
+            assert!((tau - id).amax() < 1e-12, "{name}");
+        }
+        let mut pd = build("pd", &[("kp", 10.0), ("kd", 1.0)], &cm).unwrap();
+        assert_eq!(pd.command(&input(state), &r).unwrap(), Vector4::zeros());
+    }
+
+    #[test]
+    fn pd_law_and_wrapping() {
+        let (model, mut state, r) = setup();
+        let cm = ControllerModel::paper(&model, 0.0);
+        let mut c = build("pd", &[("kp", 10.0), ("kd", 2.0)], &cm).unwrap();
+        state.theta[0] += 0.1 + TAU;
+        state.theta_dot[1] -= 0.5;
+        let tau = c.command(&input(state), &r).unwrap();
+        assert!((tau[0] + 1.0).abs() < 1e-9, "{tau}");
+        assert!((tau[1] - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_registry_names_every_bad_input() {
+        let (model, ..) = setup();
+        let cm = ControllerModel::paper(&model, 0.5);
+        let key = |r: Result<Box<dyn ControlLaw + Send>>| match r {
+            Err(Error::Parameter { key, .. }) => key,
+            Err(e) => panic!("{e:?}"),
+            Ok(_) => panic!("accepted"),
+        };
+        assert_eq!(key(build("pid", &[], &cm)), "law");
+        assert_eq!(key(build("pd", &[("kp", -1.0), ("kd", 1.0)], &cm)), "kp");
+        assert_eq!(
+            key(build("pd", &[("kp", 1.0), ("kd", f64::NAN)], &cm)),
+            "kd"
+        );
+        assert_eq!(key(build("pd", &[("kp", 1.0)], &cm)), "kd");
+        assert_eq!(key(build("pd", &[("kp", 1.0), ("kp", 1.0)], &cm)), "kp");
+        assert_eq!(
+            key(build("pd", &[("kp", 1.0), ("kd", 1.0), ("ki", 1.0)], &cm)),
+            "ki"
+        );
+        assert_eq!(
+            key(build("pd", &[("kp", 1.0), ("kd", 1.0), ("kx", 1.0)], &cm)),
+            "gains"
+        );
+        assert_eq!(
+            key(build(
+                "computed_torque",
+                &[("kp", 1.0), ("kd", 1.0), ("lam", f64::INFINITY)],
+                &cm
+            )),
+            "lam"
+        );
+        let mut bad = cm;
+        bad.friction.lambda = -1.0;
+        assert_eq!(
+            key(build("computed_torque", &[("kp", 1.0), ("kd", 1.0)], &bad)),
+            "lam"
+        );
+        assert!(build(
+            "pid_computed_torque",
+            &[
+                ("kp", 1.0),
+                ("kd", 1.0),
+                ("ki", 1.0),
+                ("integral_limit", f64::INFINITY)
+            ],
+            &cm
+        )
+        .is_ok());
+        for s in LAWS {
+            assert_eq!(law_spec(s.name).unwrap().name, s.name);
+            assert!(s.gains.len() <= MAX_GAINS);
+        }
+    }
+
+    #[test]
+    fn another_geometry_is_refused() {
+        let (model, ..) = setup();
+        let mut p = model.params;
+        p.mass.payload += 1.0;
+        assert!(check_same_geometry(&model, &Model::new(p).unwrap()).is_ok());
+        p.geometry.l *= 1.01;
+        assert!(matches!(
+            check_same_geometry(&model, &Model::new(p).unwrap()),
+            Err(Error::Parameter {
+                key: "controller_robot",
+                ..
+            })
+        ));
+    }
+}

@@ -1,0 +1,78 @@
+//! PD plus feedforward: `tau = tau_id(theta_d, theta_dot_d, theta_ddot_d) - k_p e - k_d e_dot`
+//! with `tau_id` the controller model's inverse dynamics (Eq. 23) along the reference
+//! (gains in N m/rad, N m s/rad).
+
+use nalgebra::Vector4;
+
+use super::computed_torque::with_lambda;
+use super::{
+    tracking_error, ControlInput, ControlLaw, ControllerModel, GainSpec, LawSpec, Reference,
+};
+use crate::error::Result;
+use crate::kinematics::Model;
+
+/// The registration of `pd_feedforward`.
+pub(super) const SPEC: LawSpec = LawSpec {
+    name: "pd_feedforward",
+    summary: "tau_id(reference) - kp e - kd e_dot",
+    gains: &[
+        GainSpec {
+            name: "kp",
+            unit: "N m/rad",
+            default: None,
+        },
+        GainSpec {
+            name: "kd",
+            unit: "N m s/rad",
+            default: None,
+        },
+        GainSpec {
+            name: "lam",
+            unit: "N m",
+            default: None,
+        },
+    ],
+    build: |g, m| {
+        Ok(Box::new(PdFeedforward {
+            kp: g.get(0),
+            kd: g.get(1),
+            model: with_lambda(m, g.get(2)),
+        }))
+    },
+};
+
+/// PD + inverse-dynamics feedforward along the reference (no state).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PdFeedforward {
+    /// `k_p` [N m/rad].
+    pub kp: f64,
+    /// `k_d` [N m s/rad].
+    pub kd: f64,
+    /// The controller's model.
+    pub model: ControllerModel,
+}
+
+impl ControlLaw for PdFeedforward {
+    fn name(&self) -> &'static str {
+        SPEC.name
+    }
+
+    #[inline]
+    fn command(&mut self, input: &ControlInput<'_>, r: &Reference) -> Result<Vector4<f64>> {
+        let (e, e_dot) = tracking_error(&input.state, r);
+        let m = &self.model;
+        let ff = m.model.inverse_dynamics(
+            &m.mass,
+            &m.friction,
+            &r.pose,
+            &r.theta,
+            &r.theta_dot,
+            &r.theta_ddot,
+        )?;
+        Ok(ff - self.kp * e - self.kd * e_dot)
+    }
+
+    fn model(&self) -> Option<&Model> {
+        Some(&self.model.model)
+    }
+}

@@ -1,0 +1,76 @@
+//! PD plus gravity (and friction) compensation at the measured state:
+//! `tau = -k_p e - k_d e_dot + G(theta) + f(theta, theta_dot)` (gains in N m/rad, N m s/rad).
+
+use nalgebra::Vector4;
+
+use super::computed_torque::with_lambda;
+use super::{
+    tracking_error, ControlInput, ControlLaw, ControllerModel, GainSpec, LawSpec, Reference,
+};
+use crate::error::Result;
+use crate::kinematics::Model;
+
+/// The registration of `pd_gravity`.
+pub(super) const SPEC: LawSpec = LawSpec {
+    name: "pd_gravity",
+    summary: "-kp e - kd e_dot + G(theta) + f(theta, theta_dot)",
+    gains: &[
+        GainSpec {
+            name: "kp",
+            unit: "N m/rad",
+            default: None,
+        },
+        GainSpec {
+            name: "kd",
+            unit: "N m s/rad",
+            default: None,
+        },
+        GainSpec {
+            name: "lam",
+            unit: "N m",
+            default: None,
+        },
+    ],
+    build: |g, m| {
+        Ok(Box::new(PdGravity {
+            kp: g.get(0),
+            kd: g.get(1),
+            model: with_lambda(m, g.get(2)),
+        }))
+    },
+};
+
+/// PD + gravity compensation (no state).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PdGravity {
+    /// `k_p` [N m/rad].
+    pub kp: f64,
+    /// `k_d` [N m s/rad].
+    pub kd: f64,
+    /// The controller's model.
+    pub model: ControllerModel,
+}
+
+impl ControlLaw for PdGravity {
+    fn name(&self) -> &'static str {
+        SPEC.name
+    }
+
+    #[inline]
+    fn command(&mut self, input: &ControlInput<'_>, r: &Reference) -> Result<Vector4<f64>> {
+        let (e, e_dot) = tracking_error(&input.state, r);
+        let d = self.model.terms(input)?;
+        let s = &input.state;
+        Ok(-self.kp * e - self.kd * e_dot
+            + d.g
+            + self.model.friction.torque(&s.theta, &s.theta_dot))
+    }
+
+    fn needs_pose(&self) -> bool {
+        true
+    }
+
+    fn model(&self) -> Option<&Model> {
+        Some(&self.model.model)
+    }
+}

@@ -1,0 +1,110 @@
+//! Computed torque with integral action: `u = theta_ddot_d - k_p e - k_d e_dot - k_i z`,
+//! `z = integral e dt` [rad s], `tau = M u + C theta_dot + G + f` (as `computed_torque`).
+//!
+//! With a perfect model every joint error obeys `e''' + k_d e'' + k_p e' + k_i e = 0`: stable
+//! for `k_d k_p > k_i` (Routh-Hurwitz). The integral removes the error a constant (or slowly
+//! varying) model mismatch leaves, e.g. a wrong payload or friction.
+//!
+//! `z` is advanced once per control sample (`z += e T`, forward Euler; in a continuous-time run
+//! the stages between samples use the held `z`). Anti-windup: joint `i` stops integrating while
+//! its previous command was clipped by the actuator and the new error would drive it further
+//! into the limit (conditional integration), and `|z_i| <= integral_limit` [rad s] always.
+//! This file was added as docs/architecture.md describes: one file plus its line in `LAWS`.
+
+use nalgebra::Vector4;
+
+use super::computed_torque::{with_lambda, ComputedTorque};
+use super::{tracking_error, ControlInput, ControlLaw, GainSpec, LawSpec, Reference};
+use crate::error::Result;
+use crate::kinematics::Model;
+use crate::params::N_LIMBS;
+
+/// The registration of `pid_computed_torque`.
+pub(super) const SPEC: LawSpec = LawSpec {
+    name: "pid_computed_torque",
+    summary: "computed torque with u -= ki integral(e) dt, anti-windup",
+    gains: &[
+        GainSpec {
+            name: "kp",
+            unit: "1/s^2",
+            default: None,
+        },
+        GainSpec {
+            name: "kd",
+            unit: "1/s",
+            default: None,
+        },
+        GainSpec {
+            name: "ki",
+            unit: "1/s^3",
+            default: None,
+        },
+        GainSpec {
+            name: "integral_limit",
+            unit: "rad s",
+            default: Some(f64::INFINITY),
+        },
+        GainSpec {
+            name: "lam",
+            unit: "N m",
+            default: None,
+        },
+    ],
+    build: |g, m| {
+        Ok(Box::new(PidComputedTorque {
+            ct: ComputedTorque::new(g.get(0), g.get(1), with_lambda(m, g.get(4))),
+            ki: g.get(2),
+            integral_limit: g.get(3),
+            z: Vector4::zeros(),
+        }))
+    },
+};
+
+/// Computed torque with integral action and anti-windup (state: the error integral).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PidComputedTorque {
+    /// The computed-torque part (`kp`, `kd`, model).
+    pub ct: ComputedTorque,
+    /// `k_i` [1/s^3].
+    pub ki: f64,
+    /// Bound on `|z_i|` [rad s] (may be infinite).
+    pub integral_limit: f64,
+    /// `z = integral e dt` [rad s].
+    pub z: Vector4<f64>,
+}
+
+impl ControlLaw for PidComputedTorque {
+    fn name(&self) -> &'static str {
+        SPEC.name
+    }
+
+    #[inline]
+    fn command(&mut self, input: &ControlInput<'_>, r: &Reference) -> Result<Vector4<f64>> {
+        if input.sample {
+            let (e, _) = tracking_error(&input.state, r);
+            for i in 0..N_LIMBS {
+                let zi = self.z[i] + e[i] * input.period;
+                // Integrating further would push the clipped command deeper into its limit when
+                // the integral term's sign agrees with the growth (the term enters as -ki z).
+                let deeper = input.saturated[i] && zi.abs() > self.z[i].abs();
+                if !deeper {
+                    self.z[i] = zi.clamp(-self.integral_limit, self.integral_limit);
+                }
+            }
+        }
+        let v = -self.ki * self.z;
+        self.ct.command_plus(input, r, &v)
+    }
+
+    fn reset(&mut self) {
+        self.z = Vector4::zeros();
+    }
+
+    fn needs_pose(&self) -> bool {
+        true
+    }
+
+    fn model(&self) -> Option<&Model> {
+        Some(&self.ct.model.model)
+    }
+}

@@ -1,0 +1,423 @@
+//! Closed-loop sampled-data simulation (DESIGN §3; `docs/simulation.md`): one loop driving
+//! composable parts.
+//!
+//! ```text
+//!  reference --> [ControlLaw] --> [actuator] --> [Plant] --+--> log
+//!                     ^                                    |
+//!                     +---------- [sensor] <---------------+
+//! ```
+//!
+//! - the [`Plant`] (`plant.rs`): the built-in task-space RK4 plant ([`TaskSpacePlant`], rigid or
+//!   lumped mass model) or any other implementation (MuJoCo through the Python bindings);
+//! - the sensor chain ([`sensor`]): angle noise, encoder quantisation, velocity estimation, delay;
+//! - the [`ControlLaw`] ([`crate::control`]), stateful, built by name;
+//! - the actuator ([`actuator`]): torque noise, saturation, computation delay.
+//!
+//! The controller runs at the control period `T` with a zero-order hold (sampled mode), or at
+//! every integrator stage of a plant that has stages (continuous-time mode). The reference is
+//! the Cartesian grid of [`CartesianReference`], mapped to joints exactly.
+//!
+//! Everything is deterministic (the noises come from an in-crate seeded PRNG) and the loop does
+//! not allocate: the caller passes the log buffers ([`SimLog`]); the parts allocate only when
+//! built.
+
+use nalgebra::Vector4;
+
+use crate::control::{check_same_geometry, wrap_angle, ControlInput, ControlLaw, JointState};
+use crate::error::{check_finite, Error, Result};
+use crate::kinematics::Model;
+use crate::params::N_LIMBS;
+
+pub mod actuator;
+mod noise;
+mod plant;
+mod reference;
+pub mod sensor;
+
+pub use actuator::{Actuator, ActuatorConfig};
+pub use noise::Gaussian;
+pub use plant::{Plant, PlantState, StagePoint, TaskSpacePlant};
+pub use reference::CartesianReference;
+pub use sensor::{Sensor, SensorConfig, VelocityEstimator};
+
+use plant::diverged;
+
+// --------------------------------------------------------------------------------------------
+// Configuration
+// --------------------------------------------------------------------------------------------
+
+/// Options of one simulation run. Build with [`SimConfig::new`] and change fields, then
+/// [`simulate`] checks them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimConfig {
+    /// Control (sampled mode) and logging period `T` [s] (> 0).
+    pub period: f64,
+    /// Number of periods; the log has `steps + 1` samples, `t_k = t0 + k T`.
+    pub steps: usize,
+    /// Evaluate the controller at every integrator stage instead of holding it over the period.
+    pub continuous: bool,
+    /// The sensor chain.
+    pub sensor: SensorConfig,
+    /// The actuator.
+    pub actuator: ActuatorConfig,
+    /// Seed of the noises (sensor and actuator draw from separate streams).
+    pub seed: u64,
+    /// Divergence limit on `max_i |e_i|` [rad] (> 0).
+    pub max_error: f64,
+    /// Offset of the initial pose from the reference's (x, y, z, phi) [m, m, m, rad]; the
+    /// initial velocity is the reference's.
+    pub initial_offset: Vector4<f64>,
+    /// Call the monitor of [`simulate_monitored`] every this many periods (>= 1).
+    pub monitor_every: usize,
+}
+
+impl SimConfig {
+    /// Sampled mode at period `period` for `steps` periods, exact measurements, an ideal
+    /// actuator (no limits, delay or noise), divergence at `|e| > 0.5 rad`.
+    pub fn new(period: f64, steps: usize) -> SimConfig {
+        SimConfig {
+            period,
+            steps,
+            continuous: false,
+            sensor: SensorConfig::default(),
+            actuator: ActuatorConfig::ideal(),
+            seed: 0,
+            max_error: 0.5,
+            initial_offset: Vector4::zeros(),
+            monitor_every: 256,
+        }
+    }
+
+    /// Check every option against the reference; `Error::Parameter` names it.
+    pub fn validate(&self, reference: &CartesianReference<'_>) -> Result<()> {
+        if !(self.period > 0.0) || !self.period.is_finite() {
+            return Err(param("period", self.period, "must be finite and > 0"));
+        }
+        if self.steps == 0 {
+            return Err(param("steps", 0.0, "must be >= 1"));
+        }
+        let end = reference.t0() + self.steps as f64 * self.period;
+        if end > reference.t_end() + 1e-9 * self.period.max(1.0) {
+            return Err(param(
+                "steps",
+                self.steps as f64,
+                "steps * period runs past the end of the reference",
+            ));
+        }
+        self.sensor.validate(self.continuous)?;
+        self.actuator.validate(self.continuous)?;
+        if !(self.max_error > 0.0) {
+            return Err(param("max_error", self.max_error, "must be > 0"));
+        }
+        if self.monitor_every == 0 {
+            return Err(param("monitor_every", 0.0, "must be >= 1"));
+        }
+        check_finite("initial_offset", self.initial_offset.as_slice())?;
+        Ok(())
+    }
+}
+
+pub(crate) fn param(key: &'static str, value: f64, reason: &'static str) -> Error {
+    Error::Parameter {
+        key,
+        limb: None,
+        value,
+        reason,
+    }
+}
+
+// --------------------------------------------------------------------------------------------
+// Log and summary
+// --------------------------------------------------------------------------------------------
+
+/// Caller-provided log buffers, one row per sample `k = 0..=steps`. `t` has `steps + 1`
+/// values; every other buffer is row-major `(steps + 1, 4)`.
+#[derive(Debug)]
+pub struct SimLog<'a> {
+    /// Time [s].
+    pub t: &'a mut [f64],
+    /// Plant joint angles [rad].
+    pub theta: &'a mut [f64],
+    /// Plant joint rates [rad/s].
+    pub theta_dot: &'a mut [f64],
+    /// Reference `theta_d` [rad].
+    pub theta_d: &'a mut [f64],
+    /// Reference `theta_dot_d` [rad/s].
+    pub theta_dot_d: &'a mut [f64],
+    /// Reference `theta_ddot_d` [rad/s^2].
+    pub theta_ddot_d: &'a mut [f64],
+    /// Applied torque (after noise and saturation) over `[t_k, t_(k+1))`; in continuous mode
+    /// the torque at `t_k` [N m].
+    pub tau: &'a mut [f64],
+    /// Plant pose [m, m, m, rad].
+    pub pose: &'a mut [f64],
+    /// Plant pose rate [m/s, rad/s].
+    pub pose_dot: &'a mut [f64],
+    /// Reference pose [m, m, m, rad].
+    pub pose_d: &'a mut [f64],
+}
+
+impl SimLog<'_> {
+    fn check(&self, samples: usize) -> Result<()> {
+        if self.t.len() != samples {
+            return Err(Error::Shape {
+                what: "log buffer t",
+                expected: samples,
+                got: self.t.len(),
+            });
+        }
+        for (what, b) in [
+            ("log buffer theta", &self.theta),
+            ("log buffer theta_dot", &self.theta_dot),
+            ("log buffer theta_d", &self.theta_d),
+            ("log buffer theta_dot_d", &self.theta_dot_d),
+            ("log buffer theta_ddot_d", &self.theta_ddot_d),
+            ("log buffer tau", &self.tau),
+            ("log buffer pose", &self.pose),
+            ("log buffer pose_dot", &self.pose_dot),
+            ("log buffer pose_d", &self.pose_d),
+        ] {
+            if b.len() != 4 * samples {
+                return Err(Error::Shape {
+                    what,
+                    expected: 4 * samples,
+                    got: b.len(),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+#[inline]
+fn put(buf: &mut [f64], k: usize, v: &Vector4<f64>) {
+    buf[4 * k..4 * k + 4].copy_from_slice(v.as_slice());
+}
+
+/// What a finished run reports besides the log.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimSummary {
+    /// Periods simulated.
+    pub steps: usize,
+    /// Logged samples (`steps + 1`).
+    pub samples: usize,
+    /// Per joint: the number of logged samples at which its command was clipped.
+    pub saturation: [u64; N_LIMBS],
+    /// Evaluations of the plant's right-hand side.
+    pub rhs_evaluations: usize,
+}
+// --------------------------------------------------------------------------------------------
+// The loop
+// --------------------------------------------------------------------------------------------
+
+/// The pose the law sees: the plant's own when the angles are exact (or the law needs no pose),
+/// else by forward geometry of the measured angles.
+#[inline]
+fn measured_pose(
+    model: &Model,
+    needs_pose: bool,
+    exact: bool,
+    true_pose: &Vector4<f64>,
+    theta_m: &Vector4<f64>,
+) -> Result<Vector4<f64>> {
+    if exact || !needs_pose {
+        Ok(*true_pose)
+    } else {
+        // Forward geometry of the measured angles, warm-started at the true pose (as a real
+        // controller warm-starts at its last estimate).
+        model.forward_kinematics(theta_m, Some(true_pose), model.params.mode)
+    }
+}
+
+/// Run one closed-loop simulation from `t0` of the reference for `config.steps` periods,
+/// filling `log` (see [`SimLog`]); [`simulate_monitored`] without a monitor.
+pub fn simulate<P, L>(
+    model: &Model,
+    plant: &mut P,
+    law: &mut L,
+    reference: &CartesianReference<'_>,
+    config: &SimConfig,
+    log: &mut SimLog<'_>,
+) -> Result<SimSummary>
+where
+    P: Plant + ?Sized,
+    L: ControlLaw + ?Sized,
+{
+    simulate_monitored(
+        model,
+        plant,
+        law,
+        reference,
+        config,
+        log,
+        &mut |_, _| Ok(()),
+    )
+}
+
+/// Run one closed-loop simulation from `t0` of the reference for `config.steps` periods,
+/// filling `log` (see [`SimLog`]). `model` is the plant's kinematics (joint reference, error,
+/// forward geometry of the measured angles); the law's own model must have its geometry.
+///
+/// The plant is reset onto the reference (`pose_d(t0) + initial_offset`, `pose_dot_d(t0)`) and
+/// the law reset. `monitor(step, t)` is called every `config.monitor_every` periods (e.g. to
+/// check for Ctrl-C); its error stops the run and is returned as it is.
+///
+/// Divergence - a non-finite state, `max_i |e_i| > config.max_error`, an unreachable or
+/// singular plant pose, a mass matrix that is not positive definite, a non-finite torque -
+/// returns [`Error::Diverged`] with the time and step; the log is filled up to the last good
+/// sample. An error in the reference itself (e.g. unreachable) is returned with the step as
+/// sample. Errors of the plant or the law that are not divergence pass through.
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_monitored<P, L>(
+    model: &Model,
+    plant: &mut P,
+    law: &mut L,
+    reference: &CartesianReference<'_>,
+    config: &SimConfig,
+    log: &mut SimLog<'_>,
+    monitor: &mut dyn FnMut(usize, f64) -> Result<()>,
+) -> Result<SimSummary>
+where
+    P: Plant + ?Sized,
+    L: ControlLaw + ?Sized,
+{
+    config.validate(reference)?;
+    if let Some(cm) = law.model() {
+        check_same_geometry(model, cm)?;
+    }
+    let samples = config.steps + 1;
+    log.check(samples)?;
+    let period = config.period;
+    let mut sensor = Sensor::new(config.sensor, period, config.seed);
+    let mut actuator = Actuator::new(config.actuator, config.seed);
+    let exact = config.sensor.exact_angles();
+    let needs_pose = law.needs_pose();
+    law.reset();
+
+    let t0 = reference.t0();
+    let r0 = reference.at(model, t0).map_err(|e| e.at_sample(0))?;
+    plant
+        .reset(t0, &(r0.pose + config.initial_offset), &r0.pose_dot)
+        .map_err(|e| diverged(e, t0, 0))?;
+
+    for k in 0..samples {
+        let t = t0 + k as f64 * period;
+        if k > 0 && k % config.monitor_every == 0 {
+            monitor(k, t)?;
+        }
+        let s = plant.state();
+        let r = if k == 0 {
+            r0
+        } else {
+            reference.at(model, t).map_err(|e| e.at_sample(k))?
+        };
+        let mut emax = 0.0f64;
+        for i in 0..N_LIMBS {
+            let e = wrap_angle(s.theta[i] - r.theta[i]).abs();
+            // NaN sticks: once a limb's error is NaN, no later finite one replaces it.
+            if !(e <= emax) || emax.is_nan() {
+                emax = if emax.is_nan() { emax } else { e };
+            }
+        }
+        if !(emax <= config.max_error) {
+            return Err(Error::Diverged {
+                time: t,
+                step: k,
+                value: emax,
+                reason: "the joint error max_i |theta_i - theta_d,i| [rad] exceeded max_error",
+            });
+        }
+        let (theta_m, theta_dot_m) = sensor.measure(k, &s.theta, &s.theta_dot);
+        let kin = if exact { plant.kinematics() } else { None };
+        let pose_m = measured_pose(model, needs_pose, exact, &s.pose, &theta_m)
+            .map_err(|e| diverged(e, t, k))?;
+        let input = ControlInput {
+            t,
+            period,
+            sample: true,
+            state: JointState {
+                pose: pose_m,
+                theta: theta_m,
+                theta_dot: theta_dot_m,
+            },
+            kinematics: kin,
+            saturated: actuator.last_clipped,
+        };
+        let cmd = law.command(&input, &r).map_err(|e| diverged(e, t, k))?;
+        let applied = actuator.apply(&cmd);
+        if !applied.iter().all(|v| v.is_finite()) {
+            return Err(Error::Diverged {
+                time: t,
+                step: k,
+                value: applied.amax(),
+                reason: "the controller's torque is not finite",
+            });
+        }
+
+        log.t[k] = t;
+        put(log.theta, k, &s.theta);
+        put(log.theta_dot, k, &s.theta_dot);
+        put(log.theta_d, k, &r.theta);
+        put(log.theta_dot_d, k, &r.theta_dot);
+        put(log.theta_ddot_d, k, &r.theta_ddot);
+        put(log.tau, k, &applied);
+        put(log.pose, k, &s.pose);
+        put(log.pose_dot, k, &s.pose_dot);
+        put(log.pose_d, k, &r.pose);
+        if k == config.steps {
+            break;
+        }
+
+        if !config.continuous {
+            plant
+                .step(t, period, &applied)
+                .map_err(|e| diverged(e, t, k))?;
+            continue;
+        }
+        // Continuous time: the law at every stage (exact rates, quantised angles, the held
+        // noise); the first stage is the sample just computed.
+        let mut first = true;
+        let mut reference_error: Option<Error> = None;
+        let saturated = actuator.last_clipped;
+        let mut torque = |sp: &StagePoint<'_>| -> Result<Vector4<f64>> {
+            if first {
+                first = false;
+                return Ok(applied);
+            }
+            let r = reference.at(model, sp.t).inspect_err(|e| {
+                reference_error = Some(*e);
+            })?;
+            let st = &sp.state;
+            let theta_m = sensor.quantise(&st.theta);
+            let pose_m = measured_pose(model, needs_pose, exact, &st.pose, &theta_m)
+                .map_err(|e| diverged(e, sp.t, k))?;
+            let input = ControlInput {
+                t: sp.t,
+                period,
+                sample: false,
+                state: JointState {
+                    pose: pose_m,
+                    theta: theta_m,
+                    theta_dot: st.theta_dot,
+                },
+                kinematics: if exact { Some(sp.kinematics) } else { None },
+                saturated,
+            };
+            let cmd = law.command(&input, &r).map_err(|e| diverged(e, sp.t, k))?;
+            Ok(actuator.stage(&cmd))
+        };
+        let res = plant.step_continuous(t, period, &mut torque);
+        if let Err(e) = res {
+            return Err(match reference_error {
+                Some(re) => re.at_sample(k),
+                None => diverged(e, t, k),
+            });
+        }
+    }
+    Ok(SimSummary {
+        steps: config.steps,
+        samples,
+        saturation: actuator.saturation,
+        rhs_evaluations: plant.rhs_evaluations(),
+    })
+}

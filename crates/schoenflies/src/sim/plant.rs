@@ -1,0 +1,410 @@
+//! Plants: the simulated machine behind one trait, [`Plant`] (state; step over one control
+//! period under a torque).
+//!
+//! The built-in [`TaskSpacePlant`] (the rigid or the lumped mass model with friction) keeps its
+//! state in **task space**, `x = (pose, pose_dot)`: the joint state follows in closed form
+//! (`theta = IK(pose)`, `theta_dot = J_theta^-1 J_x pose_dot`), the forward dynamics give
+//! `theta_ddot`, and `pose_ddot = J theta_ddot + J_x^-1 beta`. No iterative forward geometry runs
+//! in the integrator. It is integrated by classical RK4 with `substeps` fixed steps per period
+//! (one RK4 body, [`TaskSpacePlant::rk4`]), so the torque discontinuities of a zero-order hold
+//! fall on step boundaries and every step integrates a smooth right-hand side.
+//!
+//! Other plants (MuJoCo through the Python bindings, a C callback) implement [`Plant`] with
+//! [`Plant::step`] only; they run every sensor and actuator option, but not the continuous-time
+//! controller (which needs the torque at every integrator stage).
+
+use nalgebra::Vector4;
+
+use crate::dynamics::{solve_mass, Friction, MassModel};
+use crate::error::{check_finite, Error, Result};
+use crate::jacobian::Jacobians;
+use crate::kinematics::{LoopGeometry, Model};
+
+/// The state of a plant at one instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantState {
+    /// Joint angles [rad].
+    pub theta: Vector4<f64>,
+    /// Joint rates [rad/s].
+    pub theta_dot: Vector4<f64>,
+    /// Platform pose [m, m, m, rad].
+    pub pose: Vector4<f64>,
+    /// Platform pose rate [m/s, rad/s].
+    pub pose_dot: Vector4<f64>,
+}
+
+/// The plant's quantities at one integrator stage (continuous-time control).
+#[derive(Clone, Copy, Debug)]
+pub struct StagePoint<'a> {
+    /// Stage time [s].
+    pub t: f64,
+    /// State at the stage.
+    pub state: PlantState,
+    /// Loop geometry and Jacobians of the stage state.
+    pub kinematics: (&'a LoopGeometry, &'a Jacobians),
+}
+
+/// A simulated machine.
+pub trait Plant {
+    /// Assemble the machine at `pose` [m, m, m, rad] moving with `pose_dot` [m/s, rad/s], at
+    /// time `t` [s].
+    fn reset(&mut self, t: f64, pose: &Vector4<f64>, pose_dot: &Vector4<f64>) -> Result<()>;
+
+    /// The current state.
+    fn state(&self) -> PlantState;
+
+    /// Loop geometry and Jacobians of the current state, if the plant has them exactly
+    /// (the controller then skips its own forward geometry).
+    fn kinematics(&self) -> Option<(&LoopGeometry, &Jacobians)> {
+        None
+    }
+
+    /// Advance from `t` by `period` [s] holding `tau` [N m]. A failure of the machine (non-finite
+    /// state, unreachable or singular pose, ...) is returned as an error; the loop reports it as
+    /// [`Error::Diverged`] at the time of the failure.
+    fn step(&mut self, t: f64, period: f64, tau: &Vector4<f64>) -> Result<()>;
+
+    /// Advance from `t` by `period` with the torque evaluated at every integrator stage by
+    /// `torque(stage)` (continuous-time control). The default refuses: a plant stepped once per
+    /// period has no stages.
+    fn step_continuous(
+        &mut self,
+        _t: f64,
+        _period: f64,
+        _torque: &mut dyn FnMut(&StagePoint<'_>) -> Result<Vector4<f64>>,
+    ) -> Result<()> {
+        Err(Error::Parameter {
+            key: "control_rate",
+            limb: None,
+            value: f64::NAN,
+            reason: "this plant is stepped once per control period: continuous-time control \
+                     (the torque at every integrator stage) needs a built-in plant",
+        })
+    }
+
+    /// Evaluations of the right-hand side so far (0 if the plant does not count them).
+    fn rhs_evaluations(&self) -> usize {
+        0
+    }
+}
+
+impl<P: Plant + ?Sized> Plant for Box<P> {
+    fn reset(&mut self, t: f64, pose: &Vector4<f64>, pose_dot: &Vector4<f64>) -> Result<()> {
+        (**self).reset(t, pose, pose_dot)
+    }
+    fn state(&self) -> PlantState {
+        (**self).state()
+    }
+    fn kinematics(&self) -> Option<(&LoopGeometry, &Jacobians)> {
+        (**self).kinematics()
+    }
+    fn step(&mut self, t: f64, period: f64, tau: &Vector4<f64>) -> Result<()> {
+        (**self).step(t, period, tau)
+    }
+    fn step_continuous(
+        &mut self,
+        t: f64,
+        period: f64,
+        torque: &mut dyn FnMut(&StagePoint<'_>) -> Result<Vector4<f64>>,
+    ) -> Result<()> {
+        (**self).step_continuous(t, period, torque)
+    }
+    fn rhs_evaluations(&self) -> usize {
+        (**self).rhs_evaluations()
+    }
+}
+
+/// The plant's joint-side quantities at a task-space state.
+#[derive(Clone, Copy, Debug)]
+struct Point {
+    theta: Vector4<f64>,
+    theta_dot: Vector4<f64>,
+    geo: LoopGeometry,
+    jac: Jacobians,
+}
+
+/// The built-in plant: a mass model and friction integrated in task space by RK4.
+#[derive(Clone, Debug)]
+pub struct TaskSpacePlant {
+    model: Model,
+    /// Mass model of the plant.
+    pub mass: MassModel,
+    /// Friction of the plant.
+    pub friction: Friction,
+    substeps: usize,
+    pose: Vector4<f64>,
+    pose_dot: Vector4<f64>,
+    point: Option<Point>,
+    rhs: usize,
+}
+
+/// Map a plant-side error to `Diverged` at `time` (the loop fills in the step).
+pub(crate) fn diverged(e: Error, time: f64, step: usize) -> Error {
+    let (reason, value) = match e {
+        Error::Unreachable { discriminant, .. } => (
+            "the plant pose is unreachable (a limb's loop cannot close)",
+            discriminant,
+        ),
+        Error::Singular { measure, .. } => ("the plant reached a singularity", measure),
+        Error::NotPositiveDefinite { .. } => {
+            ("the plant mass matrix is not positive definite", f64::NAN)
+        }
+        Error::NonFinite { value, .. } => ("the plant state is not finite", value),
+        Error::NoConvergence { residual, .. } => (
+            "forward geometry of the measured angles did not converge",
+            residual,
+        ),
+        Error::WrongMode { .. } => ("the measured angles left the working mode", f64::NAN),
+        Error::Diverged {
+            time,
+            value,
+            reason,
+            ..
+        } => {
+            return Error::Diverged {
+                time,
+                step,
+                value,
+                reason,
+            }
+        }
+        other => return other,
+    };
+    Error::Diverged {
+        time,
+        step,
+        value,
+        reason,
+    }
+}
+
+impl TaskSpacePlant {
+    /// A plant of `model`'s kinematics with the given mass model and friction, `substeps` RK4
+    /// steps per control period (>= 1, key `substeps`). Call [`Plant::reset`] before stepping.
+    pub fn new(
+        model: &Model,
+        mass: MassModel,
+        friction: Friction,
+        substeps: usize,
+    ) -> Result<Self> {
+        if substeps == 0 {
+            return Err(super::param("substeps", 0.0, "must be >= 1"));
+        }
+        let f = &friction;
+        let bad = f
+            .viscous
+            .iter()
+            .chain(f.coulomb.iter())
+            .any(|x| !(x.is_finite() && *x >= 0.0));
+        if bad || !(f.velocity_scale.is_finite() && f.velocity_scale > 0.0) {
+            return Err(super::param(
+                "plant_friction",
+                f64::NAN,
+                "viscous and Coulomb coefficients must be finite and >= 0 (negative friction \
+                 feeds energy in), velocity_scale finite and > 0",
+            ));
+        }
+        if !(f.lambda.is_finite() && f.lambda >= 0.0) {
+            return Err(super::param(
+                "plant_friction",
+                f.lambda,
+                "lambda must be finite and >= 0",
+            ));
+        }
+        Ok(TaskSpacePlant {
+            model: *model,
+            mass,
+            friction,
+            substeps,
+            pose: model.home,
+            pose_dot: Vector4::zeros(),
+            point: None,
+            rhs: 0,
+        })
+    }
+
+    /// The rigid model (slender distal rods) with the parameters' viscous + Coulomb friction,
+    /// one RK4 step per period.
+    pub fn rigid(model: &Model) -> TaskSpacePlant {
+        TaskSpacePlant::new(
+            model,
+            MassModel::rigid(&model.params, Default::default()),
+            Friction::from_params(&model.params.friction, 0.0),
+            1,
+        )
+        .expect("the parameters' friction is validated")
+    }
+
+    /// The lumped model of the paper with the parameters' friction, one RK4 step per period.
+    pub fn lumped(model: &Model) -> TaskSpacePlant {
+        TaskSpacePlant::new(
+            model,
+            MassModel::lumped(&model.params),
+            Friction::from_params(&model.params.friction, 0.0),
+            1,
+        )
+        .expect("the parameters' friction is validated")
+    }
+
+    /// RK4 steps per period.
+    pub fn substeps(&self) -> usize {
+        self.substeps
+    }
+
+    #[inline]
+    fn point(&self, pose: &Vector4<f64>, pose_dot: &Vector4<f64>) -> Result<Point> {
+        check_finite("plant state", pose.as_slice())?;
+        check_finite("plant state", pose_dot.as_slice())?;
+        let m = &self.model;
+        let theta = m.inverse_kinematics(pose, m.params.mode)?;
+        let geo = m.loop_geometry(pose, &theta);
+        let jac = m.jacobians_of(&geo, pose)?;
+        let theta_dot = (jac.jx * pose_dot).component_div(&jac.jtheta);
+        Ok(Point {
+            theta,
+            theta_dot,
+            geo,
+            jac,
+        })
+    }
+
+    /// `pose_ddot = J theta_ddot + J_x^-1 beta` with `theta_ddot` from the forward dynamics.
+    #[inline]
+    fn accel(
+        &mut self,
+        pose: &Vector4<f64>,
+        p: &Point,
+        tau: &Vector4<f64>,
+    ) -> Result<Vector4<f64>> {
+        self.rhs += 1;
+        let m = &self.model;
+        let d = m.assemble(&self.mass, &p.geo, &p.jac, &p.theta_dot);
+        let rhs = tau - d.c - d.g - self.friction.torque(&p.theta, &p.theta_dot);
+        let theta_ddot = solve_mass(&d.m, &rhs, pose)?;
+        let beta = m.bias(&p.geo, &p.theta_dot, &d.pose_dot);
+        Ok(p.jac.j * theta_ddot + p.jac.jx_inv * beta)
+    }
+
+    /// The one RK4 body: `substeps` classical steps over `[t, t + period]` with the torque
+    /// `torque(stage)` at every stage (a constant for a zero-order hold). Errors of the plant
+    /// become [`Error::Diverged`] at the time of the failing step; errors of `torque` pass
+    /// through unchanged.
+    #[inline]
+    pub fn rk4<F>(&mut self, t: f64, period: f64, mut torque: F) -> Result<()>
+    where
+        F: FnMut(&StagePoint<'_>) -> Result<Vector4<f64>>,
+    {
+        let h = period / self.substeps as f64;
+        let mut p = match self.point {
+            Some(p) => p,
+            None => self
+                .point(&self.pose, &self.pose_dot)
+                .map_err(|e| diverged(e, t, 0))?,
+        };
+        let (mut pose, mut pose_dot) = (self.pose, self.pose_dot);
+        for j in 0..self.substeps {
+            let ts = t + j as f64 * h;
+            let fail = |e| diverged(e, ts, 0);
+            let mut stage = |s: &mut Self,
+                             ts: f64,
+                             pose: &Vector4<f64>,
+                             pose_dot: &Vector4<f64>,
+                             p: Option<&Point>|
+             -> Result<Vector4<f64>> {
+                let q = match p {
+                    Some(q) => *q,
+                    None => s.point(pose, pose_dot).map_err(fail)?,
+                };
+                let sp = StagePoint {
+                    t: ts,
+                    state: PlantState {
+                        theta: q.theta,
+                        theta_dot: q.theta_dot,
+                        pose: *pose,
+                        pose_dot: *pose_dot,
+                    },
+                    kinematics: (&q.geo, &q.jac),
+                };
+                let tau = torque(&sp)?;
+                s.accel(pose, &q, &tau).map_err(fail)
+            };
+            let k1v = pose_dot;
+            let k1a = stage(self, ts, &pose, &pose_dot, Some(&p))?;
+            let (p2, v2) = (pose + 0.5 * h * k1v, pose_dot + 0.5 * h * k1a);
+            let k2v = v2;
+            let k2a = stage(self, ts + 0.5 * h, &p2, &v2, None)?;
+            let (p3, v3) = (pose + 0.5 * h * k2v, pose_dot + 0.5 * h * k2a);
+            let k3v = v3;
+            let k3a = stage(self, ts + 0.5 * h, &p3, &v3, None)?;
+            let (p4, v4) = (pose + h * k3v, pose_dot + h * k3a);
+            let k4v = v4;
+            let k4a = stage(self, ts + h, &p4, &v4, None)?;
+            pose += (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+            pose_dot += (h / 6.0) * (k1a + 2.0 * k2a + 2.0 * k3a + k4a);
+            if !(pose.iter().chain(pose_dot.iter()).all(|v| v.is_finite())) {
+                return Err(Error::Diverged {
+                    time: ts + h,
+                    step: 0,
+                    value: f64::NAN,
+                    reason: "the plant state is not finite",
+                });
+            }
+            // The next step's (and the next sample's) first stage.
+            self.point = None;
+            p = self
+                .point(&pose, &pose_dot)
+                .map_err(|e| diverged(e, ts + h, 0))?;
+        }
+        self.pose = pose;
+        self.pose_dot = pose_dot;
+        self.point = Some(p);
+        Ok(())
+    }
+}
+
+impl Plant for TaskSpacePlant {
+    fn reset(&mut self, t: f64, pose: &Vector4<f64>, pose_dot: &Vector4<f64>) -> Result<()> {
+        self.pose = *pose;
+        self.pose_dot = *pose_dot;
+        self.rhs = 0;
+        self.point = None;
+        self.point = Some(self.point(pose, pose_dot).map_err(|e| diverged(e, t, 0))?);
+        Ok(())
+    }
+
+    fn state(&self) -> PlantState {
+        let (theta, theta_dot) = match &self.point {
+            Some(p) => (p.theta, p.theta_dot),
+            None => (Vector4::repeat(f64::NAN), Vector4::repeat(f64::NAN)),
+        };
+        PlantState {
+            theta,
+            theta_dot,
+            pose: self.pose,
+            pose_dot: self.pose_dot,
+        }
+    }
+
+    fn kinematics(&self) -> Option<(&LoopGeometry, &Jacobians)> {
+        self.point.as_ref().map(|p| (&p.geo, &p.jac))
+    }
+
+    #[inline]
+    fn step(&mut self, t: f64, period: f64, tau: &Vector4<f64>) -> Result<()> {
+        let tau = *tau;
+        self.rk4(t, period, |_| Ok(tau))
+    }
+
+    fn step_continuous(
+        &mut self,
+        t: f64,
+        period: f64,
+        torque: &mut dyn FnMut(&StagePoint<'_>) -> Result<Vector4<f64>>,
+    ) -> Result<()> {
+        self.rk4(t, period, torque)
+    }
+
+    fn rhs_evaluations(&self) -> usize {
+        self.rhs
+    }
+}
