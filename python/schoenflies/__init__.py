@@ -7,13 +7,22 @@ Start with :meth:`Robot.prototype` (the Ragnar-architecture robot of the seed pa
 from __future__ import annotations
 
 from ._core import __version__
-from .control import PD, ComputedTorque, Controller, PDFeedforward, PDGravity
+from .control import (
+    PD,
+    ComputedTorque,
+    Controller,
+    PDFeedforward,
+    PDGravity,
+    PIDComputedTorque,
+)
 from .dynamics import DynamicsTerms, TorqueProfile
 from .errors import (
+    ControllerError,
     ConvergenceError,
     InfeasiblePathError,
     MissingDependencyError,
     ParameterError,
+    PlantError,
     SchoenfliesError,
     SimulationDivergedError,
     SingularityError,
@@ -50,6 +59,7 @@ __all__ = [
     "CheckReport",
     "ComputedTorque",
     "Controller",
+    "ControllerError",
     "ConvergenceError",
     "DynamicsTerms",
     "GainOptimizationResult",
@@ -61,7 +71,9 @@ __all__ = [
     "ModeDescription",
     "PDFeedforward",
     "PDGravity",
+    "PIDComputedTorque",
     "ParameterError",
+    "PlantError",
     "Robot",
     "SchoenfliesError",
     "SimulationDivergedError",

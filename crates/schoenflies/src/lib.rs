@@ -22,7 +22,7 @@ pub mod params;
 pub mod sim;
 pub mod topp;
 
-pub use control::{Controller, JointState, Law, Reference};
+pub use control::{ControlInput, ControlLaw, ControllerModel, JointState, Reference};
 pub use dynamics::{
     torque_profile, DistalModel, DynamicsTerms, Friction, MassModel, RigidOptions, TorqueProfile,
 };
