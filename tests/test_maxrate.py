@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 import schoenflies as sf
 
@@ -291,3 +293,31 @@ def test_cli_max_rate(tmp_path):
     assert (out / "max_rate.png").stat().st_size > 0 and (out / "torque_speed.png").exists()
     bad = CliRunner().invoke(app, ["max-rate", "--margin", "2"])
     assert bad.exit_code != 0
+
+
+@settings(max_examples=8, deadline=None)
+@given(
+    dx=st.floats(-0.12, 0.12),
+    dy=st.floats(-0.08, 0.08),
+    dz=st.floats(-0.05, 0.05),
+    dphi=st.floats(-0.8, 0.8),
+    limit=st.floats(40.0, 120.0),
+)
+def test_random_moves_stay_within_limits_and_beat_a_scaled_cycloid(dx, dy, dz, dphi, limit):
+    robot = sf.Robot.prototype()
+    a = robot.home + np.array([-dx, -dy, -dz, -dphi]) / 2
+    b = robot.home + np.array([dx, dy, dz, dphi]) / 2
+    assume(np.linalg.norm(b[:3] - a[:3]) + 0.1 * abs(b[3] - a[3]) > 0.02)
+    path = sf.from_waypoints(np.array([a, b]), durations=[1.0])
+    fast = sf.time_optimal(robot, path, torque_limits=limit, grid=400)
+    tau, _ = torques(robot, fast)
+    assert np.max(np.abs(tau)) <= limit * (1 + 1e-6)
+    lo, hi = 0.01, 2.0  # s: shortest uniformly scaled cycloidal move within the limit
+    for _ in range(25):
+        mid = 0.5 * (lo + hi)
+        tau, _ = torques(robot, sf.from_waypoints(np.array([a, b]), durations=[mid]))
+        if np.max(np.abs(tau)) <= limit:
+            hi = mid
+        else:
+            lo = mid
+    assert fast.period <= hi * (1 + 1e-3), (fast.period, hi)
