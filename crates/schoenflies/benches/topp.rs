@@ -37,7 +37,9 @@ fn bench(c: &mut Criterion) {
         let (mut s, mut grid, mut mid) = (Vec::new(), Vec::new(), Vec::new());
         for (k, &sk) in s_all.iter().enumerate() {
             let g = arc(sk, &home);
-            let p = model.path_point(&mm, &fr, &g[0], &g[1], &g[2], mode).unwrap();
+            let p = model
+                .path_point(&mm, &fr, &g[0], &g[1], &g[2], mode)
+                .unwrap();
             if k % 2 == 0 {
                 s.push(sk);
                 grid.push(p);
