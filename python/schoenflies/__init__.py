@@ -19,6 +19,7 @@ from .dynamics import DynamicsTerms, TorqueProfile
 from .errors import (
     ControllerError,
     ConvergenceError,
+    InfeasiblePathError,
     MissingDependencyError,
     ParameterError,
     PlantError,
@@ -28,6 +29,15 @@ from .errors import (
     TrajectoryError,
     UnreachablePoseError,
     WorkingModeError,
+)
+from .maxrate import (
+    MaxRateResult,
+    SizingReport,
+    Verification,
+    max_rate,
+    max_rate_curve,
+    sizing,
+    time_optimal,
 )
 from .optimize import GainOptimizationResult, optimize_gains
 from .robot import ALL_MODES, ArmPair, Jacobians, LimbMode, ModeDescription, Robot
@@ -53,8 +63,10 @@ __all__ = [
     "ConvergenceError",
     "DynamicsTerms",
     "GainOptimizationResult",
+    "InfeasiblePathError",
     "Jacobians",
     "LimbMode",
+    "MaxRateResult",
     "MissingDependencyError",
     "ModeDescription",
     "PDFeedforward",
@@ -67,15 +79,21 @@ __all__ = [
     "SimulationDivergedError",
     "SimulationResult",
     "SingularityError",
+    "SizingReport",
     "TorqueProfile",
     "TrajectoryError",
     "UnreachablePoseError",
+    "Verification",
     "WorkingModeError",
     "WorkspaceMap",
     "__version__",
     "from_csv",
     "from_waypoints",
+    "max_rate",
+    "max_rate_curve",
     "optimize_gains",
     "pick_and_place_cycle",
     "simulate",
+    "sizing",
+    "time_optimal",
 ]
