@@ -49,16 +49,49 @@ def test_simulate(tmp_path):
     assert "peak |tau| [N m]" in out and "peak pose error" in out and "deg" in out
     assert (tmp_path / "timeseries.csv").exists() and (tmp_path / "sim_joints.png").exists()
     assert "PDGravity" in ok("simulate", "--controller", "pdg", "--kp", "100", "--kd", "100")
+    out = ok(
+        "simulate",
+        "--controller",
+        "pidct",
+        "--ki",
+        "3000",
+        "--cycles",
+        "2",
+        "--encoder-counts",
+        "65536",
+        "--velocity-estimator",
+        "difference",
+        "--sensor-delay",
+        "1",
+        "--delay",
+        "1",
+        "--torque-noise",
+        "0.1",
+    )
+    assert "PIDComputedTorque" in out and "first and last of 2 cycles" in out
 
 
 def test_optimize():
     out = ok("optimize", "--maxiter", "2", "--popsize", "3")
-    assert "k_p [1/s^2]" in out and "simulations" in out
+    assert "k_p [1/s^2]" in out and "simulations" in out and "one cycle from rest" in out
+    out = ok("optimize", "--maxiter", "1", "--popsize", "2", "--cycles", "2")
+    assert "the last of 2 cycles" in out
 
 
 def test_reproduce(tmp_path):
-    out = ok("reproduce", "--out", str(tmp_path), "--maxiter", "2", "--popsize", "3")
+    out = ok(
+        "reproduce",
+        "--out",
+        str(tmp_path),
+        "--maxiter",
+        "2",
+        "--popsize",
+        "3",
+        "--steady-cycles",
+        "6",
+    )
     assert "peak torque [N m]" in out and "peak z error [mm]" in out
+    assert "cycle 6 of 6 back to back" in out
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["optimization"]["maxiter"] == 2
     assert (tmp_path / "report.md").read_text().startswith("# Reproduction of the seed paper")
@@ -95,6 +128,8 @@ def _cli(*args: str) -> subprocess.CompletedProcess[str]:
         (("simulate", "--robot", "INCOMPLETE"), "missing key"),
         (("simulate", "--robot", "NEGATIVE"), "parameter `geometry.b` = -0.3: must be positive"),
         (("simulate", "--plant", "simscape"), "plant"),
+        (("simulate", "--ki", "10"), "--ki applies to --controller pidct"),
+        (("simulate", "--sensor-delay", "-1"), "sensor_delay"),
         (("animate", "x.gif", "--fps", "inf"), "fps"),
     ],
 )

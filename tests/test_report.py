@@ -15,7 +15,7 @@ from schoenflies.report import PAPER, render_report, reproduce
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduce")
-    return out, reproduce(out, maxiter=2, popsize=3)
+    return out, reproduce(out, maxiter=2, popsize=3, steady_cycles=6)
 
 
 def test_files(run):
@@ -80,3 +80,31 @@ def test_bad_output_directory(tmp_path):
     blocker.write_text("x")
     with pytest.raises(sf.ParameterError, match="cannot create output directory"):
         reproduce(blocker / "sub", maxiter=1, popsize=2)
+
+
+def test_steady_state_section_is_the_result_objects(run):
+    out, res = run
+    s = json.loads((out / "summary.json").read_text())
+    ss = s["steady_state"]
+    assert ss["max_cycles"] == 6 and set(res.steady) == set(ss["runs"])
+    for name, r in ss["runs"].items():
+        long = res.steady[name]
+        assert long.n_cycles == 6
+        assert r["last_cycle"]["peak_orientation_error_deg"] == (
+            long.cycle(-1).metrics["peak_orientation_error_deg"]
+        )
+        assert r["single_cycle"]["iae_rad_s"] == long.cycle(0).metrics["iae_rad_s"]
+    # One cycle from rest hides the growth: the paper's gains' error in cycle 6 is larger.
+    paper = ss["runs"]["paper's gains"]
+    assert (
+        paper["last_cycle"]["peak_orientation_error_deg"]
+        > 2.0 * paper["single_cycle"]["peak_orientation_error_deg"]
+    )
+    # The multi-cycle optimum was scored on the last of its cycles.
+    assert res.steady_optimization.cycles == ss["optimized_on_cycles"]
+    text = (out / "report.md").read_text()
+    assert "## Periodic steady state: what one cycle from rest hides" in text
+    pid = next(r for n, r in ss["runs"].items() if n.startswith("PID"))
+    six = pid["sixth_cycle"]["peak_orientation_error_deg"]
+    assert f"{six:.3f} deg against" in text
+    assert (out / "steady_state.png").stat().st_size > 5000

@@ -162,23 +162,38 @@ def workspace(
 
 
 # ---- simulation, optimisation, the paper's pipeline -------------------------------------------
-_CONTROLLERS = ("ct", "pd", "pdg", "pdff")
+_CONTROLLERS = ("ct", "pidct", "pd", "pdg", "pdff")
 
 
 def _controller(
-    kind: str, kp: float | None, kd: float | None, lam: float, model: str, robot: Robot
+    kind: str,
+    kp: float | None,
+    kd: float | None,
+    lam: float,
+    model: str,
+    robot: Robot,
+    ki: float = 0.0,
 ) -> object:
-    from .control import PD, ComputedTorque, PDFeedforward, PDGravity, torque_gains
+    from .control import (
+        PD,
+        ComputedTorque,
+        PDFeedforward,
+        PDGravity,
+        PIDComputedTorque,
+        torque_gains,
+    )
 
     if kind not in _CONTROLLERS:
         raise typer.BadParameter(f"controller {kind!r}: expected one of {', '.join(_CONTROLLERS)}")
-    if kind == "ct":
-        return ComputedTorque(
-            kp=955.0 if kp is None else kp,
-            kd=1000.0 if kd is None else kd,
-            lam=lam,
-            model=model,
-        )
+    if ki and kind != "pidct":
+        from .errors import ParameterError
+
+        raise ParameterError(f"--ki applies to --controller pidct, not {kind!r}", key="ki")
+    if kind in ("ct", "pidct"):
+        gains = {"kp": 955.0 if kp is None else kp, "kd": 1000.0 if kd is None else kd}
+        if kind == "pidct":
+            return PIDComputedTorque(**gains, ki=ki, lam=lam, model=model)
+        return ComputedTorque(**gains, lam=lam, model=model)
     # PD laws act on torque: default to the paper's bandwidth times the joint inertia.
     kp_eq, kd_eq = torque_gains(robot, 955.0, 1000.0)
     kp = kp_eq if kp is None else kp
@@ -217,6 +232,30 @@ def _metrics_table(res: object, title: str) -> Table:
     return table
 
 
+def _cycles_table(res: object) -> Table:
+    n = res.n_cycles  # type: ignore[attr-defined]
+    first, last = res.cycle(0).metrics, res.cycle(-1).metrics  # type: ignore[attr-defined]
+    table = Table(title=f"first and last of {n} cycles (periodic steady state)")
+    for col in ("quantity", "cycle 1", f"cycle {n}"):
+        table.add_column(col, justify="right" if col != "quantity" else "left")
+    table.add_row(
+        "peak position error [mm]",
+        f"{max(first['peak_position_error_mm']):.4f}",
+        f"{max(last['peak_position_error_mm']):.4f}",
+    )
+    table.add_row(
+        "peak orientation error [deg]",
+        f"{first['peak_orientation_error_deg']:.4f}",
+        f"{last['peak_orientation_error_deg']:.4f}",
+    )
+    table.add_row(
+        "integral |e|_2 dt [mrad s]",
+        f"{1e3 * first['iae_rad_s']:.4f}",
+        f"{1e3 * last['iae_rad_s']:.4f}",
+    )
+    return table
+
+
 def _pose_line(res: object) -> str:
     m = res.metrics  # type: ignore[attr-defined]
     e = m["position_error_at_peak_mm"]
@@ -231,7 +270,10 @@ def _pose_line(res: object) -> str:
 def simulate(
     controller: Annotated[
         str,
-        typer.Option(help="ct (computed torque), pd, pdg (PD + gravity), pdff (PD + feedforward)"),
+        typer.Option(
+            help="ct (computed torque), pidct (computed torque with integral action), pd, "
+            "pdg (PD + gravity), pdff (PD + feedforward)"
+        ),
     ] = "ct",
     kp: Annotated[
         float | None,
@@ -247,12 +289,27 @@ def simulate(
             "PD laws (default 1000 times the mean joint inertia)"
         ),
     ] = None,
-    lam: Annotated[float, typer.Option(help="lambda of Eq. 23 [N m] (ct only)")] = 0.5,
+    ki: Annotated[float, typer.Option(help="integral gain [1/s^3] (pidct only)")] = 0.0,
+    lam: Annotated[float, typer.Option(help="lambda of Eq. 23 [N m] (ct, pidct)")] = 0.5,
     model: Annotated[str, typer.Option(help="controller model: lumped or rigid")] = "lumped",
     plant: Annotated[str, typer.Option(help="plant: rigid, lumped or mujoco")] = "rigid",
     rate: Annotated[float, typer.Option(help="control rate [Hz]; 0 = continuous time")] = 4000.0,
     cpm: Annotated[float, typer.Option(help="test cycles per minute")] = 120.0,
-    cycles: Annotated[int, typer.Option(help="number of cycles")] = 1,
+    cycles: Annotated[int, typer.Option(help="number of cycles run back to back")] = 1,
+    encoder_counts: Annotated[
+        int | None, typer.Option(help="encoder resolution [counts/rev] (default: exact)")
+    ] = None,
+    velocity_estimator: Annotated[
+        str, typer.Option(help="exact, difference or filtered (with --velocity-cutoff)")
+    ] = "exact",
+    velocity_cutoff: Annotated[
+        float | None, typer.Option(help="low-pass cutoff of the filtered estimator [Hz]")
+    ] = None,
+    sensor_delay: Annotated[int, typer.Option(help="measurement delay [control periods]")] = 0,
+    angle_noise: Annotated[float, typer.Option(help="angle noise std [rad]")] = 0.0,
+    delay: Annotated[int, typer.Option(help="computation delay [control periods]")] = 0,
+    torque_noise: Annotated[float, typer.Option(help="torque noise std [N m]")] = 0.0,
+    seed: Annotated[int, typer.Option(help="seed of the noises")] = 0,
     out: Annotated[Path | None, typer.Option(help="write CSV and figures here")] = None,
     robot: RobotOpt = None,
 ) -> None:
@@ -260,10 +317,27 @@ def simulate(
     from .simulation import simulate as run
 
     r = _robot(robot)
-    ctrl = _controller(controller, kp, kd, lam, model, r)
-    res = run(r, _cycle(r, cpm), ctrl, plant=plant, control_rate=rate or None, cycles=cycles)
+    ctrl = _controller(controller, kp, kd, lam, model, r, ki=ki)
+    res = run(
+        r,
+        _cycle(r, cpm),
+        ctrl,
+        plant=plant,
+        control_rate=rate or None,
+        cycles=cycles,
+        encoder_counts=encoder_counts,
+        velocity_estimator=velocity_estimator,
+        velocity_cutoff=velocity_cutoff,
+        sensor_delay=sensor_delay,
+        angle_noise=angle_noise,
+        delay=delay,
+        torque_noise=torque_noise,
+        seed=seed,
+    )
     console.print(_metrics_table(res, f"{type(ctrl).__name__} on the {plant} plant"))
     console.print(_pose_line(res))
+    if cycles > 1:
+        console.print(_cycles_table(res))
     if out is not None:
         import matplotlib
 
@@ -282,6 +356,13 @@ def optimize(
     seed: Annotated[int, typer.Option(help="random seed")] = 0,
     workers: Annotated[int | None, typer.Option(help="threads (default: all cores)")] = None,
     cpm: Annotated[float, typer.Option(help="test cycles per minute")] = 120.0,
+    cycles: Annotated[
+        int,
+        typer.Option(
+            help="run this many cycles back to back and score the last (1: Eq. 26 over one "
+            "cycle from rest, as the paper)"
+        ),
+    ] = 1,
     robot: RobotOpt = None,
 ) -> None:
     """Optimise kp, kd, lambda of computed torque on the test cycle (Eq. 26)."""
@@ -312,8 +393,10 @@ def optimize(
             seed=seed,
             workers=workers,
             callback=cb,
+            cycles=cycles,
         )
-    table = Table(title=f"optimal gains ({objective})")
+    scored = "one cycle from rest" if cycles == 1 else f"the last of {cycles} cycles"
+    table = Table(title=f"optimal gains ({objective} over {scored})")
     for col in ("k_p [1/s^2]", "k_D [1/s]", "lambda [N m]", "objective", "simulations", "time [s]"):
         table.add_column(col, justify="right")
     table.add_row(
@@ -333,10 +416,15 @@ def reproduce(
     maxiter: Annotated[int, typer.Option(help="optimiser generations")] = 25,
     popsize: Annotated[int, typer.Option(help="optimiser population per gain")] = 8,
     seed: Annotated[int, typer.Option(help="random seed")] = 0,
+    steady_cycles: Annotated[
+        int, typer.Option(help="cycles run back to back for the periodic steady state (>= 6)")
+    ] = 30,
     robot: RobotOpt = None,
 ) -> None:
     """The paper's pipeline: optimise the gains, simulate the test cycle with them and with
-    the paper's, write figures (PNG, SVG), time series (CSV), summary.json and report.md."""
+    the paper's, one cycle from rest and in the periodic steady state (also a steady-state
+    optimum and computed torque with integral action), write figures (PNG, SVG), time series
+    (CSV), summary.json and report.md."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     from .report import reproduce as run
@@ -349,13 +437,26 @@ def reproduce(
         TimeElapsedColumn(),
         console=console,
     ) as bar:
-        task = bar.add_task("optimising gains (generations)", total=maxiter)
+        task = bar.add_task("optimising gains on one cycle (generations)", total=2 * maxiter)
 
         def cb(stage: str, nsim: int, best: float) -> None:
-            bar.update(task, advance=1)
+            if stage == "steady state":
+                bar.update(task, description="periodic steady state")
+            elif stage == "optimize steady state":
+                bar.update(task, advance=1, description="optimising on the steady cycle")
+            else:
+                bar.update(task, advance=1)
 
-        result = run(out, r, maxiter=maxiter, popsize=popsize, seed=seed, progress=cb)
-        bar.update(task, completed=maxiter, description="figures and report written")
+        result = run(
+            out,
+            r,
+            maxiter=maxiter,
+            popsize=popsize,
+            seed=seed,
+            progress=cb,
+            steady_cycles=steady_cycles,
+        )
+        bar.update(task, completed=2 * maxiter, description="figures and report written")
     s = result.summary
     table = Table(title="the paper beside ours (paper's gains / optimised gains)")
     table.add_column("quantity")
@@ -388,6 +489,18 @@ def reproduce(
         f"{og['peak_orientation_error_deg']:.4f}",
     )
     console.print(table)
+    ss = s["steady_state"]
+    n = ss["max_cycles"]
+    steady = Table(title=f"one cycle from rest vs cycle {n} of {n} back to back")
+    for col in ("controller", "cycle 1 orientation [deg]", f"cycle {n} orientation [deg]"):
+        steady.add_column(col, justify="left" if col == "controller" else "right")
+    for name, run_ in ss["runs"].items():
+        steady.add_row(
+            name,
+            f"{run_['single_cycle']['peak_orientation_error_deg']:.3f}",
+            f"{run_['last_cycle']['peak_orientation_error_deg']:.3f}",
+        )
+    console.print(steady)
     console.print(
         f"wrote {len(result.files)} files to {out}/ (report.md, summary.json, figures, CSV)"
     )

@@ -3,10 +3,11 @@
 ``minimise  f = integral_0^T |e(t)|_2 dt   over  0 < k_p, k_D <= 1000,  0 < lambda <= 10``
 
 with ``e = theta - theta_d`` from a closed-loop simulation of the computed-torque controller
-(Eq. 24-25) on the plant. The default search is scipy's differential evolution (seeded,
-bounded, global) with a local L-BFGS-B polish, its simulations spread over all cores: each
-simulation is one native call that releases the GIL, so a thread pool runs them in
-parallel without pickling anything.
+(Eq. 24-25) on the plant: over one cycle from rest as the paper did (``cycles=1``), or over
+the last of ``cycles`` back-to-back cycles (the periodic steady state). The default search
+is scipy's differential evolution (seeded, bounded, global) with a local L-BFGS-B polish,
+its simulations spread over all cores: each simulation is one native call that releases the
+GIL, so a thread pool runs them in parallel without pickling anything.
 """
 
 from __future__ import annotations
@@ -82,8 +83,9 @@ class GainOptimizationResult(OptimizeResult):
     Keys: ``x`` (best ``kp, kd, lam`` in that order), ``kp``, ``kd``, ``lam``, ``fun`` (the
     objective there), ``objective`` (its name), ``nsim`` (simulations run), ``ndiverged``
     (of which diverged), ``wall_time`` [s], ``history`` (``(nsim, 4)``: ``kp, kd, lam, f`` of
-    every simulation in order), ``success``, ``message``, ``nit``, ``bounds``, ``controller``
-    (the best controller, ready for :func:`schoenflies.simulate`).
+    every simulation in order), ``success``, ``message``, ``nit``, ``bounds``, ``cycles``
+    (the objective is that of the last of them), ``controller`` (the best controller, ready
+    for :func:`schoenflies.simulate`).
     """
 
 
@@ -130,6 +132,7 @@ def optimize_gains(
     polish: bool = True,
     workers: int | None = None,
     callback: Callable[[int, float], None] | None = None,
+    cycles: int = 1,
     **simulate_kwargs: Any,
 ) -> GainOptimizationResult:
     """Optimise ``kp, kd, lam`` of a computed-torque controller on ``trajectory``.
@@ -139,11 +142,13 @@ def optimize_gains(
     ``"itae"``, ``"max_pose_error"`` or a callable of a
     :class:`~schoenflies.simulation.SimulationResult`. A bound with ``low == high`` fixes
     that gain. ``workers``: threads (default: all cores). ``callback(nsim, best_f)`` is
-    called after every generation (progress bars). Other keywords go to
-    :func:`schoenflies.simulate` (``plant``, ``control_rate``, ...). Diverging simulations
-    are penalised, not raised.
+    called after every generation (progress bars). ``cycles``: run the trajectory ``cycles``
+    times back to back and evaluate the objective on the **last** cycle only (the periodic
+    steady state the robot runs in; ``1``, the default, is Eq. 26 as the paper wrote it: one
+    cycle from rest). Other keywords go to :func:`schoenflies.simulate` (``plant``,
+    ``control_rate``, ...). Diverging simulations are penalised, not raised.
     """
-    from .control import ComputedTorque
+    from .control import ComputedTorque, PIDComputedTorque
     from .simulation import simulate
 
     b = _check_bounds(bounds)
@@ -168,10 +173,10 @@ def optimize_gains(
     tol = _checks.real("tol", tol, positive=True)
     polish = _checks.boolean("polish", polish)
     template = controller if controller is not None else ComputedTorque()
-    if not isinstance(template, ComputedTorque):
+    if not isinstance(template, ComputedTorque | PIDComputedTorque):
         raise ParameterError(
             f"controller = {template!r}: the gains kp, kd, lam of Eq. 26 belong to a "
-            "ComputedTorque controller",
+            "ComputedTorque (or PIDComputedTorque) controller",
             key="controller",
         )
     n_workers = (
@@ -183,7 +188,9 @@ def optimize_gains(
     lock = threading.Lock()
     history: list[tuple[float, float, float, float]] = []
     n_diverged = 0
-    duration = float(trajectory.t[-1] - trajectory.t[0]) * simulate_kwargs.get("cycles", 1)
+    cycles = _checks.integer("cycles", cycles, 1)
+    simulate_kwargs["cycles"] = cycles
+    duration = float(trajectory.t[-1] - trajectory.t[0]) * cycles
 
     def gains_of(x: np.ndarray) -> dict[str, float]:
         g = dict(fixed)
@@ -196,7 +203,7 @@ def optimize_gains(
         ctrl = replace(template, **g)
         try:
             res = simulate(robot, trajectory, ctrl, **simulate_kwargs)
-            val = float(obj(res))
+            val = float(obj(res.cycle(-1)))
             if not np.isfinite(val):
                 raise SimulationDivergedError("objective is not finite", time=duration)
         except SimulationDivergedError as e:
@@ -264,6 +271,7 @@ def optimize_gains(
         lam=best["lam"],
         objective=obj_name,
         nsim=len(history),
+        cycles=cycles,
         ndiverged=n_diverged,
         wall_time=wall,
         history=np.array(history, dtype=np.float64).reshape(-1, 4),

@@ -22,14 +22,24 @@ from typing import Any
 
 import numpy as np
 
-from .control import PD, ComputedTorque, PDFeedforward, PDGravity, torque_gains
+from . import _checks
+from .control import PD, ComputedTorque, PDFeedforward, PDGravity, PIDComputedTorque, torque_gains
 from .errors import ParameterError, SimulationDivergedError
 from .optimize import optimize_gains
 from .robot import Robot
 from .simulation import SimulationResult, simulate
 from .trajectory import pick_and_place_cycle
 
-__all__ = ["PAPER", "ReproduceResult", "reproduce"]
+__all__ = ["PAPER", "PID_KI", "STEADY_MAX_CYCLES", "STEADY_TOL", "ReproduceResult", "reproduce"]
+
+#: Integral gain of the PID computed torque run of the report [1/s^3]: from a scan over
+#: 1e3..1e5 at the paper's kp, kd (``docs/simulation.md``); stability with a perfect model
+#: needs ki < kp kd = 9.55e5.
+PID_KI = 3000.0
+#: Cycles run back to back for the periodic steady state.
+STEADY_MAX_CYCLES = 30
+#: The steady state: per-cycle peak errors change by less than this (relative).
+STEADY_TOL = 0.01
 
 #: The paper's reported figures (Eq. 27 and the text around Figures 7-9).
 PAPER: dict[str, Any] = {
@@ -53,6 +63,8 @@ class ReproduceResult:
     optimized: SimulationResult
     optimization: Any
     files: list[Path]
+    steady: dict[str, SimulationResult] | None = None
+    steady_optimization: Any = None
 
 
 def machine_name() -> str:
@@ -117,6 +129,44 @@ def _optimizer_figure(opt: Any) -> Any:
     return fig
 
 
+def _steady_figure(runs: dict[str, SimulationResult]) -> Any:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(8.0, 3.6), layout="constrained")
+    a, b = fig.subplots(1, 2)
+    for i, (name, res) in enumerate(runs.items()):
+        p = res.cycle_peaks()
+        k = np.arange(1, res.n_cycles + 1)
+        a.plot(k, p["peak_position_error_mm"], "o-", ms=3, color=f"C{i}", label=name)
+        b.plot(k, p["peak_orientation_error_deg"], "o-", ms=3, color=f"C{i}")
+    a.set_ylabel("peak position error [mm]")
+    b.set_ylabel("peak orientation error [deg]")
+    for ax in (a, b):
+        ax.set_xlabel("cycle")
+        ax.grid(True, alpha=0.3)
+        ax.set_ylim(bottom=0.0)
+    fig.legend(loc="outside lower center", ncol=2, frameon=False, fontsize=8)
+    fig.suptitle("Per-cycle peak errors, cycles run back to back from rest", fontsize=10)
+    return fig
+
+
+def _steady_json(res: SimulationResult, ctrl: Any) -> dict[str, Any]:
+    p = res.cycle_peaks()
+    k = res.steady_state_cycle(STEADY_TOL)
+    return {
+        "controller": type(ctrl).__name__,
+        "gains": {key: float(v) for key, v in ctrl.gains().items() if np.isfinite(v)},
+        "cycles": res.n_cycles,
+        "steady_cycle": None if k is None else k + 1,
+        "single_cycle": _metrics_json(res.cycle(0)),
+        "sixth_cycle": _metrics_json(res.cycle(5)) if res.n_cycles >= 6 else None,
+        "last_cycle": _metrics_json(res.cycle(-1)),
+        "per_cycle_peak_position_mm": [float(v) for v in p["peak_position_error_mm"]],
+        "per_cycle_peak_orientation_deg": [float(v) for v in p["peak_orientation_error_deg"]],
+        "per_cycle_iae_rad_s": [float(v) for v in p["iae_rad_s"]],
+    }
+
+
 def reproduce(
     out: str | Path = "out",
     robot: Robot | None = None,
@@ -126,9 +176,11 @@ def reproduce(
     seed: int = 0,
     workers: int | None = None,
     progress: Callable[[str, int, float], None] | None = None,
+    steady_cycles: int = STEADY_MAX_CYCLES,
 ) -> ReproduceResult:
     """Run the paper's pipeline and write everything to ``out``. ``progress(stage, nsim,
-    best)`` is called as the optimiser goes (for progress bars)."""
+    best)`` is called as the optimiser goes (for progress bars). ``steady_cycles``: how many
+    cycles are run back to back for the periodic steady state (>= 6)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -140,6 +192,7 @@ def reproduce(
             f"cannot create output directory {out}: {e.strerror}", key="out"
         ) from None
     robot = robot or Robot.prototype()
+    steady_cycles = _checks.integer("steady_cycles", steady_cycles, 6)
     cycle = pick_and_place_cycle(cpm=120.0, robot=robot)
     check = cycle.check(robot)
     files: list[Path] = []
@@ -153,6 +206,41 @@ def reproduce(
         robot, cycle, seed=seed, maxiter=maxiter, popsize=popsize, workers=workers, callback=cb
     )
     paper_ctrl = ComputedTorque(kp=PAPER["kp"], kd=PAPER["kd"], lam=PAPER["lam"])
+
+    # Periodic steady state: the cycles run back to back from rest until the per-cycle peak
+    # errors settle; the gains are then optimised on the last of that many cycles.
+    if progress is not None:
+        progress("steady state", 0, float("nan"))
+    long_paper = simulate(robot, cycle, paper_ctrl, cycles=steady_cycles)
+    k_settle = long_paper.steady_state_cycle(STEADY_TOL)
+    n_ss = steady_cycles if k_settle is None else k_settle + 1
+
+    def cb_ss(nsim: int, best: float) -> None:
+        if progress is not None:
+            progress("optimize steady state", nsim, best)
+
+    opt_ss = optimize_gains(
+        robot,
+        cycle,
+        seed=seed,
+        maxiter=maxiter,
+        popsize=popsize,
+        workers=workers,
+        callback=cb_ss,
+        cycles=n_ss,
+    )
+    pid_ctrl = PIDComputedTorque(kp=PAPER["kp"], kd=PAPER["kd"], ki=PID_KI, lam=PAPER["lam"])
+    steady_ctrls = {
+        "paper's gains": paper_ctrl,
+        "optimised on one cycle": opt.controller,
+        f"optimised on cycle {n_ss}": opt_ss.controller,
+        f"PID computed torque, ki = {PID_KI:g}": pid_ctrl,
+    }
+    steady_runs: dict[str, SimulationResult] = {"paper's gains": long_paper}
+    for name, ctrl in steady_ctrls.items():
+        if name not in steady_runs:
+            steady_runs[name] = simulate(robot, cycle, ctrl, cycles=steady_cycles)
+    steady = {name: _steady_json(steady_runs[name], ctrl) for name, ctrl in steady_ctrls.items()}
     res_paper = simulate(robot, cycle, paper_ctrl)
     res_opt = simulate(robot, cycle, opt.controller)
     # Baselines at equivalent gains: the PD laws act on torque, so their gains are the paper's
@@ -185,6 +273,7 @@ def reproduce(
         _save(figs["pose"], out, f"fig9_pose_errors_{tag}", files)
     _save(robot.workspace().plot(path=cycle.pose), out, "workspace", files)
     _save(_optimizer_figure(opt), out, "optimization", files)
+    _save(_steady_figure(steady_runs), out, "steady_state", files)
 
     # Time series.
     for tag, res in (("paper_gains", res_paper), ("optimized", res_opt)):
@@ -241,6 +330,22 @@ def reproduce(
         "paper_gains": _metrics_json(res_paper),
         "optimized_gains": _metrics_json(res_opt),
         "baselines": baselines,
+        "steady_state": {
+            "tol": STEADY_TOL,
+            "max_cycles": steady_cycles,
+            "optimized_on_cycles": n_ss,
+            "optimization": {
+                "kp": float(opt_ss.kp),
+                "kd": float(opt_ss.kd),
+                "lam": float(opt_ss.lam),
+                "fun_rad_s": float(opt_ss.fun),
+                "nsim": int(opt_ss.nsim),
+                "ndiverged": int(opt_ss.ndiverged),
+                "wall_time_s": float(opt_ss.wall_time),
+            },
+            "pid_ki": PID_KI,
+            "runs": steady,
+        },
         "baseline_gains": {
             "mean_joint_inertia_kg_m2": m_bar,
             "kp_Nm_per_rad": kp_eq,
@@ -253,7 +358,7 @@ def reproduce(
     p = out / "report.md"
     p.write_text(render_report(summary))
     files.append(p)
-    return ReproduceResult(summary, res_paper, res_opt, opt, files)
+    return ReproduceResult(summary, res_paper, res_opt, opt, files, steady_runs, opt_ss)
 
 
 def _f(v: float, nd: int = 3) -> str:
@@ -302,6 +407,92 @@ def _lambda_bullet(s: dict[str, Any]) -> str:
         f"{_f(with_lam['peak_position_error_mm'][0], 3)} mm. On the paper's Simscape plant it "
         "may have modelled a real disturbance."
     )
+
+
+def _slow_pole(kp: float, kd: float) -> float:
+    """The slow root of ``s^2 + kd s + kp`` [1/s] (real part if complex)."""
+    disc = kd * kd - 4.0 * kp
+    return (-kd + np.sqrt(disc)) / 2.0 if disc >= 0.0 else -kd / 2.0
+
+
+def _steady_section(s: dict[str, Any]) -> list[str]:
+    ss = s["steady_state"]
+    runs = ss["runs"]
+    names = list(runs)
+    paper, one, pid = runs[names[0]], runs[names[1]], runs[names[3]]
+    n = ss["max_cycles"]
+
+    def pk(m: dict[str, Any]) -> str:
+        return (
+            f"{_f(max(m['peak_position_error_mm']), 3)} / "
+            f"{_f(m['peak_orientation_error_deg'], 3)} / {_f(1e3 * m['iae_rad_s'], 4)}"
+        )
+
+    def settle(r: dict[str, Any]) -> str:
+        return str(r["steady_cycle"]) if r["steady_cycle"] is not None else f"not within {n}"
+
+    pole = _slow_pole(s["paper"]["kp"], s["paper"]["kd"])
+    pole_one = _slow_pole(s["optimization"]["kp"], s["optimization"]["kd"])
+    sp, lp = paper["single_cycle"], paper["last_cycle"]
+    k_paper = paper["steady_cycle"]
+    lines = [
+        "## Periodic steady state: what one cycle from rest hides",
+        "",
+        "The paper's figures, and Eq. 26 as the paper wrote it, are one cycle that starts on the "
+        f"reference at rest. Run back to back ({n} cycles), the errors grow: with the paper's "
+        "gains the per-cycle peak position error goes from "
+        f"{_f(max(sp['peak_position_error_mm']), 3)} mm in the first cycle to "
+        f"{_f(max(lp['peak_position_error_mm']), 3)} mm in cycle {n}, "
+        f"the peak orientation error from {_f(sp['peak_orientation_error_deg'], 2)} to "
+        f"{_f(lp['peak_orientation_error_deg'], 2)} deg"
+        + (
+            f" (settled, i.e. changing by less than {100 * ss['tol']:g} % per cycle, from cycle "
+            f"{k_paper} on)."
+            if k_paper is not None
+            else f" (not settled to {100 * ss['tol']:g} % per cycle within {n} cycles)."
+        ),
+        f"The error dynamics `s^2 + kd s + kp` have a slow pole at {pole:.3f} 1/s (time "
+        f"constant {-1.0 / pole:.2f} s, {-1.0 / pole / s['cycle']['period_s']:.1f} cycles): one "
+        f"{s['cycle']['period_s']:.1f} s cycle from rest shows a transient that is still "
+        "growing, not the error the robot runs with, and Eq. 26 over that one cycle scores the "
+        "transient: it rewards gains that keep the first cycle small whatever the error later "
+        f"(the one-cycle optimum here: kd = {_f(s['optimization']['kd'], 1)} 1/s, slow pole "
+        f"{pole_one:.3f} 1/s, and a cycle-{n} orientation error of "
+        f"{_f(runs[names[1]]['last_cycle']['peak_orientation_error_deg'], 2)} deg).",
+        "",
+        f"The steady-state optimum minimises Eq. 26 over cycle {ss['optimized_on_cycles']} of "
+        f"{ss['optimized_on_cycles']} back-to-back cycles: kp = {_f(ss['optimization']['kp'], 1)} "
+        f"1/s^2, kd = {_f(ss['optimization']['kd'], 1)} 1/s, lambda = "
+        f"{_f(ss['optimization']['lam'], 3)} N m ({ss['optimization']['nsim']} simulations, "
+        f"{ss['optimization']['wall_time_s']:.1f} s).",
+        "",
+        "| controller | gains | cycle 1: peak position [mm] / orientation [deg] / Eq. 26 "
+        f"[mrad s] | cycle 6 | cycle {n} | settles at cycle |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, r in runs.items():
+        g = ", ".join(f"{k} = {v:g}" for k, v in r["gains"].items())
+        six = pk(r["sixth_cycle"]) if r["sixth_cycle"] else "-"
+        lines.append(
+            f"| {name} | {g} | {pk(r['single_cycle'])} | {six} | {pk(r['last_cycle'])} | "
+            f"{settle(r)} |"
+        )
+    six_pid = pid["sixth_cycle"]["peak_orientation_error_deg"]
+    six_ct = paper["sixth_cycle"]["peak_orientation_error_deg"]
+    lines += [
+        "",
+        f"Integral action: over 6 cycles the PID computed torque (ki = {ss['pid_ki']:g} 1/s^3 at "
+        "the paper's kp, kd, lambda) "
+        + ("lowers" if six_pid < six_ct else "does not lower")
+        + f" the last cycle's peak orientation error to {_f(six_pid, 3)} deg against "
+        f"{_f(six_ct, 3)} deg with ki = 0; in cycle {n} it is "
+        f"{_f(pid['last_cycle']['peak_orientation_error_deg'], 3)} against "
+        f"{_f(paper['last_cycle']['peak_orientation_error_deg'], 3)} deg. The optimised "
+        f"one-cycle gains give {_f(one['last_cycle']['peak_orientation_error_deg'], 3)} deg in "
+        f"cycle {n} (`steady_state.png`).",
+        "",
+    ]
+    return lines
 
 
 def render_report(s: dict[str, Any]) -> str:
@@ -370,6 +561,9 @@ def render_report(s: dict[str, Any]) -> str:
         "errors, amplified by the screw (the last row of `J` is about 20 rad/rad). "
         "`--objective max_pose_error` optimises the pose instead.",
         "",
+    ]
+    lines += _steady_section(s)
+    lines += [
         "## Baselines",
         "",
         "At the paper's gains; the PD laws act on torque, so they get the paper's gains times "
@@ -423,7 +617,8 @@ def render_report(s: dict[str, Any]) -> str:
         "- `fig5_trajectory.*`: the test cycle (paper Fig. 5).",
         "- `fig7_joint_errors_torques_*.*`, `fig8_rate_errors_*.*`, `fig9_pose_errors_*.*`: "
         "paper Fig. 7-9, with the paper's and the optimised gains.",
-        "- `workspace.*`: usable workspace at three heights; `optimization.*`: the search.",
+        "- `workspace.*`: usable workspace at three heights; `optimization.*`: the search; "
+        "`steady_state.*`: per-cycle peak errors over the cycles run back to back.",
         "- `timeseries_*.csv`: time series (SI units, header names); `summary.json`: every "
         "number of this report.",
         "",

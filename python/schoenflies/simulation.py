@@ -9,6 +9,7 @@ export and the paper's Figures 7-9.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import time
@@ -127,8 +128,105 @@ class SimulationResult:
             "saturation_counts": np.asarray(self.saturation).copy(),
         }
 
+    # ---- cycles (periodic steady state) ----------------------------------------------------
+
+    @property
+    def n_cycles(self) -> int:
+        """How many trajectory cycles the run covers (``cycles`` of :func:`simulate`)."""
+        return int(self.options.get("cycles", 1))
+
+    def cycle(self, k: int) -> SimulationResult:
+        """The result restricted to cycle ``k`` (0-based; ``-1`` the last, as in a list): the
+        samples from ``t0 + k D`` to ``t0 + (k + 1) D`` inclusive (``D`` the trajectory's
+        duration), with its own metrics. ``saturation`` counts the samples of that cycle whose
+        applied torque sits at a limit."""
+        n = self.n_cycles
+        if isinstance(k, bool) or not isinstance(k, int | np.integer) or not -n <= k < n:
+            raise ParameterError(
+                f"cycle k = {k!r}: the run has {n} cycle(s) (0..{n - 1}, or -1 for the last)",
+                key="cycle",
+                value=k,
+            )
+        k = int(k) % n
+        if n == 1:
+            return self
+        span = float(self.options["cycle_duration_s"])
+        t0 = float(self.t[0])
+        tol = 1e-9 * max(span, 1.0)
+        mask = (self.t >= t0 + k * span - tol) & (self.t <= t0 + (k + 1) * span + tol)
+        idx = np.flatnonzero(mask)
+        sl = slice(int(idx[0]), int(idx[-1]) + 1)
+        limits = np.asarray(self.options.get("torque_limits", np.full(4, np.inf)))
+        tau = self.tau[sl]
+        sat = np.sum(np.abs(tau[:-1]) >= limits, axis=0) if len(tau) > 1 else np.zeros(4)
+        opts = dict(self.options)
+        opts.update(cycles=1, cycle_index=k, of_cycles=n)
+        return dataclasses.replace(
+            self,
+            t=self.t[sl],
+            theta=self.theta[sl],
+            theta_dot=self.theta_dot[sl],
+            theta_d=self.theta_d[sl],
+            theta_dot_d=self.theta_dot_d[sl],
+            theta_ddot_d=self.theta_ddot_d[sl],
+            tau=tau,
+            pose=self.pose[sl],
+            pose_dot=self.pose_dot[sl],
+            pose_d=self.pose_d[sl],
+            saturation=sat.astype(np.int64),
+            options=opts,
+        )
+
+    def cycle_peaks(self) -> dict[str, Array]:
+        """Per cycle: ``peak_position_error_mm`` (largest of x, y, z),
+        ``peak_orientation_error_deg`` and ``iae_rad_s`` (Eq. 26 over that cycle), each
+        (cycles,)."""
+        cs = [self.cycle(k).metrics for k in range(self.n_cycles)]
+        return {
+            "peak_position_error_mm": np.array([max(m["peak_position_error_mm"]) for m in cs]),
+            "peak_orientation_error_deg": np.array([m["peak_orientation_error_deg"] for m in cs]),
+            "iae_rad_s": np.array([m["iae_rad_s"] for m in cs]),
+        }
+
+    def steady_state_cycle(self, tol: float = 0.01) -> int | None:
+        """The first cycle ``k >= 1`` from which on the per-cycle peak position and orientation
+        errors change by less than ``tol`` (relative) from one cycle to the next: the periodic
+        steady state. ``None`` if the run never settles that far."""
+        tol = _checks.real("tol", tol, positive=True)
+        p = self.cycle_peaks()
+        a, b = p["peak_position_error_mm"], p["peak_orientation_error_deg"]
+
+        def settled(x: Array, k: int) -> bool:
+            return bool(abs(x[k] - x[k - 1]) <= tol * max(abs(x[k]), 1e-300))
+
+        for k in range(1, self.n_cycles):
+            if all(settled(a, j) and settled(b, j) for j in range(k, self.n_cycles)):
+                return k
+        return None
+
     def summary(self) -> str:
-        """A plain-text table of the metrics with units (prints as-is, also through rich)."""
+        """A plain-text table of the metrics with units (prints as-is, also through rich).
+        With more than one cycle, the first and the last cycle are compared below it."""
+        text = self._summary()
+        if self.n_cycles > 1:
+            first, last = self.cycle(0).metrics, self.cycle(-1).metrics
+            rows = [
+                ("peak position error", "mm", "peak_position_error_mm", max),
+                ("peak orientation error", "deg", "peak_orientation_error_deg", float),
+                ("integral |e|_2 dt", "rad s", "iae_rad_s", float),
+                ("peak |tau|", "N m", "peak_tau_Nm", max),
+            ]
+            lines = [
+                "",
+                f"{'per cycle (of ' + str(self.n_cycles) + ')':<26}{'unit':<8}"
+                f"{'first':>12}{'last':>12}",
+            ]
+            for name, unit, key, f in rows:
+                lines.append(f"{name:<26}{unit:<8}{f(first[key]):>12.4g}{f(last[key]):>12.4g}")
+            text += "\n" + "\n".join(lines)
+        return text
+
+    def _summary(self) -> str:
         m = self.metrics
         rows = [
             ("peak |e|", "mrad", 1e3 * m["peak_e_rad"]),
@@ -166,7 +264,7 @@ class SimulationResult:
                 + (
                     f", MuJoCo RK4 at {o['mujoco_timestep_s'] * 1e3:g} ms, loop residual "
                     f"{o['max_loop_residual_m']:.1e} m"
-                    if o.get("plant") == "mujoco"
+                    if "mujoco_timestep_s" in o
                     else f", {o.get('substeps')} RK4 steps per sample"
                 )
             )
@@ -277,16 +375,21 @@ class SimulationResult:
     def _title(self) -> str:
         o = self.options
         c = o.get("controller")
-        if isinstance(c, Controller):
+        if isinstance(c, Controller) and c.is_native:
             name = type(c).__name__
-            gains = f"kp={c.kp:g}, kd={c.kd:g}"
-            lam = getattr(c, "lam", None)
-            if lam:
-                gains += f", λ={lam:g}"
+            gains = ", ".join(
+                f"{'λ' if k == 'lam' else k}={v:g}"
+                for k, v in c.gains().items()
+                if k != "integral_limit" and not (k == "lam" and not v)
+            )
             model = getattr(c, "model", None)
             head = f"{name}({gains}{', ' + model if model else ''})"
+        elif isinstance(c, Controller):
+            head = f"{type(c).__name__} (Python)"
         else:
             head = "controller"
+        if o.get("cycle_index") is not None:
+            head += f", cycle {o['cycle_index'] + 1} of {o['of_cycles']}"
         return f"{head}, plant {o.get('plant', '?')}"
 
 
