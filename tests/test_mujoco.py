@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import schoenflies
-from schoenflies import Robot, pick_and_place_cycle, simulate
+from schoenflies import ParameterError, Robot, pick_and_place_cycle, simulate
 
 pytestmark = pytest.mark.mujoco
 mujoco = pytest.importorskip("mujoco")
@@ -194,3 +194,81 @@ def test_animate_rejects_bad_output(robot: Robot, tmp_path) -> None:
 
     with pytest.raises(schoenflies.ParameterError, match="gif"):
         animate(robot, tmp_path / "c.avi")
+
+
+#: Every sensor and actuator option (and the plant's own options), one at a time.
+LOOP_OPTIONS = {
+    "encoder": dict(encoder_counts=2**16),
+    "difference": dict(velocity_estimator="difference"),
+    "filtered": dict(velocity_estimator="filtered", velocity_cutoff=500.0),
+    "sensor_delay": dict(sensor_delay=2),
+    "angle_noise": dict(angle_noise=1e-5, seed=1),
+    "delay": dict(delay=1),
+    "torque_noise": dict(torque_noise=0.2, seed=4),
+    "torque_limits": dict(torque_limits=[60.0, 19.5, 60.0, 19.5]),
+    "initial_offset": dict(initial_offset=[1e-3, 0.0, 0.0, 0.01]),
+    "plant_payload": dict(plant_payload=1.2),
+    "plant_friction": dict(plant_friction={"coulomb": [0.05] * 4, "lambda": 0.2}),
+}
+
+
+@pytest.mark.parametrize("name", list(LOOP_OPTIONS))
+def test_every_loop_option_runs_on_mujoco_and_agrees_with_the_rigid_plant(
+    robot: Robot, name: str
+) -> None:
+    """The sensor chain and the actuator are the native loop's, whatever the plant: with the
+    same option MuJoCo and the rigid plant agree as without (measured: peak torque to 3e-5,
+    peak joint error to 0.06 %, theta to 9e-7 rad)."""
+    opts = LOOP_OPTIONS[name]
+    traj = pick_and_place_cycle(robot=robot)
+    core = simulate(robot, traj, plant="rigid", **opts)
+    mj = simulate(robot, traj, plant="mujoco", **opts)
+    mc, mm = core.metrics, mj.metrics
+    np.testing.assert_allclose(mm["peak_tau_Nm"], mc["peak_tau_Nm"], rtol=1e-4)
+    np.testing.assert_allclose(mm["peak_e_rad"], mc["peak_e_rad"], rtol=0.01)
+    np.testing.assert_array_equal(mj.saturation, core.saturation)
+    assert np.abs(mj.theta - core.theta).max() < 1e-5
+    if name == "torque_limits":
+        assert mj.saturation.sum() > 100
+    if name in ("plant_payload", "plant_friction"):
+        # The option reaches the MuJoCo model: without it the run differs.
+        plain = simulate(robot, traj, plant="mujoco")
+        assert np.abs(plain.tau - mj.tau).max() > 1e-3
+
+
+def test_all_options_at_once_run_on_all_three_plants(robot: Robot) -> None:
+    traj = pick_and_place_cycle(robot=robot)
+    opts: dict = {}
+    for o in LOOP_OPTIONS.values():
+        opts.update(o)
+    runs = {p: simulate(robot, traj, plant=p, **opts) for p in ("rigid", "lumped", "mujoco")}
+    for p, res in runs.items():
+        assert np.all(np.isfinite(res.tau)) and res.saturation.sum() > 0, p
+        assert np.all(np.abs(res.tau).max(axis=0) <= [60.0, 19.5, 60.0, 19.5])
+    # Heavy clipping, two delays and noise make this loop rough: the plants still agree in
+    # the joint error to a few per cent (measured 2 %).
+    np.testing.assert_allclose(
+        runs["mujoco"].metrics["peak_e_rad"], runs["rigid"].metrics["peak_e_rad"], rtol=0.1
+    )
+    with pytest.raises(ParameterError) as ei:
+        simulate(robot, traj, plant="mujoco", control_rate=None)
+    assert ei.value.key == "control_rate"
+    with pytest.raises(ParameterError) as ei:
+        simulate(robot, traj, plant="mujoco", substeps=2)
+    assert ei.value.key == "substeps"
+
+
+def test_a_mujoco_plant_object_and_a_python_controller(robot: Robot) -> None:
+    from schoenflies.mujoco import MujocoPlant
+
+    traj = pick_and_place_cycle(robot=robot, cpm=240.0)
+
+    class PythonPD(schoenflies.Controller):
+        def torque(self, t, theta, theta_dot, reference):
+            return -40.0 * (theta - reference.theta_d) - 2.0 * (theta_dot - reference.theta_dot_d)
+
+    plant = MujocoPlant(robot, timestep=2.5e-4 / 3)
+    a = simulate(robot, traj, PythonPD(), plant=plant)
+    b = simulate(robot, traj, schoenflies.PD(kp=40.0, kd=2.0), plant="mujoco")
+    assert np.abs(a.tau - b.tau).max() <= 1e-12
+    assert a.options["plant"] == "MujocoPlant" and a.options["max_loop_residual_m"] < 1e-6

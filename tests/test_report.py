@@ -90,8 +90,9 @@ def test_steady_state_section_is_the_result_objects(run):
     for name, r in ss["runs"].items():
         long = res.steady[name]
         assert long.n_cycles == 6
-        assert r["last_cycle"]["peak_orientation_error_deg"] == (
-            long.cycle(-1).metrics["peak_orientation_error_deg"]
+        assert (
+            r["last_cycle"]["peak_orientation_error_deg"]
+            == (long.cycle(-1).metrics["peak_orientation_error_deg"])
         )
         assert r["single_cycle"]["iae_rad_s"] == long.cycle(0).metrics["iae_rad_s"]
     # One cycle from rest hides the growth: the paper's gains' error in cycle 6 is larger.

@@ -221,3 +221,284 @@ def test_plots_like_figures_7_to_9(paper, tmp_path):
     assert "mm" in p.get_ylabel() and "deg" in o.get_ylabel()
     for name, fig in figs.items():
         fig.savefig(tmp_path / f"{name}.png", dpi=60)
+
+
+# ---- controllers and plants written in Python, through the native loop ------------------------
+
+
+class PythonPD(sf.Controller):
+    """The built-in PD, written in Python."""
+
+    def __init__(self, kp: float, kd: float) -> None:
+        self.kp, self.kd = kp, kd
+        self.calls = 0
+
+    def torque(self, t, theta, theta_dot, reference):
+        self.calls += 1
+        e = theta - reference.theta_d
+        return -self.kp * e - self.kd * (theta_dot - reference.theta_dot_d)
+
+
+class PythonPIDComputedTorque(sf.Controller):
+    """A stateful controller: computed torque with integral action, written in Python from the
+    robot's dynamics functions (lumped model, the paper's lambda term)."""
+
+    def __init__(self, robot, kp: float, kd: float, ki: float, lam: float, period: float):
+        self.robot, self.kp, self.kd, self.ki, self.lam, self.period = (
+            robot,
+            kp,
+            kd,
+            ki,
+            lam,
+            period,
+        )
+        self.reset()
+
+    def reset(self) -> None:
+        self.z = np.zeros(4)
+        self.pose = None
+
+    def torque(self, t, theta, theta_dot, reference):
+        e = theta - reference.theta_d
+        self.z = self.z + e * self.period
+        self.pose = self.robot.forward_kinematics(theta, self.pose)
+        d = self.robot.dynamics_terms(theta, theta_dot, model="lumped", pose=self.pose)
+        u = (
+            reference.theta_ddot_d
+            - self.kp * e
+            - self.kd * (theta_dot - reference.theta_dot_d)
+            - self.ki * self.z
+        )
+        f = self.lam * (np.sin(theta) - np.sin(theta_dot))
+        return d.M @ u + d.c + d.g + f
+
+
+OPTIONS = {
+    "exact": {},
+    "sensors": dict(encoder_counts=2**16, velocity_estimator="difference", sensor_delay=1),
+    "actuator": dict(delay=2, torque_noise=0.2, seed=3, torque_limits=15.0),
+}
+
+
+@pytest.mark.parametrize("opts", list(OPTIONS))
+def test_a_python_pd_is_the_built_in_pd_to_1e_12(robot, cycle, opts):
+    kw = OPTIONS[opts]
+    mine = PythonPD(40.0, 2.0)
+    py = sf.simulate(robot, cycle, mine, **kw)
+    native = sf.simulate(robot, cycle, PD(kp=40.0, kd=2.0), **kw)
+    assert mine.calls == len(py.t)
+    assert np.abs(py.tau - native.tau).max() <= 1e-12
+    assert np.abs(py.theta - native.theta).max() <= 1e-12
+    np.testing.assert_array_equal(py.saturation, native.saturation)
+    if opts == "actuator":
+        assert native.saturation.sum() > 0
+    assert "PythonPD (Python)" in py.plot()["joints"].texts[0].get_text()
+
+
+def test_a_stateful_python_controller_is_the_built_in_pid_computed_torque(robot, cycle):
+    ki = 3000.0
+    mine = PythonPIDComputedTorque(robot, 955.0, 1000.0, ki, 0.5, 1.0 / 4000.0)
+    py = sf.simulate(robot, cycle, mine, cycles=2)
+    native = sf.simulate(robot, cycle, sf.PIDComputedTorque(ki=ki), cycles=2)
+    # Forward geometry of the measured angles vs the plant's own pose: 1e-12-level apart.
+    assert np.abs(py.tau - native.tau).max() < 1e-8
+    again = sf.simulate(robot, cycle, mine, cycles=2)  # reset() between runs
+    np.testing.assert_array_equal(again.tau, py.tau)
+    ct = sf.simulate(robot, cycle, cycles=2)
+    assert np.abs(native.tau - ct.tau).max() > 1e-3  # the integral does act
+
+
+def test_integral_action_lowers_the_last_cycle_orientation_error_over_6_cycles(robot, cycle):
+    ct = sf.simulate(robot, cycle, sf.PIDComputedTorque(ki=0.0), cycles=6)
+    pid = sf.simulate(robot, cycle, sf.PIDComputedTorque(ki=3000.0), cycles=6)
+    np.testing.assert_array_equal(ct.tau, sf.simulate(robot, cycle, cycles=6).tau)
+    e_ct = ct.cycle(-1).metrics["peak_orientation_error_deg"]
+    e_pid = pid.cycle(-1).metrics["peak_orientation_error_deg"]
+    # Measured: 6.33 deg with ki = 0, 2.15 deg with ki = 3000 1/s^3.
+    assert e_pid < 0.5 * e_ct
+    # Anti-windup: a tight integral limit leaves computed torque's error.
+    clamped = sf.PIDComputedTorque(ki=3000.0, integral_limit=1e-9)
+    e_cl = sf.simulate(robot, cycle, clamped, cycles=6).cycle(-1).metrics
+    assert e_cl["peak_orientation_error_deg"] == pytest.approx(e_ct, rel=1e-3)
+
+
+def test_cycles_cut_the_run_and_the_summary_shows_first_and_last(robot, cycle, paper):
+    res = sf.simulate(robot, cycle, cycles=3)
+    first, last = res.cycle(0), res.cycle(-1)
+    # A run is causal: its first cycle is the one-cycle run.
+    np.testing.assert_allclose(first.tau[:-1], paper.tau[:-1], rtol=0, atol=1e-12)
+    assert first.metrics["iae_rad_s"] == pytest.approx(paper.metrics["iae_rad_s"], rel=1e-9)
+    assert last.t[0] == pytest.approx(2 * cycle.duration) and len(last.t) == len(paper.t)
+    assert res.cycle(2).t[-1] == res.t[-1]
+    assert last.metrics["peak_orientation_error_deg"] > first.metrics["peak_orientation_error_deg"]
+    text = res.summary()
+    assert "per cycle (of 3)" in text and f"{last.metrics['iae_rad_s']:.4g}" in text
+    assert paper.cycle(-1) is paper and "per cycle" not in paper.summary()
+    for bad in (3, -4, 1.0, True):
+        with pytest.raises(sf.ParameterError) as ei:
+            res.cycle(bad)
+        assert ei.value.key == "cycle"
+    long = sf.simulate(robot, cycle, cycles=12)
+    k = long.steady_state_cycle(0.01)
+    peaks = long.cycle_peaks()["peak_orientation_error_deg"]
+    assert k is not None and abs(peaks[k] - peaks[k - 1]) <= 0.01 * peaks[k]
+    assert abs(peaks[k - 1] - peaks[k - 2]) > 0.01 * peaks[k - 1]
+
+
+def test_the_controller_model_may_come_from_another_robot(robot, cycle, paper):
+    heavier = robot.replace(payload=1.5)
+    res = sf.simulate(robot, cycle, controller_robot=heavier)
+    assert np.abs(res.tau - paper.tau).max() > 1e-3
+    same = sf.simulate(robot, cycle, controller_robot=robot)
+    np.testing.assert_array_equal(same.tau, paper.tau)
+    with pytest.raises(sf.ParameterError) as ei:
+        sf.simulate(robot, cycle, controller_robot=robot.replace({"geometry.b": 0.31}))
+    assert ei.value.key == "controller_robot"
+    with pytest.raises(sf.ParameterError) as ei:
+        sf.simulate(robot, cycle, PythonPD(1.0, 1.0), controller_robot=heavier)
+    assert ei.value.key == "controller_robot"
+
+
+class Raises(sf.Controller):
+    def torque(self, t, theta, theta_dot, reference):
+        if t > 0.1:
+            raise ValueError("sensor fault")
+        return np.zeros(4)
+
+
+class WrongShape(sf.Controller):
+    def torque(self, t, theta, theta_dot, reference):
+        return np.zeros(3)
+
+
+class NotANumber(sf.Controller):
+    def torque(self, t, theta, theta_dot, reference):
+        return np.array([0.0, 0.0, np.nan, 0.0]) if t >= 0.05 else np.zeros(4)
+
+
+class NotAnArray(sf.Controller):
+    def torque(self, t, theta, theta_dot, reference):
+        return "tau"
+
+
+@pytest.mark.parametrize(
+    ("ctrl", "text", "t_min"),
+    [
+        (Raises(), "raised ValueError at t = 0.100250 s: sensor fault", 0.1),
+        (WrongShape(), "returned 3 values", 0.0),
+        (NotANumber(), "non-finite torque NaN for joint 3", 0.05),
+        (NotAnArray(), "returned 'tau'", 0.0),
+    ],
+)
+def test_a_failing_python_controller_stops_the_run_naming_time_and_controller(
+    robot, cycle, ctrl, text, t_min
+):
+    with pytest.raises(sf.ControllerError, match=text) as ei:
+        sf.simulate(robot, cycle, ctrl)
+    e = ei.value
+    assert e.controller == type(ctrl).__name__ and type(ctrl).__name__ in str(e)
+    assert t_min <= e.time < t_min + 1e-3
+    if isinstance(ctrl, Raises):
+        assert isinstance(e.__cause__, ValueError)
+    with pytest.raises(sf.ParameterError) as pe:
+        sf.simulate(robot, cycle, ctrl, control_rate=None)
+    assert pe.value.key == "control_rate"
+
+
+class JointSpacePlant:
+    """A plant written in Python: the rigid model with the robot's friction, integrated by RK4
+    in joint space (the built-in plant integrates in task space)."""
+
+    def __init__(self, robot):
+        self.robot = robot
+
+    def _accel(self, theta, theta_dot, tau):
+        pose = self.robot.forward_kinematics(theta, self.pose)
+        return self.robot.forward_dynamics(
+            theta, theta_dot, tau, model="rigid", friction="plant", pose=pose
+        )
+
+    def _state(self):
+        self.pose = self.robot.forward_kinematics(self.theta, self.pose)
+        pose_dot = self.robot.jacobians(self.pose).j @ self.theta_dot
+        return np.stack([self.theta, self.theta_dot, self.pose, pose_dot])
+
+    def reset(self, pose, pose_dot):
+        self.pose = np.asarray(pose, dtype=float)
+        self.theta, self.theta_dot, _ = self.robot.joint_reference(pose, pose_dot, np.zeros(4))
+        return self._state()
+
+    def step(self, tau, period):
+        th, w, h = self.theta, self.theta_dot, period
+        a1 = self._accel(th, w, tau)
+        a2 = self._accel(th + h / 2 * w, w + h / 2 * a1, tau)
+        a3 = self._accel(th + h / 2 * (w + h / 2 * a1), w + h / 2 * a2, tau)
+        a4 = self._accel(th + h * (w + h / 2 * a2), w + h * a3, tau)
+        self.theta = th + h * w + h * h / 6 * (a1 + a2 + a3)
+        self.theta_dot = w + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+        return self._state()
+
+
+def test_a_plant_written_in_python_runs_in_the_native_loop(robot, cycle, paper):
+    res = sf.simulate(robot, cycle, plant=JointSpacePlant(robot), encoder_counts=2**18)
+    ref = sf.simulate(robot, cycle, encoder_counts=2**18)
+    # Same ODE, other coordinates: RK4 at 4 kHz agrees to far below the tracking error.
+    assert np.abs(res.theta - ref.theta).max() < 1e-8
+    assert np.abs(res.tau - ref.tau).max() < 1e-4
+    assert res.options["plant"] == "JointSpacePlant"
+    with pytest.raises(sf.ParameterError) as ei:
+        sf.simulate(robot, cycle, plant=JointSpacePlant(robot), plant_payload=2.0)
+    assert ei.value.key == "plant_payload"
+
+
+class BrokenPlant(JointSpacePlant):
+    def step(self, tau, period):
+        if tau[0] > -1e9 and self.theta[0] > -10 and getattr(self, "n", 0) > 5:
+            raise RuntimeError("motor driver fault")
+        self.n = getattr(self, "n", 0) + 1
+        return super().step(tau, period)
+
+
+class ShapelessPlant(JointSpacePlant):
+    def step(self, tau, period):
+        return np.zeros(3)
+
+
+def test_a_failing_python_plant_names_the_plant_and_time(robot, cycle):
+    with pytest.raises(sf.PlantError, match="motor driver fault") as ei:
+        sf.simulate(robot, cycle, plant=BrokenPlant(robot))
+    assert ei.value.plant == "BrokenPlant" and ei.value.time == pytest.approx(6 / 4000)
+    assert isinstance(ei.value.__cause__, RuntimeError)
+    with pytest.raises(sf.PlantError, match=r"\(4, 4\) float array") as ei:
+        sf.simulate(robot, cycle, plant=ShapelessPlant(robot))
+    with pytest.raises(sf.ParameterError) as pe:
+        sf.simulate(robot, cycle, plant=object())
+    assert pe.value.key == "plant"
+
+
+def test_ctrl_c_interrupts_a_long_run(robot, cycle, monkeypatch):
+    import os
+    import signal
+    import threading
+
+    from schoenflies import _core
+
+    native = _core.simulate
+    timers = []
+
+    def start_then_run(*args, **kwargs):
+        # SIGINT 0.2 s into the native loop (not during the sampling of the reference).
+        timers.append(threading.Timer(0.2, lambda: os.kill(os.getpid(), signal.SIGINT)))
+        timers[-1].start()
+        return native(*args, **kwargs)
+
+    monkeypatch.setattr(_core, "simulate", start_then_run)
+    try:
+        with pytest.raises(KeyboardInterrupt) as ei:
+            # About 15 s of work uninterrupted (160 cycles, 8 RK4 steps per period).
+            sf.simulate(robot, cycle, cycles=160, substeps=8)
+    finally:
+        for t in timers:
+            t.cancel()
+    notes = getattr(ei.value, "__notes__", [])
+    assert any(n.startswith("simulation interrupted at t = ") for n in notes), notes

@@ -398,7 +398,7 @@ def _plant_robot(robot: Any, plant_friction: Any, plant_payload: float | None) -
     overrides (the ``lambda`` key is applied by the plant itself)."""
     changes: dict[str, Any] = {}
     if plant_payload is not None:
-        changes["mass.payload"] = plant_payload
+        changes["inertia.payload"] = plant_payload
     if isinstance(plant_friction, dict):
         for k, v in plant_friction.items():
             if k in ("viscous", "coulomb"):
