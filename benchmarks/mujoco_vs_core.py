@@ -3,7 +3,7 @@
 The paper's computed-torque controller (lumped model, kp = 955, kd = 1000, lam = 0.5, 4 kHz,
 zero-order hold) over one 0.5 s pick-and-place cycle, through ``schoenflies.simulate`` with
 ``plant="rigid"`` (one native call: task-space RK4 on the core's rigid model) and
-``plant="mujoco"`` (the same core controller stepped from Python over MuJoCo's mechanism).
+``plant="mujoco"`` (the native loop with MuJoCo's mechanism as its plant, one callback per period).
 Reports simulated seconds per wall-clock second at matched accuracy: each plant's step is
 listed with its joint-angle error against a converged reference (core RK4, 16 substeps per
 control period); compare rows with errors below a common tolerance.

@@ -363,8 +363,7 @@ pub fn build(
         key: "law",
         limb: None,
         value: f64::NAN,
-        reason: "unknown control law (computed_torque, pid_computed_torque, pd, pd_gravity, \
-                 pd_feedforward)",
+        reason: "unknown control law (the registered names are in control::LAWS)",
     })?;
     let g = resolve_gains(spec, gains, model)?;
     let lam = model.friction.lambda;
