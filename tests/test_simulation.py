@@ -405,6 +405,26 @@ def test_a_failing_python_controller_stops_the_run_naming_time_and_controller(
     assert pe.value.key == "control_rate"
 
 
+class BadReset(PythonPD):
+    def reset(self):
+        raise KeyError("no state")
+
+
+def test_a_python_controller_is_reset_once_per_run_and_a_failing_reset_stops_it(robot, cycle):
+    class Counting(PythonPD):
+        resets = 0
+
+        def reset(self):
+            self.resets += 1
+
+    c = Counting(40.0, 2.0)
+    sf.simulate(robot, cycle, c)
+    assert c.resets == 1
+    with pytest.raises(sf.ControllerError, match="in reset") as ei:
+        sf.simulate(robot, cycle, BadReset(40.0, 2.0))
+    assert isinstance(ei.value.__cause__, KeyError) and ei.value.controller == "BadReset"
+
+
 class JointSpacePlant:
     """A plant written in Python: the rigid model with the robot's friction, integrated by RK4
     in joint space (the built-in plant integrates in task space)."""

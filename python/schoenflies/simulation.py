@@ -680,8 +680,6 @@ def simulate(
                 key="plant_friction" if plant_friction != "params" else "plant_payload",
             )
         friction_arg = None
-    if isinstance(controller, Controller) and not controller.is_native:
-        controller.reset()
     wall = time.perf_counter()
     raw = _core.simulate(
         robot._model,

@@ -252,7 +252,28 @@ impl ControlLaw for PyLaw {
         let res = Python::attach(|py| -> PyResult<()> {
             let obj = self.obj.bind(py);
             if obj.hasattr("reset")? {
-                obj.call_method0("reset")?;
+                obj.call_method0("reset").map_err(|e| {
+                    if is_interrupt(py, &e) {
+                        return e;
+                    }
+                    let msg = format!(
+                        "controller {} raised {} in reset() before the run: {}",
+                        self.name,
+                        e.get_type(py)
+                            .name()
+                            .map(|n| n.to_string())
+                            .unwrap_or_default(),
+                        e.value(py)
+                    );
+                    typed(
+                        py,
+                        "ControllerError",
+                        msg,
+                        f64::NAN,
+                        &[("controller", &self.name)],
+                        Some(e),
+                    )
+                })?;
             }
             Ok(())
         });
