@@ -120,9 +120,26 @@ def test_divergent_gains_are_penalised_not_raised(robot, cycle):
         ({"popsize": 1}, "popsize"),
         ({"tol": -1.0}, "tol"),
         ({"workers": 0}, "workers"),
+        ({"cycles": 0}, "cycles"),
+        ({"controller": sf.PD(kp=1.0, kd=1.0)}, "controller"),
     ],
 )
 def test_bad_input(robot, cycle, kwargs, key):
     with pytest.raises(sf.ParameterError) as ei:
         sf.optimize_gains(robot, cycle, **kwargs)
     assert ei.value.key == key
+
+
+def test_cycles_score_the_last_cycle(robot, cycle):
+    fixed = {"kp": (955.0, 955.0), "kd": (1000.0, 1000.0), "lam": (0.5, 0.5)}
+    one = sf.optimize_gains(robot, cycle, bounds=fixed)
+    three = sf.optimize_gains(robot, cycle, bounds=fixed, cycles=3)
+    run = sf.simulate(robot, cycle, cycles=3)
+    assert one.fun == sf.simulate(robot, cycle).metrics["iae_rad_s"]
+    assert three.fun == run.cycle(-1).metrics["iae_rad_s"] and three.cycles == 3
+    # The steady cycle's error is several times the first cycle's.
+    assert three.fun > 2.0 * one.fun
+    pid = sf.optimize_gains(
+        robot, cycle, bounds=fixed, controller=sf.PIDComputedTorque(ki=3000.0), cycles=3
+    )
+    assert pid.controller.ki == 3000.0 and pid.fun < 0.5 * three.fun

@@ -108,3 +108,51 @@ impl ControlLaw for PidComputedTorque {
         Some(&self.ct.model.model)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::tests::{input, setup};
+    use super::super::{build, ControllerModel};
+    use super::*;
+
+    #[test]
+    fn integrates_per_sample_and_not_deeper_into_saturation() {
+        let (model, mut state, r) = setup();
+        state.theta[0] += 1e-3;
+        state.theta[1] -= 2e-3;
+        let cm = ControllerModel::paper(&model, 0.5);
+        let gains = [
+            ("kp", 955.0),
+            ("kd", 1000.0),
+            ("ki", 50.0),
+            ("integral_limit", 3e-7),
+        ];
+        let mut law = build("pid_computed_torque", &gains, &cm).unwrap();
+        let mut inp = input(state);
+        let t0 = law.command(&inp, &r).unwrap();
+        // A stage between samples does not advance the integral.
+        inp.sample = false;
+        assert_eq!(law.command(&inp, &r).unwrap(), t0);
+        // Joint 1 clipped: its integral stays; joint 2 integrates on until the limit.
+        inp.sample = true;
+        inp.saturated = [true, false, false, false];
+        let mut pid = PidComputedTorque {
+            ct: ComputedTorque::new(955.0, 1000.0, cm),
+            ki: 50.0,
+            integral_limit: 6e-7,
+            z: Vector4::zeros(),
+        };
+        pid.command(&input(state), &r).unwrap();
+        let z1 = pid.z;
+        assert!((z1[0] - 1e-3 * 2.5e-4).abs() < 1e-18 && (z1[1] + 2e-3 * 2.5e-4).abs() < 1e-18);
+        pid.command(&inp, &r).unwrap();
+        assert_eq!(pid.z[0], z1[0]);
+        assert!(
+            (pid.z[1] + 6e-7).abs() < 1e-18,
+            "clamped at the limit: {}",
+            pid.z[1]
+        );
+        pid.reset();
+        assert_eq!(pid.z, Vector4::zeros());
+    }
+}
