@@ -8,6 +8,8 @@ import time
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import schoenflies as sf
 from schoenflies.control import PD, ComputedTorque
@@ -522,3 +524,26 @@ def test_ctrl_c_interrupts_a_long_run(robot, cycle, monkeypatch):
             t.cancel()
     notes = getattr(ei.value, "__notes__", [])
     assert any(n.startswith("simulation interrupted at t = ") for n in notes), notes
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    kp=st.floats(5.0, 200.0),
+    kd=st.floats(0.5, 10.0),
+    sensor_delay=st.integers(0, 3),
+    delay=st.integers(0, 2),
+    counts=st.sampled_from([None, 4096, 2**16]),
+)
+def test_python_pd_equals_built_in_pd_for_any_gains_and_delays(
+    robot, cycle, kp, kd, sensor_delay, delay, counts
+):
+    kw = dict(sensor_delay=sensor_delay, delay=delay, encoder_counts=counts, max_error=5.0)
+    try:
+        native = sf.simulate(robot, cycle, PD(kp=kp, kd=kd), **kw)
+    except sf.SimulationDivergedError as e:
+        with pytest.raises(sf.SimulationDivergedError) as ei:
+            sf.simulate(robot, cycle, PythonPD(kp, kd), **kw)
+        assert ei.value.time == e.time
+        return
+    py = sf.simulate(robot, cycle, PythonPD(kp, kd), **kw)
+    assert np.abs(py.tau - native.tau).max() <= 1e-12

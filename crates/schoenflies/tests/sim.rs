@@ -577,3 +577,27 @@ fn sensor_delay_costs_accuracy_and_the_monitor_can_stop_the_run() {
     assert_eq!(calls[0].0, 100);
     assert!((calls[2].1 - 300.0 / 4000.0).abs() < 1e-12);
 }
+
+mod delay_lines {
+    use nalgebra::Vector4;
+    use proptest::prelude::*;
+    use schoenflies::sim::{Actuator, ActuatorConfig, Sensor, SensorConfig};
+
+    proptest! {
+        /// Both delay lines return the input of `d` samples ago, the first input before that.
+        #[test]
+        fn sensor_and_actuator_delay_by_d_samples(
+            d in 0usize..8,
+            xs in proptest::collection::vec(-10.0f64..10.0, 1..40),
+        ) {
+            let mut s = Sensor::new(SensorConfig { delay: d, ..Default::default() }, 1e-3, 0);
+            let mut a = Actuator::new(ActuatorConfig { delay: d, ..ActuatorConfig::ideal() }, 0);
+            for (k, &x) in xs.iter().enumerate() {
+                let want = xs[k.saturating_sub(d)];
+                let v = Vector4::repeat(x);
+                prop_assert_eq!(s.measure(k, &v, &v).0[0], want);
+                prop_assert_eq!(a.apply(&v)[2], want);
+            }
+        }
+    }
+}

@@ -162,11 +162,6 @@ impl Sensor {
         &self.config
     }
 
-    /// Back to the state of [`Sensor::new`] (same seed).
-    pub fn reset(&mut self, seed: u64) {
-        *self = Sensor::new(self.config, self.period, seed);
-    }
-
     /// Encoder quantisation of `theta` (identity without an encoder).
     #[inline]
     pub fn quantise(&self, theta: &Vector4<f64>) -> Vector4<f64> {
