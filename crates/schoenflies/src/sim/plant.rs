@@ -311,9 +311,13 @@ impl TaskSpacePlant {
                              pose_dot: &Vector4<f64>,
                              p: Option<&Point>|
              -> Result<Vector4<f64>> {
+                let owned;
                 let q = match p {
-                    Some(q) => *q,
-                    None => s.point(pose, pose_dot).map_err(fail)?,
+                    Some(q) => q,
+                    None => {
+                        owned = s.point(pose, pose_dot).map_err(fail)?;
+                        &owned
+                    }
                 };
                 let sp = StagePoint {
                     t: ts,
@@ -326,7 +330,7 @@ impl TaskSpacePlant {
                     kinematics: (&q.geo, &q.jac),
                 };
                 let tau = torque(&sp)?;
-                s.accel(pose, &q, &tau).map_err(fail)
+                s.accel(pose, q, &tau).map_err(fail)
             };
             let k1v = pose_dot;
             let k1a = stage(self, ts, &pose, &pose_dot, Some(&p))?;
