@@ -41,6 +41,14 @@ def test_bad_gains_name_the_field(make, key):
     assert key in str(ei.value)
 
 
+def test_a_divergent_integral_gain_is_refused_before_the_run(robot):
+    # e''' + kd e'' + kp e' + ki e = 0 needs ki < kp kd (9.55e5 1/s^3 here).
+    PIDComputedTorque(kp=955.0, kd=1000.0, ki=9.5e5).build(robot)
+    with pytest.raises(sf.ParameterError, match="ki < kp kd") as ei:
+        PIDComputedTorque(kp=955.0, kd=1000.0, ki=9.55e5).build(robot)
+    assert ei.value.key == "ki" and ei.value.value == 9.55e5
+
+
 def test_native_validation_names_the_value(robot):
     with pytest.raises(sf.ParameterError, match="kp") as ei:
         _core.Controller(robot._model, "pd", {"kp": -1.0, "kd": 1.0})

@@ -258,6 +258,15 @@ def test_all_options_at_once_run_on_all_three_plants(robot: Robot) -> None:
     assert ei.value.key == "substeps"
 
 
+def test_a_mujoco_timestep_that_does_not_divide_the_period_is_refused(robot: Robot) -> None:
+    from schoenflies.mujoco import MujocoPlant
+
+    traj = pick_and_place_cycle(robot=robot, cpm=240.0)
+    with pytest.raises(ParameterError, match="whole number of MuJoCo steps") as ei:
+        simulate(robot, traj, plant=MujocoPlant(robot, timestep=1e-4))
+    assert ei.value.key == "timestep"
+
+
 def test_a_mujoco_plant_object_and_a_python_controller(robot: Robot) -> None:
     from schoenflies.mujoco import MujocoPlant
 

@@ -140,6 +140,8 @@ def test_realistic_machine_options_degrade_gracefully(robot, cycle, paper):
         (dict(velocity_estimator="kalman"), "velocity_estimator"),
         (dict(velocity_estimator="filtered"), "velocity_cutoff"),
         (dict(velocity_estimator="filtered", velocity_cutoff=-5.0), "velocity_cutoff"),
+        # Above the Nyquist frequency of the 4 kHz control rate.
+        (dict(velocity_estimator="filtered", velocity_cutoff=2000.0), "velocity_cutoff"),
         (dict(control_rate=None, velocity_estimator="difference"), "velocity_estimator"),
         (dict(control_rate=None, delay=True), "delay"),
         (dict(torque_noise=-0.1), "torque_noise"),
@@ -484,6 +486,19 @@ class BrokenPlant(JointSpacePlant):
 class ShapelessPlant(JointSpacePlant):
     def step(self, tau, period):
         return np.zeros(3)
+
+
+class NaNPosePlant(JointSpacePlant):
+    def step(self, tau, period):
+        state = np.array(super().step(tau, period), dtype=float)
+        state[2, 1] = np.nan
+        return state
+
+
+def test_a_python_plant_returning_nan_names_the_row_and_time(robot, cycle):
+    with pytest.raises(sf.PlantError, match=r"non-finite state: pose\[1\] = NaN") as ei:
+        sf.simulate(robot, cycle, plant=NaNPosePlant(robot))
+    assert ei.value.plant == "NaNPosePlant" and 0.0 <= ei.value.time <= 1.0 / 4000.0
 
 
 def test_a_failing_python_plant_names_the_plant_and_time(robot, cycle):

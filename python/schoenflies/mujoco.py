@@ -518,6 +518,13 @@ class MujocoPlant:
         finite."""
         mj, m, d = self._mj, self.model, self.data
         n = 1 if period is None else max(1, round(period / m.opt.timestep))
+        if period is not None and abs(n * m.opt.timestep - period) > 1e-9 * period:
+            raise ParameterError(
+                f"period = {period!r} s is not a whole number of MuJoCo steps of "
+                f"{m.opt.timestep!r} s: choose a timestep that divides the control period",
+                key="timestep",
+                value=float(m.opt.timestep),
+            )
         d.ctrl[:] = np.asarray(tau, dtype=float)
         applied = self.friction or self.lam
         for _ in range(n):

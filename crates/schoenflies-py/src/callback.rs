@@ -339,6 +339,20 @@ impl PyPlant {
         if v.shape() != [4, 4] {
             return Err(bad());
         }
+        const ROWS: [&str; 4] = ["theta", "theta_dot", "pose", "pose_dot"];
+        if let Some(((i, j), x)) = v.indexed_iter().find(|(_, x)| !x.is_finite()) {
+            return Err(typed(
+                py,
+                "PlantError",
+                format!(
+                    "plant {} at t = {t:.6} s: {method}() returned a non-finite state: {}[{j}] = {x}",
+                    self.name, ROWS[i]
+                ),
+                t,
+                &[("plant", &self.name)],
+                None,
+            ));
+        }
         let r = |i: usize| Vector4::new(v[(i, 0)], v[(i, 1)], v[(i, 2)], v[(i, 3)]);
         Ok(PlantState {
             theta: r(0),

@@ -15,7 +15,7 @@ use nalgebra::Vector4;
 
 use super::computed_torque::{with_lambda, ComputedTorque};
 use super::{tracking_error, ControlInput, ControlLaw, GainSpec, LawSpec, Reference};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::kinematics::Model;
 use crate::params::N_LIMBS;
 
@@ -51,6 +51,16 @@ pub(super) const SPEC: LawSpec = LawSpec {
         },
     ],
     build: |g, m| {
+        // e''' + kd e'' + kp e' + ki e = 0 (perfect model) is stable iff kd kp > ki
+        // (Routh-Hurwitz): refuse a divergent integral gain before the run.
+        if g.get(2) > 0.0 && g.get(2) >= g.get(0) * g.get(1) {
+            return Err(Error::Parameter {
+                key: "ki",
+                limb: None,
+                value: g.get(2),
+                reason: "unstable: needs ki < kp kd [1/s^3] (Routh-Hurwitz, perfect model)",
+            });
+        }
         Ok(Box::new(PidComputedTorque {
             ct: ComputedTorque::new(g.get(0), g.get(1), with_lambda(m, g.get(4))),
             ki: g.get(2),
@@ -84,8 +94,8 @@ impl ControlLaw for PidComputedTorque {
             let (e, _) = tracking_error(&input.state, r);
             for i in 0..N_LIMBS {
                 let zi = self.z[i] + e[i] * input.period;
-                // Integrating further would push the clipped command deeper into its limit when
-                // the integral term's sign agrees with the growth (the term enters as -ki z).
+                // Conditional integration (clamping): while joint i's last command was clipped,
+                // |z_i| may not grow; it may shrink, which unwinds the integral.
                 let deeper = input.saturated[i] && zi.abs() > self.z[i].abs();
                 if !deeper {
                     self.z[i] = zi.clamp(-self.integral_limit, self.integral_limit);

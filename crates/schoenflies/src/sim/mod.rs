@@ -18,8 +18,8 @@
 //! the Cartesian grid of [`CartesianReference`], mapped to joints exactly.
 //!
 //! Everything is deterministic (the noises come from an in-crate seeded PRNG) and the loop does
-//! not allocate: the caller passes the log buffers ([`SimLog`]); the parts allocate only when
-//! built.
+//! not allocate per step: the caller passes the log buffers ([`SimLog`]); the parts allocate
+//! only when built (the sensor's delay line once per run).
 
 use nalgebra::Vector4;
 
@@ -105,6 +105,16 @@ impl SimConfig {
             ));
         }
         self.sensor.validate(self.continuous)?;
+        if let VelocityEstimator::Filtered { cutoff } = self.sensor.velocity {
+            // A discrete low-pass cannot pass more than the Nyquist frequency 1 / (2 T).
+            if cutoff * 2.0 * self.period >= 1.0 {
+                return Err(param(
+                    "velocity_cutoff",
+                    cutoff,
+                    "must be below the Nyquist frequency 1 / (2 T) of the control period",
+                ));
+            }
+        }
         self.actuator.validate(self.continuous)?;
         if !(self.max_error > 0.0) {
             return Err(param("max_error", self.max_error, "must be > 0"));
