@@ -7,6 +7,7 @@
 mod conv;
 mod dynamics;
 mod errors;
+mod identify;
 mod model;
 mod sim;
 
@@ -26,6 +27,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dynamics::forward_dynamics, m)?)?;
     m.add_function(wrap_pyfunction!(dynamics::energy, m)?)?;
     m.add_function(wrap_pyfunction!(dynamics::torque_profile, m)?)?;
+    identify::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -15,6 +15,7 @@
 
 mod friction;
 mod mass;
+pub mod regressor;
 
 pub use friction::Friction;
 pub use mass::{DistalModel, MassModel, RigidOptions};

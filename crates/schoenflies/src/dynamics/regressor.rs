@@ -1,0 +1,302 @@
+//! The rigid model + friction written linearly in its physical parameters:
+//! `tau = Y(theta, theta_dot, theta_ddot) pi` (`docs/identification.md`).
+//!
+//! Every energy term of a [`MassModel`] is linear in its coefficient, and the assembler
+//! ([`Model::assemble`]) is linear in the coefficients for a fixed state. So the column of
+//! `Y` for one physical parameter is the inverse dynamics of a *basis* mass model that holds
+//! one unit of that parameter and nothing else: the regressor reuses the model's one home
+//! ([`Model::assemble`]) instead of a second copy of its equations, and cannot drift from
+//! [`Model::inverse_dynamics`]. Its independent checks (`tests/regressor.rs`): `Y pi` against
+//! `inverse_dynamics` to 1e-12, and the power balance `theta_dot . Y pi = d(T + V)/dt + P_f`
+//! against [`Model::energy`] by finite differences.
+//!
+//! The physical parameters `pi` ([`N_PARAMS`], order of [`PARAMETER_NAMES`]), per limb `i`:
+//!
+//! - `arm_inertia_i` [kg m^2]: what turns rigidly with arm `i` about its axis `u_i` (the arm
+//!   about the axis plus the reflected rotor, `inertia.arm_inertia + inertia.rotor_inertia`),
+//!   without the distal link's share;
+//! - `arm_moment_i` [kg m]: first moment of the arm about `A_i` along `e_i`
+//!   (`inertia.arm_mass * inertia.arm_com`), which sets its gravity torque;
+//! - `distal_mass_i` [kg]: one distal parallelogram (both rods), distributed as the
+//!   [`DistalModel`] says (slender rods: `m/6` at `B_i`, `2m/3` at the midpoint, `m/6` at
+//!   `C_i` on its sub-platform);
+//!
+//! and for the platform: `upper_mass` (upper sub-platform `m_pu`), `lower_mass` (lower
+//! sub-platform `m_pl`), `ee_payload_mass` (end effector + payload, moving with the lower
+//! sub-platform: its column equals `lower_mass`'s, so only their sum is identifiable),
+//! `ee_payload_inertia` (end effector + payload about `e_z`, turning with `phi`); then per joint
+//! `viscous_i` [N m s/rad] and `coulomb_i` [N m] of `f_i = viscous_i w_i + coulomb_i
+//! tanh(w_i / velocity_scale)`; the Coulomb speed scale is not linear and is taken from the robot.
+//!
+//! Every parameter is a mass, a first moment of a body whose mass is free, or an inertia about
+//! a fixed axis, so non-negativity of each is exactly the physical consistency of this model
+//! (an arm with any `arm_inertia >= 0`, `arm_moment >= 0` exists: give it a large enough mass
+//! close to the axis).
+
+use nalgebra::{SMatrix, SVector, Vector4};
+
+use crate::dynamics::{DistalModel, MassModel, RigidOptions};
+use crate::error::{check_finite_at, Error, Result};
+use crate::jacobian::Jacobians;
+use crate::kinematics::{LoopGeometry, Model};
+use crate::params::{RobotParams, N_LIMBS};
+
+/// Number of physical parameters of the regressor.
+pub const N_PARAMS: usize = 24;
+
+/// Mass-model basis elements, one per mass parameter (`pi[0..16]`); the end effector's
+/// (`pi[14]`) is the lower sub-platform's and is not assembled twice.
+const N_BASIS: usize = 3 * N_LIMBS + 4;
+
+/// One row of the regressor: `tau (4) = Y (4 x N_PARAMS) pi`.
+pub type RegressorRow = SMatrix<f64, N_LIMBS, N_PARAMS>;
+
+/// The physical parameter vector.
+pub type Parameters = SVector<f64, N_PARAMS>;
+
+/// Names of the physical parameters, in the order of `pi` (limbs 1-based).
+pub const PARAMETER_NAMES: [&str; N_PARAMS] = [
+    "arm_inertia_1",
+    "arm_inertia_2",
+    "arm_inertia_3",
+    "arm_inertia_4",
+    "arm_moment_1",
+    "arm_moment_2",
+    "arm_moment_3",
+    "arm_moment_4",
+    "distal_mass_1",
+    "distal_mass_2",
+    "distal_mass_3",
+    "distal_mass_4",
+    "upper_mass",
+    "lower_mass",
+    "ee_payload_mass",
+    "ee_payload_inertia",
+    "viscous_1",
+    "viscous_2",
+    "viscous_3",
+    "viscous_4",
+    "coulomb_1",
+    "coulomb_2",
+    "coulomb_3",
+    "coulomb_4",
+];
+
+/// SI unit of each physical parameter.
+pub const PARAMETER_UNITS: [&str; N_PARAMS] = [
+    "kg m^2",
+    "kg m^2",
+    "kg m^2",
+    "kg m^2",
+    "kg m",
+    "kg m",
+    "kg m",
+    "kg m",
+    "kg",
+    "kg",
+    "kg",
+    "kg",
+    "kg",
+    "kg",
+    "kg",
+    "kg m^2",
+    "N m s/rad",
+    "N m s/rad",
+    "N m s/rad",
+    "N m s/rad",
+    "N m",
+    "N m",
+    "N m",
+    "N m",
+];
+
+/// Index of the first viscous-friction parameter in `pi`.
+const VISCOUS: usize = 16;
+/// Index of the first Coulomb parameter in `pi`.
+const COULOMB: usize = 20;
+/// Index of `ee_payload_mass` in `pi` (no basis element of its own).
+const EE_MASS: usize = 14;
+
+/// The regressor of one robot: unit mass models (built once) and the Coulomb speed scale.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Regressor {
+    basis: [MassModel; N_BASIS],
+    velocity_scale: f64,
+}
+
+impl Regressor {
+    /// The regressor of the rigid model of `params` (`options.distal` fixes how a distal
+    /// parallelogram's mass is distributed; geometry, gravity and the Coulomb speed scale come
+    /// from `params`).
+    pub fn new(params: &RobotParams, options: RigidOptions) -> Regressor {
+        let zero = MassModel::platform_only(params);
+        let b = params.geometry.b;
+        let (end, mid) = match options.distal {
+            DistalModel::SlenderRod => (1.0 / 6.0, 2.0 / 3.0),
+            DistalModel::EndMasses => (0.5, 0.0),
+        };
+        let basis = core::array::from_fn(|k| {
+            let mut m = zero;
+            let i = k % N_LIMBS;
+            match k {
+                0..=3 => m.axis_inertia[i] = 1.0,
+                4..=7 => {
+                    // A unit first moment with no inertia: 1/b at the elbow (moment 1,
+                    // inertia b) less b about the axis. The assembler is linear, so signs
+                    // are free in a basis element.
+                    m.elbow_mass[i] = 1.0 / b;
+                    m.axis_inertia[i] = -b;
+                }
+                8..=11 => {
+                    m.elbow_mass[i] = end;
+                    m.link_mid_mass[i] = mid;
+                    if params.limbs[i].upper {
+                        m.upper_mass = end;
+                    } else {
+                        m.lower_mass = end;
+                    }
+                }
+                12 => m.upper_mass = 1.0,
+                13 | EE_MASS => m.lower_mass = 1.0,
+                _ => m.yaw_inertia = 1.0,
+            }
+            m.refresh()
+        });
+        Regressor {
+            basis,
+            velocity_scale: params.friction.velocity_scale,
+        }
+    }
+
+    /// The physical parameters `pi` of a robot file (what [`MassModel::rigid`] and
+    /// [`Friction::from_params`](crate::Friction::from_params) use): `Y pi` is its rigid
+    /// inverse dynamics with friction.
+    pub fn parameters(params: &RobotParams) -> Parameters {
+        let m = &params.mass;
+        let f = &params.friction;
+        let mut pi = Parameters::zeros();
+        for i in 0..N_LIMBS {
+            pi[i] = m.arm_inertia + m.rotor_inertia;
+            pi[N_LIMBS + i] = m.arm_mass * m.arm_com;
+            pi[2 * N_LIMBS + i] = m.distal_mass;
+            pi[VISCOUS + i] = f.viscous[i];
+            pi[COULOMB + i] = f.coulomb[i];
+        }
+        pi[12] = m.upper_mass;
+        pi[13] = m.lower_mass;
+        pi[EE_MASS] = m.ee_mass + m.payload;
+        pi[15] = m.ee_inertia + m.payload_inertia;
+        pi
+    }
+
+    /// `Y` at a consistent state whose geometry and Jacobians are known.
+    #[inline]
+    pub fn row_at(
+        &self,
+        model: &Model,
+        geo: &LoopGeometry,
+        jac: &Jacobians,
+        theta_dot: &Vector4<f64>,
+        theta_ddot: &Vector4<f64>,
+    ) -> RegressorRow {
+        let mut y = RegressorRow::zeros();
+        for (k, mm) in self.basis.iter().enumerate() {
+            if k == EE_MASS {
+                continue;
+            }
+            let d = model.assemble(mm, geo, jac, theta_dot);
+            y.set_column(k, &(d.m * theta_ddot + d.c + d.g));
+        }
+        let lower = y.column(13).into_owned();
+        y.set_column(EE_MASS, &lower);
+        let inv = 1.0 / self.velocity_scale;
+        for i in 0..N_LIMBS {
+            let w = theta_dot[i];
+            y[(i, VISCOUS + i)] = w;
+            y[(i, COULOMB + i)] = (w * inv).tanh();
+        }
+        y
+    }
+
+    /// `Y(theta, theta_dot, theta_ddot)` at the consistent state `pose` [m, m, m, rad],
+    /// `theta` [rad]; rates [rad/s], accelerations [rad/s^2]. `SingularityError` past the
+    /// thresholds.
+    #[inline]
+    pub fn row(
+        &self,
+        model: &Model,
+        pose: &Vector4<f64>,
+        theta: &Vector4<f64>,
+        theta_dot: &Vector4<f64>,
+        theta_ddot: &Vector4<f64>,
+    ) -> Result<RegressorRow> {
+        let geo = model.loop_geometry(pose, theta);
+        let jac = model.jacobians_of(&geo, pose)?;
+        Ok(self.row_at(model, &geo, &jac, theta_dot, theta_ddot))
+    }
+
+    /// The regressor of a batch of measured joint states, rows `k = 0..n`: `theta`,
+    /// `theta_dot`, `theta_ddot` are row-major `(n, 4)` slices; the pose of each sample comes
+    /// from forward geometry, warm-started at the previous sample's (the first from
+    /// `guess`, or from the hanging-links start). Writes the poses into `pose_out`
+    /// (`(n, 4)`) and `Y` into `y_out` (`(n, 4, N_PARAMS)`, row-major). Nothing allocates.
+    ///
+    /// Errors carry the sample: `Shape` for mismatched buffers, `NonFinite`, and forward
+    /// geometry's (no convergence, singular, other working mode).
+    pub fn batch(
+        &self,
+        model: &Model,
+        theta: &[f64],
+        theta_dot: &[f64],
+        theta_ddot: &[f64],
+        guess: Option<&Vector4<f64>>,
+        pose_out: &mut [f64],
+        y_out: &mut [f64],
+    ) -> Result<()> {
+        let n = theta.len() / N_LIMBS;
+        if theta.len() % N_LIMBS != 0 {
+            return Err(Error::Shape {
+                what: "theta (rows of 4)",
+                expected: N_LIMBS * n,
+                got: theta.len(),
+            });
+        }
+        for (what, got, expected) in [
+            ("theta_dot", theta_dot.len(), N_LIMBS * n),
+            ("theta_ddot", theta_ddot.len(), N_LIMBS * n),
+            ("pose buffer", pose_out.len(), N_LIMBS * n),
+            ("regressor buffer", y_out.len(), N_LIMBS * N_PARAMS * n),
+        ] {
+            if got != expected {
+                return Err(Error::Shape {
+                    what,
+                    expected,
+                    got,
+                });
+            }
+        }
+        let row4 = |a: &[f64], k: usize| Vector4::from_column_slice(&a[4 * k..4 * k + 4]);
+        let mut last: Option<Vector4<f64>> = guess.copied();
+        for k in 0..n {
+            let (th, w, a) = (row4(theta, k), row4(theta_dot, k), row4(theta_ddot, k));
+            check_finite_at("theta", th.as_slice(), k)?;
+            check_finite_at("theta_dot", w.as_slice(), k)?;
+            check_finite_at("theta_ddot", a.as_slice(), k)?;
+            let pose = model
+                .forward_kinematics(&th, last.as_ref(), model.params.mode)
+                .map_err(|e| e.at_sample(k))?;
+            let y = self
+                .row(model, &pose, &th, &w, &a)
+                .map_err(|e| e.at_sample(k))?;
+            pose_out[4 * k..4 * k + 4].copy_from_slice(pose.as_slice());
+            let out = &mut y_out[k * N_LIMBS * N_PARAMS..(k + 1) * N_LIMBS * N_PARAMS];
+            for r in 0..N_LIMBS {
+                for c in 0..N_PARAMS {
+                    out[r * N_PARAMS + c] = y[(r, c)];
+                }
+            }
+            last = Some(pose);
+        }
+        Ok(())
+    }
+}
