@@ -243,6 +243,7 @@ impl Regressor {
     ///
     /// Errors carry the sample: `Shape` for mismatched buffers, `NonFinite`, and forward
     /// geometry's (no convergence, singular, other working mode).
+    #[allow(clippy::too_many_arguments)]
     pub fn batch(
         &self,
         model: &Model,
