@@ -10,11 +10,14 @@ from __future__ import annotations
 
 __all__ = [
     "ConvergenceError",
+    "IdentificationError",
+    "LogError",
     "ParameterError",
     "SchoenfliesError",
     "SimulationDivergedError",
     "SingularityError",
     "TrajectoryError",
+    "UnidentifiableWarning",
     "UnreachablePoseError",
     "WorkingModeError",
 ]
@@ -73,3 +76,16 @@ class SimulationDivergedError(SchoenfliesError, RuntimeError):
 
 class MissingDependencyError(SchoenfliesError, ImportError):
     """An optional dependency (e.g. the ``mujoco`` extra) is not installed."""
+
+
+class LogError(SchoenfliesError, ValueError):
+    """A measured log is unusable: missing column or topic, NaN, time not increasing, a gap,
+    too few samples (``key``: the column or topic; ``sample``, ``time``: where)."""
+
+
+class IdentificationError(SchoenfliesError, ValueError):
+    """The data cannot identify what was asked (``value``: the unidentifiable parameters)."""
+
+
+class UnidentifiableWarning(UserWarning):
+    """Parameters the data do not excite were held at the prior robot's values."""

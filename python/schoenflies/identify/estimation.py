@@ -1,0 +1,603 @@
+"""Estimation: from a log to the robot's parameters with their uncertainty
+(``docs/identification.md``).
+
+1. **States.** The measured angles are low-passed without phase lag (4th-order Butterworth,
+   forward and backward: ``scipy.signal.sosfiltfilt``; cut-off ``cutoff`` [Hz], default
+   :data:`DEFAULT_CUTOFF`), then a quintic interpolating spline through them gives
+   ``theta, theta_dot, theta_ddot`` at the time each torque belongs to: ``t_k`` for a
+   measured torque, the middle of the period ``t_k + T/2`` for a held command (a
+   sampled-data controller's output, ``Log.hold``). The torques are not filtered, so their
+   noise stays white. The first and last ``3 / cutoff`` seconds (filter transients) are
+   dropped.
+2. **Regressor.** ``Y`` of the core (one native call), mapped to the parameterisation
+   (``limbs``), less the torque of the ``known`` parameters, reduced to the base parameters.
+3. **Identifiability on these data.** A base column that the log does not excite (RMS below
+   ``1e-6`` of its RMS over random states) or that is collinear with the others in this log
+   (pivoted QR of the scaled columns, relative pivot below ``1e-6``) is *unidentifiable*:
+   :class:`IdentificationError` naming it, or (``unexcited="prior"``) held at the prior
+   robot's value with an :class:`UnidentifiableWarning`.
+4. **Weighted, bounded least squares.** Ordinary least squares first; each joint's equations
+   are then weighted by ``1 / sigma_j`` (its residual standard deviation) and solved with
+   the physical bounds (every mass, first moment, inertia and friction coefficient ``>= 0``,
+   which is the whole physical consistency of this model; see the core's ``regressor.rs``)
+   by ``scipy.optimize.lsq_linear`` (BVLS). Parameters that end on a bound are reported.
+5. **Uncertainty.** Covariance of the weighted estimate with a Newey-West (Bartlett)
+   correction for residuals correlated over ``ceil(rate / cutoff)`` samples (the position
+   filter's memory), so the standard deviations do not shrink with oversampling;
+   standard deviations in % of each estimate.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .. import _checks
+from ..errors import IdentificationError, LogError, ParameterError, SchoenfliesError
+from ..errors import UnidentifiableWarning
+from .logs import Log, load_log
+from .parameters import (
+    BaseParameters,
+    Parameterisation,
+    base_parameters,
+    description,
+    parameterisation,
+    physical_parameters,
+    regressor,
+)
+
+if TYPE_CHECKING:
+    from ..robot import Robot
+
+__all__ = [
+    "DEFAULT_CUTOFF",
+    "IdentificationResult",
+    "TorquePrediction",
+    "identify",
+    "joint_states",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: Default cut-off of the position filter [Hz]: above the content of the robot's motions
+#: (the test cycle's torques have 99.9 % of their energy below 25 Hz) and low enough that
+#: the accelerations of 2^17-count encoders at 1 kHz stay below 0.1 rad/s^2.
+DEFAULT_CUTOFF = 40.0
+#: Relative excitation and pivot thresholds of step 3.
+EXCITATION_TOLERANCE = 1e-6
+COLLINEARITY_TOLERANCE = 1e-6
+
+
+@dataclass(frozen=True)
+class States:
+    """Joint states at the torque instants, after filtering and trimming."""
+
+    t: FloatArray
+    theta: FloatArray
+    theta_dot: FloatArray
+    theta_ddot: FloatArray
+    tau: FloatArray
+    keep: NDArray[np.bool_]
+
+
+def joint_states(
+    log: Log, cutoff: float | None = DEFAULT_CUTOFF, *, velocity: str = "differentiate"
+) -> States:
+    """Step 1 of the module docs: filtered states at the torque instants (trimmed)."""
+    rate = log.rate
+    if cutoff is not None:
+        cutoff = _checks.real("cutoff", cutoff, positive=True, unit="Hz")
+        if cutoff >= 0.4 * rate:
+            raise ParameterError(
+                f"cutoff = {cutoff:g} Hz is not below 0.4 x the log's rate ({rate:g} Hz)",
+                key="cutoff",
+                value=cutoff,
+            )
+    if velocity not in ("differentiate", "log"):
+        raise ParameterError(
+            f"velocity = {velocity!r}: expected 'differentiate' or 'log'", key="velocity"
+        )
+    from scipy.interpolate import make_interp_spline
+    from scipy.signal import butter, sosfiltfilt
+
+    t = log.t
+    theta = np.unwrap(log.theta, axis=0)
+    if cutoff is not None:
+        sos = butter(4, cutoff, fs=rate, output="sos")
+        theta = sosfiltfilt(sos, theta, axis=0)
+    spline = make_interp_spline(t, theta, k=5, axis=0)
+    h = 1.0 / rate
+    at = t + 0.5 * h if log.hold else t
+    trim = int(math.ceil(3.0 * rate / cutoff)) if cutoff is not None else 3
+    keep = np.zeros(t.size, bool)
+    keep[trim : t.size - trim - (1 if log.hold else 0)] = True
+    if np.count_nonzero(keep) < 20:
+        raise LogError(
+            f"{log.source}: {t.size} samples ({log.duration:.3g} s) leave "
+            f"{np.count_nonzero(keep)} after dropping {trim} at each end for the filter "
+            f"(3 / cutoff); record longer",
+            key="t",
+            value=t.size,
+        )
+    tk = at[keep]
+    th, thd, thdd = spline(tk), spline(tk, 1), spline(tk, 2)
+    if velocity == "log":
+        if log.theta_dot is None:
+            raise LogError(f"{log.source}: velocity='log' but the log has no rates", key="velocity")
+        wd = log.theta_dot
+        if cutoff is not None:
+            wd = sosfiltfilt(sos, wd, axis=0)
+        thd = make_interp_spline(t, wd, k=5, axis=0)(tk)
+    th = (th + np.pi) % (2.0 * np.pi) - np.pi
+    return States(t[keep], th, thd, thdd, log.tau[keep], keep)
+
+
+@dataclass(frozen=True, eq=False)
+class TorquePrediction:
+    """Measured against predicted torque on a log (:meth:`IdentificationResult.predict`).
+
+    Attributes:
+        t: time (N,) [s]; tau: measured (N, 4) [N m]; tau_predicted: (N, 4) [N m].
+        source: the log's source.
+    """
+
+    t: FloatArray
+    tau: FloatArray
+    tau_predicted: FloatArray
+    source: str = ""
+
+    @property
+    def residual(self) -> FloatArray:
+        """``tau - tau_predicted`` (N, 4) [N m]."""
+        return self.tau - self.tau_predicted
+
+    @property
+    def rms(self) -> FloatArray:
+        """RMS residual per joint (4,) [N m]."""
+        return np.sqrt(np.mean(self.residual**2, axis=0))
+
+    @property
+    def rms_total(self) -> float:
+        """RMS residual over all joints [N m]."""
+        return float(np.sqrt(np.mean(self.residual**2)))
+
+    def plot(self, title: str = "") -> Any:
+        """Measured vs predicted torque per joint [N m] against time [s] (matplotlib Figure)."""
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(8.0, 7.0), layout="constrained")
+        axes = fig.subplots(4, 1, sharex=True)
+        for i, ax in enumerate(axes):
+            ax.plot(self.t, self.tau[:, i], color="0.6", lw=0.6, label="measured")
+            ax.plot(self.t, self.tau_predicted[:, i], color="tab:blue", lw=1.0, label="predicted")
+            ax.set_ylabel(f"τ{i + 1} [N m]")
+            ax.set_title(f"joint {i + 1}: RMS residual {self.rms[i]:.3g} N m", fontsize=9)
+            ax.grid(True, alpha=0.3)
+        axes[0].legend(loc="upper right", fontsize=8, ncols=2)
+        axes[-1].set_xlabel("t [s]")
+        fig.suptitle(title or f"Measured vs predicted joint torque - {self.source}", fontsize=10)
+        return fig
+
+
+@dataclass(frozen=True, eq=False)
+class IdentificationResult:
+    """What :func:`identify` found.
+
+    Attributes:
+        prior: the robot the identification started from (geometry, known parameters).
+        parameterisation: names, units and the map to the physical parameters.
+        base: the base parameters (mapping printed by ``base.describe()``).
+        beta, beta_std: base-parameter estimates and standard deviations (r,) [SI].
+        beta_prior: the prior robot's base parameters (r,).
+        values: every parameter's estimate (n,) (known and unidentifiable ones at the prior).
+        held: names held at the prior's values (``known`` and unexcited ones).
+        unexcited: names the data did not excite (held, with a warning).
+        at_bound: names whose bounded estimate sits on a bound.
+        fit: measured vs predicted torque on the identification data.
+        options: cutoff [Hz], rate [Hz], samples, limbs, distal, velocity.
+        notes: what was done (resampling, conversions, ...).
+    """
+
+    prior: Robot
+    parameterisation: Parameterisation
+    base: BaseParameters
+    beta: FloatArray
+    beta_std: FloatArray
+    beta_prior: FloatArray
+    values: FloatArray
+    held: tuple[str, ...]
+    unexcited: tuple[str, ...]
+    at_bound: tuple[str, ...]
+    fit: TorquePrediction
+    options: dict[str, Any] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+
+    # ---- numbers --------------------------------------------------------------------
+    @property
+    def relative_std(self) -> FloatArray:
+        """Standard deviation of each base parameter in % of its estimate (r,)."""
+        return 100.0 * self.beta_std / np.maximum(np.abs(self.beta), 1e-300)
+
+    @property
+    def parameters(self) -> dict[str, float]:
+        """Every parameter's estimate by name [SI]."""
+        return dict(zip(self.parameterisation.names, self.values.tolist(), strict=True))
+
+    def std_of(self, name: str) -> float | None:
+        """Standard deviation of parameter ``name`` if it is a base parameter on its own
+        (``None`` if it is held or only identifiable in a combination)."""
+        j = self.parameterisation.index(name)
+        if j not in self.base.base:
+            return None
+        r = self.base.base.index(j)
+        if self.base.dependent and np.any(self.base.k[r] != 0.0):
+            return None
+        return float(self.beta_std[r])
+
+    @property
+    def payload(self) -> tuple[float, float | None]:
+        """Identified payload [kg] (end effector + payload less the prior's end-effector
+        mass) and its standard deviation [kg] (None if not identifiable on its own)."""
+        m = self.parameters["ee_payload_mass"] - float(self.prior.params["inertia.ee_mass"])
+        return m, self.std_of("ee_payload_mass")
+
+    @property
+    def robot(self) -> Robot:
+        """The identified robot (a :class:`Robot`, writable with ``.to_toml``): the prior with
+        the identified parameters (``limbs="shared"`` only; see :func:`robot_from`)."""
+        return robot_from(self.prior, self.parameters, self.parameterisation.limbs)
+
+    def predict(self, log: Any, **kw: Any) -> TorquePrediction:
+        """Torque the identified model predicts on another log (cross-validation), with the
+        same filtering; ``kw`` go to :func:`load_log`."""
+        lg = load_log(log, **kw)
+        st = joint_states(lg, self.options["cutoff"], velocity=self.options["velocity"])
+        y, _ = _regress(self.prior, st, self.options["distal"])
+        a = y @ self.parameterisation.matrix
+        return TorquePrediction(st.t, st.tau, a @ self.values, lg.source)
+
+    # ---- text -----------------------------------------------------------------------
+    def table(self) -> str:
+        """The base parameters: estimate, prior, standard deviation (SI and %)."""
+        names = self.base.base_names
+        w = max(24, *(len(n) for n in names)) + 2
+        head = f"{'base parameter':<{w}}{'unit':<11}{'estimate':>13}{'prior':>13}{'std':>11}{'std %':>8}"
+        lines = [head, "-" * len(head)]
+        for j, name in enumerate(names):
+            unit = self.base.units[self.base.base[j]]
+            lines.append(
+                f"{name:<{w}}{unit:<11}{self.beta[j]:>13.6g}{self.beta_prior[j]:>13.6g}"
+                f"{self.beta_std[j]:>11.3g}{self.relative_std[j]:>8.2f}"
+            )
+        if self.held:
+            lines.append("held at the prior robot's values: " + ", ".join(self.held))
+        if self.at_bound:
+            lines.append("estimates on a physical bound (>= 0): " + ", ".join(self.at_bound))
+        return "\n".join(lines)
+
+    def summary(self) -> str:
+        """Table, torque residuals and the payload."""
+        o = self.options
+        m, s = self.payload
+        fit = self.fit
+        lines = [
+            f"identified from {self.fit.source}: {o['samples']} samples at {o['rate']:g} Hz, "
+            f"position filter {o['cutoff'] if o['cutoff'] is not None else 'none'} Hz, "
+            f"{o['limbs']} limbs, distal {o['distal']}",
+            self.table(),
+            "",
+            "torque residual RMS per joint [N m]: "
+            + ", ".join(f"{v:.4g}" for v in fit.rms)
+            + f" (measured torque RMS: "
+            + ", ".join(f"{v:.4g}" for v in np.sqrt(np.mean(fit.tau**2, axis=0)))
+            + ")",
+            f"payload: {m:.4f} kg" + (f" +- {s:.2g} kg (1 sigma)" if s is not None else ""),
+        ]
+        lines += [f"note: {n}" for n in self.notes]
+        return "\n".join(lines)
+
+    def __str__(self) -> str:
+        return self.summary()
+
+    def plot(self) -> Any:
+        """Measured vs predicted torque per joint on the identification data (Figure)."""
+        return self.fit.plot(f"Identification fit - {self.fit.source}")
+
+
+def robot_from(prior: Robot, values: dict[str, float], limbs: str = "shared") -> Robot:
+    """The prior robot with identified parameters (``limbs="shared"`` names).
+
+    The robot file holds ``arm_mass, arm_com, arm_inertia, rotor_inertia``; the model sees
+    only ``arm_inertia + rotor_inertia`` and ``arm_mass * arm_com``. The prior's arm mass and
+    rotor inertia are kept where they are consistent (``arm_com <= b``, the parallel-axis
+    bound); otherwise the smallest consistent arm mass is used. ``ee_payload_mass`` and
+    ``ee_payload_inertia`` go into ``payload`` and ``payload_inertia`` (the prior's end
+    effector kept) unless they are below the prior's end effector alone.
+    """
+    if limbs != "shared":
+        raise ParameterError(
+            "the robot file has one arm and one distal link for all limbs: per-limb estimates "
+            "(limbs='separate') have no robot file; identify with limbs='shared' or read "
+            "result.parameters",
+            key="limbs",
+            value=limbs,
+        )
+    f = prior.params
+    b = float(f["geometry.b"])
+    j_arm = max(float(values["arm_inertia"]), 0.0)
+    mom = max(float(values["arm_moment"]), 0.0)
+    m_arm = max(float(f["inertia.arm_mass"]), mom / b, 1e-9)
+    rotor = float(f["inertia.rotor_inertia"])
+    if j_arm - rotor < mom**2 / m_arm:
+        rotor = max(0.0, j_arm - mom**2 / m_arm)
+    if j_arm - rotor < mom**2 / m_arm:
+        m_arm = mom**2 / max(j_arm - rotor, 1e-300)
+    arm_com = mom / m_arm if m_arm > 0 else 0.0
+    arm_inertia = max(j_arm - rotor, m_arm * arm_com**2)
+    ee_mass, ee_inertia = float(f["inertia.ee_mass"]), float(f["inertia.ee_inertia"])
+    me, ie = float(values["ee_payload_mass"]), float(values["ee_payload_inertia"])
+    changes: dict[str, Any] = {
+        "inertia.arm_mass": m_arm,
+        "inertia.arm_com": arm_com,
+        "inertia.arm_inertia": arm_inertia,
+        "inertia.rotor_inertia": rotor,
+        "inertia.distal_mass": max(float(values["distal_mass"]), 0.0),
+        "inertia.upper_mass": max(float(values["upper_mass"]), 1e-9),
+        "inertia.lower_mass": max(float(values["lower_mass"]), 1e-9),
+        "inertia.ee_mass": min(ee_mass, max(me, 0.0)),
+        "inertia.payload": max(me - ee_mass, 0.0),
+        "inertia.ee_inertia": min(ee_inertia, max(ie, 0.0)),
+        "inertia.payload_inertia": max(ie - ee_inertia, 0.0),
+        "friction.viscous": [max(float(values[f"viscous_{i}"]), 0.0) for i in range(1, 5)],
+        "friction.coulomb": [max(float(values[f"coulomb_{i}"]), 0.0) for i in range(1, 5)],
+    }
+    return prior.replace(changes)
+
+
+def _regress(robot: Robot, st: States, distal: str) -> tuple[FloatArray, FloatArray]:
+    try:
+        return regressor(robot, st.theta, st.theta_dot, st.theta_ddot, distal=distal)
+    except SchoenfliesError as exc:
+        k = exc.sample
+        if k is None:
+            raise
+        raise LogError(
+            f"the measured angles at t = {st.t[k]:.6g} s are not a configuration of the robot "
+            f"({exc})",
+            key="theta",
+            sample=k,
+            time=float(st.t[k]),
+        ) from exc
+
+
+def identify(
+    robot: Robot,
+    log: Any,
+    *,
+    cutoff: float | None = DEFAULT_CUTOFF,
+    limbs: str = "shared",
+    known: Sequence[str] = ("lower_mass",),
+    distal: str = "slender_rod",
+    velocity: str = "differentiate",
+    bounds: dict[str, tuple[float, float]] | None = None,
+    unexcited: str = "error",
+    progress: Callable[[str], None] | None = None,
+    **log_options: Any,
+) -> IdentificationResult:
+    """Identify ``robot``'s dynamic parameters from a measured log (see the module docs).
+
+    Args:
+        robot: the prior robot: geometry, working mode, gravity, the Coulomb speed scale, and
+            the values of ``known`` parameters.
+        log: a ``.csv`` or ``.mcap`` path, a :class:`SimulationResult` or a :class:`Log`.
+        cutoff: position filter cut-off [Hz] (None: no filter, for noise-free data).
+        limbs: ``"shared"`` (the robot file's structure) or ``"separate"`` (per limb).
+        known: parameters held at the prior's values (default the lower sub-platform mass,
+            which is never separable from the end effector's).
+        distal: ``"slender_rod"`` (the plant) or ``"end_masses"`` (the paper's lumping).
+        velocity: ``"differentiate"`` the filtered angles (default) or use the ``"log"``'s rates.
+        bounds: ``{name: (low, high)}`` replacing the physical bound ``(0, inf)``.
+        unexcited: ``"error"`` (default) or ``"prior"`` (hold them at the prior's values with
+            an :class:`UnidentifiableWarning`).
+        progress: called with the name of each stage (for progress bars).
+        log_options: passed to the log reader (``topic``, ``joint_names``, ``max_gap``).
+
+    Raises:
+        LogError: an unusable log (what and where).
+        IdentificationError: parameters the log does not excite (``value``: their names).
+        ParameterError: a bad option.
+    """
+    say = progress or (lambda _stage: None)
+    if unexcited not in ("error", "prior"):
+        raise ParameterError(
+            f"unexcited = {unexcited!r}: expected 'error' or 'prior'", key="unexcited"
+        )
+    say("reading the log")
+    lg = load_log(log, **log_options)
+    say("filtering")
+    st = joint_states(lg, cutoff, velocity=velocity)
+    par = parameterisation(limbs)
+    for name in known:
+        par.index(name)
+    say("regressor")
+    y, _ = _regress(robot, st, distal)
+    a_full = y @ par.matrix  # (N, 4, n)
+    n = len(par.names)
+    p0 = par.of(physical_parameters(robot))
+    bp = base_parameters(robot, limbs=limbs, known=known, distal=distal)
+    held = [par.names[i] for i in range(n) if i not in bp.free]
+    tau = st.tau - a_full[:, :, [par.index(k) for k in known]] @ p0[[par.index(k) for k in known]]
+    a_base = a_full[:, :, list(bp.base)]  # (N, 4, r)
+    r = len(bp.base)
+    beta0 = bp.values(p0)
+
+    say("identifiability")
+    ref = _random_column_rms(robot, bp, par, distal)
+    flat = a_base.reshape(-1, r)
+    rms = np.sqrt(np.mean(flat**2, axis=0))
+    bad = [j for j in range(r) if not rms[j] > EXCITATION_TOLERANCE * ref[j]]
+    ok = [j for j in range(r) if j not in bad]
+    if ok:
+        import scipy.linalg
+
+        # Pivoted QR of the triangular factor: the same pivots as of the tall matrix.
+        r_ok = np.linalg.qr(flat[:, ok] / rms[ok], mode="r")
+        _, rr, piv = scipy.linalg.qr(r_ok, pivoting=True)
+        d = np.abs(np.diag(rr))
+        bad += [ok[int(piv[m])] for m in range(len(ok)) if not d[m] > COLLINEARITY_TOLERANCE * d[0]]
+    bad = sorted(bad)
+    bad_names = [bp.base_names[j] for j in bad]
+    if bad and unexcited == "error":
+        raise IdentificationError(
+            f"{lg.source}: the log does not excite {', '.join(bad_names)} "
+            f"({len(bad)} of {r} base parameters): they are unidentifiable from these data. "
+            "Use an exciting trajectory (schoenflies excite), add them to known=, or pass "
+            "unexcited='prior' to hold them at the prior robot's values",
+            key="unexcited",
+            value=bad_names,
+        )
+    if bad:
+        warnings.warn(
+            f"{lg.source}: the log does not excite {', '.join(bad_names)}; held at the prior "
+            "robot's values",
+            UnidentifiableWarning,
+            stacklevel=2,
+        )
+        tau = tau - a_base[:, :, bad] @ beta0[bad]
+    est = [j for j in range(r) if j not in bad]
+    a = a_base[:, :, est]
+
+    say("least squares")
+    beta_e, std_e, at_bound = _solve(a, tau, bp, par, p0, est, bounds, cutoff, lg.rate)
+    beta = beta0.copy()
+    beta[est] = beta_e
+    beta_std = np.zeros(r)
+    beta_std[est] = std_e
+    values = p0.copy()
+    for j, i in enumerate(bp.base):
+        values[i] = beta[j] - (bp.k[j] @ p0[list(bp.dependent)] if bp.dependent else 0.0)
+    pred = a_full @ values
+    fit = TorquePrediction(st.t, st.tau, pred, lg.source)
+    options = {
+        "cutoff": cutoff,
+        "rate": lg.rate,
+        "samples": int(st.t.size),
+        "limbs": limbs,
+        "distal": distal,
+        "velocity": velocity,
+        "known": tuple(known),
+    }
+    unexc = tuple(bad_names)
+    return IdentificationResult(
+        prior=robot,
+        parameterisation=par,
+        base=bp,
+        beta=beta,
+        beta_std=beta_std,
+        beta_prior=beta0,
+        values=values,
+        held=tuple(held) + tuple(par.names[bp.base[j]] for j in bad),
+        unexcited=unexc,
+        at_bound=tuple(bp.base_names[est[j]] for j in at_bound),
+        fit=fit,
+        options=options,
+        notes=lg.notes,
+    )
+
+
+def _random_column_rms(
+    robot: Robot, bp: BaseParameters, par: Parameterisation, distal: str
+) -> FloatArray:
+    from .parameters import random_states
+
+    y, _ = regressor(robot, *random_states(robot, 100, np.random.default_rng(1)), distal=distal)
+    a = (y @ par.matrix)[:, :, list(bp.base)].reshape(-1, len(bp.base))
+    return np.sqrt(np.mean(a**2, axis=0))
+
+
+def _solve(
+    a: FloatArray,
+    tau: FloatArray,
+    bp: BaseParameters,
+    par: Parameterisation,
+    p0: FloatArray,
+    est: list[int],
+    bounds: dict[str, tuple[float, float]] | None,
+    cutoff: float | None,
+    rate: float,
+) -> tuple[FloatArray, FloatArray, list[int]]:
+    """Weighted bounded least squares and the Newey-West covariance (module docs 4-5)."""
+    from scipy.optimize import lsq_linear
+
+    nt, _, m = a.shape
+    flat = a.reshape(-1, m)
+    scale = np.sqrt(np.mean(flat**2, axis=0))
+    scale[scale == 0.0] = 1.0
+    x, _ = _lstsq(flat / scale, tau.reshape(-1))
+    res = tau - a @ (x / scale)
+    sigma = np.sqrt(np.sum(res**2, axis=0) / max(nt - m / 4.0, 1.0))
+    floor = 1e-12 * max(float(np.sqrt(np.mean(tau**2))), 1e-300)
+    w = 1.0 / np.maximum(sigma, floor)
+    aw = (a * w[None, :, None]).reshape(-1, m) / scale
+    bw = (tau * w[None, :]).reshape(-1)
+
+    # Bounds on beta_j = pi_b + K pi_d with pi_d at the prior: those of pi_b, shifted.
+    lo = np.zeros(len(bp.base))
+    hi = np.full(len(bp.base), np.inf)
+    bounds = dict(bounds or {})
+    for name in bounds:
+        par.index(name)
+    for j, i in enumerate(bp.base):
+        lo_i, hi_i = bounds.get(par.names[i], (0.0, math.inf))
+        shift = bp.k[j] @ p0[list(bp.dependent)] if bp.dependent else 0.0
+        lo[j], hi[j] = lo_i + shift, hi_i + shift
+    lo, hi = lo[est], hi[est]
+    xw, rw = _lstsq(aw, bw)
+    beta_ols = xw / scale
+    if np.all(beta_ols >= lo) and np.all(beta_ols <= hi):
+        beta, active = beta_ols, []
+    else:
+        sol = lsq_linear(aw, bw, bounds=(lo * scale, hi * scale), method="bvls", tol=1e-12)
+        beta = sol.x / scale
+        active = [j for j in range(m) if np.isclose(beta[j], lo[j]) or np.isclose(beta[j], hi[j])]
+
+    # Newey-West (Bartlett) covariance of the weighted estimate, in scaled coordinates.
+    e = bw - aw @ (beta * scale)
+    g = (aw.reshape(nt, 4, m) * e.reshape(nt, 4, 1)).sum(axis=1)  # (N, m) scores
+    lags = int(math.ceil(rate / cutoff)) if cutoff is not None else 2
+    lags = min(lags, nt // 4)
+    s = g.T @ g
+    for lag in range(1, lags + 1):
+        gamma = g[lag:].T @ g[:-lag]
+        s += (1.0 - lag / (lags + 1.0)) * (gamma + gamma.T)
+    from scipy.linalg import solve_triangular
+
+    r_inv = solve_triangular(rw, np.eye(m))
+    bread = r_inv @ r_inv.T  # (A^T A)^-1 = R^-1 R^-T
+    cov = bread @ s @ bread
+    std = np.sqrt(np.maximum(np.diag(cov), 0.0)) / scale
+    return beta, std, active
+
+
+def _lstsq(a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Least squares by one QR of ``[a | b]`` (R only): the solution and ``R`` of ``a``."""
+    from scipy.linalg import solve_triangular
+
+    m = a.shape[1]
+    r = np.linalg.qr(np.column_stack([a, b]), mode="r")
+    return solve_triangular(r[:m, :m], r[:m, m]), r[:m, :m]
+
+
+def describe_parameters(result: IdentificationResult) -> list[tuple[str, str, float, str]]:
+    """(name, unit, estimate, what it is) of every parameter (for reports)."""
+    par = result.parameterisation
+    return [
+        (n, u, float(v), description(n))
+        for n, u, v in zip(par.names, par.units, result.values, strict=True)
+    ]
