@@ -11,15 +11,19 @@ from .control import PD, ComputedTorque, Controller, PDFeedforward, PDGravity
 from .dynamics import DynamicsTerms, TorqueProfile
 from .errors import (
     ConvergenceError,
+    IdentificationError,
+    LogError,
     MissingDependencyError,
     ParameterError,
     SchoenfliesError,
     SimulationDivergedError,
     SingularityError,
     TrajectoryError,
+    UnidentifiableWarning,
     UnreachablePoseError,
     WorkingModeError,
 )
+from .identify import IdentificationResult, excitation_trajectory, identify
 from .optimize import GainOptimizationResult, optimize_gains
 from .robot import ALL_MODES, ArmPair, Jacobians, LimbMode, ModeDescription, Robot
 from .simulation import SimulationResult, simulate
@@ -43,8 +47,11 @@ __all__ = [
     "ConvergenceError",
     "DynamicsTerms",
     "GainOptimizationResult",
+    "IdentificationError",
+    "IdentificationResult",
     "Jacobians",
     "LimbMode",
+    "LogError",
     "MissingDependencyError",
     "ModeDescription",
     "PDFeedforward",
@@ -57,12 +64,15 @@ __all__ = [
     "SingularityError",
     "TorqueProfile",
     "TrajectoryError",
+    "UnidentifiableWarning",
     "UnreachablePoseError",
     "WorkingModeError",
     "WorkspaceMap",
     "__version__",
+    "excitation_trajectory",
     "from_csv",
     "from_waypoints",
+    "identify",
     "optimize_gains",
     "pick_and_place_cycle",
     "simulate",

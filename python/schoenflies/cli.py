@@ -440,6 +440,138 @@ def animate(
 
 # ---- end of the MuJoCo block --------------------------------------------------------------
 
+# ---- identification (issue #12): identify, excite -------------------------------------------
+
+
+@app.command()
+def identify(
+    log: Annotated[Path, typer.Argument(help="log: .csv (docs/identification.md) or .mcap")],
+    out: Annotated[Path, typer.Option(help="output directory")] = Path("identified"),
+    cutoff: Annotated[float, typer.Option(help="position filter cut-off [Hz]")] = 20.0,
+    limbs: Annotated[str, typer.Option(help="shared (robot file) or separate")] = "shared",
+    known: Annotated[
+        list[str] | None, typer.Option(help="parameter held at the robot file's value")
+    ] = None,
+    topic: Annotated[str | None, typer.Option(help="MCAP JointState topic")] = None,
+    predict: Annotated[
+        Path | None, typer.Option(help="a second log to predict (cross-validation)")
+    ] = None,
+    predict_cutoff: Annotated[
+        float, typer.Option(help="position filter cut-off for --predict [Hz]")
+    ] = 60.0,
+    hold_unexcited: Annotated[
+        bool, typer.Option(help="hold unexcited parameters at the robot file's values")
+    ] = False,
+    robot: RobotOpt = None,
+) -> None:
+    """Identify the robot's dynamic parameters from a log: writes the identified robot file,
+    the parameter table with standard deviations, torque figures and the payoff of computed
+    torque with the identified model (report.md)."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from .identify import identify as run
+    from .identify.payoff import payoff
+    from .identify.report import write_report
+
+    r = _robot(robot)
+    stages = ["reading the log", "filtering", "regressor", "identifiability", "least squares"]
+    extra = ["prediction"] * (predict is not None) + ["payoff", "report"]
+    with Progress(
+        TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(), console=console
+    ) as bar:
+        task = bar.add_task("identification", total=len(stages) + len(extra))
+
+        def step(stage: str) -> None:
+            bar.update(task, advance=1, description=stage)
+
+        kw = {"topic": topic} if topic is not None else {}
+        res = run(
+            r,
+            log,
+            cutoff=cutoff,
+            limbs=limbs,
+            known=tuple(known) if known else ("lower_mass",),
+            unexcited="prior" if hold_unexcited else "error",
+            progress=step,
+            **kw,
+        )
+        pred = None
+        if predict is not None:
+            step("prediction")
+            pred = res.predict(predict, cutoff=predict_cutoff)
+        step("payoff")
+        table = None
+        if limbs == "shared":
+            # The identified robot is the best estimate of the real machine: its plant.
+            table = payoff(res.robot, {"robot file (nominal)": r, "identified": res.robot})
+        step("report")
+        files = write_report(res, out, prediction=pred, payoff=table)
+    console.print(res.summary())
+    if pred is not None:
+        console.print(
+            f"prediction on {pred.source}: RMS residual [N m] "
+            + ", ".join(f"{v:.4g}" for v in pred.rms)
+        )
+    if table is not None:
+        console.print(str(table))
+    console.print(f"wrote {len(files)} files to {out}/ (robot.toml, report.md, figures)")
+
+
+@app.command()
+def excite(
+    out: Annotated[Path, typer.Option(help="trajectory CSV to write")] = Path("excitation.csv"),
+    period: Annotated[float, typer.Option(help="period of the Fourier series [s]")] = 1.0,
+    harmonics: Annotated[int, typer.Option(help="number of harmonics")] = 6,
+    maxiter: Annotated[int, typer.Option(help="optimiser iterations")] = 80,
+    seed: Annotated[int, typer.Option(help="seed of the random start")] = 0,
+    log: Annotated[
+        Path | None,
+        typer.Option(
+            help="also simulate CYCLES periods on the rigid plant and write the log (.csv or .mcap)"
+        ),
+    ] = None,
+    cycles: Annotated[int, typer.Option(help="periods simulated for --log")] = 10,
+    robot: RobotOpt = None,
+) -> None:
+    """An optimal exciting trajectory (finite Fourier series, rest to rest) inside the usable
+    workspace, within joint and torque limits, minimising the base regressor's condition
+    number; written as a trajectory CSV."""
+    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    from .identify import excitation_trajectory
+
+    r = _robot(robot)
+    with Progress(
+        SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console
+    ) as bar:
+        bar.add_task("optimising the excitation (SLSQP)", total=None)
+        traj = excitation_trajectory(r, period, harmonics=harmonics, maxiter=maxiter, seed=seed)
+    traj.to_csv(out)
+    m = traj.meta
+    console.print(
+        f"wrote {out}: period {period:g} s, {harmonics} harmonics, condition number of the "
+        f"scaled base regressor {m['condition_number']:.4g} ({m['optimiser']['message']})"
+    )
+    if log is not None:
+        from .control import ComputedTorque
+        from .simulation import simulate as sim
+
+        res = sim(
+            r,
+            traj,
+            ComputedTorque(model="rigid", friction="params"),
+            control_rate=1000.0,
+            cycles=cycles,
+        )
+        if log.suffix.lower() == ".mcap":
+            res.to_mcap(log)
+        else:
+            res.to_csv(log)
+        console.print(f"wrote the simulated log {log} ({cycles * period:g} s at 1000 Hz)")
+
+
+# ---- end of the identification block ----------------------------------------------------------
+
 
 def main() -> None:
     """Entry point: typer reports usage errors itself (exit 2); schoenflies errors and OS

@@ -202,6 +202,12 @@ class SimulationResult:
         data = np.column_stack(list(cols.values()))
         np.savetxt(path, data, delimiter=",", header=",".join(cols), comments="", fmt="%.17g")
 
+    def to_mcap(self, path: str | os.PathLike[str]) -> None:
+        """Write the run as MCAP (ROS 2 JointState and PoseStamped; see ``identify.logs``)."""
+        from .identify.logs import write_mcap
+
+        write_mcap(self, path)
+
     def to_pandas(self) -> Any:
         """The logs as a ``pandas.DataFrame`` indexed by ``t_s`` (needs pandas)."""
         try:

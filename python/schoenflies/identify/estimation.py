@@ -39,8 +39,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _checks
-from ..errors import IdentificationError, LogError, ParameterError, SchoenfliesError
-from ..errors import UnidentifiableWarning
+from ..errors import (
+    IdentificationError,
+    LogError,
+    ParameterError,
+    SchoenfliesError,
+    UnidentifiableWarning,
+)
 from .logs import Log, load_log
 from .parameters import (
     BaseParameters,
@@ -65,10 +70,12 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-#: Default cut-off of the position filter [Hz]: above the content of the robot's motions
-#: (the test cycle's torques have 99.9 % of their energy below 25 Hz) and low enough that
-#: the accelerations of 2^17-count encoders at 1 kHz stay below 0.1 rad/s^2.
-DEFAULT_CUTOFF = 40.0
+#: Default cut-off of the position filter [Hz]: over three times the highest harmonic of the
+#: default excitation (6 Hz), and low enough that the steps of a 2^17-count encoder turn into
+#: acceleration errors of about 1 rad/s^2 at most (``q (2 pi f_c)^2``). Faster motions (the
+#: 120 cpm test cycle has torque content to 60 Hz) need a higher cut-off for prediction:
+#: see :meth:`IdentificationResult.predict` and ``docs/identification.md``.
+DEFAULT_CUTOFF = 20.0
 #: Relative excitation and pivot thresholds of step 3.
 EXCITATION_TOLERANCE = 1e-6
 COLLINEARITY_TOLERANCE = 1e-6
@@ -114,7 +121,7 @@ def joint_states(
     spline = make_interp_spline(t, theta, k=5, axis=0)
     h = 1.0 / rate
     at = t + 0.5 * h if log.hold else t
-    trim = int(math.ceil(3.0 * rate / cutoff)) if cutoff is not None else 3
+    trim = math.ceil(3.0 * rate / cutoff) if cutoff is not None else 3
     keep = np.zeros(t.size, bool)
     keep[trim : t.size - trim - (1 if log.hold else 0)] = True
     if np.count_nonzero(keep) < 20:
@@ -253,11 +260,16 @@ class IdentificationResult:
         the identified parameters (``limbs="shared"`` only; see :func:`robot_from`)."""
         return robot_from(self.prior, self.parameters, self.parameterisation.limbs)
 
-    def predict(self, log: Any, **kw: Any) -> TorquePrediction:
-        """Torque the identified model predicts on another log (cross-validation), with the
-        same filtering; ``kw`` go to :func:`load_log`."""
+    def predict(
+        self, log: Any, *, cutoff: float | str | None = "same", **kw: Any
+    ) -> TorquePrediction:
+        """Torque the identified model predicts on another log (cross-validation) against the
+        measured (unfiltered) torque. ``cutoff`` [Hz]: the position filter (default the
+        identification's; a faster trajectory needs a higher one); ``kw`` go to
+        :func:`load_log`."""
         lg = load_log(log, **kw)
-        st = joint_states(lg, self.options["cutoff"], velocity=self.options["velocity"])
+        fc = self.options["cutoff"] if cutoff == "same" else cutoff
+        st = joint_states(lg, fc, velocity=self.options["velocity"])
         y, _ = _regress(self.prior, st, self.options["distal"])
         a = y @ self.parameterisation.matrix
         return TorquePrediction(st.t, st.tau, a @ self.values, lg.source)
@@ -267,7 +279,10 @@ class IdentificationResult:
         """The base parameters: estimate, prior, standard deviation (SI and %)."""
         names = self.base.base_names
         w = max(24, *(len(n) for n in names)) + 2
-        head = f"{'base parameter':<{w}}{'unit':<11}{'estimate':>13}{'prior':>13}{'std':>11}{'std %':>8}"
+        head = (
+            f"{'base parameter':<{w}}{'unit':<11}{'estimate':>13}{'prior':>13}"
+            f"{'std':>11}{'std %':>8}"
+        )
         lines = [head, "-" * len(head)]
         for j, name in enumerate(names):
             unit = self.base.units[self.base.base[j]]
@@ -294,7 +309,7 @@ class IdentificationResult:
             "",
             "torque residual RMS per joint [N m]: "
             + ", ".join(f"{v:.4g}" for v in fit.rms)
-            + f" (measured torque RMS: "
+            + " (measured torque RMS: "
             + ", ".join(f"{v:.4g}" for v in np.sqrt(np.mean(fit.tau**2, axis=0)))
             + ")",
             f"payload: {m:.4f} kg" + (f" +- {s:.2g} kg (1 sigma)" if s is not None else ""),
@@ -570,7 +585,7 @@ def _solve(
     # Newey-West (Bartlett) covariance of the weighted estimate, in scaled coordinates.
     e = bw - aw @ (beta * scale)
     g = (aw.reshape(nt, 4, m) * e.reshape(nt, 4, 1)).sum(axis=1)  # (N, m) scores
-    lags = int(math.ceil(rate / cutoff)) if cutoff is not None else 2
+    lags = math.ceil(rate / cutoff) if cutoff is not None else 2
     lags = min(lags, nt // 4)
     s = g.T @ g
     for lag in range(1, lags + 1):

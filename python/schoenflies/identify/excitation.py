@@ -46,7 +46,7 @@ __all__ = ["excitation_trajectory", "fourier_series"]
 FloatArray = NDArray[np.float64]
 
 #: Default half-widths of the excitation box about the centre (x, y, z [m], phi [rad]).
-DEFAULT_HALF_WIDTHS = (0.10, 0.05, 0.05, math.radians(60.0))
+DEFAULT_HALF_WIDTHS = (0.10, 0.05, 0.08, math.radians(150.0))
 
 
 def fourier_series(
@@ -59,15 +59,13 @@ def fourier_series(
     """
     c = np.asarray(coefficients, dtype=float)
     nl = c.shape[2] + 1
-    l = np.arange(1, nl + 1, dtype=float)
+    harm = np.arange(1, nl + 1, dtype=float)
     a = np.concatenate([c[:, 0], -c[:, 0].sum(axis=1, keepdims=True)], axis=1)
-    b = np.concatenate(
-        [c[:, 1], -(c[:, 1] * l[:-1]).sum(axis=1, keepdims=True) / nl], axis=1
-    )
+    b = np.concatenate([c[:, 1], -(c[:, 1] * harm[:-1]).sum(axis=1, keepdims=True) / nl], axis=1)
     w = 2.0 * math.pi / period
-    tt = np.asarray(t, dtype=float).reshape(-1, 1) * (w * l)  # (N, L)
+    tt = np.asarray(t, dtype=float).reshape(-1, 1) * (w * harm)  # (N, L)
     s, co = np.sin(tt), np.cos(tt)
-    wl = w * l
+    wl = w * harm
     offset = np.asarray(centre, dtype=float) + (b / wl).sum(axis=1)
     pose = offset + s @ (a / wl).T - co @ (b / wl).T
     vel = co @ a.T + s @ b.T
@@ -116,9 +114,9 @@ def _check_box(robot: Robot, centre: FloatArray, hw: FloatArray, factor: float) 
 
 def excitation_trajectory(
     robot: Robot,
-    period: float = 2.0,
+    period: float = 1.0,
     *,
-    harmonics: int = 5,
+    harmonics: int = 6,
     centre: ArrayLike | None = None,
     half_widths: Sequence[float] = DEFAULT_HALF_WIDTHS,
     torque_margin: float = 0.2,
@@ -168,9 +166,7 @@ def excitation_trajectory(
     maxiter = _checks.integer("maxiter", maxiter, 1)
     torque_margin = _checks.real("torque_margin", torque_margin, nonneg=True)
     if torque_margin >= 1.0:
-        raise ParameterError(
-            f"torque_margin = {torque_margin} must be < 1", key="torque_margin"
-        )
+        raise ParameterError(f"torque_margin = {torque_margin} must be < 1", key="torque_margin")
     joint_margin = _checks.real("joint_margin", joint_margin, nonneg=True, unit="rad")
     singularity_margin = _checks.real("singularity_margin", singularity_margin, positive=True)
     hw = _checks.vector("half_widths", half_widths, 4, unit="[m, m, m, rad]")
@@ -218,8 +214,8 @@ def excitation_trajectory(
     rng = np.random.default_rng(seed)
     # Start: random coefficients scaled to about a third of the box.
     x0 = rng.standard_normal(shape)
-    l = np.arange(1, nl, dtype=float)
-    x0 *= (hw[:, None, None] * w * l[None, None, :]) / (3.0 * nl)
+    harm = np.arange(1, nl, dtype=float)
+    x0 *= (hw[:, None, None] * w * harm[None, None, :]) / (3.0 * nl)
     x0 = x0.reshape(-1)
     sol = minimize(
         lambda x: evaluate(x)[0],
@@ -247,7 +243,7 @@ def excitation_trajectory(
             "longer period or a smaller torque_margin",
             key="excitation",
         )
-    n = int(round(period * rate))
+    n = round(period * rate)
     t = np.arange(n + 1) / rate
     pose, vel, acc = fourier_series(x.reshape(shape), period, t, c0)
     traj = CartesianTrajectory(
@@ -264,8 +260,11 @@ def excitation_trajectory(
             "coefficients": x.reshape(shape).tolist(),
             "half_widths": hw.tolist(),
             "centre": np.asarray(c0).tolist(),
-            "optimiser": {"success": bool(sol.success), "iterations": int(sol.nit),
-                          "message": str(sol.message)},
+            "optimiser": {
+                "success": bool(sol.success),
+                "iterations": int(sol.nit),
+                "message": str(sol.message),
+            },
         },
     )
     traj.check(
@@ -274,4 +273,3 @@ def excitation_trajectory(
         serial=singularity_margin * robot.singularity_thresholds["serial"],
     )
     return traj
-

@@ -133,8 +133,7 @@ class Log:
             a = np.asarray(a, dtype=float)
             if a.ndim != 2 or a.shape != (t.size, 4):
                 raise LogError(
-                    f"{self.source}: {name} has shape {a.shape}, expected ({t.size}, 4) to "
-                    "match t",
+                    f"{self.source}: {name} has shape {a.shape}, expected ({t.size}, 4) to match t",
                     key=name,
                     value=a.shape,
                 )
@@ -225,8 +224,7 @@ def _check_samples(source: str, t: FloatArray, arrays: dict[str, Any]) -> None:
         if np.any(bad):
             k, i = (int(v) for v in np.argwhere(bad)[0])
             raise LogError(
-                f"{source}: {name} of joint {i + 1} is {a[k, i]} at sample {k} "
-                f"(t = {t[k]:.6g} s)",
+                f"{source}: {name} of joint {i + 1} is {a[k, i]} at sample {k} (t = {t[k]:.6g} s)",
                 key=f"{name}_{i + 1}",
                 sample=k,
                 time=float(t[k]),
@@ -263,7 +261,7 @@ def _uniform(
         return t, theta, tau, theta_dot, []
     from scipy.interpolate import CubicSpline
 
-    n = int(math.floor((t[-1] - t[0]) / h + 1e-9)) + 1
+    n = math.floor((t[-1] - t[0]) / h + 1e-9) + 1
     grid = t[0] + h * np.arange(n)
     theta_u = CubicSpline(t, theta, axis=0)(grid)
     tau_u = np.column_stack([np.interp(grid, t, tau[:, i]) for i in range(4)])
@@ -404,7 +402,8 @@ def read_mcap(
             topic = states[0]
         elif topic not in topics:
             raise LogError(
-                f"{path}: unknown topic {topic!r}; the file has: {listing}", key="topic",
+                f"{path}: unknown topic {topic!r}; the file has: {listing}",
+                key="topic",
                 value=topic,
             )
         elif topics[topic] != "sensor_msgs/msg/JointState":
@@ -448,8 +447,7 @@ def read_mcap(
     ta = np.asarray(t)
     if ta.size < MIN_SAMPLES:
         raise LogError(
-            f"{path}: {ta.size} messages on {topic!r}; identification needs at least "
-            f"{MIN_SAMPLES}",
+            f"{path}: {ta.size} messages on {topic!r}; identification needs at least {MIN_SAMPLES}",
             key="t",
             value=ta.size,
         )

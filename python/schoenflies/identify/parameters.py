@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
@@ -171,8 +171,10 @@ def regressor(
         raise ParameterError(
             f"distal = {distal!r}: expected one of {DISTAL_MODELS}", key="distal", value=distal
         )
-    arrays = [np.ascontiguousarray(np.atleast_2d(np.asarray(a, dtype=float))) for a in
-              (theta, theta_dot, theta_ddot)]
+    arrays = [
+        np.ascontiguousarray(np.atleast_2d(np.asarray(a, dtype=float)))
+        for a in (theta, theta_dot, theta_ddot)
+    ]
     y, pose = _core.regressor(robot._model, *arrays, distal=distal, pose_guess=robot.home)
     return np.asarray(y), np.asarray(pose)
 
@@ -319,4 +321,3 @@ def _base_from(a: FloatArray, par: Parameterisation, free: tuple[int, ...]) -> B
         dependent=tuple(free[i] for i in dep_local),
         k=k,
     )
-
