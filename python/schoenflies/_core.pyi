@@ -6,6 +6,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "REGRESSOR_NAMES",
+    "REGRESSOR_UNITS",
     "Controller",
     "Model",
     "__version__",
@@ -16,6 +18,8 @@ __all__ = [
     "forward_dynamics",
     "inverse_dynamics",
     "prototype_params",
+    "regressor",
+    "regressor_parameters",
     "simulate",
     "torque_profile",
 ]
@@ -166,3 +170,18 @@ def energy(
     model: Model, pose: _F, theta: _F, theta_dot: _F, mass_model: str = "rigid"
 ) -> tuple[_F, _F]: ...
 def torque_profile(tau: _F, theta_dot: _F) -> dict[str, list[float]]: ...
+
+# Identification (crates/schoenflies-py/src/identify.rs)
+REGRESSOR_NAMES: tuple[str, ...]
+REGRESSOR_UNITS: tuple[str, ...]
+
+def regressor(
+    model: Model,
+    theta: _F,
+    theta_dot: _F,
+    theta_ddot: _F,
+    *,
+    distal: str = "slender_rod",
+    pose_guess: _F | None = None,
+) -> tuple[NDArray[np.float64], _F]: ...
+def regressor_parameters(model: Model) -> _F: ...

@@ -12,8 +12,9 @@
 2. **Regressor.** ``Y`` of the core (one native call), mapped to the parameterisation
    (``limbs``), less the torque of the ``known`` parameters, reduced to the base parameters.
 3. **Identifiability on these data.** A base column that the log does not excite (RMS below
-   ``1e-6`` of its RMS over random states) or that is collinear with the others in this log
-   (pivoted QR of the scaled columns, relative pivot below ``1e-6``) is *unidentifiable*:
+   ``1e-6`` of its RMS over random states), that is collinear with the others in this log
+   (pivoted QR of the scaled columns, relative pivot below ``1e-6``), or whose estimate has
+   a standard deviation above ``max_relative_std`` (100 %) of its size is *unidentifiable*:
    :class:`IdentificationError` naming it, or (``unexcited="prior"``) held at the prior
    robot's value with an :class:`UnidentifiableWarning`.
 4. **Weighted, bounded least squares.** Ordinary least squares first; each joint's equations
@@ -286,9 +287,12 @@ class IdentificationResult:
         lines = [head, "-" * len(head)]
         for j, name in enumerate(names):
             unit = self.base.units[self.base.base[j]]
+            if name in self.unexcited:
+                spread = f"{'held':>11}{'-':>8}"
+            else:
+                spread = f"{self.beta_std[j]:>11.3g}{self.relative_std[j]:>8.2f}"
             lines.append(
-                f"{name:<{w}}{unit:<11}{self.beta[j]:>13.6g}{self.beta_prior[j]:>13.6g}"
-                f"{self.beta_std[j]:>11.3g}{self.relative_std[j]:>8.2f}"
+                f"{name:<{w}}{unit:<11}{self.beta[j]:>13.6g}{self.beta_prior[j]:>13.6g}{spread}"
             )
         if self.held:
             lines.append("held at the prior robot's values: " + ", ".join(self.held))
@@ -402,6 +406,7 @@ def identify(
     velocity: str = "differentiate",
     bounds: dict[str, tuple[float, float]] | None = None,
     unexcited: str = "error",
+    max_relative_std: float = 100.0,
     progress: Callable[[str], None] | None = None,
     **log_options: Any,
 ) -> IdentificationResult:
@@ -420,6 +425,8 @@ def identify(
         bounds: ``{name: (low, high)}`` replacing the physical bound ``(0, inf)``.
         unexcited: ``"error"`` (default) or ``"prior"`` (hold them at the prior's values with
             an :class:`UnidentifiableWarning`).
+        max_relative_std: a base parameter whose standard deviation exceeds this [%] of its
+            size (the larger of prior and estimate) counts as unidentifiable on these data.
         progress: called with the name of each stage (for progress bars).
         log_options: passed to the log reader (``topic``, ``joint_names``, ``max_gap``).
 
@@ -466,14 +473,32 @@ def identify(
         _, rr, piv = scipy.linalg.qr(r_ok, pivoting=True)
         d = np.abs(np.diag(rr))
         bad += [ok[int(piv[m])] for m in range(len(ok)) if not d[m] > COLLINEARITY_TOLERANCE * d[0]]
-    bad = sorted(bad)
+    say("least squares")
+    est = [j for j in range(r) if j not in bad]
+    beta_e, std_e, at_bound = _solve(
+        a_base[:, :, est],
+        tau - a_base[:, :, bad] @ beta0[bad],
+        bp,
+        par,
+        p0,
+        est,
+        bounds,
+        cutoff,
+        lg.rate,
+    )
+    # Statistically unidentifiable: a standard deviation above max_relative_std of the
+    # parameter's size (the larger of prior and estimate).
+    size = np.maximum(np.maximum(np.abs(beta0[est]), np.abs(beta_e)), 1e-300)
+    loose = [est[m] for m in range(len(est)) if std_e[m] > 0.01 * max_relative_std * size[m]]
+    bad = sorted(set(bad) | set(loose))
     bad_names = [bp.base_names[j] for j in bad]
     if bad and unexcited == "error":
         raise IdentificationError(
             f"{lg.source}: the log does not excite {', '.join(bad_names)} "
-            f"({len(bad)} of {r} base parameters): they are unidentifiable from these data. "
-            "Use an exciting trajectory (schoenflies excite), add them to known=, or pass "
-            "unexcited='prior' to hold them at the prior robot's values",
+            f"({len(bad)} of {r} base parameters): they are unidentifiable from these data "
+            f"(no excitation, collinear, or a standard deviation above {max_relative_std:g} % "
+            "of their size). Use an exciting trajectory (schoenflies excite), add them to "
+            "known=, or pass unexcited='prior' to hold them at the prior robot's values",
             key="unexcited",
             value=bad_names,
         )
@@ -484,12 +509,18 @@ def identify(
             UnidentifiableWarning,
             stacklevel=2,
         )
-        tau = tau - a_base[:, :, bad] @ beta0[bad]
-    est = [j for j in range(r) if j not in bad]
-    a = a_base[:, :, est]
-
-    say("least squares")
-    beta_e, std_e, at_bound = _solve(a, tau, bp, par, p0, est, bounds, cutoff, lg.rate)
+        est = [j for j in range(r) if j not in bad]
+        beta_e, std_e, at_bound = _solve(
+            a_base[:, :, est],
+            tau - a_base[:, :, bad] @ beta0[bad],
+            bp,
+            par,
+            p0,
+            est,
+            bounds,
+            cutoff,
+            lg.rate,
+        )
     beta = beta0.copy()
     beta[est] = beta_e
     beta_std = np.zeros(r)
@@ -551,6 +582,8 @@ def _solve(
     from scipy.optimize import lsq_linear
 
     nt, _, m = a.shape
+    if m == 0:
+        return np.zeros(0), np.zeros(0), []
     flat = a.reshape(-1, m)
     scale = np.sqrt(np.mean(flat**2, axis=0))
     scale[scale == 0.0] = 1.0

@@ -275,9 +275,10 @@ def _uniform(
 
 
 # ------------------------------------------------------------------------------------- CSV
-def read_csv(path: str | os.PathLike[str], *, max_gap: float = 10.0) -> Log:
+def read_csv(path: str | os.PathLike[str], *, hold: bool = False, max_gap: float = 10.0) -> Log:
     """Read a CSV log (columns in the module docs; ``LogError`` names a missing column, a
-    bad cell with its line, NaN with its sample and time, non-increasing time)."""
+    bad cell with its line, NaN with its sample and time, non-increasing time). ``hold``:
+    the torques are commands held over each period (see :class:`Log`)."""
     path = Path(path)
     if not path.is_file():
         raise LogError(f"no such log file: {path}", key="log")
@@ -338,7 +339,7 @@ def read_csv(path: str | os.PathLike[str], *, max_gap: float = 10.0) -> Log:
     t, theta, tau, td, notes = _uniform(str(path), t, theta, tau, td, max_gap)
     if deg:
         notes.append("angles converted from degrees")
-    return Log(t, theta, tau, td, hold=False, source=str(path), notes=tuple(notes))
+    return Log(t, theta, tau, td, hold=bool(hold), source=str(path), notes=tuple(notes))
 
 
 def _is_float(s: str) -> bool:
@@ -367,12 +368,13 @@ def read_mcap(
     *,
     topic: str | None = None,
     joint_names: tuple[str, ...] = JOINT_NAMES,
+    hold: bool = False,
     max_gap: float = 10.0,
 ) -> Log:
-    """Read ``sensor_msgs/msg/JointState`` messages of ``topic`` (default: the file's only
-    JointState topic) from an MCAP file. ``LogError`` if the topic is absent (listing the
-    topics there), not a JointState, a joint name is missing, or a message lacks positions
-    or efforts (naming the message and its time)."""
+    """Read ``sensor_msgs/msg/JointState`` messages of ``topic`` (default ``/joint_states``,
+    else the file's only JointState topic) from an MCAP file. ``LogError`` if the topic is
+    absent (listing the topics there), not a JointState, a joint name is missing, or a
+    message lacks positions or efforts (naming the message and its time)."""
     make_reader, decoder_factory = _mcap()
     path = Path(path)
     if not path.is_file():
@@ -392,14 +394,17 @@ def read_mcap(
         listing = ", ".join(f"{k} ({v})" for k, v in sorted(topics.items())) or "none"
         states = [k for k, v in topics.items() if v == "sensor_msgs/msg/JointState"]
         if topic is None:
-            if len(states) != 1:
+            if "/joint_states" in states:
+                topic = "/joint_states"
+            elif len(states) == 1:
+                topic = states[0]
+            else:
                 what = "no" if not states else "several"
                 raise LogError(
-                    f"{path}: {what} sensor_msgs/msg/JointState topic(s); topics: {listing}; "
-                    "pass topic=",
+                    f"{path}: {what} sensor_msgs/msg/JointState topic(s) and no /joint_states; "
+                    f"topics: {listing}; pass topic=",
                     key="topic",
                 )
-            topic = states[0]
         elif topic not in topics:
             raise LogError(
                 f"{path}: unknown topic {topic!r}; the file has: {listing}",
@@ -460,7 +465,7 @@ def read_mcap(
         np.asarray(vel, dtype=float) if has_vel else None,
         max_gap,
     )
-    return Log(out[0], out[1], out[2], out[3], hold=False, source=src, notes=tuple(out[4]))
+    return Log(out[0], out[1], out[2], out[3], hold=bool(hold), source=src, notes=tuple(out[4]))
 
 
 def write_mcap(result: Any, path: str | os.PathLike[str], *, start_ns: int = 0) -> None:

@@ -1,0 +1,419 @@
+"""Identification (issue #12): regressor, base parameters, excitation, estimation, logs.
+
+Ground truth is simulated here: the core's rigid plant and MuJoCo run a robot that differs
+from the prototype (payload, arm inertia, friction); the identification starts from the
+prototype and must find the real robot.
+"""
+
+from __future__ import annotations
+
+import math
+import types
+
+import numpy as np
+import pytest
+
+import schoenflies as sf
+from schoenflies import IdentificationError, LogError, ParameterError, UnidentifiableWarning
+from schoenflies.identify import (
+    Log,
+    base_parameters,
+    excitation_trajectory,
+    fourier_series,
+    identify,
+    load_log,
+    physical_parameters,
+    read_csv,
+    read_mcap,
+    regressor,
+    write_mcap,
+)
+from schoenflies.identify.payoff import payoff
+
+#: The measurement model of the realistic data: encoder counts per revolution, torque noise.
+ENCODER = 2**17
+SIGMA = 0.5  # [N m]
+
+
+@pytest.fixture(scope="module")
+def prior() -> sf.Robot:
+    return sf.Robot.prototype()
+
+
+@pytest.fixture(scope="module")
+def real() -> sf.Robot:
+    """The robot the data come from: not the prototype."""
+    return sf.Robot.prototype().replace(
+        payload=0.6,
+        payload_inertia=6e-4,
+        arm_inertia=0.005,
+        viscous=[0.03, 0.05, 0.01, 0.04],
+        coulomb=[0.1, 0.3, 0.25, 0.15],
+    )
+
+
+@pytest.fixture(scope="module")
+def excitation(prior: sf.Robot) -> sf.CartesianTrajectory:
+    return excitation_trajectory(prior, maxiter=25)
+
+
+def _truth(result: sf.IdentificationResult, robot: sf.Robot) -> np.ndarray:
+    return result.base.values(result.parameterisation.of(physical_parameters(robot)))
+
+
+# ------------------------------------------------------------------------------ regressor
+def test_regressor_is_inverse_dynamics_from_python(real: sf.Robot) -> None:
+    rng = np.random.default_rng(3)
+    pose = real.home + rng.uniform(-1, 1, (30, 4)) * [0.08, 0.04, 0.05, 1.0]
+    theta = real.inverse_kinematics(pose)
+    w, a = rng.uniform(-3, 3, (30, 4)), rng.uniform(-40, 40, (30, 4))
+    y, fk_pose = regressor(real, theta, w, a)
+    assert y.shape == (30, 4, 24)
+    np.testing.assert_allclose(fk_pose, pose, atol=1e-10)
+    want = real.inverse_dynamics(theta, w, a, model="rigid", friction="plant", pose=pose)
+    np.testing.assert_allclose(y @ physical_parameters(real), want, rtol=0, atol=1e-12 * 50)
+
+
+def test_base_parameters_match_the_hand_derivation(prior: sf.Robot) -> None:
+    b = prior.params["geometry.b"]
+    rod = base_parameters(prior)
+    # Slender rods: every shared parameter is identifiable once the lower sub-platform is known.
+    assert rod.dependent == () and len(rod.base) == 14
+    # Without it, the end effector and the lower sub-platform only appear as their sum.
+    both = base_parameters(prior, known=())
+    assert [both.names[d] for d in both.dependent] == ["lower_mass"]
+    assert "ee_payload_mass +1 lower_mass" in both.base_names
+    # The paper's end masses: m_d / 2 at the elbow is b^2 / 2 of inertia, b / 2 of moment.
+    ends = base_parameters(prior, distal="end_masses")
+    names = ends.base_names
+    assert f"arm_inertia {b * b / 2:+.6g} distal_mass" in names
+    assert f"arm_moment {b / 2:+.6g} distal_mass" in names
+    assert "upper_mass +1 distal_mass" in names  # two upper limbs, half a link each
+    text = ends.describe()
+    assert "not identifiable alone" in text and "distal_mass" in text
+    # Per limb: the end-mass model leaves each limb's distal mass in combinations.
+    sep = base_parameters(prior, limbs="separate", distal="end_masses")
+    assert len(sep.base) == 19
+    assert [sep.names[d] for d in sep.dependent] == [f"distal_mass_{i}" for i in range(1, 5)]
+
+
+# ----------------------------------------------------------------------------- excitation
+def test_fourier_series_is_rest_to_rest_and_consistent() -> None:
+    c = np.random.default_rng(0).standard_normal((4, 2, 4)) * 0.05
+    centre = np.array([0.0, 0.0, -0.5, 0.0])
+    t = np.linspace(0.0, 2.0, 4001)
+    p, v, a = fourier_series(c, 2.0, t, centre)
+    np.testing.assert_allclose(p[0], centre, atol=1e-15)
+    np.testing.assert_allclose(v[[0, -1]], 0.0, atol=1e-13)
+    np.testing.assert_allclose(a[[0, -1]], 0.0, atol=1e-12)
+    np.testing.assert_allclose(p[-1], p[0], atol=1e-14)
+    h = t[1] - t[0]
+    np.testing.assert_allclose((p[2:] - p[:-2]) / (2 * h), v[1:-1], atol=1e-5)
+    np.testing.assert_allclose((v[2:] - v[:-2]) / (2 * h), a[1:-1], atol=1e-4)
+
+
+def test_excitation_respects_its_limits_and_beats_its_start(
+    prior: sf.Robot, excitation: sf.CartesianTrajectory
+) -> None:
+    m = excitation.meta
+    hw = np.array(m["half_widths"])
+    dev = np.abs(excitation.pose - np.array(m["centre"]))
+    assert np.all(dev <= hw * (1 + 1e-9))
+    th, thd, thdd = excitation.joint_reference(prior)
+    tau = prior.inverse_dynamics(th, thd, thdd, model="rigid", friction="plant")
+    assert np.max(np.abs(tau)) <= 0.8 * 80.0
+    np.testing.assert_allclose(excitation.pose_dot[[0, -1]], 0.0, atol=1e-12)
+    # The optimiser lowers the condition number below its random start (same seed, no
+    # iterations beyond the first).
+    start = excitation_trajectory(prior, maxiter=1)
+    assert m["condition_number"] < start.meta["condition_number"]
+    excitation.check(prior)
+
+
+def test_excitation_box_outside_the_workspace_is_named(prior: sf.Robot) -> None:
+    with pytest.raises(sf.TrajectoryError, match="excitation box") as e:
+        excitation_trajectory(prior, half_widths=(0.6, 0.05, 0.05, 0.5), maxiter=1)
+    assert e.value.key == "half_widths"
+    with pytest.raises(ParameterError, match="torque_margin"):
+        excitation_trajectory(prior, torque_margin=1.0)
+
+
+# ---------------------------------------------------------- noise-free closed loop: 1e-6
+def test_noise_free_rigid_closed_loop_recovers_base_parameters(
+    prior: sf.Robot, real: sf.Robot, excitation: sf.CartesianTrajectory
+) -> None:
+    # Continuous-time computed torque (the torque sample is the torque at t_k), exact
+    # measurements; 16 RK4 steps per 0.5 ms sample so the plant is integrated to ~1e-9.
+    res = sf.simulate(
+        real,
+        excitation,
+        sf.ComputedTorque(model="rigid", friction="params"),
+        control_rate=None,
+        sample_rate=2000.0,
+        substeps=16,
+        cycles=3,
+    )
+    log = load_log(res).slice(0.1, 10.0)  # past the controller's 1 ms start transient
+    result = identify(prior, log, cutoff=None)
+    truth = _truth(result, real)
+    rel = np.abs(result.beta - truth) / np.abs(truth)
+    assert np.max(rel) < 1e-6, dict(zip(result.base.base_names, rel, strict=True))
+    m, _ = result.payload
+    assert abs(m - 0.6) < 1e-6
+
+
+def test_identified_robot_round_trips_as_toml(
+    prior: sf.Robot, real: sf.Robot, excitation: sf.CartesianTrajectory, tmp_path
+) -> None:
+    res = sf.simulate(
+        real,
+        excitation,
+        sf.ComputedTorque(model="rigid", friction="params"),
+        control_rate=1000.0,
+        cycles=2,
+        substeps=4,
+    )
+    result = identify(prior, res)
+    path = tmp_path / "robot.toml"
+    result.robot.to_toml(path)
+    back = sf.Robot.from_toml(path)
+    assert back == result.robot
+    got = result.parameterisation.of(physical_parameters(back))
+    np.testing.assert_allclose(got, result.values, rtol=1e-9, atol=1e-12)
+    # The CSV a SimulationResult writes is a log (its torques are held commands).
+    csv = tmp_path / "run.csv"
+    res.to_csv(csv)
+    again = identify(prior, read_csv(csv, hold=True))
+    np.testing.assert_allclose(again.beta, result.beta, rtol=1e-9)
+
+
+# ----------------------------------------------------------------------- MuJoCo, realistic
+@pytest.fixture(scope="module")
+def mujoco_runs(real: sf.Robot, excitation: sf.CartesianTrajectory):
+    pytest.importorskip("mujoco")
+    ctrl = sf.ComputedTorque(model="rigid", friction="params")
+    ident = sf.simulate(real, excitation, ctrl, plant="mujoco", control_rate=1000.0, cycles=5)
+    cycle = sf.pick_and_place_cycle(robot=real)
+    check = sf.simulate(real, cycle, ctrl, plant="mujoco", control_rate=1000.0, cycles=2)
+    return ident, check
+
+
+@pytest.fixture(scope="module")
+def realistic(prior: sf.Robot, mujoco_runs):
+    ident, _ = mujoco_runs
+    log = load_log(ident).with_measurement(encoder_counts=ENCODER, torque_noise=SIGMA, seed=1)
+    return identify(prior, log)
+
+
+@pytest.mark.mujoco
+def test_mujoco_with_quantisation_noise_and_friction(
+    realistic: sf.IdentificationResult, real: sf.Robot, mujoco_runs
+) -> None:
+    result = realistic
+    truth = _truth(result, real)
+    z = (result.beta - truth) / result.beta_std
+    assert np.all(np.abs(z) <= 3.0), dict(zip(result.base.base_names, z, strict=True))
+    m, s = result.payload
+    assert abs(m - 0.6) <= 0.03 * 0.6, (m, s)
+    assert s is not None and s < 0.01
+    # Torque prediction on another trajectory, the pick-and-place cycle (measured the same
+    # way, new noise): no more than 1.2 x the injected noise. Its content reaches 60 Hz.
+    _, check = mujoco_runs
+    log = load_log(check).with_measurement(encoder_counts=ENCODER, torque_noise=SIGMA, seed=2)
+    pred = result.predict(log, cutoff=60.0)
+    assert pred.rms_total <= 1.2 * SIGMA, pred.rms
+    fig = pred.plot()
+    assert len(fig.axes) == 4 and "N m" in fig.axes[0].get_ylabel()
+
+
+@pytest.mark.mujoco
+def test_payoff_identified_model_tracks_better(
+    realistic: sf.IdentificationResult, prior: sf.Robot, real: sf.Robot
+) -> None:
+    table = payoff(real, {"nominal": prior, "identified": realistic.robot}, cycles=2)
+    nom, ide = table.row("nominal"), table.row("identified")
+    assert ide.peak_e_mrad < 0.2 * nom.peak_e_mrad
+    assert ide.peak_position_error_mm < nom.peak_position_error_mm
+    assert "| identified |" in table.markdown()
+
+
+# ------------------------------------------------------------------------------- bad logs
+def _log_arrays(res: sf.SimulationResult):
+    return res.t.copy(), res.theta.copy(), res.tau.copy()
+
+
+@pytest.fixture(scope="module")
+def short_run(real: sf.Robot, excitation: sf.CartesianTrajectory) -> sf.SimulationResult:
+    return sf.simulate(
+        real,
+        excitation,
+        sf.ComputedTorque(model="rigid", friction="params"),
+        control_rate=500.0,
+        cycles=1,
+    )
+
+
+def _write_csv(path, t, theta, tau, drop: str | None = None) -> None:
+    cols = {"t_s": t}
+    for i in range(4):
+        cols[f"theta_{i + 1}_rad"] = theta[:, i]
+        cols[f"tau_{i + 1}_Nm"] = tau[:, i]
+    if drop:
+        cols.pop(drop)
+    np.savetxt(
+        path,
+        np.column_stack(list(cols.values())),
+        delimiter=",",
+        header=",".join(cols),
+        comments="",
+        fmt="%.17g",
+    )
+
+
+def test_bad_csv_logs_are_named(tmp_path, short_run, prior: sf.Robot) -> None:
+    t, th, tau = _log_arrays(short_run)
+    p = tmp_path / "log.csv"
+    _write_csv(p, t[:20], th[:20], tau[:20])
+    with pytest.raises(LogError, match="20 samples") as e:
+        identify(prior, p)
+    assert e.value.key == "t"
+    _write_csv(p, t, th, tau, drop="tau_3_Nm")
+    with pytest.raises(LogError, match=r"missing column.*tau_3_Nm") as e:
+        read_csv(p)
+    assert e.value.key == "tau_3_Nm"
+    th2 = th.copy()
+    th2[123, 1] = np.nan
+    _write_csv(p, t, th2, tau)
+    with pytest.raises(LogError, match="theta of joint 2 is nan at sample 123") as e:
+        read_csv(p)
+    assert e.value.sample == 123 and e.value.time == pytest.approx(t[123])
+    t2 = t.copy()
+    t2[200] = t2[198]
+    _write_csv(p, t2, th, tau)
+    with pytest.raises(LogError, match="not strictly increasing at sample 200") as e:
+        read_csv(p)
+    assert e.value.sample == 200
+    t3 = t.copy()
+    t3[300:] += 0.5
+    _write_csv(p, t3, th, tau)
+    with pytest.raises(LogError, match="gap"):
+        read_csv(p)
+    p.write_text("t_s,theta_1_rad\n0,abc\n")
+    with pytest.raises(LogError, match="missing column"):
+        read_csv(p)
+    with pytest.raises(LogError, match="unknown log format"):
+        load_log(tmp_path / "log.txt")
+
+
+def test_a_log_that_does_not_excite_names_the_parameters(prior: sf.Robot, real: sf.Robot) -> None:
+    # The robot held still at home: no rate, no acceleration, one pose. Nothing but gravity
+    # reaches the torques, so friction and inertias are not excited, and the four gravity
+    # torques of one pose cannot split the masses (each with a standard deviation > 100 %).
+    t = np.linspace(0.0, 1.0, 1001)
+    still = np.tile(real.home, (t.size, 1))
+    traj = sf.CartesianTrajectory(t, still, 0 * still, 0 * still)
+    res = sf.simulate(
+        real, traj, sf.ComputedTorque(model="rigid", friction="params"), control_rate=1000.0
+    )
+    log = load_log(res).with_measurement(encoder_counts=ENCODER, torque_noise=SIGMA)
+    with pytest.raises(IdentificationError, match="does not excite") as e:
+        identify(prior, log)
+    for name in ("arm_inertia", "ee_payload_inertia", "viscous_2", "coulomb_4"):
+        assert name in e.value.value, e.value.value
+    with pytest.warns(UnidentifiableWarning, match="ee_payload_inertia"):
+        held = identify(prior, log, unexcited="prior")
+    assert "coulomb_1" in held.unexcited and "coulomb_1" in held.held
+    assert held.parameters["ee_payload_inertia"] == pytest.approx(
+        prior.params["inertia.ee_inertia"] + prior.params["inertia.payload_inertia"]
+    )
+
+
+def test_bad_options(prior: sf.Robot, short_run) -> None:
+    with pytest.raises(ParameterError, match="cutoff"):
+        identify(prior, short_run, cutoff=300.0)
+    with pytest.raises(ParameterError, match="unknown parameter 'payload'"):
+        identify(prior, short_run, known=("payload",))
+    with pytest.raises(ParameterError, match="limbs"):
+        identify(prior, short_run, limbs="some")
+    with pytest.raises(LogError, match=r"expected a \.csv or \.mcap path"):
+        identify(prior, 42)
+    sep = identify(prior, short_run, limbs="separate", unexcited="prior")
+    with pytest.raises(ParameterError, match="per-limb"):
+        _ = sep.robot
+
+
+# ------------------------------------------------------------------------------------ MCAP
+def test_mcap_round_trip_irregular_stamps_and_unknown_topics(tmp_path, short_run) -> None:
+    pytest.importorskip("mcap_ros2")
+    path = tmp_path / "run.mcap"
+    short_run.to_mcap(path)
+    log = read_mcap(path)
+    np.testing.assert_allclose(log.t, short_run.t, atol=1e-9)
+    np.testing.assert_array_equal(log.theta, short_run.theta)
+    np.testing.assert_array_equal(log.tau, short_run.tau)
+    np.testing.assert_array_equal(log.theta_dot, short_run.theta_dot)
+    with pytest.raises(LogError, match=r"unknown topic '/nope'.*/joint_states") as e:
+        read_mcap(path, topic="/nope")
+    assert e.value.key == "topic"
+    with pytest.raises(LogError, match="carries geometry_msgs/msg/PoseStamped"):
+        read_mcap(path, topic="/platform_pose")
+    with pytest.raises(LogError, match=r"not .*theta9"):
+        read_mcap(path, joint_names=("theta1", "theta2", "theta3", "theta9"))
+    # Irregular stamps (jitter of 20 % of the period) are resampled onto a uniform grid.
+    rng = np.random.default_rng(0)
+    t = short_run.t + rng.uniform(-0.2, 0.2, short_run.t.size) / 500.0
+    t[0] = short_run.t[0]
+    jittered = types.SimpleNamespace(
+        t=t,
+        theta=short_run.theta,
+        theta_dot=short_run.theta_dot,
+        tau=short_run.tau,
+        theta_d=short_run.theta_d,
+        theta_dot_d=short_run.theta_dot_d,
+        pose=short_run.pose,
+    )
+    p2 = tmp_path / "jitter.mcap"
+    write_mcap(jittered, p2)
+    log2 = read_mcap(p2)
+    assert any("resampled" in n for n in log2.notes)
+    assert np.ptp(np.diff(log2.t)) < 1e-9
+    # Non-monotonic stamps are an error with the sample.
+    t[50] = t[48]
+    write_mcap(types.SimpleNamespace(**{**jittered.__dict__, "t": t}), p2)
+    with pytest.raises(LogError, match="not strictly increasing at sample"):
+        read_mcap(p2)
+
+
+def test_log_validation_and_measurement_model(short_run) -> None:
+    log = load_log(short_run)
+    assert log.hold and log.rate == pytest.approx(500.0)
+    m = log.with_measurement(encoder_counts=ENCODER, torque_noise=0.1, seed=3)
+    q = 2 * math.pi / ENCODER
+    np.testing.assert_allclose(np.round(m.theta / q) * q, m.theta, atol=1e-15)
+    assert np.max(np.abs(m.theta - log.theta)) <= q / 2 + 1e-15
+    assert np.std(m.tau - log.tau) == pytest.approx(0.1, rel=0.1)
+    with pytest.raises(LogError, match="shape"):
+        Log(log.t, log.theta[:, :3], log.tau)
+
+
+# ------------------------------------------------------------------------------------- CLI
+def test_cli_excite_and_identify(tmp_path) -> None:
+    from typer.testing import CliRunner
+
+    from schoenflies.cli import app
+
+    runner = CliRunner()
+    traj, run = tmp_path / "traj.csv", tmp_path / "run.csv"
+    r = runner.invoke(
+        app, ["excite", "--out", str(traj), "--maxiter", "3", "--log", str(run), "--cycles", "3"]
+    )
+    assert r.exit_code == 0, r.output
+    assert traj.exists() and run.exists() and "condition number" in r.output
+    out = tmp_path / "id"
+    r = runner.invoke(app, ["identify", str(run), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    for name in ("robot.toml", "report.md", "fit.png", "parameters.json"):
+        assert (out / name).exists(), name
+    report = (out / "report.md").read_text()
+    assert "| identified |" in report and "base parameters" in report
+    sf.Robot.from_toml(out / "robot.toml")
