@@ -22,10 +22,11 @@
    the physical bounds (every mass, first moment, inertia and friction coefficient ``>= 0``,
    which is the whole physical consistency of this model; see the core's ``regressor.rs``)
    by ``scipy.optimize.lsq_linear`` (BVLS). Parameters that end on a bound are reported.
-5. **Uncertainty.** Covariance of the weighted estimate with a Newey-West (Bartlett)
-   correction for residuals correlated over ``ceil(rate / cutoff)`` samples (the position
-   filter's memory), so the standard deviations do not shrink with oversampling;
-   standard deviations in % of each estimate.
+5. **Uncertainty.** Sandwich covariance of the weighted estimate whose middle term is the
+   long-run covariance of the scores by batch means over blocks of ``2 ceil(rate / cutoff)``
+   samples, so residuals correlated over the position filter's memory (quantisation steps,
+   a held torque) do not make the standard deviations shrink with oversampling; standard
+   deviations in % of each estimate.
 """
 
 from __future__ import annotations
@@ -468,8 +469,11 @@ def identify(
     if ok:
         import scipy.linalg
 
-        # Pivoted QR of the triangular factor: the same pivots as of the tall matrix.
-        r_ok = np.linalg.qr(flat[:, ok] / rms[ok], mode="r")
+        # Pivoted QR of a square factor R (R^T R = A^T A, from the Gram matrix's eigen
+        # decomposition): the same pivots as of the tall matrix A, at m x m cost.
+        sc = flat[:, ok] / rms[ok]
+        lam, vec = np.linalg.eigh(sc.T @ sc)
+        r_ok = np.sqrt(np.maximum(lam, 0.0))[:, None] * vec.T
         _, rr, piv = scipy.linalg.qr(r_ok, pivoting=True)
         d = np.abs(np.diag(rr))
         bad += [ok[int(piv[m])] for m in range(len(ok)) if not d[m] > COLLINEARITY_TOLERANCE * d[0]]
@@ -579,6 +583,7 @@ def _solve(
     rate: float,
 ) -> tuple[FloatArray, FloatArray, list[int]]:
     """Weighted bounded least squares and the Newey-West covariance (module docs 4-5)."""
+    import scipy.linalg
     from scipy.optimize import lsq_linear
 
     nt, _, m = a.shape
@@ -615,31 +620,38 @@ def _solve(
         beta = sol.x / scale
         active = [j for j in range(m) if np.isclose(beta[j], lo[j]) or np.isclose(beta[j], hi[j])]
 
-    # Newey-West (Bartlett) covariance of the weighted estimate, in scaled coordinates.
+    # Long-run covariance of the scores (residuals correlated over the position filter's
+    # memory): batch means over blocks of 2 ceil(rate / cutoff) samples, in scaled
+    # coordinates.
     e = bw - aw @ (beta * scale)
     g = (aw.reshape(nt, 4, m) * e.reshape(nt, 4, 1)).sum(axis=1)  # (N, m) scores
-    lags = math.ceil(rate / cutoff) if cutoff is not None else 2
-    lags = min(lags, nt // 4)
-    s = g.T @ g
-    for lag in range(1, lags + 1):
-        gamma = g[lag:].T @ g[:-lag]
-        s += (1.0 - lag / (lags + 1.0)) * (gamma + gamma.T)
-    from scipy.linalg import solve_triangular
-
-    r_inv = solve_triangular(rw, np.eye(m))
-    bread = r_inv @ r_inv.T  # (A^T A)^-1 = R^-1 R^-T
+    block = 2 * math.ceil(rate / cutoff) if cutoff is not None else 4
+    block = max(1, min(block, nt // 8))
+    nb = nt // block
+    sums = g[: nb * block].reshape(nb, block, m).sum(axis=1)
+    s = (sums.T @ sums) * (nt / (nb * block))
+    bread = scipy.linalg.cho_solve(rw, np.eye(m))  # (A^T A)^-1
     cov = bread @ s @ bread
     std = np.sqrt(np.maximum(np.diag(cov), 0.0)) / scale
     return beta, std, active
 
 
-def _lstsq(a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Least squares by one QR of ``[a | b]`` (R only): the solution and ``R`` of ``a``."""
-    from scipy.linalg import solve_triangular
+def _lstsq(a: FloatArray, b: FloatArray) -> tuple[FloatArray, Any]:
+    """Least squares of column-scaled ``a`` by the normal equations (one BLAS-3 product and a
+    Cholesky of the small Gram matrix: fast for tall logs; ``a`` is scaled to unit column
+    RMS, so the Gram matrix's condition is the square of the scaled regressor's, ~1e6 for
+    the excitation). Returns the solution and the Cholesky factor of ``a^T a``."""
+    import scipy.linalg
 
-    m = a.shape[1]
-    r = np.linalg.qr(np.column_stack([a, b]), mode="r")
-    return solve_triangular(r[:m, :m], r[:m, m]), r[:m, :m]
+    g = a.T @ a
+    try:
+        c = scipy.linalg.cho_factor(g)
+    except np.linalg.LinAlgError as exc:
+        raise IdentificationError(
+            "the regressor of the identifiable parameters is singular on these data",
+            key="unexcited",
+        ) from exc
+    return scipy.linalg.cho_solve(c, a.T @ b), c
 
 
 def describe_parameters(result: IdentificationResult) -> list[tuple[str, str, float, str]]:

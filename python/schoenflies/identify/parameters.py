@@ -16,7 +16,7 @@ sub-platform from the robot file and identifies the end effector + payload.
 
 :func:`base_parameters` finds the identifiable combinations numerically: the regressor at
 random states of the usable workspace, columns scaled to unit norm, QR with column pivoting;
-the pivoted columns whose ``|R_kk|`` falls below ``1e-8 |R_00|`` are dependent, and
+the pivoted columns whose ``|R_kk|`` falls below ``1e-7 |R_00|`` are dependent, and
 ``beta = pi_b + K pi_d`` with ``K`` from ``Y_d = Y_b K``. :meth:`BaseParameters.describe`
 prints the mapping.
 """
@@ -236,7 +236,7 @@ class BaseParameters:
 
 
 #: Relative pivot below which a scaled regressor column counts as dependent.
-RANK_TOLERANCE = 1e-8
+RANK_TOLERANCE = 1e-7
 
 
 def random_states(
@@ -302,7 +302,9 @@ def _base_from(a: FloatArray, par: Parameterisation, free: tuple[int, ...]) -> B
     norms = np.linalg.norm(a, axis=0)
     scale = np.where(norms > 0.0, norms, 1.0)
     s = a / scale
-    _, r, piv = scipy.linalg.qr(s, mode="economic", pivoting=True)
+    # Pivoted QR of a square factor of s^T s (same pivots as of s, at m x m cost).
+    lam, vec = np.linalg.eigh(s.T @ s)
+    _, r, piv = scipy.linalg.qr(np.sqrt(np.maximum(lam, 0.0))[:, None] * vec.T, pivoting=True)
     d = np.abs(np.diag(r))
     rank = int(np.sum(d > RANK_TOLERANCE * d[0])) if d.size and d[0] > 0 else 0
     base_local = sorted(int(i) for i in piv[:rank])
