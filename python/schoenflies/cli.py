@@ -447,7 +447,9 @@ def animate(
 def identify(
     log: Annotated[Path, typer.Argument(help="log: .csv (docs/identification.md) or .mcap")],
     out: Annotated[Path, typer.Option(help="output directory")] = Path("identified"),
-    cutoff: Annotated[float, typer.Option(help="position filter cut-off [Hz]")] = 20.0,
+    cutoff: Annotated[
+        float, typer.Option(help="position filter cut-off [Hz]; torques at half of it")
+    ] = 40.0,
     limbs: Annotated[str, typer.Option(help="shared (robot file) or separate")] = "shared",
     known: Annotated[
         list[str] | None, typer.Option(help="parameter held at the robot file's value")
@@ -462,6 +464,14 @@ def identify(
     hold_unexcited: Annotated[
         bool, typer.Option(help="hold unexcited parameters at the robot file's values")
     ] = False,
+    held_torque: Annotated[
+        bool | None,
+        typer.Option(
+            "--held-torque/--measured-torque",
+            help="the log's torques are commands held over each period / measured torques "
+            "(default: measured for CSV, the file's metadata for MCAP)",
+        ),
+    ] = None,
     robot: RobotOpt = None,
 ) -> None:
     """Identify the robot's dynamic parameters from a log: writes the identified robot file,
@@ -484,7 +494,9 @@ def identify(
         def step(stage: str) -> None:
             bar.update(task, advance=1, description=stage)
 
-        kw = {"topic": topic} if topic is not None else {}
+        kw: dict[str, object] = {"topic": topic} if topic is not None else {}
+        if held_torque is not None:
+            kw["hold"] = held_torque
         res = run(
             r,
             log,

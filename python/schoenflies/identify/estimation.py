@@ -10,7 +10,17 @@
    noise stays white. The first and last ``3 / cutoff`` seconds (filter transients) are
    dropped.
 2. **Regressor.** ``Y`` of the core (one native call), mapped to the parameterisation
-   (``limbs``), less the torque of the ``known`` parameters, reduced to the base parameters.
+   (``limbs``). **Parallel filtering** (Gautier 1997): the torques and every column of ``Y``
+   go through one more zero-phase low-pass at half the position filter's cut-off (20 Hz by
+   default; ``tau = Y pi`` is linear in ``pi``, so this keeps it exact), where the position
+   filter is still flat, and its ``3 / f`` seconds are dropped at each end. The joint motion
+   has content above any cut-off (the inverse geometry of a band-limited pose path is not
+   band-limited), so filtering only the angles biases the estimates (noise-free, 20 Hz: up
+   to 6.6 %), and one filter on both sides filters the angles' content twice (3.3 %); the
+   two-filter scheme leaves 4e-4. It also removes the quantisation steps' acceleration
+   spikes from the columns before they can bias the inertias (errors in variables).
+   Then the torque of the ``known`` parameters is taken off, and ``Y`` reduced to the base
+   parameters. The fit (``result.fit``) compares the *measured* (unfiltered) torque.
 3. **Identifiability on these data.** A base column that the log does not excite (RMS below
    ``1e-6`` of its RMS over random states), that is collinear with the others in this log
    (pivoted QR of the scaled columns, relative pivot below ``1e-6``), or whose estimate has
@@ -23,9 +33,9 @@
    which is the whole physical consistency of this model; see the core's ``regressor.rs``)
    by ``scipy.optimize.lsq_linear`` (BVLS). Parameters that end on a bound are reported.
 5. **Uncertainty.** Sandwich covariance of the weighted estimate whose middle term is the
-   long-run covariance of the scores by batch means over blocks of ``2 ceil(rate / cutoff)``
-   samples, so residuals correlated over the position filter's memory (quantisation steps,
-   a held torque) do not make the standard deviations shrink with oversampling; standard
+   long-run covariance of the scores by batch means over blocks of ``2 ceil(rate / f_p)``
+   samples (``f_p`` the parallel filter's cut-off), so residuals correlated over the
+   filters' memory do not make the standard deviations shrink with oversampling; standard
    deviations in % of each estimate.
 """
 
@@ -72,12 +82,16 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-#: Default cut-off of the position filter [Hz]: over three times the highest harmonic of the
-#: default excitation (6 Hz), and low enough that the steps of a 2^17-count encoder turn into
-#: acceleration errors of about 1 rad/s^2 at most (``q (2 pi f_c)^2``). Faster motions (the
-#: 120 cpm test cycle has torque content to 60 Hz) need a higher cut-off for prediction:
-#: see :meth:`IdentificationResult.predict` and ``docs/identification.md``.
-DEFAULT_CUTOFF = 20.0
+#: Default cut-off of the position filter [Hz]. The torques and the regressor columns are
+#: filtered in parallel at :data:`PARALLEL_FACTOR` times it (20 Hz): over three times the
+#: highest harmonic of the default excitation (6 Hz), where the position filter is still
+#: flat (its gain at 20 Hz is 1 - 0.4 %), and low enough to remove the acceleration spikes
+#: that the steps of a 2^17-count encoder leave after the 40 Hz position filter. Faster
+#: motions (the 120 cpm test cycle has torque content to 60 Hz) need a higher cut-off for
+#: prediction: see :meth:`IdentificationResult.predict` and ``docs/identification.md``.
+DEFAULT_CUTOFF = 40.0
+#: Parallel filter cut-off over the position filter's.
+PARALLEL_FACTOR = 0.5
 #: Relative excitation and pivot thresholds of step 3.
 EXCITATION_TOLERANCE = 1e-6
 COLLINEARITY_TOLERANCE = 1e-6
@@ -231,7 +245,9 @@ class IdentificationResult:
     @property
     def relative_std(self) -> FloatArray:
         """Standard deviation of each base parameter in % of its estimate (r,)."""
-        return 100.0 * self.beta_std / np.maximum(np.abs(self.beta), 1e-300)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rel = 100.0 * self.beta_std / np.abs(self.beta)
+        return np.where(np.abs(self.beta) > 0.0, rel, np.inf)
 
     @property
     def parameters(self) -> dict[str, float]:
@@ -455,8 +471,28 @@ def identify(
     p0 = par.of(physical_parameters(robot))
     bp = base_parameters(robot, limbs=limbs, known=known, distal=distal)
     held = [par.names[i] for i in range(n) if i not in bp.free]
-    tau = st.tau - a_full[:, :, [par.index(k) for k in known]] @ p0[[par.index(k) for k in known]]
-    a_base = a_full[:, :, list(bp.base)]  # (N, 4, r)
+    # Parallel filtering: the torques and every regressor column through the same zero-phase
+    # filter (tau = Y pi is linear in pi, so filtering both keeps it exact), then the
+    # filter's ends dropped again.
+    a_est, tau_est = a_full, st.tau
+    if cutoff is not None:
+        from scipy.signal import butter, sosfiltfilt
+
+        fp = cutoff * PARALLEL_FACTOR
+        sos = butter(4, fp, fs=lg.rate, output="sos")
+        cut = math.ceil(3.0 * lg.rate / fp)
+        if st.t.size <= 2 * cut + 20:
+            raise LogError(
+                f"{lg.source}: {lg.duration:.3g} s is too short for the {fp:g} Hz filter "
+                f"(it needs more than {2 * (2 * cut + 20) / lg.rate:.3g} s); record longer",
+                key="t",
+                value=lg.t.size,
+            )
+        a_est = sosfiltfilt(sos, a_full, axis=0)[cut:-cut]
+        tau_est = sosfiltfilt(sos, st.tau, axis=0)[cut:-cut]
+    kn = [par.index(k) for k in known]
+    tau = tau_est - a_est[:, :, kn] @ p0[kn]
+    a_base = a_est[:, :, list(bp.base)]  # (N, 4, r)
     r = len(bp.base)
     beta0 = bp.values(p0)
 
@@ -625,7 +661,7 @@ def _solve(
     # coordinates.
     e = bw - aw @ (beta * scale)
     g = (aw.reshape(nt, 4, m) * e.reshape(nt, 4, 1)).sum(axis=1)  # (N, m) scores
-    block = 2 * math.ceil(rate / cutoff) if cutoff is not None else 4
+    block = 2 * math.ceil(rate / (cutoff * PARALLEL_FACTOR)) if cutoff is not None else 4
     block = max(1, min(block, nt // 8))
     nb = nt // block
     sums = g[: nb * block].reshape(nb, block, m).sum(axis=1)

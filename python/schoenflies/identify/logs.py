@@ -368,13 +368,15 @@ def read_mcap(
     *,
     topic: str | None = None,
     joint_names: tuple[str, ...] = JOINT_NAMES,
-    hold: bool = False,
+    hold: bool | None = None,
     max_gap: float = 10.0,
 ) -> Log:
     """Read ``sensor_msgs/msg/JointState`` messages of ``topic`` (default ``/joint_states``,
     else the file's only JointState topic) from an MCAP file. ``LogError`` if the topic is
     absent (listing the topics there), not a JointState, a joint name is missing, or a
-    message lacks positions or efforts (naming the message and its time)."""
+    message lacks positions or efforts (naming the message and its time). ``hold``: the
+    torques are held commands (default: what the file's ``schoenflies`` metadata says, as
+    :func:`write_mcap` records it; else measured torques)."""
     make_reader, decoder_factory = _mcap()
     path = Path(path)
     if not path.is_file():
@@ -387,6 +389,11 @@ def read_mcap(
             raise LogError(f"{path}: not a readable MCAP file ({exc})", key="log") from exc
         if summary is None:
             raise LogError(f"{path}: the MCAP file has no summary section", key="log")
+        if hold is None:
+            hold = any(
+                m.name == "schoenflies" and m.metadata.get("torque_hold") == "true"
+                for m in reader.iter_metadata()
+            )
         topics = {
             ch.topic: summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else "?"
             for ch in summary.channels.values()
@@ -465,7 +472,8 @@ def read_mcap(
         np.asarray(vel, dtype=float) if has_vel else None,
         max_gap,
     )
-    return Log(out[0], out[1], out[2], out[3], hold=bool(hold), source=src, notes=tuple(out[4]))
+    notes = list(out[4]) + (["torques are commands held over each period"] if hold else [])
+    return Log(out[0], out[1], out[2], out[3], hold=bool(hold), source=src, notes=tuple(notes))
 
 
 def write_mcap(result: Any, path: str | os.PathLike[str], *, start_ns: int = 0) -> None:
@@ -482,6 +490,17 @@ def write_mcap(result: Any, path: str | os.PathLike[str], *, start_ns: int = 0) 
     names = list(JOINT_NAMES)
     with Path(path).open("wb") as f:
         w = Writer(f)
+        opts = getattr(result, "options", {}) or {}
+        rate = opts.get("control_rate")
+        w.add_metadata(
+            "schoenflies",
+            {
+                # A sampled-data controller's torque is held over the period (Log.hold).
+                "torque_hold": "true" if rate is not None else "false",
+                "control_rate_hz": "" if rate is None else f"{float(rate):.17g}",
+                "plant": str(opts.get("plant", "")),
+            },
+        )
         js = w.register_msgdef("sensor_msgs/msg/JointState", _JOINT_STATE)
         ps = w.register_msgdef("geometry_msgs/msg/PoseStamped", _POSE_STAMPED)
         for k, ns in enumerate(stamps.tolist()):
