@@ -19,8 +19,10 @@
    to 6.6 %), and one filter on both sides filters the angles' content twice (3.3 %); the
    two-filter scheme leaves 4e-4. It also removes the quantisation steps' acceleration
    spikes from the columns before they can bias the inertias (errors in variables).
-   Then the torque of the ``known`` parameters is taken off, and ``Y`` reduced to the base
-   parameters. The fit (``result.fit``) compares the *measured* (unfiltered) torque.
+   Both are then decimated to ``5 f_p`` (100 Hz by default: nothing above ``f_p`` is left to
+   alias), the torque of the ``known`` parameters is taken off, and ``Y`` reduced to the
+   base parameters. The fit (``result.fit``) compares the *measured* (unfiltered) torque at
+   every sample.
 3. **Identifiability on these data.** A base column that the log does not excite (RMS below
    ``1e-6`` of its RMS over random states), that is collinear with the others in this log
    (pivoted QR of the scaled columns, relative pivot below ``1e-6``), or whose estimate has
@@ -488,8 +490,13 @@ def identify(
                 key="t",
                 value=lg.t.size,
             )
-        a_est = sosfiltfilt(sos, a_full, axis=0)[cut:-cut]
-        tau_est = sosfiltfilt(sos, st.tau, axis=0)[cut:-cut]
+        # Decimated to 5 f_p (the filtered signals have nothing above f_p to alias).
+        dec = max(1, math.floor(lg.rate / (5.0 * fp)))
+        a_est = sosfiltfilt(sos, a_full, axis=0)[cut:-cut:dec]
+        tau_est = sosfiltfilt(sos, st.tau, axis=0)[cut:-cut:dec]
+        est_rate = lg.rate / dec
+    else:
+        est_rate = lg.rate
     kn = [par.index(k) for k in known]
     tau = tau_est - a_est[:, :, kn] @ p0[kn]
     a_base = a_est[:, :, list(bp.base)]  # (N, 4, r)
@@ -524,7 +531,7 @@ def identify(
         est,
         bounds,
         cutoff,
-        lg.rate,
+        est_rate,
     )
     # Statistically unidentifiable: a standard deviation above max_relative_std of the
     # parameter's size (the larger of prior and estimate).
@@ -559,7 +566,7 @@ def identify(
             est,
             bounds,
             cutoff,
-            lg.rate,
+            est_rate,
         )
     beta = beta0.copy()
     beta[est] = beta_e
