@@ -26,7 +26,8 @@
 3. **Identifiability on these data.** A base column that the log does not excite (RMS below
    ``1e-6`` of its RMS over random states), that is collinear with the others in this log
    (pivoted QR of the scaled columns, relative pivot below ``1e-6``), or whose estimate has
-   a standard deviation above ``max_relative_std`` (100 %) of its size is *unidentifiable*:
+   a standard deviation above ``max_relative_std`` (100 %) of its prior value is
+   *unidentifiable*:
    :class:`IdentificationError` naming it, or (``unexcited="prior"``) held at the prior
    robot's value with an :class:`UnidentifiableWarning`.
 4. **Weighted, bounded least squares.** Ordinary least squares first; each joint's equations
@@ -445,7 +446,8 @@ def identify(
         unexcited: ``"error"`` (default) or ``"prior"`` (hold them at the prior's values with
             an :class:`UnidentifiableWarning`).
         max_relative_std: a base parameter whose standard deviation exceeds this [%] of its
-            size (the larger of prior and estimate) counts as unidentifiable on these data.
+            prior value (of its estimate if the prior is zero) counts as unidentifiable on
+            these data.
         progress: called with the name of each stage (for progress bars).
         log_options: passed to the log reader (``topic``, ``joint_names``, ``max_gap``).
 
@@ -534,8 +536,9 @@ def identify(
         est_rate,
     )
     # Statistically unidentifiable: a standard deviation above max_relative_std of the
-    # parameter's size (the larger of prior and estimate).
-    size = np.maximum(np.maximum(np.abs(beta0[est]), np.abs(beta_e)), 1e-300)
+    # parameter's size (the prior's value; the estimate's if the prior is zero), not of
+    # the estimate, which a noise-driven fit can make arbitrarily large.
+    size = np.where(beta0[est] != 0.0, np.abs(beta0[est]), np.abs(beta_e))
     loose = [est[m] for m in range(len(est)) if std_e[m] > 0.01 * max_relative_std * size[m]]
     bad = sorted(set(bad) | set(loose))
     bad_names = [bp.base_names[j] for j in bad]
