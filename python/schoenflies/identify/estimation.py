@@ -194,18 +194,20 @@ class TorquePrediction:
         return float(np.sqrt(np.mean(self.residual**2)))
 
     def plot(self, title: str = "") -> Any:
-        """Measured vs predicted torque per joint [N m] against time [s] (matplotlib Figure)."""
+        """Measured and predicted torque and their difference per joint [N m] against time
+        [s] (matplotlib Figure)."""
         from matplotlib.figure import Figure
 
         fig = Figure(figsize=(8.0, 7.0), layout="constrained")
         axes = fig.subplots(4, 1, sharex=True)
         for i, ax in enumerate(axes):
-            ax.plot(self.t, self.tau[:, i], color="0.6", lw=0.6, label="measured")
-            ax.plot(self.t, self.tau_predicted[:, i], color="tab:blue", lw=1.0, label="predicted")
+            ax.plot(self.t, self.tau[:, i], color="0.65", lw=1.8, label="measured")
+            ax.plot(self.t, self.tau_predicted[:, i], color="tab:blue", lw=0.8, label="predicted")
+            ax.plot(self.t, self.residual[:, i], color="tab:red", lw=0.6, label="residual")
             ax.set_ylabel(f"τ{i + 1} [N m]")
             ax.set_title(f"joint {i + 1}: RMS residual {self.rms[i]:.3g} N m", fontsize=9)
             ax.grid(True, alpha=0.3)
-        axes[0].legend(loc="upper right", fontsize=8, ncols=2)
+        axes[0].legend(loc="upper right", fontsize=8, ncols=3)
         axes[-1].set_xlabel("t [s]")
         fig.suptitle(title or f"Measured vs predicted joint torque - {self.source}", fontsize=10)
         return fig
