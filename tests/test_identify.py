@@ -8,6 +8,8 @@ prototype and must find the real robot.
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 import types
 
 import numpy as np
@@ -185,6 +187,9 @@ def test_identified_robot_round_trips_as_toml(
     res.to_csv(csv)
     again = identify(prior, read_csv(csv, hold=True))
     np.testing.assert_allclose(again.beta, result.beta, rtol=1e-9)
+    # The logged rates instead of the differentiated angles: the same robot within noise.
+    rates = identify(prior, read_csv(csv, hold=True), velocity="log")
+    np.testing.assert_allclose(rates.beta, result.beta, rtol=0.02)
 
 
 # ----------------------------------------------------------------------- MuJoCo, realistic
@@ -417,3 +422,15 @@ def test_cli_excite_and_identify(tmp_path) -> None:
     report = (out / "report.md").read_text()
     assert "| identified |" in report and "base parameters" in report
     sf.Robot.from_toml(out / "robot.toml")
+    # A bad log: one line on stderr, exit status 2.
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t_s,theta_1_rad\n0,0\n")
+    proc = subprocess.run(
+        [sys.executable, "-m", "schoenflies.cli", "identify", str(bad)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("error: ") and "missing column" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1

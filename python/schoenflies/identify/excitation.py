@@ -14,7 +14,8 @@ the base regressor stacked over the period, its columns scaled by the prior base
 
 - the box ``|chi_j(t) - centre_j| <= half_width_j``, checked beforehand to lie in the usable
   workspace with margin (every grid pose of the box reachable, both singularity measures
-  above ``singularity_margin`` times their thresholds, within joint limits);
+  above ``singularity_margin`` times their thresholds, within joint limits, no two arms
+  closer than ``limits.arm_clearance``);
 - joint limits less ``joint_margin``;
 - ``|tau_i(t)| <= (1 - torque_margin) limits.torque_max`` for the prior robot's rigid
   inverse dynamics with friction,
@@ -80,6 +81,7 @@ def _check_box(robot: Robot, centre: FloatArray, hw: FloatArray, factor: float) 
     poses = centre + grid * hw
     thr = robot.singularity_thresholds
     lo, hi = robot.joint_limits
+    clearance = float(robot.params["limits.arm_clearance"])
     for x in poses:
         where = (
             f"pose ({x[0] * 1e3:.1f} mm, {x[1] * 1e3:.1f} mm, {x[2] * 1e3:.1f} mm, "
@@ -107,6 +109,14 @@ def _check_box(robot: Robot, centre: FloatArray, hw: FloatArray, factor: float) 
         if np.any(th < lo) or np.any(th > hi):
             raise TrajectoryError(
                 f"{where} is outside the joint limits; shrink half_widths",
+                key="half_widths",
+                value=x.copy(),
+            )
+        gap = float(np.min(robot.arm_distances(th)))
+        if gap < clearance:
+            raise TrajectoryError(
+                f"{where} brings two arms {gap * 1e3:.1f} mm apart, closer than "
+                f"limits.arm_clearance = {clearance * 1e3:.1f} mm; shrink half_widths",
                 key="half_widths",
                 value=x.copy(),
             )
