@@ -357,6 +357,21 @@ def test_mcap_round_trip_irregular_stamps_and_unknown_topics(tmp_path, short_run
     np.testing.assert_array_equal(log.theta, short_run.theta)
     np.testing.assert_array_equal(log.tau, short_run.tau)
     np.testing.assert_array_equal(log.theta_dot, short_run.theta_dot)
+    # The numpy CDR decoder against mcap-ros2-support's generic one, message by message.
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    from schoenflies.identify.logs import _cdr_joint_state
+
+    with path.open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, _, raw, msg in reader.iter_decoded_messages(topics=["/joint_states"]):
+            sec, nsec, names, pos, vel, eff = _cdr_joint_state(raw.data)
+            assert (sec, nsec, names) == (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.name)
+            assert pos.tolist() == msg.position and eff.tolist() == msg.effort
+            assert vel.tolist() == msg.velocity
+    with pytest.raises(ValueError, match="little-endian"):
+        _cdr_joint_state(b"\x00\x00\x00\x00" + bytes(40))
     with pytest.raises(LogError, match=r"unknown topic '/nope'.*/joint_states") as e:
         read_mcap(path, topic="/nope")
     assert e.value.key == "topic"

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 import os
+import struct
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -425,35 +426,38 @@ def read_mcap(
                 value=topic,
             )
         t, pos, eff, vel = [], [], [], []
-        cols: list[int] | None = None
+        names: list[str] | None = None
+        cols: list[int] = []
         has_vel = True
-        for k, (_, _, _, msg) in enumerate(reader.iter_decoded_messages(topics=[topic])):
-            stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-            if cols is None:
-                names = list(msg.name)
+        for k, msg in enumerate(_joint_states(reader, topic)):
+            sec, nanosec, msg_names, position, velocity, effort = msg
+            stamp = sec + 1e-9 * nanosec
+            if msg_names != names:
+                names = msg_names
                 absent = [n for n in joint_names if n not in names]
                 if absent:
                     raise LogError(
-                        f"{path}: topic {topic!r} has joints {names}, not {', '.join(absent)}; "
-                        "pass joint_names= (joint 1 first)",
+                        f"{path}: message {k} of {topic!r} has joints {names}, not "
+                        f"{', '.join(absent)}; pass joint_names= (joint 1 first)",
                         key="joint_names",
+                        sample=k,
                     )
                 cols = [names.index(n) for n in joint_names]
             n = max(cols) + 1
-            for field_name, values in (("position", msg.position), ("effort", msg.effort)):
+            for field_name, values in (("position", position), ("effort", effort)):
                 if len(values) < n:
                     raise LogError(
                         f"{path}: message {k} of {topic!r} (t = {stamp:.6f} s) has "
-                        f"{len(values)} {field_name} values, expected {len(msg.name)}",
+                        f"{len(values)} {field_name} values, expected {len(names)}",
                         key=field_name,
                         sample=k,
                         time=stamp,
                     )
             t.append(stamp)
-            pos.append([msg.position[c] for c in cols])
-            eff.append([msg.effort[c] for c in cols])
-            if has_vel and len(msg.velocity) >= n:
-                vel.append([msg.velocity[c] for c in cols])
+            pos.append(position[cols])
+            eff.append(effort[cols])
+            if has_vel and len(velocity) >= n:
+                vel.append(velocity[cols])
             else:
                 has_vel = False
     ta = np.asarray(t)
@@ -474,6 +478,71 @@ def read_mcap(
     )
     notes = list(out[4]) + (["torques are commands held over each period"] if hold else [])
     return Log(out[0], out[1], out[2], out[3], hold=bool(hold), source=src, notes=tuple(notes))
+
+
+def _cdr_joint_state(data: bytes) -> tuple[int, int, list[str], Any, Any, Any]:
+    """Decode one little-endian CDR ``sensor_msgs/msg/JointState`` (the ROS 2 default
+    encoding) with numpy: about 30 times faster than the generic decoder of
+    ``mcap-ros2-support``. ``ValueError`` for anything else (the caller falls back)."""
+    if len(data) < 12 or data[0] != 0 or data[1] != 1:
+        raise ValueError("not little-endian CDR")
+    buf = memoryview(data)[4:]
+    u32 = struct.Struct("<I").unpack_from
+    sec, nanosec, flen = struct.unpack_from("<iII", buf, 0)
+    o = 12 + flen  # frame_id: length (with its NUL), bytes
+    o = (o + 3) & ~3
+    (count,) = u32(buf, o)
+    o += 4
+    names = []
+    for _ in range(count):
+        o = (o + 3) & ~3
+        (n,) = u32(buf, o)
+        names.append(bytes(buf[o + 4 : o + 3 + n]).decode())
+        o += 4 + n
+    arrays = []
+    for _ in range(3):
+        o = (o + 3) & ~3
+        (count,) = u32(buf, o)
+        o += 4
+        if count:
+            o = (o + 7) & ~7
+            arrays.append(np.frombuffer(buf, "<f8", count, o))
+            o += 8 * count
+        else:
+            arrays.append(np.zeros(0))
+    if o > len(buf):
+        raise ValueError("truncated JointState")
+    return sec, nanosec, names, arrays[0], arrays[1], arrays[2]
+
+
+def _joint_states(reader: Any, topic: str) -> Any:
+    """The JointState messages of ``topic`` as (sec, nanosec, names, position, velocity,
+    effort): decoded by :func:`_cdr_joint_state`, or by mcap-ros2-support's decoder if a
+    message is not plain little-endian CDR."""
+    slow = None
+    # File order (the log-time merge of mcap's reader costs more than the decoding), then
+    # sorted by the recorder's log time.
+    records = sorted(
+        reader.iter_messages(topics=[topic], log_time_order=False),
+        key=lambda r: r[2].log_time,
+    )
+    for schema, _, message in records:
+        try:
+            yield _cdr_joint_state(message.data)
+        except (ValueError, IndexError):
+            if slow is None:
+                from mcap_ros2.decoder import DecoderFactory
+
+                slow = DecoderFactory().decoder_for("cdr", schema)
+            m = slow(message.data)
+            yield (
+                m.header.stamp.sec,
+                m.header.stamp.nanosec,
+                list(m.name),
+                np.asarray(m.position, dtype=float),
+                np.asarray(m.velocity, dtype=float),
+                np.asarray(m.effort, dtype=float),
+            )
 
 
 def write_mcap(result: Any, path: str | os.PathLike[str], *, start_ns: int = 0) -> None:
