@@ -303,6 +303,15 @@ def test_bad_csv_logs_are_named(tmp_path, short_run, prior: sf.Robot) -> None:
     _write_csv(p, t3, th, tau)
     with pytest.raises(LogError, match="gap"):
         read_csv(p)
+    _write_csv(p, t, th, tau)
+    lines = p.read_text().splitlines()
+    cells = lines[7].split(",")
+    cells[3] = "n/a"
+    lines[7] = ",".join(cells)
+    p.write_text("\n".join(lines) + "\n")
+    with pytest.raises(LogError, match=r"line 8, column theta_2_rad: 'n/a' is not a number") as e:
+        read_csv(p)
+    assert e.value.key == "theta_2_rad"
     p.write_text("t_s,theta_1_rad\n0,abc\n")
     with pytest.raises(LogError, match="missing column"):
         read_csv(p)

@@ -29,6 +29,7 @@ for Foxglove, PlotJuggler or ``ros2 bag``.
 
 from __future__ import annotations
 
+import io
 import math
 import os
 import struct
@@ -310,8 +311,33 @@ def read_csv(path: str | os.PathLike[str], *, hold: bool = False, max_gap: float
             "a log needs t_s, theta_1..4_rad (or _deg) and tau_1..4_Nm",
             key=missing[0],
         )
-    data = np.empty((len(rows) - 1, len(cols)))
-    for r, (line_no, s) in enumerate(rows[1:]):
+    try:
+        # Fast path: numpy parses the whole body at once.
+        data = np.loadtxt(
+            io.StringIO("\n".join(r[1] for r in rows[1:])), delimiter=",", ndmin=2
+        ).reshape(len(rows) - 1, -1)
+        if data.shape[1] != len(cols):
+            raise ValueError("column count")
+    except ValueError:
+        data = _parse_rows(path, rows[1:], cols)
+    t = data[:, index["t_s"]]
+    theta = data[:, theta_cols]
+    if deg:
+        theta = np.radians(theta)
+    tau = data[:, [index[f"tau_{i}_Nm"] for i in range(1, 5)]]
+    td = None
+    if all(f"theta_dot_{i}_rad_s" in index for i in range(1, 5)):
+        td = data[:, [index[f"theta_dot_{i}_rad_s"] for i in range(1, 5)]]
+    t, theta, tau, td, notes = _uniform(str(path), t, theta, tau, td, max_gap)
+    if deg:
+        notes.append("angles converted from degrees")
+    return Log(t, theta, tau, td, hold=bool(hold), source=str(path), notes=tuple(notes))
+
+
+def _parse_rows(path: Path, rows: list[tuple[int, str]], cols: list[str]) -> FloatArray:
+    """Row by row, to name the first bad line and column."""
+    data = np.empty((len(rows), len(cols)))
+    for r, (line_no, s) in enumerate(rows):
         cells = s.split(",")
         if len(cells) != len(cols):
             raise LogError(
@@ -329,18 +355,7 @@ def read_csv(path: str | os.PathLike[str], *, hold: bool = False, max_gap: float
                 key=cols[bad],
                 sample=r,
             ) from None
-    t = data[:, index["t_s"]]
-    theta = data[:, theta_cols]
-    if deg:
-        theta = np.radians(theta)
-    tau = data[:, [index[f"tau_{i}_Nm"] for i in range(1, 5)]]
-    td = None
-    if all(f"theta_dot_{i}_rad_s" in index for i in range(1, 5)):
-        td = data[:, [index[f"theta_dot_{i}_rad_s"] for i in range(1, 5)]]
-    t, theta, tau, td, notes = _uniform(str(path), t, theta, tau, td, max_gap)
-    if deg:
-        notes.append("angles converted from degrees")
-    return Log(t, theta, tau, td, hold=bool(hold), source=str(path), notes=tuple(notes))
+    return data
 
 
 def _is_float(s: str) -> bool:
