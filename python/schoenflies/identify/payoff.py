@@ -1,16 +1,15 @@
 """The payoff of identification: computed torque with the identified model against the
 nominal one, on a plant that is not the nominal robot (``docs/identification.md``).
 
-The controller's model and the plant are different robots here, so the controller is built
-from the *model* robot and run by :func:`schoenflies.simulate` on the *plant* robot
-(:class:`ModelController`; the native loop accepts a controller of another robot with the
-same geometry).
+The controller's model and the plant are different robots here:
+:func:`schoenflies.simulate` runs the *plant* robot with the controller built on the *model*
+robot (``controller_robot=``; same geometry, other masses and friction).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,27 +19,7 @@ if TYPE_CHECKING:
     from ..robot import Robot
     from ..trajectory import CartesianTrajectory
 
-__all__ = ["ModelController", "PayoffRow", "PayoffTable", "payoff"]
-
-
-class ModelController(Controller):
-    """``controller`` built on ``model`` (its masses, friction) whatever robot it drives."""
-
-    def __init__(self, controller: Controller, model: Robot) -> None:
-        self.controller = controller
-        self.model_robot = model
-        self.law = controller.law  # type: ignore[misc]
-        self.kp = controller.kp
-        self.kd = controller.kd
-        self.lam = getattr(controller, "lam", 0.0)
-        self.model = getattr(controller, "model", None)
-
-    def build(self, robot: Robot, **kw: Any) -> Any:
-        """The native controller of ``controller`` on the model robot (``robot`` is the plant)."""
-        return self.controller.build(self.model_robot, **kw)
-
-    def __repr__(self) -> str:
-        return f"ModelController({self.controller!r}, model robot)"
+__all__ = ["PayoffRow", "PayoffTable", "payoff"]
 
 
 @dataclass(frozen=True)
@@ -109,7 +88,8 @@ def payoff(
         res = simulate(
             plant,
             traj,
-            ModelController(ctrl, model),
+            ctrl,
+            controller_robot=model,
             plant=plant_model,
             control_rate=control_rate,
             cycles=cycles,
