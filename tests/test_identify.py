@@ -187,6 +187,11 @@ def test_identified_robot_round_trips_as_toml(
     res.to_csv(csv)
     again = identify(prior, read_csv(csv, hold=True))
     np.testing.assert_allclose(again.beta, result.beta, rtol=1e-9)
+    # A bound the data push against is active and reported (the true value is 0.1 N m).
+    bounded = identify(prior, res, bounds={"coulomb_1": (0.12, math.inf)})
+    assert bounded.parameters["coulomb_1"] == pytest.approx(0.12)
+    assert bounded.at_bound == ("coulomb_1",)
+    assert "on a physical bound" in bounded.table()
     # The logged rates instead of the differentiated angles: the same robot within noise.
     rates = identify(prior, read_csv(csv, hold=True), velocity="log")
     np.testing.assert_allclose(rates.beta, result.beta, rtol=0.02)
@@ -351,6 +356,8 @@ def test_bad_options(prior: sf.Robot, short_run) -> None:
         identify(prior, short_run, limbs="some")
     with pytest.raises(LogError, match=r"expected a \.csv or \.mcap path"):
         identify(prior, 42)
+    with pytest.raises(ParameterError, match="unknown parameter 'friction'"):
+        identify(prior, short_run, bounds={"friction": (0.0, 1.0)})
     sep = identify(prior, short_run, limbs="separate", unexcited="prior")
     with pytest.raises(ParameterError, match="per-limb"):
         _ = sep.robot
