@@ -138,6 +138,8 @@ def test_excitation_box_outside_the_workspace_is_named(prior: sf.Robot) -> None:
     assert e.value.key == "half_widths"
     with pytest.raises(ParameterError, match="torque_margin"):
         excitation_trajectory(prior, torque_margin=1.0)
+    with pytest.raises(ParameterError, match="whole number of periods"):
+        excitation_trajectory(prior, 2.5, period=1.0)
 
 
 # ---------------------------------------------------------- noise-free closed loop: 1e-6
@@ -441,7 +443,7 @@ def test_cli_excite_and_identify(tmp_path) -> None:
     runner = CliRunner()
     traj, run = tmp_path / "traj.csv", tmp_path / "run.csv"
     r = runner.invoke(
-        app, ["excite", "--out", str(traj), "--maxiter", "3", "--log", str(run), "--cycles", "3"]
+        app, ["excite", "--out", str(traj), "--maxiter", "3", "--log", str(run), "--duration", "3"]
     )
     assert r.exit_code == 0, r.output
     assert traj.exists() and run.exists() and "condition number" in r.output

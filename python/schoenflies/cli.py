@@ -532,6 +532,7 @@ def identify(
 @app.command()
 def excite(
     out: Annotated[Path, typer.Option(help="trajectory CSV to write")] = Path("excitation.csv"),
+    duration: Annotated[float, typer.Option(help="length [s], a whole number of periods")] = 10.0,
     period: Annotated[float, typer.Option(help="period of the Fourier series [s]")] = 1.0,
     harmonics: Annotated[int, typer.Option(help="number of harmonics")] = 6,
     maxiter: Annotated[int, typer.Option(help="optimiser iterations")] = 80,
@@ -561,7 +562,8 @@ def excite(
     traj.to_csv(out)
     m = traj.meta
     console.print(
-        f"wrote {out}: period {period:g} s, {harmonics} harmonics, condition number of the "
+        f"wrote {out}: {duration:g} s, period {period:g} s, {harmonics} harmonics, condition "
+        "number of the "
         f"scaled base regressor {m['condition_number']:.4g} ({m['optimiser']['message']})"
     )
     if log is not None:
@@ -579,7 +581,7 @@ def excite(
             res.to_mcap(log)
         else:
             res.to_csv(log)
-        console.print(f"wrote the simulated log {log} ({cycles * period:g} s at 1000 Hz)")
+        console.print(f"wrote the simulated log {log} ({duration:g} s at 1000 Hz)")
 
 
 # ---- end of the identification block ----------------------------------------------------------

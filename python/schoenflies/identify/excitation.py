@@ -124,8 +124,9 @@ def _check_box(robot: Robot, centre: FloatArray, hw: FloatArray, factor: float) 
 
 def excitation_trajectory(
     robot: Robot,
-    period: float = 1.0,
+    duration: float = 1.0,
     *,
+    period: float | None = None,
     harmonics: int = 6,
     centre: ArrayLike | None = None,
     half_widths: Sequence[float] = DEFAULT_HALF_WIDTHS,
@@ -143,8 +144,9 @@ def excitation_trajectory(
 
     Args:
         robot: the prior robot (its geometry, limits and parameters).
-        period: period ``T`` [s] of the Fourier series (the trajectory is one period,
-            rest-to-rest; simulate it with ``cycles=`` for a longer log).
+        duration: length of the trajectory [s], a whole number of periods (rest-to-rest;
+            it is periodic, so ``simulate(..., cycles=)`` can repeat it too).
+        period: period ``T`` [s] of the Fourier series (default ``min(duration, 1 s)``).
         harmonics: number of harmonics ``L`` (>= 2).
         centre: pose about which it moves (default ``robot.home``) [m, m, m, rad].
         half_widths: the box (x, y, z [m], phi [rad]).
@@ -169,7 +171,16 @@ def excitation_trajectory(
 
     from ..trajectory import CartesianTrajectory
 
+    duration = _checks.real("duration", duration, positive=True, unit="s")
+    period = min(duration, 1.0) if period is None else period
     period = _checks.real("period", period, positive=True, unit="s")
+    periods = duration / period
+    if abs(periods - round(periods)) > 1e-9 * max(1.0, periods) or round(periods) < 1:
+        raise ParameterError(
+            f"duration = {duration:g} s is not a whole number of periods of {period:g} s",
+            key="duration",
+            value=duration,
+        )
     nl = _checks.integer("harmonics", harmonics, 2)
     rate = _checks.real("rate", rate, positive=True, unit="Hz")
     samples = _checks.integer("samples", samples, 20)
@@ -253,7 +264,7 @@ def excitation_trajectory(
             "longer period or a smaller torque_margin",
             key="excitation",
         )
-    n = round(period * rate)
+    n = round(duration * rate)
     t = np.arange(n + 1) / rate
     pose, vel, acc = fourier_series(x.reshape(shape), period, t, c0)
     traj = CartesianTrajectory(
@@ -266,6 +277,7 @@ def excitation_trajectory(
             "kind": "excitation",
             "harmonics": nl,
             "period_s": period,
+            "periods": round(periods),
             "condition_number": 10.0**log_cond,
             "coefficients": x.reshape(shape).tolist(),
             "half_widths": hw.tolist(),

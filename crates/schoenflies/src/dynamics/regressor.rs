@@ -30,8 +30,8 @@
 //!
 //! Every parameter is a mass, a first moment of a body whose mass is free, or an inertia about
 //! a fixed axis, so non-negativity of each is exactly the physical consistency of this model
-//! (an arm with any `arm_inertia >= 0`, `arm_moment >= 0` exists: give it a large enough mass
-//! close to the axis).
+//! (an arm with any `arm_inertia > 0`, `arm_moment >= 0` exists: give it a mass
+//! `m >= max(arm_moment / b, arm_moment^2 / arm_inertia)` close enough to the axis).
 
 use nalgebra::{SMatrix, SVector, Vector4};
 
