@@ -14,6 +14,8 @@ import types
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import schoenflies as sf
 from schoenflies import IdentificationError, LogError, ParameterError, UnidentifiableWarning
@@ -100,18 +102,29 @@ def test_base_parameters_match_the_hand_derivation(prior: sf.Robot) -> None:
 
 
 # ----------------------------------------------------------------------------- excitation
-def test_fourier_series_is_rest_to_rest_and_consistent() -> None:
-    c = np.random.default_rng(0).standard_normal((4, 2, 4)) * 0.05
+@settings(max_examples=25, deadline=None)
+@given(
+    seed=st.integers(0, 2**31),
+    harmonics=st.integers(2, 8),
+    period=st.floats(0.5, 4.0),
+)
+def test_fourier_series_is_rest_to_rest_and_consistent(
+    seed: int, harmonics: int, period: float
+) -> None:
+    c = np.random.default_rng(seed).standard_normal((4, 2, harmonics - 1)) * 0.05
     centre = np.array([0.0, 0.0, -0.5, 0.0])
-    t = np.linspace(0.0, 2.0, 4001)
-    p, v, a = fourier_series(c, 2.0, t, centre)
+    t = np.linspace(0.0, period, 4001)
+    p, v, a = fourier_series(c, period, t, centre)
     np.testing.assert_allclose(p[0], centre, atol=1e-15)
     np.testing.assert_allclose(v[[0, -1]], 0.0, atol=1e-13)
     np.testing.assert_allclose(a[[0, -1]], 0.0, atol=1e-12)
-    np.testing.assert_allclose(p[-1], p[0], atol=1e-14)
+    np.testing.assert_allclose(p[-1], p[0], atol=1e-13)
     h = t[1] - t[0]
-    np.testing.assert_allclose((p[2:] - p[:-2]) / (2 * h), v[1:-1], atol=1e-5)
-    np.testing.assert_allclose((v[2:] - v[:-2]) / (2 * h), a[1:-1], atol=1e-4)
+    # Central differences (error h^2/6 of the third derivative) against the closed form.
+    scale_v = 1e-5 * (1 + np.max(np.abs(a))) * harmonics / period
+    scale_a = 1e-5 * (1 + np.max(np.abs(a))) * (harmonics / period) ** 2
+    np.testing.assert_allclose((p[2:] - p[:-2]) / (2 * h), v[1:-1], atol=scale_v)
+    np.testing.assert_allclose((v[2:] - v[:-2]) / (2 * h), a[1:-1], atol=scale_a)
 
 
 def test_excitation_respects_its_limits_and_beats_its_start(
