@@ -539,11 +539,8 @@ def excite(
     seed: Annotated[int, typer.Option(help="seed of the random start")] = 0,
     log: Annotated[
         Path | None,
-        typer.Option(
-            help="also simulate CYCLES periods on the rigid plant and write the log (.csv or .mcap)"
-        ),
+        typer.Option(help="also simulate it on the rigid plant and write the log (.csv or .mcap)"),
     ] = None,
-    cycles: Annotated[int, typer.Option(help="periods simulated for --log")] = 10,
     robot: RobotOpt = None,
 ) -> None:
     """An optimal exciting trajectory (finite Fourier series, rest to rest) inside the usable
@@ -558,24 +555,29 @@ def excite(
         SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console
     ) as bar:
         bar.add_task("optimising the excitation (SLSQP)", total=None)
-        traj = excitation_trajectory(r, period, harmonics=harmonics, maxiter=maxiter, seed=seed)
+        traj = excitation_trajectory(
+            r, duration, period=period, harmonics=harmonics, maxiter=maxiter, seed=seed
+        )
     traj.to_csv(out)
     m = traj.meta
     console.print(
-        f"wrote {out}: {duration:g} s, period {period:g} s, {harmonics} harmonics, condition "
-        "number of the "
-        f"scaled base regressor {m['condition_number']:.4g} ({m['optimiser']['message']})"
+        f"wrote {out}: {duration:g} s, period {period:g} s, {harmonics} harmonics; condition "
+        f"number of the scaled base regressor {m['condition_number']:.4g} "
+        f"({m['optimiser']['message']})"
     )
     if log is not None:
         from .control import ComputedTorque
         from .simulation import simulate as sim
 
+        # Continuous-time control: each torque sample is the torque at its instant, as a
+        # torque sensor records it (a CSV log's default reading).
         res = sim(
             r,
             traj,
             ComputedTorque(model="rigid", friction="params"),
-            control_rate=1000.0,
-            cycles=cycles,
+            control_rate=None,
+            sample_rate=1000.0,
+            substeps=4,
         )
         if log.suffix.lower() == ".mcap":
             res.to_mcap(log)
