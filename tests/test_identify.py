@@ -177,6 +177,11 @@ def test_noise_free_rigid_closed_loop_recovers_base_parameters(
     assert np.max(rel) < 1e-6, dict(zip(result.base.base_names, rel, strict=True))
     m, _ = result.payload
     assert abs(m - 0.6) < 1e-6
+    # Limb by limb: 23 base parameters (every limb's arm and distal link), as exact.
+    per_limb = identify(prior, log, cutoff=None, limbs="separate")
+    truth = _truth(per_limb, real)
+    assert len(truth) == 23
+    assert np.max(np.abs(per_limb.beta - truth) / np.abs(truth)) < 1e-6
 
 
 def test_identified_robot_round_trips_as_toml(
