@@ -66,7 +66,6 @@ from .parameters import (
     BaseParameters,
     Parameterisation,
     base_parameters,
-    description,
     parameterisation,
     physical_parameters,
     regressor,
@@ -700,12 +699,3 @@ def _lstsq(a: FloatArray, b: FloatArray) -> tuple[FloatArray, Any]:
             key="unexcited",
         ) from exc
     return scipy.linalg.cho_solve(c, a.T @ b), c
-
-
-def describe_parameters(result: IdentificationResult) -> list[tuple[str, str, float, str]]:
-    """(name, unit, estimate, what it is) of every parameter (for reports)."""
-    par = result.parameterisation
-    return [
-        (n, u, float(v), description(n))
-        for n, u, v in zip(par.names, par.units, result.values, strict=True)
-    ]
