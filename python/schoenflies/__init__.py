@@ -20,6 +20,7 @@ from .errors import (
     ControllerError,
     ConvergenceError,
     IdentificationError,
+    InfeasiblePathError,
     LogError,
     MissingDependencyError,
     ParameterError,
@@ -33,6 +34,15 @@ from .errors import (
     WorkingModeError,
 )
 from .identify import IdentificationResult, excitation_trajectory, identify
+from .maxrate import (
+    MaxRateResult,
+    SizingReport,
+    Verification,
+    max_rate,
+    max_rate_curve,
+    sizing,
+    time_optimal,
+)
 from .optimize import GainOptimizationResult, optimize_gains
 from .robot import ALL_MODES, ArmPair, Jacobians, LimbMode, ModeDescription, Robot
 from .simulation import SimulationResult, simulate
@@ -59,9 +69,11 @@ __all__ = [
     "GainOptimizationResult",
     "IdentificationError",
     "IdentificationResult",
+    "InfeasiblePathError",
     "Jacobians",
     "LimbMode",
     "LogError",
+    "MaxRateResult",
     "MissingDependencyError",
     "ModeDescription",
     "PDFeedforward",
@@ -74,10 +86,12 @@ __all__ = [
     "SimulationDivergedError",
     "SimulationResult",
     "SingularityError",
+    "SizingReport",
     "TorqueProfile",
     "TrajectoryError",
     "UnidentifiableWarning",
     "UnreachablePoseError",
+    "Verification",
     "WorkingModeError",
     "WorkspaceMap",
     "__version__",
@@ -85,7 +99,11 @@ __all__ = [
     "from_csv",
     "from_waypoints",
     "identify",
+    "max_rate",
+    "max_rate_curve",
     "optimize_gains",
     "pick_and_place_cycle",
     "simulate",
+    "sizing",
+    "time_optimal",
 ]

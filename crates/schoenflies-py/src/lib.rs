@@ -11,6 +11,7 @@ mod errors;
 mod identify;
 mod model;
 mod sim;
+mod topp;
 
 use pyo3::prelude::*;
 
@@ -31,6 +32,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dynamics::energy, m)?)?;
     m.add_function(wrap_pyfunction!(dynamics::torque_profile, m)?)?;
     identify::register(m)?;
+    m.add_function(wrap_pyfunction!(topp::time_optimal, m)?)?;
+    m.add_function(wrap_pyfunction!(topp::profile_sample, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
