@@ -11,7 +11,9 @@ from __future__ import annotations
 __all__ = [
     "ControllerError",
     "ConvergenceError",
+    "IdentificationError",
     "InfeasiblePathError",
+    "LogError",
     "MissingDependencyError",
     "ParameterError",
     "PlantError",
@@ -19,6 +21,7 @@ __all__ = [
     "SimulationDivergedError",
     "SingularityError",
     "TrajectoryError",
+    "UnidentifiableWarning",
     "UnreachablePoseError",
     "WorkingModeError",
 ]
@@ -102,3 +105,16 @@ class PlantError(SchoenfliesError, RuntimeError):
     name and the original exception the ``__cause__``."""
 
     plant: str | None = None
+
+
+class LogError(SchoenfliesError, ValueError):
+    """A measured log is unusable: missing column or topic, NaN, time not increasing, a gap,
+    too few samples (``key``: the column or topic; ``sample``, ``time``: where)."""
+
+
+class IdentificationError(SchoenfliesError, ValueError):
+    """The data cannot identify what was asked (``value``: the unidentifiable parameters)."""
+
+
+class UnidentifiableWarning(UserWarning):
+    """Parameters the data do not excite were held at the prior robot's values."""

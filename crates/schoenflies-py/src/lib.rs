@@ -8,6 +8,7 @@ mod callback;
 mod conv;
 mod dynamics;
 mod errors;
+mod identify;
 mod model;
 mod sim;
 mod topp;
@@ -30,6 +31,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dynamics::forward_dynamics, m)?)?;
     m.add_function(wrap_pyfunction!(dynamics::energy, m)?)?;
     m.add_function(wrap_pyfunction!(dynamics::torque_profile, m)?)?;
+    identify::register(m)?;
     m.add_function(wrap_pyfunction!(topp::time_optimal, m)?)?;
     m.add_function(wrap_pyfunction!(topp::profile_sample, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
