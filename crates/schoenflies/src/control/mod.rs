@@ -497,12 +497,21 @@ pub(crate) mod tests {
             key(build("computed_torque", &[("kp", 1.0), ("kd", 1.0)], &bad)),
             "lam"
         );
+        // ki >= kp kd is unstable (Routh-Hurwitz) and refused by name.
+        assert_eq!(
+            key(build(
+                "pid_computed_torque",
+                &[("kp", 1.0), ("kd", 1.0), ("ki", 1.0)],
+                &cm
+            )),
+            "ki"
+        );
         assert!(build(
             "pid_computed_torque",
             &[
                 ("kp", 1.0),
                 ("kd", 1.0),
-                ("ki", 1.0),
+                ("ki", 0.5),
                 ("integral_limit", f64::INFINITY)
             ],
             &cm
