@@ -39,6 +39,19 @@ def main() -> None:
         f"{1e3 * float(np.median(times)):.1f} ms over {args.repeat}; period "
         f"{1e3 * fast.period:.2f} ms ({60.0 / fast.period:.1f} cycles/min at 1 kg, 80 N m)"
     )
+    # The Must-show criterion at the time-optimal timing: inverse-dynamics torques of the
+    # 4 kHz samples against the limit, and one joint within 0.5 % of it at every sample more
+    # than 2 ms from the rest points (pick, place).
+    th, thd, thdd = robot.joint_reference(fast.pose, fast.pose_dot, fast.pose_ddot)
+    tau = robot.inverse_dynamics(th, thd, thdd, model="rigid", friction="plant", pose=fast.pose)
+    ratio = np.max(np.abs(np.asarray(tau)) / np.asarray(fast.meta["torque_limits"]), axis=1)
+    rests = np.concatenate([[0.0], np.cumsum([p["duration"] for p in fast.meta["pieces"]])])
+    away = np.min(np.abs(fast.t[:, None] - rests[None, :]), axis=1) > 2e-3
+    print(
+        f"torque / limit at the {len(fast.t)} samples: max {ratio.max():.9f}; more than 2 ms "
+        f"from the rests: {int(np.sum(ratio[away] >= 0.995))} of {int(away.sum())} within "
+        f"0.5 % of the limit, min {ratio[away].min():.4f}"
+    )
     loads = np.linspace(0.0, 3.0, 10)
     t0 = time.perf_counter()
     curve = sf.max_rate_curve(robot, loads)

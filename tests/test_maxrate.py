@@ -34,17 +34,31 @@ def torques(robot, traj, friction="plant"):
 
 
 def test_time_optimal_torques_touch_the_limit_and_never_exceed_it(robot, fast):
+    assert_on_the_limit(robot, fast, LIMIT)
+
+
+@pytest.mark.parametrize(("payload", "margin"), [(0.0, 1.0), (2.0, 0.9)])
+def test_time_optimal_on_the_limit_other_payloads(robot, cycle, payload, margin):
+    fast = sf.time_optimal(robot, cycle, payload=payload, margin=margin)
+    assert_on_the_limit(robot.replace(payload=payload), fast, margin * LIMIT)
+
+
+def assert_on_the_limit(robot, fast, limit):
     tau, _ = torques(robot, fast)
-    ratio = np.max(np.abs(tau) / LIMIT, axis=1)
+    ratio = np.max(np.abs(tau) / limit, axis=1)
     assert np.all(ratio <= 1.0 + 1e-6), ratio.max()
-    # Away from the rest points (pick, place), one joint is at its limit.
+    # At every 4 kHz sample more than 2 ms from the rest points (pick, place), one joint is
+    # within 0.5 % of its limit (the switches between bounds included).
     t = fast.t
     rests = np.concatenate([[0.0], np.cumsum([p["duration"] for p in fast.meta["pieces"]])])
     away = np.min(np.abs(t[:, None] - rests[None, :]), axis=1) > 2e-3
+    assert away.sum() > 0.95 * len(t) - 32, away.sum()
     inner = ratio[away]
-    share = np.mean(inner >= 0.995)
-    assert share >= 0.97, f"{share:.3f} of the samples within 0.5 % of the limit"
-    assert inner.min() >= 0.9, inner.min()
+    low = np.flatnonzero(inner < 0.995)
+    assert not len(low), (
+        f"{len(low)} of {len(inner)} samples below 99.5 % of the limit, e.g. t = "
+        f"{1e3 * t[away][low[0]]:.2f} ms at {inner[low[0]]:.4f}"
+    )
 
 
 def test_time_optimal_is_a_consistent_closed_trajectory(robot, cycle, fast):

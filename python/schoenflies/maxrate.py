@@ -50,7 +50,17 @@ __all__ = [
 Array = NDArray[np.float64]
 
 #: Grid points per rest-to-rest segment of the path (TOPP-RA stages).
-DEFAULT_GRID = 2000
+DEFAULT_GRID = 1000
+# Local grid refinement where the timing switches between torque bounds (see docs/maxrate.md):
+# solves on a grid REFINE_COARSE times coarser flag the intervals where no joint is within
+# REFINE_TOL of its limit at the start, middle or end; those (and REFINE_REACH neighbours
+# each side) are split into REFINE_FACTOR parts, REFINE_LEVELS times; the final grid is the
+# uniform one plus the refined nodes.
+REFINE_COARSE = 4
+REFINE_TOL = 4e-3
+REFINE_FACTOR = 8
+REFINE_REACH = 1
+REFINE_LEVELS = 3
 _MOTION_LAWS = ("cycloidal", "poly5", "poly7")
 _MODELS = ("rigid", "lumped")
 _FRICTIONS = ("plant", "none")
@@ -81,6 +91,7 @@ class _Segment:
         self.sig_tab = np.concatenate([[0.0], np.cumsum(inc)])
         self.length = float(self.sig_tab[-1])
         self.sd_max = float(np.max(sd))
+        self._cache: tuple[Array, ...] | None = None
 
     def _rates(self, v: Array, a: Array) -> tuple[Array, Array]:
         wv, wa = v * self.w, a * self.w
@@ -111,6 +122,48 @@ class _Segment:
                 step = np.where(d > 0.0, val / d, 0.0)
             r = np.clip(r - step, 0.0, 1.0)
         return ta + r * h
+
+    def sig_of(self, t: Array) -> Array:
+        """Arc length at times ``t`` of the given trajectory: the cubic Hermite interpolant
+        that :meth:`time_of` inverts."""
+        t = np.clip(np.asarray(t, dtype=float), self.t0, self.t1)
+        k = np.clip(np.searchsorted(self.t_tab, t, side="right") - 1, 0, len(self.t_tab) - 2)
+        h = self.t_tab[k + 1] - self.t_tab[k]
+        r = (t - self.t_tab[k]) / h
+        r2, r3 = r * r, r * r * r
+        return (
+            (2 * r3 - 3 * r2 + 1) * self.sig_tab[k]
+            + (r3 - 2 * r2 + r) * h * self.sd_tab[k]
+            + (-2 * r3 + 3 * r2) * self.sig_tab[k + 1]
+            + (r3 - r2) * h * self.sd_tab[k + 1]
+        )
+
+    def junctions(self) -> Array:
+        """Arc lengths [m] of the given trajectory's junctions inside the piece (where its
+        motion laws or spline pieces join: the path dynamics has a kink there)."""
+        tj = np.asarray(getattr(self.traj, "junctions", ()), dtype=float).reshape(-1)
+        tj = tj[(tj > self.t0) & (tj < self.t1)]
+        return self.sig_of(tj)
+
+    def at_cached(self, sig: Array) -> tuple[Array, Array, Array, Array]:
+        """:meth:`at`, reusing the values of the arc lengths asked before (the refinement
+        levels share most of their points)."""
+        sig = np.asarray(sig, dtype=float)
+        if self._cache is None:
+            vals = self.at(sig)
+        else:
+            known, old = self._cache[0], self._cache[1:]
+            k = np.clip(np.searchsorted(known, sig), 0, len(known) - 1)
+            hit = known[k] == sig
+            new = self.at(sig[~hit]) if not np.all(hit) else None
+            vals = tuple(np.empty((len(sig),) + o.shape[1:]) for o in old)
+            for v, o, j in zip(vals, old, range(4), strict=True):
+                v[hit] = o[k[hit]]
+                if new is not None:
+                    v[~hit] = new[j]
+        order = np.argsort(sig, kind="stable")
+        self._cache = (sig[order], *(v[order] for v in vals))
+        return vals[0], vals[1], vals[2], vals[3]
 
     def at(self, sig: Array) -> tuple[Array, Array, Array, Array]:
         """``(t, pose, pose_s, pose_ss)`` at arc lengths ``sig`` (N,)."""
@@ -231,6 +284,153 @@ def _length_scale(params: dict[str, Any]) -> float:
         return 0.1
 
 
+def _solve_piece(
+    rob: Any, seg: _Segment, nodes: Array, tl: Array, sl: Array, model: str, friction: str
+) -> tuple[Array, Array, tuple[Array, Array, Array], dict[str, Any]]:
+    """TOPP-RA in the core on the grid ``nodes`` [m] of ``seg`` (with the interval middles):
+    ``(sig, t_at, (pose, pose_s, pose_ss), profile)``; path errors name ``s`` and the time of
+    the given path."""
+    sig = np.empty(2 * len(nodes) - 1)
+    sig[0::2] = nodes
+    sig[1::2] = 0.5 * (nodes[:-1] + nodes[1:])
+    t_at, pose, ps, pss = seg.at_cached(sig)
+    try:
+        prof = _core.time_optimal(
+            rob._model,
+            sig,
+            np.ascontiguousarray(pose),
+            np.ascontiguousarray(ps),
+            np.ascontiguousarray(pss),
+            tl.tolist(),
+            sl.tolist(),
+            mass_model=model,
+            friction=friction,
+        )
+    except (UnreachablePoseError, SingularityError) as exc:
+        k = int(exc.sample) if exc.sample is not None else 0
+        raise type(exc)(
+            f"{exc} (path point at s = {sig[k]:.6f} m of {seg.length:.6f} m, "
+            f"t = {t_at[k]:.6f} s of the given trajectory)",
+            sample=k,
+            time=float(t_at[k]),
+            limb=exc.limb,
+            value=exc.value,
+            s=float(sig[k]),
+        ) from exc
+    except InfeasiblePathError as exc:
+        k = 2 * int(exc.sample) if exc.sample is not None else 0
+        raise InfeasiblePathError(
+            f"{exc}; at t = {t_at[k]:.6f} s of the given trajectory, pose "
+            f"({1e3 * pose[k, 0]:.2f}, {1e3 * pose[k, 1]:.2f}, {1e3 * pose[k, 2]:.2f}) mm, "
+            f"{math.degrees(pose[k, 3]):.2f} deg; torque limits {_fmt(tl)} N m",
+            sample=exc.sample,
+            time=float(t_at[k]) if exc.sample is not None else None,
+            limb=exc.limb,
+            value=exc.value,
+            s=exc.s,
+        ) from exc
+    return sig, t_at, (pose, ps, pss), prof
+
+
+def _off_limit(
+    rob: Any,
+    prof: dict[str, Any],
+    path: tuple[Array, Array, Array],
+    tl: Array,
+    model: str,
+    friction: str,
+) -> NDArray[np.bool_]:
+    """Per grid interval: at its start, middle or end (with the profile's ``s_dot`` and
+    ``s_ddot`` there, by the model's inverse dynamics), no joint is within ``REFINE_TOL`` of
+    its torque limit: the intervals where the timing switches between bounds (accelerating /
+    braking, or where it touches the velocity limit curve)."""
+    pose, ps, pss = path
+    s = np.asarray(prof["s"])
+    x = np.asarray(prof["x"])
+    a, b = np.asarray(prof["u_start"]), np.asarray(prof["u_end"])
+    h = np.diff(s)
+    x_mid = x[:-1] + a * h + 0.25 * (b - a) * h  # x = s_dot^2, quadratic in s
+    y0, ym, y1 = (np.sqrt(np.maximum(v, 0.0))[:, None] for v in (x[:-1], x_mid, x[1:]))
+    # The grid points from the profile's theta, theta', theta''; the middles by the exact
+    # joint reference of the path there.
+    th, th_s, th_ss = (np.asarray(prof[k]) for k in ("theta", "theta_s", "theta_ss"))
+    pm, psm, pssm = pose[1::2], ps[1::2], pss[1::2]
+    um = 0.5 * (a + b)[:, None]
+    thm, thdm, thddm = rob.joint_reference(pm, psm * ym, psm * um + pssm * ym * ym)
+    theta = np.concatenate([th[:-1], thm, th[1:]])
+    theta_dot = np.concatenate([th_s[:-1] * y0, thdm, th_s[1:] * y1])
+    theta_ddot = np.concatenate(
+        [
+            th_s[:-1] * a[:, None] + th_ss[:-1] * y0 * y0,
+            thddm,
+            th_s[1:] * b[:, None] + th_ss[1:] * y1 * y1,
+        ]
+    )
+    rows = np.concatenate([pose[0:-1:2], pm, pose[2::2]])
+    tau = rob.inverse_dynamics(
+        theta, theta_dot, theta_ddot, model=model, friction=friction, pose=rows
+    )
+    worst = np.min(np.max(np.abs(np.asarray(tau)) / tl, axis=1).reshape(3, -1), axis=0)
+    off = worst < 1.0 - REFINE_TOL
+    # Leave the first and last intervals (the rests: the torque need not be at a limit).
+    off[[0, -1]] = False
+    return off
+
+
+def _refine(nodes: Array, off: NDArray[np.bool_]) -> Array:
+    """``nodes`` with its flagged intervals (and ``REFINE_REACH`` neighbours each side) split
+    into ``REFINE_FACTOR`` equal parts."""
+    mark = off.copy()
+    for r in range(1, REFINE_REACH + 1):
+        mark[r:] |= off[:-r]
+        mark[:-r] |= off[r:]
+    idx = np.flatnonzero(mark)
+    w = np.arange(1, REFINE_FACTOR) / REFINE_FACTOR
+    extra = (nodes[idx, None] + w[None, :] * (nodes[idx + 1] - nodes[idx])[:, None]).ravel()
+    return np.sort(np.concatenate([nodes, extra]))
+
+
+def _grid(
+    rob: Any, seg: _Segment, grid: int, tl: Array, sl: Array, model: str, friction: str
+) -> Array:
+    """The grid of the final solve: ``grid`` uniform points, refined where the timing
+    switches between torque bounds. The switches are located on a grid ``REFINE_COARSE``
+    times coarser, refined around them ``REFINE_LEVELS`` times (cheap solves); its nodes
+    there join the uniform grid."""
+    length = seg.length
+    fine = np.linspace(0.0, length, grid)
+    ds = length / (grid - 1)
+    # The path's junctions are grid points: the torque between grid points is checked on an
+    # interpolant of the path dynamics, which a kink inside an interval would defeat.
+    # (Not a densely sampled path's knots, e.g. one junction per sample: too many to add.)
+    joints = seg.junctions()
+    joints = joints[(joints > 1e-3 * ds) & (joints < length - 1e-3 * ds)]
+    if len(joints) > grid // REFINE_COARSE:
+        joints = joints[:0]
+    nodes = _merge(np.linspace(0.0, length, max(grid // REFINE_COARSE, 10)), joints, ds)
+    for _ in range(REFINE_LEVELS):
+        _, _, geo, prof = _solve_piece(rob, seg, nodes, tl, sl, model, friction)
+        off = _off_limit(rob, prof, geo, tl, model, friction)
+        if not np.any(off):
+            break
+        nodes = _refine(nodes, off)
+    # The refined coarse nodes where they are denser than the uniform grid.
+    gap = np.minimum(np.diff(nodes, prepend=-np.inf), np.diff(nodes, append=np.inf))
+    return _merge(fine, np.concatenate([nodes[gap < 0.75 * ds], joints]), ds)
+
+
+def _merge(nodes: Array, extra: Array, ds: float) -> Array:
+    """``nodes`` (from 0 to the end) and ``extra`` inside, sorted, without near-duplicates
+    (closer than ``1e-6 ds``); the ends stay."""
+    allnodes = np.unique(np.concatenate([nodes, extra]))
+    keep = np.diff(allnodes, prepend=-np.inf) > 1e-6 * ds
+    keep[-1] = True
+    out = allnodes[keep]
+    if len(out) > 2 and out[-1] - out[-2] <= 1e-6 * ds:  # a node merged into the end
+        out = np.delete(out, -2)
+    return out
+
+
 def time_optimal(
     robot: Any,
     path: Any,
@@ -251,7 +451,9 @@ def time_optimal(
     place, where it reverses); each rest-to-rest piece is parameterised by the arc length of
     ``(x, y, z, L phi)`` (``L`` = the robot's ``singularity.characteristic_length``) and timed
     by TOPP-RA in the core, from rest to rest. Between grid points the torques are checked
-    too, so the limits hold along the whole motion.
+    too, so the limits hold along the whole motion; where the timing switches between torque
+    bounds (found on a coarser grid), the grid is refined, so one joint is at its limit
+    (within 0.5 %) at every instant except within microseconds of a switch.
 
     Args:
         robot: a :class:`~schoenflies.Robot`.
@@ -264,7 +466,9 @@ def time_optimal(
         model: mass model of the dynamics, ``"rigid"`` (the plant's, default) or ``"lumped"``.
         friction: ``"plant"`` (the robot's viscous + Coulomb friction) or ``"none"``.
         dwell: rest at each stop (pick, place) [s] (>= 0).
-        grid: grid points per rest-to-rest piece (>= 10).
+        grid: uniform grid points per rest-to-rest piece (>= 10); the grid is refined
+            locally where the timing switches between torque bounds, and has the path's
+            junctions as points.
         sample_rate: samples per second of the result [Hz].
 
     Returns:
@@ -304,43 +508,8 @@ def time_optimal(
     pieces = []
     for t0, t1 in _segments(path, scale):
         seg = _Segment(path, t0, t1, scale, grid)
-        sig = np.linspace(0.0, seg.length, 2 * grid - 1)
-        t_at, pose, ps, pss = seg.at(sig)
-        try:
-            prof = _core.time_optimal(
-                rob._model,
-                sig,
-                np.ascontiguousarray(pose),
-                np.ascontiguousarray(ps),
-                np.ascontiguousarray(pss),
-                tl.tolist(),
-                sl.tolist(),
-                mass_model=model,
-                friction=friction,
-            )
-        except (UnreachablePoseError, SingularityError) as exc:
-            k = int(exc.sample) if exc.sample is not None else 0
-            raise type(exc)(
-                f"{exc} (path point at s = {sig[k]:.6f} m of {seg.length:.6f} m, "
-                f"t = {t_at[k]:.6f} s of the given trajectory)",
-                sample=k,
-                time=float(t_at[k]),
-                limb=exc.limb,
-                value=exc.value,
-                s=float(sig[k]),
-            ) from exc
-        except InfeasiblePathError as exc:
-            k = 2 * int(exc.sample) if exc.sample is not None else 0
-            raise InfeasiblePathError(
-                f"{exc}; at t = {t_at[k]:.6f} s of the given trajectory, pose "
-                f"({1e3 * pose[k, 0]:.2f}, {1e3 * pose[k, 1]:.2f}, {1e3 * pose[k, 2]:.2f}) mm, "
-                f"{math.degrees(pose[k, 3]):.2f} deg; torque limits {_fmt(tl)} N m",
-                sample=exc.sample,
-                time=float(t_at[k]) if exc.sample is not None else None,
-                limb=exc.limb,
-                value=exc.value,
-                s=exc.s,
-            ) from exc
+        nodes = _grid(rob, seg, grid, tl, sl, model, friction)
+        sig, t_at, _, prof = _solve_piece(rob, seg, nodes, tl, sl, model, friction)
         theta = np.asarray(prof["theta"])
         bad = ~((theta >= lim_lo) & (theta <= lim_hi))
         if np.any(bad):
