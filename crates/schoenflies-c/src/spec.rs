@@ -1,0 +1,285 @@
+//! Controller and plant specs: TOML or JSON texts in the vocabulary of the Python package.
+//!
+//! A controller spec names the law by the `law` of the Python dataclass
+//! (`schoenflies.control`: `ComputedTorque.law == "computed_torque"`, `PD` `"pd"`, `PDGravity`
+//! `"pd_gravity"`, `PDFeedforward` `"pd_feedforward"`) and takes that dataclass's fields with
+//! the same defaults, plus the two options of `Controller.build`:
+//!
+//! ```toml
+//! law = "computed_torque"   # required
+//! kp = 955.0                # [1/s^2] (computed torque) or [N m/rad] (PD laws); >= 0
+//! kd = 1000.0               # [1/s] or [N m s/rad]; >= 0
+//! lam = 0.5                 # [N m] lambda of lam (sin theta - sin theta_dot); not for "pd"
+//! model = "lumped"          # controller mass model: "lumped" | "rigid"; not for "pd"
+//! friction = "paper"        # "paper" | "params" | "none"; not for "pd"
+//! torque_limits = [80.0, 80.0, 80.0, 80.0]  # [N m], or one number; "inf" = none; default the robot's
+//! payload = 1.0             # [kg] payload the controller's model assumes; default the robot's
+//! ```
+//!
+//! The same as JSON: `{"law": "pd", "kp": 40.0, "kd": 2.0}`. A key the law does not have is an
+//! error (as a dataclass rejects it), so is a missing gain without a default (`kp`, `kd` of
+//! the PD laws).
+//!
+//! A plant spec (for the simulated plant, `sf_plant_new`) has the vocabulary of
+//! `schoenflies.simulate`: `model` (`plant`: "rigid" | "lumped", default "rigid"),
+//! `friction` (`plant_friction`: "params" | "none", default "params"), `substeps` (RK4 steps
+//! per control period, integer >= 1, default 1) and `payload` [kg] (`plant_payload`).
+
+use schoenflies::N_LIMBS;
+
+use crate::status::CResult;
+use crate::text::{parse, Table, Value};
+
+/// A parsed controller spec (values of the gains are checked by the core).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControllerSpec {
+    pub law: &'static str,
+    pub kp: f64,
+    pub kd: f64,
+    pub lam: f64,
+    pub model: &'static str,
+    pub friction: &'static str,
+    pub torque_limits: Option<[f64; N_LIMBS]>,
+    pub payload: Option<f64>,
+}
+
+/// A parsed plant spec.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantSpec {
+    pub model: &'static str,
+    pub friction: &'static str,
+    pub substeps: usize,
+    pub payload: Option<f64>,
+}
+
+/// One law of the vocabulary: its name and the defaults of its dataclass (`None`: required).
+struct LawInfo {
+    name: &'static str,
+    kp: Option<f64>,
+    kd: Option<f64>,
+    /// False for the plain PD, which has no model, friction or lambda.
+    model_based: bool,
+    lam: f64,
+    friction: &'static str,
+}
+
+const LAWS: [LawInfo; 4] = [
+    LawInfo {
+        name: "computed_torque",
+        kp: Some(955.0),
+        kd: Some(1000.0),
+        model_based: true,
+        lam: 0.5,
+        friction: "paper",
+    },
+    LawInfo {
+        name: "pd",
+        kp: None,
+        kd: None,
+        model_based: false,
+        lam: 0.0,
+        friction: "none",
+    },
+    LawInfo {
+        name: "pd_gravity",
+        kp: None,
+        kd: None,
+        model_based: true,
+        lam: 0.0,
+        friction: "none",
+    },
+    LawInfo {
+        name: "pd_feedforward",
+        kp: None,
+        kd: None,
+        model_based: true,
+        lam: 0.0,
+        friction: "none",
+    },
+];
+
+/// The law names a spec accepts.
+pub const LAW_NAMES: [&str; 4] = ["computed_torque", "pd", "pd_gravity", "pd_feedforward"];
+
+const WHAT: &str = "spec";
+const PLANT_WHAT: &str = "plant spec";
+
+fn gain(t: &Table<'_>, key: &str, default: Option<f64>, unit: &str) -> CResult<f64> {
+    match (t.get(key), default) {
+        (Some(v), _) => t.number_of(key, v),
+        (None, Some(d)) => Ok(d),
+        (None, None) => Err(t.key_error(
+            key,
+            format!("is missing (no default for this law) [{unit}]"),
+        )),
+    }
+}
+
+fn limit(t: &Table<'_>, key: &str, v: &Value) -> CResult<f64> {
+    match v {
+        Value::Str(s) if s == "inf" => Ok(f64::INFINITY),
+        Value::Num(x) if *x == f64::INFINITY => Ok(*x),
+        _ => t
+            .number_of(key, v)
+            .map_err(|_| t.key_error(key, "must be a number [N m] or \"inf\" (no limit)".into())),
+    }
+}
+
+fn payload(t: &Table<'_>) -> CResult<Option<f64>> {
+    match t.opt_number("payload")? {
+        Some(p) if p < 0.0 => Err(t.key_error("payload", format!("= {p} kg must be >= 0"))),
+        p => Ok(p),
+    }
+}
+
+/// Parse a controller spec.
+pub fn controller_spec(text: &str) -> CResult<ControllerSpec> {
+    let entries = parse(text, WHAT, true)?;
+    let t = Table::new(WHAT, String::new(), &entries);
+    let law_name = t.string("law")?.ok_or_else(|| {
+        t.key_error(
+            "law",
+            format!("is missing: name the law, one of {}", quoted(&LAW_NAMES)),
+        )
+    })?;
+    let info = LAWS.iter().find(|l| l.name == law_name).ok_or_else(|| {
+        t.key_error(
+            "law",
+            format!("= \"{law_name}\": expected one of {}", quoted(&LAW_NAMES)),
+        )
+    })?;
+    let known: &[&str] = if info.model_based {
+        &[
+            "law",
+            "kp",
+            "kd",
+            "lam",
+            "model",
+            "friction",
+            "torque_limits",
+            "payload",
+        ]
+    } else {
+        &["law", "kp", "kd", "torque_limits", "payload"]
+    };
+    t.only(known)?;
+    let (unit_p, unit_d) = if info.name == "computed_torque" {
+        ("1/s^2", "1/s")
+    } else {
+        ("N m/rad", "N m s/rad")
+    };
+    let kp = gain(&t, "kp", info.kp, unit_p)?;
+    let kd = gain(&t, "kd", info.kd, unit_d)?;
+    let lam = gain(&t, "lam", Some(info.lam), "N m")?;
+    let model = t.choice("model", &["lumped", "rigid"], "lumped")?;
+    let friction = t.choice("friction", &["paper", "params", "none"], info.friction)?;
+    let torque_limits = match t.get("torque_limits") {
+        None => None,
+        Some(Value::Arr(a)) if a.len() == N_LIMBS => {
+            let mut out = [0.0; N_LIMBS];
+            for (j, v) in a.iter().enumerate() {
+                out[j] = limit(&t, &format!("torque_limits[{j}]"), v)?;
+            }
+            Some(out)
+        }
+        Some(Value::Arr(a)) => {
+            return Err(t.key_error(
+                "torque_limits",
+                format!(
+                    "must be one number or a list of 4 [N m], got {} values",
+                    a.len()
+                ),
+            ))
+        }
+        Some(v) => Some([limit(&t, "torque_limits", v)?; N_LIMBS]),
+    };
+    Ok(ControllerSpec {
+        law: info.name,
+        kp,
+        kd,
+        lam,
+        model,
+        friction,
+        torque_limits,
+        payload: payload(&t)?,
+    })
+}
+
+/// Parse a plant spec (an empty text is the default plant).
+pub fn plant_spec(text: &str) -> CResult<PlantSpec> {
+    let entries = parse(text, PLANT_WHAT, true)?;
+    let t = Table::new(PLANT_WHAT, String::new(), &entries);
+    t.only(&["model", "friction", "substeps", "payload"])?;
+    let substeps = match t.opt_number("substeps")? {
+        None => 1,
+        Some(n) if (1.0..=1.0e6).contains(&n) && n.fract() == 0.0 => n as usize,
+        Some(n) => {
+            return Err(t.key_error(
+                "substeps",
+                format!("= {n} must be a whole number of RK4 steps per period, 1 to 1000000"),
+            ))
+        }
+    };
+    Ok(PlantSpec {
+        model: t.choice("model", &["rigid", "lumped"], "rigid")?,
+        friction: t.choice("friction", &["params", "none"], "params")?,
+        substeps,
+        payload: payload(&t)?,
+    })
+}
+
+fn quoted(names: &[&str]) -> String {
+    names
+        .iter()
+        .map(|n| format!("\"{n}\""))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_follow_the_dataclasses() {
+        let c = controller_spec("law = \"computed_torque\"").unwrap();
+        assert_eq!(
+            (c.kp, c.kd, c.lam, c.model, c.friction),
+            (955.0, 1000.0, 0.5, "lumped", "paper")
+        );
+        let g = controller_spec(r#"{"law": "pd_gravity", "kp": 3, "kd": 0.5}"#).unwrap();
+        assert_eq!((g.kp, g.kd, g.lam, g.friction), (3.0, 0.5, 0.0, "none"));
+        let p = controller_spec("law = 'pd'\nkp = 1\nkd = 2\ntorque_limits = 'inf'").unwrap();
+        assert_eq!(p.torque_limits, Some([f64::INFINITY; 4]));
+        let l = controller_spec("law = 'pd'\nkp = 1\nkd = 2\ntorque_limits = [1, 2, inf, 'inf']")
+            .unwrap();
+        assert_eq!(
+            l.torque_limits,
+            Some([1.0, 2.0, f64::INFINITY, f64::INFINITY])
+        );
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let msg = |t: &str| controller_spec(t).unwrap_err().to_string();
+        assert!(
+            msg("kp = 1").contains("`law` is missing"),
+            "{}",
+            msg("kp = 1")
+        );
+        assert!(msg("law = 'pid'").contains("\"pid\": expected one of"));
+        assert!(msg("law = 'pd'\nkp = 1").contains("`kd` is missing"));
+        assert!(msg("law = 'pd'\nkp = 1\nkd = 1\nlam = 0.5").contains("`lam` is not a known key"));
+        assert!(msg("law = 'pd_gravity'\nkp = 'a'\nkd = 1").contains("`kp` must be a number"));
+        assert!(msg("law = 'computed_torque'\nkd = nan").contains("`kd` = NaN must be finite"));
+        assert!(msg("law = 'computed_torque'\nmodel = 'exact'").contains("`model` = \"exact\""));
+        assert!(msg("law = 'computed_torque'\ntorque_limits = [1, 2]").contains("got 2 values"));
+        assert!(msg("law = 'computed_torque'\npayload = -1").contains("`payload` = -1 kg"));
+        assert!(msg("{\"law\": ").contains("not valid JSON"));
+        assert!(msg("law = ").contains("not valid TOML"));
+        assert!(msg("[1, 2]").contains("not valid TOML"));
+        let m = plant_spec("substeps = 2.5").unwrap_err().to_string();
+        assert!(m.contains("`substeps` = 2.5"), "{m}");
+        assert_eq!(plant_spec("").unwrap().substeps, 1);
+    }
+}
