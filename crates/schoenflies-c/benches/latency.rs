@@ -185,5 +185,41 @@ fn main() {
         );
         unsafe { sf_controller_free(ctl) };
     }
+
+    // The same computed-torque step called in Rust, without the C boundary (handle checks,
+    // catch_unwind, array copies): what the ABI adds.
+    let model = schoenflies::Model::new(schoenflies::RobotParams::prototype()).unwrap();
+    let spec = schoenflies_c::spec::controller_spec(LAWS[0].1).unwrap();
+    let mut step = schoenflies_c::adapter::ControlStep::new(&model, &spec).unwrap();
+    for (k, slot) in ns.iter_mut().enumerate() {
+        let t = k as f64 * PERIOD;
+        let [p, pd, pdd] = reference(&h, t);
+        let [th, thd, _] = model
+            .joint_reference(&p.into(), &pd.into(), &pdd.into(), model.params.mode)
+            .unwrap();
+        let e = 2e-3 * (0.37 * k as f64).sin();
+        let theta = nalgebra::Vector4::new(th[0] + e, th[1] - e, th[2] + 0.5 * e, th[3] - 0.5 * e);
+        let theta_dot =
+            nalgebra::Vector4::new(thd[0] + 10.0 * e, thd[1], thd[2] - 10.0 * e, thd[3]);
+        let (p, pd, pdd) = (p.into(), pd.into(), pdd.into());
+        let start = Instant::now();
+        let tau = step.step(t, &theta, &theta_dot, &p, &pd, &pdd);
+        *slot = start.elapsed().as_nanos() as u64;
+        black_box(tau.unwrap());
+        if k % 1000 == 999 {
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+    }
+    let mean = ns.iter().sum::<u64>() as f64 / steps as f64 / 1e3;
+    ns.sort_unstable();
+    println!(
+        "| computed_torque, Rust call without the C ABI | {:.2} | {:.2} | {:.2} | {:.1} | {:.2} | {:.1} % |",
+        pct(&ns, 50.0),
+        pct(&ns, 99.0),
+        pct(&ns, 99.9),
+        *ns.last().unwrap() as f64 / 1e3,
+        mean,
+        100.0 * pct(&ns, 99.9) / 250.0
+    );
     unsafe { sf_robot_free(robot) };
 }

@@ -482,8 +482,8 @@ pub unsafe extern "C" fn sf_controller_reset(ctl: *mut SfController) -> SfStatus
 /// (`computed_torque`, `pd_gravity`), the measured pose by forward geometry warm-started at
 /// its previous pose. `t` must not decrease between steps (`SF_ERR_TIME`; reset to restart).
 ///
-/// Real-time safe: no allocation, no lock, no I/O, bounded work (forward geometry: at most 50
-/// Newton iterations, typically 1-2 from the warm start). On any error `tau` is not written
+/// Real-time safe: no allocation, no lock, no I/O, bounded work (forward geometry: at most 60
+/// Newton iterations, typically a few from the warm start). On any error `tau` is not written
 /// and the controller's state is unchanged: the caller keeps its own safe fallback.
 ///
 /// # Safety
