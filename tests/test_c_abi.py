@@ -70,6 +70,8 @@ def _pkg_config(pc_dir: Path, *args: str) -> list[str]:
         out += shlex.split(fields["Cflags"])
     if "--libs" in args:
         out += shlex.split(fields["Libs"])
+        if "--static" in args:
+            out += shlex.split(fields["Libs.private"])
     return out
 
 
@@ -99,9 +101,7 @@ def c_loop(prefix: Path) -> Path:
     """``closed_loop.c`` linked against the static library."""
     pc_dir = prefix / "lib" / "pkgconfig"
     exe = prefix / "closed_loop"
-    static_libs = [
-        f for f in _pkg_config(pc_dir, "--libs", "--static") if f.startswith("-l")
-    ]
+    static_libs = [f for f in _pkg_config(pc_dir, "--libs", "--static") if f.startswith("-l")]
     static_libs = [f for f in static_libs if f != "-lschoenflies_c"]
     _run(
         [
