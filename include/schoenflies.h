@@ -168,10 +168,12 @@ SfStatus sf_joint_reference(const SfRobot *robot,
 // Build a controller for `robot` from a spec: a TOML or JSON text naming the law and its
 // gains in the vocabulary of the Python dataclasses (`schoenflies.control`), e.g.
 // `law = "computed_torque"\nkp = 955.0\nkd = 1000.0\nlam = 0.5` or
-// `{"law": "pd", "kp": 40.0, "kd": 2.0}`. Laws: `"computed_torque"`, `"pd"`,
-// `"pd_gravity"`, `"pd_feedforward"`; keys `kp`, `kd`, `lam`, `model`, `friction`,
-// `torque_limits`, `payload` (see `docs/realtime.md`). The controller copies the robot's
-// model. Free with `sf_controller_free`. Not real-time: call before the loop starts.
+// `{"law": "pd", "kp": 40.0, "kd": 2.0}`. Laws: `"computed_torque"`,
+// `"pid_computed_torque"`, `"pd"`, `"pd_gravity"`, `"pd_feedforward"`; keys `kp`, `kd`, `ki`,
+// `integral_limit`, `lam`, `model`, `friction`, `torque_limits`, `payload`, `control_rate`
+// (see `docs/realtime.md`). The law is built by the core's registry; the controller copies
+// the robot's model. Free with `sf_controller_free`. Not real-time: call before the loop
+// starts.
 //
 // # Safety
 // `robot` is NULL or a robot; `spec` is NULL or a NUL-terminated string; `out` is NULL or
@@ -184,9 +186,9 @@ SfStatus sf_controller_new(const SfRobot *robot, const char *spec, SfController 
 // `ctl` is NULL or a controller of this library, not used afterwards.
 SfStatus sf_controller_free(SfController *ctl);
 
-// Reset a controller's state: forget the forward-geometry warm start and the last time,
-// zero the saturation counters (e.g. before a new run, or after the drives were disabled).
-// Real-time safe.
+// Reset a controller's state: the law's own (the integral of `pid_computed_torque`), the
+// forward-geometry warm start, the last time, the saturation counters (e.g. before a new
+// run, or after the drives were disabled). Real-time safe.
 //
 // # Safety
 // `ctl` is NULL or a controller, not used by another thread at the same time.
@@ -199,10 +201,13 @@ SfStatus sf_controller_reset(SfController *ctl);
 // (`sf_joint_reference`) and, for the laws with a model at the measured state
 // (`computed_torque`, `pd_gravity`), the measured pose by forward geometry warm-started at
 // its previous pose. `t` must not decrease between steps (`SF_ERR_TIME`; reset to restart).
+// A law with state (`pid_computed_torque`) advances it once per call by the spec's
+// `control_rate`, with anti-windup from the previous step's clipping.
 //
 // Real-time safe: no allocation, no lock, no I/O, bounded work (forward geometry: at most 60
 // Newton iterations, typically a few from the warm start). On any error `tau` is not written
-// and the controller's state is unchanged: the caller keeps its own safe fallback.
+// and the controller's state is unchanged (except an integrator already advanced when the
+// law's model fails): the caller keeps its own safe fallback.
 //
 // # Safety
 // `ctl` is NULL or a controller, not used by another thread at the same time; every array is

@@ -164,7 +164,9 @@ def _write_reference(path: Path, cycle: Any) -> np.ndarray:
 
 
 def _spec_json(ctrl: sf.Controller) -> str:
-    return json.dumps({"law": ctrl.law, **dataclasses.asdict(ctrl)})
+    # JSON has no infinity: the spec takes "inf" for an unbounded limit.
+    fields = {k: "inf" if v == math.inf else v for k, v in dataclasses.asdict(ctrl).items()}
+    return json.dumps({"law": ctrl.law, **fields}, allow_nan=False)
 
 
 def _spec_toml(ctrl: sf.Controller) -> str:
@@ -183,6 +185,11 @@ def _cases(robot: sf.Robot) -> list[tuple[str, sf.Controller, str]]:
     kp, kd = torque_gains(robot, 955.0, 1000.0)
     return [
         ("computed_torque", sf.ComputedTorque(), "json"),
+        (
+            "pid_computed_torque",
+            sf.PIDComputedTorque(ki=2000.0, integral_limit=0.05),
+            "toml",
+        ),
         ("pd", sf.PD(kp=kp, kd=kd), "toml"),
         ("pd_gravity", sf.PDGravity(kp=kp, kd=kd, model="rigid", friction="params"), "toml"),
         ("pd_feedforward", sf.PDFeedforward(kp=kp, kd=kd, lam=0.3, friction="paper"), "json"),
@@ -196,7 +203,10 @@ def _setup(tmp: Path, robot: sf.Robot, ctrl: sf.Controller, fmt: str) -> list[st
     return [str(tmp / "robot.toml"), str(tmp / "spec.txt"), str(tmp / "ref.txt")]
 
 
-@pytest.mark.parametrize("law", ["computed_torque", "pd", "pd_gravity", "pd_feedforward"])
+LAWS = ["computed_torque", "pid_computed_torque", "pd", "pd_gravity", "pd_feedforward"]
+
+
+@pytest.mark.parametrize("law", LAWS)
 def test_c_closed_loop_equals_simulate(c_loop: Path, tmp_path: Path, law: str) -> None:
     # A robot other than the prototype, written by Python: the C reader must read it the same.
     robot = sf.Robot.prototype()
@@ -260,7 +270,9 @@ def test_errors_reach_the_c_caller(c_loop: Path, cpp_hw: Path, tmp_path: Path) -
             [str(exe), *args, str(tmp_path / "tau.txt")], capture_output=True, text=True
         )
         assert proc.returncode == 1
-        assert "sf_controller_new: parameter `kp` = -1: must be finite and >= 0" in proc.stderr
+        assert (
+            "sf_controller_new: parameter `kp` = -1: a gain must be finite and >= 0" in proc.stderr
+        )
     (tmp_path / "spec.txt").write_text(_spec_json(sf.ComputedTorque()))
     text = (tmp_path / "robot.toml").read_text().replace("b = 0.3", "b = -0.3")
     (tmp_path / "robot.toml").write_text(text)
@@ -273,12 +285,14 @@ def test_errors_reach_the_c_caller(c_loop: Path, cpp_hw: Path, tmp_path: Path) -
 
 
 def test_every_python_controller_spec_is_accepted(c_loop: Path, tmp_path: Path) -> None:
-    """The spec vocabulary is the dataclasses': every field of every controller class, in
-    both formats, is accepted (a short run through the C program)."""
+    """The spec vocabulary is the dataclasses': every built-in controller class (with its
+    defaults, and with the test's fields), in both formats, is accepted and runs the cycle."""
     robot = sf.Robot.prototype()
     cycle = sf.pick_and_place_cycle(cpm=120, robot=robot)
     _write_reference(tmp_path / "ref.txt", cycle)
-    for _, ctrl, _ in _cases(robot):
+    cases = [c[1] for c in _cases(robot)] + [sf.PIDComputedTorque(), sf.ComputedTorque()]
+    assert {c.law for c in cases} == set(LAWS)
+    for ctrl in cases:
         for fmt in ("json", "toml"):
             args = _setup(tmp_path, robot, ctrl, fmt)
             _run([str(c_loop), *args, str(tmp_path / "tau.txt")])

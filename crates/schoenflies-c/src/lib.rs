@@ -14,7 +14,7 @@
 //! SI units: m, rad, s, N m. Pose `(x, y, z, phi)`, joints `theta_1..theta_4`.
 
 // Indexed loops mirror the per-limb equations; `!(x > t)` is deliberate (true for NaN).
-#![allow(clippy::neg_cmp_op_on_partial_ord)]
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod adapter;
 pub mod robot;
@@ -44,8 +44,9 @@ pub struct SfRobot {
     model: Model,
 }
 
-/// A controller: one control law with its gains, its own copy of the robot's model, and the
-/// state of a real-time step (forward-geometry warm start, last time, saturation counters).
+/// A controller: one control law (the core's `ControlLaw`, with its state) with its gains, its
+/// own copy of the robot's model, and the state of a real-time step (forward-geometry warm
+/// start, last time, clip flags, saturation counters).
 #[repr(C)]
 pub struct SfController {
     magic: u64,
@@ -420,10 +421,12 @@ pub unsafe extern "C" fn sf_joint_reference(
 /// Build a controller for `robot` from a spec: a TOML or JSON text naming the law and its
 /// gains in the vocabulary of the Python dataclasses (`schoenflies.control`), e.g.
 /// `law = "computed_torque"\nkp = 955.0\nkd = 1000.0\nlam = 0.5` or
-/// `{"law": "pd", "kp": 40.0, "kd": 2.0}`. Laws: `"computed_torque"`, `"pd"`,
-/// `"pd_gravity"`, `"pd_feedforward"`; keys `kp`, `kd`, `lam`, `model`, `friction`,
-/// `torque_limits`, `payload` (see `docs/realtime.md`). The controller copies the robot's
-/// model. Free with `sf_controller_free`. Not real-time: call before the loop starts.
+/// `{"law": "pd", "kp": 40.0, "kd": 2.0}`. Laws: `"computed_torque"`,
+/// `"pid_computed_torque"`, `"pd"`, `"pd_gravity"`, `"pd_feedforward"`; keys `kp`, `kd`, `ki`,
+/// `integral_limit`, `lam`, `model`, `friction`, `torque_limits`, `payload`, `control_rate`
+/// (see `docs/realtime.md`). The law is built by the core's registry; the controller copies
+/// the robot's model. Free with `sf_controller_free`. Not real-time: call before the loop
+/// starts.
 ///
 /// # Safety
 /// `robot` is NULL or a robot; `spec` is NULL or a NUL-terminated string; `out` is NULL or
@@ -460,9 +463,9 @@ pub unsafe extern "C" fn sf_controller_free(ctl: *mut SfController) -> SfStatus 
     guard("sf_controller_free", || unsafe { free(ctl, "ctl") })
 }
 
-/// Reset a controller's state: forget the forward-geometry warm start and the last time,
-/// zero the saturation counters (e.g. before a new run, or after the drives were disabled).
-/// Real-time safe.
+/// Reset a controller's state: the law's own (the integral of `pid_computed_torque`), the
+/// forward-geometry warm start, the last time, the saturation counters (e.g. before a new
+/// run, or after the drives were disabled). Real-time safe.
 ///
 /// # Safety
 /// `ctl` is NULL or a controller, not used by another thread at the same time.
@@ -481,10 +484,13 @@ pub unsafe extern "C" fn sf_controller_reset(ctl: *mut SfController) -> SfStatus
 /// (`sf_joint_reference`) and, for the laws with a model at the measured state
 /// (`computed_torque`, `pd_gravity`), the measured pose by forward geometry warm-started at
 /// its previous pose. `t` must not decrease between steps (`SF_ERR_TIME`; reset to restart).
+/// A law with state (`pid_computed_torque`) advances it once per call by the spec's
+/// `control_rate`, with anti-windup from the previous step's clipping.
 ///
 /// Real-time safe: no allocation, no lock, no I/O, bounded work (forward geometry: at most 60
 /// Newton iterations, typically a few from the warm start). On any error `tau` is not written
-/// and the controller's state is unchanged: the caller keeps its own safe fallback.
+/// and the controller's state is unchanged (except an integrator already advanced when the
+/// law's model fails): the caller keeps its own safe fallback.
 ///
 /// # Safety
 /// `ctl` is NULL or a controller, not used by another thread at the same time; every array is
@@ -549,11 +555,8 @@ pub unsafe extern "C" fn sf_controller_check_robot(
     guard("sf_controller_check_robot", || unsafe {
         let c = get(ctl, "ctl")?;
         let r = get(robot, "robot")?;
-        if robot::same_robot(c.inner.model(), &r.model) {
-            Ok(())
-        } else {
-            Err(CError::WrongRobot)
-        }
+        schoenflies::control::check_same_geometry(&r.model, c.inner.model())
+            .map_err(|_| CError::WrongRobot)
     })
 }
 

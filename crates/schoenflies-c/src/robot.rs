@@ -171,9 +171,3 @@ pub fn model_from_toml(text: &str) -> CResult<Model> {
     };
     Ok(Model::new(params)?)
 }
-
-/// True if two models are the same robot for a controller: limbs, geometry, working mode.
-pub fn same_robot(a: &Model, b: &Model) -> bool {
-    let (p, q) = (&a.params, &b.params);
-    p.limbs == q.limbs && p.geometry == q.geometry && p.mode == q.mode
-}

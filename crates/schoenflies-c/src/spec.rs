@@ -1,9 +1,10 @@
 //! Controller and plant specs: TOML or JSON texts in the vocabulary of the Python package.
 //!
 //! A controller spec names the law by the `law` of the Python dataclass
-//! (`schoenflies.control`: `ComputedTorque.law == "computed_torque"`, `PD` `"pd"`, `PDGravity`
-//! `"pd_gravity"`, `PDFeedforward` `"pd_feedforward"`) and takes that dataclass's fields with
-//! the same defaults, plus the two options of `Controller.build`:
+//! (`schoenflies.control`: `ComputedTorque.law == "computed_torque"`, `PIDComputedTorque`
+//! `"pid_computed_torque"`, `PD` `"pd"`, `PDGravity` `"pd_gravity"`, `PDFeedforward`
+//! `"pd_feedforward"`) and takes that dataclass's fields with the same defaults, plus the two
+//! options of `Controller.build` and the control rate:
 //!
 //! ```toml
 //! law = "computed_torque"   # required
@@ -14,11 +15,14 @@
 //! friction = "paper"        # "paper" | "params" | "none"; not for "pd"
 //! torque_limits = [80.0, 80.0, 80.0, 80.0]  # [N m], or one number; "inf" = none; default the robot's
 //! payload = 1.0             # [kg] payload the controller's model assumes; default the robot's
+//! control_rate = 4000.0     # [Hz] the loop's rate: the integration step of laws with state
 //! ```
 //!
-//! The same as JSON: `{"law": "pd", "kp": 40.0, "kd": 2.0}`. A key the law does not have is an
-//! error (as a dataclass rejects it), so is a missing gain without a default (`kp`, `kd` of
-//! the PD laws).
+//! `pid_computed_torque` adds `ki` [1/s^3] (default 0) and `integral_limit` [rad s] (default
+//! `"inf"`). The same as JSON: `{"law": "pd", "kp": 40.0, "kd": 2.0}`. A key the law does not
+//! have is an error (as a dataclass rejects it), so is a missing gain without a default (`kp`,
+//! `kd` of the PD laws). The law itself is built by the core's registry
+//! (`schoenflies::control::build`) from the named gains.
 //!
 //! A plant spec (for the simulated plant, `sf_plant_new`) has the vocabulary of
 //! `schoenflies.simulate`: `model` (`plant`: "rigid" | "lumped", default "rigid"),
@@ -30,17 +34,30 @@ use schoenflies::N_LIMBS;
 use crate::status::CResult;
 use crate::text::{parse, Table, Value};
 
-/// A parsed controller spec (values of the gains are checked by the core).
+/// Most named gains a spec hands to the registry.
+const MAX_SPEC_GAINS: usize = 5;
+
+/// A parsed controller spec (values of the gains are checked by the core's registry).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControllerSpec {
     pub law: &'static str,
-    pub kp: f64,
-    pub kd: f64,
-    pub lam: f64,
+    /// The named gains for `control::build`, the first `n_gains` of them.
+    gains: [(&'static str, f64); MAX_SPEC_GAINS],
+    n_gains: usize,
     pub model: &'static str,
     pub friction: &'static str,
     pub torque_limits: Option<[f64; N_LIMBS]>,
     pub payload: Option<f64>,
+    /// The loop's rate [Hz] (> 0).
+    pub control_rate: f64,
+}
+
+impl ControllerSpec {
+    /// The named gains handed to the core's registry (`lam` only with a friction
+    /// compensation, as the Python dataclasses pass it).
+    pub fn gains(&self) -> impl Iterator<Item = (&'static str, f64)> + '_ {
+        self.gains[..self.n_gains].iter().copied()
+    }
 }
 
 /// A parsed plant spec.
@@ -61,9 +78,11 @@ struct LawInfo {
     model_based: bool,
     lam: f64,
     friction: &'static str,
+    /// True for the law with integral action (`ki`, `integral_limit`).
+    integral: bool,
 }
 
-const LAWS: [LawInfo; 4] = [
+const LAWS: [LawInfo; 5] = [
     LawInfo {
         name: "computed_torque",
         kp: Some(955.0),
@@ -71,6 +90,16 @@ const LAWS: [LawInfo; 4] = [
         model_based: true,
         lam: 0.5,
         friction: "paper",
+        integral: false,
+    },
+    LawInfo {
+        name: "pid_computed_torque",
+        kp: Some(955.0),
+        kd: Some(1000.0),
+        model_based: true,
+        lam: 0.5,
+        friction: "paper",
+        integral: true,
     },
     LawInfo {
         name: "pd",
@@ -79,6 +108,7 @@ const LAWS: [LawInfo; 4] = [
         model_based: false,
         lam: 0.0,
         friction: "none",
+        integral: false,
     },
     LawInfo {
         name: "pd_gravity",
@@ -87,6 +117,7 @@ const LAWS: [LawInfo; 4] = [
         model_based: true,
         lam: 0.0,
         friction: "none",
+        integral: false,
     },
     LawInfo {
         name: "pd_feedforward",
@@ -95,11 +126,18 @@ const LAWS: [LawInfo; 4] = [
         model_based: true,
         lam: 0.0,
         friction: "none",
+        integral: false,
     },
 ];
 
-/// The law names a spec accepts.
-pub const LAW_NAMES: [&str; 4] = ["computed_torque", "pd", "pd_gravity", "pd_feedforward"];
+/// The law names a spec accepts (the core's registry has the same set: `tests/abi.rs`).
+pub const LAW_NAMES: [&str; 5] = [
+    "computed_torque",
+    "pid_computed_torque",
+    "pd",
+    "pd_gravity",
+    "pd_feedforward",
+];
 
 const WHAT: &str = "spec";
 const PLANT_WHAT: &str = "plant spec";
@@ -115,13 +153,17 @@ fn gain(t: &Table<'_>, key: &str, default: Option<f64>, unit: &str) -> CResult<f
     }
 }
 
-fn limit(t: &Table<'_>, key: &str, v: &Value) -> CResult<f64> {
+/// A limit: a number [unit], or infinite (`inf` in TOML, `"inf"` in both formats).
+fn limit(t: &Table<'_>, key: &str, v: &Value, unit: &str) -> CResult<f64> {
     match v {
         Value::Str(s) if s == "inf" => Ok(f64::INFINITY),
         Value::Num(x) if *x == f64::INFINITY => Ok(*x),
-        _ => t
-            .number_of(key, v)
-            .map_err(|_| t.key_error(key, "must be a number [N m] or \"inf\" (no limit)".into())),
+        _ => t.number_of(key, v).map_err(|_| {
+            t.key_error(
+                key,
+                format!("must be a number [{unit}] or \"inf\" (no limit)"),
+            )
+        }),
     }
 }
 
@@ -148,37 +190,58 @@ pub fn controller_spec(text: &str) -> CResult<ControllerSpec> {
             format!("= \"{law_name}\": expected one of {}", quoted(&LAW_NAMES)),
         )
     })?;
-    let known: &[&str] = if info.model_based {
-        &[
-            "law",
-            "kp",
-            "kd",
-            "lam",
-            "model",
-            "friction",
-            "torque_limits",
-            "payload",
-        ]
-    } else {
-        &["law", "kp", "kd", "torque_limits", "payload"]
-    };
-    t.only(known)?;
-    let (unit_p, unit_d) = if info.name == "computed_torque" {
+    let mut known: Vec<&str> = vec![
+        "law",
+        "kp",
+        "kd",
+        "torque_limits",
+        "payload",
+        "control_rate",
+    ];
+    if info.model_based {
+        known.extend(["lam", "model", "friction"]);
+    }
+    if info.integral {
+        known.extend(["ki", "integral_limit"]);
+    }
+    t.only(&known)?;
+    let (unit_p, unit_d) = if info.model_based && info.name.ends_with("computed_torque") {
         ("1/s^2", "1/s")
     } else {
         ("N m/rad", "N m s/rad")
     };
-    let kp = gain(&t, "kp", info.kp, unit_p)?;
-    let kd = gain(&t, "kd", info.kd, unit_d)?;
+    let mut gains = [("", 0.0); MAX_SPEC_GAINS];
+    let mut n = 0;
+    let mut push = |name: &'static str, v: f64| {
+        gains[n] = (name, v);
+        n += 1;
+    };
+    push("kp", gain(&t, "kp", info.kp, unit_p)?);
+    push("kd", gain(&t, "kd", info.kd, unit_d)?);
+    if info.integral {
+        push("ki", gain(&t, "ki", Some(0.0), "1/s^3")?);
+        let lim = match t.get("integral_limit") {
+            None => f64::INFINITY,
+            Some(v) => limit(&t, "integral_limit", v, "rad s")?,
+        };
+        push("integral_limit", lim);
+    }
     let lam = gain(&t, "lam", Some(info.lam), "N m")?;
+    if !(lam >= 0.0) {
+        return Err(t.key_error("lam", format!("= {lam} must be finite and >= 0 [N m]")));
+    }
     let model = t.choice("model", &["lumped", "rigid"], "lumped")?;
     let friction = t.choice("friction", &["paper", "params", "none"], info.friction)?;
+    // As the Python dataclasses: with no friction compensation, lambda is not used.
+    if info.model_based && friction != "none" {
+        push("lam", lam);
+    }
     let torque_limits = match t.get("torque_limits") {
         None => None,
         Some(Value::Arr(a)) if a.len() == N_LIMBS => {
             let mut out = [0.0; N_LIMBS];
             for (j, v) in a.iter().enumerate() {
-                out[j] = limit(&t, &format!("torque_limits[{j}]"), v)?;
+                out[j] = limit(&t, &format!("torque_limits[{j}]"), v, "N m")?;
             }
             Some(out)
         }
@@ -191,17 +254,22 @@ pub fn controller_spec(text: &str) -> CResult<ControllerSpec> {
                 ),
             ))
         }
-        Some(v) => Some([limit(&t, "torque_limits", v)?; N_LIMBS]),
+        Some(v) => Some([limit(&t, "torque_limits", v, "N m")?; N_LIMBS]),
+    };
+    let control_rate = match t.opt_number("control_rate")? {
+        None => 4000.0,
+        Some(r) if r > 0.0 => r,
+        Some(r) => return Err(t.key_error("control_rate", format!("= {r} Hz must be > 0"))),
     };
     Ok(ControllerSpec {
         law: info.name,
-        kp,
-        kd,
-        lam,
+        gains,
+        n_gains: n,
         model,
         friction,
         torque_limits,
         payload: payload(&t)?,
+        control_rate,
     })
 }
 
@@ -243,12 +311,27 @@ mod tests {
     #[test]
     fn defaults_follow_the_dataclasses() {
         let c = controller_spec("law = \"computed_torque\"").unwrap();
+        let named: Vec<_> = c.gains().collect();
+        assert_eq!(named, [("kp", 955.0), ("kd", 1000.0), ("lam", 0.5)]);
         assert_eq!(
-            (c.kp, c.kd, c.lam, c.model, c.friction),
-            (955.0, 1000.0, 0.5, "lumped", "paper")
+            (c.model, c.friction, c.control_rate),
+            ("lumped", "paper", 4000.0)
         );
         let g = controller_spec(r#"{"law": "pd_gravity", "kp": 3, "kd": 0.5}"#).unwrap();
-        assert_eq!((g.kp, g.kd, g.lam, g.friction), (3.0, 0.5, 0.0, "none"));
+        assert_eq!(g.gains().collect::<Vec<_>>(), [("kp", 3.0), ("kd", 0.5)]);
+        assert_eq!(g.friction, "none");
+        let i =
+            controller_spec("law = 'pid_computed_torque'\nki = 20\nfriction = 'params'").unwrap();
+        assert_eq!(
+            i.gains().collect::<Vec<_>>(),
+            [
+                ("kp", 955.0),
+                ("kd", 1000.0),
+                ("ki", 20.0),
+                ("integral_limit", f64::INFINITY),
+                ("lam", 0.5)
+            ]
+        );
         let p = controller_spec("law = 'pd'\nkp = 1\nkd = 2\ntorque_limits = 'inf'").unwrap();
         assert_eq!(p.torque_limits, Some([f64::INFINITY; 4]));
         let l = controller_spec("law = 'pd'\nkp = 1\nkd = 2\ntorque_limits = [1, 2, inf, 'inf']")
@@ -270,6 +353,18 @@ mod tests {
         assert!(msg("law = 'pid'").contains("\"pid\": expected one of"));
         assert!(msg("law = 'pd'\nkp = 1").contains("`kd` is missing"));
         assert!(msg("law = 'pd'\nkp = 1\nkd = 1\nlam = 0.5").contains("`lam` is not a known key"));
+        assert!(msg("law = 'computed_torque'\nki = 1").contains("`ki` is not a known key"));
+        assert!(msg("law = 'pid_computed_torque'\nintegral_limit = 'big'")
+            .contains("[rad s] or \"inf\""));
+        assert!(
+            msg("law = 'pd'\nkp = 1\nkd = 1\ncontrol_rate = 0").contains("`control_rate` = 0 Hz")
+        );
+        assert!(msg("law = 'computed_torque'\nki = 1").contains("`ki` is not a known key"));
+        assert!(msg("law = 'pid_computed_torque'\nintegral_limit = 'big'")
+            .contains("[rad s] or \"inf\""));
+        assert!(
+            msg("law = 'pd'\nkp = 1\nkd = 1\ncontrol_rate = 0").contains("`control_rate` = 0 Hz")
+        );
         assert!(msg("law = 'pd_gravity'\nkp = 'a'\nkd = 1").contains("`kp` must be a number"));
         assert!(msg("law = 'computed_torque'\nkd = nan").contains("`kd` = NaN must be finite"));
         assert!(msg("law = 'computed_torque'\nmodel = 'exact'").contains("`model` = \"exact\""));

@@ -273,7 +273,7 @@ fn bad_controller_specs_name_the_key() {
     case(
         "law = \"computed_torque\"\nkp = -5",
         SfStatus::SfErrParameter,
-        &["parameter `kp` = -5: must be finite and >= 0"],
+        &["parameter `kp` = -5: a gain must be finite and >= 0"],
     );
     case(
         r#"{"law": "pd", "kp": 1, "kd": 1, "torque_limits": [1, 0, 1, 1]}"#,
@@ -298,7 +298,7 @@ fn bad_controller_specs_name_the_key() {
     case(
         "law = 'PD'",
         SfStatus::SfErrParameter,
-        &["`law` = \"PD\": expected one of \"computed_torque\", \"pd\""],
+        &["`law` = \"PD\": expected one of \"computed_torque\", \"pid_computed_torque\", \"pd\""],
     );
     case(
         r#"{"law": "pd", "kp": 1"#,
@@ -475,6 +475,63 @@ fn bad_step_input_and_wrong_handles() {
         assert_eq!(counts, [0; 4]);
         ok(sf_controller_free(ctl));
         sf_robot_free(other);
+        sf_robot_free(r);
+    }
+}
+
+#[test]
+fn every_law_of_the_core_registry_is_reachable_from_a_spec() {
+    let mut core: Vec<&str> = schoenflies::control::LAWS.iter().map(|s| s.name).collect();
+    let mut ours = schoenflies_c::spec::LAW_NAMES.to_vec();
+    core.sort_unstable();
+    ours.sort_unstable();
+    assert_eq!(core, ours);
+    let r = robot();
+    for law in LAWS {
+        unsafe { sf_controller_free(controller(r, spec_of(law)).unwrap()) };
+    }
+    unsafe { sf_robot_free(r) };
+}
+
+#[test]
+fn the_integral_law_keeps_state_and_reset_clears_it() {
+    let r = robot();
+    let h = home(r);
+    let ctl = controller(r, spec_of("pid_computed_torque")).unwrap();
+    let fresh = controller(r, spec_of("pid_computed_torque")).unwrap();
+    let z = [0.0; 4];
+    let mut theta = [0.0; 4];
+    unsafe { ok(sf_inverse_kinematics(r, h.as_ptr(), theta.as_mut_ptr())) };
+    let off = [theta[0] + 0.01, theta[1], theta[2], theta[3]];
+    let step = |c: *mut SfController, t: f64| {
+        let mut tau = [0.0; 4];
+        unsafe {
+            ok(sf_controller_step(
+                c,
+                t,
+                off.as_ptr(),
+                z.as_ptr(),
+                h.as_ptr(),
+                z.as_ptr(),
+                z.as_ptr(),
+                tau.as_mut_ptr(),
+            ))
+        };
+        tau
+    };
+    let first = step(ctl, 0.0);
+    let mut later = first;
+    for k in 1..200 {
+        later = step(ctl, k as f64 / 4000.0);
+    }
+    // A constant error of 10 mrad on joint 1 integrates: the torque moves.
+    assert!((later[0] - first[0]).abs() > 1e-3, "{first:?} -> {later:?}");
+    unsafe { ok(sf_controller_reset(ctl)) };
+    assert_eq!(step(ctl, 0.0), first, "reset restores the law as built");
+    assert_eq!(step(fresh, 0.0), first);
+    unsafe {
+        sf_controller_free(ctl);
+        sf_controller_free(fresh);
         sf_robot_free(r);
     }
 }

@@ -7,48 +7,66 @@ mod common;
 use std::ptr;
 
 use common::*;
-use schoenflies::sim::{simulate, CartesianReference, Plant, SimConfig, SimLog};
-use schoenflies::{Controller, Friction, Law, MassModel, Model, RobotParams};
+use schoenflies::control::{self, ControlLaw, ControllerModel};
+use schoenflies::sim::{
+    simulate, ActuatorConfig, CartesianReference, SimConfig, SimLog, TaskSpacePlant,
+};
+use schoenflies::{Friction, MassModel, Model, RobotParams};
 use schoenflies_c::*;
 
 const PERIOD: f64 = 1.0 / 4000.0;
 const STEPS: usize = 2000;
 
-/// The core controller a spec of `common::spec_of` describes.
-fn core_controller(model: &Model, law: &str) -> Controller {
+/// The core law a spec of `common::spec_of` describes, built by the registry directly.
+fn core_law(model: &Model, law: &str) -> Box<dyn ControlLaw + Send> {
     let p = &model.params;
-    let lim = p.limits.torque_max;
+    let cm = |mass, friction| ControllerModel {
+        model: *model,
+        mass,
+        friction,
+    };
+    let lumped = MassModel::lumped(p);
     match law {
-        "computed_torque" => Controller::paper(model, 955.0, 1000.0, 0.5).unwrap(),
-        "pd" => Controller::new(
-            Law::Pd,
-            60.0,
-            3.0,
-            MassModel::lumped(p),
-            Friction::none(),
-            lim,
-        )
-        .unwrap(),
-        "pd_gravity" => Controller::new(
-            Law::PdGravity,
-            60.0,
-            3.0,
-            MassModel::rigid(p, Default::default()),
-            Friction::from_params(&p.friction, 0.0),
-            lim,
-        )
-        .unwrap(),
-        "pd_feedforward" => Controller::new(
-            Law::PdFeedforward,
-            60.0,
-            3.0,
-            MassModel::lumped(p),
-            Friction::paper(0.2),
-            lim,
-        )
-        .unwrap(),
+        "computed_torque" => control::build(
+            law,
+            &[("kp", 955.0), ("kd", 1000.0), ("lam", 0.5)],
+            &cm(lumped, Friction::paper(0.0)),
+        ),
+        "pid_computed_torque" => control::build(
+            law,
+            &[
+                ("kp", 955.0),
+                ("kd", 1000.0),
+                ("ki", 2000.0),
+                ("integral_limit", 0.05),
+                ("lam", 0.5),
+            ],
+            &cm(
+                MassModel::rigid(p, Default::default()),
+                Friction::from_params(&p.friction, 0.0),
+            ),
+        ),
+        "pd" => control::build(
+            law,
+            &[("kp", 60.0), ("kd", 3.0)],
+            &cm(lumped, Friction::none()),
+        ),
+        "pd_gravity" => control::build(
+            law,
+            &[("kp", 60.0), ("kd", 3.0), ("lam", 0.0)],
+            &cm(
+                MassModel::rigid(p, Default::default()),
+                Friction::from_params(&p.friction, 0.0),
+            ),
+        ),
+        "pd_feedforward" => control::build(
+            law,
+            &[("kp", 60.0), ("kd", 3.0), ("lam", 0.2)],
+            &cm(lumped, Friction::paper(0.0)),
+        ),
         _ => unreachable!(),
     }
+    .unwrap()
 }
 
 #[test]
@@ -87,11 +105,14 @@ fn abi_loop_equals_the_core_loop() {
                 pose_dot,
                 pose_d,
             };
-            let cfg = SimConfig::new(PERIOD, STEPS);
+            let mut cfg = SimConfig::new(PERIOD, STEPS);
+            cfg.actuator = ActuatorConfig::limited(model.params.limits.torque_max);
+            let mut plant = TaskSpacePlant::rigid(&model);
+            let mut law = core_law(&model, law);
             simulate(
                 &model,
-                &Plant::rigid(&model),
-                &core_controller(&model, law),
+                &mut plant,
+                &mut law,
                 &reference_grid,
                 &cfg,
                 &mut log,
@@ -163,9 +184,10 @@ fn abi_loop_equals_the_core_loop() {
         assert!(peak > 0.1);
         // Bit for bit until one of two roundings enters: the laws with a model at the measured
         // state find the pose by forward geometry (converged to ~1e-15 m) where the core loop
-        // knows the true pose, and where `k T / T != k` in floating point the core's reference
-        // interpolates a hair (s ~ 1e-13) off the node this loop reads. The closed loop carries
-        // those ~1e-15 N m to ~1e-13 N m over the run.
+        // knows the plant's exact kinematics, and where `k T / T != k` in floating point the
+        // core's reference interpolates a hair (s ~ 1e-13) off the node this loop reads (fed
+        // the core's interpolated samples instead, `pd` and `pd_feedforward` agree exactly).
+        // The closed loop carries those ~1e-15 N m to a few 1e-13 N m over the run.
         assert!(worst <= 1e-12, "{law}: {worst:e}");
         unsafe {
             sf_plant_free(plant);

@@ -14,7 +14,8 @@ use schoenflies_c::*;
 
 const PROTOTYPE_TOML: &str = include_str!("../../../python/schoenflies/data/prototype.toml");
 
-const SEEDS: [&str; 6] = [
+const SEEDS: [&str; 7] = [
+    "law = \"pid_computed_torque\"\nkp = 955.0\nkd = 1000.0\nki = 100.0\nintegral_limit = inf\ncontrol_rate = 4000.0",
     "law = \"computed_torque\"\nkp = 955.0\nkd = 1000.0\nlam = 0.5\nmodel = \"lumped\"\nfriction = \"paper\"",
     r#"{"law": "pd", "kp": 60.0, "kd": 3.0, "torque_limits": [80, 80, "inf", 80]}"#,
     "law = \"pd_gravity\"\nkp = 60\nkd = 3\nmodel = \"rigid\"\nfriction = \"params\"\npayload = 0.5",

@@ -6,12 +6,21 @@ use std::ptr;
 
 use schoenflies_c::*;
 
-pub const LAWS: [&str; 4] = ["computed_torque", "pd", "pd_gravity", "pd_feedforward"];
+pub const LAWS: [&str; 5] = [
+    "computed_torque",
+    "pid_computed_torque",
+    "pd",
+    "pd_gravity",
+    "pd_feedforward",
+];
 
 /// A spec of each law with gains that track the test reference.
 pub fn spec_of(law: &str) -> &'static str {
     match law {
         "computed_torque" => "law = \"computed_torque\"\nkp = 955.0\nkd = 1000.0\nlam = 0.5",
+        "pid_computed_torque" => {
+            "law = \"pid_computed_torque\"\nkp = 955.0\nkd = 1000.0\nki = 2000.0\nintegral_limit = 0.05\nlam = 0.5\ncontrol_rate = 4000.0\nmodel = \"rigid\"\nfriction = \"params\""
+        }
         "pd" => r#"{"law": "pd", "kp": 60.0, "kd": 3.0}"#,
         "pd_gravity" => {
             "law = \"pd_gravity\"\nkp = 60.0\nkd = 3.0\nmodel = \"rigid\"\nfriction = \"params\""
