@@ -15,10 +15,14 @@ use std::time::Instant;
 
 use schoenflies_c::*;
 
-const LAWS: [(&str, &str); 4] = [
+const LAWS: [(&str, &str); 5] = [
     (
         "computed_torque",
         "law = \"computed_torque\"\nkp = 955.0\nkd = 1000.0\nlam = 0.5",
+    ),
+    (
+        "pid_computed_torque",
+        "law = \"pid_computed_torque\"\nkp = 955.0\nkd = 1000.0\nki = 2000.0\nintegral_limit = 0.05\nlam = 0.5",
     ),
     ("pd", "law = \"pd\"\nkp = 60.0\nkd = 3.0"),
     (
