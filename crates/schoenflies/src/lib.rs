@@ -20,6 +20,7 @@ pub mod jacobian;
 pub mod kinematics;
 pub mod params;
 pub mod sim;
+pub mod topp;
 
 pub use control::{ControlInput, ControlLaw, ControllerModel, JointState, Reference};
 pub use dynamics::{
