@@ -145,8 +145,9 @@ impl CError {
                 E::NoConvergence { .. } => SfStatus::SfErrNoConvergence,
                 E::WrongMode { .. } => SfStatus::SfErrWrongMode,
                 E::NotPositiveDefinite { .. } => SfStatus::SfErrNotPositiveDefinite,
-                // Only arises when a pose and angles are given together (not in this ABI).
-                E::Inconsistent { .. } => SfStatus::SfErrParameter,
+                // Not produced by any function of this ABI: a pose given with angles
+                // (Inconsistent), time-optimal path timing (PathInfeasible).
+                E::Inconsistent { .. } | E::PathInfeasible { .. } => SfStatus::SfErrParameter,
                 E::Diverged { .. } => SfStatus::SfErrDiverged,
             },
             CError::Null { .. } => SfStatus::SfErrNullPointer,
