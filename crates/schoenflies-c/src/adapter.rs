@@ -1,0 +1,273 @@
+//! The one seam between the ABI and the core's control and simulation API.
+//!
+//! Everything the C functions need from `schoenflies::control` and `schoenflies::sim` goes
+//! through here: building a law from a [`ControllerSpec`] by the core's registry
+//! (`control::build`, a stateful `ControlLaw`), one control step, and a stepping plant (the
+//! core's `TaskSpacePlant` behind its `Plant` trait). The rest of the crate never names a core
+//! controller or plant type.
+//!
+//! The law's state lives in the law (integrators); what a real-time caller needs around it
+//! (warm start of the forward geometry, the last time, the actuator's clip flags for
+//! anti-windup, saturation counters) is kept by [`ControlStep`].
+
+use nalgebra::Vector4;
+use schoenflies::control::{
+    self, ControlInput, ControlLaw, ControllerModel, JointState, Reference,
+};
+use schoenflies::sim::{actuator, ActuatorConfig, Plant, TaskSpacePlant};
+use schoenflies::{Error, Friction, MassModel, Model, N_LIMBS};
+
+use crate::spec::{ControllerSpec, PlantSpec};
+use crate::status::{CError, CResult};
+
+fn mass_model(params: &schoenflies::RobotParams, name: &str) -> MassModel {
+    match name {
+        "rigid" => MassModel::rigid(params, Default::default()),
+        _ => MassModel::lumped(params),
+    }
+}
+
+/// A control law with the state one real-time step needs around it.
+pub struct ControlStep {
+    model: Model,
+    law: Box<dyn ControlLaw + Send>,
+    torque_max: [f64; N_LIMBS],
+    period: f64,
+    last_pose: Option<Vector4<f64>>,
+    last_t: Option<f64>,
+    clipped: [bool; N_LIMBS],
+    saturation: [u64; N_LIMBS],
+}
+
+impl ControlStep {
+    /// Build the law of `spec` for `model` by the core's registry (the gains checked there:
+    /// `Error::Parameter` names `kp`, `kd`, `ki`, `lam`, ...; the torque limits by the
+    /// actuator's check).
+    pub fn new(model: &Model, spec: &ControllerSpec) -> CResult<ControlStep> {
+        let mut params = model.params;
+        if let Some(p) = spec.payload {
+            params.mass.payload = p;
+        }
+        let cmodel = ControllerModel {
+            model: *model,
+            mass: mass_model(&params, spec.model),
+            friction: match spec.friction {
+                "paper" => Friction::paper(0.0),
+                "params" => Friction::from_params(&params.friction, 0.0),
+                _ => Friction::none(),
+            },
+        };
+        let torque_max = spec.torque_limits.unwrap_or(params.limits.torque_max);
+        ActuatorConfig::limited(torque_max).validate(false)?;
+        let gains: Vec<(&str, f64)> = spec.gains().collect();
+        let law = control::build(spec.law, &gains, &cmodel)?;
+        Ok(ControlStep {
+            model: *model,
+            law,
+            torque_max,
+            period: 1.0 / spec.control_rate,
+            last_pose: None,
+            last_t: None,
+            clipped: [false; N_LIMBS],
+            saturation: [0; N_LIMBS],
+        })
+    }
+
+    /// The robot this law was built for.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// Reset the law (integrators), forget the warm start and the clock, zero the counters.
+    pub fn reset(&mut self) {
+        self.law.reset();
+        self.last_pose = None;
+        self.last_t = None;
+        self.clipped = [false; N_LIMBS];
+        self.saturation = [0; N_LIMBS];
+    }
+
+    /// Per joint, the number of steps whose command was clipped.
+    pub fn saturation(&self) -> [u64; N_LIMBS] {
+        self.saturation
+    }
+
+    /// One control step (see `sf_controller_step`). Nothing allocates. On an error before the
+    /// law ran the state is unchanged; a law that fails keeps whatever state it had.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub fn step(
+        &mut self,
+        t: f64,
+        theta: &Vector4<f64>,
+        theta_dot: &Vector4<f64>,
+        pose_d: &Vector4<f64>,
+        pose_dot_d: &Vector4<f64>,
+        pose_ddot_d: &Vector4<f64>,
+    ) -> CResult<Vector4<f64>> {
+        if !t.is_finite() || self.last_t.is_some_and(|p| t < p) {
+            return Err(CError::Time {
+                arg: "t",
+                value: t,
+                previous: self.last_t.unwrap_or(f64::NAN),
+            });
+        }
+        finite4("theta", theta)?;
+        finite4("theta_dot", theta_dot)?;
+        finite4("pose_d", pose_d)?;
+        finite4("pose_dot_d", pose_dot_d)?;
+        finite4("pose_ddot_d", pose_ddot_d)?;
+        let m = &self.model;
+        let mode = m.params.mode;
+        let [th_d, thd_d, thdd_d] = m.joint_reference(pose_d, pose_dot_d, pose_ddot_d, mode)?;
+        let reference = Reference {
+            pose: *pose_d,
+            pose_dot: *pose_dot_d,
+            theta: th_d,
+            theta_dot: thd_d,
+            theta_ddot: thdd_d,
+        };
+        let needs_pose = self.law.needs_pose();
+        let pose = if needs_pose {
+            let guess = self.last_pose.unwrap_or(*pose_d);
+            m.forward_kinematics(theta, Some(&guess), mode)?
+        } else {
+            m.home
+        };
+        let input = ControlInput {
+            t,
+            period: self.period,
+            sample: true,
+            state: JointState {
+                pose,
+                theta: *theta,
+                theta_dot: *theta_dot,
+            },
+            kinematics: None,
+            saturated: self.clipped,
+        };
+        let cmd = self.law.command(&input, &reference)?;
+        let mut counts = self.saturation;
+        let tau = actuator::saturate(&self.torque_max, &cmd, &mut counts);
+        finite4("the law's torque tau", &tau)?;
+        for i in 0..N_LIMBS {
+            self.clipped[i] = counts[i] != self.saturation[i];
+        }
+        self.saturation = counts;
+        if needs_pose {
+            self.last_pose = Some(pose);
+        }
+        self.last_t = Some(t);
+        Ok(tau)
+    }
+}
+
+/// A simulated machine (the core's task-space plant) stepped one control period at a time
+/// under a held torque.
+#[derive(Clone, Debug)]
+pub struct SimPlant {
+    plant: TaskSpacePlant,
+    t: f64,
+    steps: usize,
+}
+
+impl SimPlant {
+    /// A plant of `spec` at `pose` [m, m, m, rad] moving at `pose_dot` [m/s, rad/s].
+    pub fn new(
+        model: &Model,
+        spec: &PlantSpec,
+        pose: &Vector4<f64>,
+        pose_dot: &Vector4<f64>,
+    ) -> CResult<SimPlant> {
+        finite4("pose", pose)?;
+        finite4("pose_dot", pose_dot)?;
+        let mut params = model.params;
+        if let Some(p) = spec.payload {
+            params.mass.payload = p;
+        }
+        let friction = match spec.friction {
+            "params" => Friction::from_params(&params.friction, 0.0),
+            _ => Friction::none(),
+        };
+        let mut plant = TaskSpacePlant::new(
+            model,
+            mass_model(&params, spec.model),
+            friction,
+            spec.substeps,
+        )?;
+        // The initial state is the caller's input: its own error (unreachable, singular), not
+        // a divergence.
+        model.jacobians(pose, model.params.mode)?;
+        plant.reset(0.0, pose, pose_dot)?;
+        Ok(SimPlant {
+            plant,
+            t: 0.0,
+            steps: 0,
+        })
+    }
+
+    /// `(pose, pose_dot, theta, theta_dot)` of the current state.
+    pub fn state(&self) -> CResult<[Vector4<f64>; 4]> {
+        let s = self.plant.state();
+        Ok([s.pose, s.pose_dot, s.theta, s.theta_dot])
+    }
+
+    /// Simulated time since construction [s].
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// Integrate one period [s] under the held torque `tau` [N m]. A plant leaving its valid
+    /// region gives `Error::Diverged` with the time; the state is then left at the start of
+    /// the period.
+    pub fn step(&mut self, tau: &Vector4<f64>, period: f64) -> CResult<()> {
+        if !(period > 0.0) || !period.is_finite() {
+            return Err(CError::Core(Error::Parameter {
+                key: "period",
+                limb: None,
+                value: period,
+                reason: "the control period [s] must be finite and > 0",
+            }));
+        }
+        finite4("tau", tau)?;
+        let before = self.plant.clone();
+        match self.plant.step(self.t, period, tau) {
+            Ok(()) => {
+                self.t += period;
+                self.steps += 1;
+                Ok(())
+            }
+            Err(e) => {
+                self.plant = before;
+                Err(CError::Core(match e {
+                    Error::Diverged {
+                        time,
+                        value,
+                        reason,
+                        ..
+                    } => Error::Diverged {
+                        time,
+                        step: self.steps,
+                        value,
+                        reason,
+                    },
+                    other => other,
+                }))
+            }
+        }
+    }
+}
+
+/// `Error::NonFinite` naming `what` and the first bad component.
+#[inline]
+pub fn finite4(what: &'static str, v: &Vector4<f64>) -> CResult<()> {
+    match v.iter().position(|x| !x.is_finite()) {
+        None => Ok(()),
+        Some(c) => Err(CError::Core(Error::NonFinite {
+            what,
+            component: c,
+            value: v[c],
+            sample: Default::default(),
+        })),
+    }
+}
