@@ -7,6 +7,8 @@ standard laws, and the toppra library (friction-free case, same limits).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
@@ -216,12 +218,51 @@ def test_joint_limits_are_checked(robot, cycle):
         ({"model": "cad"}, "model"),
         ({"payload": -1.0}, "payload"),
         ({"dwell": -0.1}, "dwell"),
+        # Bounded before any allocation: no hang, no MemoryError.
+        ({"grid": 10**9}, "grid"),
+        ({"sample_rate": 1e9}, "sample_rate"),
     ],
 )
 def test_bad_options_are_parameter_errors(robot, cycle, kw, key):
     with pytest.raises(sf.ParameterError) as info:
         sf.time_optimal(robot, cycle, **kw)
     assert info.value.key == key
+
+
+@pytest.mark.parametrize(
+    ("kw", "key"),
+    [
+        ({"rtol": 1e-20}, "rtol"),
+        ({"rtol": math.nan}, "rtol"),
+        ({"margin": 0.0}, "margin"),
+        ({"torque_limits": [80.0, math.nan, 80.0, 80.0]}, "torque_limits"),
+        ({"payload": math.nan}, "payload"),
+    ],
+)
+def test_bad_max_rate_options_are_parameter_errors(robot, kw, key):
+    with pytest.raises(sf.ParameterError) as info:
+        sf.max_rate(robot, **{"payload": 1.0, **kw}, verify_closed_loop=False)
+    assert info.value.key == key
+
+
+def test_a_timing_left_above_a_limit_is_an_error_not_a_result():
+    from schoenflies.maxrate import _check_within_limits
+
+    class Seg:
+        length = 0.3
+
+    sig = np.linspace(0.0, 0.3, 9)
+    prof = {
+        "torque_ratio": [1.0, 1.02, 0.9, 1.0],
+        "speed_ratio": [0.1] * 4,
+        "worst_interval": [0, 3, 0, 0],
+    }
+    with pytest.raises(sf.InfeasiblePathError, match="joint 2") as info:
+        _check_within_limits(prof, sig, sig * 2.0, Seg(), np.full(4, 72.0), np.full(4, 10.0))
+    assert info.value.limb == 2 and info.value.s == pytest.approx(sig[6])
+    assert info.value.value == pytest.approx(1.02 * 72.0)
+    prof["torque_ratio"] = [1.0] * 4
+    _check_within_limits(prof, sig, sig, Seg(), np.full(4, 72.0), np.full(4, 10.0))
 
 
 def test_path_must_be_a_trajectory(robot):

@@ -51,6 +51,9 @@ Array = NDArray[np.float64]
 
 #: Grid points per rest-to-rest segment of the path (TOPP-RA stages).
 DEFAULT_GRID = 1000
+#: Largest grid (points per stroke) and sample rate [Hz] accepted: bounded time and memory.
+MAX_GRID = 200_000
+MAX_SAMPLE_RATE = 1e6
 # Local grid refinement where the timing switches between torque bounds (see docs/maxrate.md):
 # solves on a grid REFINE_COARSE times coarser flag the intervals where no joint is within
 # REFINE_TOL of its limit at the start, middle or end; those (and REFINE_REACH neighbours
@@ -498,8 +501,21 @@ def time_optimal(
             f"friction = {friction!r}: expected one of {_FRICTIONS}", key="friction"
         )
     grid = _checks.integer("grid", grid, 10)
+    if grid > MAX_GRID:
+        raise ParameterError(
+            f"grid = {grid} points per stroke exceeds {MAX_GRID} (the solve's memory and time "
+            "grow with it; 1000 converges the period to 1e-5)",
+            key="grid",
+            value=grid,
+        )
     dwell = _checks.real("dwell", dwell, nonneg=True, unit="s")
     rate = _checks.real("sample_rate", sample_rate, positive=True, unit="Hz")
+    if rate > MAX_SAMPLE_RATE:
+        raise ParameterError(
+            f"sample_rate = {rate!r} Hz exceeds {MAX_SAMPLE_RATE:.0e} Hz",
+            key="sample_rate",
+            value=rate,
+        )
     rob = _robot_for(robot, payload)
     tl, sl = _limits(rob, torque_limits, speed_limits, margin)
     lim_lo, lim_hi = (np.asarray(a, dtype=float) for a in rob.joint_limits)
@@ -510,6 +526,7 @@ def time_optimal(
         seg = _Segment(path, t0, t1, scale, grid)
         nodes = _grid(rob, seg, grid, tl, sl, model, friction)
         sig, t_at, _, prof = _solve_piece(rob, seg, nodes, tl, sl, model, friction)
+        _check_within_limits(prof, sig, t_at, seg, tl, sl)
         theta = np.asarray(prof["theta"])
         bad = ~((theta >= lim_lo) & (theta <= lim_hi))
         if np.any(bad):
@@ -1014,6 +1031,41 @@ def _peak_ratio(rob: Any, traj: Any, tl: Array, sl: Array, friction: str) -> flo
     return r
 
 
+#: Largest torque or speed ratio a final timing may have (the core tightens until then).
+_RATIO_TOL = 1e-6
+
+
+def _check_within_limits(
+    prof: dict[str, Any], sig: Array, t_at: Array, seg: Any, tl: Array, sl: Array
+) -> None:
+    """The core stops tightening after a bounded number of passes: a final timing that still
+    exceeds a limit is an error naming the joint and the place, never a silent result."""
+    for kind, ratio, limit, unit in (
+        ("torque", prof["torque_ratio"], tl, "N m"),
+        ("speed", prof["speed_ratio"], sl, "rad/s"),
+    ):
+        r = np.asarray(ratio, dtype=float)
+        if np.all(r <= 1.0 + _RATIO_TOL):
+            continue
+        j = int(np.argmax(r))
+        k = 2 * int(prof["worst_interval"][j])
+        raise InfeasiblePathError(
+            f"the time-optimal timing could not be brought within the {kind} limit of joint "
+            f"{j + 1} ({limit[j]:.6g} {unit}): {r[j]:.6f} x the limit near s = {sig[k]:.6f} m "
+            f"of {seg.length:.6f} m (t = {t_at[k]:.6f} s of the given trajectory); "
+            "try a finer grid",
+            sample=k // 2,
+            time=float(t_at[k]),
+            limb=j + 1,
+            value=float(r[j] * limit[j]),
+            s=float(sig[k]),
+        )
+
+
+#: Bisection steps on cpm at most (rtol >= 1e-12 needs about 40 after the bracket).
+_MAX_BISECTIONS = 200
+
+
 def _bisect_cpm(
     rob: Any,
     law: str,
@@ -1053,7 +1105,9 @@ def _bisect_cpm(
                     "(torque limits below the gravity load?)",
                     key="torque_limits",
                 )
-    while hi - lo > rtol * lo:
+    for _ in range(_MAX_BISECTIONS):
+        if hi - lo <= rtol * lo:
+            break
         mid = 0.5 * (lo + hi)
         if ok(mid):
             lo = mid
@@ -1119,6 +1173,8 @@ def max_rate(
     _, _ = _limits(rob, tl_full, None, margin)  # validates margin
     tl = margin * tl_full
     rtol = _checks.real("rtol", rtol, positive=True)
+    if not 1e-12 <= rtol <= 0.5:
+        raise ParameterError(f"rtol = {rtol!r} must be in [1e-12, 0.5]", key="rtol", value=rtol)
     laws = list(motion_laws)
     if not laws or any(law not in _MOTION_LAWS for law in laws):
         raise ParameterError(
