@@ -22,9 +22,10 @@ mujoco = pytest.importorskip("mujoco")
 from schoenflies.mujoco import MujocoPlant, run_open_loop  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def robot() -> Robot:
-    return Robot.prototype()
+@pytest.fixture(scope="module", params=["prototype", "i4l"])
+def robot(request) -> Robot:
+    """Every MuJoCo check runs on both built-in robots (screw and I4L-type platforms)."""
+    return Robot.builtin(request.param)
 
 
 def _states(robot: Robot, n: int, seed: int = 0):
@@ -46,7 +47,7 @@ def test_mjcf_needs_no_mujoco_and_has_the_mechanism(robot: Robot) -> None:
     kinds = [j.get("type") for j in joints]
     assert kinds.count("hinge") == 5  # four arms and phi
     assert kinds.count("ball") == 8  # two rods per parallelogram
-    assert kinds.count("slide") == 4  # x, y, z and the screw
+    assert kinds.count("slide") == 4  # x, y, z and the transmission
     assert len(root.findall("./equality/connect")) == 8
     assert len(root.findall("./equality/tendon")) == 1
     assert root.find("./option").get("gravity") == "0 0 -9.81"
@@ -163,6 +164,9 @@ def test_closed_loop_computed_torque_on_mujoco_matches_the_rigid_plant(robot: Ro
     core = simulate(robot, traj, plant="rigid")
     mj = simulate(robot, traj, plant="mujoco")
     mc, mm = core.metrics, mj.metrics
+    # The cycle is really tracked on both robots (measured: 0.76 mm prototype, 0.53 mm i4l).
+    assert np.max(mc["peak_position_error_mm"]) < 1.0
+    assert core.t[-1] == pytest.approx(traj.t[-1])
     # Measured: peak torques agree to 1e-5, pose errors to 0.1 %; ten times that is allowed.
     np.testing.assert_allclose(mm["peak_tau_Nm"], mc["peak_tau_Nm"], rtol=1e-4)
     np.testing.assert_allclose(

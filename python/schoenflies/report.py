@@ -205,7 +205,7 @@ def reproduce(
             "working_mode": robot.working_mode,
             "home_mm": [1e3 * v for v in robot.home[:3]],
             "payload_kg": robot.params["inertia.payload"],
-            "screw_lead_m_per_rev": robot.params["geometry.h"],
+            "screw_lead_m_per_rev": robot.params["platform.lead"],
         },
         "cycle": {
             "cpm": 120.0,

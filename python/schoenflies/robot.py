@@ -21,7 +21,15 @@ from . import dynamics as _dynamics
 from .errors import ParameterError
 from .params import dump_toml, flat_to_nested, load_toml, nested_to_flat, resolve_key
 
-__all__ = ["ALL_MODES", "ArmPair", "Jacobians", "LimbMode", "ModeDescription", "Robot"]
+__all__ = [
+    "ALL_MODES",
+    "ArmPair",
+    "Jacobians",
+    "LimbMode",
+    "ModeDescription",
+    "Platform",
+    "Robot",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -58,16 +66,41 @@ class Jacobians:
         jx: forward Jacobian ``J_x`` (Eq. 6a), ``(4, 4)``.
         jtheta: diagonal of the inverse Jacobian ``J_theta`` (Eq. 6b), ``(4,)``.
         j: ``J = J_x^-1 J_theta`` (Eq. 8): ``pose_dot = J theta_dot``.
-        j_upper: ``J_up = H_u J`` (Eq. 11), velocity of the upper sub-platform.
-        j_lower: ``J_low = H_l J`` (Eq. 11), velocity of the lower sub-platform.
+        j_slider: ``H_s J`` (Eq. 11, ``J_up`` for the screw), ``(3, 4)``: velocity of the
+            slider's centre [m/s per rad/s].
+        j_carrier: ``H_c J`` (Eq. 11, ``J_low`` for the screw), ``(3, 4)``: velocity of the
+            carrier's centre ``p``.
     """
 
     theta: FloatArray
     jx: FloatArray
     jtheta: FloatArray
     j: FloatArray
-    j_upper: FloatArray
-    j_lower: FloatArray
+    j_slider: FloatArray
+    j_carrier: FloatArray
+
+
+@dataclass(frozen=True)
+class Platform:
+    """The platform transmission (``[platform]`` and ``limb.platform``; see
+    ``docs/kinematics.md``): the slider travels by ``offset + lead phi`` along ``axis``
+    relative to the carrier, whose centre is ``p``."""
+
+    kind: str
+    axis: FloatArray  # unit, base frame
+    lead: float  # h / 2 pi [m/rad]
+    offset: float  # [m]
+    phi_limits: tuple[float, float]  # [rad]
+    slider: tuple[bool, ...]  # per limb: on the slider
+
+    def travel(self, phi: ArrayLike) -> Any:
+        """Slider travel ``offset + lead phi`` [m]."""
+        return self.offset + self.lead * np.asarray(phi, dtype=np.float64)
+
+    def slider_centre(self, pose: ArrayLike) -> FloatArray:
+        """Centre of the slider ``p + travel(phi) axis`` [m], shape ``(3,)`` or ``(N, 3)``."""
+        p = np.asarray(pose, dtype=np.float64)
+        return p[..., :3] + self.travel(p[..., 3])[..., None] * self.axis
 
 
 @dataclass(frozen=True)
@@ -146,10 +179,27 @@ class Robot:
     # ----------------------------------------------------------------- construction
     @classmethod
     def prototype(cls) -> Robot:
-        """The default robot: the seed paper's prototype (``data/prototype.toml``)."""
-        ref = resources.files("schoenflies").joinpath("data/prototype.toml")
+        """The default robot: the seed paper's prototype with its screw-pair (Heli4-type)
+        platform (the core's ``RobotParams::prototype``, also ``data/prototype.toml``)."""
+        return cls.builtin("prototype")
+
+    @classmethod
+    def builtin(cls, name: str) -> Robot:
+        """A built-in robot: ``"prototype"`` (screw platform) or ``"i4l"`` (the prototype's
+        arms on an I4L-type, rack-and-pinion platform; ``data/i4l.toml``)."""
+        return cls(_core.builtin_params(name))
+
+    @staticmethod
+    def builtin_names() -> tuple[str, ...]:
+        """Names accepted by :meth:`builtin`."""
+        return tuple(_core.builtin_robots())
+
+    @staticmethod
+    def data_file(name: str) -> Path:
+        """Path of the robot file of a built-in robot (``data/<name>.toml``)."""
+        ref = resources.files("schoenflies").joinpath(f"data/{name}.toml")
         with resources.as_file(ref) as path:
-            return cls.from_toml(path)
+            return Path(path)
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Robot:
@@ -203,7 +253,8 @@ class Robot:
         g = self._flat
         return (
             f"Robot(b={g['geometry.b']} m, l={g['geometry.l']} m, r={g['geometry.r']} m, "
-            f"h={g['geometry.h']} m/rev, mode={self.working_mode!r}, "
+            f"{g['platform.kind']} platform along {g['platform.axis']}, "
+            f"h={g['platform.lead']} m/rev, mode={self.working_mode!r}, "
             f"payload={g['inertia.payload']} kg)"
         )
 
@@ -220,8 +271,22 @@ class Robot:
 
     @property
     def lead(self) -> float:
-        """``h / 2 pi`` [m/rad]."""
+        """``h / 2 pi`` of the platform transmission [m/rad]."""
         return float(self._model.lead)
+
+    @property
+    def platform(self) -> Platform:
+        """The platform transmission (the one place that defines the mobile platform)."""
+        f = self._flat
+        axis = np.asarray(f["platform.axis"], dtype=np.float64)
+        return Platform(
+            kind=str(f["platform.kind"]),
+            axis=axis / np.linalg.norm(axis),
+            lead=self.lead,
+            offset=float(f["platform.offset"]),
+            phi_limits=(float(f["platform.phi_min"]), float(f["platform.phi_max"])),
+            slider=tuple(s == "slider" for s in f["limb.platform"]),
+        )
 
     @property
     def joint_limits(self) -> tuple[FloatArray, FloatArray]:

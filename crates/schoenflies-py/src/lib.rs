@@ -18,7 +18,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::Model>()?;
     m.add_class::<sim::Controller>()?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
-    m.add_function(wrap_pyfunction!(model::prototype_params, m)?)?;
+    m.add_function(wrap_pyfunction!(model::builtin_params, m)?)?;
+    m.add_function(wrap_pyfunction!(model::builtin_robots, m)?)?;
+    m.add_function(wrap_pyfunction!(model::schema, m)?)?;
+    m.add_function(wrap_pyfunction!(model::renamed_keys, m)?)?;
     m.add_function(wrap_pyfunction!(model::arm_pairs, m)?)?;
     m.add_function(wrap_pyfunction!(model::all_modes, m)?)?;
     m.add_function(wrap_pyfunction!(dynamics::dynamics_terms, m)?)?;

@@ -18,7 +18,9 @@ pub mod error;
 mod fastmath;
 pub mod jacobian;
 pub mod kinematics;
+pub mod mode;
 pub mod params;
+pub mod platform;
 pub mod sim;
 
 pub use control::{Controller, JointState, Law, Reference};
@@ -27,5 +29,7 @@ pub use dynamics::{
 };
 pub use error::{Error, Result, SingularityKind};
 pub use jacobian::{Jacobians, SingularityMeasures};
-pub use kinematics::{LoopGeometry, Mode, Model};
-pub use params::{RobotParams, N_LIMBS};
+pub use kinematics::{LoopGeometry, Model};
+pub use mode::{Mode, N_LIMBS};
+pub use params::RobotParams;
+pub use platform::{Platform, PlatformKind, SubPlatform};

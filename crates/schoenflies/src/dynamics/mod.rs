@@ -19,12 +19,12 @@ mod mass;
 pub use friction::Friction;
 pub use mass::{DistalModel, MassModel, RigidOptions};
 
-use nalgebra::{Matrix3x4, Matrix4, Vector3, Vector4};
+use nalgebra::{Matrix3x4, Matrix4, Vector4};
 
 use crate::error::{check_finite, At, Error, Result};
 use crate::jacobian::Jacobians;
 use crate::kinematics::{LoopGeometry, Model};
-use crate::params::N_LIMBS;
+use crate::mode::N_LIMBS;
 
 /// `M(theta)`, `c = C(theta, theta_dot) theta_dot` and `G(theta)` of one state (Eq. 21-22).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -88,13 +88,13 @@ impl Model {
             let mid = mm.link_mid_mass[i];
             if mid != 0.0 {
                 // v_mid = (Bdot_i + Cdot_i) / 2 = Jm theta_dot,
-                // Jm = (t_i e_i^T + P_i J) / 2, P_i = [I_3 | s_i h/2pi e_z].
-                let k = lf.s * self.lead;
+                // Jm = (t_i e_i^T + P_i J) / 2, P_i = dC_i/dpose = [I_3 | s_i lead axis].
+                let ax = self.platform.slider[i] * self.platform.lead * self.platform.axis;
                 let mut jm = Matrix3x4::zeros();
                 for col in 0..N_LIMBS {
-                    jm[(0, col)] = 0.5 * j[(0, col)];
-                    jm[(1, col)] = 0.5 * j[(1, col)];
-                    jm[(2, col)] = 0.5 * (j[(2, col)] + k * j[(3, col)]);
+                    for r in 0..3 {
+                        jm[(r, col)] = 0.5 * (j[(r, col)] + ax[r] * j[(3, col)]);
+                    }
                 }
                 jm[(0, i)] += 0.5 * t.x;
                 jm[(1, i)] += 0.5 * t.y;
@@ -103,12 +103,7 @@ impl Model {
                 // Bddot_i = theta_dot_i^2 u_i x (u_i x (B_i - A_i)) = -theta_dot_i^2 (B_i - A_i).
                 let w2 = theta_dot[i] * theta_dot[i];
                 let ba = geo.elbows[i] - lf.a;
-                let a_mid = 0.5
-                    * Vector3::new(
-                        pose_bias[0] - w2 * ba.x,
-                        pose_bias[1] - w2 * ba.y,
-                        pose_bias[2] + k * pose_bias[3] - w2 * ba.z,
-                    );
+                let a_mid = 0.5 * (pose_bias.xyz() + ax * pose_bias[3] - w2 * ba);
                 m += mid * jm.tr_mul(&jm);
                 c += mid * jm.tr_mul(&a_mid);
                 for col in 0..N_LIMBS {
@@ -169,7 +164,7 @@ impl Model {
 
     /// Kinetic and potential energy `(T, V)` [J] of a state. `V = g sum_k m_k z_k` with the
     /// absolute heights of the mass points in the base frame (sub-platform heights: `z` for the
-    /// lower, `z + z0 + h phi / 2 pi` for the upper).
+    /// carrier, the z component of `p + (offset + lead phi) axis` for the slider).
     pub fn energy(
         &self,
         mm: &MassModel,
@@ -182,7 +177,7 @@ impl Model {
         let pose_dot = jac.j * theta_dot;
         let mut t = 0.5 * pose_dot.dot(&(mm.pose_mass * pose_dot));
         let mut v = mm.gravity
-            * (mm.lower_mass * pose[2] + mm.upper_mass * (pose[2] + mm.z0 + mm.lead * pose[3]));
+            * (mm.carrier_mass * pose[2] + mm.slider_mass * mm.platform.slider_centre(pose).z);
         for i in 0..N_LIMBS {
             let lf = &self.limbs[i];
             t += 0.5 * mm.joint_inertia(i) * theta_dot[i] * theta_dot[i];
