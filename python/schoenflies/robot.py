@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _core
 from . import dynamics as _dynamics
+from ._checks import as_batch
 from .errors import ParameterError
 from .params import dump_toml, flat_to_nested, load_toml, nested_to_flat, resolve_key
 
@@ -36,21 +37,6 @@ FloatArray = NDArray[np.float64]
 #: The 16 working modes, ``"----"`` .. ``"++++"`` (one sign per limb).
 ALL_MODES: tuple[str, ...] = tuple(_core.all_modes())
 _ARM_PAIRS: tuple[tuple[int, int], ...] = tuple(_core.arm_pairs())
-
-
-def as_batch(x: ArrayLike, what: str) -> tuple[FloatArray, bool]:
-    """``(4,)`` or ``(N, 4)`` -> C-contiguous float64 ``(N, 4)`` and whether it was one sample."""
-    try:
-        a = np.asarray(x, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{what} must be an array of numbers", key=what) from None
-    if a.ndim == 1 and a.shape[0] == 4:
-        return np.ascontiguousarray(a[None, :]), True
-    if a.ndim == 2 and a.shape[1] == 4:
-        return np.ascontiguousarray(a), False
-    raise ParameterError(
-        f"{what} must have shape (4,) or (N, 4), got {a.shape}", key=what, value=a.shape
-    )
 
 
 def _out(a: np.ndarray, single: bool) -> Any:
