@@ -9,8 +9,8 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use schoenflies::kinematics::ARM_PAIRS;
-use schoenflies::Mode;
 use schoenflies::{Error, N_LIMBS};
+use schoenflies::{Mode, UsableOptions, Verdict};
 
 use crate::conv::{self, row, rows4, same_len};
 use crate::errors::to_pyerr;
@@ -417,6 +417,53 @@ impl Model {
             })
             .map_err(to_pyerr)?;
         Ok(out.into_pyarray(py))
+    }
+
+    /// The core's usability check ([`schoenflies::Model::usable_batch`]) of a batch of poses:
+    /// dict of `(N,)` arrays `usable` (bool), `reason` (verdict code, 0 = usable), `limb`
+    /// (1-based limb / joint / first arm of the pair, 0 if none), `value` (the measure, angle
+    /// [rad], distance [m] or jump [rad] behind the verdict, NaN if none). Thresholds default
+    /// to the robot's (`None`); `condition` and `max_jump` to no limit.
+    #[pyo3(signature = (pose, mode=None, parallel=None, serial=None, condition=None, max_jump=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn usable<'py>(
+        &self,
+        py: Python<'py>,
+        pose: PyReadonlyArray2<'py, f64>,
+        mode: Option<&str>,
+        parallel: Option<f64>,
+        serial: Option<f64>,
+        condition: Option<f64>,
+        max_jump: Option<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let mode = self.mode(mode)?;
+        let pv = rows4(&pose, "pose")?;
+        let m = &self.inner;
+        let d = UsableOptions::of(m);
+        let opts = UsableOptions {
+            parallel: parallel.unwrap_or(d.parallel),
+            serial: serial.unwrap_or(d.serial),
+            condition: condition.unwrap_or(d.condition),
+            max_jump: max_jump.unwrap_or(d.max_jump),
+        };
+        let n = pv.nrows();
+        let (ok, reason, limb, value) = py.detach(|| {
+            let poses: Vec<nalgebra::Vector4<f64>> = (0..n).map(|k| row(&pv, k)).collect();
+            let mut out = vec![Verdict::Usable; n];
+            m.usable_batch(&poses, mode, &opts, &mut out);
+            (
+                Array1::from_iter(out.iter().map(|v| v.is_usable())),
+                Array1::from_iter(out.iter().map(|v| v.code() as i64)),
+                Array1::from_iter(out.iter().map(|v| v.limb().map_or(0, |l| l as i64 + 1))),
+                Array1::from_iter(out.iter().map(|v| v.value())),
+            )
+        });
+        let dict = PyDict::new(py);
+        dict.set_item("usable", ok.into_pyarray(py))?;
+        dict.set_item("reason", reason.into_pyarray(py))?;
+        dict.set_item("limb", limb.into_pyarray(py))?;
+        dict.set_item("value", value.into_pyarray(py))?;
+        Ok(dict)
     }
 
     /// Geometric working mode of each consistent `(pose, theta)` sample.

@@ -216,14 +216,18 @@ impl Controller {
                 pd + d.g + self.friction.torque(&state.theta, &state.theta_dot)
             }
             Law::PdFeedforward => {
+                let cfg = crate::config::Configuration::from_consistent(
+                    model,
+                    &reference.pose,
+                    &reference.theta,
+                )?;
                 let ff = model.inverse_dynamics(
                     &self.mass,
                     &self.friction,
-                    &reference.pose,
-                    &reference.theta,
+                    &cfg,
                     &reference.theta_dot,
                     &reference.theta_ddot,
-                )?;
+                );
                 ff + pd
             }
         })
@@ -304,16 +308,9 @@ mod tests {
         let (model, state, r) = setup();
         let c = Controller::paper(&model, 955.0, 1000.0, 0.5).unwrap();
         let tau = c.command(&model, &state, &r).unwrap();
-        let id = model
-            .inverse_dynamics(
-                &c.mass,
-                &c.friction,
-                &state.pose,
-                &state.theta,
-                &state.theta_dot,
-                &r.theta_ddot,
-            )
-            .unwrap();
+        let cfg = crate::config::Configuration::new(&model, &state.pose, &state.theta).unwrap();
+        let id =
+            model.inverse_dynamics(&c.mass, &c.friction, &cfg, &state.theta_dot, &r.theta_ddot);
         assert!((tau - id).amax() < 1e-12);
         // PD + feedforward equals it on the reference too; PD gives zero.
         let ff = Controller {

@@ -113,58 +113,6 @@ impl Model {
         Ok(model)
     }
 
-    /// Scan the vertical axis below the base centre (`x = y = phi = 0`) for the interval that is
-    /// reachable in the working mode with both singularity measures at least ten times their
-    /// thresholds, and return its midpoint.
-    fn find_home(&self) -> Result<Vector4<f64>> {
-        let g = &self.params.geometry;
-        let sp = &self.params.singularity;
-        let top = self
-            .limbs
-            .iter()
-            .map(|lf| lf.a.z)
-            .fold(f64::NEG_INFINITY, f64::max);
-        let reach = g.b + g.l + self.platform.offset.abs();
-        let n = 400;
-        // The longest run of good samples.
-        let (mut best, mut run_start) = ((0usize, 0usize), None::<usize>);
-        for k in 1..=n {
-            let good = k < n && {
-                let pose = Vector4::new(0.0, 0.0, top - reach * k as f64 / n as f64, 0.0);
-                match self.inverse_kinematics(&pose, self.params.mode) {
-                    Ok(theta) => {
-                        let geo = self.loop_geometry(&pose, &theta);
-                        let (det_n, serial_n) = self.normalized_measures(&self.jx(&geo), &geo);
-                        det_n.abs() > 10.0 * sp.parallel_threshold
-                            && serial_n > 10.0 * sp.serial_threshold
-                    }
-                    Err(_) => false,
-                }
-            };
-            match (good, run_start) {
-                (true, None) => run_start = Some(k),
-                (false, Some(s)) => {
-                    if k - s > best.1 - best.0 {
-                        best = (s, k);
-                    }
-                    run_start = None;
-                }
-                _ => {}
-            }
-        }
-        if best.1 - best.0 < 2 {
-            return Err(Error::Parameter {
-                key: "geometry",
-                limb: None,
-                value: g.l,
-                reason: "the robot cannot assemble: no pose below the base centre is reachable \
-                         and non-singular in the working mode (check b, l, r and the limb bases)",
-            });
-        }
-        let k_mid = (best.0 + best.1 - 1) as f64 / 2.0;
-        Ok(Vector4::new(0.0, 0.0, top - reach * k_mid / n as f64, 0.0))
-    }
-
     /// Arm direction `e_i(theta)` (unit) in the base frame.
     #[inline]
     pub fn arm_direction(&self, i: usize, theta: f64) -> Vector3<f64> {
@@ -517,12 +465,6 @@ impl Model {
             });
         }
         Ok(())
-    }
-
-    /// Joint-limit check of `theta`: the first joint out of `[theta_min, theta_max]`.
-    pub fn joint_limit_violation(&self, theta: &Vector4<f64>) -> Option<usize> {
-        let lim = &self.params.limits;
-        (0..N_LIMBS).find(|&i| !(theta[i] >= lim.theta_min[i] && theta[i] <= lim.theta_max[i]))
     }
 }
 

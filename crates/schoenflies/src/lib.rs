@@ -12,6 +12,7 @@
 // true for NaN, which must fail the check.
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod config;
 pub mod control;
 pub mod dynamics;
 pub mod error;
@@ -23,6 +24,7 @@ pub mod params;
 pub mod platform;
 pub mod sim;
 
+pub use config::{Configuration, UsableOptions, Verdict};
 pub use control::{Controller, JointState, Law, Reference};
 pub use dynamics::{
     torque_profile, DistalModel, DynamicsTerms, Friction, MassModel, RigidOptions, TorqueProfile,

@@ -9,7 +9,8 @@
 use nalgebra::{DMatrix, DVector, Matrix4, Vector3, Vector4};
 use proptest::prelude::*;
 use schoenflies::{
-    DistalModel, Error, Friction, MassModel, Model, RigidOptions, RobotParams, SubPlatform, N_LIMBS,
+    Configuration, DistalModel, Error, Friction, MassModel, Model, RigidOptions, RobotParams,
+    SubPlatform, N_LIMBS,
 };
 
 /// Every built-in robot (screw and I4L-type platforms); every test here runs on both.
@@ -18,6 +19,11 @@ fn models() -> Vec<Model> {
         .iter()
         .map(|n| Model::new(RobotParams::builtin(n).unwrap()).unwrap())
         .collect()
+}
+
+/// The configuration of a consistent `(pose, theta)` (checked).
+fn cfg(m: &Model, pose: &Vector4<f64>, theta: &Vector4<f64>) -> Configuration {
+    Configuration::new(m, pose, theta).unwrap()
 }
 
 fn builtin_params() -> Vec<RobotParams> {
@@ -271,16 +277,13 @@ fn check_against_lagrangian(m: &Model, kind: Ref) {
     for &t in &[0.0, 0.11, 0.23, 0.37] {
         let (theta, theta_dot, theta_ddot, want) = lagrangian_torque(m, kind, &path, t);
         let pose = path.pos(t);
-        let got = m
-            .inverse_dynamics(
-                &mm,
-                &Friction::none(),
-                &pose,
-                &theta,
-                &theta_dot,
-                &theta_ddot,
-            )
-            .unwrap();
+        let got = m.inverse_dynamics(
+            &mm,
+            &Friction::none(),
+            &cfg(m, &pose, &theta),
+            &theta_dot,
+            &theta_ddot,
+        );
         let scale = want.amax().max(1e-3);
         assert!(
             (got - want).amax() <= 1e-6 * scale,
@@ -326,7 +329,7 @@ fn energy_matches_reference_points() {
                 let [theta, theta_dot, _] = m
                     .joint_reference(&x, &xd, &path.acc(t), m.params.mode)
                     .unwrap();
-                let (tk, v) = m.energy(&mm, &x, &theta, &theta_dot).unwrap();
+                let (tk, v) = m.energy(&mm, &cfg(&m, &x, &theta), &theta_dot);
                 let t_ref = 0.5 * xd.dot(&(mass_x(&m, kind, &x) * xd));
                 let v_ref = potential(&m, kind, &x);
                 assert!((tk - t_ref).abs() <= 1e-9 * t_ref, "T {tk} vs {t_ref}");
@@ -354,15 +357,19 @@ fn power_balance_along_trajectory() {
             };
             let energy = |t: f64| {
                 let [th, thd, _] = state(t);
-                let (tk, v) = m.energy(&mm, &path.pos(t), &th, &thd).unwrap();
+                let (tk, v) = m.energy(&mm, &cfg(&m, &path.pos(t), &th), &thd);
                 tk + v
             };
             for k in 0..10 {
                 let t = 0.043 * k as f64;
                 let [th, thd, thdd] = state(t);
-                let tau = m
-                    .inverse_dynamics(&mm, &Friction::none(), &path.pos(t), &th, &thd, &thdd)
-                    .unwrap();
+                let tau = m.inverse_dynamics(
+                    &mm,
+                    &Friction::none(),
+                    &cfg(&m, &path.pos(t), &th),
+                    &thd,
+                    &thdd,
+                );
                 let power = thd.dot(&tau);
                 let de = d4(|s| energy(t + s), 1e-4);
                 let scale = thd.norm() * tau.norm();
@@ -386,13 +393,19 @@ fn passive_energy_drift(
         let theta = m.inverse_kinematics(x, m.params.mode).unwrap();
         let (_, _, jac) = m.jacobians(x, m.params.mode).unwrap();
         let acc = m
-            .forward_dynamics(mm, &Friction::none(), x, &theta, w, &Vector4::zeros())
+            .forward_dynamics(
+                mm,
+                &Friction::none(),
+                &cfg(m, x, &theta),
+                w,
+                &Vector4::zeros(),
+            )
             .unwrap();
         (jac.j * w, acc)
     };
     let energy = |x: &Vector4<f64>, w: &Vector4<f64>| {
         let theta = m.inverse_kinematics(x, m.params.mode).unwrap();
-        let (t, v) = m.energy(mm, x, &theta, w).unwrap();
+        let (t, v) = m.energy(mm, &cfg(m, x, &theta), w);
         (t, t + v)
     };
     let dt = 2e-4;
@@ -445,7 +458,7 @@ fn velocity_terms_are_not_negligible() {
         let x = start;
         let theta = m.inverse_kinematics(&x, m.params.mode).unwrap();
         let w = Vector4::new(2.0, -1.0, 1.5, 0.5);
-        let d = m.dynamics_terms(&mm, &x, &theta, &w).unwrap();
+        let d = m.dynamics_terms(&mm, &cfg(&m, &x, &theta), &w);
         assert!(
             d.c.amax() > 1e-3 * d.g.amax(),
             "velocity terms are not negligible: {}",
@@ -484,15 +497,15 @@ fn rigid_equals_lumped_with_extras_zeroed() {
             let pose = pose_in_box(&m, [next(), next(), next(), next()]);
             let theta = m.inverse_kinematics(&pose, m.params.mode).unwrap();
             let w = Vector4::new(next(), next(), next(), next()) * 3.0;
-            let a = m.dynamics_terms(&lumped, &pose, &theta, &w).unwrap();
-            let r = m.dynamics_terms(&rigid, &pose, &theta, &w).unwrap();
+            let a = m.dynamics_terms(&lumped, &cfg(&m, &pose, &theta), &w);
+            let r = m.dynamics_terms(&rigid, &cfg(&m, &pose, &theta), &w);
             let tol = 1e-12;
             assert!((a.m - r.m).amax() <= tol * a.m.amax(), "{} vs {}", a.m, r.m);
             assert!((a.c - r.c).amax() <= tol * a.c.amax().max(1e-9));
             assert!((a.g - r.g).amax() <= tol * a.g.amax());
             // Slender rods differ from end masses by exactly m_d/12 |Cdot - Bdot|^2 per limb.
-            let (t_end, v_end) = m.energy(&rigid, &pose, &theta, &w).unwrap();
-            let (t_rod, v_rod) = m.energy(&rod, &pose, &theta, &w).unwrap();
+            let (t_end, v_end) = m.energy(&rigid, &cfg(&m, &pose, &theta), &w);
+            let (t_rod, v_rod) = m.energy(&rod, &cfg(&m, &pose, &theta), &w);
             let geo = m.loop_geometry(&pose, &theta);
             let mut extra = 0.0;
             for i in 0..N_LIMBS {
@@ -547,16 +560,13 @@ fn static_gravity_torques_balance_the_weights() {
                 let dez = d4(|s| arm_dir(p, i, theta[i] + s).z, 1e-4);
                 want[i] += g * (ms.arm_mass / 2.0 + ml) * b * dez;
             }
-            let tau = m
-                .inverse_dynamics(&mm, &Friction::none(), &pose, &theta, &z, &z)
-                .unwrap();
+            let tau = m.inverse_dynamics(&mm, &Friction::none(), &cfg(&m, &pose, &theta), &z, &z);
             assert!((tau - want).amax() <= 1e-9 * want.amax(), "{tau} vs {want}");
 
             // Rigid plant: G = dV/dtheta with V of the reference points, through forward geometry.
             let rigid = MassModel::rigid(p, RigidOptions::default());
-            let tau_r = m
-                .inverse_dynamics(&rigid, &Friction::none(), &pose, &theta, &z, &z)
-                .unwrap();
+            let tau_r =
+                m.inverse_dynamics(&rigid, &Friction::none(), &cfg(&m, &pose, &theta), &z, &z);
             let mut want_r = Vector4::zeros();
             for j in 0..N_LIMBS {
                 want_r[j] = d4(
@@ -586,10 +596,8 @@ fn friction_is_added_on_the_torque_side() {
         let theta = m.inverse_kinematics(&pose, m.params.mode).unwrap();
         let w = Vector4::new(0.3, -0.2, 0.0, 1.0);
         let a = Vector4::new(1.0, 2.0, -3.0, 0.5);
-        let with = m.inverse_dynamics(&mm, &fr, &pose, &theta, &w, &a).unwrap();
-        let without = m
-            .inverse_dynamics(&mm, &Friction::none(), &pose, &theta, &w, &a)
-            .unwrap();
+        let with = m.inverse_dynamics(&mm, &fr, &cfg(&m, &pose, &theta), &w, &a);
+        let without = m.inverse_dynamics(&mm, &Friction::none(), &cfg(&m, &pose, &theta), &w, &a);
         let fp = &m.params.friction;
         for i in 0..N_LIMBS {
             let f = fp.viscous[i] * w[i]
@@ -610,9 +618,9 @@ fn singular_configuration_is_an_error() {
         p.singularity.serial_threshold = 10.0;
         let strict = Model { params: p, ..m };
         let theta = m.inverse_kinematics(&m.home, m.params.mode).unwrap();
-        let e = strict
-            .dynamics_terms(&mm, &m.home, &theta, &Vector4::zeros())
-            .unwrap_err();
+        // A singular configuration cannot even be built, so no dynamics are computed there.
+        let _ = &mm;
+        let e = Configuration::new(&strict, &m.home, &theta).unwrap_err();
         assert!(matches!(e, Error::Singular { .. }), "{e}");
     }
 }
@@ -626,7 +634,7 @@ proptest! {
         let mm = if rigid { mass_model(&m, Ref::Rigid) } else { mass_model(&m, Ref::Lumped) };
         let pose = pose_in_box(&m, u);
         let theta = m.inverse_kinematics(&pose, m.params.mode).unwrap();
-        let d = m.dynamics_terms(&mm, &pose, &theta, &Vector4::zeros()).unwrap();
+        let d = m.dynamics_terms(&mm, &cfg(&m, &pose, &theta), &Vector4::zeros());
         prop_assert!((d.m - d.m.transpose()).amax() <= 1e-14 * d.m.amax());
         let ev = d.m.symmetric_eigenvalues();
         prop_assert!(ev.min() > 1e-6 * ev.max(), "eigenvalues {}", ev);
@@ -649,12 +657,12 @@ proptest! {
         let pose = pose_in_box(&m, u);
         let theta = m.inverse_kinematics(&pose, m.params.mode).unwrap();
         let w = Vector4::from(w);
-        let d = m.dynamics_terms(&mm, &pose, &theta, &w).unwrap();
+        let d = m.dynamics_terms(&mm, &cfg(&m, &pose, &theta), &w);
         // Mdot along the motion: the straight pose line with velocity J theta_dot.
         let m_at = |s: f64| {
             let x = pose + d.pose_dot * s;
             let th = m.inverse_kinematics(&x, m.params.mode).unwrap();
-            m.dynamics_terms(&mm, &x, &th, &Vector4::zeros()).unwrap().m
+            m.dynamics_terms(&mm, &cfg(&m, &x, &th), &Vector4::zeros()).m
         };
         let m_dot = d4(m_at, 1e-4);
         let lhs = w.dot(&(m_dot * w));
@@ -677,8 +685,8 @@ proptest! {
         let pose = pose_in_box(&m, u);
         let theta = m.inverse_kinematics(&pose, m.params.mode).unwrap();
         let (w, a) = (Vector4::from(w), Vector4::from(a));
-        let tau = m.inverse_dynamics(&mm, &fr, &pose, &theta, &w, &a).unwrap();
-        let back = m.forward_dynamics(&mm, &fr, &pose, &theta, &w, &tau).unwrap();
+        let tau = m.inverse_dynamics(&mm, &fr, &cfg(&m, &pose, &theta), &w, &a);
+        let back = m.forward_dynamics(&mm, &fr, &cfg(&m, &pose, &theta), &w, &tau).unwrap();
         prop_assert!((back - a).amax() <= 1e-9 * (1.0 + a.amax()), "{} vs {}", back, a);
         }
     }

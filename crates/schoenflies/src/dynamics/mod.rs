@@ -21,6 +21,7 @@ pub use mass::{DistalModel, MassModel, RigidOptions};
 
 use nalgebra::{Matrix3x4, Matrix4, Vector4};
 
+use crate::config::Configuration;
 use crate::error::{check_finite, At, Error, Result};
 use crate::jacobian::Jacobians;
 use crate::kinematics::{LoopGeometry, Model};
@@ -53,8 +54,9 @@ pub struct TorqueProfile {
 }
 
 impl Model {
-    /// Assemble `M`, `c`, `G` from a loop geometry and its Jacobians (see the module docs).
-    /// `geo` and `jac` must belong to the same consistent `(pose, theta)`.
+    /// Assemble `M`, `c`, `G` from a loop geometry and its Jacobians (see the module docs):
+    /// the kernel behind [`Model::dynamics_terms`], for callers that hold the parts of a
+    /// [`Configuration`]. `geo` and `jac` must belong to the same consistent `(pose, theta)`.
     #[inline]
     pub fn assemble(
         &self,
@@ -114,20 +116,16 @@ impl Model {
         DynamicsTerms { m, c, g, pose_dot }
     }
 
-    /// `M(theta)`, `C(theta, theta_dot) theta_dot`, `G(theta)` (Eq. 21-22) of the consistent
-    /// state `pose` [m, m, m, rad], `theta` [rad], `theta_dot` [rad/s].
-    /// `SingularityError` if `J_x` or `J_theta` is past its threshold.
+    /// `M(theta)`, `C(theta, theta_dot) theta_dot`, `G(theta)` (Eq. 21-22) of configuration
+    /// `cfg` moving with joint rates `theta_dot` [rad/s].
     #[inline]
     pub fn dynamics_terms(
         &self,
         mm: &MassModel,
-        pose: &Vector4<f64>,
-        theta: &Vector4<f64>,
+        cfg: &Configuration,
         theta_dot: &Vector4<f64>,
-    ) -> Result<DynamicsTerms> {
-        let geo = self.loop_geometry(pose, theta);
-        let jac = self.jacobians_of(&geo, pose)?;
-        Ok(self.assemble(mm, &geo, &jac, theta_dot))
+    ) -> DynamicsTerms {
+        self.assemble(mm, cfg.geometry(), cfg.jacobians(), theta_dot)
     }
 
     /// Inverse dynamics (Eq. 23): `tau = M theta_ddot + C theta_dot + G + f` [N m].
@@ -136,13 +134,12 @@ impl Model {
         &self,
         mm: &MassModel,
         friction: &Friction,
-        pose: &Vector4<f64>,
-        theta: &Vector4<f64>,
+        cfg: &Configuration,
         theta_dot: &Vector4<f64>,
         theta_ddot: &Vector4<f64>,
-    ) -> Result<Vector4<f64>> {
-        let d = self.dynamics_terms(mm, pose, theta, theta_dot)?;
-        Ok(d.m * theta_ddot + d.c + d.g + friction.torque(theta, theta_dot))
+    ) -> Vector4<f64> {
+        let d = self.dynamics_terms(mm, cfg, theta_dot);
+        d.m * theta_ddot + d.c + d.g + friction.torque(cfg.theta(), theta_dot)
     }
 
     /// Forward dynamics: `theta_ddot = M^-1 (tau - C theta_dot - G - f)` [rad/s^2] by Cholesky
@@ -152,14 +149,13 @@ impl Model {
         &self,
         mm: &MassModel,
         friction: &Friction,
-        pose: &Vector4<f64>,
-        theta: &Vector4<f64>,
+        cfg: &Configuration,
         theta_dot: &Vector4<f64>,
         tau: &Vector4<f64>,
     ) -> Result<Vector4<f64>> {
-        let d = self.dynamics_terms(mm, pose, theta, theta_dot)?;
-        let rhs = tau - d.c - d.g - friction.torque(theta, theta_dot);
-        solve_mass(&d.m, &rhs, pose)
+        let d = self.dynamics_terms(mm, cfg, theta_dot);
+        let rhs = tau - d.c - d.g - friction.torque(cfg.theta(), theta_dot);
+        solve_mass(&d.m, &rhs, cfg.pose())
     }
 
     /// Kinetic and potential energy `(T, V)` [J] of a state. `V = g sum_k m_k z_k` with the
@@ -168,13 +164,11 @@ impl Model {
     pub fn energy(
         &self,
         mm: &MassModel,
-        pose: &Vector4<f64>,
-        theta: &Vector4<f64>,
+        cfg: &Configuration,
         theta_dot: &Vector4<f64>,
-    ) -> Result<(f64, f64)> {
-        let geo = self.loop_geometry(pose, theta);
-        let jac = self.jacobians_of(&geo, pose)?;
-        let pose_dot = jac.j * theta_dot;
+    ) -> (f64, f64) {
+        let (pose, geo) = (cfg.pose(), cfg.geometry());
+        let pose_dot = cfg.pose_dot(theta_dot);
         let mut t = 0.5 * pose_dot.dot(&(mm.pose_mass * pose_dot));
         let mut v = mm.gravity
             * (mm.carrier_mass * pose[2] + mm.slider_mass * mm.platform.slider_centre(pose).z);
@@ -192,7 +186,7 @@ impl Model {
                 v += mm.gravity * mid * 0.5 * (geo.elbows[i].z + geo.joints[i].z);
             }
         }
-        Ok((t, v))
+        (t, v)
     }
 }
 
@@ -291,11 +285,10 @@ mod tests {
         let model = Model::new(RobotParams::prototype()).unwrap();
         let mut mm = MassModel::lumped(&model.params);
         mm.axis_inertia = [-1.0; N_LIMBS];
-        let pose = model.home;
-        let theta = model.inverse_kinematics(&pose, model.params.mode).unwrap();
+        let cfg = Configuration::at_pose(&model, &model.home, model.params.mode).unwrap();
         let z = Vector4::zeros();
         let e = model
-            .forward_dynamics(&mm, &Friction::none(), &pose, &theta, &z, &z)
+            .forward_dynamics(&mm, &Friction::none(), &cfg, &z, &z)
             .unwrap_err();
         assert!(matches!(e, Error::NotPositiveDefinite { .. }), "{e}");
     }
