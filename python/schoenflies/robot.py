@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _core
+from . import _checks, _core
 from . import dynamics as _dynamics
 from ._checks import as_batch
 from .errors import ParameterError
@@ -24,12 +24,14 @@ from .params import dump_toml, flat_to_nested, load_toml, nested_to_flat, resolv
 
 __all__ = [
     "ALL_MODES",
+    "VERDICTS",
     "ArmPair",
     "Jacobians",
     "LimbMode",
     "ModeDescription",
     "Platform",
     "Robot",
+    "Usability",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -64,6 +66,60 @@ class Jacobians:
     j: FloatArray
     j_slider: FloatArray
     j_carrier: FloatArray
+
+
+#: Verdict codes of :meth:`Robot.usable` (the core's ``Verdict``), with their meaning.
+VERDICTS: dict[int, str] = {
+    0: "usable",
+    1: "not finite",
+    2: "unreachable",
+    3: "parallel (type II) singularity",
+    4: "serial (type I) singularity",
+    5: "ill-conditioned",
+    6: "phi outside the platform's travel",
+    7: "joint limit",
+    8: "arms too close",
+    9: "joint-angle jump",
+}
+
+
+@dataclass(frozen=True)
+class Usability:
+    """The core's usability verdict per pose (see :meth:`Robot.usable`); arrays ``(N,)``.
+
+    Attributes:
+        usable: the pose passes every criterion.
+        reason: verdict code (:data:`VERDICTS`), 0 if usable.
+        limb: 1-based limb (unreachable, serial), joint (limit, jump) or first arm of the
+            pair (clearance); 0 if none.
+        value: the measure (singularities, condition), angle [rad] (phi, joint), distance
+            [m] (arms) or jump [rad] behind the verdict; NaN if none.
+    """
+
+    usable: NDArray[np.bool_]
+    reason: NDArray[np.int64]
+    limb: NDArray[np.int64]
+    value: FloatArray
+
+    def describe(self, k: int) -> str:
+        """The verdict of sample ``k`` in words, with its limb and value (units)."""
+        code, limb, v = int(self.reason[k]), int(self.limb[k]), float(self.value[k])
+        text = VERDICTS[code]
+        if code == 2:
+            return f"{text}, the loop of limb {limb} cannot close"
+        if code in (3, 5):
+            return f"{text}, measure {v:.3g}"
+        if code == 4:
+            return f"{text} of limb {limb}, min_jtheta_normalized = {v:.3g}"
+        if code == 6:
+            return f"{text}, phi = {np.degrees(v):.2f} deg"
+        if code == 7:
+            return f"{text} of joint {limb}, theta_{limb} = {np.degrees(v):.2f} deg"
+        if code == 8:
+            return f"{text}, arm {limb} and another {v * 1e3:.1f} mm apart"
+        if code == 9:
+            return f"{text} of joint {limb} by {np.degrees(v):.1f} deg from the previous sample"
+        return text
 
 
 @dataclass(frozen=True)
@@ -382,6 +438,36 @@ class Robot:
         p, single = as_batch(pose, "pose")
         d = self._model.singularity_measures(p, self._mode(mode))
         return {k: _out(np.asarray(v), single) for k, v in d.items()}
+
+    def usable(
+        self,
+        pose: ArrayLike,
+        mode: str | None = None,
+        *,
+        parallel: float | None = None,
+        serial: float | None = None,
+        condition: float | None = None,
+        max_jump: float | None = None,
+    ) -> Usability:
+        """The core's one usability check of each pose (the home search, the workspace map and
+        the trajectory check use it): reachable, ``phi`` within the platform's travel,
+        singularity measures above ``parallel`` / ``serial`` (default: the robot's
+        thresholds), condition number of ``diag(1,1,1,L) J`` at most ``condition``, joints
+        within their limits, arms at least ``limits.arm_clearance`` apart, and (for a batch)
+        no joint angle changing by more than ``max_jump`` [rad] between consecutive samples.
+        Never raises for a bad pose: the verdict says what fails."""
+        p, single = as_batch(pose, "pose")
+        opts = {}
+        for key, value in (
+            ("parallel", parallel),
+            ("serial", serial),
+            ("condition", condition),
+            ("max_jump", max_jump),
+        ):
+            if value is not None:
+                opts[key] = _checks.real(key, value, nonneg=True, allow_inf=True)
+        d = self._model.usable(p, self._mode(mode), **opts)
+        return Usability(**{k: _out(np.asarray(v), single) for k, v in d.items()})
 
     def loop_geometry(
         self, pose: ArrayLike, mode: str | None = None

@@ -1191,6 +1191,12 @@ def _pose_text(pose: Array) -> str:
     )
 
 
+#: Default ``max_jump`` of :func:`check` [rad]: no joint of a sampled trajectory moves
+#: 90 deg between two samples; an inverse-geometry branch change or a wrap through +-180 deg
+#: does.
+DEFAULT_MAX_JUMP = math.pi / 2
+
+
 def check(
     trajectory: CartesianTrajectory,
     robot: Any,
@@ -1198,9 +1204,13 @@ def check(
     parallel: float | None = None,
     serial: float | None = None,
     condition: float | None = None,
+    max_jump: float = DEFAULT_MAX_JUMP,
 ) -> CheckReport:
     """Check every sample of ``trajectory`` against ``robot``: reachable (inverse geometry),
-    clear of parallel and serial singularities, within the joint limits.
+    clear of parallel and serial singularities, within the joint limits, and, for a robot
+    with the core's :meth:`~schoenflies.Robot.usable` check, ``phi`` within the platform's
+    travel, the arms clear of each other and no joint angle jumping by more than
+    ``max_jump`` [rad] between two samples (a branch change or a wrap through +-180 deg).
 
     One batch call per measure: ``robot.inverse_kinematics``, ``robot.singularity_measures``.
     A sample is bad when the inverse geometry fails, when ``|det_jx_normalized| < parallel``
@@ -1214,6 +1224,8 @@ def check(
         robot: a :class:`schoenflies.Robot` (or anything with the same methods).
         parallel, serial, condition: thresholds overriding ``robot.singularity_thresholds``
             (e.g. to demand a margin).
+        max_jump: largest joint-angle change between consecutive samples [rad] (default
+            :data:`DEFAULT_MAX_JUMP`).
 
     Returns:
         A :class:`CheckReport`.
@@ -1290,6 +1302,17 @@ def check(
                 limit_text = f"> theta_max = {math.degrees(lim_hi[i]):.2f} deg"
             reason = f"joint {i + 1} outside its limits, theta_{i + 1} = {value:.2f} deg"
             failures.append((k, f"{reason} {limit_text}", i + 1))
+    usable = getattr(robot, "usable", None)
+    if m and usable is not None:
+        # The core's check covers what the measures above do not: the platform's travel,
+        # arm clearance and joint-angle jumps (the singularities and limits are reported
+        # above with their thresholds).
+        jump = _non_negative("max_jump", max_jump)
+        u = usable(pose[:m], parallel=0.0, serial=0.0, max_jump=jump)
+        k = first(~u.usable & np.isin(u.reason, (6, 8, 9)))
+        if k is not None:
+            lb = int(u.limb[k]) or None
+            failures.append((k, u.describe(k), lb if int(u.reason[k]) != 6 else None))
     if unreachable is not None:
         limb = unreachable.limb
         reason = f"unreachable, the loop of limb {limb} cannot close ({unreachable})"
