@@ -25,7 +25,7 @@ pub mod platform;
 pub mod sim;
 
 pub use config::{Configuration, UsableOptions, Verdict};
-pub use control::{Controller, JointState, Law, Reference};
+pub use control::{ControlInput, ControlLaw, ControllerModel, JointState, Reference};
 pub use dynamics::{
     torque_profile, DistalModel, DynamicsTerms, Friction, MassModel, RigidOptions, TorqueProfile,
 };
