@@ -82,29 +82,40 @@ def test_core_modules_have_no_import_cycle() -> None:
 
 
 def python_graph(pkg: Path) -> dict[str, set[str]]:
-    names = {f.stem for f in pkg.glob("*.py")}
-    graph: dict[str, set[str]] = {n: set() for n in names}
-    for f in pkg.glob("*.py"):
+    """Modules of the package (``trajectory.check``, ...; the top ``__init__`` left out, a
+    subpackage's ``__init__`` is the subpackage) and what each imports of the others."""
+
+    def name_of(f: Path) -> str:
+        parts = list(f.relative_to(pkg).with_suffix("").parts)
+        return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+    files = {name_of(f): f for f in pkg.rglob("*.py")}
+    graph: dict[str, set[str]] = {n: set() for n in files if n}
+    for name, f in files.items():
+        if not name:
+            continue
         tree = ast.parse(f.read_text())
         skip: set[int] = set()
         for node in ast.walk(tree):
             if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
                 skip |= {id(n) for b in node.body for n in ast.walk(b)}
+        here = name.split(".") if f.name == "__init__.py" else name.split(".")[:-1]
         for node in ast.walk(tree):
-            if id(node) in skip or not isinstance(node, ast.ImportFrom) or node.level != 1:
+            if id(node) in skip or not isinstance(node, ast.ImportFrom) or node.level == 0:
                 continue
-            if node.module:
-                targets = {node.module.split(".")[0]}
-            else:
-                targets = {a.name for a in node.names}
-            graph[f.stem] |= {t for t in targets if t in names and t != f.stem}
-    graph.pop("__init__", None)
-    for deps in graph.values():
-        deps.discard("__init__")
+            base = here[: len(here) - (node.level - 1)]
+            mods = [node.module] if node.module else [a.name for a in node.names]
+            for m in mods:
+                target = ".".join([*base, *m.split(".")])
+                while target and target not in graph:
+                    target = target.rpartition(".")[0]
+                if target and target != name:
+                    graph[name].add(target)
     return graph
 
 
 def test_python_modules_have_no_import_cycle() -> None:
     graph = python_graph(ROOT / "python" / "schoenflies")
     assert "robot" in graph and "params" in graph["robot"]
+    assert "trajectory.container" in graph["trajectory.cycle"]
     assert _cycle(graph) is None, f"import cycle: {' -> '.join(_cycle(graph) or [])}"
