@@ -15,8 +15,6 @@ assembled by the core's kinematics (``loop_geometry``), i.e. the desired motion.
 
 from __future__ import annotations
 
-import math
-import numbers
 import os
 import shutil
 from pathlib import Path
@@ -25,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from . import _checks
 from .errors import ParameterError
 
 if TYPE_CHECKING:
@@ -41,14 +40,7 @@ _MAX_FRAMES = 100_000  # ~1 h at 25 frames/s
 
 def _positive(key: str, value: Any, unit: str) -> float:
     """A finite real number > 0 (not a bool nor a string), else ParameterError(key=key)."""
-    ok = isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
-    v = float(value) if ok else math.nan
-    if not (math.isfinite(v) and v > 0.0):
-        shown = repr(v) if ok else repr(value)
-        raise ParameterError(
-            f"{key} = {shown} {unit}: expected a finite number > 0", key=key, value=value
-        )
-    return v
+    return _checks.real(key, value, positive=True, unit=unit)
 
 
 def _frames(traj: CartesianTrajectory, fps: float, duration: float | None) -> FloatArray:

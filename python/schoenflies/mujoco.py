@@ -41,6 +41,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import _checks
 from .errors import MissingDependencyError, ParameterError, SimulationDivergedError
 
 if TYPE_CHECKING:
@@ -207,12 +208,10 @@ def to_mjcf(
     f = robot.params
     pose0 = np.asarray(robot.home if pose is None else pose, dtype=float).reshape(4)
     theta0, elbows, joints = robot.loop_geometry(pose0)
-    w = float(bar_half_width)
-    if not (w >= 0.0 and math.isfinite(w)):
-        raise ParameterError(f"bar_half_width = {w!r} m must be >= 0", key="bar_half_width")
-    dt = float(SOLVER["timestep"] if timestep is None else timestep)
-    if not (dt > 0.0 and math.isfinite(dt)):
-        raise ParameterError(f"timestep = {dt!r} s must be > 0", key="timestep")
+    w = _checks.real("bar_half_width", bar_half_width, nonneg=True, unit="m")
+    dt = _checks.real(
+        "timestep", SOLVER["timestep"] if timestep is None else timestep, positive=True, unit="s"
+    )
 
     g = float(f["inertia.gravity"])
     m_arm = float(f["inertia.arm_mass"])

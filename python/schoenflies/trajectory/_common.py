@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .. import _checks
 from ..errors import ParameterError, TrajectoryError
 
 #: Default centre of the test cycle when no robot is given: (x, y, z, phi) [m, m, m, rad].
@@ -77,30 +78,16 @@ def _floats(a: Array) -> str:
 
 
 def _finite(key: str, value: Any) -> float:
-    if not _is_real(value):
-        raise ParameterError(
-            f"{key} = {_short(value)} is not a real number ({type(value).__name__})",
-            key=key,
-            value=value,
-        )
-    v = float(value)
-    if not math.isfinite(v):
-        raise ParameterError(f"{key} = {v!r} must be finite", key=key, value=v)
-    return v
+    """A finite real number (the package's one check, :func:`schoenflies._checks.real`)."""
+    return _checks.real(key, value)
 
 
 def _positive(key: str, value: Any) -> float:
-    v = _finite(key, value)
-    if v <= 0.0:
-        raise ParameterError(f"{key} = {v!r} must be > 0", key=key, value=v)
-    return v
+    return _checks.real(key, value, positive=True)
 
 
 def _non_negative(key: str, value: Any) -> float:
-    v = _finite(key, value)
-    if v < 0.0:
-        raise ParameterError(f"{key} = {v!r} must be >= 0", key=key, value=v)
-    return v
+    return _checks.real(key, value, nonneg=True)
 
 
 def _time_step(sample_rate: float | None, dt: float | None) -> float:
