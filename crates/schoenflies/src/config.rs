@@ -258,8 +258,8 @@ impl Model {
                 limb: None,
                 value: g.l,
                 reason: "the robot cannot assemble: no pose below the base centre is reachable \
-                         and usable (non-singular, within the joint limits, arms clear) in the working mode \
-                         (check b, l, r, the limb bases and the limits)",
+                         and usable (non-singular, within the joint limits, arms clear) in the \
+                         working mode (check b, l, r, the limb bases and the limits)",
             });
         }
         let k_mid = (best.0 + best.1 - 1) as f64 / 2.0;

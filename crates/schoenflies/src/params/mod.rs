@@ -198,8 +198,8 @@ impl RobotParams {
     /// and 2 (the `+y` side) and slides along `e_x` (parallel to `A_1 A_2`) on the carrier,
     /// which carries limbs 3 and 4 and the end effector; a rack on the slider turns a pinion
     /// of pitch radius 20 mm on the carrier (`h = 2 pi 20 mm = 125.7 mm/rev`), which turns the
-    /// end effector; travel +/- 62.8 mm (`phi` within +/- 180 deg). The bars are heavier than the screw's
-    /// sub-platforms (rack, pinion, guide); the rest is the prototype's.
+    /// end effector; travel +/- 62.8 mm (`phi` within +/- 180 deg). The bars are heavier than
+    /// the screw's sub-platforms (rack, pinion, guide); the rest is the prototype's.
     pub fn i4l() -> Self {
         let mut p = RobotParams::prototype();
         let on = [
