@@ -445,6 +445,7 @@ impl Model {
             serial: serial.unwrap_or(d.serial),
             condition: condition.unwrap_or(d.condition),
             max_jump: max_jump.unwrap_or(d.max_jump),
+            joint_limits: true,
         };
         let n = pv.nrows();
         let (ok, reason, limb, value) = py.detach(|| {

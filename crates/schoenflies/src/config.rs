@@ -106,6 +106,9 @@ pub struct UsableOptions {
     /// Largest allowed joint-angle change between consecutive samples of a batch [rad]
     /// (infinite: not checked).
     pub max_jump: f64,
+    /// Check `limits.theta_min/max` (the home search does not: the home pose proves that the
+    /// geometry assembles, whatever limits a user sets).
+    pub joint_limits: bool,
 }
 
 impl UsableOptions {
@@ -117,6 +120,7 @@ impl UsableOptions {
             serial: s.serial_threshold,
             condition: f64::INFINITY,
             max_jump: f64::INFINITY,
+            joint_limits: true,
         }
     }
 
@@ -223,10 +227,13 @@ impl Verdict {
 impl Model {
     /// Scan the vertical axis below the base centre (`x = y = phi = 0`) for the longest
     /// interval that is [`Model::usable`] in the working mode with both singularity measures
-    /// at least ten times their thresholds, and return its midpoint.
+    /// at least ten times their thresholds (joint limits not applied), and return its midpoint.
     pub(crate) fn find_home(&self) -> Result<Vector4<f64>> {
         let g = &self.params.geometry;
-        let opts = UsableOptions::of(self).scaled(10.0);
+        let opts = UsableOptions {
+            joint_limits: false,
+            ..UsableOptions::of(self).scaled(10.0)
+        };
         let top = self
             .limbs
             .iter()
@@ -258,8 +265,8 @@ impl Model {
                 limb: None,
                 value: g.l,
                 reason: "the robot cannot assemble: no pose below the base centre is reachable \
-                         and usable (non-singular, within the joint limits, arms clear) in the \
-                         working mode (check b, l, r, the limb bases and the limits)",
+                         and usable (non-singular, arms clear) in the working mode (check b, l, \
+                         r, the limb bases and limits.arm_clearance)",
             });
         }
         let k_mid = (best.0 + best.1 - 1) as f64 / 2.0;
@@ -314,7 +321,8 @@ impl Model {
         }
         let lim = &self.params.limits;
         for i in 0..N_LIMBS {
-            if !(theta[i] >= lim.theta_min[i] && theta[i] <= lim.theta_max[i]) {
+            if opts.joint_limits && !(theta[i] >= lim.theta_min[i] && theta[i] <= lim.theta_max[i])
+            {
                 return Err(Verdict::JointLimit {
                     joint: i,
                     theta: theta[i],

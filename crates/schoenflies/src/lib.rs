@@ -23,6 +23,7 @@ pub mod mode;
 pub mod params;
 pub mod platform;
 pub mod sim;
+pub mod topp;
 
 pub use config::{Configuration, UsableOptions, Verdict};
 pub use control::{ControlInput, ControlLaw, ControllerModel, JointState, Reference};
