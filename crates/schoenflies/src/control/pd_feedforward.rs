@@ -5,9 +5,8 @@
 use nalgebra::Vector4;
 
 use super::computed_torque::with_lambda;
-use super::{
-    tracking_error, ControlInput, ControlLaw, ControllerModel, GainSpec, LawSpec, Reference,
-};
+use super::pd_gravity::MODEL_PD_GAINS;
+use super::{tracking_error, ControlInput, ControlLaw, ControllerModel, LawSpec, Reference};
 use crate::error::Result;
 use crate::kinematics::Model;
 
@@ -15,23 +14,7 @@ use crate::kinematics::Model;
 pub(super) const SPEC: LawSpec = LawSpec {
     name: "pd_feedforward",
     summary: "tau_id(reference) - kp e - kd e_dot",
-    gains: &[
-        GainSpec {
-            name: "kp",
-            unit: "N m/rad",
-            default: None,
-        },
-        GainSpec {
-            name: "kd",
-            unit: "N m s/rad",
-            default: None,
-        },
-        GainSpec {
-            name: "lam",
-            unit: "N m",
-            default: None,
-        },
-    ],
+    gains: MODEL_PD_GAINS,
     build: |g, m| {
         Ok(Box::new(PdFeedforward {
             kp: g.get(0),

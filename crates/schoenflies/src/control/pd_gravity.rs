@@ -10,27 +10,31 @@ use super::{
 use crate::error::Result;
 use crate::kinematics::Model;
 
+/// The gains of the model-based PD laws (`pd_gravity`, `pd_feedforward`): `kp` [N m/rad],
+/// `kd` [N m s/rad] and the paper's friction term `lam` [N m].
+pub(super) const MODEL_PD_GAINS: &[GainSpec] = &[
+    GainSpec {
+        name: "kp",
+        unit: "N m/rad",
+        default: None,
+    },
+    GainSpec {
+        name: "kd",
+        unit: "N m s/rad",
+        default: None,
+    },
+    GainSpec {
+        name: "lam",
+        unit: "N m",
+        default: None,
+    },
+];
+
 /// The registration of `pd_gravity`.
 pub(super) const SPEC: LawSpec = LawSpec {
     name: "pd_gravity",
     summary: "-kp e - kd e_dot + G(theta) + f(theta, theta_dot)",
-    gains: &[
-        GainSpec {
-            name: "kp",
-            unit: "N m/rad",
-            default: None,
-        },
-        GainSpec {
-            name: "kd",
-            unit: "N m s/rad",
-            default: None,
-        },
-        GainSpec {
-            name: "lam",
-            unit: "N m",
-            default: None,
-        },
-    ],
+    gains: MODEL_PD_GAINS,
     build: |g, m| {
         Ok(Box::new(PdGravity {
             kp: g.get(0),
