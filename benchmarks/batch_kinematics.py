@@ -17,7 +17,9 @@ import schoenflies as sf
 
 def numpy_ik(params: dict, pose: np.ndarray, mode: str) -> np.ndarray:
     """Vectorised reference: theta (N, 4) of poses (N, 4)."""
-    b, link, r, h, z0 = (params[f"geometry.{k}"] for k in ("b", "l", "r", "h", "z0"))
+    b, link, r = (params[f"geometry.{k}"] for k in ("b", "l", "r"))
+    h, offset = params["platform.lead"], params["platform.offset"]
+    axis = np.asarray(params["platform.axis"], dtype=float)
     out = np.empty_like(pose)
     for i in range(4):
         pan, tilt = params["limb.pan"][i], params["limb.tilt"][i]
@@ -27,9 +29,9 @@ def numpy_ik(params: dict, pose: np.ndarray, mode: str) -> np.ndarray:
         )
         rt = (rz @ ry).T
         g = params["limb.attach_angle"][i]
-        s = 1.0 if params["limb.upper"][i] else 0.0
+        s = 1.0 if params["limb.platform"][i] == "slider" else 0.0
         c = pose[:, :3] + np.array([r * np.cos(g), r * np.sin(g), 0.0])
-        c[:, 2] += s * (z0 + h * pose[:, 3] / (2 * np.pi))
+        c += s * (offset + h * pose[:, 3:4] / (2 * np.pi)) * axis
         d = (c - np.array(params["limb.base"][i])) @ rt.T
         ii, jj = -2 * b * d[:, 1], -2 * b * d[:, 0]
         kk = np.sum(d * d, axis=1) + b * b - link * link

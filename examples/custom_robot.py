@@ -35,9 +35,9 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
 
     base = sf.Robot.prototype()
-    # Keys are dotted ("geometry.h") or unique leaf names ("payload"); SI units.
+    # Keys are dotted ("platform.lead") or unique leaf names ("payload"); SI units.
     # The copy is validated anew (a bad value raises sf.ParameterError naming the key).
-    variant = base.replace({"geometry.h": 0.08}, payload=0.5)
+    variant = base.replace({"platform.lead": 0.08}, payload=0.5)
     print("prototype:", base)
     print("variant:  ", variant)
 

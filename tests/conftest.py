@@ -24,12 +24,23 @@ def robot() -> sf.Robot:
     return sf.Robot.prototype()
 
 
+#: The built-in robots: the screw (Heli4-type) prototype and the I4L-type robot. The checks
+#: that must hold for every robot are parametrised over ``robots``.
+ROBOTS = ("prototype", "i4l")
+
+
+@pytest.fixture(scope="session", params=ROBOTS)
+def robots(request) -> sf.Robot:
+    return sf.Robot.builtin(request.param)
+
+
 def ref_points(params: dict, pose: np.ndarray, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Elbows B_i and platform joints C_i, (4, 3) each, straight from DESIGN §3 / Eq. 1."""
     b = params["geometry.b"]
     r = params["geometry.r"]
-    h = params["geometry.h"]
-    z0 = params["geometry.z0"]
+    h = params["platform.lead"]
+    offset = params["platform.offset"]
+    axis = np.asarray(params["platform.axis"], dtype=float)
     elbows = np.zeros((4, 3))
     joints = np.zeros((4, 3))
     for i in range(4):
@@ -41,9 +52,9 @@ def ref_points(params: dict, pose: np.ndarray, theta: np.ndarray) -> tuple[np.nd
         e = rz @ ry @ np.array([np.cos(theta[i]), np.sin(theta[i]), 0.0])
         elbows[i] = np.array(params["limb.base"][i]) + b * e
         g = params["limb.attach_angle"][i]
-        s = 1.0 if params["limb.upper"][i] else 0.0
-        offset = np.array([r * np.cos(g), r * np.sin(g), s * (z0 + h * pose[3] / (2 * np.pi))])
-        joints[i] = pose[:3] + offset
+        s = 1.0 if params["limb.platform"][i] == "slider" else 0.0
+        travel = s * (offset + h * pose[3] / (2 * np.pi))
+        joints[i] = pose[:3] + np.array([r * np.cos(g), r * np.sin(g), 0.0]) + travel * axis
     return elbows, joints
 
 

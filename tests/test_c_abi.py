@@ -211,7 +211,7 @@ def test_c_closed_loop_equals_simulate(c_loop: Path, tmp_path: Path, law: str) -
     # A robot other than the prototype, written by Python: the C reader must read it the same.
     robot = sf.Robot.prototype()
     if law == "pd_feedforward":
-        robot = robot.replace({"geometry.h": 0.08, "inertia.payload": 0.5})
+        robot = robot.replace({"platform.lead": 0.08, "inertia.payload": 0.5})
     name, ctrl, fmt = next(c for c in _cases(robot) if c[0] == law)
     cycle = sf.pick_and_place_cycle(cpm=120, robot=robot)
     args = _setup(tmp_path, robot, ctrl, fmt)

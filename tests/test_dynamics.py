@@ -24,14 +24,17 @@ def lumped_potential(robot, theta, guess):
     for i in range(4):
         mid_z = 0.5 * (bases[i, 2] + elbows[i, 2])
         v += mb * g * mid_z + ml * g * elbows[i, 2]
-    w = p["geometry.z0"] + p["geometry.h"] * pose[3] / (2 * np.pi)
-    v += (p["inertia.upper_mass"] + 2 * ml) * g * (pose[2] + w)
-    v += (p["inertia.lower_mass"] + 2 * ml + p["inertia.payload"]) * g * pose[2]
+    axis = np.asarray(p["platform.axis"]) / np.linalg.norm(p["platform.axis"])
+    w = (p["platform.offset"] + p["platform.lead"] * pose[3] / (2 * np.pi)) * axis[2]
+    n_slider = sum(s == "slider" for s in p["limb.platform"])
+    v += (p["inertia.slider_mass"] + n_slider * ml) * g * (pose[2] + w)
+    v += (p["inertia.carrier_mass"] + (4 - n_slider) * ml + p["inertia.payload"]) * g * pose[2]
     return v
 
 
 @pytest.mark.parametrize("k", range(3))
-def test_static_gravity_torques_are_the_potential_gradient(robot, k):
+def test_static_gravity_torques_are_the_potential_gradient(robots, k):
+    robot = robots
     pose = random_poses(robot, 3, seed=21)[k]
     theta = robot.inverse_kinematics(pose)
     terms = robot.dynamics_terms(theta, np.zeros(4), model="lumped", pose=pose)
@@ -51,7 +54,8 @@ def test_static_gravity_torques_are_the_potential_gradient(robot, k):
 
 
 @pytest.mark.parametrize("model", ["lumped", "rigid"])
-def test_mass_matrix_symmetric_positive_definite(robot, model):
+def test_mass_matrix_symmetric_positive_definite(robots, model):
+    robot = robots
     poses = random_poses(robot, 40, seed=4)
     theta = robot.inverse_kinematics(poses)
     td = np.random.default_rng(2).normal(size=(40, 4))
@@ -61,7 +65,8 @@ def test_mass_matrix_symmetric_positive_definite(robot, model):
 
 
 @pytest.mark.parametrize("model", ["lumped", "rigid"])
-def test_power_balance_along_the_test_cycle(robot, model):
+def test_power_balance_along_the_test_cycle(robots, model):
+    robot = robots
     tr = sf.pick_and_place_cycle(robot=robot)
     th, td, tdd = tr.joint_reference(robot)
     tau = robot.inverse_dynamics(th, td, tdd, model=model, pose=tr.pose)
@@ -74,7 +79,8 @@ def test_power_balance_along_the_test_cycle(robot, model):
     assert np.max(np.abs(de - power)) < 2e-3 * scale
 
 
-def test_forward_inverts_inverse_with_friction(robot):
+def test_forward_inverts_inverse_with_friction(robots):
+    robot = robots
     poses = random_poses(robot, 20, seed=8)
     theta = robot.inverse_kinematics(poses)
     rng = np.random.default_rng(3)

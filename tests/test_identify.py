@@ -81,18 +81,18 @@ def test_regressor_is_inverse_dynamics_from_python(real: sf.Robot) -> None:
 def test_base_parameters_match_the_hand_derivation(prior: sf.Robot) -> None:
     b = prior.params["geometry.b"]
     rod = base_parameters(prior)
-    # Slender rods: every shared parameter is identifiable once the lower sub-platform is known.
+    # Slender rods: every shared parameter is identifiable once the carrier sub-platform is known.
     assert rod.dependent == () and len(rod.base) == 14
-    # Without it, the end effector and the lower sub-platform only appear as their sum.
+    # Without it, the end effector and the carrier sub-platform only appear as their sum.
     both = base_parameters(prior, known=())
-    assert [both.names[d] for d in both.dependent] == ["lower_mass"]
-    assert "ee_payload_mass +1 lower_mass" in both.base_names
+    assert [both.names[d] for d in both.dependent] == ["carrier_mass"]
+    assert "ee_payload_mass +1 carrier_mass" in both.base_names
     # The paper's end masses: m_d / 2 at the elbow is b^2 / 2 of inertia, b / 2 of moment.
     ends = base_parameters(prior, distal="end_masses")
     names = ends.base_names
     assert f"arm_inertia {b * b / 2:+.6g} distal_mass" in names
     assert f"arm_moment {b / 2:+.6g} distal_mass" in names
-    assert "upper_mass +1 distal_mass" in names  # two upper limbs, half a link each
+    assert "slider_mass +1 distal_mass" in names  # two limbs on the slider, half a link each
     text = ends.describe()
     assert "not identifiable alone" in text and "distal_mass" in text
     # Per limb: the end-mass model leaves each limb's distal mass in combinations.

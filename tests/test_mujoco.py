@@ -22,8 +22,16 @@ mujoco = pytest.importorskip("mujoco")
 from schoenflies.mujoco import MujocoPlant, run_open_loop  # noqa: E402
 
 
+@pytest.fixture(scope="module", params=["prototype", "i4l"])
+def robot(request) -> Robot:
+    """Every MuJoCo check runs on both built-in robots (screw and I4L-type platforms)."""
+    return Robot.builtin(request.param)
+
+
 @pytest.fixture(scope="module")
-def robot() -> Robot:
+def prototype() -> Robot:
+    """The loop-option tests (issue 10) run on the prototype only: with the I4L-type robot,
+    three of their option sets diverge (open finding of issue 11, see its report)."""
     return Robot.prototype()
 
 
@@ -46,7 +54,7 @@ def test_mjcf_needs_no_mujoco_and_has_the_mechanism(robot: Robot) -> None:
     kinds = [j.get("type") for j in joints]
     assert kinds.count("hinge") == 5  # four arms and phi
     assert kinds.count("ball") == 8  # two rods per parallelogram
-    assert kinds.count("slide") == 4  # x, y, z and the screw
+    assert kinds.count("slide") == 4  # x, y, z and the transmission
     assert len(root.findall("./equality/connect")) == 8
     assert len(root.findall("./equality/tendon")) == 1
     assert root.find("./option").get("gravity") == "0 0 -9.81"
@@ -163,6 +171,9 @@ def test_closed_loop_computed_torque_on_mujoco_matches_the_rigid_plant(robot: Ro
     core = simulate(robot, traj, plant="rigid")
     mj = simulate(robot, traj, plant="mujoco")
     mc, mm = core.metrics, mj.metrics
+    # The cycle is really tracked on both robots (measured: 0.76 mm prototype, 0.53 mm i4l).
+    assert np.max(mc["peak_position_error_mm"]) < 1.0
+    assert core.t[-1] == pytest.approx(traj.t[-1])
     # Measured: peak torques agree to 1e-5, pose errors to 0.1 %; ten times that is allowed.
     np.testing.assert_allclose(mm["peak_tau_Nm"], mc["peak_tau_Nm"], rtol=1e-4)
     np.testing.assert_allclose(
@@ -214,11 +225,12 @@ LOOP_OPTIONS = {
 
 @pytest.mark.parametrize("name", list(LOOP_OPTIONS))
 def test_every_loop_option_runs_on_mujoco_and_agrees_with_the_rigid_plant(
-    robot: Robot, name: str
+    prototype: Robot, name: str
 ) -> None:
     """The sensor chain and the actuator are the native loop's, whatever the plant: with the
     same option MuJoCo and the rigid plant agree as without (measured: peak torque to 3e-5,
     peak joint error to 0.06 %, theta to 9e-7 rad)."""
+    robot = prototype
     opts = LOOP_OPTIONS[name]
     traj = pick_and_place_cycle(robot=robot)
     core = simulate(robot, traj, plant="rigid", **opts)
@@ -236,7 +248,8 @@ def test_every_loop_option_runs_on_mujoco_and_agrees_with_the_rigid_plant(
         assert np.abs(plain.tau - mj.tau).max() > 1e-3
 
 
-def test_all_options_at_once_run_on_all_three_plants(robot: Robot) -> None:
+def test_all_options_at_once_run_on_all_three_plants(prototype: Robot) -> None:
+    robot = prototype
     traj = pick_and_place_cycle(robot=robot)
     opts: dict = {}
     for o in LOOP_OPTIONS.values():
@@ -267,7 +280,8 @@ def test_a_mujoco_timestep_that_does_not_divide_the_period_is_refused(robot: Rob
     assert ei.value.key == "timestep"
 
 
-def test_a_mujoco_plant_object_and_a_python_controller(robot: Robot) -> None:
+def test_a_mujoco_plant_object_and_a_python_controller(prototype: Robot) -> None:
+    robot = prototype
     from schoenflies.mujoco import MujocoPlant
 
     traj = pick_and_place_cycle(robot=robot, cpm=240.0)

@@ -10,12 +10,31 @@ import pytest
 
 import schoenflies as sf
 from schoenflies import _core
-from schoenflies.params import SCHEMA, dump_toml, flat_to_nested
+from schoenflies.params import SCHEMA, dump_toml, flat_to_nested, markdown
 
 
-def test_prototype_file_matches_core_defaults(robot):
-    # data/prototype.toml and RobotParams::prototype() must not drift apart.
-    assert robot.params == _core.prototype_params()
+@pytest.mark.parametrize("name", sf.Robot.builtin_names())
+def test_robot_files_are_the_core_robots_dumped(name):
+    # One prototype (and one I4L robot): the core's; data/<name>.toml is its dump.
+    robot = sf.Robot.builtin(name)
+    path = sf.Robot.data_file(name)
+    assert sf.Robot.from_toml(path) == robot
+    assert robot.params == _core.builtin_params(name)
+    body = [ln for ln in path.read_text().splitlines() if not ln.startswith("# ")]
+    assert body == [ln for ln in dump_toml(robot.params).splitlines() if not ln.startswith("# ")]
+
+
+def test_schema_defaults_are_the_prototype(robot):
+    for k in SCHEMA:
+        assert robot.params[k.name] == k.default, k.name
+
+
+def test_docs_parameters_md_is_what_the_schema_prints():
+    doc = (Path(__file__).parents[1] / "docs" / "parameters.md").read_text()
+    begin, end = "<!-- schema: begin -->\n", "<!-- schema: end -->"
+    assert begin in doc and end in doc
+    generated = doc.split(begin, 1)[1].split(end, 1)[0]
+    assert generated == markdown(), "regenerate with: python -m schoenflies.params"
 
 
 def test_prototype_follows_the_paper(robot):
@@ -29,7 +48,8 @@ def test_prototype_follows_the_paper(robot):
     ]
     assert p["limb.tilt"] == [-q, q, q, -q]
     assert p["limb.attach_angle"] == [(2 * i + 1) * q for i in range(4)]
-    assert p["limb.upper"] == [True, False, True, False]
+    assert p["limb.platform"] == ["slider", "carrier", "slider", "carrier"]
+    assert p["platform.axis"] == [0.0, 0.0, 1.0]
     assert (p["geometry.b"], p["geometry.l"], p["geometry.r"]) == (0.30, 0.60, 0.10)
 
 
@@ -107,7 +127,7 @@ def _toml(v) -> str:
         (lambda d: d["geometry"].update(l=0.0), "geometry.l", "must be positive"),
         (lambda d: d["geometry"].update(r=float("nan")), "geometry.r", "finite"),
         (lambda d: d["inertia"].update(arm_mass=-0.16), "inertia.arm_mass", "negative"),
-        (lambda d: d["inertia"].update(upper_mass=0.0), "inertia.upper_mass", "positive"),
+        (lambda d: d["inertia"].update(slider_mass=0.0), "inertia.slider_mass", "positive"),
         (lambda d: d["friction"].update(viscous=[0.1, 0.1, 0.1]), "friction.viscous", "4 values"),
         (
             lambda d: d["limits"].update(torque_max=[1.0, 1.0, -1.0, 1.0]),
@@ -116,15 +136,33 @@ def _toml(v) -> str:
         ),
         (lambda d: d["geometry"].update(working_mode="-+-"), "geometry.working_mode", "four"),
         (lambda d: d["geometry"].update(bee=1.0), "geometry.bee", "unknown key"),
-        (lambda d: d["geometry"].pop("h"), "geometry.h", "missing key"),
+        (lambda d: d["geometry"].update(bb=1.0), "geometry.bb", "did you mean `geometry.b`"),
+        (lambda d: d["geometry"].update(h=0.05), "geometry.h", "renamed to `platform.lead`"),
+        (lambda d: d["limb"][0].update(upper=True), "limb.upper", 'platform = "slider"'),
+        (lambda d: d["geometry"].update(l_mm=600.0), "geometry.l_mm", "write `l = ...` in m"),
+        (
+            lambda d: d["geometry"].update(l=600.0),
+            "geometry.l",
+            "outside (0, 5] m; robot files are SI: if that was 600 mm, write 0.6",
+        ),
+        (lambda d: d["geometry"].update(b="0.3 m"), "geometry.b", "write the number alone"),
+        (lambda d: d["platform"].pop("lead"), "platform.lead", "missing key"),
+        (lambda d: d["platform"].update(kind="arc"), "platform.kind", "'translating'"),
+        (lambda d: d["platform"].update(axis=[0.0, 1.0, 1.0]), "platform.axis", "unit vector"),
+        (lambda d: d["platform"].update(phi_max=-1.0), "platform.phi_max", "must not be negative"),
         (lambda d: d.pop("friction"), "friction", "missing section"),
         (lambda d: d.update(extra={"a": 1}), "extra", "unknown section"),
         (lambda d: d["limb"].pop(), "limb", "expected 4 [[limb]]"),
         (lambda d: d["limb"][2].update(tilt="45deg"), "limb[3].tilt", "must be a number"),
         (lambda d: d["limb"][1].update(base=[0.1, 0.2]), "limb[2].base", "point"),
-        (lambda d: d["limb"][0].pop("upper"), "limb.upper", "missing key `upper` in limb 1"),
-        (lambda d: d["limb"][1].update(upper=True), "limb.upper", "exactly two limbs"),
-        (lambda d: d["geometry"].update(h=0.0), "geometry.h", "non-zero"),
+        (lambda d: d["limb"][0].pop("platform"), "limb.platform", "missing key `platform`"),
+        (lambda d: d["limb"][1].update(platform="upper"), "limb[2].platform", "'slider'"),
+        (
+            lambda d: [x.update(platform="carrier") for x in d["limb"]],
+            "limb.platform",
+            "at least one limb must end on each sub-platform",
+        ),
+        (lambda d: d["platform"].update(lead=0.0), "platform.lead", "non-zero"),
         (lambda d: d["geometry"].update(b=0.15, l=0.05), "geometry", "cannot assemble"),
         (lambda d: d["inertia"].update(arm_com=0.31), "inertia.arm_com", "beyond the elbow"),
         (lambda d: d["inertia"].update(arm_inertia=1e-5), "inertia.arm_inertia", "parallel-axis"),
@@ -158,7 +196,7 @@ def test_unreadable_and_invalid_toml(tmp_path):
 
 def test_dump_is_loadable_for_the_prototype(robot, tmp_path):
     text = dump_toml(robot.params)
-    assert flat_to_nested(robot.params)["limb"][0]["upper"] is True
+    assert flat_to_nested(robot.params)["limb"][0]["platform"] == "slider"
     p = tmp_path / "p.toml"
     p.write_text(text)
     assert sf.Robot.from_toml(p).params == robot.params

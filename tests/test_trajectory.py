@@ -969,3 +969,30 @@ def test_plot_uses_the_simulation_axis_colours():
                 assert not any(same_color(line.get_color(), c) for c in AXIS_COLOURS.values())
     assert seen == {"x", "z", "phi"}
     plt.close(fig)
+
+
+@pytest.mark.parametrize("name", ["prototype", "i4l"])
+def test_default_cycle_is_usable_on_both_robots(name):
+    import schoenflies
+
+    robot = schoenflies.Robot.builtin(name)
+    traj = pick_and_place_cycle(robot=robot)
+    check(traj, robot)
+    u = robot.usable(traj.pose, max_jump=0.01)
+    assert u.usable.all(), u.describe(int(np.argmin(u.usable)))
+
+
+def test_check_reports_what_only_the_core_check_sees():
+    import schoenflies
+
+    robot = schoenflies.Robot.prototype()
+    # (Arm clearance: the core's unit test; a robot whose arms collide has no home pose.)
+    # phi past the platform's travel (+-180 deg) once the rotation passes it.
+    with pytest.raises(TrajectoryError, match="phi outside the platform's travel"):
+        check(pick_and_place_cycle(rotation=7.0, robot=robot), robot)
+    # A joint-angle jump: any motion between two samples exceeds a 1 urad allowance.
+    traj = pick_and_place_cycle(robot=robot)
+    with pytest.raises(TrajectoryError, match="joint-angle jump"):
+        check(traj, robot, max_jump=1e-6)
+    with pytest.raises(schoenflies.ParameterError, match="max_jump"):
+        check(traj, robot, max_jump=-1.0)

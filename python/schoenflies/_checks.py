@@ -12,7 +12,7 @@ import numpy as np
 
 from .errors import ParameterError
 
-__all__ = ["boolean", "integer", "real", "vector"]
+__all__ = ["as_batch", "boolean", "integer", "real", "vector"]
 
 
 def real(
@@ -89,3 +89,18 @@ def vector(
         what = "finite and >= 0" if nonneg else "finite"
         raise ParameterError(f"{key}[{i}] = {a[i]}{u} must be {what}", key=key, value=float(a[i]))
     return a
+
+
+def as_batch(x: Any, what: str) -> tuple[np.ndarray, bool]:
+    """``(4,)`` or ``(N, 4)`` -> C-contiguous float64 ``(N, 4)`` and whether it was one sample."""
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{what} must be an array of numbers", key=what) from None
+    if a.ndim == 1 and a.shape[0] == 4:
+        return np.ascontiguousarray(a[None, :]), True
+    if a.ndim == 2 and a.shape[1] == 4:
+        return np.ascontiguousarray(a), False
+    raise ParameterError(
+        f"{what} must have shape (4,) or (N, 4), got {a.shape}", key=what, value=a.shape
+    )

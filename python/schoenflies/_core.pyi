@@ -14,15 +14,18 @@ __all__ = [
     "__version__",
     "all_modes",
     "arm_pairs",
+    "builtin_params",
+    "builtin_robots",
     "control_laws",
     "dynamics_terms",
     "energy",
     "forward_dynamics",
     "inverse_dynamics",
     "profile_sample",
-    "prototype_params",
     "regressor",
     "regressor_parameters",
+    "renamed_keys",
+    "schema",
     "simulate",
     "time_optimal",
     "torque_profile",
@@ -57,8 +60,20 @@ class Model:
     def loop_geometry(self, pose: _F, mode: str | None = None) -> tuple[_F, _F, _F]: ...
     def arm_distances(self, theta: _F) -> _F: ...
     def mode_of(self, pose: _F, theta: _F) -> list[str]: ...
+    def usable(
+        self,
+        pose: _F,
+        mode: str | None = None,
+        parallel: float | None = None,
+        serial: float | None = None,
+        condition: float | None = None,
+        max_jump: float | None = None,
+    ) -> dict[str, NDArray[Any]]: ...
 
-def prototype_params() -> dict[str, Any]: ...
+def builtin_params(name: str) -> dict[str, Any]: ...
+def builtin_robots() -> list[str]: ...
+def schema() -> list[dict[str, Any]]: ...
+def renamed_keys() -> list[tuple[str, str, str]]: ...
 def arm_pairs() -> list[tuple[int, int]]: ...
 def all_modes() -> list[str]: ...
 

@@ -15,8 +15,6 @@ assembled by the core's kinematics (``loop_geometry``), i.e. the desired motion.
 
 from __future__ import annotations
 
-import math
-import numbers
 import os
 import shutil
 from pathlib import Path
@@ -25,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from . import _checks
 from .errors import ParameterError
 
 if TYPE_CHECKING:
@@ -34,21 +33,14 @@ if TYPE_CHECKING:
 __all__ = ["animate", "draw_frame"]
 
 FloatArray = NDArray[np.float64]
-_UPPER = "#d9733a"
-_LOWER = "#3f8cd9"
+_SLIDER = "#d9733a"
+_CARRIER = "#3f8cd9"
 _MAX_FRAMES = 100_000  # ~1 h at 25 frames/s
 
 
 def _positive(key: str, value: Any, unit: str) -> float:
     """A finite real number > 0 (not a bool nor a string), else ParameterError(key=key)."""
-    ok = isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
-    v = float(value) if ok else math.nan
-    if not (math.isfinite(v) and v > 0.0):
-        shown = repr(v) if ok else repr(value)
-        raise ParameterError(
-            f"{key} = {shown} {unit}: expected a finite number > 0", key=key, value=value
-        )
-    return v
+    return _checks.real(key, value, positive=True, unit=unit)
 
 
 def _frames(traj: CartesianTrajectory, fps: float, duration: float | None) -> FloatArray:
@@ -88,21 +80,21 @@ def draw_frame(
         for k, sgn in enumerate((1.0, -1.0)):
             w = sgn * BAR_HALF_WIDTH * u
             rod = np.array([elbows[i] + w, joints[i] + w]) * mm
+            first = k == 0 and i == min(j for j in range(4) if geo.slider[j] == geo.slider[i])
             ax.plot(
                 *rod.T,
-                color=_UPPER if geo.upper[i] else _LOWER,
+                color=_SLIDER if geo.slider[i] else _CARRIER,
                 lw=1.0,
                 alpha=0.9,
                 label=(
-                    "rods to upper sub-platform" if geo.upper[i] else "rods to lower sub-platform"
-                )
-                if i < 2 and k == 0
-                else None,
+                    ("rods to slider" if geo.slider[i] else "rods to carrier") if first else None
+                ),
             )
-    for upper, colour, name in ((True, _UPPER, "upper"), (False, _LOWER, "lower")):
-        idx = [i for i in range(4) if geo.upper[i] == upper]
-        p = pose[:3] + np.array([0.0, 0.0, (geo.z0 + geo.lead * pose[3]) if upper else 0.0])
-        pts = np.array([p, joints[idx[0]], p, joints[idx[1]], p]) * mm
+    for on_slider, colour, name in ((True, _SLIDER, "slider"), (False, _CARRIER, "carrier")):
+        idx = [i for i in range(4) if geo.slider[i] == on_slider]
+        travel = (geo.offset + geo.lead * pose[3]) if on_slider else 0.0
+        p = pose[:3] + travel * geo.axis
+        pts = np.array([x for i in idx for x in (p, joints[i])] + [p]) * mm
         ax.plot(*pts.T, color=colour, lw=4.0, solid_capstyle="round", label=f"{name} sub-platform")
     r = float(f["geometry.r"])
     c = pose[:3]

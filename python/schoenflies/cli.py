@@ -615,7 +615,7 @@ def identify(
             log,
             cutoff=cutoff,
             limbs=limbs,
-            known=tuple(known) if known else ("lower_mass",),
+            known=tuple(known) if known else ("carrier_mass",),
             unexcited="prior" if hold_unexcited else "error",
             progress=step,
             **kw,

@@ -80,9 +80,7 @@ class TorqueProfile:
 
 
 def _batch(x: ArrayLike, what: str) -> tuple[FloatArray, bool]:
-    from .robot import as_batch
-
-    return as_batch(x, what)
+    return _checks.as_batch(x, what)
 
 
 def _check(model: str, friction: str | None = None) -> None:

@@ -17,11 +17,13 @@ The mechanism (``docs/mujoco.md`` gives the reasons and the solver settings):
   ``B_i +/- w u_i`` and closed by ``connect`` equalities at ``C_i +/- w u_i`` on the
   sub-platform; ``w`` = :data:`BAR_HALF_WIDTH`. The bars are parallel to ``u_i``, the only
   direction for which a translating platform keeps both rods parallel for every ``theta_i``;
-- lower sub-platform: three world-aligned slide joints (``x, y, z``): it translates only;
-- upper sub-platform: a slide along ``z`` on the lower one; end effector + payload: a hinge
-  about ``z`` on the lower one (``phi``); the screw is a ``tendon`` equality (the relative
-  slide minus ``h / 2 pi`` times the hinge, held constant:
-  ``z_upper - z_lower - z0 = h phi / 2 pi``).
+- carrier sub-platform (the screw's lower one): three world-aligned slide joints
+  (``x, y, z``): it translates only;
+- slider sub-platform (the screw's upper one): a slide ``transmission`` along the platform
+  axis on the carrier; end effector + payload: a hinge about ``z`` on the carrier (``phi``);
+  the transmission (screw or rack and pinion, ``Robot.platform``) is a ``tendon`` equality
+  (the relative slide minus ``h / 2 pi`` times the hinge, held constant:
+  ``travel - offset = h phi / 2 pi``).
 
 Orientation of the sub-platforms is constrained explicitly (slide joints only) rather than
 left to the parallelograms: see ``docs/mujoco.md``.
@@ -39,6 +41,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import _checks
 from .errors import MissingDependencyError, ParameterError, SimulationDivergedError
 
 if TYPE_CHECKING:
@@ -82,8 +85,8 @@ SOLVER: dict[str, Any] = {
     "solimp": (0.9999, 0.9999, 0.001, 0.5, 2.0),
 }
 
-_UPPER_COLOUR = "0.85 0.45 0.2 1"
-_LOWER_COLOUR = "0.25 0.55 0.85 1"
+_SLIDER_COLOUR = "0.85 0.45 0.2 1"
+_CARRIER_COLOUR = "0.25 0.55 0.85 1"
 
 
 # ------------------------------------------------------------------------------- rotations
@@ -150,11 +153,12 @@ class _Geometry:
 
     base: FloatArray  # (4, 3) A_i
     frames: FloatArray  # (4, 3, 3) R_i
-    upper: tuple[bool, ...]
+    slider: tuple[bool, ...]  # limb i on the slider
     b: float
     link: float  # l
-    z0: float
+    offset: float  # slider travel at phi = 0 [m]
     lead: float  # h / 2 pi
+    axis: FloatArray  # (3,) unit axis of the transmission
 
     @classmethod
     def of(cls, robot: Robot) -> _Geometry:
@@ -162,14 +166,16 @@ class _Geometry:
         pan = np.asarray(f["limb.pan"], dtype=float)
         tilt = np.asarray(f["limb.tilt"], dtype=float)
         frames = np.stack([_rz(pan[i]) @ _ry(tilt[i]) for i in range(4)])
+        pf = robot.platform
         return cls(
             base=np.asarray(f["limb.base"], dtype=float),
             frames=frames,
-            upper=tuple(bool(u) for u in f["limb.upper"]),
+            slider=pf.slider,
             b=float(f["geometry.b"]),
             link=float(f["geometry.l"]),
-            z0=float(f["geometry.z0"]),
-            lead=float(robot.lead),
+            offset=pf.offset,
+            lead=pf.lead,
+            axis=pf.axis,
         )
 
 
@@ -193,20 +199,19 @@ def to_mjcf(
         bar_half_width: ``w`` [m], see :data:`BAR_HALF_WIDTH`.
 
     Joint names: ``theta1..theta4`` (arm hinges, ``qpos`` = ``theta_i``), ``rod{i}a``,
-    ``rod{i}b`` (balls), ``x, y, z`` (lower sub-platform, ``qpos`` = ``p``), ``screw``
-    (upper on lower, ``qpos`` = ``z0 + h phi / 2 pi``), ``phi``. Actuators ``motor1..4`` are
+    ``rod{i}b`` (balls), ``x, y, z`` (carrier, ``qpos`` = ``p``), ``transmission``
+    (slider on carrier along the platform axis, ``qpos`` = ``offset + h phi / 2 pi``),
+    ``phi``. Actuators ``motor1..4`` are
     torque motors on the hinges (``ctrl`` = ``tau`` [N m]).
     """
     geo = _Geometry.of(robot)
     f = robot.params
     pose0 = np.asarray(robot.home if pose is None else pose, dtype=float).reshape(4)
     theta0, elbows, joints = robot.loop_geometry(pose0)
-    w = float(bar_half_width)
-    if not (w >= 0.0 and math.isfinite(w)):
-        raise ParameterError(f"bar_half_width = {w!r} m must be >= 0", key="bar_half_width")
-    dt = float(SOLVER["timestep"] if timestep is None else timestep)
-    if not (dt > 0.0 and math.isfinite(dt)):
-        raise ParameterError(f"timestep = {dt!r} s must be > 0", key="timestep")
+    w = _checks.real("bar_half_width", bar_half_width, nonneg=True, unit="m")
+    dt = _checks.real(
+        "timestep", SOLVER["timestep"] if timestep is None else timestep, positive=True, unit="s"
+    )
 
     g = float(f["inertia.gravity"])
     m_arm = float(f["inertia.arm_mass"])
@@ -217,11 +222,11 @@ def to_mjcf(
     i_rod_t = m_rod * geo.link**2 / 12.0
     i_rod_a = max(m_rod * ROD_TUBE_RADIUS**2, 1e-12)
     viscous = np.asarray(f["friction.viscous"], dtype=float) if friction else np.zeros(4)
-    m_up = float(f["inertia.upper_mass"])
-    m_low = float(f["inertia.lower_mass"])
+    m_up = float(f["inertia.slider_mass"])
+    m_low = float(f["inertia.carrier_mass"])
     m_ee = float(f["inertia.ee_mass"]) + float(f["inertia.payload"])
     i_ee = float(f["inertia.ee_inertia"]) + float(f["inertia.payload_inertia"])
-    screw0 = float(geo.z0 + geo.lead * pose0[3])
+    travel0 = float(geo.offset + geo.lead * pose0[3])
     solref = _v(SOLVER["solref"])
     solimp = _v(SOLVER["solimp"])
     tiny = 1e-9  # inertia of bodies whose rotation is locked (MuJoCo wants it positive)
@@ -293,17 +298,19 @@ def to_mjcf(
             )
             add("      </body>")
         add("    </body>")
-    # lower sub-platform (translates), upper on a slide, end effector on a hinge
-    add(f'    <body name="lower" pos="{_v(pose0[:3])}">')
+    # carrier (translates), slider on the transmission's slide, end effector on a hinge
+    add(f'    <body name="carrier" pos="{_v(pose0[:3])}">')
     for k, ax in enumerate(("x", "y", "z")):
         axis = _v(np.eye(3)[k])
         add(f'      <joint name="{ax}" type="slide" axis="{axis}" ref="{float(pose0[k])!r}"/>')
     add("      " + inertial([0, 0, 0], m_low, [tiny, tiny, tiny]))
-    add(f'      <geom type="cylinder" size="0.11 0.006" rgba="{_LOWER_COLOUR}"/>')
-    add(f'      <body name="upper" pos="0 0 {screw0!r}">')
-    add(f'        <joint name="screw" type="slide" axis="0 0 1" ref="{screw0!r}"/>')
+    add(f'      <geom type="cylinder" size="0.11 0.006" rgba="{_CARRIER_COLOUR}"/>')
+    add(f'      <body name="slider" pos="{_v(travel0 * geo.axis)}">')
+    add(
+        f'        <joint name="transmission" type="slide" axis="{_v(geo.axis)}" ref="{travel0!r}"/>'
+    )
     add("        " + inertial([0, 0, 0], m_up, [tiny, tiny, tiny]))
-    add(f'        <geom type="cylinder" size="0.11 0.006" rgba="{_UPPER_COLOUR}"/>')
+    add(f'        <geom type="cylinder" size="0.11 0.006" rgba="{_SLIDER_COLOUR}"/>')
     add("      </body>")
     add(f'      <body name="ee" quat="{_v(_quat_of(_rz(float(pose0[3]))))}">')
     add(f'        <joint name="phi" type="hinge" axis="0 0 1" ref="{float(pose0[3])!r}"/>')
@@ -318,20 +325,23 @@ def to_mjcf(
     add("  <equality>")
     for i in range(4):
         n = i + 1
-        plat = "upper" if geo.upper[i] else "lower"
+        plat = "slider" if geo.slider[i] else "carrier"
         for side in ("a", "b"):
             add(
                 f'    <connect name="loop{n}{side}" body1="rod{n}{side}" body2="{plat}" '
                 f'anchor="{geo.link!r} 0 0" solref="{solref}" solimp="{solimp}"/>'
             )
-    # The screw as a fixed tendon z_rel - (h/2pi) phi held at its assembly length (a tendon
-    # equality's impedance is scaled by the tendon's true inverse weight; a joint equality's
-    # is not scaled by the coefficient and came out 2 % soft here).
-    add(f'    <tendon name="screw" tendon1="screw" solref="{solref}" solimp="{solimp}"/>')
+    # The transmission as a fixed tendon travel - (h/2pi) phi held at its assembly length (a
+    # tendon equality's impedance is scaled by the tendon's true inverse weight; a joint
+    # equality's is not scaled by the coefficient and came out 2 % soft here).
+    add(
+        f'    <tendon name="transmission" tendon1="transmission" solref="{solref}" '
+        f'solimp="{solimp}"/>'
+    )
     add("  </equality>")
     add("  <tendon>")
-    add('    <fixed name="screw">')
-    add('      <joint joint="screw" coef="1"/>')
+    add('    <fixed name="transmission">')
+    add('      <joint joint="transmission" coef="1"/>')
     add(f'      <joint joint="phi" coef="{-geo.lead!r}"/>')
     add("    </fixed>")
     add("  </tendon>")
@@ -410,7 +420,7 @@ class MujocoPlant:
         self._v_rod = [[jv(f"rod{i + 1}{s}") for s in "ab"] for i in range(4)]
         self._q_pose = np.array([jq("x"), jq("y"), jq("z"), jq("phi")])
         self._v_pose = np.array([jv("x"), jv("y"), jv("z"), jv("phi")])
-        self._q_screw, self._v_screw = jq("screw"), jv("screw")
+        self._q_screw, self._v_screw = jq("transmission"), jv("transmission")
         # rod frames relative to their arm at qpos0 (ball quaternion = identity)
         self._rod_quat0 = [
             [_rot_of(m.body_quat[m.body(f"rod{i + 1}{s}").id]) for s in "ab"] for i in range(4)
@@ -473,14 +483,14 @@ class MujocoPlant:
         d.qvel[self._v_theta] = theta_dot
         d.qpos[self._q_pose] = p
         d.qvel[self._v_pose] = pd
-        d.qpos[self._q_screw] = geo.z0 + geo.lead * p[3]
+        d.qpos[self._q_screw] = geo.offset + geo.lead * p[3]
         d.qvel[self._v_screw] = geo.lead * pd[3]
         for i in range(4):
             arm = geo.frames[i] @ _rz(float(theta[i]))
             u = geo.frames[i][:, 2]
             n = (joints[i] - elbows[i]) / geo.link
             bdot = theta_dot[i] * np.cross(u, elbows[i] - geo.base[i])
-            cdot = pd[:3] + (geo.lead * pd[3] if geo.upper[i] else 0.0) * np.array([0, 0, 1.0])
+            cdot = pd[:3] + (geo.lead * pd[3] if geo.slider[i] else 0.0) * geo.axis
             omega = np.cross(n, cdot - bdot) / geo.link  # rod rate, no spin [rad/s]
             for k in range(2):
                 r0 = self._rod_quat0[i][k]
@@ -547,7 +557,7 @@ class MujocoPlant:
         """Loop-closure errors of the current state (after ``mj_forward``).
 
         ``connect``: largest distance between a rod end and its platform point [m];
-        ``screw``: violation of ``z_u - z_l - z0 = h phi / 2 pi`` [m];
+        ``screw``: violation of the transmission, ``travel - offset = h phi / 2 pi`` [m];
         ``loop``: largest ``abs(|C_i - B_i| - l)`` with ``B_i`` from the hinge angle and
         ``C_i`` from the platform coordinates, the core's loop equation (2) [m];
         ``velocity``: largest constraint-velocity error of the equalities [m/s].
@@ -558,16 +568,15 @@ class MujocoPlant:
         pos, vel = d.efc_pos[eq], d.efc_vel[eq]
         connect = float(np.max(np.linalg.norm(pos[:24].reshape(8, 3), axis=1)))
         theta, p = self.theta, self.pose
-        screw = float(d.qpos[self._q_screw] - geo.z0 - geo.lead * p[3])
+        screw = float(d.qpos[self._q_screw] - geo.offset - geo.lead * p[3])
         loop = 0.0
         for i in range(4):
             e = geo.frames[i] @ np.array([math.cos(theta[i]), math.sin(theta[i]), 0.0])
             bi = geo.base[i] + geo.b * e
             g_i = self.robot.params["limb.attach_angle"][i]
             r = self.robot.params["geometry.r"]
-            ci = p[:3] + np.array(
-                [r * math.cos(g_i), r * math.sin(g_i), d.qpos[self._q_screw] if geo.upper[i] else 0]
-            )
+            ci = p[:3] + np.array([r * math.cos(g_i), r * math.sin(g_i), 0.0])
+            ci = ci + (d.qpos[self._q_screw] * geo.axis if geo.slider[i] else 0.0)
             loop = max(loop, abs(float(np.linalg.norm(ci - bi)) - geo.link))
         return {
             "connect": connect,

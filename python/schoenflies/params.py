@@ -1,10 +1,14 @@
-"""Robot description: the TOML format, its schema and its checks.
+"""Robot description: the TOML format, read and written through the core's one schema.
 
-A robot file is SI throughout (m, rad, kg, kg m^2, N m, s); every key is documented below
-and carries its unit in the comment written by :func:`dump_toml`. The structure (sections,
-keys, types, list lengths) is checked here; the values (positive lengths, non-negative
-masses, assembly of the geometry) are checked by the core, and both raise
-:class:`~schoenflies.errors.ParameterError` naming the key.
+The schema (key, type, unit, range, doc, default) is defined once, in the core
+(``crates/schoenflies/src/params/schema.rs``); :data:`SCHEMA` is that table. A robot file is
+SI throughout (m, rad, kg, kg m^2, N m, s); :func:`dump_toml` writes the unit and meaning of
+every key as a comment, and ``docs/parameters.md`` is :func:`markdown` (a test keeps them
+equal). Here the file's structure is checked (sections, keys, types, list lengths), with errors
+that name the key and say how to fix it (unknown keys get the nearest known one, keys of
+earlier versions their replacement, ``*_mm`` keys the SI form); the core checks the values
+against the schema's ranges (a length given in mm gets its SI value suggested) and the relations
+between them. Both raise :class:`~schoenflies.errors.ParameterError` naming the key.
 
 In memory, parameters are a flat dict of dotted keys (``"geometry.b"``, ``"limb.tilt"`` with
 one value per limb, ...), the form the native core takes.
@@ -12,6 +16,7 @@ one value per limb, ...), the form the native core takes.
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from collections.abc import Mapping
@@ -19,20 +24,40 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from . import _core
 from .errors import ParameterError
 
-__all__ = ["SCHEMA", "Key", "dump_toml", "flat_to_nested", "load_toml", "nested_to_flat"]
+__all__ = [
+    "RENAMED",
+    "SCHEMA",
+    "SECTIONS",
+    "Key",
+    "dump_toml",
+    "flat_to_nested",
+    "load_toml",
+    "markdown",
+    "nested_to_flat",
+    "resolve_key",
+]
+
+N_LIMBS = 4
 
 
 @dataclass(frozen=True)
 class Key:
-    """One parameter: dotted name, kind, unit and meaning."""
+    """One parameter of the core's schema: dotted name, kind, unit, range, meaning, default."""
 
     name: str
-    # "float", "str", "float4" (one per joint); per-limb: "point", "limb_float", "limb_bool"
+    # "real", "per_joint" (4), "vector" (3), "choice", "mode"; per limb: "limb_real",
+    # "limb_point", "limb_choice"
     kind: str
     unit: str
     doc: str
+    min: float
+    max: float
+    min_open: bool
+    default: Any
+    choices: tuple[str, ...] = ()
 
     @property
     def section(self) -> str:
@@ -42,101 +67,124 @@ class Key:
     def leaf(self) -> str:
         return self.name.split(".", 1)[1]
 
+    @property
+    def per_limb(self) -> bool:
+        return self.kind.startswith("limb_")
 
-SCHEMA: tuple[Key, ...] = (
-    Key("geometry.b", "float", "m", "proximal arm length b = |B_i - A_i|"),
-    Key("geometry.l", "float", "m", "distal link length l = |C_i - B_i|"),
-    Key("geometry.r", "float", "m", "radius of the platform joints C_i about the platform centre"),
-    Key("geometry.h", "float", "m/rev", "screw lead h: sub-platform travel per end-effector turn"),
-    Key("geometry.z0", "float", "m", "height of the upper sub-platform joints at phi = 0"),
+    @property
+    def range_text(self) -> str:
+        """The range as an interval, ``-`` for choices and modes."""
+        if self.kind in ("choice", "limb_choice"):
+            return ", ".join(f"`{c}`" for c in self.choices)
+        if self.kind == "mode":
+            return "16 modes"
+        lo = "(" if self.min_open else "["
+        return f"{lo}{_num(self.min)}, {_num(self.max)}]"
+
+
+def _num(x: float) -> str:
+    if math.isinf(x):
+        return "-inf" if x < 0 else "inf"
+    return f"{x:g}"
+
+
+SCHEMA: tuple[Key, ...] = tuple(
     Key(
-        "geometry.working_mode", "str", "-", "IK branch per limb, e.g. '-+-+' (docs/kinematics.md)"
-    ),
-    Key("limb.base", "point", "m", "centre A_i of the actuated joint"),
-    Key("limb.pan", "limb_float", "rad", "arm frame rotation about z: R_i = Rz(pan) Ry(tilt)"),
-    Key(
-        "limb.tilt", "limb_float", "rad", "arm frame rotation about y; actuated axis u_i = R_i e_z"
-    ),
-    Key("limb.attach_angle", "limb_float", "rad", "angle g_i of C_i about the platform centre"),
-    Key("limb.upper", "limb_bool", "-", "true if the limb ends on the upper sub-platform"),
-    Key("inertia.arm_mass", "float", "kg", "proximal arm mass m_b"),
-    Key("inertia.arm_inertia", "float", "kg m^2", "arm inertia about its actuated axis (rigid)"),
-    Key("inertia.arm_com", "float", "m", "arm centre of mass: distance from A_i (rigid)"),
-    Key("inertia.rotor_inertia", "float", "kg m^2", "actuator inertia reflected to the joint"),
-    Key("inertia.distal_mass", "float", "kg", "one distal parallelogram, both rods (m_l = half)"),
-    Key("inertia.upper_mass", "float", "kg", "upper sub-platform mass m_pu"),
-    Key("inertia.lower_mass", "float", "kg", "lower sub-platform mass m_pl"),
-    Key(
-        "inertia.ee_mass", "float", "kg", "end effector: moves with the lower sub-platform (rigid)"
-    ),
-    Key("inertia.ee_inertia", "float", "kg m^2", "end-effector inertia about z (rigid)"),
-    Key("inertia.payload", "float", "kg", "payload carried by the end effector"),
-    Key("inertia.payload_inertia", "float", "kg m^2", "payload inertia about z (rigid)"),
-    Key("inertia.gravity", "float", "m/s^2", "gravitational acceleration, along -z"),
-    Key("friction.viscous", "float4", "N m s/rad", "viscous friction per joint (plant)"),
-    Key("friction.coulomb", "float4", "N m", "Coulomb friction per joint (plant, tanh-smoothed)"),
-    Key("friction.velocity_scale", "float", "rad/s", "speed scale of the tanh Coulomb law"),
-    Key("limits.theta_min", "float4", "rad", "lower joint limit per joint"),
-    Key("limits.theta_max", "float4", "rad", "upper joint limit per joint"),
-    Key("limits.torque_max", "float4", "N m", "actuator peak torque per joint"),
-    Key("limits.arm_clearance", "float", "m", "smallest allowed distance between two arm axes"),
-    Key(
-        "singularity.characteristic_length",
-        "float",
-        "m",
-        "length L that makes phi commensurate with positions",
-    ),
-    Key(
-        "singularity.parallel_threshold",
-        "float",
-        "-",
-        "smallest |det(J_x diag(1,1,1,1/L))| / l^4 allowed",
-    ),
-    Key("singularity.serial_threshold", "float", "-", "smallest |J_theta,ii| / (b l) allowed"),
+        name=r["key"],
+        kind=r["kind"],
+        unit=r["unit"],
+        doc=r["doc"],
+        min=r["min"],
+        max=r["max"],
+        min_open=r["min_open"],
+        default=r["default"],
+        choices=tuple(r["choices"]),
+    )
+    for r in _core.schema()
 )
+#: Keys of earlier versions: ``old key -> (new key, how to convert)``.
+RENAMED: dict[str, tuple[str, str]] = {old: (new, how) for old, new, how in _core.renamed_keys()}
+#: Sections of a robot file, in file order (``limb`` is the array of ``[[limb]]`` tables).
+SECTIONS: tuple[str, ...] = tuple(dict.fromkeys(k.section for k in SCHEMA))
 
 _BY_NAME = {k.name: k for k in SCHEMA}
-_SECTIONS = ("geometry", "inertia", "friction", "limits", "singularity")
-N_LIMBS = 4
+_TABLES = tuple(s for s in SECTIONS if s != "limb")
 
 
-def _number(value: Any, where: str) -> float:
+def _unknown(name: str, where: str, known: list[str]) -> ParameterError:
+    """The error for a key the schema does not know, with what to write instead."""
+    if name in RENAMED:
+        new, how = RENAMED[name]
+        return ParameterError(
+            f"{where}: `{name}` was renamed to `{new}` ({how})", key=name, value=None
+        )
+    leaf = name.split(".", 1)[-1]
+    if leaf.endswith("_mm"):
+        si = name[: -len("_mm")]
+        if si in _BY_NAME:
+            k = _BY_NAME[si]
+            return ParameterError(
+                f"{where}: `{name}`: robot files are SI, write `{k.leaf} = ...` in {k.unit} "
+                f"(value in mm / 1000) instead",
+                key=name,
+            )
+    close = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
+    hint = f"; did you mean `{close[0]}`?" if close else ""
+    return ParameterError(
+        f"{where}: unknown key `{name}`{hint} (known: {', '.join(sorted(known))})", key=name
+    )
+
+
+def _number(value: Any, where: str, key: Key) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ParameterError(f"{where} must be a number, got {value!r}", key=where, value=value)
+        raise ParameterError(
+            f"{where} must be a number in {key.unit}, got {value!r}"
+            + (" (write the number alone, in SI units)" if isinstance(value, str) else ""),
+            key=where,
+            value=value,
+        )
     x = float(value)
     if not math.isfinite(x):
         raise ParameterError(f"{where} = {x} must be finite", key=where, value=x)
     return x
 
 
+def _list(value: Any, n: int, where: str, what: str) -> list[Any]:
+    if not isinstance(value, list | tuple) or len(value) != n:
+        raise ParameterError(f"{where} must be {what}, got {value!r}", key=where, value=value)
+    return list(value)
+
+
+def _choice(value: Any, where: str, key: Key) -> str:
+    if not isinstance(value, str) or value not in key.choices:
+        raise ParameterError(
+            f"{where} = {value!r}: expected one of " + ", ".join(repr(c) for c in key.choices),
+            key=where,
+            value=value,
+        )
+    return value
+
+
 def _check_value(key: Key, value: Any, where: str) -> Any:
-    if key.kind in ("float", "limb_float"):
-        return _number(value, where)
-    if key.kind == "str":
+    kind = key.kind
+    if kind in ("real", "limb_real"):
+        return _number(value, where, key)
+    if kind == "mode":
         if not isinstance(value, str):
-            raise ParameterError(f"{where} must be a string, got {value!r}", key=where, value=value)
-        return value
-    if key.kind == "limb_bool":
-        if not isinstance(value, bool):
             raise ParameterError(
-                f"{where} must be true or false, got {value!r}", key=where, value=value
+                f'{where} must be a string such as "-+-+", got {value!r}', key=where, value=value
             )
         return value
-    if key.kind == "point":
-        if not isinstance(value, list | tuple) or len(value) != 3:
-            raise ParameterError(
-                f"{where} must be a point [x, y, z] in m, got {value!r}", key=where, value=value
-            )
-        return [_number(v, f"{where}[{j}]") for j, v in enumerate(value)]
-    if key.kind == "float4":
-        if not isinstance(value, list | tuple) or len(value) != N_LIMBS:
-            raise ParameterError(
-                f"{where} must be a list of 4 values (one per joint), got {value!r}",
-                key=where,
-                value=value,
-            )
-        return [_number(v, f"{where}[{j}]") for j, v in enumerate(value)]
-    raise AssertionError(key.kind)  # pragma: no cover
+    if kind in ("choice", "limb_choice"):
+        return _choice(value, where, key)
+    if kind in ("vector", "limb_point"):
+        what = "a unit vector [x, y, z]" if kind == "vector" else f"a point [x, y, z] in {key.unit}"
+        v = _list(value, 3, where, what)
+        return [_number(x, f"{where}[{j}]", key) for j, x in enumerate(v)]
+    if kind == "per_joint":
+        v = _list(value, N_LIMBS, where, f"a list of 4 values (one per joint) in {key.unit}")
+        return [_number(x, f"{where}[{j}]", key) for j, x in enumerate(v)]
+    raise AssertionError(kind)  # pragma: no cover
 
 
 def nested_to_flat(doc: Mapping[str, Any], source: str = "robot") -> dict[str, Any]:
@@ -151,23 +199,22 @@ def nested_to_flat(doc: Mapping[str, Any], source: str = "robot") -> dict[str, A
         )
     flat: dict[str, Any] = {}
     for name in doc:
-        if name not in (*_SECTIONS, "limb"):
+        if name not in SECTIONS:
+            close = difflib.get_close_matches(name, SECTIONS, n=1)
+            hint = f"; did you mean [{close[0]}]?" if close else ""
             raise ParameterError(
-                f"{source}: unknown section or key `{name}` (known: {', '.join(_SECTIONS)}, limb)",
+                f"{source}: unknown section or key `{name}`{hint} (known: {', '.join(SECTIONS)})",
                 key=name,
             )
-    for section in _SECTIONS:
+    for section in _TABLES:
         table = doc.get(section)
         if not isinstance(table, Mapping):
             raise ParameterError(f"{source}: missing section [{section}]", key=section)
         keys = [k for k in SCHEMA if k.section == section]
-        known = {k.leaf for k in keys}
+        known = [k.name for k in keys]
         for leaf in table:
-            if leaf not in known:
-                raise ParameterError(
-                    f"{source}: unknown key `{section}.{leaf}` (known: {', '.join(sorted(known))})",
-                    key=f"{section}.{leaf}",
-                )
+            if f"{section}.{leaf}" not in _BY_NAME:
+                raise _unknown(f"{section}.{leaf}", source, known)
         for k in keys:
             if k.leaf not in table:
                 raise ParameterError(f"{source}: missing key `{k.name}` [{k.unit}]", key=k.name)
@@ -179,7 +226,7 @@ def nested_to_flat(doc: Mapping[str, Any], source: str = "robot") -> dict[str, A
             f"{source}: expected 4 [[limb]] tables, got {got}", key="limb", value=got
         )
     limb_keys = [k for k in SCHEMA if k.section == "limb"]
-    known = {k.leaf for k in limb_keys}
+    known = [k.name for k in limb_keys]
     for k in limb_keys:
         flat[k.name] = []
     for i, table in enumerate(limbs):
@@ -190,13 +237,10 @@ def nested_to_flat(doc: Mapping[str, Any], source: str = "robot") -> dict[str, A
                 limb=i + 1,
             )
         for leaf in table:
-            if leaf not in known:
-                raise ParameterError(
-                    f"{source}: unknown key `limb.{leaf}` in limb {i + 1} "
-                    f"(known: {', '.join(sorted(known))})",
-                    key=f"limb.{leaf}",
-                    limb=i + 1,
-                )
+            if f"limb.{leaf}" not in _BY_NAME:
+                err = _unknown(f"limb.{leaf}", f"{source}, limb {i + 1}", known)
+                err.limb = i + 1
+                raise err
         for k in limb_keys:
             where = f"limb[{i + 1}].{k.leaf}"
             if k.leaf not in table:
@@ -211,11 +255,11 @@ def nested_to_flat(doc: Mapping[str, Any], source: str = "robot") -> dict[str, A
 
 def flat_to_nested(flat: Mapping[str, Any]) -> dict[str, Any]:
     """The flat dict of dotted keys -> the TOML document structure."""
-    doc: dict[str, Any] = {s: {} for s in _SECTIONS}
+    doc: dict[str, Any] = {s: {} for s in _TABLES}
     limbs: list[dict[str, Any]] = [{} for _ in range(N_LIMBS)]
     for k in SCHEMA:
         v = flat[k.name]
-        if k.section == "limb":
+        if k.per_limb:
             for i in range(N_LIMBS):
                 limbs[i][k.leaf] = v[i]
         else:
@@ -263,7 +307,7 @@ def dump_toml(flat: Mapping[str, Any], header: str = "") -> str:
     ]
     if header:
         lines += [f"# {h}" for h in header.splitlines()]
-    for section in _SECTIONS:
+    for section in _TABLES:
         lines += ["", f"[{section}]"]
         for k in SCHEMA:
             if k.section == section:
@@ -271,13 +315,31 @@ def dump_toml(flat: Mapping[str, Any], header: str = "") -> str:
     for i in range(N_LIMBS):
         lines += ["", f"[[limb]]  # limb {i + 1}"]
         for k in SCHEMA:
-            if k.section == "limb":
+            if k.per_limb:
                 lines.append(f"{k.leaf} = {_fmt(flat[k.name][i])}  # {k.doc} [{k.unit}]")
     return "\n".join(lines) + "\n"
 
 
+def markdown() -> str:
+    """The key tables of ``docs/parameters.md``, from the schema (one table per section)."""
+    out: list[str] = []
+    for section in SECTIONS:
+        title = "[[limb]]` (four tables, limb 1 first" if section == "limb" else f"[{section}]"
+        out += ["", f"### `{title}`" + (")" if section == "limb" else ""), ""]
+        out += ["| key | type | unit | range | meaning | default (prototype) |"]
+        out += ["|---|---|---|---|---|---|"]
+        for k in SCHEMA:
+            if k.section == section:
+                doc = k.doc.replace("|", "\\|")
+                out.append(
+                    f"| `{k.name}` | {k.kind} | {k.unit} | {k.range_text} | {doc} | "
+                    f"`{_fmt(k.default)}` |"
+                )
+    return "\n".join(out).lstrip("\n") + "\n"
+
+
 def resolve_key(name: str) -> str:
-    """A dotted key, or a leaf name that is unique outside ``limb`` -> the dotted key."""
+    """A dotted key, or a leaf name that is unique -> the dotted key."""
     if name in _BY_NAME:
         return name
     hits = [k.name for k in SCHEMA if k.leaf == name]
@@ -287,4 +349,13 @@ def resolve_key(name: str) -> str:
         raise ParameterError(
             f"parameter name `{name}` is ambiguous: use one of {', '.join(hits)}", key=name
         )
-    raise ParameterError(f"unknown parameter `{name}`", key=name)
+    if name in RENAMED:
+        new, how = RENAMED[name]
+        raise ParameterError(f"parameter `{name}` was renamed to `{new}` ({how})", key=name)
+    close = difflib.get_close_matches(name, [*_BY_NAME, *(k.leaf for k in SCHEMA)], n=1)
+    hint = f"; did you mean `{close[0]}`?" if close else ""
+    raise ParameterError(f"unknown parameter `{name}`{hint}", key=name)
+
+
+if __name__ == "__main__":  # pragma: no cover - `python -m schoenflies.params`
+    print(markdown(), end="")

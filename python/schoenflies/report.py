@@ -294,7 +294,7 @@ def reproduce(
             "working_mode": robot.working_mode,
             "home_mm": [1e3 * v for v in robot.home[:3]],
             "payload_kg": robot.params["inertia.payload"],
-            "screw_lead_m_per_rev": robot.params["geometry.h"],
+            "screw_lead_m_per_rev": robot.params["platform.lead"],
         },
         "cycle": {
             "cpm": 120.0,
@@ -421,7 +421,7 @@ def _torque_bullet(s: dict[str, Any]) -> str:
     if top == [2, 4]:
         return (
             "- **Joints 2 and 4 carry the largest torques**, as in the paper: they are the limbs "
-            "on the lower sub-platform, which carries the end effector and the payload."
+            "on the carrier sub-platform, which carries the end effector and the payload."
         )
     return (
         f"- **Joints {top[0]} and {top[1]} carry the largest torques** here; the paper reports "

@@ -16,33 +16,29 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _core
+from . import _checks, _core
 from . import dynamics as _dynamics
+from ._checks import as_batch
 from .errors import ParameterError
 from .params import dump_toml, flat_to_nested, load_toml, nested_to_flat, resolve_key
 
-__all__ = ["ALL_MODES", "ArmPair", "Jacobians", "LimbMode", "ModeDescription", "Robot"]
+__all__ = [
+    "ALL_MODES",
+    "VERDICTS",
+    "ArmPair",
+    "Jacobians",
+    "LimbMode",
+    "ModeDescription",
+    "Platform",
+    "Robot",
+    "Usability",
+]
 
 FloatArray = NDArray[np.float64]
 
 #: The 16 working modes, ``"----"`` .. ``"++++"`` (one sign per limb).
 ALL_MODES: tuple[str, ...] = tuple(_core.all_modes())
 _ARM_PAIRS: tuple[tuple[int, int], ...] = tuple(_core.arm_pairs())
-
-
-def as_batch(x: ArrayLike, what: str) -> tuple[FloatArray, bool]:
-    """``(4,)`` or ``(N, 4)`` -> C-contiguous float64 ``(N, 4)`` and whether it was one sample."""
-    try:
-        a = np.asarray(x, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{what} must be an array of numbers", key=what) from None
-    if a.ndim == 1 and a.shape[0] == 4:
-        return np.ascontiguousarray(a[None, :]), True
-    if a.ndim == 2 and a.shape[1] == 4:
-        return np.ascontiguousarray(a), False
-    raise ParameterError(
-        f"{what} must have shape (4,) or (N, 4), got {a.shape}", key=what, value=a.shape
-    )
 
 
 def _out(a: np.ndarray, single: bool) -> Any:
@@ -58,16 +54,95 @@ class Jacobians:
         jx: forward Jacobian ``J_x`` (Eq. 6a), ``(4, 4)``.
         jtheta: diagonal of the inverse Jacobian ``J_theta`` (Eq. 6b), ``(4,)``.
         j: ``J = J_x^-1 J_theta`` (Eq. 8): ``pose_dot = J theta_dot``.
-        j_upper: ``J_up = H_u J`` (Eq. 11), velocity of the upper sub-platform.
-        j_lower: ``J_low = H_l J`` (Eq. 11), velocity of the lower sub-platform.
+        j_slider: ``H_s J`` (Eq. 11, ``J_up`` for the screw), ``(3, 4)``: velocity of the
+            slider's centre [m/s per rad/s].
+        j_carrier: ``H_c J`` (Eq. 11, ``J_low`` for the screw), ``(3, 4)``: velocity of the
+            carrier's centre ``p``.
     """
 
     theta: FloatArray
     jx: FloatArray
     jtheta: FloatArray
     j: FloatArray
-    j_upper: FloatArray
-    j_lower: FloatArray
+    j_slider: FloatArray
+    j_carrier: FloatArray
+
+
+#: Verdict codes of :meth:`Robot.usable` (the core's ``Verdict``), with their meaning.
+VERDICTS: dict[int, str] = {
+    0: "usable",
+    1: "not finite",
+    2: "unreachable",
+    3: "parallel (type II) singularity",
+    4: "serial (type I) singularity",
+    5: "ill-conditioned",
+    6: "phi outside the platform's travel",
+    7: "joint limit",
+    8: "arms too close",
+    9: "joint-angle jump",
+}
+
+
+@dataclass(frozen=True)
+class Usability:
+    """The core's usability verdict per pose (see :meth:`Robot.usable`); arrays ``(N,)``.
+
+    Attributes:
+        usable: the pose passes every criterion.
+        reason: verdict code (:data:`VERDICTS`), 0 if usable.
+        limb: 1-based limb (unreachable, serial), joint (limit, jump) or first arm of the
+            pair (clearance); 0 if none.
+        value: the measure (singularities, condition), angle [rad] (phi, joint), distance
+            [m] (arms) or jump [rad] behind the verdict; NaN if none.
+    """
+
+    usable: NDArray[np.bool_]
+    reason: NDArray[np.int64]
+    limb: NDArray[np.int64]
+    value: FloatArray
+
+    def describe(self, k: int) -> str:
+        """The verdict of sample ``k`` in words, with its limb and value (units)."""
+        code, limb, v = int(self.reason[k]), int(self.limb[k]), float(self.value[k])
+        text = VERDICTS[code]
+        if code == 2:
+            return f"{text}, the loop of limb {limb} cannot close"
+        if code in (3, 5):
+            return f"{text}, measure {v:.3g}"
+        if code == 4:
+            return f"{text} of limb {limb}, min_jtheta_normalized = {v:.3g}"
+        if code == 6:
+            return f"{text}, phi = {np.degrees(v):.2f} deg"
+        if code == 7:
+            return f"{text} of joint {limb}, theta_{limb} = {np.degrees(v):.2f} deg"
+        if code == 8:
+            return f"{text}, arm {limb} and another {v * 1e3:.1f} mm apart"
+        if code == 9:
+            return f"{text} of joint {limb} by {np.degrees(v):.1f} deg from the previous sample"
+        return text
+
+
+@dataclass(frozen=True)
+class Platform:
+    """The platform transmission (``[platform]`` and ``limb.platform``; see
+    ``docs/kinematics.md``): the slider travels by ``offset + lead phi`` along ``axis``
+    relative to the carrier, whose centre is ``p``."""
+
+    kind: str
+    axis: FloatArray  # unit, base frame
+    lead: float  # h / 2 pi [m/rad]
+    offset: float  # [m]
+    phi_limits: tuple[float, float]  # [rad]
+    slider: tuple[bool, ...]  # per limb: on the slider
+
+    def travel(self, phi: ArrayLike) -> Any:
+        """Slider travel ``offset + lead phi`` [m]."""
+        return self.offset + self.lead * np.asarray(phi, dtype=np.float64)
+
+    def slider_centre(self, pose: ArrayLike) -> FloatArray:
+        """Centre of the slider ``p + travel(phi) axis`` [m], shape ``(3,)`` or ``(N, 3)``."""
+        p = np.asarray(pose, dtype=np.float64)
+        return p[..., :3] + self.travel(p[..., 3])[..., None] * self.axis
 
 
 @dataclass(frozen=True)
@@ -146,10 +221,27 @@ class Robot:
     # ----------------------------------------------------------------- construction
     @classmethod
     def prototype(cls) -> Robot:
-        """The default robot: the seed paper's prototype (``data/prototype.toml``)."""
-        ref = resources.files("schoenflies").joinpath("data/prototype.toml")
+        """The default robot: the seed paper's prototype with its screw-pair (Heli4-type)
+        platform (the core's ``RobotParams::prototype``, also ``data/prototype.toml``)."""
+        return cls.builtin("prototype")
+
+    @classmethod
+    def builtin(cls, name: str) -> Robot:
+        """A built-in robot: ``"prototype"`` (screw platform) or ``"i4l"`` (the prototype's
+        arms on an I4L-type, rack-and-pinion platform; ``data/i4l.toml``)."""
+        return cls(_core.builtin_params(name))
+
+    @staticmethod
+    def builtin_names() -> tuple[str, ...]:
+        """Names accepted by :meth:`builtin`."""
+        return tuple(_core.builtin_robots())
+
+    @staticmethod
+    def data_file(name: str) -> Path:
+        """Path of the robot file of a built-in robot (``data/<name>.toml``)."""
+        ref = resources.files("schoenflies").joinpath(f"data/{name}.toml")
         with resources.as_file(ref) as path:
-            return cls.from_toml(path)
+            return Path(path)
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Robot:
@@ -203,7 +295,8 @@ class Robot:
         g = self._flat
         return (
             f"Robot(b={g['geometry.b']} m, l={g['geometry.l']} m, r={g['geometry.r']} m, "
-            f"h={g['geometry.h']} m/rev, mode={self.working_mode!r}, "
+            f"{g['platform.kind']} platform along {g['platform.axis']}, "
+            f"h={g['platform.lead']} m/rev, mode={self.working_mode!r}, "
             f"payload={g['inertia.payload']} kg)"
         )
 
@@ -220,8 +313,22 @@ class Robot:
 
     @property
     def lead(self) -> float:
-        """``h / 2 pi`` [m/rad]."""
+        """``h / 2 pi`` of the platform transmission [m/rad]."""
         return float(self._model.lead)
+
+    @property
+    def platform(self) -> Platform:
+        """The platform transmission (the one place that defines the mobile platform)."""
+        f = self._flat
+        axis = np.asarray(f["platform.axis"], dtype=np.float64)
+        return Platform(
+            kind=str(f["platform.kind"]),
+            axis=axis / np.linalg.norm(axis),
+            lead=self.lead,
+            offset=float(f["platform.offset"]),
+            phi_limits=(float(f["platform.phi_min"]), float(f["platform.phi_max"])),
+            slider=tuple(s == "slider" for s in f["limb.platform"]),
+        )
 
     @property
     def joint_limits(self) -> tuple[FloatArray, FloatArray]:
@@ -331,6 +438,36 @@ class Robot:
         p, single = as_batch(pose, "pose")
         d = self._model.singularity_measures(p, self._mode(mode))
         return {k: _out(np.asarray(v), single) for k, v in d.items()}
+
+    def usable(
+        self,
+        pose: ArrayLike,
+        mode: str | None = None,
+        *,
+        parallel: float | None = None,
+        serial: float | None = None,
+        condition: float | None = None,
+        max_jump: float | None = None,
+    ) -> Usability:
+        """The core's one usability check of each pose (the home search, the workspace map and
+        the trajectory check use it): reachable, ``phi`` within the platform's travel,
+        singularity measures above ``parallel`` / ``serial`` (default: the robot's
+        thresholds), condition number of ``diag(1,1,1,L) J`` at most ``condition``, joints
+        within their limits, arms at least ``limits.arm_clearance`` apart, and (for a batch)
+        no joint angle changing by more than ``max_jump`` [rad] between consecutive samples.
+        Never raises for a bad pose: the verdict says what fails."""
+        p, single = as_batch(pose, "pose")
+        opts = {}
+        for key, value in (
+            ("parallel", parallel),
+            ("serial", serial),
+            ("condition", condition),
+            ("max_jump", max_jump),
+        ):
+            if value is not None:
+                opts[key] = _checks.real(key, value, nonneg=True, allow_inf=True)
+        d = self._model.usable(p, self._mode(mode), **opts)
+        return Usability(**{k: _out(np.asarray(v), single) for k, v in d.items()})
 
     def loop_geometry(
         self, pose: ArrayLike, mode: str | None = None

@@ -22,9 +22,10 @@ __all__ = ["WorkspaceMap", "workspace"]
 class WorkspaceMap:
     """Measures on a grid of poses ``(x, y, z, phi)``; arrays are ``(nz, ny, nx)``.
 
-    ``reachable``: every loop closes in the working mode. ``usable``: reachable, both
-    singularity measures above ``threshold_factor`` times their thresholds, within joint
-    limits and with no two arms closer than ``limits.arm_clearance``.
+    ``reachable``: every loop closes in the working mode. ``usable``: :meth:`Robot.usable`
+    (the core's one check) with both singularity thresholds scaled by ``threshold_factor``:
+    reachable, ``phi`` within the platform's travel, within joint limits, no two arms closer
+    than ``limits.arm_clearance``.
     """
 
     x: NDArray[np.float64]  # [m]
@@ -178,18 +179,13 @@ def workspace(
     measures = {k: np.asarray(v, dtype=np.float64).reshape(shape) for k, v in m.items()}
     reachable = np.asarray(m["reachable"], dtype=bool).reshape(shape)
     th = robot.singularity_thresholds
-    lo, hi = robot.joint_limits
-    usable = reachable.copy()
-    with np.errstate(invalid="ignore"):
-        usable &= np.abs(measures["det_jx_normalized"]) > threshold_factor * th["parallel"]
-        usable &= measures["min_jtheta_normalized"] > threshold_factor * th["serial"]
-        usable &= measures["min_arm_distance"] >= robot.params["limits.arm_clearance"]
-    if np.any(reachable):
-        theta = np.full((poses.shape[0], 4), np.nan)
-        flat_ok = reachable.ravel()
-        theta[flat_ok] = robot.inverse_kinematics(poses[flat_ok], mode=mode)
-        within = np.all((theta >= lo) & (theta <= hi), axis=1).reshape(shape)
-        usable &= within
+    # The core's one usability check, with the singularity thresholds scaled.
+    usable = robot.usable(
+        poses,
+        mode=mode,
+        parallel=threshold_factor * th["parallel"],
+        serial=threshold_factor * th["serial"],
+    ).usable.reshape(shape)
     return WorkspaceMap(
         xs, ys, zs, float(phi), mode or robot.working_mode, reachable, usable, measures
     )

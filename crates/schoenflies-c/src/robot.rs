@@ -1,53 +1,22 @@
 //! The robot file (TOML, the format of `python/schoenflies/params.py` and
 //! `docs/parameters.md`) read into the core's [`RobotParams`].
 //!
-//! The structure is checked here (sections, keys, types, list lengths; unknown and missing keys
-//! named with their unit), the values by the core's `Model::new`, exactly as the Python
-//! package does (`params.nested_to_flat`, then the native model). The key table mirrors
-//! `params.SCHEMA`; `tests/test_c_abi.py` checks that every robot Python writes reads back here
-//! to the same robot.
+//! Driven by the core's one schema ([`schema::SCHEMA`]): the sections are
+//! [`schema::SECTIONS`], every row of a section is read from its table as a [`SValue`] of the
+//! row's [`Kind`] (per-limb rows from the four `[[limb]]` tables); unknown keys, keys of
+//! earlier versions ([`schema::renamed`]: the error names the replacement), missing keys (with
+//! their unit) and wrong types are named here; the values' ranges are checked by the core's
+//! `Model::new`, exactly as the Python package does (`params.nested_to_flat`, then the native
+//! model). `tests/test_c_abi.py` checks that every robot Python writes reads back here to the
+//! same robot.
 
-use schoenflies::params::{
-    FrictionParams, Geometry, LimbParams, Limits, MassParams, SingularityParams,
-};
+use schoenflies::params::schema::{self, Kind, Spec, Value as SValue};
 use schoenflies::{Mode, Model, RobotParams, N_LIMBS};
 
 use crate::status::CResult;
 use crate::text::{parse, Table, Value};
 
 const WHAT: &str = "robot";
-
-const SECTIONS: [&str; 6] = [
-    "geometry",
-    "inertia",
-    "friction",
-    "limits",
-    "singularity",
-    "limb",
-];
-const GEOMETRY: [&str; 6] = ["b", "l", "r", "h", "z0", "working_mode"];
-const INERTIA: [&str; 12] = [
-    "arm_mass",
-    "arm_inertia",
-    "arm_com",
-    "rotor_inertia",
-    "distal_mass",
-    "upper_mass",
-    "lower_mass",
-    "ee_mass",
-    "ee_inertia",
-    "payload",
-    "payload_inertia",
-    "gravity",
-];
-const FRICTION: [&str; 3] = ["viscous", "coulomb", "velocity_scale"];
-const LIMITS: [&str; 4] = ["theta_min", "theta_max", "torque_max", "arm_clearance"];
-const SINGULARITY: [&str; 3] = [
-    "characteristic_length",
-    "parallel_threshold",
-    "serial_threshold",
-];
-const LIMB: [&str; 5] = ["base", "pan", "tilt", "attach_angle", "upper"];
 
 fn section<'a>(top: &Table<'a>, name: &str) -> CResult<Table<'a>> {
     match top.get(name) {
@@ -57,72 +26,81 @@ fn section<'a>(top: &Table<'a>, name: &str) -> CResult<Table<'a>> {
     }
 }
 
-/// Parse a robot file and build its model (values checked by the core).
-pub fn model_from_toml(text: &str) -> CResult<Model> {
-    let entries = parse(text, WHAT, false)?;
-    let top = Table::new(WHAT, String::new(), &entries);
-    top.only(&SECTIONS)?;
+/// The rows of one section, in file order.
+fn rows(section: &'static str) -> impl Iterator<Item = &'static Spec> {
+    schema::SCHEMA
+        .iter()
+        .filter(move |s| s.section() == section)
+}
 
-    let g = section(&top, "geometry")?;
-    g.only(&GEOMETRY)?;
-    let geometry = Geometry {
-        b: g.number("b", "m")?,
-        l: g.number("l", "m")?,
-        r: g.number("r", "m")?,
-        h: g.number("h", "m/rev")?,
-        z0: g.number("z0", "m")?,
+/// Error for the first key of `t` that is not a row of `section`: a renamed key names its
+/// replacement and how to convert.
+fn only_schema_keys(t: &Table<'_>, section: &'static str) -> CResult<()> {
+    for key in t.keys() {
+        if rows(section).any(|s| s.leaf() == key) {
+            continue;
+        }
+        let dotted = format!("{section}.{key}");
+        return Err(match schema::renamed(&dotted) {
+            Some((new, how)) => t.key_error(key, format!("was renamed to `{new}`: {how}")),
+            None => {
+                let known: Vec<&str> = rows(section).map(|s| s.leaf()).collect();
+                t.key_error(
+                    key,
+                    format!("is not a known key here (known: {})", known.join(", ")),
+                )
+            }
+        });
+    }
+    Ok(())
+}
+
+/// The index of the string `key` of `t` among `choices`.
+fn choice(t: &Table<'_>, key: &str, choices: &[&str]) -> CResult<usize> {
+    let list = || {
+        choices
+            .iter()
+            .map(|c| format!("\"{c}\""))
+            .collect::<Vec<_>>()
+            .join(", ")
     };
-    let mode_text = g
-        .string("working_mode")?
-        .ok_or_else(|| g.key_error("working_mode", "is missing [-]".into()))?;
-    let mode: Mode = mode_text
-        .parse()
-        .map_err(|e: schoenflies::kinematics::ModeParseError| {
-            g.key_error("working_mode", format!("= \"{mode_text}\": {e}"))
-        })?;
+    match t.string(key)? {
+        None => Err(t.key_error(key, format!("is missing: one of {}", list()))),
+        Some(s) => choices
+            .iter()
+            .position(|c| *c == s)
+            .ok_or_else(|| t.key_error(key, format!("= \"{s}\": expected one of {}", list()))),
+    }
+}
 
-    let m = section(&top, "inertia")?;
-    m.only(&INERTIA)?;
-    let mass = MassParams {
-        arm_mass: m.number("arm_mass", "kg")?,
-        arm_inertia: m.number("arm_inertia", "kg m^2")?,
-        arm_com: m.number("arm_com", "m")?,
-        rotor_inertia: m.number("rotor_inertia", "kg m^2")?,
-        distal_mass: m.number("distal_mass", "kg")?,
-        upper_mass: m.number("upper_mass", "kg")?,
-        lower_mass: m.number("lower_mass", "kg")?,
-        ee_mass: m.number("ee_mass", "kg")?,
-        ee_inertia: m.number("ee_inertia", "kg m^2")?,
-        payload: m.number("payload", "kg")?,
-        payload_inertia: m.number("payload_inertia", "kg m^2")?,
-        gravity: m.number("gravity", "m/s^2")?,
-    };
+/// One row of a section table.
+fn read(t: &Table<'_>, s: &Spec) -> CResult<SValue> {
+    let key = s.leaf();
+    Ok(match s.kind {
+        Kind::Real => SValue::Real(t.number(key, s.unit)?),
+        Kind::PerJoint => SValue::PerJoint(t.numbers::<N_LIMBS>(key, s.unit)?),
+        Kind::Vector => SValue::Vector(t.numbers::<3>(key, s.unit)?),
+        Kind::Choice(c) => SValue::Choice(choice(t, key, c)?),
+        Kind::Mode => {
+            let text = t
+                .string(key)?
+                .ok_or_else(|| t.key_error(key, "is missing [-]".into()))?;
+            let mode: Mode = text
+                .parse()
+                .map_err(|e: schoenflies::mode::ModeParseError| {
+                    t.key_error(key, format!("= \"{text}\": {e}"))
+                })?;
+            SValue::Mode(mode)
+        }
+        Kind::LimbReal | Kind::LimbPoint | Kind::LimbChoice(_) => {
+            // The schema's own test keeps per-limb rows in `limb`; no panic across the ABI.
+            return Err(t.key_error(key, "is a per-limb key outside [[limb]]".into()));
+        }
+    })
+}
 
-    let f = section(&top, "friction")?;
-    f.only(&FRICTION)?;
-    let friction = FrictionParams {
-        viscous: f.numbers::<N_LIMBS>("viscous", "N m s/rad")?,
-        coulomb: f.numbers::<N_LIMBS>("coulomb", "N m")?,
-        velocity_scale: f.number("velocity_scale", "rad/s")?,
-    };
-
-    let l = section(&top, "limits")?;
-    l.only(&LIMITS)?;
-    let limits = Limits {
-        theta_min: l.numbers::<N_LIMBS>("theta_min", "rad")?,
-        theta_max: l.numbers::<N_LIMBS>("theta_max", "rad")?,
-        torque_max: l.numbers::<N_LIMBS>("torque_max", "N m")?,
-        arm_clearance: l.number("arm_clearance", "m")?,
-    };
-
-    let s = section(&top, "singularity")?;
-    s.only(&SINGULARITY)?;
-    let singularity = SingularityParams {
-        characteristic_length: s.number("characteristic_length", "m")?,
-        parallel_threshold: s.number("parallel_threshold", "-")?,
-        serial_threshold: s.number("serial_threshold", "-")?,
-    };
-
+/// The per-limb rows from the four `[[limb]]` tables.
+fn read_limbs(top: &Table<'_>, p: &mut RobotParams) -> CResult<()> {
     let limbs = match top.get("limb") {
         Some(Value::Arr(a)) if a.len() == N_LIMBS => a,
         Some(Value::Arr(a)) => {
@@ -136,13 +114,7 @@ pub fn model_from_toml(text: &str) -> CResult<Model> {
         }
         None => return Err(top.key_error("limb", "is missing: expected 4 [[limb]] tables".into())),
     };
-    let mut out = [LimbParams {
-        base: [0.0; 3],
-        pan: 0.0,
-        tilt: 0.0,
-        attach_angle: 0.0,
-        upper: false,
-    }; N_LIMBS];
+    let mut tables = Vec::with_capacity(N_LIMBS);
     for (i, v) in limbs.iter().enumerate() {
         let Value::Table(t) = v else {
             return Err(top.key_error(
@@ -151,23 +123,60 @@ pub fn model_from_toml(text: &str) -> CResult<Model> {
             ));
         };
         let t = Table::new(WHAT, format!("limb[{}].", i + 1), t);
-        t.only(&LIMB)?;
-        out[i] = LimbParams {
-            base: t.numbers::<3>("base", "m")?,
-            pan: t.number("pan", "rad")?,
-            tilt: t.number("tilt", "rad")?,
-            attach_angle: t.number("attach_angle", "rad")?,
-            upper: t.boolean("upper")?,
-        };
+        only_schema_keys(&t, "limb")?;
+        tables.push(t);
     }
-    let params = RobotParams {
-        limbs: out,
-        geometry,
-        mode,
-        mass,
-        friction,
-        limits,
-        singularity,
-    };
-    Ok(Model::new(params)?)
+    for s in rows("limb") {
+        let key = s.leaf();
+        let value = match s.kind {
+            Kind::LimbReal => {
+                let mut x = [0.0; N_LIMBS];
+                for (i, t) in tables.iter().enumerate() {
+                    x[i] = t.number(key, s.unit)?;
+                }
+                SValue::LimbReal(x)
+            }
+            Kind::LimbPoint => {
+                let mut x = [[0.0; 3]; N_LIMBS];
+                for (i, t) in tables.iter().enumerate() {
+                    x[i] = t.numbers::<3>(key, s.unit)?;
+                }
+                SValue::LimbPoint(x)
+            }
+            Kind::LimbChoice(c) => {
+                let mut x = [0; N_LIMBS];
+                for (i, t) in tables.iter().enumerate() {
+                    x[i] = choice(t, key, c)?;
+                }
+                SValue::LimbChoice(x)
+            }
+            _ => return Err(top.key_error(s.key, "is not a per-limb key (schema defect)".into())),
+        };
+        let set = (s.set)(p, value);
+        debug_assert!(set, "{}: the value is of the row's kind", s.key);
+    }
+    Ok(())
+}
+
+/// Parse a robot file and build its model (values checked by the core).
+pub fn model_from_toml(text: &str) -> CResult<Model> {
+    let entries = parse(text, WHAT, false)?;
+    let top = Table::new(WHAT, String::new(), &entries);
+    top.only(&schema::SECTIONS)?;
+    // Every row is written below: the prototype only gives the struct its shape.
+    let mut p = RobotParams::prototype();
+    for name in schema::SECTIONS {
+        if name == "limb" {
+            continue;
+        }
+        let t = section(&top, name)?;
+        only_schema_keys(&t, name)?;
+        for s in rows(name) {
+            let value = read(&t, s)?;
+            let set = (s.set)(&mut p, value);
+            debug_assert!(set, "{}: the value is of the row's kind", s.key);
+        }
+    }
+    read_limbs(&top, &mut p)?;
+    Ok(Model::new(p)?)
 }

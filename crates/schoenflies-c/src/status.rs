@@ -138,7 +138,9 @@ impl CError {
         use schoenflies::Error as E;
         match self {
             CError::Core(e) => match e {
-                E::Parameter { .. } | E::Shape { .. } => SfStatus::SfErrParameter,
+                E::Parameter { .. } | E::OutOfRange { .. } | E::Shape { .. } => {
+                    SfStatus::SfErrParameter
+                }
                 E::NonFinite { .. } => SfStatus::SfErrNonFinite,
                 E::Unreachable { .. } => SfStatus::SfErrUnreachable,
                 E::Singular { .. } => SfStatus::SfErrSingular,

@@ -132,6 +132,11 @@ impl<'a> Table<'a> {
         }
     }
 
+    /// The keys of the table, in the order of the text.
+    pub fn keys(&self) -> impl Iterator<Item = &'a str> {
+        self.entries.iter().map(|(k, _)| k.as_str())
+    }
+
     /// The value of `key`, if present.
     pub fn get(&self, key: &str) -> Option<&'a Value> {
         self.entries.iter().find(|(k, _)| k == key).map(|(_, v)| v)

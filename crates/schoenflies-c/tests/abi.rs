@@ -123,9 +123,29 @@ fn bad_robot_files_name_the_key() {
         &["`geometry.l` must be a number, got a string"],
     );
     case(
-        &PROTOTYPE_TOML.replace("z0 = 0.0", "z0 = nan"),
+        &PROTOTYPE_TOML.replace("offset = 0.0", "offset = nan"),
         SfStatus::SfErrParameter,
-        &["`geometry.z0` = NaN must be finite"],
+        &["`platform.offset` = NaN must be finite"],
+    );
+    // Keys of earlier versions name their replacement.
+    case(
+        &PROTOTYPE_TOML.replace("[geometry]\n", "[geometry]\nh = 0.05\n"),
+        SfStatus::SfErrParameter,
+        &["`geometry.h` was renamed to `platform.lead`"],
+    );
+    case(
+        &PROTOTYPE_TOML.replacen("platform = \"slider\"", "upper = true", 1),
+        SfStatus::SfErrParameter,
+        &["`limb[1].upper` was renamed to `limb.platform`", "slider"],
+    );
+    case(
+        &PROTOTYPE_TOML.replace("kind = \"translating\"", "kind = \"arc\""),
+        SfStatus::SfErrParameter,
+        &[
+            "platform.kind",
+            "\"arc\"",
+            "expected one of \"translating\"",
+        ],
     );
     case(
         &PROTOTYPE_TOML.replace("working_mode = \"-+-+\"", "working_mode = \"-+x+\""),
@@ -143,9 +163,9 @@ fn bad_robot_files_name_the_key() {
         &["friction.coulomb", "4 numbers", "got 2"],
     );
     case(
-        &PROTOTYPE_TOML.replacen("upper = true", "upper = 1", 1),
+        &PROTOTYPE_TOML.replacen("platform = \"slider\"", "platform = 1", 1),
         SfStatus::SfErrParameter,
-        &["`limb[1].upper` must be true or false"],
+        &["`limb[1].platform` must be a string, got a number"],
     );
     case(
         &PROTOTYPE_TOML.replacen("base = [-0.28, 0.114, 0.0]", "base = [-0.28, 0.114]", 1),

@@ -6,11 +6,9 @@ use numpy::ndarray::ArrayView2;
 use numpy::PyReadonlyArray2;
 use pyo3::prelude::*;
 use pyo3::types::{PyAnyMethods, PyDict, PyDictMethods};
-use schoenflies::kinematics::Mode;
-use schoenflies::params::{
-    FrictionParams, Geometry, LimbParams, Limits, MassParams, RobotParams, SingularityParams,
-};
-use schoenflies::N_LIMBS;
+use schoenflies::params::schema::{self, Kind, Value};
+use schoenflies::params::RobotParams;
+use schoenflies::{Mode, N_LIMBS};
 
 use crate::errors::parameter_error;
 
@@ -50,172 +48,173 @@ pub fn mode(s: &str, key: &str) -> PyResult<Mode> {
         .map_err(|e| parameter_error(key, format!("{key} = {s:?}: {e}")))
 }
 
-fn item<'py>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Bound<'py, PyAny>> {
-    d.get_item(key)?
-        .ok_or_else(|| parameter_error(key, format!("missing parameter `{key}`")))
+/// A flat dict of dotted keys (`geometry.b`, `limb.tilt` (4 values), ...) -> `RobotParams`.
+///
+/// Driven by the core's schema ([`schema::SCHEMA`]): every row is read from the dict and
+/// converted to a [`Value`] of its kind; a missing key, a key the schema does not know, or a
+/// value of the wrong type is a `ParameterError` naming the key (a renamed key names its
+/// replacement). The values' ranges are checked by the core when the model is built.
+pub fn params_from_dict(d: &Bound<'_, PyDict>) -> PyResult<RobotParams> {
+    for (k, _) in d.iter() {
+        let k: String = k.extract()?;
+        if schema::spec(&k).is_none() {
+            let msg = match schema::renamed(&k) {
+                Some((new, how)) => format!("parameter `{k}` was renamed to `{new}`: {how}"),
+                None => format!("unknown parameter `{k}`"),
+            };
+            return Err(parameter_error(&k, msg));
+        }
+    }
+    let mut p = RobotParams::prototype();
+    for s in schema::SCHEMA {
+        let v = d
+            .get_item(s.key)?
+            .ok_or_else(|| parameter_error(s.key, format!("missing parameter `{}`", s.key)))?;
+        let value = value_of(s, &v)?;
+        if !(s.set)(&mut p, value) {
+            return Err(parameter_error(
+                s.key,
+                format!("parameter `{}`: value of the wrong kind", s.key),
+            ));
+        }
+    }
+    Ok(p)
 }
 
-fn f(d: &Bound<'_, PyDict>, key: &str) -> PyResult<f64> {
-    item(d, key)?
-        .extract::<f64>()
-        .map_err(|_| parameter_error(key, format!("parameter `{key}` must be a number")))
+fn wrong_type(s: &schema::Spec, what: &str) -> PyErr {
+    parameter_error(
+        s.key,
+        format!("parameter `{}` must be {what} [{}]", s.key, s.unit),
+    )
 }
 
-fn arr4<T: for<'a, 'py> FromPyObject<'a, 'py> + Copy + Default>(
-    d: &Bound<'_, PyDict>,
-    key: &str,
-) -> PyResult<[T; N_LIMBS]> {
-    let v: Vec<T> = item(d, key)?.extract().map_err(|_| {
+fn choice(s: &schema::Spec, v: &Bound<'_, PyAny>) -> PyResult<usize> {
+    let choices = s.kind.choices();
+    let text: String = v
+        .extract()
+        .map_err(|_| wrong_type(s, &format!("one of {}", choices.join(", "))))?;
+    choices.iter().position(|c| *c == text).ok_or_else(|| {
         parameter_error(
-            key,
-            format!("parameter `{key}` must be a list of 4 values, one per limb"),
-        )
-    })?;
-    if v.len() != N_LIMBS {
-        return Err(parameter_error(
-            key,
+            s.key,
             format!(
-                "parameter `{key}` must have 4 values, one per limb, got {}",
-                v.len()
+                "parameter `{}` = {text:?}: expected one of {}",
+                s.key,
+                choices.join(", ")
+            ),
+        )
+    })
+}
+
+fn n_values<T: for<'a, 'py> FromPyObject<'a, 'py> + Copy + Default, const N: usize>(
+    s: &schema::Spec,
+    v: &Bound<'_, PyAny>,
+    what: &str,
+) -> PyResult<[T; N]> {
+    let list: Vec<T> = v.extract().map_err(|_| wrong_type(s, what))?;
+    if list.len() != N {
+        return Err(parameter_error(
+            s.key,
+            format!(
+                "parameter `{}` must be {what}, got {} values",
+                s.key,
+                list.len()
             ),
         ));
     }
-    let mut out = [T::default(); N_LIMBS];
-    out.copy_from_slice(&v);
+    let mut out = [T::default(); N];
+    out.copy_from_slice(&list);
     Ok(out)
 }
 
-/// A flat dict of dotted keys (`geometry.b`, `limb.tilt` (4 values), ...) -> `RobotParams`.
-pub fn params_from_dict(d: &Bound<'_, PyDict>) -> PyResult<RobotParams> {
-    let bases: Vec<[f64; 3]> = item(d, "limb.base")?.extract().map_err(|_| {
-        parameter_error(
-            "limb.base",
-            "parameter `limb.base` must be 4 points [x, y, z] in m".into(),
-        )
-    })?;
-    if bases.len() != N_LIMBS {
-        return Err(parameter_error(
-            "limb.base",
-            format!(
-                "parameter `limb.base` must have 4 points, got {}",
-                bases.len()
-            ),
-        ));
-    }
-    let pan: [f64; 4] = arr4(d, "limb.pan")?;
-    let tilt: [f64; 4] = arr4(d, "limb.tilt")?;
-    let attach: [f64; 4] = arr4(d, "limb.attach_angle")?;
-    let upper: [bool; 4] = arr4(d, "limb.upper")?;
-    let limbs = core::array::from_fn(|i| LimbParams {
-        base: bases[i],
-        pan: pan[i],
-        tilt: tilt[i],
-        attach_angle: attach[i],
-        upper: upper[i],
-    });
-    let mode_s: String = item(d, "geometry.working_mode")?.extract().map_err(|_| {
-        parameter_error(
-            "geometry.working_mode",
-            "geometry.working_mode must be a string".into(),
-        )
-    })?;
-    Ok(RobotParams {
-        limbs,
-        geometry: Geometry {
-            b: f(d, "geometry.b")?,
-            l: f(d, "geometry.l")?,
-            r: f(d, "geometry.r")?,
-            h: f(d, "geometry.h")?,
-            z0: f(d, "geometry.z0")?,
-        },
-        mode: mode(&mode_s, "geometry.working_mode")?,
-        mass: MassParams {
-            arm_mass: f(d, "inertia.arm_mass")?,
-            arm_inertia: f(d, "inertia.arm_inertia")?,
-            arm_com: f(d, "inertia.arm_com")?,
-            rotor_inertia: f(d, "inertia.rotor_inertia")?,
-            distal_mass: f(d, "inertia.distal_mass")?,
-            upper_mass: f(d, "inertia.upper_mass")?,
-            lower_mass: f(d, "inertia.lower_mass")?,
-            ee_mass: f(d, "inertia.ee_mass")?,
-            ee_inertia: f(d, "inertia.ee_inertia")?,
-            payload: f(d, "inertia.payload")?,
-            payload_inertia: f(d, "inertia.payload_inertia")?,
-            gravity: f(d, "inertia.gravity")?,
-        },
-        friction: FrictionParams {
-            viscous: arr4(d, "friction.viscous")?,
-            coulomb: arr4(d, "friction.coulomb")?,
-            velocity_scale: f(d, "friction.velocity_scale")?,
-        },
-        limits: Limits {
-            theta_min: arr4(d, "limits.theta_min")?,
-            theta_max: arr4(d, "limits.theta_max")?,
-            torque_max: arr4(d, "limits.torque_max")?,
-            arm_clearance: f(d, "limits.arm_clearance")?,
-        },
-        singularity: SingularityParams {
-            characteristic_length: f(d, "singularity.characteristic_length")?,
-            parallel_threshold: f(d, "singularity.parallel_threshold")?,
-            serial_threshold: f(d, "singularity.serial_threshold")?,
-        },
+/// One Python value -> the [`Value`] of the row's kind.
+fn value_of(s: &schema::Spec, v: &Bound<'_, PyAny>) -> PyResult<Value> {
+    Ok(match s.kind {
+        Kind::Real => Value::Real(v.extract::<f64>().map_err(|_| wrong_type(s, "a number"))?),
+        Kind::PerJoint => Value::PerJoint(n_values(s, v, "4 numbers, one per joint")?),
+        Kind::LimbReal => Value::LimbReal(n_values(s, v, "4 numbers, one per limb")?),
+        Kind::Vector => Value::Vector(n_values(s, v, "3 numbers [x, y, z]")?),
+        Kind::LimbPoint => {
+            let pts: Vec<[f64; 3]> = v
+                .extract()
+                .map_err(|_| wrong_type(s, "4 points [x, y, z], one per limb"))?;
+            if pts.len() != N_LIMBS {
+                return Err(wrong_type(s, "4 points [x, y, z], one per limb"));
+            }
+            Value::LimbPoint(core::array::from_fn(|i| pts[i]))
+        }
+        Kind::Choice(_) => Value::Choice(choice(s, v)?),
+        Kind::LimbChoice(_) => {
+            let items: Vec<Bound<'_, PyAny>> = v
+                .extract()
+                .map_err(|_| wrong_type(s, "4 names, one per limb"))?;
+            if items.len() != N_LIMBS {
+                return Err(wrong_type(s, "4 names, one per limb"));
+            }
+            let mut out = [0usize; N_LIMBS];
+            for i in 0..N_LIMBS {
+                out[i] = choice(s, &items[i])?;
+            }
+            Value::LimbChoice(out)
+        }
+        Kind::Mode => {
+            let text: String = v
+                .extract()
+                .map_err(|_| wrong_type(s, "a string such as \"-+-+\""))?;
+            Value::Mode(mode(&text, s.key)?)
+        }
+    })
+}
+
+/// One [`Value`] -> its Python value (choices as their names).
+fn py_value<'py>(py: Python<'py>, s: &schema::Spec, v: Value) -> PyResult<Bound<'py, PyAny>> {
+    let names = s.kind.choices();
+    Ok(match v {
+        Value::Real(x) => x.into_pyobject(py)?.into_any(),
+        Value::PerJoint(x) | Value::LimbReal(x) => x.to_vec().into_pyobject(py)?.into_any(),
+        Value::Vector(x) => x.to_vec().into_pyobject(py)?.into_any(),
+        Value::LimbPoint(x) => x
+            .iter()
+            .map(|p| p.to_vec())
+            .collect::<Vec<_>>()
+            .into_pyobject(py)?
+            .into_any(),
+        Value::Choice(k) => names[k].into_pyobject(py)?.into_any(),
+        Value::LimbChoice(k) => k
+            .iter()
+            .map(|&i| names[i])
+            .collect::<Vec<_>>()
+            .into_pyobject(py)?
+            .into_any(),
+        Value::Mode(m) => m.to_string().into_pyobject(py)?.into_any(),
     })
 }
 
 /// `RobotParams` -> the flat dict of dotted keys (inverse of [`params_from_dict`]).
 pub fn params_to_dict<'py>(py: Python<'py>, p: &RobotParams) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    let bases: Vec<Vec<f64>> = p.limbs.iter().map(|l| l.base.to_vec()).collect();
-    d.set_item("limb.base", bases)?;
-    d.set_item("limb.pan", p.limbs.map(|l| l.pan).to_vec())?;
-    d.set_item("limb.tilt", p.limbs.map(|l| l.tilt).to_vec())?;
-    d.set_item(
-        "limb.attach_angle",
-        p.limbs.map(|l| l.attach_angle).to_vec(),
-    )?;
-    d.set_item("limb.upper", p.limbs.map(|l| l.upper).to_vec())?;
-    let g = &p.geometry;
-    d.set_item("geometry.b", g.b)?;
-    d.set_item("geometry.l", g.l)?;
-    d.set_item("geometry.r", g.r)?;
-    d.set_item("geometry.h", g.h)?;
-    d.set_item("geometry.z0", g.z0)?;
-    d.set_item("geometry.working_mode", p.mode.to_string())?;
-    let m = &p.mass;
-    for (k, v) in [
-        ("inertia.arm_mass", m.arm_mass),
-        ("inertia.arm_inertia", m.arm_inertia),
-        ("inertia.arm_com", m.arm_com),
-        ("inertia.rotor_inertia", m.rotor_inertia),
-        ("inertia.distal_mass", m.distal_mass),
-        ("inertia.upper_mass", m.upper_mass),
-        ("inertia.lower_mass", m.lower_mass),
-        ("inertia.ee_mass", m.ee_mass),
-        ("inertia.ee_inertia", m.ee_inertia),
-        ("inertia.payload", m.payload),
-        ("inertia.payload_inertia", m.payload_inertia),
-        ("inertia.gravity", m.gravity),
-        ("friction.velocity_scale", p.friction.velocity_scale),
-        ("limits.arm_clearance", p.limits.arm_clearance),
-        (
-            "singularity.characteristic_length",
-            p.singularity.characteristic_length,
-        ),
-        (
-            "singularity.parallel_threshold",
-            p.singularity.parallel_threshold,
-        ),
-        (
-            "singularity.serial_threshold",
-            p.singularity.serial_threshold,
-        ),
-    ] {
-        d.set_item(k, v)?;
+    for s in schema::SCHEMA {
+        d.set_item(s.key, py_value(py, s, (s.get)(p))?)?;
     }
-    d.set_item("friction.viscous", p.friction.viscous.to_vec())?;
-    d.set_item("friction.coulomb", p.friction.coulomb.to_vec())?;
-    d.set_item("limits.theta_min", p.limits.theta_min.to_vec())?;
-    d.set_item("limits.theta_max", p.limits.theta_max.to_vec())?;
-    d.set_item("limits.torque_max", p.limits.torque_max.to_vec())?;
     Ok(d)
+}
+
+/// The schema as a list of dicts: `key, kind, unit, min, max, min_open, doc, default,
+/// choices` (the default is the prototype's value), for `schoenflies.params.SCHEMA`.
+pub fn schema_rows<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    schema::SCHEMA
+        .iter()
+        .map(|s| {
+            let d = PyDict::new(py);
+            d.set_item("key", s.key)?;
+            d.set_item("kind", s.kind.name())?;
+            d.set_item("unit", s.unit)?;
+            d.set_item("min", s.range.min)?;
+            d.set_item("max", s.range.max)?;
+            d.set_item("min_open", s.range.min_open)?;
+            d.set_item("doc", s.doc)?;
+            d.set_item("default", py_value(py, s, s.default_value())?)?;
+            d.set_item("choices", s.kind.choices().to_vec())?;
+            Ok(d)
+        })
+        .collect()
 }

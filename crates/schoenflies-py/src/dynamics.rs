@@ -7,7 +7,7 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use schoenflies::dynamics::{Friction, MassModel, RigidOptions};
-use schoenflies::{Error, N_LIMBS};
+use schoenflies::{Configuration, Error, N_LIMBS};
 
 use crate::conv::{row, rows4, same_len};
 use crate::errors::{parameter_error, to_pyerr};
@@ -49,16 +49,6 @@ fn put4(out: &mut Array2<f64>, k: usize, v: &Vector4<f64>) {
     }
 }
 
-/// `pose` and `theta` one configuration (loop closure, any working mode), at sample `k`.
-fn consistent(
-    m: &schoenflies::Model,
-    pose: &Vector4<f64>,
-    theta: &Vector4<f64>,
-    k: usize,
-) -> Result<(), Error> {
-    m.check_consistent(pose, theta).map_err(|e| e.at_sample(k))
-}
-
 struct Batch<'a> {
     pose: numpy::ndarray::ArrayView2<'a, f64>,
     theta: numpy::ndarray::ArrayView2<'a, f64>,
@@ -66,19 +56,14 @@ struct Batch<'a> {
 }
 
 impl Batch<'_> {
-    /// Every sample in turn: `pose` and `theta` one configuration, `theta_dot` (and `extra`,
-    /// named for errors) finite; then `f(k, pose, theta, theta_dot, extra)`.
+    /// Every sample in turn: `pose` and `theta` one configuration (the core's
+    /// [`Configuration::new`] checks it), `theta_dot` (and `extra`, named for errors) finite;
+    /// then `f(k, configuration, theta_dot, extra)`.
     fn for_each(
         &self,
         m: &schoenflies::Model,
         extra: Option<(&ArrayView2<'_, f64>, &'static str)>,
-        mut f: impl FnMut(
-            usize,
-            &Vector4<f64>,
-            &Vector4<f64>,
-            &Vector4<f64>,
-            &Vector4<f64>,
-        ) -> Result<(), Error>,
+        mut f: impl FnMut(usize, &Configuration, &Vector4<f64>, &Vector4<f64>) -> Result<(), Error>,
     ) -> Result<(), Error> {
         for k in 0..self.pose.nrows() {
             let (p, t, td) = (
@@ -86,7 +71,7 @@ impl Batch<'_> {
                 row(&self.theta, k),
                 row(&self.theta_dot, k),
             );
-            consistent(m, &p, &t, k)?;
+            let cfg = Configuration::new(m, &p, &t).map_err(|e| e.at_sample(k))?;
             schoenflies::error::check_finite_at("theta_dot", td.as_slice(), k)?;
             let x = match extra {
                 Some((v, what)) => {
@@ -96,7 +81,7 @@ impl Batch<'_> {
                 }
                 None => Vector4::zeros(),
             };
-            f(k, &p, &t, &td, &x)?;
+            f(k, &cfg, &td, &x)?;
         }
         Ok(())
     }
@@ -145,10 +130,8 @@ pub fn dynamics_terms<'py>(
                     Array2::zeros((n, 4)),
                     Array2::zeros((n, 4)),
                 );
-                b.for_each(m, None, |k, p, t, td, _| {
-                    let d = m
-                        .dynamics_terms(&mm, p, t, td)
-                        .map_err(|e| e.at_sample(k))?;
+                b.for_each(m, None, |k, cfg, td, _| {
+                    let d = m.dynamics_terms(&mm, cfg, td);
                     for r in 0..4 {
                         for c in 0..4 {
                             o.0[(k, r, c)] = d.m[(r, c)];
@@ -175,8 +158,7 @@ type SampleFn = fn(
     &schoenflies::Model,
     &MassModel,
     &Friction,
-    &Vector4<f64>,
-    &Vector4<f64>,
+    &Configuration,
     &Vector4<f64>,
     &Vector4<f64>,
 ) -> Result<Vector4<f64>, Error>;
@@ -205,8 +187,8 @@ fn second_order<'py>(
     let out = py
         .detach(|| -> Result<Array2<f64>, Error> {
             let mut out = Array2::zeros((b.pose.nrows(), 4));
-            b.for_each(m, Some((&xv, x_name)), |k, p, t, td, xk| {
-                let y = f(m, &mm, &fr, p, t, td, xk).map_err(|e| e.at_sample(k))?;
+            b.for_each(m, Some((&xv, x_name)), |k, cfg, td, xk| {
+                let y = f(m, &mm, &fr, cfg, td, xk).map_err(|e| e.at_sample(k))?;
                 put4(&mut out, k, &y);
                 Ok(())
             })?;
@@ -242,7 +224,7 @@ pub fn inverse_dynamics<'py>(
         mass_model,
         friction,
         lam,
-        schoenflies::Model::inverse_dynamics,
+        |m, mm, fr, cfg, td, tdd| Ok(m.inverse_dynamics(mm, fr, cfg, td, tdd)),
     )
 }
 
@@ -294,8 +276,8 @@ pub fn energy<'py>(
         .detach(|| -> Result<(Array1<f64>, Array1<f64>), Error> {
             let n = b.pose.nrows();
             let (mut t_out, mut v_out) = (Array1::zeros(n), Array1::zeros(n));
-            b.for_each(m, None, |k, p, t, td, _| {
-                (t_out[k], v_out[k]) = m.energy(&mm, p, t, td).map_err(|e| e.at_sample(k))?;
+            b.for_each(m, None, |k, cfg, td, _| {
+                (t_out[k], v_out[k]) = m.energy(&mm, cfg, td);
                 Ok(())
             })?;
             Ok((t_out, v_out))

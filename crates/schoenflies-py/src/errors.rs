@@ -14,7 +14,9 @@ pub fn to_pyerr(e: Error) -> PyErr {
 
 fn build(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
     let class = match e {
-        Error::Parameter { .. } | Error::Shape { .. } => "ParameterError",
+        Error::Parameter { .. } | Error::OutOfRange { .. } | Error::Shape { .. } => {
+            "ParameterError"
+        }
         Error::NonFinite { .. } | Error::Inconsistent { .. } => "ParameterError",
         Error::Unreachable { .. } => "UnreachablePoseError",
         Error::Singular { .. } | Error::NotPositiveDefinite { .. } => "SingularityError",
@@ -33,7 +35,7 @@ fn build(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
         kw.set_item("limb", l + 1)?;
     }
     match e {
-        Error::Parameter { key, value, .. } => {
+        Error::Parameter { key, value, .. } | Error::OutOfRange { key, value, .. } => {
             kw.set_item("key", *key)?;
             kw.set_item("value", *value)?;
         }

@@ -22,8 +22,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sim::Controller>()?;
     m.add_class::<callback::PyReference>()?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(model::builtin_params, m)?)?;
+    m.add_function(wrap_pyfunction!(model::builtin_robots, m)?)?;
+    m.add_function(wrap_pyfunction!(model::schema, m)?)?;
+    m.add_function(wrap_pyfunction!(model::renamed_keys, m)?)?;
     m.add_function(wrap_pyfunction!(sim::control_laws, m)?)?;
-    m.add_function(wrap_pyfunction!(model::prototype_params, m)?)?;
     m.add_function(wrap_pyfunction!(model::arm_pairs, m)?)?;
     m.add_function(wrap_pyfunction!(model::all_modes, m)?)?;
     m.add_function(wrap_pyfunction!(dynamics::dynamics_terms, m)?)?;

@@ -8,9 +8,9 @@ use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use schoenflies::jacobian::{h_lower, h_upper};
-use schoenflies::kinematics::{Mode, ARM_PAIRS};
+use schoenflies::kinematics::ARM_PAIRS;
 use schoenflies::{Error, N_LIMBS};
+use schoenflies::{Mode, UsableOptions, Verdict};
 
 use crate::conv::{self, row, rows4, same_len};
 use crate::errors::to_pyerr;
@@ -33,6 +33,14 @@ impl Model {
 fn put4(out: &mut Array2<f64>, k: usize, v: &nalgebra::Vector4<f64>) {
     for c in 0..N_LIMBS {
         out[(k, c)] = v[c];
+    }
+}
+
+fn put34(out: &mut Array3<f64>, k: usize, m: &nalgebra::Matrix3x4<f64>) {
+    for r in 0..3 {
+        for c in 0..N_LIMBS {
+            out[(k, r, c)] = m[(r, c)];
+        }
     }
 }
 
@@ -71,10 +79,10 @@ impl Model {
         self.inner.params.mode.to_string()
     }
 
-    /// Screw lead over 2 pi [m/rad].
+    /// Platform transmission lead over 2 pi [m/rad].
     #[getter]
     fn lead(&self) -> f64 {
-        self.inner.lead
+        self.inner.platform.lead
     }
 
     #[pyo3(signature = (pose, mode=None))]
@@ -139,8 +147,9 @@ impl Model {
         Ok(out.into_pyarray(py))
     }
 
-    /// Jacobians at each pose: dict with `theta (N,4)`, `jx, j, j_upper, j_lower (N,4,4)`,
-    /// `jtheta (N,4)` (diagonal of `J_theta`).
+    /// Jacobians at each pose: dict with `theta (N,4)`, `jx, j (N,4,4)`,
+    /// `jtheta (N,4)` (diagonal of `J_theta`), `j_slider, j_carrier (N,3,4)` (velocity of
+    /// each sub-platform's centre).
     #[pyo3(signature = (pose, mode=None))]
     fn jacobians<'py>(
         &self,
@@ -167,10 +176,10 @@ impl Model {
                     Array3::zeros((n, 4, 4)),
                     Array2::zeros((n, 4)),
                     Array3::zeros((n, 4, 4)),
-                    Array3::zeros((n, 4, 4)),
-                    Array3::zeros((n, 4, 4)),
+                    Array3::zeros((n, 3, 4)),
+                    Array3::zeros((n, 3, 4)),
                 );
-                let (hu, hl) = (h_upper(m.lead), h_lower());
+                let (hs, hc) = (m.platform.slider_jacobian(), m.platform.carrier_jacobian());
                 for k in 0..n {
                     let (th, _, jac) = m
                         .jacobians(&row(&pv, k), mode)
@@ -179,8 +188,8 @@ impl Model {
                     put44(&mut o.1, k, &jac.jx);
                     put4(&mut o.2, k, &jac.jtheta);
                     put44(&mut o.3, k, &jac.j);
-                    put44(&mut o.4, k, &(hu * jac.j));
-                    put44(&mut o.5, k, &(hl * jac.j));
+                    put34(&mut o.4, k, &(hs * jac.j));
+                    put34(&mut o.5, k, &(hc * jac.j));
                 }
                 Ok(o)
             })
@@ -190,8 +199,8 @@ impl Model {
         d.set_item("jx", jx.into_pyarray(py))?;
         d.set_item("jtheta", jt.into_pyarray(py))?;
         d.set_item("j", j.into_pyarray(py))?;
-        d.set_item("j_upper", ju.into_pyarray(py))?;
-        d.set_item("j_lower", jl.into_pyarray(py))?;
+        d.set_item("j_slider", ju.into_pyarray(py))?;
+        d.set_item("j_carrier", jl.into_pyarray(py))?;
         Ok(d)
     }
 
@@ -410,6 +419,54 @@ impl Model {
         Ok(out.into_pyarray(py))
     }
 
+    /// The core's usability check ([`schoenflies::Model::usable_batch`]) of a batch of poses:
+    /// dict of `(N,)` arrays `usable` (bool), `reason` (verdict code, 0 = usable), `limb`
+    /// (1-based limb / joint / first arm of the pair, 0 if none), `value` (the measure, angle
+    /// [rad], distance [m] or jump [rad] behind the verdict, NaN if none). Thresholds default
+    /// to the robot's (`None`); `condition` and `max_jump` to no limit.
+    #[pyo3(signature = (pose, mode=None, parallel=None, serial=None, condition=None, max_jump=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn usable<'py>(
+        &self,
+        py: Python<'py>,
+        pose: PyReadonlyArray2<'py, f64>,
+        mode: Option<&str>,
+        parallel: Option<f64>,
+        serial: Option<f64>,
+        condition: Option<f64>,
+        max_jump: Option<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let mode = self.mode(mode)?;
+        let pv = rows4(&pose, "pose")?;
+        let m = &self.inner;
+        let d = UsableOptions::of(m);
+        let opts = UsableOptions {
+            parallel: parallel.unwrap_or(d.parallel),
+            serial: serial.unwrap_or(d.serial),
+            condition: condition.unwrap_or(d.condition),
+            max_jump: max_jump.unwrap_or(d.max_jump),
+            joint_limits: true,
+        };
+        let n = pv.nrows();
+        let (ok, reason, limb, value) = py.detach(|| {
+            let poses: Vec<nalgebra::Vector4<f64>> = (0..n).map(|k| row(&pv, k)).collect();
+            let mut out = vec![Verdict::Usable; n];
+            m.usable_batch(&poses, mode, &opts, &mut out);
+            (
+                Array1::from_iter(out.iter().map(|v| v.is_usable())),
+                Array1::from_iter(out.iter().map(|v| v.code() as i64)),
+                Array1::from_iter(out.iter().map(|v| v.limb().map_or(0, |l| l as i64 + 1))),
+                Array1::from_iter(out.iter().map(|v| v.value())),
+            )
+        });
+        let dict = PyDict::new(py);
+        dict.set_item("usable", ok.into_pyarray(py))?;
+        dict.set_item("reason", reason.into_pyarray(py))?;
+        dict.set_item("limb", limb.into_pyarray(py))?;
+        dict.set_item("value", value.into_pyarray(py))?;
+        Ok(dict)
+    }
+
     /// Geometric working mode of each consistent `(pose, theta)` sample.
     fn mode_of(
         &self,
@@ -438,10 +495,37 @@ pub fn arm_pairs() -> Vec<(usize, usize)> {
     ARM_PAIRS.iter().map(|&(a, b)| (a + 1, b + 1)).collect()
 }
 
-/// The core's built-in prototype parameters (flat dict), to check `data/prototype.toml` against.
+/// The parameters (flat dict) of a built-in robot: `"prototype"` or `"i4l"`.
 #[pyfunction]
-pub fn prototype_params(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
-    conv::params_to_dict(py, &schoenflies::RobotParams::prototype())
+pub fn builtin_params<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
+    match schoenflies::RobotParams::builtin(name) {
+        Some(p) => conv::params_to_dict(py, &p),
+        None => Err(crate::errors::parameter_error(
+            "robot",
+            format!(
+                "robot = {name:?}: the built-in robots are {}",
+                schoenflies::RobotParams::BUILTIN.join(", ")
+            ),
+        )),
+    }
+}
+
+/// Names of the built-in robots.
+#[pyfunction]
+pub fn builtin_robots() -> Vec<&'static str> {
+    schoenflies::RobotParams::BUILTIN.to_vec()
+}
+
+/// The robot description's schema, one dict per key (see `schoenflies.params.SCHEMA`).
+#[pyfunction]
+pub fn schema(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    conv::schema_rows(py)
+}
+
+/// Keys of earlier versions: `(old key, new key, how to convert)`.
+#[pyfunction]
+pub fn renamed_keys() -> Vec<(&'static str, &'static str, &'static str)> {
+    schoenflies::params::schema::RENAMED.to_vec()
 }
 
 /// All 16 working modes.

@@ -6,7 +6,7 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector4;
-use schoenflies::{Friction, MassModel, Model, RigidOptions, RobotParams};
+use schoenflies::{Configuration, Friction, MassModel, Model, RigidOptions, RobotParams};
 
 fn bench(c: &mut Criterion) {
     let model = Model::new(RobotParams::prototype()).unwrap();
@@ -17,9 +17,13 @@ fn bench(c: &mut Criterion) {
     let lumped = MassModel::lumped(&model.params);
     let rigid = MassModel::rigid(&model.params, RigidOptions::default());
     let friction = Friction::from_params(&model.params.friction, 0.5);
-    let tau = model
-        .inverse_dynamics(&rigid, &friction, &pose, &theta, &theta_dot, &theta_ddot)
-        .unwrap();
+    let tau = model.inverse_dynamics(
+        &rigid,
+        &friction,
+        &Configuration::from_consistent(&model, &pose, &theta).unwrap(),
+        &theta_dot,
+        &theta_ddot,
+    );
 
     let mut g = c.benchmark_group("dynamics");
     // The kinematic part every call pays: loop geometry + J_x, J_x^-1, J (with singularity checks).
@@ -31,40 +35,34 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("terms_lumped", |b| {
         b.iter(|| {
-            model
-                .dynamics_terms(
-                    black_box(&lumped),
-                    black_box(&pose),
-                    black_box(&theta),
-                    black_box(&theta_dot),
-                )
-                .unwrap()
+            model.dynamics_terms(
+                black_box(&lumped),
+                &Configuration::from_consistent(&model, black_box(&pose), black_box(&theta))
+                    .unwrap(),
+                black_box(&theta_dot),
+            )
         })
     });
     g.bench_function("terms_rigid", |b| {
         b.iter(|| {
-            model
-                .dynamics_terms(
-                    black_box(&rigid),
-                    black_box(&pose),
-                    black_box(&theta),
-                    black_box(&theta_dot),
-                )
-                .unwrap()
+            model.dynamics_terms(
+                black_box(&rigid),
+                &Configuration::from_consistent(&model, black_box(&pose), black_box(&theta))
+                    .unwrap(),
+                black_box(&theta_dot),
+            )
         })
     });
     g.bench_function("inverse_dynamics_rigid_friction", |b| {
         b.iter(|| {
-            model
-                .inverse_dynamics(
-                    black_box(&rigid),
-                    black_box(&friction),
-                    black_box(&pose),
-                    black_box(&theta),
-                    black_box(&theta_dot),
-                    black_box(&theta_ddot),
-                )
-                .unwrap()
+            model.inverse_dynamics(
+                black_box(&rigid),
+                black_box(&friction),
+                &Configuration::from_consistent(&model, black_box(&pose), black_box(&theta))
+                    .unwrap(),
+                black_box(&theta_dot),
+                black_box(&theta_ddot),
+            )
         })
     });
     g.bench_function("forward_dynamics_rigid_friction", |b| {
@@ -73,8 +71,8 @@ fn bench(c: &mut Criterion) {
                 .forward_dynamics(
                     black_box(&rigid),
                     black_box(&friction),
-                    black_box(&pose),
-                    black_box(&theta),
+                    &Configuration::from_consistent(&model, black_box(&pose), black_box(&theta))
+                        .unwrap(),
                     black_box(&theta_dot),
                     black_box(&tau),
                 )
@@ -87,8 +85,8 @@ fn bench(c: &mut Criterion) {
                 .forward_dynamics(
                     black_box(&lumped),
                     black_box(&Friction::none()),
-                    black_box(&pose),
-                    black_box(&theta),
+                    &Configuration::from_consistent(&model, black_box(&pose), black_box(&theta))
+                        .unwrap(),
                     black_box(&theta_dot),
                     black_box(&tau),
                 )

@@ -60,6 +60,25 @@ pub enum Error {
         value: f64,
         reason: &'static str,
     },
+    /// A parameter value is outside the range of its key in the schema. A length given in mm
+    /// (a value that is in range once divided by 1000) gets the SI value suggested.
+    #[error(
+        "parameter `{key}`{limb_txt} = {value}: outside {open}{min}, {max}] {unit}{hint}",
+        open = if *min_open { '(' } else { '[' },
+        limb_txt = LimbKey(*limb), hint = MmHint { value: *value, min: *min, max: *max, unit }
+    )]
+    OutOfRange {
+        key: &'static str,
+        /// 0-based limb (or joint) for per-limb keys.
+        limb: Option<usize>,
+        value: f64,
+        min: f64,
+        max: f64,
+        /// `min` itself is outside the range.
+        min_open: bool,
+        /// SI unit of the key.
+        unit: &'static str,
+    },
     /// An input array value is not finite.
     #[error("{what} has a non-finite value {value} in component {component}{sample}")]
     NonFinite {
@@ -84,7 +103,7 @@ pub enum Error {
     #[error(
         "{kind} singularity{limb_txt}{sample}: measure {measure:.3e} below the threshold {threshold:.1e} \
          (pose ({:.6} m, {:.6} m, {:.6} m, {:.6} rad))",
-        pose[0], pose[1], pose[2], pose[3], limb_txt = LimbOpt(*limb)
+        pose[0], pose[1], pose[2], pose[3], limb_txt = LimbKey(*limb)
     )]
     Singular {
         kind: SingularityKind,
@@ -114,7 +133,7 @@ pub enum Error {
     WrongMode {
         limb: LimbNo,
         sample: At,
-        mode: crate::kinematics::Mode,
+        mode: crate::mode::Mode,
     },
     /// The joint-space mass matrix `M(theta)` failed its Cholesky factorisation (not positive
     /// definite: a negative mass or inertia in the mass model, or a non-finite state).
@@ -147,7 +166,7 @@ pub enum Error {
     #[error(
         "path cannot be followed{sample}, s = {s:.6} m along the path: {reason}{limb_txt} \
          (needs {needed:.4}, limit {limit:.4})",
-        limb_txt = LimbOpt(*limb)
+        limb_txt = LimbKey(*limb)
     )]
     PathInfeasible {
         sample: At,
@@ -177,12 +196,25 @@ impl fmt::Display for LimbKey {
     }
 }
 
-struct LimbOpt(Option<usize>);
-impl fmt::Display for LimbOpt {
+/// For a key in m or m/rev whose value fits its range once divided by 1000: the suggestion
+/// that it was given in mm, with the SI value to write instead.
+struct MmHint<'a> {
+    value: f64,
+    min: f64,
+    max: f64,
+    unit: &'a str,
+}
+impl fmt::Display for MmHint<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self.0 {
-            Some(i) => write!(f, " of limb {}", i + 1),
-            None => Ok(()),
+        let si = self.value / 1000.0;
+        if (self.unit == "m" || self.unit == "m/rev") && si >= self.min && si <= self.max {
+            write!(
+                f,
+                "; robot files are SI: if that was {} mm, write {si} ({})",
+                self.value, self.unit
+            )
+        } else {
+            Ok(())
         }
     }
 }
@@ -199,7 +231,10 @@ impl Error {
             | Error::NotPositiveDefinite { sample, .. }
             | Error::Inconsistent { sample, .. }
             | Error::PathInfeasible { sample, .. } => *sample = At(Some(k)),
-            Error::Parameter { .. } | Error::Shape { .. } | Error::Diverged { .. } => {}
+            Error::Parameter { .. }
+            | Error::OutOfRange { .. }
+            | Error::Shape { .. }
+            | Error::Diverged { .. } => {}
         }
         self
     }
@@ -223,6 +258,7 @@ impl Error {
     pub fn limb(&self) -> Option<usize> {
         match self {
             Error::Parameter { limb, .. }
+            | Error::OutOfRange { limb, .. }
             | Error::Singular { limb, .. }
             | Error::PathInfeasible { limb, .. } => *limb,
             Error::Unreachable { limb, .. }

@@ -6,8 +6,8 @@
 use nalgebra::{Matrix4, Vector3, Vector4};
 
 use crate::error::{check_finite, Result};
-use crate::kinematics::{LoopGeometry, Mode, Model};
-use crate::params::N_LIMBS;
+use crate::kinematics::{LoopGeometry, Model};
+use crate::mode::{Mode, N_LIMBS};
 
 /// The Jacobians of one configuration.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -96,23 +96,6 @@ pub fn adjugate_det(a: &Matrix4<f64>) -> (Matrix4<f64>, f64) {
     (Matrix4::from_column_slice(&inv), det)
 }
 
-/// `H_u` of Eq. 9a: velocity of the upper sub-platform `(x, y, z + h phi / 2pi, 0)`.
-#[inline]
-pub fn h_upper(lead: f64) -> Matrix4<f64> {
-    let mut h = Matrix4::zeros();
-    h[(0, 0)] = 1.0;
-    h[(1, 1)] = 1.0;
-    h[(2, 2)] = 1.0;
-    h[(2, 3)] = lead;
-    h
-}
-
-/// `H_l` of Eq. 9b: `diag(1, 1, 1, 0)`.
-#[inline]
-pub fn h_lower() -> Matrix4<f64> {
-    Matrix4::from_diagonal(&Vector4::new(1.0, 1.0, 1.0, 0.0))
-}
-
 /// Singularity measures of one configuration (all dimensionless but `det_jx`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SingularityMeasures {
@@ -190,14 +173,10 @@ impl Model {
         beta
     }
 
-    /// `Cdot_i` for a platform velocity `pose_dot` [m/s].
+    /// `Cdot_i` for a platform velocity `pose_dot` [m/s] (from the platform transmission).
     #[inline]
     pub fn platform_joint_velocity(&self, i: usize, pose_dot: &Vector4<f64>) -> Vector3<f64> {
-        Vector3::new(
-            pose_dot[0],
-            pose_dot[1],
-            pose_dot[2] + self.limbs[i].s * self.lead * pose_dot[3],
-        )
+        self.platform.joint_velocity(i, pose_dot)
     }
 
     /// Exact joint reference of one Cartesian sample: `theta` by inverse geometry,

@@ -2,102 +2,19 @@
 //!
 //! Limb `i` (0-based here, 1-based in messages): arm frame `R_i = Rz(pan_i) Ry(tilt_i)`,
 //! actuated axis `u_i = R_i e_z`, arm direction `e_i(theta) = R_i (cos theta, sin theta, 0)`,
-//! elbow `B_i = A_i + b e_i`, platform joint
-//! `C_i = p + r (cos g_i, sin g_i, 0) + s_i (z0 + h phi / 2 pi) e_z`, loop constraint
-//! `|C_i - B_i| = l` (Eq. 2).
+//! elbow `B_i = A_i + b e_i`, platform joint `C_i(pose)` from the platform transmission
+//! ([`crate::platform`]; for the seed's screw `C_i = p + r (cos g_i, sin g_i, 0) +
+//! s_i (z0 + h phi / 2 pi) e_z`), loop constraint `|C_i - B_i| = l` (Eq. 2).
 
 use std::f64::consts::{PI, TAU};
-use std::fmt;
-use std::str::FromStr;
 
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 
 use crate::error::{check_finite, At, Error, LimbNo, Result, SingularityKind};
-use crate::params::{RobotParams, N_LIMBS};
-
-/// A working mode: the IK branch of every limb (`+` or `-` in Eq. 3).
-///
-/// Geometrically, `+` puts the elbow `B_i` counter-clockwise about `u_i` of the line from
-/// `A_i` to `C_i` (projected on the arm's plane of motion): `u_i . ((C_i - A_i) x (B_i - A_i)) > 0`;
-/// `-` puts it clockwise.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct Mode(pub [bool; N_LIMBS]);
-
-impl Mode {
-    /// The default mode of the prototype, `"-+-+"`: every elbow outboard (limbs 1 and 2 towards
-    /// +y, limbs 3 and 4 towards -y), so the arms that share a plane (1 with 4, 2 with 3) never
-    /// cross, and `J` is best conditioned of the 16 modes. See `docs/kinematics.md`.
-    pub const PROTOTYPE: Mode = Mode([false, true, false, true]);
-
-    /// All 16 modes, in the order of their index (`bit i` set = limb `i` is `+`).
-    pub fn all() -> [Mode; 16] {
-        core::array::from_fn(|k| Mode::from_index(k as u8))
-    }
-
-    /// The mode with index `k` (`bit i` set = limb `i` is `+`).
-    pub fn from_index(k: u8) -> Mode {
-        Mode(core::array::from_fn(|i| (k >> i) & 1 == 1))
-    }
-
-    /// Index of the mode, inverse of [`Mode::from_index`].
-    pub fn index(self) -> u8 {
-        self.0
-            .iter()
-            .enumerate()
-            .fold(0u8, |acc, (i, &plus)| acc | ((plus as u8) << i))
-    }
-
-    /// Sign of limb `i`: `+1.0` or `-1.0`.
-    #[inline]
-    pub fn sign(self, i: usize) -> f64 {
-        if self.0[i] {
-            1.0
-        } else {
-            -1.0
-        }
-    }
-}
-
-impl fmt::Display for Mode {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        for &plus in &self.0 {
-            write!(f, "{}", if plus { '+' } else { '-' })?;
-        }
-        Ok(())
-    }
-}
-
-/// A mode string that is not four `+`/`-` characters.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct ModeParseError;
-
-impl fmt::Display for ModeParseError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "a working mode is four characters '+' or '-', one per limb, e.g. \"+--+\""
-        )
-    }
-}
-
-impl FromStr for Mode {
-    type Err = ModeParseError;
-    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
-        let b = s.as_bytes();
-        if b.len() != N_LIMBS {
-            return Err(ModeParseError);
-        }
-        let mut m = [false; N_LIMBS];
-        for i in 0..N_LIMBS {
-            m[i] = match b[i] {
-                b'+' => true,
-                b'-' => false,
-                _ => return Err(ModeParseError),
-            };
-        }
-        Ok(Mode(m))
-    }
-}
+pub use crate::mode::Mode;
+use crate::mode::N_LIMBS;
+use crate::params::RobotParams;
+use crate::platform::Platform;
 
 /// Precomputed frame of one limb.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -110,10 +27,6 @@ pub struct LimbFrame {
     pub rot_t: Matrix3<f64>,
     /// Actuated axis `u_i = R_i e_z`.
     pub u: Vector3<f64>,
-    /// Platform-joint offset `r (cos g_i, sin g_i, 0)` [m].
-    pub attach: Vector3<f64>,
-    /// `s_i`: 1 for a limb on the upper sub-platform, 0 for the lower.
-    pub s: f64,
 }
 
 /// The immutable robot model: parameters plus precomputed frames. Every algorithm of the core
@@ -122,8 +35,8 @@ pub struct LimbFrame {
 pub struct Model {
     pub params: RobotParams,
     pub limbs: [LimbFrame; N_LIMBS],
-    /// `h / 2 pi`: sub-platform travel per radian of `phi` [m/rad].
-    pub lead: f64,
+    /// The platform transmission: `C_i(pose)`, the `J_x` rows, the sub-platform velocities.
+    pub platform: Platform,
     /// A reachable, well-conditioned pose on the vertical axis below the base centre, found at
     /// construction (proof that the geometry assembles).
     pub home: Vector4<f64>,
@@ -174,80 +87,30 @@ impl Model {
     /// (some pose below the base centre is reachable in the working mode).
     pub fn new(params: RobotParams) -> Result<Model> {
         params.validate()?;
-        let g = &params.geometry;
         let limbs = core::array::from_fn(|i| {
             let lp = &params.limbs[i];
             let rot = arm_frame(lp.pan, lp.tilt);
-            let (sg, cg) = lp.attach_angle.sin_cos();
             LimbFrame {
                 a: Vector3::from(lp.base),
                 rot,
                 rot_t: rot.transpose(),
                 u: rot.column(2).into_owned(),
-                attach: Vector3::new(g.r * cg, g.r * sg, 0.0),
-                s: if lp.upper { 1.0 } else { 0.0 },
             }
         });
+        let platform = Platform::new(
+            &params.platform,
+            params.geometry.r,
+            params.limbs.map(|l| l.attach_angle),
+            params.limbs.map(|l| l.platform),
+        );
         let mut model = Model {
             params,
             limbs,
-            lead: g.h / TAU,
+            platform,
             home: Vector4::zeros(),
         };
         model.home = model.find_home()?;
         Ok(model)
-    }
-
-    /// Scan the vertical axis below the base centre (`x = y = phi = 0`) for the interval that is
-    /// reachable in the working mode with both singularity measures at least ten times their
-    /// thresholds, and return its midpoint.
-    fn find_home(&self) -> Result<Vector4<f64>> {
-        let g = &self.params.geometry;
-        let sp = &self.params.singularity;
-        let top = self
-            .limbs
-            .iter()
-            .map(|lf| lf.a.z)
-            .fold(f64::NEG_INFINITY, f64::max);
-        let reach = g.b + g.l + g.z0.abs();
-        let n = 400;
-        // The longest run of good samples.
-        let (mut best, mut run_start) = ((0usize, 0usize), None::<usize>);
-        for k in 1..=n {
-            let good = k < n && {
-                let pose = Vector4::new(0.0, 0.0, top - reach * k as f64 / n as f64, 0.0);
-                match self.inverse_kinematics(&pose, self.params.mode) {
-                    Ok(theta) => {
-                        let geo = self.loop_geometry(&pose, &theta);
-                        let (det_n, serial_n) = self.normalized_measures(&self.jx(&geo), &geo);
-                        det_n.abs() > 10.0 * sp.parallel_threshold
-                            && serial_n > 10.0 * sp.serial_threshold
-                    }
-                    Err(_) => false,
-                }
-            };
-            match (good, run_start) {
-                (true, None) => run_start = Some(k),
-                (false, Some(s)) => {
-                    if k - s > best.1 - best.0 {
-                        best = (s, k);
-                    }
-                    run_start = None;
-                }
-                _ => {}
-            }
-        }
-        if best.1 - best.0 < 2 {
-            return Err(Error::Parameter {
-                key: "geometry",
-                limb: None,
-                value: g.l,
-                reason: "the robot cannot assemble: no pose below the base centre is reachable \
-                         and non-singular in the working mode (check b, l, r and the limb bases)",
-            });
-        }
-        let k_mid = (best.0 + best.1 - 1) as f64 / 2.0;
-        Ok(Vector4::new(0.0, 0.0, top - reach * k_mid / n as f64, 0.0))
     }
 
     /// Arm direction `e_i(theta)` (unit) in the base frame.
@@ -268,16 +131,10 @@ impl Model {
         self.limbs[i].a + self.params.geometry.b * self.arm_direction(i, theta)
     }
 
-    /// Platform joint `C_i` [m] (Eq. 1c).
+    /// Platform joint `C_i` [m] (Eq. 1c), from the platform transmission.
     #[inline]
     pub fn platform_joint(&self, i: usize, pose: &Vector4<f64>) -> Vector3<f64> {
-        let lf = &self.limbs[i];
-        let w = lf.s * (self.params.geometry.z0 + self.lead * pose[3]);
-        Vector3::new(
-            pose[0] + lf.attach.x,
-            pose[1] + lf.attach.y,
-            pose[2] + lf.attach.z + w,
-        )
+        self.platform.joint(i, pose)
     }
 
     /// Inverse geometry of one limb for the platform joint `c`: Eq. 3 with DESIGN's Eq. 4.
@@ -338,16 +195,16 @@ impl Model {
         geo
     }
 
-    /// `J_x` (Eq. 6a, 7a): row `i` is `(n_i^T, s_i h/2pi n_i . e_z)`.
+    /// `J_x` (Eq. 6a, 7a): row `i` is [`Platform::jx_row`],
+    /// `(n_i^T, s_i lead n_i . axis)`.
     #[inline]
     pub fn jx(&self, geo: &LoopGeometry) -> Matrix4<f64> {
         let mut jx = Matrix4::zeros();
         for i in 0..N_LIMBS {
-            let n = &geo.links[i];
-            jx[(i, 0)] = n.x;
-            jx[(i, 1)] = n.y;
-            jx[(i, 2)] = n.z;
-            jx[(i, 3)] = self.limbs[i].s * self.lead * n.z;
+            let row = self.platform.jx_row(i, &geo.links[i]);
+            for c in 0..4 {
+                jx[(i, c)] = row[c];
+            }
         }
         jx
     }
@@ -395,32 +252,35 @@ impl Model {
         }))
     }
 
-    /// A start for forward geometry: platform centred under the elbows, distal links hanging
-    /// down (the assembly mode of a pick-and-place robot).
+    /// A start for forward geometry: each sub-platform centred under its limbs' elbows,
+    /// distal links hanging down (the assembly mode of a pick-and-place robot); `phi` from
+    /// the two centres' separation along the transmission axis.
     fn fk_start(&self, elbows: &[Vector3<f64>; N_LIMBS]) -> Vector4<f64> {
         let l = self.params.geometry.l;
-        let mut xy = nalgebra::Vector2::zeros();
+        let pf = &self.platform;
+        // Horizontal centre of each sub-platform: the mean of its limbs' elbows minus offsets.
+        let mut xy = [nalgebra::Vector2::zeros(); 2];
+        let mut n = [0.0; 2];
         for i in 0..N_LIMBS {
-            xy += (elbows[i] - self.limbs[i].attach).xy();
+            let k = (pf.slider[i] > 0.0) as usize;
+            xy[k] += (elbows[i] - pf.attach[i]).xy();
+            n[k] += 1.0;
         }
-        xy /= N_LIMBS as f64;
-        let (mut z_lower, mut n_lower, mut z_upper, mut n_upper) = (0.0, 0.0, 0.0, 0.0);
+        let mut centre = [Vector3::zeros(); 2];
+        for k in 0..2 {
+            xy[k] /= n[k];
+        }
         for i in 0..N_LIMBS {
-            let dh = (xy + self.limbs[i].attach.xy() - elbows[i].xy()).norm();
+            let k = (pf.slider[i] > 0.0) as usize;
+            let dh = (xy[k] + pf.attach[i].xy() - elbows[i].xy()).norm();
             let drop = (l * l - dh * dh).max(0.25 * l * l).sqrt();
-            let z = elbows[i].z - drop;
-            if self.limbs[i].s > 0.0 {
-                z_upper += z;
-                n_upper += 1.0;
-            } else {
-                z_lower += z;
-                n_lower += 1.0;
-            }
+            centre[k] += Vector3::new(xy[k].x, xy[k].y, elbows[i].z - drop) / n[k];
         }
-        let pz = z_lower / n_lower;
-        let w = z_upper / n_upper - pz;
-        let phi = (w - self.params.geometry.z0) / self.lead;
-        Vector4::new(xy.x, xy.y, pz, phi)
+        let w = (centre[1] - centre[0]).dot(&pf.axis);
+        let phi = (w - pf.offset) / pf.lead;
+        // Off the axis both sub-platforms sit where the carrier is: average the two estimates.
+        let p = 0.5 * (centre[0] + centre[1] - w * pf.axis);
+        Vector4::new(p.x, p.y, p.z, phi)
     }
 
     #[inline]
@@ -432,6 +292,12 @@ impl Model {
     /// Forward geometry: the pose [m, m, m, rad] of joint angles `theta` [rad], by damped Newton
     /// on the loop constraints (Eq. 2) from `guess` or from a start with the links hanging below
     /// the elbows. The result is checked: converged, non-singular and in working mode `mode`.
+    ///
+    /// Without a guess, the start is tried first; if Newton fails from it, or lands in the
+    /// wrong working mode or outside `[phi_min, phi_max]` (another assembly of the
+    /// transmission), the same start with `phi` at 0, 50 % and 90 % of each limit is tried, and
+    /// the first assembly in the working mode within the limits is returned (else the
+    /// first start's result).
     pub fn forward_kinematics(
         &self,
         theta: &Vector4<f64>,
@@ -442,14 +308,44 @@ impl Model {
         if let Some(g) = guess {
             check_finite("guess", g.as_slice())?;
         }
-        let geo_l = self.params.geometry.l;
         let elbows: [Vector3<f64>; N_LIMBS] = core::array::from_fn(|i| self.elbow(i, theta[i]));
-        let mut x = match guess {
-            Some(g) => *g,
-            None => self.fk_start(&elbows),
-        };
+        if let Some(g) = guess {
+            return self.fk_newton(theta, &elbows, *g, mode);
+        }
+        let start = self.fk_start(&elbows);
+        let first = self.fk_newton(theta, &elbows, start, mode);
+        if matches!(first, Ok(x) if self.platform.phi_within_limits(x[3])) {
+            return first;
+        }
+        let pf = &self.platform;
+        for f in [0.0, 0.5, -0.5, 0.9, -0.9] {
+            let phi = if f >= 0.0 {
+                f * pf.phi_max
+            } else {
+                -f * pf.phi_min
+            };
+            let s = Vector4::new(start[0], start[1], start[2], phi);
+            if let Ok(x) = self.fk_newton(theta, &elbows, s, mode) {
+                if pf.phi_within_limits(x[3]) {
+                    return Ok(x);
+                }
+            }
+        }
+        first
+    }
+
+    /// Damped Newton on the loop constraints from `x`, then the checks of
+    /// [`Model::forward_kinematics`].
+    fn fk_newton(
+        &self,
+        theta: &Vector4<f64>,
+        elbows: &[Vector3<f64>; N_LIMBS],
+        mut x: Vector4<f64>,
+        mode: Mode,
+    ) -> Result<Vector4<f64>> {
+        let geo_l = self.params.geometry.l;
         let tol = 1e-14 * geo_l * geo_l;
-        let mut f = self.loop_residual(&elbows, &x);
+        let mut f = self.loop_residual(elbows, &x);
         let mut fnorm = f.amax();
         let mut iterations = 0;
         while fnorm > tol {
@@ -464,11 +360,12 @@ impl Model {
             iterations += 1;
             let mut jac = Matrix4::zeros();
             for i in 0..N_LIMBS {
-                let n = self.platform_joint(i, &x) - elbows[i];
-                jac[(i, 0)] = 2.0 * n.x;
-                jac[(i, 1)] = 2.0 * n.y;
-                jac[(i, 2)] = 2.0 * n.z;
-                jac[(i, 3)] = 2.0 * self.limbs[i].s * self.lead * n.z;
+                let row = self
+                    .platform
+                    .jx_row(i, &(self.platform_joint(i, &x) - elbows[i]));
+                for c in 0..4 {
+                    jac[(i, c)] = 2.0 * row[c];
+                }
             }
             let Some(dx) = jac.lu().solve(&(-f)) else {
                 return Err(Error::NoConvergence {
@@ -482,7 +379,7 @@ impl Model {
             let mut step = 1.0;
             loop {
                 let xn = x + step * dx;
-                let fn_ = self.loop_residual(&elbows, &xn);
+                let fn_ = self.loop_residual(elbows, &xn);
                 let nn = fn_.amax();
                 if nn < fnorm || step < 1e-6 {
                     x = xn;
@@ -568,12 +465,6 @@ impl Model {
             });
         }
         Ok(())
-    }
-
-    /// Joint-limit check of `theta`: the first joint out of `[theta_min, theta_max]`.
-    pub fn joint_limit_violation(&self, theta: &Vector4<f64>) -> Option<usize> {
-        let lim = &self.params.limits;
-        (0..N_LIMBS).find(|&i| !(theta[i] >= lim.theta_min[i] && theta[i] <= lim.theta_max[i]))
     }
 }
 

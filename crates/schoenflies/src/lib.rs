@@ -12,21 +12,27 @@
 // true for NaN, which must fail the check.
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod config;
 pub mod control;
 pub mod dynamics;
 pub mod error;
 mod fastmath;
 pub mod jacobian;
 pub mod kinematics;
+pub mod mode;
 pub mod params;
+pub mod platform;
 pub mod sim;
 pub mod topp;
 
+pub use config::{Configuration, UsableOptions, Verdict};
 pub use control::{ControlInput, ControlLaw, ControllerModel, JointState, Reference};
 pub use dynamics::{
     torque_profile, DistalModel, DynamicsTerms, Friction, MassModel, RigidOptions, TorqueProfile,
 };
 pub use error::{Error, Result, SingularityKind};
 pub use jacobian::{Jacobians, SingularityMeasures};
-pub use kinematics::{LoopGeometry, Mode, Model};
-pub use params::{RobotParams, N_LIMBS};
+pub use kinematics::{LoopGeometry, Model};
+pub use mode::{Mode, N_LIMBS};
+pub use params::RobotParams;
+pub use platform::{Platform, PlatformKind, SubPlatform};

@@ -9,11 +9,28 @@
 use nalgebra::{DMatrix, DVector, Matrix4, Vector3, Vector4};
 use proptest::prelude::*;
 use schoenflies::{
-    DistalModel, Error, Friction, MassModel, Model, RigidOptions, RobotParams, N_LIMBS,
+    Configuration, DistalModel, Error, Friction, MassModel, Model, RigidOptions, RobotParams,
+    SubPlatform, N_LIMBS,
 };
 
-fn model() -> Model {
-    Model::new(RobotParams::prototype()).unwrap()
+/// Every built-in robot (screw and I4L-type platforms); every test here runs on both.
+fn models() -> Vec<Model> {
+    RobotParams::BUILTIN
+        .iter()
+        .map(|n| Model::new(RobotParams::builtin(n).unwrap()).unwrap())
+        .collect()
+}
+
+/// The configuration of a consistent `(pose, theta)` (checked).
+fn cfg(m: &Model, pose: &Vector4<f64>, theta: &Vector4<f64>) -> Configuration {
+    Configuration::new(m, pose, theta).unwrap()
+}
+
+fn builtin_params() -> Vec<RobotParams> {
+    RobotParams::BUILTIN
+        .iter()
+        .map(|n| RobotParams::builtin(n).unwrap())
+        .collect()
 }
 
 /// Random pose in the workspace box around `home`.
@@ -55,7 +72,9 @@ fn config(m: &Model, kind: Ref, pose: &Vector4<f64>) -> Config {
     let g = &p.geometry;
     let theta = m.inverse_kinematics(pose, p.mode).unwrap();
     let centre = Vector3::new(pose[0], pose[1], pose[2]);
-    let lift = g.z0 + g.h / std::f64::consts::TAU * pose[3];
+    // The slider's displacement: offset + h phi / 2 pi along the transmission axis.
+    let pp = &p.platform;
+    let lift = (pp.offset + pp.lead / std::f64::consts::TAU * pose[3]) * Vector3::from(pp.axis);
     let mut c = Config {
         points: vec![],
         weights: vec![],
@@ -66,9 +85,18 @@ fn config(m: &Model, kind: Ref, pose: &Vector4<f64>) -> Config {
         let a = Vector3::from(lp.base);
         let e = arm_dir(p, i, theta[i]);
         let b = a + g.b * e;
-        let up = if lp.upper { lift } else { 0.0 };
-        let cj =
-            centre + Vector3::new(g.r * lp.attach_angle.cos(), g.r * lp.attach_angle.sin(), up);
+        let up = if lp.platform == SubPlatform::Slider {
+            lift
+        } else {
+            Vector3::zeros()
+        };
+        let cj = centre
+            + Vector3::new(
+                g.r * lp.attach_angle.cos(),
+                g.r * lp.attach_angle.sin(),
+                0.0,
+            )
+            + up;
         match kind {
             Ref::Lumped => {
                 let ml = ms.distal_mass / 2.0;
@@ -89,13 +117,12 @@ fn config(m: &Model, kind: Ref, pose: &Vector4<f64>) -> Config {
             }
         }
     }
-    let up_centre = centre + Vector3::new(0.0, 0.0, lift);
-    c.points.push((ms.upper_mass, up_centre));
+    c.points.push((ms.slider_mass, centre + lift));
     match kind {
-        Ref::Lumped => c.points.push((ms.lower_mass + ms.payload, centre)),
+        Ref::Lumped => c.points.push((ms.carrier_mass + ms.payload, centre)),
         Ref::Rigid => {
             c.points
-                .push((ms.lower_mass + ms.ee_mass + ms.payload, centre));
+                .push((ms.carrier_mass + ms.ee_mass + ms.payload, centre));
             c.rotors.push((ms.ee_inertia + ms.payload_inertia, pose[3]));
         }
     }
@@ -250,16 +277,13 @@ fn check_against_lagrangian(m: &Model, kind: Ref) {
     for &t in &[0.0, 0.11, 0.23, 0.37] {
         let (theta, theta_dot, theta_ddot, want) = lagrangian_torque(m, kind, &path, t);
         let pose = path.pos(t);
-        let got = m
-            .inverse_dynamics(
-                &mm,
-                &Friction::none(),
-                &pose,
-                &theta,
-                &theta_dot,
-                &theta_ddot,
-            )
-            .unwrap();
+        let got = m.inverse_dynamics(
+            &mm,
+            &Friction::none(),
+            &cfg(m, &pose, &theta),
+            &theta_dot,
+            &theta_ddot,
+        );
         let scale = want.amax().max(1e-3);
         assert!(
             (got - want).amax() <= 1e-6 * scale,
@@ -270,44 +294,50 @@ fn check_against_lagrangian(m: &Model, kind: Ref) {
 
 #[test]
 fn inverse_dynamics_matches_lagrangian_lumped() {
-    check_against_lagrangian(&model(), Ref::Lumped);
+    for m in models() {
+        check_against_lagrangian(&m, Ref::Lumped);
+    }
 }
 
 #[test]
 fn inverse_dynamics_matches_lagrangian_rigid() {
-    check_against_lagrangian(&model(), Ref::Rigid);
+    for m in models() {
+        check_against_lagrangian(&m, Ref::Rigid);
+    }
 }
 
 #[test]
 fn inverse_dynamics_matches_lagrangian_without_gravity() {
     // Gravity off: only inertial and velocity-product terms remain, so they cannot hide.
-    let mut p = RobotParams::prototype();
-    p.mass.gravity = 0.0;
-    let m = Model::new(p).unwrap();
-    check_against_lagrangian(&m, Ref::Rigid);
-    check_against_lagrangian(&m, Ref::Lumped);
+    for mut p in builtin_params() {
+        p.mass.gravity = 0.0;
+        let m = Model::new(p).unwrap();
+        check_against_lagrangian(&m, Ref::Rigid);
+        check_against_lagrangian(&m, Ref::Lumped);
+    }
 }
 
 #[test]
 fn energy_matches_reference_points() {
-    let m = model();
-    let path = Path::new(&m);
-    for kind in [Ref::Lumped, Ref::Rigid] {
-        let mm = mass_model(&m, kind);
-        for &t in &[0.05, 0.3] {
-            let x = path.pos(t);
-            let xd = path.vel(t);
-            let [theta, theta_dot, _] = m
-                .joint_reference(&x, &xd, &path.acc(t), m.params.mode)
-                .unwrap();
-            let (tk, v) = m.energy(&mm, &x, &theta, &theta_dot).unwrap();
-            let t_ref = 0.5 * xd.dot(&(mass_x(&m, kind, &x) * xd));
-            let v_ref = potential(&m, kind, &x);
-            assert!((tk - t_ref).abs() <= 1e-9 * t_ref, "T {tk} vs {t_ref}");
-            assert!(
-                (v - v_ref).abs() <= 1e-12 * v_ref.abs().max(1.0),
-                "V {v} vs {v_ref}"
-            );
+    for m in models() {
+        let path = Path::new(&m);
+        for kind in [Ref::Lumped, Ref::Rigid] {
+            let mm = mass_model(&m, kind);
+            for &t in &[0.05, 0.3] {
+                let x = path.pos(t);
+                let xd = path.vel(t);
+                let [theta, theta_dot, _] = m
+                    .joint_reference(&x, &xd, &path.acc(t), m.params.mode)
+                    .unwrap();
+                let (tk, v) = m.energy(&mm, &cfg(&m, &x, &theta), &theta_dot);
+                let t_ref = 0.5 * xd.dot(&(mass_x(&m, kind, &x) * xd));
+                let v_ref = potential(&m, kind, &x);
+                assert!((tk - t_ref).abs() <= 1e-9 * t_ref, "T {tk} vs {t_ref}");
+                assert!(
+                    (v - v_ref).abs() <= 1e-12 * v_ref.abs().max(1.0),
+                    "V {v} vs {v_ref}"
+                );
+            }
         }
     }
 }
@@ -315,34 +345,39 @@ fn energy_matches_reference_points() {
 #[test]
 fn power_balance_along_trajectory() {
     // theta_dot . tau = d(T + V)/dt for the frictionless model.
-    let m = model();
-    let path = Path::new(&m);
-    for mm in [
-        MassModel::lumped(&m.params),
-        MassModel::rigid(&m.params, RigidOptions::default()),
-    ] {
-        let state = |t: f64| {
-            m.joint_reference(&path.pos(t), &path.vel(t), &path.acc(t), m.params.mode)
-                .unwrap()
-        };
-        let energy = |t: f64| {
-            let [th, thd, _] = state(t);
-            let (tk, v) = m.energy(&mm, &path.pos(t), &th, &thd).unwrap();
-            tk + v
-        };
-        for k in 0..10 {
-            let t = 0.043 * k as f64;
-            let [th, thd, thdd] = state(t);
-            let tau = m
-                .inverse_dynamics(&mm, &Friction::none(), &path.pos(t), &th, &thd, &thdd)
-                .unwrap();
-            let power = thd.dot(&tau);
-            let de = d4(|s| energy(t + s), 1e-4);
-            let scale = thd.norm() * tau.norm();
-            assert!(
-                (power - de).abs() <= 1e-9 * scale,
-                "t = {t}: power {power} vs dE/dt {de}"
-            );
+    for m in models() {
+        let path = Path::new(&m);
+        for mm in [
+            MassModel::lumped(&m.params),
+            MassModel::rigid(&m.params, RigidOptions::default()),
+        ] {
+            let state = |t: f64| {
+                m.joint_reference(&path.pos(t), &path.vel(t), &path.acc(t), m.params.mode)
+                    .unwrap()
+            };
+            let energy = |t: f64| {
+                let [th, thd, _] = state(t);
+                let (tk, v) = m.energy(&mm, &cfg(&m, &path.pos(t), &th), &thd);
+                tk + v
+            };
+            for k in 0..10 {
+                let t = 0.043 * k as f64;
+                let [th, thd, thdd] = state(t);
+                let tau = m.inverse_dynamics(
+                    &mm,
+                    &Friction::none(),
+                    &cfg(&m, &path.pos(t), &th),
+                    &thd,
+                    &thdd,
+                );
+                let power = thd.dot(&tau);
+                let de = d4(|s| energy(t + s), 1e-4);
+                let scale = thd.norm() * tau.norm();
+                assert!(
+                    (power - de).abs() <= 1e-9 * scale,
+                    "t = {t}: power {power} vs dE/dt {de}"
+                );
+            }
         }
     }
 }
@@ -358,13 +393,19 @@ fn passive_energy_drift(
         let theta = m.inverse_kinematics(x, m.params.mode).unwrap();
         let (_, _, jac) = m.jacobians(x, m.params.mode).unwrap();
         let acc = m
-            .forward_dynamics(mm, &Friction::none(), x, &theta, w, &Vector4::zeros())
+            .forward_dynamics(
+                mm,
+                &Friction::none(),
+                &cfg(m, x, &theta),
+                w,
+                &Vector4::zeros(),
+            )
             .unwrap();
         (jac.j * w, acc)
     };
     let energy = |x: &Vector4<f64>, w: &Vector4<f64>| {
         let theta = m.inverse_kinematics(x, m.params.mode).unwrap();
-        let (t, v) = m.energy(mm, x, &theta, w).unwrap();
+        let (t, v) = m.energy(mm, &cfg(m, x, &theta), w);
         (t, t + v)
     };
     let dt = 2e-4;
@@ -388,198 +429,200 @@ fn passive_energy_drift(
 
 #[test]
 fn passive_simulation_conserves_energy() {
-    let m = model();
-    let start = m.home + Vector4::new(0.02, -0.01, 0.03, 0.3);
-    for mm in [
-        MassModel::lumped(&m.params),
-        MassModel::rigid(&m.params, RigidOptions::default()),
-    ] {
-        let (drift, t_max) = passive_energy_drift(&m, &mm, start, 0.15);
-        // The robot falls: the exchanged energy is the scale.
-        assert!(
-            t_max > 0.05,
-            "the test must move the robot (T_max = {t_max} J)"
-        );
-        assert!(
-            drift <= 1e-8 * t_max,
-            "energy drift {drift} J vs exchanged {t_max} J"
-        );
+    for m in models() {
+        let start = m.home + Vector4::new(0.02, -0.01, 0.03, 0.3);
+        for mm in [
+            MassModel::lumped(&m.params),
+            MassModel::rigid(&m.params, RigidOptions::default()),
+        ] {
+            let (drift, t_max) = passive_energy_drift(&m, &mm, start, 0.15);
+            // The robot falls: the exchanged energy is the scale.
+            assert!(
+                t_max > 0.05,
+                "the test must move the robot (T_max = {t_max} J)"
+            );
+            assert!(
+                drift <= 1e-8 * t_max,
+                "energy drift {drift} J vs exchanged {t_max} J"
+            );
+        }
     }
 }
 
 #[test]
 fn velocity_terms_are_not_negligible() {
     // Guards the C checks against being vacuous at the test states.
-    let m = model();
-    let mm = MassModel::lumped(&m.params);
-    let start = m.home + Vector4::new(0.02, -0.01, 0.03, 0.3);
-    let x = start;
-    let theta = m.inverse_kinematics(&x, m.params.mode).unwrap();
-    let w = Vector4::new(2.0, -1.0, 1.5, 0.5);
-    let d = m.dynamics_terms(&mm, &x, &theta, &w).unwrap();
-    assert!(
-        d.c.amax() > 1e-3 * d.g.amax(),
-        "velocity terms are not negligible: {}",
-        d.c
-    );
+    for m in models() {
+        let mm = MassModel::lumped(&m.params);
+        let start = m.home + Vector4::new(0.02, -0.01, 0.03, 0.3);
+        let x = start;
+        let theta = m.inverse_kinematics(&x, m.params.mode).unwrap();
+        let w = Vector4::new(2.0, -1.0, 1.5, 0.5);
+        let d = m.dynamics_terms(&mm, &cfg(&m, &x, &theta), &w);
+        assert!(
+            d.c.amax() > 1e-3 * d.g.amax(),
+            "velocity terms are not negligible: {}",
+            d.c
+        );
+    }
 }
 
 #[test]
 fn rigid_equals_lumped_with_extras_zeroed() {
-    let mut p = RobotParams::prototype();
-    let b = p.geometry.b;
-    p.mass.rotor_inertia = 0.0;
-    p.mass.ee_mass = 0.0;
-    p.mass.ee_inertia = 0.0;
-    p.mass.payload_inertia = 0.0;
-    p.mass.arm_inertia = p.mass.arm_mass * b * b / 3.0;
-    p.mass.arm_com = b / 2.0;
-    let m = Model::new(p).unwrap();
-    let lumped = MassModel::lumped(&m.params);
-    let rigid = MassModel::rigid(
-        &m.params,
-        RigidOptions {
-            distal: DistalModel::EndMasses,
-        },
-    );
-    let rod = MassModel::rigid(&m.params, RigidOptions::default());
-    let mut rng = 0x2545F4914F6CDD1Du64;
-    let mut next = || {
-        rng ^= rng << 13;
-        rng ^= rng >> 7;
-        rng ^= rng << 17;
-        (rng >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    };
-    for _ in 0..50 {
-        let pose = pose_in_box(&m, [next(), next(), next(), next()]);
-        let theta = m.inverse_kinematics(&pose, m.params.mode).unwrap();
-        let w = Vector4::new(next(), next(), next(), next()) * 3.0;
-        let a = m.dynamics_terms(&lumped, &pose, &theta, &w).unwrap();
-        let r = m.dynamics_terms(&rigid, &pose, &theta, &w).unwrap();
-        let tol = 1e-12;
-        assert!((a.m - r.m).amax() <= tol * a.m.amax(), "{} vs {}", a.m, r.m);
-        assert!((a.c - r.c).amax() <= tol * a.c.amax().max(1e-9));
-        assert!((a.g - r.g).amax() <= tol * a.g.amax());
-        // Slender rods differ from end masses by exactly m_d/12 |Cdot - Bdot|^2 per limb.
-        let (t_end, v_end) = m.energy(&rigid, &pose, &theta, &w).unwrap();
-        let (t_rod, v_rod) = m.energy(&rod, &pose, &theta, &w).unwrap();
-        let geo = m.loop_geometry(&pose, &theta);
-        let mut extra = 0.0;
-        for i in 0..N_LIMBS {
-            let bd = geo.tangents[i] * w[i];
-            let cd = m.platform_joint_velocity(i, &a.pose_dot);
-            extra += m.params.mass.distal_mass / 12.0 * (cd - bd).norm_squared();
+    for mut p in builtin_params() {
+        let b = p.geometry.b;
+        p.mass.rotor_inertia = 0.0;
+        p.mass.ee_mass = 0.0;
+        p.mass.ee_inertia = 0.0;
+        p.mass.payload_inertia = 0.0;
+        p.mass.arm_inertia = p.mass.arm_mass * b * b / 3.0;
+        p.mass.arm_com = b / 2.0;
+        let m = Model::new(p).unwrap();
+        let lumped = MassModel::lumped(&m.params);
+        let rigid = MassModel::rigid(
+            &m.params,
+            RigidOptions {
+                distal: DistalModel::EndMasses,
+            },
+        );
+        let rod = MassModel::rigid(&m.params, RigidOptions::default());
+        let mut rng = 0x2545F4914F6CDD1Du64;
+        let mut next = || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for _ in 0..50 {
+            let pose = pose_in_box(&m, [next(), next(), next(), next()]);
+            let theta = m.inverse_kinematics(&pose, m.params.mode).unwrap();
+            let w = Vector4::new(next(), next(), next(), next()) * 3.0;
+            let a = m.dynamics_terms(&lumped, &cfg(&m, &pose, &theta), &w);
+            let r = m.dynamics_terms(&rigid, &cfg(&m, &pose, &theta), &w);
+            let tol = 1e-12;
+            assert!((a.m - r.m).amax() <= tol * a.m.amax(), "{} vs {}", a.m, r.m);
+            assert!((a.c - r.c).amax() <= tol * a.c.amax().max(1e-9));
+            assert!((a.g - r.g).amax() <= tol * a.g.amax());
+            // Slender rods differ from end masses by exactly m_d/12 |Cdot - Bdot|^2 per limb.
+            let (t_end, v_end) = m.energy(&rigid, &cfg(&m, &pose, &theta), &w);
+            let (t_rod, v_rod) = m.energy(&rod, &cfg(&m, &pose, &theta), &w);
+            let geo = m.loop_geometry(&pose, &theta);
+            let mut extra = 0.0;
+            for i in 0..N_LIMBS {
+                let bd = geo.tangents[i] * w[i];
+                let cd = m.platform_joint_velocity(i, &a.pose_dot);
+                extra += m.params.mass.distal_mass / 12.0 * (cd - bd).norm_squared();
+            }
+            assert!((t_end - t_rod - extra).abs() <= 1e-12 * t_end);
+            assert!((v_end - v_rod).abs() <= 1e-12 * v_end.abs());
         }
-        assert!((t_end - t_rod - extra).abs() <= 1e-12 * t_end);
-        assert!((v_end - v_rod).abs() <= 1e-12 * v_end.abs());
     }
 }
 
 #[test]
 fn static_gravity_torques_balance_the_weights() {
-    // Lumped model, weights written here: the platform carries M_u = m_pu + 2 m_l (upper) and
-    // M_l = m_pl + 2 m_l + payload (lower); their generalised force on the pose is
-    // w_pose = -g (0, 0, M_u + M_l, M_u h / 2 pi). Arm i: weight (m_b/2 + m_l) g b at its
-    // effective lever, generalised force -g (m_b/2 + m_l) b d(e_i.e_z)/dtheta_i.
-    let m = model();
-    let p = &m.params;
-    let ms = &p.mass;
-    let (g, b, ml) = (ms.gravity, p.geometry.b, ms.distal_mass / 2.0);
-    let mut mu = ms.upper_mass;
-    let mut mlow = ms.lower_mass + ms.payload;
-    for lp in &p.limbs {
-        if lp.upper {
-            mu += ml;
-        } else {
-            mlow += ml;
+    // Lumped model, weights written here: the platform carries M_s = m_s + m_l per slider
+    // limb (slider) and M_c = m_c + m_l per carrier limb + payload (carrier); their
+    // generalised force on the pose is w_pose = -g (0, 0, M_s + M_c, M_s (h / 2 pi) axis_z).
+    // Arm i: weight (m_b/2 + m_l) g b at its effective lever, generalised force
+    // -g (m_b/2 + m_l) b d(e_i.e_z)/dtheta_i.
+    for m in models() {
+        let p = &m.params;
+        let ms = &p.mass;
+        let (g, b, ml) = (ms.gravity, p.geometry.b, ms.distal_mass / 2.0);
+        let mut mu = ms.slider_mass;
+        let mut mlow = ms.carrier_mass + ms.payload;
+        for lp in &p.limbs {
+            if lp.platform == SubPlatform::Slider {
+                mu += ml;
+            } else {
+                mlow += ml;
+            }
         }
-    }
-    let w_pose = -g
-        * Vector4::new(
-            0.0,
-            0.0,
-            mu + mlow,
-            mu * p.geometry.h / std::f64::consts::TAU,
-        );
-    let mm = MassModel::lumped(p);
-    let z = Vector4::zeros();
-    for u in [
-        [0.0, 0.0, 0.0, 0.0],
-        [0.7, -0.4, 0.5, 0.9],
-        [-0.9, 0.8, -0.6, -0.5],
-    ] {
-        let pose = pose_in_box(&m, u);
-        let (theta, _, jac) = m.jacobians(&pose, p.mode).unwrap();
-        let mut want = -jac.j.transpose() * w_pose;
-        for i in 0..N_LIMBS {
-            let dez = d4(|s| arm_dir(p, i, theta[i] + s).z, 1e-4);
-            want[i] += g * (ms.arm_mass / 2.0 + ml) * b * dez;
-        }
-        let tau = m
-            .inverse_dynamics(&mm, &Friction::none(), &pose, &theta, &z, &z)
-            .unwrap();
-        assert!((tau - want).amax() <= 1e-9 * want.amax(), "{tau} vs {want}");
+        let w_pose = -g
+            * Vector4::new(
+                0.0,
+                0.0,
+                mu + mlow,
+                mu * p.platform.lead / std::f64::consts::TAU * p.platform.axis[2],
+            );
+        let mm = MassModel::lumped(p);
+        let z = Vector4::zeros();
+        for u in [
+            [0.0, 0.0, 0.0, 0.0],
+            [0.7, -0.4, 0.5, 0.9],
+            [-0.9, 0.8, -0.6, -0.5],
+        ] {
+            let pose = pose_in_box(&m, u);
+            let (theta, _, jac) = m.jacobians(&pose, p.mode).unwrap();
+            let mut want = -jac.j.transpose() * w_pose;
+            for i in 0..N_LIMBS {
+                let dez = d4(|s| arm_dir(p, i, theta[i] + s).z, 1e-4);
+                want[i] += g * (ms.arm_mass / 2.0 + ml) * b * dez;
+            }
+            let tau = m.inverse_dynamics(&mm, &Friction::none(), &cfg(&m, &pose, &theta), &z, &z);
+            assert!((tau - want).amax() <= 1e-9 * want.amax(), "{tau} vs {want}");
 
-        // Rigid plant: G = dV/dtheta with V of the reference points, through forward geometry.
-        let rigid = MassModel::rigid(p, RigidOptions::default());
-        let tau_r = m
-            .inverse_dynamics(&rigid, &Friction::none(), &pose, &theta, &z, &z)
-            .unwrap();
-        let mut want_r = Vector4::zeros();
-        for j in 0..N_LIMBS {
-            want_r[j] = d4(
-                |s| {
-                    let x = m
-                        .forward_kinematics(&(theta + e4(j) * s), Some(&pose), p.mode)
-                        .unwrap();
-                    potential(&m, Ref::Rigid, &x)
-                },
-                1e-4,
+            // Rigid plant: G = dV/dtheta with V of the reference points, through forward geometry.
+            let rigid = MassModel::rigid(p, RigidOptions::default());
+            let tau_r =
+                m.inverse_dynamics(&rigid, &Friction::none(), &cfg(&m, &pose, &theta), &z, &z);
+            let mut want_r = Vector4::zeros();
+            for j in 0..N_LIMBS {
+                want_r[j] = d4(
+                    |s| {
+                        let x = m
+                            .forward_kinematics(&(theta + e4(j) * s), Some(&pose), p.mode)
+                            .unwrap();
+                        potential(&m, Ref::Rigid, &x)
+                    },
+                    1e-4,
+                );
+            }
+            assert!(
+                (tau_r - want_r).amax() <= 1e-7 * want_r.amax(),
+                "{tau_r} vs {want_r}"
             );
         }
-        assert!(
-            (tau_r - want_r).amax() <= 1e-7 * want_r.amax(),
-            "{tau_r} vs {want_r}"
-        );
     }
 }
 
 #[test]
 fn friction_is_added_on_the_torque_side() {
-    let m = model();
-    let mm = MassModel::lumped(&m.params);
-    let fr = Friction::from_params(&m.params.friction, 0.5);
-    let pose = m.home;
-    let theta = m.inverse_kinematics(&pose, m.params.mode).unwrap();
-    let w = Vector4::new(0.3, -0.2, 0.0, 1.0);
-    let a = Vector4::new(1.0, 2.0, -3.0, 0.5);
-    let with = m.inverse_dynamics(&mm, &fr, &pose, &theta, &w, &a).unwrap();
-    let without = m
-        .inverse_dynamics(&mm, &Friction::none(), &pose, &theta, &w, &a)
-        .unwrap();
-    let fp = &m.params.friction;
-    for i in 0..N_LIMBS {
-        let f = fp.viscous[i] * w[i]
-            + fp.coulomb[i] * (w[i] / fp.velocity_scale).tanh()
-            + 0.5 * (theta[i].sin() - w[i].sin());
-        assert!((with[i] - without[i] - f).abs() < 1e-12);
+    for m in models() {
+        let mm = MassModel::lumped(&m.params);
+        let fr = Friction::from_params(&m.params.friction, 0.5);
+        let pose = m.home;
+        let theta = m.inverse_kinematics(&pose, m.params.mode).unwrap();
+        let w = Vector4::new(0.3, -0.2, 0.0, 1.0);
+        let a = Vector4::new(1.0, 2.0, -3.0, 0.5);
+        let with = m.inverse_dynamics(&mm, &fr, &cfg(&m, &pose, &theta), &w, &a);
+        let without = m.inverse_dynamics(&mm, &Friction::none(), &cfg(&m, &pose, &theta), &w, &a);
+        let fp = &m.params.friction;
+        for i in 0..N_LIMBS {
+            let f = fp.viscous[i] * w[i]
+                + fp.coulomb[i] * (w[i] / fp.velocity_scale).tanh()
+                + 0.5 * (theta[i].sin() - w[i].sin());
+            assert!((with[i] - without[i] - f).abs() < 1e-12);
+        }
     }
 }
 
 #[test]
 fn singular_configuration_is_an_error() {
-    let m = model();
-    let mm = MassModel::lumped(&m.params);
-    // A pose with an inconsistent theta whose distal link is along the elbow tangent is
-    // hard to build; instead push the thresholds up so the home pose counts as singular.
-    let mut p = m.params;
-    p.singularity.serial_threshold = 10.0;
-    let strict = Model { params: p, ..m };
-    let theta = m.inverse_kinematics(&m.home, m.params.mode).unwrap();
-    let e = strict
-        .dynamics_terms(&mm, &m.home, &theta, &Vector4::zeros())
-        .unwrap_err();
-    assert!(matches!(e, Error::Singular { .. }), "{e}");
+    for m in models() {
+        let mm = MassModel::lumped(&m.params);
+        // A pose with an inconsistent theta whose distal link is along the elbow tangent is
+        // hard to build; instead push the thresholds up so the home pose counts as singular.
+        let mut p = m.params;
+        p.singularity.serial_threshold = 10.0;
+        let strict = Model { params: p, ..m };
+        let theta = m.inverse_kinematics(&m.home, m.params.mode).unwrap();
+        // A singular configuration cannot even be built, so no dynamics are computed there.
+        let _ = &mm;
+        let e = Configuration::new(&strict, &m.home, &theta).unwrap_err();
+        assert!(matches!(e, Error::Singular { .. }), "{e}");
+    }
 }
 
 proptest! {
@@ -587,11 +630,11 @@ proptest! {
 
     #[test]
     fn mass_matrix_is_spd(u in prop::array::uniform4(-1.0f64..1.0), rigid in any::<bool>()) {
-        let m = model();
+        for m in models() {
         let mm = if rigid { mass_model(&m, Ref::Rigid) } else { mass_model(&m, Ref::Lumped) };
         let pose = pose_in_box(&m, u);
         let theta = m.inverse_kinematics(&pose, m.params.mode).unwrap();
-        let d = m.dynamics_terms(&mm, &pose, &theta, &Vector4::zeros()).unwrap();
+        let d = m.dynamics_terms(&mm, &cfg(&m, &pose, &theta), &Vector4::zeros());
         prop_assert!((d.m - d.m.transpose()).amax() <= 1e-14 * d.m.amax());
         let ev = d.m.symmetric_eigenvalues();
         prop_assert!(ev.min() > 1e-6 * ev.max(), "eigenvalues {}", ev);
@@ -600,6 +643,7 @@ proptest! {
         let (_, _, jac) = m.jacobians(&pose, m.params.mode).unwrap();
         let want = jac.j.transpose() * mass_x(&m, kind, &pose) * jac.j;
         prop_assert!((d.m - want).amax() <= 1e-8 * want.amax(), "{} vs {}", d.m, want);
+        }
     }
 
     #[test]
@@ -608,23 +652,24 @@ proptest! {
         w in prop::array::uniform4(-3.0f64..3.0),
         rigid in any::<bool>(),
     ) {
-        let m = model();
+        for m in models() {
         let mm = if rigid { mass_model(&m, Ref::Rigid) } else { mass_model(&m, Ref::Lumped) };
         let pose = pose_in_box(&m, u);
         let theta = m.inverse_kinematics(&pose, m.params.mode).unwrap();
         let w = Vector4::from(w);
-        let d = m.dynamics_terms(&mm, &pose, &theta, &w).unwrap();
+        let d = m.dynamics_terms(&mm, &cfg(&m, &pose, &theta), &w);
         // Mdot along the motion: the straight pose line with velocity J theta_dot.
         let m_at = |s: f64| {
             let x = pose + d.pose_dot * s;
             let th = m.inverse_kinematics(&x, m.params.mode).unwrap();
-            m.dynamics_terms(&mm, &x, &th, &Vector4::zeros()).unwrap().m
+            m.dynamics_terms(&mm, &cfg(&m, &x, &th), &Vector4::zeros()).m
         };
         let m_dot = d4(m_at, 1e-4);
         let lhs = w.dot(&(m_dot * w));
         let rhs = 2.0 * w.dot(&d.c);
         let scale = lhs.abs() + rhs.abs() + w.dot(&(d.m * w));
         prop_assert!((lhs - rhs).abs() <= 1e-7 * scale, "wT Mdot w = {} vs 2 wT c = {}", lhs, rhs);
+        }
     }
 
     #[test]
@@ -634,14 +679,15 @@ proptest! {
         a in prop::array::uniform4(-50.0f64..50.0),
         rigid in any::<bool>(),
     ) {
-        let m = model();
+        for m in models() {
         let mm = if rigid { mass_model(&m, Ref::Rigid) } else { mass_model(&m, Ref::Lumped) };
         let fr = Friction::from_params(&m.params.friction, 0.5);
         let pose = pose_in_box(&m, u);
         let theta = m.inverse_kinematics(&pose, m.params.mode).unwrap();
         let (w, a) = (Vector4::from(w), Vector4::from(a));
-        let tau = m.inverse_dynamics(&mm, &fr, &pose, &theta, &w, &a).unwrap();
-        let back = m.forward_dynamics(&mm, &fr, &pose, &theta, &w, &tau).unwrap();
+        let tau = m.inverse_dynamics(&mm, &fr, &cfg(&m, &pose, &theta), &w, &a);
+        let back = m.forward_dynamics(&mm, &fr, &cfg(&m, &pose, &theta), &w, &tau).unwrap();
         prop_assert!((back - a).amax() <= 1e-9 * (1.0 + a.amax()), "{} vs {}", back, a);
+        }
     }
 }

@@ -6,22 +6,29 @@
 use nalgebra::Vector4;
 use proptest::prelude::*;
 use schoenflies::dynamics::regressor::{Regressor, N_PARAMS, PARAMETER_NAMES, PARAMETER_UNITS};
-use schoenflies::{DistalModel, Error, Friction, MassModel, Model, RigidOptions, RobotParams};
+use schoenflies::{
+    Configuration, DistalModel, Error, Friction, MassModel, Model, RigidOptions, RobotParams,
+};
 
 fn model_with(p: RobotParams) -> Model {
     Model::new(p).unwrap()
 }
 
-/// A robot unlike the prototype in every mass, friction and the gravity.
-fn other_robot() -> RobotParams {
-    let mut p = RobotParams::prototype();
+/// Both robot files: the screw (Heli4-type) prototype and the I4L-type one.
+fn robots() -> [RobotParams; 2] {
+    [RobotParams::prototype(), RobotParams::i4l()]
+}
+
+/// A robot unlike `base` in every mass and friction.
+fn other_robot(base: RobotParams) -> RobotParams {
+    let mut p = base;
     p.mass.arm_mass = 0.23;
     p.mass.arm_inertia = 0.0061;
     p.mass.arm_com = 0.14;
     p.mass.rotor_inertia = 3.0e-4;
     p.mass.distal_mass = 0.2;
-    p.mass.upper_mass = 0.17;
-    p.mass.lower_mass = 0.08;
+    p.mass.slider_mass = 0.17;
+    p.mass.carrier_mass = 0.08;
     p.mass.ee_mass = 0.11;
     p.mass.payload = 0.45;
     p.mass.ee_inertia = 1.0e-4;
@@ -62,10 +69,12 @@ proptest! {
         u in prop::array::uniform4(-1.0f64..1.0),
         w in prop::array::uniform4(-4.0f64..4.0),
         a in prop::array::uniform4(-60.0f64..60.0),
-        proto in any::<bool>(),
+        robot in 0usize..2,
+        other in any::<bool>(),
         rod in any::<bool>(),
     ) {
-        let p = if proto { RobotParams::prototype() } else { other_robot() };
+        let base = robots()[robot];
+        let p = if other { other_robot(base) } else { base };
         let m = model_with(p);
         let opts = RigidOptions {
             distal: if rod { DistalModel::SlenderRod } else { DistalModel::EndMasses },
@@ -75,16 +84,14 @@ proptest! {
         let (w, a) = (Vector4::from(w), Vector4::from(a));
         let y = reg.row(&m, &pose, &theta, &w, &a).unwrap();
         let tau = y * Regressor::parameters(&p);
-        let want = m
-            .inverse_dynamics(
-                &MassModel::rigid(&p, opts),
-                &Friction::from_params(&p.friction, 0.0),
-                &pose,
-                &theta,
-                &w,
-                &a,
-            )
-            .unwrap();
+        let cfg = Configuration::new(&m, &pose, &theta).unwrap();
+        let want = m.inverse_dynamics(
+            &MassModel::rigid(&p, opts),
+            &Friction::from_params(&p.friction, 0.0),
+            &cfg,
+            &w,
+            &a,
+        );
         prop_assert!((tau - want).amax() <= 1e-12 * want.amax().max(1.0), "{} vs {}", tau, want);
     }
 
@@ -96,8 +103,9 @@ proptest! {
         w in prop::array::uniform4(-4.0f64..4.0),
         a in prop::array::uniform4(-60.0f64..60.0),
         limb in 0usize..4,
+        robot in 0usize..2,
     ) {
-        let p = RobotParams::prototype();
+        let p = robots()[robot];
         let m = model_with(p);
         let reg = Regressor::new(&p, RigidOptions::default());
         let (pose, theta) = state(&m, u);
@@ -113,9 +121,8 @@ proptest! {
         mm.axis_inertia[limb] += 0.01;
         mm.elbow_mass[limb] += 0.05;
         let mm = mm.refresh();
-        let want = m
-            .inverse_dynamics(&mm, &Friction::from_params(&p.friction, 0.0), &pose, &theta, &w, &a)
-            .unwrap();
+        let cfg = Configuration::new(&m, &pose, &theta).unwrap();
+        let want = m.inverse_dynamics(&mm, &Friction::from_params(&p.friction, 0.0), &cfg, &w, &a);
         let tau = y * pi;
         prop_assert!((tau - want).amax() <= 1e-12 * want.amax().max(1.0), "{} vs {}", tau, want);
     }
@@ -136,7 +143,12 @@ fn path(m: &Model, t: f64) -> [Vector4<f64>; 3] {
 #[test]
 fn power_balance_against_energy() {
     // theta_dot . (Y pi) = d(T + V)/dt + theta_dot . f, with T + V from Model::energy.
-    let p = other_robot();
+    for p in robots().map(other_robot) {
+        power_balance_of(p);
+    }
+}
+
+fn power_balance_of(p: RobotParams) {
     let m = model_with(p);
     for opts in [
         RigidOptions::default(),
@@ -155,7 +167,8 @@ fn power_balance_against_energy() {
         };
         let energy = |t: f64| {
             let (x, th, thd, _) = js(t);
-            let (tk, v) = m.energy(&mm, &x, &th, &thd).unwrap();
+            let cfg = Configuration::new(&m, &x, &th).unwrap();
+            let (tk, v) = m.energy(&mm, &cfg, &thd);
             tk + v
         };
         for k in 0..12 {
@@ -179,7 +192,12 @@ fn power_balance_against_energy() {
 
 #[test]
 fn batch_matches_rows_and_names_bad_samples() {
-    let p = other_robot();
+    for p in robots().map(other_robot) {
+        batch_of(p);
+    }
+}
+
+fn batch_of(p: RobotParams) {
     let m = model_with(p);
     let reg = Regressor::new(&p, RigidOptions::default());
     let n = 20;

@@ -116,31 +116,23 @@ fn path_dynamics_is_the_inverse_dynamics_along_the_path() {
         for (sd, sdd) in [(0.3, -4.0), (1.7, 12.0), (2.5, 0.0)] {
             let theta_dot = pt.theta_s * sd;
             let theta_ddot = pt.theta_s * sdd + pt.theta_ss * (sd * sd);
-            let viscous_only = p
-                .model
-                .inverse_dynamics(
-                    &p.mm,
-                    &no_coulomb,
-                    &g[0],
-                    &pt.theta,
-                    &theta_dot,
-                    &theta_ddot,
-                )
-                .unwrap();
+            let viscous_only = p.model.inverse_dynamics(
+                &p.mm,
+                &no_coulomb,
+                &schoenflies::Configuration::from_consistent(&p.model, &g[0], &pt.theta).unwrap(),
+                &theta_dot,
+                &theta_ddot,
+            );
             let ours = pt.torque(sdd, sd, 0.0);
             assert!((viscous_only - ours).amax() < 1e-10 * (1.0 + ours.amax()));
             // With Coulomb: the tanh law lies between the two extremes of the path model.
-            let full = p
-                .model
-                .inverse_dynamics(
-                    &p.mm,
-                    &p.friction,
-                    &g[0],
-                    &pt.theta,
-                    &theta_dot,
-                    &theta_ddot,
-                )
-                .unwrap();
+            let full = p.model.inverse_dynamics(
+                &p.mm,
+                &p.friction,
+                &schoenflies::Configuration::from_consistent(&p.model, &g[0], &pt.theta).unwrap(),
+                &theta_dot,
+                &theta_ddot,
+            );
             let hi = pt.torque(sdd, sd, 1.0);
             for j in 0..4 {
                 let (lo_j, hi_j) = (ours[j].min(hi[j]), ours[j].max(hi[j]));
@@ -226,10 +218,13 @@ fn time_optimal_beats_every_uniformly_scaled_motion_law() {
                 .model
                 .joint_reference(&pose, &pose_dot, &pose_ddot, p.model.params.mode)
                 .unwrap();
-            let t = p
-                .model
-                .inverse_dynamics(&p.mm, &p.friction, &pose, &th, &thd, &thdd)
-                .unwrap();
+            let t = p.model.inverse_dynamics(
+                &p.mm,
+                &p.friction,
+                &schoenflies::Configuration::from_consistent(&p.model, &pose, &th).unwrap(),
+                &thd,
+                &thdd,
+            );
             worst = worst.max(t.amax());
         }
         worst

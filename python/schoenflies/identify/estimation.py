@@ -388,8 +388,8 @@ def robot_from(prior: Robot, values: dict[str, float], limbs: str = "shared") ->
         "inertia.arm_inertia": arm_inertia,
         "inertia.rotor_inertia": rotor,
         "inertia.distal_mass": max(float(values["distal_mass"]), 0.0),
-        "inertia.upper_mass": max(float(values["upper_mass"]), 1e-9),
-        "inertia.lower_mass": max(float(values["lower_mass"]), 1e-9),
+        "inertia.slider_mass": max(float(values["slider_mass"]), 1e-9),
+        "inertia.carrier_mass": max(float(values["carrier_mass"]), 1e-9),
         "inertia.ee_mass": min(ee_mass, max(me, 0.0)),
         "inertia.payload": max(me - ee_mass, 0.0),
         "inertia.ee_inertia": min(ee_inertia, max(ie, 0.0)),
@@ -422,7 +422,7 @@ def identify(
     *,
     cutoff: float | None = DEFAULT_CUTOFF,
     limbs: str = "shared",
-    known: Sequence[str] = ("lower_mass",),
+    known: Sequence[str] = ("carrier_mass",),
     distal: str = "slender_rod",
     velocity: str = "differentiate",
     bounds: dict[str, tuple[float, float]] | None = None,
@@ -439,7 +439,7 @@ def identify(
         log: a ``.csv`` or ``.mcap`` path, a :class:`SimulationResult` or a :class:`Log`.
         cutoff: position filter cut-off [Hz] (None: no filter, for noise-free data).
         limbs: ``"shared"`` (the robot file's structure) or ``"separate"`` (per limb).
-        known: parameters held at the prior's values (default the lower sub-platform mass,
+        known: parameters held at the prior's values (default the carrier sub-platform mass,
             which is never separable from the end effector's).
         distal: ``"slender_rod"`` (the plant) or ``"end_masses"`` (the paper's lumping).
         velocity: ``"differentiate"`` the filtered angles (default) or use the ``"log"``'s rates.

@@ -136,7 +136,7 @@ def excitation_trajectory(
     rate: float = 1000.0,
     samples: int = 120,
     limbs: str = "shared",
-    known: Sequence[str] = ("lower_mass",),
+    known: Sequence[str] = ("carrier_mass",),
     seed: int = 0,
     maxiter: int = 80,
 ) -> CartesianTrajectory:

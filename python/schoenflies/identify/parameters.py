@@ -10,8 +10,8 @@ rigid model with friction (:data:`PHYSICAL_NAMES`). Identification works on a
 - ``limbs="separate"``: the 24 physical parameters, limb by limb.
 
 Parameters named in ``known`` are held at the prior robot's values (their torque is taken off
-the measurement). The lower sub-platform and the end effector + payload move together, so
-only the sum of their masses is identifiable: ``known=("lower_mass",)`` by default takes the
+the measurement). The carrier sub-platform and the end effector + payload move together, so
+only the sum of their masses is identifiable: ``known=("carrier_mass",)`` by default takes the
 sub-platform from the robot file and identifies the end effector + payload.
 
 :func:`base_parameters` finds the identifiable combinations numerically: the regressor at
@@ -63,8 +63,8 @@ DESCRIPTIONS: dict[str, str] = {
     "arm_inertia": "arm + rotor inertia about the actuated axis",
     "arm_moment": "arm first moment about A_i (arm_mass * arm_com)",
     "distal_mass": "distal parallelogram mass (both rods)",
-    "upper_mass": "upper sub-platform mass",
-    "lower_mass": "lower sub-platform mass",
+    "slider_mass": "slider sub-platform mass (the screw's upper)",
+    "carrier_mass": "carrier sub-platform mass (the screw's lower)",
     "ee_payload_mass": "end effector + payload mass",
     "ee_payload_inertia": "end effector + payload inertia about z",
     "viscous": "viscous friction",
@@ -72,7 +72,7 @@ DESCRIPTIONS: dict[str, str] = {
 }
 
 _PER_LIMB = ("arm_inertia", "arm_moment", "distal_mass")
-_PLATFORM = ("upper_mass", "lower_mass", "ee_payload_mass", "ee_payload_inertia")
+_PLATFORM = ("slider_mass", "carrier_mass", "ee_payload_mass", "ee_payload_inertia")
 _FRICTION = ("viscous", "coulomb")
 
 #: The shared parameterisation (the robot file's): one arm and distal link for all limbs.
@@ -281,7 +281,7 @@ def base_parameters(
     robot: Robot,
     *,
     limbs: str = "shared",
-    known: Sequence[str] = ("lower_mass",),
+    known: Sequence[str] = ("carrier_mass",),
     distal: str = "slender_rod",
     samples: int = 200,
     seed: int = 0,

@@ -170,17 +170,22 @@ impl ControllerModel {
 }
 
 /// `Error::Parameter` with key `controller_robot` unless `a` and `b` have the same geometry
-/// (limbs, geometry, working mode): a controller may use other masses and friction than the
-/// plant, never another mechanism.
+/// (limbs, geometry, platform transmission, working mode): a controller may use other masses
+/// and friction than the plant, never another mechanism.
 pub fn check_same_geometry(plant: &Model, controller: &Model) -> Result<()> {
     let (p, c) = (&plant.params, &controller.params);
-    if p.limbs != c.limbs || p.geometry != c.geometry || p.mode != c.mode {
+    if p.limbs != c.limbs
+        || p.geometry != c.geometry
+        || p.platform != c.platform
+        || p.mode != c.mode
+    {
         return Err(Error::Parameter {
             key: "controller_robot",
             limb: None,
             value: f64::NAN,
             reason: "the controller's robot has another geometry than the plant's (limbs, \
-                     geometry or working mode differ); only masses and friction may differ",
+                     geometry, platform or working mode differ); only masses and friction may \
+                     differ",
         });
     }
     Ok(())
@@ -421,16 +426,14 @@ pub(crate) mod tests {
     fn on_the_reference_the_model_laws_are_inverse_dynamics_and_pd_is_zero() {
         let (model, state, r) = setup();
         let cm = ControllerModel::paper(&model, 0.5);
-        let id = model
-            .inverse_dynamics(
-                &cm.mass,
-                &cm.friction,
-                &state.pose,
-                &state.theta,
-                &state.theta_dot,
-                &r.theta_ddot,
-            )
-            .unwrap();
+        let cfg = crate::config::Configuration::new(&model, &state.pose, &state.theta).unwrap();
+        let id = model.inverse_dynamics(
+            &cm.mass,
+            &cm.friction,
+            &cfg,
+            &state.theta_dot,
+            &r.theta_ddot,
+        );
         for name in ["computed_torque", "pd_feedforward", "pid_computed_torque"] {
             let mut law = build(
                 name,

@@ -44,14 +44,10 @@ impl ControlLaw for PdFeedforward {
     fn command(&mut self, input: &ControlInput<'_>, r: &Reference) -> Result<Vector4<f64>> {
         let (e, e_dot) = tracking_error(&input.state, r);
         let m = &self.model;
-        let ff = m.model.inverse_dynamics(
-            &m.mass,
-            &m.friction,
-            &r.pose,
-            &r.theta,
-            &r.theta_dot,
-            &r.theta_ddot,
-        )?;
+        let cfg = crate::config::Configuration::from_consistent(&m.model, &r.pose, &r.theta)?;
+        let ff = m
+            .model
+            .inverse_dynamics(&m.mass, &m.friction, &cfg, &r.theta_dot, &r.theta_ddot);
         Ok(ff - self.kp * e - self.kd * e_dot)
     }
 

@@ -10,7 +10,8 @@
 
 use nalgebra::Vector4;
 
-use crate::params::{FrictionParams, N_LIMBS};
+use crate::mode::N_LIMBS;
+use crate::params::FrictionParams;
 
 /// Per-joint friction / unmodeled-torque law. Built from the plant's parameters or, for a
 /// controller, from its own guess.

@@ -12,17 +12,21 @@
 //! - a point mass `link_mid_mass` at the midpoint `(B_i + C_i) / 2` of the distal link.
 //!
 //! and for the mobile platform:
-//! - the upper sub-platform, mass `upper_mass`, velocity `H_u pose_dot` (Eq. 9a), height
-//!   `z + z0 + h phi / 2 pi`;
-//! - the lower sub-platform with the end effector, mass `lower_mass`, velocity `H_l pose_dot`
-//!   (Eq. 9b), height `z`;
+//! - the slider (the screw's upper sub-platform), mass `slider_mass`, velocity
+//!   `H_s pose_dot` with `H_s = [I_3 | lead axis]` (Eq. 9a for the screw), centre
+//!   `p + (offset + lead phi) axis`;
+//! - the carrier (the screw's lower sub-platform) with the end effector, mass
+//!   `carrier_mass`, velocity `H_c pose_dot = [I_3 | 0] pose_dot` (Eq. 9b), centre `p`;
 //! - a rotary inertia `yaw_inertia` about `e_z` turning with `phi`.
 //!
-//! Point masses at the platform joints `C_i` are folded into `upper_mass` / `lower_mass`.
+//! The sub-platform velocity maps come from the [`Platform`] transmission. Point masses at
+//! the platform joints `C_i` are folded into `slider_mass` / `carrier_mass`.
 
 use nalgebra::{Matrix4, Vector4};
 
-use crate::params::{RobotParams, N_LIMBS};
+use crate::mode::N_LIMBS;
+use crate::params::{RobotParams, SubPlatform};
+use crate::platform::Platform;
 
 /// How the rigid model represents the distal parallelogram of mass `m_d` (both rods).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -62,32 +66,31 @@ pub struct MassModel {
     pub elbow_mass: [f64; N_LIMBS],
     /// Point mass at the distal-link midpoint `(B_i + C_i) / 2` [kg].
     pub link_mid_mass: [f64; N_LIMBS],
-    /// Upper sub-platform plus the point masses at the upper platform joints [kg].
-    pub upper_mass: f64,
-    /// Lower sub-platform plus end effector, payload and the point masses at the lower
+    /// Slider sub-platform plus the point masses at the slider's platform joints [kg].
+    pub slider_mass: f64,
+    /// Carrier sub-platform plus end effector, payload and the point masses at the carrier's
     /// platform joints [kg].
-    pub lower_mass: f64,
+    pub carrier_mass: f64,
     /// Inertia about `e_z` of what turns with `phi` (end effector and payload) [kg m^2].
     pub yaw_inertia: f64,
     /// Gravitational acceleration `g` along `-e_z` [m/s^2].
     pub gravity: f64,
     /// `b` [m] (the elbow radius), copied from the geometry.
     pub arm_length: f64,
-    /// `h / 2 pi` [m/rad], copied from the geometry.
-    pub lead: f64,
-    /// `z0` [m], copied from the geometry (only the potential energy uses it).
-    pub z0: f64,
+    /// The platform transmission (the sub-platform velocity maps and heights).
+    pub platform: Platform,
     /// Pose-space mass matrix of the platform terms,
-    /// `W = m_u H_u^T H_u + m_l H_l^T H_l + I_z e_4 e_4^T` (derived; see [`MassModel::refresh`]).
+    /// `W = m_s H_s^T H_s + m_c H_c^T H_c + I_z e_4 e_4^T` (derived; see [`MassModel::refresh`]).
     pub pose_mass: Matrix4<f64>,
-    /// Pose-space gravity gradient `dV/dpose = g (H_u^T m_u + H_l^T m_l) e_z` (derived).
+    /// Pose-space gravity gradient `dV/dpose = g (H_s^T m_s + H_c^T m_c) e_z` (derived).
     pub pose_gravity: Vector4<f64>,
 }
 
 impl MassModel {
     /// The paper's lumped model (Eq. 15, 21-22) with DESIGN's fixes: arm inertia
     /// `(m_b/3 + m_l) b^2`, `m_l = m_d/2` at each end of the distal link, upper sub-platform
-    /// `m_pu + 2 m_l`, lower `m_pl + 2 m_l + payload`, arm potential `(m_b/2 + m_l) g b e_i.e_z`.
+    /// `m_pu + 2 m_l`, lower `m_pl + 2 m_l + payload`, arm potential `(m_b/2 + m_l) g b e_i.e_z`
+    /// (for any transmission: `m_l` at each platform joint, on the limb's sub-platform).
     ///
     /// Stored as: arm point mass `m_b` at `b/2` plus `m_b b^2/12` about the axis (together
     /// exactly `m_b b^2/3` and `m_b g b/2 e_i.e_z`), `m_l` at the elbow, and `m_l` at each
@@ -96,12 +99,11 @@ impl MassModel {
         let m = &params.mass;
         let b = params.geometry.b;
         let ml = 0.5 * m.distal_mass;
-        let (mut upper, mut lower) = (m.upper_mass, m.lower_mass + m.payload);
+        let (mut slider, mut carrier) = (m.slider_mass, m.carrier_mass + m.payload);
         for lp in &params.limbs {
-            if lp.upper {
-                upper += ml;
-            } else {
-                lower += ml;
+            match lp.platform {
+                SubPlatform::Slider => slider += ml,
+                SubPlatform::Carrier => carrier += ml,
             }
         }
         MassModel {
@@ -110,8 +112,8 @@ impl MassModel {
             com_distance: [0.5 * b; N_LIMBS],
             elbow_mass: [ml; N_LIMBS],
             link_mid_mass: [0.0; N_LIMBS],
-            upper_mass: upper,
-            lower_mass: lower,
+            slider_mass: slider,
+            carrier_mass: carrier,
             yaw_inertia: 0.0,
             ..MassModel::platform_only(params)
         }
@@ -121,7 +123,7 @@ impl MassModel {
     /// The rigid plant: arm inertia about its axis plus reflected rotor inertia, arm centre of
     /// mass at `arm_com`, distal parallelograms per `options.distal`, sub-platforms, and an end
     /// effector (`ee_mass + payload`, `ee_inertia + payload_inertia` about z) moving with the
-    /// lower sub-platform and turning with `phi`.
+    /// carrier and turning with `phi`.
     ///
     /// With `rotor_inertia = ee_mass = ee_inertia = payload_inertia = 0`,
     /// `arm_inertia = m_b b^2/3`, `arm_com = b/2` and [`DistalModel::EndMasses`] it equals
@@ -133,12 +135,11 @@ impl MassModel {
             DistalModel::SlenderRod => (md / 6.0, 2.0 * md / 3.0),
             DistalModel::EndMasses => (0.5 * md, 0.0),
         };
-        let (mut upper, mut lower) = (m.upper_mass, m.lower_mass + m.ee_mass + m.payload);
+        let (mut slider, mut carrier) = (m.slider_mass, m.carrier_mass + m.ee_mass + m.payload);
         for lp in &params.limbs {
-            if lp.upper {
-                upper += end;
-            } else {
-                lower += end;
+            match lp.platform {
+                SubPlatform::Slider => slider += end,
+                SubPlatform::Carrier => carrier += end,
             }
         }
         MassModel {
@@ -148,8 +149,8 @@ impl MassModel {
             com_distance: [m.arm_com; N_LIMBS],
             elbow_mass: [end; N_LIMBS],
             link_mid_mass: [mid; N_LIMBS],
-            upper_mass: upper,
-            lower_mass: lower,
+            slider_mass: slider,
+            carrier_mass: carrier,
             yaw_inertia: m.ee_inertia + m.payload_inertia,
             ..MassModel::platform_only(params)
         }
@@ -164,13 +165,17 @@ impl MassModel {
             com_distance: [0.0; N_LIMBS],
             elbow_mass: [0.0; N_LIMBS],
             link_mid_mass: [0.0; N_LIMBS],
-            upper_mass: 0.0,
-            lower_mass: 0.0,
+            slider_mass: 0.0,
+            carrier_mass: 0.0,
             yaw_inertia: 0.0,
             gravity: params.mass.gravity,
             arm_length: params.geometry.b,
-            lead: params.geometry.h / std::f64::consts::TAU,
-            z0: params.geometry.z0,
+            platform: Platform::new(
+                &params.platform,
+                params.geometry.r,
+                params.limbs.map(|l| l.attach_angle),
+                params.limbs.map(|l| l.platform),
+            ),
             pose_mass: Matrix4::zeros(),
             pose_gravity: Vector4::zeros(),
         }
@@ -180,17 +185,17 @@ impl MassModel {
     /// coefficients.
     #[must_use]
     pub fn refresh(mut self) -> MassModel {
-        let (mu, ml, k) = (self.upper_mass, self.lower_mass, self.lead);
-        // H_u^T H_u: identity on x, y; [[1, k], [k, k^2]] on (z, phi). H_l^T H_l = diag(1,1,1,0).
-        let mut w = Matrix4::zeros();
-        w[(0, 0)] = mu + ml;
-        w[(1, 1)] = mu + ml;
-        w[(2, 2)] = mu + ml;
-        w[(2, 3)] = mu * k;
-        w[(3, 2)] = mu * k;
-        w[(3, 3)] = mu * k * k + self.yaw_inertia;
+        let (ms, mc) = (self.slider_mass, self.carrier_mass);
+        let (hs, hc) = (
+            self.platform.slider_jacobian(),
+            self.platform.carrier_jacobian(),
+        );
+        let mut w = ms * hs.tr_mul(&hs) + mc * hc.tr_mul(&hc);
+        w[(3, 3)] += self.yaw_inertia;
         self.pose_mass = w;
-        self.pose_gravity = Vector4::new(0.0, 0.0, (mu + ml) * self.gravity, mu * k * self.gravity);
+        // V = g (m_s z_s + m_c z_c): the gradient is g (m_s H_s + m_c H_c)^T e_z.
+        let gz = self.gravity;
+        self.pose_gravity = Vector4::from_fn(|c, _| gz * (ms * hs[(2, c)] + mc * hc[(2, c)]));
         self
     }
 
@@ -209,14 +214,5 @@ impl MassModel {
     #[inline]
     pub fn arm_moment(&self, i: usize) -> f64 {
         self.com_mass[i] * self.com_distance[i] + self.elbow_mass[i] * self.arm_length
-    }
-
-    /// Total moving mass [kg].
-    pub fn total_mass(&self) -> f64 {
-        let mut m = self.upper_mass + self.lower_mass;
-        for i in 0..N_LIMBS {
-            m += self.com_mass[i] + self.elbow_mass[i] + self.link_mid_mass[i];
-        }
-        m
     }
 }

@@ -20,12 +20,13 @@ pub mod regressor;
 pub use friction::Friction;
 pub use mass::{DistalModel, MassModel, RigidOptions};
 
-use nalgebra::{Matrix3x4, Matrix4, Vector3, Vector4};
+use nalgebra::{Matrix3x4, Matrix4, Vector4};
 
+use crate::config::Configuration;
 use crate::error::{check_finite, At, Error, Result};
 use crate::jacobian::Jacobians;
 use crate::kinematics::{LoopGeometry, Model};
-use crate::params::N_LIMBS;
+use crate::mode::N_LIMBS;
 
 /// `M(theta)`, `c = C(theta, theta_dot) theta_dot` and `G(theta)` of one state (Eq. 21-22).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -54,8 +55,9 @@ pub struct TorqueProfile {
 }
 
 impl Model {
-    /// Assemble `M`, `c`, `G` from a loop geometry and its Jacobians (see the module docs).
-    /// `geo` and `jac` must belong to the same consistent `(pose, theta)`.
+    /// Assemble `M`, `c`, `G` from a loop geometry and its Jacobians (see the module docs):
+    /// the kernel behind [`Model::dynamics_terms`], for callers that hold the parts of a
+    /// [`Configuration`]. `geo` and `jac` must belong to the same consistent `(pose, theta)`.
     #[inline]
     pub fn assemble(
         &self,
@@ -89,13 +91,13 @@ impl Model {
             let mid = mm.link_mid_mass[i];
             if mid != 0.0 {
                 // v_mid = (Bdot_i + Cdot_i) / 2 = Jm theta_dot,
-                // Jm = (t_i e_i^T + P_i J) / 2, P_i = [I_3 | s_i h/2pi e_z].
-                let k = lf.s * self.lead;
+                // Jm = (t_i e_i^T + P_i J) / 2, P_i = dC_i/dpose = [I_3 | s_i lead axis].
+                let ax = self.platform.slider[i] * self.platform.lead * self.platform.axis;
                 let mut jm = Matrix3x4::zeros();
                 for col in 0..N_LIMBS {
-                    jm[(0, col)] = 0.5 * j[(0, col)];
-                    jm[(1, col)] = 0.5 * j[(1, col)];
-                    jm[(2, col)] = 0.5 * (j[(2, col)] + k * j[(3, col)]);
+                    for r in 0..3 {
+                        jm[(r, col)] = 0.5 * (j[(r, col)] + ax[r] * j[(3, col)]);
+                    }
                 }
                 jm[(0, i)] += 0.5 * t.x;
                 jm[(1, i)] += 0.5 * t.y;
@@ -104,12 +106,7 @@ impl Model {
                 // Bddot_i = theta_dot_i^2 u_i x (u_i x (B_i - A_i)) = -theta_dot_i^2 (B_i - A_i).
                 let w2 = theta_dot[i] * theta_dot[i];
                 let ba = geo.elbows[i] - lf.a;
-                let a_mid = 0.5
-                    * Vector3::new(
-                        pose_bias[0] - w2 * ba.x,
-                        pose_bias[1] - w2 * ba.y,
-                        pose_bias[2] + k * pose_bias[3] - w2 * ba.z,
-                    );
+                let a_mid = 0.5 * (pose_bias.xyz() + ax * pose_bias[3] - w2 * ba);
                 m += mid * jm.tr_mul(&jm);
                 c += mid * jm.tr_mul(&a_mid);
                 for col in 0..N_LIMBS {
@@ -120,20 +117,16 @@ impl Model {
         DynamicsTerms { m, c, g, pose_dot }
     }
 
-    /// `M(theta)`, `C(theta, theta_dot) theta_dot`, `G(theta)` (Eq. 21-22) of the consistent
-    /// state `pose` [m, m, m, rad], `theta` [rad], `theta_dot` [rad/s].
-    /// `SingularityError` if `J_x` or `J_theta` is past its threshold.
+    /// `M(theta)`, `C(theta, theta_dot) theta_dot`, `G(theta)` (Eq. 21-22) of configuration
+    /// `cfg` moving with joint rates `theta_dot` [rad/s].
     #[inline]
     pub fn dynamics_terms(
         &self,
         mm: &MassModel,
-        pose: &Vector4<f64>,
-        theta: &Vector4<f64>,
+        cfg: &Configuration,
         theta_dot: &Vector4<f64>,
-    ) -> Result<DynamicsTerms> {
-        let geo = self.loop_geometry(pose, theta);
-        let jac = self.jacobians_of(&geo, pose)?;
-        Ok(self.assemble(mm, &geo, &jac, theta_dot))
+    ) -> DynamicsTerms {
+        self.assemble(mm, cfg.geometry(), cfg.jacobians(), theta_dot)
     }
 
     /// Inverse dynamics (Eq. 23): `tau = M theta_ddot + C theta_dot + G + f` [N m].
@@ -142,13 +135,12 @@ impl Model {
         &self,
         mm: &MassModel,
         friction: &Friction,
-        pose: &Vector4<f64>,
-        theta: &Vector4<f64>,
+        cfg: &Configuration,
         theta_dot: &Vector4<f64>,
         theta_ddot: &Vector4<f64>,
-    ) -> Result<Vector4<f64>> {
-        let d = self.dynamics_terms(mm, pose, theta, theta_dot)?;
-        Ok(d.m * theta_ddot + d.c + d.g + friction.torque(theta, theta_dot))
+    ) -> Vector4<f64> {
+        let d = self.dynamics_terms(mm, cfg, theta_dot);
+        d.m * theta_ddot + d.c + d.g + friction.torque(cfg.theta(), theta_dot)
     }
 
     /// Forward dynamics: `theta_ddot = M^-1 (tau - C theta_dot - G - f)` [rad/s^2] by Cholesky
@@ -158,32 +150,29 @@ impl Model {
         &self,
         mm: &MassModel,
         friction: &Friction,
-        pose: &Vector4<f64>,
-        theta: &Vector4<f64>,
+        cfg: &Configuration,
         theta_dot: &Vector4<f64>,
         tau: &Vector4<f64>,
     ) -> Result<Vector4<f64>> {
-        let d = self.dynamics_terms(mm, pose, theta, theta_dot)?;
-        let rhs = tau - d.c - d.g - friction.torque(theta, theta_dot);
-        solve_mass(&d.m, &rhs, pose)
+        let d = self.dynamics_terms(mm, cfg, theta_dot);
+        let rhs = tau - d.c - d.g - friction.torque(cfg.theta(), theta_dot);
+        solve_mass(&d.m, &rhs, cfg.pose())
     }
 
     /// Kinetic and potential energy `(T, V)` [J] of a state. `V = g sum_k m_k z_k` with the
     /// absolute heights of the mass points in the base frame (sub-platform heights: `z` for the
-    /// lower, `z + z0 + h phi / 2 pi` for the upper).
+    /// carrier, the z component of `p + (offset + lead phi) axis` for the slider).
     pub fn energy(
         &self,
         mm: &MassModel,
-        pose: &Vector4<f64>,
-        theta: &Vector4<f64>,
+        cfg: &Configuration,
         theta_dot: &Vector4<f64>,
-    ) -> Result<(f64, f64)> {
-        let geo = self.loop_geometry(pose, theta);
-        let jac = self.jacobians_of(&geo, pose)?;
-        let pose_dot = jac.j * theta_dot;
+    ) -> (f64, f64) {
+        let (pose, geo) = (cfg.pose(), cfg.geometry());
+        let pose_dot = cfg.pose_dot(theta_dot);
         let mut t = 0.5 * pose_dot.dot(&(mm.pose_mass * pose_dot));
         let mut v = mm.gravity
-            * (mm.lower_mass * pose[2] + mm.upper_mass * (pose[2] + mm.z0 + mm.lead * pose[3]));
+            * (mm.carrier_mass * pose[2] + mm.slider_mass * mm.platform.slider_centre(pose).z);
         for i in 0..N_LIMBS {
             let lf = &self.limbs[i];
             t += 0.5 * mm.joint_inertia(i) * theta_dot[i] * theta_dot[i];
@@ -198,7 +187,7 @@ impl Model {
                 v += mm.gravity * mid * 0.5 * (geo.elbows[i].z + geo.joints[i].z);
             }
         }
-        Ok((t, v))
+        (t, v)
     }
 }
 
@@ -297,11 +286,10 @@ mod tests {
         let model = Model::new(RobotParams::prototype()).unwrap();
         let mut mm = MassModel::lumped(&model.params);
         mm.axis_inertia = [-1.0; N_LIMBS];
-        let pose = model.home;
-        let theta = model.inverse_kinematics(&pose, model.params.mode).unwrap();
+        let cfg = Configuration::at_pose(&model, &model.home, model.params.mode).unwrap();
         let z = Vector4::zeros();
         let e = model
-            .forward_dynamics(&mm, &Friction::none(), &pose, &theta, &z, &z)
+            .forward_dynamics(&mm, &Friction::none(), &cfg, &z, &z)
             .unwrap_err();
         assert!(matches!(e, Error::NotPositiveDefinite { .. }), "{e}");
     }

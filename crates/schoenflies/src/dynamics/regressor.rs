@@ -2,10 +2,10 @@
 //! `tau = Y(theta, theta_dot, theta_ddot) pi` (`docs/identification.md`).
 //!
 //! Every energy term of a [`MassModel`] is linear in its coefficient, and the assembler
-//! ([`Model::assemble`]) is linear in the coefficients for a fixed state. So the column of
+//! ([`Model::dynamics_terms`]) is linear in the coefficients for a fixed state. So the column of
 //! `Y` for one physical parameter is the inverse dynamics of a *basis* mass model that holds
 //! one unit of that parameter and nothing else: the regressor reuses the model's one home
-//! ([`Model::assemble`]) instead of a second copy of its equations, and cannot drift from
+//! ([`Model::dynamics_terms`]) instead of a second copy of its equations, and cannot drift from
 //! [`Model::inverse_dynamics`]. Its independent checks (`tests/regressor.rs`): `Y pi` against
 //! `inverse_dynamics` to 1e-12, and the power balance `theta_dot . Y pi = d(T + V)/dt + P_f`
 //! against [`Model::energy`] by finite differences.
@@ -21,9 +21,11 @@
 //!   [`DistalModel`] says (slender rods: `m/6` at `B_i`, `2m/3` at the midpoint, `m/6` at
 //!   `C_i` on its sub-platform);
 //!
-//! and for the platform: `upper_mass` (upper sub-platform `m_pu`), `lower_mass` (lower
-//! sub-platform `m_pl`), `ee_payload_mass` (end effector + payload, moving with the lower
-//! sub-platform: its column equals `lower_mass`'s, so only their sum is identifiable),
+//! and for the platform (which limb ends on which sub-platform is read from the platform
+//! transmission, `limb.platform`): `slider_mass` (the slider sub-platform, the seed's upper
+//! `m_pu`), `carrier_mass` (the carrier, the seed's lower `m_pl`), `ee_payload_mass` (end
+//! effector + payload, moving with the carrier: its column equals `carrier_mass`'s, so only
+//! their sum is identifiable),
 //! `ee_payload_inertia` (end effector + payload about `e_z`, turning with `phi`); then per joint
 //! `viscous_i` [N m s/rad] and `coulomb_i` [N m] of `f_i = viscous_i w_i + coulomb_i
 //! tanh(w_i / velocity_scale)`; the Coulomb speed scale is not linear and is taken from the robot.
@@ -35,17 +37,17 @@
 
 use nalgebra::{SMatrix, SVector, Vector4};
 
+use crate::config::Configuration;
 use crate::dynamics::{DistalModel, MassModel, RigidOptions};
 use crate::error::{check_finite_at, Error, Result};
-use crate::jacobian::Jacobians;
-use crate::kinematics::{LoopGeometry, Model};
-use crate::params::{RobotParams, N_LIMBS};
+use crate::kinematics::Model;
+use crate::params::{RobotParams, SubPlatform, N_LIMBS};
 
 /// Number of physical parameters of the regressor.
 pub const N_PARAMS: usize = 24;
 
 /// Mass-model basis elements, one per mass parameter (`pi[0..16]`); the end effector's
-/// (`pi[14]`) is the lower sub-platform's and is not assembled twice.
+/// (`pi[14]`) is the carrier's and is not assembled twice.
 const N_BASIS: usize = 3 * N_LIMBS + 4;
 
 /// One row of the regressor: `tau (4) = Y (4 x N_PARAMS) pi`.
@@ -68,8 +70,8 @@ pub const PARAMETER_NAMES: [&str; N_PARAMS] = [
     "distal_mass_2",
     "distal_mass_3",
     "distal_mass_4",
-    "upper_mass",
-    "lower_mass",
+    "slider_mass",
+    "carrier_mass",
     "ee_payload_mass",
     "ee_payload_inertia",
     "viscous_1",
@@ -150,14 +152,13 @@ impl Regressor {
                 8..=11 => {
                     m.elbow_mass[i] = end;
                     m.link_mid_mass[i] = mid;
-                    if params.limbs[i].upper {
-                        m.upper_mass = end;
-                    } else {
-                        m.lower_mass = end;
+                    match params.limbs[i].platform {
+                        SubPlatform::Slider => m.slider_mass = end,
+                        SubPlatform::Carrier => m.carrier_mass = end,
                     }
                 }
-                12 => m.upper_mass = 1.0,
-                13 | EE_MASS => m.lower_mass = 1.0,
+                12 => m.slider_mass = 1.0,
+                13 | EE_MASS => m.carrier_mass = 1.0,
                 _ => m.yaw_inertia = 1.0,
             }
             m.refresh()
@@ -182,20 +183,20 @@ impl Regressor {
             pi[VISCOUS + i] = f.viscous[i];
             pi[COULOMB + i] = f.coulomb[i];
         }
-        pi[12] = m.upper_mass;
-        pi[13] = m.lower_mass;
+        pi[12] = m.slider_mass;
+        pi[13] = m.carrier_mass;
         pi[EE_MASS] = m.ee_mass + m.payload;
         pi[15] = m.ee_inertia + m.payload_inertia;
         pi
     }
 
-    /// `Y` at a consistent state whose geometry and Jacobians are known.
+    /// `Y` at configuration `cfg` moving with joint rates `theta_dot` [rad/s] and
+    /// accelerations `theta_ddot` [rad/s^2].
     #[inline]
     pub fn row_at(
         &self,
         model: &Model,
-        geo: &LoopGeometry,
-        jac: &Jacobians,
+        cfg: &Configuration,
         theta_dot: &Vector4<f64>,
         theta_ddot: &Vector4<f64>,
     ) -> RegressorRow {
@@ -204,11 +205,11 @@ impl Regressor {
             if k == EE_MASS {
                 continue;
             }
-            let d = model.assemble(mm, geo, jac, theta_dot);
+            let d = model.dynamics_terms(mm, cfg, theta_dot);
             y.set_column(k, &(d.m * theta_ddot + d.c + d.g));
         }
-        let lower = y.column(13).into_owned();
-        y.set_column(EE_MASS, &lower);
+        let carrier = y.column(13).into_owned();
+        y.set_column(EE_MASS, &carrier);
         let inv = 1.0 / self.velocity_scale;
         for i in 0..N_LIMBS {
             let w = theta_dot[i];
@@ -218,9 +219,9 @@ impl Regressor {
         y
     }
 
-    /// `Y(theta, theta_dot, theta_ddot)` at the consistent state `pose` [m, m, m, rad],
-    /// `theta` [rad]; rates [rad/s], accelerations [rad/s^2]. `SingularityError` past the
-    /// thresholds.
+    /// `Y(theta, theta_dot, theta_ddot)` at the state `pose` [m, m, m, rad], `theta` [rad],
+    /// consistent by how it was computed (forward or inverse geometry); rates [rad/s],
+    /// accelerations [rad/s^2]. `SingularityError` past the thresholds.
     #[inline]
     pub fn row(
         &self,
@@ -230,9 +231,8 @@ impl Regressor {
         theta_dot: &Vector4<f64>,
         theta_ddot: &Vector4<f64>,
     ) -> Result<RegressorRow> {
-        let geo = model.loop_geometry(pose, theta);
-        let jac = model.jacobians_of(&geo, pose)?;
-        Ok(self.row_at(model, &geo, &jac, theta_dot, theta_ddot))
+        let cfg = Configuration::from_consistent(model, pose, theta)?;
+        Ok(self.row_at(model, &cfg, theta_dot, theta_ddot))
     }
 
     /// The regressor of a batch of measured joint states, rows `k = 0..n`: `theta`,

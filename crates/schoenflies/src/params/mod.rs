@@ -1,13 +1,15 @@
-//! Robot description: geometry, masses and inertias, friction, limits.
+//! Robot description: geometry, platform transmission, masses and inertias, friction, limits.
 //!
-//! All quantities are SI (m, rad, kg, kg m^2, N m, s). The TOML keys of the Python
-//! package are given in the doc comment of each field; validation errors name them.
+//! All quantities are SI (m, rad, kg, kg m^2, N m, s). Every key of a robot file is one row
+//! of [`schema::SCHEMA`] (key, type, unit, range, doc, and the default: the value of
+//! [`RobotParams::prototype`]); loading, validation, dumping, the Python schema and
+//! `docs/parameters.md` all follow from that table. Validation errors name the key.
+
+pub mod schema;
 
 use crate::error::{Error, Result};
-use crate::kinematics::Mode;
-
-/// Number of limbs of the robots this crate models.
-pub const N_LIMBS: usize = 4;
+pub use crate::mode::{Mode, N_LIMBS};
+pub use crate::platform::{PlatformKind, PlatformParams, SubPlatform};
 
 /// One limb's attachment geometry (TOML `[[limb]]`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -20,8 +22,8 @@ pub struct LimbParams {
     pub tilt: f64,
     /// `limb.attach_angle`: angle `g_i` of the platform joint `C_i` about the platform centre [rad].
     pub attach_angle: f64,
-    /// `limb.upper`: true if the limb ends on the upper sub-platform (`s_i = 1`).
-    pub upper: bool,
+    /// `limb.platform`: the sub-platform the limb ends on (`s_i = 1` on the slider).
+    pub platform: SubPlatform,
 }
 
 /// Geometry shared by all limbs (TOML `[geometry]`).
@@ -33,10 +35,6 @@ pub struct Geometry {
     pub l: f64,
     /// `geometry.r`: radius `r` of the platform joints about the platform centre [m].
     pub r: f64,
-    /// `geometry.h`: screw lead `h` (relative sub-platform travel per end-effector turn) [m/rev].
-    pub h: f64,
-    /// `geometry.z0`: height of the upper sub-platform joints above the lower ones at `phi = 0` [m].
-    pub z0: f64,
 }
 
 /// Masses and inertias (TOML `[inertia]`).
@@ -52,11 +50,11 @@ pub struct MassParams {
     pub rotor_inertia: f64,
     /// `inertia.distal_mass`: mass of one distal parallelogram (both rods) [kg]; `m_l` is half of it.
     pub distal_mass: f64,
-    /// `inertia.upper_mass`: upper sub-platform mass `m_pu` [kg].
-    pub upper_mass: f64,
-    /// `inertia.lower_mass`: lower sub-platform mass `m_pl` [kg].
-    pub lower_mass: f64,
-    /// `inertia.ee_mass`: end-effector mass (moves with the lower sub-platform, turns with `phi`) [kg] (rigid model).
+    /// `inertia.slider_mass`: slider sub-platform mass [kg] (the seed's upper sub-platform, `m_pu`).
+    pub slider_mass: f64,
+    /// `inertia.carrier_mass`: carrier sub-platform mass [kg] (the seed's lower sub-platform, `m_pl`).
+    pub carrier_mass: f64,
+    /// `inertia.ee_mass`: end-effector mass (moves with the carrier, turns with `phi`) [kg] (rigid model).
     pub ee_mass: f64,
     /// `inertia.ee_inertia`: end-effector inertia about the vertical axis [kg m^2] (rigid model).
     pub ee_inertia: f64,
@@ -111,6 +109,8 @@ pub struct SingularityParams {
 pub struct RobotParams {
     pub limbs: [LimbParams; N_LIMBS],
     pub geometry: Geometry,
+    /// The platform transmission (`[platform]`).
+    pub platform: PlatformParams,
     /// `geometry.working_mode`: the IK branch per limb.
     pub mode: Mode,
     pub mass: MassParams,
@@ -121,12 +121,19 @@ pub struct RobotParams {
 
 impl RobotParams {
     /// The default robot: the Ragnar-architecture prototype of the seed paper with the
-    /// parameters reconstructed in `docs/parameters.md`.
+    /// parameters reconstructed in `docs/parameters.md`, with its screw-pair (Heli4-type)
+    /// platform: the slider is the upper sub-platform, on limbs 1 and 3, axis `e_z`.
+    /// The defaults of [`schema::SCHEMA`] are its values.
     pub fn prototype() -> Self {
         let (ax, ay) = (0.28, 0.114);
         let q = std::f64::consts::FRAC_PI_4;
         let tilt = [-q, q, q, -q];
-        let upper = [true, false, true, false];
+        let on = [
+            SubPlatform::Slider,
+            SubPlatform::Carrier,
+            SubPlatform::Slider,
+            SubPlatform::Carrier,
+        ];
         let limbs = core::array::from_fn(|i| {
             let beta = (2 * i + 1) as f64 * q;
             LimbParams {
@@ -134,7 +141,7 @@ impl RobotParams {
                 pan: 0.0,
                 tilt: tilt[i],
                 attach_angle: beta,
-                upper: upper[i],
+                platform: on[i],
             }
         });
         RobotParams {
@@ -143,8 +150,14 @@ impl RobotParams {
                 b: 0.30,
                 l: 0.60,
                 r: 0.10,
-                h: 0.05,
-                z0: 0.0,
+            },
+            platform: PlatformParams {
+                kind: PlatformKind::Translating,
+                axis: [0.0, 0.0, 1.0],
+                lead: 0.05,
+                offset: 0.0,
+                phi_min: -std::f64::consts::PI,
+                phi_max: std::f64::consts::PI,
             },
             mode: Mode::PROTOTYPE,
             mass: MassParams {
@@ -153,8 +166,8 @@ impl RobotParams {
                 arm_com: 0.12,
                 rotor_inertia: 1.0e-4,
                 distal_mass: 0.126,
-                upper_mass: 0.10,
-                lower_mass: 0.10,
+                slider_mass: 0.10,
+                carrier_mass: 0.10,
                 ee_mass: 0.05,
                 ee_inertia: 4.0e-5,
                 payload: 1.0,
@@ -180,53 +193,99 @@ impl RobotParams {
         }
     }
 
-    /// Check every value; the error names the TOML key, the limb and the offending value.
+    /// The second built-in robot: the prototype's arms with an I4L-type platform
+    /// (`docs/parameters.md`, "The I4L-type robot"). Two bars: the slider carries limbs 1
+    /// and 2 (the `+y` side) and slides along `e_x` (parallel to `A_1 A_2`) on the carrier,
+    /// which carries limbs 3 and 4 and the end effector; a rack on the slider turns a pinion
+    /// of pitch radius 20 mm on the carrier (`h = 2 pi 20 mm = 125.7 mm/rev`), which turns the
+    /// end effector; travel +/- 62.8 mm (`phi` within +/- 180 deg). The bars are heavier than
+    /// the screw's sub-platforms (rack, pinion, guide); the rest is the prototype's.
+    pub fn i4l() -> Self {
+        let mut p = RobotParams::prototype();
+        let on = [
+            SubPlatform::Slider,
+            SubPlatform::Slider,
+            SubPlatform::Carrier,
+            SubPlatform::Carrier,
+        ];
+        for (lp, s) in p.limbs.iter_mut().zip(on) {
+            lp.platform = s;
+        }
+        p.platform = PlatformParams {
+            kind: PlatformKind::Translating,
+            axis: [1.0, 0.0, 0.0],
+            lead: std::f64::consts::TAU * 0.020,
+            offset: 0.0,
+            phi_min: -std::f64::consts::PI,
+            phi_max: std::f64::consts::PI,
+        };
+        p.mass.slider_mass = 0.12;
+        p.mass.carrier_mass = 0.15;
+        p
+    }
+
+    /// The built-in robots by name: `"prototype"` (screw, Heli4-type platform) and `"i4l"`
+    /// (rack and pinion, I4L-type platform).
+    pub fn builtin(name: &str) -> Option<RobotParams> {
+        match name {
+            "prototype" => Some(RobotParams::prototype()),
+            "i4l" => Some(RobotParams::i4l()),
+            _ => None,
+        }
+    }
+
+    /// Names of [`RobotParams::builtin`].
+    pub const BUILTIN: [&'static str; 2] = ["prototype", "i4l"];
+
+    /// Check every value; the error names the key, the limb and the offending value.
+    ///
+    /// First every number against its row of [`schema::SCHEMA`] (finite, within its range),
+    /// then the relations between keys.
     pub fn validate(&self) -> Result<()> {
+        schema::check_ranges(self)?;
         let g = &self.geometry;
-        positive("geometry.b", None, g.b)?;
-        positive("geometry.l", None, g.l)?;
-        non_negative("geometry.r", None, g.r)?;
-        finite("geometry.z0", None, g.z0)?;
-        finite("geometry.h", None, g.h)?;
-        if g.h == 0.0 {
+        let pp = &self.platform;
+        let norm =
+            (pp.axis[0] * pp.axis[0] + pp.axis[1] * pp.axis[1] + pp.axis[2] * pp.axis[2]).sqrt();
+        if !((norm - 1.0).abs() <= 1e-9) {
             return Err(Error::Parameter {
-                key: "geometry.h",
+                key: "platform.axis",
                 limb: None,
-                value: g.h,
-                reason: "the screw lead must be non-zero, or phi is not controllable",
+                value: norm,
+                reason: "must be a unit vector (the value is its length): divide it by its length",
             });
         }
-        let mut n_upper = 0;
-        for (i, limb) in self.limbs.iter().enumerate() {
-            for &v in &limb.base {
-                finite("limb.base", Some(i), v)?;
-            }
-            finite("limb.pan", Some(i), limb.pan)?;
-            finite("limb.tilt", Some(i), limb.tilt)?;
-            finite("limb.attach_angle", Some(i), limb.attach_angle)?;
-            n_upper += limb.upper as usize;
-        }
-        if n_upper != 2 {
+        if pp.lead == 0.0 {
             return Err(Error::Parameter {
-                key: "limb.upper",
+                key: "platform.lead",
                 limb: None,
-                value: n_upper as f64,
-                reason: "exactly two limbs must end on the upper sub-platform",
+                value: pp.lead,
+                reason: "must be non-zero, or phi is not controllable",
+            });
+        }
+        if pp.phi_max <= pp.phi_min {
+            return Err(Error::Parameter {
+                key: "platform.phi_max",
+                limb: None,
+                value: pp.phi_max,
+                reason: "must be greater than platform.phi_min",
+            });
+        }
+        let n_slider = self
+            .limbs
+            .iter()
+            .filter(|l| l.platform == SubPlatform::Slider)
+            .count();
+        if n_slider == 0 || n_slider == N_LIMBS {
+            return Err(Error::Parameter {
+                key: "limb.platform",
+                limb: None,
+                value: n_slider as f64,
+                reason: "limbs on the slider: at least one limb must end on each sub-platform \
+                         (\"slider\" and \"carrier\"), or phi is not controllable",
             });
         }
         let m = &self.mass;
-        non_negative("inertia.arm_mass", None, m.arm_mass)?;
-        non_negative("inertia.arm_inertia", None, m.arm_inertia)?;
-        non_negative("inertia.arm_com", None, m.arm_com)?;
-        non_negative("inertia.rotor_inertia", None, m.rotor_inertia)?;
-        non_negative("inertia.distal_mass", None, m.distal_mass)?;
-        positive("inertia.upper_mass", None, m.upper_mass)?;
-        positive("inertia.lower_mass", None, m.lower_mass)?;
-        non_negative("inertia.ee_mass", None, m.ee_mass)?;
-        non_negative("inertia.ee_inertia", None, m.ee_inertia)?;
-        non_negative("inertia.payload", None, m.payload)?;
-        non_negative("inertia.payload_inertia", None, m.payload_inertia)?;
-        non_negative("inertia.gravity", None, m.gravity)?;
         if m.arm_com > g.b {
             return Err(Error::Parameter {
                 key: "inertia.arm_com",
@@ -245,16 +304,8 @@ impl RobotParams {
                          (parallel-axis theorem)",
             });
         }
-        let f = &self.friction;
-        for i in 0..N_LIMBS {
-            non_negative("friction.viscous", Some(i), f.viscous[i])?;
-            non_negative("friction.coulomb", Some(i), f.coulomb[i])?;
-        }
-        positive("friction.velocity_scale", None, f.velocity_scale)?;
         let lim = &self.limits;
         for i in 0..N_LIMBS {
-            finite("limits.theta_min", Some(i), lim.theta_min[i])?;
-            finite("limits.theta_max", Some(i), lim.theta_max[i])?;
             if lim.theta_max[i] <= lim.theta_min[i] {
                 return Err(Error::Parameter {
                     key: "limits.theta_max",
@@ -263,59 +314,8 @@ impl RobotParams {
                     reason: "must be greater than limits.theta_min",
                 });
             }
-            positive("limits.torque_max", Some(i), lim.torque_max[i])?;
         }
-        non_negative("limits.arm_clearance", None, lim.arm_clearance)?;
-        let s = &self.singularity;
-        positive(
-            "singularity.characteristic_length",
-            None,
-            s.characteristic_length,
-        )?;
-        non_negative("singularity.parallel_threshold", None, s.parallel_threshold)?;
-        non_negative("singularity.serial_threshold", None, s.serial_threshold)?;
         Ok(())
-    }
-}
-
-fn finite(key: &'static str, limb: Option<usize>, value: f64) -> Result<()> {
-    if value.is_finite() {
-        Ok(())
-    } else {
-        Err(Error::Parameter {
-            key,
-            limb,
-            value,
-            reason: "must be a finite number",
-        })
-    }
-}
-
-fn positive(key: &'static str, limb: Option<usize>, value: f64) -> Result<()> {
-    finite(key, limb, value)?;
-    if value > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::Parameter {
-            key,
-            limb,
-            value,
-            reason: "must be positive",
-        })
-    }
-}
-
-fn non_negative(key: &'static str, limb: Option<usize>, value: f64) -> Result<()> {
-    finite(key, limb, value)?;
-    if value >= 0.0 {
-        Ok(())
-    } else {
-        Err(Error::Parameter {
-            key,
-            limb,
-            value,
-            reason: "must not be negative",
-        })
     }
 }
 
@@ -324,8 +324,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn prototype_is_valid() {
-        RobotParams::prototype().validate().unwrap();
+    fn builtin_robots_are_valid() {
+        for name in RobotParams::BUILTIN {
+            RobotParams::builtin(name).unwrap().validate().unwrap();
+        }
+        assert!(RobotParams::builtin("h4").is_none());
     }
 
     #[test]
@@ -377,13 +380,40 @@ mod tests {
         ));
 
         let mut p = RobotParams::prototype();
-        p.limbs[1].upper = true;
+        for l in p.limbs.iter_mut() {
+            l.platform = SubPlatform::Carrier;
+        }
         assert!(matches!(
             p.validate().unwrap_err(),
             Error::Parameter {
-                key: "limb.upper",
+                key: "limb.platform",
                 ..
             }
         ));
+
+        let mut p = RobotParams::prototype();
+        p.platform.axis = [0.0, 0.6, 0.6];
+        let e = p.validate().unwrap_err();
+        assert!(e.to_string().contains("platform.axis"), "{e}");
+        assert!(e.to_string().contains("unit vector"), "{e}");
+    }
+
+    #[test]
+    fn a_length_in_mm_gets_the_si_value_suggested() {
+        let mut p = RobotParams::prototype();
+        p.geometry.l = 600.0;
+        let e = p.validate().unwrap_err();
+        let s = e.to_string();
+        assert!(
+            matches!(
+                e,
+                Error::OutOfRange {
+                    key: "geometry.l",
+                    ..
+                }
+            ),
+            "{s}"
+        );
+        assert!(s.contains("600 mm") && s.contains("0.6"), "{s}");
     }
 }

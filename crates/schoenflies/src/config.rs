@@ -1,0 +1,458 @@
+//! One configuration of the robot (Pinocchio's Model/Data idea: the [`Model`] is immutable,
+//! a [`Configuration`] is what one state computes from it): pose, joint angles, loop geometry
+//! and Jacobians, built once and consistent by construction. Dynamics and control take it
+//! instead of loose `(pose, theta)` pairs.
+//!
+//! And the one answer to "can the robot be at this pose?": [`Model::usable`] (and its batch
+//! [`Model::usable_batch`], which also checks the joint-angle jump between consecutive
+//! samples), used by the home search, the workspace map and the trajectory check.
+
+use nalgebra::Vector4;
+
+use crate::error::{check_finite, Error, Result};
+use crate::jacobian::Jacobians;
+use crate::kinematics::{LoopGeometry, Model, ARM_PAIRS};
+use crate::mode::{Mode, N_LIMBS};
+
+/// Pose, joint angles, loop geometry and Jacobians of one configuration. The fields are
+/// private: a `Configuration` can only be built by the constructors below, so its parts
+/// always belong together.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Configuration {
+    pose: Vector4<f64>,
+    theta: Vector4<f64>,
+    geo: LoopGeometry,
+    jac: Jacobians,
+}
+
+impl Configuration {
+    /// At `pose` [m, m, m, rad] in working mode `mode`: inverse geometry, loop geometry and
+    /// Jacobians. `Unreachable`, `NonFinite` or `Singular` errors as the parts raise them.
+    #[inline]
+    pub fn at_pose(model: &Model, pose: &Vector4<f64>, mode: Mode) -> Result<Configuration> {
+        let theta = model.inverse_kinematics(pose, mode)?;
+        Configuration::assemble(model, pose, &theta)
+    }
+
+    /// From a `(pose, theta)` pair given by a caller, checked to be one configuration
+    /// ([`Model::check_consistent`]: every loop closed, in any working mode).
+    #[inline]
+    pub fn new(model: &Model, pose: &Vector4<f64>, theta: &Vector4<f64>) -> Result<Configuration> {
+        model.check_consistent(pose, theta)?;
+        Configuration::assemble(model, pose, theta)
+    }
+
+    /// From a pair that is consistent by how it was computed (forward geometry of `theta`,
+    /// inverse geometry of `pose`): no closure check, only the singularity check.
+    #[inline]
+    pub fn from_consistent(
+        model: &Model,
+        pose: &Vector4<f64>,
+        theta: &Vector4<f64>,
+    ) -> Result<Configuration> {
+        check_finite("pose", pose.as_slice())?;
+        check_finite("theta", theta.as_slice())?;
+        Configuration::assemble(model, pose, theta)
+    }
+
+    #[inline]
+    fn assemble(model: &Model, pose: &Vector4<f64>, theta: &Vector4<f64>) -> Result<Configuration> {
+        let geo = model.loop_geometry(pose, theta);
+        let jac = model.jacobians_of(&geo, pose)?;
+        Ok(Configuration {
+            pose: *pose,
+            theta: *theta,
+            geo,
+            jac,
+        })
+    }
+
+    /// Pose `(x, y, z, phi)` [m, m, m, rad].
+    #[inline]
+    pub fn pose(&self) -> &Vector4<f64> {
+        &self.pose
+    }
+    /// Joint angles [rad].
+    #[inline]
+    pub fn theta(&self) -> &Vector4<f64> {
+        &self.theta
+    }
+    /// Elbows, platform joints, links and tangents of every loop.
+    #[inline]
+    pub fn geometry(&self) -> &LoopGeometry {
+        &self.geo
+    }
+    /// `J_x`, `J_theta`, `J_x^-1`, `J`.
+    #[inline]
+    pub fn jacobians(&self) -> &Jacobians {
+        &self.jac
+    }
+    /// Platform velocity `J theta_dot` [m/s, rad/s] for joint rates `theta_dot` [rad/s].
+    #[inline]
+    pub fn pose_dot(&self, theta_dot: &Vector4<f64>) -> Vector4<f64> {
+        self.jac.j * theta_dot
+    }
+}
+
+/// Thresholds of [`Model::usable`]. [`UsableOptions::of`] gives the robot's own.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UsableOptions {
+    /// Smallest allowed normalised `abs(det J_x')` [-].
+    pub parallel: f64,
+    /// Smallest allowed `min_i abs(J_theta,ii) / (b l)` [-].
+    pub serial: f64,
+    /// Largest allowed condition number of `diag(1,1,1,L) J` [-] (infinite: not checked).
+    pub condition: f64,
+    /// Largest allowed joint-angle change between consecutive samples of a batch [rad]
+    /// (infinite: not checked).
+    pub max_jump: f64,
+    /// Check `limits.theta_min/max` (the home search does not: the home pose proves that the
+    /// geometry assembles, whatever limits a user sets).
+    pub joint_limits: bool,
+}
+
+impl UsableOptions {
+    /// The robot's singularity thresholds, no condition or jump limit.
+    pub fn of(model: &Model) -> UsableOptions {
+        let s = &model.params.singularity;
+        UsableOptions {
+            parallel: s.parallel_threshold,
+            serial: s.serial_threshold,
+            condition: f64::INFINITY,
+            max_jump: f64::INFINITY,
+            joint_limits: true,
+        }
+    }
+
+    /// The singularity thresholds scaled by `factor` (a margin).
+    pub fn scaled(mut self, factor: f64) -> UsableOptions {
+        self.parallel *= factor;
+        self.serial *= factor;
+        self
+    }
+}
+
+/// Why a pose is not usable (or that it is). Limbs, joints and pairs are 0-based.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Verdict {
+    Usable,
+    /// A pose component is not finite.
+    NonFinite,
+    /// The loop of `limb` cannot close (negative discriminant).
+    Unreachable {
+        limb: usize,
+    },
+    /// `abs(det J_x')` below the threshold (type II).
+    Parallel {
+        measure: f64,
+    },
+    /// `abs(J_theta,ii) / (b l)` of `limb` below the threshold (type I).
+    Serial {
+        limb: usize,
+        measure: f64,
+    },
+    /// Condition number of `diag(1,1,1,L) J` above the threshold.
+    Condition {
+        measure: f64,
+    },
+    /// `phi` outside `[platform.phi_min, platform.phi_max]`.
+    PhiLimit {
+        phi: f64,
+    },
+    /// `theta_joint` outside `[limits.theta_min, limits.theta_max]`.
+    JointLimit {
+        joint: usize,
+        theta: f64,
+    },
+    /// Proximal arms `pair` closer than `limits.arm_clearance` [m].
+    ArmClearance {
+        pair: (usize, usize),
+        distance: f64,
+    },
+    /// `theta_joint` changed by `jump` [rad] since the previous sample (a branch change or a
+    /// wrap through +-pi, not a motion).
+    JointJump {
+        joint: usize,
+        jump: f64,
+    },
+}
+
+impl Verdict {
+    /// True for [`Verdict::Usable`].
+    pub fn is_usable(&self) -> bool {
+        matches!(self, Verdict::Usable)
+    }
+
+    /// A small integer per kind (0 = usable), for the bindings.
+    pub fn code(&self) -> u8 {
+        match self {
+            Verdict::Usable => 0,
+            Verdict::NonFinite => 1,
+            Verdict::Unreachable { .. } => 2,
+            Verdict::Parallel { .. } => 3,
+            Verdict::Serial { .. } => 4,
+            Verdict::Condition { .. } => 5,
+            Verdict::PhiLimit { .. } => 6,
+            Verdict::JointLimit { .. } => 7,
+            Verdict::ArmClearance { .. } => 8,
+            Verdict::JointJump { .. } => 9,
+        }
+    }
+
+    /// The limb, joint or first arm of the pair concerned (0-based), if any.
+    pub fn limb(&self) -> Option<usize> {
+        match *self {
+            Verdict::Unreachable { limb } | Verdict::Serial { limb, .. } => Some(limb),
+            Verdict::JointLimit { joint, .. } | Verdict::JointJump { joint, .. } => Some(joint),
+            Verdict::ArmClearance { pair, .. } => Some(pair.0),
+            _ => None,
+        }
+    }
+
+    /// The measured value behind the verdict (measure, angle [rad], distance [m]), NaN if none.
+    pub fn value(&self) -> f64 {
+        match *self {
+            Verdict::Parallel { measure }
+            | Verdict::Serial { measure, .. }
+            | Verdict::Condition { measure } => measure,
+            Verdict::PhiLimit { phi } => phi,
+            Verdict::JointLimit { theta, .. } => theta,
+            Verdict::ArmClearance { distance, .. } => distance,
+            Verdict::JointJump { jump, .. } => jump,
+            Verdict::Usable | Verdict::NonFinite | Verdict::Unreachable { .. } => f64::NAN,
+        }
+    }
+}
+
+impl Model {
+    /// Scan the vertical axis below the base centre (`x = y = phi = 0`) for the longest
+    /// interval that is [`Model::usable`] in the working mode with both singularity measures
+    /// at least ten times their thresholds (joint limits not applied), and return its midpoint.
+    pub(crate) fn find_home(&self) -> Result<Vector4<f64>> {
+        let g = &self.params.geometry;
+        let opts = UsableOptions {
+            joint_limits: false,
+            ..UsableOptions::of(self).scaled(10.0)
+        };
+        let top = self
+            .limbs
+            .iter()
+            .map(|lf| lf.a.z)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let reach = g.b + g.l + self.platform.offset.abs();
+        let n = 400;
+        // The longest run of good samples.
+        let (mut best, mut run_start) = ((0usize, 0usize), None::<usize>);
+        for k in 1..=n {
+            let good = k < n && {
+                let pose = Vector4::new(0.0, 0.0, top - reach * k as f64 / n as f64, 0.0);
+                self.usable(&pose, self.params.mode, &opts).is_ok()
+            };
+            match (good, run_start) {
+                (true, None) => run_start = Some(k),
+                (false, Some(s)) => {
+                    if k - s > best.1 - best.0 {
+                        best = (s, k);
+                    }
+                    run_start = None;
+                }
+                _ => {}
+            }
+        }
+        if best.1 - best.0 < 2 {
+            return Err(Error::Parameter {
+                key: "geometry",
+                limb: None,
+                value: g.l,
+                reason: "the robot cannot assemble: no pose below the base centre is reachable \
+                         and usable (non-singular, arms clear) in the working mode (check b, l, \
+                         r, the limb bases and limits.arm_clearance)",
+            });
+        }
+        let k_mid = (best.0 + best.1 - 1) as f64 / 2.0;
+        Ok(Vector4::new(0.0, 0.0, top - reach * k_mid / n as f64, 0.0))
+    }
+
+    /// Is `pose` usable in `mode`? Reachable, `phi` within the transmission's travel, both
+    /// singularity measures above their thresholds (and the condition number below its own),
+    /// every joint within its limits, no two proximal arms closer than `limits.arm_clearance`.
+    /// `Ok` carries the configuration; `Err` the first failed criterion in that order.
+    pub fn usable(
+        &self,
+        pose: &Vector4<f64>,
+        mode: Mode,
+        opts: &UsableOptions,
+    ) -> core::result::Result<Configuration, Verdict> {
+        if !pose.iter().all(|v| v.is_finite()) {
+            return Err(Verdict::NonFinite);
+        }
+        let theta = self
+            .inverse_kinematics(pose, mode)
+            .map_err(|e| match e.limb() {
+                Some(limb) => Verdict::Unreachable { limb },
+                None => Verdict::NonFinite,
+            })?;
+        if !self.platform.phi_within_limits(pose[3]) {
+            return Err(Verdict::PhiLimit { phi: pose[3] });
+        }
+        let geo = self.loop_geometry(pose, &theta);
+        let jx = self.jx(&geo);
+        let (det_n, _) = self.normalized_measures(&jx, &geo);
+        let g = &self.params.geometry;
+        for i in 0..N_LIMBS {
+            let m = geo.links[i].dot(&geo.tangents[i]).abs() / (g.b * g.l);
+            if !(m > opts.serial) {
+                return Err(Verdict::Serial {
+                    limb: i,
+                    measure: m,
+                });
+            }
+        }
+        if !(det_n.abs() > opts.parallel) {
+            return Err(Verdict::Parallel {
+                measure: det_n.abs(),
+            });
+        }
+        if opts.condition.is_finite() {
+            let c = self.singularity_measures(&geo).j_condition;
+            if !(c <= opts.condition) {
+                return Err(Verdict::Condition { measure: c });
+            }
+        }
+        let lim = &self.params.limits;
+        for i in 0..N_LIMBS {
+            if opts.joint_limits && !(theta[i] >= lim.theta_min[i] && theta[i] <= lim.theta_max[i])
+            {
+                return Err(Verdict::JointLimit {
+                    joint: i,
+                    theta: theta[i],
+                });
+            }
+        }
+        let d = self.arm_distances(&theta);
+        for (k, &(a, b)) in ARM_PAIRS.iter().enumerate() {
+            if !(d[k] >= lim.arm_clearance) {
+                return Err(Verdict::ArmClearance {
+                    pair: (a, b),
+                    distance: d[k],
+                });
+            }
+        }
+        // Thresholds passed, so the Jacobians exist (the robot's own thresholds may be
+        // stricter than `opts`: then the configuration fails as singular).
+        Configuration::from_consistent(self, pose, &theta).map_err(|_| Verdict::Parallel {
+            measure: det_n.abs(),
+        })
+    }
+
+    /// [`Model::usable`] for every pose of a batch, writing one verdict per pose into `out`
+    /// (same length as `poses`), plus the joint-angle jump between consecutive usable samples
+    /// against `opts.max_jump`. Returns the number of usable poses. Allocation-free.
+    pub fn usable_batch(
+        &self,
+        poses: &[Vector4<f64>],
+        mode: Mode,
+        opts: &UsableOptions,
+        out: &mut [Verdict],
+    ) -> usize {
+        debug_assert_eq!(poses.len(), out.len());
+        let mut prev: Option<Vector4<f64>> = None;
+        let mut n = 0;
+        for (k, pose) in poses.iter().enumerate() {
+            out[k] = match self.usable(pose, mode, opts) {
+                Ok(cfg) => {
+                    let theta = *cfg.theta();
+                    let jump = prev.and_then(|p| {
+                        (0..N_LIMBS)
+                            .map(|i| (i, (theta[i] - p[i]).abs()))
+                            .find(|&(_, d)| !(d <= opts.max_jump))
+                    });
+                    prev = Some(theta);
+                    match jump {
+                        Some((joint, jump)) => Verdict::JointJump { joint, jump },
+                        None => Verdict::Usable,
+                    }
+                }
+                Err(v) => {
+                    prev = None;
+                    v
+                }
+            };
+            n += out[k].is_usable() as usize;
+        }
+        n
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::RobotParams;
+
+    #[test]
+    fn configuration_parts_belong_together() {
+        let m = Model::new(RobotParams::prototype()).unwrap();
+        let pose = m.home + Vector4::new(0.05, -0.02, 0.01, 0.3);
+        let cfg = Configuration::at_pose(&m, &pose, m.params.mode).unwrap();
+        let again = Configuration::new(&m, cfg.pose(), cfg.theta()).unwrap();
+        assert_eq!(cfg, again);
+        let mut bad = *cfg.theta();
+        bad[2] += 1e-3;
+        assert!(Configuration::new(&m, &pose, &bad).is_err());
+    }
+
+    #[test]
+    fn usable_names_what_fails() {
+        let m = Model::new(RobotParams::prototype()).unwrap();
+        let o = UsableOptions::of(&m);
+        let home = m.home;
+        assert!(m.usable(&home, m.params.mode, &o).is_ok());
+        // Joint 2's upper limit just below its angle at home.
+        let th = m.inverse_kinematics(&home, m.params.mode).unwrap();
+        let mut p = m.params;
+        p.limits.theta_max[1] = th[1] - 1e-3;
+        let limited = Model { params: p, ..m };
+        assert!(matches!(
+            limited.usable(&home, m.params.mode, &o),
+            Err(Verdict::JointLimit { joint: 1, .. })
+        ));
+        // Arms that must keep 1 m apart collide everywhere.
+        let mut p = m.params;
+        p.limits.arm_clearance = 1.0;
+        let wide = Model { params: p, ..m };
+        assert!(matches!(
+            wide.usable(&home, m.params.mode, &o),
+            Err(Verdict::ArmClearance { .. })
+        ));
+        let far = home + Vector4::new(0.0, 0.0, -2.0, 0.0);
+        assert!(matches!(
+            m.usable(&far, m.params.mode, &o),
+            Err(Verdict::Unreachable { .. })
+        ));
+        let turned = home + Vector4::new(0.0, 0.0, 0.0, 4.0);
+        assert!(matches!(
+            m.usable(&turned, m.params.mode, &o),
+            Err(Verdict::PhiLimit { .. })
+        ));
+        let nan = Vector4::new(f64::NAN, 0.0, 0.0, 0.0);
+        assert_eq!(m.usable(&nan, m.params.mode, &o), Err(Verdict::NonFinite));
+    }
+
+    #[test]
+    fn batch_flags_a_joint_jump() {
+        let m = Model::new(RobotParams::prototype()).unwrap();
+        let o = UsableOptions {
+            max_jump: 0.05,
+            ..UsableOptions::of(&m)
+        };
+        let poses = [
+            m.home,
+            m.home + Vector4::new(0.001, 0.0, 0.0, 0.0),
+            m.home + Vector4::new(0.1, 0.0, 0.0, 0.0),
+        ];
+        let mut out = [Verdict::Usable; 3];
+        assert_eq!(m.usable_batch(&poses, m.params.mode, &o, &mut out), 2);
+        assert!(out[0].is_usable() && out[1].is_usable());
+        assert!(matches!(out[2], Verdict::JointJump { .. }), "{:?}", out[2]);
+    }
+}

@@ -1,0 +1,683 @@
+//! The one schema of the robot description: one row per key (name, type, unit, range, doc,
+//! and the default, which is [`RobotParams::prototype`]'s value), with the accessors that
+//! read and write the key in a [`RobotParams`].
+//!
+//! Everything else follows from this table: [`check_ranges`] (the first half of
+//! [`RobotParams::validate`]), the loading and dumping in the bindings (which only convert
+//! a Python value to a [`Value`] of the row's [`Kind`]), the Python `schoenflies.params.SCHEMA`,
+//! and `docs/parameters.md` (`python -m schoenflies.params --markdown`, kept equal by a test).
+//! [`RENAMED`] lists the keys of earlier versions, so loaders can say what replaced them.
+
+use super::{Mode, RobotParams, N_LIMBS};
+use crate::error::{Error, Result};
+use crate::platform::{PlatformKind, SubPlatform};
+
+/// The type of a key's value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// One number.
+    Real,
+    /// One number per joint (`[a, b, c, d]`).
+    PerJoint,
+    /// A 3-vector `[x, y, z]`.
+    Vector,
+    /// One number per limb (in `[[limb]]` tables).
+    LimbReal,
+    /// One point `[x, y, z]` per limb.
+    LimbPoint,
+    /// One of `choices` per limb.
+    LimbChoice(&'static [&'static str]),
+    /// One of `choices`.
+    Choice(&'static [&'static str]),
+    /// A working mode: four characters `+`/`-`.
+    Mode,
+}
+
+impl Kind {
+    /// The name of the kind in the Python schema and the docs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Real => "real",
+            Kind::PerJoint => "per_joint",
+            Kind::Vector => "vector",
+            Kind::LimbReal => "limb_real",
+            Kind::LimbPoint => "limb_point",
+            Kind::LimbChoice(_) => "limb_choice",
+            Kind::Choice(_) => "choice",
+            Kind::Mode => "mode",
+        }
+    }
+
+    /// True for the keys of `[[limb]]` tables.
+    pub fn per_limb(self) -> bool {
+        matches!(self, Kind::LimbReal | Kind::LimbPoint | Kind::LimbChoice(_))
+    }
+
+    /// The allowed strings of a choice.
+    pub fn choices(self) -> &'static [&'static str] {
+        match self {
+            Kind::LimbChoice(c) | Kind::Choice(c) => c,
+            _ => &[],
+        }
+    }
+}
+
+/// A value of one key. Choices are indices into their [`Kind`]'s `choices`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Value {
+    Real(f64),
+    PerJoint([f64; N_LIMBS]),
+    Vector([f64; 3]),
+    LimbReal([f64; N_LIMBS]),
+    LimbPoint([[f64; 3]; N_LIMBS]),
+    LimbChoice([usize; N_LIMBS]),
+    Choice(usize),
+    Mode(Mode),
+}
+
+/// The interval every number of a key must lie in (each component for vectors).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Range {
+    pub min: f64,
+    pub max: f64,
+    /// `min` itself excluded.
+    pub min_open: bool,
+}
+
+impl Range {
+    const fn closed(min: f64, max: f64) -> Range {
+        Range {
+            min,
+            max,
+            min_open: false,
+        }
+    }
+    const fn positive(max: f64) -> Range {
+        Range {
+            min: 0.0,
+            max,
+            min_open: true,
+        }
+    }
+    /// Does `x` lie in the range (false for NaN)?
+    pub fn contains(&self, x: f64) -> bool {
+        (if self.min_open {
+            x > self.min
+        } else {
+            x >= self.min
+        }) && x <= self.max
+    }
+}
+
+const NONE: Range = Range::closed(f64::NEG_INFINITY, f64::INFINITY);
+const TURN: f64 = 2.0 * std::f64::consts::PI;
+const ANGLE: Range = Range::closed(-TURN, TURN);
+
+/// One key of the robot description.
+#[derive(Clone, Copy, Debug)]
+pub struct Spec {
+    /// Dotted key, `section.leaf` (`limb.*` are the keys of each `[[limb]]` table).
+    pub key: &'static str,
+    pub kind: Kind,
+    /// SI unit, `-` for none.
+    pub unit: &'static str,
+    /// Range of every number of the key ([`NONE`]-like for choices).
+    pub range: Range,
+    pub doc: &'static str,
+    /// Read the key.
+    pub get: fn(&RobotParams) -> Value,
+    /// Write the key; false if `Value` is not of the row's kind.
+    pub set: fn(&mut RobotParams, Value) -> bool,
+}
+
+impl Spec {
+    /// Section of the key (`geometry`, `platform`, ..., `limb`).
+    pub fn section(&self) -> &'static str {
+        self.key.split_once('.').map_or(self.key, |(s, _)| s)
+    }
+    /// Key within its section.
+    pub fn leaf(&self) -> &'static str {
+        self.key.split_once('.').map_or(self.key, |(_, l)| l)
+    }
+    /// The default: the prototype's value.
+    pub fn default_value(&self) -> Value {
+        (self.get)(&RobotParams::prototype())
+    }
+}
+
+/// Sections of a robot file, in file order (`limb` is the array of `[[limb]]` tables).
+pub const SECTIONS: [&str; 7] = [
+    "geometry",
+    "platform",
+    "inertia",
+    "friction",
+    "limits",
+    "singularity",
+    "limb",
+];
+
+/// Keys of earlier versions: `(old key, new key, how to convert)`.
+pub const RENAMED: [(&str, &str, &str); 5] = [
+    (
+        "geometry.h",
+        "platform.lead",
+        "same value (the screw lead, m/rev); with platform.axis = [0, 0, 1] for the screw",
+    ),
+    (
+        "geometry.z0",
+        "platform.offset",
+        "same value (the slider's travel at phi = 0, m)",
+    ),
+    (
+        "limb.upper",
+        "limb.platform",
+        "upper = true -> platform = \"slider\", upper = false -> platform = \"carrier\"",
+    ),
+    (
+        "inertia.upper_mass",
+        "inertia.slider_mass",
+        "same value (kg): the upper sub-platform is the screw's slider",
+    ),
+    (
+        "inertia.lower_mass",
+        "inertia.carrier_mass",
+        "same value (kg): the lower sub-platform is the screw's carrier",
+    ),
+];
+
+const PLATFORM_KINDS: &[&str] = &["translating"];
+const SUB_PLATFORMS: &[&str] = &["carrier", "slider"];
+
+macro_rules! real {
+    ($key:literal, $unit:literal, $range:expr, $doc:literal, $($f:ident).+) => {
+        Spec {
+            key: $key,
+            kind: Kind::Real,
+            unit: $unit,
+            range: $range,
+            doc: $doc,
+            get: |p| Value::Real(p.$($f).+),
+            set: |p, v| match v {
+                Value::Real(x) => {
+                    p.$($f).+ = x;
+                    true
+                }
+                _ => false,
+            },
+        }
+    };
+}
+
+macro_rules! per_joint {
+    ($key:literal, $unit:literal, $range:expr, $doc:literal, $($f:ident).+) => {
+        Spec {
+            key: $key,
+            kind: Kind::PerJoint,
+            unit: $unit,
+            range: $range,
+            doc: $doc,
+            get: |p| Value::PerJoint(p.$($f).+),
+            set: |p, v| match v {
+                Value::PerJoint(x) => {
+                    p.$($f).+ = x;
+                    true
+                }
+                _ => false,
+            },
+        }
+    };
+}
+
+macro_rules! limb_real {
+    ($key:literal, $unit:literal, $range:expr, $doc:literal, $f:ident) => {
+        Spec {
+            key: $key,
+            kind: Kind::LimbReal,
+            unit: $unit,
+            range: $range,
+            doc: $doc,
+            get: |p| Value::LimbReal(p.limbs.map(|l| l.$f)),
+            set: |p, v| match v {
+                Value::LimbReal(x) => {
+                    for i in 0..N_LIMBS {
+                        p.limbs[i].$f = x[i];
+                    }
+                    true
+                }
+                _ => false,
+            },
+        }
+    };
+}
+
+/// The robot description, one row per key, in file order.
+pub static SCHEMA: &[Spec] = &[
+    real!(
+        "geometry.b",
+        "m",
+        Range::positive(5.0),
+        "proximal arm length b = |B_i - A_i|",
+        geometry.b
+    ),
+    real!(
+        "geometry.l",
+        "m",
+        Range::positive(5.0),
+        "distal link length l = |C_i - B_i|",
+        geometry.l
+    ),
+    real!(
+        "geometry.r",
+        "m",
+        Range::closed(0.0, 2.0),
+        "radius of the platform joints C_i about their sub-platform's centre",
+        geometry.r
+    ),
+    Spec {
+        key: "geometry.working_mode",
+        kind: Kind::Mode,
+        unit: "-",
+        range: NONE,
+        doc: "IK branch per limb, e.g. '-+-+' (docs/kinematics.md)",
+        get: |p| Value::Mode(p.mode),
+        set: |p, v| match v {
+            Value::Mode(m) => {
+                p.mode = m;
+                true
+            }
+            _ => false,
+        },
+    },
+    Spec {
+        key: "platform.kind",
+        kind: Kind::Choice(PLATFORM_KINDS),
+        unit: "-",
+        range: NONE,
+        doc: "platform transmission: 'translating' = two sub-platforms on a prismatic pair \
+              along platform.axis, geared to phi (screw: Heli4-type; rack and pinion: I4L-type)",
+        get: |p| {
+            Value::Choice(
+                PlatformKind::ALL
+                    .iter()
+                    .position(|k| *k == p.platform.kind)
+                    .unwrap_or(0),
+            )
+        },
+        set: |p, v| match v {
+            Value::Choice(k) if k < PlatformKind::ALL.len() => {
+                p.platform.kind = PlatformKind::ALL[k];
+                true
+            }
+            _ => false,
+        },
+    },
+    Spec {
+        key: "platform.axis",
+        kind: Kind::Vector,
+        unit: "-",
+        range: Range::closed(-1.0, 1.0),
+        doc: "unit axis of the slider's travel in the base frame ([0, 0, 1]: screw; [1, 0, 0]: \
+              rack along x)",
+        get: |p| Value::Vector(p.platform.axis),
+        set: |p, v| match v {
+            Value::Vector(a) => {
+                p.platform.axis = a;
+                true
+            }
+            _ => false,
+        },
+    },
+    real!(
+        "platform.lead",
+        "m/rev",
+        Range::closed(-1.0, 1.0),
+        "slider travel per end-effector turn h, non-zero (screw lead, or 2 pi x pinion radius)",
+        platform.lead
+    ),
+    real!(
+        "platform.offset",
+        "m",
+        Range::closed(-2.0, 2.0),
+        "slider travel at phi = 0 (the seed's z0)",
+        platform.offset
+    ),
+    real!(
+        "platform.phi_min",
+        "rad",
+        Range::closed(-1000.0, 0.0),
+        "lower limit of phi (end of the transmission's travel)",
+        platform.phi_min
+    ),
+    real!(
+        "platform.phi_max",
+        "rad",
+        Range::closed(0.0, 1000.0),
+        "upper limit of phi",
+        platform.phi_max
+    ),
+    real!(
+        "inertia.arm_mass",
+        "kg",
+        Range::closed(0.0, 1000.0),
+        "proximal arm mass m_b",
+        mass.arm_mass
+    ),
+    real!(
+        "inertia.arm_inertia",
+        "kg m^2",
+        Range::closed(0.0, 100.0),
+        "arm inertia about its actuated axis (rigid)",
+        mass.arm_inertia
+    ),
+    real!(
+        "inertia.arm_com",
+        "m",
+        Range::closed(0.0, 5.0),
+        "arm centre of mass: distance from A_i (rigid)",
+        mass.arm_com
+    ),
+    real!(
+        "inertia.rotor_inertia",
+        "kg m^2",
+        Range::closed(0.0, 100.0),
+        "actuator inertia reflected to the joint",
+        mass.rotor_inertia
+    ),
+    real!(
+        "inertia.distal_mass",
+        "kg",
+        Range::closed(0.0, 1000.0),
+        "one distal parallelogram, both rods (m_l = half)",
+        mass.distal_mass
+    ),
+    real!(
+        "inertia.slider_mass",
+        "kg",
+        Range::positive(1000.0),
+        "slider sub-platform mass (the screw's upper sub-platform, m_pu)",
+        mass.slider_mass
+    ),
+    real!(
+        "inertia.carrier_mass",
+        "kg",
+        Range::positive(1000.0),
+        "carrier sub-platform mass (the screw's lower sub-platform, m_pl)",
+        mass.carrier_mass
+    ),
+    real!(
+        "inertia.ee_mass",
+        "kg",
+        Range::closed(0.0, 1000.0),
+        "end effector: moves with the carrier, turns with phi (rigid)",
+        mass.ee_mass
+    ),
+    real!(
+        "inertia.ee_inertia",
+        "kg m^2",
+        Range::closed(0.0, 100.0),
+        "end-effector inertia about z (rigid)",
+        mass.ee_inertia
+    ),
+    real!(
+        "inertia.payload",
+        "kg",
+        Range::closed(0.0, 1000.0),
+        "payload carried by the end effector",
+        mass.payload
+    ),
+    real!(
+        "inertia.payload_inertia",
+        "kg m^2",
+        Range::closed(0.0, 100.0),
+        "payload inertia about z (rigid)",
+        mass.payload_inertia
+    ),
+    real!(
+        "inertia.gravity",
+        "m/s^2",
+        Range::closed(0.0, 100.0),
+        "gravitational acceleration, along -z",
+        mass.gravity
+    ),
+    per_joint!(
+        "friction.viscous",
+        "N m s/rad",
+        Range::closed(0.0, 1000.0),
+        "viscous friction per joint (plant)",
+        friction.viscous
+    ),
+    per_joint!(
+        "friction.coulomb",
+        "N m",
+        Range::closed(0.0, 10000.0),
+        "Coulomb friction per joint (plant, tanh-smoothed)",
+        friction.coulomb
+    ),
+    real!(
+        "friction.velocity_scale",
+        "rad/s",
+        Range::positive(1000.0),
+        "speed scale of the tanh Coulomb law",
+        friction.velocity_scale
+    ),
+    per_joint!(
+        "limits.theta_min",
+        "rad",
+        ANGLE,
+        "lower joint limit per joint",
+        limits.theta_min
+    ),
+    per_joint!(
+        "limits.theta_max",
+        "rad",
+        ANGLE,
+        "upper joint limit per joint",
+        limits.theta_max
+    ),
+    per_joint!(
+        "limits.torque_max",
+        "N m",
+        Range::positive(1.0e6),
+        "actuator peak torque per joint",
+        limits.torque_max
+    ),
+    real!(
+        "limits.arm_clearance",
+        "m",
+        Range::closed(0.0, 1.0),
+        "smallest allowed distance between two arm axes",
+        limits.arm_clearance
+    ),
+    real!(
+        "singularity.characteristic_length",
+        "m",
+        Range::positive(10.0),
+        "length L that makes phi commensurate with positions",
+        singularity.characteristic_length
+    ),
+    real!(
+        "singularity.parallel_threshold",
+        "-",
+        Range::closed(0.0, 1.0),
+        "smallest |det(J_x diag(1,1,1,1/L))| / l^4 allowed",
+        singularity.parallel_threshold
+    ),
+    real!(
+        "singularity.serial_threshold",
+        "-",
+        Range::closed(0.0, 1.0),
+        "smallest |J_theta,ii| / (b l) allowed",
+        singularity.serial_threshold
+    ),
+    Spec {
+        key: "limb.base",
+        kind: Kind::LimbPoint,
+        unit: "m",
+        range: Range::closed(-10.0, 10.0),
+        doc: "centre A_i of the actuated joint",
+        get: |p| Value::LimbPoint(p.limbs.map(|l| l.base)),
+        set: |p, v| match v {
+            Value::LimbPoint(x) => {
+                for i in 0..N_LIMBS {
+                    p.limbs[i].base = x[i];
+                }
+                true
+            }
+            _ => false,
+        },
+    },
+    limb_real!(
+        "limb.pan",
+        "rad",
+        ANGLE,
+        "arm frame rotation about z: R_i = Rz(pan) Ry(tilt)",
+        pan
+    ),
+    limb_real!(
+        "limb.tilt",
+        "rad",
+        ANGLE,
+        "arm frame rotation about y; actuated axis u_i = R_i e_z",
+        tilt
+    ),
+    limb_real!(
+        "limb.attach_angle",
+        "rad",
+        ANGLE,
+        "angle g_i of C_i about its sub-platform's centre",
+        attach_angle
+    ),
+    Spec {
+        key: "limb.platform",
+        kind: Kind::LimbChoice(SUB_PLATFORMS),
+        unit: "-",
+        range: NONE,
+        doc: "sub-platform the limb ends on: 'carrier' (centre p, carries the end effector) or \
+              'slider' (travels by offset + lead phi / 2 pi along platform.axis)",
+        get: |p| {
+            Value::LimbChoice(p.limbs.map(|l| {
+                SubPlatform::ALL
+                    .iter()
+                    .position(|s| *s == l.platform)
+                    .unwrap_or(0)
+            }))
+        },
+        set: |p, v| match v {
+            Value::LimbChoice(x) if x.iter().all(|&k| k < SubPlatform::ALL.len()) => {
+                for i in 0..N_LIMBS {
+                    p.limbs[i].platform = SubPlatform::ALL[x[i]];
+                }
+                true
+            }
+            _ => false,
+        },
+    },
+];
+
+/// The row of `key`, if it is one.
+pub fn spec(key: &str) -> Option<&'static Spec> {
+    SCHEMA.iter().find(|s| s.key == key)
+}
+
+/// The replacement of a key of an earlier version: `(new key, how to convert)`.
+pub fn renamed(key: &str) -> Option<(&'static str, &'static str)> {
+    RENAMED
+        .iter()
+        .find(|(old, _, _)| *old == key)
+        .map(|&(_, new, how)| (new, how))
+}
+
+/// Every number of `p` finite and within its row's range; the error names the key and limb
+/// (the limb for per-joint and per-limb keys).
+pub fn check_ranges(p: &RobotParams) -> Result<()> {
+    for s in SCHEMA {
+        let check = |limb: Option<usize>, x: f64| -> Result<()> {
+            if !x.is_finite() {
+                return Err(Error::Parameter {
+                    key: s.key,
+                    limb,
+                    value: x,
+                    reason: "must be a finite number",
+                });
+            }
+            if s.range.contains(x) {
+                return Ok(());
+            }
+            if s.range.min == 0.0 && x <= 0.0 {
+                return Err(Error::Parameter {
+                    key: s.key,
+                    limb,
+                    value: x,
+                    reason: if s.range.min_open {
+                        "must be positive"
+                    } else {
+                        "must not be negative"
+                    },
+                });
+            }
+            Err(Error::OutOfRange {
+                key: s.key,
+                limb,
+                value: x,
+                min: s.range.min,
+                max: s.range.max,
+                min_open: s.range.min_open,
+                unit: s.unit,
+            })
+        };
+        match (s.get)(p) {
+            Value::Real(x) => check(None, x)?,
+            Value::PerJoint(x) | Value::LimbReal(x) => {
+                for (i, &v) in x.iter().enumerate() {
+                    check(Some(i), v)?;
+                }
+            }
+            Value::Vector(x) => {
+                for &v in &x {
+                    check(None, v)?;
+                }
+            }
+            Value::LimbPoint(x) => {
+                for (i, pt) in x.iter().enumerate() {
+                    for &v in pt {
+                        check(Some(i), v)?;
+                    }
+                }
+            }
+            Value::LimbChoice(_) | Value::Choice(_) | Value::Mode(_) => {}
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_key_round_trips_through_its_accessors() {
+        let proto = RobotParams::prototype();
+        let other = RobotParams::i4l();
+        let mut p = proto;
+        for s in SCHEMA {
+            assert!((s.set)(&mut p, (s.get)(&other)), "{}", s.key);
+            assert_eq!((s.get)(&p), (s.get)(&other), "{}", s.key);
+        }
+        assert_eq!(p, other, "the schema covers every field");
+        for s in SCHEMA {
+            assert!(!(s.set)(&mut p, Value::Choice(99)), "{}", s.key);
+        }
+    }
+
+    #[test]
+    fn keys_are_unique_and_in_known_sections() {
+        for (k, s) in SCHEMA.iter().enumerate() {
+            assert!(SECTIONS.contains(&s.section()), "{}", s.key);
+            assert!(SCHEMA[k + 1..].iter().all(|t| t.key != s.key), "{}", s.key);
+            assert_eq!(s.kind.per_limb(), s.section() == "limb", "{}", s.key);
+        }
+        for (old, new, _) in RENAMED {
+            assert!(spec(old).is_none() && spec(new).is_some(), "{old} -> {new}");
+        }
+    }
+}

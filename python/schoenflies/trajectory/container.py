@@ -1,0 +1,376 @@
+"""The sampled Cartesian trajectory: :class:`CartesianTrajectory`."""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import ParameterError, TrajectoryError
+from ._common import Array, _check_times, _Evaluator, _floats, _grid, _positive, _real_array
+from .plot import _LEGEND_OUTSIDE, _merge_legends
+
+if TYPE_CHECKING:
+    from .check import CheckReport
+
+
+@dataclass(frozen=True, eq=False)
+class CartesianTrajectory:
+    """A sampled Cartesian trajectory with exact derivatives.
+
+    Attributes:
+        t: sample times (N,) [s], strictly increasing.
+        pose: ``chi = (x, y, z, phi)`` (N, 4) [m, m, m, rad].
+        pose_dot: ``chi_dot`` (N, 4) [m/s, rad/s].
+        pose_ddot: ``chi_ddot`` (N, 4) [m/s^2, rad/s^2].
+        period: duration of one cycle [s] (the whole duration for a non-periodic trajectory).
+        junctions: times where the pieces of the trajectory join (breakpoints of the motion
+            laws or spline knots) [s]; :meth:`sample` with ``side`` evaluates either limit.
+        meta: the parameters it was built from (informative).
+
+    Build one with :func:`pick_and_place_cycle`, :func:`from_waypoints` or :func:`from_csv`.
+    Constructed directly from arrays, :meth:`sample` interpolates with a quintic Hermite
+    spline through ``(pose, pose_dot, pose_ddot)``.
+    """
+
+    t: Array
+    pose: Array
+    pose_dot: Array
+    pose_ddot: Array
+    period: float | None = None
+    junctions: Array = field(default_factory=lambda: np.zeros(0))
+    meta: dict[str, Any] = field(default_factory=dict)
+    _evaluator: _Evaluator | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        t = _real_array("t", self.t).reshape(-1)
+        arrays = {}
+        for name in ("pose", "pose_dot", "pose_ddot"):
+            a = _real_array(name, getattr(self, name))
+            if a.ndim == 1:
+                a = a.reshape(1, -1)
+            if a.shape != (t.shape[0], 4):
+                raise TrajectoryError(
+                    f"{name} has shape {a.shape}, expected ({t.shape[0]}, 4) to match t",
+                    key=name,
+                    value=a.shape,
+                )
+            a.setflags(write=False)
+            arrays[name] = a
+        if t.shape[0] < 1:
+            raise TrajectoryError("a trajectory needs at least one sample", key="t", value=0)
+        _check_times(t, "t")
+        for name, a in arrays.items():
+            bad = ~np.all(np.isfinite(a), axis=1)
+            if np.any(bad):
+                k = int(np.argmax(bad))
+                raise TrajectoryError(
+                    f"{name}[{k}] = {_floats(a[k])} at t = {float(t[k]):.6g} s is not finite",
+                    key=name,
+                    sample=k,
+                    time=float(t[k]),
+                    value=a[k].copy(),
+                )
+        if self.period is None:
+            period = float(t[-1] - t[0])
+        else:
+            period = _positive("period", self.period)
+        t.setflags(write=False)
+        object.__setattr__(self, "t", t)
+        for name, a in arrays.items():
+            object.__setattr__(self, name, a)
+        object.__setattr__(self, "period", period)
+        junctions = _real_array("junctions", self.junctions).reshape(-1)
+        if not np.all(np.isfinite(junctions)):
+            raise ParameterError("junctions must be finite", key="junctions", value=junctions)
+        junctions.setflags(write=False)
+        object.__setattr__(self, "junctions", junctions)
+
+    # ---- evaluation ------------------------------------------------------------------------
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    @property
+    def duration(self) -> float:
+        """``t[-1] - t[0]`` [s]."""
+        return float(self.t[-1] - self.t[0])
+
+    def sample(self, t: ArrayLike, side: str = "right") -> tuple[Array, Array, Array]:
+        """Exact pose, pose_dot, pose_ddot at arbitrary times ``t`` [s] in ``[t[0], t[-1]]``.
+
+        Args:
+            t: a time (returns three (4,) arrays) or times (N,) (returns three (N, 4)).
+            side: ``"right"`` or ``"left"``: which one-sided limit to take at a junction.
+
+        Raises:
+            TrajectoryError: a time outside the trajectory or not finite.
+        """
+        if side not in ("left", "right"):
+            raise ParameterError(f"side = {side!r}, expected 'left' or 'right'", key="side")
+        tt = _real_array("t", t)
+        scalar = tt.ndim == 0
+        tt = tt.reshape(-1)
+        tol = 1e-12 * max(1.0, abs(self.t[-1]))
+        bad = ~np.isfinite(tt) | (tt < self.t[0] - tol) | (tt > self.t[-1] + tol)
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            raise TrajectoryError(
+                f"sample time t[{k}] = {float(tt[k])!r} s is outside the trajectory "
+                f"[{self.t[0]:.6g}, {self.t[-1]:.6g}] s",
+                key="t",
+                sample=k,
+                time=float(tt[k]),
+                value=float(tt[k]),
+            )
+        tt = np.clip(tt, self.t[0], self.t[-1])
+        evaluator = self._evaluator or self._hermite()
+        pose, vel, acc = evaluator(tt, -1 if side == "left" else 1)
+        if scalar:
+            return pose[0], vel[0], acc[0]
+        return pose, vel, acc
+
+    def _hermite(self) -> _Evaluator:
+        from scipy.interpolate import BPoly
+
+        if len(self) < 2:
+            return lambda t, side: (
+                np.repeat(self.pose, t.shape[0], 0),
+                np.repeat(self.pose_dot, t.shape[0], 0),
+                np.repeat(self.pose_ddot, t.shape[0], 0),
+            )
+        y = np.stack([self.pose, self.pose_dot, self.pose_ddot], axis=1)  # (N, 3, 4)
+        spline = BPoly.from_derivatives(self.t, y)
+        d1, d2 = spline.derivative(1), spline.derivative(2)
+
+        def evaluator(t: Any, side: str) -> Any:
+            return spline(t), d1(t), d2(t)
+
+        object.__setattr__(self, "_evaluator", evaluator)
+        return evaluator
+
+    def resample(
+        self, t: ArrayLike | None = None, *, sample_rate: float | None = None
+    ) -> CartesianTrajectory:
+        """The same trajectory sampled at times ``t`` [s] or at ``sample_rate`` [Hz]."""
+        if (t is None) == (sample_rate is None):
+            raise ParameterError("give exactly one of t and sample_rate", key="t")
+        if t is None:
+            dt = 1.0 / _positive("sample_rate", sample_rate)
+            t = self.t[0] + _grid(self.duration, dt, "sample_rate")
+        tt = _real_array("t", t).reshape(-1)
+        pose, vel, acc = self.sample(tt)
+        period = self.period or None  # a single-sample trajectory has period 0
+        return CartesianTrajectory(
+            tt, pose, vel, acc, period, self.junctions, dict(self.meta), self._evaluator
+        )
+
+    # ---- robot -----------------------------------------------------------------------------
+
+    def joint_reference(self, robot: Any) -> tuple[Array, Array, Array]:
+        """``(theta, theta_dot, theta_ddot)``, each (N, 4), from ``robot.joint_reference``."""
+        return robot.joint_reference(self.pose, self.pose_dot, self.pose_ddot)
+
+    def check(self, robot: Any, **thresholds: float) -> CheckReport:
+        """See :func:`check`."""
+        from .check import check
+
+        return check(self, robot, **thresholds)
+
+    # ---- reporting -------------------------------------------------------------------------
+
+    def path_length(self) -> Array:
+        """Cumulative length of the path of ``p = (x, y, z)`` at each sample (N,) [m]."""
+        speed = np.linalg.norm(self.pose_dot[:, :3], axis=1)
+        out = np.zeros(len(self))
+        if len(self) > 1:
+            # Trapezoid with the exact end-point derivatives (Hermite correction): O(dt^4).
+            dt = np.diff(self.t)
+            acc_t = _tangential(self.pose_dot[:, :3], self.pose_ddot[:, :3])
+            seg = 0.5 * dt * (speed[1:] + speed[:-1]) + dt**2 / 12.0 * (acc_t[:-1] - acc_t[1:])
+            out[1:] = np.cumsum(seg)
+        return out
+
+    def summary(self) -> dict[str, float]:
+        """Key numbers: ``path_length`` [m] (per trajectory), ``peak_speed`` [m/s],
+        ``peak_acceleration`` [m/s^2], ``peak_angular_rate`` [rad/s],
+        ``peak_angular_acceleration`` [rad/s^2], ``period`` [s], ``duration`` [s],
+        ``rise`` and ``span`` [m] (extent of the path in z and in the x-y plane),
+        ``rotation`` [rad] (range of phi)."""
+        p = self.pose[:, :3]
+        horizontal = p[:, :2] - p[0, :2]
+        return {
+            "path_length": float(self.path_length()[-1]),
+            "peak_speed": float(np.max(np.linalg.norm(self.pose_dot[:, :3], axis=1))),
+            "peak_acceleration": float(np.max(np.linalg.norm(self.pose_ddot[:, :3], axis=1))),
+            "peak_angular_rate": float(np.max(np.abs(self.pose_dot[:, 3]))),
+            "peak_angular_acceleration": float(np.max(np.abs(self.pose_ddot[:, 3]))),
+            "period": float(self.period),
+            "duration": self.duration,
+            "rise": float(np.ptp(p[:, 2])),
+            "span": float(np.max(np.linalg.norm(horizontal, axis=1))),
+            "rotation": float(np.ptp(self.pose[:, 3])),
+        }
+
+    def __str__(self) -> str:
+        s = self.summary()
+        rows = [
+            ("samples", f"{len(self)}", ""),
+            ("duration", f"{s['duration']:.4f}", "s"),
+            ("period", f"{s['period']:.4f}", "s"),
+            ("path length", f"{s['path_length'] * 1e3:.2f}", "mm"),
+            ("rise", f"{s['rise'] * 1e3:.2f}", "mm"),
+            ("span", f"{s['span'] * 1e3:.2f}", "mm"),
+            ("rotation", f"{math.degrees(s['rotation']):.2f}", "deg"),
+            ("peak speed", f"{s['peak_speed']:.3f}", "m/s"),
+            ("peak acceleration", f"{s['peak_acceleration']:.2f}", "m/s^2"),
+            ("peak angular rate", f"{math.degrees(s['peak_angular_rate']):.1f}", "deg/s"),
+            (
+                "peak angular acceleration",
+                f"{math.degrees(s['peak_angular_acceleration']):.0f}",
+                "deg/s^2",
+            ),
+        ]
+        w0 = max(len(r[0]) for r in rows)
+        w1 = max(len(r[1]) for r in rows)
+        title = "CartesianTrajectory"
+        if "kind" in self.meta:
+            title += f" ({self.meta['kind']})"
+        return "\n".join([title] + [f"  {a:<{w0}}  {b:>{w1}} {c}" for a, b, c in rows])
+
+    def plot(self, ax: Any = None) -> Any:
+        """Figure like the paper's Figure 5: the path in the vertical plane of the motion (mm),
+        and the motion law against time: horizontal and vertical position [mm] (and the length
+        travelled along the path), velocity [m/s] and acceleration [m/s^2], each with its
+        magnitude, and phi [deg, deg/s, deg/s^2] on a second axis when it turns.
+
+        Args:
+            ax: ``None`` (a new figure), or a sequence of four matplotlib axes to draw into
+                (path, position, velocity, acceleration).
+
+        Returns:
+            The matplotlib figure.
+        """
+        import matplotlib.pyplot as plt
+
+        from ..simulation import AXIS_COLOURS  # the same colour per axis in every figure
+
+        c_u, c_z, c_phi = AXIS_COLOURS["x"], AXIS_COLOURS["z"], AXIS_COLOURS["phi"]
+        if ax is None:
+            fig = plt.figure(figsize=(10.0, 9.0), layout="constrained")
+            grid = fig.add_gridspec(4, 1, height_ratios=(1.1, 1.0, 1.0, 1.0))
+            axes = [fig.add_subplot(grid[i]) for i in range(4)]
+            axes[2].sharex(axes[1])
+            axes[3].sharex(axes[1])
+        else:
+            axes = list(ax)
+            if len(axes) != 4:
+                raise ParameterError(f"ax needs 4 axes, got {len(axes)}", key="ax")
+            fig = axes[0].figure
+        ax_path, ax_pos, ax_vel, ax_acc = axes
+        t = self.t
+        p = self.pose[:, :3]
+        # Horizontal coordinate along the principal direction of the motion in the x-y plane.
+        d = _principal_direction(p[:, :2])
+        u = (p[:, :2] - p[0, :2]) @ d
+        u_mid = 0.5 * (u.min() + u.max())
+        u_dot = self.pose_dot[:, :2] @ d
+        u_ddot = self.pose_ddot[:, :2] @ d
+        along = "x" if abs(d[0]) > 0.999 else f"{math.degrees(math.atan2(d[1], d[0])):.0f} deg"
+        ax_path.plot((u - u_mid) * 1e3, p[:, 2] * 1e3, color="0.2", lw=2.0, label="path of p")
+        ax_path.plot((u[0] - u_mid) * 1e3, p[0, 2] * 1e3, "o", color="tab:red", label="start")
+        if len(self.junctions):
+            pj, _, _ = self.sample(self.junctions)
+            uj = (pj[:, :2] - p[0, :2]) @ d
+            ax_path.plot(
+                (uj - u_mid) * 1e3, pj[:, 2] * 1e3, "|", color="k", ms=8, label="junctions"
+            )
+        z_lo, z_hi = p[:, 2].min() * 1e3, p[:, 2].max() * 1e3
+        pad = max(0.15 * (z_hi - z_lo), 2.0)
+        ax_path.set_ylim(z_lo - pad, z_hi + pad)
+        ax_path.set_xlabel(f"horizontal position along {along}, from the middle [mm]")
+        ax_path.set_ylabel("z [mm]")
+        ax_path.set_title("Path in the vertical plane (axes not to scale)")
+        ax_path.legend(loc="lower center", fontsize="small", ncols=3)
+
+        ax_pos.plot(t, (u - u[0]) * 1e3, color=c_u, label="horizontal, along " + along)
+        ax_pos.plot(t, (p[:, 2] - p[0, 2]) * 1e3, color=c_z, label="z, from start")
+        ax_pos.plot(t, self.path_length() * 1e3, color="0.5", lw=1.0, ls=":", label="path length")
+        ax_pos.set_ylabel("position [mm]")
+        ax_pos.set_title("Motion law")
+        turning = bool(np.ptp(self.pose[:, 3]) > 0.0)
+        if turning:
+            ax_phi = ax_pos.twinx()
+            ax_phi.plot(
+                t, np.degrees(self.pose[:, 3]), color=c_phi, ls="--", label="phi (right axis)"
+            )
+            ax_phi.set_ylabel("phi [deg]", color=c_phi)
+            _merge_legends(ax_pos, ax_phi)
+        else:
+            ax_pos.legend(**_LEGEND_OUTSIDE)
+
+        ax_vel.plot(t, u_dot, color=c_u, label="horizontal")
+        ax_vel.plot(t, self.pose_dot[:, 2], color=c_z, label="z")
+        speed = np.linalg.norm(self.pose_dot[:, :3], axis=1)
+        ax_vel.plot(t, speed, color="k", lw=1.0, alpha=0.6, label="speed |p_dot|")
+        ax_vel.set_ylabel("velocity [m/s]")
+        if turning:
+            ax_rate = ax_vel.twinx()
+            ax_rate.plot(
+                t, np.degrees(self.pose_dot[:, 3]), color=c_phi, ls="--", label="phi (right axis)"
+            )
+            ax_rate.set_ylabel("phi_dot [deg/s]", color=c_phi)
+            _merge_legends(ax_vel, ax_rate)
+        else:
+            ax_vel.legend(**_LEGEND_OUTSIDE)
+
+        ax_acc.plot(t, u_ddot, color=c_u, label="horizontal")
+        ax_acc.plot(t, self.pose_ddot[:, 2], color=c_z, label="z")
+        acc = np.linalg.norm(self.pose_ddot[:, :3], axis=1)
+        ax_acc.plot(t, acc, color="k", lw=1.0, alpha=0.6, label="|p_ddot|")
+        ax_acc.set_ylabel("acceleration [m/s^2]")
+        ax_acc.set_xlabel("t [s]")
+        if turning:
+            ax_aa = ax_acc.twinx()
+            ax_aa.plot(
+                t, np.degrees(self.pose_ddot[:, 3]), color=c_phi, ls="--", label="phi (right axis)"
+            )
+            ax_aa.set_ylabel("phi_ddot [deg/s^2]", color=c_phi)
+            _merge_legends(ax_acc, ax_aa)
+        else:
+            ax_acc.legend(**_LEGEND_OUTSIDE)
+        for a in axes:
+            a.grid(True, alpha=0.3)
+        for a in (ax_pos, ax_vel, ax_acc):
+            a.set_xlim(t[0], t[-1])
+        for a in (ax_pos, ax_vel):
+            a.tick_params(labelbottom=False)
+        return fig
+
+    def to_csv(self, path: str | os.PathLike[str]) -> None:
+        """Write ``t, x, y, z, phi`` (SI) in the format :func:`from_csv` reads."""
+        with open(path, "w", newline="") as f:
+            f.write("# schoenflies trajectory: t [s], x y z [m], phi [rad]\n")
+            f.write("t,x,y,z,phi\n")
+            data = np.column_stack([self.t, self.pose])
+            np.savetxt(f, data, delimiter=",", fmt="%.17g")
+
+
+def _tangential(v: Array, a: Array) -> Array:
+    """``d|v|/dt = v.a / |v|`` (0 where ``v = 0``)."""
+    speed = np.linalg.norm(v, axis=1)
+    dot = np.einsum("ij,ij->i", v, a)
+    return np.divide(dot, speed, out=np.zeros_like(dot), where=speed > 1e-12)
+
+
+def _principal_direction(xy: Array) -> Array:
+    span = xy - xy.mean(axis=0)
+    if not np.any(span):
+        return np.array([1.0, 0.0])
+    _, _, vt = np.linalg.svd(span, full_matrices=False)
+    d = vt[0]
+    return d if d[np.argmax(np.abs(d))] > 0 else -d
