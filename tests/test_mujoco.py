@@ -23,16 +23,14 @@ from schoenflies.mujoco import MujocoPlant, run_open_loop  # noqa: E402
 
 
 @pytest.fixture(scope="module", params=["prototype", "i4l"])
-def robot(request) -> Robot:
-    """Every MuJoCo check runs on both built-in robots (screw and I4L-type platforms)."""
-    return Robot.builtin(request.param)
+def robot_name(request) -> str:
+    return request.param
 
 
 @pytest.fixture(scope="module")
-def prototype() -> Robot:
-    """The loop-option tests (issue 10) run on the prototype only: with the I4L-type robot,
-    three of their option sets diverge (open finding of issue 11, see its report)."""
-    return Robot.prototype()
+def robot(robot_name: str) -> Robot:
+    """Every MuJoCo check runs on both built-in robots (screw and I4L-type platforms)."""
+    return Robot.builtin(robot_name)
 
 
 def _states(robot: Robot, n: int, seed: int = 0):
@@ -216,22 +214,41 @@ LOOP_OPTIONS = {
     "angle_noise": dict(angle_noise=1e-5, seed=1),
     "delay": dict(delay=1),
     "torque_noise": dict(torque_noise=0.2, seed=4),
-    "torque_limits": dict(torque_limits=[60.0, 19.5, 60.0, 19.5]),
+    "torque_limits": dict(torque_limits=None),  # per robot: TORQUE_LIMITS
     "initial_offset": dict(initial_offset=[1e-3, 0.0, 0.0, 0.01]),
     "plant_payload": dict(plant_payload=1.2),
     "plant_friction": dict(plant_friction={"coulomb": [0.05] * 4, "lambda": 0.2}),
 }
 
+#: Torque limits that clip the two most loaded joints of the test cycle to about 94 % of their
+#: unclipped peak (prototype: 20.8 N m on joints 2 and 4; i4l: 33.2 N m on joints 3 and 4,
+#: the carrier's limbs). The prototype's limits on the i4l (19.5 N m on joint 4, 59 % of its
+#: peak) lose the cycle on every plant alike, rigid and MuJoCo: the actuator cannot hold
+#: the carrier, a physical loss of tracking, not a plant defect.
+TORQUE_LIMITS = {"prototype": [60.0, 19.5, 60.0, 19.5], "i4l": [60.0, 60.0, 31.5, 31.5]}
+#: With every option at once the plant carries 1.2 kg (plant_payload): the i4l's carrier joints
+#: then peak at 38.2 N m (two limbs hold the payload); below 35 N m the cycle is lost on every
+#: plant. Clipped at 37 N m (97 %, some 1,500 clipped samples of 4,000) the plants agree to 4 %
+#: in the peak joint error; harder clipping makes the loop bang-bang and amplifies the plants'
+#: 1e-6 rad difference (36 N m: 11 %).
+TORQUE_LIMITS_ALL = {"prototype": [60.0, 19.5, 60.0, 19.5], "i4l": [60.0, 60.0, 37.0, 37.0]}
+
+
+def _loop_options(robot_name: str, name: str) -> dict:
+    opts = dict(LOOP_OPTIONS[name])
+    if "torque_limits" in opts:
+        opts["torque_limits"] = TORQUE_LIMITS[robot_name]
+    return opts
+
 
 @pytest.mark.parametrize("name", list(LOOP_OPTIONS))
 def test_every_loop_option_runs_on_mujoco_and_agrees_with_the_rigid_plant(
-    prototype: Robot, name: str
+    robot: Robot, robot_name: str, name: str
 ) -> None:
     """The sensor chain and the actuator are the native loop's, whatever the plant: with the
-    same option MuJoCo and the rigid plant agree as without (measured: peak torque to 3e-5,
-    peak joint error to 0.06 %, theta to 9e-7 rad)."""
-    robot = prototype
-    opts = LOOP_OPTIONS[name]
+    same option MuJoCo and the rigid plant agree as without (measured on both robots: peak
+    torque to 5e-5, peak joint error to 0.04 %, theta to 4e-6 rad)."""
+    opts = _loop_options(robot_name, name)
     traj = pick_and_place_cycle(robot=robot)
     core = simulate(robot, traj, plant="rigid", **opts)
     mj = simulate(robot, traj, plant="mujoco", **opts)
@@ -248,18 +265,18 @@ def test_every_loop_option_runs_on_mujoco_and_agrees_with_the_rigid_plant(
         assert np.abs(plain.tau - mj.tau).max() > 1e-3
 
 
-def test_all_options_at_once_run_on_all_three_plants(prototype: Robot) -> None:
-    robot = prototype
+def test_all_options_at_once_run_on_all_three_plants(robot: Robot, robot_name: str) -> None:
     traj = pick_and_place_cycle(robot=robot)
     opts: dict = {}
-    for o in LOOP_OPTIONS.values():
-        opts.update(o)
+    for name in LOOP_OPTIONS:
+        opts.update(_loop_options(robot_name, name))
+    opts["torque_limits"] = TORQUE_LIMITS_ALL[robot_name]
     runs = {p: simulate(robot, traj, plant=p, **opts) for p in ("rigid", "lumped", "mujoco")}
     for p, res in runs.items():
         assert np.all(np.isfinite(res.tau)) and res.saturation.sum() > 0, p
-        assert np.all(np.abs(res.tau).max(axis=0) <= [60.0, 19.5, 60.0, 19.5])
+        assert np.all(np.abs(res.tau).max(axis=0) <= TORQUE_LIMITS_ALL[robot_name])
     # Heavy clipping, two delays and noise make this loop rough: the plants still agree in
-    # the joint error to a few per cent (measured 2 %).
+    # the joint error to a few per cent (measured 2 % prototype, 4 % i4l).
     np.testing.assert_allclose(
         runs["mujoco"].metrics["peak_e_rad"], runs["rigid"].metrics["peak_e_rad"], rtol=0.1
     )
@@ -280,18 +297,19 @@ def test_a_mujoco_timestep_that_does_not_divide_the_period_is_refused(robot: Rob
     assert ei.value.key == "timestep"
 
 
-def test_a_mujoco_plant_object_and_a_python_controller(prototype: Robot) -> None:
-    robot = prototype
+def test_a_mujoco_plant_object_and_a_python_controller(robot: Robot) -> None:
     from schoenflies.mujoco import MujocoPlant
 
     traj = pick_and_place_cycle(robot=robot, cpm=240.0)
 
+    # kp = 200 N m/rad: the i4l's carrier joints need it (at kp = 40 its joint error passes
+    # 0.5 rad on the rigid plant and on MuJoCo alike).
     class PythonPD(schoenflies.Controller):
         def torque(self, t, theta, theta_dot, reference):
-            return -40.0 * (theta - reference.theta_d) - 2.0 * (theta_dot - reference.theta_dot_d)
+            return -200.0 * (theta - reference.theta_d) - 4.0 * (theta_dot - reference.theta_dot_d)
 
     plant = MujocoPlant(robot, timestep=2.5e-4 / 3)
     a = simulate(robot, traj, PythonPD(), plant=plant)
-    b = simulate(robot, traj, schoenflies.PD(kp=40.0, kd=2.0), plant="mujoco")
+    b = simulate(robot, traj, schoenflies.PD(kp=200.0, kd=4.0), plant="mujoco")
     assert np.abs(a.tau - b.tau).max() <= 1e-12
     assert a.options["plant"] == "MujocoPlant" and a.options["max_loop_residual_m"] < 1e-6
