@@ -53,7 +53,6 @@ __all__ = [
     "SOLVER",
     "MujocoPlant",
     "OpenLoopResult",
-    "loop_residuals",
     "run_open_loop",
     "to_mjcf",
 ]
@@ -648,10 +647,3 @@ def run_open_loop(
     return OpenLoopResult(
         tt, np.array(out_th), np.array(out_thd), np.array(out_p), np.array(out_r), wall
     )
-
-
-def loop_residuals(robot: Robot, pose: ArrayLike | None = None) -> dict[str, float]:
-    """Residuals of the MJCF assembled at ``pose`` (see :meth:`MujocoPlant.residuals`)."""
-    plant = MujocoPlant(robot, pose0=None if pose is None else np.asarray(pose, dtype=float))
-    plant.reset()
-    return plant.residuals()

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from . import _core
+from . import _checks, _core
 from .errors import ParameterError
 
 __all__ = [
@@ -143,10 +143,7 @@ def _number(value: Any, where: str, key: Key) -> float:
             key=where,
             value=value,
         )
-    x = float(value)
-    if not math.isfinite(x):
-        raise ParameterError(f"{where} = {x} must be finite", key=where, value=x)
-    return x
+    return _checks.real(where, value, unit=key.unit)
 
 
 def _list(value: Any, n: int, where: str, what: str) -> list[Any]:

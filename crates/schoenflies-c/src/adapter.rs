@@ -44,10 +44,10 @@ impl ControlStep {
     /// `Error::Parameter` names `kp`, `kd`, `ki`, `lam`, ...; the torque limits by the
     /// actuator's check).
     pub fn new(model: &Model, spec: &ControllerSpec) -> CResult<ControlStep> {
-        let mut params = model.params;
-        if let Some(p) = spec.payload {
-            params.mass.payload = p;
-        }
+        let params = match spec.payload {
+            Some(p) => model.params.with_payload(p, "payload")?,
+            None => model.params,
+        };
         let cmodel = ControllerModel {
             model: *model,
             mass: mass_model(&params, spec.model),
@@ -143,7 +143,7 @@ impl ControlStep {
                 theta: *theta,
                 theta_dot: *theta_dot,
             },
-            kinematics: None,
+            configuration: None,
             saturated: self.clipped,
         };
         let cmd = self.law.command(&input, &reference)?;
@@ -181,10 +181,10 @@ impl SimPlant {
     ) -> CResult<SimPlant> {
         finite4("pose", pose)?;
         finite4("pose_dot", pose_dot)?;
-        let mut params = model.params;
-        if let Some(p) = spec.payload {
-            params.mass.payload = p;
-        }
+        let params = match spec.payload {
+            Some(p) => model.params.with_payload(p, "payload")?,
+            None => model.params,
+        };
         let friction = match spec.friction {
             "params" => Friction::from_params(&params.friction, 0.0),
             _ => Friction::none(),

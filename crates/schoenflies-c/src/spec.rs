@@ -167,11 +167,10 @@ fn limit(t: &Table<'_>, key: &str, v: &Value, unit: &str) -> CResult<f64> {
     }
 }
 
+/// The payload [kg]; its range is checked by the core (`RobotParams::with_payload`) when the
+/// controller or plant is built.
 fn payload(t: &Table<'_>) -> CResult<Option<f64>> {
-    match t.opt_number("payload")? {
-        Some(p) if p < 0.0 => Err(t.key_error("payload", format!("= {p} kg must be >= 0"))),
-        p => Ok(p),
-    }
+    t.opt_number("payload")
 }
 
 /// Parse a controller spec.

@@ -331,6 +331,17 @@ fn bad_controller_specs_name_the_key() {
         &["spec: not valid TOML"],
     );
     case("", SfStatus::SfErrParameter, &["`law` is missing"]);
+    // The payload override is the core's (RobotParams::with_payload): its range, by name.
+    case(
+        "law = 'pd_gravity'\nkp = 1\nkd = 1\npayload = -0.5",
+        SfStatus::SfErrParameter,
+        &["payload", "-0.5", ">= 0"],
+    );
+    case(
+        "law = 'pd_gravity'\nkp = 1\nkd = 1\npayload = 2000",
+        SfStatus::SfErrParameter,
+        &["payload", "2000", "1000 kg"],
+    );
     case(
         r#"{"law": 3}"#,
         SfStatus::SfErrParameter,

@@ -132,16 +132,10 @@ impl Controller {
         torque_limits: Option<Vec<f64>>,
     ) -> PyResult<Self> {
         let m = model.inner;
-        let mut params = m.params;
-        if let Some(p) = payload {
-            if !(p.is_finite() && p >= 0.0) {
-                return Err(parameter_error(
-                    "payload",
-                    format!("controller payload = {p} kg must be finite and >= 0"),
-                ));
-            }
-            params.mass.payload = p;
-        }
+        let params = match payload {
+            Some(p) => m.params.with_payload(p, "payload").map_err(to_pyerr)?,
+            None => m.params,
+        };
         let mass = self::mass_model(&params, mass_model, "model")?;
         let fr = match friction {
             "paper" => Friction::paper(0.0),
@@ -277,7 +271,7 @@ impl Controller {
             period,
             sample: true,
             state,
-            kinematics: None,
+            configuration: None,
             saturated: [false; N_LIMBS],
         };
         let cmd = law.command(&input, &r).map_err(to_pyerr)?;
@@ -474,16 +468,13 @@ pub fn simulate<'py>(
     initial_offset: Option<PyReadonlyArray1<'py, f64>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let m = model.inner;
-    let mut params = m.params;
-    if let Some(p) = plant_payload {
-        if !(p.is_finite() && p >= 0.0) {
-            return Err(parameter_error(
-                "plant_payload",
-                format!("plant payload = {p} kg must be finite and >= 0"),
-            ));
-        }
-        params.mass.payload = p;
-    }
+    let params = match plant_payload {
+        Some(p) => m
+            .params
+            .with_payload(p, "plant_payload")
+            .map_err(to_pyerr)?,
+        None => m.params,
+    };
     let plant = match plant {
         Some(p) => p,
         None => pyo3::types::PyString::new(py, "rigid").into_any(),

@@ -32,6 +32,7 @@
 
 use nalgebra::Vector4;
 
+use crate::config::Configuration;
 use crate::dynamics::{Friction, MassModel};
 use crate::error::{check_finite, At, Error, Result};
 use crate::kinematics::{Mode, Model};
@@ -123,12 +124,13 @@ impl Model {
         }
         check_finite("pose_s", pose_s.as_slice())?;
         check_finite("pose_ss", pose_ss.as_slice())?;
-        let (theta, geo, jac) = self.jacobians(pose, mode)?;
+        let cfg = Configuration::at_pose(self, pose, mode)?;
+        let (theta, jac) = (*cfg.theta(), cfg.jacobians());
         // theta' and theta'' are the joint rate and acceleration of the motion s(t) = t.
         let theta_s = (jac.jx * pose_s).component_div(&jac.jtheta);
-        let beta = self.bias(&geo, &theta_s, pose_s);
+        let beta = self.bias(cfg.geometry(), &theta_s, pose_s);
         let theta_ss = (jac.jx * pose_ss - beta).component_div(&jac.jtheta);
-        let terms = self.assemble(mm, &geo, &jac, &theta_s);
+        let terms = self.dynamics_terms(mm, &cfg, &theta_s);
         let a = terms.m * theta_s;
         let b = terms.m * theta_ss + terms.c;
         let d = Vector4::from_fn(|i, _| friction.viscous[i] * theta_s[i]);

@@ -11,9 +11,7 @@ use schoenflies::sim::{
     simulate_monitored, ActuatorConfig, CartesianReference, Plant, PlantState, SimConfig, SimLog,
     SimSummary, TaskSpacePlant, VelocityEstimator,
 };
-use schoenflies::{
-    ControlLaw, Error, Friction, Jacobians, LoopGeometry, MassModel, Model, RobotParams,
-};
+use schoenflies::{Configuration, ControlLaw, Error, Friction, MassModel, Model, RobotParams};
 
 /// A smooth closed test cycle of period `T = 0.5 s` around home: 150 mm across in x, 25 mm
 /// up in z (twice per cycle), 0.2 rad in phi; exact derivatives.
@@ -421,8 +419,8 @@ fn a_plant_with_only_step_runs_every_option_and_agrees_with_the_built_in() {
         .fold(0.0, f64::max);
     println!("step-only plant vs built-in: max |d tau| = {d:.3e} N m");
     assert!(d < 1e-8, "{d}");
-    // Kinematics through `Plant::kinematics` are only an optimisation.
-    let none: Option<(&LoopGeometry, &Jacobians)> = other.kinematics();
+    // The configuration through `Plant::configuration` is only an optimisation.
+    let none: Option<&Configuration> = other.configuration();
     assert!(none.is_none());
     // Continuous time needs the torque at every stage: refused by name.
     c.actuator.delay = 0;

@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .. import _checks
 from ..errors import LogError, MissingDependencyError, ParameterError
 
 __all__ = [
@@ -178,11 +179,7 @@ class Log:
             notes.append(f"angles quantised to {int(encoder_counts)} counts/rev")
         tau = self.tau
         if torque_noise:
-            if not (math.isfinite(torque_noise) and torque_noise > 0.0):
-                raise ParameterError(
-                    f"torque_noise = {torque_noise} N m must be finite and >= 0",
-                    key="torque_noise",
-                )
+            torque_noise = _checks.real("torque_noise", torque_noise, nonneg=True, unit="N m")
             rng = np.random.default_rng(seed)
             tau = tau + torque_noise * rng.standard_normal(tau.shape)
             notes.append(f"Gaussian torque noise, std {torque_noise:g} N m")

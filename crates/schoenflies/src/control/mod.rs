@@ -26,10 +26,10 @@ use std::f64::consts::{PI, TAU};
 
 use nalgebra::Vector4;
 
+use crate::config::Configuration;
 use crate::dynamics::{Friction, MassModel};
 use crate::error::{Error, Result};
-use crate::jacobian::Jacobians;
-use crate::kinematics::{LoopGeometry, Model};
+use crate::kinematics::Model;
 use crate::params::N_LIMBS;
 
 mod computed_torque;
@@ -84,9 +84,9 @@ pub struct ControlInput<'a> {
     pub sample: bool,
     /// The measured state.
     pub state: JointState,
-    /// Loop geometry and Jacobians of `(state.pose, state.theta)`, when already computed
-    /// (the built-in plants with exact sensors); the law computes them otherwise.
-    pub kinematics: Option<(&'a LoopGeometry, &'a Jacobians)>,
+    /// The configuration of `(state.pose, state.theta)` (loop geometry, Jacobians), when
+    /// already built (the built-in plants with exact sensors); the law builds it otherwise.
+    pub configuration: Option<&'a Configuration>,
     /// Per joint: whether the actuator clipped the previous command (for anti-windup).
     pub saturated: [bool; N_LIMBS],
 }
@@ -158,12 +158,11 @@ impl ControllerModel {
     #[inline]
     pub(crate) fn terms(&self, input: &ControlInput<'_>) -> Result<crate::DynamicsTerms> {
         let s = &input.state;
-        Ok(match input.kinematics {
-            Some((geo, jac)) => self.model.assemble(&self.mass, geo, jac, &s.theta_dot),
+        Ok(match input.configuration {
+            Some(cfg) => self.model.dynamics_terms(&self.mass, cfg, &s.theta_dot),
             None => {
-                let geo = self.model.loop_geometry(&s.pose, &s.theta);
-                let jac = self.model.jacobians_of(&geo, &s.pose)?;
-                self.model.assemble(&self.mass, &geo, &jac, &s.theta_dot)
+                let cfg = Configuration::from_consistent(&self.model, &s.pose, &s.theta)?;
+                self.model.dynamics_terms(&self.mass, &cfg, &s.theta_dot)
             }
         })
     }
@@ -417,7 +416,7 @@ pub(crate) mod tests {
             period: 2.5e-4,
             sample: true,
             state,
-            kinematics: None,
+            configuration: None,
             saturated: [false; N_LIMBS],
         }
     }

@@ -55,11 +55,11 @@ pub struct TorqueProfile {
 }
 
 impl Model {
-    /// Assemble `M`, `c`, `G` from a loop geometry and its Jacobians (see the module docs):
-    /// the kernel behind [`Model::dynamics_terms`], for callers that hold the parts of a
-    /// [`Configuration`]. `geo` and `jac` must belong to the same consistent `(pose, theta)`.
+    /// Assemble `M`, `c`, `G` from the loop geometry and Jacobians of one [`Configuration`]
+    /// (see the module docs): the kernel of [`Model::dynamics_terms`], private so that the
+    /// parts always come from one configuration.
     #[inline]
-    pub fn assemble(
+    fn assemble(
         &self,
         mm: &MassModel,
         geo: &LoopGeometry,

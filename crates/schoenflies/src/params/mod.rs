@@ -237,6 +237,25 @@ impl RobotParams {
     /// Names of [`RobotParams::builtin`].
     pub const BUILTIN: [&'static str; 2] = ["prototype", "i4l"];
 
+    /// These parameters with another payload [kg] (a controller's model or a plant that
+    /// assumes another load than the robot file): the one home of that override for the
+    /// bindings and the C ABI. `key` names the caller's option in the error
+    /// (`Error::Parameter`) if `payload` is not finite or out of `inertia.payload`'s range.
+    pub fn with_payload(&self, payload: f64, key: &'static str) -> Result<RobotParams> {
+        let range = schema::spec("inertia.payload").map(|s| s.range);
+        if !range.is_some_and(|r| r.contains(payload)) {
+            return Err(Error::Parameter {
+                key,
+                limb: None,
+                value: payload,
+                reason: "payload [kg] must be finite, >= 0 and at most 1000 kg (the range of                          inertia.payload)",
+            });
+        }
+        let mut p = *self;
+        p.mass.payload = payload;
+        Ok(p)
+    }
+
     /// Check every value; the error names the key, the limb and the offending value.
     ///
     /// First every number against its row of [`schema::SCHEMA`] (finite, within its range),
@@ -415,5 +434,26 @@ mod tests {
             "{s}"
         );
         assert!(s.contains("600 mm") && s.contains("0.6"), "{s}");
+    }
+
+    #[test]
+    fn a_payload_override_is_checked_and_named_by_the_caller_s_key() {
+        let p = RobotParams::i4l();
+        let q = p.with_payload(0.3, "plant_payload").unwrap();
+        assert_eq!(q.mass.payload, 0.3);
+        assert_eq!(q.mass.ee_mass, p.mass.ee_mass);
+        for bad in [-0.1, f64::NAN, f64::INFINITY, 1.0e4] {
+            let e = p.with_payload(bad, "plant_payload").unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    Error::Parameter {
+                        key: "plant_payload",
+                        ..
+                    }
+                ),
+                "{bad}: {e}"
+            );
+        }
     }
 }

@@ -338,7 +338,7 @@ where
             });
         }
         let (theta_m, theta_dot_m) = sensor.measure(k, &s.theta, &s.theta_dot);
-        let kin = if exact { plant.kinematics() } else { None };
+        let cfg = if exact { plant.configuration() } else { None };
         let pose_m = measured_pose(model, needs_pose, exact, &s.pose, &theta_m)
             .map_err(|e| diverged(e, t, k))?;
         let input = ControlInput {
@@ -350,7 +350,7 @@ where
                 theta: theta_m,
                 theta_dot: theta_dot_m,
             },
-            kinematics: kin,
+            configuration: cfg,
             saturated: actuator.last_clipped,
         };
         let cmd = law.command(&input, &r).map_err(|e| diverged(e, t, k))?;
@@ -410,7 +410,7 @@ where
                     theta: theta_m,
                     theta_dot: st.theta_dot,
                 },
-                kinematics: if exact { Some(sp.kinematics) } else { None },
+                configuration: if exact { Some(sp.configuration) } else { None },
                 saturated,
             };
             let cmd = law.command(&input, &r).map_err(|e| diverged(e, sp.t, k))?;

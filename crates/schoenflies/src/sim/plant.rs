@@ -15,10 +15,10 @@
 
 use nalgebra::Vector4;
 
+use crate::config::Configuration;
 use crate::dynamics::{solve_mass, Friction, MassModel};
 use crate::error::{check_finite, Error, Result};
-use crate::jacobian::Jacobians;
-use crate::kinematics::{LoopGeometry, Model};
+use crate::kinematics::Model;
 
 /// The state of a plant at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -40,8 +40,8 @@ pub struct StagePoint<'a> {
     pub t: f64,
     /// State at the stage.
     pub state: PlantState,
-    /// Loop geometry and Jacobians of the stage state.
-    pub kinematics: (&'a LoopGeometry, &'a Jacobians),
+    /// The configuration of the stage state (pose, theta, loop geometry, Jacobians).
+    pub configuration: &'a Configuration,
 }
 
 /// A simulated machine.
@@ -53,9 +53,9 @@ pub trait Plant {
     /// The current state.
     fn state(&self) -> PlantState;
 
-    /// Loop geometry and Jacobians of the current state, if the plant has them exactly
-    /// (the controller then skips its own forward geometry).
-    fn kinematics(&self) -> Option<(&LoopGeometry, &Jacobians)> {
+    /// The configuration of the current state, if the plant has it exactly (the controller
+    /// then skips its own forward geometry and Jacobians).
+    fn configuration(&self) -> Option<&Configuration> {
         None
     }
 
@@ -95,8 +95,8 @@ impl<P: Plant + ?Sized> Plant for Box<P> {
     fn state(&self) -> PlantState {
         (**self).state()
     }
-    fn kinematics(&self) -> Option<(&LoopGeometry, &Jacobians)> {
-        (**self).kinematics()
+    fn configuration(&self) -> Option<&Configuration> {
+        (**self).configuration()
     }
     fn step(&mut self, t: f64, period: f64, tau: &Vector4<f64>) -> Result<()> {
         (**self).step(t, period, tau)
@@ -117,10 +117,8 @@ impl<P: Plant + ?Sized> Plant for Box<P> {
 /// The plant's joint-side quantities at a task-space state.
 #[derive(Clone, Copy, Debug)]
 struct Point {
-    theta: Vector4<f64>,
+    cfg: Configuration,
     theta_dot: Vector4<f64>,
-    geo: LoopGeometry,
-    jac: Jacobians,
 }
 
 /// The built-in plant: a mass model and friction integrated in task space by RK4.
@@ -256,16 +254,10 @@ impl TaskSpacePlant {
         check_finite("plant state", pose.as_slice())?;
         check_finite("plant state", pose_dot.as_slice())?;
         let m = &self.model;
-        let theta = m.inverse_kinematics(pose, m.params.mode)?;
-        let geo = m.loop_geometry(pose, &theta);
-        let jac = m.jacobians_of(&geo, pose)?;
+        let cfg = Configuration::at_pose(m, pose, m.params.mode)?;
+        let jac = cfg.jacobians();
         let theta_dot = (jac.jx * pose_dot).component_div(&jac.jtheta);
-        Ok(Point {
-            theta,
-            theta_dot,
-            geo,
-            jac,
-        })
+        Ok(Point { cfg, theta_dot })
     }
 
     /// `pose_ddot = J theta_ddot + J_x^-1 beta` with `theta_ddot` from the forward dynamics.
@@ -278,11 +270,12 @@ impl TaskSpacePlant {
     ) -> Result<Vector4<f64>> {
         self.rhs += 1;
         let m = &self.model;
-        let d = m.assemble(&self.mass, &p.geo, &p.jac, &p.theta_dot);
-        let rhs = tau - d.c - d.g - self.friction.torque(&p.theta, &p.theta_dot);
+        let d = m.dynamics_terms(&self.mass, &p.cfg, &p.theta_dot);
+        let rhs = tau - d.c - d.g - self.friction.torque(p.cfg.theta(), &p.theta_dot);
         let theta_ddot = solve_mass(&d.m, &rhs, pose)?;
-        let beta = m.bias(&p.geo, &p.theta_dot, &d.pose_dot);
-        Ok(p.jac.j * theta_ddot + p.jac.jx_inv * beta)
+        let beta = m.bias(p.cfg.geometry(), &p.theta_dot, &d.pose_dot);
+        let jac = p.cfg.jacobians();
+        Ok(jac.j * theta_ddot + jac.jx_inv * beta)
     }
 
     /// The one RK4 body: `substeps` classical steps over `[t, t + period]` with the torque
@@ -322,12 +315,12 @@ impl TaskSpacePlant {
                 let sp = StagePoint {
                     t: ts,
                     state: PlantState {
-                        theta: q.theta,
+                        theta: *q.cfg.theta(),
                         theta_dot: q.theta_dot,
                         pose: *pose,
                         pose_dot: *pose_dot,
                     },
-                    kinematics: (&q.geo, &q.jac),
+                    configuration: &q.cfg,
                 };
                 let tau = torque(&sp)?;
                 s.accel(pose, q, &tau).map_err(fail)
@@ -378,7 +371,7 @@ impl Plant for TaskSpacePlant {
 
     fn state(&self) -> PlantState {
         let (theta, theta_dot) = match &self.point {
-            Some(p) => (p.theta, p.theta_dot),
+            Some(p) => (*p.cfg.theta(), p.theta_dot),
             None => (Vector4::repeat(f64::NAN), Vector4::repeat(f64::NAN)),
         };
         PlantState {
@@ -389,8 +382,8 @@ impl Plant for TaskSpacePlant {
         }
     }
 
-    fn kinematics(&self) -> Option<(&LoopGeometry, &Jacobians)> {
-        self.point.as_ref().map(|p| (&p.geo, &p.jac))
+    fn configuration(&self) -> Option<&Configuration> {
+        self.point.as_ref().map(|p| &p.cfg)
     }
 
     #[inline]

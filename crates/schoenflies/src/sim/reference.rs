@@ -87,14 +87,9 @@ impl<'a> CartesianReference<'a> {
         })
     }
 
-    /// Number of grid nodes.
-    pub fn len(&self) -> usize {
+    /// Number of grid nodes (at least two).
+    pub fn nodes(&self) -> usize {
         self.n
-    }
-
-    /// Always false (a reference has at least two nodes).
-    pub fn is_empty(&self) -> bool {
-        false
     }
 
     /// First time [s].
