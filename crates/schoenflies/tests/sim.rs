@@ -176,23 +176,38 @@ fn cfg(rate: f64) -> SimConfig {
     c
 }
 
+/// Both built-in robots: the screw (Heli4-type) prototype and the I4L-type one.
+fn models() -> Vec<Model> {
+    RobotParams::BUILTIN
+        .iter()
+        .map(|n| Model::new(RobotParams::builtin(n).unwrap()).unwrap())
+        .collect()
+}
+
 #[test]
 fn continuous_computed_torque_with_a_perfect_model_tracks_exactly() {
-    let m = model();
-    let (plant, ctrl) = matched(&m, 955.0, 1000.0);
-    let mut c = cfg(4000.0);
-    c.continuous = true;
-    let r = run(&m, &plant, &ctrl, &c, 1.0 / 4000.0).unwrap();
-    let e = r.max_error();
-    println!("continuous, perfect model: max |e| = {e:.3e} rad");
-    assert!(e <= 1e-8, "{e}");
-    assert_eq!(r.summary.saturation, [0; 4]);
-    assert!((r.t[r.t.len() - 1] - T_CYCLE).abs() < 1e-12);
+    for m in models() {
+        let (plant, ctrl) = matched(&m, 955.0, 1000.0);
+        let mut c = cfg(4000.0);
+        c.continuous = true;
+        let r = run(&m, &plant, &ctrl, &c, 1.0 / 4000.0).unwrap();
+        let e = r.max_error();
+        println!("continuous, perfect model: max |e| = {e:.3e} rad");
+        assert!(e <= 1e-8, "{e}");
+        assert_eq!(r.summary.saturation, [0; 4]);
+        assert!((r.t[r.t.len() - 1] - T_CYCLE).abs() < 1e-12);
+    }
 }
 
 #[test]
 fn sampled_error_falls_at_the_zero_order_hold_order() {
-    let m = model();
+    for m in models() {
+        zoh_order_of(&m);
+    }
+}
+
+fn zoh_order_of(m: &Model) {
+    let m = *m;
     let (plant, ctrl) = matched(&m, 955.0, 1000.0);
     let rates = [1000.0, 2000.0, 4000.0, 8000.0];
     let errs: Vec<f64> = rates
