@@ -30,6 +30,9 @@ from schoenflies.control import torque_gains
 ROOT = Path(__file__).resolve().parents[1]
 RATE = 4000.0
 TOL_NM = 1e-12
+#: The same bound relative to the run's peak torque, for robots whose torques are larger than
+#: the prototype's ~20 N m (round-off grows with the values: the i4l peaks at 33 N m).
+TOL_REL = 5e-14
 
 
 def _tool(name: str) -> str:
@@ -206,10 +209,14 @@ def _setup(tmp: Path, robot: sf.Robot, ctrl: sf.Controller, fmt: str) -> list[st
 LAWS = ["computed_torque", "pid_computed_torque", "pd", "pd_gravity", "pd_feedforward"]
 
 
+@pytest.mark.parametrize("robot_name", ["prototype", "i4l"])
 @pytest.mark.parametrize("law", LAWS)
-def test_c_closed_loop_equals_simulate(c_loop: Path, tmp_path: Path, law: str) -> None:
-    # A robot other than the prototype, written by Python: the C reader must read it the same.
-    robot = sf.Robot.prototype()
+def test_c_closed_loop_equals_simulate(
+    c_loop: Path, tmp_path: Path, law: str, robot_name: str
+) -> None:
+    # Both built-in robots (screw and I4L-type platforms), and a robot other than the
+    # built-in ones, written by Python: the C reader must read each the same.
+    robot = sf.Robot.builtin(robot_name)
     if law == "pd_feedforward":
         robot = robot.replace({"platform.lead": 0.08, "inertia.payload": 0.5})
     name, ctrl, fmt = next(c for c in _cases(robot) if c[0] == law)
@@ -227,7 +234,8 @@ def test_c_closed_loop_equals_simulate(c_loop: Path, tmp_path: Path, law: str) -
     np.testing.assert_array_equal(t, res.t)
     err = float(np.max(np.abs(tau - res.tau)))
     print(f"{name}: max |tau_C - tau_simulate| = {err:.3e} N m")
-    assert err <= TOL_NM, f"{name}: max |tau_C - tau_simulate| = {err:.3e} N m"
+    tol = max(TOL_NM, TOL_REL * float(np.max(np.abs(res.tau))))
+    assert err <= tol, f"{name}: max |tau_C - tau_simulate| = {err:.3e} N m"
     assert float(np.max(np.abs(res.tau))) > 0.1, "the cycle loads the joints"
 
 

@@ -86,6 +86,19 @@ def test_replace_derives_a_validated_copy(robot):
     assert ei.value.value == -1.0
 
 
+def test_the_native_loader_refuses_booleans_as_numbers(robot):
+    # Python's True is an int: the core's loader must not read it as 1.0.
+    flat = dict(robot.params)
+    for key, bad in [
+        ("inertia.payload", True),
+        ("friction.viscous", [0.02, False, 0.02, 0.02]),
+        ("limb.base", [[0.28, 0.114, 0.0]] * 3 + [[True, 0.0, 0.0]]),
+    ]:
+        with pytest.raises(sf.ParameterError, match="not True/False") as ei:
+            sf.Robot({**flat, key: bad})
+        assert ei.value.key == key
+
+
 def _write(tmp_path, doc) -> Path:
     p = tmp_path / "bad.toml"
     p.write_text(dump_toml_nested(doc))

@@ -31,13 +31,21 @@ def peak(res) -> float:
     return float(np.max(np.abs(res.e)))
 
 
-def test_continuous_time_with_a_perfect_model_tracks_to_1e_8(robot, cycle):
+@pytest.fixture(scope="module")
+def robot_cycle(robots):
+    """Each built-in robot (screw and I4L-type platforms) with its own test cycle."""
+    return robots, sf.pick_and_place_cycle(robot=robots)
+
+
+def test_continuous_time_with_a_perfect_model_tracks_to_1e_8(robot_cycle):
+    robot, cycle = robot_cycle
     res = sf.simulate(robot, cycle, PERFECT, plant_friction="none", control_rate=None)
     assert peak(res) <= 1e-8  # measured 1.2e-9 rad
     assert res.options["control_rate"] is None
 
 
-def test_sampled_error_falls_at_first_order_in_the_control_period(robot, cycle):
+def test_sampled_error_falls_at_first_order_in_the_control_period(robot_cycle):
+    robot, cycle = robot_cycle
     rates = [1000.0, 2000.0, 4000.0, 8000.0]
     errs = [
         peak(sf.simulate(robot, cycle, PERFECT, plant_friction="none", control_rate=f))
@@ -49,15 +57,21 @@ def test_sampled_error_falls_at_first_order_in_the_control_period(robot, cycle):
     assert np.all((slopes > 0.85) & (slopes < 1.15)), slopes
 
 
-def test_model_mismatch_costs_accuracy_gains_buy_it_back_pd_is_worse(robot, cycle, paper):
+def test_model_mismatch_costs_accuracy_gains_buy_it_back_pd_is_worse(robot_cycle):
+    robot, cycle = robot_cycle
     exact = peak(sf.simulate(robot, cycle, PERFECT, plant_friction="none"))
+    paper = sf.simulate(robot, cycle)
     base = peak(paper)
     stiff = peak(sf.simulate(robot, cycle, ComputedTorque(kp=4 * 955.0, kd=2000.0)))
     pd = peak(sf.simulate(robot, cycle, PD(kp=50.0, kd=50.0)))
-    # Measured: 2.7e-5, 1.67e-3, 8.9e-4, 4.3e-2 rad.
+    # Measured (prototype): 2.7e-5, 1.67e-3, 8.9e-4, 4.3e-2 rad.
     assert base > 20 * exact
     assert stiff < 0.7 * base
     assert pd > 10 * base
+    # The paper's controller on the core's rigid plant tracks the whole pick-and-place cycle
+    # on both robots (the MuJoCo twin of this run is in test_mujoco.py).
+    assert np.max(paper.metrics["peak_position_error_mm"]) < 1.0
+    assert paper.t[-1] == pytest.approx(cycle.t[-1])
 
 
 def test_controller_payload_mismatch_changes_the_result(robot, cycle, paper):

@@ -5,7 +5,7 @@ use nalgebra::Vector4;
 use numpy::ndarray::ArrayView2;
 use numpy::PyReadonlyArray2;
 use pyo3::prelude::*;
-use pyo3::types::{PyAnyMethods, PyDict, PyDictMethods};
+use pyo3::types::{PyAnyMethods, PyBool, PyDict, PyDictMethods};
 use schoenflies::params::schema::{self, Kind, Value};
 use schoenflies::params::RobotParams;
 use schoenflies::{Mode, N_LIMBS};
@@ -126,8 +126,25 @@ fn n_values<T: for<'a, 'py> FromPyObject<'a, 'py> + Copy + Default, const N: usi
     Ok(out)
 }
 
+/// A bool anywhere in `v` (itself or an item of a list, one level deep per call): Python's
+/// `True` is an int, which `extract::<f64>` would take as 1.0.
+fn has_bool(v: &Bound<'_, PyAny>) -> bool {
+    if v.is_instance_of::<PyBool>() {
+        return true;
+    }
+    if v.is_instance_of::<pyo3::types::PyString>() {
+        return false;
+    }
+    v.try_iter()
+        .map(|it| it.flatten().any(|x| has_bool(&x)))
+        .unwrap_or(false)
+}
+
 /// One Python value -> the [`Value`] of the row's kind.
 fn value_of(s: &schema::Spec, v: &Bound<'_, PyAny>) -> PyResult<Value> {
+    if !matches!(s.kind, Kind::Choice(_) | Kind::LimbChoice(_) | Kind::Mode) && has_bool(v) {
+        return Err(wrong_type(s, "a number (not True/False)"));
+    }
     Ok(match s.kind {
         Kind::Real => Value::Real(v.extract::<f64>().map_err(|_| wrong_type(s, "a number"))?),
         Kind::PerJoint => Value::PerJoint(n_values(s, v, "4 numbers, one per joint")?),

@@ -7,9 +7,11 @@
 //! [`Model::usable_batch`], which also checks the joint-angle jump between consecutive
 //! samples), used by the home search, the workspace map and the trajectory check.
 
+use std::f64::consts::TAU;
+
 use nalgebra::Vector4;
 
-use crate::error::{check_finite, Error, Result};
+use crate::error::{check_finite, Error, Result, SingularityKind};
 use crate::jacobian::Jacobians;
 use crate::kinematics::{LoopGeometry, Model, ARM_PAIRS};
 use crate::mode::{Mode, N_LIMBS};
@@ -224,6 +226,16 @@ impl Verdict {
     }
 }
 
+/// Is the joint angle `theta` [rad] (inverse geometry's, in `(-pi, pi]`) within
+/// `[min, max]`? Limits may lie anywhere in `[-2 pi, 2 pi]`, so the angle is also compared one
+/// turn up and down (a range crossing `+-pi`, e.g. `[2.5, 3.8]`, holds `theta = -2.5`).
+#[inline]
+pub fn within_limits(theta: f64, min: f64, max: f64) -> bool {
+    [theta, theta + TAU, theta - TAU]
+        .iter()
+        .any(|&t| t >= min && t <= max)
+}
+
 impl Model {
     /// Scan the vertical axis below the base centre (`x = y = phi = 0`) for the longest
     /// interval that is [`Model::usable`] in the working mode with both singularity measures
@@ -321,8 +333,7 @@ impl Model {
         }
         let lim = &self.params.limits;
         for i in 0..N_LIMBS {
-            if opts.joint_limits && !(theta[i] >= lim.theta_min[i] && theta[i] <= lim.theta_max[i])
-            {
+            if opts.joint_limits && !within_limits(theta[i], lim.theta_min[i], lim.theta_max[i]) {
                 return Err(Verdict::JointLimit {
                     joint: i,
                     theta: theta[i],
@@ -339,9 +350,16 @@ impl Model {
             }
         }
         // Thresholds passed, so the Jacobians exist (the robot's own thresholds may be
-        // stricter than `opts`: then the configuration fails as singular).
-        Configuration::from_consistent(self, pose, &theta).map_err(|_| Verdict::Parallel {
-            measure: det_n.abs(),
+        // stricter than `opts`: then the configuration fails as singular, of its kind).
+        Configuration::from_consistent(self, pose, &theta).map_err(|e| match e {
+            Error::Singular {
+                kind: SingularityKind::Serial,
+                limb: Some(limb),
+                measure,
+                ..
+            } => Verdict::Serial { limb, measure },
+            Error::Singular { measure, .. } => Verdict::Parallel { measure },
+            _ => Verdict::NonFinite,
         })
     }
 
@@ -454,5 +472,33 @@ mod tests {
         assert_eq!(m.usable_batch(&poses, m.params.mode, &o, &mut out), 2);
         assert!(out[0].is_usable() && out[1].is_usable());
         assert!(matches!(out[2], Verdict::JointJump { .. }), "{:?}", out[2]);
+    }
+
+    #[test]
+    fn joint_limits_across_the_wrap() {
+        // A range crossing +pi holds -2.5 rad (= 3.78 rad); a range below -pi holds 2.5 rad.
+        assert!(within_limits(-2.5, 2.5, 3.8));
+        assert!(!within_limits(-2.0, 2.5, 3.8));
+        assert!(within_limits(2.5, -3.9, -3.7));
+        assert!(within_limits(0.3, -1.0, 1.0) && !within_limits(1.2, -1.0, 1.0));
+        assert!(!within_limits(f64::NAN, -1.0, 1.0));
+    }
+
+    #[test]
+    fn a_serial_singularity_of_the_robot_s_own_thresholds_is_reported_as_serial() {
+        // Options looser than the robot's serial threshold: the verdict comes from the
+        // configuration's own check, of its kind (not "parallel").
+        let mut p = RobotParams::prototype();
+        p.singularity.serial_threshold = 0.9;
+        let m = Model::new(RobotParams::prototype()).unwrap();
+        let strict = Model { params: p, ..m };
+        let loose = UsableOptions {
+            serial: 1e-9,
+            ..UsableOptions::of(&m)
+        };
+        match strict.usable(&m.home, m.params.mode, &loose) {
+            Err(Verdict::Serial { measure, .. }) => assert!(measure < 0.9, "{measure}"),
+            other => panic!("{other:?}"),
+        }
     }
 }

@@ -553,6 +553,31 @@ fn the_controller_model_may_come_from_another_robot_with_the_same_geometry() {
             ..
         })
     ));
+    // A mass model of another transmission (the i4l's) with the prototype's kinematics: one
+    // platform for the Jacobians, another for the platform's inertia. Refused by the plant and
+    // by the law's builder.
+    let i4l = RobotParams::i4l();
+    let foreign = MassModel::rigid(&i4l, Default::default());
+    let e = TaskSpacePlant::new(&m, foreign, Friction::none(), 1).unwrap_err();
+    assert!(matches!(e, Error::Parameter { key: "plant", .. }), "{e}");
+    let mixed = ControllerModel {
+        mass: foreign,
+        ..ControllerModel::paper(&m, 0.5)
+    };
+    let e = match control::build("computed_torque", &[("kp", 1.0), ("kd", 1.0)], &mixed) {
+        Ok(_) => panic!("a law on a mixed controller model was built"),
+        Err(e) => e,
+    };
+    assert!(
+        matches!(
+            e,
+            Error::Parameter {
+                key: "controller_robot",
+                ..
+            }
+        ),
+        "{e}"
+    );
 }
 
 #[test]

@@ -369,6 +369,15 @@ pub fn build(
         value: f64::NAN,
         reason: "unknown control law (the registered names are in control::LAWS)",
     })?;
+    if model.mass.platform != model.model.platform {
+        return Err(Error::Parameter {
+            key: "controller_robot",
+            limb: None,
+            value: f64::NAN,
+            reason: "the controller's mass model was built for another platform transmission \
+                     than its kinematic model (build both from the same robot)",
+        });
+    }
     let g = resolve_gains(spec, gains, model)?;
     let lam = model.friction.lambda;
     if !(lam.is_finite() && lam >= 0.0) {

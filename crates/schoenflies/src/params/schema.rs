@@ -669,6 +669,92 @@ mod tests {
         }
     }
 
+    /// A robot whose every number and choice differs from the prototype's, written as full
+    /// struct literals (no `..`): a field added to `RobotParams` must be added here, and if the
+    /// schema has no row for it, setting every row leaves the prototype's value and the test
+    /// fails.
+    fn all_different() -> RobotParams {
+        use crate::params::{
+            FrictionParams, Geometry, LimbParams, Limits, MassParams, PlatformParams,
+            SingularityParams,
+        };
+        let limb = |i: f64, platform| LimbParams {
+            base: [0.1 + i, 0.2 + i, 0.3 + i],
+            pan: 0.4 + i,
+            tilt: 0.5 + i,
+            attach_angle: 0.6 + i,
+            platform,
+        };
+        RobotParams {
+            limbs: [
+                limb(0.01, SubPlatform::Carrier),
+                limb(0.02, SubPlatform::Slider),
+                limb(0.03, SubPlatform::Carrier),
+                limb(0.04, SubPlatform::Slider),
+            ],
+            geometry: Geometry {
+                b: 0.31,
+                l: 0.61,
+                r: 0.11,
+            },
+            platform: PlatformParams {
+                // The only kind: it cannot differ (a second kind must be added here).
+                kind: PlatformKind::Translating,
+                axis: [0.6, 0.0, 0.8],
+                lead: 0.051,
+                offset: 0.01,
+                phi_min: -3.0,
+                phi_max: 3.0,
+            },
+            mode: "+-+-".parse().unwrap(),
+            mass: MassParams {
+                arm_mass: 0.161,
+                arm_inertia: 0.0036,
+                arm_com: 0.121,
+                rotor_inertia: 1.1e-4,
+                distal_mass: 0.127,
+                slider_mass: 0.101,
+                carrier_mass: 0.102,
+                ee_mass: 0.051,
+                ee_inertia: 4.1e-5,
+                payload: 1.01,
+                payload_inertia: 4.3e-4,
+                gravity: 9.8,
+            },
+            friction: FrictionParams {
+                viscous: [0.021, 0.022, 0.023, 0.024],
+                coulomb: [0.21, 0.22, 0.23, 0.24],
+                velocity_scale: 0.051,
+            },
+            limits: Limits {
+                theta_min: [-3.0, -3.01, -3.02, -3.03],
+                theta_max: [3.0, 3.01, 3.02, 3.03],
+                torque_max: [81.0, 82.0, 83.0, 84.0],
+                arm_clearance: 0.021,
+            },
+            singularity: SingularityParams {
+                characteristic_length: 0.11,
+                parallel_threshold: 1.1e-6,
+                serial_threshold: 1.2e-6,
+            },
+        }
+    }
+
+    #[test]
+    fn the_schema_covers_every_field() {
+        let other = all_different();
+        let proto = RobotParams::prototype();
+        let mut p = proto;
+        for s in SCHEMA {
+            // platform.kind has one choice today: it cannot differ.
+            if s.key != "platform.kind" {
+                assert_ne!((s.get)(&other), (s.get)(&proto), "{}: not different", s.key);
+            }
+            assert!((s.set)(&mut p, (s.get)(&other)), "{}", s.key);
+        }
+        assert_eq!(p, other, "a field of RobotParams has no row in SCHEMA");
+    }
+
     #[test]
     fn keys_are_unique_and_in_known_sections() {
         for (k, s) in SCHEMA.iter().enumerate() {

@@ -188,6 +188,14 @@ impl TaskSpacePlant {
         if substeps == 0 {
             return Err(super::param("substeps", 0.0, "must be >= 1"));
         }
+        if mass.platform != model.platform {
+            return Err(super::param(
+                "plant",
+                f64::NAN,
+                "the mass model was built for another platform transmission than the plant's \
+                 kinematics (build both from the same robot)",
+            ));
+        }
         let f = &friction;
         let bad = f
             .viscous
