@@ -111,6 +111,14 @@ def python_graph(pkg: Path) -> dict[str, set[str]]:
                     target = target.rpartition(".")[0]
                 if target and target != name:
                     graph[name].add(target)
+                # Importing ``a.b`` runs ``a/__init__`` first: an edge to every enclosing
+                # package the importer is not itself inside.
+                parts = target.split(".")
+                for k in range(1, len(parts)):
+                    pkg_name = ".".join(parts[:k])
+                    inside = name == pkg_name or name.startswith(pkg_name + ".")
+                    if pkg_name in graph and not inside:
+                        graph[name].add(pkg_name)
     return graph
 
 
@@ -118,4 +126,6 @@ def test_python_modules_have_no_import_cycle() -> None:
     graph = python_graph(ROOT / "python" / "schoenflies")
     assert "robot" in graph and "params" in graph["robot"]
     assert "trajectory.container" in graph["trajectory.cycle"]
+    # simulation imports identify.logs, so it runs identify/__init__ too.
+    assert "identify" in graph["simulation"]
     assert _cycle(graph) is None, f"import cycle: {' -> '.join(_cycle(graph) or [])}"

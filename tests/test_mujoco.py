@@ -62,7 +62,7 @@ def test_assembled_state_satisfies_every_constraint(robot: Robot) -> None:
     plant = MujocoPlant(robot, friction=False)
     plant.reset()
     res = plant.residuals()
-    assert res["connect"] < 1e-12 and res["loop"] < 1e-12 and res["screw"] < 1e-12
+    assert res["connect"] < 1e-12 and res["loop"] < 1e-12 and res["transmission"] < 1e-12
     for pose, pose_dot, _ in _states(robot, 4):
         plant.reset(pose, pose_dot)
         res = plant.residuals()
@@ -121,7 +121,7 @@ def test_loop_closure_stays_small_in_a_passive_drop(robot: Robot) -> None:
     plant.step(np.zeros(4), 0.1)  # falls from rest under gravity, arms swinging
     res = plant.residuals()
     assert plant.pose[2] < robot.home[2] - 0.02  # it did move
-    assert res["connect"] < 1e-7 and res["loop"] < 1e-7 and res["screw"] < 1e-7, res
+    assert res["connect"] < 1e-7 and res["loop"] < 1e-7 and res["transmission"] < 1e-7, res
 
 
 def test_rigid_inverse_dynamics_torques_reproduce_the_motion_open_loop(robot: Robot) -> None:

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from scipy.optimize import brentq
 
 from schoenflies.errors import ParameterError, TrajectoryError, UnreachablePoseError
+from schoenflies.robot import Usability
 from schoenflies.trajectory import (
     DEFAULT_CENTRE,
     MOTION_LAWS,
@@ -55,7 +56,7 @@ class FakeRobot:
         self.joint_limits = (np.array([-2.0, -2, -2, -1]), np.array([2.0, 2, 2, 1]))
         self.z_max, self.rho_max, self.x_sing, self.y_sing = z_max, rho_max, x_sing, y_sing
         self.home = np.array([0.0, 0.0, -0.5, 0.0] if home is None else home)
-        self.calls = {"inverse_kinematics": 0, "singularity_measures": 0}
+        self.calls = {"inverse_kinematics": 0, "singularity_measures": 0, "usable": 0}
 
     def inverse_kinematics(self, pose):
         self.calls["inverse_kinematics"] += 1
@@ -81,6 +82,44 @@ class FakeRobot:
             "min_jtheta_limb": np.full(len(pose), 3.0),
             "j_condition": 1.0 / np.minimum(det, jt),
         }
+
+    def usable(self, pose, parallel=None, serial=None, condition=None, max_jump=None):
+        """The verdict per pose, in the core's order of criteria (unreachable, serial,
+        parallel, condition, joint limit; then the jump from the previous sample)."""
+        self.calls["usable"] += 1
+        pose = np.atleast_2d(pose)
+        n = len(pose)
+        th = self.singularity_thresholds
+        parallel = th["parallel"] if parallel is None else parallel
+        serial = th["serial"] if serial is None else serial
+        condition = math.inf if condition is None else condition
+        max_jump = math.inf if max_jump is None else max_jump
+        high = pose[:, 2] > self.z_max
+        wide = np.hypot(pose[:, 0], pose[:, 1]) > self.rho_max
+        det = np.abs(pose[:, 0] - self.x_sing)
+        jt = np.abs(pose[:, 1] - self.y_sing)
+        cond = 1.0 / np.minimum(det, jt)
+        theta = np.column_stack([pose[:, 0] / 0.3, pose[:, 1] / 0.3, pose[:, 2] + 1.0, pose[:, 3]])
+        lo, hi = self.joint_limits
+        outside = (theta < lo) | (theta > hi)
+        step = np.vstack([np.zeros((1, 4)), np.abs(np.diff(theta, axis=0))])
+        reason, limb, value = np.zeros(n, np.int64), np.zeros(n, np.int64), np.full(n, np.nan)
+        # Lowest priority first: a higher one overwrites it.
+        criteria = [
+            (np.any(step > max_jump, axis=1), 9, np.argmax(step > max_jump, axis=1) + 1, 0.0),
+            (np.any(outside, axis=1), 7, np.argmax(outside, axis=1) + 1, None),
+            (~(cond <= condition), 5, 0, cond),
+            (~(det >= parallel), 3, 0, det),
+            (~(jt >= serial), 4, 3, jt),
+            (high | wide, 2, np.where(high, 1, 2), np.nan),
+        ]
+        for bad, code, lb, v in criteria:
+            reason[bad] = code
+            limb[bad] = np.broadcast_to(lb, n)[bad]
+            if v is None:  # the joint angle of the limited joint
+                v = theta[np.arange(n), np.clip(limb - 1, 0, 3)]
+            value[bad] = np.broadcast_to(v, n)[bad]
+        return Usability(reason == 0, reason, limb, value)
 
     def joint_reference(self, pose, pose_dot, pose_ddot):
         scale = np.array([1 / 0.3, 1 / 0.3, 1.0, 1.0])
@@ -344,7 +383,7 @@ def test_sample_outside_the_trajectory():
 def test_default_cycle_passes_the_fake_robot_with_one_call_per_measure():
     robot = FakeRobot()
     report = check(pick_and_place_cycle(), robot)
-    assert robot.calls == {"inverse_kinematics": 1, "singularity_measures": 1}
+    assert robot.calls == {"inverse_kinematics": 1, "singularity_measures": 1, "usable": 1}
     assert report.min_det_jx_normalized[0] == pytest.approx(1.0 - 0.1525)
     # First reached when the horizontal move ends, at 0.25 s - t_s.
     t_v = default_lift_duration(0.25)

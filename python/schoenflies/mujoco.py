@@ -556,7 +556,8 @@ class MujocoPlant:
         """Loop-closure errors of the current state (after ``mj_forward``).
 
         ``connect``: largest distance between a rod end and its platform point [m];
-        ``screw``: violation of the transmission, ``travel - offset = h phi / 2 pi`` [m];
+        ``transmission``: violation of the platform transmission,
+        ``travel - offset = h phi / 2 pi`` [m];
         ``loop``: largest ``abs(|C_i - B_i| - l)`` with ``B_i`` from the hinge angle and
         ``C_i`` from the platform coordinates, the core's loop equation (2) [m];
         ``velocity``: largest constraint-velocity error of the equalities [m/s].
@@ -567,7 +568,7 @@ class MujocoPlant:
         pos, vel = d.efc_pos[eq], d.efc_vel[eq]
         connect = float(np.max(np.linalg.norm(pos[:24].reshape(8, 3), axis=1)))
         theta, p = self.theta, self.pose
-        screw = float(d.qpos[self._q_screw] - geo.offset - geo.lead * p[3])
+        transmission = float(d.qpos[self._q_screw] - geo.offset - geo.lead * p[3])
         loop = 0.0
         for i in range(4):
             e = geo.frames[i] @ np.array([math.cos(theta[i]), math.sin(theta[i]), 0.0])
@@ -579,7 +580,7 @@ class MujocoPlant:
             loop = max(loop, abs(float(np.linalg.norm(ci - bi)) - geo.link))
         return {
             "connect": connect,
-            "screw": abs(screw),
+            "transmission": abs(transmission),
             "loop": loop,
             "velocity": float(np.max(np.abs(vel))),
         }

@@ -112,26 +112,13 @@ _TABLES = tuple(s for s in SECTIONS if s != "limb")
 
 
 def _unknown(name: str, where: str, known: list[str]) -> ParameterError:
-    """The error for a key the schema does not know, with what to write instead."""
+    """The error for a key the schema does not know, with what to write instead (the core's
+    wording, ``schema::unknown_key_hint``: renamed keys, ``*_mm`` keys, the nearest key)."""
+    hint = _core.unknown_key_hint(name)
     if name in RENAMED:
-        new, how = RENAMED[name]
-        return ParameterError(
-            f"{where}: `{name}` was renamed to `{new}` ({how})", key=name, value=None
-        )
-    leaf = name.split(".", 1)[-1]
-    if leaf.endswith("_mm"):
-        si = name[: -len("_mm")]
-        if si in _BY_NAME:
-            k = _BY_NAME[si]
-            return ParameterError(
-                f"{where}: `{name}`: robot files are SI, write `{k.leaf} = ...` in {k.unit} "
-                f"(value in mm / 1000) instead",
-                key=name,
-            )
-    close = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
-    hint = f"; did you mean `{close[0]}`?" if close else ""
+        return ParameterError(f"{where}: `{name}` {hint}", key=name, value=None)
     return ParameterError(
-        f"{where}: unknown key `{name}`{hint} (known: {', '.join(sorted(known))})", key=name
+        f"{where}: unknown key `{name}`: {hint} (known: {', '.join(sorted(known))})", key=name
     )
 
 
@@ -346,12 +333,10 @@ def resolve_key(name: str) -> str:
         raise ParameterError(
             f"parameter name `{name}` is ambiguous: use one of {', '.join(hits)}", key=name
         )
+    hint = _core.unknown_key_hint(name)
     if name in RENAMED:
-        new, how = RENAMED[name]
-        raise ParameterError(f"parameter `{name}` was renamed to `{new}` ({how})", key=name)
-    close = difflib.get_close_matches(name, [*_BY_NAME, *(k.leaf for k in SCHEMA)], n=1)
-    hint = f"; did you mean `{close[0]}`?" if close else ""
-    raise ParameterError(f"unknown parameter `{name}`{hint}", key=name)
+        raise ParameterError(f"parameter `{name}` {hint}", key=name)
+    raise ParameterError(f"unknown parameter `{name}`: {hint}", key=name)
 
 
 if __name__ == "__main__":  # pragma: no cover - `python -m schoenflies.params`

@@ -294,7 +294,11 @@ def reproduce(
             "working_mode": robot.working_mode,
             "home_mm": [1e3 * v for v in robot.home[:3]],
             "payload_kg": robot.params["inertia.payload"],
-            "screw_lead_m_per_rev": robot.params["platform.lead"],
+            "platform": _transmission(robot),
+            "platform_lead_m_per_rev": robot.params["platform.lead"],
+            # Largest |d phi / d theta_i| at home [rad/rad]: how much the transmission
+            # amplifies the joint errors into the orientation error.
+            "phi_gain_rad_per_rad": float(np.max(np.abs(robot.jacobians(robot.home).j[3]))),
         },
         "cycle": {
             "cpm": 120.0,
@@ -407,6 +411,15 @@ def _max_rate_lines(s: dict[str, Any]) -> list[str]:
 
 def _f(v: float, nd: int = 3) -> str:
     return f"{v:.{nd}f}"
+
+
+def _transmission(robot: Robot) -> str:
+    """The platform transmission in words (from ``[platform]``)."""
+    axis = np.asarray(robot.params["platform.axis"], dtype=float)
+    if abs(axis[2]) > 1.0 - 1e-12:
+        return "screw pair along z (Heli4-type platform)"
+    ax = ", ".join(f"{v:g}" for v in axis)
+    return f"rack and pinion along ({ax}) (I4L-type platform)"
 
 
 def _robot_name(s: dict[str, Any]) -> str:
@@ -552,8 +565,8 @@ def render_report(s: dict[str, Any]) -> str:
         "## Setup",
         "",
         f"- Robot: {_robot_name(s)}, working mode "
-        f"`{s['robot']['working_mode']}`, screw lead "
-        f"{s['robot']['screw_lead_m_per_rev'] * 1e3:.0f} mm/rev, "
+        f"`{s['robot']['working_mode']}`, {s['robot']['platform']} of lead "
+        f"{s['robot']['platform_lead_m_per_rev'] * 1e3:.0f} mm/rev, "
         f"payload {s['robot']['payload_kg']:g} kg.",
         f"- Test cycle: {cyc['rise_mm']:.1f} mm up, {cyc['span_mm']:.1f} mm across, down and back "
         f"at {cyc['cpm']:g} cycles/min (period {cyc['period_s']:.3f} s); path "
@@ -601,8 +614,9 @@ def render_report(s: dict[str, Any]) -> str:
         "paper's "
         f"gains; the peak orientation error goes from {_f(pg['peak_orientation_error_deg'], 3)} "
         f"to {_f(og['peak_orientation_error_deg'], 3)} deg: Eq. 26 weighs the four joint errors "
-        "alike, while `phi` follows the difference between the upper and the lower limbs' "
-        "errors, amplified by the screw (the last row of `J` is about 20 rad/rad). "
+        "alike, while `phi` follows the difference between the slider's and the carrier's "
+        "limbs' errors, amplified by the platform transmission (the last row of `J` reaches "
+        f"{s['robot']['phi_gain_rad_per_rad']:.0f} rad/rad at home). "
         "`--objective max_pose_error` optimises the pose instead.",
         "",
     ]
@@ -649,8 +663,9 @@ def render_report(s: dict[str, Any]) -> str:
         "is the model mismatch the feedback has to reject; its size depends on how different "
         "the two models are, which the paper does not quantify.",
         "- **The pose errors follow from the joint errors** through the Jacobian: the "
-        "orientation error is amplified by the screw (1 mm of relative travel of the "
-        f"sub-platforms is {360.0 / (s['robot']['screw_lead_m_per_rev'] * 1e3):.1f} deg of "
+        "orientation error is amplified by the platform transmission (1 mm of relative travel "
+        f"of the sub-platforms is {360.0 / (s['robot']['platform_lead_m_per_rev'] * 1e3):.1f} "
+        "deg of "
         "end-effector rotation), so the lead we chose sets the ratio of orientation to position "
         "error.",
         _lambda_bullet(s),

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from . import _checks, _core
+from ._style import AXIS_COLOURS
 from .control import ComputedTorque, Controller
 from .errors import ParameterError
 
@@ -29,7 +30,6 @@ Array = np.ndarray
 
 #: One colour per joint / axis, the same in every figure.
 JOINT_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
-AXIS_COLOURS = {"x": "tab:blue", "y": "tab:orange", "z": "tab:green", "phi": "tab:purple"}
 
 
 def _positive(name: str, value: Any) -> float:

@@ -3,8 +3,9 @@
 //!
 //! Driven by the core's one schema ([`schema::SCHEMA`]): the sections are
 //! [`schema::SECTIONS`], every row of a section is read from its table as a [`SValue`] of the
-//! row's [`Kind`] (per-limb rows from the four `[[limb]]` tables); unknown keys, keys of
-//! earlier versions ([`schema::renamed`]: the error names the replacement), missing keys (with
+//! row's [`Kind`] (per-limb rows from the four `[[limb]]` tables); unknown keys (worded by
+//! [`schema::unknown_key_hint`]: the replacement of a renamed key, the SI key of a `*_mm` key,
+//! the nearest key), missing keys (with
 //! their unit) and wrong types are named here; the values' ranges are checked by the core's
 //! `Model::new`, exactly as the Python package does (`params.nested_to_flat`, then the native
 //! model). `tests/test_c_abi.py` checks that every robot Python writes reads back here to the
@@ -41,16 +42,9 @@ fn only_schema_keys(t: &Table<'_>, section: &'static str) -> CResult<()> {
             continue;
         }
         let dotted = format!("{section}.{key}");
-        return Err(match schema::renamed(&dotted) {
-            Some((new, how)) => t.key_error(key, format!("was renamed to `{new}`: {how}")),
-            None => {
-                let known: Vec<&str> = rows(section).map(|s| s.leaf()).collect();
-                t.key_error(
-                    key,
-                    format!("is not a known key here (known: {})", known.join(", ")),
-                )
-            }
-        });
+        let hint = schema::unknown_key_hint(&dotted);
+        let known: Vec<&str> = rows(section).map(|s| s.leaf()).collect();
+        return Err(t.key_error(key, format!("{hint} (known: {})", known.join(", "))));
     }
     Ok(())
 }

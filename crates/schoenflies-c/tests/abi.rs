@@ -158,6 +158,11 @@ fn bad_robot_files_name_the_key() {
         &["`inertia.payload_mass` is not a known key"],
     );
     case(
+        &PROTOTYPE_TOML.replace("payload = 1.0", "paylod = 1.0"),
+        SfStatus::SfErrParameter,
+        &["`inertia.paylod` is not a known key; did you mean `inertia.payload`?"],
+    );
+    case(
         &PROTOTYPE_TOML.replace("coulomb = [0.2, 0.2, 0.2, 0.2]", "coulomb = [0.2, 0.2]"),
         SfStatus::SfErrParameter,
         &["friction.coulomb", "4 numbers", "got 2"],

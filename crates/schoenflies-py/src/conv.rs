@@ -59,8 +59,8 @@ pub fn params_from_dict(d: &Bound<'_, PyDict>) -> PyResult<RobotParams> {
         let k: String = k.extract()?;
         if schema::spec(&k).is_none() {
             let msg = match schema::renamed(&k) {
-                Some((new, how)) => format!("parameter `{k}` was renamed to `{new}`: {how}"),
-                None => format!("unknown parameter `{k}`"),
+                Some(_) => format!("parameter `{k}` {}", schema::unknown_key_hint(&k)),
+                None => format!("unknown parameter `{k}`: {}", schema::unknown_key_hint(&k)),
             };
             return Err(parameter_error(&k, msg));
         }

@@ -528,6 +528,12 @@ pub fn renamed_keys() -> Vec<(&'static str, &'static str, &'static str)> {
     schoenflies::params::schema::RENAMED.to_vec()
 }
 
+/// What to write instead of a key the schema does not know (the core's wording).
+#[pyfunction]
+pub fn unknown_key_hint(key: &str) -> String {
+    schoenflies::params::schema::unknown_key_hint(key)
+}
+
 /// All 16 working modes.
 #[pyfunction]
 pub fn all_modes() -> Vec<String> {

@@ -253,12 +253,19 @@ impl Model {
             .fold(f64::NEG_INFINITY, f64::max);
         let reach = g.b + g.l + self.platform.offset.abs();
         let n = 400;
-        // The longest run of good samples.
+        // The longest run of good samples; the failures counted per verdict code.
         let (mut best, mut run_start) = ((0usize, 0usize), None::<usize>);
+        let mut failures = [0usize; 10];
         for k in 1..=n {
             let good = k < n && {
                 let pose = Vector4::new(0.0, 0.0, top - reach * k as f64 / n as f64, 0.0);
-                self.usable(&pose, self.params.mode, &opts).is_ok()
+                match self.usable(&pose, self.params.mode, &opts) {
+                    Ok(_) => true,
+                    Err(v) => {
+                        failures[v.code() as usize] += 1;
+                        false
+                    }
+                }
             };
             match (good, run_start) {
                 (true, None) => run_start = Some(k),
@@ -272,13 +279,42 @@ impl Model {
             }
         }
         if best.1 - best.0 < 2 {
+            // Name what failed most along the axis.
+            let worst = (1..failures.len())
+                .max_by_key(|&c| failures[c])
+                .unwrap_or(0);
+            let (key, reason) = match worst {
+                3 => (
+                    "limb.platform",
+                    "the robot cannot assemble: every reachable pose below the base centre is \
+                     a parallel (type II) singularity in the working mode. With a horizontal \
+                     platform.axis, the split of limb.platform decides: the slider's limbs must \
+                     face the carrier's across the axis (e.g. 1-2 against 3-4, see \
+                     docs/kinematics.md)",
+                ),
+                4 => (
+                    "geometry.working_mode",
+                    "the robot cannot assemble: every reachable pose below the base centre is \
+                     a serial (type I) singularity in the working mode (check the working mode, \
+                     limb.tilt and limb.pan)",
+                ),
+                8 => (
+                    "limits.arm_clearance",
+                    "the robot cannot assemble: the proximal arms are closer than \
+                     limits.arm_clearance at every reachable pose below the base centre",
+                ),
+                _ => (
+                    "geometry",
+                    "the robot cannot assemble: no pose below the base centre is reachable \
+                     and usable (non-singular, arms clear) in the working mode (check b, l, \
+                     r, the limb bases and limits.arm_clearance)",
+                ),
+            };
             return Err(Error::Parameter {
-                key: "geometry",
+                key,
                 limb: None,
-                value: g.l,
-                reason: "the robot cannot assemble: no pose below the base centre is reachable \
-                         and usable (non-singular, arms clear) in the working mode (check b, l, \
-                         r, the limb bases and limits.arm_clearance)",
+                value: failures[worst] as f64,
+                reason,
             });
         }
         let k_mid = (best.0 + best.1 - 1) as f64 / 2.0;
@@ -499,6 +535,24 @@ mod tests {
         match strict.usable(&m.home, m.params.mode, &loose) {
             Err(Verdict::Serial { measure, .. }) => assert!(measure < 0.9, "{measure}"),
             other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_diagonal_split_on_a_horizontal_axis_is_named() {
+        // I4L-type axis along x with limbs 1 and 3 on the slider: J_x is singular all along
+        // the vertical axis; the error names limb.platform, not the lengths.
+        let mut p = RobotParams::i4l();
+        p.limbs[0].platform = crate::SubPlatform::Slider;
+        p.limbs[1].platform = crate::SubPlatform::Carrier;
+        p.limbs[2].platform = crate::SubPlatform::Slider;
+        p.limbs[3].platform = crate::SubPlatform::Carrier;
+        match Model::new(p) {
+            Err(Error::Parameter { key, reason, .. }) => {
+                assert_eq!(key, "limb.platform", "{reason}");
+            }
+            Err(e) => panic!("{e}"),
+            Ok(_) => panic!("a singular split built"),
         }
     }
 }

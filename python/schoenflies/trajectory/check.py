@@ -1,5 +1,6 @@
-"""The check of a trajectory against a robot: reachability, singularities, limits, and the
-core's usability verdict (platform travel, arm clearance, joint-angle jumps)."""
+"""The check of a trajectory against a robot: the core's one usability verdict per sample
+(reachability, platform travel, singularities, joint limits, arm clearance, joint-angle
+jumps), and a report of the margins."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..errors import TrajectoryError, UnreachablePoseError
+from ..errors import ParameterError, TrajectoryError
 from ._common import Array, _non_negative
 
 if TYPE_CHECKING:
@@ -88,22 +89,22 @@ def check(
     condition: float | None = None,
     max_jump: float = DEFAULT_MAX_JUMP,
 ) -> CheckReport:
-    """Check every sample of ``trajectory`` against ``robot``: reachable (inverse geometry),
-    clear of parallel and serial singularities, within the joint limits, and, for a robot
-    with the core's :meth:`~schoenflies.Robot.usable` check, ``phi`` within the platform's
-    travel, the arms clear of each other and no joint angle jumping by more than
-    ``max_jump`` [rad] between two samples (a branch change or a wrap through +-180 deg).
+    """Check every sample of ``trajectory`` against ``robot`` with the one usability verdict,
+    :meth:`~schoenflies.Robot.usable` (the core's, as the home search and the workspace map
+    use it): reachable, ``phi`` within the platform's travel, clear of serial and parallel
+    singularities, condition number of ``J`` at most ``condition`` (only if a condition
+    threshold is given or the robot has one), the joints within their limits, the arms clear of
+    each other, and no joint angle jumping by more than ``max_jump`` [rad] between two samples
+    (a branch change or a wrap through +-180 deg). The error is about the *first* bad sample.
 
-    One batch call per measure: ``robot.inverse_kinematics``, ``robot.singularity_measures``.
-    A sample is bad when the inverse geometry fails, when ``|det_jx_normalized| < parallel``
-    (type II), when ``min_jtheta_normalized < serial`` (type I), when ``j_condition >
-    condition`` (only if a condition threshold is given or the robot has one), or when a joint
-    is outside ``robot.joint_limits``. The error is about the *first* bad sample whatever the
-    reason.
+    The report's minima come from ``robot.singularity_measures`` and the joint ranges from
+    ``robot.inverse_kinematics`` (one batch call each, after the verdict passed).
 
     Args:
         trajectory: the trajectory.
-        robot: a :class:`schoenflies.Robot` (or anything with the same methods).
+        robot: a :class:`schoenflies.Robot` (or anything with ``usable``,
+            ``singularity_measures``, ``inverse_kinematics``, ``joint_limits`` and
+            ``singularity_thresholds``).
         parallel, serial, condition: thresholds overriding ``robot.singularity_thresholds``
             (e.g. to demand a margin).
         max_jump: largest joint-angle change between consecutive samples [rad] (default
@@ -114,8 +115,9 @@ def check(
 
     Raises:
         TrajectoryError: with ``time`` [s], ``sample`` (0-based), ``value`` (the pose) and, if
-            a limb is to blame, ``limb`` (1-based); the message gives time, pose (mm, deg),
-            the measure and its threshold.
+            a limb or joint is to blame, ``limb`` (1-based); the message gives time, pose (mm,
+            deg), the measure and its threshold.
+        ParameterError: a robot without ``usable``, or a bad threshold.
     """
     pose = trajectory.pose
     t = trajectory.t
@@ -126,99 +128,43 @@ def check(
             thresholds[key] = _non_negative(key, value)
     thresholds.setdefault("parallel", 0.0)
     thresholds.setdefault("serial", 0.0)
-
-    # Inverse geometry. If sample k is unreachable, samples before k may still fail another
-    # test first, so the others run on pose[:k].
-    unreachable: UnreachablePoseError | None = None
-    try:
-        theta = np.asarray(robot.inverse_kinematics(pose), dtype=float)
-        m = n
-    except UnreachablePoseError as exc:
-        unreachable = exc
-        m = int(exc.sample) if exc.sample is not None else 0
-        theta = np.asarray(robot.inverse_kinematics(pose[:m]), dtype=float) if m else None
-
-    failures: list[tuple[int, str, int | None]] = []  # (sample, reason, limb)
-
-    def first(bad: Array) -> int | None:
-        return int(np.argmax(bad)) if np.any(bad) else None
-
-    measures: dict[str, Array] = {}
-    if m:
-        measures = {
-            k: np.abs(np.asarray(v, dtype=float))
-            for k, v in robot.singularity_measures(pose[:m]).items()
-        }
-        det = measures["det_jx_normalized"]
-        limit = thresholds["parallel"]
-        k = first(~(det >= limit))  # NaN counts as bad
-        if k is not None:
-            reason = f"near a parallel (type II) singularity, |det_jx_normalized| = {det[k]:.3g}"
-            failures.append((k, f"{reason} < threshold {limit:.3g}", None))
-        jt = measures["min_jtheta_normalized"]
-        limit = thresholds["serial"]
-        k = first(~(jt >= limit))
-        if k is not None:
-            limb = None
-            if "min_jtheta_limb" in measures:
-                limb = int(measures["min_jtheta_limb"][k])
-            who = f"limb {limb}" if limb is not None else "a limb"
-            reason = f"near a serial (type I) singularity of {who}, min_jtheta_normalized"
-            failures.append((k, f"{reason} = {jt[k]:.3g} < threshold {limit:.3g}", limb))
-        if "condition" in thresholds and "j_condition" in measures:
-            cond = measures["j_condition"]
-            limit = thresholds["condition"]
-            k = first(~(cond <= limit))
-            if k is not None:
-                reason = f"ill-conditioned, j_condition = {cond[k]:.3g}"
-                failures.append((k, f"{reason} > threshold {limit:.3g}", None))
-        lim_lo, lim_hi = (np.asarray(a, dtype=float) for a in robot.joint_limits)
-        bad = ~((theta >= lim_lo) & (theta <= lim_hi))
-        k = first(np.any(bad, axis=1))
-        if k is not None:
-            i = int(np.argmax(bad[k]))
-            value = math.degrees(theta[k, i])
-            if theta[k, i] < lim_lo[i]:
-                limit_text = f"< theta_min = {math.degrees(lim_lo[i]):.2f} deg"
-            else:
-                limit_text = f"> theta_max = {math.degrees(lim_hi[i]):.2f} deg"
-            reason = f"joint {i + 1} outside its limits, theta_{i + 1} = {value:.2f} deg"
-            failures.append((k, f"{reason} {limit_text}", i + 1))
-    usable = getattr(robot, "usable", None)
-    if m and usable is not None:
-        # The core's check covers what the measures above do not: the platform's travel,
-        # arm clearance and joint-angle jumps (the singularities and limits are reported
-        # above with their thresholds).
-        jump = _non_negative("max_jump", max_jump)
-        u = usable(pose[:m], parallel=0.0, serial=0.0, max_jump=jump)
-        k = first(~u.usable & np.isin(u.reason, (6, 8, 9)))
-        if k is not None:
-            lb = int(u.limb[k]) or None
-            failures.append((k, u.describe(k), lb if int(u.reason[k]) != 6 else None))
-    if unreachable is not None:
-        limb = unreachable.limb
-        reason = f"unreachable, the loop of limb {limb} cannot close ({unreachable})"
-        failures.append((m, reason, limb))
-    if failures:
-        k = min(f[0] for f in failures)
-        reasons = [f for f in failures if f[0] == k]
-        limb = next((f[2] for f in reasons if f[2] is not None), None)
+    jump = _non_negative("max_jump", max_jump)
+    if not callable(getattr(robot, "usable", None)):
+        raise ParameterError(
+            f"robot = {type(robot).__name__}: the check needs robot.usable(pose, ...), the "
+            "usability verdict (schoenflies.Robot has it)",
+            key="robot",
+        )
+    u = robot.usable(
+        pose,
+        parallel=thresholds["parallel"],
+        serial=thresholds["serial"],
+        condition=thresholds.get("condition", math.inf),
+        max_jump=jump,
+    )
+    bad = ~np.asarray(u.usable, dtype=bool)
+    if np.any(bad):
+        k = int(np.argmax(bad))
+        code, limb = int(u.reason[k]), int(u.limb[k])
         raise TrajectoryError(
             f"trajectory fails at t = {t[k]:.6f} s (sample {k}), {_pose_text(pose[k])}: "
-            + "; ".join(f[1] for f in reasons),
+            + _reason(u, k, thresholds, robot),
             time=float(t[k]),
             sample=k,
             value=pose[k].copy(),
-            limb=limb,
-        ) from unreachable
+            limb=limb if limb and code in _LIMB_CODES else None,
+        )
 
+    theta = np.asarray(robot.inverse_kinematics(pose), dtype=float)
+    measures = {
+        k: np.abs(np.asarray(v, dtype=float)) for k, v in robot.singularity_measures(pose).items()
+    }
     det = measures["det_jx_normalized"]
     jt = measures["min_jtheta_normalized"]
     cond = measures.get("j_condition", np.full(n, np.nan))
     kd, kj = int(np.argmin(det)), int(np.argmin(jt))
     kc = int(np.nanargmax(cond)) if np.any(np.isfinite(cond)) else 0
     lim = tuple(np.asarray(a, dtype=float).copy() for a in robot.joint_limits)
-    assert theta is not None
     return CheckReport(
         (float(det[kd]), float(t[kd])),
         (float(jt[kj]), float(t[kj])),
@@ -227,3 +173,34 @@ def check(
         (theta.min(axis=0), theta.max(axis=0)),
         (lim[0], lim[1]),
     )
+
+
+#: Verdict codes whose ``limb`` names a limb or joint to blame (unreachable, serial, joint
+#: limit, arm clearance, joint jump).
+_LIMB_CODES = (2, 4, 7, 8, 9)
+
+
+def _reason(u: Any, k: int, thresholds: dict[str, float], robot: Any) -> str:
+    """The verdict of sample ``k`` in words, with the measure against its threshold."""
+    code, limb, v = int(u.reason[k]), int(u.limb[k]), float(u.value[k])
+    if code == 2:
+        return f"unreachable, the loop of limb {limb} cannot close"
+    if code == 3:
+        return (
+            f"near a parallel (type II) singularity, |det_jx_normalized| = {v:.3g} "
+            f"< threshold {thresholds['parallel']:.3g}"
+        )
+    if code == 4:
+        return (
+            f"near a serial (type I) singularity of limb {limb}, min_jtheta_normalized = "
+            f"{v:.3g} < threshold {thresholds['serial']:.3g}"
+        )
+    if code == 5:
+        return f"ill-conditioned, j_condition = {v:.3g} > threshold {thresholds['condition']:.3g}"
+    if code == 7:
+        lo, hi = (float(np.asarray(a, dtype=float)[limb - 1]) for a in robot.joint_limits)
+        return (
+            f"joint {limb} outside its limits, theta_{limb} = {math.degrees(v):.2f} deg, limits "
+            f"[{math.degrees(lo):.2f}, {math.degrees(hi):.2f}] deg"
+        )
+    return str(u.describe(k))

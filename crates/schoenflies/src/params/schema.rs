@@ -587,6 +587,65 @@ pub fn renamed(key: &str) -> Option<(&'static str, &'static str)> {
         .map(|&(_, new, how)| (new, how))
 }
 
+/// Edit distance between two keys (Levenshtein, on bytes; keys are ASCII).
+fn edit_distance(a: &str, b: &str) -> usize {
+    let (a, b) = (a.as_bytes(), b.as_bytes());
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    let mut row = vec![0; b.len() + 1];
+    for (i, &ca) in a.iter().enumerate() {
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let sub = prev[j] + usize::from(ca != cb);
+            row[j + 1] = sub.min(prev[j + 1] + 1).min(row[j] + 1);
+        }
+        std::mem::swap(&mut prev, &mut row);
+    }
+    prev[b.len()]
+}
+
+/// What to write instead of `key` (`section.leaf`; the keys of `[[limb]]` tables as
+/// `limb.leaf`), a key the schema does not know: its replacement if it was renamed
+/// ([`RENAMED`]), the SI key for a `*_mm` key, or the nearest key of its section. Every loader
+/// (the Python package, the bindings, the C ABI) words its unknown-key errors with it.
+pub fn unknown_key_hint(key: &str) -> String {
+    if let Some((new, how)) = renamed(key) {
+        return format!("was renamed to `{new}`: {how}");
+    }
+    let (section, leaf) = key.split_once('.').unwrap_or(("", key));
+    if let Some(s) = leaf.strip_suffix("_mm").and_then(|stem| {
+        SCHEMA
+            .iter()
+            .find(|s| s.section() == section && s.leaf() == stem)
+    }) {
+        return format!(
+            "robot files are SI: write `{} = ...` in {} (`{}`, the value in mm / 1000) instead",
+            s.leaf(),
+            s.unit,
+            s.key
+        );
+    }
+    let nearest = SCHEMA
+        .iter()
+        .filter(|s| section.is_empty() || s.section() == section)
+        .map(|s| {
+            // Without a section, a leaf name (`payload`) or a dotted key may be meant.
+            let d = edit_distance(s.leaf(), leaf);
+            let d = if section.is_empty() {
+                d.min(edit_distance(s.key, leaf))
+            } else {
+                d
+            };
+            (d, s)
+        })
+        .min_by_key(|(d, _)| *d);
+    match nearest {
+        Some((d, s)) if d <= (leaf.len() / 4).max(2) => {
+            format!("is not a known key; did you mean `{}`?", s.key)
+        }
+        _ => "is not a known key (docs/parameters.md lists every key)".to_string(),
+    }
+}
+
 /// Every number of `p` finite and within its row's range; the error names the key and limb
 /// (the limb for per-joint and per-limb keys).
 pub fn check_ranges(p: &RobotParams) -> Result<()> {
@@ -753,6 +812,26 @@ mod tests {
             assert!((s.set)(&mut p, (s.get)(&other)), "{}", s.key);
         }
         assert_eq!(p, other, "a field of RobotParams has no row in SCHEMA");
+    }
+
+    #[test]
+    fn unknown_keys_get_what_to_write_instead() {
+        let h = unknown_key_hint("geometry.h");
+        assert!(h.contains("renamed to `platform.lead`"), "{h}");
+        let h = unknown_key_hint("geometry.l_mm");
+        assert!(
+            h.contains("write `l = ...` in m") && h.contains("mm / 1000"),
+            "{h}"
+        );
+        let h = unknown_key_hint("inertia.paylod");
+        assert!(h.contains("did you mean `inertia.payload`?"), "{h}");
+        let h = unknown_key_hint("limb.attach_angel");
+        assert!(h.contains("did you mean `limb.attach_angle`?"), "{h}");
+        let h = unknown_key_hint("inertia.colour");
+        assert!(h.contains("is not a known key (docs"), "{h}");
+        let h = unknown_key_hint("paylod");
+        assert!(h.contains("did you mean `inertia.payload`?"), "{h}");
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
     }
 
     #[test]
