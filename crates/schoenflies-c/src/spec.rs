@@ -368,7 +368,20 @@ mod tests {
         assert!(msg("law = 'computed_torque'\nkd = nan").contains("`kd` = NaN must be finite"));
         assert!(msg("law = 'computed_torque'\nmodel = 'exact'").contains("`model` = \"exact\""));
         assert!(msg("law = 'computed_torque'\ntorque_limits = [1, 2]").contains("got 2 values"));
-        assert!(msg("law = 'computed_torque'\npayload = -1").contains("`payload` = -1 kg"));
+        // The payload's range is the core's (RobotParams::with_payload), checked when the
+        // controller is built for a robot: named there with its value.
+        let spec = controller_spec("law = 'computed_torque'\npayload = -1").unwrap();
+        let model = schoenflies::Model::new(schoenflies::RobotParams::prototype()).unwrap();
+        match crate::adapter::ControlStep::new(&model, &spec) {
+            Err(e) => {
+                let m = e.to_string();
+                assert!(
+                    m.contains("payload") && m.contains("-1") && m.contains(">= 0"),
+                    "{m}"
+                );
+            }
+            Ok(_) => panic!("a negative payload was accepted"),
+        }
         assert!(msg("{\"law\": ").contains("not valid JSON"));
         assert!(msg("law = ").contains("not valid TOML"));
         assert!(msg("[1, 2]").contains("not valid TOML"));
