@@ -25,6 +25,8 @@ from .errors import (
     MissingDependencyError,
     ParameterError,
     PlantError,
+    ResourceError,
+    SchedulerError,
     SchoenfliesError,
     SimulationDivergedError,
     SingularityError,
@@ -46,6 +48,7 @@ from .maxrate import (
 from .optimize import GainOptimizationResult, optimize_gains
 from .robot import ALL_MODES, ArmPair, Jacobians, LimbMode, ModeDescription, Robot
 from .simulation import SimulationResult, simulate
+from .sweep import SweepResult, load_sweep, sweep
 from .trajectory import (
     CartesianTrajectory,
     CheckReport,
@@ -81,12 +84,15 @@ __all__ = [
     "PIDComputedTorque",
     "ParameterError",
     "PlantError",
+    "ResourceError",
     "Robot",
+    "SchedulerError",
     "SchoenfliesError",
     "SimulationDivergedError",
     "SimulationResult",
     "SingularityError",
     "SizingReport",
+    "SweepResult",
     "TorqueProfile",
     "TrajectoryError",
     "UnidentifiableWarning",
@@ -99,11 +105,13 @@ __all__ = [
     "from_csv",
     "from_waypoints",
     "identify",
+    "load_sweep",
     "max_rate",
     "max_rate_curve",
     "optimize_gains",
     "pick_and_place_cycle",
     "simulate",
     "sizing",
+    "sweep",
     "time_optimal",
 ]

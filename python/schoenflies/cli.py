@@ -795,6 +795,93 @@ def max_rate_cmd(
 # ---- end of the max-rate block --------------------------------------------------------------
 
 
+# ---- scale block (issue 14): sweeps on Dask, design optimisation -------------------------------
+
+
+def _progress_bar(label: str, unit: str) -> object:
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    return Progress(
+        TextColumn(label),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn(unit),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        console=console,
+    )
+
+
+@app.command("sweep")
+def sweep_cmd(
+    spec: Annotated[Path, typer.Argument(help="sweep spec TOML file (docs/sweep.md)")],
+    out: Annotated[Path, typer.Option(help="write results.parquet, spec.json, spec.toml here")],
+    scheduler: Annotated[
+        str | None,
+        typer.Option(help="Dask scheduler address, e.g. tcp://host:8786 (default: local threads)"),
+    ] = None,
+    chunk_size: Annotated[
+        int | None, typer.Option(help="runs per task (default: about 4 tasks per thread)")
+    ] = None,
+    workers: Annotated[
+        int | None, typer.Option(help="local threads (default: all cores; not with --scheduler)")
+    ] = None,
+    timeout: Annotated[
+        float, typer.Option(help="seconds to reach the scheduler and find a worker")
+    ] = 10.0,
+) -> None:
+    """Run a parameter sweep (cartesian product of the spec's values) locally or on Dask."""
+    import shutil
+
+    from .sweep import count_runs, load_spec, normalize_spec
+
+    s = load_spec(spec)
+    n = count_runs(normalize_spec(s.spec, s.controller))
+    where = f"Dask scheduler {scheduler}" if scheduler else "local threads"
+    console.print(f"{n} runs on {where}")
+    with _progress_bar("sweep", "runs") as bar:  # type: ignore[attr-defined]
+        task = bar.add_task("sweep", total=n)
+        res = s.run(
+            scheduler,
+            chunk_size=chunk_size,
+            workers=workers,
+            timeout=timeout,
+            progress=lambda done, total: bar.update(task, completed=done),
+        )
+    path = res.save(out)
+    shutil.copyfile(spec, out / "spec.toml")
+    t = res.table
+    ok = t[t["status"] == "ok"]
+    table = Table(
+        title=f"sweep of {n} runs ({res.meta['engine']}, {res.meta['wall_time_s']:.1f} s)"
+    )
+    for col in ("runs ok", "failed", "peak |tau| min..max [N m]", "IAE min..max [rad s]"):
+        table.add_column(col, justify="right")
+    if len(ok):
+        tau = f"{ok['max_peak_tau_Nm'].min():.3f}..{ok['max_peak_tau_Nm'].max():.3f}"
+        iae = f"{ok['iae_rad_s'].min():.4g}..{ok['iae_rad_s'].max():.4g}"
+    else:
+        tau = iae = "-"
+    table.add_row(str(len(ok)), str(len(t) - len(ok)), tau, iae)
+    console.print(table)
+    failed = t[t["status"] != "ok"]
+    for _, row in failed.head(5).iterrows():
+        console.print(f"run {row['run']}: {row['status']}: {row['error']}")
+    if len(failed) > 5:
+        console.print(f"... and {len(failed) - 5} more failed runs (see the status column)")
+    console.print(f"wrote {path}, {out / 'spec.json'} and {out / 'spec.toml'}")
+
+
+# ---- end of the scale block -----------------------------------------------------------------
+
+
 def main() -> None:
     """Entry point: typer reports usage errors itself (exit 2); schoenflies errors and OS
     errors become one line on stderr and exit status 2, never a traceback."""

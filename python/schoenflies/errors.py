@@ -17,6 +17,8 @@ __all__ = [
     "MissingDependencyError",
     "ParameterError",
     "PlantError",
+    "ResourceError",
+    "SchedulerError",
     "SchoenfliesError",
     "SimulationDivergedError",
     "SingularityError",
@@ -89,6 +91,20 @@ class SimulationDivergedError(SchoenfliesError, RuntimeError):
 
 class MissingDependencyError(SchoenfliesError, ImportError):
     """An optional dependency (e.g. the ``mujoco`` extra) is not installed."""
+
+
+class ResourceError(SchoenfliesError, MemoryError):
+    """A job would need more memory than the machine has: refused before anything is
+    allocated. ``value`` is the estimated need [bytes], ``available`` what there is [bytes]."""
+
+    available: int | None = None
+
+
+class SchedulerError(SchoenfliesError, ConnectionError):
+    """The Dask scheduler at ``address`` cannot be reached (within the timeout), has no
+    workers, or went away during a sweep."""
+
+    address: str | None = None
 
 
 class ControllerError(SchoenfliesError, RuntimeError):

@@ -193,6 +193,11 @@ class Robot:
         doc = flat_to_nested(flat)
         return Robot(nested_to_flat(doc, source="replace()"))
 
+    def __reduce__(self) -> tuple[Any, tuple[dict[str, Any]]]:
+        """Pickled as its parameters (the native model is rebuilt): robots travel to Dask
+        workers and process pools."""
+        return (Robot, (self._flat,))
+
     def __eq__(self, other: object) -> bool:
         return isinstance(other, Robot) and self._flat == other._flat
 

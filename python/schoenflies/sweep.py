@@ -1,0 +1,985 @@
+"""Parameter sweeps: many closed-loop simulations over a grid of robot, controller, rate and
+trajectory values, on local threads or on the workers of a Dask cluster (``docs/sweep.md``).
+
+A *spec* maps keys to lists of values; the sweep runs their cartesian product (the last key
+varies fastest), or, given a list of such dicts, the products one after the other. Keys:
+
+- robot-file keys (``inertia.payload``, ``geometry.b``, ``limb.base``, ... exactly as in the
+  robot TOML, see ``docs/parameters.md``); per-limb and per-joint keys take one list of 4
+  values per candidate;
+- ``controller.<field>``: a field of the controller (``controller.kp``, ``controller.kd``,
+  ``controller.lam``, ``controller.model``, ...);
+- ``cpm`` and ``trajectory.<argument>`` (``length``, ``height``, ``rotation``, ``dwell``,
+  ``blend``, ``direction``, ``motion_law``) of a :func:`~schoenflies.pick_and_place_cycle`;
+- options of :func:`~schoenflies.simulate` (``control_rate``, ``cycles``, ``plant``,
+  ``torque_noise``, ``seed``, ...).
+
+Each run is one :func:`~schoenflies.simulate` call and gives one row (its spec values, status
+and metrics with units in the column names); rows are ordered by run index whichever engine
+ran them, and a run computes the same bits on any engine. On Dask the runs go out in chunks,
+one task each, keyed by the chunk's content: a chunk lost with its worker is recomputed by Dask
+and its rows arrive exactly once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import inspect
+import itertools
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import _checks
+from .control import ComputedTorque, Controller
+from .errors import (
+    MissingDependencyError,
+    ParameterError,
+    ResourceError,
+    SchedulerError,
+    SchoenfliesError,
+)
+from .params import SCHEMA
+
+__all__ = [
+    "METRIC_COLUMNS",
+    "SIMULATE_KEYS",
+    "TRAJECTORY_KEYS",
+    "SweepResult",
+    "SweepSpec",
+    "connect",
+    "count_runs",
+    "expand_spec",
+    "load_spec",
+    "load_sweep",
+    "normalize_spec",
+    "sweep",
+]
+
+_ROBOT_KEYS = {k.name: k for k in SCHEMA}
+_SCALAR_KINDS = ("float", "str", "real", "choice", "mode")
+#: Arguments of :func:`pick_and_place_cycle` a spec may vary (``cpm`` also without prefix).
+TRAJECTORY_KEYS = (
+    "cpm",
+    "length",
+    "height",
+    "direction",
+    "rotation",
+    "dwell",
+    "blend",
+    "motion_law",
+)
+#: Options of :func:`simulate` a spec (or ``simulate_kwargs``) may set: plain values only.
+SIMULATE_KEYS = (
+    "plant",
+    "plant_friction",
+    "plant_payload",
+    "control_rate",
+    "sample_rate",
+    "substeps",
+    "cycles",
+    "torque_limits",
+    "encoder_counts",
+    "velocity_estimator",
+    "velocity_cutoff",
+    "sensor_delay",
+    "angle_noise",
+    "delay",
+    "torque_noise",
+    "seed",
+    "controller_payload",
+    "initial_offset",
+    "max_error",
+    "mujoco_timestep",
+)
+
+_JOINTS = range(1, 5)
+#: The metric columns of every row (NaN where a run failed), units in the names.
+METRIC_COLUMNS: tuple[str, ...] = (
+    *(f"peak_e_{i}_rad" for i in _JOINTS),
+    *(f"peak_e_dot_{i}_rad_s" for i in _JOINTS),
+    *(f"peak_tau_{i}_Nm" for i in _JOINTS),
+    *(f"rms_tau_{i}_Nm" for i in _JOINTS),
+    "max_peak_tau_Nm",
+    "max_rms_tau_Nm",
+    *(f"peak_position_error_{a}_mm" for a in "xyz"),
+    "peak_orientation_error_deg",
+    "iae_rad_s",
+    "ise_rad2_s",
+    "itae_rad_s2",
+    *(f"saturation_{i}" for i in _JOINTS),
+)
+_STATUS_COLUMNS = ("run", "status", "error", "error_time_s")
+
+#: Bytes one row of the result table takes while it is built and assembled (columns of
+#: float64 and the status strings, with pandas' and pyarrow's copies).
+_ROW_BYTES = 8 * (len(METRIC_COLUMNS) + len(_STATUS_COLUMNS)) * 3 + 200
+#: Bytes one logged sample of a running simulation takes (the log arrays, the sampled
+#: reference and the metrics' temporaries).
+_SAMPLE_BYTES = 8 * 4 * 24
+#: Share of the available memory a sweep may plan to use.
+MEMORY_SHARE = 0.8
+
+
+def _scale_dependency(what: str) -> MissingDependencyError:
+    return MissingDependencyError(
+        f"{what} needs the optional 'scale' dependencies (dask[distributed], pandas, pyarrow): "
+        "pip install 'schoenflies[scale]'",
+        key=what,
+    )
+
+
+def _pandas() -> Any:
+    try:
+        import pandas as pd
+    except ImportError:
+        raise _scale_dependency("sweep") from None
+    return pd
+
+
+# ---- the spec ------------------------------------------------------------------------------
+
+
+def _plain(value: Any) -> Any:
+    """numpy scalars and arrays -> Python floats, ints and lists (JSON-able, hashable text)."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    return value
+
+
+def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested tables (as TOML writes ``inertia.payload = [...]``) -> dotted keys."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        name = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(_flatten(v, name + "."))
+        else:
+            out[name] = v
+    return out
+
+
+def _kind(key: str, controller: Controller) -> str:
+    """``robot``, ``controller``, ``trajectory`` or ``simulate``; unknown keys raise."""
+    if key in _ROBOT_KEYS:
+        return "robot"
+    if key.startswith("controller."):
+        name = key.split(".", 1)[1]
+        fields = [f.name for f in dataclasses.fields(controller)] if controller.is_native else []
+        if name not in fields:
+            raise ParameterError(
+                f"spec key `{key}`: {type(controller).__name__} has no field `{name}` "
+                f"(fields: {', '.join(fields) or 'none'})",
+                key=key,
+            )
+        return "controller"
+    if key == "cpm" or (key.startswith("trajectory.") and key.split(".", 1)[1] in TRAJECTORY_KEYS):
+        return "trajectory"
+    if key in SIMULATE_KEYS:
+        return "simulate"
+    raise ParameterError(
+        f"spec key `{key}` is not a parameter: use a robot-file key (e.g. inertia.payload, "
+        f"geometry.b; docs/parameters.md), controller.<field>, cpm, trajectory.<argument> "
+        f"({', '.join(TRAJECTORY_KEYS)}) or a simulate option ({', '.join(SIMULATE_KEYS)})",
+        key=key,
+    )
+
+
+def _values(key: str, values: Any) -> list[Any]:
+    """A spec entry -> the list of its candidate values (a scalar is one candidate of a
+    scalar key; list-valued keys take a list of lists)."""
+    # Scalar kinds of the schema; every other robot key (per joint, per limb, a point) holds
+    # a list in the flat form the robot takes.
+    list_valued = key in _ROBOT_KEYS and _ROBOT_KEYS[key].kind not in _SCALAR_KINDS
+    if isinstance(values, np.ndarray):
+        values = values.tolist()
+    if isinstance(values, list | tuple):
+        values = [_plain(v) for v in values]
+        if list_valued and values and not isinstance(values[0], list | tuple):
+            raise ParameterError(
+                f"spec key `{key}` takes lists (one per limb or joint) as values: give a list of "
+                f"them, e.g. `{key} = [[...], [...]]`",
+                key=key,
+            )
+        return values
+    if list_valued:
+        raise ParameterError(
+            f"spec key `{key}`: give a list of candidate values (each a list), got {values!r}",
+            key=key,
+        )
+    return [_plain(values)]
+
+
+def normalize_spec(spec: Any, controller: Controller | None = None) -> list[dict[str, list[Any]]]:
+    """``spec`` (a dict of key -> values, nested tables allowed, or a list of such) -> a list
+    of flat dicts of key -> list of values, every key checked.
+
+    Raises:
+        ParameterError: an empty sweep, a key that is not a parameter (named), a key without
+            values.
+    """
+    ctrl = ComputedTorque() if controller is None else controller
+    if isinstance(spec, Mapping):
+        parts = [spec]
+    elif isinstance(spec, list | tuple):
+        parts = list(spec)
+    else:
+        raise ParameterError(
+            f"spec must be a dict of key -> values or a list of such dicts, got "
+            f"{type(spec).__name__}",
+            key="spec",
+        )
+    if not parts:
+        raise ParameterError("the sweep is empty: the spec is an empty list", key="spec", value=0)
+    out = []
+    for n, part in enumerate(parts):
+        where = "spec" if isinstance(spec, Mapping) else f"spec[{n}]"
+        if not isinstance(part, Mapping):
+            raise ParameterError(
+                f"{where} must be a dict of key -> values, got {type(part).__name__}", key=where
+            )
+        flat = _flatten(part)
+        if not flat:
+            raise ParameterError(
+                f"the sweep is empty: {where} has no keys (give e.g. "
+                "{'inertia.payload': [0.5, 1.0]})",
+                key=where,
+                value=0,
+            )
+        norm: dict[str, list[Any]] = {}
+        for key, values in flat.items():
+            _kind(key, ctrl)
+            vals = _values(key, values)
+            if not vals:
+                raise ParameterError(
+                    f"the sweep is empty: {where} key `{key}` has no values", key=key, value=0
+                )
+            norm[key] = vals
+        out.append(norm)
+    return out
+
+
+def count_runs(spec: Sequence[Mapping[str, Sequence[Any]]]) -> int:
+    """Number of runs of a normalised spec (computed, nothing expanded)."""
+    return sum(math.prod(len(v) for v in part.values()) for part in spec)
+
+
+def expand_spec(spec: Sequence[Mapping[str, Sequence[Any]]]) -> list[tuple[tuple[str, Any], ...]]:
+    """The runs of a normalised spec in run order: per run, its ``(key, value)`` pairs."""
+    runs = []
+    for part in spec:
+        keys = list(part)
+        for combo in itertools.product(*(part[k] for k in keys)):
+            runs.append(tuple(zip(keys, combo, strict=True)))
+    return runs
+
+
+# ---- one chunk of runs ---------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Context:
+    """What every run of a sweep shares: sent once to each Dask worker."""
+
+    robot: Any
+    trajectory: Any
+    controller: Controller
+    options: dict[str, Any]
+
+
+def _trajectory_args(trajectory: Any) -> dict[str, Any] | None:
+    meta = getattr(trajectory, "meta", {}) or {}
+    if meta.get("kind") != "pick_and_place_cycle":
+        return None
+    return {
+        k: meta[k]
+        for k in (*TRAJECTORY_KEYS, "centre", "cycles", "dt")
+        if k in meta and meta[k] is not None
+    }
+
+
+def _split(values: Sequence[tuple[str, Any]]) -> tuple[dict, dict, dict, dict]:
+    robot, ctrl, traj, sim = {}, {}, {}, {}
+    for key, v in values:
+        if key in _ROBOT_KEYS:
+            robot[key] = v
+        elif key.startswith("controller."):
+            ctrl[key.split(".", 1)[1]] = v
+        elif key == "cpm" or key.startswith("trajectory."):
+            traj[key.split(".", 1)[-1]] = v
+        else:
+            sim[key] = v
+    return robot, ctrl, traj, sim
+
+
+def _nan_metrics() -> dict[str, float]:
+    return dict.fromkeys(METRIC_COLUMNS, math.nan)
+
+
+def _metric_row(m: Mapping[str, Any]) -> dict[str, float]:
+    row: dict[str, float] = {}
+    for name, key in (
+        ("peak_e", "peak_e_rad"),
+        ("peak_e_dot", "peak_e_dot_rad_s"),
+        ("peak_tau", "peak_tau_Nm"),
+        ("rms_tau", "rms_tau_Nm"),
+    ):
+        unit = key[len(name) + 1 :]
+        for i, v in enumerate(m[key]):
+            row[f"{name}_{i + 1}_{unit}"] = float(v)
+    row["max_peak_tau_Nm"] = float(np.max(m["peak_tau_Nm"]))
+    row["max_rms_tau_Nm"] = float(np.max(m["rms_tau_Nm"]))
+    for a, v in zip("xyz", m["peak_position_error_mm"], strict=True):
+        row[f"peak_position_error_{a}_mm"] = float(v)
+    for key in ("peak_orientation_error_deg", "iae_rad_s", "ise_rad2_s", "itae_rad_s2"):
+        row[key] = float(m[key])
+    for i, v in enumerate(m["saturation_counts"]):
+        row[f"saturation_{i + 1}"] = float(v)
+    return row
+
+
+def _run_chunk(ctx: _Context, runs: Sequence[tuple[int, tuple[tuple[str, Any], ...]]]) -> dict:
+    """Simulate the runs of one chunk -> columns (``run``, status, metrics), in run order.
+
+    The one place that runs simulations for a sweep. A run whose robot, trajectory or
+    simulation fails with a schoenflies error gets its status (the error's class) and message
+    instead of metrics; anything else (a bug) propagates.
+    """
+    from .simulation import simulate
+    from .trajectory import pick_and_place_cycle
+
+    robots: dict[str, Any] = {}
+    trajectories: dict[str, Any] = {}
+    base_traj = _trajectory_args(ctx.trajectory)
+    cols: dict[str, list[Any]] = {c: [] for c in (*_STATUS_COLUMNS, *METRIC_COLUMNS)}
+    for index, values in runs:
+        r_changes, c_changes, t_changes, s_changes = _split(values)
+        row: dict[str, Any] = {"run": index, "status": "ok", "error": "", "error_time_s": math.nan}
+        try:
+            rkey = json.dumps(r_changes, sort_keys=True)
+            if rkey not in robots:
+                robots[rkey] = ctx.robot.replace(r_changes) if r_changes else ctx.robot
+            tkey = json.dumps(t_changes, sort_keys=True)
+            if tkey not in trajectories:
+                if t_changes:
+                    assert base_traj is not None  # checked by sweep()
+                    trajectories[tkey] = pick_and_place_cycle(**{**base_traj, **t_changes})
+                else:
+                    trajectories[tkey] = ctx.trajectory
+            ctrl = dataclasses.replace(ctx.controller, **c_changes) if c_changes else ctx.controller
+            res = simulate(robots[rkey], trajectories[tkey], ctrl, **{**ctx.options, **s_changes})
+            row.update(_metric_row(res.metrics))
+        except SchoenfliesError as e:
+            row.update(_nan_metrics())
+            row["status"] = type(e).__name__
+            row["error"] = str(e)
+            row["error_time_s"] = math.nan if e.time is None else float(e.time)
+        for c in cols:
+            cols[c].append(row[c])
+    return cols
+
+
+def _identity(x: Any) -> Any:
+    return x
+
+
+# ---- results -------------------------------------------------------------------------------
+
+
+@dataclass
+class SweepResult:
+    """Rows of a sweep and what produced them.
+
+    Attributes:
+        table: ``pandas.DataFrame``, one row per run in run order: ``run``, one column per
+            spec key (its value), ``status`` (``"ok"`` or the error's class), ``error``,
+            ``error_time_s`` and :data:`METRIC_COLUMNS` (units in the names).
+        spec: the normalised spec (list of dicts of key -> values).
+        meta: base robot (TOML text), controller, trajectory, simulate options, engine,
+            number of runs and chunks, wall time [s], schoenflies version.
+    """
+
+    table: Any
+    spec: list[dict[str, list[Any]]]
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> Any:
+        """The rows whose run finished (``status == "ok"``)."""
+        return self.table[self.table["status"] == "ok"]
+
+    def save(self, out: str | os.PathLike[str]) -> Path:
+        """Write ``results.parquet`` (pyarrow; spec and meta in its metadata under
+        ``schoenflies``) and ``spec.json`` beside it into directory ``out``; returns the
+        Parquet path. :func:`load_sweep` reads them back."""
+        try:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+        except ImportError:
+            raise _scale_dependency("SweepResult.save") from None
+        d = Path(out)
+        d.mkdir(parents=True, exist_ok=True)
+        doc = {"spec": self.spec, "meta": self.meta}
+        text = json.dumps(doc, indent=2, default=str)
+        table = pa.Table.from_pandas(self.table, preserve_index=False)
+        md = dict(table.schema.metadata or {})
+        md[b"schoenflies"] = text.encode()
+        table = table.replace_schema_metadata(md)
+        path = d / "results.parquet"
+        pq.write_table(table, path)
+        (d / "spec.json").write_text(text + "\n", encoding="utf-8")
+        return path
+
+
+def load_sweep(path: str | os.PathLike[str]) -> SweepResult:
+    """Read a sweep written by :meth:`SweepResult.save` (the directory or its Parquet file)."""
+    try:
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise _scale_dependency("load_sweep") from None
+    p = Path(path)
+    if p.is_dir():
+        p = p / "results.parquet"
+    try:
+        table = pq.read_table(p)
+    except (OSError, ValueError) as e:
+        raise ParameterError(f"cannot read sweep results {p}: {e}", key=str(p)) from None
+    raw = (table.schema.metadata or {}).get(b"schoenflies")
+    if raw is None:
+        raise ParameterError(f"{p} was not written by SweepResult.save (no spec)", key=str(p))
+    doc = json.loads(raw)
+    return SweepResult(table.to_pandas(), doc["spec"], doc["meta"])
+
+
+# ---- memory --------------------------------------------------------------------------------
+
+
+def available_memory() -> int:
+    """Memory available for new allocations [bytes] (``MemAvailable`` on Linux)."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not Linux or macOS
+        return 2**62
+
+
+def _fmt_bytes(n: float) -> str:
+    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
+        if abs(n) < 1000.0:
+            return f"{n:.3g} {unit}"
+        n /= 1000.0
+    return f"{n:.3g} EB"
+
+
+def _samples_per_run(spec: list[dict[str, list[Any]]], trajectory: Any, options: dict) -> float:
+    """Most samples one run of the sweep logs (largest rate x cycles x duration)."""
+
+    def largest(key: str, default: Any) -> float:
+        vals = [default] + [v for part in spec for v in part.get(key, [])]
+        nums = [float(v) for v in vals if isinstance(v, int | float) and not isinstance(v, bool)]
+        return max(nums) if nums else 0.0
+
+    rate = max(
+        largest("control_rate", options.get("control_rate", 4000.0) or 4000.0),
+        largest("sample_rate", options.get("sample_rate") or 0.0),
+    )
+    cycles = largest("cycles", options.get("cycles", 1))
+    duration = float(trajectory.duration)
+    cpms = [
+        float(v)
+        for part in spec
+        for key in ("cpm", "trajectory.cpm")
+        for v in part.get(key, [])
+        if isinstance(v, int | float) and not isinstance(v, bool) and v > 0
+    ]
+    base_cpm = (getattr(trajectory, "meta", {}) or {}).get("cpm")
+    if cpms and base_cpm:
+        duration *= float(base_cpm) / min(cpms)
+    return rate * cycles * duration + 1.0
+
+
+def _check_memory(
+    n_runs: int,
+    samples: float,
+    concurrent: int,
+    n_spec_columns: int,
+    max_memory: int | None,
+) -> dict[str, int]:
+    per_row = _ROW_BYTES + 8 * 3 * n_spec_columns
+    working = concurrent * samples * _SAMPLE_BYTES
+    need = n_runs * per_row + working
+    have = int(MEMORY_SHARE * available_memory()) if max_memory is None else int(max_memory)
+    if need > have:
+        limit = "max_memory" if max_memory is not None else f"{MEMORY_SHARE:.0%} of what is free"
+        raise ResourceError(
+            f"the sweep of {n_runs:,} runs needs about {_fmt_bytes(need)} ({_fmt_bytes(per_row)} "
+            f"per run for its table, {_fmt_bytes(working)} for {concurrent} simulations of "
+            f"{samples:,.0f} samples in flight), more than the {_fmt_bytes(have)} it may use "
+            f"({limit}): "
+            "split the spec into smaller sweeps or coarsen the grid",
+            key="spec",
+            value=int(need),
+            available=have,
+        )
+    return {"estimated_bytes": int(need), "available_bytes": have}
+
+
+# ---- Dask ----------------------------------------------------------------------------------
+
+
+def connect(address: str, timeout: float = 10.0) -> Any:
+    """A ``dask.distributed.Client`` connected to the scheduler at ``address``
+    (``tcp://host:8786``) within ``timeout`` [s], or :class:`SchedulerError` naming it."""
+    try:
+        import distributed
+    except ImportError:
+        raise _scale_dependency("sweep on a Dask scheduler") from None
+    timeout = _checks.real("timeout", timeout, positive=True, unit="s")
+    if not isinstance(address, str) or not address.strip():
+        raise ParameterError(
+            f"scheduler address = {address!r}: expected e.g. 'tcp://host:8786'", key="scheduler"
+        )
+    try:
+        return distributed.Client(address, timeout=timeout, set_as_default=False)
+    except Exception as e:
+        # OSError / TimeoutError: nothing answers; ValueError: a malformed address; anything
+        # else (e.g. MemoryError from a reply's bogus frame length): not a Dask scheduler.
+        raise SchedulerError(
+            f"cannot reach the Dask scheduler at {address} within {timeout:g} s: "
+            f"{type(e).__name__}: {e}",
+            key="scheduler",
+            address=address,
+        ) from None
+
+
+def _client_address(client: Any) -> str:
+    try:
+        return str(client.scheduler.address)
+    except AttributeError:  # pragma: no cover - not a distributed.Client
+        return "?"
+
+
+def _token(obj: Any) -> str:
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def _traj_token(trajectory: Any) -> str:
+    h = hashlib.sha256()
+    for a in (trajectory.t, trajectory.pose, trajectory.pose_dot, trajectory.pose_ddot):
+        h.update(np.ascontiguousarray(a).tobytes())
+    h.update(json.dumps(getattr(trajectory, "meta", {}), sort_keys=True, default=str).encode())
+    return h.hexdigest()
+
+
+def _run_dask(
+    client: Any,
+    ctx: _Context,
+    ctx_token: str,
+    chunks: list[list[tuple[int, tuple[tuple[str, Any], ...]]]],
+    progress: Callable[[int, int], None] | None,
+    n_runs: int,
+    timeout: float,
+) -> list[dict]:
+    import distributed
+
+    address = _client_address(client)
+    try:
+        client.wait_for_workers(1, timeout=timeout)
+    except (TimeoutError, OSError) as e:
+        raise SchedulerError(
+            f"the Dask scheduler at {address} has no workers (waited {timeout:g} s): {e}",
+            key="scheduler",
+            address=address,
+        ) from None
+    # The shared context is a task of its own (not scattered data): if the worker holding
+    # it dies, Dask recomputes it like any other task.
+    ctx_future = client.submit(_identity, ctx, key=f"schoenflies-sweep-context-{ctx_token}")
+    futures = {}
+    for k, chunk in enumerate(chunks):
+        key = f"schoenflies-sweep-{ctx_token[:16]}-{k}-{_token(chunk)[:16]}"
+        futures[client.submit(_run_chunk, ctx_future, chunk, key=key, pure=True)] = k
+    out: list[dict | None] = [None] * len(chunks)
+    done = 0
+    try:
+        for fut in distributed.as_completed(list(futures), loop=client.loop):
+            k = futures[fut]
+            out[k] = fut.result()
+            done += len(chunks[k])
+            if progress is not None:
+                progress(done, n_runs)
+    except (OSError, distributed.client.FutureCancelledError, TimeoutError) as e:
+        raise SchedulerError(
+            f"lost the Dask scheduler at {address} during the sweep: {type(e).__name__}: {e}",
+            key="scheduler",
+            address=address,
+        ) from None
+    except Exception as e:
+        if type(e).__name__ == "KilledWorker":
+            raise SchedulerError(
+                f"a sweep chunk killed every worker it ran on (scheduler {address}): {e}",
+                key="scheduler",
+                address=address,
+            ) from None
+        raise
+    finally:
+        for fut in futures:
+            fut.release()
+        ctx_future.release()
+    return [c for c in out if c is not None]
+
+
+# ---- the sweep -----------------------------------------------------------------------------
+
+
+def sweep(
+    robot: Any,
+    trajectory: Any,
+    spec: Any,
+    client: Any = None,
+    *,
+    controller: Controller | None = None,
+    chunk_size: int | None = None,
+    workers: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    timeout: float = 10.0,
+    max_memory: int | None = None,
+    **simulate_kwargs: Any,
+) -> SweepResult:
+    """Run the closed-loop simulations of ``spec`` (module docstring, ``docs/sweep.md``).
+
+    Args:
+        robot: the base :class:`~schoenflies.Robot`; robot keys of the spec change copies.
+        trajectory: the base trajectory (fixed in space: a robot of other dimensions follows
+            the same path); ``cpm`` and ``trajectory.*`` keys rebuild it and need one made by
+            :func:`~schoenflies.pick_and_place_cycle`.
+        spec: dict of key -> list of values (cartesian product, last key fastest), nested
+            tables allowed, or a list of such dicts (run one after the other).
+        client: ``None`` (local threads), a ``dask.distributed.Client`` (chunks run as Dask
+            tasks on its workers) or a scheduler address ``"tcp://host:8786"``.
+        controller: the base controller (default :class:`ComputedTorque`, the paper's gains);
+            ``controller.<field>`` keys change copies.
+        chunk_size: runs per chunk (one task each; default: about four chunks per thread).
+        workers: local threads (default: all cores); ignored with a client.
+        progress: ``progress(done, total)`` after every chunk (progress bars).
+        timeout: seconds to reach the scheduler and to wait for a worker.
+        max_memory: memory the sweep may plan to use [bytes] (default: 80 % of the available
+            memory); a larger grid is refused before anything is allocated.
+        simulate_kwargs: fixed options of every :func:`~schoenflies.simulate` call
+            (``plant``, ``control_rate``, ...; see :data:`SIMULATE_KEYS`).
+
+    Returns:
+        :class:`SweepResult`: ``.table`` (pandas, one row per run, in run order), ``.spec``,
+        ``.meta``; ``.save(dir)`` writes Parquet with the spec beside it.
+
+    Raises:
+        ParameterError: an empty sweep, a key that is not a parameter (named), a bad value
+            (named with its key), a bad fixed option.
+        ResourceError: the grid's table would not fit in memory (with the size).
+        SchedulerError: the scheduler cannot be reached within ``timeout`` or has no workers
+            (with its address).
+        MissingDependencyError: the ``scale`` extra is not installed.
+    """
+    from .simulation import simulate
+    from .trajectory import pick_and_place_cycle
+
+    pd = _pandas()
+    ctrl = ComputedTorque() if controller is None else controller
+    if not isinstance(ctrl, Controller):
+        raise ParameterError(
+            f"controller = {ctrl!r} must be a schoenflies.Controller", key="controller"
+        )
+    norm = normalize_spec(spec, ctrl)
+    for key in simulate_kwargs:
+        if key not in SIMULATE_KEYS:
+            known = set(inspect.signature(simulate).parameters)
+            why = "is fixed by the sweep" if key in known else "is not an option of simulate"
+            raise ParameterError(
+                f"sweep option `{key}` {why} (options: {', '.join(SIMULATE_KEYS)})", key=key
+            )
+    options = {k: _plain(v) for k, v in simulate_kwargs.items()}
+    base_traj = _trajectory_args(trajectory)
+    keys = list(dict.fromkeys(k for part in norm for k in part))
+    if any(_kind(k, ctrl) == "trajectory" for k in keys) and base_traj is None:
+        raise ParameterError(
+            "spec keys cpm and trajectory.* rebuild the test cycle: give a trajectory made by "
+            "pick_and_place_cycle",
+            key=next(k for k in keys if _kind(k, ctrl) == "trajectory"),
+        )
+    n_runs = count_runs(norm)
+    if client is None:
+        n_threads = (
+            _checks.integer("workers", workers, 1) if workers is not None else (os.cpu_count() or 1)
+        )
+    else:
+        n_threads = 0  # known once connected
+    if chunk_size is not None:
+        chunk_size = _checks.integer("chunk_size", chunk_size, 1)
+    samples = _samples_per_run(norm, trajectory, options)
+    concurrent = (chunk_size or 1) * max(n_threads, 1)
+    memory = _check_memory(n_runs, samples, concurrent, len(keys), max_memory)
+
+    # Every value on its own, against the base: a bad value raises here, named, before any
+    # simulation (a combination that fails is a row with its status).
+    for part in norm:
+        for key, vals in part.items():
+            kind = _kind(key, ctrl)
+            for j, v in enumerate(vals):
+                try:
+                    if kind == "robot":
+                        robot.replace({key: v})
+                    elif kind == "controller":
+                        dataclasses.replace(ctrl, **{key.split(".", 1)[1]: v})
+                    elif kind == "trajectory":
+                        assert base_traj is not None
+                        pick_and_place_cycle(**{**base_traj, key.split(".", 1)[-1]: v})
+                except ParameterError as e:
+                    raise ParameterError(
+                        f"spec `{key}` value {j} ({v!r}): {e}", key=key, value=v
+                    ) from None
+                except TypeError as e:
+                    raise ParameterError(
+                        f"spec `{key}` value {j} ({v!r}): {e}", key=key, value=v
+                    ) from None
+    # The fixed options, once on the base case: a bad one raises with simulate's message.
+    try:
+        simulate(robot, trajectory, ctrl, **options)
+    except ParameterError:
+        raise
+    except SchoenfliesError:
+        pass
+
+    runs = list(enumerate(expand_spec(norm)))
+    ctx = _Context(robot, trajectory, ctrl, options)
+    ctx_token = _token(
+        {
+            "robot": robot.to_toml(),
+            "trajectory": _traj_token(trajectory),
+            "controller": repr(ctrl),
+            "options": options,
+        }
+    )
+    t0 = time.perf_counter()
+    own_client = False
+    if client is not None:
+        if isinstance(client, str):
+            client = connect(client, timeout)
+            own_client = True
+        elif not hasattr(client, "submit"):
+            raise ParameterError(
+                f"client = {client!r}: expected a dask.distributed.Client or a scheduler "
+                "address 'tcp://host:8786'",
+                key="client",
+            )
+    try:
+        if client is not None:
+            address = _client_address(client)
+            try:
+                n_threads = sum(client.nthreads().values()) or 1
+            except (OSError, TimeoutError) as e:
+                raise SchedulerError(
+                    f"lost the Dask scheduler at {address}: {e}", key="scheduler", address=address
+                ) from None
+        size = chunk_size or max(1, min(256, math.ceil(n_runs / (4 * max(n_threads, 1)))))
+        chunks = [runs[i : i + size] for i in range(0, n_runs, size)]
+        if client is None:
+            engine = f"threads ({n_threads})"
+            parts = _run_local(ctx, chunks, n_threads, progress, n_runs)
+        else:
+            engine = f"dask ({_client_address(client)}, {n_threads} threads)"
+            parts = _run_dask(client, ctx, ctx_token, chunks, progress, n_runs, timeout)
+    finally:
+        if own_client:
+            client.close()
+    wall = time.perf_counter() - t0
+
+    cols: dict[str, list[Any]] = {c: [] for c in (*_STATUS_COLUMNS, *METRIC_COLUMNS)}
+    for part_cols in parts:
+        for c in cols:
+            cols[c].extend(part_cols[c])
+    index = np.asarray(cols["run"], dtype=np.int64)
+    if not np.array_equal(index, np.arange(n_runs)):
+        # Cannot happen (chunks are assembled by their index); never return such a table.
+        raise RuntimeError(f"sweep rows out of order or missing: {index[:10]}...")
+    table: dict[str, Any] = {"run": index}
+    for key in keys:
+        vals = [dict(values).get(key) for _, values in runs]
+        table[key] = vals
+    table["status"] = cols["status"]
+    table["error"] = cols["error"]
+    table["error_time_s"] = np.asarray(cols["error_time_s"], dtype=np.float64)
+    for c in METRIC_COLUMNS:
+        table[c] = np.asarray(cols[c], dtype=np.float64)
+    df = pd.DataFrame(table)
+    from . import __version__
+
+    meta = {
+        "schoenflies_version": __version__,
+        "robot_toml": robot.to_toml(),
+        "controller": repr(ctrl),
+        "trajectory": _plain(dict(getattr(trajectory, "meta", {}) or {})),
+        "simulate_options": options,
+        "engine": engine,
+        "runs": n_runs,
+        "chunks": len(chunks),
+        "chunk_size": size,
+        "wall_time_s": wall,
+        **memory,
+    }
+    return SweepResult(df, norm, meta)
+
+
+def _run_local(
+    ctx: _Context,
+    chunks: list[list[tuple[int, tuple[tuple[str, Any], ...]]]],
+    n_threads: int,
+    progress: Callable[[int, int], None] | None,
+    n_runs: int,
+) -> list[dict]:
+    out: list[dict | None] = [None] * len(chunks)
+    done = 0
+    with ThreadPoolExecutor(max_workers=n_threads) as pool:
+        futures = {pool.submit(_run_chunk, ctx, chunk): k for k, chunk in enumerate(chunks)}
+        for fut in as_completed(futures):
+            k = futures[fut]
+            out[k] = fut.result()
+            done += len(chunks[k])
+            if progress is not None:
+                progress(done, n_runs)
+    return [c for c in out if c is not None]
+
+
+# ---- spec files ----------------------------------------------------------------------------
+
+#: Controller laws a spec file names in ``[controller] law``.
+_LAWS = ("ComputedTorque", "PIDComputedTorque", "PD", "PDGravity", "PDFeedforward")
+_FILE_SECTIONS = ("robot", "trajectory", "controller", "simulate", "sweep")
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A sweep spec file read by :func:`load_spec` (format: ``docs/sweep.md``)."""
+
+    robot: Any
+    trajectory: Any
+    controller: Controller
+    simulate: dict[str, Any]
+    spec: Any
+    source: str = ""
+
+    def run(self, client: Any = None, **kw: Any) -> SweepResult:
+        """:func:`sweep` of this spec (keywords go to it)."""
+        return sweep(
+            self.robot,
+            self.trajectory,
+            self.spec,
+            client,
+            controller=self.controller,
+            **{**self.simulate, **kw},
+        )
+
+
+def load_spec(path: str | os.PathLike[str]) -> SweepSpec:
+    """Read a sweep spec TOML file: ``robot`` (a robot file, relative to the spec; default the
+    prototype), ``[trajectory]`` (arguments of :func:`pick_and_place_cycle`; the centre
+    defaults to the robot's home), ``[controller]`` (``law`` and its fields), ``[simulate]``
+    (fixed options) and ``[sweep]`` (key -> values) or ``[[sweep]]`` (a list of those).
+
+    Raises:
+        ParameterError: unreadable or invalid TOML, an unknown section or key (named).
+    """
+    import tomllib
+
+    from . import control
+    from .robot import Robot
+    from .trajectory import pick_and_place_cycle
+
+    p = Path(path)
+    try:
+        doc = tomllib.loads(p.read_text(encoding="utf-8"))
+    except OSError as e:
+        raise ParameterError(f"cannot read sweep spec {p}: {e.strerror}", key=str(p)) from None
+    except tomllib.TOMLDecodeError as e:
+        raise ParameterError(f"{p}: not valid TOML: {e}", key=str(p)) from None
+    for name in doc:
+        if name not in _FILE_SECTIONS:
+            raise ParameterError(
+                f"{p}: unknown section or key `{name}` (known: {', '.join(_FILE_SECTIONS)})",
+                key=name,
+            )
+    if "sweep" not in doc:
+        raise ParameterError(f"{p}: the sweep is empty: no [sweep] table", key="sweep", value=0)
+    robot_file = doc.get("robot")
+    if robot_file is None:
+        robot = Robot.prototype()
+    elif isinstance(robot_file, str):
+        rp = Path(robot_file)
+        robot = Robot.from_toml(rp if rp.is_absolute() else p.parent / rp)
+    else:
+        raise ParameterError(f"{p}: robot must be a file name, got {robot_file!r}", key="robot")
+
+    def table(name: str) -> dict[str, Any]:
+        t = doc.get(name, {})
+        if not isinstance(t, Mapping):
+            raise ParameterError(f"{p}: [{name}] must be a table", key=name)
+        return dict(t)
+
+    targs = table("trajectory")
+    for k in targs:
+        if k not in (*TRAJECTORY_KEYS, "centre", "cycles", "sample_rate", "dt"):
+            raise ParameterError(
+                f"{p}: unknown key `trajectory.{k}` (arguments of pick_and_place_cycle: "
+                f"{', '.join(TRAJECTORY_KEYS)}, centre, cycles, sample_rate, dt)",
+                key=f"trajectory.{k}",
+            )
+    try:
+        trajectory = pick_and_place_cycle(**targs, robot=robot)
+    except ParameterError as e:
+        raise ParameterError(f"{p}: [trajectory] {e}", key=f"trajectory.{e.key}") from None
+    cargs = table("controller")
+    law = cargs.pop("law", "ComputedTorque")
+    if law not in _LAWS:
+        raise ParameterError(
+            f"{p}: controller.law = {law!r}: expected one of {', '.join(_LAWS)}",
+            key="controller.law",
+        )
+    cls = getattr(control, law)
+    known = [f.name for f in dataclasses.fields(cls)]
+    for k in cargs:
+        if k not in known:
+            raise ParameterError(
+                f"{p}: unknown key `controller.{k}` ({law} fields: {', '.join(known)})",
+                key=f"controller.{k}",
+            )
+    try:
+        controller = cls(**cargs)
+    except TypeError as e:
+        raise ParameterError(f"{p}: [controller] {e}", key="controller") from None
+    sim = table("simulate")
+    for k in sim:
+        if k not in SIMULATE_KEYS:
+            raise ParameterError(
+                f"{p}: unknown key `simulate.{k}` (options: {', '.join(SIMULATE_KEYS)})",
+                key=f"simulate.{k}",
+            )
+    return SweepSpec(robot, trajectory, controller, sim, doc["sweep"], str(p))
