@@ -59,3 +59,17 @@ def random_poses(robot: sf.Robot, n: int, seed: int = 0) -> np.ndarray:
             rng.uniform(-3.0, 3.0, n),
         ]
     )
+
+
+@pytest.fixture(scope="session")
+def cluster():
+    """A Dask LocalCluster of 2 worker processes (1 thread each), shared by the sweep and
+    design tests; skipped without the scale extra."""
+    distributed = pytest.importorskip("distributed")
+    cl = distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
+    )
+    client = distributed.Client(cl, set_as_default=False)
+    yield client
+    client.close()
+    cl.close()

@@ -131,7 +131,7 @@ def test_robot_pickles_as_its_parameters(robot):
         ({"inertia.paylod": [1.0]}, "`inertia.paylod` is not a parameter"),
         ({"payload_kg": [1.0]}, "`payload_kg` is not a parameter"),
         ({"controller.kx": [1.0]}, "ComputedTorque has no field `kx`"),
-        ({"inertia.payload": [1.0, -2.0]}, r"`inertia.payload` value 1 \(-2.0\)"),
+        ({"limb.tilt": [[0.0, 0.0, 0.0, "a"]]}, r"`limb.tilt` value 0 .* must be a number"),
         ({"limb.tilt": [0.1, 0.2]}, "takes lists"),
         ({"cpm": [0.0]}, "cpm"),
         ("payload", "spec must be a dict"),
@@ -206,18 +206,6 @@ def test_missing_scale_extra_is_named(robot, cycle, monkeypatch):
 
 
 # ---- Dask -----------------------------------------------------------------------------------
-
-
-@pytest.fixture(scope="module")
-def cluster():
-    distributed = pytest.importorskip("distributed")
-    cl = distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
-    )
-    client = distributed.Client(cl, set_as_default=False)
-    yield client
-    client.close()
-    cl.close()
 
 
 DASK_SPEC = {

@@ -15,6 +15,7 @@ from .control import (
     PDGravity,
     PIDComputedTorque,
 )
+from .design import DesignResult, DesignTask, optimize_design
 from .dynamics import DynamicsTerms, TorqueProfile
 from .errors import (
     ControllerError,
@@ -68,6 +69,8 @@ __all__ = [
     "Controller",
     "ControllerError",
     "ConvergenceError",
+    "DesignResult",
+    "DesignTask",
     "DynamicsTerms",
     "GainOptimizationResult",
     "IdentificationError",
@@ -108,6 +111,7 @@ __all__ = [
     "load_sweep",
     "max_rate",
     "max_rate_curve",
+    "optimize_design",
     "optimize_gains",
     "pick_and_place_cycle",
     "simulate",

@@ -879,6 +879,82 @@ def sweep_cmd(
     console.print(f"wrote {path}, {out / 'spec.json'} and {out / 'spec.toml'}")
 
 
+@app.command("design")
+def design_cmd(
+    out: Annotated[
+        Path, typer.Option(help="write best_robot.toml, designs.parquet, front.csv/png")
+    ],
+    task: Annotated[
+        Path | None, typer.Option(help="task TOML: [task] and [bounds] (docs/design.md)")
+    ] = None,
+    cpm: Annotated[
+        float | None, typer.Option(help="test cycles per minute (overrides task)")
+    ] = None,
+    payload: Annotated[float | None, typer.Option(help="payload [kg] (overrides task)")] = None,
+    objective: Annotated[
+        str, typer.Option(help="peak_torque, rms_torque or max_rate")
+    ] = "peak_torque",
+    maxiter: Annotated[int, typer.Option(help="differential-evolution generations")] = 15,
+    popsize: Annotated[int, typer.Option(help="population per free design variable")] = 8,
+    seed: Annotated[int, typer.Option(help="random seed")] = 0,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(help="Dask scheduler address, e.g. tcp://host:8786 (default: local threads)"),
+    ] = None,
+    robot: RobotOpt = None,
+) -> None:
+    """Dimensional synthesis: arm, link, base and platform sizes and the lead that minimise
+    the cycle's joint torque with the task's workspace box usable; Pareto front plotted."""
+    import dataclasses
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from .design import DESIGN_VARIABLES, DesignTask, load_task, optimize_design, write_design
+
+    t, bounds = load_task(task) if task is not None else (DesignTask(), {})
+    if cpm is not None:
+        t = dataclasses.replace(t, cpm=cpm)
+    if payload is not None:
+        t = dataclasses.replace(t, payload=payload)
+    with _progress_bar("design", "generations") as bar:  # type: ignore[attr-defined]
+        job = bar.add_task("design", total=maxiter)
+        res = optimize_design(
+            t,
+            robot=None if robot is None else _robot(robot),
+            bounds=bounds,
+            objective=objective,
+            client=scheduler,
+            seed=seed,
+            maxiter=maxiter,
+            popsize=popsize,
+            progress=lambda g, n: bar.update(job, completed=g),
+        )
+    paths = write_design(res, out)
+    if not res.success:
+        from .errors import ParameterError
+
+        raise ParameterError(res.message + f"; the designs tried are in {out}", key="bounds")
+    table = Table(
+        title=f"chosen design ({objective}; {res.nsim} simulations, {res.wall_time:.1f} s)"
+    )
+    table.add_column("variable")
+    table.add_column("value", justify="right")
+    table.add_column("bounds", justify="right")
+    for k, v in res.values.items():
+        lo, hi = res.bounds[k]
+        unit = "mm/rev" if DESIGN_VARIABLES[k][0] == "m/rev" else "mm"
+        table.add_row(f"{k} [{unit}]", f"{v * 1e3:.1f}", f"{lo * 1e3:.1f}..{hi * 1e3:.1f}")
+    console.print(table)
+    best = res.designs[res.designs["chosen"]].iloc[0]
+    console.print(
+        f"peak |tau| {best['max_peak_tau_Nm']:.2f} N m, RMS {best['max_rms_tau_Nm']:.2f} N m, "
+        f"usable workspace {best['workspace_volume_m3'] * 1e3:.1f} L "
+        f"(task box {res.task.volume * 1e3:.1f} L); Pareto front: {len(res.front)} designs"
+    )
+    console.print("wrote " + ", ".join(str(p) for p in paths))
+
+
 # ---- end of the scale block -----------------------------------------------------------------
 
 

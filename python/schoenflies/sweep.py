@@ -313,6 +313,33 @@ def _trajectory_args(trajectory: Any) -> dict[str, Any] | None:
     }
 
 
+def _check_robot_value(robot: Any, key: str, value: Any) -> None:
+    """A robot-key value on its own: its structure and type (through the robot file's
+    checks) and, where the schema gives one, its range. Relations to other keys (arm_com
+    below b, assembly) are checked by the core when a run builds its robot: that run's row
+    carries the error, since another value in the same run may satisfy them."""
+    from .params import flat_to_nested, nested_to_flat
+
+    flat = robot.params
+    flat[key] = value
+    nested_to_flat(flat_to_nested(flat), source="spec")
+    k = _ROBOT_KEYS[key]
+    lo, hi = getattr(k, "min", None), getattr(k, "max", None)
+    if lo is None or hi is None:
+        return
+    items = value if isinstance(value, list) else [value]
+    for x in items:
+        if isinstance(x, list) or isinstance(x, bool) or not isinstance(x, int | float):
+            continue
+        low_ok = x > lo if getattr(k, "min_open", False) else x >= lo
+        if not (low_ok and x <= hi):
+            raise ParameterError(
+                f"parameter `{key}` = {x!r} {k.unit}: outside its range {k.range_text}",
+                key=key,
+                value=x,
+            )
+
+
 def _split(values: Sequence[tuple[str, Any]]) -> tuple[dict, dict, dict, dict]:
     robot, ctrl, traj, sim = {}, {}, {}, {}
     for key, v in values:
@@ -747,7 +774,7 @@ def sweep(
             for j, v in enumerate(vals):
                 try:
                     if kind == "robot":
-                        robot.replace({key: v})
+                        _check_robot_value(robot, key, v)
                     elif kind == "controller":
                         dataclasses.replace(ctrl, **{key.split(".", 1)[1]: v})
                     elif kind == "trajectory":
