@@ -935,9 +935,8 @@ def design_cmd(
         from .errors import ParameterError
 
         raise ParameterError(res.message + f"; the designs tried are in {out}", key="bounds")
-    table = Table(
-        title=f"chosen design ({objective}; {res.nsim} simulations, {res.wall_time:.1f} s)"
-    )
+    console.print(f"{res.nsim} simulations in {res.wall_time:.1f} s")
+    table = Table(title=f"chosen design ({objective})")
     table.add_column("variable")
     table.add_column("value", justify="right")
     table.add_column("bounds", justify="right")
