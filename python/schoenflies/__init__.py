@@ -7,6 +7,7 @@ Start with :meth:`Robot.prototype` (the Ragnar-architecture robot of the seed pa
 from __future__ import annotations
 
 from ._core import __version__
+from .batch import BatchResult, simulate_batch
 from .control import (
     PD,
     ComputedTorque,
@@ -59,6 +60,7 @@ __all__ = [
     "ALL_MODES",
     "PD",
     "ArmPair",
+    "BatchResult",
     "CartesianTrajectory",
     "CheckReport",
     "ComputedTorque",
@@ -104,6 +106,7 @@ __all__ = [
     "optimize_gains",
     "pick_and_place_cycle",
     "simulate",
+    "simulate_batch",
     "sizing",
     "time_optimal",
 ]

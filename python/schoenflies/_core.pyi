@@ -19,11 +19,13 @@ __all__ = [
     "energy",
     "forward_dynamics",
     "inverse_dynamics",
+    "log_metrics",
     "profile_sample",
     "prototype_params",
     "regressor",
     "regressor_parameters",
     "simulate",
+    "simulate_batch",
     "time_optimal",
     "torque_profile",
 ]
@@ -172,6 +174,39 @@ def simulate(
     pose_dot). Ctrl-C is checked every 256 periods. Returns the logs (``t``, ``theta``,
     ``theta_dot``, ``theta_d``, ``theta_dot_d``, ``theta_ddot_d``, ``tau``, ``pose``,
     ``pose_dot``, ``pose_d``), ``saturation`` (4,) and ``rhs_evaluations``."""
+
+def simulate_batch(
+    references: list[tuple[float, float, _F, _F, _F]],
+    runs: list[dict[str, Any]],
+    *,
+    threads: int = 0,
+    keep_logs: bool = True,
+    stop_on_error: bool = True,
+) -> list[dict[str, Any] | BaseException | None]:
+    """Many runs of the built-in plants and :class:`Controller` laws on ``threads`` rayon
+    threads (0: one per core) without the GIL. ``references``: ``(t0, dt_ref, pose, pose_dot,
+    pose_ddot)`` grids as :func:`simulate` takes them; each run a dict with ``model``,
+    ``controller``, ``reference`` (index), ``metrics_cycle`` (``None`` or ``(k, span_s)``)
+    and :func:`simulate`'s keywords. Per run: the dict of :func:`simulate` (logs only with
+    ``keep_logs``) plus ``metrics`` (as :func:`log_metrics`, over the window),
+    ``window_saturation`` (4,) and ``wall_time_s``; or the exception of a failed run (not
+    raised; ``.run`` its index); or ``None`` for a run skipped after a lower-index failure
+    (``stop_on_error``). Bad run options raise before any run, with ``.run`` set."""
+
+def log_metrics(
+    t: _F,
+    theta: _F,
+    theta_dot: _F,
+    theta_d: _F,
+    theta_dot_d: _F,
+    tau: _F,
+    pose: _F,
+    pose_d: _F,
+) -> dict[str, Any]:
+    """Metrics of a log in SI (``t`` (N,), the rest (N, 4) C-contiguous): ``peak_e``,
+    ``peak_e_dot``, ``peak_tau``, ``rms_tau`` (4,), ``peak_position_error``,
+    ``position_error_at_peak`` (3,) [m], ``peak_orientation_error`` [rad], ``iae`` [rad s],
+    ``ise`` [rad^2 s], ``itae`` [rad s^2] (trapezoidal)."""
 
 def dynamics_terms(
     model: Model, pose: _F, theta: _F, theta_dot: _F, mass_model: str = "lumped"

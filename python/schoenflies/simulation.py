@@ -50,6 +50,25 @@ def _wrap(a: Array) -> Array:
     return (a + np.pi) % (2.0 * np.pi) - np.pi
 
 
+def metrics_from_core(native: dict[str, Any], saturation: Any) -> dict[str, Any]:
+    """The metrics dict of :attr:`SimulationResult.metrics` from the core's
+    (``_core.log_metrics``, SI) and the saturation counts: one conversion for single runs and
+    the rows of :func:`schoenflies.simulate_batch`."""
+    return {
+        "peak_e_rad": native["peak_e"],
+        "peak_e_dot_rad_s": native["peak_e_dot"],
+        "peak_tau_Nm": native["peak_tau"],
+        "rms_tau_Nm": native["rms_tau"],
+        "peak_position_error_mm": 1e3 * native["peak_position_error"],
+        "position_error_at_peak_mm": 1e3 * native["position_error_at_peak"],
+        "peak_orientation_error_deg": math.degrees(native["peak_orientation_error"]),
+        "iae_rad_s": float(native["iae"]),
+        "ise_rad2_s": float(native["ise"]),
+        "itae_rad_s2": float(native["itae"]),
+        "saturation_counts": np.asarray(saturation, dtype=np.int64).copy(),
+    }
+
+
 @dataclass(frozen=True, eq=False)
 class SimulationResult:
     """Logs of one closed-loop run, sampled at the control (or sample) rate.
@@ -108,25 +127,22 @@ class SimulationResult:
           ``ise_rad2_s``: ``integral |e|_2^2 dt``; ``itae_rad_s2``: ``integral t |e|_2 dt``
           (trapezoidal rule).
         - ``saturation_counts``: per joint (4,).
+
+        Computed by the core (``sim::metrics``), the same code as the rows of
+        :func:`schoenflies.simulate_batch`.
         """
-        e, ed, tau, pe = self.e, self.e_dot, self.tau, self.pose_error
-        norm = np.linalg.norm(e, axis=1)
-        t = self.t
-        rel = t - t[0]
-        k = np.argmax(np.abs(pe[:, :3]), axis=0)
-        return {
-            "peak_e_rad": np.max(np.abs(e), axis=0),
-            "peak_e_dot_rad_s": np.max(np.abs(ed), axis=0),
-            "peak_tau_Nm": np.max(np.abs(tau), axis=0),
-            "rms_tau_Nm": np.sqrt(np.mean(tau**2, axis=0)),
-            "peak_position_error_mm": 1e3 * np.max(np.abs(pe[:, :3]), axis=0),
-            "position_error_at_peak_mm": 1e3 * pe[k, np.arange(3)],
-            "peak_orientation_error_deg": float(np.degrees(np.max(np.abs(pe[:, 3])))),
-            "iae_rad_s": float(np.trapezoid(norm, t)),
-            "ise_rad2_s": float(np.trapezoid(norm**2, t)),
-            "itae_rad_s2": float(np.trapezoid(rel * norm, t)),
-            "saturation_counts": np.asarray(self.saturation).copy(),
-        }
+        c = np.ascontiguousarray
+        native = _core.log_metrics(
+            c(self.t),
+            c(self.theta),
+            c(self.theta_dot),
+            c(self.theta_d),
+            c(self.theta_dot_d),
+            c(self.tau),
+            c(self.pose),
+            c(self.pose_d),
+        )
+        return metrics_from_core(native, self.saturation)
 
     # ---- cycles (periodic steady state) ----------------------------------------------------
 
@@ -551,6 +567,82 @@ def simulate(
         KeyboardInterrupt: Ctrl-C during the run (checked every 256 periods), with a note of
             the time reached.
     """
+    return _run(_prepare(**locals()))
+
+
+@dataclass
+class _Prepared:
+    """One run checked and converted for the core: ``_core.simulate``'s arguments and the
+    options recorded in its :class:`SimulationResult`."""
+
+    model: Any
+    ctrl: Any
+    reference: tuple[float, float, Array, Array, Array]
+    reference_key: tuple[Any, ...]
+    core: dict[str, Any]
+    options: dict[str, Any]
+    plant: Any
+
+
+def _reference(
+    trajectory: Any, rate: float, steps: int, cycles: int, cache: dict[Any, Any] | None
+) -> tuple[tuple[Any, ...], tuple[float, float, Array, Array, Array]]:
+    """The reference grid of a run: the trajectory sampled at ``rate`` for ``steps`` periods
+    (cycles back to back), once per (trajectory, rate, steps, cycles) in a batch."""
+    key = (id(trajectory), rate, steps, cycles)
+    if cache is not None and key in cache:
+        return key, cache[key]
+    t0 = float(trajectory.t[0])
+    span = float(trajectory.duration)
+    k = np.arange(steps + 1)
+    local = (k / rate) % span if cycles > 1 else k / rate
+    if cycles > 1:
+        # The end of each cycle is the start of the next.
+        local[np.isclose(local, span, rtol=0.0, atol=1e-12)] = 0.0
+    pose, pose_dot, pose_ddot = trajectory.sample(t0 + np.minimum(local, span))
+    ref = (
+        t0,
+        1.0 / rate,
+        np.ascontiguousarray(pose),
+        np.ascontiguousarray(pose_dot),
+        np.ascontiguousarray(pose_ddot),
+    )
+    if cache is not None:
+        cache[key] = ref
+    return key, ref
+
+
+def _prepare(
+    robot: Any,
+    trajectory: Any,
+    controller: Any,
+    *,
+    _cache: dict[Any, Any] | None = None,
+    **kw: Any,
+) -> _Prepared:
+    """Check the options of one run (those of :func:`simulate`, every one given) and convert
+    them for the core; raises what :func:`simulate` documents for bad options."""
+    controller_robot = kw["controller_robot"]
+    plant = kw["plant"]
+    plant_friction = kw["plant_friction"]
+    plant_payload = kw["plant_payload"]
+    control_rate = kw["control_rate"]
+    sample_rate = kw["sample_rate"]
+    substeps = kw["substeps"]
+    cycles = kw["cycles"]
+    torque_limits = kw["torque_limits"]
+    encoder_counts = kw["encoder_counts"]
+    velocity_estimator = kw["velocity_estimator"]
+    velocity_cutoff = kw["velocity_cutoff"]
+    sensor_delay = kw["sensor_delay"]
+    angle_noise = kw["angle_noise"]
+    delay = kw["delay"]
+    torque_noise = kw["torque_noise"]
+    seed = kw["seed"]
+    controller_payload = kw["controller_payload"]
+    initial_offset = kw["initial_offset"]
+    max_error = kw["max_error"]
+    mujoco_timestep = kw["mujoco_timestep"]
     if controller is None:
         controller = ComputedTorque()
     if not isinstance(controller, Controller):
@@ -653,12 +745,7 @@ def simulate(
                 key="cycles",
                 value=cycles,
             )
-    k = np.arange(steps + 1)
-    local = (k / rate) % span if cycles > 1 else k / rate
-    if cycles > 1:
-        # The end of each cycle is the start of the next.
-        local[np.isclose(local, span, rtol=0.0, atol=1e-12)] = 0.0
-    pose, pose_dot, pose_ddot = trajectory.sample(t0 + np.minimum(local, span))
+    reference_key, reference = _reference(trajectory, rate, steps, cycles, _cache)
 
     offset = None
     if initial_offset is not None:
@@ -686,35 +773,26 @@ def simulate(
                 key="plant_friction" if plant_friction != "params" else "plant_payload",
             )
         friction_arg = None
-    wall = time.perf_counter()
-    raw = _core.simulate(
-        robot._model,
-        ctrl,
-        t0,
-        1.0 / rate,
-        np.ascontiguousarray(pose),
-        np.ascontiguousarray(pose_dot),
-        np.ascontiguousarray(pose_ddot),
-        period=1.0 / rate,
-        steps=steps,
-        substeps=substeps,
-        continuous=control_rate is None,
-        plant=core_plant,
-        plant_friction=friction_arg,
-        plant_payload=None if payload_arg is None else float(payload_arg),
-        encoder_counts=encoder_counts,
-        velocity_estimator=velocity_estimator,
-        velocity_cutoff=velocity_cutoff,
-        sensor_delay=sensor_delay,
-        angle_noise=angle_noise,
-        torque_limits=limits.tolist(),
-        delay=delay,
-        torque_noise=float(torque_noise),
-        seed=int(seed),
-        max_error=float(max_error),
-        initial_offset=offset,
-    )
-    wall = time.perf_counter() - wall
+    core = {
+        "period": 1.0 / rate,
+        "steps": steps,
+        "substeps": substeps,
+        "continuous": control_rate is None,
+        "plant": core_plant,
+        "plant_friction": friction_arg,
+        "plant_payload": None if payload_arg is None else float(payload_arg),
+        "encoder_counts": encoder_counts,
+        "velocity_estimator": velocity_estimator,
+        "velocity_cutoff": velocity_cutoff,
+        "sensor_delay": sensor_delay,
+        "angle_noise": angle_noise,
+        "torque_limits": limits.tolist(),
+        "delay": delay,
+        "torque_noise": float(torque_noise),
+        "seed": int(seed),
+        "max_error": float(max_error),
+        "initial_offset": offset,
+    }
     options: dict[str, Any] = {
         "controller": controller,
         "controller_robot": controller_robot,
@@ -735,9 +813,30 @@ def simulate(
         "torque_noise": float(torque_noise),
         "seed": int(seed),
         "controller_payload": controller_payload,
-        "rhs_evaluations": int(raw["rhs_evaluations"]),
-        "wall_time_s": wall,
     }
+    return _Prepared(
+        model=robot._model,
+        ctrl=ctrl,
+        reference=reference,
+        reference_key=reference_key,
+        core=core,
+        options=options,
+        plant=core_plant,
+    )
+
+
+def _run(p: _Prepared) -> SimulationResult:
+    wall = time.perf_counter()
+    raw = _core.simulate(p.model, p.ctrl, *p.reference, **p.core)
+    return _result(raw, p, time.perf_counter() - wall)
+
+
+def _result(raw: dict[str, Any], p: _Prepared, wall: float) -> SimulationResult:
+    """The :class:`SimulationResult` of a run from the core's logs."""
+    options = dict(p.options)
+    options["rhs_evaluations"] = int(raw["rhs_evaluations"])
+    options["wall_time_s"] = wall
+    core_plant = p.plant
     if hasattr(core_plant, "max_residual"):
         options["max_loop_residual_m"] = float(core_plant.max_residual)
         options["mujoco_timestep_s"] = float(core_plant.model.opt.timestep)

@@ -22,6 +22,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sim::Controller>()?;
     m.add_class::<callback::PyReference>()?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::simulate_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::log_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(sim::control_laws, m)?)?;
     m.add_function(wrap_pyfunction!(model::prototype_params, m)?)?;
     m.add_function(wrap_pyfunction!(model::arm_pairs, m)?)?;

@@ -2,17 +2,21 @@
 //! controller of a run) and `schoenflies._core.simulate` (one closed-loop run as one native call
 //! without the GIL; a plant or controller written in Python is called back per control period).
 
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{mpsc, Mutex};
+use std::time::Duration;
 
 use nalgebra::Vector4;
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyDictMethods};
+use pyo3::types::{PyDict, PyDictMethods, PyList};
 use schoenflies::control::{self, ControllerModel, LAWS};
 use schoenflies::sim::{
-    actuator, ActuatorConfig, CartesianReference, Plant, SensorConfig, SimConfig, SimLog,
-    TaskSpacePlant, VelocityEstimator,
+    actuator, ActuatorConfig, BatchOptions, BatchRun, CartesianReference, LawSpec, LogView,
+    Metrics, OwnedLog, Plant, RunSpec, SensorConfig, SimConfig, SimSummary, TaskSpacePlant,
+    VelocityEstimator,
 };
 use schoenflies::{
     ControlInput, ControlLaw, Error, Friction, JointState, MassModel, Reference, RobotParams,
@@ -109,11 +113,13 @@ pub struct Controller {
 }
 
 impl Controller {
-    /// A fresh law of the same spec (a run starts from the law as built).
-    fn build_law(&self) -> PyResult<Box<dyn ControlLaw + Send>> {
-        let g: Vec<(&str, f64)> = self.gains.iter().map(|(k, v)| (k.as_str(), *v)).collect();
-        control::build(&self.name, &g, &self.cmodel)
-            .map_err(|e| law_error(e, &self.name, &self.gains))
+    /// The law's spec (a run builds a fresh law from it).
+    fn spec(&self) -> LawSpec {
+        LawSpec {
+            name: self.name.clone(),
+            gains: self.gains.clone(),
+            model: self.cmodel,
+        }
     }
 }
 
@@ -429,10 +435,365 @@ enum AnyPlant {
     Python(PyPlant),
 }
 
-/// Either controller of a run.
+/// Either controller of a run (one per run: its size does not matter).
+#[allow(clippy::large_enum_variant)]
 enum AnyLaw {
-    Native(Box<dyn ControlLaw + Send>),
+    Native(LawSpec),
     Python(PyLaw),
+}
+
+/// The options of one run as Python passes them (`_core.simulate`'s keywords, or one dict of
+/// `_core.simulate_batch`'s runs).
+struct RunArgs<'py> {
+    period: f64,
+    steps: usize,
+    substeps: usize,
+    continuous: bool,
+    plant: Option<Bound<'py, PyAny>>,
+    plant_friction: Option<Bound<'py, PyAny>>,
+    plant_payload: Option<f64>,
+    encoder_counts: Option<u64>,
+    velocity_estimator: String,
+    velocity_cutoff: Option<f64>,
+    sensor_delay: usize,
+    angle_noise: f64,
+    torque_limits: Option<Vec<f64>>,
+    delay: usize,
+    torque_noise: f64,
+    seed: u64,
+    max_error: f64,
+    initial_offset: Option<Vector4<f64>>,
+}
+
+/// The keys of a run dict besides `model`, `controller`, `reference`, `metrics_cycle`.
+const RUN_KEYS: [&str; 18] = [
+    "period",
+    "steps",
+    "substeps",
+    "continuous",
+    "plant",
+    "plant_friction",
+    "plant_payload",
+    "encoder_counts",
+    "velocity_estimator",
+    "velocity_cutoff",
+    "sensor_delay",
+    "angle_noise",
+    "torque_limits",
+    "delay",
+    "torque_noise",
+    "seed",
+    "max_error",
+    "initial_offset",
+];
+
+fn item<'py, T: FromPyObjectOwned<'py>>(
+    d: &Bound<'py, PyDict>,
+    key: &str,
+    default: Option<T>,
+) -> PyResult<T> {
+    match d.get_item(key)? {
+        Some(v) if !v.is_none() || default.is_none() => v.extract().map_err(|_| {
+            parameter_error(
+                key,
+                format!(
+                    "{key} = {}: wrong type",
+                    v.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+                ),
+            )
+        }),
+        _ => default.ok_or_else(|| parameter_error(key, format!("{key} is missing"))),
+    }
+}
+
+fn opt_item<'py, T: FromPyObjectOwned<'py>>(
+    d: &Bound<'py, PyDict>,
+    key: &str,
+) -> PyResult<Option<T>> {
+    match d.get_item(key)? {
+        Some(v) if !v.is_none() => {
+            Ok(Some(v.extract().map_err(|_| {
+                parameter_error(key, format!("{key}: wrong type"))
+            })?))
+        }
+        _ => Ok(None),
+    }
+}
+
+impl<'py> RunArgs<'py> {
+    fn from_dict(d: &Bound<'py, PyDict>) -> PyResult<Self> {
+        for k in d.keys() {
+            let k: String = k.extract()?;
+            let known = RUN_KEYS.contains(&k.as_str())
+                || ["model", "controller", "reference", "metrics_cycle"].contains(&k.as_str());
+            if !known {
+                return Err(parameter_error(
+                    &k,
+                    format!("run option {k:?} is not known"),
+                ));
+            }
+        }
+        let offset: Option<Vec<f64>> = opt_item(d, "initial_offset")?;
+        let initial_offset = match offset {
+            None => None,
+            Some(v) if v.len() == N_LIMBS => Some(Vector4::new(v[0], v[1], v[2], v[3])),
+            Some(v) => {
+                return Err(parameter_error(
+                    "initial_offset",
+                    format!("initial_offset: expected 4 values, got {}", v.len()),
+                ))
+            }
+        };
+        Ok(RunArgs {
+            period: item(d, "period", None)?,
+            steps: item(d, "steps", None)?,
+            substeps: item(d, "substeps", Some(1))?,
+            continuous: item(d, "continuous", Some(false))?,
+            plant: d.get_item("plant")?.filter(|v| !v.is_none()),
+            plant_friction: d.get_item("plant_friction")?.filter(|v| !v.is_none()),
+            plant_payload: opt_item(d, "plant_payload")?,
+            encoder_counts: opt_item(d, "encoder_counts")?,
+            velocity_estimator: item(d, "velocity_estimator", Some("exact".to_string()))?,
+            velocity_cutoff: opt_item(d, "velocity_cutoff")?,
+            sensor_delay: item(d, "sensor_delay", Some(0))?,
+            angle_noise: item(d, "angle_noise", Some(0.0))?,
+            torque_limits: opt_item(d, "torque_limits")?,
+            delay: item(d, "delay", Some(0))?,
+            torque_noise: item(d, "torque_noise", Some(0.0))?,
+            seed: item(d, "seed", Some(0))?,
+            max_error: item(d, "max_error", Some(0.5))?,
+            initial_offset,
+        })
+    }
+
+    /// Plant, controller and configuration of the run on `m` (the plant's kinematics).
+    fn build(
+        &self,
+        py: Python<'py>,
+        m: &schoenflies::Model,
+        controller: &Bound<'py, PyAny>,
+    ) -> PyResult<(AnyPlant, AnyLaw, SimConfig)> {
+        let mut params = m.params;
+        if let Some(p) = self.plant_payload {
+            if !(p.is_finite() && p >= 0.0) {
+                return Err(parameter_error(
+                    "plant_payload",
+                    format!("plant payload = {p} kg must be finite and >= 0"),
+                ));
+            }
+            params.mass.payload = p;
+        }
+        let plant = match &self.plant {
+            Some(p) => p.clone(),
+            None => pyo3::types::PyString::new(py, "rigid").into_any(),
+        };
+        let the_plant = if let Ok(kind) = plant.extract::<String>() {
+            let mass = mass_model(&params, &kind, "plant")?;
+            let friction = match &self.plant_friction {
+                None => Friction::from_params(&params.friction, 0.0),
+                Some(spec) => friction_spec(&params, spec)?,
+            };
+            AnyPlant::Native(Box::new(
+                TaskSpacePlant::new(m, mass, friction, self.substeps).map_err(to_pyerr)?,
+            ))
+        } else {
+            for (key, given) in [
+                ("plant_friction", self.plant_friction.is_some()),
+                ("plant_payload", self.plant_payload.is_some()),
+                ("substeps", self.substeps != 1),
+            ] {
+                if given {
+                    return Err(parameter_error(
+                        key,
+                        format!(
+                            "{key} belongs to a built-in plant; a plant object carries its own"
+                        ),
+                    ));
+                }
+            }
+            for method in ["reset", "step"] {
+                if !plant.hasattr(method)? {
+                    return Err(parameter_error(
+                        "plant",
+                        format!(
+                            "plant = {}: expected \"rigid\", \"lumped\" or an object with \
+                             reset(pose, pose_dot) and step(tau, period)",
+                            plant.repr()?
+                        ),
+                    ));
+                }
+            }
+            AnyPlant::Python(PyPlant::new(&plant)?)
+        };
+        let (the_law, default_limits) = if let Ok(c) = controller.cast::<Controller>() {
+            let c = c.borrow();
+            (AnyLaw::Native(c.spec()), c.torque_max)
+        } else if controller.hasattr("torque")? {
+            if self.continuous {
+                return Err(parameter_error(
+                    "control_rate",
+                    "a controller written in Python runs once per control period: it needs a \
+                     control rate (continuous time calls the law at every integrator stage)"
+                        .into(),
+                ));
+            }
+            (
+                AnyLaw::Python(PyLaw::new(controller)?),
+                params.limits.torque_max,
+            )
+        } else {
+            return Err(parameter_error(
+                "controller",
+                format!(
+                    "controller = {}: expected a _core.Controller or an object with torque(t, \
+                     theta, theta_dot, reference)",
+                    controller.repr()?
+                ),
+            ));
+        };
+        let velocity = match (self.velocity_estimator.as_str(), self.velocity_cutoff) {
+            ("exact", None) => VelocityEstimator::Exact,
+            ("difference", None) => VelocityEstimator::Difference,
+            ("filtered", Some(cutoff)) => VelocityEstimator::Filtered { cutoff },
+            ("filtered", None) => {
+                return Err(parameter_error(
+                    "velocity_cutoff",
+                    "velocity_estimator = \"filtered\" needs velocity_cutoff [Hz]".into(),
+                ))
+            }
+            ("exact" | "difference", Some(_)) => {
+                return Err(parameter_error(
+                    "velocity_cutoff",
+                    "velocity_cutoff only applies to velocity_estimator = \"filtered\"".into(),
+                ))
+            }
+            (other, _) => {
+                return Err(parameter_error(
+                    "velocity_estimator",
+                    format!(
+                        "velocity_estimator = {other:?}: expected \"exact\", \"difference\" or \
+                         \"filtered\""
+                    ),
+                ))
+            }
+        };
+        let mut cfg = SimConfig::new(self.period, self.steps);
+        cfg.continuous = self.continuous;
+        cfg.sensor = SensorConfig {
+            encoder_counts: self.encoder_counts,
+            velocity,
+            delay: self.sensor_delay,
+            angle_noise: self.angle_noise,
+        };
+        cfg.actuator = ActuatorConfig {
+            torque_max: limits(self.torque_limits.clone(), default_limits)?,
+            delay: self.delay,
+            torque_noise: self.torque_noise,
+        };
+        cfg.seed = self.seed;
+        cfg.max_error = self.max_error;
+        cfg.monitor_every = SIGNAL_CHECK_EVERY;
+        if let Some(o) = self.initial_offset {
+            cfg.initial_offset = o;
+        }
+        samples_of(self.steps)?;
+        Ok((the_plant, the_law, cfg))
+    }
+}
+
+/// `steps + 1`, refused above [`MAX_LOG_SAMPLES`].
+fn samples_of(steps: usize) -> PyResult<usize> {
+    steps
+        .checked_add(1)
+        .filter(|&n| n <= MAX_LOG_SAMPLES)
+        .ok_or_else(|| {
+            parameter_error(
+                "steps",
+                format!(
+                    "steps = {steps}: more than {MAX_LOG_SAMPLES} logged samples (10 arrays of \
+                     (steps + 1, 4) float64); lower the control or sample rate or the duration"
+                ),
+            )
+        })
+}
+
+const LOG_NAMES: [&str; 9] = [
+    "theta",
+    "theta_dot",
+    "theta_d",
+    "theta_dot_d",
+    "theta_ddot_d",
+    "tau",
+    "pose",
+    "pose_dot",
+    "pose_d",
+];
+
+/// The log and summary of a run as the dict `_core.simulate` returns.
+fn log_dict<'py>(
+    py: Python<'py>,
+    log: OwnedLog,
+    summary: &SimSummary,
+) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    let n = log.t.len();
+    out.set_item("t", Array1::from_vec(log.t).into_pyarray(py))?;
+    for (name, a) in LOG_NAMES.into_iter().zip(log.rows) {
+        let a = Array2::from_shape_vec((n, N_LIMBS), a).expect("(n, 4) row-major");
+        out.set_item(name, a.into_pyarray(py))?;
+    }
+    out.set_item(
+        "saturation",
+        Array1::from_iter(summary.saturation.iter().copied()).into_pyarray(py),
+    )?;
+    out.set_item("rhs_evaluations", summary.rhs_evaluations)?;
+    Ok(out)
+}
+
+fn metrics_dict<'py>(py: Python<'py>, m: &Metrics) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let a = |v: &[f64]| Array1::from_vec(v.to_vec()).into_pyarray(py);
+    d.set_item("peak_e", a(&m.peak_e))?;
+    d.set_item("peak_e_dot", a(&m.peak_e_dot))?;
+    d.set_item("peak_tau", a(&m.peak_tau))?;
+    d.set_item("rms_tau", a(&m.rms_tau))?;
+    d.set_item("peak_position_error", a(&m.peak_position_error))?;
+    d.set_item("position_error_at_peak", a(&m.position_error_at_peak))?;
+    d.set_item("peak_orientation_error", m.peak_orientation_error)?;
+    d.set_item("iae", m.iae)?;
+    d.set_item("ise", m.ise)?;
+    d.set_item("itae", m.itae)?;
+    Ok(d)
+}
+
+/// The metrics of a log (see `_core.pyi` and `SimulationResult.metrics`).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+pub fn log_metrics<'py>(
+    py: Python<'py>,
+    t: PyReadonlyArray1<'py, f64>,
+    theta: PyReadonlyArray2<'py, f64>,
+    theta_dot: PyReadonlyArray2<'py, f64>,
+    theta_d: PyReadonlyArray2<'py, f64>,
+    theta_dot_d: PyReadonlyArray2<'py, f64>,
+    tau: PyReadonlyArray2<'py, f64>,
+    pose: PyReadonlyArray2<'py, f64>,
+    pose_d: PyReadonlyArray2<'py, f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let view = LogView {
+        t: t.as_slice()
+            .map_err(|_| parameter_error("t", "t must be C-contiguous".into()))?,
+        theta: flat(&theta, "theta")?,
+        theta_dot: flat(&theta_dot, "theta_dot")?,
+        theta_d: flat(&theta_d, "theta_d")?,
+        theta_dot_d: flat(&theta_dot_d, "theta_dot_d")?,
+        tau: flat(&tau, "tau")?,
+        pose: flat(&pose, "pose")?,
+        pose_d: flat(&pose_d, "pose_d")?,
+    };
+    let n = view.samples().map_err(to_pyerr)?;
+    let m = Metrics::of(&view, 0..n).map_err(to_pyerr)?;
+    metrics_dict(py, &m)
 }
 
 /// One closed-loop simulation (see `_core.pyi` and `schoenflies.simulate`).
@@ -474,165 +835,53 @@ pub fn simulate<'py>(
     initial_offset: Option<PyReadonlyArray1<'py, f64>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let m = model.inner;
-    let mut params = m.params;
-    if let Some(p) = plant_payload {
-        if !(p.is_finite() && p >= 0.0) {
-            return Err(parameter_error(
-                "plant_payload",
-                format!("plant payload = {p} kg must be finite and >= 0"),
-            ));
-        }
-        params.mass.payload = p;
-    }
-    let plant = match plant {
-        Some(p) => p,
-        None => pyo3::types::PyString::new(py, "rigid").into_any(),
-    };
-    let mut the_plant = if let Ok(kind) = plant.extract::<String>() {
-        let mass = mass_model(&params, &kind, "plant")?;
-        let friction = match &plant_friction {
-            None => Friction::from_params(&params.friction, 0.0),
-            Some(spec) => friction_spec(&params, spec)?,
-        };
-        AnyPlant::Native(Box::new(
-            TaskSpacePlant::new(&m, mass, friction, substeps).map_err(to_pyerr)?,
-        ))
-    } else {
-        for (key, given) in [
-            ("plant_friction", plant_friction.is_some()),
-            ("plant_payload", plant_payload.is_some()),
-            ("substeps", substeps != 1),
-        ] {
-            if given {
-                return Err(parameter_error(
-                    key,
-                    format!("{key} belongs to a built-in plant; a plant object carries its own"),
-                ));
-            }
-        }
-        for method in ["reset", "step"] {
-            if !plant.hasattr(method)? {
-                return Err(parameter_error(
-                    "plant",
-                    format!(
-                        "plant = {}: expected \"rigid\", \"lumped\" or an object with reset(pose, \
-                         pose_dot) and step(tau, period)",
-                        plant.repr()?
-                    ),
-                ));
-            }
-        }
-        AnyPlant::Python(PyPlant::new(&plant)?)
-    };
-    let (mut the_law, default_limits) = if let Ok(c) = controller.cast::<Controller>() {
-        let c = c.borrow();
-        (AnyLaw::Native(c.build_law()?), c.torque_max)
-    } else if controller.hasattr("torque")? {
-        if continuous {
-            return Err(parameter_error(
-                "control_rate",
-                "a controller written in Python runs once per control period: it needs a \
-                 control rate (continuous time calls the law at every integrator stage)"
-                    .into(),
-            ));
-        }
-        (
-            AnyLaw::Python(PyLaw::new(&controller)?),
-            params.limits.torque_max,
-        )
-    } else {
-        return Err(parameter_error(
-            "controller",
-            format!(
-                "controller = {}: expected a _core.Controller or an object with torque(t, theta, \
-                 theta_dot, reference)",
-                controller.repr()?
-            ),
-        ));
-    };
-    let velocity = match (velocity_estimator, velocity_cutoff) {
-        ("exact", None) => VelocityEstimator::Exact,
-        ("difference", None) => VelocityEstimator::Difference,
-        ("filtered", Some(cutoff)) => VelocityEstimator::Filtered { cutoff },
-        ("filtered", None) => {
-            return Err(parameter_error(
-                "velocity_cutoff",
-                "velocity_estimator = \"filtered\" needs velocity_cutoff [Hz]".into(),
-            ))
-        }
-        ("exact" | "difference", Some(_)) => {
-            return Err(parameter_error(
-                "velocity_cutoff",
-                "velocity_cutoff only applies to velocity_estimator = \"filtered\"".into(),
-            ))
-        }
-        (other, _) => {
-            return Err(parameter_error(
-                "velocity_estimator",
-                format!(
-                    "velocity_estimator = {other:?}: expected \"exact\", \"difference\" or \"filtered\""
-                ),
-            ))
-        }
-    };
-    let mut cfg = SimConfig::new(period, steps);
-    cfg.continuous = continuous;
-    cfg.sensor = SensorConfig {
+    let args = RunArgs {
+        period,
+        steps,
+        substeps,
+        continuous,
+        plant,
+        plant_friction,
+        plant_payload,
         encoder_counts,
-        velocity,
-        delay: sensor_delay,
+        velocity_estimator: velocity_estimator.to_string(),
+        velocity_cutoff,
+        sensor_delay,
         angle_noise,
-    };
-    cfg.actuator = ActuatorConfig {
-        torque_max: limits(torque_limits, default_limits)?,
+        torque_limits,
         delay,
         torque_noise,
+        seed,
+        max_error,
+        initial_offset: match &initial_offset {
+            Some(o) => Some(vec4(o, "initial_offset")?),
+            None => None,
+        },
     };
-    cfg.seed = seed;
-    cfg.max_error = max_error;
-    cfg.monitor_every = SIGNAL_CHECK_EVERY;
-    if let Some(o) = &initial_offset {
-        cfg.initial_offset = vec4(o, "initial_offset")?;
-    }
+    let (mut the_plant, the_law, cfg) = args.build(py, &m, &controller)?;
+    let mut the_law = match the_law {
+        AnyLaw::Native(spec) => NativeOrPy::Native(
+            spec.build()
+                .map_err(|e| law_error(e, &spec.name, &spec.gains))?,
+        ),
+        AnyLaw::Python(l) => NativeOrPy::Python(l),
+    };
     let (p, pd, pdd) = (
         flat(&pose, "pose")?,
         flat(&pose_dot, "pose_dot")?,
         flat(&pose_ddot, "pose_ddot")?,
     );
-    let n = steps
-        .checked_add(1)
-        .filter(|&n| n <= MAX_LOG_SAMPLES)
-        .ok_or_else(|| {
-            parameter_error(
-                "steps",
-                format!(
-                    "steps = {steps}: more than {MAX_LOG_SAMPLES} logged samples (10 arrays of \
-                     (steps + 1, 4) float64); lower the control or sample rate or the duration"
-                ),
-            )
-        })?;
+    let n = samples_of(steps)?;
     let mut interrupted = Failure::default();
     let result = py.detach(|| {
         let reference = CartesianReference::new(t0, dt_ref, p, pd, pdd)?;
         cfg.validate(&reference)?;
-        let z = || Array2::<f64>::zeros((n, N_LIMBS));
-        let mut t = Array1::<f64>::zeros(n);
-        let mut b: [Array2<f64>; 9] = core::array::from_fn(|_| z());
+        let mut log = OwnedLog {
+            t: vec![0.0; n],
+            rows: core::array::from_fn(|_| vec![0.0; N_LIMBS * n]),
+        };
         let summary = {
-            let [theta, theta_dot, theta_d, theta_dot_d, theta_ddot_d, tau, pose, pose_dot, pose_d] =
-                &mut b;
-            let mut log = SimLog {
-                t: t.as_slice_mut().expect("contiguous"),
-                theta: theta.as_slice_mut().expect("contiguous"),
-                theta_dot: theta_dot.as_slice_mut().expect("contiguous"),
-                theta_d: theta_d.as_slice_mut().expect("contiguous"),
-                theta_dot_d: theta_dot_d.as_slice_mut().expect("contiguous"),
-                theta_ddot_d: theta_ddot_d.as_slice_mut().expect("contiguous"),
-                tau: tau.as_slice_mut().expect("contiguous"),
-                pose: pose.as_slice_mut().expect("contiguous"),
-                pose_dot: pose_dot.as_slice_mut().expect("contiguous"),
-                pose_d: pose_d.as_slice_mut().expect("contiguous"),
-            };
+            let mut sim_log = log.log(n);
             let mut monitor = |k: usize, time: f64| -> schoenflies::Result<()> {
                 Python::attach(|py| {
                     py.check_signals().map_err(|e| {
@@ -650,8 +899,8 @@ pub fn simulate<'py>(
                 AnyPlant::Python(p) => p,
             };
             let law: &mut dyn ControlLaw = match &mut the_law {
-                AnyLaw::Native(l) => l,
-                AnyLaw::Python(l) => l,
+                NativeOrPy::Native(l) => l,
+                NativeOrPy::Python(l) => l,
             };
             schoenflies::sim::simulate_monitored(
                 &m,
@@ -659,17 +908,17 @@ pub fn simulate<'py>(
                 law,
                 &reference,
                 &cfg,
-                &mut log,
+                &mut sim_log,
                 &mut monitor,
             )?
         };
-        Ok::<_, schoenflies::Error>((t, b, summary))
+        Ok::<_, schoenflies::Error>((log, summary))
     });
     let kept = interrupted
         .take()
         .or_else(|| match &mut the_law {
-            AnyLaw::Python(l) => l.failure.take(),
-            AnyLaw::Native(_) => None,
+            NativeOrPy::Python(l) => l.failure.take(),
+            NativeOrPy::Native(_) => None,
         })
         .or_else(|| match &mut the_plant {
             AnyPlant::Python(p) => p.failure.take(),
@@ -678,27 +927,176 @@ pub fn simulate<'py>(
     if let Some(e) = kept {
         return Err(e);
     }
-    let (t, b, summary) = result.map_err(to_pyerr)?;
-    let out = PyDict::new(py);
-    out.set_item("t", t.into_pyarray(py))?;
-    let names = [
-        "theta",
-        "theta_dot",
-        "theta_d",
-        "theta_dot_d",
-        "theta_ddot_d",
-        "tau",
-        "pose",
-        "pose_dot",
-        "pose_d",
-    ];
-    for (name, a) in names.into_iter().zip(b) {
-        out.set_item(name, a.into_pyarray(py))?;
+    let (log, summary) = result.map_err(to_pyerr)?;
+    log_dict(py, log, &summary)
+}
+
+/// A built controller of a single run.
+enum NativeOrPy {
+    Native(Box<dyn ControlLaw + Send>),
+    Python(PyLaw),
+}
+
+/// Mark `e` as the error of run `index` of a batch (attribute `run`, and a note).
+fn in_run(py: Python<'_>, e: PyErr, index: usize) -> PyErr {
+    let _ = e.value(py).setattr("run", index);
+    add_note(py, &e, format!("in run {index} of the batch"));
+    e
+}
+
+/// Many closed-loop simulations on threads without the GIL (see `_core.pyi` and
+/// `schoenflies.simulate_batch`).
+#[pyfunction]
+#[pyo3(signature = (references, runs, *, threads=0, keep_logs=true, stop_on_error=true))]
+pub fn simulate_batch<'py>(
+    py: Python<'py>,
+    references: Vec<(
+        f64,
+        f64,
+        PyReadonlyArray2<'py, f64>,
+        PyReadonlyArray2<'py, f64>,
+        PyReadonlyArray2<'py, f64>,
+    )>,
+    runs: Vec<Bound<'py, PyDict>>,
+    threads: usize,
+    keep_logs: bool,
+    stop_on_error: bool,
+) -> PyResult<Bound<'py, PyList>> {
+    let mut grids = Vec::with_capacity(references.len());
+    for (i, (t0, dt, p, pd, pdd)) in references.iter().enumerate() {
+        let (p, pd, pdd) = (
+            flat(p, "pose")?,
+            flat(pd, "pose_dot")?,
+            flat(pdd, "pose_ddot")?,
+        );
+        let r = CartesianReference::new(*t0, *dt, p, pd, pdd).map_err(|e| {
+            let e = to_pyerr(e);
+            add_note(py, &e, format!("in reference {i} of the batch"));
+            e
+        })?;
+        grids.push(r);
     }
-    out.set_item(
-        "saturation",
-        Array1::from_iter(summary.saturation.iter().copied()).into_pyarray(py),
-    )?;
-    out.set_item("rhs_evaluations", summary.rhs_evaluations)?;
+    let mut specs = Vec::with_capacity(runs.len());
+    for (i, d) in runs.iter().enumerate() {
+        let spec = (|| -> PyResult<RunSpec> {
+            let model: PyRef<'_, Model> = item(d, "model", None::<Bound<'py, PyAny>>)?
+                .extract()
+                .map_err(|_| parameter_error("model", "model must be a _core.Model".into()))?;
+            let controller: Bound<'py, PyAny> = item(d, "controller", None)?;
+            let reference: usize = item(d, "reference", None)?;
+            if reference >= grids.len() {
+                return Err(parameter_error(
+                    "reference",
+                    format!(
+                        "reference = {reference}: the batch has {} reference(s)",
+                        grids.len()
+                    ),
+                ));
+            }
+            let metrics_cycle: Option<(usize, f64)> = opt_item(d, "metrics_cycle")?;
+            let args = RunArgs::from_dict(d)?;
+            let (plant, law, cfg) = args.build(py, &model.inner, &controller)?;
+            let (AnyPlant::Native(plant), AnyLaw::Native(law)) = (plant, law) else {
+                return Err(parameter_error(
+                    "plant",
+                    "simulate_batch runs the built-in plants (\"rigid\", \"lumped\") and \
+                     controllers; a plant or controller written in Python runs with simulate"
+                        .into(),
+                ));
+            };
+            law.build()
+                .map_err(|e| law_error(e, &law.name, &law.gains))?;
+            cfg.validate(&grids[reference]).map_err(to_pyerr)?;
+            Ok(RunSpec {
+                plant: *plant,
+                law,
+                reference,
+                config: cfg,
+                metrics_cycle,
+            })
+        })()
+        .map_err(|e| in_run(py, e, i))?;
+        specs.push(spec);
+    }
+    let options = BatchOptions {
+        threads,
+        keep_logs,
+        stop_on_error,
+    };
+    let cancel = AtomicBool::new(false);
+    let mut interrupt: Option<PyErr> = None;
+    let outcome = std::thread::scope(|s| {
+        let (tx, rx) = mpsc::channel();
+        let (grids, specs, cancel) = (&grids, &specs, &cancel);
+        s.spawn(move || {
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                schoenflies::sim::simulate_batch(grids, specs, &options, cancel)
+            }));
+            let _ = tx.send(r);
+        });
+        // The receiver is only used here; the mutex makes it shareable with the GIL released.
+        let rx = Mutex::new(rx);
+        loop {
+            let wait = || {
+                rx.lock()
+                    .expect("not poisoned")
+                    .recv_timeout(Duration::from_millis(50))
+            };
+            match py.detach(wait) {
+                Ok(r) => break r,
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    if interrupt.is_none() {
+                        if let Err(e) = py.check_signals() {
+                            cancel.store(true, Ordering::Relaxed);
+                            interrupt = Some(e);
+                        }
+                    }
+                }
+                Err(mpsc::RecvTimeoutError::Disconnected) => {
+                    unreachable!("the batch thread sends before it ends")
+                }
+            }
+        }
+    });
+    if let Some(e) = interrupt {
+        add_note(py, &e, "simulate_batch interrupted".into());
+        return Err(e);
+    }
+    let outcome = outcome
+        .map_err(|_| PyRuntimeError::new_err("simulate_batch: a worker thread panicked"))?
+        .map_err(to_pyerr)?;
+    let out = PyList::empty(py);
+    for (i, run) in outcome.into_iter().enumerate() {
+        match run {
+            BatchRun::Done(r) => {
+                let r = *r;
+                let d = match r.log {
+                    Some(log) => log_dict(py, log, &r.summary)?,
+                    None => {
+                        let d = PyDict::new(py);
+                        d.set_item(
+                            "saturation",
+                            Array1::from_iter(r.summary.saturation.iter().copied())
+                                .into_pyarray(py),
+                        )?;
+                        d.set_item("rhs_evaluations", r.summary.rhs_evaluations)?;
+                        d
+                    }
+                };
+                d.set_item("metrics", metrics_dict(py, &r.metrics)?)?;
+                d.set_item("wall_time_s", r.wall_time)?;
+                d.set_item(
+                    "window_saturation",
+                    Array1::from_iter(r.saturation.iter().copied()).into_pyarray(py),
+                )?;
+                out.append(d)?;
+            }
+            BatchRun::Failed(e) => {
+                let e = in_run(py, to_pyerr(e), i);
+                out.append(e.into_value(py))?;
+            }
+            BatchRun::Skipped => out.append(py.None())?,
+        }
+    }
     Ok(out)
 }

@@ -29,12 +29,18 @@ use crate::kinematics::Model;
 use crate::params::N_LIMBS;
 
 pub mod actuator;
+mod batch;
+pub mod metrics;
 mod noise;
 mod plant;
 mod reference;
 pub mod sensor;
 
 pub use actuator::{Actuator, ActuatorConfig};
+pub use batch::{
+    simulate_batch, BatchOptions, BatchRun, JointTable, LawSpec, OwnedLog, RunOutput, RunSpec,
+};
+pub use metrics::{LogView, Metrics};
 pub use noise::Gaussian;
 pub use plant::{Plant, PlantState, StagePoint, TaskSpacePlant};
 pub use reference::CartesianReference;
@@ -291,7 +297,33 @@ where
     P: Plant + ?Sized,
     L: ControlLaw + ?Sized,
 {
+    simulate_with(model, plant, law, reference, None, config, log, monitor)
+}
+
+/// [`simulate_monitored`] with the joint reference at the samples taken from `joints` (built
+/// by [`JointTable::new`] for this model's geometry, this reference and this period; the
+/// results are bit for bit those without it). `Error::Parameter` (key `joints`) if the table
+/// belongs to another geometry, period or start time.
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_with<P, L>(
+    model: &Model,
+    plant: &mut P,
+    law: &mut L,
+    reference: &CartesianReference<'_>,
+    joints: Option<&JointTable>,
+    config: &SimConfig,
+    log: &mut SimLog<'_>,
+    monitor: &mut dyn FnMut(usize, f64) -> Result<()>,
+) -> Result<SimSummary>
+where
+    P: Plant + ?Sized,
+    L: ControlLaw + ?Sized,
+{
     config.validate(reference)?;
+    let table: &[crate::control::Reference] = match joints {
+        Some(j) => j.check(model, reference, config.period)?,
+        None => &[],
+    };
     if let Some(cm) = law.model() {
         check_same_geometry(model, cm)?;
     }
@@ -318,6 +350,8 @@ where
         let s = plant.state();
         let r = if k == 0 {
             r0
+        } else if k < table.len() {
+            table[k]
         } else {
             reference.at(model, t).map_err(|e| e.at_sample(k))?
         };

@@ -246,6 +246,11 @@ impl TaskSpacePlant {
         .expect("the parameters' friction is validated")
     }
 
+    /// The plant's kinematics and parameters.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
     /// RK4 steps per period.
     pub fn substeps(&self) -> usize {
         self.substeps

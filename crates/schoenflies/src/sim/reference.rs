@@ -87,6 +87,12 @@ impl<'a> CartesianReference<'a> {
         })
     }
 
+    /// Identity of the borrowed grid (address and length of the poses): a joint table built
+    /// for one reference is not used with another.
+    pub(crate) fn key(&self) -> (usize, usize) {
+        (self.pose.as_ptr() as usize, self.pose.len())
+    }
+
     /// Number of grid nodes.
     pub fn len(&self) -> usize {
         self.n
