@@ -98,6 +98,23 @@ def test_list_of_dicts_per_limb_keys_and_failed_runs(robot, cycle):
     assert t["iae_rad_s"][3] == ref.metrics["iae_rad_s"]
 
 
+def test_runs_refused_by_the_batch_and_python_controllers(robot, cycle):
+    res = sf.sweep(robot, cycle, {"control_rate": [-1.0, 4000.0]})
+    t = res.table
+    assert list(t["status"]) == ["ParameterError", "ok"]
+    assert t["error"][0].startswith("control_rate = -1.0") and "must be > 0" in t["error"][0]
+
+    class MyPD(sf.Controller):  # needs the GIL per step: run through simulate, one by one
+        def torque(self, t, theta, theta_dot, ref):
+            return -60.0 * (theta - ref.theta_d) - 3.0 * (theta_dot - ref.theta_dot_d)
+
+    ctrl = MyPD()
+    res = sf.sweep(robot, cycle, {"inertia.payload": [0.5, 1.0]}, controller=ctrl)
+    ref = sf.simulate(robot.replace({"inertia.payload": 1.0}), cycle, ctrl)
+    assert res.table["iae_rad_s"][1] == ref.metrics["iae_rad_s"]
+    assert res.table["max_peak_tau_Nm"][1] == np.max(ref.metrics["peak_tau_Nm"])
+
+
 def test_parquet_round_trip_with_spec(robot, cycle, tmp_path):
     pq = pytest.importorskip("pyarrow.parquet")
     res = sf.sweep(robot, cycle, {"inertia.payload": [0.5, 1.0], "max_error": [1e-9, 0.5]})
@@ -170,7 +187,7 @@ def test_grid_too_big_is_refused_before_allocating(robot, cycle, monkeypatch):
     }
     assert count_runs(normalize_spec(spec)) == 10**12
     with pytest.raises(
-        sf.ResourceError, match=r"1,000,000,000,000 runs needs about [0-9.]+ PB"
+        sf.ResourceError, match=r"1,000,000,000,000 runs needs about [0-9.]+ [TP]B"
     ) as e:
         sf.sweep(robot, cycle, spec)
     assert isinstance(e.value, MemoryError)

@@ -32,7 +32,6 @@ import math
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -106,7 +105,6 @@ _JOINTS = range(1, 5)
 #: The metric columns of every row (NaN where a run failed), units in the names.
 METRIC_COLUMNS: tuple[str, ...] = (
     *(f"peak_e_{i}_rad" for i in _JOINTS),
-    *(f"peak_e_dot_{i}_rad_s" for i in _JOINTS),
     *(f"peak_tau_{i}_Nm" for i in _JOINTS),
     *(f"rms_tau_{i}_Nm" for i in _JOINTS),
     "max_peak_tau_Nm",
@@ -362,7 +360,6 @@ def _metric_row(m: Mapping[str, Any]) -> dict[str, float]:
     row: dict[str, float] = {}
     for name, key in (
         ("peak_e", "peak_e_rad"),
-        ("peak_e_dot", "peak_e_dot_rad_s"),
         ("peak_tau", "peak_tau_Nm"),
         ("rms_tau", "rms_tau_Nm"),
     ):
@@ -380,23 +377,44 @@ def _metric_row(m: Mapping[str, Any]) -> dict[str, float]:
     return row
 
 
-def _run_chunk(ctx: _Context, runs: Sequence[tuple[int, tuple[tuple[str, Any], ...]]]) -> dict:
+def _failed(row: dict[str, Any], e: SchoenfliesError, message: str | None = None) -> None:
+    row.update(_nan_metrics())
+    row["status"] = type(e).__name__
+    row["error"] = str(e) if message is None else message
+    row["error_time_s"] = math.nan if e.time is None else float(e.time)
+
+
+def _batchable(ctrl: Controller, options: Mapping[str, Any]) -> bool:
+    """Whether :func:`simulate_batch` can run it: a built-in law on a built-in plant."""
+    plant = options.get("plant", "rigid")
+    return ctrl.is_native and isinstance(plant, str) and plant in ("rigid", "lumped")
+
+
+def _run_chunk(
+    ctx: _Context, runs: Sequence[tuple[int, tuple[tuple[str, Any], ...]]], threads: int = 1
+) -> dict:
     """Simulate the runs of one chunk -> columns (``run``, status, metrics), in run order.
 
-    The one place that runs simulations for a sweep. A run whose robot, trajectory or
-    simulation fails with a schoenflies error gets its status (the error's class) and message
-    instead of metrics; anything else (a bug) propagates.
+    The one place that runs simulations for a sweep: the chunk's runs of one trajectory go to
+    :func:`~schoenflies.simulate_batch` as one native call on ``threads`` threads (MuJoCo
+    plants and controllers written in Python, which need the GIL, go one by one through
+    :func:`~schoenflies.simulate`). A run whose robot, trajectory or simulation fails with a
+    schoenflies error gets its status (the error's class) and message instead of metrics;
+    anything else (a bug) propagates.
     """
+    from .batch import _describe, simulate_batch
     from .simulation import simulate
     from .trajectory import pick_and_place_cycle
 
     robots: dict[str, Any] = {}
     trajectories: dict[str, Any] = {}
     base_traj = _trajectory_args(ctx.trajectory)
-    cols: dict[str, list[Any]] = {c: [] for c in (*_STATUS_COLUMNS, *METRIC_COLUMNS)}
+    rows: dict[int, dict[str, Any]] = {}
+    batches: dict[str, list[tuple[int, dict[str, Any]]]] = {}
     for index, values in runs:
         r_changes, c_changes, t_changes, s_changes = _split(values)
         row: dict[str, Any] = {"run": index, "status": "ok", "error": "", "error_time_s": math.nan}
+        rows[index] = row
         try:
             rkey = json.dumps(r_changes, sort_keys=True)
             if rkey not in robots:
@@ -409,16 +427,63 @@ def _run_chunk(ctx: _Context, runs: Sequence[tuple[int, tuple[tuple[str, Any], .
                 else:
                     trajectories[tkey] = ctx.trajectory
             ctrl = dataclasses.replace(ctx.controller, **c_changes) if c_changes else ctx.controller
-            res = simulate(robots[rkey], trajectories[tkey], ctrl, **{**ctx.options, **s_changes})
-            row.update(_metric_row(res.metrics))
+            options = {**ctx.options, **s_changes}
+            if not _batchable(ctrl, options):
+                res = simulate(robots[rkey], trajectories[tkey], ctrl, **options)
+                row.update(_metric_row(res.metrics))
+                continue
         except SchoenfliesError as e:
-            row.update(_nan_metrics())
-            row["status"] = type(e).__name__
-            row["error"] = str(e)
-            row["error_time_s"] = math.nan if e.time is None else float(e.time)
+            _failed(row, e)
+            continue
+        batches.setdefault(tkey, []).append(
+            (index, {"robot": robots[rkey], "controller": ctrl, **s_changes})
+        )
+    for tkey, pending in batches.items():
+        while pending:
+            try:
+                batch = simulate_batch(
+                    ctx.robot,
+                    trajectories[tkey],
+                    runs=[kw for _, kw in pending],
+                    threads=threads,
+                    keep_results=False,
+                    on_error="record",
+                    **ctx.options,
+                )
+            except SchoenfliesError as e:
+                # A run the batch refused before running any (its options): that run's row,
+                # and the others again without it.
+                k = getattr(e, "run", None)
+                if k is None:
+                    raise
+                index, kw = pending[k]
+                prefix = f"run {k} ({_describe(kw)}): "
+                msg = str(e)
+                _failed(rows[index], e, msg[len(prefix) :] if msg.startswith(prefix) else msg)
+                pending = pending[:k] + pending[k + 1 :]
+                continue
+            for k, ((index, kw), brow) in enumerate(zip(pending, batch.rows, strict=True)):
+                if brow["status"] == "ok":
+                    rows[index].update(_batch_metrics(brow))
+                else:
+                    e = batch.errors[k]
+                    prefix = f"run {k} ({_describe(kw)}): "
+                    msg = str(e)
+                    _failed(rows[index], e, msg[len(prefix) :] if msg.startswith(prefix) else msg)
+            break
+    cols: dict[str, list[Any]] = {c: [] for c in (*_STATUS_COLUMNS, *METRIC_COLUMNS)}
+    for index, _ in runs:
         for c in cols:
-            cols[c].append(row[c])
+            cols[c].append(rows[index][c])
     return cols
+
+
+def _batch_metrics(brow: Mapping[str, Any]) -> dict[str, float]:
+    """A :func:`simulate_batch` row -> the sweep's metric columns (the same values)."""
+    row = {c: float(brow[c]) for c in METRIC_COLUMNS if c in brow}
+    row["max_peak_tau_Nm"] = max(row[f"peak_tau_{i}_Nm"] for i in _JOINTS)
+    row["max_rms_tau_Nm"] = max(row[f"rms_tau_{i}_Nm"] for i in _JOINTS)
+    return row
 
 
 def _identity(x: Any) -> Any:
@@ -706,8 +771,12 @@ def sweep(
             tasks on its workers) or a scheduler address ``"tcp://host:8786"``.
         controller: the base controller (default :class:`ComputedTorque`, the paper's gains);
             ``controller.<field>`` keys change copies.
-        chunk_size: runs per chunk (one task each; default: about four chunks per thread).
-        workers: local threads (default: all cores); ignored with a client.
+        chunk_size: runs per chunk. Locally each chunk is one native
+            :func:`~schoenflies.simulate_batch` on all ``workers`` threads (default: 8 runs per
+            thread, at least 1/50 of the sweep, at most 256); on Dask each chunk is one task run
+            on one thread of its worker (default: about four chunks per worker thread).
+        workers: local threads (default: all cores); ignored with a client (give the Dask
+            workers one thread per core instead).
         progress: ``progress(done, total)`` after every chunk (progress bars).
         timeout: seconds to reach the scheduler and to wait for a worker.
         max_memory: memory the sweep may plan to use [bytes] (default: 80 % of the available
@@ -763,7 +832,7 @@ def sweep(
     if chunk_size is not None:
         chunk_size = _checks.integer("chunk_size", chunk_size, 1)
     samples = _samples_per_run(norm, trajectory, options)
-    concurrent = (chunk_size or 1) * max(n_threads, 1)
+    concurrent = max(n_threads, 1)
     memory = _check_memory(n_runs, samples, concurrent, len(keys), max_memory)
 
     # Every value on its own, against the base: a bad value raises here, named, before any
@@ -827,7 +896,14 @@ def sweep(
                 raise SchedulerError(
                     f"lost the Dask scheduler at {address}: {e}", key="scheduler", address=address
                 ) from None
-        size = chunk_size or max(1, min(256, math.ceil(n_runs / (4 * max(n_threads, 1)))))
+        if chunk_size is not None:
+            size = chunk_size
+        elif client is None:
+            # One native batch per chunk over all threads: large enough to keep them busy,
+            # small enough for a progress bar that moves.
+            size = max(1, min(256, max(8 * n_threads, math.ceil(n_runs / 50))))
+        else:
+            size = max(1, min(256, math.ceil(n_runs / (4 * max(n_threads, 1)))))
         chunks = [runs[i : i + size] for i in range(0, n_runs, size)]
         if client is None:
             engine = f"threads ({n_threads})"
@@ -883,17 +959,15 @@ def _run_local(
     progress: Callable[[int, int], None] | None,
     n_runs: int,
 ) -> list[dict]:
-    out: list[dict | None] = [None] * len(chunks)
+    """The chunks one after the other, each one native batch on ``n_threads`` threads."""
+    out = []
     done = 0
-    with ThreadPoolExecutor(max_workers=n_threads) as pool:
-        futures = {pool.submit(_run_chunk, ctx, chunk): k for k, chunk in enumerate(chunks)}
-        for fut in as_completed(futures):
-            k = futures[fut]
-            out[k] = fut.result()
-            done += len(chunks[k])
-            if progress is not None:
-                progress(done, n_runs)
-    return [c for c in out if c is not None]
+    for chunk in chunks:
+        out.append(_run_chunk(ctx, chunk, n_threads))
+        done += len(chunk)
+        if progress is not None:
+            progress(done, n_runs)
+    return out
 
 
 # ---- spec files ----------------------------------------------------------------------------
