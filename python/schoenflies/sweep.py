@@ -24,6 +24,7 @@ and its rows arrive exactly once.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import hashlib
 import inspect
 import itertools
@@ -38,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from . import _checks
+from . import _checks, params
 from .control import ComputedTorque, Controller
 from .errors import (
     MissingDependencyError,
@@ -47,7 +48,6 @@ from .errors import (
     SchedulerError,
     SchoenfliesError,
 )
-from .params import SCHEMA
 
 __all__ = [
     "METRIC_COLUMNS",
@@ -64,7 +64,7 @@ __all__ = [
     "sweep",
 ]
 
-_ROBOT_KEYS = {k.name: k for k in SCHEMA}
+_ROBOT_KEYS = {k.name: k for k in params.SCHEMA}
 _SCALAR_KINDS = ("float", "str", "real", "choice", "mode")
 #: Arguments of :func:`pick_and_place_cycle` a spec may vary (``cpm`` also without prefix).
 TRAJECTORY_KEYS = (
@@ -190,8 +190,17 @@ def _kind(key: str, controller: Controller) -> str:
         return "trajectory"
     if key in SIMULATE_KEYS:
         return "simulate"
+    renamed = getattr(params, "RENAMED", {})
+    if key in renamed:
+        new, how = renamed[key]
+        raise ParameterError(
+            f"spec key `{key}` is not a parameter: it was renamed to `{new}` ({how})", key=key
+        )
+    known = [*_ROBOT_KEYS, *SIMULATE_KEYS, "cpm", *(f"trajectory.{k}" for k in TRAJECTORY_KEYS)]
+    close = difflib.get_close_matches(key, known, n=1, cutoff=0.75)
+    hint = f" (did you mean `{close[0]}`?)" if close else ""
     raise ParameterError(
-        f"spec key `{key}` is not a parameter: use a robot-file key (e.g. inertia.payload, "
+        f"spec key `{key}` is not a parameter{hint}: use a robot-file key (e.g. inertia.payload, "
         f"geometry.b; docs/parameters.md), controller.<field>, cpm, trajectory.<argument> "
         f"({', '.join(TRAJECTORY_KEYS)}) or a simulate option ({', '.join(SIMULATE_KEYS)})",
         key=key,
