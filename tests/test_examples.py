@@ -25,7 +25,13 @@ def run(name: str, out: Path) -> str:
 
 
 def test_every_example_is_tested() -> None:
-    tested = {"kinematics_tour.py", "custom_robot.py", "closed_loop.py", "optimize_gains.py"}
+    tested = {
+        "kinematics_tour.py",
+        "custom_robot.py",
+        "closed_loop.py",
+        "optimize_gains.py",
+        "sweep_and_design.py",
+    }
     assert {p.name for p in EXAMPLES.glob("*.py")} == tested
 
 
@@ -60,3 +66,16 @@ def test_optimize_gains(tmp_path: Path) -> None:
     out = run("optimize_gains.py", tmp_path)
     assert "best gains: kp = " in out and "1/s^2" in out and "lam = " in out
     assert "rad s" in out and "simulations in" in out
+
+
+def test_sweep_and_design(tmp_path: Path) -> None:
+    pytest.importorskip("pandas")
+    pytest.importorskip("pyarrow")
+    out = run("sweep_and_design.py", tmp_path)
+    assert "peak torque" in out and " N m" in out and "kg" in out
+    assert "Pareto front" in out and "arm_length" in out and " mm" in out
+    assert (tmp_path / "sweep" / "results.parquet").exists()
+    assert (tmp_path / "design" / "front.png").stat().st_size > 0
+    import schoenflies as sf
+
+    sf.Robot.from_toml(tmp_path / "design" / "best_robot.toml")

@@ -598,24 +598,33 @@ def optimize_design(
         if progress is not None:
             progress(min(generation[0], maxiter), maxiter)
 
-    if free:
-        de = differential_evolution(
-            evaluate,
-            bounds=[b[k] for k in free],
-            seed=seed,
-            maxiter=maxiter,
-            popsize=popsize,
-            tol=tol,
-            polish=False,
-            init="sobol",
-            vectorized=True,
-            updating="deferred",
-            callback=callback,
-        )
-        nit, message = int(de.nit), str(de.message)
-    else:
-        evaluate(np.zeros((0, 1)))
-        nit, message = 0, "all design variables fixed by their bounds"
+    own_client = isinstance(client, str)
+    if own_client:
+        from .sweep import connect
+
+        client = connect(client)
+    try:
+        if free:
+            de = differential_evolution(
+                evaluate,
+                bounds=[b[k] for k in free],
+                seed=seed,
+                maxiter=maxiter,
+                popsize=popsize,
+                tol=tol,
+                polish=False,
+                init="sobol",
+                vectorized=True,
+                updating="deferred",
+                callback=callback,
+            )
+            nit, message = int(de.nit), str(de.message)
+        else:
+            evaluate(np.zeros((0, 1)))
+            nit, message = 0, "all design variables fixed by their bounds"
+    finally:
+        if own_client:
+            client.close()
     wall = time.perf_counter() - t0
 
     designs = pd.DataFrame(rows)
@@ -676,9 +685,7 @@ def _max_rates(robots: list[Any], task: DesignTask, client: Any) -> list[float]:
     """:func:`max_rate` of each robot, on the Dask workers or local threads."""
     assert task.centre is not None
     if client is not None:
-        from .sweep import connect
-
-        c = connect(client) if isinstance(client, str) else client
+        c = client
         futures = c.map(_max_rate_of, robots, payload=task.payload, centre=task.centre, pure=True)
         return [float(x) for x in c.gather(futures)]
     from concurrent.futures import ThreadPoolExecutor
