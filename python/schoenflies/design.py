@@ -586,7 +586,12 @@ def optimize_design(
                 else:
                     assert rates is not None
                     row["cpm_time_optimal"] = rates[n]
-                    out[j] = -rates[n] if math.isfinite(rates[n]) else INFEASIBLE_PENALTY
+                    if math.isfinite(rates[n]):
+                        out[j] = -rates[n]
+                    else:
+                        row["feasible"] = False
+                        row["status"] = "max_rate found no feasible timing"
+                        out[j] = INFEASIBLE_PENALTY
         for j, row in enumerate(gen_rows):
             row["objective"] = float(out[j])
             row["generation"] = generation[0]
