@@ -649,12 +649,12 @@ def optimize_design(
         best = design_robot(loaded, values, scale_masses)
         fun = float(designs.loc[k, "objective"])
         success = True
-        message = f"best feasible design of {int(ok.sum())} ({message})"
+        message = f"best of {int(ok.sum())} feasible designs (search: {message})"
     else:
         best, values, fun, success = None, {}, math.inf, False
         message = (
             f"no design within the bounds makes the task box usable and runs the cycle "
-            f"({len(designs)} designs tried): widen the bounds or shrink the box ({message})"
+            f"({len(designs)} designs tried): widen the bounds or shrink the box"
         )
     return DesignResult(
         robot=best,
