@@ -5,25 +5,26 @@
 with ``e = theta - theta_d`` from a closed-loop simulation of the computed-torque controller
 (Eq. 24-25) on the plant: over one cycle from rest as the paper did (``cycles=1``), or over
 the last of ``cycles`` back-to-back cycles (the periodic steady state). The default search
-is scipy's differential evolution (seeded, bounded, global) with a local L-BFGS-B polish,
-its simulations spread over all cores: each simulation is one native call that releases the
-GIL, so a thread pool runs them in parallel without pickling anything.
+is scipy's differential evolution (seeded, bounded, global) with a local L-BFGS-B polish.
+Each generation of the search is one :func:`schoenflies.simulate_batch` (one native call over
+all cores without the GIL), and so is each value-and-gradient of the polish (the point and its
+forward-difference neighbours); a named metric objective is read from the batch's table
+(computed natively over the last cycle) without building the full results.
 """
 
 from __future__ import annotations
 
-import os
-import threading
+import math
 import time
 from collections.abc import Callable, Mapping
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.optimize import OptimizeResult, differential_evolution
+from scipy.optimize import OptimizeResult
 
 from . import _checks
+from .batch import simulate_batch
 from .errors import ParameterError, SimulationDivergedError
 
 if TYPE_CHECKING:
@@ -67,6 +68,12 @@ def _max_pose_error(res: Any, robot: Robot) -> float:
     length = float(robot.params["singularity.characteristic_length"])
     return float(max(np.max(np.abs(pe[:, :3])), length * np.max(np.abs(pe[:, 3]))))
 
+
+#: The table column of each named objective that is a metric (read without the full results).
+_COLUMNS = {"iae": "iae_rad_s", "ise": "ise_rad2_s", "itae": "itae_rad_s2"}
+
+#: Relative forward-difference step of the polish's gradient (scipy's 2-point default).
+_STEP = float(np.finfo(np.float64).eps) ** 0.5
 
 #: Named objectives: ``f(result, robot) -> float``.
 OBJECTIVES: dict[str, Callable[[Any, Any], float]] = {
@@ -141,15 +148,15 @@ def optimize_gains(
     (default: the paper's, lumped model). ``objective``: ``"iae"`` (Eq. 26), ``"ise"``,
     ``"itae"``, ``"max_pose_error"`` or a callable of a
     :class:`~schoenflies.simulation.SimulationResult`. A bound with ``low == high`` fixes
-    that gain. ``workers``: threads (default: all cores). ``callback(nsim, best_f)`` is
-    called after every generation (progress bars). ``cycles``: run the trajectory ``cycles``
-    times back to back and evaluate the objective on the **last** cycle only (the periodic
-    steady state the robot runs in; ``1``, the default, is Eq. 26 as the paper wrote it: one
-    cycle from rest). Other keywords go to :func:`schoenflies.simulate` (``plant``,
-    ``control_rate``, ...). Diverging simulations are penalised, not raised.
+    that gain. ``workers``: threads of the batches (default: all cores).
+    ``callback(nsim, best_f)`` is called after every generation (progress bars).
+    ``cycles``: run the trajectory ``cycles`` times back to back and evaluate the objective
+    on the **last** cycle only (the periodic steady state the robot runs in; ``1``, the
+    default, is Eq. 26 as the paper wrote it: one cycle from rest). Other keywords go to
+    :func:`schoenflies.simulate` (``plant``, ``control_rate``, ...; the built-in plants and
+    controllers only: the runs are batches). Diverging simulations are penalised, not raised.
     """
     from .control import ComputedTorque, PIDComputedTorque
-    from .simulation import simulate
 
     b = _check_bounds(bounds)
     if isinstance(objective, str):
@@ -179,53 +186,72 @@ def optimize_gains(
             "ComputedTorque (or PIDComputedTorque) controller",
             key="controller",
         )
-    n_workers = (
-        _checks.integer("workers", workers, 1) if workers is not None else (os.cpu_count() or 1)
-    )
+    n_workers = _checks.integer("workers", workers, 1) if workers is not None else None
 
     free = [k for k in _NAMES if b[k][1] > b[k][0]]
     fixed = {k: b[k][0] for k in _NAMES if b[k][1] == b[k][0]}
-    lock = threading.Lock()
     history: list[tuple[float, float, float, float]] = []
     n_diverged = 0
     cycles = _checks.integer("cycles", cycles, 1)
     simulate_kwargs["cycles"] = cycles
     duration = float(trajectory.t[-1] - trajectory.t[0]) * cycles
+    # A named metric is read from the batch's table (computed natively over the last cycle);
+    # other objectives need the full results.
+    column = _COLUMNS.get(obj_name) if isinstance(objective, str) else None
 
     def gains_of(x: np.ndarray) -> dict[str, float]:
         g = dict(fixed)
         g.update({k: float(v) for k, v in zip(free, x, strict=True)})
         return g
 
-    def f(x: np.ndarray) -> float:
+    def evaluate(xs: np.ndarray) -> np.ndarray:
+        """The objective at every row of ``xs`` (S, len(free)): one simulate_batch."""
         nonlocal n_diverged
-        g = gains_of(x)
-        ctrl = replace(template, **g)
-        try:
-            res = simulate(robot, trajectory, ctrl, **simulate_kwargs)
-            val = float(obj(res.cycle(-1)))
-            if not np.isfinite(val):
-                raise SimulationDivergedError("objective is not finite", time=duration)
-        except SimulationDivergedError as e:
-            # Earlier divergence -> larger penalty, so the search is pushed back to stability.
-            t_div = e.time if e.time is not None else 0.0
-            val = DIVERGED_PENALTY * (2.0 - min(t_div / max(duration, 1e-12), 1.0))
-            with lock:
+        gains = [gains_of(x) for x in xs]
+        batch = simulate_batch(
+            robot,
+            trajectory,
+            controllers=[replace(template, **g) for g in gains],
+            threads=n_workers,
+            keep_results=column is None,
+            on_error="record",
+            metrics_cycle=-1,
+            **simulate_kwargs,
+        )
+        vals = np.empty(len(gains))
+        for i, g in enumerate(gains):
+            err = batch.errors.get(i)
+            if err is not None and not isinstance(err, SimulationDivergedError):
+                raise err
+            val = math.nan
+            if err is None:
+                val = (
+                    float(batch.rows[i][column])
+                    if column is not None
+                    else float(obj(batch.results[i].cycle(-1)))  # type: ignore[index]
+                )
+            if err is not None or not np.isfinite(val):
+                # Earlier divergence -> larger penalty, so the search is pushed back to
+                # stability.
+                t_div = err.time if err is not None and err.time is not None else duration
+                val = DIVERGED_PENALTY * (2.0 - min(t_div / max(duration, 1e-12), 1.0))
                 n_diverged += 1
-        with lock:
+            vals[i] = val
             history.append((g["kp"], g["kd"], g["lam"], val))
-        return val
+        return vals
+
+    def value_and_gradient(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> Any:
+        """The objective and its forward-difference gradient at ``x`` in one batch of
+        ``len(x) + 1`` runs (the steps of scipy's 2-point rule, reversed at an upper bound)."""
+        h = _STEP * np.maximum(1.0, np.abs(x))
+        h = np.where(x + h > hi, -h, h)
+        pts = np.vstack([x, x + np.diag(h)])
+        v = evaluate(pts)
+        return float(v[0]), (v[1:] - v[0]) / h
 
     t0 = time.perf_counter()
-    # One simulation at the centre of the box first: bad simulate options (plant, rates,
-    # limits, ...) raise here, with their own message, instead of inside scipy's map.
-    centre = np.array([0.5 * (b[k][0] + b[k][1]) for k in free])
-    try:
-        simulate(robot, trajectory, replace(template, **gains_of(centre)), **simulate_kwargs)
-    except SimulationDivergedError:
-        pass
     if not free:
-        val = f(np.zeros(0))
+        val = float(evaluate(np.zeros((1, 0)))[0])
         best = gains_of(np.zeros(0))
         res = GainOptimizationResult(
             x=np.array([best[k] for k in _NAMES]),
@@ -235,6 +261,8 @@ def optimize_gains(
             message="all gains fixed by their bounds",
         )
     else:
+        from scipy.optimize import differential_evolution, minimize
+
         best_f = [np.inf]
 
         def de_callback(intermediate_result: OptimizeResult) -> None:
@@ -242,20 +270,30 @@ def optimize_gains(
             if callback is not None:
                 callback(len(history), best_f[0])
 
-        with ThreadPoolExecutor(max_workers=n_workers) as pool:
-            de = differential_evolution(
-                f,
-                bounds=[b[k] for k in free],
-                seed=seed,
-                maxiter=maxiter,
-                popsize=popsize,
-                tol=tol,
-                polish=polish,
-                init="sobol",
-                updating="deferred",
-                workers=pool.map,
-                callback=de_callback,
+        def polish_fn(_f: Any, x0: np.ndarray, bounds: Any, **_: Any) -> OptimizeResult:
+            lo, hi = np.asarray(bounds.lb, float), np.asarray(bounds.ub, float)
+            return minimize(
+                value_and_gradient,
+                x0,
+                args=(lo, hi),
+                jac=True,
+                method="L-BFGS-B",
+                bounds=list(zip(lo, hi, strict=True)),
             )
+
+        de = differential_evolution(
+            lambda xt: evaluate(np.atleast_2d(xt.T)),
+            bounds=[b[k] for k in free],
+            seed=seed,
+            maxiter=maxiter,
+            popsize=popsize,
+            tol=tol,
+            polish=polish_fn if polish else False,
+            init="sobol",
+            updating="deferred",
+            vectorized=True,
+            callback=de_callback,
+        )
         best = gains_of(de.x)
         res = GainOptimizationResult(
             x=np.array([best[k] for k in _NAMES]),
