@@ -209,3 +209,23 @@ def test_too_many_logs_are_refused_before_allocating(robot, cycle, monkeypatch):
     assert ei.value.key == "keep_results" and ei.value.value == 2 * 320 * 2001
     b = sf.simulate_batch(robot, cycle, runs=[{}, {}], keep_results=False)
     assert len(b) == 2
+
+
+def test_import_schoenflies_leaves_the_heavy_dependencies_for_later():
+    """``import schoenflies`` loads no scipy, matplotlib, pandas or mujoco (the lazy names
+    load them on first use), and every name of ``__all__`` still resolves."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, schoenflies as sf; "
+        "heavy = [m for m in ('scipy', 'matplotlib', 'pandas', 'mujoco') if m in sys.modules]; "
+        "assert not heavy, heavy; "
+        "[getattr(sf, n) for n in sf.__all__]; "
+        "assert 'scipy' in sys.modules and sf.optimize.DEFAULT_BOUNDS; "
+        "assert set(sf.__all__) <= set(dir(sf)); "
+        "from schoenflies import *"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        _ = sf.nope

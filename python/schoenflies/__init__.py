@@ -6,8 +6,10 @@ Start with :meth:`Robot.prototype` (the Ragnar-architecture robot of the seed pa
 
 from __future__ import annotations
 
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from ._core import __version__
-from .batch import BatchResult, simulate_batch
 from .control import (
     PD,
     ComputedTorque,
@@ -34,17 +36,6 @@ from .errors import (
     UnreachablePoseError,
     WorkingModeError,
 )
-from .identify import IdentificationResult, excitation_trajectory, identify
-from .maxrate import (
-    MaxRateResult,
-    SizingReport,
-    Verification,
-    max_rate,
-    max_rate_curve,
-    sizing,
-    time_optimal,
-)
-from .optimize import GainOptimizationResult, optimize_gains
 from .robot import ALL_MODES, ArmPair, Jacobians, LimbMode, ModeDescription, Robot
 from .simulation import SimulationResult, simulate
 from .trajectory import (
@@ -54,7 +45,62 @@ from .trajectory import (
     from_waypoints,
     pick_and_place_cycle,
 )
-from .workspace import WorkspaceMap
+
+#: Names loaded on first use (module ``__getattr__``, PEP 562), so that ``import schoenflies``
+#: does not pay for scipy (optimisation, identification), the time-optimal and workspace
+#: tools or the batch runner until they are used: name -> submodule.
+_LAZY = {
+    "BatchResult": "batch",
+    "simulate_batch": "batch",
+    "IdentificationResult": "identify",
+    "excitation_trajectory": "identify",
+    "identify": "identify",
+    "MaxRateResult": "maxrate",
+    "SizingReport": "maxrate",
+    "Verification": "maxrate",
+    "max_rate": "maxrate",
+    "max_rate_curve": "maxrate",
+    "sizing": "maxrate",
+    "time_optimal": "maxrate",
+    "GainOptimizationResult": "optimize",
+    "optimize_gains": "optimize",
+    "WorkspaceMap": "workspace",
+}
+
+if TYPE_CHECKING:  # static analysers see the lazy names as ordinary imports
+    from .batch import BatchResult, simulate_batch
+    from .identify import IdentificationResult, excitation_trajectory, identify
+    from .maxrate import (
+        MaxRateResult,
+        SizingReport,
+        Verification,
+        max_rate,
+        max_rate_curve,
+        sizing,
+        time_optimal,
+    )
+    from .optimize import GainOptimizationResult, optimize_gains
+    from .workspace import WorkspaceMap
+
+
+def __getattr__(name: str) -> Any:
+    """Load a lazy name (or a submodule, e.g. ``schoenflies.optimize``) on first use."""
+    module = _LAZY.get(name)
+    if module is not None:
+        value = getattr(importlib.import_module(f".{module}", __name__), name)
+        globals()[name] = value
+        return value
+    try:
+        return importlib.import_module(f".{name}", __name__)
+    except ModuleNotFoundError as exc:
+        if exc.name != f"{__name__}.{name}":
+            raise
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "ALL_MODES",

@@ -10,7 +10,6 @@ reference, period and geometry; no allocation per step). Each run's log is bit f
 from __future__ import annotations
 
 import functools
-import inspect
 import math
 import os
 import time
@@ -42,6 +41,8 @@ _BATCH_PLANTS = ("rigid", "lumped")
 @functools.cache
 def _defaults() -> dict[str, Any]:
     """The keyword defaults of :func:`schoenflies.simulate` (one home for them)."""
+    import inspect
+
     from .simulation import simulate
 
     sig = inspect.signature(simulate)

@@ -25,7 +25,7 @@ from scipy.optimize import OptimizeResult
 
 from . import _checks
 from .batch import simulate_batch
-from .errors import ParameterError, SimulationDivergedError
+from .errors import ParameterError, SchoenfliesError, SimulationDivergedError
 
 if TYPE_CHECKING:
     from .robot import Robot
@@ -281,19 +281,26 @@ def optimize_gains(
                 bounds=list(zip(lo, hi, strict=True)),
             )
 
-        de = differential_evolution(
-            lambda xt: evaluate(np.atleast_2d(xt.T)),
-            bounds=[b[k] for k in free],
-            seed=seed,
-            maxiter=maxiter,
-            popsize=popsize,
-            tol=tol,
-            polish=polish_fn if polish else False,
-            init="sobol",
-            updating="deferred",
-            vectorized=True,
-            callback=de_callback,
-        )
+        try:
+            de = differential_evolution(
+                lambda xt: evaluate(np.atleast_2d(xt.T)),
+                bounds=[b[k] for k in free],
+                seed=seed,
+                maxiter=maxiter,
+                popsize=popsize,
+                tol=tol,
+                polish=polish_fn if polish else False,
+                init="sobol",
+                updating="deferred",
+                vectorized=True,
+                callback=de_callback,
+            )
+        except RuntimeError as e:
+            # scipy wraps a ValueError of the objective (our ParameterError for a bad simulate
+            # option) in its own message about map-like callables: report the user's error.
+            if isinstance(e.__cause__, SchoenfliesError):
+                raise e.__cause__ from None
+            raise
         best = gains_of(de.x)
         res = GainOptimizationResult(
             x=np.array([best[k] for k in _NAMES]),

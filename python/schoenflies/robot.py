@@ -9,7 +9,6 @@ from __future__ import annotations
 import copy
 from collections.abc import Mapping
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -147,6 +146,8 @@ class Robot:
     @classmethod
     def prototype(cls) -> Robot:
         """The default robot: the seed paper's prototype (``data/prototype.toml``)."""
+        from importlib import resources  # not at import time (it costs ~10 ms)
+
         ref = resources.files("schoenflies").joinpath("data/prototype.toml")
         with resources.as_file(ref) as path:
             return cls.from_toml(path)
