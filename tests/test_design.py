@@ -233,3 +233,18 @@ def test_design_cli_writes_a_robot_that_loads(tmp_path):
     f.write_text("[task]\nspeed = 1.0\n")
     r = CliRunner().invoke(app, ["design", "--task", str(f), "--out", str(out)])
     assert isinstance(r.exception, sf.ParameterError) and "task.speed" in str(r.exception)
+
+
+def test_the_horizontal_transmission_robot_is_designed_alike():
+    from importlib import resources
+
+    with resources.as_file(resources.files("schoenflies").joinpath("data/i4l.toml")) as p:
+        i4l = sf.Robot.from_toml(p)
+    task = DesignTask(phi=(-0.5, 0.5))
+    res = sf.optimize_design(
+        task, robot=i4l, bounds=_fixed(i4l) | {"arm_length": (0.3, 0.3), "link_length": (0.6, 0.6)}
+    )
+    assert res.success and len(res.designs) == 1
+    assert res.robot.params["platform.axis"] == [1.0, 0.0, 0.0]
+    ref = sf.simulate(res.robot, res.task.cycle(), sf.ComputedTorque())
+    assert res.fun == float(np.max(ref.metrics["peak_tau_Nm"]))

@@ -149,6 +149,8 @@ def test_robot_pickles_as_its_parameters(robot):
         ({"payload_kg": [1.0]}, "`payload_kg` is not a parameter"),
         ({"controller.kx": [1.0]}, "ComputedTorque has no field `kx`"),
         ({"limb.tilt": [[0.0, 0.0, 0.0, "a"]]}, r"`limb.tilt` value 0 .* must be a number"),
+        ({"inertia.payload": [1.0, -2.0]}, r"`inertia.payload` value 1 \(-2.0\).*range"),
+        ({"geometry.h": [0.05]}, "renamed to `platform.lead`"),
         ({"limb.tilt": [0.1, 0.2]}, "takes lists"),
         ({"cpm": [0.0]}, "cpm"),
         ("payload", "spec must be a dict"),

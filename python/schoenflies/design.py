@@ -49,9 +49,9 @@ __all__ = [
     "write_design",
 ]
 
-_KEYS = {k.name for k in SCHEMA}
-#: The robot-file key of the transmission lead (``platform.lead`` in the one-schema layout).
-LEAD_KEY = "platform.lead" if "platform.lead" in _KEYS else "geometry.h"
+#: The robot-file key of the transmission lead.
+LEAD_KEY = "platform.lead"
+assert LEAD_KEY in {k.name for k in SCHEMA}
 
 #: Design variables: name -> (unit, meaning, default bounds as factors of the base robot's).
 DESIGN_VARIABLES: dict[str, tuple[str, str, tuple[float, float]]] = {
@@ -261,28 +261,13 @@ class DesignTask:
 def _usable(robot: Any, poses: np.ndarray, condition_max: float) -> np.ndarray:
     """Per pose: usable (the one place that decides it for a design).
 
-    Uses the core's ``Robot.usable`` where the robot has it (no joint-jump check between
-    grid samples); otherwise the same criteria from the singularity measures: reachable,
-    both singularity measures above the robot's thresholds, joints within their limits, arms
-    at least ``limits.arm_clearance`` apart, condition number at most ``condition_max``."""
-    if hasattr(robot, "usable"):
-        return np.asarray(
-            robot.usable(poses, condition=condition_max, max_jump=math.inf).usable, dtype=bool
-        )
-    m = robot.singularity_measures(poses)
-    th = robot.singularity_thresholds
-    ok = np.asarray(m["reachable"], dtype=bool).copy()
-    with np.errstate(invalid="ignore"):
-        ok &= np.abs(m["det_jx_normalized"]) > th["parallel"]
-        ok &= m["min_jtheta_normalized"] > th["serial"]
-        ok &= m["min_arm_distance"] >= robot.params["limits.arm_clearance"]
-        ok &= m["j_condition"] <= condition_max
-    if ok.any():
-        lo, hi = robot.joint_limits
-        theta = robot.inverse_kinematics(poses[ok])
-        within = np.all((theta >= lo) & (theta <= hi), axis=1)
-        ok[np.flatnonzero(ok)[~within]] = False
-    return ok
+    The core's one check, :meth:`Robot.usable`: reachable, ``phi`` within the platform's
+    travel, both singularity measures above the robot's thresholds, condition number of
+    ``diag(1,1,1,L) J`` at most ``condition_max``, joints within their limits, arms at least
+    ``limits.arm_clearance`` apart; no joint-jump check (the poses are a grid, not a path)."""
+    return np.asarray(
+        robot.usable(poses, condition=condition_max, max_jump=math.inf).usable, dtype=bool
+    )
 
 
 def usable_fraction(robot: Any, task: DesignTask, scale: float = 1.0) -> float:
