@@ -76,7 +76,7 @@ def test_sweep_equals_single_simulate_calls_bit_for_bit(robot, cycle):
     assert np.all(heavy > light)
 
 
-def test_list_of_dicts_per_limb_keys_and_failed_runs(robot, cycle):
+def test_list_of_dicts_per_limb_keys_and_failed_runs(robot, cycle, tmp_path):
     tilt = list(robot.params["limb.tilt"])
     spec = [
         {"max_error": [1e-9, 0.5]},
@@ -96,6 +96,12 @@ def test_list_of_dicts_per_limb_keys_and_failed_runs(robot, cycle):
         robot.replace({"limb.tilt": spec[1]["limb.tilt"][1]}), cycle, sf.ComputedTorque(kd=800.0)
     )
     assert t["iae_rad_s"][3] == ref.metrics["iae_rad_s"]
+    # Per-limb values (lists, None where a part lacks the key) survive Parquet.
+    pytest.importorskip("pyarrow")
+    back = sf.load_sweep(res.save(tmp_path))
+    assert back.table["limb.tilt"][0] is None
+    assert list(back.table["limb.tilt"][3]) == list(t["limb.tilt"][3])
+    _assert_rows_equal(back.table.drop(columns="limb.tilt"), t.drop(columns="limb.tilt"))
 
 
 def test_runs_refused_by_the_batch_and_python_controllers(robot, cycle):
