@@ -320,26 +320,28 @@ def _trajectory_args(trajectory: Any) -> dict[str, Any] | None:
     }
 
 
-def _check_robot_value(robot: Any, key: str, value: Any) -> None:
-    """A robot-key value on its own: its structure and type (through the robot file's
-    checks) and, where the schema gives one, its range. Relations to other keys (arm_com
-    below b, assembly) are checked by the core when a run builds its robot: that run's row
-    carries the error, since another value in the same run may satisfy them."""
-    from .params import flat_to_nested, nested_to_flat
+def _check_robot_value(key: str, value: Any) -> None:
+    """A robot-key value on its own: its type and shape (the robot file's checks of that key)
+    and its range in the schema. Relations to other keys (arm_com below b, assembly) are
+    checked by the core when a run builds its robot: that run's row carries the error, since
+    another value in the same run may satisfy them."""
+    from .params import N_LIMBS, _check_value
 
-    flat = robot.params
-    flat[key] = value
-    nested_to_flat(flat_to_nested(flat), source="spec")
     k = _ROBOT_KEYS[key]
-    lo, hi = getattr(k, "min", None), getattr(k, "max", None)
-    if lo is None or hi is None:
-        return
-    items = value if isinstance(value, list) else [value]
-    for x in items:
-        if isinstance(x, list) or isinstance(x, bool) or not isinstance(x, int | float):
+    if k.per_limb:
+        if not isinstance(value, list) or len(value) != N_LIMBS:
+            raise ParameterError(
+                f"{key} is per limb: give 4 values (limb 1 first), got {value!r}", key=key
+            )
+        items = [_check_value(k, v, f"limb[{i + 1}].{k.leaf}") for i, v in enumerate(value)]
+    else:
+        items = [_check_value(k, value, key)]
+    flat = [x for v in items for x in (v if isinstance(v, list) else [v])]
+    for x in flat:
+        if isinstance(x, bool) or not isinstance(x, int | float):
             continue
-        low_ok = x > lo if getattr(k, "min_open", False) else x >= lo
-        if not (low_ok and x <= hi):
+        low_ok = x > k.min if k.min_open else x >= k.min
+        if not (low_ok and x <= k.max):
             raise ParameterError(
                 f"parameter `{key}` = {x!r} {k.unit}: outside its range {k.range_text}",
                 key=key,
@@ -852,7 +854,7 @@ def sweep(
             for j, v in enumerate(vals):
                 try:
                     if kind == "robot":
-                        _check_robot_value(robot, key, v)
+                        _check_robot_value(key, v)
                     elif kind == "controller":
                         dataclasses.replace(ctrl, **{key.split(".", 1)[1]: v})
                     elif kind == "trajectory":
