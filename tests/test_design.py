@@ -82,6 +82,16 @@ def test_chosen_design_is_the_best_feasible_one_by_resimulation(result):
     assert frac < 1.0 and frac == pytest.approx(bad["usable_fraction"])
 
 
+def test_the_base_robot_is_evaluated_alike(result, robot):
+    b = result.base
+    assert b["feasible"] and b["status"] == "ok"
+    task = result.task
+    ref = sf.simulate(robot.replace({"inertia.payload": task.payload}), task.cycle())
+    assert b["max_peak_tau_Nm"] == float(np.max(ref.metrics["peak_tau_Nm"]))
+    assert b["workspace_volume_m3"] == workspace_scale(robot, task) ** 3 * task.volume
+    assert "base robot: peak |tau|" in result.summary()
+
+
 def test_front_is_non_dominated_and_covers_the_feasible_designs(result):
     d = result.designs
     ok = d[d["feasible"] & (d["status"] == "ok")]

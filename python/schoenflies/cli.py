@@ -951,6 +951,15 @@ def design_cmd(
         f"usable workspace {best['workspace_volume_m3'] * 1e3:.1f} L "
         f"(task box {res.task.volume * 1e3:.1f} L); Pareto front: {len(res.front)} designs"
     )
+    b = res.base
+    if b.get("feasible") and b.get("status") == "ok":
+        console.print(
+            f"base robot: peak |tau| {b['max_peak_tau_Nm']:.2f} N m, RMS "
+            f"{b['max_rms_tau_Nm']:.2f} N m, usable workspace "
+            f"{b['workspace_volume_m3'] * 1e3:.1f} L"
+        )
+    else:
+        console.print(f"base robot: infeasible for the task ({b.get('status')})")
     console.print("wrote " + ", ".join(str(p) for p in paths))
 
 

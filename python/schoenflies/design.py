@@ -324,7 +324,9 @@ class DesignResult:
             ``max_peak_tau_Nm``, ``max_rms_tau_Nm``, ``cpm_time_optimal`` (``max_rate``
             only), ``workspace_scale``, ``workspace_volume_m3``, ``objective``, ``pareto``.
         front: the rows of ``designs`` on the Pareto front (peak torque vs workspace volume).
-        task: the resolved task; bounds: the bounds used; nsim, wall_time [s], nit, message.
+        base: the same evaluation of the base robot's own dimensions (for comparison).
+        task: the resolved task; bounds: the bounds used; nsim (simulations of the search),
+        wall_time [s], nit, message.
     """
 
     robot: Any
@@ -339,6 +341,7 @@ class DesignResult:
     nit: int = 0
     nsim: int = 0
     wall_time: float = 0.0
+    base: dict[str, Any] = field(default_factory=dict)
     meta: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -382,6 +385,16 @@ class DesignResult:
                 ms=14,
                 label=f"chosen ({self.objective.replace('_', ' ')})",
             )
+        b = self.base
+        if b.get("feasible") and b.get("status") == "ok":
+            ax.plot(
+                1e3 * b["workspace_volume_m3"],
+                b["max_peak_tau_Nm"],
+                "D",
+                color="k",
+                ms=7,
+                label="base robot",
+            )
         ax.axvline(1e3 * self.task.volume, color="0.4", ls="--", lw=0.8, label="task box")
         ax.set_xlabel("usable workspace: largest similar box about the task's centre [L]")
         ax.set_ylabel("peak joint torque over the cycle [N m]")
@@ -402,6 +415,15 @@ class DesignResult:
                 shown = f"{v * 1e3:.1f} mm" if unit == "m" else f"{v * 1e3:.1f} mm/rev"
                 lines.append(f"  {k:<16} {shown}")
             lines.append(f"  {self.objective}: {self.fun:.4g}")
+        b = self.base
+        if b:
+            if b.get("feasible") and b.get("status") == "ok":
+                lines.append(
+                    f"  base robot: peak |tau| {b['max_peak_tau_Nm']:.2f} N m, usable workspace "
+                    f"{1e3 * b['workspace_volume_m3']:.1f} L"
+                )
+            else:
+                lines.append(f"  base robot: infeasible for the task ({b.get('status')})")
         return "\n".join(lines)
 
 
@@ -511,7 +533,13 @@ def optimize_design(
 
     def evaluate(xs: np.ndarray) -> np.ndarray:
         """One generation: columns of ``xs`` are designs -> objective values."""
-        designs = [values_of(xs[:, j]) for j in range(xs.shape[1])]
+        out, gen_rows = evaluate_designs([values_of(xs[:, j]) for j in range(xs.shape[1])])
+        for row in gen_rows:
+            row["generation"] = generation[0]
+        rows.extend(gen_rows)
+        return out
+
+    def evaluate_designs(designs: list[dict[str, float]]) -> tuple[np.ndarray, list[dict]]:
         out = np.empty(len(designs))
         batch: list[tuple[int, dict[str, Any], Any]] = []
         gen_rows = []
@@ -579,9 +607,7 @@ def optimize_design(
                         out[j] = INFEASIBLE_PENALTY
         for j, row in enumerate(gen_rows):
             row["objective"] = float(out[j])
-            row["generation"] = generation[0]
-        rows.extend(gen_rows)
-        return out
+        return out, gen_rows
 
     def callback(intermediate_result: Any = None) -> None:
         generation[0] += 1
@@ -612,6 +638,10 @@ def optimize_design(
         else:
             evaluate(np.zeros((0, 1)))
             nit, message = 0, "all design variables fixed by their bounds"
+        # The base robot's own dimensions, for comparison (plotted; not a candidate unless
+        # the search evaluated them too).
+        n_search = nsim[0]
+        base_row = evaluate_designs([_base_values(base)])[1][0]
     finally:
         if own_client:
             client.close()
@@ -652,8 +682,9 @@ def optimize_design(
         success=success,
         message=message,
         nit=nit,
-        nsim=nsim[0],
+        nsim=n_search,
         wall_time=wall,
+        base=base_row,
         meta={"scale_masses": scale_masses, "controller": repr(ctrl), "seed": seed},
     )
 
