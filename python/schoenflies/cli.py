@@ -828,7 +828,8 @@ def sweep_cmd(
         typer.Option(help="Dask scheduler address, e.g. tcp://host:8786 (default: local threads)"),
     ] = None,
     chunk_size: Annotated[
-        int | None, typer.Option(help="runs per chunk (one native batch; default: see docs/sweep.md)")
+        int | None,
+        typer.Option(help="runs per chunk (one native batch; default: see docs/sweep.md)"),
     ] = None,
     workers: Annotated[
         int | None, typer.Option(help="local threads (default: all cores; not with --scheduler)")
