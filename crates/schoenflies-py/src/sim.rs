@@ -568,7 +568,10 @@ impl<'py> RunArgs<'py> {
         controller: &Bound<'py, PyAny>,
     ) -> PyResult<(AnyPlant, AnyLaw, SimConfig)> {
         let params = match self.plant_payload {
-            Some(p) => m.params.with_payload(p, "plant_payload").map_err(to_pyerr)?,
+            Some(p) => m
+                .params
+                .with_payload(p, "plant_payload")
+                .map_err(to_pyerr)?,
             None => m.params,
         };
         let plant = match &self.plant {
