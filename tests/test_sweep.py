@@ -376,3 +376,21 @@ def test_cli_unreachable_scheduler(tmp_path):
     )
     assert r.returncode == 2 and address in r.stderr, r.stderr
     assert "SchedulerError" not in r.stderr and "Traceback" not in r.stderr
+
+
+def test_scheduler_lost_mid_sweep_is_a_typed_error_not_a_hang(robot, cycle):
+    distributed = pytest.importorskip("distributed")
+    cl = distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0"
+    )
+    address = cl.scheduler_address
+    with distributed.Client(cl, set_as_default=False) as client:
+
+        def close_the_cluster(done: int, total: int) -> None:
+            if cl.status.name != "closed":
+                cl.close(timeout=10)
+
+        spec = {"inertia.payload": list(np.linspace(0.0, 2.0, 40))}
+        with pytest.raises(sf.SchedulerError, match="lost the Dask scheduler") as e:
+            sf.sweep(robot, cycle, spec, client=client, chunk_size=2, progress=close_the_cluster)
+        assert e.value.address == address
