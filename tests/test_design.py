@@ -88,7 +88,12 @@ def test_the_base_robot_is_evaluated_alike(result, robot):
     task = result.task
     ref = sf.simulate(robot.replace({"inertia.payload": task.payload}), task.cycle())
     assert b["max_peak_tau_Nm"] == float(np.max(ref.metrics["peak_tau_Nm"]))
-    assert b["workspace_volume_m3"] == workspace_scale(robot, task) ** 3 * task.volume
+    # The workspace by the robot's own measures: usable at the reported scale, not at the
+    # bisection's failing end just above it.
+    s = b["workspace_scale"]
+    assert b["workspace_volume_m3"] == pytest.approx(s**3 * task.volume)
+    assert _independent_usable(robot, task, task.poses(s)).all()
+    assert not _independent_usable(robot, task, task.poses(s + 2.0 / 2**8)).all()
     assert "base robot: peak |tau|" in result.summary()
 
 

@@ -105,10 +105,19 @@ def test_list_of_dicts_per_limb_keys_and_failed_runs(robot, cycle, tmp_path):
 
 
 def test_runs_refused_by_the_batch_and_python_controllers(robot, cycle):
-    res = sf.sweep(robot, cycle, {"control_rate": [-1.0, 4000.0]})
+    # A bad simulate value is refused up front, named, like the other kinds.
+    with pytest.raises(sf.ParameterError, match=r"`control_rate` value 0 \(-1.0\).*> 0"):
+        sf.sweep(robot, cycle, {"control_rate": [-1.0, 4000.0]})
+    # A combination the batch refuses before running (ki >= kp kd: unstable) is that run's row.
+    res = sf.sweep(
+        robot,
+        cycle,
+        {"controller.ki": [0.0, 5e6]},
+        controller=sf.PIDComputedTorque(),
+    )
     t = res.table
-    assert list(t["status"]) == ["ParameterError", "ok"]
-    assert t["error"][0].startswith("control_rate = -1.0") and "must be > 0" in t["error"][0]
+    assert list(t["status"]) == ["ok", "ParameterError"]
+    assert "ki" in t["error"][1] and not t["error"][1].startswith("run ")
 
     class MyPD(sf.Controller):  # needs the GIL per step: run through simulate, one by one
         def torque(self, t, theta, theta_dot, ref):
@@ -219,7 +228,7 @@ def test_unreachable_scheduler_is_a_typed_error_with_the_address(robot, cycle):
         sf.sweep(robot, cycle, {"cpm": [60.0]}, client=address, timeout=1.0)
     assert e.value.address == address
     assert isinstance(e.value, ConnectionError)
-    assert time.monotonic() - t0 < 30.0  # a bound on a hang, not a timing measurement
+    assert time.monotonic() - t0 < 10.0  # a bound on a hang (timeout 1 s), not a timing
     with pytest.raises(sf.SchedulerError, match="invalid"):
         sf.sweep(robot, cycle, {"cpm": [60.0]}, client="no-such::address", timeout=1.0)
 

@@ -931,6 +931,7 @@ def design_cmd(
             popsize=popsize,
             progress=lambda g, n: bar.update(job, completed=g),
         )
+        bar.update(job, completed=maxiter)  # the search may stop early on its tolerance
     paths = write_design(res, out)
     if not res.success:
         from .errors import ParameterError

@@ -86,18 +86,18 @@ def design_changes(
 ) -> dict[str, Any]:
     """The robot-file changes of a design (``values``: design variables, the rest kept).
 
-    The limb bases keep their signs and heights and take the half-widths; with
+    The limb bases keep their signs, heights and proportions and scale to the half-widths
+    (the largest ``|A_x|``, ``|A_y|``); with
     ``scale_masses`` the arm's mass and centre of mass scale with ``b``, its inertia with
     ``b^3`` and the distal links' mass with ``l`` (same cross-sections)."""
     p = robot.params
     b0 = _base_values(robot)
     v = {**b0, **values}
     base = np.asarray(p["limb.base"], dtype=np.float64)
-    sx = np.where(base[:, 0] < 0.0, -1.0, 1.0)
-    sy = np.where(base[:, 1] < 0.0, -1.0, 1.0)
-    # A base on an axis (x or y = 0) stays there: only the half-widths of the others change.
-    bx = np.where(np.abs(base[:, 0]) > 0.0, sx * v["base_half_x"], 0.0)
-    by = np.where(np.abs(base[:, 1]) > 0.0, sy * v["base_half_y"], 0.0)
+    # Every limb's base scales by the same factor per axis (a base on an axis stays there,
+    # an asymmetric layout keeps its proportions); the half-widths are the largest |A_x|, |A_y|.
+    bx = base[:, 0] * (v["base_half_x"] / b0["base_half_x"]) if b0["base_half_x"] else base[:, 0]
+    by = base[:, 1] * (v["base_half_y"] / b0["base_half_y"]) if b0["base_half_y"] else base[:, 1]
     changes: dict[str, Any] = {
         "geometry.b": v["arm_length"],
         "geometry.l": v["link_length"],
@@ -345,6 +345,13 @@ class DesignResult:
     meta: dict[str, Any] = field(default_factory=dict)
 
     @property
+    def objective_text(self) -> str:
+        """The objective's value with its unit (``max_rate``: the rate, positive, in cpm)."""
+        if self.objective == "max_rate":
+            return f"{-self.fun:.4g} cycles/min (time-optimal)"
+        return f"{self.fun:.4g} N m"
+
+    @property
     def front(self) -> Any:
         """The Pareto-optimal designs, by workspace volume."""
         d = self.designs[self.designs["pareto"]]
@@ -414,7 +421,7 @@ class DesignResult:
                 unit = DESIGN_VARIABLES[k][0]
                 shown = f"{v * 1e3:.1f} mm" if unit == "m" else f"{v * 1e3:.1f} mm/rev"
                 lines.append(f"  {k:<16} {shown}")
-            lines.append(f"  {self.objective}: {self.fun:.4g}")
+            lines.append(f"  {self.objective}: {self.objective_text}")
         b = self.base
         if b:
             if b.get("feasible") and b.get("status") == "ok":
@@ -725,7 +732,8 @@ def write_design(result: DesignResult, out: str | os.PathLike[str]) -> list[Path
         p = d / "best_robot.toml"
         t = result.task
         header = (
-            f"Design of schoenflies.optimize_design: {result.objective} = {result.fun:.6g} for "
+            f"Design of schoenflies.optimize_design: {result.objective} = "
+            f"{result.objective_text} for "
             f"the test cycle at {t.cpm:g} cpm with {t.payload:g} kg, workspace box "
             + " x ".join(f"[{lo * 1e3:.0f}, {hi * 1e3:.0f}]" for lo, hi in t.box or ())
             + " mm"

@@ -846,6 +846,14 @@ def sweep(
     concurrent = max(n_threads, 1)
     memory = _check_memory(n_runs, samples, concurrent, len(keys), max_memory)
 
+    # The fixed options, on the base case, by the one home of simulate's option checks (no
+    # simulation is run): a bad one raises with simulate's message.
+    from .batch import _defaults
+    from .simulation import _prepare
+
+    base_kw = {k: v for k, v in _defaults().items() if k != "controller"} | options
+    cache: dict[Any, Any] = {}
+    _prepare(robot, trajectory, ctrl, _cache=cache, **base_kw)
     # Every value on its own, against the base: a bad value raises here, named, before any
     # simulation (a combination that fails is a row with its status).
     for part in norm:
@@ -860,6 +868,8 @@ def sweep(
                     elif kind == "trajectory":
                         assert base_traj is not None
                         pick_and_place_cycle(**{**base_traj, key.split(".", 1)[-1]: v})
+                    else:
+                        _prepare(robot, trajectory, ctrl, _cache=cache, **(base_kw | {key: v}))
                 except ParameterError as e:
                     raise ParameterError(
                         f"spec `{key}` value {j} ({v!r}): {e}", key=key, value=v
@@ -868,13 +878,6 @@ def sweep(
                     raise ParameterError(
                         f"spec `{key}` value {j} ({v!r}): {e}", key=key, value=v
                     ) from None
-    # The fixed options, once on the base case: a bad one raises with simulate's message.
-    try:
-        simulate(robot, trajectory, ctrl, **options)
-    except ParameterError:
-        raise
-    except SchoenfliesError:
-        pass
 
     runs = list(enumerate(expand_spec(norm)))
     ctx = _Context(robot, trajectory, ctrl, options)
@@ -970,14 +973,20 @@ def _run_local(
     progress: Callable[[int, int], None] | None,
     n_runs: int,
 ) -> list[dict]:
-    """The chunks one after the other, each one native batch on ``n_threads`` threads."""
-    out = []
+    """The chunks, each one native batch on ``n_threads`` threads, two in flight: while one
+    chunk's batch runs in the core (GIL released), the other thread prepares the next
+    chunk's runs in Python, so the cores are not left idle during the preparation."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    out: list[dict] = []
     done = 0
-    for chunk in chunks:
-        out.append(_run_chunk(ctx, chunk, n_threads))
-        done += len(chunk)
-        if progress is not None:
-            progress(done, n_runs)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        futures = [pool.submit(_run_chunk, ctx, chunk, n_threads) for chunk in chunks]
+        for chunk, fut in zip(chunks, futures, strict=True):
+            out.append(fut.result())
+            done += len(chunk)
+            if progress is not None:
+                progress(done, n_runs)
     return out
 
 
