@@ -368,24 +368,11 @@ def _nan_metrics() -> dict[str, float]:
 
 
 def _metric_row(m: Mapping[str, Any]) -> dict[str, float]:
-    row: dict[str, float] = {}
-    for name, key in (
-        ("peak_e", "peak_e_rad"),
-        ("peak_tau", "peak_tau_Nm"),
-        ("rms_tau", "rms_tau_Nm"),
-    ):
-        unit = key[len(name) + 1 :]
-        for i, v in enumerate(m[key]):
-            row[f"{name}_{i + 1}_{unit}"] = float(v)
-    row["max_peak_tau_Nm"] = float(np.max(m["peak_tau_Nm"]))
-    row["max_rms_tau_Nm"] = float(np.max(m["rms_tau_Nm"]))
-    for a, v in zip("xyz", m["peak_position_error_mm"], strict=True):
-        row[f"peak_position_error_{a}_mm"] = float(v)
-    for key in ("peak_orientation_error_deg", "iae_rad_s", "ise_rad2_s", "itae_rad_s2"):
-        row[key] = float(m[key])
-    for i, v in enumerate(m["saturation_counts"]):
-        row[f"saturation_{i + 1}"] = float(v)
-    return row
+    """``SimulationResult.metrics`` -> the sweep's metric columns, through the one mapping
+    of metrics to columns (:func:`schoenflies.batch._row_metrics`)."""
+    from .batch import _row_metrics
+
+    return _batch_metrics(_row_metrics(dict(m)))
 
 
 def _failed(row: dict[str, Any], e: SchoenfliesError, message: str | None = None) -> None:
