@@ -118,9 +118,12 @@ METRIC_COLUMNS: tuple[str, ...] = (
 )
 _STATUS_COLUMNS = ("run", "status", "error", "error_time_s")
 
-#: Bytes one row of the result table takes while it is built and assembled (columns of
-#: float64 and the status strings, with pandas' and pyarrow's copies).
-_ROW_BYTES = 8 * (len(METRIC_COLUMNS) + len(_STATUS_COLUMNS)) * 3 + 200
+#: Bytes one run takes at the client while the sweep is assembled: its run tuple, the boxed
+#: floats of its chunk's columns, the concatenated lists, the numpy columns and the
+#: DataFrame (tracemalloc peak of 1.9 kB per run for 10^5 runs of 3 keys; kept above that),
+#: plus _KEY_BYTES per spec key.
+_ROW_BYTES = 2000
+_KEY_BYTES = 100
 #: Bytes one logged sample of a running simulation takes (the log arrays, the sampled
 #: reference and the metrics' temporaries).
 _SAMPLE_BYTES = 8 * 4 * 24
@@ -616,7 +619,7 @@ def _check_memory(
     n_spec_columns: int,
     max_memory: int | None,
 ) -> dict[str, int]:
-    per_row = _ROW_BYTES + 8 * 3 * n_spec_columns
+    per_row = _ROW_BYTES + _KEY_BYTES * n_spec_columns
     working = concurrent * samples * _SAMPLE_BYTES
     need = n_runs * per_row + working
     have = int(MEMORY_SHARE * available_memory()) if max_memory is None else int(max_memory)
