@@ -118,9 +118,12 @@ METRIC_COLUMNS: tuple[str, ...] = (
 )
 _STATUS_COLUMNS = ("run", "status", "error", "error_time_s")
 
-#: Bytes one row of the result table takes while it is built and assembled (columns of
-#: float64 and the status strings, with pandas' and pyarrow's copies).
-_ROW_BYTES = 8 * (len(METRIC_COLUMNS) + len(_STATUS_COLUMNS)) * 3 + 200
+#: Bytes one run takes at the client while the sweep is assembled: its run tuple, the boxed
+#: floats of its chunk's columns, the concatenated lists, the numpy columns and the
+#: DataFrame (tracemalloc peak of 1.9 kB per run for 10^5 runs of 3 keys; kept above that),
+#: plus _KEY_BYTES per spec key.
+_ROW_BYTES = 2000
+_KEY_BYTES = 100
 #: Bytes one logged sample of a running simulation takes (the log arrays, the sampled
 #: reference and the metrics' temporaries).
 _SAMPLE_BYTES = 8 * 4 * 24
@@ -368,24 +371,11 @@ def _nan_metrics() -> dict[str, float]:
 
 
 def _metric_row(m: Mapping[str, Any]) -> dict[str, float]:
-    row: dict[str, float] = {}
-    for name, key in (
-        ("peak_e", "peak_e_rad"),
-        ("peak_tau", "peak_tau_Nm"),
-        ("rms_tau", "rms_tau_Nm"),
-    ):
-        unit = key[len(name) + 1 :]
-        for i, v in enumerate(m[key]):
-            row[f"{name}_{i + 1}_{unit}"] = float(v)
-    row["max_peak_tau_Nm"] = float(np.max(m["peak_tau_Nm"]))
-    row["max_rms_tau_Nm"] = float(np.max(m["rms_tau_Nm"]))
-    for a, v in zip("xyz", m["peak_position_error_mm"], strict=True):
-        row[f"peak_position_error_{a}_mm"] = float(v)
-    for key in ("peak_orientation_error_deg", "iae_rad_s", "ise_rad2_s", "itae_rad_s2"):
-        row[key] = float(m[key])
-    for i, v in enumerate(m["saturation_counts"]):
-        row[f"saturation_{i + 1}"] = float(v)
-    return row
+    """``SimulationResult.metrics`` -> the sweep's metric columns, through the one mapping
+    of metrics to columns (:func:`schoenflies.batch._row_metrics`)."""
+    from .batch import _row_metrics
+
+    return _batch_metrics(_row_metrics(dict(m)))
 
 
 def _failed(row: dict[str, Any], e: SchoenfliesError, message: str | None = None) -> None:
@@ -629,7 +619,7 @@ def _check_memory(
     n_spec_columns: int,
     max_memory: int | None,
 ) -> dict[str, int]:
-    per_row = _ROW_BYTES + 8 * 3 * n_spec_columns
+    per_row = _ROW_BYTES + _KEY_BYTES * n_spec_columns
     working = concurrent * samples * _SAMPLE_BYTES
     need = n_runs * per_row + working
     have = int(MEMORY_SHARE * available_memory()) if max_memory is None else int(max_memory)
@@ -846,6 +836,14 @@ def sweep(
     concurrent = max(n_threads, 1)
     memory = _check_memory(n_runs, samples, concurrent, len(keys), max_memory)
 
+    # The fixed options, on the base case, by the one home of simulate's option checks (no
+    # simulation is run): a bad one raises with simulate's message.
+    from .batch import _defaults
+    from .simulation import _prepare
+
+    base_kw = {k: v for k, v in _defaults().items() if k != "controller"} | options
+    cache: dict[Any, Any] = {}
+    _prepare(robot, trajectory, ctrl, _cache=cache, **base_kw)
     # Every value on its own, against the base: a bad value raises here, named, before any
     # simulation (a combination that fails is a row with its status).
     for part in norm:
@@ -860,6 +858,8 @@ def sweep(
                     elif kind == "trajectory":
                         assert base_traj is not None
                         pick_and_place_cycle(**{**base_traj, key.split(".", 1)[-1]: v})
+                    else:
+                        _prepare(robot, trajectory, ctrl, _cache=cache, **(base_kw | {key: v}))
                 except ParameterError as e:
                     raise ParameterError(
                         f"spec `{key}` value {j} ({v!r}): {e}", key=key, value=v
@@ -868,13 +868,6 @@ def sweep(
                     raise ParameterError(
                         f"spec `{key}` value {j} ({v!r}): {e}", key=key, value=v
                     ) from None
-    # The fixed options, once on the base case: a bad one raises with simulate's message.
-    try:
-        simulate(robot, trajectory, ctrl, **options)
-    except ParameterError:
-        raise
-    except SchoenfliesError:
-        pass
 
     runs = list(enumerate(expand_spec(norm)))
     ctx = _Context(robot, trajectory, ctrl, options)
@@ -970,14 +963,20 @@ def _run_local(
     progress: Callable[[int, int], None] | None,
     n_runs: int,
 ) -> list[dict]:
-    """The chunks one after the other, each one native batch on ``n_threads`` threads."""
-    out = []
+    """The chunks, each one native batch on ``n_threads`` threads, two in flight: while one
+    chunk's batch runs in the core (GIL released), the other thread prepares the next
+    chunk's runs in Python, so the cores are not left idle during the preparation."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    out: list[dict] = []
     done = 0
-    for chunk in chunks:
-        out.append(_run_chunk(ctx, chunk, n_threads))
-        done += len(chunk)
-        if progress is not None:
-            progress(done, n_runs)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        futures = [pool.submit(_run_chunk, ctx, chunk, n_threads) for chunk in chunks]
+        for chunk, fut in zip(chunks, futures, strict=True):
+            out.append(fut.result())
+            done += len(chunk)
+            if progress is not None:
+                progress(done, n_runs)
     return out
 
 
