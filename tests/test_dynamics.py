@@ -102,13 +102,48 @@ def test_pose_is_found_when_not_given_and_batch_equals_loop(robot):
     assert np.array_equal(single, b)
 
 
-def test_lumped_is_close_to_rigid_but_not_equal(robot):
+def test_rigid_minus_lumped_is_exactly_the_extra_terms(robot):
+    """tau_rigid - tau_lumped along the test cycle, derived term by term from what the rigid
+    model adds (docs/model.md), not from the assembler: the arm's inertia, rotor and centre of
+    mass (per joint, closed form), the end effector's mass and yaw inertia (J^T F with the
+    Cartesian accelerations of the trajectory), and the slender rods, whose kinetic energy is
+    m_d/12 |Cdot - Bdot|^2 below the end masses' (power balance, velocities by finite
+    differences of the geometry)."""
+    p = robot.params
     tr = sf.pick_and_place_cycle(robot=robot)
-    th, td, tdd = tr.joint_reference(robot)
-    tl = robot.inverse_dynamics(th, td, tdd, model="lumped", pose=tr.pose)
-    trg = robot.inverse_dynamics(th, td, tdd, model="rigid", pose=tr.pose)
-    rel = np.max(np.abs(tl - trg)) / np.max(np.abs(trg))
-    assert 1e-4 < rel < 0.2
+    t = np.linspace(tr.t[0], tr.t[-1], 8001)
+    pose, pd, pdd = tr.sample(t)
+    th, td, tdd = robot.joint_reference(pose, pd, pdd)
+    diff = robot.inverse_dynamics(th, td, tdd, model="rigid", pose=pose) - robot.inverse_dynamics(
+        th, td, tdd, model="lumped", pose=pose
+    )
+    assert np.max(np.abs(diff)) > 0.1  # N m: the extras are there, and they matter
+    g, b, mb = p["inertia.gravity"], p["geometry.b"], p["inertia.arm_mass"]
+    tilt = np.array(p["limb.tilt"])
+    # Arm + rotor about the axis against the lumped m_b b^2 / 3; the arm's centre of mass at
+    # arm_com against b / 2 (e_i . e_z = -sin(tilt) cos(theta), pan = 0).
+    d_inertia = p["inertia.arm_inertia"] + p["inertia.rotor_inertia"] - mb * b * b / 3.0
+    d_arm = d_inertia * tdd + g * mb * (p["inertia.arm_com"] - b / 2) * np.sin(tilt) * np.sin(th)
+    # End effector with the lower sub-platform, ee + payload yaw inertia: tau = J^T F.
+    force = np.zeros_like(pose)
+    force[:, :3] = p["inertia.ee_mass"] * pdd[:, :3]
+    force[:, 2] += p["inertia.ee_mass"] * g
+    force[:, 3] = (p["inertia.ee_inertia"] + p["inertia.payload_inertia"]) * pdd[:, 3]
+    d_ee = np.einsum("nji,nj->ni", robot.jacobians(pose).j, force)
+    rods = diff - d_arm - d_ee
+    # The rods change only the kinetic energy: theta_dot . tau_rods = d(Delta T)/dt.
+    _, elbows, _ = robot.loop_geometry(pose)
+    b_dot = np.gradient(elbows, t, axis=0)
+    upper = np.array([1.0 if u else 0.0 for u in p["limb.upper"]])
+    c_dot = np.repeat(pd[:, None, :3], 4, axis=1)
+    c_dot[:, :, 2] += upper[None, :] * robot.lead * pd[:, 3:4]
+    delta_t = -p["inertia.distal_mass"] / 12.0 * np.sum((c_dot - b_dot) ** 2, axis=(1, 2))
+    power = np.gradient(delta_t, t)
+    inner = slice(2, -2)  # np.gradient is first order at the ends
+    residual = np.sum(td * rods, axis=1)[inner] - power[inner]
+    assert np.max(np.abs(power)) > 1.0  # W: the rod term is not negligible
+    # Finite differences of step 62.5 us leave ~1e-3 W; a 5 % error in the arm term is 0.1 W.
+    assert np.max(np.abs(residual)) < 3e-3
 
 
 def test_torque_profile(robot):

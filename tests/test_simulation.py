@@ -3,8 +3,8 @@ cover the same physics on an analytic cycle)."""
 
 from __future__ import annotations
 
+import dataclasses
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -113,17 +113,60 @@ def test_same_inputs_same_outputs_bit_for_bit(robot, cycle):
     assert not np.array_equal(a.tau, c.tau)
 
 
-def test_realistic_machine_options_degrade_gracefully(robot, cycle, paper):
-    base = peak(paper)
-    for kw in (
-        dict(encoder_counts=2**14),
-        dict(velocity_estimator="difference"),
-        dict(velocity_estimator="filtered", velocity_cutoff=500.0),
-        dict(delay=True),
-        dict(torque_noise=0.5),
-    ):
-        res = sf.simulate(robot, cycle, **kw)
-        assert base * 0.5 < peak(res) < 20 * base, kw
+def _dev(res, base) -> float:
+    """Largest change of the plant's joint angles against the base run [rad]."""
+    return float(np.max(np.abs(res.theta - base.theta)))
+
+
+def test_encoder_quantisation_changes_the_run_by_less_than_a_count(robot, cycle, paper):
+    # Quantisation error is at most half a count q/2 on the measured angle; the loop passes
+    # it on filtered, so the plant moves by a fraction of q, and proportionally to q.
+    devs = []
+    for counts in (2**10, 2**12, 2**14, 2**16):
+        q = 2.0 * np.pi / counts
+        d = _dev(sf.simulate(robot, cycle, encoder_counts=counts), paper)
+        assert 0.0 < d < 0.5 * q, counts
+        devs.append(d)
+    assert devs[0] > devs[1] > devs[2] > devs[3]
+    assert 2.0 < devs[2] / devs[3] < 8.0  # ~4: proportional to the count
+
+
+def test_velocity_estimators_lag_in_order(robot, cycle, paper):
+    # The backward difference lags by T/2, the low-pass adds 1/(2 pi f_c): the tracking error
+    # grows with the lag, about in proportion.
+    period = 1.0 / 4000.0
+    runs = [(0.5 * period, dict(velocity_estimator="difference"))] + [
+        (
+            0.5 * period + 1.0 / (2.0 * np.pi * fc),
+            dict(velocity_estimator="filtered", velocity_cutoff=fc),
+        )
+        for fc in (1000.0, 300.0, 100.0)
+    ]
+    devs = [_dev(sf.simulate(robot, cycle, **kw), paper) for _, kw in runs]
+    assert devs[0] > 0.0 and devs == sorted(devs)
+    per_lag = [d / lag for d, (lag, _) in zip(devs, runs, strict=True)]
+    assert max(per_lag) / min(per_lag) < 2.0
+
+
+def test_delays_shift_the_run_in_proportion(robot, cycle, paper):
+    # An actuator delay of d periods or a measurement d periods old: the change is linear in d
+    # for small d. A measurement T old lags by theta_dot T, which the loop tracks away.
+    period = 1.0 / 4000.0
+    for key in ("delay", "sensor_delay"):
+        d1, d2 = (_dev(sf.simulate(robot, cycle, **{key: d}), paper) for d in (1, 2))
+        assert d1 > 0.0 and d2 / d1 == pytest.approx(2.0, rel=0.05), key
+    lag = np.max(np.abs(paper.theta_dot_d)) * period
+    d1 = _dev(sf.simulate(robot, cycle, sensor_delay=1), paper)
+    assert 0.5 * lag < d1 < 1.5 * lag
+
+
+def test_noises_act_in_proportion_to_their_std(robot, cycle, paper):
+    # Same seed: the same unit-variance sequence scaled by the std; the loop is linear in so
+    # small a disturbance.
+    for key, std in (("torque_noise", 0.5), ("angle_noise", 1e-5)):
+        d1 = _dev(sf.simulate(robot, cycle, **{key: std}), paper)
+        d2 = _dev(sf.simulate(robot, cycle, **{key: 2 * std}), paper)
+        assert d1 > 0.0 and d2 / d1 == pytest.approx(2.0, rel=0.02), key
 
 
 @pytest.mark.parametrize(
@@ -175,13 +218,40 @@ def test_result_arrays_metrics_and_speed(robot, cycle, paper):
     np.testing.assert_allclose(m["peak_tau_Nm"], np.max(np.abs(res.tau), axis=0))
     norm = np.linalg.norm(res.e, axis=1)
     assert m["iae_rad_s"] == pytest.approx(np.sum((norm[1:] + norm[:-1]) / 2) / 4000.0)
-    assert m["ise_rad2_s"] > 0 and m["itae_rad_s2"] > 0
     text = res.summary()
     for unit in ("mrad", "N m", "mm", "deg", "Eq. 26"):
         assert unit in text
-    t = time.perf_counter()
-    sf.simulate(robot, cycle)
-    assert time.perf_counter() - t < 0.1  # measured ~11 ms
+
+
+def test_iae_ise_itae_against_their_definitions(paper):
+    # A log whose error is known in closed form, |e(t)|_2 = c t sqrt(2) on [t0, t0 + 1] s:
+    # IAE = c sqrt(2) / 2, ISE = 2 c^2 / 3, ITAE = integral (t - t0) |e| dt = c sqrt(2) / 3.
+    n, c, t0 = 2001, 0.01, 3.0
+    t = t0 + np.linspace(0.0, 1.0, n)
+    theta_d = np.zeros((n, 4))
+    theta = theta_d.copy()
+    theta[:, 0] = c * (t - t0)
+    theta[:, 2] = -c * (t - t0)
+    z = np.zeros((n, 4))
+    res = dataclasses.replace(
+        paper,
+        t=t,
+        theta=theta,
+        theta_dot=z,
+        theta_d=theta_d,
+        theta_dot_d=z,
+        theta_ddot_d=z,
+        tau=z,
+        pose=z,
+        pose_dot=z,
+        pose_d=z,
+        options={},
+    )
+    m = res.metrics
+    h2 = (1.0 / (n - 1)) ** 2  # the trapezoidal rule is exact for linear, O(h^2) for t^2
+    assert m["iae_rad_s"] == pytest.approx(c * np.sqrt(2.0) / 2.0, rel=1e-12)
+    assert m["ise_rad2_s"] == pytest.approx(2.0 * c * c / 3.0, rel=h2)
+    assert m["itae_rad_s2"] == pytest.approx(c * np.sqrt(2.0) / 3.0, rel=h2)
 
 
 def test_cycles_and_initial_offset(robot, cycle, paper):

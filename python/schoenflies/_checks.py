@@ -12,7 +12,44 @@ import numpy as np
 
 from .errors import ParameterError
 
-__all__ = ["boolean", "integer", "real", "vector"]
+__all__ = [
+    "MAX_BATCH",
+    "MAX_COUNT",
+    "array",
+    "boolean",
+    "choice",
+    "integer",
+    "real",
+    "seed",
+    "show",
+    "vector",
+]
+
+#: Largest count (cycles, samples, iterations, ...) any option takes unless it says otherwise.
+MAX_COUNT = 10**9
+#: Most samples (rows) one batch call takes: its outputs are up to 128 bytes a sample.
+MAX_BATCH = 10_000_000
+
+
+def show(value: Any, width: int = 40) -> str:
+    """``repr(value)`` for a message, cut to ``width`` characters (an int of 400 digits, a
+    long array) and floats with 6 significant digits."""
+    if isinstance(value, float | np.floating) and math.isfinite(float(value)):
+        text = f"{float(value):.6g}"
+    elif isinstance(value, int | np.integer) and not isinstance(value, bool):
+        v = int(value)
+        if abs(v) < 10**15:
+            text = str(v)
+        else:  # no str() of the whole (Python refuses above 4300 digits)
+            e = int(math.log10(abs(v)))
+            m = abs(v) // 10 ** (e - 3)
+            text = f"{'-' if v < 0 else ''}{m // 1000}.{m % 1000:03d}e+{e}"
+    else:
+        try:
+            text = repr(value)
+        except Exception:  # a repr that raises is still a bad value
+            text = f"<{type(value).__name__}>"
+    return text if len(text) <= width else text[: width - 3] + "..."
 
 
 def real(
@@ -27,26 +64,91 @@ def real(
     """A real number (int, float or a numpy real scalar), finite unless ``allow_inf``."""
     u = f" {unit}" if unit else ""
     if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
-        raise ParameterError(f"{key} = {value!r} must be a number{u}", key=key, value=value)
-    x = float(value)
+        raise ParameterError(
+            f"{key} = {show(value)} must be a number{f' [{unit}]' if unit else ''}",
+            key=key,
+            value=value,
+        )
+    try:
+        x = float(value)
+    except OverflowError:  # an int beyond 1.8e308
+        raise ParameterError(
+            f"{key} = {show(value)}{u} is beyond the float range", key=key, value=value
+        ) from None
     if math.isnan(x) or (math.isinf(x) and not allow_inf):
-        raise ParameterError(f"{key} = {x}{u} must be finite", key=key, value=x)
+        raise ParameterError(f"{key} = {show(x)}{u} must be finite", key=key, value=x)
     if positive and not x > 0.0:
-        raise ParameterError(f"{key} = {x}{u} must be > 0", key=key, value=x)
+        raise ParameterError(f"{key} = {show(x)}{u} must be > 0", key=key, value=x)
     if nonneg and not x >= 0.0:
-        raise ParameterError(f"{key} = {x}{u} must be >= 0", key=key, value=x)
+        raise ParameterError(f"{key} = {show(x)}{u} must be >= 0", key=key, value=x)
     return x
 
 
-def integer(key: str, value: Any, minimum: int) -> int:
-    """An integer ``>= minimum`` (not a bool)."""
+def integer(key: str, value: Any, minimum: int, maximum: int = MAX_COUNT) -> int:
+    """An integer in ``[minimum, maximum]`` (not a bool; every count is bounded)."""
+    span = f"between {minimum} and {show(maximum)}"
     if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral):
-        raise ParameterError(f"{key} = {value!r} must be an integer >= {minimum}", key=key)
-    if value < minimum:
         raise ParameterError(
-            f"{key} = {value} must be an integer >= {minimum}", key=key, value=int(value)
+            f"{key} = {show(value)} must be an integer {span}", key=key, value=value
+        )
+    if not minimum <= value <= maximum:
+        raise ParameterError(
+            f"{key} = {show(value)} must be an integer {span}", key=key, value=int(value)
         )
     return int(value)
+
+
+def seed(key: str, value: Any) -> int:
+    """A random seed: an integer in ``[0, 2^64)`` (numpy's and the core's range)."""
+    return integer(key, value, 0, 2**64 - 1)
+
+
+def choice(key: str, value: Any, options: tuple[str, ...]) -> str:
+    """One of the strings ``options`` (an int or a list is refused by name, not cast)."""
+    if not isinstance(value, str) or value not in options:
+        raise ParameterError(
+            f"{key} = {show(value)}: expected one of {', '.join(repr(o) for o in options)}",
+            key=key,
+            value=value,
+        )
+    return value
+
+
+def array(key: str, value: Any, *, finite: bool = False) -> np.ndarray:
+    """A float64 array of numbers (ints or floats; not bools, strings, objects, complex),
+    refused by name if it is ragged or larger than :data:`MAX_BATCH` rows."""
+    if isinstance(value, np.ndarray):
+        a = value
+    else:
+        try:
+            a = np.asarray(value)
+        except (TypeError, ValueError, OverflowError):
+            raise ParameterError(
+                f"{key} = {show(value)} must be an array of numbers (not ragged)", key=key
+            ) from None
+    if a.dtype.kind not in "iuf":
+        what = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "bytes"}.get(
+            a.dtype.kind, "numbers"
+        )
+        raise ParameterError(
+            f"{key} must be an array of numbers (real), got "
+            + (what if what != "numbers" else f"dtype {a.dtype}")
+            + f" ({show(value)})",
+            key=key,
+        )
+    if a.ndim > 0 and a.shape[0] > MAX_BATCH:
+        raise ParameterError(
+            f"{key} has {a.shape[0]} samples, more than {MAX_BATCH} in one call: split it",
+            key=key,
+            value=a.shape[0],
+        )
+    a = a.astype(np.float64, copy=False)
+    if finite and a.size and not np.all(np.isfinite(a)):
+        idx = np.unravel_index(int(np.argmax(~np.isfinite(a))), a.shape)
+        raise ParameterError(
+            f"{key}{list(idx)} = {a[idx]} must be finite", key=key, value=float(a[idx])
+        )
+    return a
 
 
 def boolean(key: str, value: Any) -> bool:
@@ -70,10 +172,10 @@ def vector(
     u = f" {unit}" if unit else ""
     try:
         a = np.asarray(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         a = np.asarray([None])
-    if a.dtype.kind not in "iuf" or a.dtype == np.bool_:
-        raise ParameterError(f"{key} = {value!r} must be numbers{u}", key=key, value=value)
+    if a.dtype.kind not in "iuf":
+        raise ParameterError(f"{key} = {show(value)} must be numbers{u}", key=key, value=value)
     a = a.astype(np.float64)
     if broadcast and a.ndim == 0:
         a = np.full(n, float(a))

@@ -19,12 +19,14 @@ import math
 import numbers
 import os
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ._files import check_target
 from .errors import ParameterError
 
 if TYPE_CHECKING:
@@ -34,6 +36,8 @@ if TYPE_CHECKING:
 __all__ = ["animate", "draw_frame"]
 
 FloatArray = NDArray[np.float64]
+#: progress(frames done, frames)
+Progress = Callable[[int, int], None]
 _UPPER = "#d9733a"
 _LOWER = "#3f8cd9"
 _MAX_FRAMES = 100_000  # ~1 h at 25 frames/s
@@ -164,7 +168,13 @@ def _matplotlib_figure(
 
 
 def _matplotlib(
-    robot: Robot, traj: CartesianTrajectory, times: FloatArray, out: Path, fps: float, dpi: int
+    robot: Robot,
+    traj: CartesianTrajectory,
+    times: FloatArray,
+    out: Path,
+    fps: float,
+    dpi: int,
+    progress: Progress | None = None,
 ) -> Path:
     import matplotlib.pyplot as plt
     from matplotlib import animation
@@ -179,13 +189,23 @@ def _matplotlib(
             writer: Any = animation.FFMpegWriter(fps=fps)
         else:
             writer = animation.PillowWriter(fps=fps)
-        anim.save(out, writer=writer, dpi=dpi)
+        anim.save(
+            out,
+            writer=writer,
+            dpi=dpi,
+            progress_callback=None if progress is None else (lambda i, n: progress(i + 1, n)),
+        )
     plt.close(fig)
     return out
 
 
 def _mujoco(
-    robot: Robot, traj: CartesianTrajectory, times: FloatArray, out: Path, fps: float
+    robot: Robot,
+    traj: CartesianTrajectory,
+    times: FloatArray,
+    out: Path,
+    fps: float,
+    progress: Progress | None = None,
 ) -> Path:
     import mujoco
 
@@ -218,6 +238,8 @@ def _mujoco(
             )
             scn.ngeom += 1
         images.append(renderer.render().copy())
+        if progress is not None:
+            progress(k + 1, len(times))
     renderer.close()
     if out.suffix.lower() == ".png":
         from PIL import Image
@@ -252,13 +274,15 @@ def animate(
     fps: float = 25.0,
     duration: float | None = None,
     dpi: int = 90,
+    progress: Progress | None = None,
 ) -> tuple[Path, str]:
     """Render ``robot`` running ``trajectory`` (default: the test cycle) to ``out``.
 
     ``out`` ending in ``.gif`` (Pillow), ``.mp4`` (needs ffmpeg) or ``.png`` (one frame).
     ``renderer``: ``"auto"`` (MuJoCo if it renders here, else matplotlib), ``"mujoco"`` or
     ``"matplotlib"``. ``fps`` [1/s] and ``duration`` [s] (default: the whole trajectory) are
-    finite and > 0. Returns ``(path written, renderer used)``.
+    finite and > 0. ``progress(frames done, frames)`` is called as frames are rendered (a
+    progress bar). Returns ``(path written, renderer used)``.
 
     Raises:
         ParameterError: a bad argument, naming it (``key``); with ``renderer="mujoco"``, also
@@ -271,6 +295,7 @@ def animate(
     suffix = path.suffix.lower()
     if suffix not in (".gif", ".mp4", ".png"):
         raise ParameterError(f"out = {str(path)!r}: expected a .gif, .mp4 or .png file", key="out")
+    check_target(path)
     if suffix == ".mp4" and shutil.which("ffmpeg") is None:
         raise ParameterError("MP4 needs ffmpeg on the PATH; write a .gif instead", key="out")
     if renderer not in ("auto", "mujoco", "matplotlib"):
@@ -291,7 +316,7 @@ def animate(
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                return _mujoco(robot, traj, times, path, fps), "mujoco"
+                return _mujoco(robot, traj, times, path, fps, progress), "mujoco"
         except Exception as e:
             if renderer == "mujoco":
                 gl = os.environ.get("MUJOCO_GL", "unset")
@@ -303,4 +328,4 @@ def animate(
                     key="renderer",
                     value=renderer,
                 ) from e
-    return _matplotlib(robot, traj, times, path, fps, dpi), "matplotlib"
+    return _matplotlib(robot, traj, times, path, fps, dpi, progress), "matplotlib"

@@ -6,20 +6,35 @@ Humans read mm and degrees: every command takes and prints those, and says so. U
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import numpy as np
 import typer
 from rich.console import Console
+from rich.progress import Progress
 from rich.table import Table
 
-from .errors import SchoenfliesError
+from . import _files
+from .errors import (
+    ConvergenceError,
+    SchoenfliesError,
+    SingularityError,
+    UnreachablePoseError,
+    WorkingModeError,
+)
 from .robot import Robot
 
+try:  # recent typer vendors click
+    from typer._click.exceptions import ClickException, UsageError
+except ImportError:  # pragma: no cover - typer on click
+    from click.exceptions import ClickException, UsageError
+
 app = typer.Typer(
-    add_completion=False,
+    # --install-completion / --show-completion for bash, zsh, fish and PowerShell.
+    add_completion=True,
     no_args_is_help=True,
     help="Kinematics, dynamics and control of four-limb Schoenflies-motion robots.",
     pretty_exceptions_enable=False,
@@ -36,6 +51,72 @@ RobotOpt = Annotated[
     Path | None,
     typer.Option("--robot", "-r", help="Robot TOML file (default: the prototype of the paper)."),
 ]
+JsonOpt = Annotated[
+    bool, typer.Option("--json", help="print the result as JSON (units in the keys), no table")
+]
+# The test cycle's geometry (the paper's 25 x 305 x 25 mm Adept cycle by default).
+StrokeOpt = Annotated[
+    float, typer.Option(help="horizontal stroke of the test cycle [mm] (paper: 305)")
+]
+HeightOpt = Annotated[float, typer.Option(help="rise of the test cycle [mm] (paper: 25)")]
+RotationOpt = Annotated[
+    float, typer.Option(help="end-effector rotation per stroke [deg] (paper: 0)")
+]
+
+
+def _version(value: bool) -> None:
+    if value:
+        from . import __version__
+
+        console.print(f"schoenflies {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_version, is_eager=True, help="print the version and exit"
+        ),
+    ] = False,
+) -> None:
+    """Kinematics, dynamics and control of four-limb Schoenflies-motion robots."""
+
+
+def _print_json(doc: Any) -> None:
+    sys.stdout.write(json.dumps(doc, indent=2) + "\n")
+
+
+class _LazyProgress:
+    """A rich progress bar drawn only from its first update: arguments are validated (and
+    refused in one line) before any bar appears."""
+
+    def __init__(self, *columns: Any, enabled: bool = True):
+        self._bar = Progress(*columns, console=console)
+        self._on = False
+        self._enabled = enabled
+
+    def __enter__(self) -> _LazyProgress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._on:
+            self._bar.stop()
+
+    def add_task(self, description: str, **kw: Any) -> Any:
+        return self._bar.add_task(description, **kw)
+
+    def update(self, task: Any, **kw: Any) -> None:
+        if self._enabled and not self._on:
+            self._bar.start()
+            self._on = True
+        self._bar.update(task, **kw)
+
+
+def _user_units(e: SchoenfliesError, what: str) -> SchoenfliesError:
+    """The same error, its message in the units the user typed (mm, deg)."""
+    return type(e)(what, **vars(e))
 
 
 def _robot(path: Path | None) -> Robot:
@@ -54,6 +135,20 @@ def _fmt_pose(p: np.ndarray) -> str:
     )
 
 
+def _pose_text(x: float, y: float, z: float | None, phi: float, robot: Robot) -> str:
+    zz = robot.home[2] * 1e3 if z is None else z
+    return f"x = {x:g} mm, y = {y:g} mm, z = {zz:g} mm, phi = {phi:g} deg"
+
+
+def _check_mode(mode: str | None) -> None:
+    from .robot import ALL_MODES
+
+    if mode is not None and mode not in ALL_MODES:
+        raise typer.BadParameter(
+            f"{mode!r}: a working mode is four characters + or -, e.g. -+-+", param_hint="--mode"
+        )
+
+
 @app.command()
 def ik(
     x: Annotated[float, typer.Option(help="x [mm]")] = 0.0,
@@ -62,37 +157,69 @@ def ik(
     phi: Annotated[float, typer.Option(help="end-effector angle phi [deg]")] = 0.0,
     mode: Annotated[str | None, typer.Option(help="working mode, e.g. -+-+")] = None,
     all_modes: Annotated[bool, typer.Option("--all-modes", help="solve in all 16 modes")] = False,
+    as_json: JsonOpt = False,
     robot: RobotOpt = None,
 ) -> None:
     """Inverse geometry: joint angles [deg] of a pose given in mm and deg."""
+    _check_mode(mode)
     r = _robot(robot)
     pose = _pose_si(x, y, z, phi, r)
-    console.print(f"pose: {_fmt_pose(pose)}")
     from .robot import ALL_MODES
 
     modes = list(ALL_MODES) if all_modes else [mode or r.working_mode]
+    rows: list[dict[str, Any]] = []
+    for m in modes:
+        try:
+            theta = r.inverse_kinematics(pose, mode=m)
+        except (UnreachablePoseError, SingularityError) as e:
+            if not all_modes:
+                raise _user_units(
+                    e,
+                    f"pose {_pose_text(x, y, z, phi, r)} is unreachable for limb {e.limb} "
+                    f"in working mode {m}"
+                    if isinstance(e, UnreachablePoseError)
+                    else f"pose {_pose_text(x, y, z, phi, r)}: {e}",
+                ) from None
+            rows.append({"mode": m, "reachable": False, "unreachable_limb": e.limb})
+            continue
+        meas = r.singularity_measures(pose, mode=m)
+        desc = r.describe_mode(pose, mode=m)
+        arms = "CROSSING" if desc.crossing else ("COLLISION" if desc.collision else "clear")
+        rows.append(
+            {
+                "mode": m,
+                "reachable": True,
+                "theta_deg": [float(np.degrees(t)) for t in theta],
+                "j_condition": float(meas["j_condition"]),
+                "arms": arms,
+            }
+        )
+    if as_json:
+        _print_json(
+            {
+                "pose": {"x_mm": x, "y_mm": y, "z_mm": float(pose[2] * 1e3), "phi_deg": phi},
+                "robot_mode": r.working_mode,
+                "solutions": rows,
+            }
+        )
+        return
+    console.print(f"pose: {_fmt_pose(pose)}")
     table = Table(title="inverse geometry")
     table.add_column("mode")
     for i in range(4):
         table.add_column(f"theta_{i + 1} [deg]", justify="right")
     table.add_column("cond(J) [-]", justify="right")
     table.add_column("arms")
-    for m in modes:
-        try:
-            theta = r.inverse_kinematics(pose, mode=m)
-        except SchoenfliesError as e:
-            if not all_modes:
-                raise
-            table.add_row(m, *["-"] * 4, "-", f"unreachable (limb {e.limb})")
+    for row in rows:
+        m = row["mode"]
+        if not row["reachable"]:
+            table.add_row(m, *["-"] * 4, "-", f"unreachable (limb {row['unreachable_limb']})")
             continue
-        meas = r.singularity_measures(pose, mode=m)
-        desc = r.describe_mode(pose, mode=m)
-        arms = "CROSSING" if desc.crossing else ("COLLISION" if desc.collision else "clear")
         table.add_row(
             m + (" (robot)" if m == r.working_mode else ""),
-            *[f"{np.degrees(t):.4f}" for t in theta],
-            f"{float(meas['j_condition']):.2f}",
-            arms,
+            *[f"{t:.4f}" for t in row["theta_deg"]],
+            f"{row['j_condition']:.2f}",
+            row["arms"],
         )
     console.print(table)
 
@@ -100,16 +227,62 @@ def ik(
 @app.command()
 def fk(
     theta: Annotated[list[float], typer.Argument(help="four joint angles [deg]")],
+    mode: Annotated[
+        str | None,
+        typer.Option(help="working mode the angles belong to, e.g. ++++ (default: the robot's)"),
+    ] = None,
+    guess: Annotated[
+        tuple[float, float, float, float] | None,
+        typer.Option(
+            help="start of the search: X Y Z [mm] PHI [deg] near the intended pose "
+            "(default: links hanging below the elbows)"
+        ),
+    ] = None,
+    as_json: JsonOpt = False,
     robot: RobotOpt = None,
 ) -> None:
     """Forward geometry: the pose (mm, deg) of four joint angles [deg].
 
     Put `--` before negative angles: `schoenflies fk -- 101.7 78.3 -78.3 -101.7`."""
     if len(theta) != 4:
-        raise typer.BadParameter(f"need 4 joint angles, got {len(theta)}")
+        raise typer.BadParameter(f"need 4 joint angles [deg], got {len(theta)}")
+    _check_mode(mode)
     r = _robot(robot)
-    pose = r.forward_kinematics(np.radians(theta))
-    console.print(f"pose: {_fmt_pose(pose)}  (working mode {r.working_mode})")
+    g = None if guess is None else _pose_si(guess[0], guess[1], guess[2], guess[3], r)
+    m = mode or r.working_mode
+    angles = ", ".join(f"{t:g}" for t in theta)
+    try:
+        pose = r.forward_kinematics(np.radians(theta), guess=g, mode=m)
+    except WorkingModeError as e:
+        raise _user_units(
+            e,
+            f"joint angles ({angles}) deg: the assembly found puts limb {e.limb} outside working "
+            f"mode {m}; give the angles' mode with --mode, or --guess X Y Z PHI (mm, deg) near "
+            "the intended pose",
+        ) from None
+    except ConvergenceError as e:
+        raise _user_units(
+            e,
+            f"joint angles ({angles}) deg: forward geometry did not converge (no assembly "
+            "near the start); try --guess X Y Z PHI (mm, deg) near the intended pose",
+        ) from None
+    except SingularityError as e:
+        raise _user_units(e, f"joint angles ({angles}) deg: {e}") from None
+    if as_json:
+        _print_json(
+            {
+                "theta_deg": [float(t) for t in theta],
+                "mode": m,
+                "pose": {
+                    "x_mm": float(pose[0] * 1e3),
+                    "y_mm": float(pose[1] * 1e3),
+                    "z_mm": float(pose[2] * 1e3),
+                    "phi_deg": float(np.degrees(pose[3])),
+                },
+            }
+        )
+        return
+    console.print(f"pose: {_fmt_pose(pose)}  (working mode {m})")
 
 
 params_app = typer.Typer(
@@ -135,12 +308,20 @@ def params_validate(file: Annotated[Path, typer.Argument(help="robot TOML file")
 def workspace(
     phi: Annotated[float, typer.Option(help="end-effector angle [deg]")] = 0.0,
     resolution: Annotated[float, typer.Option(help="grid step [mm]")] = 10.0,
+    z: Annotated[
+        list[float] | None,
+        typer.Option(help="height of a slice [mm]; repeat for several (default: home, +-100)"),
+    ] = None,
     out: Annotated[Path | None, typer.Option(help="write the map as PNG/SVG here")] = None,
     robot: RobotOpt = None,
 ) -> None:
     """Workspace map: usable area per height, optionally a figure."""
     r = _robot(robot)
-    w = r.workspace(phi=np.radians(phi), resolution=resolution * 1e-3)
+    w = r.workspace(
+        z=None if not z else [v * 1e-3 for v in z],
+        phi=np.radians(phi),
+        resolution=resolution * 1e-3,
+    )
     table = Table(title=f"usable workspace (phi = {phi:g} deg)")
     table.add_column("z [mm]", justify="right")
     table.add_column("usable area [m^2]", justify="right")
@@ -154,10 +335,11 @@ def workspace(
         import matplotlib
 
         matplotlib.use("Agg")
-        out.mkdir(parents=True, exist_ok=True)
+        d = _files.OutputDir(out)
         fig = w.plot()
         for ext in ("png", "svg"):
-            fig.savefig(out / f"workspace.{ext}", dpi=150)
+            d.figure(f"workspace.{ext}", fig, dpi=150)
+        _replaced(d)
         console.print(f"wrote {out / 'workspace.png'} and .svg")
 
 
@@ -205,17 +387,31 @@ def _controller(
     return PDFeedforward(kp=kp, kd=kd, model=model)
 
 
-def _cycle(robot: Robot, cpm: float) -> object:
+def _cycle(
+    robot: Robot, cpm: float, stroke: float = 305.0, height: float = 25.0, rotation: float = 0.0
+) -> object:
+    """The test cycle from the CLI's units (mm, deg)."""
     from .trajectory import pick_and_place_cycle
 
-    return pick_and_place_cycle(cpm=cpm, robot=robot)
+    return pick_and_place_cycle(
+        cpm=cpm,
+        length=stroke * 1e-3,
+        height=height * 1e-3,
+        rotation=float(np.radians(rotation)),
+        robot=robot,
+    )
 
 
-def _save_figures(figs: dict[str, object], out: Path, prefix: str) -> None:
-    out.mkdir(parents=True, exist_ok=True)
+def _save_figures(figs: dict[str, object], out: _files.OutputDir, prefix: str) -> None:
     for name, fig in figs.items():
         for ext in ("png", "svg"):
-            fig.savefig(out / f"{prefix}{name}.{ext}", dpi=150)  # type: ignore[attr-defined]
+            out.figure(f"{prefix}{name}.{ext}", fig, dpi=150)
+
+
+def _replaced(d: _files.OutputDir) -> None:
+    note = d.replaced_note()
+    if note is not None:
+        err_console.print(note, highlight=False, markup=False, soft_wrap=True)
 
 
 def _metrics_table(res: object, title: str) -> Table:
@@ -310,17 +506,27 @@ def simulate(
     delay: Annotated[int, typer.Option(help="computation delay [control periods]")] = 0,
     torque_noise: Annotated[float, typer.Option(help="torque noise std [N m]")] = 0.0,
     seed: Annotated[int, typer.Option(help="seed of the noises")] = 0,
+    stroke: StrokeOpt = 305.0,
+    height: HeightOpt = 25.0,
+    rotation: RotationOpt = 0.0,
     out: Annotated[Path | None, typer.Option(help="write CSV and figures here")] = None,
+    as_json: JsonOpt = False,
     robot: RobotOpt = None,
 ) -> None:
     """Closed-loop simulation of the pick-and-place test cycle (mm, deg, N m in the tables)."""
+    from .report import _metrics_json
     from .simulation import simulate as run
 
     r = _robot(robot)
     ctrl = _controller(controller, kp, kd, lam, model, r, ki=ki)
+    if out is not None:
+        _files.OutputDir(out).preflight(
+            ["timeseries.csv"]
+            + [f"sim_{n}.{e}" for n in ("joints", "rates", "pose") for e in ("png", "svg")]
+        )
     res = run(
         r,
-        _cycle(r, cpm),
+        _cycle(r, cpm, stroke, height, rotation),
         ctrl,
         plant=plant,
         control_rate=rate or None,
@@ -334,18 +540,38 @@ def simulate(
         torque_noise=torque_noise,
         seed=seed,
     )
-    console.print(_metrics_table(res, f"{type(ctrl).__name__} on the {plant} plant"))
-    console.print(_pose_line(res))
-    if cycles > 1:
-        console.print(_cycles_table(res))
+    if as_json:
+        doc = {
+            "controller": type(ctrl).__name__,
+            "gains": {k: float(v) for k, v in ctrl.gains().items()},  # type: ignore[attr-defined]
+            "plant": plant,
+            "cycles": cycles,
+            "metrics": _metrics_json(res),
+            "saturated": bool(np.any(res.saturation)),
+        }
+        if cycles > 1:
+            doc["last_cycle"] = _metrics_json(res.cycle(-1))
+        _print_json(doc)
+    else:
+        console.print(_metrics_table(res, f"{type(ctrl).__name__} on the {plant} plant"))
+        console.print(_pose_line(res))
+        if np.any(res.saturation):
+            console.print(
+                "torque saturation: the commands of joint(s) "
+                + ", ".join(str(i + 1) for i in np.flatnonzero(res.saturation))
+                + " were clipped at limits.torque_max (see 'saturated samples')"
+            )
+        if cycles > 1:
+            console.print(_cycles_table(res))
     if out is not None:
         import matplotlib
 
         matplotlib.use("Agg")
-        out.mkdir(parents=True, exist_ok=True)
-        res.to_csv(out / "timeseries.csv")
-        _save_figures(res.plot(), out, "sim_")
-        console.print(f"wrote {out}/timeseries.csv and sim_*.png/svg")
+        d = _files.OutputDir(out)
+        d.stream("timeseries.csv", res.to_csv)
+        _save_figures(res.plot(), d, "sim_")
+        _replaced(d)
+        err_console.print(f"wrote {out}/timeseries.csv and sim_*.png/svg")
 
 
 @app.command()
@@ -363,21 +589,26 @@ def optimize(
             "cycle from rest, as the paper)"
         ),
     ] = 1,
+    stroke: StrokeOpt = 305.0,
+    height: HeightOpt = 25.0,
+    rotation: RotationOpt = 0.0,
+    as_json: JsonOpt = False,
     robot: RobotOpt = None,
 ) -> None:
     """Optimise kp, kd, lambda of computed torque on the test cycle (Eq. 26)."""
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
 
     from .optimize import optimize_gains
 
     r = _robot(robot)
-    with Progress(
+    cycle = _cycle(r, cpm, stroke, height, rotation)
+    with _LazyProgress(
         TextColumn("optimising"),
         BarColumn(),
         TextColumn("{task.completed}/{task.total} gen"),
         TextColumn("best {task.fields[best]}"),
         TimeElapsedColumn(),
-        console=console,
+        enabled=not as_json,
     ) as bar:
         task = bar.add_task("opt", total=maxiter, best="-")
 
@@ -386,7 +617,7 @@ def optimize(
 
         res = optimize_gains(
             r,
-            _cycle(r, cpm),
+            cycle,
             objective=objective,
             maxiter=maxiter,
             popsize=popsize,
@@ -396,6 +627,24 @@ def optimize(
             cycles=cycles,
         )
     scored = "one cycle from rest" if cycles == 1 else f"the last of {cycles} cycles"
+    on_bound = res.on_bound()
+    if as_json:
+        _print_json(
+            {
+                "kp_per_s2": res.kp,
+                "kd_per_s": res.kd,
+                "lam_Nm": res.lam,
+                "objective": objective,
+                "objective_value": res.fun,
+                "scored_on": scored,
+                "simulations": res.nsim,
+                "diverged": res.ndiverged,
+                "on_bound": on_bound,
+                "bounds": {k: list(v) for k, v in res.bounds.items()},
+                "wall_time_s": res.wall_time,
+            }
+        )
+        return
     table = Table(title=f"optimal gains ({objective} over {scored})")
     for col in ("k_p [1/s^2]", "k_D [1/s]", "lambda [N m]", "objective", "simulations", "time [s]"):
         table.add_column(col, justify="right")
@@ -408,6 +657,12 @@ def optimize(
         f"{res.wall_time:.1f}",
     )
     console.print(table)
+    for name, side in on_bound.items():
+        bound = res.bounds[name][1 if side == "upper" else 0]
+        console.print(
+            f"note: the optimum {name} sits on its {side} bound {bound:g} (the search box, "
+            "not the objective, stops it there)"
+        )
 
 
 @app.command()
@@ -425,17 +680,16 @@ def reproduce(
     the paper's, one cycle from rest and in the periodic steady state (also a steady-state
     optimum and computed torque with integral action), write figures (PNG, SVG), time series
     (CSV), summary.json and report.md."""
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
 
     from .report import reproduce as run
 
     r = _robot(robot)
-    with Progress(
+    with _LazyProgress(
         TextColumn("{task.description}"),
         BarColumn(),
         TextColumn("{task.completed}/{task.total}"),
         TimeElapsedColumn(),
-        console=console,
     ) as bar:
         task = bar.add_task("optimising gains on one cycle (generations)", total=2 * maxiter)
 
@@ -455,6 +709,7 @@ def reproduce(
             seed=seed,
             progress=cb,
             steady_cycles=steady_cycles,
+            robot_file=robot,
         )
         bar.update(task, completed=2 * maxiter, description="figures and report written")
     s = result.summary
@@ -476,11 +731,17 @@ def reproduce(
         f"{max(pg['peak_tau_Nm']):.2f}",
         f"{max(og['peak_tau_Nm']):.2f}",
     )
+
+    def largest(m: dict[str, Any]) -> str:
+        e = np.asarray(m["position_error_at_peak_mm"])
+        j = int(np.argmax(np.abs(e)))
+        return f"{e[j]:+.4f} ({'xyz'[j]})"
+
     table.add_row(
-        "peak z error [mm]",
-        "-0.491",
-        f"{pg['position_error_at_peak_mm'][2]:+.4f}",
-        f"{og['position_error_at_peak_mm'][2]:+.4f}",
+        "largest position error [mm] (axis)",
+        "-0.491 (z)",
+        largest(pg),
+        largest(og),
     )
     table.add_row(
         "peak orientation error [deg]",
@@ -501,6 +762,12 @@ def reproduce(
             f"{run_['last_cycle']['peak_orientation_error_deg']:.3f}",
         )
     console.print(steady)
+    if result.replaced:
+        err_console.print(
+            f"replaced {len(result.replaced)} file(s) of an earlier run in {out}/",
+            highlight=False,
+            markup=False,
+        )
     console.print(
         f"wrote {len(result.files)} files to {out}/ (report.md, summary.json, figures, CSV)"
     )
@@ -525,9 +792,10 @@ def export_mjcf(
     if out is None:
         sys.stdout.write(xml)
     else:
-        out.write_text(xml, encoding="utf-8")
+        replaced = _files.write_text(out, xml)
         err_console.print(
-            f"wrote {out} (MJCF, assembled at {_fmt_pose(_pose_si(x, y, z, phi, r))})"
+            f"{'replaced' if replaced else 'wrote'} {out} (MJCF, assembled at "
+            f"{_fmt_pose(_pose_si(x, y, z, phi, r))})"
         )
 
 
@@ -541,13 +809,38 @@ def animate(
     duration: Annotated[
         float | None, typer.Option(help="render only the first DURATION [s]")
     ] = None,
+    stroke: StrokeOpt = 305.0,
+    height: HeightOpt = 25.0,
+    rotation: RotationOpt = 0.0,
     robot: RobotOpt = None,
 ) -> None:
     """Render the robot running the pick-and-place test cycle, desired path drawn."""
+    from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
+
     from .animate import animate as run
 
     r = _robot(robot)
-    path, used = run(r, out, renderer=renderer, fps=fps, duration=duration)
+    _files.check_target(out)
+    with _LazyProgress(
+        TextColumn("rendering"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total} frames"),
+        TimeElapsedColumn(),
+    ) as bar:
+        task = bar.add_task("frames", total=None)
+
+        def frame(k: int, n: int) -> None:
+            bar.update(task, completed=k, total=n)
+
+        path, used = run(
+            r,
+            out,
+            _cycle(r, 120.0, stroke, height, rotation),
+            renderer=renderer,
+            fps=fps,
+            duration=duration,
+            progress=frame,
+        )
     console.print(f"wrote {path} ({used} renderer)")
 
 
@@ -729,7 +1022,6 @@ def max_rate_cmd(
     robot: RobotOpt = None,
 ) -> None:
     """Fastest 25/305/25 mm cycle per payload: time-optimal vs standard motion laws (cpm)."""
-    import json
 
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -782,13 +1074,12 @@ def max_rate_cmd(
     if out is not None:
         from .maxrate import plot_max_rate
 
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "max_rate.json").write_text(
-            json.dumps([res.summary() for res in curve], indent=2) + "\n"
-        )
+        d = _files.OutputDir(out)
+        d.text("max_rate.json", json.dumps([res.summary() for res in curve], indent=2) + "\n")
         figs = plot_max_rate(curve)
         for name, fig in figs.items():
-            fig.savefig(out / f"{name}.png", dpi=120)
+            d.figure(f"{name}.png", fig, dpi=120)
+        _replaced(d)
         console.print(f"wrote max_rate.json and {', '.join(f'{n}.png' for n in figs)} to {out}")
 
 
@@ -796,16 +1087,31 @@ def max_rate_cmd(
 
 
 def main() -> None:
-    """Entry point: typer reports usage errors itself (exit 2); schoenflies errors and OS
-    errors become one line on stderr and exit status 2, never a traceback."""
+    """Entry point: every user error (a usage error, a schoenflies error, an OS error, a
+    file that is not text) is one line on stderr and exit status 2, never a traceback."""
+
+    def fail(message: str) -> None:
+        err_console.print(f"error: {message}", highlight=False, markup=False, soft_wrap=True)
+        sys.exit(2)
+
     try:
-        app()
+        rv = app(standalone_mode=False, prog_name="schoenflies")
+    except UsageError as e:
+        ctx = e.ctx
+        where = f" (see: {ctx.command_path} --help)" if ctx is not None else ""
+        fail(f"{e.format_message()}{where}")
+    except ClickException as e:
+        fail(e.format_message())
+    except typer.Abort:
+        err_console.print("aborted")
+        sys.exit(130)
     except SchoenfliesError as e:
-        err_console.print(f"error: {e}", highlight=False, markup=False, soft_wrap=True)
-        sys.exit(2)
+        fail(str(e))
+    except UnicodeDecodeError as e:
+        fail(f"a file is not UTF-8 text ({e.reason} at byte {e.start})")
     except OSError as e:
-        err_console.print(f"error: {e}", highlight=False, markup=False, soft_wrap=True)
-        sys.exit(2)
+        fail(str(e))
+    sys.exit(rv if isinstance(rv, int) else 0)
 
 
 if __name__ == "__main__":

@@ -51,22 +51,11 @@ FRICTIONS = ("paper", "params", "none")
 
 
 def _gain(name: str, value: Any, allow_inf: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ParameterError(f"{name} = {value!r} must be a number", key=name, value=value)
-    v = float(value)
-    if math.isnan(v) or (math.isinf(v) and not allow_inf) or v < 0.0:
-        raise ParameterError(f"{name} = {v!r} must be finite and >= 0", key=name, value=v)
-    return v
+    return _checks.real(name, value, nonneg=True, allow_inf=allow_inf)
 
 
 def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:
-    if value not in allowed:
-        raise ParameterError(
-            f"{name} = {value!r}: expected one of {', '.join(map(repr, allowed))}",
-            key=name,
-            value=value,
-        )
-    return str(value)
+    return _checks.choice(name, value, allowed)
 
 
 class Controller:

@@ -85,6 +85,12 @@ def _batch(x: ArrayLike, what: str) -> tuple[FloatArray, bool]:
     return as_batch(x, what)
 
 
+def _chunked(fn: Any, arrays: tuple[FloatArray, ...]) -> Any:
+    from .robot import chunked
+
+    return chunked(fn, arrays)
+
+
 def _check(model: str, friction: str | None = None) -> None:
     if model not in _MODELS:
         raise ParameterError(f"model = {model!r}: expected one of {_MODELS}", key="model")
@@ -127,7 +133,8 @@ def _second_order(
     xb, _ = _batch(x, x_name)
     p = _pose(robot, t, pose)
     lam = _checks.real("lam", lam, nonneg=True, unit="N m")
-    return _out(core_fn(robot._model, p, t, td, xb, model, friction, lam), single)
+    out = _chunked(lambda *a: core_fn(robot._model, *a, model, friction, lam), (p, t, td, xb))
+    return _out(out, single)
 
 
 def dynamics_terms(
@@ -142,7 +149,7 @@ def dynamics_terms(
     t, single = _batch(theta, "theta")
     td, _ = _batch(theta_dot, "theta_dot")
     p = _pose(robot, t, pose)
-    m, c, g = _core.dynamics_terms(robot._model, p, t, td, model)
+    m, c, g = _chunked(lambda *a: _core.dynamics_terms(robot._model, *a, model), (p, t, td))
     return DynamicsTerms(_out(m, single), _out(c, single), _out(g, single))
 
 
@@ -199,7 +206,7 @@ def energy(
     t, single = _batch(theta, "theta")
     td, _ = _batch(theta_dot, "theta_dot")
     p = _pose(robot, t, pose)
-    kin, pot = _core.energy(robot._model, p, t, td, model)
+    kin, pot = _chunked(lambda *a: _core.energy(robot._model, *a, model), (p, t, td))
     if single:
         return float(kin[0]), float(pot[0])
     return np.asarray(kin), np.asarray(pot)

@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import _checks
 from .errors import MissingDependencyError, ParameterError, SimulationDivergedError
 
 if TYPE_CHECKING:
@@ -199,7 +200,7 @@ def to_mjcf(
     """
     geo = _Geometry.of(robot)
     f = robot.params
-    pose0 = np.asarray(robot.home if pose is None else pose, dtype=float).reshape(4)
+    pose0 = robot.home if pose is None else _checks.vector("pose", pose, 4, unit="[m, m, m, rad]")
     theta0, elbows, joints = robot.loop_geometry(pose0)
     w = float(bar_half_width)
     if not (w >= 0.0 and math.isfinite(w)):

@@ -15,7 +15,7 @@ from __future__ import annotations
 import os
 import threading
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
@@ -85,8 +85,22 @@ class GainOptimizationResult(OptimizeResult):
     (of which diverged), ``wall_time`` [s], ``history`` (``(nsim, 4)``: ``kp, kd, lam, f`` of
     every simulation in order), ``success``, ``message``, ``nit``, ``bounds``, ``cycles``
     (the objective is that of the last of them), ``controller`` (the best controller, ready
-    for :func:`schoenflies.simulate`).
+    for :func:`schoenflies.simulate`), ``on_bound`` (see :meth:`on_bound`).
     """
+
+    def on_bound(self, rel: float = 5e-3) -> dict[str, str]:
+        """The free gains whose optimum lies within ``rel`` of the box's width of a bound:
+        name -> ``"lower"`` or ``"upper"`` (the box, not the objective, stopped them)."""
+        out = {}
+        for name in _NAMES:
+            lo, hi = self["bounds"][name]
+            v = float(self[name])
+            if hi > lo:
+                if v >= hi - rel * (hi - lo):
+                    out[name] = "upper"
+                elif v <= lo + rel * (hi - lo):
+                    out[name] = "lower"
+        return out
 
 
 def _check_bounds(
@@ -94,18 +108,26 @@ def _check_bounds(
 ) -> dict[str, tuple[float, float]]:
     b = dict(DEFAULT_BOUNDS)
     if bounds is not None:
+        if not isinstance(bounds, Mapping):
+            raise ParameterError(
+                f"bounds = {_checks.show(bounds)}: expected a dict such as {{'kp': (1, 1000)}}",
+                key="bounds",
+            )
         for k, v in bounds.items():
             if k not in DEFAULT_BOUNDS:
                 raise ParameterError(
-                    f"bounds: unknown gain {k!r} (known: kp, kd, lam)", key=f"bounds.{k}"
+                    f"bounds: unknown gain {_checks.show(k)} (known: kp, kd, lam)",
+                    key=f"bounds.{k}",
                 )
-            try:
-                lo, hi = float(v[0]), float(v[1])
-            except (TypeError, ValueError, IndexError):
+            pair = isinstance(v, Sequence | np.ndarray) and not isinstance(v, str | bytes)
+            if not pair or len(v) != 2:
                 raise ParameterError(
-                    f"bounds[{k!r}] = {v!r}: expected (low, high)", key=f"bounds.{k}"
-                ) from None
-            b[k] = (lo, hi)
+                    f"bounds[{k!r}] = {_checks.show(v)}: expected (low, high)", key=f"bounds.{k}"
+                )
+            b[k] = (
+                _checks.real(f"bounds.{k}[0]", v[0], allow_inf=True),
+                _checks.real(f"bounds.{k}[1]", v[1], allow_inf=True),
+            )
     for k, (lo, hi) in b.items():
         if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 <= lo <= hi):
             raise ParameterError(
@@ -171,6 +193,8 @@ def optimize_gains(
     maxiter = _checks.integer("maxiter", maxiter, 1)
     popsize = _checks.integer("popsize", popsize, 2)
     tol = _checks.real("tol", tol, positive=True)
+    if seed is not None:
+        seed = _checks.seed("seed", seed)
     polish = _checks.boolean("polish", polish)
     template = controller if controller is not None else ComputedTorque()
     if not isinstance(template, ComputedTorque | PIDComputedTorque):
@@ -212,9 +236,28 @@ def optimize_gains(
             val = DIVERGED_PENALTY * (2.0 - min(t_div / max(duration, 1e-12), 1.0))
             with lock:
                 n_diverged += 1
-        with lock:
+        if not in_map[0]:  # the polish calls f directly, in order
             history.append((g["kp"], g["kd"], g["lam"], val))
         return val
+
+    # A generation is evaluated in parallel; its history is appended in population order
+    # after the map, so a seeded run's history (and its figure) is the same every time.
+    in_map = [False]
+
+    def ordered_map(pool_map: Any) -> Callable[[Any, Any], list[float]]:
+        def run(func: Any, xs: Any) -> list[float]:
+            xs = [np.asarray(x, dtype=np.float64) for x in xs]
+            in_map[0] = True
+            try:
+                vals = list(pool_map(func, xs))
+            finally:
+                in_map[0] = False
+            for x, v in zip(xs, vals, strict=True):
+                g = gains_of(x)
+                history.append((g["kp"], g["kd"], g["lam"], float(v)))
+            return vals
+
+        return run
 
     t0 = time.perf_counter()
     # One simulation at the centre of the box first: bad simulate options (plant, rates,
@@ -253,7 +296,7 @@ def optimize_gains(
                 polish=polish,
                 init="sobol",
                 updating="deferred",
-                workers=pool.map,
+                workers=ordered_map(pool.map),
                 callback=de_callback,
             )
         best = gains_of(de.x)

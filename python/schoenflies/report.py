@@ -12,19 +12,21 @@ result objects; nothing is typed in twice.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import platform
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from . import _checks
+from ._files import OutputDir
 from .control import PD, ComputedTorque, PDFeedforward, PDGravity, PIDComputedTorque, torque_gains
-from .errors import ParameterError, SimulationDivergedError
+from .errors import SimulationDivergedError
 from .optimize import optimize_gains
 from .robot import Robot
 from .simulation import SimulationResult, simulate
@@ -65,6 +67,8 @@ class ReproduceResult:
     files: list[Path]
     steady: dict[str, SimulationResult] | None = None
     steady_optimization: Any = None
+    #: Files of an earlier run that this one replaced (the CLI names them).
+    replaced: list[Path] = field(default_factory=list)
 
 
 def machine_name() -> str:
@@ -93,11 +97,9 @@ def _metrics_json(res: SimulationResult) -> dict[str, Any]:
     }
 
 
-def _save(fig: Any, out: Path, name: str, files: list[Path]) -> None:
+def _save(fig: Any, out: OutputDir, name: str) -> None:
     for ext in ("png", "svg"):
-        p = out / f"{name}.{ext}"
-        fig.savefig(p, dpi=150)
-        files.append(p)
+        out.figure(f"{name}.{ext}", fig, dpi=150)
 
 
 def _optimizer_figure(opt: Any) -> Any:
@@ -177,25 +179,30 @@ def reproduce(
     workers: int | None = None,
     progress: Callable[[str, int, float], None] | None = None,
     steady_cycles: int = STEADY_MAX_CYCLES,
+    robot_file: str | Path | None = None,
 ) -> ReproduceResult:
     """Run the paper's pipeline and write everything to ``out``. ``progress(stage, nsim,
     best)`` is called as the optimiser goes (for progress bars). ``steady_cycles``: how many
-    cycles are run back to back for the periodic steady state (>= 6)."""
+    cycles are run back to back for the periodic steady state (>= 6). ``robot_file``: the
+    file ``robot`` was read from, recorded in the report (with the SHA-256 of the robot's
+    TOML, so a report names the exact robot it ran)."""
     import matplotlib
 
     matplotlib.use("Agg")
-    out = Path(out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise ParameterError(
-            f"cannot create output directory {out}: {e.strerror}", key="out"
-        ) from None
     robot = robot or Robot.prototype()
     steady_cycles = _checks.integer("steady_cycles", steady_cycles, 6)
+    outdir = OutputDir(out)
+    figures = ["fig5_trajectory", "workspace", "optimization", "steady_state"] + [
+        f"{fig}_{tag}"
+        for tag in ("paper_gains", "optimized")
+        for fig in ("fig7_joint_errors_torques", "fig8_rate_errors", "fig9_pose_errors")
+    ]
+    outdir.preflight(
+        [f"{f}.{ext}" for f in figures for ext in ("png", "svg")]
+        + ["timeseries_paper_gains.csv", "timeseries_optimized.csv", "summary.json", "report.md"]
+    )
     cycle = pick_and_place_cycle(cpm=120.0, robot=robot)
     check = cycle.check(robot)
-    files: list[Path] = []
     t0 = time.perf_counter()
 
     def cb(nsim: int, best: float) -> None:
@@ -265,21 +272,19 @@ def reproduce(
     elapsed = time.perf_counter() - t0
 
     # Figures.
-    _save(cycle.plot(), out, "fig5_trajectory", files)
+    _save(cycle.plot(), outdir, "fig5_trajectory")
     for tag, res in (("paper_gains", res_paper), ("optimized", res_opt)):
         figs = res.plot()
-        _save(figs["joints"], out, f"fig7_joint_errors_torques_{tag}", files)
-        _save(figs["rates"], out, f"fig8_rate_errors_{tag}", files)
-        _save(figs["pose"], out, f"fig9_pose_errors_{tag}", files)
-    _save(robot.workspace().plot(path=cycle.pose), out, "workspace", files)
-    _save(_optimizer_figure(opt), out, "optimization", files)
-    _save(_steady_figure(steady_runs), out, "steady_state", files)
+        _save(figs["joints"], outdir, f"fig7_joint_errors_torques_{tag}")
+        _save(figs["rates"], outdir, f"fig8_rate_errors_{tag}")
+        _save(figs["pose"], outdir, f"fig9_pose_errors_{tag}")
+    _save(robot.workspace().plot(path=cycle.pose), outdir, "workspace")
+    _save(_optimizer_figure(opt), outdir, "optimization")
+    _save(_steady_figure(steady_runs), outdir, "steady_state")
 
     # Time series.
     for tag, res in (("paper_gains", res_paper), ("optimized", res_opt)):
-        p = out / f"timeseries_{tag}.csv"
-        res.to_csv(p)
-        files.append(p)
+        outdir.stream(f"timeseries_{tag}.csv", res.to_csv)
 
     s = cycle.summary()
     summary: dict[str, Any] = {
@@ -290,6 +295,8 @@ def reproduce(
         },
         "elapsed_s": elapsed,
         "robot": {
+            "file": str(robot_file) if robot_file is not None else None,
+            "toml_sha256": hashlib.sha256(robot.to_toml().encode("utf-8")).hexdigest(),
             "is_prototype": robot == Robot.prototype(),
             "working_mode": robot.working_mode,
             "home_mm": [1e3 * v for v in robot.home[:3]],
@@ -326,6 +333,8 @@ def reproduce(
             "seed": seed,
             "maxiter": maxiter,
             "popsize": popsize,
+            "bounds": {k: [float(v) for v in b] for k, b in opt.bounds.items()},
+            "on_bound": opt.on_bound(),
         },
         "paper_gains": _metrics_json(res_paper),
         "optimized_gains": _metrics_json(res_opt),
@@ -353,13 +362,18 @@ def reproduce(
         },
     }
     summary["max_rate_1kg"] = _max_rate_summary(robot)  # issue 13
-    p = out / "summary.json"
-    p.write_text(json.dumps(summary, indent=2))
-    files.append(p)
-    p = out / "report.md"
-    p.write_text(render_report(summary))
-    files.append(p)
-    return ReproduceResult(summary, res_paper, res_opt, opt, files, steady_runs, opt_ss)
+    outdir.text("summary.json", json.dumps(summary, indent=2))
+    outdir.text("report.md", render_report(summary))
+    return ReproduceResult(
+        summary,
+        res_paper,
+        res_opt,
+        opt,
+        outdir.written,
+        steady_runs,
+        opt_ss,
+        replaced=outdir.replaced,
+    )
 
 
 # ---- issue 13: the maximum rate at 1 kg in `reproduce` ---------------------------------------
@@ -410,9 +424,58 @@ def _f(v: float, nd: int = 3) -> str:
 
 
 def _robot_name(s: dict[str, Any]) -> str:
-    if s["robot"].get("is_prototype", False):
-        return "the default prototype (`data/prototype.toml`)"
-    return "the robot file given with `--robot` (not the default prototype)"
+    r = s["robot"]
+    sha = f", TOML SHA-256 `{r['toml_sha256'][:16]}...`" if r.get("toml_sha256") else ""
+    if r.get("file"):
+        what = "the default prototype" if r.get("is_prototype") else "not the default prototype"
+        return f"`{r['file']}` ({what}{sha})"
+    if r.get("is_prototype", False):
+        return f"the default prototype (`data/prototype.toml`{sha})"
+    return f"a robot given in Python (not the default prototype{sha})"
+
+
+def _largest_error_bullet(s: dict[str, Any]) -> str:
+    """Which axis carries the largest position error, against the paper's axis."""
+    pa = s["paper"]
+    lines = []
+    for label, key in (("paper's", "paper_gains"), ("optimised", "optimized_gains")):
+        e = np.abs(np.asarray(s[key]["position_error_at_peak_mm"]))
+        lines.append((label, "xyz"[int(np.argmax(e))], float(np.max(e))))
+    axis = lines[0][1]
+    same = axis == pa["peak_position_axis"]
+    return (
+        f"- **The largest position error is along {axis}** ({lines[0][2]:.4f} mm with the "
+        f"paper's gains, along {lines[1][1]} with {lines[1][2]:.4f} mm with the optimised "
+        f"ones){', as' if same else ', not along ' + pa['peak_position_axis'] + ' as'} in the "
+        f"paper ({pa['peak_position_error_mm']:g} mm). "
+        + (
+            ""
+            if same
+            else "The cycle moves 305 mm along x and 25 mm along z: the horizontal "
+            "accelerations, and so the inertial torques and the model mismatch they excite, "
+            "are the larger, and the error follows them."
+        )
+    )
+
+
+def _bound_lines(s: dict[str, Any]) -> list[str]:
+    op = s["optimization"]
+    hits = op.get("on_bound") or {}
+    if not hits:
+        return []
+    parts = []
+    for name, side in hits.items():
+        lo, hi = op["bounds"][name]
+        parts.append(
+            f"{name} = {op[name]:.4g} sits on the {side} bound "
+            f"{hi if side == 'upper' else lo:g} of the search box [{lo:g}, {hi:g}]"
+        )
+    return [
+        "**On a bound:** " + "; ".join(parts) + ". The box, not the objective, stops the "
+        "search there: the objective would still fall past it (the paper's kd = 1000 is on "
+        "its bound too), so the optimum is the box's, not a stationary point.",
+        "",
+    ]
 
 
 def _torque_bullet(s: dict[str, Any]) -> str:
@@ -606,6 +669,7 @@ def render_report(s: dict[str, Any]) -> str:
         "`--objective max_pose_error` optimises the pose instead.",
         "",
     ]
+    lines += _bound_lines(s)
     lines += _steady_section(s)
     lines += [
         "## Baselines",
@@ -653,6 +717,7 @@ def render_report(s: dict[str, Any]) -> str:
         f"sub-platforms is {360.0 / (s['robot']['screw_lead_m_per_rev'] * 1e3):.1f} deg of "
         "end-effector rotation), so the lead we chose sets the ratio of orientation to position "
         "error.",
+        _largest_error_bullet(s),
         _lambda_bullet(s),
         _torque_bullet(s),
         "",

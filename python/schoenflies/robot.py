@@ -7,6 +7,7 @@ the same leading shape. Units are SI: pose ``(x, y, z, phi)`` in m and rad, join
 from __future__ import annotations
 
 import copy
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
@@ -16,9 +17,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _core
+from . import _checks, _core
 from . import dynamics as _dynamics
-from .errors import ParameterError
+from .errors import ParameterError, SchoenfliesError
 from .params import dump_toml, flat_to_nested, load_toml, nested_to_flat, resolve_key
 
 __all__ = ["ALL_MODES", "ArmPair", "Jacobians", "LimbMode", "ModeDescription", "Robot"]
@@ -32,10 +33,7 @@ _ARM_PAIRS: tuple[tuple[int, int], ...] = tuple(_core.arm_pairs())
 
 def as_batch(x: ArrayLike, what: str) -> tuple[FloatArray, bool]:
     """``(4,)`` or ``(N, 4)`` -> C-contiguous float64 ``(N, 4)`` and whether it was one sample."""
-    try:
-        a = np.asarray(x, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{what} must be an array of numbers", key=what) from None
+    a = _checks.array(what, x)
     if a.ndim == 1 and a.shape[0] == 4:
         return np.ascontiguousarray(a[None, :]), True
     if a.ndim == 2 and a.shape[1] == 4:
@@ -47,6 +45,40 @@ def as_batch(x: ArrayLike, what: str) -> tuple[FloatArray, bool]:
 
 def _out(a: np.ndarray, single: bool) -> Any:
     return a[0] if single else a
+
+
+#: Rows per native call: a longer batch is split so that Ctrl-C is seen between two chunks
+#: (a chunk takes well under a second) and errors still name the sample of the whole batch.
+CHUNK = 1 << 16
+
+
+def chunked(fn: Any, arrays: tuple[FloatArray | None, ...], *args: Any) -> Any:
+    """``fn(*arrays, *args)`` over row chunks of the ``(N, ...)`` ``arrays`` (``None`` passed
+    through), the results (an array, a tuple or a dict of arrays) joined along the rows."""
+    first = arrays[0]
+    assert first is not None
+    n = first.shape[0]
+    if n <= CHUNK:
+        return fn(*arrays, *args)
+    parts = []
+    for i in range(0, n, CHUNK):
+        try:
+            parts.append(fn(*(None if a is None else a[i : i + CHUNK] for a in arrays), *args))
+        except SchoenfliesError as e:
+            if e.sample is None or i == 0:
+                raise
+            k = int(e.sample)
+            shifted = type(e)(
+                re.sub(rf"\bsample {k}\b", f"sample {k + i}", str(e)),
+                **{**vars(e), "sample": k + i},
+            )
+            raise shifted from None
+    head = parts[0]
+    if isinstance(head, dict):
+        return {key: np.concatenate([p[key] for p in parts]) for key in head}
+    if isinstance(head, tuple):
+        return tuple(np.concatenate([p[j] for p in parts]) for j in range(len(head)))
+    return np.concatenate(parts)
 
 
 @dataclass(frozen=True)
@@ -169,7 +201,9 @@ class Robot:
         """Write (if ``path`` is given) and return the TOML text; reads back exactly."""
         text = dump_toml(self._flat)
         if path is not None:
-            Path(path).write_text(text, encoding="utf-8")
+            from ._files import write_text
+
+            write_text(path, text)
         return text
 
     @property
@@ -261,7 +295,7 @@ class Robot:
         :class:`~schoenflies.UnreachablePoseError` naming the limb (and the sample index).
         """
         p, single = as_batch(pose, "pose")
-        return _out(self._model.inverse_kinematics(p, self._mode(mode)), single)
+        return _out(chunked(self._model.inverse_kinematics, (p,), self._mode(mode)), single)
 
     def forward_kinematics(
         self, theta: ArrayLike, guess: ArrayLike | None = None, mode: str | None = None
@@ -278,7 +312,7 @@ class Robot:
             g, _ = as_batch(guess, "guess")
             if g.shape != t.shape:
                 raise ParameterError(f"guess has shape {g.shape}, theta has {t.shape}", key="guess")
-        return _out(self._model.forward_kinematics(t, g, self._mode(mode)), single)
+        return _out(chunked(self._model.forward_kinematics, (t, g), self._mode(mode)), single)
 
     def jacobians(
         self,
@@ -296,14 +330,14 @@ class Robot:
         if pose is None:
             pose = self.forward_kinematics(theta, mode=mode)  # type: ignore[arg-type]
         p, single = as_batch(pose, "pose")
-        d = self._model.jacobians(p, self._mode(mode))
+        d = chunked(self._model.jacobians, (p,), self._mode(mode))
         return Jacobians(**{k: _out(np.asarray(v), single) for k, v in d.items()})
 
     def bias(self, pose: ArrayLike, theta_dot: ArrayLike, mode: str | None = None) -> FloatArray:
         """Acceleration bias ``beta`` [m^2/s^2]: ``J_x pose_ddot = J_theta theta_ddot + beta``."""
         p, single = as_batch(pose, "pose")
         td, _ = as_batch(theta_dot, "theta_dot")
-        return _out(self._model.bias(p, td, self._mode(mode)), single)
+        return _out(chunked(self._model.bias, (p, td), self._mode(mode)), single)
 
     def joint_reference(
         self,
@@ -317,7 +351,7 @@ class Robot:
         p, single = as_batch(pose, "pose")
         pd, _ = as_batch(pose_dot, "pose_dot")
         pdd, _ = as_batch(pose_ddot, "pose_ddot")
-        a, b, c = self._model.joint_reference(p, pd, pdd, self._mode(mode))
+        a, b, c = chunked(self._model.joint_reference, (p, pd, pdd), self._mode(mode))
         return _out(a, single), _out(b, single), _out(c, single)
 
     def singularity_measures(
@@ -329,7 +363,7 @@ class Robot:
         ``min_jtheta_normalized``, ``min_jtheta_limb``, ``jx_inverse_condition``,
         ``j_condition`` (of ``diag(1,1,1,L) J``), ``min_arm_distance`` [m]."""
         p, single = as_batch(pose, "pose")
-        d = self._model.singularity_measures(p, self._mode(mode))
+        d = chunked(self._model.singularity_measures, (p,), self._mode(mode))
         return {k: _out(np.asarray(v), single) for k, v in d.items()}
 
     def loop_geometry(
@@ -338,14 +372,14 @@ class Robot:
         """``(theta, elbows B_i, platform joints C_i)``, shapes ``(4,)``, ``(4, 3)``, ``(4, 3)``
         [rad, m, m]."""
         p, single = as_batch(pose, "pose")
-        a, b, c = self._model.loop_geometry(p, self._mode(mode))
+        a, b, c = chunked(self._model.loop_geometry, (p,), self._mode(mode))
         return _out(a, single), _out(b, single), _out(c, single)
 
     def arm_distances(self, theta: ArrayLike) -> FloatArray:
         """Shortest distance between the proximal-arm segments of the pairs
         ``(1,2), (1,3), (1,4), (2,3), (2,4), (3,4)`` [m]."""
         t, single = as_batch(theta, "theta")
-        return _out(self._model.arm_distances(t), single)
+        return _out(chunked(self._model.arm_distances, (t,)), single)
 
     def describe_mode(
         self, pose: ArrayLike | None = None, mode: str | None = None
@@ -353,7 +387,7 @@ class Robot:
         """Where each elbow lies in ``mode`` at ``pose`` (default: home), and which arms cross
         or collide."""
         mode = self._mode(mode) or self.working_mode
-        p = self.home if pose is None else np.asarray(pose, dtype=np.float64)
+        p = self.home if pose is None else _checks.vector("pose", pose, 4, unit="[m, m, m, rad]")
         theta, elbows, _ = self.loop_geometry(p, mode)
         bases = np.array(self._flat["limb.base"])
         limbs = []

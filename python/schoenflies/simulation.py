@@ -44,6 +44,19 @@ def _int(name: str, value: Any, minimum: int) -> int:
 MAX_SAMPLES = 10_000_000
 #: Fewest control periods a run must have to mean anything.
 MIN_STEPS = 10
+#: Most RK4 steps per control period of the built-in plants (the core's limit too).
+MAX_SUBSTEPS = 1000
+#: Longest sensor or actuator delay [control periods] (the core's limit too).
+MAX_DELAY = 10_000
+
+
+def _gain_text(v: float) -> str:
+    """A gain for a figure title: 3 significant digits, no exponent (955, 1000, 0.487)."""
+    v = float(v)
+    if v == 0.0 or not math.isfinite(v):
+        return f"{v:g}"
+    digits = max(0, 2 - math.floor(math.log10(abs(v))))
+    return f"{v:.{digits}f}"
 
 
 def _wrap(a: Array) -> Array:
@@ -351,13 +364,13 @@ class SimulationResult:
         joint_axis(b, self.tau, r"$\tau$ [N m]")
         b.set_title("(b) joint torques")
         b.set_xlabel("t [s]")
-        f7.suptitle(f"Joint errors and torques (cf. paper Fig. 7) - {title}", fontsize=10)
+        f7.suptitle(f"Joint errors and torques (cf. paper Fig. 7)\n{title}", fontsize=10)
 
         f8 = Figure(figsize=(8.0, 3.6), layout="constrained")
         ax = f8.subplots()
         joint_axis(ax, 1e3 * self.e_dot, r"$\dot\theta - \dot\theta_d$ [mrad/s]")
         ax.set_xlabel("t [s]")
-        f8.suptitle(f"Joint-rate errors (cf. paper Fig. 8) - {title}", fontsize=10)
+        f8.suptitle(f"Joint-rate errors (cf. paper Fig. 8)\n{title}", fontsize=10)
 
         pe = self.pose_error
         f9 = Figure(figsize=(8.0, 6.0), layout="constrained")
@@ -375,7 +388,7 @@ class SimulationResult:
             ax.axhline(0.0, color="0.5", lw=0.6)
             ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
             ax.set_xlim(t[0], t[-1])
-        f9.suptitle(f"Platform pose errors (cf. paper Fig. 9) - {title}", fontsize=10)
+        f9.suptitle(f"Platform pose errors (cf. paper Fig. 9)\n{title}", fontsize=10)
         return {"joints": f7, "rates": f8, "pose": f9}
 
     def _title(self) -> str:
@@ -384,7 +397,7 @@ class SimulationResult:
         if isinstance(c, Controller) and c.is_native:
             name = type(c).__name__
             gains = ", ".join(
-                f"{'λ' if k == 'lam' else k}={v:g}"
+                f"{'λ' if k == 'lam' else k} = {_gain_text(v)}"
                 for k, v in c.gains().items()
                 if k != "integral_limit" and not (k == "lam" and not v)
             )
@@ -449,10 +462,10 @@ def _mujoco_plant(
 
 
 def _delay(key: str, value: Any) -> int:
-    """A delay in control periods: True = 1, False = 0, or an integer >= 0."""
+    """A delay in control periods: True = 1, False = 0, or an integer in [0, 10000]."""
     if isinstance(value, bool | np.bool_):
         return int(bool(value))
-    return _int(key, value, 0)
+    return _checks.integer(key, value, 0, MAX_DELAY)
 
 
 def simulate(
@@ -551,6 +564,17 @@ def simulate(
         KeyboardInterrupt: Ctrl-C during the run (checked every 256 periods), with a note of
             the time reached.
     """
+    from .robot import Robot
+
+    if not isinstance(robot, Robot):
+        raise ParameterError(
+            f"robot = {_checks.show(robot)} must be a schoenflies.Robot", key="robot"
+        )
+    if not (hasattr(trajectory, "sample") and hasattr(trajectory, "duration")):
+        raise ParameterError(
+            f"trajectory = {_checks.show(trajectory)} must be a CartesianTrajectory",
+            key="trajectory",
+        )
     if controller is None:
         controller = ComputedTorque()
     if not isinstance(controller, Controller):
@@ -570,12 +594,16 @@ def simulate(
             )
     else:
         rate = _positive("sample_rate", 4000.0 if sample_rate is None else sample_rate)
-    substeps = _int("substeps", substeps, 1)
+    substeps = _checks.integer("substeps", substeps, 1, MAX_SUBSTEPS)
     cycles = _int("cycles", cycles, 1)
     if encoder_counts is not None:
-        encoder_counts = _int("encoder_counts", encoder_counts, 4)
-    if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
-        raise ParameterError(f"seed = {seed!r} must be an integer >= 0", key="seed")
+        encoder_counts = _checks.integer("encoder_counts", encoder_counts, 4, 2**32)
+    seed = _checks.seed("seed", seed)
+    velocity_estimator = _checks.choice(
+        "velocity_estimator", velocity_estimator, ("exact", "difference", "filtered")
+    )
+    if velocity_cutoff is not None:
+        velocity_cutoff = _checks.real("velocity_cutoff", velocity_cutoff, positive=True, unit="Hz")
     plant_name = plant if isinstance(plant, str) else type(plant).__name__
     if isinstance(plant, str) and plant not in ("rigid", "lumped", "mujoco"):
         raise ParameterError(

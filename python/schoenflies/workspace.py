@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -15,7 +16,10 @@ from .errors import ParameterError
 if TYPE_CHECKING:
     from .robot import Robot
 
-__all__ = ["WorkspaceMap", "workspace"]
+__all__ = ["MAX_POSES", "WorkspaceMap", "workspace"]
+
+#: Most poses one workspace map evaluates (about 1 GB of measures and grids).
+MAX_POSES = 5_000_000
 
 
 @dataclass(frozen=True)
@@ -35,6 +39,8 @@ class WorkspaceMap:
     reachable: NDArray[np.bool_]
     usable: NDArray[np.bool_]
     measures: dict[str, NDArray[np.float64]] = field(repr=False)
+    #: ``singularity.characteristic_length`` [m], the ``L`` of ``j_condition``.
+    characteristic_length: float = 0.0
 
     def area(self) -> NDArray[np.float64]:
         """Usable area of each z slice [m^2]."""
@@ -108,12 +114,23 @@ class WorkspaceMap:
             ax.legend(loc="lower center", fontsize="small", framealpha=0.9)
         if im is not None:
             label = {
-                "j_condition": "condition number of diag(1,1,1,L) J [-]",
+                "j_condition": "cond(J') [-] (see the title)",
                 "min_jtheta_normalized": "min |J_theta,ii| / (b l) [-]",
                 "det_jx_normalized": "det J_x' [-]",
                 "min_arm_distance": "closest arms [m]",
             }.get(measure, measure)
             fig.colorbar(im, ax=list(np.atleast_1d(axes)), label=label, shrink=0.85, pad=0.02)
+            if measure == "j_condition":
+                L = self.characteristic_length
+                text = (
+                    "Condition number of the Jacobian J' = diag(1, 1, 1, L) J (the rotation "
+                    f"row scaled by L = {L * 1e3:.0f} mm, so all rows are in m): 1 is isotropic, "
+                    "large is near a singularity; blank: unreachable, near a singularity, "
+                    "beyond the joint limits or with arms closer than limits.arm_clearance"
+                )
+                # About 15 characters of 9 pt text per inch: wrap to the figure's width.
+                width = max(40, int(15 * fig.get_figwidth()))
+                fig.suptitle(textwrap.fill(text, width), fontsize=9)
         return fig
 
 
@@ -158,19 +175,21 @@ def workspace(
     if z is None:
         zc = float(robot.home[2])
         z = (zc + 0.1, zc, zc - 0.1)
-    try:
-        zs = np.asarray(z, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise ParameterError(f"z = {z!r}: need heights in m", key="z") from None
-    if zs.size == 0 or not np.all(np.isfinite(zs)):
-        raise ParameterError(f"z = {z}: need finite heights in m", key="z")
-    xs = np.arange(x[0], x[1] + 0.5 * resolution, resolution)
-    ys = np.arange(y[0], y[1] + 0.5 * resolution, resolution)
-    if xs.size * ys.size * zs.size > 5_000_000:
+    zs = _checks.array("z", z, finite=True).reshape(-1)
+    if zs.size == 0:
+        raise ParameterError("z = []: need at least one height [m]", key="z")
+    # Count the grid before allocating it (a step of 1 nm would need GiB).
+    nx, ny = (int(np.floor((r[1] - r[0]) / resolution + 0.5)) + 1 for r in (x, y))
+    if nx * ny * zs.size > MAX_POSES:
         raise ParameterError(
-            f"grid of {xs.size}x{ys.size}x{zs.size} poses is too large; raise resolution",
+            f"resolution = {resolution * 1e3:.4g} mm gives a grid of {nx} x {ny} x {zs.size} "
+            f"= {nx * ny * zs.size:.3g} poses, more than {MAX_POSES:.0e}: raise the resolution "
+            "or narrow x, y",
             key="resolution",
+            value=resolution,
         )
+    xs = x[0] + resolution * np.arange(nx)
+    ys = y[0] + resolution * np.arange(ny)
     zz, yy, xx = np.meshgrid(zs, ys, xs, indexing="ij")
     poses = np.stack([xx.ravel(), yy.ravel(), zz.ravel(), np.full(xx.size, phi)], axis=1)
     m = robot.singularity_measures(poses, mode=mode)
@@ -191,5 +210,13 @@ def workspace(
         within = np.all((theta >= lo) & (theta <= hi), axis=1).reshape(shape)
         usable &= within
     return WorkspaceMap(
-        xs, ys, zs, float(phi), mode or robot.working_mode, reachable, usable, measures
+        xs,
+        ys,
+        zs,
+        float(phi),
+        mode or robot.working_mode,
+        reachable,
+        usable,
+        measures,
+        float(p["singularity.characteristic_length"]),
     )

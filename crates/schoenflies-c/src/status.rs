@@ -139,7 +139,7 @@ impl CError {
         match self {
             CError::Core(e) => match e {
                 E::Parameter { .. } | E::Shape { .. } => SfStatus::SfErrParameter,
-                E::NonFinite { .. } => SfStatus::SfErrNonFinite,
+                E::NonFinite { .. } | E::Overflow { .. } => SfStatus::SfErrNonFinite,
                 E::Unreachable { .. } => SfStatus::SfErrUnreachable,
                 E::Singular { .. } => SfStatus::SfErrSingular,
                 E::NoConvergence { .. } => SfStatus::SfErrNoConvergence,

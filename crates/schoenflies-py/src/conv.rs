@@ -26,6 +26,30 @@ pub fn rows4<'a>(arr: &'a PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<Arr
     Ok(v)
 }
 
+/// Any array-like of 4 real numbers (ints or floats; not bools, strings, objects, complex)
+/// -> `Vector4`; everything else is a `ParameterError` naming `what` (never PyO3's cast
+/// message).
+pub fn vec4_any(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vector4<f64>> {
+    let py = obj.py();
+    let bad =
+        |detail: String| parameter_error(what, format!("{what} must be 4 real numbers{detail}"));
+    let arr = py
+        .import("numpy")?
+        .call_method1("asarray", (obj,))
+        .map_err(|_| bad(" (not a ragged sequence)".into()))?;
+    let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
+    if !matches!(kind.as_str(), "i" | "u" | "f") {
+        return Err(bad(format!(", got an array of dtype kind {kind:?}")));
+    }
+    let arr = arr.call_method1("astype", ("float64",))?;
+    let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
+    if shape != [N_LIMBS] {
+        return Err(bad(format!(", got shape {shape:?}")));
+    }
+    let v: Vec<f64> = arr.call_method0("tolist")?.extract()?;
+    Ok(Vector4::new(v[0], v[1], v[2], v[3]))
+}
+
 /// Row `k` of a `(N, 4)` view.
 #[inline]
 pub fn row(v: &ArrayView2<'_, f64>, k: usize) -> Vector4<f64> {

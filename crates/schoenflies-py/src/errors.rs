@@ -16,6 +16,7 @@ fn build(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
     let class = match e {
         Error::Parameter { .. } | Error::Shape { .. } => "ParameterError",
         Error::NonFinite { .. } | Error::Inconsistent { .. } => "ParameterError",
+        Error::Overflow { .. } => "ParameterError",
         Error::Unreachable { .. } => "UnreachablePoseError",
         Error::Singular { .. } | Error::NotPositiveDefinite { .. } => "SingularityError",
         Error::NoConvergence { .. } => "ConvergenceError",
@@ -41,6 +42,7 @@ fn build(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
             kw.set_item("key", *what)?;
             kw.set_item("value", *value)?;
         }
+        Error::Overflow { cause, .. } => kw.set_item("key", *cause)?,
         Error::Singular { measure, .. } => kw.set_item("value", *measure)?,
         Error::NoConvergence { residual, .. } => kw.set_item("value", *residual)?,
         Error::Diverged {
@@ -54,7 +56,10 @@ fn build(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
             kw.set_item("key", "pose")?;
             kw.set_item("value", *difference)?;
         }
-        Error::Unreachable { discriminant, .. } => kw.set_item("value", *discriminant)?,
+        Error::Unreachable { discriminant, .. } => {
+            kw.set_item("key", "pose")?;
+            kw.set_item("value", *discriminant)?;
+        }
         Error::Shape { what, got, .. } => {
             kw.set_item("key", *what)?;
             kw.set_item("value", *got)?;

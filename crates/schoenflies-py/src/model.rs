@@ -219,7 +219,10 @@ impl Model {
                     schoenflies::error::check_finite_at("theta_dot", td.as_slice(), k)?;
                     let (_, geo, jac) = m.jacobians(&p, mode).map_err(|e| e.at_sample(k))?;
                     let pd = jac.j * td;
-                    put4(&mut out, k, &m.bias(&geo, &td, &pd));
+                    let beta = m.bias(&geo, &td, &pd);
+                    schoenflies::error::check_output("beta", "theta_dot", beta.as_slice())
+                        .map_err(|e| e.at_sample(k))?;
+                    put4(&mut out, k, &beta);
                 }
                 Ok(out)
             })

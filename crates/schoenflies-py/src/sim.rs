@@ -2,11 +2,12 @@
 //! controller of a run) and `schoenflies._core.simulate` (one closed-loop run as one native call
 //! without the GIL; a plant or controller written in Python is called back per control period).
 
+use std::borrow::Cow;
 use std::sync::Mutex;
 
 use nalgebra::Vector4;
 use numpy::ndarray::{Array1, Array2};
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyDictMethods};
 use schoenflies::control::{self, ControllerModel, LAWS};
@@ -20,6 +21,7 @@ use schoenflies::{
 };
 
 use crate::callback::{add_note, Failure, PyLaw, PyPlant};
+use crate::conv::vec4_any;
 use crate::errors::{parameter_error, to_pyerr};
 use crate::model::Model;
 
@@ -191,20 +193,23 @@ impl Controller {
     fn torque<'py>(
         &mut self,
         py: Python<'py>,
-        theta: PyReadonlyArray1<'py, f64>,
-        theta_dot: PyReadonlyArray1<'py, f64>,
-        theta_d: PyReadonlyArray1<'py, f64>,
-        theta_dot_d: PyReadonlyArray1<'py, f64>,
-        theta_ddot_d: PyReadonlyArray1<'py, f64>,
-        pose: Option<PyReadonlyArray1<'py, f64>>,
-        pose_d: Option<PyReadonlyArray1<'py, f64>>,
+        theta: Bound<'py, PyAny>,
+        theta_dot: Bound<'py, PyAny>,
+        theta_d: Bound<'py, PyAny>,
+        theta_dot_d: Bound<'py, PyAny>,
+        theta_ddot_d: Bound<'py, PyAny>,
+        pose: Option<Bound<'py, PyAny>>,
+        pose_d: Option<Bound<'py, PyAny>>,
         t: f64,
         period: f64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let m = &self.cmodel.model;
         let mode = m.params.mode;
-        let theta = vec4(&theta, "theta")?;
-        let theta_d = vec4(&theta_d, "theta_d")?;
+        let theta = vec4_any(&theta, "theta")?;
+        let theta_d = vec4_any(&theta_d, "theta_d")?;
+        if !t.is_finite() {
+            return Err(parameter_error("t", format!("t = {t} s must be finite")));
+        }
         if !(period.is_finite() && period >= 0.0) {
             return Err(parameter_error(
                 "period",
@@ -216,7 +221,7 @@ impl Controller {
         let needs_pose_d = self.name == "pd_feedforward";
         let pose = match pose {
             Some(p) => {
-                let p = vec4(&p, "pose")?;
+                let p = vec4_any(&p, "pose")?;
                 m.check_consistent(&p, &theta).map_err(to_pyerr)?;
                 p
             }
@@ -229,7 +234,7 @@ impl Controller {
         };
         let pose_d = match pose_d {
             Some(p) => {
-                let p = vec4(&p, "pose_d")?;
+                let p = vec4_any(&p, "pose_d")?;
                 m.check_consistent(&p, &theta_d).map_err(|e| {
                     let e = to_pyerr(e);
                     let _ = e.value(py).setattr("key", "pose_d");
@@ -247,14 +252,14 @@ impl Controller {
         let state = JointState {
             pose,
             theta,
-            theta_dot: vec4(&theta_dot, "theta_dot")?,
+            theta_dot: vec4_any(&theta_dot, "theta_dot")?,
         };
         let r = Reference {
             pose: pose_d,
             pose_dot: Vector4::zeros(),
             theta: theta_d,
-            theta_dot: vec4(&theta_dot_d, "theta_dot_d")?,
-            theta_ddot: vec4(&theta_ddot_d, "theta_ddot_d")?,
+            theta_dot: vec4_any(&theta_dot_d, "theta_dot_d")?,
+            theta_ddot: vec4_any(&theta_ddot_d, "theta_ddot_d")?,
         };
         for (what, v) in [
             ("theta", &state.theta),
@@ -281,6 +286,27 @@ impl Controller {
             saturated: [false; N_LIMBS],
         };
         let cmd = law.command(&input, &r).map_err(to_pyerr)?;
+        if cmd.iter().any(|x| !x.is_finite()) {
+            // Finite inputs, non-finite torque: blame the largest of the rate inputs, or the
+            // gains.
+            let big = |v: &Vector4<f64>| v.amax();
+            let cause = [
+                ("theta_dot", big(&input.state.theta_dot)),
+                ("theta_dot_d", big(&r.theta_dot)),
+                ("theta_ddot_d", big(&r.theta_ddot)),
+            ]
+            .into_iter()
+            .fold(("theta_dot", -1.0), |a, b| if b.1 > a.1 { b } else { a });
+            // Modest rates: the gains times the errors overflowed.
+            let cause = if cause.1 < 1e100 { "gains" } else { cause.0 };
+            let component = cmd.iter().position(|x| !x.is_finite()).unwrap_or(0);
+            return Err(to_pyerr(schoenflies::Error::Overflow {
+                what: "controller torque",
+                cause,
+                component,
+                sample: Default::default(),
+            }));
+        }
         let tau = actuator::saturate(&self.torque_max, &cmd, &mut self.saturation);
         if needs_pose {
             self.last_pose = Some(pose);
@@ -410,16 +436,22 @@ fn friction_spec(params: &RobotParams, spec: &Bound<'_, PyAny>) -> PyResult<Fric
     Ok(f)
 }
 
-fn flat<'a>(a: &'a PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<&'a [f64]> {
-    let shape = a.as_array().shape().to_vec();
-    if shape[1] != N_LIMBS {
+/// A `(N, 4)` batch as row-major values: borrowed if C-contiguous, else copied in logical
+/// order (a Fortran-ordered or strided array is read as the values it shows, not its memory).
+fn flat<'a>(a: &'a PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<Cow<'a, [f64]>> {
+    let v = a.as_array();
+    if v.shape()[1] != N_LIMBS {
         return Err(parameter_error(
             what,
-            format!("{what}: expected shape (N, 4), got {shape:?}"),
+            format!("{what}: expected shape (N, 4), got {:?}", v.shape()),
         ));
     }
-    a.as_slice()
-        .map_err(|_| parameter_error(what, format!("{what} must be C-contiguous")))
+    if a.is_c_contiguous() {
+        if let Ok(s) = a.as_slice() {
+            return Ok(Cow::Borrowed(s));
+        }
+    }
+    Ok(Cow::Owned(v.iter().copied().collect()))
 }
 
 /// Either plant of a run (one per run: its size does not matter).
@@ -613,7 +645,7 @@ pub fn simulate<'py>(
         })?;
     let mut interrupted = Failure::default();
     let result = py.detach(|| {
-        let reference = CartesianReference::new(t0, dt_ref, p, pd, pdd)?;
+        let reference = CartesianReference::new(t0, dt_ref, &p, &pd, &pdd)?;
         cfg.validate(&reference)?;
         let z = || Array2::<f64>::zeros((n, N_LIMBS));
         let mut t = Array1::<f64>::zeros(n);

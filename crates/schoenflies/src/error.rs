@@ -52,7 +52,7 @@ impl fmt::Display for LimbNo {
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 pub enum Error {
     /// A parameter value is out of its range (`key` is the TOML key, e.g. `geometry.b`).
-    #[error("parameter `{key}`{limb_txt} = {value}: {reason}", limb_txt = LimbKey(*limb))]
+    #[error("parameter `{key}`{limb_txt} = {num}: {reason}", limb_txt = LimbKey(*limb), num = Num(*value))]
     Parameter {
         key: &'static str,
         /// 0-based limb for per-limb keys.
@@ -68,11 +68,23 @@ pub enum Error {
         value: f64,
         sample: At,
     },
+    /// A result overflowed `f64` (inf or NaN) although every input was finite: an input is
+    /// too large for the model (`cause` names the argument, e.g. `theta_dot`).
+    #[error(
+        "{what} is not finite in component {component}{sample} although the inputs are: \
+         {cause} is too large for the model (the result overflows f64)"
+    )]
+    Overflow {
+        what: &'static str,
+        cause: &'static str,
+        component: usize,
+        sample: At,
+    },
     /// The pose cannot be reached by one limb: the loop-closure discriminant is negative.
     #[error(
         "pose (x, y, z, phi) = ({:.6} m, {:.6} m, {:.6} m, {:.6} rad) is unreachable for limb {limb}{sample}: \
          discriminant I^2 + J^2 - K^2 = {discriminant:.3e} m^4 < 0",
-        pose[0], pose[1], pose[2], pose[3]
+        Num(pose[0]), Num(pose[1]), Num(pose[2]), Num(pose[3])
     )]
     Unreachable {
         limb: LimbNo,
@@ -84,7 +96,7 @@ pub enum Error {
     #[error(
         "{kind} singularity{limb_txt}{sample}: measure {measure:.3e} below the threshold {threshold:.1e} \
          (pose ({:.6} m, {:.6} m, {:.6} m, {:.6} rad))",
-        pose[0], pose[1], pose[2], pose[3], limb_txt = LimbOpt(*limb)
+        Num(pose[0]), Num(pose[1]), Num(pose[2]), Num(pose[3]), limb_txt = LimbOpt(*limb)
     )]
     Singular {
         kind: SingularityKind,
@@ -98,7 +110,7 @@ pub enum Error {
     #[error(
         "forward geometry did not converge{sample}: loop residual {residual:.3e} m^2 after {iterations} \
          Newton iterations (theta = ({:.6}, {:.6}, {:.6}, {:.6}) rad)",
-        theta[0], theta[1], theta[2], theta[3]
+        Num(theta[0]), Num(theta[1]), Num(theta[2]), Num(theta[3])
     )]
     NoConvergence {
         iterations: usize,
@@ -121,7 +133,7 @@ pub enum Error {
     #[error(
         "mass matrix M(theta) is not positive definite{sample} (pose ({:.6} m, {:.6} m, {:.6} m, {:.6} rad)); \
          check the masses and inertias of the mass model",
-        pose[0], pose[1], pose[2], pose[3]
+        Num(pose[0]), Num(pose[1]), Num(pose[2]), Num(pose[3])
     )]
     NotPositiveDefinite { sample: At, pose: [f64; 4] },
     /// A `pose` given with `theta` is not the same configuration.
@@ -146,7 +158,8 @@ pub enum Error {
     /// needs `torque` [N m] (or rad/s for a speed limit) beyond `limit`.
     #[error(
         "path cannot be followed{sample}, s = {s:.6} m along the path: {reason}{limb_txt} \
-         (needs {needed:.4}, limit {limit:.4})",
+         (needs {:.4}, limit {:.4})",
+        Num(*needed), Num(*limit),
         limb_txt = LimbOpt(*limb)
     )]
     PathInfeasible {
@@ -165,6 +178,22 @@ pub enum Error {
         value: f64,
         reason: &'static str,
     },
+}
+
+/// A number as a message prints it: plain for magnitudes in `[1e-4, 1e6)`, otherwise in
+/// exponent notation (`1e300`, not 301 digits).
+pub struct Num(pub f64);
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let a = self.0.abs();
+        let plain = !self.0.is_finite() || a == 0.0 || (1e-4..1e6).contains(&a);
+        match (plain, f.precision()) {
+            (true, None) => write!(f, "{}", self.0),
+            (true, Some(p)) => write!(f, "{:.*}", p, self.0),
+            (false, None) => write!(f, "{:e}", self.0),
+            (false, Some(p)) => write!(f, "{:.*e}", p.min(6), self.0),
+        }
+    }
 }
 
 struct LimbKey(Option<usize>);
@@ -192,6 +221,7 @@ impl Error {
     pub fn at_sample(mut self, k: usize) -> Self {
         match &mut self {
             Error::NonFinite { sample, .. }
+            | Error::Overflow { sample, .. }
             | Error::Unreachable { sample, .. }
             | Error::Singular { sample, .. }
             | Error::NoConvergence { sample, .. }
@@ -208,6 +238,7 @@ impl Error {
     pub fn sample(&self) -> Option<usize> {
         match self {
             Error::NonFinite { sample, .. }
+            | Error::Overflow { sample, .. }
             | Error::Unreachable { sample, .. }
             | Error::Singular { sample, .. }
             | Error::NoConvergence { sample, .. }
@@ -249,6 +280,21 @@ pub(crate) fn check_finite(what: &'static str, v: &[f64]) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The one check of results: every component of the output `what` is finite, else
+/// [`Error::Overflow`] blaming the input `cause` (inputs are checked finite before).
+#[inline]
+pub fn check_output(what: &'static str, cause: &'static str, v: &[f64]) -> Result<()> {
+    match v.iter().position(|x| !x.is_finite()) {
+        None => Ok(()),
+        Some(component) => Err(Error::Overflow {
+            what,
+            cause,
+            component,
+            sample: At(None),
+        }),
+    }
 }
 
 /// [`check_finite`] for sample `k` of a batch.

@@ -5,7 +5,7 @@
 
 use nalgebra::{Matrix4, Vector3, Vector4};
 
-use crate::error::{check_finite, Result};
+use crate::error::{check_finite, check_output, Result};
 use crate::kinematics::{LoopGeometry, Mode, Model};
 use crate::params::N_LIMBS;
 
@@ -214,8 +214,15 @@ impl Model {
         let (theta, geo, jac) = self.jacobians(pose, mode)?;
         let a = jac.jx * pose_dot;
         let theta_dot = a.component_div(&jac.jtheta);
+        check_output("theta_dot", "pose_dot", theta_dot.as_slice())?;
         let beta = self.bias(&geo, &theta_dot, pose_dot);
+        check_output(
+            "beta (velocity terms of theta_ddot)",
+            "pose_dot",
+            beta.as_slice(),
+        )?;
         let theta_ddot = (jac.jx * pose_ddot - beta).component_div(&jac.jtheta);
+        check_output("theta_ddot", "pose_ddot", theta_ddot.as_slice())?;
         Ok([theta, theta_dot, theta_ddot])
     }
 

@@ -22,7 +22,7 @@ pub use mass::{DistalModel, MassModel, RigidOptions};
 
 use nalgebra::{Matrix3x4, Matrix4, Vector3, Vector4};
 
-use crate::error::{check_finite, At, Error, Result};
+use crate::error::{check_finite, check_output, At, Error, Result};
 use crate::jacobian::Jacobians;
 use crate::kinematics::{LoopGeometry, Model};
 use crate::params::N_LIMBS;
@@ -133,7 +133,11 @@ impl Model {
     ) -> Result<DynamicsTerms> {
         let geo = self.loop_geometry(pose, theta);
         let jac = self.jacobians_of(&geo, pose)?;
-        Ok(self.assemble(mm, &geo, &jac, theta_dot))
+        let d = self.assemble(mm, &geo, &jac, theta_dot);
+        check_output("c (velocity terms)", "theta_dot", d.c.as_slice())?;
+        check_output("M (mass matrix)", "pose", d.m.as_slice())?;
+        check_output("G (gravity terms)", "pose", d.g.as_slice())?;
+        Ok(d)
     }
 
     /// Inverse dynamics (Eq. 23): `tau = M theta_ddot + C theta_dot + G + f` [N m].
@@ -148,7 +152,11 @@ impl Model {
         theta_ddot: &Vector4<f64>,
     ) -> Result<Vector4<f64>> {
         let d = self.dynamics_terms(mm, pose, theta, theta_dot)?;
-        Ok(d.m * theta_ddot + d.c + d.g + friction.torque(theta, theta_dot))
+        let f = friction.torque(theta, theta_dot);
+        check_output("friction torque", "theta_dot", f.as_slice())?;
+        let tau = d.m * theta_ddot + d.c + d.g + f;
+        check_output("tau", "theta_ddot", tau.as_slice())?;
+        Ok(tau)
     }
 
     /// Forward dynamics: `theta_ddot = M^-1 (tau - C theta_dot - G - f)` [rad/s^2] by Cholesky
@@ -164,8 +172,13 @@ impl Model {
         tau: &Vector4<f64>,
     ) -> Result<Vector4<f64>> {
         let d = self.dynamics_terms(mm, pose, theta, theta_dot)?;
-        let rhs = tau - d.c - d.g - friction.torque(theta, theta_dot);
-        solve_mass(&d.m, &rhs, pose)
+        let f = friction.torque(theta, theta_dot);
+        check_output("friction torque", "theta_dot", f.as_slice())?;
+        let rhs = tau - d.c - d.g - f;
+        check_output("tau - c - G - f", "tau", rhs.as_slice())?;
+        let acc = solve_mass(&d.m, &rhs, pose)?;
+        check_output("theta_ddot", "tau", acc.as_slice())?;
+        Ok(acc)
     }
 
     /// Kinetic and potential energy `(T, V)` [J] of a state. `V = g sum_k m_k z_k` with the
@@ -198,6 +211,8 @@ impl Model {
                 v += mm.gravity * mid * 0.5 * (geo.elbows[i].z + geo.joints[i].z);
             }
         }
+        check_output("kinetic energy T", "theta_dot", &[t])?;
+        check_output("potential energy V", "pose", &[v])?;
         Ok((t, v))
     }
 }
@@ -248,13 +263,22 @@ pub fn torque_profile(tau: &[Vector4<f64>], theta_dot: &[Vector4<f64>]) -> Resul
         check_finite("theta_dot", w.as_slice()).map_err(|e| e.at_sample(k))?;
         for i in 0..N_LIMBS {
             p.peak_torque[i] = p.peak_torque[i].max(t[i].abs());
-            p.rms_torque[i] += t[i] * t[i];
             p.peak_speed[i] = p.peak_speed[i].max(w[i].abs());
             p.peak_power[i] = p.peak_power[i].max((t[i] * w[i]).abs());
         }
     }
     let n = tau.len() as f64;
-    p.rms_torque = p.rms_torque.map(|s| (s / n).sqrt());
+    // The sum of squares overflows first: scale by the peak (exact for a finite peak).
+    for i in 0..N_LIMBS {
+        let peak = p.peak_torque[i];
+        p.rms_torque[i] = if peak > 0.0 {
+            let s: f64 = tau.iter().map(|t| (t[i] / peak) * (t[i] / peak)).sum();
+            peak * (s / n).sqrt()
+        } else {
+            0.0
+        };
+    }
+    check_output("peak_power", "tau", p.peak_power.as_slice())?;
     Ok(p)
 }
 

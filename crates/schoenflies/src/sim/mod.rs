@@ -330,11 +330,20 @@ where
             }
         }
         if !(emax <= config.max_error) {
+            // A law that is stable but asks for more than the actuators give loses track
+            // with its torque at the limit: name that (torque saturation), not instability.
+            let reason = if actuator.last_clipped.iter().any(|&c| c) {
+                "torque saturation: the actuators were at their torque limit when the joint \
+                 error max_i |theta_i - theta_d,i| [rad] exceeded max_error (the motion or \
+                 the gains ask for more torque than limits.torque_max)"
+            } else {
+                "the joint error max_i |theta_i - theta_d,i| [rad] exceeded max_error"
+            };
             return Err(Error::Diverged {
                 time: t,
                 step: k,
                 value: emax,
-                reason: "the joint error max_i |theta_i - theta_d,i| [rad] exceeded max_error",
+                reason,
             });
         }
         let (theta_m, theta_dot_m) = sensor.measure(k, &s.theta, &s.theta_dot);

@@ -150,6 +150,10 @@ pub(crate) fn diverged(e: Error, time: f64, step: usize) -> Error {
             ("the plant mass matrix is not positive definite", f64::NAN)
         }
         Error::NonFinite { value, .. } => ("the plant state is not finite", value),
+        Error::Overflow { .. } => (
+            "the plant dynamics overflowed (runaway state)",
+            f64::INFINITY,
+        ),
         Error::NoConvergence { residual, .. } => (
             "forward geometry of the measured angles did not converge",
             residual,
@@ -178,6 +182,10 @@ pub(crate) fn diverged(e: Error, time: f64, step: usize) -> Error {
     }
 }
 
+/// Most RK4 substeps per control period (beyond, shorten the period instead): bounds the
+/// work between two checks for Ctrl-C.
+pub const MAX_SUBSTEPS: usize = 1000;
+
 impl TaskSpacePlant {
     /// A plant of `model`'s kinematics with the given mass model and friction, `substeps` RK4
     /// steps per control period (>= 1, key `substeps`). Call [`Plant::reset`] before stepping.
@@ -187,8 +195,12 @@ impl TaskSpacePlant {
         friction: Friction,
         substeps: usize,
     ) -> Result<Self> {
-        if substeps == 0 {
-            return Err(super::param("substeps", 0.0, "must be >= 1"));
+        if substeps == 0 || substeps > MAX_SUBSTEPS {
+            return Err(super::param(
+                "substeps",
+                substeps as f64,
+                "must be between 1 and 1000 RK4 steps per control period",
+            ));
         }
         let f = &friction;
         let bad = f

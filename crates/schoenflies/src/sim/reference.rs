@@ -48,6 +48,16 @@ impl<'a> CartesianReference<'a> {
         if !t0.is_finite() {
             return Err(param("t0", t0, "the start time must be finite"));
         }
+        // Times t0 + k dt must resolve a step: float64 has 52 bits, so |t0| may be at most
+        // ~4.5e9 steps (1e6 s at 4 kHz); beyond, samples would fall on the same instant.
+        if t0.abs() * f64::EPSILON > 1e-6 * dt {
+            return Err(param(
+                "t0",
+                t0,
+                "the start time is too large for float64 to resolve the reference step \
+                 (|t0| * 2.2e-16 > 1e-6 dt); start the trajectory near t = 0",
+            ));
+        }
         if pose.len() % N_LIMBS != 0 || pose.len() < 2 * N_LIMBS {
             return Err(Error::Shape {
                 what: "reference pose (at least 2 rows of 4)",

@@ -1,0 +1,164 @@
+"""The one place where schoenflies writes files (reports, logs, figures, robot files, MJCF).
+
+Policy (``docs/cli.md``): a write never follows a symbolic link. A target that is a link, or
+that lies under a link inside the output directory, is refused with a
+:class:`~schoenflies.errors.ParameterError` naming it; the file is written to a temporary file
+beside it and renamed over the old one, so a link planted after the check is replaced, not
+written through, and a reader never sees half a file. Earlier results are replaced, and the
+writer says so: :class:`OutputDir` records every file it replaced, and the command line prints
+them.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from .errors import ParameterError
+
+__all__ = ["OutputDir", "check_target", "write_bytes", "write_text"]
+
+
+def check_target(path: str | os.PathLike[str], root: str | os.PathLike[str] | None = None) -> Path:
+    """``path`` as a :class:`Path` once it is known not to be (or lie under) a link.
+
+    With ``root`` (the output directory), every component from ``root`` down to ``path``
+    is checked, and ``path`` must lie inside ``root``; ``root`` itself may be a link (the user
+    named it). A directory at ``path`` is refused too."""
+    p = Path(path)
+    if root is not None:
+        r = Path(root)
+        try:
+            rel = p.relative_to(r)
+        except ValueError:
+            raise ParameterError(
+                f"{p} is outside the output directory {r}", key="out", value=str(p)
+            ) from None
+        cur = r
+        for part in rel.parts:
+            if part in ("..", ""):
+                raise ParameterError(f"{p} leaves the output directory {r}", key="out")
+            cur = cur / part
+            if cur.is_symlink():
+                raise ParameterError(
+                    f"{cur} is a symbolic link (to {os.readlink(cur)}); schoenflies does not "
+                    "write through links: remove it or choose another output directory",
+                    key="out",
+                    value=str(cur),
+                )
+    elif p.is_symlink():
+        raise ParameterError(
+            f"{p} is a symbolic link (to {os.readlink(p)}); schoenflies does not write "
+            "through links: remove it or write to another file",
+            key="out",
+            value=str(p),
+        )
+    if p.is_dir():
+        raise ParameterError(f"{p} is a directory, not a file", key="out", value=str(p))
+    return p
+
+
+def _atomic(p: Path, write: Callable[[Any], None]) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, p)  # replaces a link itself, never its target
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_bytes(
+    path: str | os.PathLike[str], data: bytes, root: str | os.PathLike[str] | None = None
+) -> bool:
+    """Write ``data`` to ``path`` safely (see the module); returns whether a file was replaced."""
+    p = check_target(path, root)
+    existed = p.exists()
+    _atomic(p, lambda f: f.write(data))
+    return existed
+
+
+def write_text(
+    path: str | os.PathLike[str], text: str, root: str | os.PathLike[str] | None = None
+) -> bool:
+    """Write UTF-8 ``text`` to ``path`` safely; returns whether a file was replaced."""
+    return write_bytes(path, text.encode("utf-8"), root)
+
+
+class OutputDir:
+    """An output directory: created if missing, every file written into it checked against
+    links and recorded (``written``, ``replaced``)."""
+
+    def __init__(self, root: str | os.PathLike[str]):
+        self.root = Path(root)
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+        except FileExistsError:
+            raise ParameterError(
+                f"output directory {self.root} exists and is not a directory", key="out"
+            ) from None
+        except OSError as e:
+            raise ParameterError(
+                f"cannot create output directory {self.root}: {e.strerror}", key="out"
+            ) from None
+        self.written: list[Path] = []
+        self.replaced: list[Path] = []
+
+    def preflight(self, names: list[str]) -> None:
+        """Check every file about to be written before any work is done (a link among them
+        is refused now, not after a long computation)."""
+        for name in names:
+            self.path(name)
+
+    def path(self, name: str) -> Path:
+        """The checked path of ``name`` in the directory (no write yet)."""
+        return check_target(self.root / name, self.root)
+
+    def _record(self, p: Path, existed: bool) -> Path:
+        self.written.append(p)
+        if existed:
+            self.replaced.append(p)
+        return p
+
+    def bytes(self, name: str, data: bytes) -> Path:
+        p = self.root / name
+        return self._record(p, write_bytes(p, data, self.root))
+
+    def text(self, name: str, text: str) -> Path:
+        return self.bytes(name, text.encode("utf-8"))
+
+    def figure(self, name: str, fig: Any, **savefig: Any) -> Path:
+        """``fig.savefig`` into memory, then written safely (format from the suffix)."""
+        buf = io.BytesIO()
+        fig.savefig(buf, format=Path(name).suffix.lstrip(".").lower(), **savefig)
+        return self.bytes(name, buf.getvalue())
+
+    def stream(self, name: str, write: Callable[[str], None]) -> Path:
+        """A file written by ``write(temporary path)`` (e.g. ``to_csv``), then renamed over
+        ``name``; the temporary file is created here, in the directory."""
+        p = self.path(name)
+        existed = p.exists()
+        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=p.suffix, dir=p.parent)
+        os.close(fd)
+        try:
+            write(tmp)
+            os.chmod(tmp, 0o644)
+            os.replace(tmp, p)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return self._record(p, existed)
+
+    def replaced_note(self) -> str | None:
+        """One line naming the files replaced, or None."""
+        if not self.replaced:
+            return None
+        names = ", ".join(p.name for p in self.replaced[:6])
+        more = f" and {len(self.replaced) - 6} more" if len(self.replaced) > 6 else ""
+        return f"replaced {len(self.replaced)} earlier file(s) in {self.root}: {names}{more}"
