@@ -187,8 +187,6 @@ SCALAR_GARBAGE = [
 @pytest.mark.parametrize(("kind", "bad"), SCALAR_GARBAGE, ids=[g[0] for g in SCALAR_GARBAGE])
 def test_garbage_options_are_refused_by_name(name, kind, bad):
     arg, fn = CONSTRUCTORS[name]
-    if kind == "an int beyond float" and name.startswith(("Robot.replace", "pick_and_place")):
-        pytest.xfail("the robot-file schema and the trajectory package are being reworked (#11)")
     if name.startswith("from_waypoints"):
         bad = [bad, 0.0, HOME[2], 0.0] if not isinstance(bad, list) else bad
         if kind == "negative":
@@ -281,7 +279,7 @@ def test_grid_size_is_named_in_the_message():
 def test_long_batches_are_split_so_ctrl_c_is_seen(monkeypatch):
     """A batch longer than one chunk is many native calls: a signal arriving during it is
     raised between two of them, and results and sample indices are those of one call."""
-    from schoenflies import robot as robot_module
+    from schoenflies import _checks as robot_module
 
     monkeypatch.setattr(robot_module, "CHUNK", 64)
     poses = np.tile(HOME, (1000, 1))
@@ -446,3 +444,133 @@ def test_torque_saturation_is_named_as_such():
     with pytest.raises(sf.SimulationDivergedError, match="exceeded max_error") as ei:
         sf.simulate(ROBOT, CYCLE, max_error=1e-4)
     assert "saturation" not in str(ei.value)
+
+
+# ---- the robot file: a TOML fuzz, encodings included ---------------------------------------
+
+TEXT = ROBOT.to_toml()
+
+
+def _load(tmp_path, data: bytes):
+    p = tmp_path / "robot.toml"
+    p.write_bytes(data)
+    return sf.Robot.from_toml(p)
+
+
+BAD_VALUES = ["true", '"0.3"', "-1.0", "1e400", "nan", "inf", "[]", "[1, 2]", "{}"]
+BAD_VALUES += ["1979-05-27", "0x10", "3000", "1e-300", '"+-+-"', "-0.0"]
+ENCODINGS = ["utf-16", "utf-32", "latin-1"]
+
+
+@settings(
+    max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    edit=st.one_of(
+        # one byte anywhere replaced by any byte
+        st.tuples(st.just("byte"), st.integers(0, len(TEXT) - 1), st.integers(0, 255)),
+        # a value replaced by something of another type or range
+        st.tuples(
+            st.just("value"),
+            st.sampled_from([ln for ln in TEXT.splitlines() if " = " in ln]),
+            st.sampled_from(BAD_VALUES),
+        ),
+        # a line dropped, duplicated or its key misspelt
+        st.tuples(
+            st.sampled_from(["drop", "dup", "typo"]),
+            st.integers(0, len(TEXT.splitlines()) - 1),
+            st.just(0),
+        ),
+        # the whole text in another encoding
+        st.tuples(st.just("encoding"), st.sampled_from(ENCODINGS), st.just(0)),
+    )
+)
+def test_robot_file_fuzz_gives_a_robot_or_a_named_parameter_error(tmp_path, edit):
+    kind, where, what = edit
+    lines = TEXT.splitlines()
+    if kind == "byte":
+        b = bytearray(TEXT.encode())
+        b[where] = what
+        data = bytes(b)
+    elif kind == "value":
+        k = lines.index(where)
+        key = where.split(" = ", 1)[0]
+        lines[k] = f"{key} = {what}"
+        data = "\n".join(lines).encode()
+    elif kind == "drop":
+        data = "\n".join(lines[:where] + lines[where + 1 :]).encode()
+    elif kind == "dup":
+        data = "\n".join(lines[: where + 1] + lines[where:]).encode()
+    elif kind == "typo":
+        ln = lines[where]
+        lines[where] = ln.replace("_", "", 1) if "_" in ln else ln.replace("a", "e", 1)
+        data = "\n".join(lines).encode()
+    else:
+        data = TEXT.replace("# ", "# café ", 1).encode(where)
+    try:
+        r = _load(tmp_path, data)
+    except sf.ParameterError as e:
+        assert e.key, str(e)
+        assert "\n" not in str(e).strip() or "TOML" in str(e), str(e)
+        assert len(str(e)) < 2000
+        return
+    # Accepted: then it is a consistent robot (reads back to itself).
+    assert sf.Robot.from_dict(r.to_dict()) == r
+
+
+def test_robot_file_encodings_and_sizes(tmp_path):
+    # A UTF-8 byte-order mark is not content.
+    assert _load(tmp_path, b"\xef\xbb\xbf" + TEXT.encode()) == ROBOT
+    # One Latin-1 comment: named with its line and column.
+    latin = TEXT.replace("# ", "# caf\xe9 ", 1).encode("latin-1")
+    with pytest.raises(sf.ParameterError, match=r"line \d+, column \d+: byte 0xe9 is not UTF-8"):
+        _load(tmp_path, latin)
+    # A 50 MB file is refused by its size, before it is read.
+    big = tmp_path / "big.toml"
+    with big.open("wb") as f:
+        f.truncate(50 * 1024 * 1024)
+    with pytest.raises(sf.ParameterError, match="MB is not a robot file") as ei:
+        sf.Robot.from_toml(big)
+    assert ei.value.value == 50 * 1024 * 1024
+    # A directory, a missing file.
+    with pytest.raises(sf.ParameterError, match="cannot read robot file"):
+        sf.Robot.from_toml(tmp_path)
+    with pytest.raises(sf.ParameterError, match="cannot read robot file"):
+        sf.Robot.from_toml(tmp_path / "missing.toml")
+
+
+def test_robot_dict_constructor_checks_like_a_file():
+    p = ROBOT.params
+    cases = [
+        ({**p, "geometry.bb": 0.3}, "geometry.bb", "did you mean `geometry.b`"),
+        ({**p, "geometry.b": True}, "geometry.b", "must be a number"),
+        ({**p, "inertia.payload": "1"}, "inertia.payload", "must be a number"),
+        ({k: v for k, v in p.items() if k != "geometry.b"}, "geometry.b", "missing key"),
+        ({**p, "limb.tilt": [0.1, 0.2]}, "limb.tilt", "4 values"),
+        ({**p, "geometry.b": 10**400}, "geometry.b", "beyond the float range"),
+    ]
+    for flat, key, text in cases:
+        with pytest.raises(sf.ParameterError, match=text) as ei:
+            sf.Robot(flat)
+        assert ei.value.key == key, str(ei.value)
+    with pytest.raises(sf.ParameterError) as ei:
+        ROBOT.replace(b=True)
+    assert ei.value.key == "geometry.b"
+
+
+def test_regressor_chunks_chain_their_warm_start(monkeypatch):
+    from schoenflies.identify import parameters
+
+    tr = sf.pick_and_place_cycle(robot=ROBOT)
+    th, td, tdd = tr.joint_reference(ROBOT)
+    th, td, tdd = th[:300], td[:300], tdd[:300]
+    y1, p1 = parameters.regressor(ROBOT, th, td, tdd)
+    monkeypatch.setattr(parameters, "_CHUNK", 37)
+    y2, p2 = parameters.regressor(ROBOT, th, td, tdd)
+    np.testing.assert_allclose(y2, y1, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(p2, p1, rtol=0, atol=1e-12)
+    bad = th.copy()
+    bad[200] = np.nan
+    with pytest.raises(sf.ParameterError) as ei:
+        parameters.regressor(ROBOT, bad, td, tdd)
+    assert ei.value.sample == 200 and "sample 200" in str(ei.value)

@@ -6,21 +6,26 @@ from __future__ import annotations
 
 import math
 import numbers
+import re
 from typing import Any
 
 import numpy as np
 
-from .errors import ParameterError
+from .errors import ParameterError, SchoenfliesError
 
 __all__ = [
+    "CHUNK",
     "MAX_BATCH",
     "MAX_COUNT",
     "array",
+    "as_batch",
     "boolean",
     "choice",
+    "chunked",
     "integer",
     "real",
     "seed",
+    "shifted",
     "show",
     "vector",
 ]
@@ -35,7 +40,9 @@ def show(value: Any, width: int = 40) -> str:
     """``repr(value)`` for a message, cut to ``width`` characters (an int of 400 digits, a
     long array) and floats with 6 significant digits."""
     if isinstance(value, float | np.floating) and math.isfinite(float(value)):
-        text = f"{float(value):.6g}"
+        text = repr(float(value))
+        if len(text) > 12:
+            text = f"{float(value):.6g}"
     elif isinstance(value, int | np.integer) and not isinstance(value, bool):
         v = int(value)
         if abs(v) < 10**15:
@@ -191,3 +198,54 @@ def vector(
         what = "finite and >= 0" if nonneg else "finite"
         raise ParameterError(f"{key}[{i}] = {a[i]}{u} must be {what}", key=key, value=float(a[i]))
     return a
+
+
+def as_batch(x: Any, what: str) -> tuple[np.ndarray, bool]:
+    """``(4,)`` or ``(N, 4)`` -> C-contiguous float64 ``(N, 4)`` and whether it was one sample."""
+    a = array(what, x)
+    if a.ndim == 1 and a.shape[0] == 4:
+        return np.ascontiguousarray(a[None, :]), True
+    if a.ndim == 2 and a.shape[1] == 4:
+        return np.ascontiguousarray(a), False
+    raise ParameterError(
+        f"{what} must have shape (4,) or (N, 4), got {a.shape}", key=what, value=a.shape
+    )
+
+
+#: Rows per native call: a longer batch is split so that Ctrl-C is seen between two chunks
+#: (a chunk takes well under a second) and errors still name the sample of the whole batch.
+CHUNK = 1 << 16
+
+
+def shifted(e: SchoenfliesError, offset: int) -> SchoenfliesError:
+    """``e`` of a chunk starting at row ``offset``, its sample index (attribute and message)
+    that of the whole batch."""
+    if e.sample is None or offset == 0:
+        return e
+    k = int(e.sample)
+    return type(e)(
+        re.sub(rf"\bsample {k}\b", f"sample {k + offset}", str(e)),
+        **{**vars(e), "sample": k + offset},
+    )
+
+
+def chunked(fn: Any, arrays: tuple[np.ndarray | None, ...], *args: Any) -> Any:
+    """``fn(*arrays, *args)`` over row chunks of the ``(N, ...)`` ``arrays`` (``None`` passed
+    through), the results (an array, a tuple or a dict of arrays) joined along the rows."""
+    first = arrays[0]
+    assert first is not None
+    n = first.shape[0]
+    if n <= CHUNK:
+        return fn(*arrays, *args)
+    parts = []
+    for i in range(0, n, CHUNK):
+        try:
+            parts.append(fn(*(None if a is None else a[i : i + CHUNK] for a in arrays), *args))
+        except SchoenfliesError as e:
+            raise shifted(e, i) from None
+    head = parts[0]
+    if isinstance(head, dict):
+        return {key: np.concatenate([p[key] for p in parts]) for key in head}
+    if isinstance(head, tuple):
+        return tuple(np.concatenate([p[j] for p in parts]) for j in range(len(head)))
+    return np.concatenate(parts)

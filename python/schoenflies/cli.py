@@ -393,6 +393,12 @@ def _cycle(
     """The test cycle from the CLI's units (mm, deg)."""
     from .trajectory import pick_and_place_cycle
 
+    for name, v in (("--stroke", stroke), ("--height", height)):
+        if not (np.isfinite(v) and v >= 0.0):
+            raise typer.BadParameter(f"{v:g} mm: must be finite and >= 0", param_hint=name)
+    if not np.isfinite(rotation):
+        raise typer.BadParameter(f"{rotation:g} deg: must be finite", param_hint="--rotation")
+
     return pick_and_place_cycle(
         cpm=cpm,
         length=stroke * 1e-3,
@@ -788,7 +794,12 @@ def export_mjcf(
 ) -> None:
     """Write the robot as a MuJoCo MJCF model, assembled at a pose (docs/mujoco.md)."""
     r = _robot(robot)
-    xml = r.to_mjcf(_pose_si(x, y, z, phi, r), friction=friction)
+    try:
+        xml = r.to_mjcf(_pose_si(x, y, z, phi, r), friction=friction)
+    except UnreachablePoseError as e:
+        raise _user_units(
+            e, f"assembly pose {_pose_text(x, y, z, phi, r)} is unreachable for limb {e.limb}"
+        ) from None
     if out is None:
         sys.stdout.write(xml)
     else:
@@ -908,7 +919,7 @@ def identify(
             log,
             cutoff=cutoff,
             limbs=limbs,
-            known=tuple(known) if known else ("lower_mass",),
+            known=tuple(known) if known else ("carrier_mass",),
             unexcited="prior" if hold_unexcited else "error",
             progress=step,
             **kw,

@@ -80,15 +80,11 @@ class TorqueProfile:
 
 
 def _batch(x: ArrayLike, what: str) -> tuple[FloatArray, bool]:
-    from .robot import as_batch
-
-    return as_batch(x, what)
+    return _checks.as_batch(x, what)
 
 
 def _chunked(fn: Any, arrays: tuple[FloatArray, ...]) -> Any:
-    from .robot import chunked
-
-    return chunked(fn, arrays)
+    return _checks.chunked(fn, arrays)
 
 
 def _check(model: str, friction: str | None = None) -> None:

@@ -10,8 +10,8 @@ rigid model with friction (:data:`PHYSICAL_NAMES`). Identification works on a
 - ``limbs="separate"``: the 24 physical parameters, limb by limb.
 
 Parameters named in ``known`` are held at the prior robot's values (their torque is taken off
-the measurement). The lower sub-platform and the end effector + payload move together, so
-only the sum of their masses is identifiable: ``known=("lower_mass",)`` by default takes the
+the measurement). The carrier sub-platform and the end effector + payload move together, so
+only the sum of their masses is identifiable: ``known=("carrier_mass",)`` by default takes the
 sub-platform from the robot file and identifies the end effector + payload.
 
 :func:`base_parameters` finds the identifiable combinations numerically: the regressor at
@@ -31,8 +31,8 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from .. import _core
-from ..errors import ParameterError
+from .. import _checks, _core
+from ..errors import ParameterError, SchoenfliesError
 
 if TYPE_CHECKING:
     from ..robot import Robot
@@ -63,8 +63,8 @@ DESCRIPTIONS: dict[str, str] = {
     "arm_inertia": "arm + rotor inertia about the actuated axis",
     "arm_moment": "arm first moment about A_i (arm_mass * arm_com)",
     "distal_mass": "distal parallelogram mass (both rods)",
-    "upper_mass": "upper sub-platform mass",
-    "lower_mass": "lower sub-platform mass",
+    "slider_mass": "slider sub-platform mass (the screw's upper)",
+    "carrier_mass": "carrier sub-platform mass (the screw's lower)",
     "ee_payload_mass": "end effector + payload mass",
     "ee_payload_inertia": "end effector + payload inertia about z",
     "viscous": "viscous friction",
@@ -72,7 +72,7 @@ DESCRIPTIONS: dict[str, str] = {
 }
 
 _PER_LIMB = ("arm_inertia", "arm_moment", "distal_mass")
-_PLATFORM = ("upper_mass", "lower_mass", "ee_payload_mass", "ee_payload_inertia")
+_PLATFORM = ("slider_mass", "carrier_mass", "ee_payload_mass", "ee_payload_inertia")
 _FRICTION = ("viscous", "coulomb")
 
 #: The shared parameterisation (the robot file's): one arm and distal link for all limbs.
@@ -172,11 +172,38 @@ def regressor(
             f"distal = {distal!r}: expected one of {DISTAL_MODELS}", key="distal", value=distal
         )
     arrays = [
-        np.ascontiguousarray(np.atleast_2d(np.asarray(a, dtype=float)))
-        for a in (theta, theta_dot, theta_ddot)
+        _checks.as_batch(a, name)[0]
+        for a, name in ((theta, "theta"), (theta_dot, "theta_dot"), (theta_ddot, "theta_ddot"))
     ]
-    y, pose = _core.regressor(robot._model, *arrays, distal=distal, pose_guess=robot.home)
-    return np.asarray(y), np.asarray(pose)
+    n = arrays[0].shape[0]
+    if n > MAX_REGRESSOR_SAMPLES:
+        raise ParameterError(
+            f"theta has {n} samples: the regressor takes {N_BYTES_PER_SAMPLE} bytes a sample, "
+            f"more than {MAX_REGRESSOR_SAMPLES} samples (~{MAX_REGRESSOR_SAMPLES * 768e-9:.1f} "
+            "GB) is refused; decimate the log",
+            key="theta",
+            value=n,
+        )
+    # Chunks, each warm-started at the last pose of the one before: the same result as one
+    # call, and Ctrl-C is seen between two chunks.
+    ys, poses, guess = [], [], robot.home
+    for i in range(0, n, _CHUNK):
+        try:
+            y, pose = _core.regressor(
+                robot._model, *(a[i : i + _CHUNK] for a in arrays), distal=distal, pose_guess=guess
+            )
+        except SchoenfliesError as e:
+            raise _checks.shifted(e, i) from None
+        ys.append(np.asarray(y))
+        poses.append(np.asarray(pose))
+        guess = poses[-1][-1]
+    return np.concatenate(ys), np.concatenate(poses)
+
+
+#: Bytes of ``Y`` per sample (4 x 24 float64) and the most samples one regressor call takes.
+N_BYTES_PER_SAMPLE = 768
+MAX_REGRESSOR_SAMPLES = 2_000_000
+_CHUNK = 1 << 15
 
 
 @dataclass(frozen=True)
@@ -281,7 +308,7 @@ def base_parameters(
     robot: Robot,
     *,
     limbs: str = "shared",
-    known: Sequence[str] = ("lower_mass",),
+    known: Sequence[str] = ("carrier_mass",),
     distal: str = "slender_rod",
     samples: int = 200,
     seed: int = 0,
