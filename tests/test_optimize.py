@@ -72,7 +72,8 @@ def test_deterministic_for_a_seed_and_any_worker_count(robot, cycle):
     a = sf.optimize_gains(robot, cycle, maxiter=3, popsize=4, seed=7, workers=1)
     b = sf.optimize_gains(robot, cycle, maxiter=3, popsize=4, seed=7, workers=2)
     assert np.array_equal(a.x, b.x) and a.fun == b.fun
-    assert np.array_equal(np.sort(a.history, axis=0), np.sort(b.history, axis=0))
+    # The history itself, in order (each generation in population order), not only its set.
+    assert np.array_equal(a.history, b.history)
 
 
 def test_custom_and_named_objectives(robot, cycle):
@@ -143,3 +144,17 @@ def test_cycles_score_the_last_cycle(robot, cycle):
         robot, cycle, bounds=fixed, controller=sf.PIDComputedTorque(ki=3000.0), cycles=3
     )
     assert pid.controller.ki == 3000.0 and pid.fun < 0.5 * three.fun
+
+
+def test_on_bound_names_only_gains_at_a_bound():
+    res = sf.GainOptimizationResult(
+        kp=999.9,
+        kd=500.0,
+        lam=0.0228,
+        bounds={"kp": (1.0, 1000.0), "kd": (1.0, 1000.0), "lam": (1e-3, 10.0)},
+    )
+    assert res.on_bound() == {"kp": "upper"}
+    res["lam"] = 1.000001e-3
+    assert res.on_bound() == {"kp": "upper", "lam": "lower"}
+    res["bounds"] = {**res["bounds"], "kp": (999.9, 999.9)}  # fixed: not a bound hit
+    assert "kp" not in res.on_bound()

@@ -207,6 +207,7 @@ def to_mjcf(
     geo = _Geometry.of(robot)
     f = robot.params
     pose0 = robot.home if pose is None else _checks.vector("pose", pose, 4, unit="[m, m, m, rad]")
+    friction = _checks.boolean("friction", friction)
     theta0, elbows, joints = robot.loop_geometry(pose0)
     w = _checks.real("bar_half_width", bar_half_width, nonneg=True, unit="m")
     dt = _checks.real(

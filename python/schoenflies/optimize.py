@@ -89,17 +89,18 @@ class GainOptimizationResult(OptimizeResult):
     """
 
     def on_bound(self, rel: float = 5e-3) -> dict[str, str]:
-        """The free gains whose optimum lies within ``rel`` of the box's width of a bound:
-        name -> ``"lower"`` or ``"upper"`` (the box, not the objective, stopped them)."""
+        """The free gains whose optimum lies on a bound, to ``rel`` of the bound's value (and
+        of the box's width): name -> ``"lower"`` or ``"upper"`` (the box, not a stationary
+        point of the objective, stopped them)."""
         out = {}
         for name in _NAMES:
             lo, hi = self["bounds"][name]
             v = float(self[name])
             if hi > lo:
-                if v >= hi - rel * (hi - lo):
-                    out[name] = "upper"
-                elif v <= lo + rel * (hi - lo):
-                    out[name] = "lower"
+                for side, bound in (("upper", hi), ("lower", lo)):
+                    tol = rel * min(hi - lo, max(abs(bound), 1e-12))
+                    if abs(v - bound) <= tol:
+                        out[name] = side
         return out
 
 

@@ -471,9 +471,10 @@ def _bound_lines(s: dict[str, Any]) -> list[str]:
             f"{hi if side == 'upper' else lo:g} of the search box [{lo:g}, {hi:g}]"
         )
     return [
-        "**On a bound:** " + "; ".join(parts) + ". The box, not the objective, stops the "
-        "search there: the objective would still fall past it (the paper's kd = 1000 is on "
-        "its bound too), so the optimum is the box's, not a stationary point.",
+        "**On a bound:** " + "; ".join(parts) + ". The search box, not a stationary point "
+        "of the objective, stops the search there (the paper's kd = 1000 sits on its bound "
+        "too): it is the best gain the box allows, and a wider box may lower the objective "
+        "further.",
         "",
     ]
 
