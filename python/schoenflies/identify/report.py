@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from .._files import OutputDir
 from .estimation import IdentificationResult, TorquePrediction
 from .parameters import description
 from .payoff import PayoffTable
@@ -24,13 +25,9 @@ def write_report(
     """Write ``robot.toml`` (if the parameterisation has a robot file), ``parameters.json``,
     ``fit.png``/``.svg``, ``prediction.png``/``.svg`` (if given) and ``report.md``; return the
     paths."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    files: list[Path] = []
+    d = OutputDir(out)  # never writes through a link; records what it replaces
     if result.parameterisation.limbs == "shared":
-        path = out / "robot.toml"
-        result.robot.to_toml(path)
-        files.append(path)
+        d.text("robot.toml", result.robot.to_toml())
     par = result.parameterisation
     doc: dict[str, Any] = {
         "parameters": {
@@ -61,17 +58,13 @@ def write_report(
     }
     if prediction is not None:
         doc["prediction_rms_Nm"] = prediction.rms.tolist()
-    path = out / "parameters.json"
-    path.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-    files.append(path)
+    d.text("parameters.json", json.dumps(doc, indent=2) + "\n")
     figs = {"fit": result.plot()}
     if prediction is not None:
         figs["prediction"] = prediction.plot(f"Prediction - {prediction.source}")
     for name, fig in figs.items():
         for ext in ("png", "svg"):
-            p = out / f"{name}.{ext}"
-            fig.savefig(p, dpi=130)
-            files.append(p)
+            d.figure(f"{name}.{ext}", fig, dpi=130)
     m, s = result.payload
     lines = [
         "# Identification report",
@@ -119,7 +112,5 @@ def write_report(
         lines += ["", "## Notes", ""] + [f"- {n}" for n in result.notes]
     if result.parameterisation.limbs == "shared":
         lines += ["", "The identified robot: `robot.toml`."]
-    path = out / "report.md"
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    files.append(path)
-    return files
+    d.text("report.md", "\n".join(lines) + "\n")
+    return d.written
