@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
@@ -92,8 +92,23 @@ class GainOptimizationResult(OptimizeResult):
     (of which diverged), ``wall_time`` [s], ``history`` (``(nsim, 4)``: ``kp, kd, lam, f`` of
     every simulation in order), ``success``, ``message``, ``nit``, ``bounds``, ``cycles``
     (the objective is that of the last of them), ``controller`` (the best controller, ready
-    for :func:`schoenflies.simulate`).
+    for :func:`schoenflies.simulate`), ``on_bound`` (see :meth:`on_bound`).
     """
+
+    def on_bound(self, rel: float = 5e-3) -> dict[str, str]:
+        """The free gains whose optimum lies on a bound, to ``rel`` of the bound's value (and
+        of the box's width): name -> ``"lower"`` or ``"upper"`` (the box, not a stationary
+        point of the objective, stopped them)."""
+        out = {}
+        for name in _NAMES:
+            lo, hi = self["bounds"][name]
+            v = float(self[name])
+            if hi > lo:
+                for side, bound in (("upper", hi), ("lower", lo)):
+                    tol = rel * min(hi - lo, max(abs(bound), 1e-12))
+                    if abs(v - bound) <= tol:
+                        out[name] = side
+        return out
 
 
 def _check_bounds(
@@ -101,18 +116,26 @@ def _check_bounds(
 ) -> dict[str, tuple[float, float]]:
     b = dict(DEFAULT_BOUNDS)
     if bounds is not None:
+        if not isinstance(bounds, Mapping):
+            raise ParameterError(
+                f"bounds = {_checks.show(bounds)}: expected a dict such as {{'kp': (1, 1000)}}",
+                key="bounds",
+            )
         for k, v in bounds.items():
             if k not in DEFAULT_BOUNDS:
                 raise ParameterError(
-                    f"bounds: unknown gain {k!r} (known: kp, kd, lam)", key=f"bounds.{k}"
+                    f"bounds: unknown gain {_checks.show(k)} (known: kp, kd, lam)",
+                    key=f"bounds.{k}",
                 )
-            try:
-                lo, hi = float(v[0]), float(v[1])
-            except (TypeError, ValueError, IndexError):
+            pair = isinstance(v, Sequence | np.ndarray) and not isinstance(v, str | bytes)
+            if not pair or len(v) != 2:
                 raise ParameterError(
-                    f"bounds[{k!r}] = {v!r}: expected (low, high)", key=f"bounds.{k}"
-                ) from None
-            b[k] = (lo, hi)
+                    f"bounds[{k!r}] = {_checks.show(v)}: expected (low, high)", key=f"bounds.{k}"
+                )
+            b[k] = (
+                _checks.real(f"bounds.{k}[0]", v[0], allow_inf=True),
+                _checks.real(f"bounds.{k}[1]", v[1], allow_inf=True),
+            )
     for k, (lo, hi) in b.items():
         if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 <= lo <= hi):
             raise ParameterError(
@@ -178,6 +201,8 @@ def optimize_gains(
     maxiter = _checks.integer("maxiter", maxiter, 1)
     popsize = _checks.integer("popsize", popsize, 2)
     tol = _checks.real("tol", tol, positive=True)
+    if seed is not None:
+        seed = _checks.seed("seed", seed)
     polish = _checks.boolean("polish", polish)
     template = controller if controller is not None else ComputedTorque()
     if not isinstance(template, ComputedTorque | PIDComputedTorque):

@@ -32,6 +32,7 @@ __all__ = [
     "SCHEMA",
     "SECTIONS",
     "Key",
+    "check_flat",
     "dump_toml",
     "flat_to_nested",
     "load_toml",
@@ -125,7 +126,7 @@ def _unknown(name: str, where: str, known: list[str]) -> ParameterError:
 def _number(value: Any, where: str, key: Key) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ParameterError(
-            f"{where} must be a number in {key.unit}, got {value!r}"
+            f"{where} must be a number in {key.unit}, got {_checks.show(value)}"
             + (" (write the number alone, in SI units)" if isinstance(value, str) else ""),
             key=where,
             value=value,
@@ -237,6 +238,32 @@ def nested_to_flat(doc: Mapping[str, Any], source: str = "robot") -> dict[str, A
     return flat
 
 
+def check_flat(flat: Mapping[str, Any], source: str = "Robot(params)") -> dict[str, Any]:
+    """The flat dict of dotted keys, structure checked as a file's is: an unknown (misspelt)
+    key, a missing one, ``True`` for a number or a string for a list is a
+    :class:`ParameterError` naming the key, not silently dropped or converted."""
+    if not isinstance(flat, Mapping):
+        raise ParameterError(
+            f"{source}: parameters are a dict of dotted keys, got {type(flat).__name__}",
+            key="params",
+        )
+    known = [k.name for k in SCHEMA]
+    for name in flat:
+        if not isinstance(name, str) or name not in _BY_NAME:
+            raise _unknown(str(name), source, known)
+    out: dict[str, Any] = {}
+    for k in SCHEMA:
+        if k.name not in flat:
+            raise ParameterError(f"{source}: missing key `{k.name}` [{k.unit}]", key=k.name)
+        v = flat[k.name]
+        if k.per_limb:
+            vals = _list(v, N_LIMBS, k.name, f"4 values (one per limb) in {k.unit}")
+            out[k.name] = [_check_value(k, x, f"{k.name}[{i}]") for i, x in enumerate(vals)]
+        else:
+            out[k.name] = _check_value(k, v, k.name)
+    return out
+
+
 def flat_to_nested(flat: Mapping[str, Any]) -> dict[str, Any]:
     """The flat dict of dotted keys -> the TOML document structure."""
     doc: dict[str, Any] = {s: {} for s in _TABLES}
@@ -252,13 +279,44 @@ def flat_to_nested(flat: Mapping[str, Any]) -> dict[str, Any]:
     return doc
 
 
+#: Largest robot file read [bytes]: a robot file is ~3 kB; a bigger file is not one (refused
+#: before it is read or parsed).
+MAX_FILE_BYTES = 1 << 20
+
+
 def load_toml(path: str | Path) -> dict[str, Any]:
-    """Read a robot file -> flat dict (structure checked, values checked later by the core)."""
+    """Read a robot file -> flat dict (structure checked, values checked later by the core).
+
+    The file must be UTF-8 (a byte-order mark is accepted) and at most
+    :data:`MAX_FILE_BYTES`; anything else is a :class:`ParameterError` naming the file and,
+    for a bad byte, its line and column."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        size = p.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise ParameterError(
+                f"{p}: {size / 1e6:.3g} MB is not a robot file (those are a few kB; the limit "
+                f"is {MAX_FILE_BYTES // 1024} kB)",
+                key=str(p),
+                value=size,
+            )
+        with p.open("rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
     except OSError as e:
         raise ParameterError(f"cannot read robot file {p}: {e.strerror}", key=str(p)) from None
+    if len(raw) > MAX_FILE_BYTES:  # grew since stat, or a device
+        raise ParameterError(f"{p}: larger than {MAX_FILE_BYTES} bytes", key=str(p))
+    try:
+        text = raw.decode("utf-8-sig")  # a leading BOM (Windows editors) is not content
+    except UnicodeDecodeError as e:
+        line = raw.count(b"\n", 0, e.start) + 1
+        col = e.start - (raw.rfind(b"\n", 0, e.start) + 1) + 1
+        raise ParameterError(
+            f"{p}, line {line}, column {col}: byte 0x{raw[e.start]:02x} is not UTF-8 "
+            "(robot files are UTF-8 text; save it as UTF-8)",
+            key=str(p),
+            value=e.start,
+        ) from None
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:

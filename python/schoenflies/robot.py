@@ -17,9 +17,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _checks, _core
 from . import dynamics as _dynamics
-from ._checks import as_batch
+from ._checks import as_batch, chunked
 from .errors import ParameterError
-from .params import dump_toml, flat_to_nested, load_toml, nested_to_flat, resolve_key
+from .params import check_flat, dump_toml, flat_to_nested, load_toml, nested_to_flat, resolve_key
 
 __all__ = [
     "ALL_MODES",
@@ -213,8 +213,9 @@ class Robot:
     """
 
     def __init__(self, params: Mapping[str, Any]):
-        """``params``: the flat dict of dotted keys (see :mod:`schoenflies.params`)."""
-        self._flat = copy.deepcopy(dict(params))
+        """``params``: the flat dict of dotted keys (see :mod:`schoenflies.params`); its
+        structure is checked as a robot file's (unknown keys, missing keys, types)."""
+        self._flat = check_flat(params)
         self._model = _core.Model(self._flat)
 
     # ----------------------------------------------------------------- construction
@@ -262,7 +263,9 @@ class Robot:
         """Write (if ``path`` is given) and return the TOML text; reads back exactly."""
         text = dump_toml(self._flat)
         if path is not None:
-            Path(path).write_text(text, encoding="utf-8")
+            from ._files import write_text
+
+            write_text(path, text)
         return text
 
     @property
@@ -374,7 +377,7 @@ class Robot:
         :class:`~schoenflies.UnreachablePoseError` naming the limb (and the sample index).
         """
         p, single = as_batch(pose, "pose")
-        return _out(self._model.inverse_kinematics(p, self._mode(mode)), single)
+        return _out(chunked(self._model.inverse_kinematics, (p,), self._mode(mode)), single)
 
     def forward_kinematics(
         self, theta: ArrayLike, guess: ArrayLike | None = None, mode: str | None = None
@@ -391,7 +394,7 @@ class Robot:
             g, _ = as_batch(guess, "guess")
             if g.shape != t.shape:
                 raise ParameterError(f"guess has shape {g.shape}, theta has {t.shape}", key="guess")
-        return _out(self._model.forward_kinematics(t, g, self._mode(mode)), single)
+        return _out(chunked(self._model.forward_kinematics, (t, g), self._mode(mode)), single)
 
     def jacobians(
         self,
@@ -409,14 +412,14 @@ class Robot:
         if pose is None:
             pose = self.forward_kinematics(theta, mode=mode)  # type: ignore[arg-type]
         p, single = as_batch(pose, "pose")
-        d = self._model.jacobians(p, self._mode(mode))
+        d = chunked(self._model.jacobians, (p,), self._mode(mode))
         return Jacobians(**{k: _out(np.asarray(v), single) for k, v in d.items()})
 
     def bias(self, pose: ArrayLike, theta_dot: ArrayLike, mode: str | None = None) -> FloatArray:
         """Acceleration bias ``beta`` [m^2/s^2]: ``J_x pose_ddot = J_theta theta_ddot + beta``."""
         p, single = as_batch(pose, "pose")
         td, _ = as_batch(theta_dot, "theta_dot")
-        return _out(self._model.bias(p, td, self._mode(mode)), single)
+        return _out(chunked(self._model.bias, (p, td), self._mode(mode)), single)
 
     def joint_reference(
         self,
@@ -430,7 +433,7 @@ class Robot:
         p, single = as_batch(pose, "pose")
         pd, _ = as_batch(pose_dot, "pose_dot")
         pdd, _ = as_batch(pose_ddot, "pose_ddot")
-        a, b, c = self._model.joint_reference(p, pd, pdd, self._mode(mode))
+        a, b, c = chunked(self._model.joint_reference, (p, pd, pdd), self._mode(mode))
         return _out(a, single), _out(b, single), _out(c, single)
 
     def singularity_measures(
@@ -442,7 +445,7 @@ class Robot:
         ``min_jtheta_normalized``, ``min_jtheta_limb``, ``jx_inverse_condition``,
         ``j_condition`` (of ``diag(1,1,1,L) J``), ``min_arm_distance`` [m]."""
         p, single = as_batch(pose, "pose")
-        d = self._model.singularity_measures(p, self._mode(mode))
+        d = chunked(self._model.singularity_measures, (p,), self._mode(mode))
         return {k: _out(np.asarray(v), single) for k, v in d.items()}
 
     def usable(
@@ -481,14 +484,14 @@ class Robot:
         """``(theta, elbows B_i, platform joints C_i)``, shapes ``(4,)``, ``(4, 3)``, ``(4, 3)``
         [rad, m, m]."""
         p, single = as_batch(pose, "pose")
-        a, b, c = self._model.loop_geometry(p, self._mode(mode))
+        a, b, c = chunked(self._model.loop_geometry, (p,), self._mode(mode))
         return _out(a, single), _out(b, single), _out(c, single)
 
     def arm_distances(self, theta: ArrayLike) -> FloatArray:
         """Shortest distance between the proximal-arm segments of the pairs
         ``(1,2), (1,3), (1,4), (2,3), (2,4), (3,4)`` [m]."""
         t, single = as_batch(theta, "theta")
-        return _out(self._model.arm_distances(t), single)
+        return _out(chunked(self._model.arm_distances, (t,)), single)
 
     def describe_mode(
         self, pose: ArrayLike | None = None, mode: str | None = None
@@ -496,7 +499,7 @@ class Robot:
         """Where each elbow lies in ``mode`` at ``pose`` (default: home), and which arms cross
         or collide."""
         mode = self._mode(mode) or self.working_mode
-        p = self.home if pose is None else np.asarray(pose, dtype=np.float64)
+        p = self.home if pose is None else _checks.vector("pose", pose, 4, unit="[m, m, m, rad]")
         theta, elbows, _ = self.loop_geometry(p, mode)
         bases = np.array(self._flat["limb.base"])
         limbs = []

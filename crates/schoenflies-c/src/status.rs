@@ -141,7 +141,7 @@ impl CError {
                 E::Parameter { .. } | E::OutOfRange { .. } | E::Shape { .. } => {
                     SfStatus::SfErrParameter
                 }
-                E::NonFinite { .. } => SfStatus::SfErrNonFinite,
+                E::NonFinite { .. } | E::Overflow { .. } => SfStatus::SfErrNonFinite,
                 E::Unreachable { .. } => SfStatus::SfErrUnreachable,
                 E::Singular { .. } => SfStatus::SfErrSingular,
                 E::NoConvergence { .. } => SfStatus::SfErrNoConvergence,

@@ -7,6 +7,7 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use schoenflies::dynamics::{Friction, MassModel, RigidOptions};
+use schoenflies::error::check_output;
 use schoenflies::{Configuration, Error, N_LIMBS};
 
 use crate::conv::{row, rows4, same_len};
@@ -132,6 +133,8 @@ pub fn dynamics_terms<'py>(
                 );
                 b.for_each(m, None, |k, cfg, td, _| {
                     let d = m.dynamics_terms(&mm, cfg, td);
+                    check_output("c (velocity terms)", "theta_dot", d.c.as_slice())
+                        .map_err(|e| e.at_sample(k))?;
                     for r in 0..4 {
                         for c in 0..4 {
                             o.0[(k, r, c)] = d.m[(r, c)];
@@ -163,6 +166,28 @@ type SampleFn = fn(
     &Vector4<f64>,
 ) -> Result<Vector4<f64>, Error>;
 
+/// Finite inputs, a non-finite result `y` (tau or theta_ddot): name the input too large, the
+/// rate (through the velocity terms or the friction) or `x` (theta_ddot or tau).
+fn blame(
+    m: &schoenflies::Model,
+    mm: &MassModel,
+    fr: &Friction,
+    cfg: &Configuration,
+    td: &Vector4<f64>,
+    y: &Vector4<f64>,
+    x_name: &'static str,
+) -> Result<(), Error> {
+    if y.iter().all(|v| v.is_finite()) {
+        return Ok(());
+    }
+    let d = m.dynamics_terms(mm, cfg, td);
+    check_output("c (velocity terms)", "theta_dot", d.c.as_slice())?;
+    let f = fr.torque(cfg.theta(), td);
+    check_output("friction torque", "theta_dot", f.as_slice())?;
+    let what = if x_name == "tau" { "theta_ddot" } else { "tau" };
+    check_output(what, x_name, y.as_slice())
+}
+
 /// The batch loop shared by inverse and forward dynamics; `x_name` names `x` in errors.
 #[allow(clippy::too_many_arguments)]
 fn second_order<'py>(
@@ -189,6 +214,7 @@ fn second_order<'py>(
             let mut out = Array2::zeros((b.pose.nrows(), 4));
             b.for_each(m, Some((&xv, x_name)), |k, cfg, td, xk| {
                 let y = f(m, &mm, &fr, cfg, td, xk).map_err(|e| e.at_sample(k))?;
+                blame(m, &mm, &fr, cfg, td, &y, x_name).map_err(|e| e.at_sample(k))?;
                 put4(&mut out, k, &y);
                 Ok(())
             })?;
@@ -278,6 +304,8 @@ pub fn energy<'py>(
             let (mut t_out, mut v_out) = (Array1::zeros(n), Array1::zeros(n));
             b.for_each(m, None, |k, cfg, td, _| {
                 (t_out[k], v_out[k]) = m.energy(&mm, cfg, td);
+                check_output("kinetic energy T", "theta_dot", &[t_out[k]])
+                    .map_err(|e| e.at_sample(k))?;
                 Ok(())
             })?;
             Ok((t_out, v_out))

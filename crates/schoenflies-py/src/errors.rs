@@ -18,6 +18,7 @@ fn build(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
             "ParameterError"
         }
         Error::NonFinite { .. } | Error::Inconsistent { .. } => "ParameterError",
+        Error::Overflow { .. } => "ParameterError",
         Error::Unreachable { .. } => "UnreachablePoseError",
         Error::Singular { .. } | Error::NotPositiveDefinite { .. } => "SingularityError",
         Error::NoConvergence { .. } => "ConvergenceError",
@@ -43,6 +44,7 @@ fn build(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
             kw.set_item("key", *what)?;
             kw.set_item("value", *value)?;
         }
+        Error::Overflow { cause, .. } => kw.set_item("key", *cause)?,
         Error::Singular { measure, .. } => kw.set_item("value", *measure)?,
         Error::NoConvergence { residual, .. } => kw.set_item("value", *residual)?,
         Error::Diverged {
@@ -56,7 +58,10 @@ fn build(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
             kw.set_item("key", "pose")?;
             kw.set_item("value", *difference)?;
         }
-        Error::Unreachable { discriminant, .. } => kw.set_item("value", *discriminant)?,
+        Error::Unreachable { discriminant, .. } => {
+            kw.set_item("key", "pose")?;
+            kw.set_item("value", *discriminant)?;
+        }
         Error::Shape { what, got, .. } => {
             kw.set_item("key", *what)?;
             kw.set_item("value", *got)?;

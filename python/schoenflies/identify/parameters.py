@@ -31,8 +31,8 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from .. import _core
-from ..errors import ParameterError
+from .. import _checks, _core
+from ..errors import ParameterError, SchoenfliesError
 
 if TYPE_CHECKING:
     from ..robot import Robot
@@ -172,11 +172,38 @@ def regressor(
             f"distal = {distal!r}: expected one of {DISTAL_MODELS}", key="distal", value=distal
         )
     arrays = [
-        np.ascontiguousarray(np.atleast_2d(np.asarray(a, dtype=float)))
-        for a in (theta, theta_dot, theta_ddot)
+        _checks.as_batch(a, name)[0]
+        for a, name in ((theta, "theta"), (theta_dot, "theta_dot"), (theta_ddot, "theta_ddot"))
     ]
-    y, pose = _core.regressor(robot._model, *arrays, distal=distal, pose_guess=robot.home)
-    return np.asarray(y), np.asarray(pose)
+    n = arrays[0].shape[0]
+    if n > MAX_REGRESSOR_SAMPLES:
+        raise ParameterError(
+            f"theta has {n} samples: the regressor takes {N_BYTES_PER_SAMPLE} bytes a sample, "
+            f"more than {MAX_REGRESSOR_SAMPLES} samples (~{MAX_REGRESSOR_SAMPLES * 768e-9:.1f} "
+            "GB) is refused; decimate the log",
+            key="theta",
+            value=n,
+        )
+    # Chunks, each warm-started at the last pose of the one before: the same result as one
+    # call, and Ctrl-C is seen between two chunks.
+    ys, poses, guess = [], [], robot.home
+    for i in range(0, n, _CHUNK):
+        try:
+            y, pose = _core.regressor(
+                robot._model, *(a[i : i + _CHUNK] for a in arrays), distal=distal, pose_guess=guess
+            )
+        except SchoenfliesError as e:
+            raise _checks.shifted(e, i) from None
+        ys.append(np.asarray(y))
+        poses.append(np.asarray(pose))
+        guess = poses[-1][-1]
+    return np.concatenate(ys), np.concatenate(poses)
+
+
+#: Bytes of ``Y`` per sample (4 x 24 float64) and the most samples one regressor call takes.
+N_BYTES_PER_SAMPLE = 768
+MAX_REGRESSOR_SAMPLES = 2_000_000
+_CHUNK = 1 << 15
 
 
 @dataclass(frozen=True)

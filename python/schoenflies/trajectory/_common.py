@@ -104,9 +104,12 @@ def _time_step(sample_rate: float | None, dt: float | None) -> float:
     )
 
 
-#: Largest number of samples a trajectory grid may have (10**8 samples of (t, 3 x 4 poses)
-#: are ~10 GB): a bigger one is a mistake in the sample rate or the duration.
-_MAX_SAMPLES = 10**8
+#: Memory a trajectory takes per sample: t, pose, pose_dot, pose_ddot (104 bytes) and what
+#: building and checking it holds at once (joint reference, measures), ~216 bytes measured.
+_BYTES_PER_SAMPLE = 216
+#: Largest number of samples a trajectory grid may have (~2.2 GB at 216 bytes a sample): a
+#: bigger one is a mistake in the sample rate or the duration, refused before allocating.
+_MAX_SAMPLES = 10**7
 
 
 def _grid_key(
@@ -134,8 +137,8 @@ def _grid(duration: float, dt: float, key: str = "dt") -> Array:
     if not steps <= _MAX_SAMPLES - 2:  # also inf and NaN
         raise ParameterError(
             f"{key}: {duration:.6g} s sampled every {dt:.6g} s ({1.0 / dt:.6g} Hz) would be "
-            f"{steps:.3g} samples, more than the limit of {_MAX_SAMPLES:.0e}; "
-            "lower the sample rate or shorten the trajectory",
+            f"{steps:.3g} samples (~{steps * _BYTES_PER_SAMPLE / 1e9:.3g} GB), more than the "
+            f"limit of {_MAX_SAMPLES:.0e}; lower the sample rate or shorten the trajectory",
             key=key,
             value=steps,
         )

@@ -259,7 +259,11 @@ class CartesianTrajectory:
         return plot_trajectory(self, ax)
 
     def to_csv(self, path: str | os.PathLike[str]) -> None:
-        """Write ``t, x, y, z, phi`` (SI) in the format :func:`from_csv` reads."""
+        """Write ``t, x, y, z, phi`` (SI) in the format :func:`from_csv` reads (never through
+        a symbolic link)."""
+        from .._files import check_target
+
+        check_target(path)
         with open(path, "w", newline="") as f:
             f.write("# schoenflies trajectory: t [s], x y z [m], phi [rad]\n")
             f.write("t,x,y,z,phi\n")

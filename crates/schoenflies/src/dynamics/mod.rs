@@ -23,7 +23,7 @@ pub use mass::{DistalModel, MassModel, RigidOptions};
 use nalgebra::{Matrix3x4, Matrix4, Vector4};
 
 use crate::config::Configuration;
-use crate::error::{check_finite, At, Error, Result};
+use crate::error::{check_finite, check_output, At, Error, Result};
 use crate::jacobian::Jacobians;
 use crate::kinematics::{LoopGeometry, Model};
 use crate::mode::N_LIMBS;
@@ -237,13 +237,22 @@ pub fn torque_profile(tau: &[Vector4<f64>], theta_dot: &[Vector4<f64>]) -> Resul
         check_finite("theta_dot", w.as_slice()).map_err(|e| e.at_sample(k))?;
         for i in 0..N_LIMBS {
             p.peak_torque[i] = p.peak_torque[i].max(t[i].abs());
-            p.rms_torque[i] += t[i] * t[i];
             p.peak_speed[i] = p.peak_speed[i].max(w[i].abs());
             p.peak_power[i] = p.peak_power[i].max((t[i] * w[i]).abs());
         }
     }
     let n = tau.len() as f64;
-    p.rms_torque = p.rms_torque.map(|s| (s / n).sqrt());
+    // The sum of squares overflows first: scale by the peak (exact for a finite peak).
+    for i in 0..N_LIMBS {
+        let peak = p.peak_torque[i];
+        p.rms_torque[i] = if peak > 0.0 {
+            let s: f64 = tau.iter().map(|t| (t[i] / peak) * (t[i] / peak)).sum();
+            peak * (s / n).sqrt()
+        } else {
+            0.0
+        };
+    }
+    check_output("peak_power", "tau", p.peak_power.as_slice())?;
     Ok(p)
 }
 
