@@ -894,7 +894,7 @@ def identify(
     """Identify the robot's dynamic parameters from a log: writes the identified robot file,
     the parameter table with standard deviations, torque figures and the payoff of computed
     torque with the identified model (report.md)."""
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
 
     from .identify import identify as run
     from .identify.payoff import payoff
@@ -903,13 +903,16 @@ def identify(
     r = _robot(robot)
     stages = ["reading the log", "filtering", "regressor", "identifiability", "least squares"]
     extra = ["prediction"] * (predict is not None) + ["payoff", "report"]
-    with Progress(
-        TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(), console=console
-    ) as bar:
+    with _LazyProgress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn()) as bar:
         task = bar.add_task("identification", total=len(stages) + len(extra))
+        done = [0]
 
         def step(stage: str) -> None:
-            bar.update(task, advance=1, description=stage)
+            # No bar until the options are checked and the log is read: a bad option or an
+            # unusable log is refused in one line, with nothing drawn.
+            done[0] += 1
+            if stage != "reading the log":
+                bar.update(task, completed=done[0] - 1, description=stage)
 
         kw: dict[str, object] = {"topic": topic} if topic is not None else {}
         if held_torque is not None:
@@ -963,7 +966,7 @@ def excite(
     """An optimal exciting trajectory (finite Fourier series, rest to rest) inside the usable
     workspace, within joint and torque limits, minimising the base regressor's condition
     number; written as a trajectory CSV."""
-    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+    from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
 
     from .identify import excitation_trajectory
 
@@ -971,12 +974,21 @@ def excite(
     for target in (out, log):  # checked before the optimisation, not after
         if target is not None:
             _files.check_target(target)
-    with Progress(
-        SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console
+    with _LazyProgress(
+        TextColumn("optimising the excitation (SLSQP)"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total} iterations (at most)"),
+        TimeElapsedColumn(),
     ) as bar:
-        bar.add_task("optimising the excitation (SLSQP)", total=None)
+        task = bar.add_task("excitation", total=maxiter)
         traj = excitation_trajectory(
-            r, duration, period=period, harmonics=harmonics, maxiter=maxiter, seed=seed
+            r,
+            duration,
+            period=period,
+            harmonics=harmonics,
+            maxiter=maxiter,
+            seed=seed,
+            progress=lambda k, n: bar.update(task, completed=k),
         )
     traj.to_csv(out)
     m = traj.meta
@@ -1037,7 +1049,7 @@ def max_rate_cmd(
 ) -> None:
     """Fastest 25/305/25 mm cycle per payload: time-optimal vs standard motion laws (cpm)."""
 
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
 
     from .maxrate import max_rate_curve
 
@@ -1045,12 +1057,11 @@ def max_rate_cmd(
     loads = list(payload) if payload else [0.5 * k for k in range(7)]
     limits = None if torque is None else [torque] * 4
     speeds = None if speed is None else [speed * 2.0 * np.pi / 60.0] * 4
-    with Progress(
+    with _LazyProgress(  # drawn from the first finished payload: options are checked first
         TextColumn("max rate"),
         BarColumn(),
         TextColumn("{task.completed}/{task.total} payloads"),
         TimeElapsedColumn(),
-        console=console,
     ) as bar:
         task = bar.add_task("rate", total=len(loads))
         curve = max_rate_curve(
@@ -1107,20 +1118,19 @@ def _progress_bar(label: str, unit: str) -> object:
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
-        Progress,
         TextColumn,
         TimeElapsedColumn,
         TimeRemainingColumn,
     )
 
-    return Progress(
+    # Drawn from the first progress report: the spec and options are checked before.
+    return _LazyProgress(
         TextColumn(label),
         BarColumn(),
         MofNCompleteColumn(),
         TextColumn(unit),
         TimeElapsedColumn(),
         TimeRemainingColumn(),
-        console=console,
     )
 
 

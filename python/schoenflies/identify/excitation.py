@@ -28,7 +28,7 @@ by SLSQP (``scipy.optimize.minimize``) from a seeded random start. The result is
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -139,6 +139,7 @@ def excitation_trajectory(
     known: Sequence[str] = ("carrier_mass",),
     seed: int = 0,
     maxiter: int = 80,
+    progress: Callable[[int, int], None] | None = None,
 ) -> CartesianTrajectory:
     """An optimal exciting trajectory for ``robot`` (module docs).
 
@@ -158,6 +159,8 @@ def excitation_trajectory(
         limbs, known: the parameterisation whose base parameters are excited.
         seed: seed of the random start.
         maxiter: SLSQP iterations.
+        progress: called as ``progress(k, maxiter)`` after each SLSQP iteration (for progress
+            bars; the options are all checked before the first call).
 
     Returns:
         A :class:`CartesianTrajectory` with ``meta["condition_number"]`` (the scaled base
@@ -238,12 +241,20 @@ def excitation_trajectory(
     harm = np.arange(1, nl, dtype=float)
     x0 *= (hw[:, None, None] * w * harm[None, None, :]) / (3.0 * nl)
     x0 = x0.reshape(-1)
+    done = [0]
+
+    def iterated(_x: np.ndarray) -> None:
+        done[0] += 1
+        if progress is not None:
+            progress(min(done[0], maxiter), maxiter)
+
     sol = minimize(
         lambda x: evaluate(x)[0],
         x0,
         method="SLSQP",
         constraints=[{"type": "ineq", "fun": lambda x: evaluate(x)[1]}],
         options={"maxiter": maxiter, "ftol": 1e-4},
+        callback=iterated,
     )
     x = sol.x
     if np.any(evaluate(x)[1] < 0.0):
