@@ -189,12 +189,29 @@ def test_path_out_of_the_workspace_names_where(robot):
 
 
 def test_path_through_a_singularity_names_where(robot):
-    # Straight down below the workspace's singular boundary: serial or parallel singularity
-    # or unreachable, whichever comes first, named with its place on the path.
+    # Straight down from home: the vertical line crosses a parallel (type II) singularity
+    # (det J_x changes sign) about 0.29 m below home, before it leaves the workspace at about
+    # 0.30 m. The grid points need not come near it (the threshold is tight): the crossing is
+    # found from the sign change and located, and it is what the error names, first along
+    # the path.
     way = np.array([robot.home, robot.home + [0.0, 0.0, -0.5, 0.0]])
-    with pytest.raises((sf.SingularityError, sf.UnreachablePoseError)) as info:
-        sf.time_optimal(robot, sf.from_waypoints(way, durations=[1.0]))
-    assert info.value.s is not None and info.value.time is not None
+    path = sf.from_waypoints(way, durations=[1.0])
+    with pytest.raises(sf.SingularityError) as info:
+        sf.time_optimal(robot, path)
+    e = info.value
+    assert "parallel" in str(e) and "s = " in str(e) and "t = " in str(e)
+    assert e.sample is not None and e.limb is None
+    # Independent reference: the sign change of det J_x on a dense sampling of the path.
+    t = np.linspace(0.0, 1.0, 20001)
+    pose, _, _ = path.sample(t)
+    det = robot.singularity_measures(pose)["det_jx_normalized"]
+    k = int(np.flatnonzero(np.diff(np.sign(det)) != 0)[0])
+    depth = robot.home[2] - pose[k, 2]
+    assert abs(e.s - depth) < 1e-4, (e.s, depth)
+    assert abs(e.time - t[k]) < 1e-3, (e.time, t[k])
+    p, _, _ = path.sample(e.time)
+    assert abs(robot.home[2] - p[2] - e.s) < 1e-6
+    assert abs(robot.singularity_measures(p)["det_jx_normalized"]) < 1e-5
 
 
 def test_joint_limits_are_checked(robot, cycle):

@@ -10,6 +10,7 @@ __all__ = [
     "REGRESSOR_UNITS",
     "Controller",
     "Model",
+    "PathTable",
     "Reference",
     "__version__",
     "all_modes",
@@ -19,12 +20,11 @@ __all__ = [
     "energy",
     "forward_dynamics",
     "inverse_dynamics",
-    "profile_sample",
     "prototype_params",
     "regressor",
     "regressor_parameters",
     "simulate",
-    "time_optimal",
+    "time_optimal_piece",
     "torque_profile",
 ]
 
@@ -215,19 +215,40 @@ def regressor(
     pose_guess: _F | None = None,
 ) -> tuple[NDArray[np.float64], _F]: ...
 def regressor_parameters(model: Model) -> _F: ...
-def time_optimal(
+
+@final
+class PathTable:
+    def __new__(
+        cls,
+        t: _F,
+        pose: _F,
+        pose_dot: _F,
+        pose_ddot: _F,
+        pose_dot_left: _F,
+        pose_ddot_left: _F,
+        length_scale: float,
+    ) -> PathTable: ...
+    @property
+    def length(self) -> float: ...
+    def at(self, s: _F) -> tuple[_F, _F, _F, _F]: ...
+    def sigma_of(self, t: _F) -> _F: ...
+    def timed(
+        self, s: _F, x: _F, u_start: _F, u_end: _F, t: _F, times: _F, right: bool = True
+    ) -> tuple[_F, _F, _F]: ...
+
+def time_optimal_piece(
     model: Model,
-    s: _F,
-    pose: _F,
-    pose_s: _F,
-    pose_ss: _F,
+    table: PathTable,
+    junctions: _F,
     torque_limits: list[float],
     speed_limits: list[float],
     mass_model: str = "rigid",
     friction: str = "plant",
-    s_dot_start: float = 0.0,
-    s_dot_end: float = 0.0,
+    grid: int = 1000,
+    coarse: int = 4,
+    tol: float = 4e-3,
+    factor: int = 8,
+    reach: int = 1,
+    levels: int = 3,
+    coarse_passes: int = 3,
 ) -> dict[str, Any]: ...
-def profile_sample(
-    s: _F, x: _F, u_start: _F, u_end: _F, t: _F, times: _F, right: bool = True
-) -> tuple[_F, _F, _F]: ...

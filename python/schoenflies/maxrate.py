@@ -64,6 +64,9 @@ REFINE_TOL = 4e-3
 REFINE_FACTOR = 8
 REFINE_REACH = 1
 REFINE_LEVELS = 3
+# TOPP-RA passes of a locating solve (its tightening between grid points only sharpens the
+# flags; 3 passes give the same final grid as 8 on the test cycle).
+REFINE_PASSES = 3
 _MOTION_LAWS = ("cycloidal", "poly5", "poly7")
 _MODELS = ("rigid", "lumped")
 _FRICTIONS = ("plant", "none")
@@ -75,121 +78,46 @@ _FRICTIONS = ("plant", "none")
 
 
 class _Segment:
-    """One rest-to-rest piece ``[t0, t1]`` of a trajectory, as a path ``sigma -> pose`` with
-    ``sigma`` the arc length of ``(x, y, z, L phi)`` [m]; ``at(sigma)`` gives the pose and its
-    first and second derivatives with respect to ``sigma``."""
+    """One rest-to-rest piece ``[t0, t1]`` of a trajectory, sampled once into the core's
+    path table (``_core.PathTable``): a path ``sigma -> pose`` with ``sigma`` the arc length
+    of ``(x, y, z, L phi)`` [m]. The table's nodes are ``max(2 n, 2000) + 1`` uniform times
+    plus the trajectory's own sample times and junctions inside the piece (both one-sided
+    limits at a junction), so its quintic Hermite interpolant is exact for a piecewise
+    quintic path and ``O(h^6)`` otherwise; ``at(sigma)`` gives the time of the given
+    trajectory, the pose and its first and second derivatives with respect to ``sigma``."""
 
     def __init__(self, traj: Any, t0: float, t1: float, length_scale: float, n: int) -> None:
         self.traj, self.t0, self.t1 = traj, t0, t1
-        self.w = np.array([1.0, 1.0, 1.0, length_scale])
         m = max(2 * n, 2000)
-        t = np.linspace(t0, t1, m + 1)
-        _, v, a = traj.sample(t)
-        sd, sdd = self._rates(v, a)
-        h = np.diff(t)
-        # Trapezoid corrected with the end slopes (Euler-Maclaurin, O(h^4)).
-        inc = 0.5 * h * (sd[:-1] + sd[1:]) + h * h / 12.0 * (sdd[:-1] - sdd[1:])
-        self.t_tab = t
-        self.sd_tab = sd
-        self.sig_tab = np.concatenate([[0.0], np.cumsum(inc)])
-        self.length = float(self.sig_tab[-1])
-        self.sd_max = float(np.max(sd))
-        self._cache: tuple[Array, ...] | None = None
-
-    def _rates(self, v: Array, a: Array) -> tuple[Array, Array]:
-        wv, wa = v * self.w, a * self.w
-        sd = np.linalg.norm(wv, axis=1)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            sdd = np.where(sd > 0.0, np.sum(wv * wa, axis=1) / sd, 0.0)
-        return sd, sdd
-
-    def time_of(self, sig: Array) -> Array:
-        """Time of the given trajectory at arc length ``sig``: Newton on the cubic Hermite
-        interpolant of ``sigma(t)`` (exact slopes), started from linear interpolation."""
-        sig = np.clip(sig, 0.0, self.length)
-        k = np.clip(np.searchsorted(self.sig_tab, sig, side="right") - 1, 0, len(self.t_tab) - 2)
-        ta, tb = self.t_tab[k], self.t_tab[k + 1]
-        sa, sb = self.sig_tab[k], self.sig_tab[k + 1]
-        da, db = self.sd_tab[k], self.sd_tab[k + 1]
-        h = tb - ta
-        span = sb - sa
-        with np.errstate(invalid="ignore", divide="ignore"):
-            r = np.where(span > 0.0, (sig - sa) / span, 0.0)
-        for _ in range(3):  # Newton from the chord: quadratic convergence, round-off in 3
-            r2, r3 = r * r, r * r * r
-            h00, h10, h01, h11 = 2 * r3 - 3 * r2 + 1, r3 - 2 * r2 + r, -2 * r3 + 3 * r2, r3 - r2
-            val = h00 * sa + h10 * h * da + h01 * sb + h11 * h * db - sig
-            d = (6 * r2 - 6 * r) * sa + (3 * r2 - 4 * r + 1) * h * da
-            d += (-6 * r2 + 6 * r) * sb + (3 * r2 - 2 * r) * h * db
-            with np.errstate(invalid="ignore", divide="ignore"):
-                step = np.where(d > 0.0, val / d, 0.0)
-            r = np.clip(r - step, 0.0, 1.0)
-        return ta + r * h
-
-    def sig_of(self, t: Array) -> Array:
-        """Arc length at times ``t`` of the given trajectory: the cubic Hermite interpolant
-        that :meth:`time_of` inverts."""
-        t = np.clip(np.asarray(t, dtype=float), self.t0, self.t1)
-        k = np.clip(np.searchsorted(self.t_tab, t, side="right") - 1, 0, len(self.t_tab) - 2)
-        h = self.t_tab[k + 1] - self.t_tab[k]
-        r = (t - self.t_tab[k]) / h
-        r2, r3 = r * r, r * r * r
-        return (
-            (2 * r3 - 3 * r2 + 1) * self.sig_tab[k]
-            + (r3 - 2 * r2 + r) * h * self.sd_tab[k]
-            + (-2 * r3 + 3 * r2) * self.sig_tab[k + 1]
-            + (r3 - r2) * h * self.sd_tab[k + 1]
-        )
-
-    def junctions(self) -> Array:
-        """Arc lengths [m] of the given trajectory's junctions inside the piece (where its
-        motion laws or spline pieces join: the path dynamics has a kink there)."""
-        tj = np.asarray(getattr(self.traj, "junctions", ()), dtype=float).reshape(-1)
-        tj = tj[(tj > self.t0) & (tj < self.t1)]
-        return self.sig_of(tj)
-
-    def at_cached(self, sig: Array) -> tuple[Array, Array, Array, Array]:
-        """:meth:`at`, reusing the values of the arc lengths asked before (the refinement
-        levels share most of their points)."""
-        sig = np.asarray(sig, dtype=float)
-        if self._cache is None:
-            vals = self.at(sig)
+        base = np.linspace(t0, t1, m + 1)
+        tj = np.asarray(getattr(traj, "junctions", ()), dtype=float).reshape(-1)
+        self.junction_times = tj[(tj > t0) & (tj < t1)]
+        ts = np.asarray(traj.t, dtype=float)
+        extra = np.union1d(self.junction_times, ts[(ts > t0) & (ts < t1)])
+        if len(extra):
+            # Uniform nodes next to a sample or junction give way to it (no sliver intervals).
+            k = np.searchsorted(extra, base)
+            near = np.minimum(
+                np.abs(base - extra[np.clip(k - 1, 0, len(extra) - 1)]),
+                np.abs(extra[np.clip(k, 0, len(extra) - 1)] - base),
+            )
+            keep = near > 1e-3 * (t1 - t0) / m
+            keep[[0, -1]] = True
+            t = np.union1d(base[keep], extra)
         else:
-            known, old = self._cache[0], self._cache[1:]
-            k = np.clip(np.searchsorted(known, sig), 0, len(known) - 1)
-            hit = known[k] == sig
-            new = self.at(sig[~hit]) if not np.all(hit) else None
-            vals = tuple(np.empty((len(sig),) + o.shape[1:]) for o in old)
-            for v, o, j in zip(vals, old, range(4), strict=True):
-                v[hit] = o[k[hit]]
-                if new is not None:
-                    v[~hit] = new[j]
-        order = np.argsort(sig, kind="stable")
-        self._cache = (sig[order], *(v[order] for v in vals))
-        return vals[0], vals[1], vals[2], vals[3]
+            t = base
+        pose, v, a = traj.sample(t)
+        v_left, a_left = v.copy(), a.copy()
+        left = np.flatnonzero(np.isin(t, tj) | (t == t1))
+        if len(left):
+            _, vl, al = traj.sample(t[left], side="left")
+            v_left[left], a_left[left] = np.atleast_2d(vl), np.atleast_2d(al)
+        self.table = _core.PathTable(t, pose, v, a, v_left, a_left, float(length_scale))
+        self.length = float(self.table.length)
 
-    def at(self, sig: Array) -> tuple[Array, Array, Array, Array]:
-        """``(t, pose, pose_s, pose_ss)`` at arc lengths ``sig`` (N,)."""
-        t = self.time_of(sig)
-        pose, v, a = self.traj.sample(t)
-        pose, v, a = np.atleast_2d(pose), np.atleast_2d(v), np.atleast_2d(a)
-        sd, sdd = self._rates(v, a)
-        good = sd > 1e-7 * self.sd_max
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ps = v / sd[:, None]
-            pss = (a - ps * sdd[:, None]) / (sd * sd)[:, None]
-        if not np.all(good):
-            # At a rest point the arc-length derivatives are limits: take them a hair
-            # inside the piece (an error of O(1e-6 length) at that one point).
-            bad = ~good
-            inner = np.clip(sig[bad], 1e-6 * self.length, self.length * (1 - 1e-6))
-            ti = self.time_of(inner)
-            _, vi, ai = self.traj.sample(ti)
-            vi, ai = np.atleast_2d(vi), np.atleast_2d(ai)
-            sdi, sddi = self._rates(vi, ai)
-            ps[bad] = vi / sdi[:, None]
-            pss[bad] = (ai - ps[bad] * sddi[:, None]) / (sdi * sdi)[:, None]
-        return t, pose, ps, pss
+    def at(self, sig: ArrayLike) -> tuple[Array, Array, Array, Array]:
+        """``(t, pose, pose_s, pose_ss)`` at arc lengths ``sig`` (N,) [m]."""
+        return self.table.at(np.ascontiguousarray(sig, dtype=float).reshape(-1))
 
 
 def _segments(traj: Any, length_scale: float) -> list[tuple[float, float]]:
@@ -288,150 +216,62 @@ def _length_scale(params: dict[str, Any]) -> float:
 
 
 def _solve_piece(
-    rob: Any, seg: _Segment, nodes: Array, tl: Array, sl: Array, model: str, friction: str
-) -> tuple[Array, Array, tuple[Array, Array, Array], dict[str, Any]]:
-    """TOPP-RA in the core on the grid ``nodes`` [m] of ``seg`` (with the interval middles):
-    ``(sig, t_at, (pose, pose_s, pose_ss), profile)``; path errors name ``s`` and the time of
-    the given path."""
-    sig = np.empty(2 * len(nodes) - 1)
-    sig[0::2] = nodes
-    sig[1::2] = 0.5 * (nodes[:-1] + nodes[1:])
-    t_at, pose, ps, pss = seg.at_cached(sig)
+    rob: Any, seg: _Segment, grid: int, tl: Array, sl: Array, model: str, friction: str
+) -> tuple[Array, Array, dict[str, Any]]:
+    """TOPP-RA on ``seg`` in one core call (``_core.time_optimal_piece``: ``grid`` uniform
+    points refined at the switches between torque bounds, see docs/maxrate.md):
+    ``(sig, t_at, profile)`` with ``sig``, ``t_at`` the arc length [m] and the time of the
+    given trajectory [s] at the grid points and interval middles, interleaved. Path errors
+    name ``s`` and the time of the given path."""
     try:
-        prof = _core.time_optimal(
+        prof = _core.time_optimal_piece(
             rob._model,
-            sig,
-            np.ascontiguousarray(pose),
-            np.ascontiguousarray(ps),
-            np.ascontiguousarray(pss),
+            seg.table,
+            seg.junction_times,
             tl.tolist(),
             sl.tolist(),
             mass_model=model,
             friction=friction,
+            grid=grid,
+            coarse=REFINE_COARSE,
+            tol=REFINE_TOL,
+            factor=REFINE_FACTOR,
+            reach=REFINE_REACH,
+            levels=REFINE_LEVELS,
+            coarse_passes=REFINE_PASSES,
         )
     except (UnreachablePoseError, SingularityError) as exc:
-        k = int(exc.sample) if exc.sample is not None else 0
+        s, t = getattr(exc, "s", None), exc.time
+        if s is None or t is None:
+            raise
         raise type(exc)(
-            f"{exc} (path point at s = {sig[k]:.6f} m of {seg.length:.6f} m, "
-            f"t = {t_at[k]:.6f} s of the given trajectory)",
-            sample=k,
-            time=float(t_at[k]),
+            f"{exc} (path point at s = {s:.6f} m of {seg.length:.6f} m, "
+            f"t = {t:.6f} s of the given trajectory)",
+            sample=exc.sample,
+            time=t,
             limb=exc.limb,
             value=exc.value,
-            s=float(sig[k]),
+            s=s,
         ) from exc
     except InfeasiblePathError as exc:
-        k = 2 * int(exc.sample) if exc.sample is not None else 0
+        s = getattr(exc, "s", None)
+        if s is None or exc.time is None:
+            raise
+        pose = seg.at([s])[1][0]
         raise InfeasiblePathError(
-            f"{exc}; at t = {t_at[k]:.6f} s of the given trajectory, pose "
-            f"({1e3 * pose[k, 0]:.2f}, {1e3 * pose[k, 1]:.2f}, {1e3 * pose[k, 2]:.2f}) mm, "
-            f"{math.degrees(pose[k, 3]):.2f} deg; torque limits {_fmt(tl)} N m",
+            f"{exc}; at t = {exc.time:.6f} s of the given trajectory, pose "
+            f"({1e3 * pose[0]:.2f}, {1e3 * pose[1]:.2f}, {1e3 * pose[2]:.2f}) mm, "
+            f"{math.degrees(pose[3]):.2f} deg; torque limits {_fmt(tl)} N m",
             sample=exc.sample,
-            time=float(t_at[k]) if exc.sample is not None else None,
+            time=exc.time,
             limb=exc.limb,
             value=exc.value,
             s=exc.s,
         ) from exc
-    return sig, t_at, (pose, ps, pss), prof
-
-
-def _off_limit(
-    rob: Any,
-    prof: dict[str, Any],
-    path: tuple[Array, Array, Array],
-    tl: Array,
-    model: str,
-    friction: str,
-) -> NDArray[np.bool_]:
-    """Per grid interval: at its start, middle or end (with the profile's ``s_dot`` and
-    ``s_ddot`` there, by the model's inverse dynamics), no joint is within ``REFINE_TOL`` of
-    its torque limit: the intervals where the timing switches between bounds (accelerating /
-    braking, or where it touches the velocity limit curve)."""
-    pose, ps, pss = path
-    s = np.asarray(prof["s"])
-    x = np.asarray(prof["x"])
-    a, b = np.asarray(prof["u_start"]), np.asarray(prof["u_end"])
-    h = np.diff(s)
-    x_mid = x[:-1] + a * h + 0.25 * (b - a) * h  # x = s_dot^2, quadratic in s
-    y0, ym, y1 = (np.sqrt(np.maximum(v, 0.0))[:, None] for v in (x[:-1], x_mid, x[1:]))
-    # The grid points from the profile's theta, theta', theta''; the middles by the exact
-    # joint reference of the path there.
-    th, th_s, th_ss = (np.asarray(prof[k]) for k in ("theta", "theta_s", "theta_ss"))
-    pm, psm, pssm = pose[1::2], ps[1::2], pss[1::2]
-    um = 0.5 * (a + b)[:, None]
-    thm, thdm, thddm = rob.joint_reference(pm, psm * ym, psm * um + pssm * ym * ym)
-    theta = np.concatenate([th[:-1], thm, th[1:]])
-    theta_dot = np.concatenate([th_s[:-1] * y0, thdm, th_s[1:] * y1])
-    theta_ddot = np.concatenate(
-        [
-            th_s[:-1] * a[:, None] + th_ss[:-1] * y0 * y0,
-            thddm,
-            th_s[1:] * b[:, None] + th_ss[1:] * y1 * y1,
-        ]
-    )
-    rows = np.concatenate([pose[0:-1:2], pm, pose[2::2]])
-    tau = rob.inverse_dynamics(
-        theta, theta_dot, theta_ddot, model=model, friction=friction, pose=rows
-    )
-    worst = np.min(np.max(np.abs(np.asarray(tau)) / tl, axis=1).reshape(3, -1), axis=0)
-    off = worst < 1.0 - REFINE_TOL
-    # Leave the first and last intervals (the rests: the torque need not be at a limit).
-    off[[0, -1]] = False
-    return off
-
-
-def _refine(nodes: Array, off: NDArray[np.bool_]) -> Array:
-    """``nodes`` with its flagged intervals (and ``REFINE_REACH`` neighbours each side) split
-    into ``REFINE_FACTOR`` equal parts."""
-    mark = off.copy()
-    for r in range(1, REFINE_REACH + 1):
-        mark[r:] |= off[:-r]
-        mark[:-r] |= off[r:]
-    idx = np.flatnonzero(mark)
-    w = np.arange(1, REFINE_FACTOR) / REFINE_FACTOR
-    extra = (nodes[idx, None] + w[None, :] * (nodes[idx + 1] - nodes[idx])[:, None]).ravel()
-    return np.sort(np.concatenate([nodes, extra]))
-
-
-def _grid(
-    rob: Any, seg: _Segment, grid: int, tl: Array, sl: Array, model: str, friction: str
-) -> Array:
-    """The grid of the final solve: ``grid`` uniform points, refined where the timing
-    switches between torque bounds. The switches are located on a grid ``REFINE_COARSE``
-    times coarser, refined around them ``REFINE_LEVELS`` times (cheap solves); its nodes
-    there join the uniform grid."""
-    length = seg.length
-    fine = np.linspace(0.0, length, grid)
-    ds = length / (grid - 1)
-    # The path's junctions are grid points: the torque between grid points is checked on an
-    # interpolant of the path dynamics, which a kink inside an interval would defeat.
-    # (Not a densely sampled path's knots, e.g. one junction per sample: too many to add.)
-    joints = seg.junctions()
-    joints = joints[(joints > 1e-3 * ds) & (joints < length - 1e-3 * ds)]
-    if len(joints) > grid // REFINE_COARSE:
-        joints = joints[:0]
-    nodes = _merge(np.linspace(0.0, length, max(grid // REFINE_COARSE, 10)), joints, ds)
-    for _ in range(REFINE_LEVELS):
-        _, _, geo, prof = _solve_piece(rob, seg, nodes, tl, sl, model, friction)
-        off = _off_limit(rob, prof, geo, tl, model, friction)
-        if not np.any(off):
-            break
-        nodes = _refine(nodes, off)
-    # The refined coarse nodes where they are denser than the uniform grid.
-    gap = np.minimum(np.diff(nodes, prepend=-np.inf), np.diff(nodes, append=np.inf))
-    return _merge(fine, np.concatenate([nodes[gap < 0.75 * ds], joints]), ds)
-
-
-def _merge(nodes: Array, extra: Array, ds: float) -> Array:
-    """``nodes`` (from 0 to the end) and ``extra`` inside, sorted, without near-duplicates
-    (closer than ``1e-6 ds``); the ends stay."""
-    allnodes = np.unique(np.concatenate([nodes, extra]))
-    keep = np.diff(allnodes, prepend=-np.inf) > 1e-6 * ds
-    keep[-1] = True
-    out = allnodes[keep]
-    if len(out) > 2 and out[-1] - out[-2] <= 1e-6 * ds:  # a node merged into the end
-        out = np.delete(out, -2)
-    return out
+    sig = np.empty(2 * len(prof["s"]) - 1)
+    sig[0::2] = prof["s"]
+    sig[1::2] = prof["s_mid"]
+    return sig, np.asarray(prof["t_source"]), prof
 
 
 def time_optimal(
@@ -524,8 +364,7 @@ def time_optimal(
     pieces = []
     for t0, t1 in _segments(path, scale):
         seg = _Segment(path, t0, t1, scale, grid)
-        nodes = _grid(rob, seg, grid, tl, sl, model, friction)
-        sig, t_at, _, prof = _solve_piece(rob, seg, nodes, tl, sl, model, friction)
+        sig, t_at, prof = _solve_piece(rob, seg, grid, tl, sl, model, friction)
         _check_within_limits(prof, sig, t_at, seg, tl, sl)
         theta = np.asarray(prof["theta"])
         bad = ~((theta >= lim_lo) & (theta <= lim_hi))
@@ -592,15 +431,13 @@ def _assemble(
             if side < 0:
                 moving = local <= durations[j]
             loc = np.minimum(local, durations[j])
-            sig, sd, sdd = _core.profile_sample(
+            p, v, a = seg.table.timed(
                 prof["s"], prof["x"], prof["u_start"], prof["u_end"], prof["t"], loc, side > 0
             )
-            sd = np.where(moving, sd, 0.0)
-            sdd = np.where(moving, sdd, 0.0)
-            _, p, ps, pss = seg.at(sig)
-            pose[sel] = p
-            vel[sel] = ps * sd[:, None]
-            acc[sel] = ps * sdd[:, None] + pss * (sd * sd)[:, None]
+            still = ~moving
+            v[still] = 0.0
+            a[still] = 0.0
+            pose[sel], vel[sel], acc[sel] = p, v, a
         return pose, vel, acc
 
     n = math.floor(total * rate + 1e-9)

@@ -20,6 +20,8 @@ pub struct Jacobians {
     pub jx_inv: Matrix4<f64>,
     /// Kinematic Jacobian `J = J_x^-1 J_theta` (Eq. 8): `pose_dot = J theta_dot`.
     pub j: Matrix4<f64>,
+    /// `det J_x` [m^4 * (m/rad)] (its sign changes across a parallel singularity).
+    pub det_jx: f64,
 }
 
 /// Adjugate and determinant of a 4x4 matrix by cofactors (`inverse = adj / det`); the same
@@ -151,6 +153,7 @@ impl Model {
             jtheta,
             jx_inv,
             j,
+            det_jx: det,
         })
     }
 

@@ -32,6 +32,12 @@
 
 use nalgebra::Vector4;
 
+pub mod path;
+mod piece;
+
+pub use path::PathTable;
+pub use piece::{time_optimal_piece, PathPlace, PieceError, PieceModel, PieceTiming, Refinement};
+
 use crate::dynamics::{Friction, MassModel};
 use crate::error::{check_finite, At, Error, Result};
 use crate::kinematics::{Mode, Model};
@@ -56,6 +62,10 @@ pub struct PathPoint {
     pub d: Vector4<f64>,
     /// `f_i = coulomb_i sign(theta'_i)`: Coulomb torque at speed, for `s_dot > 0` [N m].
     pub f: Vector4<f64>,
+    /// `det J_x` [m^4 * (m/rad)] and the diagonal `J_theta,ii` [m^2/rad]: a sign change
+    /// between neighbouring path points is a parallel or serial singularity between them.
+    pub det_jx: f64,
+    pub jtheta: Vector4<f64>,
 }
 
 impl PathPoint {
@@ -91,6 +101,8 @@ impl PathPoint {
             d: f(&self.d, &mid.d, &end.d),
             // The Coulomb sign does not interpolate: that of the nearer end.
             f: Vector4::from_fn(|j, _| if w < 0.5 { self.f[j] } else { end.f[j] }),
+            det_jx: self.det_jx * l0 + mid.det_jx * lm + end.det_jx * l1,
+            jtheta: f(&self.jtheta, &mid.jtheta, &end.jtheta),
         }
     }
 }
@@ -148,6 +160,8 @@ impl Model {
             c: terms.g,
             d,
             f,
+            det_jx: jac.det_jx,
+            jtheta: jac.jtheta,
         })
     }
 }
@@ -819,6 +833,20 @@ pub fn time_optimal(
     s_dot_start: f64,
     s_dot_end: f64,
 ) -> Result<Profile> {
+    time_optimal_passes(s, points, mid, limits, s_dot_start, s_dot_end, MAX_PASSES)
+}
+
+/// [`time_optimal`] with at most `max_passes` (>= 1) passes: 1 is the plain TOPP-RA
+/// solve, limits enforced at the grid points only (no tightening between them).
+pub(crate) fn time_optimal_passes(
+    s: &[f64],
+    points: &[PathPoint],
+    mid: &[PathPoint],
+    limits: &ToppLimits,
+    s_dot_start: f64,
+    s_dot_end: f64,
+    max_passes: usize,
+) -> Result<Profile> {
     limits.validate()?;
     let n = s.len();
     if n < 2 {
@@ -895,7 +923,7 @@ pub fn time_optimal(
         )?;
         let over = check_ratios(points, mid, &mut prof, limits, &mut torque, &mut speed);
         prof.torque_used = torque.iter().fold(limits.torque, |a, t| a.inf(t));
-        if !over || prof.passes >= MAX_PASSES {
+        if !over || prof.passes >= max_passes {
             break;
         }
     }
