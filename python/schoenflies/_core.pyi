@@ -27,7 +27,7 @@ __all__ = [
     "renamed_keys",
     "schema",
     "simulate",
-    "time_optimal_piece",
+    "time_optimal_pieces",
     "torque_profile",
 ]
 
@@ -251,10 +251,10 @@ class PathTable:
         self, s: _F, x: _F, u_start: _F, u_end: _F, t: _F, times: _F, right: bool = True
     ) -> tuple[_F, _F, _F]: ...
 
-def time_optimal_piece(
+def time_optimal_pieces(
     model: Model,
-    table: PathTable,
-    junctions: _F,
+    tables: list[PathTable],
+    junctions: list[_F],
     torque_limits: list[float],
     speed_limits: list[float],
     mass_model: str = "rigid",
@@ -266,4 +266,5 @@ def time_optimal_piece(
     reach: int = 1,
     levels: int = 3,
     coarse_passes: int = 3,
-) -> dict[str, Any]: ...
+    threads: int = 2,
+) -> list[dict[str, Any]]: ...

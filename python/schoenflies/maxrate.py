@@ -215,19 +215,24 @@ def _length_scale(params: dict[str, Any]) -> float:
         return 0.1
 
 
-def _solve_piece(
-    rob: Any, seg: _Segment, grid: int, tl: Array, sl: Array, model: str, friction: str
-) -> tuple[Array, Array, dict[str, Any]]:
-    """TOPP-RA on ``seg`` in one core call (``_core.time_optimal_piece``: ``grid`` uniform
-    points refined at the switches between torque bounds, see docs/maxrate.md):
-    ``(sig, t_at, profile)`` with ``sig``, ``t_at`` the arc length [m] and the time of the
-    given trajectory [s] at the grid points and interval middles, interleaved. Path errors
-    name ``s`` and the time of the given path."""
+#: Threads the pieces of a path are timed on (they are independent: rest to rest).
+PIECE_THREADS = 2
+
+
+def _solve_pieces(
+    rob: Any, segs: list[_Segment], grid: int, tl: Array, sl: Array, model: str, friction: str
+) -> list[tuple[Array, Array, dict[str, Any]]]:
+    """TOPP-RA on every piece in one core call (``_core.time_optimal_pieces``: per piece
+    ``grid`` uniform points refined at the switches between torque bounds, see
+    docs/maxrate.md; the pieces in parallel): per piece ``(sig, t_at, profile)`` with
+    ``sig``, ``t_at`` the arc length [m] and the time of the given trajectory [s] at the grid
+    points and interval middles, interleaved. Path errors name ``s`` and the time of the
+    given path."""
     try:
-        prof = _core.time_optimal_piece(
+        profs = _core.time_optimal_pieces(
             rob._model,
-            seg.table,
-            seg.junction_times,
+            [seg.table for seg in segs],
+            [seg.junction_times for seg in segs],
             tl.tolist(),
             sl.tolist(),
             mass_model=model,
@@ -239,11 +244,13 @@ def _solve_piece(
             reach=REFINE_REACH,
             levels=REFINE_LEVELS,
             coarse_passes=REFINE_PASSES,
+            threads=PIECE_THREADS,
         )
     except (UnreachablePoseError, SingularityError) as exc:
         s, t = getattr(exc, "s", None), exc.time
         if s is None or t is None:
             raise
+        seg = segs[int(getattr(exc, "piece", 0))]
         raise type(exc)(
             f"{exc} (path point at s = {s:.6f} m of {seg.length:.6f} m, "
             f"t = {t:.6f} s of the given trajectory)",
@@ -257,7 +264,7 @@ def _solve_piece(
         s = getattr(exc, "s", None)
         if s is None or exc.time is None:
             raise
-        pose = seg.at([s])[1][0]
+        pose = segs[int(getattr(exc, "piece", 0))].at([s])[1][0]
         raise InfeasiblePathError(
             f"{exc}; at t = {exc.time:.6f} s of the given trajectory, pose "
             f"({1e3 * pose[0]:.2f}, {1e3 * pose[1]:.2f}, {1e3 * pose[2]:.2f}) mm, "
@@ -268,10 +275,13 @@ def _solve_piece(
             value=exc.value,
             s=exc.s,
         ) from exc
-    sig = np.empty(2 * len(prof["s"]) - 1)
-    sig[0::2] = prof["s"]
-    sig[1::2] = prof["s_mid"]
-    return sig, np.asarray(prof["t_source"]), prof
+    out = []
+    for prof in profs:
+        sig = np.empty(2 * len(prof["s"]) - 1)
+        sig[0::2] = prof["s"]
+        sig[1::2] = prof["s_mid"]
+        out.append((sig, np.asarray(prof["t_source"]), prof))
+    return out
 
 
 def time_optimal(
@@ -362,9 +372,10 @@ def time_optimal(
     params = rob.params  # one copy
     scale = _length_scale(params)
     pieces = []
-    for t0, t1 in _segments(path, scale):
-        seg = _Segment(path, t0, t1, scale, grid)
-        sig, t_at, prof = _solve_piece(rob, seg, grid, tl, sl, model, friction)
+    segs = [_Segment(path, t0, t1, scale, grid) for t0, t1 in _segments(path, scale)]
+    for seg, (sig, t_at, prof) in zip(
+        segs, _solve_pieces(rob, segs, grid, tl, sl, model, friction), strict=True
+    ):
         _check_within_limits(prof, sig, t_at, seg, tl, sl)
         theta = np.asarray(prof["theta"])
         bad = ~((theta >= lim_lo) & (theta <= lim_hi))

@@ -36,7 +36,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dynamics::torque_profile, m)?)?;
     identify::register(m)?;
     m.add_class::<topp::PathTable>()?;
-    m.add_function(wrap_pyfunction!(topp::time_optimal_piece, m)?)?;
+    m.add_function(wrap_pyfunction!(topp::time_optimal_pieces, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

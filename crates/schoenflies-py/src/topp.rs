@@ -6,7 +6,9 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2}
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use schoenflies::topp::ToppLimits;
-use schoenflies::topp::{self, PathPlace, PathPoint, PieceError, PieceModel, Profile, Refinement};
+use schoenflies::topp::{
+    self, PathPlace, PathPoint, PieceError, PieceModel, PieceTiming, Profile, Refinement,
+};
 use schoenflies::N_LIMBS;
 
 use crate::conv::{row, rows4, same_len};
@@ -204,59 +206,7 @@ impl PathTable {
     }
 }
 
-/// Time-optimal timing of one rest-to-rest piece `table` (`schoenflies::topp::
-/// time_optimal_piece`): `grid` uniform points refined at the switches, the `junctions`
-/// (times [s] of the given trajectory) as grid points. Returns a dict: `s`, `x`, `t` of the
-/// grid, `u_start`, `u_end` of the intervals, `s_mid`, `t_source` (2N-1: grid points and
-/// middles interleaved), `theta`, `theta_s`, `theta_ss` (N, 4), `torque_ratio`,
-/// `speed_ratio`, `torque_used` (4,), `worst_interval`, `passes`, `level_sizes`. Errors with a
-/// place on the path carry `s` and `time`.
-#[pyfunction]
-#[pyo3(signature = (model, table, junctions, torque_limits, speed_limits, mass_model="rigid", friction="plant", grid=1000, coarse=4, tol=4e-3, factor=8, reach=1, levels=3, coarse_passes=3))]
-#[allow(clippy::too_many_arguments)]
-pub fn time_optimal_piece<'py>(
-    py: Python<'py>,
-    model: PyRef<'py, Model>,
-    table: PyRef<'py, PathTable>,
-    junctions: PyReadonlyArray1<'py, f64>,
-    torque_limits: Vec<f64>,
-    speed_limits: Vec<f64>,
-    mass_model: &str,
-    friction: &str,
-    grid: usize,
-    coarse: usize,
-    tol: f64,
-    factor: usize,
-    reach: usize,
-    levels: usize,
-    coarse_passes: usize,
-) -> PyResult<Bound<'py, PyDict>> {
-    let m = &model.inner;
-    let mm = mass_model_of(m, mass_model)?;
-    let fr = friction_of(m, friction, 0.0)?;
-    let limits = ToppLimits {
-        torque: vec4(&torque_limits, "torque_limits")?,
-        speed: vec4(&speed_limits, "speed_limits")?,
-    };
-    let refine = Refinement {
-        coarse,
-        tol,
-        factor,
-        reach,
-        levels,
-        coarse_passes,
-    };
-    let joints = floats(&junctions);
-    let tab = &table.inner;
-    let piece = PieceModel {
-        model: m,
-        mass: &mm,
-        friction: &fr,
-        mode: m.params.mode,
-    };
-    let res = py
-        .detach(|| topp::time_optimal_piece(tab, piece, &joints, &limits, grid, &refine))
-        .map_err(piece_err)?;
+fn piece_dict<'py>(py: Python<'py>, res: PieceTiming) -> PyResult<Bound<'py, PyDict>> {
     let n = res.points.len();
     let pick = |f: fn(&PathPoint) -> Vector4<f64>| {
         let mut a = Array2::zeros((n, N_LIMBS));
@@ -288,4 +238,78 @@ pub fn time_optimal_piece<'py>(
     d.set_item("u_end", Array1::from(prof.u_end).into_pyarray(py))?;
     d.set_item("t", Array1::from(prof.t).into_pyarray(py))?;
     Ok(d)
+}
+
+/// Time-optimal timing of the rest-to-rest pieces `tables` of a path
+/// (`schoenflies::topp::time_optimal_pieces`, on up to `threads` threads): per piece `grid`
+/// uniform points refined at the switches, its `junctions` (times [s] of the given
+/// trajectory) as grid points. Returns one dict per piece: `s`, `x`, `t` of the grid,
+/// `u_start`, `u_end` of the intervals, `s_mid`, `t_source` (2N-1: grid points and middles
+/// interleaved), `theta`, `theta_s`, `theta_ss` (N, 4), `torque_ratio`, `speed_ratio`,
+/// `torque_used` (4,), `worst_interval`, `passes`, `level_sizes`. The first failing piece's
+/// error is raised (its index as `piece`); with a place on the path it carries `s` and
+/// `time`.
+#[pyfunction]
+#[pyo3(signature = (model, tables, junctions, torque_limits, speed_limits, mass_model="rigid", friction="plant", grid=1000, coarse=4, tol=4e-3, factor=8, reach=1, levels=3, coarse_passes=3, threads=2))]
+#[allow(clippy::too_many_arguments)]
+pub fn time_optimal_pieces<'py>(
+    py: Python<'py>,
+    model: PyRef<'py, Model>,
+    tables: Vec<PyRef<'py, PathTable>>,
+    junctions: Vec<PyReadonlyArray1<'py, f64>>,
+    torque_limits: Vec<f64>,
+    speed_limits: Vec<f64>,
+    mass_model: &str,
+    friction: &str,
+    grid: usize,
+    coarse: usize,
+    tol: f64,
+    factor: usize,
+    reach: usize,
+    levels: usize,
+    coarse_passes: usize,
+    threads: usize,
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let m = &model.inner;
+    let mm = mass_model_of(m, mass_model)?;
+    let fr = friction_of(m, friction, 0.0)?;
+    let limits = ToppLimits {
+        torque: vec4(&torque_limits, "torque_limits")?,
+        speed: vec4(&speed_limits, "speed_limits")?,
+    };
+    same_len(tables.len(), junctions.len(), "junctions")?;
+    let refine = Refinement {
+        coarse,
+        tol,
+        factor,
+        reach,
+        levels,
+        coarse_passes,
+    };
+    let joints: Vec<Vec<f64>> = junctions.iter().map(floats).collect();
+    let pieces: Vec<(&topp::PathTable, &[f64])> = tables
+        .iter()
+        .zip(&joints)
+        .map(|(t, j)| (&t.inner, j.as_slice()))
+        .collect();
+    let piece = PieceModel {
+        model: m,
+        mass: &mm,
+        friction: &fr,
+        mode: m.params.mode,
+    };
+    let results =
+        py.detach(|| topp::time_optimal_pieces(&pieces, piece, &limits, grid, &refine, threads));
+    let mut out = Vec::with_capacity(results.len());
+    for (k, r) in results.into_iter().enumerate() {
+        match r {
+            Ok(res) => out.push(piece_dict(py, res)?),
+            Err(e) => {
+                let err = piece_err(e);
+                let _ = err.value(py).setattr("piece", k);
+                return Err(err);
+            }
+        }
+    }
+    Ok(out)
 }

@@ -36,7 +36,10 @@ pub mod path;
 mod piece;
 
 pub use path::PathTable;
-pub use piece::{time_optimal_piece, PathPlace, PieceError, PieceModel, PieceTiming, Refinement};
+pub use piece::{
+    time_optimal_piece, time_optimal_pieces, PathPlace, PieceError, PieceModel, PieceTiming,
+    Refinement,
+};
 
 use crate::dynamics::{Friction, MassModel};
 use crate::error::{check_finite, At, Error, Result};

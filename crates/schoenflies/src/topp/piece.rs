@@ -365,8 +365,8 @@ fn off_limit(g: &Grid, prof: &Profile, torque: &Vector4<f64>, vs: f64, tol: f64)
 /// The time-optimal timing of the piece `table` (rest to rest) within `limits`: a uniform
 /// grid of `grid` points (>= 2) refined at the switches (`refine`), the path's `junctions`
 /// (times of the given trajectory [s]; kinks of the path dynamics) as grid points (unless
-/// there are more than `grid / refine.coarse` of them). `velocity_scale` is that of the
-/// friction's smooth Coulomb term [rad/s].
+/// there are more than `grid / refine.coarse` of them). The smooth Coulomb term of the
+/// off-limit checks uses the friction's `velocity_scale`.
 ///
 /// Errors: path dynamics errors ([`Error::Unreachable`], [`Error::Singular`], ...) and
 /// [`Error::PathInfeasible`] with the place on the path, [`Error::Parameter`] for bad limits
@@ -529,4 +529,50 @@ pub fn time_optimal_piece(
         t_source,
         level_sizes,
     })
+}
+
+/// [`time_optimal_piece`] of every piece `(table, junctions)` of a path, the pieces timed in
+/// parallel on up to `threads` threads (they are independent: each starts and ends at rest).
+/// One result per piece, in order.
+pub fn time_optimal_pieces(
+    pieces: &[(&PathTable, &[f64])],
+    m: PieceModel<'_>,
+    limits: &ToppLimits,
+    grid: usize,
+    refine: &Refinement,
+    threads: usize,
+) -> Vec<Result<PieceTiming, PieceError>> {
+    let solve = |&(table, junctions): &(&PathTable, &[f64])| {
+        time_optimal_piece(table, m, junctions, limits, grid, refine)
+    };
+    let threads = threads.clamp(1, pieces.len().max(1));
+    if threads == 1 {
+        return pieces.iter().map(solve).collect();
+    }
+    // Piece k on thread k % threads; the calling thread takes its share too.
+    let mut out: Vec<Option<Result<PieceTiming, PieceError>>> = vec![None; pieces.len()];
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = (1..threads)
+            .map(|w| {
+                scope.spawn(move || {
+                    (w..pieces.len())
+                        .step_by(threads)
+                        .map(|k| (k, solve(&pieces[k])))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        for k in (0..pieces.len()).step_by(threads) {
+            out[k] = Some(solve(&pieces[k]));
+        }
+        for h in handles {
+            // A panic in a worker is a bug: propagate it rather than return a partial result.
+            for (k, r) in h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)) {
+                out[k] = Some(r);
+            }
+        }
+    });
+    out.into_iter()
+        .map(|r| r.expect("every piece is timed by one thread"))
+        .collect()
 }
