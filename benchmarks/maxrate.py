@@ -1,6 +1,8 @@
 """Time-optimal timing and maximum rate (issue 13): wall time of one time-optimal
 parameterisation of the test cycle (target < 50 ms) and of one max-rate curve over 10
-payloads, each closed-loop verified (target < 10 s).
+payloads, each closed-loop verified (target < 10 s). The process CPU time of the
+parameterisation is printed too (all threads; on a shared machine it is steadier than the
+wall time).
 
     python benchmarks/maxrate.py [--repeat N]
 """
@@ -28,16 +30,18 @@ def main() -> None:
     robot = sf.Robot.prototype()
     cycle = sf.pick_and_place_cycle(cpm=120.0, robot=robot)
     sf.time_optimal(robot, cycle)  # warm-up
-    times = []
+    times, cpu = [], []
     for _ in range(args.repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fast = sf.time_optimal(robot, cycle)
+        cpu.append(time.process_time() - c0)
         times.append(time.perf_counter() - t0)
     print(
         f"{model}, load {os.getloadavg()[0]:.1f}: time_optimal(test cycle, grid "
         f"{sf.maxrate.DEFAULT_GRID}/stroke): best {1e3 * min(times):.1f} ms, median "
-        f"{1e3 * float(np.median(times)):.1f} ms over {args.repeat}; period "
-        f"{1e3 * fast.period:.2f} ms ({60.0 / fast.period:.1f} cycles/min at 1 kg, 80 N m)"
+        f"{1e3 * float(np.median(times)):.1f} ms over {args.repeat} (CPU best "
+        f"{1e3 * min(cpu):.1f} ms, median {1e3 * float(np.median(cpu)):.1f} ms); period "
+        f"{1e3 * fast.period:.4f} ms ({60.0 / fast.period:.1f} cycles/min at 1 kg, 80 N m)"
     )
     # The Must-show criterion at the time-optimal timing: inverse-dynamics torques of the
     # 4 kHz samples against the limit, and one joint within 0.5 % of it at every sample more

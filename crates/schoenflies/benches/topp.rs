@@ -1,14 +1,18 @@
 //! Time-optimal parameterisation (`schoenflies::topp`), single thread: the path dynamics of
 //! one grid point, and a whole stroke-like path (a 120 mm-radius half circle in the x-z
 //! plane, 2000 grid points + 1999 interval middles, rigid model + friction, 80 N m limits):
-//! the path dynamics of every point, and the TOPP-RA passes on them.
+//! the path dynamics of every point, and the TOPP-RA passes on them; and the whole timing of
+//! that half circle as one piece (`time_optimal_piece`: its path table of 2001 nodes, a
+//! 1000-point grid refined at the switches, every solve).
 //! Run: `cargo bench -p schoenflies --bench topp`. Results: `docs/benchmarks.md`.
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector4;
-use schoenflies::topp::{time_optimal, PathPoint, ToppLimits};
+use schoenflies::topp::{
+    time_optimal, time_optimal_piece, PathPoint, PathTable, PieceModel, Refinement, ToppLimits,
+};
 use schoenflies::{Friction, MassModel, Model, RigidOptions, RobotParams};
 
 const N: usize = 2000;
@@ -66,6 +70,35 @@ fn bench(c: &mut Criterion) {
     g.bench_function("path_points_3999", |b| b.iter(|| points(black_box(&s_all))));
     g.bench_function("time_optimal_2000", |b| {
         b.iter(|| time_optimal(black_box(&s), &grid, &mid, &limits, 0.0, 0.0).unwrap())
+    });
+    // The half circle followed rest to rest with a cycloidal law over 0.2 s, as a table.
+    let nodes = 2001;
+    let two_pi = 2.0 * std::f64::consts::PI;
+    let (mut t, mut pose, mut vel, mut acc) = (vec![], vec![], vec![], vec![]);
+    for k in 0..nodes {
+        let tt = 0.2 * k as f64 / (nodes - 1) as f64;
+        let tau = tt / 0.2;
+        let q = length * (tau - (two_pi * tau).sin() / two_pi);
+        let qd = length * (1.0 - (two_pi * tau).cos()) / 0.2;
+        let qdd = length * two_pi * (two_pi * tau).sin() / 0.04;
+        let g = arc(q, &home);
+        t.push(tt);
+        pose.push(g[0]);
+        vel.push(g[1] * qd);
+        acc.push(g[1] * qdd + g[2] * (qd * qd));
+    }
+    let table = PathTable::new(t, pose, vel.clone(), acc.clone(), vel, acc, 0.1).unwrap();
+    let piece = PieceModel {
+        model: &model,
+        mass: &mm,
+        friction: &fr,
+        mode,
+    };
+    let refine = Refinement::default();
+    g.bench_function("piece_1000_refined", |b| {
+        b.iter(|| {
+            time_optimal_piece(black_box(&table), piece, &[], &limits, 1000, &refine).unwrap()
+        })
     });
     g.finish();
 }

@@ -836,11 +836,22 @@ pub fn time_optimal(
     s_dot_start: f64,
     s_dot_end: f64,
 ) -> Result<Profile> {
-    time_optimal_passes(s, points, mid, limits, s_dot_start, s_dot_end, MAX_PASSES)
+    time_optimal_passes(
+        s,
+        points,
+        mid,
+        limits,
+        s_dot_start,
+        s_dot_end,
+        MAX_PASSES,
+        true,
+    )
 }
 
 /// [`time_optimal`] with at most `max_passes` (>= 1) passes: 1 is the plain TOPP-RA
-/// solve, limits enforced at the grid points only (no tightening between them).
+/// solve, limits enforced at the grid points only (no tightening between them). Without
+/// `times` the profile's `t` stays zero (a locating solve needs only `x` and `s_ddot`).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn time_optimal_passes(
     s: &[f64],
     points: &[PathPoint],
@@ -849,6 +860,7 @@ pub(crate) fn time_optimal_passes(
     s_dot_start: f64,
     s_dot_end: f64,
     max_passes: usize,
+    times: bool,
 ) -> Result<Profile> {
     limits.validate()?;
     let n = s.len();
@@ -929,6 +941,9 @@ pub(crate) fn time_optimal_passes(
         if !over || prof.passes >= max_passes {
             break;
         }
+    }
+    if !times {
+        return Ok(prof);
     }
     for i in 0..n - 1 {
         let h = s[i + 1] - s[i];

@@ -164,8 +164,14 @@ impl Eval<'_> {
         Ok(())
     }
 
-    fn solve(&self, g: &Grid, limits: &ToppLimits, passes: usize) -> Result<Profile, PieceError> {
-        time_optimal_passes(&g.s, &g.p, &g.p_mid, limits, 0.0, 0.0, passes).map_err(|e| {
+    fn solve(
+        &self,
+        g: &Grid,
+        limits: &ToppLimits,
+        passes: usize,
+        times: bool,
+    ) -> Result<Profile, PieceError> {
+        time_optimal_passes(&g.s, &g.p, &g.p_mid, limits, 0.0, 0.0, passes, times).map_err(|e| {
             let place = e.sample().filter(|&k| k < g.s.len()).map(|k| PathPlace {
                 s: g.s[k],
                 time: g.t[k],
@@ -422,7 +428,7 @@ pub fn time_optimal_piece(
     let mut level_sizes = Vec::with_capacity(refine.levels);
     for _ in 0..refine.levels {
         level_sizes.push(g.s.len());
-        let prof = ev.solve(&g, limits, refine.coarse_passes)?;
+        let prof = ev.solve(&g, limits, refine.coarse_passes, false)?;
         let off = off_limit(&g, &prof, &limits.torque, vs, refine.tol);
         if !off.iter().any(|&o| o) {
             break;
@@ -514,7 +520,7 @@ pub fn time_optimal_piece(
     dedup(&mut nodes, ds);
     let fin = build(&ev, &nodes, &g)?;
     ev.check_crossings(&fin)?;
-    let profile = ev.solve(&fin, limits, super::MAX_PASSES)?;
+    let profile = ev.solve(&fin, limits, super::MAX_PASSES, true)?;
     let mut t_source = Vec::with_capacity(2 * fin.s.len() - 1);
     for i in 0..fin.s.len() {
         t_source.push(fin.t[i]);
