@@ -156,7 +156,20 @@ impl Eval<'_> {
         g.t_mid.clear();
         for i in 0..n - 1 {
             let sm = 0.5 * (g.s[i] + g.s[i + 1]);
-            let (p, t) = self.point(sm, 2 * i + 1)?;
+            let (p, t) = match self.point(sm, 2 * i + 1) {
+                Ok(v) => v,
+                // A singularity crossed before this middle comes first along the path.
+                Err(e) => {
+                    let seq = (0..2 * i + 1).map(|k| {
+                        if k % 2 == 1 {
+                            (g.s_mid[k / 2], g.p_mid[k / 2])
+                        } else {
+                            (g.s[k / 2], g.p[k / 2])
+                        }
+                    });
+                    return Err(self.first_crossing(seq).unwrap_or(e));
+                }
+            };
             g.s_mid.push(sm);
             g.p_mid.push(p);
             g.t_mid.push(t);
