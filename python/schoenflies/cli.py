@@ -795,6 +795,178 @@ def max_rate_cmd(
 # ---- end of the max-rate block --------------------------------------------------------------
 
 
+# ---- scale block (issue 14): sweeps on Dask, design optimisation -------------------------------
+
+
+def _progress_bar(label: str, unit: str) -> object:
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    return Progress(
+        TextColumn(label),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn(unit),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        console=console,
+    )
+
+
+@app.command("sweep")
+def sweep_cmd(
+    spec: Annotated[Path, typer.Argument(help="sweep spec TOML file (docs/sweep.md)")],
+    out: Annotated[Path, typer.Option(help="write results.parquet, spec.json, spec.toml here")],
+    scheduler: Annotated[
+        str | None,
+        typer.Option(help="Dask scheduler address, e.g. tcp://host:8786 (default: local threads)"),
+    ] = None,
+    chunk_size: Annotated[
+        int | None,
+        typer.Option(help="runs per chunk (one native batch; default: see docs/sweep.md)"),
+    ] = None,
+    workers: Annotated[
+        int | None, typer.Option(help="local threads (default: all cores; not with --scheduler)")
+    ] = None,
+    timeout: Annotated[
+        float, typer.Option(help="seconds to reach the scheduler and find a worker")
+    ] = 10.0,
+) -> None:
+    """Run a parameter sweep (cartesian product of the spec's values) locally or on Dask."""
+    import shutil
+
+    from .sweep import count_runs, load_spec, normalize_spec
+
+    s = load_spec(spec)
+    n = count_runs(normalize_spec(s.spec, s.controller))
+    where = f"Dask scheduler {scheduler}" if scheduler else "local threads"
+    console.print(f"{n} runs on {where}")
+    with _progress_bar("sweep", "runs") as bar:  # type: ignore[attr-defined]
+        task = bar.add_task("sweep", total=n)
+        res = s.run(
+            scheduler,
+            chunk_size=chunk_size,
+            workers=workers,
+            timeout=timeout,
+            progress=lambda done, total: bar.update(task, completed=done),
+        )
+    path = res.save(out)
+    shutil.copyfile(spec, out / "spec.toml")
+    t = res.table
+    ok = t[t["status"] == "ok"]
+    table = Table(
+        title=f"sweep of {n} runs ({res.meta['engine']}, {res.meta['wall_time_s']:.1f} s)"
+    )
+    for col in ("runs ok", "failed", "peak |tau| min..max [N m]", "IAE min..max [rad s]"):
+        table.add_column(col, justify="right")
+    if len(ok):
+        tau = f"{ok['max_peak_tau_Nm'].min():.3f}..{ok['max_peak_tau_Nm'].max():.3f}"
+        iae = f"{ok['iae_rad_s'].min():.4g}..{ok['iae_rad_s'].max():.4g}"
+    else:
+        tau = iae = "-"
+    table.add_row(str(len(ok)), str(len(t) - len(ok)), tau, iae)
+    console.print(table)
+    failed = t[t["status"] != "ok"]
+    for _, row in failed.head(5).iterrows():
+        console.print(f"run {row['run']}: {row['status']}: {row['error']}")
+    if len(failed) > 5:
+        console.print(f"... and {len(failed) - 5} more failed runs (see the status column)")
+    console.print(f"wrote {path}, {out / 'spec.json'} and {out / 'spec.toml'}")
+
+
+@app.command("design")
+def design_cmd(
+    out: Annotated[
+        Path, typer.Option(help="write best_robot.toml, designs.parquet, front.csv/png")
+    ],
+    task: Annotated[
+        Path | None, typer.Option(help="task TOML: [task] and [bounds] (docs/design.md)")
+    ] = None,
+    cpm: Annotated[
+        float | None, typer.Option(help="test cycles per minute (overrides task)")
+    ] = None,
+    payload: Annotated[float | None, typer.Option(help="payload [kg] (overrides task)")] = None,
+    objective: Annotated[
+        str, typer.Option(help="peak_torque, rms_torque or max_rate")
+    ] = "peak_torque",
+    maxiter: Annotated[int, typer.Option(help="differential-evolution generations")] = 15,
+    popsize: Annotated[int, typer.Option(help="population per free design variable")] = 8,
+    seed: Annotated[int, typer.Option(help="random seed")] = 0,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(help="Dask scheduler address, e.g. tcp://host:8786 (default: local threads)"),
+    ] = None,
+    robot: RobotOpt = None,
+) -> None:
+    """Dimensional synthesis: arm, link, base and platform sizes and the lead that minimise
+    the cycle's joint torque with the task's workspace box usable; Pareto front plotted."""
+    import dataclasses
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from .design import DESIGN_VARIABLES, DesignTask, load_task, optimize_design, write_design
+
+    t, bounds = load_task(task) if task is not None else (DesignTask(), {})
+    if cpm is not None:
+        t = dataclasses.replace(t, cpm=cpm)
+    if payload is not None:
+        t = dataclasses.replace(t, payload=payload)
+    with _progress_bar("design", "generations") as bar:  # type: ignore[attr-defined]
+        job = bar.add_task("design", total=maxiter)
+        res = optimize_design(
+            t,
+            robot=None if robot is None else _robot(robot),
+            bounds=bounds,
+            objective=objective,
+            client=scheduler,
+            seed=seed,
+            maxiter=maxiter,
+            popsize=popsize,
+            progress=lambda g, n: bar.update(job, completed=g),
+        )
+    paths = write_design(res, out)
+    if not res.success:
+        from .errors import ParameterError
+
+        raise ParameterError(res.message + f"; the designs tried are in {out}", key="bounds")
+    console.print(f"{res.nsim} simulations in {res.wall_time:.1f} s")
+    table = Table(title=f"chosen design ({objective})")
+    table.add_column("variable")
+    table.add_column("value", justify="right")
+    table.add_column("bounds", justify="right")
+    for k, v in res.values.items():
+        lo, hi = res.bounds[k]
+        unit = "mm/rev" if DESIGN_VARIABLES[k][0] == "m/rev" else "mm"
+        table.add_row(f"{k} [{unit}]", f"{v * 1e3:.1f}", f"{lo * 1e3:.1f}..{hi * 1e3:.1f}")
+    console.print(table)
+    best = res.designs[res.designs["chosen"]].iloc[0]
+    console.print(
+        f"peak |tau| {best['max_peak_tau_Nm']:.2f} N m, RMS {best['max_rms_tau_Nm']:.2f} N m, "
+        f"usable workspace {best['workspace_volume_m3'] * 1e3:.1f} L "
+        f"(task box {res.task.volume * 1e3:.1f} L); Pareto front: {len(res.front)} designs"
+    )
+    b = res.base
+    if b.get("feasible") and b.get("status") == "ok":
+        console.print(
+            f"base robot: peak |tau| {b['max_peak_tau_Nm']:.2f} N m, RMS "
+            f"{b['max_rms_tau_Nm']:.2f} N m, usable workspace "
+            f"{b['workspace_volume_m3'] * 1e3:.1f} L"
+        )
+    else:
+        console.print(f"base robot: infeasible for the task ({b.get('status')})")
+    console.print("wrote " + ", ".join(str(p) for p in paths))
+
+
+# ---- end of the scale block -----------------------------------------------------------------
+
+
 def main() -> None:
     """Entry point: typer reports usage errors itself (exit 2); schoenflies errors and OS
     errors become one line on stderr and exit status 2, never a traceback."""

@@ -9,7 +9,6 @@ from __future__ import annotations
 import copy
 from collections.abc import Mapping
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -239,6 +238,8 @@ class Robot:
     @staticmethod
     def data_file(name: str) -> Path:
         """Path of the robot file of a built-in robot (``data/<name>.toml``)."""
+        from importlib import resources  # not at import time (it costs ~10 ms)
+
         ref = resources.files("schoenflies").joinpath(f"data/{name}.toml")
         with resources.as_file(ref) as path:
             return Path(path)
@@ -284,6 +285,11 @@ class Robot:
             flat[key] = value.tolist() if isinstance(value, np.ndarray) else value
         doc = flat_to_nested(flat)
         return Robot(nested_to_flat(doc, source="replace()"))
+
+    def __reduce__(self) -> tuple[Any, tuple[dict[str, Any]]]:
+        """Pickled as its parameters (the native model is rebuilt): robots travel to Dask
+        workers and process pools."""
+        return (Robot, (self._flat,))
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, Robot) and self._flat == other._flat
