@@ -53,7 +53,6 @@ __all__ = [
     "SOLVER",
     "MujocoPlant",
     "OpenLoopResult",
-    "loop_residuals",
     "run_open_loop",
     "to_mjcf",
 ]
@@ -557,7 +556,8 @@ class MujocoPlant:
         """Loop-closure errors of the current state (after ``mj_forward``).
 
         ``connect``: largest distance between a rod end and its platform point [m];
-        ``screw``: violation of the transmission, ``travel - offset = h phi / 2 pi`` [m];
+        ``transmission``: violation of the platform transmission,
+        ``travel - offset = h phi / 2 pi`` [m];
         ``loop``: largest ``abs(|C_i - B_i| - l)`` with ``B_i`` from the hinge angle and
         ``C_i`` from the platform coordinates, the core's loop equation (2) [m];
         ``velocity``: largest constraint-velocity error of the equalities [m/s].
@@ -568,7 +568,7 @@ class MujocoPlant:
         pos, vel = d.efc_pos[eq], d.efc_vel[eq]
         connect = float(np.max(np.linalg.norm(pos[:24].reshape(8, 3), axis=1)))
         theta, p = self.theta, self.pose
-        screw = float(d.qpos[self._q_screw] - geo.offset - geo.lead * p[3])
+        transmission = float(d.qpos[self._q_screw] - geo.offset - geo.lead * p[3])
         loop = 0.0
         for i in range(4):
             e = geo.frames[i] @ np.array([math.cos(theta[i]), math.sin(theta[i]), 0.0])
@@ -580,7 +580,7 @@ class MujocoPlant:
             loop = max(loop, abs(float(np.linalg.norm(ci - bi)) - geo.link))
         return {
             "connect": connect,
-            "screw": abs(screw),
+            "transmission": abs(transmission),
             "loop": loop,
             "velocity": float(np.max(np.abs(vel))),
         }
@@ -648,10 +648,3 @@ def run_open_loop(
     return OpenLoopResult(
         tt, np.array(out_th), np.array(out_thd), np.array(out_p), np.array(out_r), wall
     )
-
-
-def loop_residuals(robot: Robot, pose: ArrayLike | None = None) -> dict[str, float]:
-    """Residuals of the MJCF assembled at ``pose`` (see :meth:`MujocoPlant.residuals`)."""
-    plant = MujocoPlant(robot, pose0=None if pose is None else np.asarray(pose, dtype=float))
-    plant.reset()
-    return plant.residuals()

@@ -158,6 +158,11 @@ fn bad_robot_files_name_the_key() {
         &["`inertia.payload_mass` is not a known key"],
     );
     case(
+        &PROTOTYPE_TOML.replace("payload = 1.0", "paylod = 1.0"),
+        SfStatus::SfErrParameter,
+        &["`inertia.paylod` is not a known key; did you mean `inertia.payload`?"],
+    );
+    case(
         &PROTOTYPE_TOML.replace("coulomb = [0.2, 0.2, 0.2, 0.2]", "coulomb = [0.2, 0.2]"),
         SfStatus::SfErrParameter,
         &["friction.coulomb", "4 numbers", "got 2"],
@@ -331,6 +336,17 @@ fn bad_controller_specs_name_the_key() {
         &["spec: not valid TOML"],
     );
     case("", SfStatus::SfErrParameter, &["`law` is missing"]);
+    // The payload override is the core's (RobotParams::with_payload): its range, by name.
+    case(
+        "law = 'pd_gravity'\nkp = 1\nkd = 1\npayload = -0.5",
+        SfStatus::SfErrParameter,
+        &["payload", "-0.5", ">= 0"],
+    );
+    case(
+        "law = 'pd_gravity'\nkp = 1\nkd = 1\npayload = 2000",
+        SfStatus::SfErrParameter,
+        &["payload", "2000", "1000 kg"],
+    );
     case(
         r#"{"law": 3}"#,
         SfStatus::SfErrParameter,

@@ -138,16 +138,10 @@ impl Controller {
         torque_limits: Option<Vec<f64>>,
     ) -> PyResult<Self> {
         let m = model.inner;
-        let mut params = m.params;
-        if let Some(p) = payload {
-            if !(p.is_finite() && p >= 0.0) {
-                return Err(parameter_error(
-                    "payload",
-                    format!("controller payload = {p} kg must be finite and >= 0"),
-                ));
-            }
-            params.mass.payload = p;
-        }
+        let params = match payload {
+            Some(p) => m.params.with_payload(p, "payload").map_err(to_pyerr)?,
+            None => m.params,
+        };
         let mass = self::mass_model(&params, mass_model, "model")?;
         let fr = match friction {
             "paper" => Friction::paper(0.0),
@@ -283,7 +277,7 @@ impl Controller {
             period,
             sample: true,
             state,
-            kinematics: None,
+            configuration: None,
             saturated: [false; N_LIMBS],
         };
         let cmd = law.command(&input, &r).map_err(to_pyerr)?;
@@ -573,16 +567,13 @@ impl<'py> RunArgs<'py> {
         m: &schoenflies::Model,
         controller: &Bound<'py, PyAny>,
     ) -> PyResult<(AnyPlant, AnyLaw, SimConfig)> {
-        let mut params = m.params;
-        if let Some(p) = self.plant_payload {
-            if !(p.is_finite() && p >= 0.0) {
-                return Err(parameter_error(
-                    "plant_payload",
-                    format!("plant payload = {p} kg must be finite and >= 0"),
-                ));
-            }
-            params.mass.payload = p;
-        }
+        let params = match self.plant_payload {
+            Some(p) => m
+                .params
+                .with_payload(p, "plant_payload")
+                .map_err(to_pyerr)?,
+            None => m.params,
+        };
         let plant = match &self.plant {
             Some(p) => p.clone(),
             None => pyo3::types::PyString::new(py, "rigid").into_any(),

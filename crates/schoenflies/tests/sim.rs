@@ -11,9 +11,7 @@ use schoenflies::sim::{
     simulate_monitored, ActuatorConfig, CartesianReference, Plant, PlantState, SimConfig, SimLog,
     SimSummary, TaskSpacePlant, VelocityEstimator,
 };
-use schoenflies::{
-    ControlLaw, Error, Friction, Jacobians, LoopGeometry, MassModel, Model, RobotParams,
-};
+use schoenflies::{Configuration, ControlLaw, Error, Friction, MassModel, Model, RobotParams};
 
 /// A smooth closed test cycle of period `T = 0.5 s` around home: 150 mm across in x, 25 mm
 /// up in z (twice per cycle), 0.2 rad in phi; exact derivatives.
@@ -178,23 +176,38 @@ fn cfg(rate: f64) -> SimConfig {
     c
 }
 
+/// Both built-in robots: the screw (Heli4-type) prototype and the I4L-type one.
+fn models() -> Vec<Model> {
+    RobotParams::BUILTIN
+        .iter()
+        .map(|n| Model::new(RobotParams::builtin(n).unwrap()).unwrap())
+        .collect()
+}
+
 #[test]
 fn continuous_computed_torque_with_a_perfect_model_tracks_exactly() {
-    let m = model();
-    let (plant, ctrl) = matched(&m, 955.0, 1000.0);
-    let mut c = cfg(4000.0);
-    c.continuous = true;
-    let r = run(&m, &plant, &ctrl, &c, 1.0 / 4000.0).unwrap();
-    let e = r.max_error();
-    println!("continuous, perfect model: max |e| = {e:.3e} rad");
-    assert!(e <= 1e-8, "{e}");
-    assert_eq!(r.summary.saturation, [0; 4]);
-    assert!((r.t[r.t.len() - 1] - T_CYCLE).abs() < 1e-12);
+    for m in models() {
+        let (plant, ctrl) = matched(&m, 955.0, 1000.0);
+        let mut c = cfg(4000.0);
+        c.continuous = true;
+        let r = run(&m, &plant, &ctrl, &c, 1.0 / 4000.0).unwrap();
+        let e = r.max_error();
+        println!("continuous, perfect model: max |e| = {e:.3e} rad");
+        assert!(e <= 1e-8, "{e}");
+        assert_eq!(r.summary.saturation, [0; 4]);
+        assert!((r.t[r.t.len() - 1] - T_CYCLE).abs() < 1e-12);
+    }
 }
 
 #[test]
 fn sampled_error_falls_at_the_zero_order_hold_order() {
-    let m = model();
+    for m in models() {
+        zoh_order_of(&m);
+    }
+}
+
+fn zoh_order_of(m: &Model) {
+    let m = *m;
     let (plant, ctrl) = matched(&m, 955.0, 1000.0);
     let rates = [1000.0, 2000.0, 4000.0, 8000.0];
     let errs: Vec<f64> = rates
@@ -421,8 +434,8 @@ fn a_plant_with_only_step_runs_every_option_and_agrees_with_the_built_in() {
         .fold(0.0, f64::max);
     println!("step-only plant vs built-in: max |d tau| = {d:.3e} N m");
     assert!(d < 1e-8, "{d}");
-    // Kinematics through `Plant::kinematics` are only an optimisation.
-    let none: Option<(&LoopGeometry, &Jacobians)> = other.kinematics();
+    // The configuration through `Plant::configuration` is only an optimisation.
+    let none: Option<&Configuration> = other.configuration();
     assert!(none.is_none());
     // Continuous time needs the torque at every stage: refused by name.
     c.actuator.delay = 0;
@@ -540,6 +553,31 @@ fn the_controller_model_may_come_from_another_robot_with_the_same_geometry() {
             ..
         })
     ));
+    // A mass model of another transmission (the i4l's) with the prototype's kinematics: one
+    // platform for the Jacobians, another for the platform's inertia. Refused by the plant and
+    // by the law's builder.
+    let i4l = RobotParams::i4l();
+    let foreign = MassModel::rigid(&i4l, Default::default());
+    let e = TaskSpacePlant::new(&m, foreign, Friction::none(), 1).unwrap_err();
+    assert!(matches!(e, Error::Parameter { key: "plant", .. }), "{e}");
+    let mixed = ControllerModel {
+        mass: foreign,
+        ..ControllerModel::paper(&m, 0.5)
+    };
+    let e = match control::build("computed_torque", &[("kp", 1.0), ("kd", 1.0)], &mixed) {
+        Ok(_) => panic!("a law on a mixed controller model was built"),
+        Err(e) => e,
+    };
+    assert!(
+        matches!(
+            e,
+            Error::Parameter {
+                key: "controller_robot",
+                ..
+            }
+        ),
+        "{e}"
+    );
 }
 
 #[test]

@@ -587,6 +587,65 @@ pub fn renamed(key: &str) -> Option<(&'static str, &'static str)> {
         .map(|&(_, new, how)| (new, how))
 }
 
+/// Edit distance between two keys (Levenshtein, on bytes; keys are ASCII).
+fn edit_distance(a: &str, b: &str) -> usize {
+    let (a, b) = (a.as_bytes(), b.as_bytes());
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    let mut row = vec![0; b.len() + 1];
+    for (i, &ca) in a.iter().enumerate() {
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let sub = prev[j] + usize::from(ca != cb);
+            row[j + 1] = sub.min(prev[j + 1] + 1).min(row[j] + 1);
+        }
+        std::mem::swap(&mut prev, &mut row);
+    }
+    prev[b.len()]
+}
+
+/// What to write instead of `key` (`section.leaf`; the keys of `[[limb]]` tables as
+/// `limb.leaf`), a key the schema does not know: its replacement if it was renamed
+/// ([`RENAMED`]), the SI key for a `*_mm` key, or the nearest key of its section. Every loader
+/// (the Python package, the bindings, the C ABI) words its unknown-key errors with it.
+pub fn unknown_key_hint(key: &str) -> String {
+    if let Some((new, how)) = renamed(key) {
+        return format!("was renamed to `{new}`: {how}");
+    }
+    let (section, leaf) = key.split_once('.').unwrap_or(("", key));
+    if let Some(s) = leaf.strip_suffix("_mm").and_then(|stem| {
+        SCHEMA
+            .iter()
+            .find(|s| s.section() == section && s.leaf() == stem)
+    }) {
+        return format!(
+            "robot files are SI: write `{} = ...` in {} (`{}`, the value in mm / 1000) instead",
+            s.leaf(),
+            s.unit,
+            s.key
+        );
+    }
+    let nearest = SCHEMA
+        .iter()
+        .filter(|s| section.is_empty() || s.section() == section)
+        .map(|s| {
+            // Without a section, a leaf name (`payload`) or a dotted key may be meant.
+            let d = edit_distance(s.leaf(), leaf);
+            let d = if section.is_empty() {
+                d.min(edit_distance(s.key, leaf))
+            } else {
+                d
+            };
+            (d, s)
+        })
+        .min_by_key(|(d, _)| *d);
+    match nearest {
+        Some((d, s)) if d <= (leaf.len() / 4).max(2) => {
+            format!("is not a known key; did you mean `{}`?", s.key)
+        }
+        _ => "is not a known key (docs/parameters.md lists every key)".to_string(),
+    }
+}
+
 /// Every number of `p` finite and within its row's range; the error names the key and limb
 /// (the limb for per-joint and per-limb keys).
 pub fn check_ranges(p: &RobotParams) -> Result<()> {
@@ -667,6 +726,112 @@ mod tests {
         for s in SCHEMA {
             assert!(!(s.set)(&mut p, Value::Choice(99)), "{}", s.key);
         }
+    }
+
+    /// A robot whose every number and choice differs from the prototype's, written as full
+    /// struct literals (no `..`): a field added to `RobotParams` must be added here, and if the
+    /// schema has no row for it, setting every row leaves the prototype's value and the test
+    /// fails.
+    fn all_different() -> RobotParams {
+        use crate::params::{
+            FrictionParams, Geometry, LimbParams, Limits, MassParams, PlatformParams,
+            SingularityParams,
+        };
+        let limb = |i: f64, platform| LimbParams {
+            base: [0.1 + i, 0.2 + i, 0.3 + i],
+            pan: 0.4 + i,
+            tilt: 0.5 + i,
+            attach_angle: 0.6 + i,
+            platform,
+        };
+        RobotParams {
+            limbs: [
+                limb(0.01, SubPlatform::Carrier),
+                limb(0.02, SubPlatform::Slider),
+                limb(0.03, SubPlatform::Carrier),
+                limb(0.04, SubPlatform::Slider),
+            ],
+            geometry: Geometry {
+                b: 0.31,
+                l: 0.61,
+                r: 0.11,
+            },
+            platform: PlatformParams {
+                // The only kind: it cannot differ (a second kind must be added here).
+                kind: PlatformKind::Translating,
+                axis: [0.6, 0.0, 0.8],
+                lead: 0.051,
+                offset: 0.01,
+                phi_min: -3.0,
+                phi_max: 3.0,
+            },
+            mode: "+-+-".parse().unwrap(),
+            mass: MassParams {
+                arm_mass: 0.161,
+                arm_inertia: 0.0036,
+                arm_com: 0.121,
+                rotor_inertia: 1.1e-4,
+                distal_mass: 0.127,
+                slider_mass: 0.101,
+                carrier_mass: 0.102,
+                ee_mass: 0.051,
+                ee_inertia: 4.1e-5,
+                payload: 1.01,
+                payload_inertia: 4.3e-4,
+                gravity: 9.8,
+            },
+            friction: FrictionParams {
+                viscous: [0.021, 0.022, 0.023, 0.024],
+                coulomb: [0.21, 0.22, 0.23, 0.24],
+                velocity_scale: 0.051,
+            },
+            limits: Limits {
+                theta_min: [-3.0, -3.01, -3.02, -3.03],
+                theta_max: [3.0, 3.01, 3.02, 3.03],
+                torque_max: [81.0, 82.0, 83.0, 84.0],
+                arm_clearance: 0.021,
+            },
+            singularity: SingularityParams {
+                characteristic_length: 0.11,
+                parallel_threshold: 1.1e-6,
+                serial_threshold: 1.2e-6,
+            },
+        }
+    }
+
+    #[test]
+    fn the_schema_covers_every_field() {
+        let other = all_different();
+        let proto = RobotParams::prototype();
+        let mut p = proto;
+        for s in SCHEMA {
+            // platform.kind has one choice today: it cannot differ.
+            if s.key != "platform.kind" {
+                assert_ne!((s.get)(&other), (s.get)(&proto), "{}: not different", s.key);
+            }
+            assert!((s.set)(&mut p, (s.get)(&other)), "{}", s.key);
+        }
+        assert_eq!(p, other, "a field of RobotParams has no row in SCHEMA");
+    }
+
+    #[test]
+    fn unknown_keys_get_what_to_write_instead() {
+        let h = unknown_key_hint("geometry.h");
+        assert!(h.contains("renamed to `platform.lead`"), "{h}");
+        let h = unknown_key_hint("geometry.l_mm");
+        assert!(
+            h.contains("write `l = ...` in m") && h.contains("mm / 1000"),
+            "{h}"
+        );
+        let h = unknown_key_hint("inertia.paylod");
+        assert!(h.contains("did you mean `inertia.payload`?"), "{h}");
+        let h = unknown_key_hint("limb.attach_angel");
+        assert!(h.contains("did you mean `limb.attach_angle`?"), "{h}");
+        let h = unknown_key_hint("inertia.colour");
+        assert!(h.contains("is not a known key (docs"), "{h}");
+        let h = unknown_key_hint("paylod");
+        assert!(h.contains("did you mean `inertia.payload`?"), "{h}");
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
     }
 
     #[test]
