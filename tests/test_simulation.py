@@ -614,6 +614,9 @@ def test_ctrl_c_interrupts_a_long_run(robot, cycle, monkeypatch):
         return native(*args, **kwargs)
 
     monkeypatch.setattr(_core, "simulate", start_then_run)
+    # Python's own SIGINT handler, whatever an earlier test or library (a Dask cluster of
+    # the session, say) installed: the test is of the native loop's signal check.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         with pytest.raises(KeyboardInterrupt) as ei:
             # About 15 s of work uninterrupted (160 cycles, 8 RK4 steps per period).
@@ -621,6 +624,8 @@ def test_ctrl_c_interrupts_a_long_run(robot, cycle, monkeypatch):
     finally:
         for t in timers:
             t.cancel()
+        signal.signal(signal.SIGINT, previous)
+    assert len(timers) == 1, "sf.simulate did not go through _core.simulate"
     notes = getattr(ei.value, "__notes__", [])
     assert any(n.startswith("simulation interrupted at t = ") for n in notes), notes
 
