@@ -1,12 +1,17 @@
 """The layout tells the architecture: no import cycle among the core's Rust modules (their
-``use crate::...`` lines and inline ``crate::`` paths) nor among the Python package's modules
-(every import, also inside functions, except ``if TYPE_CHECKING:`` blocks)."""
+``use crate::...`` lines and inline ``crate::`` paths, plus calls of inherent methods that
+another module's ``impl`` block defines) nor among the Python package's modules (every
+import, also inside functions, except ``if TYPE_CHECKING:`` blocks)."""
 
 from __future__ import annotations
 
 import ast
 import re
+import shutil
+import subprocess
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).parents[1]
 
@@ -39,19 +44,59 @@ def test_cycle_finder_finds_a_cycle() -> None:
     assert _cycle({"a": {"b"}, "b": {"c"}, "c": set()}) is None
 
 
-def rust_graph(src: Path) -> dict[str, set[str]]:
-    modules: dict[str, Path] = {}
+def _rust_modules(src: Path) -> dict[str, str]:
+    """Module path (``dynamics::mass``) -> its code without comments and unit-test modules
+    (lib.rs left out)."""
+    modules: dict[str, str] = {}
     for f in src.rglob("*.rs"):
-        rel = f.relative_to(src).with_suffix("")
-        parts = list(rel.parts)
+        parts = list(f.relative_to(src).with_suffix("").parts)
         if parts[-1] == "mod":
             parts = parts[:-1]
         if parts == ["lib"]:
             continue
-        modules["::".join(parts)] = f
+        code = "\n".join(ln.split("//", 1)[0] for ln in f.read_text().splitlines())
+        # Unit tests (``#[cfg(test)] mod tests { ... }``) build models to test; not layering.
+        while m := re.search(r"#\[cfg\(test\)\]\s*(?:pub(?:\([\w:]+\))?\s+)?mod\s+\w+\s*\{", code):
+            code = code[: m.start()] + code[m.end() + len(_block(code, m.end() - 1)) + 1 :]
+        modules["::".join(parts)] = code
+    return modules
+
+
+def _block(code: str, open_brace: int) -> str:
+    """The text between the brace at ``open_brace`` and its match."""
+    depth = 0
+    for k in range(open_brace, len(code)):
+        depth += {"{": 1, "}": -1}.get(code[k], 0)
+        if depth == 0:
+            return code[open_brace + 1 : k]
+    return code[open_brace + 1 :]
+
+
+def rust_methods(modules: dict[str, str]) -> dict[tuple[str, str], set[str]]:
+    """``(Type, method)`` -> the modules whose inherent ``impl Type { ... }`` blocks define it
+    (trait impls left out: a trait call resolves through the trait's module, a ``use``)."""
+    methods: dict[tuple[str, str], set[str]] = {}
+    for name, code in modules.items():
+        for m in re.finditer(r"\bimpl(?:\s*<[^>{]*>)?\s+(\w+)(?:<[^>{]*>)?\s*\{", code):
+            for fn in re.findall(r"\bfn\s+(\w+)", _block(code, m.end() - 1)):
+                methods.setdefault((m.group(1), fn), set()).add(name)
+    return methods
+
+
+def _unit(a: str, b: str) -> bool:
+    """A module, its submodules and its parent are one unit."""
+    return a == b or a.startswith(b + "::") or b.startswith(a + "::")
+
+
+def rust_graph(src: Path) -> dict[str, set[str]]:
+    """Module -> the modules it depends on: ``use crate::`` and inline ``crate::`` paths, and
+    calls of inherent methods defined in another module's ``impl`` block (an ``impl Model``
+    spread over modules hides such edges from the ``use`` lines): ``Type::f(`` resolves
+    through the type, ``.f(`` by name when exactly one module defines an inherent ``f`` of a
+    type the caller names."""
+    modules = _rust_modules(src)
     graph: dict[str, set[str]] = {m: set() for m in modules}
-    for name, f in modules.items():
-        code = "\n".join(ln.split("//", 1)[0] for ln in f.read_text().splitlines())  # drop comments
+    for name, code in modules.items():
         paths: list[str] = []
         for stmt in re.findall(r"\buse\s+crate::([^;]+);", code):
             stmt = re.sub(r"\s+", "", stmt)
@@ -65,19 +110,91 @@ def rust_graph(src: Path) -> dict[str, set[str]]:
             segs = p.split("::")
             prefixes = ("::".join(segs[:k]) for k in range(len(segs), 0, -1))
             target = next((t for t in prefixes if t in modules), None)
-            # A module, its submodules and its parent are one unit.
-            if target is None or target == name:
-                continue
-            if target.startswith(name + "::") or name.startswith(target + "::"):
-                continue
-            graph[name].add(target)
+            if target is not None and not _unit(target, name):
+                graph[name].add(target)
+    methods = rust_methods(modules)
+    for name, code in modules.items():
+        targets: set[str] = set()
+        for ty, fn in re.findall(r"\b([A-Z]\w*)::(\w+)\s*[(:<]", code):
+            targets |= methods.get((ty, fn), set())
+        # A method call ``.f(`` on a type the module names (``Model``, not a ``Vec`` whose
+        # ``len`` shares its name with some type's inherent ``len``).
+        by_name: dict[str, set[str]] = {}
+        for (ty, fn), defs in methods.items():
+            if re.search(rf"\b{ty}\b", code):
+                by_name.setdefault(fn, set()).update(defs)
+        for fn in re.findall(r"\.(\w+)\s*(?:::<[^>]*>)?\(", code):
+            if len(by_name.get(fn, ())) == 1:
+                targets |= by_name[fn]
+        graph[name] |= {t for t in targets if not _unit(t, name)}
     return graph
+
+
+def test_rust_graph_sees_a_cycle_through_an_impl_spread_over_modules(tmp_path: Path) -> None:
+    """No ``use`` line closes the cycle: ``Model::new`` (in a) calls ``find_home``, defined by
+    b's ``impl Model``, and b uses a."""
+    (tmp_path / "lib.rs").write_text("pub mod a;\npub mod b;\n")
+    (tmp_path / "a.rs").write_text(
+        "pub struct Model { x: f64 }\n"
+        "impl Model {\n    pub fn new() -> Model {\n        let m = Model { x: 0.0 };\n"
+        "        m.find_home();\n        m\n    }\n}\n"
+    )
+    (tmp_path / "b.rs").write_text(
+        "use crate::a::Model;\n"
+        "impl Model {\n    pub(crate) fn find_home(&self) -> f64 { self.x }\n}\n"
+    )
+    graph = rust_graph(tmp_path)
+    assert graph == {"a": {"b"}, "b": {"a"}}
+    assert _cycle(graph) == ["a", "b", "a"]
+    # A call through the type's path counts too; a trait method of the same name does not.
+    (tmp_path / "a.rs").write_text(
+        "pub struct Model;\npub trait Home { fn find_home(&self); }\n"
+        "impl Home for Model { fn find_home(&self) {} }\n"
+        "pub fn build() { Model::find_home(&Model); }\n"
+    )
+    assert rust_graph(tmp_path) == {"a": {"b"}, "b": {"a"}}
+    (tmp_path / "a.rs").write_text("pub struct Model;\n")
+    assert _cycle(rust_graph(tmp_path)) is None
+
+
+def test_rust_graph_finds_the_old_kinematics_config_cycle(tmp_path: Path) -> None:
+    """On 279b0e0 (before model.rs) ``Model::new`` in kinematics.rs called ``find_home`` of
+    config.rs, which uses kinematics: the check must fail on that tree."""
+    git = shutil.which("git")
+    old = "279b0e0"
+    if (
+        git is None
+        or subprocess.run(
+            [git, "-C", str(ROOT), "cat-file", "-e", old], capture_output=True
+        ).returncode
+    ):
+        pytest.skip(f"git history with {old} not available")
+    files = subprocess.run(
+        [git, "-C", str(ROOT), "ls-tree", "-r", "--name-only", old, "crates/schoenflies/src"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
+    for f in files:
+        out = tmp_path / Path(f).relative_to("crates/schoenflies/src")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_bytes(
+            subprocess.run(
+                [git, "-C", str(ROOT), "show", f"{old}:{f}"], capture_output=True, check=True
+            ).stdout
+        )
+    graph = rust_graph(tmp_path)
+    assert "config" in graph["kinematics"] and "kinematics" in graph["config"]
+    assert _cycle(graph) is not None
 
 
 def test_core_modules_have_no_import_cycle() -> None:
     graph = rust_graph(ROOT / "crates" / "schoenflies" / "src")
     assert {"params", "platform", "kinematics", "mode", "error"} <= set(graph)
     assert "mode" in graph["kinematics"] and "platform" in graph["kinematics"]
+    # Construction sits above what it uses: model -> config (find_home calls usable) -> kinematics.
+    assert {"config", "kinematics"} <= graph["model"] and "kinematics" in graph["config"]
+    assert not any("model" in deps for deps in graph.values())
     assert _cycle(graph) is None, f"import cycle: {' -> '.join(_cycle(graph) or [])}"
 
 

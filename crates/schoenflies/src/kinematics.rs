@@ -67,15 +67,6 @@ fn wrap_half_turns(a: f64) -> f64 {
     }
 }
 
-/// `Rz(pan) Ry(tilt)`.
-fn arm_frame(pan: f64, tilt: f64) -> Matrix3<f64> {
-    let (sp, cp) = pan.sin_cos();
-    let (st, ct) = tilt.sin_cos();
-    let rz = Matrix3::new(cp, -sp, 0.0, sp, cp, 0.0, 0.0, 0.0, 1.0);
-    let ry = Matrix3::new(ct, 0.0, st, 0.0, 1.0, 0.0, -st, 0.0, ct);
-    rz * ry
-}
-
 const FK_MAX_ITERATIONS: usize = 60;
 
 /// Largest loop-closure miss [m] for which a `(pose, theta)` pair given by a caller counts as
@@ -83,36 +74,6 @@ const FK_MAX_ITERATIONS: usize = 60;
 pub const CONSISTENCY_TOLERANCE: f64 = 1e-7;
 
 impl Model {
-    /// Validate the parameters, precompute the frames and check that the robot assembles
-    /// (some pose below the base centre is reachable in the working mode).
-    pub fn new(params: RobotParams) -> Result<Model> {
-        params.validate()?;
-        let limbs = core::array::from_fn(|i| {
-            let lp = &params.limbs[i];
-            let rot = arm_frame(lp.pan, lp.tilt);
-            LimbFrame {
-                a: Vector3::from(lp.base),
-                rot,
-                rot_t: rot.transpose(),
-                u: rot.column(2).into_owned(),
-            }
-        });
-        let platform = Platform::new(
-            &params.platform,
-            params.geometry.r,
-            params.limbs.map(|l| l.attach_angle),
-            params.limbs.map(|l| l.platform),
-        );
-        let mut model = Model {
-            params,
-            limbs,
-            platform,
-            home: Vector4::zeros(),
-        };
-        model.home = model.find_home()?;
-        Ok(model)
-    }
-
     /// Arm direction `e_i(theta)` (unit) in the base frame.
     #[inline]
     pub fn arm_direction(&self, i: usize, theta: f64) -> Vector3<f64> {

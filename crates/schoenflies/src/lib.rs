@@ -20,6 +20,7 @@ mod fastmath;
 pub mod jacobian;
 pub mod kinematics;
 pub mod mode;
+pub mod model;
 pub mod params;
 pub mod platform;
 pub mod sim;
