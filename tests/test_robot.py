@@ -268,3 +268,81 @@ def test_workspace_map(robot):
         robot.workspace(resolution=0.0)
     with pytest.raises(sf.ParameterError, match="increasing"):
         robot.workspace(x=(0.1, -0.1))
+
+
+def test_platform_transmission_from_the_core_against_the_robot_file(robots):
+    """The native transmission (what Python's drawing, MJCF and MuJoCo plant read) against
+    numpy formulas written from the robot file, and its rates against central differences."""
+    robot = robots
+    p = robot.params
+    pf = robot.platform
+    axis = np.asarray(p["platform.axis"], dtype=float)
+    np.testing.assert_allclose(pf.axis, axis / np.linalg.norm(axis), atol=1e-15)
+    assert pf.kind == p["platform.kind"]
+    assert pf.lead == pytest.approx(p["platform.lead"] / (2 * np.pi), rel=1e-15)
+    assert pf.offset == p["platform.offset"]
+    assert pf.phi_limits == (p["platform.phi_min"], p["platform.phi_max"])
+    assert pf.slider == tuple(s == "slider" for s in p["limb.platform"])
+    g = np.asarray(p["limb.attach_angle"])
+    r = p["geometry.r"]
+    np.testing.assert_allclose(
+        pf.attach, np.column_stack([r * np.cos(g), r * np.sin(g), np.zeros(4)]), atol=1e-15
+    )
+
+    poses = random_poses(robot, 50, seed=5)
+    travel = p["platform.offset"] + p["platform.lead"] * poses[:, 3] / (2 * np.pi)
+    np.testing.assert_allclose(robot.slider_travel(poses), travel, atol=1e-14)
+    assert isinstance(robot.slider_travel(poses[0]), float)
+    np.testing.assert_allclose(
+        robot.slider_centre(poses), poses[:, :3] + travel[:, None] * pf.axis, atol=1e-14
+    )
+    joints = robot.platform_joints(poses)
+    assert joints.shape == (50, 4, 3) and robot.platform_joints(poses[0]).shape == (4, 3)
+    for k in range(50):
+        _, ref = ref_points(p, poses[k], np.zeros(4))
+        np.testing.assert_allclose(joints[k], ref, atol=1e-14)
+
+    rng = np.random.default_rng(3)
+    eps = 1e-6
+    for k in range(5):
+        v = rng.normal(size=4)
+        fd = robot.platform_joints(poses[k] + eps * v) - robot.platform_joints(poses[k] - eps * v)
+        np.testing.assert_allclose(robot.platform_joint_velocities(v), fd / (2 * eps), atol=1e-9)
+        fd = robot.slider_travel(poses[k] + eps * v) - robot.slider_travel(poses[k] - eps * v)
+        assert robot.slider_travel_rate(v) == pytest.approx(fd / (2 * eps), abs=1e-9)
+
+
+def test_arm_frames_from_the_core_against_the_robot_file(robots):
+    robot = robots
+    p = robot.params
+    frames = robot.arm_frames
+    for i in range(4):
+        pan, tilt = p["limb.pan"][i], p["limb.tilt"][i]
+        rz = np.array([[np.cos(pan), -np.sin(pan), 0], [np.sin(pan), np.cos(pan), 0], [0, 0, 1]])
+        ry = np.array(
+            [[np.cos(tilt), 0, np.sin(tilt)], [0, 1, 0], [-np.sin(tilt), 0, np.cos(tilt)]]
+        )
+        np.testing.assert_allclose(frames[i], rz @ ry, atol=1e-15)
+    # u_i is the hinge axis: the elbow moves perpendicular to it for every theta.
+    _, elbows, _ = robot.loop_geometry(robot.home)
+    bases = np.asarray(p["limb.base"])
+    np.testing.assert_allclose(np.einsum("ij,ij->i", elbows - bases, robot.arm_axes), 0, atol=1e-14)
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda r, x: r.platform_joints(x),
+        lambda r, x: r.slider_centre(x),
+        lambda r, x: r.slider_travel(x),
+        lambda r, x: r.slider_travel_rate(x),
+        lambda r, x: r.platform_joint_velocities(x),
+    ],
+)
+def test_platform_functions_reject_bad_input(robot, call):
+    bad = np.tile(robot.home, (3, 1))
+    bad[2, 3] = np.nan
+    with pytest.raises(sf.ParameterError, match=r"^pose(_dot)? has a non-finite .* sample 2$"):
+        call(robot, bad)
+    with pytest.raises(sf.ParameterError, match=r"shape \(4,\) or \(N, 4\)"):
+        call(robot, np.zeros(3))

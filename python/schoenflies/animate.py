@@ -92,8 +92,7 @@ def draw_frame(
             )
     for on_slider, colour, name in ((True, _SLIDER, "slider"), (False, _CARRIER, "carrier")):
         idx = [i for i in range(4) if geo.slider[i] == on_slider]
-        travel = (geo.offset + geo.lead * pose[3]) if on_slider else 0.0
-        p = pose[:3] + travel * geo.axis
+        p = robot.slider_centre(pose) if on_slider else pose[:3]
         pts = np.array([x for i in idx for x in (p, joints[i])] + [p]) * mm
         ax.plot(*pts.T, color=colour, lw=4.0, solid_capstyle="round", label=f"{name} sub-platform")
     r = float(f["geometry.r"])

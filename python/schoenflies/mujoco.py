@@ -94,11 +94,6 @@ def _rz(a: float) -> FloatArray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def _ry(a: float) -> FloatArray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
 def _quat_of(m: FloatArray) -> FloatArray:
     """Unit quaternion ``(w, x, y, z)`` of a rotation matrix (Shepperd's method)."""
     t = np.trace(m)
@@ -151,28 +146,23 @@ class _Geometry:
     """Everything of the robot the MJCF and the assembly need, in SI."""
 
     base: FloatArray  # (4, 3) A_i
-    frames: FloatArray  # (4, 3, 3) R_i
+    frames: FloatArray  # (4, 3, 3) R_i, the core's
     slider: tuple[bool, ...]  # limb i on the slider
     b: float
     link: float  # l
-    offset: float  # slider travel at phi = 0 [m]
-    lead: float  # h / 2 pi
-    axis: FloatArray  # (3,) unit axis of the transmission
+    lead: float  # h / 2 pi [m/rad], the core's
+    axis: FloatArray  # (3,) unit axis of the transmission, the core's
 
     @classmethod
     def of(cls, robot: Robot) -> _Geometry:
         f = robot.params
-        pan = np.asarray(f["limb.pan"], dtype=float)
-        tilt = np.asarray(f["limb.tilt"], dtype=float)
-        frames = np.stack([_rz(pan[i]) @ _ry(tilt[i]) for i in range(4)])
         pf = robot.platform
         return cls(
             base=np.asarray(f["limb.base"], dtype=float),
-            frames=frames,
+            frames=robot.arm_frames,
             slider=pf.slider,
             b=float(f["geometry.b"]),
             link=float(f["geometry.l"]),
-            offset=pf.offset,
             lead=pf.lead,
             axis=pf.axis,
         )
@@ -225,7 +215,7 @@ def to_mjcf(
     m_low = float(f["inertia.carrier_mass"])
     m_ee = float(f["inertia.ee_mass"]) + float(f["inertia.payload"])
     i_ee = float(f["inertia.ee_inertia"]) + float(f["inertia.payload_inertia"])
-    travel0 = float(geo.offset + geo.lead * pose0[3])
+    travel0 = float(robot.slider_travel(pose0))
     solref = _v(SOLVER["solref"])
     solimp = _v(SOLVER["solimp"])
     tiny = 1e-9  # inertia of bodies whose rotation is locked (MuJoCo wants it positive)
@@ -482,15 +472,15 @@ class MujocoPlant:
         d.qvel[self._v_theta] = theta_dot
         d.qpos[self._q_pose] = p
         d.qvel[self._v_pose] = pd
-        d.qpos[self._q_screw] = geo.offset + geo.lead * p[3]
-        d.qvel[self._v_screw] = geo.lead * pd[3]
+        d.qpos[self._q_screw] = self.robot.slider_travel(p)
+        d.qvel[self._v_screw] = self.robot.slider_travel_rate(pd)
+        cdots = self.robot.platform_joint_velocities(pd)
         for i in range(4):
             arm = geo.frames[i] @ _rz(float(theta[i]))
             u = geo.frames[i][:, 2]
             n = (joints[i] - elbows[i]) / geo.link
             bdot = theta_dot[i] * np.cross(u, elbows[i] - geo.base[i])
-            cdot = pd[:3] + (geo.lead * pd[3] if geo.slider[i] else 0.0) * geo.axis
-            omega = np.cross(n, cdot - bdot) / geo.link  # rod rate, no spin [rad/s]
+            omega = np.cross(n, cdots[i] - bdot) / geo.link  # rod rate, no spin [rad/s]
             for k in range(2):
                 r0 = self._rod_quat0[i][k]
                 ball = _align_x(r0.T @ (arm.T @ n))  # rotation within the rod's ref frame
@@ -568,15 +558,15 @@ class MujocoPlant:
         pos, vel = d.efc_pos[eq], d.efc_vel[eq]
         connect = float(np.max(np.linalg.norm(pos[:24].reshape(8, 3), axis=1)))
         theta, p = self.theta, self.pose
-        transmission = float(d.qpos[self._q_screw] - geo.offset - geo.lead * p[3])
+        # MuJoCo's travel minus the core's at MuJoCo's phi.
+        transmission = float(d.qpos[self._q_screw] - self.robot.slider_travel(p))
+        joints = self.robot.platform_joints(p)
         loop = 0.0
         for i in range(4):
             e = geo.frames[i] @ np.array([math.cos(theta[i]), math.sin(theta[i]), 0.0])
             bi = geo.base[i] + geo.b * e
-            g_i = self.robot.params["limb.attach_angle"][i]
-            r = self.robot.params["geometry.r"]
-            ci = p[:3] + np.array([r * math.cos(g_i), r * math.sin(g_i), 0.0])
-            ci = ci + (d.qpos[self._q_screw] * geo.axis if geo.slider[i] else 0.0)
+            # The core's C_i, its slider part moved to MuJoCo's own travel coordinate.
+            ci = joints[i] + (transmission * geo.axis if geo.slider[i] else 0.0)
             loop = max(loop, abs(float(np.linalg.norm(ci - bi)) - geo.link))
         return {
             "connect": connect,

@@ -123,9 +123,10 @@ class Usability:
 
 @dataclass(frozen=True)
 class Platform:
-    """The platform transmission (``[platform]`` and ``limb.platform``; see
-    ``docs/kinematics.md``): the slider travels by ``offset + lead phi`` along ``axis``
-    relative to the carrier, whose centre is ``p``."""
+    """The platform transmission as the core holds it (``[platform]`` and ``limb.platform``;
+    see ``docs/kinematics.md``): the slider travels by ``offset + lead phi`` along ``axis``
+    relative to the carrier, whose centre is ``p``. The positions follow from the core:
+    :meth:`Robot.slider_travel`, :meth:`Robot.slider_centre`, :meth:`Robot.platform_joints`."""
 
     kind: str
     axis: FloatArray  # unit, base frame
@@ -133,15 +134,7 @@ class Platform:
     offset: float  # [m]
     phi_limits: tuple[float, float]  # [rad]
     slider: tuple[bool, ...]  # per limb: on the slider
-
-    def travel(self, phi: ArrayLike) -> Any:
-        """Slider travel ``offset + lead phi`` [m]."""
-        return self.offset + self.lead * np.asarray(phi, dtype=np.float64)
-
-    def slider_centre(self, pose: ArrayLike) -> FloatArray:
-        """Centre of the slider ``p + travel(phi) axis`` [m], shape ``(3,)`` or ``(N, 3)``."""
-        p = np.asarray(pose, dtype=np.float64)
-        return p[..., :3] + self.travel(p[..., 3])[..., None] * self.axis
+    attach: FloatArray  # (4, 3) platform-joint offsets r (cos g_i, sin g_i, 0) [m]
 
 
 @dataclass(frozen=True)
@@ -325,16 +318,54 @@ class Robot:
     @property
     def platform(self) -> Platform:
         """The platform transmission (the one place that defines the mobile platform)."""
-        f = self._flat
-        axis = np.asarray(f["platform.axis"], dtype=np.float64)
+        d = self._model.platform
         return Platform(
-            kind=str(f["platform.kind"]),
-            axis=axis / np.linalg.norm(axis),
-            lead=self.lead,
-            offset=float(f["platform.offset"]),
-            phi_limits=(float(f["platform.phi_min"]), float(f["platform.phi_max"])),
-            slider=tuple(s == "slider" for s in f["limb.platform"]),
+            kind=str(d["kind"]),
+            axis=np.asarray(d["axis"]),
+            lead=float(d["lead"]),
+            offset=float(d["offset"]),
+            phi_limits=(float(d["phi_min"]), float(d["phi_max"])),
+            slider=tuple(bool(s) for s in d["slider"]),
+            attach=np.asarray(d["attach"]),
         )
+
+    @property
+    def arm_frames(self) -> FloatArray:
+        """Arm frames ``R_i = Rz(pan_i) Ry(tilt_i)``, shape ``(4, 3, 3)``."""
+        return np.asarray(self._model.arm_frames)
+
+    @property
+    def arm_axes(self) -> FloatArray:
+        """Actuated axes ``u_i = R_i e_z`` (unit, base frame), shape ``(4, 3)``."""
+        return self.arm_frames[:, :, 2]
+
+    def slider_travel(self, pose: ArrayLike) -> Any:
+        """Slider travel relative to the carrier, ``offset + lead phi`` [m]: a float, or
+        ``(N,)`` for ``(N, 4)`` poses."""
+        p, single = as_batch(pose, "pose")
+        return _out(self._model.slider_travel(p), single)
+
+    def slider_travel_rate(self, pose_dot: ArrayLike) -> Any:
+        """Rate of the slider travel, ``lead phi_dot`` [m/s]: a float, or ``(N,)``."""
+        v, single = as_batch(pose_dot, "pose_dot")
+        return _out(self._model.slider_travel_rate(v), single)
+
+    def slider_centre(self, pose: ArrayLike) -> FloatArray:
+        """Centre of the slider ``p + (offset + lead phi) axis`` [m], ``(3,)`` or ``(N, 3)``."""
+        p, single = as_batch(pose, "pose")
+        return _out(self._model.slider_centre(p), single)
+
+    def platform_joints(self, pose: ArrayLike) -> FloatArray:
+        """Platform joints ``C_i(pose)`` [m], ``(4, 3)`` or ``(N, 4, 3)`` (no inverse geometry:
+        defined for any pose)."""
+        p, single = as_batch(pose, "pose")
+        return _out(self._model.platform_joints(p), single)
+
+    def platform_joint_velocities(self, pose_dot: ArrayLike) -> FloatArray:
+        """Platform-joint velocities ``Cdot_i`` [m/s] for a platform velocity ``pose_dot``
+        [m/s, m/s, m/s, rad/s], ``(4, 3)`` or ``(N, 4, 3)``."""
+        v, single = as_batch(pose_dot, "pose_dot")
+        return _out(self._model.platform_joint_velocities(v), single)
 
     @property
     def joint_limits(self) -> tuple[FloatArray, FloatArray]:
@@ -504,11 +535,7 @@ class Robot:
             outward = float(np.dot(elbows[i, :2] - bases[i, :2], bases[i, :2])) > 0.0
             limbs.append(LimbMode(i + 1, mode[i], elbows[i], outward))
         dist = self.arm_distances(theta)
-        tilt = np.array(self._flat["limb.tilt"])
-        pan = np.array(self._flat["limb.pan"])
-        axes = np.stack(
-            [np.cos(pan) * np.sin(tilt), np.sin(pan) * np.sin(tilt), np.cos(tilt)], axis=1
-        )
+        axes = self.arm_axes
         clearance = float(self._flat["limits.arm_clearance"])
         pairs = []
         for (a, b), d in zip(_ARM_PAIRS, dist, strict=True):

@@ -22,12 +22,47 @@ pub struct Model {
 }
 
 impl Model {
+    /// `f(row, out_row)` for every row of an `(N, 4)` input (checked finite, errors naming
+    /// `name` and the sample), into an `(N, width)` array, without the GIL.
+    fn per_pose(
+        &self,
+        py: Python<'_>,
+        input: &PyReadonlyArray2<'_, f64>,
+        name: &'static str,
+        width: usize,
+        f: impl Fn(&nalgebra::Vector4<f64>, &mut [f64]) + Send + Sync,
+    ) -> PyResult<Array2<f64>> {
+        let v = rows4(input, name)?;
+        py.detach(|| -> Result<Array2<f64>, Error> {
+            let n = v.nrows();
+            let mut out = Array2::zeros((n, width));
+            let mut buf = [0.0; 12];
+            for k in 0..n {
+                let p = row(&v, k);
+                schoenflies::error::check_finite_at(name, p.as_slice(), k)?;
+                f(&p, &mut buf[..width]);
+                for c in 0..width {
+                    out[(k, c)] = buf[c];
+                }
+            }
+            Ok(out)
+        })
+        .map_err(to_pyerr)
+    }
+
     fn mode(&self, mode: Option<&str>) -> PyResult<Mode> {
         match mode {
             None => Ok(self.inner.params.mode),
             Some(s) => conv::mode(s, "mode"),
         }
     }
+}
+
+/// `(N, 12)` -> `(N, 4, 3)`.
+fn to_n43(a: Array2<f64>) -> Array3<f64> {
+    let n = a.nrows();
+    a.into_shape_with_order((n, N_LIMBS, 3))
+        .expect("(N, 12) is (N, 4, 3)")
 }
 
 fn put4(out: &mut Array2<f64>, k: usize, v: &nalgebra::Vector4<f64>) {
@@ -83,6 +118,104 @@ impl Model {
     #[getter]
     fn lead(&self) -> f64 {
         self.inner.platform.lead
+    }
+
+    /// The platform transmission as the core holds it: dict with `kind` (str), `axis` (3,)
+    /// unit, base frame, `lead` (h / 2 pi [m/rad]), `offset` [m], `phi_min`, `phi_max` [rad],
+    /// `slider` (4 bools: limb on the slider), `attach` (4, 3) platform-joint offsets [m].
+    #[getter]
+    fn platform<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let pf = &self.inner.platform;
+        let d = PyDict::new(py);
+        d.set_item("kind", pf.kind.name())?;
+        d.set_item(
+            "axis",
+            Array1::from_iter(pf.axis.iter().copied()).into_pyarray(py),
+        )?;
+        d.set_item("lead", pf.lead)?;
+        d.set_item("offset", pf.offset)?;
+        d.set_item("phi_min", pf.phi_min)?;
+        d.set_item("phi_max", pf.phi_max)?;
+        d.set_item("slider", pf.slider.map(|s| s > 0.0).to_vec())?;
+        let attach = Array2::from_shape_fn((N_LIMBS, 3), |(i, c)| pf.attach[i][c]);
+        d.set_item("attach", attach.into_pyarray(py))?;
+        Ok(d)
+    }
+
+    /// Arm frames `R_i = Rz(pan_i) Ry(tilt_i)`, `(4, 3, 3)`; column 2 is the actuated axis `u_i`.
+    #[getter]
+    fn arm_frames<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f64>> {
+        let lf = &self.inner.limbs;
+        Array3::from_shape_fn((N_LIMBS, 3, 3), |(i, r, c)| lf[i].rot[(r, c)]).into_pyarray(py)
+    }
+
+    /// Slider travel relative to the carrier `offset + lead phi` at each pose, `(N,)` [m].
+    fn slider_travel<'py>(
+        &self,
+        py: Python<'py>,
+        pose: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let pf = &self.inner.platform;
+        self.per_pose(py, &pose, "pose", 1, |p, o| o[0] = pf.travel(p[3]))
+            .map(|a| a.column(0).to_owned())
+            .map(|a| a.into_pyarray(py))
+    }
+
+    /// Rate of the slider travel `lead phi_dot` at each platform velocity, `(N,)` [m/s].
+    fn slider_travel_rate<'py>(
+        &self,
+        py: Python<'py>,
+        pose_dot: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let pf = &self.inner.platform;
+        self.per_pose(py, &pose_dot, "pose_dot", 1, |p, o| {
+            o[0] = pf.travel_rate(p[3])
+        })
+        .map(|a| a.column(0).to_owned())
+        .map(|a| a.into_pyarray(py))
+    }
+
+    /// Centre of the slider `p + (offset + lead phi) axis` at each pose, `(N, 3)` [m].
+    fn slider_centre<'py>(
+        &self,
+        py: Python<'py>,
+        pose: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let pf = &self.inner.platform;
+        self.per_pose(py, &pose, "pose", 3, |p, o| {
+            o.copy_from_slice(pf.slider_centre(p).as_slice())
+        })
+        .map(|a| a.into_pyarray(py))
+    }
+
+    /// Platform joints `C_i(pose)`, `(N, 4, 3)` [m] (no inverse geometry needed).
+    fn platform_joints<'py>(
+        &self,
+        py: Python<'py>,
+        pose: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let pf = &self.inner.platform;
+        self.per_pose(py, &pose, "pose", 12, |p, o| {
+            for i in 0..N_LIMBS {
+                o[3 * i..3 * i + 3].copy_from_slice(pf.joint(i, p).as_slice());
+            }
+        })
+        .map(|a| to_n43(a).into_pyarray(py))
+    }
+
+    /// Platform-joint velocities `Cdot_i(pose_dot)`, `(N, 4, 3)` [m/s].
+    fn platform_joint_velocities<'py>(
+        &self,
+        py: Python<'py>,
+        pose_dot: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let pf = &self.inner.platform;
+        self.per_pose(py, &pose_dot, "pose_dot", 12, |p, o| {
+            for i in 0..N_LIMBS {
+                o[3 * i..3 * i + 3].copy_from_slice(pf.joint_velocity(i, p).as_slice());
+            }
+        })
+        .map(|a| to_n43(a).into_pyarray(py))
     }
 
     #[pyo3(signature = (pose, mode=None))]

@@ -147,6 +147,12 @@ impl Platform {
         self.offset + self.lead * phi
     }
 
+    /// Rate of the slider's travel relative to the carrier, `lead phi_dot` [m/s].
+    #[inline]
+    pub fn travel_rate(&self, phi_dot: f64) -> f64 {
+        self.lead * phi_dot
+    }
+
     /// Centre of the slider at `pose`: `p + (offset + lead phi) axis` [m].
     #[inline]
     pub fn slider_centre(&self, pose: &Vector4<f64>) -> Vector3<f64> {
@@ -168,7 +174,7 @@ impl Platform {
     /// `Cdot_i` for a platform velocity `pose_dot` [m/s].
     #[inline]
     pub fn joint_velocity(&self, i: usize, pose_dot: &Vector4<f64>) -> Vector3<f64> {
-        let k = self.slider[i] * self.lead * pose_dot[3];
+        let k = self.slider[i] * self.travel_rate(pose_dot[3]);
         Vector3::new(
             pose_dot[0] + k * self.axis.x,
             pose_dot[1] + k * self.axis.y,
