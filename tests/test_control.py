@@ -41,6 +41,15 @@ def test_bad_gains_name_the_field(make, key):
     assert key in str(ei.value)
 
 
+def test_gain_errors_carry_the_laws_unit():
+    """One finite-number check (``_checks.real``), the unit from the core's law registry."""
+    with pytest.raises(sf.ParameterError, match=r"^kp = nan N m/rad must be finite$"):
+        PD(kp=math.nan, kd=1.0)
+    with pytest.raises(sf.ParameterError, match=r"^kp = -1.0 1/s\^2 must be >= 0$"):
+        ComputedTorque(kp=-1.0)
+    assert PIDComputedTorque(integral_limit=math.inf).integral_limit == math.inf
+
+
 def test_a_divergent_integral_gain_is_refused_before_the_run(robot):
     # e''' + kd e'' + kp e' + ki e = 0 needs ki < kp kd (9.55e5 1/s^3 here).
     PIDComputedTorque(kp=955.0, kd=1000.0, ki=9.5e5).build(robot)

@@ -50,13 +50,10 @@ MODELS = ("lumped", "rigid")
 FRICTIONS = ("paper", "params", "none")
 
 
-def _gain(name: str, value: Any, allow_inf: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ParameterError(f"{name} = {value!r} must be a number", key=name, value=value)
-    v = float(value)
-    if math.isnan(v) or (math.isinf(v) and not allow_inf) or v < 0.0:
-        raise ParameterError(f"{name} = {v!r} must be finite and >= 0", key=name, value=v)
-    return v
+#: Unit of every gain of every registered law, from the core's registry (for the messages).
+_GAIN_UNITS: dict[str, dict[str, str]] = {
+    law: {name: unit for name, unit, _ in gains} for law, (_, gains) in _core.control_laws().items()
+}
 
 
 def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:
@@ -116,13 +113,22 @@ class Controller:
         raise NotImplementedError(f"{type(self).__name__} is not a built-in law")
 
     def __post_init__(self) -> None:
+        units = _GAIN_UNITS.get(self.law or "", {})
         for name in ("kp", "kd", "lam", "ki"):
             if hasattr(self, name):
-                object.__setattr__(self, name, _gain(name, getattr(self, name)))
+                value = _checks.real(
+                    name, getattr(self, name), nonneg=True, unit=units.get(name, "")
+                )
+                object.__setattr__(self, name, value)
         if hasattr(self, "integral_limit"):
-            object.__setattr__(
-                self, "integral_limit", _gain("integral_limit", self.integral_limit, True)
+            value = _checks.real(
+                "integral_limit",
+                self.integral_limit,
+                nonneg=True,
+                allow_inf=True,
+                unit=units.get("integral_limit", ""),
             )
+            object.__setattr__(self, "integral_limit", value)
         if hasattr(self, "model"):
             _choice("model", self.model, MODELS)  # type: ignore[attr-defined]
         if hasattr(self, "friction"):
