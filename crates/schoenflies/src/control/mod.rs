@@ -534,6 +534,42 @@ pub(crate) mod tests {
         }
     }
 
+    /// The mass model keeps its own copy of the transmission (its derived `pose_mass`,
+    /// `pose_gravity`); one from another robot is refused, by the law and by the plant.
+    #[test]
+    fn a_mass_model_of_another_transmission_is_refused() {
+        let (model, ..) = setup();
+        let mut other = RobotParams::i4l();
+        other.mass = model.params.mass;
+        let mass = MassModel::lumped(&other);
+        assert_ne!(mass.platform, model.platform);
+        let cm = ControllerModel {
+            model,
+            mass,
+            friction: Friction::none(),
+        };
+        assert!(matches!(
+            build("computed_torque", &[], &cm),
+            Err(Error::Parameter {
+                key: "controller_robot",
+                ..
+            })
+        ));
+        assert!(matches!(
+            crate::sim::TaskSpacePlant::new(&model, mass, Friction::none(), 1),
+            Err(Error::Parameter { key: "plant", .. })
+        ));
+        let own = MassModel::lumped(&model.params);
+        assert!(crate::sim::TaskSpacePlant::new(&model, own, Friction::none(), 1).is_ok());
+        let cm = ControllerModel { mass: own, ..cm };
+        assert!(build(
+            "computed_torque",
+            &[("kp", 100.0), ("kd", 20.0), ("lam", 0.0)],
+            &cm
+        )
+        .is_ok());
+    }
+
     #[test]
     fn another_geometry_is_refused() {
         let (model, ..) = setup();

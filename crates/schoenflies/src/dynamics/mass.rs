@@ -77,7 +77,10 @@ pub struct MassModel {
     pub gravity: f64,
     /// `b` [m] (the elbow radius), copied from the geometry.
     pub arm_length: f64,
-    /// The platform transmission (the sub-platform velocity maps and heights).
+    /// The platform transmission the derived `pose_mass` / `pose_gravity` were built for (the
+    /// sub-platform velocity maps and heights). A copy of the robot's `Model::platform`: the
+    /// plant ([`TaskSpacePlant::new`](crate::sim::TaskSpacePlant::new)) and the control laws
+    /// ([`control::build`](crate::control::build)) refuse a mass model whose copy differs.
     pub platform: Platform,
     /// Pose-space mass matrix of the platform terms,
     /// `W = m_s H_s^T H_s + m_c H_c^T H_c + I_z e_4 e_4^T` (derived; see [`MassModel::refresh`]).
