@@ -87,15 +87,21 @@ def test_replace_derives_a_validated_copy(robot):
 
 
 def test_the_native_loader_refuses_booleans_as_numbers(robot):
-    # Python's True is an int: the core's loader must not read it as 1.0.
+    # Python's True is an int: neither the Python check of a robot dict nor, behind it, the
+    # core's own loader (called directly here) may read it as 1.0.
+    from schoenflies import _core
+
     flat = dict(robot.params)
     for key, bad in [
         ("inertia.payload", True),
         ("friction.viscous", [0.02, False, 0.02, 0.02]),
         ("limb.base", [[0.28, 0.114, 0.0]] * 3 + [[True, 0.0, 0.0]]),
     ]:
-        with pytest.raises(sf.ParameterError, match="not True/False") as ei:
+        with pytest.raises(sf.ParameterError, match="must be a number") as ei:
             sf.Robot({**flat, key: bad})
+        assert ei.value.key.startswith(key)  # the Python check names the element too
+        with pytest.raises(sf.ParameterError, match="not True/False") as ei:
+            _core.Model({**flat, key: bad})
         assert ei.value.key == key
 
 
