@@ -4,6 +4,7 @@ used as the reference the native core is tested against."""
 from __future__ import annotations
 
 import os
+import signal
 
 import matplotlib
 import numpy as np
@@ -17,6 +18,16 @@ matplotlib.use("Agg")
 settings.register_profile("ci", max_examples=200, deadline=None, derandomize=True)
 settings.register_profile("dev", max_examples=100, deadline=None)
 settings.load_profile("ci" if os.environ.get("CI") else "dev")
+
+
+@pytest.fixture(autouse=True)
+def _python_sigint_handler():
+    """Every test starts with Python's own SIGINT handler (KeyboardInterrupt): a library
+    started by an earlier test (the session's Dask cluster, say) may have replaced it, and
+    the Ctrl-C tests are of the native loops' signal checks, not of that library."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
 
 
 @pytest.fixture(scope="session")
