@@ -376,7 +376,7 @@ mod tests {
             Err(e) => {
                 let m = e.to_string();
                 assert!(
-                    m.contains("payload") && m.contains("-1") && m.contains(">= 0"),
+                    m.contains("payload") && m.contains("-1") && m.contains("not be negative"),
                     "{m}"
                 );
             }

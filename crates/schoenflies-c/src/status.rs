@@ -138,9 +138,10 @@ impl CError {
         use schoenflies::Error as E;
         match self {
             CError::Core(e) => match e {
-                E::Parameter { .. } | E::OutOfRange { .. } | E::Shape { .. } => {
-                    SfStatus::SfErrParameter
-                }
+                E::Parameter { .. }
+                | E::Invalid { .. }
+                | E::OutOfRange { .. }
+                | E::Shape { .. } => SfStatus::SfErrParameter,
                 E::NonFinite { .. } | E::Overflow { .. } => SfStatus::SfErrNonFinite,
                 E::Unreachable { .. } => SfStatus::SfErrUnreachable,
                 E::Singular { .. } => SfStatus::SfErrSingular,

@@ -336,16 +336,17 @@ fn bad_controller_specs_name_the_key() {
         &["spec: not valid TOML"],
     );
     case("", SfStatus::SfErrParameter, &["`law` is missing"]);
-    // The payload override is the core's (RobotParams::with_payload): its range, by name.
+    // The payload override is the core's (RobotParams::with_payload): the range of
+    // inertia.payload's schema row, by the option's name.
     case(
         "law = 'pd_gravity'\nkp = 1\nkd = 1\npayload = -0.5",
         SfStatus::SfErrParameter,
-        &["payload", "-0.5", ">= 0"],
+        &["payload", "-0.5", "must not be negative"],
     );
     case(
         "law = 'pd_gravity'\nkp = 1\nkd = 1\npayload = 2000",
         SfStatus::SfErrParameter,
-        &["payload", "2000", "1000 kg"],
+        &["payload", "2000", "outside [0, 1000] kg"],
     );
     case(
         r#"{"law": 3}"#,

@@ -14,9 +14,10 @@ pub fn to_pyerr(e: Error) -> PyErr {
 
 fn build(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
     let class = match e {
-        Error::Parameter { .. } | Error::OutOfRange { .. } | Error::Shape { .. } => {
-            "ParameterError"
-        }
+        Error::Parameter { .. }
+        | Error::Invalid { .. }
+        | Error::OutOfRange { .. }
+        | Error::Shape { .. } => "ParameterError",
         Error::NonFinite { .. } | Error::Inconsistent { .. } => "ParameterError",
         Error::Overflow { .. } => "ParameterError",
         Error::Unreachable { .. } => "UnreachablePoseError",
@@ -44,6 +45,7 @@ fn build(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
             kw.set_item("key", *what)?;
             kw.set_item("value", *value)?;
         }
+        Error::Invalid { key, .. } => kw.set_item("key", *key)?,
         Error::Overflow { cause, .. } => kw.set_item("key", *cause)?,
         Error::Singular { measure, .. } => kw.set_item("value", *measure)?,
         Error::NoConvergence { residual, .. } => kw.set_item("value", *residual)?,

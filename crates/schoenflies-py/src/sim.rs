@@ -91,7 +91,7 @@ fn law_error(e: Error, law: &str, gains: &[(String, f64)]) -> PyErr {
             ),
         );
     }
-    if let Error::Parameter { key: "law", .. } = e {
+    if let Error::Invalid { key: "law", .. } = e {
         let names: Vec<&str> = LAWS.iter().map(|s| s.name).collect();
         return parameter_error(
             "law",

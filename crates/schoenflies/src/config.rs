@@ -7,11 +7,11 @@
 //! [`Model::usable_batch`], which also checks the joint-angle jump between consecutive
 //! samples), used by the home search, the workspace map and the trajectory check.
 
-use std::f64::consts::TAU;
+use std::f64::consts::{PI, TAU};
 
 use nalgebra::Vector4;
 
-use crate::error::{check_finite, Error, Result, SingularityKind};
+use crate::error::{check_finite, Result};
 use crate::jacobian::Jacobians;
 use crate::kinematics::{LoopGeometry, Model, ARM_PAIRS};
 use crate::mode::{Mode, N_LIMBS};
@@ -171,8 +171,9 @@ pub enum Verdict {
         pair: (usize, usize),
         distance: f64,
     },
-    /// `theta_joint` changed by `jump` [rad] since the previous sample (a branch change or a
-    /// wrap through +-pi, not a motion).
+    /// `theta_joint` changed by `jump` [rad] since the previous sample, the change wrapped into
+    /// `(-pi, pi]` (a branch change, not a motion; a continuous motion through +-pi is not a
+    /// jump).
     JointJump {
         joint: usize,
         jump: f64,
@@ -236,9 +237,36 @@ pub fn within_limits(theta: f64, min: f64, max: f64) -> bool {
         .any(|&t| t >= min && t <= max)
 }
 
+/// Wrap an angle difference into `(-pi, pi]`: the change of a joint angle between two
+/// samples, a tracking error.
+#[inline]
+pub fn wrap_angle(a: f64) -> f64 {
+    if a > -PI && a <= PI {
+        return a;
+    }
+    let mut x = a % TAU;
+    if x <= -PI {
+        x += TAU;
+    } else if x > PI {
+        x -= TAU;
+    }
+    x
+}
+
+/// The first joint whose angle changed by more than `max_jump` [rad] from `prev` to `theta`,
+/// with the change: wrapped into `(-pi, pi]`, so that `pi - 0.01 -> -pi + 0.01` is a change of
+/// 0.02 rad, not of `2 pi - 0.02`.
+#[inline]
+fn joint_jump(prev: &Vector4<f64>, theta: &Vector4<f64>, max_jump: f64) -> Option<(usize, f64)> {
+    (0..N_LIMBS)
+        .map(|i| (i, wrap_angle(theta[i] - prev[i]).abs()))
+        .find(|&(_, d)| !(d <= max_jump))
+}
+
 impl Model {
     /// Is `pose` usable in `mode`? Reachable, `phi` within the transmission's travel, both
-    /// singularity measures above their thresholds (and the condition number below its own),
+    /// singularity measures above the thresholds of `opts` (which replace the robot's own,
+    /// [`UsableOptions::of`], looser or stricter), the condition number below its own,
     /// every joint within its limits, no two proximal arms closer than `limits.arm_clearance`.
     /// `Ok` carries the configuration; `Err` the first failed criterion in that order.
     pub fn usable(
@@ -301,17 +329,16 @@ impl Model {
                 });
             }
         }
-        // Thresholds passed, so the Jacobians exist (the robot's own thresholds may be
-        // stricter than `opts`: then the configuration fails as singular, of its kind).
-        Configuration::from_consistent(self, pose, &theta).map_err(|e| match e {
-            Error::Singular {
-                kind: SingularityKind::Serial,
-                limb: Some(limb),
-                measure,
-                ..
-            } => Verdict::Serial { limb, measure },
-            Error::Singular { measure, .. } => Verdict::Parallel { measure },
-            _ => Verdict::NonFinite,
+        // The thresholds of `opts` passed, and they are the ones that apply (looser or stricter
+        // than the robot's own): `det J_x != 0` is all `J_x^-1` needs.
+        let jac = self.jacobians_unchecked(&geo).ok_or(Verdict::Parallel {
+            measure: det_n.abs(),
+        })?;
+        Ok(Configuration {
+            pose: *pose,
+            theta,
+            geo,
+            jac,
         })
     }
 
@@ -332,11 +359,7 @@ impl Model {
             out[k] = match self.usable(pose, mode, opts) {
                 Ok(cfg) => {
                     let theta = *cfg.theta();
-                    let jump = prev.and_then(|p| {
-                        (0..N_LIMBS)
-                            .map(|i| (i, (theta[i] - p[i]).abs()))
-                            .find(|&(_, d)| !(d <= opts.max_jump))
-                    });
+                    let jump = prev.and_then(|p| joint_jump(&p, &theta, opts.max_jump));
                     prev = Some(theta);
                     match jump {
                         Some((joint, jump)) => Verdict::JointJump { joint, jump },
@@ -357,6 +380,7 @@ impl Model {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::error::Error;
     use crate::params::RobotParams;
 
     #[test]
@@ -437,20 +461,74 @@ mod tests {
     }
 
     #[test]
-    fn a_serial_singularity_of_the_robot_s_own_thresholds_is_reported_as_serial() {
-        // Options looser than the robot's serial threshold: the verdict comes from the
-        // configuration's own check, of its kind (not "parallel").
-        let mut p = RobotParams::prototype();
-        p.singularity.serial_threshold = 0.9;
+    fn a_jump_through_plus_minus_pi_is_the_wrapped_change() {
+        let d = 0.01;
+        let prev = Vector4::new(PI - d, 0.3, -PI + d, 1.0);
+        // Joint 1 crosses +pi and joint 3 crosses -pi by 2 d each: a small motion.
+        let theta = Vector4::new(-PI + d, 0.3, PI - d, 1.0);
+        assert_eq!(joint_jump(&prev, &theta, 0.05), None);
+        assert_eq!(joint_jump(&theta, &prev, 0.05), None);
+        // Beyond the limit, the wrapped change is what is reported.
+        let (joint, jump) = joint_jump(&prev, &theta, 0.015).unwrap();
+        assert_eq!(joint, 0);
+        assert!((jump - 2.0 * d).abs() < 1e-12, "{jump}");
+        // A real jump of 1 rad, with or without the wrap.
+        let far = Vector4::new(PI - d, 1.3, -PI + d, 1.0);
+        assert_eq!(joint_jump(&prev, &far, 0.5).map(|j| j.0), Some(1));
+        let across = Vector4::new(-PI + 1.0 - d, 0.3, -PI + d, 1.0);
+        let (joint, jump) = joint_jump(&prev, &across, 0.5).unwrap();
+        assert_eq!(joint, 0);
+        assert!((jump - 1.0).abs() < 1e-12, "{jump}");
+        assert!(joint_jump(&prev, &Vector4::repeat(f64::NAN), 0.5).is_some());
+    }
+
+    #[test]
+    fn the_thresholds_of_the_options_are_the_ones_that_apply() {
+        // A robot whose own thresholds refuse its home: options looser than them accept it
+        // (with the same configuration as the robot with its usual thresholds), options
+        // from the robot refuse it, of its kind and with the measure.
         let m = Model::new(RobotParams::prototype()).unwrap();
-        let strict = Model { params: p, ..m };
-        let loose = UsableOptions {
-            serial: 1e-9,
-            ..UsableOptions::of(&m)
-        };
-        match strict.usable(&m.home, m.params.mode, &loose) {
-            Err(Verdict::Serial { measure, .. }) => assert!(measure < 0.9, "{measure}"),
-            other => panic!("{other:?}"),
+        let mode = m.params.mode;
+        let at_home = Configuration::at_pose(&m, &m.home, mode).unwrap();
+        let sm = m.singularity_measures(at_home.geometry());
+        for serial in [true, false] {
+            let mut p = m.params;
+            if serial {
+                p.singularity.serial_threshold = 0.99;
+            } else {
+                p.singularity.parallel_threshold = 1e6;
+            }
+            let strict = Model { params: p, ..m };
+            assert!(Configuration::at_pose(&strict, &m.home, mode).is_err());
+            let loose = UsableOptions {
+                serial: 1e-9,
+                parallel: 1e-9,
+                ..UsableOptions::of(&strict)
+            };
+            let cfg = strict.usable(&m.home, mode, &loose).unwrap();
+            assert_eq!(cfg, at_home);
+            match (
+                serial,
+                strict.usable(&m.home, mode, &UsableOptions::of(&strict)),
+            ) {
+                (true, Err(Verdict::Serial { measure, .. })) => {
+                    assert!(
+                        measure < 0.99 && measure >= sm.min_jtheta_normalized,
+                        "{measure}"
+                    )
+                }
+                (false, Err(Verdict::Parallel { measure })) => {
+                    assert!((measure - sm.det_jx_normalized.abs()).abs() < 1e-12 * measure)
+                }
+                (_, other) => panic!("{serial}: {other:?}"),
+            }
+            // Stricter options than a lenient robot's refuse too.
+            let strict_opts = UsableOptions {
+                serial: 0.99,
+                parallel: 1e6,
+                ..UsableOptions::of(&m)
+            };
+            assert!(m.usable(&m.home, mode, &strict_opts).is_err());
         }
     }
 
@@ -464,7 +542,7 @@ mod tests {
         p.limbs[2].platform = crate::SubPlatform::Slider;
         p.limbs[3].platform = crate::SubPlatform::Carrier;
         match Model::new(p) {
-            Err(Error::Parameter { key, reason, .. }) => {
+            Err(Error::Invalid { key, reason, .. }) => {
                 assert_eq!(key, "limb.platform", "{reason}");
             }
             Err(e) => panic!("{e}"),

@@ -60,6 +60,16 @@ pub enum Error {
         value: f64,
         reason: &'static str,
     },
+    /// A parameter, option or choice is invalid as a whole, with no one number to show
+    /// (an unknown name, a missing gain, a robot that cannot assemble, two models of different
+    /// mechanisms): the message has no `= value`.
+    #[error("parameter `{key}`{limb_txt}: {reason}", limb_txt = LimbKey(*limb))]
+    Invalid {
+        key: &'static str,
+        /// 0-based limb for per-limb keys.
+        limb: Option<usize>,
+        reason: &'static str,
+    },
     /// A parameter value is outside the range of its key in the schema. A length given in mm
     /// (a value that is in range once divided by 1000) gets the SI value suggested.
     #[error(
@@ -262,6 +272,7 @@ impl Error {
             | Error::Inconsistent { sample, .. }
             | Error::PathInfeasible { sample, .. } => *sample = At(Some(k)),
             Error::Parameter { .. }
+            | Error::Invalid { .. }
             | Error::OutOfRange { .. }
             | Error::Shape { .. }
             | Error::Diverged { .. } => {}
@@ -289,6 +300,7 @@ impl Error {
     pub fn limb(&self) -> Option<usize> {
         match self {
             Error::Parameter { limb, .. }
+            | Error::Invalid { limb, .. }
             | Error::OutOfRange { limb, .. }
             | Error::Singular { limb, .. }
             | Error::PathInfeasible { limb, .. } => *limb,

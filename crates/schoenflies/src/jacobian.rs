@@ -98,6 +98,26 @@ pub fn adjugate_det(a: &Matrix4<f64>) -> (Matrix4<f64>, f64) {
     (Matrix4::from_column_slice(&inv), det)
 }
 
+/// The Jacobians from `J_x`, its adjugate and determinant (`det != 0`).
+#[inline]
+fn jacobians_from(geo: &LoopGeometry, jx: Matrix4<f64>, adj: &Matrix4<f64>, det: f64) -> Jacobians {
+    let jtheta = Vector4::from_fn(|i, _| geo.links[i].dot(&geo.tangents[i]));
+    let jx_inv = adj / det;
+    let mut j = jx_inv;
+    for c in 0..N_LIMBS {
+        for r in 0..N_LIMBS {
+            j[(r, c)] *= jtheta[c];
+        }
+    }
+    Jacobians {
+        jx,
+        jtheta,
+        jx_inv,
+        j,
+        det_jx: det,
+    }
+}
+
 /// Singularity measures of one configuration (all dimensionless but `det_jx`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SingularityMeasures {
@@ -123,21 +143,17 @@ impl Model {
         // One cofactor expansion gives both the determinant for the check and the inverse.
         let (adj, det) = adjugate_det(&jx);
         self.check_singular_det(det, geo, pose)?;
-        let jtheta = Vector4::from_fn(|i, _| geo.links[i].dot(&geo.tangents[i]));
-        let jx_inv = adj / det;
-        let mut j = jx_inv;
-        for c in 0..N_LIMBS {
-            for r in 0..N_LIMBS {
-                j[(r, c)] *= jtheta[c];
-            }
-        }
-        Ok(Jacobians {
-            jx,
-            jtheta,
-            jx_inv,
-            j,
-            det_jx: det,
-        })
+        Ok(jacobians_from(geo, jx, &adj, det))
+    }
+
+    /// [`Model::jacobians_of`] without the robot's singularity thresholds, for
+    /// [`Model::usable`], whose own thresholds passed; `None` if `det J_x` is zero or not
+    /// finite (no inverse).
+    #[inline]
+    pub(crate) fn jacobians_unchecked(&self, geo: &LoopGeometry) -> Option<Jacobians> {
+        let jx = self.jx(geo);
+        let (adj, det) = adjugate_det(&jx);
+        (det != 0.0 && det.is_finite()).then(|| jacobians_from(geo, jx, &adj, det))
     }
 
     /// Jacobians at `pose` (inverse geometry in `mode` first).

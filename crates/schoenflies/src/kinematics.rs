@@ -238,7 +238,7 @@ impl Model {
             centre[k] += Vector3::new(xy[k].x, xy[k].y, elbows[i].z - drop) / n[k];
         }
         let w = (centre[1] - centre[0]).dot(&pf.axis);
-        let phi = (w - pf.offset) / pf.lead;
+        let phi = pf.phi_of_travel(w);
         // Off the axis both sub-platforms sit where the carrier is: average the two estimates.
         let p = 0.5 * (centre[0] + centre[1] - w * pf.axis);
         Vector4::new(p.x, p.y, p.z, phi)

@@ -1,8 +1,20 @@
 //! # schoenflies
 //!
-//! Kinematics, dynamics and control of four-limb parallel Schoenflies-motion generators
-//! (Ragnar, Quattro/Par4, H4, Heli4), starting with the Ragnar-architecture robot with a
-//! screw-pair mobile platform of the seed paper.
+//! Kinematics, dynamics and control of four-limb parallel Schoenflies-motion robots with
+//! Ragnar-type revolute arms, parallelogram distal links and a mobile platform of two
+//! sub-platforms joined by a **translating transmission** ([`platform`]): the slider travels
+//! `offset + h phi / 2 pi` along a fixed unit axis relative to the carrier, which carries
+//! the end effector, and each limb ends on one of the two.
+//!
+//! Supported, and built in ([`RobotParams::builtin`]): the seed paper's robot with a screw
+//! pair along `e_z` (Heli4-type platform, `prototype`), and the same arms on a rack and
+//! pinion along `e_x` (I4L-type platform, `i4l`).
+//!
+//! Not supported: Par4/Quattro's articulated plate (its parts move on an arc, through a
+//! parallelogram, not along a line) and H4's platform (revolute joints between its parts).
+//! [`platform::PlatformKind`] is the seam where such a transmission would be added (its own
+//! platform joints `C_i(pose)`, `J_x` rows and sub-platform velocities); today it has one
+//! variant, `Translating`.
 //!
 //! The core is Python-free and allocation-free: an immutable [`Model`] built once from
 //! [`RobotParams`], and free functions / methods that work on fixed-size nalgebra types.

@@ -125,10 +125,9 @@ impl Model {
                      r, the limb bases and limits.arm_clearance)",
                 ),
             };
-            return Err(Error::Parameter {
+            return Err(Error::Invalid {
                 key,
                 limb: None,
-                value: failures[worst] as f64,
                 reason,
             });
         }

@@ -147,6 +147,13 @@ impl Platform {
         self.offset + self.lead * phi
     }
 
+    /// The rotation `phi = (w - offset) / lead` [rad] of a slider travel `w` [m]: the inverse
+    /// of [`Platform::travel`].
+    #[inline]
+    pub fn phi_of_travel(&self, w: f64) -> f64 {
+        (w - self.offset) / self.lead
+    }
+
     /// Rate of the slider's travel relative to the carrier, `lead phi_dot` [m/s].
     #[inline]
     pub fn travel_rate(&self, phi_dot: f64) -> f64 {
@@ -240,5 +247,23 @@ impl Platform {
     /// Number of limbs on the slider.
     pub fn n_slider(&self) -> usize {
         self.slider.iter().filter(|&&s| s > 0.0).count()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::RobotParams;
+
+    #[test]
+    fn phi_of_travel_inverts_travel_on_both_robots() {
+        for p in [RobotParams::prototype(), RobotParams::i4l()] {
+            let on = p.limbs.map(|l| l.platform);
+            let pf = Platform::new(&p.platform, p.geometry.r, [0.0; N_LIMBS], on);
+            for phi in [-2.5, -0.3, 0.0, 1.0, 3.0] {
+                let w = pf.travel(phi);
+                assert!((pf.phi_of_travel(w) - phi).abs() < 1e-12, "{phi}");
+            }
+        }
     }
 }

@@ -452,7 +452,7 @@ fn a_plant_with_only_step_runs_every_option_and_agrees_with_the_built_in() {
     assert!(
         matches!(
             e,
-            Err(Error::Parameter {
+            Err(Error::Invalid {
                 key: "control_rate",
                 ..
             })
@@ -548,7 +548,7 @@ fn the_controller_model_may_come_from_another_robot_with_the_same_geometry() {
     );
     assert!(matches!(
         run(&m, &plant, &ct, &cfg(4000.0), 2.5e-4),
-        Err(Error::Parameter {
+        Err(Error::Invalid {
             key: "controller_robot",
             ..
         })

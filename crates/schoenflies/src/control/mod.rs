@@ -22,8 +22,6 @@
 //! [`LawSpec`] plus one line in [`LAWS`] (`docs/architecture.md`). Nothing here allocates after
 //! construction.
 
-use std::f64::consts::{PI, TAU};
-
 use nalgebra::Vector4;
 
 use crate::config::Configuration;
@@ -178,10 +176,9 @@ pub fn check_same_geometry(plant: &Model, controller: &Model) -> Result<()> {
         || p.platform != c.platform
         || p.mode != c.mode
     {
-        return Err(Error::Parameter {
+        return Err(Error::Invalid {
             key: "controller_robot",
             limb: None,
-            value: f64::NAN,
             reason: "the controller's robot has another geometry than the plant's (limbs, \
                      geometry, platform or working mode differ); only masses and friction may \
                      differ",
@@ -190,20 +187,9 @@ pub fn check_same_geometry(plant: &Model, controller: &Model) -> Result<()> {
     Ok(())
 }
 
-/// Wrap an angle difference into `(-pi, pi]`.
-#[inline]
-pub fn wrap_angle(a: f64) -> f64 {
-    if a > -PI && a <= PI {
-        return a;
-    }
-    let mut x = a % TAU;
-    if x <= -PI {
-        x += TAU;
-    } else if x > PI {
-        x -= TAU;
-    }
-    x
-}
+/// Wrap an angle difference into `(-pi, pi]` (its home is [`crate::config`], with the other
+/// joint-angle arithmetic).
+pub use crate::config::wrap_angle;
 
 /// `(e, e_dot)` of Eq. 25, `e` wrapped.
 #[inline]
@@ -341,10 +327,9 @@ pub fn resolve_gains(
                 ("lam", _) => model.friction.lambda,
                 (_, Some(d)) => d,
                 (_, None) => {
-                    return Err(Error::Parameter {
+                    return Err(Error::Invalid {
                         key: g.name,
                         limb: None,
-                        value: f64::NAN,
                         reason: "missing: this control law needs it",
                     })
                 }
@@ -363,10 +348,9 @@ pub fn build(
     gains: &[(&str, f64)],
     model: &ControllerModel,
 ) -> Result<Box<dyn ControlLaw + Send>> {
-    let spec = law_spec(name).ok_or(Error::Parameter {
+    let spec = law_spec(name).ok_or(Error::Invalid {
         key: "law",
         limb: None,
-        value: f64::NAN,
         reason: "unknown control law (the registered names are in control::LAWS)",
     })?;
     if model.mass.platform != model.model.platform {
@@ -395,6 +379,7 @@ pub fn build(
 pub(crate) mod tests {
     use super::*;
     use crate::params::RobotParams;
+    use std::f64::consts::TAU;
 
     pub(super) fn setup() -> (Model, JointState, Reference) {
         let model = Model::new(RobotParams::prototype()).unwrap();
@@ -474,7 +459,7 @@ pub(crate) mod tests {
         let (model, ..) = setup();
         let cm = ControllerModel::paper(&model, 0.5);
         let key = |r: Result<Box<dyn ControlLaw + Send>>| match r {
-            Err(Error::Parameter { key, .. }) => key,
+            Err(Error::Parameter { key, .. } | Error::Invalid { key, .. }) => key,
             Err(e) => panic!("{e:?}"),
             Ok(_) => panic!("accepted"),
         };
@@ -579,10 +564,18 @@ pub(crate) mod tests {
         p.geometry.l *= 1.01;
         assert!(matches!(
             check_same_geometry(&model, &Model::new(p).unwrap()),
-            Err(Error::Parameter {
+            Err(Error::Invalid {
                 key: "controller_robot",
                 ..
             })
         ));
+        // No number stands for a whole robot: the message shows none.
+        let text = check_same_geometry(&model, &Model::new(p).unwrap())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            text.starts_with("parameter `controller_robot`: ") && !text.contains("NaN"),
+            "{text}"
+        );
     }
 }

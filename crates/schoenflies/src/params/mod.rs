@@ -239,17 +239,11 @@ impl RobotParams {
 
     /// These parameters with another payload [kg] (a controller's model or a plant that
     /// assumes another load than the robot file): the one home of that override for the
-    /// bindings and the C ABI. `key` names the caller's option in the error
-    /// (`Error::Parameter`) if `payload` is not finite or out of `inertia.payload`'s range.
+    /// bindings and the C ABI. `payload` is checked against `inertia.payload`'s row of the
+    /// schema ([`schema::Spec::check_value`]); the error names the caller's option `key`.
     pub fn with_payload(&self, payload: f64, key: &'static str) -> Result<RobotParams> {
-        let range = schema::spec("inertia.payload").map(|s| s.range);
-        if !range.is_some_and(|r| r.contains(payload)) {
-            return Err(Error::Parameter {
-                key,
-                limb: None,
-                value: payload,
-                reason: "payload [kg] must be finite, >= 0 and at most 1000 kg (the range of                          inertia.payload)",
-            });
+        if let Some(spec) = schema::spec("inertia.payload") {
+            spec.check_value(key, None, payload)?;
         }
         let mut p = *self;
         p.mass.payload = payload;
@@ -296,10 +290,9 @@ impl RobotParams {
             .filter(|l| l.platform == SubPlatform::Slider)
             .count();
         if n_slider == 0 || n_slider == N_LIMBS {
-            return Err(Error::Parameter {
+            return Err(Error::Invalid {
                 key: "limb.platform",
                 limb: None,
-                value: n_slider as f64,
                 reason: "limbs on the slider: at least one limb must end on each sub-platform \
                          (\"slider\" and \"carrier\"), or phi is not controllable",
             });
@@ -404,7 +397,7 @@ mod tests {
         }
         assert!(matches!(
             p.validate().unwrap_err(),
-            Error::Parameter {
+            Error::Invalid {
                 key: "limb.platform",
                 ..
             }
@@ -442,6 +435,7 @@ mod tests {
         let q = p.with_payload(0.3, "plant_payload").unwrap();
         assert_eq!(q.mass.payload, 0.3);
         assert_eq!(q.mass.ee_mass, p.mass.ee_mass);
+        let range = schema::spec("inertia.payload").unwrap().range;
         for bad in [-0.1, f64::NAN, f64::INFINITY, 1.0e4] {
             let e = p.with_payload(bad, "plant_payload").unwrap_err();
             assert!(
@@ -450,10 +444,19 @@ mod tests {
                     Error::Parameter {
                         key: "plant_payload",
                         ..
+                    } | Error::OutOfRange {
+                        key: "plant_payload",
+                        ..
                     }
                 ),
                 "{bad}: {e}"
             );
+            // One line, the range and unit of the schema's row (not a hard-coded copy).
+            let text = e.to_string();
+            assert!(!text.contains("  ") && !text.contains('\n'), "{text}");
+            if bad.is_finite() && bad > range.max {
+                assert!(text.contains(&format!("{}] kg", range.max)), "{text}");
+            }
         }
     }
 }

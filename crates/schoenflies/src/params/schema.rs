@@ -648,42 +648,49 @@ pub fn unknown_key_hint(key: &str) -> String {
 
 /// Every number of `p` finite and within its row's range; the error names the key and limb
 /// (the limb for per-joint and per-limb keys).
-pub fn check_ranges(p: &RobotParams) -> Result<()> {
-    for s in SCHEMA {
-        let check = |limb: Option<usize>, x: f64| -> Result<()> {
-            if !x.is_finite() {
-                return Err(Error::Parameter {
-                    key: s.key,
-                    limb,
-                    value: x,
-                    reason: "must be a finite number",
-                });
-            }
-            if s.range.contains(x) {
-                return Ok(());
-            }
-            if s.range.min == 0.0 && x <= 0.0 {
-                return Err(Error::Parameter {
-                    key: s.key,
-                    limb,
-                    value: x,
-                    reason: if s.range.min_open {
-                        "must be positive"
-                    } else {
-                        "must not be negative"
-                    },
-                });
-            }
-            Err(Error::OutOfRange {
-                key: s.key,
+impl Spec {
+    /// Check one number `x` of this key against its range: finite, then within
+    /// [`Spec::range`]. The error names `key` (the row's own key, or a caller's option that
+    /// takes this key's value, e.g. `plant_payload` for `inertia.payload`) and `limb`.
+    pub fn check_value(&self, key: &'static str, limb: Option<usize>, x: f64) -> Result<()> {
+        if !x.is_finite() {
+            return Err(Error::Parameter {
+                key,
                 limb,
                 value: x,
-                min: s.range.min,
-                max: s.range.max,
-                min_open: s.range.min_open,
-                unit: s.unit,
-            })
-        };
+                reason: "must be a finite number",
+            });
+        }
+        if self.range.contains(x) {
+            return Ok(());
+        }
+        if self.range.min == 0.0 && x <= 0.0 {
+            return Err(Error::Parameter {
+                key,
+                limb,
+                value: x,
+                reason: if self.range.min_open {
+                    "must be positive"
+                } else {
+                    "must not be negative"
+                },
+            });
+        }
+        Err(Error::OutOfRange {
+            key,
+            limb,
+            value: x,
+            min: self.range.min,
+            max: self.range.max,
+            min_open: self.range.min_open,
+            unit: self.unit,
+        })
+    }
+}
+
+pub fn check_ranges(p: &RobotParams) -> Result<()> {
+    for s in SCHEMA {
+        let check = |limb: Option<usize>, x: f64| s.check_value(s.key, limb, x);
         match (s.get)(p) {
             Value::Real(x) => check(None, x)?,
             Value::PerJoint(x) | Value::LimbReal(x) => {

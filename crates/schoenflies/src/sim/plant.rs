@@ -73,10 +73,9 @@ pub trait Plant {
         _period: f64,
         _torque: &mut dyn FnMut(&StagePoint<'_>) -> Result<Vector4<f64>>,
     ) -> Result<()> {
-        Err(Error::Parameter {
+        Err(Error::Invalid {
             key: "control_rate",
             limb: None,
-            value: f64::NAN,
             reason: "this plant is stepped once per control period: continuous-time control \
                      (the torque at every integrator stage) needs a built-in plant",
         })
