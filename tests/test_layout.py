@@ -200,7 +200,10 @@ def test_core_modules_have_no_import_cycle() -> None:
 
 def python_graph(pkg: Path) -> dict[str, set[str]]:
     """Modules of the package (``trajectory.check``, ...; the top ``__init__`` left out, a
-    subpackage's ``__init__`` is the subpackage) and what each imports of the others."""
+    subpackage's ``__init__`` is the subpackage) and what each imports of the others:
+    relative imports, absolute ones of the package itself (``from schoenflies.x import y``,
+    ``import schoenflies.x``), at any depth (inside functions too)."""
+    top = pkg.name
 
     def name_of(f: Path) -> str:
         parts = list(f.relative_to(pkg).with_suffix("").parts)
@@ -208,6 +211,26 @@ def python_graph(pkg: Path) -> dict[str, set[str]]:
 
     files = {name_of(f): f for f in pkg.rglob("*.py")}
     graph: dict[str, set[str]] = {n: set() for n in files if n}
+
+    def add(name: str, target: str) -> None:
+        while target and target not in graph:
+            target = target.rpartition(".")[0]
+        if target and target != name:
+            graph[name].add(target)
+        # Importing ``a.b`` runs ``a/__init__`` first: an edge to every enclosing package
+        # the importer is not itself inside.
+        parts = target.split(".")
+        for k in range(1, len(parts)):
+            pkg_name = ".".join(parts[:k])
+            inside = name == pkg_name or name.startswith(pkg_name + ".")
+            if pkg_name in graph and not inside:
+                graph[name].add(pkg_name)
+
+    def own(dotted: str) -> list[str] | None:
+        """``schoenflies.a.b`` -> ``["a", "b"]``; None for another package."""
+        parts = dotted.split(".")
+        return parts[1:] if parts[0] == top else None
+
     for name, f in files.items():
         if not name:
             continue
@@ -218,25 +241,55 @@ def python_graph(pkg: Path) -> dict[str, set[str]]:
                 skip |= {id(n) for b in node.body for n in ast.walk(b)}
         here = name.split(".") if f.name == "__init__.py" else name.split(".")[:-1]
         for node in ast.walk(tree):
-            if id(node) in skip or not isinstance(node, ast.ImportFrom) or node.level == 0:
+            if id(node) in skip:
                 continue
-            base = here[: len(here) - (node.level - 1)]
-            mods = [node.module] if node.module else [a.name for a in node.names]
-            for m in mods:
-                target = ".".join([*base, *m.split(".")])
-                while target and target not in graph:
-                    target = target.rpartition(".")[0]
-                if target and target != name:
-                    graph[name].add(target)
-                # Importing ``a.b`` runs ``a/__init__`` first: an edge to every enclosing
-                # package the importer is not itself inside.
-                parts = target.split(".")
-                for k in range(1, len(parts)):
-                    pkg_name = ".".join(parts[:k])
-                    inside = name == pkg_name or name.startswith(pkg_name + ".")
-                    if pkg_name in graph and not inside:
-                        graph[name].add(pkg_name)
+            if isinstance(node, ast.Import):
+                for alias in node.names:
+                    rest = own(alias.name)
+                    if rest:
+                        add(name, ".".join(rest))
+                continue
+            if not isinstance(node, ast.ImportFrom):
+                continue
+            if node.level == 0:
+                rest = own(node.module or "")
+                if rest is None:
+                    continue
+                base = rest
+            else:
+                base = here[: len(here) - (node.level - 1)]
+                base = [*base, *node.module.split(".")] if node.module else base
+            if base:
+                add(name, ".".join(base))
+            # ``from .pkg import mod``: the names that are modules are edges of their own.
+            for alias in node.names:
+                sub = ".".join([*base, alias.name])
+                if sub in graph:
+                    add(name, sub)
     return graph
+
+
+def test_python_graph_sees_every_kind_of_self_import(tmp_path: Path) -> None:
+    """A synthetic package: a cycle closed only by a function-level absolute self-import is
+    found, and so is one through ``import pkg.mod``; without them there is none."""
+    pkg = tmp_path / "pkgx"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "sub" / "__init__.py").write_text("")
+    (pkg / "a.py").write_text("from .sub import c\nimport numpy\n")
+    (pkg / "sub" / "c.py").write_text("def f():\n    from .. import b\n")
+    (pkg / "b.py").write_text("X = 1\n")
+    graph = python_graph(pkg)
+    assert graph["a"] == {"sub", "sub.c"} and graph["sub.c"] == {"b"}
+    assert _cycle(graph) is None
+    (pkg / "b.py").write_text("def g():\n    from pkgx.a import f\n    return f\n")
+    graph = python_graph(pkg)
+    assert "a" in graph["b"]
+    assert _cycle(graph) == ["a", "sub.c", "b", "a"]
+    (pkg / "b.py").write_text("def g():\n    import pkgx.a\n")
+    assert _cycle(python_graph(pkg)) == ["a", "sub.c", "b", "a"]
+    (pkg / "b.py").write_text("import pkgxy.a\nfrom pkgxy import a\n")  # another package
+    assert _cycle(python_graph(pkg)) is None
 
 
 def test_python_modules_have_no_import_cycle() -> None:

@@ -218,7 +218,39 @@ def test_joint_limits_are_checked(robot, cycle):
     tight = robot.replace({"limits.theta_max": list(np.full(4, 0.0))})
     with pytest.raises(sf.TrajectoryError) as info:
         sf.time_optimal(tight, cycle)
-    assert info.value.limb in (1, 2, 3, 4) and "joint limits" in str(info.value)
+    e = info.value
+    assert e.reason == 7 and e.limb in (1, 2, 3, 4), str(e)
+    assert "outside its limits" in str(e) and "limits [" in str(e) and "s = " in str(e)
+    # The error's point is one the core's verdict refuses, the same joint.
+    pose = np.atleast_2d(cycle.sample(e.time)[0])[0]
+    u = tight.usable(pose)
+    assert not u.usable and u.reason == 7 and u.limb == e.limb
+
+
+def test_time_optimal_takes_the_core_s_usability_verdict(robot, cycle):
+    # Joint limits given one turn away from the angles (a range the core holds wrap-aware):
+    # the timing is accepted, as by the trajectory check.
+    theta = robot.inverse_kinematics(cycle.pose)
+    lo, hi = theta.min(axis=0) - 0.1, theta.max(axis=0) + 0.1
+    turn = np.where(hi > 0.0, -2.0 * np.pi, 2.0 * np.pi)
+    turned = robot.replace(
+        {"limits.theta_min": list(lo + turn), "limits.theta_max": list(hi + turn)}
+    )
+    cycle.check(turned)
+    timed = sf.time_optimal(turned, cycle)
+    assert timed.duration > 0.0
+    # phi past the platform's travel: refused with the verdict's code and the angle (the
+    # joint-angle check of before did not look at phi).
+    turning = sf.pick_and_place_cycle(cpm=120, robot=robot, rotation=1.0)
+    phi_top = float(turning.pose[:, 3].max())
+    assert phi_top > 0.1
+    short = robot.replace({"platform.phi_max": phi_top - 0.05})
+    with pytest.raises(sf.TrajectoryError) as info:
+        sf.time_optimal(short, turning)
+    e = info.value
+    assert e.reason == 6 and e.limb is None and "platform's travel" in str(e), str(e)
+    assert phi_top - 0.05 < e.value <= phi_top and e.s is not None and e.sample is not None
+    assert abs(np.atleast_2d(turning.sample(e.time)[0])[0, 3] - e.value) < 1e-6
 
 
 @pytest.mark.parametrize(

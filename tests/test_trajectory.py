@@ -119,7 +119,11 @@ class FakeRobot:
             if v is None:  # the joint angle of the limited joint
                 v = theta[np.arange(n), np.clip(limb - 1, 0, 3)]
             value[bad] = np.broadcast_to(v, n)[bad]
-        return Usability(reason == 0, reason, limb, value)
+        lo, hi = self.joint_limits
+        criteria = {"parallel": parallel, "serial": serial, "theta_min": lo, "theta_max": hi}
+        if math.isfinite(condition):
+            criteria["condition"] = condition
+        return Usability(reason == 0, reason, limb, value, criteria)
 
     def joint_reference(self, pose, pose_dot, pose_ddot):
         scale = np.array([1 / 0.3, 1 / 0.3, 1.0, 1.0])
@@ -390,6 +394,26 @@ def test_default_cycle_passes_the_fake_robot_with_one_call_per_measure():
     assert report.min_det_jx_normalized[1] == pytest.approx(0.25 - t_v / 2, abs=1 / 4000)
     np.testing.assert_allclose(report.theta_range[0][0], -0.1525 / 0.3)
     assert "threshold" in str(report) and "[deg]" in str(report)
+
+
+def test_the_report_s_joint_range_runs_through_plus_minus_pi():
+    # Joint 4 follows phi from 2.85 to 3.45 rad, limited to [2.5, 3.8] rad; the inverse
+    # geometry gives it in (-pi, pi] (as the core's does). The range and margin are those
+    # of the motion, not of the wrapped numbers (-pi .. pi).
+    class Wrapping(FakeRobot):
+        def inverse_kinematics(self, pose):
+            theta = super().inverse_kinematics(pose)
+            theta[:, 3] = np.angle(np.exp(1j * theta[:, 3]))
+            return theta
+
+    robot = Wrapping()
+    robot.joint_limits = (np.array([-2.0, -2, -2, 2.5]), np.array([2.0, 2, 2, 3.8]))
+    traj = pick_and_place_cycle(rotation=0.6, centre=[0, 0, -0.5, 3.15])
+    assert np.ptp(robot.inverse_kinematics(traj.pose)[:, 3]) > 6.0  # wrapped
+    report = check(traj, robot)
+    lo, hi = report.theta_range
+    assert lo[3] == pytest.approx(2.85, abs=1e-9) and hi[3] == pytest.approx(3.45, abs=1e-9)
+    assert report.joint_margin[3] == pytest.approx(0.35, abs=1e-9)
 
 
 def test_unreachable_sample_gives_its_time_and_limb():

@@ -143,11 +143,15 @@ def test_robot_and_workspace(robot, call, key):
     assert ei.value.key == key
 
 
-def test_workspace_grid_covers_the_reach(robot):
-    w = robot.workspace(resolution=0.05)
-    # No usable cell on the border of the grid: the map is not clipped.
-    assert not w.usable[:, 0, :].any() and not w.usable[:, -1, :].any()
-    assert not w.usable[:, :, 0].any() and not w.usable[:, :, -1].any()
+@pytest.mark.parametrize("phi", [0.0, 3.0])
+def test_workspace_grid_covers_the_reach(robots, phi):
+    # At phi = 3 rad the i4l's slider limbs sit 60 mm along x from the carrier's.
+    w = robots.workspace(resolution=0.05, phi=phi, z=[float(robots.home[2])])
+    assert w.usable.any() and w.reachable.any()
+    # No reachable cell on the border of the grid: the map is not clipped.
+    for cells in (w.reachable, w.usable):
+        assert not cells[:, 0, :].any() and not cells[:, -1, :].any()
+        assert not cells[:, :, 0].any() and not cells[:, :, -1].any()
 
 
 def test_singularity_measures_flag_non_finite_poses(robot):

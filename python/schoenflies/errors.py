@@ -73,7 +73,13 @@ class WorkingModeError(SchoenfliesError, ValueError):
 
 
 class TrajectoryError(SchoenfliesError, ValueError):
-    """A trajectory is malformed, or leaves the workspace at ``time``/``sample``."""
+    """A trajectory is malformed, or leaves the workspace at ``time``/``sample``. Raised from
+    a usability verdict (:func:`~schoenflies.trajectory.check`,
+    :func:`~schoenflies.time_optimal`), ``reason`` is its code
+    (:data:`schoenflies.robot.VERDICTS`: 6 phi travel, 7 joint limit, 8 arm clearance, 9
+    joint-angle jump, ...)."""
+
+    reason: int | None = None
 
 
 class InfeasiblePathError(TrajectoryError):

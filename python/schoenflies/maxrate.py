@@ -333,7 +333,12 @@ def time_optimal(
         UnreachablePoseError, SingularityError: the path leaves the workspace or meets a
             singularity (the robot's thresholds): ``time`` of ``path``, ``s`` [m], ``sample``
             of the arc-length grid, ``limb``.
-        TrajectoryError: the path leaves the joint limits (the same fields).
+        TrajectoryError: the path is not usable by the core's verdict
+            (:meth:`~schoenflies.Robot.usable` on the check points: ``phi`` outside the
+            platform's travel, a joint outside its limits, arms too close, a joint-angle jump
+            over 90 deg between neighbouring check points): ``reason`` (the verdict code),
+            ``limb`` (joint or arm), ``value`` (angle [rad], distance [m] or jump [rad]),
+            ``sample`` (the check point), ``s`` [m] and ``time`` of ``path``.
         InfeasiblePathError: no speed follows the path within the limits, e.g. a torque
             limit below the gravity load (``s`` [m], ``time`` of ``path``, ``limb``).
         ParameterError: a bad option.
@@ -368,7 +373,6 @@ def time_optimal(
         )
     rob = _robot_for(robot, payload)
     tl, sl = _limits(rob, torque_limits, speed_limits, margin)
-    lim_lo, lim_hi = (np.asarray(a, dtype=float) for a in rob.joint_limits)
     params = rob.params  # one copy
     scale = _length_scale(params)
     pieces = []
@@ -377,22 +381,7 @@ def time_optimal(
         segs, _solve_pieces(rob, segs, grid, tl, sl, model, friction), strict=True
     ):
         _check_within_limits(prof, sig, t_at, seg, tl, sl)
-        theta = np.asarray(prof["theta"])
-        bad = ~((theta >= lim_lo) & (theta <= lim_hi))
-        if np.any(bad):
-            k = int(np.argmax(np.any(bad, axis=1)))
-            j = int(np.argmax(bad[k]))
-            raise TrajectoryError(
-                f"the path leaves the joint limits at s = {sig[2 * k]:.6f} m of "
-                f"{seg.length:.6f} m (t = {t_at[2 * k]:.6f} s of the given trajectory): "
-                f"theta_{j + 1} = {math.degrees(theta[k, j]):.2f} deg outside "
-                f"[{math.degrees(lim_lo[j]):.2f}, {math.degrees(lim_hi[j]):.2f}] deg",
-                sample=k,
-                time=float(t_at[2 * k]),
-                limb=j + 1,
-                value=float(theta[k, j]),
-                s=float(sig[2 * k]),
-            )
+        _check_usable(rob, seg, sig, t_at)
         pieces.append((seg, prof))
     payload_kg = float(params.get("inertia.payload", math.nan))
     return _assemble(path, pieces, dwell, rate, tl, sl, margin, model, friction, payload_kg)
@@ -881,6 +870,32 @@ def _peak_ratio(rob: Any, traj: Any, tl: Array, sl: Array, friction: str) -> flo
 
 #: Largest torque or speed ratio a final timing may have (the core tightens until then).
 _RATIO_TOL = 1e-6
+
+
+def _check_usable(rob: Any, seg: _Segment, sig: Array, t_at: Array) -> None:
+    """The core's one usability verdict (:meth:`~schoenflies.Robot.usable`, the robot's
+    thresholds) on the piece's check points ``sig`` (grid points and midpoints, in order):
+    ``phi`` within the platform's travel, joints within their limits (wrap-aware), arms
+    clear, no joint-angle jump over ``DEFAULT_MAX_JUMP`` between neighbours (the
+    reachability and singularities the timing itself already required). The first failure
+    is a ``TrajectoryError`` naming the verdict (``reason``), joint or limb, value, check
+    point (``sample``), ``s`` and the time of the given trajectory."""
+    from .trajectory.check import DEFAULT_MAX_JUMP, pose_text, verdict_error
+
+    poses = seg.at(sig)[1]
+    u = rob.usable(poses, max_jump=DEFAULT_MAX_JUMP)
+    k = u.first_failure()
+    if k is not None:
+        raise verdict_error(
+            u,
+            k,
+            f"the path is not usable at s = {sig[k]:.6f} m of {seg.length:.6f} m "
+            f"(t = {t_at[k]:.6f} s of the given trajectory, check point {k}), "
+            f"{pose_text(poses[k])}",
+            time=float(t_at[k]),
+            value=float(np.atleast_1d(u.value)[k]),
+            s=float(sig[k]),
+        )
 
 
 def _check_within_limits(

@@ -410,7 +410,7 @@ class MujocoPlant:
         self._v_rod = [[jv(f"rod{i + 1}{s}") for s in "ab"] for i in range(4)]
         self._q_pose = np.array([jq("x"), jq("y"), jq("z"), jq("phi")])
         self._v_pose = np.array([jv("x"), jv("y"), jv("z"), jv("phi")])
-        self._q_screw, self._v_screw = jq("transmission"), jv("transmission")
+        self._q_travel, self._v_travel = jq("transmission"), jv("transmission")
         # rod frames relative to their arm at qpos0 (ball quaternion = identity)
         self._rod_quat0 = [
             [_rot_of(m.body_quat[m.body(f"rod{i + 1}{s}").id]) for s in "ab"] for i in range(4)
@@ -473,8 +473,8 @@ class MujocoPlant:
         d.qvel[self._v_theta] = theta_dot
         d.qpos[self._q_pose] = p
         d.qvel[self._v_pose] = pd
-        d.qpos[self._q_screw] = self.robot.slider_travel(p)
-        d.qvel[self._v_screw] = self.robot.slider_travel_rate(pd)
+        d.qpos[self._q_travel] = self.robot.slider_travel(p)
+        d.qvel[self._v_travel] = self.robot.slider_travel_rate(pd)
         cdots = self.robot.platform_joint_velocities(pd)
         for i in range(4):
             arm = geo.frames[i] @ _rz(float(theta[i]))
@@ -560,7 +560,7 @@ class MujocoPlant:
         connect = float(np.max(np.linalg.norm(pos[:24].reshape(8, 3), axis=1)))
         theta, p = self.theta, self.pose
         # MuJoCo's travel minus the core's at MuJoCo's phi.
-        transmission = float(d.qpos[self._q_screw] - self.robot.slider_travel(p))
+        transmission = float(d.qpos[self._q_travel] - self.robot.slider_travel(p))
         joints = self.robot.platform_joints(p)
         loop = 0.0
         for i in range(4):

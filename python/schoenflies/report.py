@@ -712,9 +712,10 @@ def render_report(s: dict[str, Any]) -> str:
         "",
         "## Why the numbers differ",
         "",
-        "- **Table 1 is missing** from the paper's text: masses, inertias and the screw lead are "
-        "reconstructed (`docs/parameters.md`): the Aalborg Ragnar's geometry and link masses, "
-        "our choice of the screw lead, the platform split, the arm's centre of mass, the rotor, "
+        "- **Table 1 is missing** from the paper's text: masses, inertias and the platform's "
+        "lead are reconstructed (`docs/parameters.md`): the Aalborg Ragnar's geometry and link "
+        f"masses, our choice of the lead of the {s['robot']['platform']}, the platform split, "
+        "the arm's centre of mass, the rotor, "
         "the end effector and the friction. Peak torques scale with these masses; the paper's "
         "~48 N m implies heavier moving parts, a reflected actuator inertia, or harder "
         "accelerations than ours.",

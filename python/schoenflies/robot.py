@@ -7,8 +7,9 @@ the same leading shape. Units are SI: pose ``(x, y, z, phi)`` in m and rad, join
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -93,32 +94,75 @@ class Usability:
             pair (clearance); 0 if none.
         value: the measure (singularities, condition), angle [rad] (phi, joint), distance
             [m] (arms) or jump [rad] behind the verdict; NaN if none.
+        criteria: what the poses were judged against, for the words of :meth:`describe`:
+            ``parallel``, ``serial``, ``condition``, ``max_jump`` (the thresholds applied),
+            ``theta_min``/``theta_max`` (4,) [rad], ``phi_min``/``phi_max`` [rad],
+            ``arm_clearance`` [m]; missing ones are left out of the words.
     """
 
     usable: NDArray[np.bool_]
     reason: NDArray[np.int64]
     limb: NDArray[np.int64]
     value: FloatArray
+    criteria: Mapping[str, Any] = field(default_factory=dict)
+
+    def first_failure(self) -> int | None:
+        """Index of the first pose that is not usable, ``None`` if all are."""
+        bad = ~np.atleast_1d(np.asarray(self.usable, dtype=bool))
+        return int(np.argmax(bad)) if bad.any() else None
 
     def describe(self, k: int) -> str:
-        """The verdict of sample ``k`` in words, with its limb and value (units)."""
-        code, limb, v = int(self.reason[k]), int(self.limb[k]), float(self.value[k])
-        text = VERDICTS[code]
+        """The verdict of sample ``k`` in words: the criterion, its limb or joint, the value
+        (units) against the threshold or limit that was applied."""
+        at = np.atleast_1d
+        code, limb = int(at(self.reason)[k]), int(at(self.limb)[k])
+        v = float(at(self.value)[k])
+        c = self.criteria
+
+        def against(op: str, key: str, label: str, scale: float = 1.0, unit: str = "") -> str:
+            """`` < threshold 0.01`` for the criterion ``key`` applied, empty if unknown."""
+            return f" {op} {label} {float(c[key]) * scale:.3g}{unit}" if key in c else ""
+
+        def deg_range(lo: float, hi: float) -> str:
+            return f"[{math.degrees(lo):.2f}, {math.degrees(hi):.2f}] deg"
+
         if code == 2:
-            return f"{text}, the loop of limb {limb} cannot close"
-        if code in (3, 5):
-            return f"{text}, measure {v:.3g}"
+            return f"unreachable, the loop of limb {limb} cannot close"
+        if code == 3:
+            return (
+                f"near a parallel (type II) singularity, |det_jx_normalized| = {v:.3g}"
+                + against("<", "parallel", "threshold")
+            )
         if code == 4:
-            return f"{text} of limb {limb}, min_jtheta_normalized = {v:.3g}"
+            return (
+                f"near a serial (type I) singularity of limb {limb}, min_jtheta_normalized = "
+                f"{v:.3g}" + against("<", "serial", "threshold")
+            )
+        if code == 5:
+            cond = against(">", "condition", "threshold")
+            return f"ill-conditioned, j_condition = {v:.3g}{cond}"
         if code == 6:
-            return f"{text}, phi = {np.degrees(v):.2f} deg"
+            text = f"phi outside the platform's travel, phi = {math.degrees(v):.2f} deg"
+            if "phi_min" in c and "phi_max" in c:
+                text += f", platform.phi_min/max {deg_range(c['phi_min'], c['phi_max'])}"
+            return text
         if code == 7:
-            return f"{text} of joint {limb}, theta_{limb} = {np.degrees(v):.2f} deg"
+            text = f"joint {limb} outside its limits, theta_{limb} = {math.degrees(v):.2f} deg"
+            if "theta_min" in c and "theta_max" in c:
+                lo = float(np.asarray(c["theta_min"])[limb - 1])
+                hi = float(np.asarray(c["theta_max"])[limb - 1])
+                text += f", limits {deg_range(lo, hi)}"
+            return text
         if code == 8:
-            return f"{text}, arm {limb} and another {v * 1e3:.1f} mm apart"
+            return f"arms too close, arm {limb} and another {v * 1e3:.1f} mm apart" + against(
+                "<", "arm_clearance", "limits.arm_clearance", 1e3, " mm"
+            )
         if code == 9:
-            return f"{text} of joint {limb} by {np.degrees(v):.1f} deg from the previous sample"
-        return text
+            return (
+                f"joint-angle jump of joint {limb} by {math.degrees(v):.3g} deg from the "
+                "previous sample" + against(">", "max_jump", "max_jump", 180.0 / math.pi, " deg")
+            )
+        return VERDICTS.get(code, f"verdict {code}")
 
 
 @dataclass(frozen=True)
@@ -507,7 +551,23 @@ class Robot:
             if value is not None:
                 opts[key] = _checks.real(key, value, nonneg=True, allow_inf=True)
         d = self._model.usable(p, self._mode(mode), **opts)
-        return Usability(**{k: _out(np.asarray(v), single) for k, v in d.items()})
+        f = self._flat
+        lo, hi = self.joint_limits
+        criteria = {
+            **self.singularity_thresholds,
+            "condition": math.inf,
+            "max_jump": math.inf,
+            **opts,
+            "theta_min": lo,
+            "theta_max": hi,
+            "phi_min": f["platform.phi_min"],
+            "phi_max": f["platform.phi_max"],
+            "arm_clearance": f["limits.arm_clearance"],
+        }
+        criteria = {k: v for k, v in criteria.items() if not (np.isscalar(v) and v == math.inf)}
+        return Usability(
+            **{k: _out(np.asarray(v), single) for k, v in d.items()}, criteria=criteria
+        )
 
     def loop_geometry(
         self, pose: ArrayLike, mode: str | None = None

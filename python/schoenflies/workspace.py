@@ -147,8 +147,10 @@ def workspace(
 ) -> WorkspaceMap:
     """Evaluate the workspace of ``robot`` on x-y grids at heights ``z`` [m] (default: home
     and +-100 mm), end-effector angle ``phi`` [rad], grid step ``resolution`` [m]. The x and
-    y ranges [m] default to the robot's reach, ``+-(max |A_i| + b + l)``, so the map is never
-    clipped; ``threshold_factor`` (>= 1) scales the singularity thresholds for ``usable``."""
+    y ranges [m] default to the robot's reach at ``phi``, ``+-(max |A_i| + b + l + r + |w|
+    |a_xy|)`` (``w`` the slider's travel ``offset + lead phi`` along the platform axis ``a``),
+    so the map is never clipped; ``threshold_factor`` (>= 1) scales the singularity
+    thresholds for ``usable``."""
     resolution = _checks.real("resolution", resolution, positive=True, unit="m")
     phi = _checks.real("phi", phi, unit="rad")
     threshold_factor = _checks.real("threshold_factor", threshold_factor)
@@ -158,10 +160,19 @@ def workspace(
             key="threshold_factor",
         )
     p = robot.params
+    # |p_xy| <= |A_i,xy| + b + l + r + (slider limbs) |w a_xy|: the elbow within b of the base,
+    # the platform joint within l of the elbow and r of its sub-platform's centre, which is
+    # the carrier's p or p + w a (w = offset + lead phi, the slider's travel at this phi).
+    pf = robot.platform
+    shift = abs(float(robot.slider_travel([0.0, 0.0, 0.0, phi]))) * float(
+        np.linalg.norm(pf.axis[:2])
+    )
     reach = float(
         np.max(np.linalg.norm(np.array(p["limb.base"])[:, :2], axis=1))
         + p["geometry.b"]
         + p["geometry.l"]
+        + p["geometry.r"]
+        + (shift if any(pf.slider) else 0.0)
     )
     ranges = {}
     for name, rng in (("x", x), ("y", y)):

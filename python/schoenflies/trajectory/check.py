@@ -66,7 +66,8 @@ class CheckReport:
         return "\n".join(lines)
 
 
-def _pose_text(pose: Array) -> str:
+def pose_text(pose: Array) -> str:
+    """``pose (x, y, z, phi) = (.. mm, .. mm, .. mm, .. deg)``."""
     x, y, z, phi = pose
     return (
         f"pose (x, y, z, phi) = ({x * 1e3:.2f} mm, {y * 1e3:.2f} mm, {z * 1e3:.2f} mm, "
@@ -98,7 +99,8 @@ def check(
     (a branch change or a wrap through +-180 deg). The error is about the *first* bad sample.
 
     The report's minima come from ``robot.singularity_measures`` and the joint ranges from
-    ``robot.inverse_kinematics`` (one batch call each, after the verdict passed).
+    ``robot.inverse_kinematics`` (one batch call each, after the verdict passed), in the turn
+    of the joint limits (:func:`joint_range`: a motion through +-180 deg is one range).
 
     Args:
         trajectory: the trajectory.
@@ -114,9 +116,11 @@ def check(
         A :class:`CheckReport`.
 
     Raises:
-        TrajectoryError: with ``time`` [s], ``sample`` (0-based), ``value`` (the pose) and, if
-            a limb or joint is to blame, ``limb`` (1-based); the message gives time, pose (mm,
-            deg), the measure and its threshold.
+        TrajectoryError: with ``time`` [s], ``sample`` (0-based), ``value`` (the pose),
+            ``reason`` (the verdict code) and, if a limb or joint is to blame, ``limb``
+            (1-based); the message gives time, pose (mm, deg), the measure and the threshold
+            that was applied (``parallel``/``serial``/``condition`` if given, else the
+            robot's).
         ParameterError: a robot without ``usable``, or a bad threshold.
     """
     pose = trajectory.pose
@@ -145,14 +149,12 @@ def check(
     bad = ~np.asarray(u.usable, dtype=bool)
     if np.any(bad):
         k = int(np.argmax(bad))
-        code, limb = int(u.reason[k]), int(u.limb[k])
-        raise TrajectoryError(
-            f"trajectory fails at t = {t[k]:.6f} s (sample {k}), {_pose_text(pose[k])}: "
-            + _reason(u, k, thresholds, robot),
+        raise verdict_error(
+            u,
+            k,
+            f"trajectory fails at t = {t[k]:.6f} s (sample {k}), {pose_text(pose[k])}",
             time=float(t[k]),
-            sample=k,
             value=pose[k].copy(),
-            limb=limb if limb and code in _LIMB_CODES else None,
         )
 
     theta = np.asarray(robot.inverse_kinematics(pose), dtype=float)
@@ -170,9 +172,24 @@ def check(
         (float(jt[kj]), float(t[kj])),
         (float(cond[kc]), float(t[kc])),
         thresholds,
-        (theta.min(axis=0), theta.max(axis=0)),
+        joint_range(theta, lim[0], lim[1]),
         (lim[0], lim[1]),
     )
+
+
+def joint_range(theta: Array, lo: Array, hi: Array) -> tuple[Array, Array]:
+    """Smallest and largest angle of each joint over samples ``theta`` (N, 4) [rad] of the
+    inverse geometry (in ``(-pi, pi]``), in the turn of its limits ``[lo, hi]``: the samples
+    are unwrapped along time (consecutive samples differ by less than ``pi``, which the jump
+    check ensures), then moved by whole turns so that the first lies within the limits (a
+    range crossing ``+-pi``, e.g. ``[2.5, 3.8]`` rad, holds ``theta = -2.5`` as ``3.78``)."""
+    th = np.unwrap(np.asarray(theta, dtype=float), axis=0)
+    for i in range(th.shape[1]):
+        for turns in (0, 1, -1, 2, -2):
+            if lo[i] <= th[0, i] + turns * 2.0 * math.pi <= hi[i]:
+                th[:, i] += turns * 2.0 * math.pi
+                break
+    return th.min(axis=0), th.max(axis=0)
 
 
 #: Verdict codes whose ``limb`` names a limb or joint to blame (unreachable, serial, joint
@@ -180,27 +197,17 @@ def check(
 _LIMB_CODES = (2, 4, 7, 8, 9)
 
 
-def _reason(u: Any, k: int, thresholds: dict[str, float], robot: Any) -> str:
-    """The verdict of sample ``k`` in words, with the measure against its threshold."""
-    code, limb, v = int(u.reason[k]), int(u.limb[k]), float(u.value[k])
-    if code == 2:
-        return f"unreachable, the loop of limb {limb} cannot close"
-    if code == 3:
-        return (
-            f"near a parallel (type II) singularity, |det_jx_normalized| = {v:.3g} "
-            f"< threshold {thresholds['parallel']:.3g}"
-        )
-    if code == 4:
-        return (
-            f"near a serial (type I) singularity of limb {limb}, min_jtheta_normalized = "
-            f"{v:.3g} < threshold {thresholds['serial']:.3g}"
-        )
-    if code == 5:
-        return f"ill-conditioned, j_condition = {v:.3g} > threshold {thresholds['condition']:.3g}"
-    if code == 7:
-        lo, hi = (float(np.asarray(a, dtype=float)[limb - 1]) for a in robot.joint_limits)
-        return (
-            f"joint {limb} outside its limits, theta_{limb} = {math.degrees(v):.2f} deg, limits "
-            f"[{math.degrees(lo):.2f}, {math.degrees(hi):.2f}] deg"
-        )
-    return str(u.describe(k))
+def verdict_error(u: Any, k: int, where: str, **fields: Any) -> TrajectoryError:
+    """The error of the usability verdict ``u`` (:class:`~schoenflies.robot.Usability`) at
+    sample ``k``: ``"<where>: <the verdict in words, against the threshold applied>"``, with
+    ``sample = k``, ``reason`` (the verdict code, :data:`~schoenflies.robot.VERDICTS`),
+    ``limb`` (1-based, where a limb or joint is to blame) and ``fields`` (``time``,
+    ``value``, ...). The one wording of :func:`check` and :func:`~schoenflies.time_optimal`."""
+    code, limb = int(np.atleast_1d(u.reason)[k]), int(np.atleast_1d(u.limb)[k])
+    return TrajectoryError(
+        f"{where}: {u.describe(k)}",
+        sample=k,
+        reason=code,
+        limb=limb if limb and code in _LIMB_CODES else None,
+        **fields,
+    )
