@@ -60,21 +60,46 @@ pub struct SfPlant {
     inner: SimPlant,
 }
 
+/// A handle type: its tag, its name in messages, and what it wraps.
 trait Handle {
     const MAGIC: u64;
     const KIND: &'static str;
+    type Inner;
+    /// The handle of `inner`, tagged with [`Handle::MAGIC`].
+    fn wrap(inner: Self::Inner) -> Self;
 }
 impl Handle for SfRobot {
     const MAGIC: u64 = MAGIC_ROBOT;
     const KIND: &'static str = "SfRobot";
+    type Inner = Model;
+    fn wrap(model: Model) -> Self {
+        SfRobot {
+            magic: Self::MAGIC,
+            model,
+        }
+    }
 }
 impl Handle for SfController {
     const MAGIC: u64 = MAGIC_CONTROLLER;
     const KIND: &'static str = "SfController";
+    type Inner = ControlStep;
+    fn wrap(inner: ControlStep) -> Self {
+        SfController {
+            magic: Self::MAGIC,
+            inner,
+        }
+    }
 }
 impl Handle for SfPlant {
     const MAGIC: u64 = MAGIC_PLANT;
     const KIND: &'static str = "SfPlant";
+    type Inner = SimPlant;
+    fn wrap(inner: SimPlant) -> Self {
+        SfPlant {
+            magic: Self::MAGIC,
+            inner,
+        }
+    }
 }
 
 /// Check a handle: not NULL, aligned, and its tag is of kind `T` (every handle type starts
@@ -178,13 +203,13 @@ unsafe fn write4(p: *mut f64, v: &Vector4<f64>) {
     unsafe { ptr::write_unaligned(p as *mut [f64; 4], [v[0], v[1], v[2], v[3]]) }
 }
 
-/// Store a new handle into `*out` (which was set to NULL on entry).
+/// Store a new handle of `inner` into `*out` (which was set to NULL on entry).
 ///
 /// # Safety
 /// `out` is non-NULL and writable.
-unsafe fn put_handle<T>(out: *mut *mut T, value: T) {
+unsafe fn put_handle<T: Handle>(out: *mut *mut T, inner: T::Inner) {
     // SAFETY: the caller checked `out`.
-    unsafe { *out = Box::into_raw(Box::new(value)) }
+    unsafe { *out = Box::into_raw(Box::new(T::wrap(inner))) }
 }
 
 /// Check `out` and set `*out = NULL`, so a failed constructor leaves NULL behind.
@@ -266,13 +291,7 @@ pub unsafe extern "C" fn sf_robot_from_toml(
         clear_out(out, "out")?;
         let text = text::c_text(text, "text")?;
         let model = robot::model_from_toml(text)?;
-        put_handle(
-            out,
-            SfRobot {
-                magic: MAGIC_ROBOT,
-                model,
-            },
-        );
+        put_handle(out, model);
         Ok(())
     })
 }
@@ -287,13 +306,7 @@ pub unsafe extern "C" fn sf_robot_prototype(out: *mut *mut SfRobot) -> SfStatus 
     guard("sf_robot_prototype", || unsafe {
         clear_out(out, "out")?;
         let model = Model::new(schoenflies::RobotParams::prototype())?;
-        put_handle(
-            out,
-            SfRobot {
-                magic: MAGIC_ROBOT,
-                model,
-            },
-        );
+        put_handle(out, model);
         Ok(())
     })
 }
@@ -443,13 +456,7 @@ pub unsafe extern "C" fn sf_controller_new(
         let text = text::c_text(spec, "spec")?;
         let spec = spec::controller_spec(text)?;
         let inner = ControlStep::new(&r.model, &spec)?;
-        put_handle(
-            out,
-            SfController {
-                magic: MAGIC_CONTROLLER,
-                inner,
-            },
-        );
+        put_handle(out, inner);
         Ok(())
     })
 }
@@ -589,13 +596,7 @@ pub unsafe extern "C" fn sf_plant_new(
         let pose_dot = read4(pose_dot, "pose_dot")?;
         let spec = spec::plant_spec(text)?;
         let inner = SimPlant::new(&r.model, &spec, &pose, &pose_dot)?;
-        put_handle(
-            out,
-            SfPlant {
-                magic: MAGIC_PLANT,
-                inner,
-            },
-        );
+        put_handle(out, inner);
         Ok(())
     })
 }
