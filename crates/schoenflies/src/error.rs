@@ -248,19 +248,28 @@ impl fmt::Display for MmHint<'_> {
     }
 }
 
+/// The pattern of the variants that carry a batch sample index, binding it to `$s` (one list
+/// for [`Error::at_sample`] and [`Error::sample`]).
+macro_rules! with_sample {
+    ($s:ident) => {
+        Error::NonFinite { sample: $s, .. }
+            | Error::Overflow { sample: $s, .. }
+            | Error::Unreachable { sample: $s, .. }
+            | Error::Singular { sample: $s, .. }
+            | Error::NoConvergence { sample: $s, .. }
+            | Error::WrongMode { sample: $s, .. }
+            | Error::NotPositiveDefinite { sample: $s, .. }
+            | Error::Inconsistent { sample: $s, .. }
+            | Error::PathInfeasible { sample: $s, .. }
+    };
+}
+
 impl Error {
     /// Attach a batch sample index to an error raised by a per-sample function.
     pub fn at_sample(mut self, k: usize) -> Self {
         match &mut self {
-            Error::NonFinite { sample, .. }
-            | Error::Overflow { sample, .. }
-            | Error::Unreachable { sample, .. }
-            | Error::Singular { sample, .. }
-            | Error::NoConvergence { sample, .. }
-            | Error::WrongMode { sample, .. }
-            | Error::NotPositiveDefinite { sample, .. }
-            | Error::Inconsistent { sample, .. }
-            | Error::PathInfeasible { sample, .. } => *sample = At(Some(k)),
+            with_sample!(sample) => *sample = At(Some(k)),
+            // Listed, not `_`: a new variant must say whether it has a sample.
             Error::Parameter { .. }
             | Error::OutOfRange { .. }
             | Error::Shape { .. }
@@ -272,15 +281,7 @@ impl Error {
     /// The batch sample index, if any.
     pub fn sample(&self) -> Option<usize> {
         match self {
-            Error::NonFinite { sample, .. }
-            | Error::Overflow { sample, .. }
-            | Error::Unreachable { sample, .. }
-            | Error::Singular { sample, .. }
-            | Error::NoConvergence { sample, .. }
-            | Error::WrongMode { sample, .. }
-            | Error::NotPositiveDefinite { sample, .. }
-            | Error::Inconsistent { sample, .. }
-            | Error::PathInfeasible { sample, .. } => sample.0,
+            with_sample!(sample) => sample.0,
             _ => None,
         }
     }

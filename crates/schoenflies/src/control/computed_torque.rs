@@ -17,21 +17,9 @@ pub(super) const SPEC: LawSpec = LawSpec {
     name: "computed_torque",
     summary: "M (theta_ddot_d - kp e - kd e_dot) + C theta_dot + G + f (Eq. 24-25)",
     gains: &[
-        GainSpec {
-            name: "kp",
-            unit: "1/s^2",
-            default: None,
-        },
-        GainSpec {
-            name: "kd",
-            unit: "1/s",
-            default: None,
-        },
-        GainSpec {
-            name: "lam",
-            unit: "N m",
-            default: None,
-        },
+        GainSpec::required("kp", "1/s^2"),
+        GainSpec::required("kd", "1/s"),
+        GainSpec::required("lam", "N m"),
     ],
     build: |g, m| {
         Ok(Box::new(ComputedTorque::new(

@@ -230,6 +230,26 @@ pub struct GainSpec {
     pub default: Option<f64>,
 }
 
+impl GainSpec {
+    /// A gain the caller must give.
+    pub const fn required(name: &'static str, unit: &'static str) -> Self {
+        GainSpec {
+            name,
+            unit,
+            default: None,
+        }
+    }
+
+    /// A gain with a default value.
+    pub const fn optional(name: &'static str, unit: &'static str, default: f64) -> Self {
+        GainSpec {
+            name,
+            unit,
+            default: Some(default),
+        }
+    }
+}
+
 /// The resolved gains of one law, in the order of its [`LawSpec::gains`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Gains(pub [f64; MAX_GAINS]);

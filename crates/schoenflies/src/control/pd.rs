@@ -10,16 +10,8 @@ pub(super) const SPEC: LawSpec = LawSpec {
     name: "pd",
     summary: "-kp e - kd e_dot (no model)",
     gains: &[
-        GainSpec {
-            name: "kp",
-            unit: "N m/rad",
-            default: None,
-        },
-        GainSpec {
-            name: "kd",
-            unit: "N m s/rad",
-            default: None,
-        },
+        GainSpec::required("kp", "N m/rad"),
+        GainSpec::required("kd", "N m s/rad"),
     ],
     build: |g, _| {
         Ok(Box::new(Pd {

@@ -13,21 +13,9 @@ use crate::kinematics::Model;
 /// The gains of the model-based PD laws (`pd_gravity`, `pd_feedforward`): `kp` [N m/rad],
 /// `kd` [N m s/rad] and the paper's friction term `lam` [N m].
 pub(super) const MODEL_PD_GAINS: &[GainSpec] = &[
-    GainSpec {
-        name: "kp",
-        unit: "N m/rad",
-        default: None,
-    },
-    GainSpec {
-        name: "kd",
-        unit: "N m s/rad",
-        default: None,
-    },
-    GainSpec {
-        name: "lam",
-        unit: "N m",
-        default: None,
-    },
+    GainSpec::required("kp", "N m/rad"),
+    GainSpec::required("kd", "N m s/rad"),
+    GainSpec::required("lam", "N m"),
 ];
 
 /// The registration of `pd_gravity`.

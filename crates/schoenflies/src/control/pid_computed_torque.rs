@@ -24,31 +24,11 @@ pub(super) const SPEC: LawSpec = LawSpec {
     name: "pid_computed_torque",
     summary: "computed torque with u -= ki integral(e) dt, anti-windup",
     gains: &[
-        GainSpec {
-            name: "kp",
-            unit: "1/s^2",
-            default: None,
-        },
-        GainSpec {
-            name: "kd",
-            unit: "1/s",
-            default: None,
-        },
-        GainSpec {
-            name: "ki",
-            unit: "1/s^3",
-            default: None,
-        },
-        GainSpec {
-            name: "integral_limit",
-            unit: "rad s",
-            default: Some(f64::INFINITY),
-        },
-        GainSpec {
-            name: "lam",
-            unit: "N m",
-            default: None,
-        },
+        GainSpec::required("kp", "1/s^2"),
+        GainSpec::required("kd", "1/s"),
+        GainSpec::required("ki", "1/s^3"),
+        GainSpec::optional("integral_limit", "rad s", f64::INFINITY),
+        GainSpec::required("lam", "N m"),
     ],
     build: |g, m| {
         // e''' + kd e'' + kp e' + ki e = 0 (perfect model) is stable iff kd kp > ki
