@@ -426,6 +426,23 @@ def test_cycles_cut_the_run_and_the_summary_shows_first_and_last(robot, cycle, p
         with pytest.raises(sf.ParameterError) as ei:
             res.cycle(bad)
         assert ei.value.key == "cycle"
+    # The window is the core's (sim::metrics::cycle_window): the samples from t0 + k D to
+    # t0 + (k + 1) D, both ends included, as an independent mask finds them; saturation counts
+    # as counted here (every sample of the window but the last, at a limit).
+    limits = 0.95 * np.abs(paper.tau).max(axis=0)  # clipped a little, still tracking
+    clipped = sf.simulate(robot, cycle, cycles=3, torque_limits=limits)
+    span, tol = cycle.duration, 1e-9
+    for k in range(3):
+        c = clipped.cycle(k)
+        t = clipped.t
+        inside = np.flatnonzero((t >= t[0] + k * span - tol) & (t <= t[0] + (k + 1) * span + tol))
+        np.testing.assert_array_equal(c.t, t[inside[0] : inside[-1] + 1])
+        expected = np.sum(np.abs(c.tau[:-1]) >= limits, axis=0)
+        np.testing.assert_array_equal(c.saturation, expected)
+    assert clipped.cycle(1).saturation.sum() > 0
+    with pytest.raises(sf.ParameterError, match="no sample") as ei:
+        sf._core.cycle_window(t, clipped.tau, 7, span, list(limits))
+    assert ei.value.key == "cycle"
     long = sf.simulate(robot, cycle, cycles=12)
     k = long.steady_state_cycle(0.01)
     peaks = long.cycle_peaks()["peak_orientation_error_deg"]

@@ -64,6 +64,20 @@ def test_core_simulate_caps_the_log_and_checks_the_robot(robot):
     with pytest.raises(sf.ParameterError, match="another geometry") as ei:
         _core.simulate(robot._model, foreign, 0.0, 1e-3, pose, zero, zero, period=1e-3, steps=10)
     assert ei.value.key == "controller_robot"
+    # The keywords are the options of a batch run (one definition): a key of the batch's run
+    # dict that is not an option, a misspelt one and a wrong type are refused by name.
+    for bad, key in (
+        ({"reference": 0}, "reference"),
+        ({"torque_limit": [1.0] * 4}, "torque_limit"),
+        ({"seed": "x"}, "seed"),
+    ):
+        with pytest.raises(sf.ParameterError) as ei:
+            _core.simulate(
+                robot._model, ctrl, 0.0, 1e-3, pose, zero, zero, period=1e-3, steps=10, **bad
+            )
+        assert ei.value.key == key, str(ei.value)
+    with pytest.raises(sf.ParameterError, match="period is missing"):
+        _core.simulate(robot._model, ctrl, 0.0, 1e-3, pose, zero, zero, steps=10)
 
 
 def test_controller_torque_checks_a_given_pose(robot):

@@ -1,6 +1,6 @@
 """Stubs of the native core module (checked against the built module by mypy.stubtest)."""
 
-from typing import Any, final
+from typing import Any, Required, TypedDict, Unpack, final
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,6 +18,7 @@ __all__ = [
     "builtin_params",
     "builtin_robots",
     "control_laws",
+    "cycle_window",
     "dynamics_terms",
     "energy",
     "forward_dynamics",
@@ -164,6 +165,29 @@ class Reference:
 def control_laws() -> dict[str, tuple[str, list[tuple[str, str, float | None]]]]:
     """The registered laws: name -> (summary, [(gain, unit, default or None if required)])."""
 
+class _RunOptions(TypedDict, total=False):
+    """The options of one run: the keywords of :func:`simulate`, the keys of a run dict of
+    :func:`simulate_batch` (a missing key or ``None``: the default shown)."""
+
+    period: Required[float]
+    steps: Required[int]
+    substeps: int  # 1
+    continuous: bool  # False
+    plant: Any  # "rigid"
+    plant_friction: str | dict[str, Any] | None
+    plant_payload: float | None
+    encoder_counts: int | None
+    velocity_estimator: str  # "exact"
+    velocity_cutoff: float | None
+    sensor_delay: int  # 0
+    angle_noise: float  # 0.0
+    torque_limits: list[float] | None
+    delay: int  # 0
+    torque_noise: float  # 0.0
+    seed: int  # 0
+    max_error: float  # 0.5
+    initial_offset: _F | None
+
 def simulate(
     model: Model,
     controller: Any,
@@ -172,25 +196,7 @@ def simulate(
     pose: _F,
     pose_dot: _F,
     pose_ddot: _F,
-    *,
-    period: float,
-    steps: int,
-    substeps: int = 1,
-    continuous: bool = False,
-    plant: Any = None,
-    plant_friction: str | dict[str, Any] | None = None,
-    plant_payload: float | None = None,
-    encoder_counts: int | None = None,
-    velocity_estimator: str = "exact",
-    velocity_cutoff: float | None = None,
-    sensor_delay: int = 0,
-    angle_noise: float = 0.0,
-    torque_limits: list[float] | None = None,
-    delay: int = 0,
-    torque_noise: float = 0.0,
-    seed: int = 0,
-    max_error: float = 0.5,
-    initial_offset: _F | None = None,
+    **options: Unpack[_RunOptions],
 ) -> dict[str, Any]:
     """One closed-loop run without the GIL; the reference is (N, 4) C-contiguous float64 on
     the grid ``t0 + k dt_ref``. ``controller``: a :class:`Controller` or an object with
@@ -233,6 +239,15 @@ def log_metrics(
     ``peak_e_dot``, ``peak_tau``, ``rms_tau`` (4,), ``peak_position_error``,
     ``position_error_at_peak`` (3,) [m], ``peak_orientation_error`` [rad], ``iae`` [rad s],
     ``ise`` [rad^2 s], ``itae`` [rad s^2] (trapezoidal)."""
+
+def cycle_window(
+    t: _F, tau: _F, k: int, span: float, torque_limits: list[float]
+) -> tuple[int, int, NDArray[np.uint64]]:
+    """``(start, stop, saturation)``: the samples ``start:stop`` of cycle ``k`` (0-based) of a
+    log at times ``t`` (N,) [s] made of cycles ``span`` [s] long (the ends belong to both
+    neighbours), and per joint the samples of that window whose torque ``tau`` (N, 4) [N m]
+    sits at ``torque_limits`` (4,) [N m] (as ``metrics_cycle`` of :func:`simulate_batch`).
+    ``ParameterError`` if no sample falls in the cycle."""
 
 def dynamics_terms(
     model: Model, pose: _F, theta: _F, theta_dot: _F, mass_model: str = "lumped"

@@ -168,7 +168,8 @@ class SimulationResult:
         """The result restricted to cycle ``k`` (0-based; ``-1`` the last, as in a list): the
         samples from ``t0 + k D`` to ``t0 + (k + 1) D`` inclusive (``D`` the trajectory's
         duration), with its own metrics. ``saturation`` counts the samples of that cycle whose
-        applied torque sits at a limit."""
+        applied torque sits at a limit. Window and counts are the core's (``sim::metrics``),
+        the same as a :func:`simulate_batch` row's over ``metrics_cycle``."""
         n = self.n_cycles
         if isinstance(k, bool) or not isinstance(k, int | np.integer) or not -n <= k < n:
             raise ParameterError(
@@ -179,15 +180,16 @@ class SimulationResult:
         k = int(k) % n
         if n == 1:
             return self
-        span = float(self.options["cycle_duration_s"])
-        t0 = float(self.t[0])
-        tol = 1e-9 * max(span, 1.0)
-        mask = (self.t >= t0 + k * span - tol) & (self.t <= t0 + (k + 1) * span + tol)
-        idx = np.flatnonzero(mask)
-        sl = slice(int(idx[0]), int(idx[-1]) + 1)
-        limits = np.asarray(self.options.get("torque_limits", np.full(4, np.inf)))
+        limits = np.asarray(self.options.get("torque_limits", np.full(4, np.inf)), dtype=float)
+        start, stop, sat = _core.cycle_window(
+            np.ascontiguousarray(self.t),
+            np.ascontiguousarray(self.tau),
+            k,
+            float(self.options["cycle_duration_s"]),
+            limits.tolist(),
+        )
+        sl = slice(start, stop)
         tau = self.tau[sl]
-        sat = np.sum(np.abs(tau[:-1]) >= limits, axis=0) if len(tau) > 1 else np.zeros(4)
         opts = dict(self.options)
         opts.update(cycles=1, cycle_index=k, of_cycles=n)
         return dataclasses.replace(

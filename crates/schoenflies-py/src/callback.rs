@@ -121,6 +121,39 @@ fn is_interrupt(py: Python<'_>, e: &PyErr) -> bool {
     !e.is_instance_of::<pyo3::exceptions::PyException>(py)
 }
 
+/// The exception `e` raised by the Python part `who` (e.g. `controller MyPD`, `plant
+/// MujocoPlant.step()`) `when` (e.g. `at t = 0.100250 s`), as the run reports it: an interrupt
+/// (`KeyboardInterrupt`, ...) or an error of the package's own tree (e.g. the MuJoCo plant's
+/// `SimulationDivergedError`) passes through with a note of where; anything else becomes the
+/// typed `class` (`ControllerError`, `PlantError`) naming the part (`key = name`) and the time,
+/// chained to `e`.
+fn raised(
+    py: Python<'_>,
+    e: PyErr,
+    class: &str,
+    (key, name): (&str, &str),
+    who: &str,
+    when: &str,
+    t: f64,
+) -> PyErr {
+    let own = error_class(py, "SchoenfliesError")
+        .map(|c| e.value(py).is_instance(&c).unwrap_or(false))
+        .unwrap_or(false);
+    if own || is_interrupt(py, &e) {
+        add_note(py, &e, format!("in {who} {when}"));
+        return e;
+    }
+    let msg = format!(
+        "{who} raised {} {when}: {}",
+        e.get_type(py)
+            .name()
+            .map(|n| n.to_string())
+            .unwrap_or_default(),
+        e.value(py)
+    );
+    typed(py, class, msg, t, &[(key, name)], Some(e))
+}
+
 /// Add `note` to the exception (PEP 678).
 pub fn add_note(py: Python<'_>, e: &PyErr, note: String) {
     let _ = e.value(py).call_method1("add_note", (note,));
@@ -144,6 +177,20 @@ impl PyLaw {
         })
     }
 
+    /// `e`, raised by the controller `when`, as the run reports it.
+    fn raised(&self, py: Python<'_>, e: PyErr, when: &str, t: f64) -> PyErr {
+        let who = format!("controller {}", self.name);
+        raised(
+            py,
+            e,
+            "ControllerError",
+            ("controller", &self.name),
+            &who,
+            when,
+            t,
+        )
+    }
+
     fn call(
         &self,
         py: Python<'_>,
@@ -160,33 +207,7 @@ impl PyLaw {
                 "torque",
                 (t, arr(py, &s.theta), arr(py, &s.theta_dot), reference),
             )
-            .map_err(|e| {
-                if is_interrupt(py, &e) {
-                    add_note(
-                        py,
-                        &e,
-                        format!("in controller {} at t = {t:.6} s", self.name),
-                    );
-                    return e;
-                }
-                let msg = format!(
-                    "controller {} raised {} at t = {t:.6} s: {}",
-                    self.name,
-                    e.get_type(py)
-                        .name()
-                        .map(|n| n.to_string())
-                        .unwrap_or_default(),
-                    e.value(py)
-                );
-                typed(
-                    py,
-                    "ControllerError",
-                    msg,
-                    t,
-                    &[("controller", &self.name)],
-                    Some(e),
-                )
-            })?;
+            .map_err(|e| self.raised(py, e, &format!("at t = {t:.6} s"), t))?;
         let bad = |what: String| {
             typed(
                 py,
@@ -252,28 +273,8 @@ impl ControlLaw for PyLaw {
         let res = Python::attach(|py| -> PyResult<()> {
             let obj = self.obj.bind(py);
             if obj.hasattr("reset")? {
-                obj.call_method0("reset").map_err(|e| {
-                    if is_interrupt(py, &e) {
-                        return e;
-                    }
-                    let msg = format!(
-                        "controller {} raised {} in reset() before the run: {}",
-                        self.name,
-                        e.get_type(py)
-                            .name()
-                            .map(|n| n.to_string())
-                            .unwrap_or_default(),
-                        e.value(py)
-                    );
-                    typed(
-                        py,
-                        "ControllerError",
-                        msg,
-                        f64::NAN,
-                        &[("controller", &self.name)],
-                        Some(e),
-                    )
-                })?;
+                obj.call_method0("reset")
+                    .map_err(|e| self.raised(py, e, "in reset() before the run", f64::NAN))?;
             }
             Ok(())
         });
@@ -362,28 +363,11 @@ impl PyPlant {
         })
     }
 
+    /// `e`, raised by the plant's `method`, as the run reports it.
     fn wrap(&self, py: Python<'_>, e: PyErr, method: &str, t: f64) -> PyErr {
-        let schoenflies_error = error_class(py, "SchoenfliesError")
-            .map(|c| e.value(py).is_instance(&c).unwrap_or(false))
-            .unwrap_or(false);
-        if is_interrupt(py, &e) {
-            add_note(py, &e, format!("in plant {} at t = {t:.6} s", self.name));
-            return e;
-        }
-        if schoenflies_error {
-            // Already typed (e.g. SimulationDivergedError of the MuJoCo plant).
-            return e;
-        }
-        let msg = format!(
-            "plant {}.{method}() raised {} at t = {t:.6} s: {}",
-            self.name,
-            e.get_type(py)
-                .name()
-                .map(|n| n.to_string())
-                .unwrap_or_default(),
-            e.value(py)
-        );
-        typed(py, "PlantError", msg, t, &[("plant", &self.name)], Some(e))
+        let who = format!("plant {}.{method}()", self.name);
+        let when = format!("at t = {t:.6} s");
+        raised(py, e, "PlantError", ("plant", &self.name), &who, &when, t)
     }
 }
 

@@ -24,6 +24,21 @@ pub fn rows4<'a>(arr: &'a PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<Arr
     Ok(v)
 }
 
+/// One value per joint (`what` [unit]) -> `Vector4`; another count is a `ParameterError`
+/// naming `what`.
+pub fn per_joint(v: &[f64], what: &str, unit: &str) -> PyResult<Vector4<f64>> {
+    if v.len() != N_LIMBS {
+        return Err(parameter_error(
+            what,
+            format!(
+                "{what}: expected 4 values [{unit}], one per joint, got {}",
+                v.len()
+            ),
+        ));
+    }
+    Ok(Vector4::new(v[0], v[1], v[2], v[3]))
+}
+
 /// Any array-like of 4 real numbers (ints or floats; not bools, strings, objects, complex)
 /// -> `Vector4`; everything else is a `ParameterError` naming `what` (never PyO3's cast
 /// message).

@@ -24,6 +24,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate_batch, m)?)?;
     m.add_function(wrap_pyfunction!(sim::log_metrics, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::cycle_window, m)?)?;
     m.add_function(wrap_pyfunction!(model::builtin_params, m)?)?;
     m.add_function(wrap_pyfunction!(model::builtin_robots, m)?)?;
     m.add_function(wrap_pyfunction!(model::schema, m)?)?;

@@ -25,7 +25,7 @@ use schoenflies::{
 };
 
 use crate::callback::{add_note, Failure, PyLaw, PyPlant};
-use crate::conv::vec4_any;
+use crate::conv::{per_joint, vec4_any};
 use crate::errors::{parameter_error, to_pyerr};
 use crate::model::Model;
 
@@ -34,17 +34,6 @@ const MAX_LOG_SAMPLES: usize = 10_000_000;
 
 /// Periods between two checks for Ctrl-C (about 1 ms of the built-in loop at 4 kHz).
 const SIGNAL_CHECK_EVERY: usize = 256;
-
-fn vec4(v: &PyReadonlyArray1<'_, f64>, what: &str) -> PyResult<Vector4<f64>> {
-    let a = v.as_array();
-    if a.len() != N_LIMBS {
-        return Err(parameter_error(
-            what,
-            format!("{what}: expected 4 values, got {}", a.len()),
-        ));
-    }
-    Ok(Vector4::new(a[0], a[1], a[2], a[3]))
-}
 
 fn mass_model(params: &RobotParams, which: &str, key: &str) -> PyResult<MassModel> {
     match which {
@@ -60,11 +49,7 @@ fn mass_model(params: &RobotParams, which: &str, key: &str) -> PyResult<MassMode
 fn limits(v: Option<Vec<f64>>, default: [f64; N_LIMBS]) -> PyResult<[f64; N_LIMBS]> {
     match v {
         None => Ok(default),
-        Some(v) if v.len() == N_LIMBS => Ok([v[0], v[1], v[2], v[3]]),
-        Some(v) => Err(parameter_error(
-            "torque_limits",
-            format!("torque_limits: expected 4 values [N m], got {}", v.len()),
-        )),
+        Some(v) => Ok(per_joint(&v, "torque_limits", "N m")?.into()),
     }
 }
 
@@ -547,28 +532,21 @@ fn opt_item<'py, T: FromPyObjectOwned<'py>>(
 }
 
 impl<'py> RunArgs<'py> {
-    fn from_dict(d: &Bound<'py, PyDict>) -> PyResult<Self> {
+    /// The options of `d` (the keys of [`RUN_KEYS`], defaults for those missing or `None`);
+    /// any other key but those of `extra` is refused by name.
+    fn from_dict(d: &Bound<'py, PyDict>, extra: &[&str]) -> PyResult<Self> {
         for k in d.keys() {
             let k: String = k.extract()?;
-            let known = RUN_KEYS.contains(&k.as_str())
-                || ["model", "controller", "reference", "metrics_cycle"].contains(&k.as_str());
-            if !known {
+            if !RUN_KEYS.contains(&k.as_str()) && !extra.contains(&k.as_str()) {
                 return Err(parameter_error(
                     &k,
                     format!("run option {k:?} is not known"),
                 ));
             }
         }
-        let offset: Option<Vec<f64>> = opt_item(d, "initial_offset")?;
-        let initial_offset = match offset {
-            None => None,
-            Some(v) if v.len() == N_LIMBS => Some(Vector4::new(v[0], v[1], v[2], v[3])),
-            Some(v) => {
-                return Err(parameter_error(
-                    "initial_offset",
-                    format!("initial_offset: expected 4 values, got {}", v.len()),
-                ))
-            }
+        let initial_offset = match d.get_item("initial_offset")? {
+            Some(v) if !v.is_none() => Some(vec4_any(&v, "initial_offset")?),
+            _ => None,
         };
         Ok(RunArgs {
             period: item(d, "period", None)?,
@@ -828,15 +806,55 @@ pub fn log_metrics<'py>(
     metrics_dict(py, &m)
 }
 
-/// One closed-loop simulation (see `_core.pyi` and `schoenflies.simulate`).
+/// The samples `start..stop` of cycle `k` of a log at times `t` [s] of cycles `span` [s] long,
+/// and the saturation counts (4,) in them against `torque_limits` [N m] (the window and counts
+/// of `simulate_batch`'s `metrics_cycle`; see `_core.pyi` and `SimulationResult.cycle`).
 #[pyfunction]
-#[pyo3(signature = (
-    model, controller, t0, dt_ref, pose, pose_dot, pose_ddot, *, period, steps, substeps=1,
-    continuous=false, plant=None, plant_friction=None, plant_payload=None,
-    encoder_counts=None, velocity_estimator="exact", velocity_cutoff=None, sensor_delay=0,
-    angle_noise=0.0, torque_limits=None, delay=0, torque_noise=0.0, seed=0, max_error=0.5,
-    initial_offset=None
-))]
+pub fn cycle_window<'py>(
+    py: Python<'py>,
+    t: PyReadonlyArray1<'py, f64>,
+    tau: PyReadonlyArray2<'py, f64>,
+    k: usize,
+    span: f64,
+    torque_limits: Vec<f64>,
+) -> PyResult<(usize, usize, Bound<'py, PyArray1<u64>>)> {
+    if !(span.is_finite() && span > 0.0) {
+        return Err(parameter_error(
+            "span",
+            format!("span = {span}: the cycle duration must be a positive number of seconds"),
+        ));
+    }
+    let limits = limits(Some(torque_limits), [f64::INFINITY; N_LIMBS])?;
+    let t: Vec<f64> = t.as_array().iter().copied().collect();
+    let tau = flat(&tau, "tau")?;
+    if tau.len() != N_LIMBS * t.len() {
+        return Err(parameter_error(
+            "tau",
+            format!(
+                "tau: expected {} samples (as many as t), got {}",
+                t.len(),
+                tau.len() / N_LIMBS
+            ),
+        ));
+    }
+    let w = schoenflies::sim::metrics::cycle_window(&t, k, span).ok_or_else(|| {
+        parameter_error(
+            "cycle",
+            format!("cycle k = {k}: no sample of the log falls in it (cycles of {span} s)"),
+        )
+    })?;
+    let sat = schoenflies::sim::metrics::saturation_in(&tau, w.clone(), &limits);
+    Ok((
+        w.start,
+        w.end,
+        Array1::from_vec(sat.to_vec()).into_pyarray(py),
+    ))
+}
+
+/// One closed-loop simulation (see `_core.pyi` and `schoenflies.simulate`): the options are
+/// the keywords of a run (as one run dict of `simulate_batch`, read by `RunArgs::from_dict`).
+#[pyfunction]
+#[pyo3(signature = (model, controller, t0, dt_ref, pose, pose_dot, pose_ddot, **options))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
@@ -847,49 +865,12 @@ pub fn simulate<'py>(
     pose: PyReadonlyArray2<'py, f64>,
     pose_dot: PyReadonlyArray2<'py, f64>,
     pose_ddot: PyReadonlyArray2<'py, f64>,
-    period: f64,
-    steps: usize,
-    substeps: usize,
-    continuous: bool,
-    plant: Option<Bound<'py, PyAny>>,
-    plant_friction: Option<Bound<'py, PyAny>>,
-    plant_payload: Option<f64>,
-    encoder_counts: Option<u64>,
-    velocity_estimator: &str,
-    velocity_cutoff: Option<f64>,
-    sensor_delay: usize,
-    angle_noise: f64,
-    torque_limits: Option<Vec<f64>>,
-    delay: usize,
-    torque_noise: f64,
-    seed: u64,
-    max_error: f64,
-    initial_offset: Option<PyReadonlyArray1<'py, f64>>,
+    options: Option<Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let m = model.inner;
-    let args = RunArgs {
-        period,
-        steps,
-        substeps,
-        continuous,
-        plant,
-        plant_friction,
-        plant_payload,
-        encoder_counts,
-        velocity_estimator: velocity_estimator.to_string(),
-        velocity_cutoff,
-        sensor_delay,
-        angle_noise,
-        torque_limits,
-        delay,
-        torque_noise,
-        seed,
-        max_error,
-        initial_offset: match &initial_offset {
-            Some(o) => Some(vec4(o, "initial_offset")?),
-            None => None,
-        },
-    };
+    let options = options.unwrap_or_else(|| PyDict::new(py));
+    let args = RunArgs::from_dict(&options, &[])?;
+    let steps = args.steps;
     let (mut the_plant, the_law, cfg) = args.build(py, &m, &controller)?;
     let mut the_law = match the_law {
         AnyLaw::Native(spec) => NativeOrPy::Native(
@@ -1033,7 +1014,8 @@ pub fn simulate_batch<'py>(
                 ));
             }
             let metrics_cycle: Option<(usize, f64)> = opt_item(d, "metrics_cycle")?;
-            let args = RunArgs::from_dict(d)?;
+            let args =
+                RunArgs::from_dict(d, &["model", "controller", "reference", "metrics_cycle"])?;
             let (plant, law, cfg) = args.build(py, &model.inner, &controller)?;
             let (AnyPlant::Native(plant), AnyLaw::Native(law)) = (plant, law) else {
                 return Err(parameter_error(

@@ -11,20 +11,10 @@ use schoenflies::topp::{
 };
 use schoenflies::N_LIMBS;
 
-use crate::conv::{row, rows4, same_len};
+use crate::conv::{per_joint, row, rows4, same_len};
 use crate::dynamics::{friction as friction_of, mass_model as mass_model_of};
 use crate::errors::{parameter_error, to_pyerr};
 use crate::model::Model;
-
-fn vec4(v: &[f64], key: &str) -> PyResult<Vector4<f64>> {
-    if v.len() != N_LIMBS {
-        return Err(parameter_error(
-            key,
-            format!("{key}: expected 4 values, one per joint, got {}", v.len()),
-        ));
-    }
-    Ok(Vector4::new(v[0], v[1], v[2], v[3]))
-}
 
 fn rows_of(v: &PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<Vec<Vector4<f64>>> {
     let a = rows4(v, what)?;
@@ -274,8 +264,8 @@ pub fn time_optimal_pieces<'py>(
     let mm = mass_model_of(m, mass_model)?;
     let fr = friction_of(m, friction, 0.0)?;
     let limits = ToppLimits {
-        torque: vec4(&torque_limits, "torque_limits")?,
-        speed: vec4(&speed_limits, "speed_limits")?,
+        torque: per_joint(&torque_limits, "torque_limits", "N m")?,
+        speed: per_joint(&speed_limits, "speed_limits", "rad/s")?,
     };
     same_len(tables.len(), junctions.len(), "junctions")?;
     let refine = Refinement {
