@@ -539,6 +539,34 @@ def test_robot_file_encodings_and_sizes(tmp_path):
         sf.Robot.from_toml(tmp_path / "missing.toml")
 
 
+@pytest.mark.parametrize(
+    ("load", "what", "text"),
+    [
+        ("schoenflies.sweep:load_spec", "sweep spec", "[sweep]\ncpm = [60.0]\n"),
+        ("schoenflies.design:load_task", "design task", "[task]\ncpm = 90.0\n"),
+    ],
+)
+def test_every_toml_input_is_read_like_a_robot_file(tmp_path, load, what, text):
+    """Sweep specs and design tasks go through the robot file's reader (_files.read_toml):
+    a BOM is not content, a bad byte is named by line and column, a huge file by its size."""
+    import importlib
+
+    module, name = load.split(":")
+    fn = getattr(importlib.import_module(module), name)
+    f = tmp_path / "input.toml"
+    f.write_bytes(b"\xef\xbb\xbf" + text.encode())
+    fn(f)  # parses
+    f.write_bytes(("# caf\xe9\n" + text).encode("latin-1"))
+    with pytest.raises(sf.ParameterError, match=r"line 1, column 6: byte 0xe9 is not UTF-8"):
+        fn(f)
+    with f.open("wb") as h:
+        h.truncate(50 * 1024 * 1024)
+    with pytest.raises(sf.ParameterError, match=f"MB is not a {what}"):
+        fn(f)
+    with pytest.raises(sf.ParameterError, match=f"cannot read {what}"):
+        fn(tmp_path / "missing.toml")
+
+
 def test_robot_dict_constructor_checks_like_a_file():
     p = ROBOT.params
     cases = [

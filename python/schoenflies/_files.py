@@ -1,4 +1,5 @@
-"""The one place where schoenflies writes files (reports, logs, figures, robot files, MJCF).
+"""The one place where schoenflies reads its TOML input files (robot files, sweep specs, design
+tasks: :func:`read_toml`) and writes files (reports, logs, figures, robot files, MJCF).
 
 Policy (``docs/cli.md``): a write never follows a symbolic link. A target that is a link, or
 that lies under a link inside the output directory, is refused with a
@@ -14,13 +15,57 @@ from __future__ import annotations
 import io
 import os
 import tempfile
+import tomllib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from .errors import ParameterError
 
-__all__ = ["OutputDir", "check_target", "write_bytes", "write_text"]
+__all__ = ["MAX_TOML_BYTES", "OutputDir", "check_target", "read_toml", "write_bytes", "write_text"]
+
+#: Largest TOML input file read [bytes]: a robot file is ~3 kB, a sweep spec or design task
+#: less; a bigger file is not one (refused before it is read or parsed).
+MAX_TOML_BYTES = 1 << 20
+
+
+def read_toml(path: str | os.PathLike[str], what: str) -> dict[str, Any]:
+    """The TOML document of the ``what`` file (e.g. ``"robot file"``) at ``path``.
+
+    The file must be UTF-8 (a byte-order mark is accepted) and at most
+    :data:`MAX_TOML_BYTES`; anything else (unreadable, too large, a bad byte, invalid TOML) is
+    a :class:`ParameterError` naming the file and, for a bad byte, its line and column."""
+    p = Path(path)
+    try:
+        size = p.stat().st_size
+        if size > MAX_TOML_BYTES:
+            raise ParameterError(
+                f"{p}: {size / 1e6:.3g} MB is not a {what} (those are a few kB; the limit "
+                f"is {MAX_TOML_BYTES // 1024} kB)",
+                key=str(p),
+                value=size,
+            )
+        with p.open("rb") as f:
+            raw = f.read(MAX_TOML_BYTES + 1)
+    except OSError as e:
+        raise ParameterError(f"cannot read {what} {p}: {e.strerror}", key=str(p)) from None
+    if len(raw) > MAX_TOML_BYTES:  # grew since stat, or a device
+        raise ParameterError(f"{p}: larger than {MAX_TOML_BYTES} bytes", key=str(p))
+    try:
+        text = raw.decode("utf-8-sig")  # a leading BOM (Windows editors) is not content
+    except UnicodeDecodeError as e:
+        line = raw.count(b"\n", 0, e.start) + 1
+        col = e.start - (raw.rfind(b"\n", 0, e.start) + 1) + 1
+        raise ParameterError(
+            f"{p}, line {line}, column {col}: byte 0x{raw[e.start]:02x} is not UTF-8 "
+            f"(a {what} is UTF-8 text; save it as UTF-8)",
+            key=str(p),
+            value=e.start,
+        ) from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ParameterError(f"{p}: not valid TOML: {e}", key=str(p)) from None
 
 
 def check_target(path: str | os.PathLike[str], root: str | os.PathLike[str] | None = None) -> Path:

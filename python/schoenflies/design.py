@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from . import _checks
+from . import _checks, _files
 from .control import ComputedTorque, Controller
 from .errors import ParameterError, SchoenfliesError
 from .params import SCHEMA, dump_toml
@@ -760,15 +760,8 @@ def load_task(path: str | os.PathLike[str]) -> tuple[DesignTask, dict[str, tuple
     """Read a design task TOML file: ``[task]`` (the fields of :class:`DesignTask`, SI) and
     ``[bounds]`` (``variable = [low, high]`` in m or m/rev). Returns ``(task, bounds)``;
     unknown sections and keys raise :class:`ParameterError` naming them."""
-    import tomllib
-
     p = Path(path)
-    try:
-        doc = tomllib.loads(p.read_text(encoding="utf-8"))
-    except OSError as e:
-        raise ParameterError(f"cannot read design task {p}: {e.strerror}", key=str(p)) from None
-    except tomllib.TOMLDecodeError as e:
-        raise ParameterError(f"{p}: not valid TOML: {e}", key=str(p)) from None
+    doc = _files.read_toml(p, "design task")
     for name in doc:
         if name not in ("task", "bounds"):
             raise ParameterError(f"{p}: unknown section `{name}` (known: task, bounds)", key=name)

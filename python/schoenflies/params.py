@@ -18,13 +18,12 @@ from __future__ import annotations
 
 import difflib
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from . import _checks, _core
+from . import _checks, _core, _files
 from .errors import ParameterError
 
 __all__ = [
@@ -279,9 +278,8 @@ def flat_to_nested(flat: Mapping[str, Any]) -> dict[str, Any]:
     return doc
 
 
-#: Largest robot file read [bytes]: a robot file is ~3 kB; a bigger file is not one (refused
-#: before it is read or parsed).
-MAX_FILE_BYTES = 1 << 20
+#: Largest robot file read [bytes] (that of every TOML input, :data:`_files.MAX_TOML_BYTES`).
+MAX_FILE_BYTES = _files.MAX_TOML_BYTES
 
 
 def load_toml(path: str | Path) -> dict[str, Any]:
@@ -291,36 +289,7 @@ def load_toml(path: str | Path) -> dict[str, Any]:
     :data:`MAX_FILE_BYTES`; anything else is a :class:`ParameterError` naming the file and,
     for a bad byte, its line and column."""
     p = Path(path)
-    try:
-        size = p.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise ParameterError(
-                f"{p}: {size / 1e6:.3g} MB is not a robot file (those are a few kB; the limit "
-                f"is {MAX_FILE_BYTES // 1024} kB)",
-                key=str(p),
-                value=size,
-            )
-        with p.open("rb") as f:
-            raw = f.read(MAX_FILE_BYTES + 1)
-    except OSError as e:
-        raise ParameterError(f"cannot read robot file {p}: {e.strerror}", key=str(p)) from None
-    if len(raw) > MAX_FILE_BYTES:  # grew since stat, or a device
-        raise ParameterError(f"{p}: larger than {MAX_FILE_BYTES} bytes", key=str(p))
-    try:
-        text = raw.decode("utf-8-sig")  # a leading BOM (Windows editors) is not content
-    except UnicodeDecodeError as e:
-        line = raw.count(b"\n", 0, e.start) + 1
-        col = e.start - (raw.rfind(b"\n", 0, e.start) + 1) + 1
-        raise ParameterError(
-            f"{p}, line {line}, column {col}: byte 0x{raw[e.start]:02x} is not UTF-8 "
-            "(robot files are UTF-8 text; save it as UTF-8)",
-            key=str(p),
-            value=e.start,
-        ) from None
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise ParameterError(f"{p}: not valid TOML: {e}", key=str(p)) from None
+    doc = _files.read_toml(p, "robot file")
     return nested_to_flat(doc, source=str(p))
 
 

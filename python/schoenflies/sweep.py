@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from . import _checks, params
+from . import _checks, _files, params
 from .control import ComputedTorque, Controller
 from .errors import (
     MissingDependencyError,
@@ -1019,19 +1019,12 @@ def load_spec(path: str | os.PathLike[str]) -> SweepSpec:
     Raises:
         ParameterError: unreadable or invalid TOML, an unknown section or key (named).
     """
-    import tomllib
-
     from . import control
     from .robot import Robot
     from .trajectory import pick_and_place_cycle
 
     p = Path(path)
-    try:
-        doc = tomllib.loads(p.read_text(encoding="utf-8"))
-    except OSError as e:
-        raise ParameterError(f"cannot read sweep spec {p}: {e.strerror}", key=str(p)) from None
-    except tomllib.TOMLDecodeError as e:
-        raise ParameterError(f"{p}: not valid TOML: {e}", key=str(p)) from None
+    doc = _files.read_toml(p, "sweep spec")
     for name in doc:
         if name not in _FILE_SECTIONS:
             raise ParameterError(
