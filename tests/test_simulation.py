@@ -297,7 +297,7 @@ def test_csv_and_pandas(robot, paper, tmp_path, monkeypatch):
         paper.to_pandas()
 
 
-def test_plots_like_figures_7_to_9(paper, tmp_path):
+def test_plots_like_figures_7_to_9(paper, robot, cycle, tmp_path):
     figs = paper.plot()
     assert set(figs) == {"joints", "rates", "pose"}
     a, b = figs["joints"].axes
@@ -307,8 +307,15 @@ def test_plots_like_figures_7_to_9(paper, tmp_path):
     np.testing.assert_allclose(a.lines[0].get_ydata(), 1e3 * paper.e[:, 0])
     p, o = figs["pose"].axes
     assert "mm" in p.get_ylabel() and "deg" in o.get_ylabel()
+    # The gains in the titles carry their units (the paper's: 1/s^2, 1/s, N m).
+    for fig in figs.values():
+        title = fig.texts[0].get_text()
+        assert "kp = 955 s$^{-2}$, kd = 1000 s$^{-1}$, λ = 0.500 N m" in title, title
     for name, fig in figs.items():
         fig.savefig(tmp_path / f"{name}.png", dpi=60)
+    pd = sf.simulate(robot, cycle, PD(kp=40.0, kd=2.0))
+    pd_title = pd.plot()["joints"].texts[0].get_text()
+    assert "kp = 40.0 N m/rad, kd = 2.00 N m s/rad" in pd_title, pd_title
 
 
 # ---- controllers and plants written in Python, through the native loop ------------------------

@@ -228,7 +228,7 @@ def test_unreachable_scheduler_is_a_typed_error_with_the_address(robot, cycle):
         sf.sweep(robot, cycle, {"cpm": [60.0]}, client=address, timeout=1.0)
     assert e.value.address == address
     assert isinstance(e.value, ConnectionError)
-    assert time.monotonic() - t0 < 10.0  # a bound on a hang (timeout 1 s), not a timing
+    assert time.monotonic() - t0 < 5.0  # a bound on a hang (timeout 1 s), not a timing
     with pytest.raises(sf.SchedulerError, match="invalid"):
         sf.sweep(robot, cycle, {"cpm": [60.0]}, client="no-such::address", timeout=1.0)
 

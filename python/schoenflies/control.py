@@ -99,12 +99,18 @@ class Controller:
 
     # ---- built-in laws ---------------------------------------------------------------------
     def _model_options(self) -> tuple[str, str]:
-        """(mass model, friction) passed to the native controller."""
-        return "lumped", "none"
+        """(mass model, friction) passed to the native controller: the ``model`` and
+        ``friction`` fields of a model-based law, else ``("lumped", "none")``."""
+        return getattr(self, "model", "lumped"), getattr(self, "friction", "none")
 
     def gains(self) -> dict[str, float]:
         """The native law's named gains."""
         raise NotImplementedError(f"{type(self).__name__} is not a built-in law")
+
+    def gain_units(self) -> dict[str, str]:
+        """The unit of each of :meth:`gains` (e.g. ``{"kp": "1/s^2", "kd": "1/s", "lam": "N m"}``),
+        from the core's registry; empty for a controller written in Python."""
+        return dict(_GAIN_UNITS.get(self.law or "", {}))
 
     def __post_init__(self) -> None:
         units = _GAIN_UNITS.get(self.law or "", {})
@@ -195,9 +201,6 @@ class ComputedTorque(Controller):
     friction: str = "paper"
     law: ClassVar[str] = "computed_torque"
 
-    def _model_options(self) -> tuple[str, str]:
-        return self.model, self.friction
-
     def gains(self) -> dict[str, float]:
         return _with_lam(self, {"kp": self.kp, "kd": self.kd})
 
@@ -227,9 +230,6 @@ class PIDComputedTorque(Controller):
     friction: str = "paper"
     law: ClassVar[str] = "pid_computed_torque"
 
-    def _model_options(self) -> tuple[str, str]:
-        return self.model, self.friction
-
     def gains(self) -> dict[str, float]:
         g = {"kp": self.kp, "kd": self.kd, "ki": self.ki, "integral_limit": self.integral_limit}
         return _with_lam(self, g)
@@ -257,9 +257,6 @@ class _ModelPD(Controller):
     model: str = "lumped"
     friction: str = "none"
     lam: float = 0.0
-
-    def _model_options(self) -> tuple[str, str]:
-        return self.model, self.friction
 
     def gains(self) -> dict[str, float]:
         return _with_lam(self, {"kp": self.kp, "kd": self.kd})

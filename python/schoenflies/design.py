@@ -366,42 +366,19 @@ class DesignResult:
         feas = d[d["feasible"] & (d["status"] == "ok")]
         fig = Figure(figsize=(7.0, 4.6), layout="constrained")
         ax = fig.subplots()
-        ax.scatter(
-            1e3 * feas["workspace_volume_m3"],
-            feas["max_peak_tau_Nm"],
-            s=12,
-            color="0.65",
-            label="feasible designs",
-        )
-        f = self.front
-        ax.plot(
-            1e3 * f["workspace_volume_m3"],
-            f["max_peak_tau_Nm"],
-            "o-",
-            color="tab:blue",
-            ms=5,
-            label="Pareto front",
-        )
+
+        def mark(rows: Any, fmt: str, **style: Any) -> None:
+            """Designs at (workspace volume [L], peak torque [N m])."""
+            ax.plot(1e3 * rows["workspace_volume_m3"], rows["max_peak_tau_Nm"], fmt, **style)
+
+        mark(feas, "o", ms=3.5, color="0.65", label="feasible designs")
+        mark(self.front, "o-", color="tab:blue", ms=5, label="Pareto front")
         if self.robot is not None:
-            best = d.loc[d["chosen"]].iloc[0]
-            ax.plot(
-                1e3 * best["workspace_volume_m3"],
-                best["max_peak_tau_Nm"],
-                "*",
-                color="tab:red",
-                ms=14,
-                label=f"chosen ({self.objective.replace('_', ' ')})",
-            )
+            chosen = f"chosen ({self.objective.replace('_', ' ')})"
+            mark(d.loc[d["chosen"]].iloc[0], "*", color="tab:red", ms=14, label=chosen)
         b = self.base
         if b.get("feasible") and b.get("status") == "ok":
-            ax.plot(
-                1e3 * b["workspace_volume_m3"],
-                b["max_peak_tau_Nm"],
-                "D",
-                color="k",
-                ms=7,
-                label="base robot",
-            )
+            mark(b, "D", color="k", ms=7, label="base robot")
         ax.axvline(1e3 * self.task.volume, color="0.4", ls="--", lw=0.8, label="task box")
         ax.set_xlabel("usable workspace: largest similar box about the task's centre [L]")
         ax.set_ylabel("peak joint torque over the cycle [N m]")
@@ -487,7 +464,10 @@ def optimize_design(
             default factors of the base robot's values; ``low == high`` fixes a variable.
         objective: ``"peak_torque"`` (largest peak |tau| over joints and the cycle [N m]),
             ``"rms_torque"`` (largest RMS [N m]) or ``"max_rate"`` (maximise
-            :func:`~schoenflies.max_rate`'s time-optimal rate at the task's payload).
+            :func:`~schoenflies.max_rate`'s time-optimal rate at the task's payload [cpm];
+            not a closed-loop simulation, so not through :func:`~schoenflies.sweep`: each
+            generation's rates run as Dask tasks with a ``client``, else on a local thread
+            pool of its own, one thread per core).
         controller: the closed loop's controller (default :class:`ComputedTorque`, the
             paper's gains).
         client: ``None`` (local threads), a ``dask.distributed.Client`` or a scheduler address:

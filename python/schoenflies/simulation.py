@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import re
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -57,6 +58,14 @@ def _gain_text(v: float) -> str:
         return f"{v:g}"
     digits = max(0, 2 - math.floor(math.log10(abs(v))))
     return f"{v:.{digits}f}"
+
+
+def _unit_text(unit: str) -> str:
+    """A unit for a figure (matplotlib mathtext): ``1/s^2`` -> s^-2, ``N m s/rad`` as it is."""
+    m = re.fullmatch(r"1/(\w+)(?:\^(\d))?", unit)
+    if m:
+        return f"{m[1]}$^{{-{m[2] or 1}}}$"
+    return re.sub(r"\^(\d)", r"$^{\1}$", unit)
 
 
 def _wrap(a: Array) -> Array:
@@ -418,8 +427,10 @@ class SimulationResult:
         c = o.get("controller")
         if isinstance(c, Controller) and c.is_native:
             name = type(c).__name__
+            units = c.gain_units()
             gains = ", ".join(
-                f"{'λ' if k == 'lam' else k} = {_gain_text(v)}"
+                f"{'λ' if k == 'lam' else k} = "
+                + f"{_gain_text(v)} {_unit_text(units.get(k, ''))}".rstrip()
                 for k, v in c.gains().items()
                 if k != "integral_limit" and not (k == "lam" and not v)
             )

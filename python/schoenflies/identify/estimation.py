@@ -524,18 +524,14 @@ def identify(
         d = np.abs(np.diag(rr))
         bad += [ok[int(piv[m])] for m in range(len(ok)) if not d[m] > COLLINEARITY_TOLERANCE * d[0]]
     say("least squares")
-    est = [j for j in range(r) if j not in bad]
-    beta_e, std_e, at_bound = _solve(
-        a_base[:, :, est],
-        tau - a_base[:, :, bad] @ beta0[bad],
-        bp,
-        par,
-        p0,
-        est,
-        bounds,
-        cutoff,
-        est_rate,
-    )
+
+    def fit(bad: list[int]) -> tuple[list[int], Any, Any, Any]:
+        """Estimate every base parameter but ``bad`` (held at the prior's values)."""
+        est = [j for j in range(r) if j not in bad]
+        tau_est = tau - a_base[:, :, bad] @ beta0[bad]
+        return est, *_solve(a_base[:, :, est], tau_est, bp, par, p0, est, bounds, cutoff, est_rate)
+
+    est, beta_e, std_e, at_bound = fit(bad)
     # Statistically unidentifiable: a standard deviation above max_relative_std of the
     # parameter's size (the prior's value; the estimate's if the prior is zero), not of
     # the estimate, which a noise-driven fit can make arbitrarily large.
@@ -560,18 +556,7 @@ def identify(
             UnidentifiableWarning,
             stacklevel=2,
         )
-        est = [j for j in range(r) if j not in bad]
-        beta_e, std_e, at_bound = _solve(
-            a_base[:, :, est],
-            tau - a_base[:, :, bad] @ beta0[bad],
-            bp,
-            par,
-            p0,
-            est,
-            bounds,
-            cutoff,
-            est_rate,
-        )
+        est, beta_e, std_e, at_bound = fit(bad)
     beta = beta0.copy()
     beta[est] = beta_e
     beta_std = np.zeros(r)

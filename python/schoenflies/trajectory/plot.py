@@ -54,8 +54,6 @@ def plot_trajectory(traj: CartesianTrajectory, ax: Any = None) -> Any:
     d = _principal_direction(p[:, :2])
     u = (p[:, :2] - p[0, :2]) @ d
     u_mid = 0.5 * (u.min() + u.max())
-    u_dot = traj.pose_dot[:, :2] @ d
-    u_ddot = traj.pose_ddot[:, :2] @ d
     along = "x" if abs(d[0]) > 0.999 else f"{math.degrees(math.atan2(d[1], d[0])):.0f} deg"
     ax_path.plot((u - u_mid) * 1e3, p[:, 2] * 1e3, color="0.2", lw=2.0, label="path of p")
     ax_path.plot((u[0] - u_mid) * 1e3, p[0, 2] * 1e3, "o", color="tab:red", label="start")
@@ -71,50 +69,51 @@ def plot_trajectory(traj: CartesianTrajectory, ax: Any = None) -> Any:
     ax_path.set_title("Path in the vertical plane (axes not to scale)")
     ax_path.legend(loc="lower center", fontsize="small", ncols=3)
 
-    ax_pos.plot(t, (u - u[0]) * 1e3, color=c_u, label="horizontal, along " + along)
-    ax_pos.plot(t, (p[:, 2] - p[0, 2]) * 1e3, color=c_z, label="z, from start")
-    ax_pos.plot(t, traj.path_length() * 1e3, color="0.5", lw=1.0, ls=":", label="path length")
-    ax_pos.set_ylabel("position [mm]")
-    ax_pos.set_title("Motion law")
     turning = bool(np.ptp(traj.pose[:, 3]) > 0.0)
-    if turning:
-        ax_phi = ax_pos.twinx()
-        ax_phi.plot(t, np.degrees(traj.pose[:, 3]), color=c_phi, ls="--", label="phi (right axis)")
-        ax_phi.set_ylabel("phi [deg]", color=c_phi)
-        _merge_legends(ax_pos, ax_phi)
-    else:
-        ax_pos.legend(**_LEGEND_OUTSIDE)
 
-    ax_vel.plot(t, u_dot, color=c_u, label="horizontal")
-    ax_vel.plot(t, traj.pose_dot[:, 2], color=c_z, label="z")
-    speed = np.linalg.norm(traj.pose_dot[:, :3], axis=1)
-    ax_vel.plot(t, speed, color="k", lw=1.0, alpha=0.6, label="speed |p_dot|")
-    ax_vel.set_ylabel("velocity [m/s]")
-    if turning:
-        ax_rate = ax_vel.twinx()
-        ax_rate.plot(
-            t, np.degrees(traj.pose_dot[:, 3]), color=c_phi, ls="--", label="phi (right axis)"
-        )
-        ax_rate.set_ylabel("phi_dot [deg/s]", color=c_phi)
-        _merge_legends(ax_vel, ax_rate)
-    else:
-        ax_vel.legend(**_LEGEND_OUTSIDE)
+    def row(
+        ax: Any, curves: list[tuple[Any, dict[str, Any]]], ylabel: str, phi: Any, phi_label: str
+    ) -> None:
+        """One motion-law row: its curves, and phi's [deg] on a right axis if the platform
+        turns."""
+        for y, style in curves:
+            ax.plot(t, y, **style)
+        ax.set_ylabel(ylabel)
+        if not turning:
+            ax.legend(**_LEGEND_OUTSIDE)
+            return
+        twin = ax.twinx()
+        twin.plot(t, np.degrees(phi), color=c_phi, ls="--", label="phi (right axis)")
+        twin.set_ylabel(phi_label, color=c_phi)
+        _merge_legends(ax, twin)
 
-    ax_acc.plot(t, u_ddot, color=c_u, label="horizontal")
-    ax_acc.plot(t, traj.pose_ddot[:, 2], color=c_z, label="z")
-    acc = np.linalg.norm(traj.pose_ddot[:, :3], axis=1)
-    ax_acc.plot(t, acc, color="k", lw=1.0, alpha=0.6, label="|p_ddot|")
-    ax_acc.set_ylabel("acceleration [m/s^2]")
+    norm = {"color": "k", "lw": 1.0, "alpha": 0.6}
+    row(
+        ax_pos,
+        [
+            ((u - u[0]) * 1e3, {"color": c_u, "label": "horizontal, along " + along}),
+            ((p[:, 2] - p[0, 2]) * 1e3, {"color": c_z, "label": "z, from start"}),
+            (
+                traj.path_length() * 1e3,
+                {"color": "0.5", "lw": 1.0, "ls": ":", "label": "path length"},
+            ),
+        ],
+        "position [mm]",
+        traj.pose[:, 3],
+        "phi [deg]",
+    )
+    ax_pos.set_title("Motion law")
+    for ax, x, ylabel, norm_label, phi_label in (
+        (ax_vel, traj.pose_dot, "velocity [m/s]", "speed |p_dot|", "phi_dot [deg/s]"),
+        (ax_acc, traj.pose_ddot, "acceleration [m/s^2]", "|p_ddot|", "phi_ddot [deg/s^2]"),
+    ):
+        curves = [
+            (x[:, :2] @ d, {"color": c_u, "label": "horizontal"}),
+            (x[:, 2], {"color": c_z, "label": "z"}),
+            (np.linalg.norm(x[:, :3], axis=1), {**norm, "label": norm_label}),
+        ]
+        row(ax, curves, ylabel, x[:, 3], phi_label)
     ax_acc.set_xlabel("t [s]")
-    if turning:
-        ax_aa = ax_acc.twinx()
-        ax_aa.plot(
-            t, np.degrees(traj.pose_ddot[:, 3]), color=c_phi, ls="--", label="phi (right axis)"
-        )
-        ax_aa.set_ylabel("phi_ddot [deg/s^2]", color=c_phi)
-        _merge_legends(ax_acc, ax_aa)
-    else:
-        ax_acc.legend(**_LEGEND_OUTSIDE)
     for a in axes:
         a.grid(True, alpha=0.3)
     for a in (ax_pos, ax_vel, ax_acc):
