@@ -24,9 +24,35 @@ def test_robot_files_are_the_core_robots_dumped(name):
     assert body == [ln for ln in dump_toml(robot.params).splitlines() if not ln.startswith("# ")]
 
 
-def test_schema_defaults_are_the_prototype(robot):
+def test_every_key_is_required_none_is_filled_in(robot):
+    # The schema's `default` documents (the prototype's value); it is never a fallback: a robot
+    # without any one key is refused, by the Python loader and by the core's, naming the key.
+    flat = robot.params
     for k in SCHEMA:
-        assert robot.params[k.name] == k.default, k.name
+        doc = robot.to_dict()
+        (doc["limb"][2] if k.per_limb else doc[k.section]).pop(k.leaf)
+        with pytest.raises(sf.ParameterError, match="missing key") as ei:
+            sf.Robot.from_dict(doc)
+        assert ei.value.key == k.name, (k.name, str(ei.value))
+        with pytest.raises(sf.ParameterError) as ei:
+            _core.Model({n: v for n, v in flat.items() if n != k.name})
+        assert ei.value.key == k.name, (k.name, str(ei.value))
+
+
+def test_the_schema_s_prototype_column_is_the_shipped_prototype_file(robot):
+    # Read independently of the core (tomllib, not the loader): the value the docs show for
+    # each key is the one data/prototype.toml holds.
+    import tomllib
+
+    doc = tomllib.loads(sf.Robot.data_file("prototype").read_text())
+    for k in SCHEMA:
+        if k.per_limb:
+            value = [limb[k.leaf] for limb in doc["limb"]]
+        else:
+            value = doc[k.section][k.leaf]
+        if k.kind == "mode":
+            value = str(value)
+        assert value == k.default, (k.name, value, k.default)
 
 
 def test_docs_parameters_md_is_what_the_schema_prints():

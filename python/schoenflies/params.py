@@ -45,7 +45,10 @@ N_LIMBS = 4
 
 @dataclass(frozen=True)
 class Key:
-    """One parameter of the core's schema: dotted name, kind, unit, range, meaning, default."""
+    """One parameter of the core's schema: dotted name, kind, unit, range, meaning, and
+    ``default``, the built-in prototype's value. It documents, it fills nothing in: every key
+    of a robot file is required (a missing one is a ``ParameterError`` naming it), so that no
+    value of the prototype slips unnoticed into another robot."""
 
     name: str
     # "real", "per_joint" (4), "vector" (3), "choice", "mode"; per limb: "limb_real",
@@ -337,7 +340,7 @@ def markdown() -> str:
     for section in SECTIONS:
         title = "[[limb]]` (four tables, limb 1 first" if section == "limb" else f"[{section}]"
         out += ["", f"### `{title}`" + (")" if section == "limb" else ""), ""]
-        out += ["| key | type | unit | range | meaning | default (prototype) |"]
+        out += ["| key | type | unit | range | meaning | prototype's value |"]
         out += ["|---|---|---|---|---|---|"]
         for k in SCHEMA:
             if k.section == section:

@@ -139,7 +139,8 @@ impl Spec {
     pub fn leaf(&self) -> &'static str {
         self.key.split_once('.').map_or(self.key, |(_, l)| l)
     }
-    /// The default: the prototype's value.
+    /// The prototype's value (the last column of `docs/parameters.md`): documentation, not a
+    /// fallback; every key of a robot file is required.
     pub fn default_value(&self) -> Value {
         (self.get)(&RobotParams::prototype())
     }
