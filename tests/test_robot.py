@@ -346,3 +346,28 @@ def test_platform_functions_reject_bad_input(robot, call):
         call(robot, bad)
     with pytest.raises(sf.ParameterError, match=r"shape \(4,\) or \(N, 4\)"):
         call(robot, np.zeros(3))
+
+
+def test_the_verdict_table_is_the_core_s_and_a_clearance_names_both_arms(robot):
+    from schoenflies.robot import VERDICTS, VERDICTS_WITH_LIMB
+
+    assert VERDICTS[0] == "usable" and VERDICTS[8] == "arms too close" and len(VERDICTS) == 10
+    assert VERDICTS_WITH_LIMB == (2, 4, 7, 8, 9)
+    # A clearance below every arm distance at home but above the closest approach of some
+    # pair on a grid around it: home stays usable, the closest pose fails on the first pair
+    # (in the core's order) that is too close, and both arms are named.
+    grid = np.linspace(-0.3, 0.3, 13)
+    poses = np.array([robot.home + [x, y, z, 0.0] for x in grid for y in grid for z in (-0.1, 0.1)])
+    poses = poses[robot.usable(poses).usable]
+    dist = robot.arm_distances(robot.inverse_kinematics(poses))
+    home_min = float(robot.arm_distances(robot.inverse_kinematics(robot.home)).min())
+    k = int(np.argmin(dist.min(axis=1)))
+    assert dist[k].min() < 0.8 * home_min
+    clearance = 0.9 * home_min
+    tight = robot.replace({"limits.arm_clearance": clearance})
+    u = tight.usable(poses[k])
+    a, b = sf.robot._ARM_PAIRS[int(np.argmax(dist[k] < clearance))]
+    assert u.reason == 8 and (u.limb, u.other) == (a, b), (u.limb, u.other)
+    assert u.value == pytest.approx(dist[k][int(np.argmax(dist[k] < clearance))])
+    text = u.describe(0)
+    assert f"arms {a} and {b}" in text and "< limits.arm_clearance" in text, text

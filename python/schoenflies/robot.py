@@ -25,6 +25,7 @@ from .params import check_flat, dump_toml, flat_to_nested, load_toml, nested_to_
 __all__ = [
     "ALL_MODES",
     "VERDICTS",
+    "VERDICTS_WITH_LIMB",
     "ArmPair",
     "Jacobians",
     "LimbMode",
@@ -68,19 +69,13 @@ class Jacobians:
     j_carrier: FloatArray
 
 
-#: Verdict codes of :meth:`Robot.usable` (the core's ``Verdict``), with their meaning.
-VERDICTS: dict[int, str] = {
-    0: "usable",
-    1: "not finite",
-    2: "unreachable",
-    3: "parallel (type II) singularity",
-    4: "serial (type I) singularity",
-    5: "ill-conditioned",
-    6: "phi outside the platform's travel",
-    7: "joint limit",
-    8: "arms too close",
-    9: "joint-angle jump",
-}
+#: Verdict codes of :meth:`Robot.usable` with their meaning: the core's table
+#: (``schoenflies::config::VERDICT_KINDS``).
+VERDICTS: dict[int, str] = {code: name for code, (name, _) in enumerate(_core.verdicts())}
+#: Codes whose ``limb`` names a limb, joint or arm to blame.
+VERDICTS_WITH_LIMB: tuple[int, ...] = tuple(
+    code for code, (_, blame) in enumerate(_core.verdicts()) if blame
+)
 
 
 @dataclass(frozen=True)
@@ -92,6 +87,7 @@ class Usability:
         reason: verdict code (:data:`VERDICTS`), 0 if usable.
         limb: 1-based limb (unreachable, serial), joint (limit, jump) or first arm of the
             pair (clearance); 0 if none.
+        other: 1-based second arm of the pair (clearance), 0 if none.
         value: the measure (singularities, condition), angle [rad] (phi, joint), distance
             [m] (arms) or jump [rad] behind the verdict; NaN if none.
         criteria: what the poses were judged against, for the words of :meth:`describe`:
@@ -105,6 +101,7 @@ class Usability:
     limb: NDArray[np.int64]
     value: FloatArray
     criteria: Mapping[str, Any] = field(default_factory=dict)
+    other: NDArray[np.int64] | None = None
 
     def first_failure(self) -> int | None:
         """Index of the first pose that is not usable, ``None`` if all are."""
@@ -154,7 +151,9 @@ class Usability:
                 text += f", limits {deg_range(lo, hi)}"
             return text
         if code == 8:
-            return f"arms too close, arm {limb} and another {v * 1e3:.1f} mm apart" + against(
+            other = int(at(self.other)[k]) if self.other is not None else 0
+            arms = f"arms {limb} and {other}" if other else f"arm {limb} and another"
+            return f"arms too close, {arms} {v * 1e3:.1f} mm apart" + against(
                 "<", "arm_clearance", "limits.arm_clearance", 1e3, " mm"
             )
         if code == 9:

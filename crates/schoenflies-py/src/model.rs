@@ -557,7 +557,8 @@ impl Model {
 
     /// The core's usability check ([`schoenflies::Model::usable_batch`]) of a batch of poses:
     /// dict of `(N,)` arrays `usable` (bool), `reason` (verdict code, 0 = usable), `limb`
-    /// (1-based limb / joint / first arm of the pair, 0 if none), `value` (the measure, angle
+    /// (1-based limb / joint / first arm of the pair, 0 if none), `other` (the second arm of
+    /// the pair, 0 if none), `value` (the measure, angle
     /// [rad], distance [m] or jump [rad] behind the verdict, NaN if none). Thresholds default
     /// to the robot's (`None`); `condition` and `max_jump` to no limit.
     #[pyo3(signature = (pose, mode=None, parallel=None, serial=None, condition=None, max_jump=None))]
@@ -584,7 +585,7 @@ impl Model {
             joint_limits: true,
         };
         let n = pv.nrows();
-        let (ok, reason, limb, value) = py.detach(|| {
+        let (ok, reason, limb, other, value) = py.detach(|| {
             let poses: Vec<nalgebra::Vector4<f64>> = (0..n).map(|k| row(&pv, k)).collect();
             let mut out = vec![Verdict::Usable; n];
             m.usable_batch(&poses, mode, &opts, &mut out);
@@ -592,6 +593,10 @@ impl Model {
                 Array1::from_iter(out.iter().map(|v| v.is_usable())),
                 Array1::from_iter(out.iter().map(|v| v.code() as i64)),
                 Array1::from_iter(out.iter().map(|v| v.limb().map_or(0, |l| l as i64 + 1))),
+                Array1::from_iter(
+                    out.iter()
+                        .map(|v| v.other_limb().map_or(0, |l| l as i64 + 1)),
+                ),
                 Array1::from_iter(out.iter().map(|v| v.value())),
             )
         });
@@ -599,6 +604,7 @@ impl Model {
         dict.set_item("usable", ok.into_pyarray(py))?;
         dict.set_item("reason", reason.into_pyarray(py))?;
         dict.set_item("limb", limb.into_pyarray(py))?;
+        dict.set_item("other", other.into_pyarray(py))?;
         dict.set_item("value", value.into_pyarray(py))?;
         Ok(dict)
     }
@@ -623,6 +629,13 @@ impl Model {
             })
             .collect()
     }
+}
+
+/// The kinds of the core's usability verdict, indexed by code: `(name, what "limb" names:
+/// "limb", "joint", "arm" or "")`.
+#[pyfunction]
+pub fn verdicts() -> Vec<(&'static str, &'static str)> {
+    schoenflies::config::VERDICT_KINDS.to_vec()
 }
 
 /// The limb pairs (1-based) of the columns of `Model.arm_distances`.

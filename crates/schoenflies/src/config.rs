@@ -180,7 +180,36 @@ pub enum Verdict {
     },
 }
 
+/// Every kind of [`Verdict`], indexed by [`Verdict::code`]: its name in words and what
+/// [`Verdict::limb`] names for it (`"limb"`, `"joint"`, `"arm"` (the first of the pair;
+/// [`Verdict::other_limb`] the second) or `""`). The bindings' one table of verdicts.
+pub const VERDICT_KINDS: [(&str, &str); 10] = [
+    ("usable", ""),
+    ("not finite", ""),
+    ("unreachable", "limb"),
+    ("parallel (type II) singularity", ""),
+    ("serial (type I) singularity", "limb"),
+    ("ill-conditioned", ""),
+    ("phi outside the platform's travel", ""),
+    ("joint limit", "joint"),
+    ("arms too close", "arm"),
+    ("joint-angle jump", "joint"),
+];
+
 impl Verdict {
+    /// The verdict's kind in words ([`VERDICT_KINDS`]).
+    pub fn name(&self) -> &'static str {
+        VERDICT_KINDS[self.code() as usize].0
+    }
+
+    /// The second arm of the pair of [`Verdict::ArmClearance`] (0-based), else `None`.
+    pub fn other_limb(&self) -> Option<usize> {
+        match *self {
+            Verdict::ArmClearance { pair, .. } => Some(pair.1),
+            _ => None,
+        }
+    }
+
     /// True for [`Verdict::Usable`].
     pub fn is_usable(&self) -> bool {
         matches!(self, Verdict::Usable)
@@ -458,6 +487,42 @@ mod tests {
         assert!(within_limits(2.5, -3.9, -3.7));
         assert!(within_limits(0.3, -1.0, 1.0) && !within_limits(1.2, -1.0, 1.0));
         assert!(!within_limits(f64::NAN, -1.0, 1.0));
+    }
+
+    #[test]
+    fn the_table_of_kinds_follows_the_codes() {
+        let all = [
+            Verdict::Usable,
+            Verdict::NonFinite,
+            Verdict::Unreachable { limb: 2 },
+            Verdict::Parallel { measure: 0.0 },
+            Verdict::Serial {
+                limb: 1,
+                measure: 0.0,
+            },
+            Verdict::Condition { measure: 9.0 },
+            Verdict::PhiLimit { phi: 4.0 },
+            Verdict::JointLimit {
+                joint: 3,
+                theta: 0.0,
+            },
+            Verdict::ArmClearance {
+                pair: (0, 2),
+                distance: 0.0,
+            },
+            Verdict::JointJump {
+                joint: 1,
+                jump: 1.0,
+            },
+        ];
+        for (k, v) in all.iter().enumerate() {
+            assert_eq!(v.code() as usize, k);
+            // A kind that names a limb says which; the others name none.
+            assert_eq!(VERDICT_KINDS[k].1.is_empty(), v.limb().is_none(), "{v:?}");
+        }
+        assert_eq!(all[8].limb(), Some(0));
+        assert_eq!(all[8].other_limb(), Some(2));
+        assert_eq!(all[7].other_limb(), None);
     }
 
     #[test]

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .. import _core
 from ..errors import ParameterError, TrajectoryError
 from ._common import Array, _non_negative
 
@@ -76,8 +77,8 @@ def pose_text(pose: Array) -> str:
 
 
 #: Default ``max_jump`` of :func:`check` [rad]: no joint of a sampled trajectory moves
-#: 90 deg between two samples; an inverse-geometry branch change or a wrap through +-180 deg
-#: does.
+#: 90 deg between two samples; an inverse-geometry branch change does (the change is taken
+#: wrapped, so a motion through +-180 deg is not a jump).
 DEFAULT_MAX_JUMP = math.pi / 2
 
 
@@ -96,7 +97,8 @@ def check(
     singularities, condition number of ``J`` at most ``condition`` (only if a condition
     threshold is given or the robot has one), the joints within their limits, the arms clear of
     each other, and no joint angle jumping by more than ``max_jump`` [rad] between two samples
-    (a branch change or a wrap through +-180 deg). The error is about the *first* bad sample.
+    (a branch change; the change is wrapped, so a motion through +-180 deg is none). The
+    error is about the *first* bad sample.
 
     The report's minima come from ``robot.singularity_measures`` and the joint ranges from
     ``robot.inverse_kinematics`` (one batch call each, after the verdict passed), in the turn
@@ -192,9 +194,8 @@ def joint_range(theta: Array, lo: Array, hi: Array) -> tuple[Array, Array]:
     return th.min(axis=0), th.max(axis=0)
 
 
-#: Verdict codes whose ``limb`` names a limb or joint to blame (unreachable, serial, joint
-#: limit, arm clearance, joint jump).
-_LIMB_CODES = (2, 4, 7, 8, 9)
+#: Verdict codes whose ``limb`` names a limb, joint or arm to blame (the core's table).
+_LIMB_CODES = tuple(code for code, (_, blame) in enumerate(_core.verdicts()) if blame)
 
 
 def verdict_error(u: Any, k: int, where: str, **fields: Any) -> TrajectoryError:
