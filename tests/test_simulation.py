@@ -218,6 +218,21 @@ def test_bad_options_name_the_value(robot, cycle, kw, key):
     assert ei.value.key == key, str(ei.value)
 
 
+def test_plant_overrides_are_robot_keys(robot, cycle):
+    """plant_friction's viscous/coulomb/velocity_scale and plant_payload are the robot keys
+    friction.* and inertia.payload of the plant's robot: the same run as that robot's, with the
+    controller's model left at the given robot."""
+    over = {"viscous": [0.05, 0.1, 0.0, 0.2], "coulomb": [0.3] * 4, "velocity_scale": 0.02}
+    a = sf.simulate(robot, cycle, plant_friction=over, plant_payload=1.4)
+    heavy = robot.replace({f"friction.{k}": v for k, v in over.items()} | {"inertia.payload": 1.4})
+    b = sf.simulate(heavy, cycle, controller_robot=robot)
+    np.testing.assert_array_equal(a.tau, b.tau)
+    assert np.abs(a.tau - sf.simulate(robot, cycle).tau).max() > 1e-3
+    with pytest.raises(sf.ParameterError, match=r"plant_friction: .*friction\.viscous") as ei:
+        sf.simulate(robot, cycle, plant_friction={"viscous": [-1.0] * 4})
+    assert ei.value.key == "plant_friction"
+
+
 def test_result_arrays_metrics_and_speed(robot, cycle, paper):
     res = paper
     n = 2001

@@ -76,6 +76,20 @@ def test_core_simulate_caps_the_log_and_checks_the_robot(robot):
                 robot._model, ctrl, 0.0, 1e-3, pose, zero, zero, period=1e-3, steps=10, **bad
             )
         assert ei.value.key == key, str(ei.value)
+    # The plant's dynamics come as a robot (plant_model) of the same geometry.
+    other_model = robot.replace({"geometry.b": 0.32})._model
+    for bad, key in (
+        ({"plant_model": other_model}, "plant_model"),
+        ({"plant_model": "heavy"}, "plant_model"),
+        ({"plant_friction": "none", "plant_lambda": 0.5}, "plant_lambda"),
+        ({"plant_friction": {"viscous": [0.1] * 4}}, "plant_friction"),
+        ({"plant_lambda": -1.0}, "plant_friction"),  # the core plant's check of lambda
+    ):
+        with pytest.raises(sf.ParameterError) as ei:
+            _core.simulate(
+                robot._model, ctrl, 0.0, 1e-3, pose, zero, zero, period=1e-3, steps=10, **bad
+            )
+        assert ei.value.key == key, str(ei.value)
     with pytest.raises(sf.ParameterError, match="period is missing"):
         _core.simulate(robot._model, ctrl, 0.0, 1e-3, pose, zero, zero, steps=10)
 

@@ -174,8 +174,9 @@ class _RunOptions(TypedDict, total=False):
     substeps: int  # 1
     continuous: bool  # False
     plant: Any  # "rigid"
-    plant_friction: str | dict[str, Any] | None
-    plant_payload: float | None
+    plant_model: Model | None  # the run's model: the plant's masses, payload, friction
+    plant_friction: str  # "params" (plant_model's viscous + Coulomb) or "none"
+    plant_lambda: float  # 0.0: the paper's friction term [N m], with "params"
     encoder_counts: int | None
     velocity_estimator: str  # "exact"
     velocity_cutoff: float | None

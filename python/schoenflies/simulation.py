@@ -445,53 +445,61 @@ class SimulationResult:
         return f"{head}, plant {o.get('plant', '?')}"
 
 
-def _plant_robot(robot: Any, plant_friction: Any, plant_payload: float | None) -> Any:
-    """The robot a MuJoCo plant is built from: ``robot`` with the plant's payload and friction
-    overrides (the ``lambda`` key is applied by the plant itself)."""
+#: The keys of a ``plant_friction`` dict that are robot keys (``friction.<key>``).
+_PLANT_FRICTION_KEYS = ("viscous", "coulomb", "velocity_scale")
+
+
+def _plant_dynamics(
+    robot: Any, plant_friction: Any, plant_payload: float | None
+) -> tuple[Any, bool, float]:
+    """``(plant robot, friction on, lambda [N m])`` of a built-in or MuJoCo plant: ``robot``
+    with the plant's payload and friction overrides as robot keys (``inertia.payload``,
+    ``friction.viscous``, ...; checked by the robot's schema, the one home of their ranges),
+    whether the plant has friction, and the paper's term ``lambda`` it adds."""
+    if not (plant_friction in ("params", "none") or isinstance(plant_friction, dict)):
+        raise ParameterError(
+            f"plant_friction = {_checks.show(plant_friction)}: expected 'params', 'none' or a dict",
+            key="plant_friction",
+        )
     changes: dict[str, Any] = {}
-    if plant_payload is not None:
-        changes["inertia.payload"] = plant_payload
+    lam = 0.0
     if isinstance(plant_friction, dict):
         for k, v in plant_friction.items():
-            if k in ("viscous", "coulomb"):
-                changes[f"friction.{k}"] = _checks.vector(
-                    f"plant_friction.{k}", v, 4, nonneg=True, unit="N m (s/rad)"
-                ).tolist()
-            elif k == "velocity_scale":
-                changes["friction.velocity_scale"] = _checks.real(
-                    "plant_friction.velocity_scale", v, positive=True, unit="rad/s"
-                )
-            elif k != "lambda":
+            if k == "lambda":
+                lam = v
+            elif k in _PLANT_FRICTION_KEYS:
+                changes[f"friction.{k}"] = v
+            else:
                 raise ParameterError(
                     f"plant_friction: unknown key {k!r} (viscous, coulomb, velocity_scale, lambda)",
                     key="plant_friction",
                 )
-    return robot.replace(changes) if changes else robot
+        try:
+            lam = _checks.real("lambda", lam, nonneg=True, unit="N m")
+        except ParameterError as e:
+            raise ParameterError(f"plant_friction: {e}", key="plant_friction") from None
+
+    def replaced(key: str, values: dict[str, Any]) -> Any:
+        try:
+            return robot.replace(values)
+        except ParameterError as e:
+            raise ParameterError(f"{key}: {e}", key=key, value=e.value, limb=e.limb) from None
+
+    if changes:
+        robot = replaced("plant_friction", changes)
+    if plant_payload is not None:
+        robot = replaced("plant_payload", {"inertia.payload": plant_payload})
+    return robot, plant_friction != "none", float(lam)
 
 
-def _mujoco_plant(
-    robot: Any, plant_friction: Any, plant_payload: float | None, rate: float, timestep: Any
-) -> Any:
+def _mujoco_plant(plant_robot: Any, friction: bool, lam: float, rate: float, timestep: Any) -> Any:
     from .mujoco import SOLVER, MujocoPlant
 
-    if not (plant_friction in ("params", "none") or isinstance(plant_friction, dict)):
-        raise ParameterError(
-            f"plant_friction = {plant_friction!r}: expected 'params', 'none' or a dict",
-            key="plant_friction",
-        )
-    lam = 0.0
-    if isinstance(plant_friction, dict) and "lambda" in plant_friction:
-        lam = _checks.real("plant_friction.lambda", plant_friction["lambda"], nonneg=True)
     ts = SOLVER["timestep"] if timestep is None else _positive("mujoco_timestep", timestep)
     # Whole physics steps per control period: the largest step <= the requested one.
     period = 1.0 / rate
     n = max(1, math.ceil(period / ts - 1e-9))
-    return MujocoPlant(
-        _plant_robot(robot, plant_friction, plant_payload),
-        friction=plant_friction != "none",
-        timestep=period / n,
-        lam=lam,
-    )
+    return MujocoPlant(plant_robot, friction=friction, timestep=period / n, lam=lam)
 
 
 def _delay(key: str, value: Any) -> int:
@@ -555,8 +563,10 @@ def simulate(
             :class:`schoenflies.mujoco.MujocoPlant`).
         plant_friction: ``"params"`` (viscous + Coulomb of the robot), ``"none"``, or a dict
             with any of ``viscous`` (4,) [N m s/rad], ``coulomb`` (4,) [N m],
-            ``velocity_scale`` [rad/s], ``lambda`` [N m] overriding the robot's values.
-        plant_payload: the plant's payload [kg] (default the robot's).
+            ``velocity_scale`` [rad/s], ``lambda`` [N m] overriding the robot's values (the
+            first three are the plant robot's keys ``friction.*``, checked by its schema).
+        plant_payload: the plant's payload [kg] (default the robot's; the plant robot's
+            ``inertia.payload``).
         control_rate: controller rate [Hz] with a zero-order hold; ``None``: continuous time
             (the controller at every RK4 stage; built-in plants and controllers only).
         sample_rate: log rate [Hz] in continuous time (default 4000); with a control rate the
@@ -798,34 +808,37 @@ def _prepare(
             _checks.vector("initial_offset", initial_offset, 4, unit="[m, m, m, rad]")
         )
     core_plant: Any = plant
-    friction_arg: Any = plant_friction
-    payload_arg = plant_payload
-    if plant == "mujoco":
-        if substeps != 1:
-            raise ParameterError(
-                f"substeps = {substeps}: MuJoCo's integration step is mujoco_timestep, not "
-                "RK4 substeps",
-                key="substeps",
-                value=substeps,
-            )
-        core_plant = _mujoco_plant(robot, plant_friction, plant_payload, rate, mujoco_timestep)
-        friction_arg, payload_arg = None, None
-    elif not isinstance(plant, str):
-        if plant_friction != "params" or plant_payload is not None:
-            raise ParameterError(
-                "plant_friction and plant_payload configure a built-in plant; a plant object "
-                "carries its own",
-                key="plant_friction" if plant_friction != "params" else "plant_payload",
-            )
-        friction_arg = None
+    plant_dynamics: dict[str, Any] = {}
+    if isinstance(plant, str):
+        plant_robot, friction_on, lam = _plant_dynamics(robot, plant_friction, plant_payload)
+        if plant == "mujoco":
+            if substeps != 1:
+                raise ParameterError(
+                    f"substeps = {substeps}: MuJoCo's integration step is mujoco_timestep, not "
+                    "RK4 substeps",
+                    key="substeps",
+                    value=substeps,
+                )
+            core_plant = _mujoco_plant(plant_robot, friction_on, lam, rate, mujoco_timestep)
+        else:
+            plant_dynamics = {
+                "plant_model": None if plant_robot is robot else plant_robot._model,
+                "plant_friction": "params" if friction_on else "none",
+                "plant_lambda": lam,
+            }
+    elif plant_friction != "params" or plant_payload is not None:
+        raise ParameterError(
+            "plant_friction and plant_payload configure a built-in plant; a plant object "
+            "carries its own",
+            key="plant_friction" if plant_friction != "params" else "plant_payload",
+        )
     core = {
         "period": 1.0 / rate,
         "steps": steps,
         "substeps": substeps,
         "continuous": control_rate is None,
         "plant": core_plant,
-        "plant_friction": friction_arg,
-        "plant_payload": None if payload_arg is None else float(payload_arg),
+        **plant_dynamics,
         "encoder_counts": encoder_counts,
         "velocity_estimator": velocity_estimator,
         "velocity_cutoff": velocity_cutoff,

@@ -355,72 +355,6 @@ pub fn control_laws(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     Ok(d)
 }
 
-fn friction_spec(params: &RobotParams, spec: &Bound<'_, PyAny>) -> PyResult<Friction> {
-    if let Ok(s) = spec.extract::<String>() {
-        return match s.as_str() {
-            "params" => Ok(Friction::from_params(&params.friction, 0.0)),
-            "none" => Ok(Friction::none()),
-            other => Err(parameter_error(
-                "plant_friction",
-                format!("plant_friction = {other:?}: expected \"params\", \"none\" or a dict"),
-            )),
-        };
-    }
-    let d = spec.cast::<PyDict>().map_err(|_| {
-        parameter_error(
-            "plant_friction",
-            "plant_friction must be \"params\", \"none\" or a dict".into(),
-        )
-    })?;
-    let mut f = Friction::from_params(&params.friction, 0.0);
-    for (k, v) in d.iter() {
-        let key: String = k.extract()?;
-        let bad = |what: &str| {
-            parameter_error(
-                "plant_friction",
-                format!("plant_friction[{key:?}] must be {what}"),
-            )
-        };
-        match key.as_str() {
-            "viscous" | "coulomb" => {
-                let a: Vec<f64> = v.extract().map_err(|_| bad("4 numbers"))?;
-                if a.len() != N_LIMBS || a.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
-                    return Err(bad("4 finite numbers >= 0 (negative friction feeds energy in)"));
-                }
-                let arr = [a[0], a[1], a[2], a[3]];
-                if key == "viscous" {
-                    f.viscous = arr;
-                } else {
-                    f.coulomb = arr;
-                }
-            }
-            "velocity_scale" => {
-                let x: f64 = v.extract().map_err(|_| bad("a number > 0"))?;
-                if !(x.is_finite() && x > 0.0) {
-                    return Err(bad("a number > 0 [rad/s]"));
-                }
-                f.velocity_scale = x;
-            }
-            "lambda" => {
-                let x: f64 = v.extract().map_err(|_| bad("a number"))?;
-                if !(x.is_finite() && x >= 0.0) {
-                    return Err(bad("a finite number >= 0 [N m]"));
-                }
-                f.lambda = x;
-            }
-            _ => {
-                return Err(parameter_error(
-                    "plant_friction",
-                    format!(
-                        "plant_friction: unknown key {key:?} (viscous, coulomb, velocity_scale, lambda)"
-                    ),
-                ))
-            }
-        }
-    }
-    Ok(f)
-}
-
 /// A `(N, 4)` batch as row-major values: borrowed if C-contiguous, else copied in logical
 /// order (a Fortran-ordered or strided array is read as the values it shows, not its memory).
 fn flat<'a>(a: &'a PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<Cow<'a, [f64]>> {
@@ -461,8 +395,13 @@ struct RunArgs<'py> {
     substeps: usize,
     continuous: bool,
     plant: Option<Bound<'py, PyAny>>,
-    plant_friction: Option<Bound<'py, PyAny>>,
-    plant_payload: Option<f64>,
+    /// The robot of the plant's dynamics (masses, payload, friction), of the run's geometry;
+    /// `None`: the run's model.
+    plant_model: Option<schoenflies::Model>,
+    /// `"params"` (the plant robot's viscous and Coulomb friction) or `"none"`.
+    plant_friction: String,
+    /// The paper's friction term `lambda` [N m] of the plant (with `"params"` only).
+    plant_lambda: f64,
     encoder_counts: Option<u64>,
     velocity_estimator: String,
     velocity_cutoff: Option<f64>,
@@ -477,14 +416,15 @@ struct RunArgs<'py> {
 }
 
 /// The keys of a run dict besides `model`, `controller`, `reference`, `metrics_cycle`.
-const RUN_KEYS: [&str; 18] = [
+const RUN_KEYS: [&str; 19] = [
     "period",
     "steps",
     "substeps",
     "continuous",
     "plant",
+    "plant_model",
     "plant_friction",
-    "plant_payload",
+    "plant_lambda",
     "encoder_counts",
     "velocity_estimator",
     "velocity_cutoff",
@@ -554,8 +494,21 @@ impl<'py> RunArgs<'py> {
             substeps: item(d, "substeps", Some(1))?,
             continuous: item(d, "continuous", Some(false))?,
             plant: d.get_item("plant")?.filter(|v| !v.is_none()),
-            plant_friction: d.get_item("plant_friction")?.filter(|v| !v.is_none()),
-            plant_payload: opt_item(d, "plant_payload")?,
+            plant_model: match d.get_item("plant_model")? {
+                Some(v) if !v.is_none() => Some(
+                    v.extract::<PyRef<'_, Model>>()
+                        .map_err(|_| {
+                            parameter_error(
+                                "plant_model",
+                                "plant_model must be a _core.Model".into(),
+                            )
+                        })?
+                        .inner,
+                ),
+                _ => None,
+            },
+            plant_friction: item(d, "plant_friction", Some("params".to_string()))?,
+            plant_lambda: item(d, "plant_lambda", Some(0.0))?,
             encoder_counts: opt_item(d, "encoder_counts")?,
             velocity_estimator: item(d, "velocity_estimator", Some("exact".to_string()))?,
             velocity_cutoff: opt_item(d, "velocity_cutoff")?,
@@ -577,11 +530,19 @@ impl<'py> RunArgs<'py> {
         m: &schoenflies::Model,
         controller: &Bound<'py, PyAny>,
     ) -> PyResult<(AnyPlant, AnyLaw, SimConfig)> {
-        let params = match self.plant_payload {
-            Some(p) => m
-                .params
-                .with_payload(p, "plant_payload")
-                .map_err(to_pyerr)?,
+        let params = match &self.plant_model {
+            Some(pm) => {
+                control::check_same_geometry(m, pm).map_err(|_| {
+                    parameter_error(
+                        "plant_model",
+                        "plant_model has another geometry than the run's model (limbs, \
+                         geometry, platform or working mode differ); only masses and friction \
+                         may differ"
+                            .into(),
+                    )
+                })?;
+                pm.params
+            }
             None => m.params,
         };
         let plant = match &self.plant {
@@ -590,17 +551,32 @@ impl<'py> RunArgs<'py> {
         };
         let the_plant = if let Ok(kind) = plant.extract::<String>() {
             let mass = mass_model(&params, &kind, "plant")?;
-            let friction = match &self.plant_friction {
-                None => Friction::from_params(&params.friction, 0.0),
-                Some(spec) => friction_spec(&params, spec)?,
+            let friction = match (self.plant_friction.as_str(), self.plant_lambda) {
+                ("params", lam) => Friction::from_params(&params.friction, lam),
+                ("none", lam) if lam == 0.0 => Friction::none(),
+                ("none", _) => {
+                    return Err(parameter_error(
+                        "plant_lambda",
+                        "plant_lambda is a term of the plant's friction: plant_friction = \
+                         \"none\" has none"
+                            .into(),
+                    ))
+                }
+                (other, _) => {
+                    return Err(parameter_error(
+                        "plant_friction",
+                        format!("plant_friction = {other:?}: expected \"params\" or \"none\""),
+                    ))
+                }
             };
             AnyPlant::Native(Box::new(
                 TaskSpacePlant::new(m, mass, friction, self.substeps).map_err(to_pyerr)?,
             ))
         } else {
             for (key, given) in [
-                ("plant_friction", self.plant_friction.is_some()),
-                ("plant_payload", self.plant_payload.is_some()),
+                ("plant_model", self.plant_model.is_some()),
+                ("plant_friction", self.plant_friction != "params"),
+                ("plant_lambda", self.plant_lambda != 0.0),
                 ("substeps", self.substeps != 1),
             ] {
                 if given {
