@@ -7,14 +7,13 @@
 //! controller or plant type.
 //!
 //! The law's state lives in the law (integrators); what a real-time caller needs around it
-//! (warm start of the forward geometry, the last time, the actuator's clip flags for
-//! anti-windup, saturation counters) is kept by [`ControlStep`].
+//! (warm start of the forward geometry, the actuator's clip flags for anti-windup, saturation
+//! counters) is kept by the core's `sim::ControllerStep`, the same as `_core.Controller`'s;
+//! [`ControlStep`] adds the control period and the clock of the ABI.
 
 use nalgebra::Vector4;
-use schoenflies::control::{
-    self, ControlInput, ControlLaw, ControllerModel, JointState, Reference,
-};
-use schoenflies::sim::{actuator, ActuatorConfig, Plant, TaskSpacePlant};
+use schoenflies::control::{self, ControllerModel};
+use schoenflies::sim::{ControllerStep, Plant, TaskSpacePlant};
 use schoenflies::{Error, Friction, MassModel, Model, N_LIMBS};
 
 use crate::spec::{ControllerSpec, PlantSpec};
@@ -27,16 +26,13 @@ fn mass_model(params: &schoenflies::RobotParams, name: &str) -> MassModel {
     }
 }
 
-/// A control law with the state one real-time step needs around it.
+/// A control law with the state one real-time step needs around it: the core's
+/// [`ControllerStep`] (warm starts, clip flags, counters), its control period and the time of
+/// the last step (the ABI refuses a step back in time).
 pub struct ControlStep {
-    model: Model,
-    law: Box<dyn ControlLaw + Send>,
-    torque_max: [f64; N_LIMBS],
+    inner: ControllerStep,
     period: f64,
-    last_pose: Option<Vector4<f64>>,
     last_t: Option<f64>,
-    clipped: [bool; N_LIMBS],
-    saturation: [u64; N_LIMBS],
 }
 
 impl ControlStep {
@@ -58,38 +54,29 @@ impl ControlStep {
             },
         };
         let torque_max = spec.torque_limits.unwrap_or(params.limits.torque_max);
-        ActuatorConfig::limited(torque_max).validate(false)?;
         let gains: Vec<(&str, f64)> = spec.gains().collect();
         let law = control::build(spec.law, &gains, &cmodel)?;
         Ok(ControlStep {
-            model: *model,
-            law,
-            torque_max,
+            inner: ControllerStep::new(law, model, torque_max)?,
             period: 1.0 / spec.control_rate,
-            last_pose: None,
             last_t: None,
-            clipped: [false; N_LIMBS],
-            saturation: [0; N_LIMBS],
         })
     }
 
     /// The robot this law was built for.
     pub fn model(&self) -> &Model {
-        &self.model
+        self.inner.model()
     }
 
     /// Reset the law (integrators), forget the warm start and the clock, zero the counters.
     pub fn reset(&mut self) {
-        self.law.reset();
-        self.last_pose = None;
+        self.inner.reset();
         self.last_t = None;
-        self.clipped = [false; N_LIMBS];
-        self.saturation = [0; N_LIMBS];
     }
 
     /// Per joint, the number of steps whose command was clipped.
     pub fn saturation(&self) -> [u64; N_LIMBS] {
-        self.saturation
+        self.inner.saturation()
     }
 
     /// One control step (see `sf_controller_step`). Nothing allocates. On an error before the
@@ -112,51 +99,15 @@ impl ControlStep {
                 previous: self.last_t.unwrap_or(f64::NAN),
             });
         }
-        finite4("theta", theta)?;
-        finite4("theta_dot", theta_dot)?;
-        finite4("pose_d", pose_d)?;
-        finite4("pose_dot_d", pose_dot_d)?;
-        finite4("pose_ddot_d", pose_ddot_d)?;
-        let m = &self.model;
-        let mode = m.params.mode;
-        let [th_d, thd_d, thdd_d] = m.joint_reference(pose_d, pose_dot_d, pose_ddot_d, mode)?;
-        let reference = Reference {
-            pose: *pose_d,
-            pose_dot: *pose_dot_d,
-            theta: th_d,
-            theta_dot: thd_d,
-            theta_ddot: thdd_d,
-        };
-        let needs_pose = self.law.needs_pose();
-        let pose = if needs_pose {
-            let guess = self.last_pose.unwrap_or(*pose_d);
-            m.forward_kinematics(theta, Some(&guess), mode)?
-        } else {
-            m.home
-        };
-        let input = ControlInput {
+        let tau = self.inner.step_cartesian(
             t,
-            period: self.period,
-            sample: true,
-            state: JointState {
-                pose,
-                theta: *theta,
-                theta_dot: *theta_dot,
-            },
-            configuration: None,
-            saturated: self.clipped,
-        };
-        let cmd = self.law.command(&input, &reference)?;
-        let mut counts = self.saturation;
-        let tau = actuator::saturate(&self.torque_max, &cmd, &mut counts);
-        finite4("the law's torque tau", &tau)?;
-        for i in 0..N_LIMBS {
-            self.clipped[i] = counts[i] != self.saturation[i];
-        }
-        self.saturation = counts;
-        if needs_pose {
-            self.last_pose = Some(pose);
-        }
+            self.period,
+            theta,
+            theta_dot,
+            pose_d,
+            pose_dot_d,
+            pose_ddot_d,
+        )?;
         self.last_t = Some(t);
         Ok(tau)
     }

@@ -15,14 +15,11 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyDictMethods, PyList};
 use schoenflies::control::{self, ControllerModel, LAWS};
 use schoenflies::sim::{
-    actuator, ActuatorConfig, BatchOptions, BatchRun, CartesianReference, LawSpec, LogView,
-    Metrics, OwnedLog, Plant, RunSpec, SensorConfig, SimConfig, SimSummary, TaskSpacePlant,
-    VelocityEstimator,
+    ActuatorConfig, BatchOptions, BatchRun, CartesianReference, ControllerStep, LawSpec, LogView,
+    Metrics, OwnedLog, Plant, RunSpec, SensorConfig, SimConfig, SimSummary, StepReference,
+    TaskSpacePlant, VelocityEstimator,
 };
-use schoenflies::{
-    ControlInput, ControlLaw, Error, Friction, JointState, MassModel, Reference, RobotParams,
-    N_LIMBS,
-};
+use schoenflies::{ControlLaw, Error, Friction, MassModel, RobotParams, N_LIMBS};
 
 use crate::callback::{add_note, Failure, PyLaw, PyPlant};
 use crate::conv::{per_joint, vec4_any};
@@ -93,10 +90,8 @@ pub struct Controller {
     gains: Vec<(String, f64)>,
     cmodel: ControllerModel,
     torque_max: [f64; N_LIMBS],
-    law: Mutex<Box<dyn ControlLaw + Send>>,
-    saturation: [u64; N_LIMBS],
-    last_pose: Option<Vector4<f64>>,
-    last_pose_d: Option<Vector4<f64>>,
+    /// The core's step of the law (warm starts, clip flags, counters) for `torque` calls.
+    step: Mutex<ControllerStep>,
 }
 
 impl Controller {
@@ -150,9 +145,6 @@ impl Controller {
             g.push((key, val));
         }
         let torque_max = limits(torque_limits, params.limits.torque_max)?;
-        ActuatorConfig::limited(torque_max)
-            .validate(false)
-            .map_err(to_pyerr)?;
         let cmodel = ControllerModel {
             model: m,
             mass,
@@ -160,15 +152,13 @@ impl Controller {
         };
         let gv: Vec<(&str, f64)> = g.iter().map(|(k, v)| (k.as_str(), *v)).collect();
         let built = control::build(law, &gv, &cmodel).map_err(|e| law_error(e, law, &g))?;
+        let step = ControllerStep::new(built, &m, torque_max).map_err(to_pyerr)?;
         Ok(Controller {
             name: law.to_string(),
             gains: g,
             cmodel,
             torque_max,
-            law: Mutex::new(built),
-            saturation: [0; N_LIMBS],
-            last_pose: None,
-            last_pose_d: None,
+            step: Mutex::new(step),
         })
     }
 
@@ -188,133 +178,41 @@ impl Controller {
         t: f64,
         period: f64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let m = &self.cmodel.model;
-        let mode = m.params.mode;
-        let theta = vec4_any(&theta, "theta")?;
-        let theta_d = vec4_any(&theta_d, "theta_d")?;
-        if !t.is_finite() {
-            return Err(parameter_error("t", format!("t = {t} s must be finite")));
-        }
-        if !(period.is_finite() && period >= 0.0) {
-            return Err(parameter_error(
-                "period",
-                format!("period = {period} s must be finite and >= 0"),
-            ));
-        }
-        let mut law = self.law.lock().expect("not poisoned");
-        let needs_pose = law.needs_pose();
-        let needs_pose_d = self.name == "pd_feedforward";
-        let pose = match pose {
-            Some(p) => {
-                let p = vec4_any(&p, "pose")?;
-                m.check_consistent(&p, &theta).map_err(to_pyerr)?;
-                p
-            }
-            None if needs_pose => {
-                let guess = self.last_pose.unwrap_or(m.home);
-                m.forward_kinematics(&theta, Some(&guess), mode)
-                    .map_err(to_pyerr)?
-            }
-            None => m.home,
-        };
-        let pose_d = match pose_d {
-            Some(p) => {
-                let p = vec4_any(&p, "pose_d")?;
-                m.check_consistent(&p, &theta_d).map_err(|e| {
-                    let e = to_pyerr(e);
-                    let _ = e.value(py).setattr("key", "pose_d");
-                    e
-                })?;
-                p
-            }
-            None if needs_pose_d => {
-                let guess = self.last_pose_d.unwrap_or(m.home);
-                m.forward_kinematics(&theta_d, Some(&guess), mode)
-                    .map_err(to_pyerr)?
-            }
-            None => m.home,
-        };
-        let state = JointState {
-            pose,
-            theta,
-            theta_dot: vec4_any(&theta_dot, "theta_dot")?,
-        };
-        let r = Reference {
-            pose: pose_d,
-            pose_dot: Vector4::zeros(),
-            theta: theta_d,
+        let pose = pose.map(|p| vec4_any(&p, "pose")).transpose()?;
+        let r = StepReference {
+            theta: vec4_any(&theta_d, "theta_d")?,
             theta_dot: vec4_any(&theta_dot_d, "theta_dot_d")?,
             theta_ddot: vec4_any(&theta_ddot_d, "theta_ddot_d")?,
+            pose: pose_d.map(|p| vec4_any(&p, "pose_d")).transpose()?,
+            pose_dot: Vector4::zeros(),
         };
-        for (what, v) in [
-            ("theta", &state.theta),
-            ("theta_dot", &state.theta_dot),
-            ("theta_d", &r.theta),
-            ("theta_dot_d", &r.theta_dot),
-            ("theta_ddot_d", &r.theta_ddot),
-        ] {
-            if let Some(c) = v.iter().position(|x| !x.is_finite()) {
-                return Err(to_pyerr(schoenflies::Error::NonFinite {
-                    what,
-                    component: c,
-                    value: v[c],
-                    sample: Default::default(),
-                }));
-            }
-        }
-        let input = ControlInput {
-            t,
-            period,
-            sample: true,
-            state,
-            configuration: None,
-            saturated: [false; N_LIMBS],
-        };
-        let cmd = law.command(&input, &r).map_err(to_pyerr)?;
-        if cmd.iter().any(|x| !x.is_finite()) {
-            // Finite inputs, non-finite torque: blame the largest of the rate inputs, or the
-            // gains.
-            let big = |v: &Vector4<f64>| v.amax();
-            let cause = [
-                ("theta_dot", big(&input.state.theta_dot)),
-                ("theta_dot_d", big(&r.theta_dot)),
-                ("theta_ddot_d", big(&r.theta_ddot)),
-            ]
-            .into_iter()
-            .fold(("theta_dot", -1.0), |a, b| if b.1 > a.1 { b } else { a });
-            // Modest rates: the gains times the errors overflowed.
-            let cause = if cause.1 < 1e100 { "gains" } else { cause.0 };
-            let component = cmd.iter().position(|x| !x.is_finite()).unwrap_or(0);
-            return Err(to_pyerr(schoenflies::Error::Overflow {
-                what: "controller torque",
-                cause,
-                component,
-                sample: Default::default(),
-            }));
-        }
-        let tau = actuator::saturate(&self.torque_max, &cmd, &mut self.saturation);
-        if needs_pose {
-            self.last_pose = Some(pose);
-        }
-        if needs_pose_d {
-            self.last_pose_d = Some(pose_d);
-        }
+        let tau = self
+            .step
+            .lock()
+            .expect("not poisoned")
+            .step(
+                t,
+                period,
+                &vec4_any(&theta, "theta")?,
+                &vec4_any(&theta_dot, "theta_dot")?,
+                pose.as_ref(),
+                &r,
+            )
+            .map_err(to_pyerr)?;
         Ok(Array1::from_iter(tau.iter().copied()).into_pyarray(py))
     }
 
     /// Per joint, the number of `torque` calls whose command was clipped.
     #[getter]
     fn saturation_counts<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u64>> {
-        Array1::from_iter(self.saturation.iter().copied()).into_pyarray(py)
+        let counts = self.step.lock().expect("not poisoned").saturation();
+        Array1::from_iter(counts.iter().copied()).into_pyarray(py)
     }
 
     /// Zero the saturation counters, reset the law's state (integrators), forget the
     /// forward-geometry warm starts.
     fn reset(&mut self) {
-        self.saturation = [0; N_LIMBS];
-        self.last_pose = None;
-        self.last_pose_d = None;
-        self.law.lock().expect("not poisoned").reset();
+        self.step.lock().expect("not poisoned").reset();
     }
 
     /// The law's name.
@@ -553,7 +451,7 @@ impl<'py> RunArgs<'py> {
             let mass = mass_model(&params, &kind, "plant")?;
             let friction = match (self.plant_friction.as_str(), self.plant_lambda) {
                 ("params", lam) => Friction::from_params(&params.friction, lam),
-                ("none", lam) if lam == 0.0 => Friction::none(),
+                ("none", 0.0) => Friction::none(),
                 ("none", _) => {
                     return Err(parameter_error(
                         "plant_lambda",

@@ -639,3 +639,108 @@ mod delay_lines {
         }
     }
 }
+
+/// The step of a law outside the loop (`sim::ControllerStep`, what the C ABI and
+/// `_core.Controller.torque` call): a measured pose found by forward geometry gives the
+/// torque of the pose given; the Cartesian step is the joint step at the exact joint
+/// reference; the law that evaluates its model along the reference finds the reference pose.
+#[test]
+fn controller_step_finds_the_poses_it_needs_and_agrees_with_them_given() {
+    use schoenflies::sim::{ControllerStep, StepReference};
+    for m in models() {
+        let cm = ControllerModel::paper(&m, 0.5);
+        let [pose_d, vel_d, acc_d] = cycle(&m, 0.13);
+        let [th_d, thd_d, thdd_d] = m
+            .joint_reference(&pose_d, &vel_d, &acc_d, m.params.mode)
+            .unwrap();
+        // The measured state: 1 mrad off the reference, moving with it.
+        let theta = th_d + Vector4::new(1e-3, -1e-3, 5e-4, 0.0);
+        let pose = m
+            .forward_kinematics(&theta, Some(&pose_d), m.params.mode)
+            .unwrap();
+        let r = |pose: Option<Vector4<f64>>| StepReference {
+            theta: th_d,
+            theta_dot: thd_d,
+            theta_ddot: thdd_d,
+            pose,
+            pose_dot: vel_d,
+        };
+        for name in ["computed_torque", "pd_feedforward"] {
+            let gains: &[(&str, f64)] = if name == "computed_torque" {
+                &[("kp", 955.0), ("kd", 1000.0)]
+            } else {
+                &[("kp", 40.0), ("kd", 2.0)]
+            };
+            let step = || {
+                let law = control::build(name, gains, &cm).unwrap();
+                ControllerStep::new(law, &m, [f64::INFINITY; 4]).unwrap()
+            };
+            let given = step()
+                .step(0.1, 1e-3, &theta, &thd_d, Some(&pose), &r(Some(pose_d)))
+                .unwrap();
+            let found = step()
+                .step(0.1, 1e-3, &theta, &thd_d, None, &r(None))
+                .unwrap();
+            let cartesian = step()
+                .step_cartesian(0.1, 1e-3, &theta, &thd_d, &pose_d, &vel_d, &acc_d)
+                .unwrap();
+            assert!((given - found).amax() < 1e-9, "{name}: {given} vs {found}");
+            assert!((given - cartesian).amax() < 1e-9, "{name}");
+        }
+    }
+}
+
+/// Bad input to a step is a typed error naming it; a clipped command is counted and flags the
+/// joint for the law's anti-windup at the next step; reset forgets both.
+#[test]
+fn controller_step_checks_its_inputs_and_counts_clipping() {
+    use schoenflies::sim::{ControllerStep, StepReference};
+    let m = model();
+    let cm = ControllerModel::paper(&m, 0.0);
+    let law = control::build("pd", &[("kp", 100.0), ("kd", 0.0)], &cm).unwrap();
+    let mut s = ControllerStep::new(law, &m, [1.0, 50.0, 50.0, 50.0]).unwrap();
+    let th = m.inverse_kinematics(&m.home, m.params.mode).unwrap();
+    let z = Vector4::zeros();
+    let r = StepReference {
+        theta: th,
+        theta_dot: z,
+        theta_ddot: z,
+        pose: Some(m.home),
+        pose_dot: z,
+    };
+    let e = Vector4::new(0.02, 0.0, 0.0, 0.0);
+    let tau = s.step(0.0, 1e-3, &(th + e), &z, None, &r).unwrap();
+    assert_eq!(tau[0], -1.0); // -100 * 0.02 = -2 N m, clipped at 1 N m
+    assert_eq!(s.saturation(), [1, 0, 0, 0]);
+    s.reset();
+    assert_eq!(s.saturation(), [0, 0, 0, 0]);
+    let mut nan = z;
+    nan[2] = f64::NAN;
+    let key_of = |e: Error| match e {
+        Error::NonFinite { what, .. } => what,
+        Error::Parameter { key, .. } => key,
+        other => panic!("{other}"),
+    };
+    let mut bad_r = r;
+    bad_r.pose = Some(m.home + Vector4::new(0.01, 0.0, 0.0, 0.0));
+    let cases = [
+        s.step(f64::NAN, 1e-3, &th, &z, None, &r),
+        s.step(0.0, -1.0, &th, &z, None, &r),
+        s.step(0.0, 1e-3, &th, &nan, None, &r),
+        s.step(0.0, 1e-3, &th, &z, None, &bad_r),
+    ];
+    let keys: Vec<&str> = cases.into_iter().map(|c| key_of(c.unwrap_err())).collect();
+    assert_eq!(keys, ["t", "period", "theta_dot", "pose_d"]);
+    assert!(matches!(
+        ControllerStep::new(
+            control::build("pd", &[("kp", 1.0), ("kd", 0.0)], &cm).unwrap(),
+            &m,
+            [1.0, 0.0, 1.0, 1.0]
+        ),
+        Err(Error::Parameter {
+            key: "torque_limits",
+            limb: Some(1),
+            ..
+        })
+    ));
+}

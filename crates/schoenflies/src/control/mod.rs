@@ -107,6 +107,12 @@ pub trait ControlLaw {
         false
     }
 
+    /// True if the law evaluates its model along the reference (it needs `r.pose`; a caller
+    /// with only the joint reference finds it by forward geometry).
+    fn needs_reference_pose(&self) -> bool {
+        false
+    }
+
     /// The kinematic model the law was built for, if it has one (checked against the plant's
     /// geometry before a run).
     fn model(&self) -> Option<&Model> {
@@ -126,6 +132,9 @@ impl<L: ControlLaw + ?Sized> ControlLaw for Box<L> {
     }
     fn needs_pose(&self) -> bool {
         (**self).needs_pose()
+    }
+    fn needs_reference_pose(&self) -> bool {
+        (**self).needs_reference_pose()
     }
     fn model(&self) -> Option<&Model> {
         (**self).model()

@@ -51,6 +51,10 @@ impl ControlLaw for PdFeedforward {
         Ok(ff - self.kp * e - self.kd * e_dot)
     }
 
+    fn needs_reference_pose(&self) -> bool {
+        true
+    }
+
     fn model(&self) -> Option<&Model> {
         Some(&self.model.model)
     }

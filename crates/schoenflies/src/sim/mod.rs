@@ -35,6 +35,7 @@ mod noise;
 mod plant;
 mod reference;
 pub mod sensor;
+mod step;
 
 pub use actuator::{Actuator, ActuatorConfig};
 pub use batch::{
@@ -45,6 +46,7 @@ pub use noise::Gaussian;
 pub use plant::{Plant, PlantState, StagePoint, TaskSpacePlant};
 pub use reference::CartesianReference;
 pub use sensor::{Sensor, SensorConfig, VelocityEstimator};
+pub use step::{ControllerStep, StepReference};
 
 use plant::diverged;
 
