@@ -20,10 +20,10 @@ use schoenflies::{Error, Friction, MassModel, Model, N_LIMBS};
 use crate::spec::{ControllerSpec, PlantSpec};
 use crate::status::{CError, CResult};
 
-fn mass_model(params: &schoenflies::RobotParams, name: &str) -> MassModel {
+fn mass_model(model: &Model, name: &str) -> MassModel {
     match name {
-        "rigid" => MassModel::rigid(params, Default::default()),
-        _ => MassModel::lumped(params),
+        "rigid" => MassModel::rigid(model, Default::default()),
+        _ => MassModel::lumped(model),
     }
 }
 
@@ -44,13 +44,14 @@ impl ControlStep {
     /// `Error::Parameter` names `kp`, `kd`, `ki`, `lam`, ...; the torque limits by the
     /// actuator's check).
     pub fn new(model: &Model, spec: &ControllerSpec) -> CResult<ControlStep> {
-        let params = match spec.payload {
-            Some(p) => model.params.with_payload(p, "payload")?,
-            None => model.params,
+        let loaded = match spec.payload {
+            Some(p) => model.with_payload(p, "payload")?,
+            None => *model,
         };
+        let params = loaded.params;
         let cmodel = ControllerModel {
             model: *model,
-            mass: mass_model(&params, spec.model),
+            mass: mass_model(&loaded, spec.model),
             friction: match spec.friction {
                 "paper" => Friction::paper(0.0),
                 "params" => Friction::from_params(&params.friction, 0.0),
@@ -181,17 +182,17 @@ impl SimPlant {
     ) -> CResult<SimPlant> {
         finite4("pose", pose)?;
         finite4("pose_dot", pose_dot)?;
-        let params = match spec.payload {
-            Some(p) => model.params.with_payload(p, "payload")?,
-            None => model.params,
+        let loaded = match spec.payload {
+            Some(p) => model.with_payload(p, "payload")?,
+            None => *model,
         };
         let friction = match spec.friction {
-            "params" => Friction::from_params(&params.friction, 0.0),
+            "params" => Friction::from_params(&loaded.params.friction, 0.0),
             _ => Friction::none(),
         };
         let mut plant = TaskSpacePlant::new(
             model,
-            mass_model(&params, spec.model),
+            mass_model(&loaded, spec.model),
             friction,
             spec.substeps,
         )?;

@@ -25,7 +25,7 @@ fn core_law(model: &Model, law: &str) -> Box<dyn ControlLaw + Send> {
         mass,
         friction,
     };
-    let lumped = MassModel::lumped(p);
+    let lumped = MassModel::lumped(model);
     match law {
         "computed_torque" => control::build(
             law,
@@ -42,7 +42,7 @@ fn core_law(model: &Model, law: &str) -> Box<dyn ControlLaw + Send> {
                 ("lam", 0.5),
             ],
             &cm(
-                MassModel::rigid(p, Default::default()),
+                MassModel::rigid(model, Default::default()),
                 Friction::from_params(&p.friction, 0.0),
             ),
         ),
@@ -55,7 +55,7 @@ fn core_law(model: &Model, law: &str) -> Box<dyn ControlLaw + Send> {
             law,
             &[("kp", 60.0), ("kd", 3.0), ("lam", 0.0)],
             &cm(
-                MassModel::rigid(p, Default::default()),
+                MassModel::rigid(model, Default::default()),
                 Friction::from_params(&p.friction, 0.0),
             ),
         ),

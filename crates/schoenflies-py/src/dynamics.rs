@@ -17,8 +17,8 @@ use crate::model::Model;
 /// `"lumped"` (the paper's Eq. 21-22) or `"rigid"` (the plant) -> the mass model.
 pub fn mass_model(model: &schoenflies::Model, name: &str) -> PyResult<MassModel> {
     match name {
-        "lumped" => Ok(MassModel::lumped(&model.params)),
-        "rigid" => Ok(MassModel::rigid(&model.params, RigidOptions::default())),
+        "lumped" => Ok(MassModel::lumped(model)),
+        "rigid" => Ok(MassModel::rigid(model, RigidOptions::default())),
         _ => Err(parameter_error(
             "model",
             format!("model = {name:?}: expected \"lumped\" or \"rigid\""),

@@ -47,7 +47,7 @@ pub fn regressor<'py>(
     pose_guess: Option<PyReadonlyArray1<'py, f64>>,
 ) -> PyResult<(Bound<'py, PyArray3<f64>>, Bound<'py, PyArray2<f64>>)> {
     let m = &model.inner;
-    let reg = Regressor::new(&m.params, options(distal)?);
+    let reg = Regressor::new(m, options(distal)?);
     let (th, thd, thdd) = (
         contiguous(&theta, "theta")?,
         contiguous(&theta_dot, "theta_dot")?,
@@ -74,7 +74,6 @@ pub fn regressor<'py>(
             let mut y = Array3::<f64>::zeros((n, N_LIMBS, N_PARAMS));
             let mut pose = Array2::<f64>::zeros((n, N_LIMBS));
             reg.batch(
-                m,
                 th,
                 thd,
                 thdd,

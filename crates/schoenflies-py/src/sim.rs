@@ -46,10 +46,10 @@ fn vec4(v: &PyReadonlyArray1<'_, f64>, what: &str) -> PyResult<Vector4<f64>> {
     Ok(Vector4::new(a[0], a[1], a[2], a[3]))
 }
 
-fn mass_model(params: &RobotParams, which: &str, key: &str) -> PyResult<MassModel> {
+fn mass_model(model: &schoenflies::Model, which: &str, key: &str) -> PyResult<MassModel> {
     match which {
-        "lumped" => Ok(MassModel::lumped(params)),
-        "rigid" => Ok(MassModel::rigid(params, Default::default())),
+        "lumped" => Ok(MassModel::lumped(model)),
+        "rigid" => Ok(MassModel::rigid(model, Default::default())),
         other => Err(parameter_error(
             key,
             format!("{key} = {other:?}: expected \"lumped\" or \"rigid\""),
@@ -140,11 +140,12 @@ impl Controller {
         torque_limits: Option<Vec<f64>>,
     ) -> PyResult<Self> {
         let m = model.inner;
-        let params = match payload {
-            Some(p) => m.params.with_payload(p, "payload").map_err(to_pyerr)?,
-            None => m.params,
+        let loaded = match payload {
+            Some(p) => m.with_payload(p, "payload").map_err(to_pyerr)?,
+            None => m,
         };
-        let mass = self::mass_model(&params, mass_model, "model")?;
+        let params = loaded.params;
+        let mass = self::mass_model(&loaded, mass_model, "model")?;
         let fr = match friction {
             "paper" => Friction::paper(0.0),
             "params" => Friction::from_params(&params.friction, 0.0),
@@ -599,19 +600,17 @@ impl<'py> RunArgs<'py> {
         m: &schoenflies::Model,
         controller: &Bound<'py, PyAny>,
     ) -> PyResult<(AnyPlant, AnyLaw, SimConfig)> {
-        let params = match self.plant_payload {
-            Some(p) => m
-                .params
-                .with_payload(p, "plant_payload")
-                .map_err(to_pyerr)?,
-            None => m.params,
+        let loaded = match self.plant_payload {
+            Some(p) => m.with_payload(p, "plant_payload").map_err(to_pyerr)?,
+            None => *m,
         };
+        let params = loaded.params;
         let plant = match &self.plant {
             Some(p) => p.clone(),
             None => pyo3::types::PyString::new(py, "rigid").into_any(),
         };
         let the_plant = if let Ok(kind) = plant.extract::<String>() {
-            let mass = mass_model(&params, &kind, "plant")?;
+            let mass = mass_model(&loaded, &kind, "plant")?;
             let friction = match &self.plant_friction {
                 None => Friction::from_params(&params.friction, 0.0),
                 Some(spec) => friction_spec(&params, spec)?,

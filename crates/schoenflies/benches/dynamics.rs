@@ -14,8 +14,8 @@ fn bench(c: &mut Criterion) {
     let theta = model.inverse_kinematics(&pose, model.params.mode).unwrap();
     let theta_dot = Vector4::new(1.5, -2.0, 0.7, 1.1);
     let theta_ddot = Vector4::new(20.0, -10.0, 5.0, 30.0);
-    let lumped = MassModel::lumped(&model.params);
-    let rigid = MassModel::rigid(&model.params, RigidOptions::default());
+    let lumped = MassModel::lumped(&model);
+    let rigid = MassModel::rigid(&model, RigidOptions::default());
     let friction = Friction::from_params(&model.params.friction, 0.5);
     let tau = model.inverse_dynamics(
         &rigid,

@@ -29,7 +29,7 @@ fn arc(s: f64, p0: &Vector4<f64>) -> [Vector4<f64>; 3] {
 
 fn bench(c: &mut Criterion) {
     let model = Model::new(RobotParams::prototype()).unwrap();
-    let mm = MassModel::rigid(&model.params, RigidOptions::default());
+    let mm = MassModel::rigid(&model, RigidOptions::default());
     let fr = Friction::from_params(&model.params.friction, 0.0);
     let mode = model.params.mode;
     let home = model.home;

@@ -52,6 +52,17 @@ impl Model {
         Ok(model)
     }
 
+    /// The same robot carrying `payload` [kg] instead of `inertia.payload` (only the masses
+    /// change: kinematics, transmission and home are this model's). `Error::Parameter` with
+    /// `key` for a payload outside the range of `inertia.payload`
+    /// ([`RobotParams::with_payload`]). Build a mass model of it for a payload override.
+    pub fn with_payload(&self, payload: f64, key: &'static str) -> Result<Model> {
+        Ok(Model {
+            params: self.params.with_payload(payload, key)?,
+            ..*self
+        })
+    }
+
     /// Scan the vertical axis below the base centre (`x = y = phi = 0`) for the longest
     /// interval that is [`Model::usable`] in the working mode with both singularity measures
     /// at least ten times their thresholds (joint limits not applied), and return its midpoint.

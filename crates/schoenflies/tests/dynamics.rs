@@ -266,8 +266,8 @@ fn lagrangian_torque(
 
 fn mass_model(m: &Model, kind: Ref) -> MassModel {
     match kind {
-        Ref::Lumped => MassModel::lumped(&m.params),
-        Ref::Rigid => MassModel::rigid(&m.params, RigidOptions::default()),
+        Ref::Lumped => MassModel::lumped(m),
+        Ref::Rigid => MassModel::rigid(m, RigidOptions::default()),
     }
 }
 
@@ -348,8 +348,8 @@ fn power_balance_along_trajectory() {
     for m in models() {
         let path = Path::new(&m);
         for mm in [
-            MassModel::lumped(&m.params),
-            MassModel::rigid(&m.params, RigidOptions::default()),
+            MassModel::lumped(&m),
+            MassModel::rigid(&m, RigidOptions::default()),
         ] {
             let state = |t: f64| {
                 m.joint_reference(&path.pos(t), &path.vel(t), &path.acc(t), m.params.mode)
@@ -432,8 +432,8 @@ fn passive_simulation_conserves_energy() {
     for m in models() {
         let start = m.home + Vector4::new(0.02, -0.01, 0.03, 0.3);
         for mm in [
-            MassModel::lumped(&m.params),
-            MassModel::rigid(&m.params, RigidOptions::default()),
+            MassModel::lumped(&m),
+            MassModel::rigid(&m, RigidOptions::default()),
         ] {
             let (drift, t_max) = passive_energy_drift(&m, &mm, start, 0.15);
             // The robot falls: the exchanged energy is the scale.
@@ -453,7 +453,7 @@ fn passive_simulation_conserves_energy() {
 fn velocity_terms_are_not_negligible() {
     // Guards the C checks against being vacuous at the test states.
     for m in models() {
-        let mm = MassModel::lumped(&m.params);
+        let mm = MassModel::lumped(&m);
         let start = m.home + Vector4::new(0.02, -0.01, 0.03, 0.3);
         let x = start;
         let theta = m.inverse_kinematics(&x, m.params.mode).unwrap();
@@ -478,14 +478,14 @@ fn rigid_equals_lumped_with_extras_zeroed() {
         p.mass.arm_inertia = p.mass.arm_mass * b * b / 3.0;
         p.mass.arm_com = b / 2.0;
         let m = Model::new(p).unwrap();
-        let lumped = MassModel::lumped(&m.params);
+        let lumped = MassModel::lumped(&m);
         let rigid = MassModel::rigid(
-            &m.params,
+            &m,
             RigidOptions {
                 distal: DistalModel::EndMasses,
             },
         );
-        let rod = MassModel::rigid(&m.params, RigidOptions::default());
+        let rod = MassModel::rigid(&m, RigidOptions::default());
         let mut rng = 0x2545F4914F6CDD1Du64;
         let mut next = || {
             rng ^= rng << 13;
@@ -546,7 +546,7 @@ fn static_gravity_torques_balance_the_weights() {
                 mu + mlow,
                 mu * p.platform.lead / std::f64::consts::TAU * p.platform.axis[2],
             );
-        let mm = MassModel::lumped(p);
+        let mm = MassModel::lumped(&m);
         let z = Vector4::zeros();
         for u in [
             [0.0, 0.0, 0.0, 0.0],
@@ -564,7 +564,7 @@ fn static_gravity_torques_balance_the_weights() {
             assert!((tau - want).amax() <= 1e-9 * want.amax(), "{tau} vs {want}");
 
             // Rigid plant: G = dV/dtheta with V of the reference points, through forward geometry.
-            let rigid = MassModel::rigid(p, RigidOptions::default());
+            let rigid = MassModel::rigid(&m, RigidOptions::default());
             let tau_r =
                 m.inverse_dynamics(&rigid, &Friction::none(), &cfg(&m, &pose, &theta), &z, &z);
             let mut want_r = Vector4::zeros();
@@ -590,7 +590,7 @@ fn static_gravity_torques_balance_the_weights() {
 #[test]
 fn friction_is_added_on_the_torque_side() {
     for m in models() {
-        let mm = MassModel::lumped(&m.params);
+        let mm = MassModel::lumped(&m);
         let fr = Friction::from_params(&m.params.friction, 0.5);
         let pose = m.home;
         let theta = m.inverse_kinematics(&pose, m.params.mode).unwrap();
@@ -611,7 +611,7 @@ fn friction_is_added_on_the_torque_side() {
 #[test]
 fn singular_configuration_is_an_error() {
     for m in models() {
-        let mm = MassModel::lumped(&m.params);
+        let mm = MassModel::lumped(&m);
         // A pose with an inconsistent theta whose distal link is along the elbow tangent is
         // hard to build; instead push the thresholds up so the home pose counts as singular.
         let mut p = m.params;

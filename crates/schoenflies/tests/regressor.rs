@@ -79,14 +79,14 @@ proptest! {
         let opts = RigidOptions {
             distal: if rod { DistalModel::SlenderRod } else { DistalModel::EndMasses },
         };
-        let reg = Regressor::new(&p, opts);
+        let reg = Regressor::new(&m, opts);
         let (pose, theta) = state(&m, u);
         let (w, a) = (Vector4::from(w), Vector4::from(a));
-        let y = reg.row(&m, &pose, &theta, &w, &a).unwrap();
+        let y = reg.row(&pose, &theta, &w, &a).unwrap();
         let tau = y * Regressor::parameters(&p);
         let cfg = Configuration::new(&m, &pose, &theta).unwrap();
         let want = m.inverse_dynamics(
-            &MassModel::rigid(&p, opts),
+            &MassModel::rigid(&m, opts),
             &Friction::from_params(&p.friction, 0.0),
             &cfg,
             &w,
@@ -107,20 +107,20 @@ proptest! {
     ) {
         let p = robots()[robot];
         let m = model_with(p);
-        let reg = Regressor::new(&p, RigidOptions::default());
+        let reg = Regressor::new(&m, RigidOptions::default());
         let (pose, theta) = state(&m, u);
         let (w, a) = (Vector4::from(w), Vector4::from(a));
-        let y = reg.row(&m, &pose, &theta, &w, &a).unwrap();
+        let y = reg.row(&pose, &theta, &w, &a).unwrap();
         // Add 0.01 kg m^2 about limb `limb`'s axis and 0.05 kg at its elbow: the elbow mass is
         // 0.05 b^2 of inertia and 0.05 b of first moment.
         let b = p.geometry.b;
         let mut pi = Regressor::parameters(&p);
         pi[limb] += 0.01 + 0.05 * b * b;
         pi[4 + limb] += 0.05 * b;
-        let mut mm = MassModel::rigid(&p, RigidOptions::default());
+        let mut mm = MassModel::rigid(&m, RigidOptions::default());
         mm.axis_inertia[limb] += 0.01;
         mm.elbow_mass[limb] += 0.05;
-        let mm = mm.refresh();
+        let mm = mm.refresh(&m.platform);
         let cfg = Configuration::new(&m, &pose, &theta).unwrap();
         let want = m.inverse_dynamics(&mm, &Friction::from_params(&p.friction, 0.0), &cfg, &w, &a);
         let tau = y * pi;
@@ -156,8 +156,8 @@ fn power_balance_of(p: RobotParams) {
             distal: DistalModel::EndMasses,
         },
     ] {
-        let reg = Regressor::new(&p, opts);
-        let mm = MassModel::rigid(&p, opts);
+        let reg = Regressor::new(&m, opts);
+        let mm = MassModel::rigid(&m, opts);
         let fr = Friction::from_params(&p.friction, 0.0);
         let pi = Regressor::parameters(&p);
         let js = |t: f64| {
@@ -174,7 +174,7 @@ fn power_balance_of(p: RobotParams) {
         for k in 0..12 {
             let t = 0.037 * k as f64;
             let (x, th, thd, thdd) = js(t);
-            let tau = reg.row(&m, &x, &th, &thd, &thdd).unwrap() * pi;
+            let tau = reg.row(&x, &th, &thd, &thdd).unwrap() * pi;
             let h = 1e-4;
             // Fourth-order central difference.
             let de = (energy(t - 2.0 * h) - 8.0 * energy(t - h) + 8.0 * energy(t + h)
@@ -199,7 +199,7 @@ fn batch_matches_rows_and_names_bad_samples() {
 
 fn batch_of(p: RobotParams) {
     let m = model_with(p);
-    let reg = Regressor::new(&p, RigidOptions::default());
+    let reg = Regressor::new(&m, RigidOptions::default());
     let n = 20;
     let (mut th, mut thd, mut thdd) = (vec![0.0; 4 * n], vec![0.0; 4 * n], vec![0.0; 4 * n]);
     let mut poses = vec![];
@@ -213,12 +213,12 @@ fn batch_of(p: RobotParams) {
     }
     let mut pose_out = vec![0.0; 4 * n];
     let mut y = vec![0.0; 4 * N_PARAMS * n];
-    reg.batch(&m, &th, &thd, &thdd, None, &mut pose_out, &mut y)
+    reg.batch(&th, &thd, &thdd, None, &mut pose_out, &mut y)
         .unwrap();
     for (k, (x, q, qd, qdd)) in poses.iter().enumerate() {
         let got = Vector4::from_column_slice(&pose_out[4 * k..4 * k + 4]);
         assert!((got - x).amax() < 1e-10, "pose {k}: {got} vs {x}");
-        let row = reg.row(&m, x, q, qd, qdd).unwrap();
+        let row = reg.row(x, q, qd, qdd).unwrap();
         for r in 0..4 {
             for c in 0..N_PARAMS {
                 let v = y[k * 4 * N_PARAMS + r * N_PARAMS + c];
@@ -229,13 +229,13 @@ fn batch_of(p: RobotParams) {
     // A NaN at sample 7 is named with its sample.
     thd[4 * 7 + 2] = f64::NAN;
     let e = reg
-        .batch(&m, &th, &thd, &thdd, None, &mut pose_out, &mut y)
+        .batch(&th, &thd, &thdd, None, &mut pose_out, &mut y)
         .unwrap_err();
     assert!(matches!(e, Error::NonFinite { .. }), "{e}");
     assert_eq!(e.sample(), Some(7));
     // Buffers of the wrong length.
     let e = reg
-        .batch(&m, &th, &thd, &thdd, None, &mut pose_out, &mut y[..10])
+        .batch(&th, &thd, &thdd, None, &mut pose_out, &mut y[..10])
         .unwrap_err();
     assert!(matches!(e, Error::Shape { .. }), "{e}");
 }

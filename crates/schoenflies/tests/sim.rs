@@ -158,7 +158,7 @@ fn model() -> Model {
 
 /// Plant = controller model (rigid), no friction anywhere.
 fn matched(model: &Model, kp: f64, kd: f64) -> (TaskSpacePlant, LawDef) {
-    let mass = MassModel::rigid(&model.params, Default::default());
+    let mass = MassModel::rigid(model, Default::default());
     let plant = TaskSpacePlant::new(model, mass, Friction::none(), 1).unwrap();
     let cm = ControllerModel {
         model: *model,
@@ -468,19 +468,19 @@ fn integral_action_removes_the_error_of_a_wrong_payload() {
     // disturbance. Over 4 cycles the integral of `pid_computed_torque` brings the last cycle's
     // peak error well below computed torque's at the same kp, kd.
     let m = model();
-    let mut heavy = m.params;
-    heavy.mass.payload += 1.5;
-    let hm = Model::new(heavy).unwrap();
+    let hm = m
+        .with_payload(m.params.mass.payload + 1.5, "plant_payload")
+        .unwrap();
     let plant = TaskSpacePlant::new(
         &hm,
-        MassModel::rigid(&heavy, Default::default()),
+        MassModel::rigid(&hm, Default::default()),
         Friction::none(),
         1,
     )
     .unwrap();
     let cm = ControllerModel {
         model: m,
-        mass: MassModel::rigid(&m.params, Default::default()),
+        mass: MassModel::rigid(&m, Default::default()),
         friction: Friction::none(),
     };
     let rate = 2000.0;
@@ -556,7 +556,7 @@ fn the_controller_model_may_come_from_another_robot_with_the_same_geometry() {
     // A mass model of another transmission (the i4l's) with the prototype's kinematics: one
     // platform for the Jacobians, another for the platform's inertia. Refused by the plant and
     // by the law's builder.
-    let i4l = RobotParams::i4l();
+    let i4l = Model::new(RobotParams::i4l()).unwrap();
     let foreign = MassModel::rigid(&i4l, Default::default());
     let e = TaskSpacePlant::new(&m, foreign, Friction::none(), 1).unwrap_err();
     assert!(matches!(e, Error::Parameter { key: "plant", .. }), "{e}");

@@ -33,7 +33,7 @@ fn arc(s: f64, p0: &Vector4<f64>, r: f64) -> [Vector4<f64>; 3] {
 impl Path {
     fn new(friction: bool) -> Path {
         let model = Model::new(RobotParams::prototype()).unwrap();
-        let mm = MassModel::rigid(&model.params, RigidOptions::default());
+        let mm = MassModel::rigid(&model, RigidOptions::default());
         let friction = if friction {
             Friction::from_params(&model.params.friction, 0.0)
         } else {

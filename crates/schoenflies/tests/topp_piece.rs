@@ -33,7 +33,7 @@ struct Setup {
 impl Setup {
     fn new() -> Setup {
         let model = Model::new(RobotParams::prototype()).unwrap();
-        let mm = MassModel::rigid(&model.params, RigidOptions::default());
+        let mm = MassModel::rigid(&model, RigidOptions::default());
         let fr = Friction::from_params(&model.params.friction, 0.0);
         Setup { model, mm, fr }
     }

@@ -149,7 +149,7 @@ impl ControllerModel {
     pub fn paper(model: &Model, lambda: f64) -> ControllerModel {
         ControllerModel {
             model: *model,
-            mass: MassModel::lumped(&model.params),
+            mass: MassModel::lumped(model),
             friction: Friction::paper(lambda),
         }
     }
@@ -356,7 +356,8 @@ pub fn resolve_gains(
 
 /// Build the law `name` with named `gains` and the controller's `model`.
 ///
-/// Errors (`Error::Parameter`): key `law` for an unknown name; the gain keys of
+/// Errors (`Error::Parameter`): key `law` for an unknown name; key `controller_robot` for a
+/// mass model that is not its kinematic model's ([`MassModel::check_for`]); the gain keys of
 /// [`resolve_gains`]; key `lam` for a bad friction `lambda` of the model.
 pub fn build(
     name: &str,
@@ -369,15 +370,9 @@ pub fn build(
         value: f64::NAN,
         reason: "unknown control law (the registered names are in control::LAWS)",
     })?;
-    if model.mass.platform != model.model.platform {
-        return Err(Error::Parameter {
-            key: "controller_robot",
-            limb: None,
-            value: f64::NAN,
-            reason: "the controller's mass model was built for another platform transmission \
-                     than its kinematic model (build both from the same robot)",
-        });
-    }
+    model
+        .mass
+        .check_for(&model.model.platform, "controller_robot")?;
     let g = resolve_gains(spec, gains, model)?;
     let lam = model.friction.lambda;
     if !(lam.is_finite() && lam >= 0.0) {
@@ -534,40 +529,72 @@ pub(crate) mod tests {
         }
     }
 
-    /// The mass model keeps its own copy of the transmission (its derived `pose_mass`,
-    /// `pose_gravity`); one from another robot is refused, by the law and by the plant.
+    /// The transmission's one home is the model: a mass model's derived pose-space terms are
+    /// checked against it, by the law and by the plant. One built for a robot with another
+    /// transmission, one edited without `refresh` and one with a NaN coefficient are refused;
+    /// one edited and refreshed, and one of another payload, are the robot's.
     #[test]
-    fn a_mass_model_of_another_transmission_is_refused() {
+    fn a_mass_model_not_of_this_robot_is_refused() {
         let (model, ..) = setup();
         let mut other = RobotParams::i4l();
         other.mass = model.params.mass;
-        let mass = MassModel::lumped(&other);
-        assert_ne!(mass.platform, model.platform);
-        let cm = ControllerModel {
-            model,
-            mass,
-            friction: Friction::none(),
+        let other = Model::new(other).unwrap();
+        assert_ne!(other.platform, model.platform);
+        let refused = |mass: MassModel, what: &str| {
+            let cm = ControllerModel {
+                model,
+                mass,
+                friction: Friction::none(),
+            };
+            assert!(
+                matches!(
+                    build("computed_torque", &[], &cm),
+                    Err(Error::Parameter {
+                        key: "controller_robot",
+                        ..
+                    })
+                ),
+                "{what}"
+            );
+            assert!(
+                matches!(
+                    crate::sim::TaskSpacePlant::new(&model, mass, Friction::none(), 1),
+                    Err(Error::Parameter { key: "plant", .. })
+                ),
+                "{what}"
+            );
         };
-        assert!(matches!(
-            build("computed_torque", &[], &cm),
-            Err(Error::Parameter {
-                key: "controller_robot",
-                ..
-            })
-        ));
-        assert!(matches!(
-            crate::sim::TaskSpacePlant::new(&model, mass, Friction::none(), 1),
-            Err(Error::Parameter { key: "plant", .. })
-        ));
-        let own = MassModel::lumped(&model.params);
-        assert!(crate::sim::TaskSpacePlant::new(&model, own, Friction::none(), 1).is_ok());
-        let cm = ControllerModel { mass: own, ..cm };
-        assert!(build(
-            "computed_torque",
-            &[("kp", 100.0), ("kd", 20.0), ("lam", 0.0)],
-            &cm
-        )
-        .is_ok());
+        let accepted = |mass: MassModel| {
+            assert!(crate::sim::TaskSpacePlant::new(&model, mass, Friction::none(), 1).is_ok());
+            let cm = ControllerModel {
+                model,
+                mass,
+                friction: Friction::none(),
+            };
+            let gains = [("kp", 100.0), ("kd", 20.0), ("lam", 0.0)];
+            assert!(build("computed_torque", &gains, &cm).is_ok());
+        };
+        refused(MassModel::lumped(&other), "another transmission");
+        let mut edited = MassModel::lumped(&model);
+        edited.slider_mass += 0.5;
+        refused(edited, "edited without refresh");
+        accepted(edited.refresh(&model.platform));
+        let mut nan = MassModel::lumped(&model);
+        nan.com_mass[2] = f64::NAN;
+        let e = nan.check_for(&model.platform, "plant").unwrap_err();
+        assert!(matches!(e, Error::Parameter { key: "plant", value, .. } if value.is_nan()));
+        refused(nan, "NaN");
+        accepted(MassModel::lumped(&model));
+        // A payload override reaches the mass model (carrier mass) and keeps the transmission.
+        let heavy = model
+            .with_payload(model.params.mass.payload + 1.5, "payload")
+            .unwrap();
+        let mm = MassModel::lumped(&heavy);
+        let own = MassModel::lumped(&model);
+        assert!((mm.carrier_mass - own.carrier_mass - 1.5).abs() < 1e-12);
+        assert_eq!(mm.slider_mass, own.slider_mass);
+        accepted(mm);
+        assert!(model.with_payload(-1.0, "payload").is_err());
     }
 
     #[test]

@@ -19,13 +19,17 @@
 //!   `carrier_mass`, velocity `H_c pose_dot = [I_3 | 0] pose_dot` (Eq. 9b), centre `p`;
 //! - a rotary inertia `yaw_inertia` about `e_z` turning with `phi`.
 //!
-//! The sub-platform velocity maps come from the [`Platform`] transmission. Point masses at
+//! The sub-platform velocity maps come from the robot's [`Platform`] transmission
+//! ([`Model::platform`], its one home): the constructors take the [`Model`], and
+//! [`MassModel::refresh`] the transmission to derive the pose-space terms for. Point masses at
 //! the platform joints `C_i` are folded into `slider_mass` / `carrier_mass`.
 
 use nalgebra::{Matrix4, Vector4};
 
+use crate::error::{Error, Result};
+use crate::kinematics::Model;
 use crate::mode::N_LIMBS;
-use crate::params::{RobotParams, SubPlatform};
+use crate::params::SubPlatform;
 use crate::platform::Platform;
 
 /// How the rigid model represents the distal parallelogram of mass `m_d` (both rods).
@@ -77,13 +81,9 @@ pub struct MassModel {
     pub gravity: f64,
     /// `b` [m] (the elbow radius), copied from the geometry.
     pub arm_length: f64,
-    /// The platform transmission the derived `pose_mass` / `pose_gravity` were built for (the
-    /// sub-platform velocity maps and heights). A copy of the robot's `Model::platform`: the
-    /// plant ([`TaskSpacePlant::new`](crate::sim::TaskSpacePlant::new)) and the control laws
-    /// ([`control::build`](crate::control::build)) refuse a mass model whose copy differs.
-    pub platform: Platform,
     /// Pose-space mass matrix of the platform terms,
-    /// `W = m_s H_s^T H_s + m_c H_c^T H_c + I_z e_4 e_4^T` (derived; see [`MassModel::refresh`]).
+    /// `W = m_s H_s^T H_s + m_c H_c^T H_c + I_z e_4 e_4^T` (derived from the coefficients and
+    /// the robot's transmission by [`MassModel::refresh`]).
     pub pose_mass: Matrix4<f64>,
     /// Pose-space gravity gradient `dV/dpose = g (H_s^T m_s + H_c^T m_c) e_z` (derived).
     pub pose_gravity: Vector4<f64>,
@@ -98,7 +98,10 @@ impl MassModel {
     /// Stored as: arm point mass `m_b` at `b/2` plus `m_b b^2/12` about the axis (together
     /// exactly `m_b b^2/3` and `m_b g b/2 e_i.e_z`), `m_l` at the elbow, and `m_l` at each
     /// platform joint folded into its sub-platform. No end-effector mass or yaw inertia.
-    pub fn lumped(params: &RobotParams) -> MassModel {
+    /// Masses from `model.params.mass`, the rest from `model` (for another payload, build
+    /// from [`Model::with_payload`]).
+    pub fn lumped(model: &Model) -> MassModel {
+        let params = &model.params;
         let m = &params.mass;
         let b = params.geometry.b;
         let ml = 0.5 * m.distal_mass;
@@ -118,9 +121,9 @@ impl MassModel {
             slider_mass: slider,
             carrier_mass: carrier,
             yaw_inertia: 0.0,
-            ..MassModel::platform_only(params)
+            ..MassModel::platform_only(model)
         }
-        .refresh()
+        .refresh(&model.platform)
     }
 
     /// The rigid plant: arm inertia about its axis plus reflected rotor inertia, arm centre of
@@ -131,7 +134,8 @@ impl MassModel {
     /// With `rotor_inertia = ee_mass = ee_inertia = payload_inertia = 0`,
     /// `arm_inertia = m_b b^2/3`, `arm_com = b/2` and [`DistalModel::EndMasses`] it equals
     /// [`MassModel::lumped`].
-    pub fn rigid(params: &RobotParams, options: RigidOptions) -> MassModel {
+    pub fn rigid(model: &Model, options: RigidOptions) -> MassModel {
+        let params = &model.params;
         let m = &params.mass;
         let md = m.distal_mass;
         let (end, mid) = match options.distal {
@@ -155,13 +159,15 @@ impl MassModel {
             slider_mass: slider,
             carrier_mass: carrier,
             yaw_inertia: m.ee_inertia + m.payload_inertia,
-            ..MassModel::platform_only(params)
+            ..MassModel::platform_only(model)
         }
-        .refresh()
+        .refresh(&model.platform)
     }
 
-    /// All-zero masses with the geometry copied (a base for hand-built models).
-    pub fn platform_only(params: &RobotParams) -> MassModel {
+    /// All-zero masses with `model`'s gravity and arm length (a base for hand-built models:
+    /// set the coefficients, then [`MassModel::refresh`] with `&model.platform`).
+    pub fn platform_only(model: &Model) -> MassModel {
+        let params = &model.params;
         MassModel {
             axis_inertia: [0.0; N_LIMBS],
             com_mass: [0.0; N_LIMBS],
@@ -173,26 +179,18 @@ impl MassModel {
             yaw_inertia: 0.0,
             gravity: params.mass.gravity,
             arm_length: params.geometry.b,
-            platform: Platform::new(
-                &params.platform,
-                params.geometry.r,
-                params.limbs.map(|l| l.attach_angle),
-                params.limbs.map(|l| l.platform),
-            ),
             pose_mass: Matrix4::zeros(),
             pose_gravity: Vector4::zeros(),
         }
     }
 
-    /// Recompute the derived pose-space terms (`pose_mass`, `pose_gravity`) after editing the
+    /// Recompute the derived pose-space terms (`pose_mass`, `pose_gravity`) for the
+    /// transmission `platform` (the robot's [`Model::platform`]) after editing the
     /// coefficients.
     #[must_use]
-    pub fn refresh(mut self) -> MassModel {
+    pub fn refresh(mut self, platform: &Platform) -> MassModel {
         let (ms, mc) = (self.slider_mass, self.carrier_mass);
-        let (hs, hc) = (
-            self.platform.slider_jacobian(),
-            self.platform.carrier_jacobian(),
-        );
+        let (hs, hc) = (platform.slider_jacobian(), platform.carrier_jacobian());
         let mut w = ms * hs.tr_mul(&hs) + mc * hc.tr_mul(&hc);
         w[(3, 3)] += self.yaw_inertia;
         self.pose_mass = w;
@@ -200,6 +198,48 @@ impl MassModel {
         let gz = self.gravity;
         self.pose_gravity = Vector4::from_fn(|c, _| gz * (ms * hs[(2, c)] + mc * hc[(2, c)]));
         self
+    }
+
+    /// `Error::Parameter` with key `key` unless every coefficient is finite and the derived
+    /// terms are those of `platform` (the robot's transmission): a mass model built for a robot
+    /// with another transmission, or edited without [`MassModel::refresh`], is refused rather
+    /// than simulated with stale pose-space terms. The plant and the control laws call it.
+    pub fn check_for(&self, platform: &Platform, key: &'static str) -> Result<()> {
+        let scalars = [
+            self.slider_mass,
+            self.carrier_mass,
+            self.yaw_inertia,
+            self.gravity,
+            self.arm_length,
+        ];
+        let bad = self
+            .axis_inertia
+            .iter()
+            .chain(&self.com_mass)
+            .chain(&self.com_distance)
+            .chain(&self.elbow_mass)
+            .chain(&self.link_mid_mass)
+            .chain(&scalars)
+            .find(|x| !x.is_finite());
+        if let Some(&value) = bad {
+            return Err(Error::Parameter {
+                key,
+                limb: None,
+                value,
+                reason: "every coefficient of the mass model must be finite",
+            });
+        }
+        if self.refresh(platform) != *self {
+            return Err(Error::Parameter {
+                key,
+                limb: None,
+                value: f64::NAN,
+                reason: "the mass model's pose-space terms are not those of this robot's \
+                         platform transmission (built for another robot, or coefficients edited \
+                         without MassModel::refresh(&model.platform))",
+            });
+        }
+        Ok(())
     }
 
     /// Joint-space diagonal inertia of limb `i`:

@@ -172,7 +172,7 @@ impl Model {
         let pose_dot = cfg.pose_dot(theta_dot);
         let mut t = 0.5 * pose_dot.dot(&(mm.pose_mass * pose_dot));
         let mut v = mm.gravity
-            * (mm.carrier_mass * pose[2] + mm.slider_mass * mm.platform.slider_centre(pose).z);
+            * (mm.carrier_mass * pose[2] + mm.slider_mass * self.platform.slider_centre(pose).z);
         for i in 0..N_LIMBS {
             let lf = &self.limbs[i];
             t += 0.5 * mm.joint_inertia(i) * theta_dot[i] * theta_dot[i];
@@ -293,7 +293,7 @@ mod tests {
     #[test]
     fn negative_inertia_is_an_error_not_garbage() {
         let model = Model::new(RobotParams::prototype()).unwrap();
-        let mut mm = MassModel::lumped(&model.params);
+        let mut mm = MassModel::lumped(&model);
         mm.axis_inertia = [-1.0; N_LIMBS];
         let cfg = Configuration::at_pose(&model, &model.home, model.params.mode).unwrap();
         let z = Vector4::zeros();

@@ -119,19 +119,22 @@ const COULOMB: usize = 20;
 /// Index of `ee_payload_mass` in `pi` (no basis element of its own).
 const EE_MASS: usize = 14;
 
-/// The regressor of one robot: unit mass models (built once) and the Coulomb speed scale.
+/// The regressor of one robot: its model, unit mass models (built once for the model's
+/// transmission) and the Coulomb speed scale.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Regressor {
+    model: Model,
     basis: [MassModel; N_BASIS],
     velocity_scale: f64,
 }
 
 impl Regressor {
-    /// The regressor of the rigid model of `params` (`options.distal` fixes how a distal
-    /// parallelogram's mass is distributed; geometry, gravity and the Coulomb speed scale come
-    /// from `params`).
-    pub fn new(params: &RobotParams, options: RigidOptions) -> Regressor {
-        let zero = MassModel::platform_only(params);
+    /// The regressor of the rigid model of `model` (`options.distal` fixes how a distal
+    /// parallelogram's mass is distributed; geometry, transmission, gravity and the Coulomb
+    /// speed scale come from `model`).
+    pub fn new(model: &Model, options: RigidOptions) -> Regressor {
+        let params = &model.params;
+        let zero = MassModel::platform_only(model);
         let b = params.geometry.b;
         let (end, mid) = match options.distal {
             DistalModel::SlenderRod => (1.0 / 6.0, 2.0 / 3.0),
@@ -161,9 +164,10 @@ impl Regressor {
                 13 | EE_MASS => m.carrier_mass = 1.0,
                 _ => m.yaw_inertia = 1.0,
             }
-            m.refresh()
+            m.refresh(&model.platform)
         });
         Regressor {
+            model: *model,
             basis,
             velocity_scale: params.friction.velocity_scale,
         }
@@ -190,12 +194,16 @@ impl Regressor {
         pi
     }
 
-    /// `Y` at configuration `cfg` moving with joint rates `theta_dot` [rad/s] and
-    /// accelerations `theta_ddot` [rad/s^2].
+    /// The robot this regressor is of.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// `Y` at configuration `cfg` (of [`Regressor::model`]) moving with joint rates
+    /// `theta_dot` [rad/s] and accelerations `theta_ddot` [rad/s^2].
     #[inline]
     pub fn row_at(
         &self,
-        model: &Model,
         cfg: &Configuration,
         theta_dot: &Vector4<f64>,
         theta_ddot: &Vector4<f64>,
@@ -205,7 +213,7 @@ impl Regressor {
             if k == EE_MASS {
                 continue;
             }
-            let d = model.dynamics_terms(mm, cfg, theta_dot);
+            let d = self.model.dynamics_terms(mm, cfg, theta_dot);
             y.set_column(k, &(d.m * theta_ddot + d.c + d.g));
         }
         let carrier = y.column(13).into_owned();
@@ -225,14 +233,13 @@ impl Regressor {
     #[inline]
     pub fn row(
         &self,
-        model: &Model,
         pose: &Vector4<f64>,
         theta: &Vector4<f64>,
         theta_dot: &Vector4<f64>,
         theta_ddot: &Vector4<f64>,
     ) -> Result<RegressorRow> {
-        let cfg = Configuration::from_consistent(model, pose, theta)?;
-        Ok(self.row_at(model, &cfg, theta_dot, theta_ddot))
+        let cfg = Configuration::from_consistent(&self.model, pose, theta)?;
+        Ok(self.row_at(&cfg, theta_dot, theta_ddot))
     }
 
     /// The regressor of a batch of measured joint states, rows `k = 0..n`: `theta`,
@@ -243,10 +250,8 @@ impl Regressor {
     ///
     /// Errors carry the sample: `Shape` for mismatched buffers, `NonFinite`, and forward
     /// geometry's (no convergence, singular, other working mode).
-    #[allow(clippy::too_many_arguments)]
     pub fn batch(
         &self,
-        model: &Model,
         theta: &[f64],
         theta_dot: &[f64],
         theta_ddot: &[f64],
@@ -276,6 +281,7 @@ impl Regressor {
                 });
             }
         }
+        let model = &self.model;
         let row4 = |a: &[f64], k: usize| Vector4::from_column_slice(&a[4 * k..4 * k + 4]);
         let mut last: Option<Vector4<f64>> = guess.copied();
         for k in 0..n {
@@ -286,9 +292,7 @@ impl Regressor {
             let pose = model
                 .forward_kinematics(&th, last.as_ref(), model.params.mode)
                 .map_err(|e| e.at_sample(k))?;
-            let y = self
-                .row(model, &pose, &th, &w, &a)
-                .map_err(|e| e.at_sample(k))?;
+            let y = self.row(&pose, &th, &w, &a).map_err(|e| e.at_sample(k))?;
             pose_out[4 * k..4 * k + 4].copy_from_slice(pose.as_slice());
             let out = &mut y_out[k * N_LIMBS * N_PARAMS..(k + 1) * N_LIMBS * N_PARAMS];
             for r in 0..N_LIMBS {

@@ -187,6 +187,7 @@ pub const MAX_SUBSTEPS: usize = 1000;
 impl TaskSpacePlant {
     /// A plant of `model`'s kinematics with the given mass model and friction, `substeps` RK4
     /// steps per control period (>= 1, key `substeps`). Call [`Plant::reset`] before stepping.
+    /// The mass model must be `model`'s ([`MassModel::check_for`], key `plant`).
     pub fn new(
         model: &Model,
         mass: MassModel,
@@ -200,14 +201,7 @@ impl TaskSpacePlant {
                 "must be between 1 and 1000 RK4 steps per control period",
             ));
         }
-        if mass.platform != model.platform {
-            return Err(super::param(
-                "plant",
-                f64::NAN,
-                "the mass model was built for another platform transmission than the plant's \
-                 kinematics (build both from the same robot)",
-            ));
-        }
+        mass.check_for(&model.platform, "plant")?;
         let f = &friction;
         let bad = f
             .viscous
@@ -246,7 +240,7 @@ impl TaskSpacePlant {
     pub fn rigid(model: &Model) -> TaskSpacePlant {
         TaskSpacePlant::new(
             model,
-            MassModel::rigid(&model.params, Default::default()),
+            MassModel::rigid(model, Default::default()),
             Friction::from_params(&model.params.friction, 0.0),
             1,
         )
@@ -257,7 +251,7 @@ impl TaskSpacePlant {
     pub fn lumped(model: &Model) -> TaskSpacePlant {
         TaskSpacePlant::new(
             model,
-            MassModel::lumped(&model.params),
+            MassModel::lumped(model),
             Friction::from_params(&model.params.friction, 0.0),
             1,
         )
