@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import schoenflies
+from conftest import ref_points
 from schoenflies import ParameterError, Robot, pick_and_place_cycle, simulate
 
 pytestmark = pytest.mark.mujoco
@@ -70,6 +71,33 @@ def test_assembled_state_satisfies_every_constraint(robot: Robot) -> None:
         assert res["loop"] < 1e-12, res
         assert res["velocity"] < 1e-12, res
         np.testing.assert_allclose(plant.theta, robot.inverse_kinematics(pose), atol=1e-13)
+
+
+def test_loop_residual_is_the_loop_equation_on_mujoco_s_own_points(robot: Robot) -> None:
+    # MuJoCo's bodies against the core: each elbow B_i is the midpoint of its two rod
+    # bodies' origins (+-w along the hinge axis), each platform joint C_i the site joint{i}.
+    plant = MujocoPlant(robot, friction=False)
+    model, data = plant.model, plant.data
+    for pose, pose_dot, _ in _states(robot, 3, seed=4):
+        plant.reset(pose, pose_dot)
+        rods = [
+            0.5 * (data.xpos[model.body(f"rod{i}a").id] + data.xpos[model.body(f"rod{i}b").id])
+            for i in range(1, 5)
+        ]
+        np.testing.assert_allclose(robot.elbows(plant.theta), rods, atol=1e-12)
+        sites = [data.site_xpos[model.site(f"joint{i}").id] for i in range(1, 5)]
+        np.testing.assert_allclose(sites, robot.platform_joints(pose), atol=1e-12)
+    # Turn hinge 2 alone by 2 mrad: the loop residual is |C_2 - B_2| - l of the turned arm,
+    # written from the robot file (conftest.ref_points), the other loops still closed.
+    plant.reset(robot.home)
+    q = int(model.jnt_qposadr[model.joint("theta2").id])
+    theta = plant.theta.copy()
+    theta[1] += 2e-3
+    data.qpos[q] = theta[1]
+    elbows, joints = ref_points(robot.params, robot.home, theta)
+    want = abs(np.linalg.norm(joints[1] - elbows[1]) - robot.params["geometry.l"])
+    assert want > 1e-4
+    assert plant.residuals()["loop"] == pytest.approx(want, rel=1e-9)
 
 
 def test_energy_equals_the_core_rigid_model(robot: Robot) -> None:

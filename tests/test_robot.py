@@ -329,6 +329,26 @@ def test_arm_frames_from_the_core_against_the_robot_file(robots):
     np.testing.assert_allclose(np.einsum("ij,ij->i", elbows - bases, robot.arm_axes), 0, atol=1e-14)
 
 
+def test_elbows_from_the_core_against_the_robot_file(robots):
+    # Any angles (no geometry solved), against Eq. 1b written from the robot file.
+    robot = robots
+    theta = np.random.default_rng(8).uniform(-np.pi, np.pi, (40, 4))
+    got = robot.elbows(theta)
+    assert got.shape == (40, 4, 3) and robot.elbows(theta[0]).shape == (4, 3)
+    for k in range(40):
+        ref, _ = ref_points(robot.params, robot.home, theta[k])
+        np.testing.assert_allclose(got[k], ref, atol=1e-14)
+    # At a solved configuration they are the loop geometry's elbows.
+    th, elbows, _ = robot.loop_geometry(robot.home)
+    np.testing.assert_allclose(robot.elbows(th), elbows, atol=1e-15)
+    bad = theta[:3].copy()
+    bad[1, 2] = np.inf
+    with pytest.raises(sf.ParameterError, match=r"^theta has a non-finite .* sample 1$"):
+        robot.elbows(bad)
+    with pytest.raises(sf.ParameterError, match=r"shape \(4,\) or \(N, 4\)"):
+        robot.elbows(np.zeros(5))
+
+
 @pytest.mark.parametrize(
     "call",
     [

@@ -190,7 +190,8 @@ def to_mjcf(
     Joint names: ``theta1..theta4`` (arm hinges, ``qpos`` = ``theta_i``), ``rod{i}a``,
     ``rod{i}b`` (balls), ``x, y, z`` (carrier, ``qpos`` = ``p``), ``transmission``
     (slider on carrier along the platform axis, ``qpos`` = ``offset + h phi / 2 pi``),
-    ``phi``. Actuators ``motor1..4`` are
+    ``phi``. Sites ``joint1..joint4``: the platform joints ``C_i`` on their sub-platform
+    (``slider`` or ``carrier``). Actuators ``motor1..4`` are
     torque motors on the hinges (``ctrl`` = ``tau`` [N m]).
     """
     geo = _Geometry.of(robot)
@@ -295,12 +296,20 @@ def to_mjcf(
         add(f'      <joint name="{ax}" type="slide" axis="{axis}" ref="{float(pose0[k])!r}"/>')
     add("      " + inertial([0, 0, 0], m_low, [tiny, tiny, tiny]))
     add(f'      <geom type="cylinder" size="0.11 0.006" rgba="{_CARRIER_COLOUR}"/>')
+    # Sites joint{i}: the platform joints C_i on their sub-platform (bodies that never turn).
+    slider0 = robot.slider_centre(pose0)
+    for i in range(4):
+        if not geo.slider[i]:
+            add(f'      <site name="joint{i + 1}" pos="{_v(joints[i] - pose0[:3])}" size="0.004"/>')
     add(f'      <body name="slider" pos="{_v(travel0 * geo.axis)}">')
     add(
         f'        <joint name="transmission" type="slide" axis="{_v(geo.axis)}" ref="{travel0!r}"/>'
     )
     add("        " + inertial([0, 0, 0], m_up, [tiny, tiny, tiny]))
     add(f'        <geom type="cylinder" size="0.11 0.006" rgba="{_SLIDER_COLOUR}"/>')
+    for i in range(4):
+        if geo.slider[i]:
+            add(f'        <site name="joint{i + 1}" pos="{_v(joints[i] - slider0)}" size="0.004"/>')
     add("      </body>")
     add(f'      <body name="ee" quat="{_v(_quat_of(_rz(float(pose0[3]))))}">')
     add(f'        <joint name="phi" type="hinge" axis="0 0 1" ref="{float(pose0[3])!r}"/>')
@@ -411,6 +420,7 @@ class MujocoPlant:
         self._q_pose = np.array([jq("x"), jq("y"), jq("z"), jq("phi")])
         self._v_pose = np.array([jv("x"), jv("y"), jv("z"), jv("phi")])
         self._q_screw, self._v_screw = jq("transmission"), jv("transmission")
+        self._site_joint = np.array([m.site(f"joint{i + 1}").id for i in range(4)])
         # rod frames relative to their arm at qpos0 (ball quaternion = identity)
         self._rod_quat0 = [
             [_rot_of(m.body_quat[m.body(f"rod{i + 1}{s}").id]) for s in "ab"] for i in range(4)
@@ -549,26 +559,20 @@ class MujocoPlant:
         ``connect``: largest distance between a rod end and its platform point [m];
         ``transmission``: violation of the platform transmission,
         ``travel - offset = h phi / 2 pi`` [m];
-        ``loop``: largest ``abs(|C_i - B_i| - l)`` with ``B_i`` from the hinge angle and
-        ``C_i`` from the platform coordinates, the core's loop equation (2) [m];
+        ``loop``: largest ``abs(|C_i - B_i| - l)``, the core's loop equation (2) on MuJoCo's
+        state: ``B_i`` the core's elbow at MuJoCo's hinge angle (:meth:`Robot.elbows`),
+        ``C_i`` MuJoCo's platform joint (site ``joint{i}`` on its sub-platform) [m];
         ``velocity``: largest constraint-velocity error of the equalities [m/s].
         """
-        mj, m, d, geo = self._mj, self.model, self.data, self._geo
+        mj, m, d = self._mj, self.model, self.data
         mj.mj_forward(m, d)
         eq = d.efc_type == mj.mjtConstraint.mjCNSTR_EQUALITY
         pos, vel = d.efc_pos[eq], d.efc_vel[eq]
         connect = float(np.max(np.linalg.norm(pos[:24].reshape(8, 3), axis=1)))
-        theta, p = self.theta, self.pose
         # MuJoCo's travel minus the core's at MuJoCo's phi.
-        transmission = float(d.qpos[self._q_screw] - self.robot.slider_travel(p))
-        joints = self.robot.platform_joints(p)
-        loop = 0.0
-        for i in range(4):
-            e = geo.frames[i] @ np.array([math.cos(theta[i]), math.sin(theta[i]), 0.0])
-            bi = geo.base[i] + geo.b * e
-            # The core's C_i, its slider part moved to MuJoCo's own travel coordinate.
-            ci = joints[i] + (transmission * geo.axis if geo.slider[i] else 0.0)
-            loop = max(loop, abs(float(np.linalg.norm(ci - bi)) - geo.link))
+        transmission = float(d.qpos[self._q_screw] - self.robot.slider_travel(self.pose))
+        links = d.site_xpos[self._site_joint] - self.robot.elbows(self.theta)
+        loop = float(np.max(np.abs(np.linalg.norm(links, axis=1) - self._geo.link)))
         return {
             "connect": connect,
             "transmission": abs(transmission),

@@ -370,6 +370,12 @@ class Robot:
         v, single = as_batch(pose_dot, "pose_dot")
         return _out(self._model.platform_joint_velocities(v), single)
 
+    def elbows(self, theta: ArrayLike) -> FloatArray:
+        """Elbows ``B_i = A_i + b e_i(theta_i)`` [m] of joint angles ``theta`` [rad], ``(4, 3)``
+        or ``(N, 4, 3)`` (the core's Eq. 1b; defined for any angles, no geometry solved)."""
+        th, single = as_batch(theta, "theta")
+        return _out(self._model.elbows(th), single)
+
     @property
     def joint_limits(self) -> tuple[FloatArray, FloatArray]:
         """``(theta_min, theta_max)`` [rad]."""

@@ -203,6 +203,22 @@ impl Model {
         .map(|a| to_n43(a).into_pyarray(py))
     }
 
+    /// Elbows `B_i = A_i + b e_i(theta_i)` (Eq. 1b) of joint angles `theta` `(N, 4)` [rad],
+    /// `(N, 4, 3)` [m] (no geometry solved: defined for any angles).
+    fn elbows<'py>(
+        &self,
+        py: Python<'py>,
+        theta: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let m = &self.inner;
+        self.per_pose(py, &theta, "theta", 12, |th, o| {
+            for i in 0..N_LIMBS {
+                o[3 * i..3 * i + 3].copy_from_slice(m.elbow(i, th[i]).as_slice());
+            }
+        })
+        .map(|a| to_n43(a).into_pyarray(py))
+    }
+
     /// Platform-joint velocities `Cdot_i(pose_dot)`, `(N, 4, 3)` [m/s].
     fn platform_joint_velocities<'py>(
         &self,
