@@ -18,6 +18,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import schoenflies as sf
+from conftest import ROBOTS
 from schoenflies import IdentificationError, LogError, ParameterError, UnidentifiableWarning
 from schoenflies.identify import (
     Log,
@@ -32,6 +33,7 @@ from schoenflies.identify import (
     regressor,
     write_mcap,
 )
+from schoenflies.identify.parameters import parameterisation, random_states
 from schoenflies.identify.payoff import payoff
 
 #: The measurement model of the realistic data: encoder counts per revolution, torque noise.
@@ -65,17 +67,86 @@ def _truth(result: sf.IdentificationResult, robot: sf.Robot) -> np.ndarray:
     return result.base.values(result.parameterisation.of(physical_parameters(robot)))
 
 
+# ------------------------------------------------------------------- both built-in robots
+def _real_of(prior: sf.Robot) -> sf.Robot:
+    """The robot the data come from: ``prior`` with another payload, arms and friction."""
+    return prior.replace(
+        payload=0.6,
+        payload_inertia=6e-4,
+        arm_inertia=1.25 * prior.params["inertia.arm_inertia"],
+        viscous=[0.03, 0.05, 0.01, 0.04],
+        coulomb=[0.1, 0.3, 0.25, 0.15],
+    )
+
+
+@pytest.fixture(scope="module", params=ROBOTS)
+def pair(request) -> tuple[sf.Robot, sf.Robot]:
+    """``(prior, real)`` on each built-in robot (screw prototype and the I4L-type robot)."""
+    prior = sf.Robot.builtin(request.param)
+    return prior, _real_of(prior)
+
+
 # ------------------------------------------------------------------------------ regressor
-def test_regressor_is_inverse_dynamics_from_python(real: sf.Robot) -> None:
+def test_regressor_is_inverse_dynamics_from_python(pair) -> None:
+    _, real = pair
     rng = np.random.default_rng(3)
     pose = real.home + rng.uniform(-1, 1, (30, 4)) * [0.08, 0.04, 0.05, 1.0]
     theta = real.inverse_kinematics(pose)
     w, a = rng.uniform(-3, 3, (30, 4)), rng.uniform(-40, 40, (30, 4))
-    y, fk_pose = regressor(real, theta, w, a)
-    assert y.shape == (30, 4, 24)
-    np.testing.assert_allclose(fk_pose, pose, atol=1e-10)
-    want = real.inverse_dynamics(theta, w, a, model="rigid", friction="plant", pose=pose)
-    np.testing.assert_allclose(y @ physical_parameters(real), want, rtol=0, atol=1e-12 * 50)
+    for distal in ("slender_rod", "end_masses"):
+        y, fk_pose = regressor(real, theta, w, a, distal=distal)
+        assert y.shape == (30, 4, 24)
+        np.testing.assert_allclose(fk_pose, pose, atol=1e-10)
+        if distal == "slender_rod":  # the plant's model
+            want = real.inverse_dynamics(theta, w, a, model="rigid", friction="plant", pose=pose)
+            np.testing.assert_allclose(y @ physical_parameters(real), want, rtol=0, atol=1e-12 * 50)
+
+
+@pytest.mark.parametrize("limbs", ["shared", "separate"])
+@pytest.mark.parametrize("distal", ["slender_rod", "end_masses"])
+def test_base_parameters_reproduce_the_torque_on_fresh_states(pair, limbs, distal) -> None:
+    # The reduction found at one set of states must hold at others: Y p = Y_b beta(p) for any
+    # p (known parameters at 0), and its size is the rank of Y by SVD (another algorithm than
+    # the pivoted QR). Expected values computed here for each robot, never copied from one.
+    prior, _ = pair
+    bp = base_parameters(prior, limbs=limbs, distal=distal)
+    par = parameterisation(limbs)
+    rng = np.random.default_rng(11)
+    y, _ = regressor(prior, *random_states(prior, 150, rng), distal=distal)
+    a = (y @ par.matrix).reshape(-1, len(par.names))
+    free = a[:, list(bp.free)]
+    scaled = free / np.linalg.norm(free, axis=0)
+    sv = np.linalg.svd(scaled, compute_uv=False)
+    assert int(np.sum(sv > 1e-7 * sv[0])) == len(bp.base), (sv[-4:], bp.describe())
+    for _ in range(3):
+        p = np.zeros(len(par.names))
+        p[list(bp.free)] = rng.uniform(0.01, 1.0, len(bp.free))
+        tau = a @ p
+        np.testing.assert_allclose(
+            a[:, list(bp.base)] @ bp.values(p), tau, rtol=0, atol=1e-9 * np.max(np.abs(tau))
+        )
+
+
+def test_noisy_core_log_recovers_ground_truth(pair) -> None:
+    # Ground truth simulated here: the real robot on the core's rigid plant, computed torque
+    # at 1 kHz; the log as an encoder of 2^17 counts and torque noise of 0.5 N m record it.
+    # The estimates are within 3.5 of their standard deviations of the truth.
+    prior, real = pair
+    exc = excitation_trajectory(prior, maxiter=5)
+    res = sf.simulate(
+        real,
+        exc,
+        sf.ComputedTorque(model="rigid", friction="params"),
+        control_rate=1000.0,
+        cycles=4,
+    )
+    log = load_log(res).with_measurement(encoder_counts=ENCODER, torque_noise=SIGMA, seed=4)
+    result = identify(prior, log)
+    truth = _truth(result, real)
+    z = (result.beta - truth) / result.beta_std
+    assert np.all(np.abs(z) <= 3.5), dict(zip(result.base.base_names, z, strict=True))
+    m, s = result.payload
+    assert s is not None and abs(m - 0.6) <= 4 * s + 1e-3, (m, s)
 
 
 def test_base_parameters_match_the_hand_derivation(prior: sf.Robot) -> None:
