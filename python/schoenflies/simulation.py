@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import re
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -57,6 +58,14 @@ def _gain_text(v: float) -> str:
         return f"{v:g}"
     digits = max(0, 2 - math.floor(math.log10(abs(v))))
     return f"{v:.{digits}f}"
+
+
+def _unit_text(unit: str) -> str:
+    """A unit for a figure (matplotlib mathtext): ``1/s^2`` -> s^-2, ``N m s/rad`` as it is."""
+    m = re.fullmatch(r"1/(\w+)(?:\^(\d))?", unit)
+    if m:
+        return f"{m[1]}$^{{-{m[2] or 1}}}$"
+    return re.sub(r"\^(\d)", r"$^{\1}$", unit)
 
 
 def _wrap(a: Array) -> Array:
@@ -168,7 +177,8 @@ class SimulationResult:
         """The result restricted to cycle ``k`` (0-based; ``-1`` the last, as in a list): the
         samples from ``t0 + k D`` to ``t0 + (k + 1) D`` inclusive (``D`` the trajectory's
         duration), with its own metrics. ``saturation`` counts the samples of that cycle whose
-        applied torque sits at a limit."""
+        applied torque sits at a limit. Window and counts are the core's (``sim::metrics``),
+        the same as a :func:`simulate_batch` row's over ``metrics_cycle``."""
         n = self.n_cycles
         if isinstance(k, bool) or not isinstance(k, int | np.integer) or not -n <= k < n:
             raise ParameterError(
@@ -179,15 +189,16 @@ class SimulationResult:
         k = int(k) % n
         if n == 1:
             return self
-        span = float(self.options["cycle_duration_s"])
-        t0 = float(self.t[0])
-        tol = 1e-9 * max(span, 1.0)
-        mask = (self.t >= t0 + k * span - tol) & (self.t <= t0 + (k + 1) * span + tol)
-        idx = np.flatnonzero(mask)
-        sl = slice(int(idx[0]), int(idx[-1]) + 1)
-        limits = np.asarray(self.options.get("torque_limits", np.full(4, np.inf)))
+        limits = np.asarray(self.options.get("torque_limits", np.full(4, np.inf)), dtype=float)
+        start, stop, sat = _core.cycle_window(
+            np.ascontiguousarray(self.t),
+            np.ascontiguousarray(self.tau),
+            k,
+            float(self.options["cycle_duration_s"]),
+            limits.tolist(),
+        )
+        sl = slice(start, stop)
         tau = self.tau[sl]
-        sat = np.sum(np.abs(tau[:-1]) >= limits, axis=0) if len(tau) > 1 else np.zeros(4)
         opts = dict(self.options)
         opts.update(cycles=1, cycle_index=k, of_cycles=n)
         return dataclasses.replace(
@@ -416,8 +427,10 @@ class SimulationResult:
         c = o.get("controller")
         if isinstance(c, Controller) and c.is_native:
             name = type(c).__name__
+            units = c.gain_units()
             gains = ", ".join(
-                f"{'λ' if k == 'lam' else k} = {_gain_text(v)}"
+                f"{'λ' if k == 'lam' else k} = "
+                + f"{_gain_text(v)} {_unit_text(units.get(k, ''))}".rstrip()
                 for k, v in c.gains().items()
                 if k != "integral_limit" and not (k == "lam" and not v)
             )
