@@ -232,6 +232,11 @@ def test_simulate_counts_are_bounded_and_typed(value, key):
         sf.simulate(ROBOT, CYCLE, **{key: value})
     except sf.ParameterError as e:
         assert not ok and e.key == key, (key, value, str(e))
+    except sf.SimulationDivergedError:
+        # Accepted, then the loop went unstable: a sensor delay of tens of periods (found by
+        # hypothesis: 52 periods = 13 ms at 4 kHz; the first is 43) is a valid count the gains
+        # cannot take.
+        assert ok and key == "sensor_delay" and value > 32, (key, value)
     else:
         assert ok, (key, value)
 
