@@ -19,7 +19,7 @@ use schoenflies::sim::{
     Metrics, OwnedLog, Plant, RunSpec, SensorConfig, SimConfig, SimSummary, StepReference,
     TaskSpacePlant, VelocityEstimator,
 };
-use schoenflies::{ControlLaw, Error, Friction, MassModel, RobotParams, N_LIMBS};
+use schoenflies::{ControlLaw, Error, Friction, MassModel, N_LIMBS};
 
 use crate::callback::{add_note, Failure, PyLaw, PyPlant};
 use crate::conv::{per_joint, vec4_any};
@@ -32,10 +32,10 @@ const MAX_LOG_SAMPLES: usize = 10_000_000;
 /// Periods between two checks for Ctrl-C (about 1 ms of the built-in loop at 4 kHz).
 const SIGNAL_CHECK_EVERY: usize = 256;
 
-fn mass_model(params: &RobotParams, which: &str, key: &str) -> PyResult<MassModel> {
+fn mass_model(model: &schoenflies::Model, which: &str, key: &str) -> PyResult<MassModel> {
     match which {
-        "lumped" => Ok(MassModel::lumped(params)),
-        "rigid" => Ok(MassModel::rigid(params, Default::default())),
+        "lumped" => Ok(MassModel::lumped(model)),
+        "rigid" => Ok(MassModel::rigid(model, Default::default())),
         other => Err(parameter_error(
             key,
             format!("{key} = {other:?}: expected \"lumped\" or \"rigid\""),
@@ -120,11 +120,12 @@ impl Controller {
         torque_limits: Option<Vec<f64>>,
     ) -> PyResult<Self> {
         let m = model.inner;
-        let params = match payload {
-            Some(p) => m.params.with_payload(p, "payload").map_err(to_pyerr)?,
-            None => m.params,
+        let loaded = match payload {
+            Some(p) => m.with_payload(p, "payload").map_err(to_pyerr)?,
+            None => m,
         };
-        let mass = self::mass_model(&params, mass_model, "model")?;
+        let params = loaded.params;
+        let mass = self::mass_model(&loaded, mass_model, "model")?;
         let fr = match friction {
             "paper" => Friction::paper(0.0),
             "params" => Friction::from_params(&params.friction, 0.0),
@@ -428,7 +429,7 @@ impl<'py> RunArgs<'py> {
         m: &schoenflies::Model,
         controller: &Bound<'py, PyAny>,
     ) -> PyResult<(AnyPlant, AnyLaw, SimConfig)> {
-        let params = match &self.plant_model {
+        let loaded = match &self.plant_model {
             Some(pm) => {
                 control::check_same_geometry(m, pm).map_err(|_| {
                     parameter_error(
@@ -439,16 +440,17 @@ impl<'py> RunArgs<'py> {
                             .into(),
                     )
                 })?;
-                pm.params
+                *pm
             }
-            None => m.params,
+            None => *m,
         };
+        let params = loaded.params;
         let plant = match &self.plant {
             Some(p) => p.clone(),
             None => pyo3::types::PyString::new(py, "rigid").into_any(),
         };
         let the_plant = if let Ok(kind) = plant.extract::<String>() {
-            let mass = mass_model(&params, &kind, "plant")?;
+            let mass = mass_model(&loaded, &kind, "plant")?;
             let friction = match (self.plant_friction.as_str(), self.plant_lambda) {
                 ("params", lam) => Friction::from_params(&params.friction, lam),
                 ("none", 0.0) => Friction::none(),
