@@ -59,6 +59,7 @@ class Model:
     def slider_centre(self, pose: _F) -> _F: ...
     def platform_joints(self, pose: _F) -> _F: ...
     def platform_joint_velocities(self, pose_dot: _F) -> _F: ...
+    def elbows(self, theta: _F) -> _F: ...
     def inverse_kinematics(self, pose: _F, mode: str | None = None) -> _F: ...
     def forward_kinematics(
         self, theta: _F, guess: _F | None = None, mode: str | None = None
@@ -176,8 +177,9 @@ class _RunOptions(TypedDict, total=False):
     substeps: int  # 1
     continuous: bool  # False
     plant: Any  # "rigid"
-    plant_friction: str | dict[str, Any] | None
-    plant_payload: float | None
+    plant_model: Model | None  # the run's model: the plant's masses, payload, friction
+    plant_friction: str  # "params" (plant_model's viscous + Coulomb) or "none"
+    plant_lambda: float  # 0.0: the paper's friction term [N m], with "params"
     encoder_counts: int | None
     velocity_estimator: str  # "exact"
     velocity_cutoff: float | None

@@ -15,14 +15,11 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyDictMethods, PyList};
 use schoenflies::control::{self, ControllerModel, LAWS};
 use schoenflies::sim::{
-    actuator, ActuatorConfig, BatchOptions, BatchRun, CartesianReference, LawSpec, LogView,
-    Metrics, OwnedLog, Plant, RunSpec, SensorConfig, SimConfig, SimSummary, TaskSpacePlant,
-    VelocityEstimator,
+    ActuatorConfig, BatchOptions, BatchRun, CartesianReference, ControllerStep, LawSpec, LogView,
+    Metrics, OwnedLog, Plant, RunSpec, SensorConfig, SimConfig, SimSummary, StepReference,
+    TaskSpacePlant, VelocityEstimator,
 };
-use schoenflies::{
-    ControlInput, ControlLaw, Error, Friction, JointState, MassModel, Reference, RobotParams,
-    N_LIMBS,
-};
+use schoenflies::{ControlLaw, Error, Friction, MassModel, N_LIMBS};
 
 use crate::callback::{add_note, Failure, PyLaw, PyPlant};
 use crate::conv::{per_joint, vec4_any};
@@ -35,10 +32,10 @@ const MAX_LOG_SAMPLES: usize = 10_000_000;
 /// Periods between two checks for Ctrl-C (about 1 ms of the built-in loop at 4 kHz).
 const SIGNAL_CHECK_EVERY: usize = 256;
 
-fn mass_model(params: &RobotParams, which: &str, key: &str) -> PyResult<MassModel> {
+fn mass_model(model: &schoenflies::Model, which: &str, key: &str) -> PyResult<MassModel> {
     match which {
-        "lumped" => Ok(MassModel::lumped(params)),
-        "rigid" => Ok(MassModel::rigid(params, Default::default())),
+        "lumped" => Ok(MassModel::lumped(model)),
+        "rigid" => Ok(MassModel::rigid(model, Default::default())),
         other => Err(parameter_error(
             key,
             format!("{key} = {other:?}: expected \"lumped\" or \"rigid\""),
@@ -93,10 +90,8 @@ pub struct Controller {
     gains: Vec<(String, f64)>,
     cmodel: ControllerModel,
     torque_max: [f64; N_LIMBS],
-    law: Mutex<Box<dyn ControlLaw + Send>>,
-    saturation: [u64; N_LIMBS],
-    last_pose: Option<Vector4<f64>>,
-    last_pose_d: Option<Vector4<f64>>,
+    /// The core's step of the law (warm starts, clip flags, counters) for `torque` calls.
+    step: Mutex<ControllerStep>,
 }
 
 impl Controller {
@@ -125,11 +120,12 @@ impl Controller {
         torque_limits: Option<Vec<f64>>,
     ) -> PyResult<Self> {
         let m = model.inner;
-        let params = match payload {
-            Some(p) => m.params.with_payload(p, "payload").map_err(to_pyerr)?,
-            None => m.params,
+        let loaded = match payload {
+            Some(p) => m.with_payload(p, "payload").map_err(to_pyerr)?,
+            None => m,
         };
-        let mass = self::mass_model(&params, mass_model, "model")?;
+        let params = loaded.params;
+        let mass = self::mass_model(&loaded, mass_model, "model")?;
         let fr = match friction {
             "paper" => Friction::paper(0.0),
             "params" => Friction::from_params(&params.friction, 0.0),
@@ -150,9 +146,6 @@ impl Controller {
             g.push((key, val));
         }
         let torque_max = limits(torque_limits, params.limits.torque_max)?;
-        ActuatorConfig::limited(torque_max)
-            .validate(false)
-            .map_err(to_pyerr)?;
         let cmodel = ControllerModel {
             model: m,
             mass,
@@ -160,15 +153,13 @@ impl Controller {
         };
         let gv: Vec<(&str, f64)> = g.iter().map(|(k, v)| (k.as_str(), *v)).collect();
         let built = control::build(law, &gv, &cmodel).map_err(|e| law_error(e, law, &g))?;
+        let step = ControllerStep::new(built, &m, torque_max).map_err(to_pyerr)?;
         Ok(Controller {
             name: law.to_string(),
             gains: g,
             cmodel,
             torque_max,
-            law: Mutex::new(built),
-            saturation: [0; N_LIMBS],
-            last_pose: None,
-            last_pose_d: None,
+            step: Mutex::new(step),
         })
     }
 
@@ -188,133 +179,41 @@ impl Controller {
         t: f64,
         period: f64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let m = &self.cmodel.model;
-        let mode = m.params.mode;
-        let theta = vec4_any(&theta, "theta")?;
-        let theta_d = vec4_any(&theta_d, "theta_d")?;
-        if !t.is_finite() {
-            return Err(parameter_error("t", format!("t = {t} s must be finite")));
-        }
-        if !(period.is_finite() && period >= 0.0) {
-            return Err(parameter_error(
-                "period",
-                format!("period = {period} s must be finite and >= 0"),
-            ));
-        }
-        let mut law = self.law.lock().expect("not poisoned");
-        let needs_pose = law.needs_pose();
-        let needs_pose_d = self.name == "pd_feedforward";
-        let pose = match pose {
-            Some(p) => {
-                let p = vec4_any(&p, "pose")?;
-                m.check_consistent(&p, &theta).map_err(to_pyerr)?;
-                p
-            }
-            None if needs_pose => {
-                let guess = self.last_pose.unwrap_or(m.home);
-                m.forward_kinematics(&theta, Some(&guess), mode)
-                    .map_err(to_pyerr)?
-            }
-            None => m.home,
-        };
-        let pose_d = match pose_d {
-            Some(p) => {
-                let p = vec4_any(&p, "pose_d")?;
-                m.check_consistent(&p, &theta_d).map_err(|e| {
-                    let e = to_pyerr(e);
-                    let _ = e.value(py).setattr("key", "pose_d");
-                    e
-                })?;
-                p
-            }
-            None if needs_pose_d => {
-                let guess = self.last_pose_d.unwrap_or(m.home);
-                m.forward_kinematics(&theta_d, Some(&guess), mode)
-                    .map_err(to_pyerr)?
-            }
-            None => m.home,
-        };
-        let state = JointState {
-            pose,
-            theta,
-            theta_dot: vec4_any(&theta_dot, "theta_dot")?,
-        };
-        let r = Reference {
-            pose: pose_d,
-            pose_dot: Vector4::zeros(),
-            theta: theta_d,
+        let pose = pose.map(|p| vec4_any(&p, "pose")).transpose()?;
+        let r = StepReference {
+            theta: vec4_any(&theta_d, "theta_d")?,
             theta_dot: vec4_any(&theta_dot_d, "theta_dot_d")?,
             theta_ddot: vec4_any(&theta_ddot_d, "theta_ddot_d")?,
+            pose: pose_d.map(|p| vec4_any(&p, "pose_d")).transpose()?,
+            pose_dot: Vector4::zeros(),
         };
-        for (what, v) in [
-            ("theta", &state.theta),
-            ("theta_dot", &state.theta_dot),
-            ("theta_d", &r.theta),
-            ("theta_dot_d", &r.theta_dot),
-            ("theta_ddot_d", &r.theta_ddot),
-        ] {
-            if let Some(c) = v.iter().position(|x| !x.is_finite()) {
-                return Err(to_pyerr(schoenflies::Error::NonFinite {
-                    what,
-                    component: c,
-                    value: v[c],
-                    sample: Default::default(),
-                }));
-            }
-        }
-        let input = ControlInput {
-            t,
-            period,
-            sample: true,
-            state,
-            configuration: None,
-            saturated: [false; N_LIMBS],
-        };
-        let cmd = law.command(&input, &r).map_err(to_pyerr)?;
-        if cmd.iter().any(|x| !x.is_finite()) {
-            // Finite inputs, non-finite torque: blame the largest of the rate inputs, or the
-            // gains.
-            let big = |v: &Vector4<f64>| v.amax();
-            let cause = [
-                ("theta_dot", big(&input.state.theta_dot)),
-                ("theta_dot_d", big(&r.theta_dot)),
-                ("theta_ddot_d", big(&r.theta_ddot)),
-            ]
-            .into_iter()
-            .fold(("theta_dot", -1.0), |a, b| if b.1 > a.1 { b } else { a });
-            // Modest rates: the gains times the errors overflowed.
-            let cause = if cause.1 < 1e100 { "gains" } else { cause.0 };
-            let component = cmd.iter().position(|x| !x.is_finite()).unwrap_or(0);
-            return Err(to_pyerr(schoenflies::Error::Overflow {
-                what: "controller torque",
-                cause,
-                component,
-                sample: Default::default(),
-            }));
-        }
-        let tau = actuator::saturate(&self.torque_max, &cmd, &mut self.saturation);
-        if needs_pose {
-            self.last_pose = Some(pose);
-        }
-        if needs_pose_d {
-            self.last_pose_d = Some(pose_d);
-        }
+        let tau = self
+            .step
+            .lock()
+            .expect("not poisoned")
+            .step(
+                t,
+                period,
+                &vec4_any(&theta, "theta")?,
+                &vec4_any(&theta_dot, "theta_dot")?,
+                pose.as_ref(),
+                &r,
+            )
+            .map_err(to_pyerr)?;
         Ok(Array1::from_iter(tau.iter().copied()).into_pyarray(py))
     }
 
     /// Per joint, the number of `torque` calls whose command was clipped.
     #[getter]
     fn saturation_counts<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u64>> {
-        Array1::from_iter(self.saturation.iter().copied()).into_pyarray(py)
+        let counts = self.step.lock().expect("not poisoned").saturation();
+        Array1::from_iter(counts.iter().copied()).into_pyarray(py)
     }
 
     /// Zero the saturation counters, reset the law's state (integrators), forget the
     /// forward-geometry warm starts.
     fn reset(&mut self) {
-        self.saturation = [0; N_LIMBS];
-        self.last_pose = None;
-        self.last_pose_d = None;
-        self.law.lock().expect("not poisoned").reset();
+        self.step.lock().expect("not poisoned").reset();
     }
 
     /// The law's name.
@@ -353,72 +252,6 @@ pub fn control_laws(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
         d.set_item(s.name, (s.summary, gains))?;
     }
     Ok(d)
-}
-
-fn friction_spec(params: &RobotParams, spec: &Bound<'_, PyAny>) -> PyResult<Friction> {
-    if let Ok(s) = spec.extract::<String>() {
-        return match s.as_str() {
-            "params" => Ok(Friction::from_params(&params.friction, 0.0)),
-            "none" => Ok(Friction::none()),
-            other => Err(parameter_error(
-                "plant_friction",
-                format!("plant_friction = {other:?}: expected \"params\", \"none\" or a dict"),
-            )),
-        };
-    }
-    let d = spec.cast::<PyDict>().map_err(|_| {
-        parameter_error(
-            "plant_friction",
-            "plant_friction must be \"params\", \"none\" or a dict".into(),
-        )
-    })?;
-    let mut f = Friction::from_params(&params.friction, 0.0);
-    for (k, v) in d.iter() {
-        let key: String = k.extract()?;
-        let bad = |what: &str| {
-            parameter_error(
-                "plant_friction",
-                format!("plant_friction[{key:?}] must be {what}"),
-            )
-        };
-        match key.as_str() {
-            "viscous" | "coulomb" => {
-                let a: Vec<f64> = v.extract().map_err(|_| bad("4 numbers"))?;
-                if a.len() != N_LIMBS || a.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
-                    return Err(bad("4 finite numbers >= 0 (negative friction feeds energy in)"));
-                }
-                let arr = [a[0], a[1], a[2], a[3]];
-                if key == "viscous" {
-                    f.viscous = arr;
-                } else {
-                    f.coulomb = arr;
-                }
-            }
-            "velocity_scale" => {
-                let x: f64 = v.extract().map_err(|_| bad("a number > 0"))?;
-                if !(x.is_finite() && x > 0.0) {
-                    return Err(bad("a number > 0 [rad/s]"));
-                }
-                f.velocity_scale = x;
-            }
-            "lambda" => {
-                let x: f64 = v.extract().map_err(|_| bad("a number"))?;
-                if !(x.is_finite() && x >= 0.0) {
-                    return Err(bad("a finite number >= 0 [N m]"));
-                }
-                f.lambda = x;
-            }
-            _ => {
-                return Err(parameter_error(
-                    "plant_friction",
-                    format!(
-                        "plant_friction: unknown key {key:?} (viscous, coulomb, velocity_scale, lambda)"
-                    ),
-                ))
-            }
-        }
-    }
-    Ok(f)
 }
 
 /// A `(N, 4)` batch as row-major values: borrowed if C-contiguous, else copied in logical
@@ -461,8 +294,13 @@ struct RunArgs<'py> {
     substeps: usize,
     continuous: bool,
     plant: Option<Bound<'py, PyAny>>,
-    plant_friction: Option<Bound<'py, PyAny>>,
-    plant_payload: Option<f64>,
+    /// The robot of the plant's dynamics (masses, payload, friction), of the run's geometry;
+    /// `None`: the run's model.
+    plant_model: Option<schoenflies::Model>,
+    /// `"params"` (the plant robot's viscous and Coulomb friction) or `"none"`.
+    plant_friction: String,
+    /// The paper's friction term `lambda` [N m] of the plant (with `"params"` only).
+    plant_lambda: f64,
     encoder_counts: Option<u64>,
     velocity_estimator: String,
     velocity_cutoff: Option<f64>,
@@ -477,14 +315,15 @@ struct RunArgs<'py> {
 }
 
 /// The keys of a run dict besides `model`, `controller`, `reference`, `metrics_cycle`.
-const RUN_KEYS: [&str; 18] = [
+const RUN_KEYS: [&str; 19] = [
     "period",
     "steps",
     "substeps",
     "continuous",
     "plant",
+    "plant_model",
     "plant_friction",
-    "plant_payload",
+    "plant_lambda",
     "encoder_counts",
     "velocity_estimator",
     "velocity_cutoff",
@@ -554,8 +393,21 @@ impl<'py> RunArgs<'py> {
             substeps: item(d, "substeps", Some(1))?,
             continuous: item(d, "continuous", Some(false))?,
             plant: d.get_item("plant")?.filter(|v| !v.is_none()),
-            plant_friction: d.get_item("plant_friction")?.filter(|v| !v.is_none()),
-            plant_payload: opt_item(d, "plant_payload")?,
+            plant_model: match d.get_item("plant_model")? {
+                Some(v) if !v.is_none() => Some(
+                    v.extract::<PyRef<'_, Model>>()
+                        .map_err(|_| {
+                            parameter_error(
+                                "plant_model",
+                                "plant_model must be a _core.Model".into(),
+                            )
+                        })?
+                        .inner,
+                ),
+                _ => None,
+            },
+            plant_friction: item(d, "plant_friction", Some("params".to_string()))?,
+            plant_lambda: item(d, "plant_lambda", Some(0.0))?,
             encoder_counts: opt_item(d, "encoder_counts")?,
             velocity_estimator: item(d, "velocity_estimator", Some("exact".to_string()))?,
             velocity_cutoff: opt_item(d, "velocity_cutoff")?,
@@ -577,30 +429,54 @@ impl<'py> RunArgs<'py> {
         m: &schoenflies::Model,
         controller: &Bound<'py, PyAny>,
     ) -> PyResult<(AnyPlant, AnyLaw, SimConfig)> {
-        let params = match self.plant_payload {
-            Some(p) => m
-                .params
-                .with_payload(p, "plant_payload")
-                .map_err(to_pyerr)?,
-            None => m.params,
+        let loaded = match &self.plant_model {
+            Some(pm) => {
+                control::check_same_geometry(m, pm).map_err(|_| {
+                    parameter_error(
+                        "plant_model",
+                        "plant_model has another geometry than the run's model (limbs, \
+                         geometry, platform or working mode differ); only masses and friction \
+                         may differ"
+                            .into(),
+                    )
+                })?;
+                *pm
+            }
+            None => *m,
         };
+        let params = loaded.params;
         let plant = match &self.plant {
             Some(p) => p.clone(),
             None => pyo3::types::PyString::new(py, "rigid").into_any(),
         };
         let the_plant = if let Ok(kind) = plant.extract::<String>() {
-            let mass = mass_model(&params, &kind, "plant")?;
-            let friction = match &self.plant_friction {
-                None => Friction::from_params(&params.friction, 0.0),
-                Some(spec) => friction_spec(&params, spec)?,
+            let mass = mass_model(&loaded, &kind, "plant")?;
+            let friction = match (self.plant_friction.as_str(), self.plant_lambda) {
+                ("params", lam) => Friction::from_params(&params.friction, lam),
+                ("none", 0.0) => Friction::none(),
+                ("none", _) => {
+                    return Err(parameter_error(
+                        "plant_lambda",
+                        "plant_lambda is a term of the plant's friction: plant_friction = \
+                         \"none\" has none"
+                            .into(),
+                    ))
+                }
+                (other, _) => {
+                    return Err(parameter_error(
+                        "plant_friction",
+                        format!("plant_friction = {other:?}: expected \"params\" or \"none\""),
+                    ))
+                }
             };
             AnyPlant::Native(Box::new(
                 TaskSpacePlant::new(m, mass, friction, self.substeps).map_err(to_pyerr)?,
             ))
         } else {
             for (key, given) in [
-                ("plant_friction", self.plant_friction.is_some()),
-                ("plant_payload", self.plant_payload.is_some()),
+                ("plant_model", self.plant_model.is_some()),
+                ("plant_friction", self.plant_friction != "params"),
+                ("plant_lambda", self.plant_lambda != 0.0),
                 ("substeps", self.substeps != 1),
             ] {
                 if given {
