@@ -32,6 +32,7 @@ from schoenflies.identify import (
     regressor,
     write_mcap,
 )
+from schoenflies.identify.parameters import pivoted_qr
 from schoenflies.identify.payoff import payoff
 
 #: The measurement model of the realistic data: encoder counts per revolution, torque noise.
@@ -83,10 +84,11 @@ def test_base_parameters_match_the_hand_derivation(prior: sf.Robot) -> None:
     rod = base_parameters(prior)
     # Slender rods: every shared parameter is identifiable once the carrier sub-platform is known.
     assert rod.dependent == () and len(rod.base) == 14
-    # Without it, the end effector and the carrier sub-platform only appear as their sum.
+    # Without it, the end effector and the carrier sub-platform only appear as their sum; their
+    # columns are equal, and the tie goes to the earlier parameter whatever the rounding.
     both = base_parameters(prior, known=())
-    assert [both.names[d] for d in both.dependent] == ["carrier_mass"]
-    assert "ee_payload_mass +1 carrier_mass" in both.base_names
+    assert [both.names[d] for d in both.dependent] == ["ee_payload_mass"]
+    assert "carrier_mass +1 ee_payload_mass" in both.base_names
     # The paper's end masses: m_d / 2 at the elbow is b^2 / 2 of inertia, b / 2 of moment.
     ends = base_parameters(prior, distal="end_masses")
     names = ends.base_names
@@ -99,6 +101,26 @@ def test_base_parameters_match_the_hand_derivation(prior: sf.Robot) -> None:
     sep = base_parameters(prior, limbs="separate", distal="end_masses")
     assert len(sep.base) == 19
     assert [sep.names[d] for d in sep.dependent] == [f"distal_mass_{i}" for i in range(1, 5)]
+
+
+def test_pivoted_qr_is_lapack_s_and_breaks_ties_by_column_order() -> None:
+    import scipy.linalg
+
+    rng = np.random.default_rng(3)
+    a = rng.standard_normal((30, 6)) * np.array([1.0, 5.0, 2.0, 0.5, 3.0, 1.5])
+    d, piv = pivoted_qr(a)
+    _, r, p = scipy.linalg.qr(a, pivoting=True)
+    np.testing.assert_array_equal(piv, p)
+    np.testing.assert_allclose(d, np.abs(np.diag(r)), rtol=1e-12)
+    # Columns equal but for rounding: LAPACK takes the (barely) longer, later one; here the
+    # earlier one pivots and the later one is the dependent column, in either case.
+    x, y = 3.0 * rng.standard_normal(20), rng.standard_normal(20)
+    for c in (np.column_stack([x, y, x * (1 + 1e-13)]), np.column_stack([x * (1 + 1e-13), y, x])):
+        d, piv = pivoted_qr(c)
+        assert list(piv) == [0, 1, 2] and d[2] < 1e-12 * d[0]
+    _, _, p = scipy.linalg.qr(np.column_stack([x, y, x * (1 + 1e-13)]), pivoting=True)
+    assert p[0] == 2  # what the tie rule is for
+    assert np.all(pivoted_qr(np.zeros((3, 2)))[0] == 0.0)
 
 
 # ----------------------------------------------------------------------------- excitation

@@ -38,6 +38,14 @@ _RUN_KEYS = ("robot", "controller")
 _BATCH_PLANTS = ("rigid", "lumped")
 
 
+def _cores() -> int:
+    """Cores this process may use (rayon's default pool size: affinity and cgroups aware)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return os.cpu_count() or 1
+
+
 @functools.cache
 def _defaults() -> dict[str, Any]:
     """The keyword defaults of :func:`schoenflies.simulate` (one home for them)."""
@@ -425,13 +433,16 @@ def simulate_batch(
         i = getattr(e, "run", None)
         raise (e if i is None else _in_run(e, i, per_run[i])) from None
     wall = time.perf_counter() - wall
+    robot_ids: dict[int, int] | None = None
+    if robots is not None:  # the index of the first identical robot in robots
+        robot_ids = {}
+        for j, x in enumerate(robots):
+            robot_ids.setdefault(id(x), j)
     rows: list[dict[str, Any]] = []
     results: list[SimulationResult | None] = []
     errors: dict[int, SchoenfliesError] = {}
     for i, out in enumerate(raw):
-        rid = None
-        if robots is not None:
-            rid = next(j for j, x in enumerate(robots) if x is plant_robots[i])
+        rid = None if robot_ids is None else robot_ids[id(plant_robots[i])]
         row = _row_inputs(i, kws[i], extra, preps[i], plant_robots[i], rid)
         if isinstance(out, BaseException):
             e = _in_run(out, i, per_run[i])
@@ -457,5 +468,5 @@ def simulate_batch(
         results=results if keep_results else None,
         errors=errors,
         wall_time_s=wall,
-        threads=n_threads or (os.cpu_count() or 1),
+        threads=n_threads or _cores(),
     )

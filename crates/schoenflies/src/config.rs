@@ -23,14 +23,41 @@ use crate::mode::{Mode, N_LIMBS};
 pub struct Configuration {
     pose: Vector4<f64>,
     theta: Vector4<f64>,
-    geo: LoopGeometry,
-    jac: Jacobians,
+    kin: Kinematics,
+}
+
+/// What the dynamics read of one configuration: the loop geometry, the Jacobians and
+/// `sin theta` (friction's angle term). Part of every [`Configuration`]; on its own only inside
+/// the plant, at the RK4 stages under a held torque, which no controller sees (there the
+/// joint angles' `atan2` is skipped). Built from a pose by inverse geometry (or inside a
+/// configuration), so its parts belong together.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Kinematics {
+    pub(crate) geo: LoopGeometry,
+    pub(crate) jac: Jacobians,
+    pub(crate) sin_theta: Vector4<f64>,
+}
+
+impl Kinematics {
+    /// At `pose` in `mode`, the sines and cosines of the joint angles from the inverse
+    /// geometry's half-angle solution (no `atan2`, no trigonometric call).
+    #[inline(always)]
+    pub(crate) fn at_pose(model: &Model, pose: &Vector4<f64>, mode: Mode) -> Result<Kinematics> {
+        let (sin, cos) = model.half_angles(pose, mode)?.sin_cos();
+        let geo = model.loop_geometry_sc(pose, &sin, &cos);
+        let jac = model.jacobians_of(&geo, pose)?;
+        Ok(Kinematics {
+            geo,
+            jac,
+            sin_theta: sin,
+        })
+    }
 }
 
 impl Configuration {
     /// At `pose` [m, m, m, rad] in working mode `mode`: inverse geometry, loop geometry and
     /// Jacobians. `Unreachable`, `NonFinite` or `Singular` errors as the parts raise them.
-    #[inline]
+    #[inline(always)]
     pub fn at_pose(model: &Model, pose: &Vector4<f64>, mode: Mode) -> Result<Configuration> {
         let theta = model.inverse_kinematics(pose, mode)?;
         Configuration::assemble(model, pose, &theta)
@@ -46,7 +73,7 @@ impl Configuration {
 
     /// From a pair that is consistent by how it was computed (forward geometry of `theta`,
     /// inverse geometry of `pose`): no closure check, only the singularity check.
-    #[inline]
+    #[inline(always)]
     pub fn from_consistent(
         model: &Model,
         pose: &Vector4<f64>,
@@ -57,16 +84,39 @@ impl Configuration {
         Configuration::assemble(model, pose, theta)
     }
 
-    #[inline]
+    /// Every configuration is built here, from its `(pose, theta)`: the loop geometry from
+    /// `sin theta`, `cos theta` of the angles themselves, so that a configuration is the same to
+    /// the last bit whichever constructor built it.
+    #[inline(always)]
     fn assemble(model: &Model, pose: &Vector4<f64>, theta: &Vector4<f64>) -> Result<Configuration> {
-        let geo = model.loop_geometry(pose, theta);
+        let (geo, sin) = model.loop_geometry_of(pose, theta);
         let jac = model.jacobians_of(&geo, pose)?;
-        Ok(Configuration {
+        Ok(Configuration::of(pose, theta, geo, sin, jac))
+    }
+
+    #[inline(always)]
+    fn of(
+        pose: &Vector4<f64>,
+        theta: &Vector4<f64>,
+        geo: LoopGeometry,
+        sin_theta: Vector4<f64>,
+        jac: Jacobians,
+    ) -> Configuration {
+        Configuration {
             pose: *pose,
             theta: *theta,
-            geo,
-            jac,
-        })
+            kin: Kinematics {
+                geo,
+                jac,
+                sin_theta,
+            },
+        }
+    }
+
+    /// What the dynamics read of it.
+    #[inline]
+    pub(crate) fn kinematics(&self) -> &Kinematics {
+        &self.kin
     }
 
     /// Pose `(x, y, z, phi)` [m, m, m, rad].
@@ -82,17 +132,17 @@ impl Configuration {
     /// Elbows, platform joints, links and tangents of every loop.
     #[inline]
     pub fn geometry(&self) -> &LoopGeometry {
-        &self.geo
+        &self.kin.geo
     }
     /// `J_x`, `J_theta`, `J_x^-1`, `J`.
     #[inline]
     pub fn jacobians(&self) -> &Jacobians {
-        &self.jac
+        &self.kin.jac
     }
     /// Platform velocity `J theta_dot` [m/s, rad/s] for joint rates `theta_dot` [rad/s].
     #[inline]
     pub fn pose_dot(&self, theta_dot: &Vector4<f64>) -> Vector4<f64> {
-        self.jac.j * theta_dot
+        self.kin.jac.j * theta_dot
     }
 }
 
@@ -250,16 +300,15 @@ impl Model {
         if !pose.iter().all(|v| v.is_finite()) {
             return Err(Verdict::NonFinite);
         }
-        let theta = self
-            .inverse_kinematics(pose, mode)
-            .map_err(|e| match e.limb() {
-                Some(limb) => Verdict::Unreachable { limb },
-                None => Verdict::NonFinite,
-            })?;
+        let half = self.half_angles(pose, mode).map_err(|e| match e.limb() {
+            Some(limb) => Verdict::Unreachable { limb },
+            None => Verdict::NonFinite,
+        })?;
         if !self.platform.phi_within_limits(pose[3]) {
             return Err(Verdict::PhiLimit { phi: pose[3] });
         }
-        let geo = self.loop_geometry(pose, &theta);
+        let theta = half.theta();
+        let (geo, sin) = self.loop_geometry_of(pose, &theta);
         let jx = self.jx(&geo);
         let (det_n, _) = self.normalized_measures(&jx, &geo);
         let g = &self.params.geometry;
@@ -303,7 +352,7 @@ impl Model {
         }
         // Thresholds passed, so the Jacobians exist (the robot's own thresholds may be
         // stricter than `opts`: then the configuration fails as singular, of its kind).
-        Configuration::from_consistent(self, pose, &theta).map_err(|e| match e {
+        let jac = self.jacobians_of(&geo, pose).map_err(|e| match e {
             Error::Singular {
                 kind: SingularityKind::Serial,
                 limb: Some(limb),
@@ -312,7 +361,8 @@ impl Model {
             } => Verdict::Serial { limb, measure },
             Error::Singular { measure, .. } => Verdict::Parallel { measure },
             _ => Verdict::NonFinite,
-        })
+        })?;
+        Ok(Configuration::of(pose, &theta, geo, sin, jac))
     }
 
     /// [`Model::usable`] for every pose of a batch, writing one verdict per pose into `out`
@@ -365,7 +415,28 @@ mod tests {
         let pose = m.home + Vector4::new(0.05, -0.02, 0.01, 0.3);
         let cfg = Configuration::at_pose(&m, &pose, m.params.mode).unwrap();
         let again = Configuration::new(&m, cfg.pose(), cfg.theta()).unwrap();
+        // Every constructor builds from (pose, theta): the same to the last bit.
         assert_eq!(cfg, again);
+        assert_eq!(
+            cfg,
+            Configuration::from_consistent(&m, &pose, cfg.theta()).unwrap()
+        );
+        assert_eq!(
+            cfg,
+            m.usable(&pose, m.params.mode, &UsableOptions::of(&m))
+                .unwrap()
+        );
+        // The plant's stage kinematics take sin/cos from the half-angle solution instead:
+        // equal to rounding.
+        let kin = Kinematics::at_pose(&m, &pose, m.params.mode).unwrap();
+        let theta = cfg.theta();
+        for i in 0..N_LIMBS {
+            assert!((kin.sin_theta[i] - theta[i].sin()).abs() < 1e-15);
+            assert!((kin.geo.elbows[i] - cfg.geometry().elbows[i]).amax() < 1e-15);
+            assert!((kin.geo.tangents[i] - cfg.geometry().tangents[i]).amax() < 1e-15);
+        }
+        assert!((kin.jac.j - cfg.jacobians().j).amax() < 1e-12);
+        assert!((kin.jac.jx_inv - cfg.jacobians().jx_inv).amax() < 1e-10);
         let mut bad = *cfg.theta();
         bad[2] += 1e-3;
         assert!(Configuration::new(&m, &pose, &bad).is_err());

@@ -1,9 +1,22 @@
-//! `atan2` for the inverse geometry hot path.
+//! `atan2` and `sin_cos` for the kinematics hot path.
 //!
-//! The rational approximation of Cephes' `atan` (S. L. Moshier, Cephes Math Library,
+//! `atan2`: the rational approximation of Cephes' `atan` (S. L. Moshier, Cephes Math Library,
 //! `atan.c`: range reduction to `|x| <= 0.66` and a 4/5 rational in `x^2`, relative error
 //! about 1e-16), with the quadrant logic of `atan2`. It avoids the correctly-rounded (and
 //! slower) libm `atan2`; tests compare it with `f64::atan2` to a few ulp.
+//!
+//! `sin_cos`: Cody-Waite reduction by `pi/2` (the three-part constant of fdlibm's
+//! `__rem_pio2`) and fdlibm's `__kernel_sin` / `__kernel_cos` polynomials on `|r| <= pi/4`,
+//! branch-free so that four joint angles vectorise; libm beyond `|x| > 1e5`. Tests compare
+//! it with `f64::sin_cos` to 2 ulp of 1.
+//!
+//! `tanh` (the smoothed Coulomb friction): Cephes' `tanh.c` - a 2/3 rational in `x^2` for
+//! `|x| <= 0.625`, `1 - 2 / (exp(2|x|) + 1)` above; tests compare it with `f64::tanh` to a
+//! few ulp.
+
+// The polynomial and reduction constants are quoted with the digits of their sources (fdlibm,
+// Cephes), more than an f64 holds.
+#![allow(clippy::excessive_precision)]
 
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
@@ -65,9 +78,148 @@ pub fn atan2(y: f64, x: f64) -> f64 {
     a.copysign(y)
 }
 
+/// `pi/2` in three parts (fdlibm `__rem_pio2`: `PIO2_1` has 33 significant bits, so
+/// `n * PIO2_1` is exact for the `|n| < 2^20` used here).
+const PIO2_1: f64 = 1.570_796_326_734_125_614_17;
+const PIO2_2: f64 = 6.077_100_506_303_965_976_6e-11;
+const PIO2_3: f64 = 2.022_266_248_795_950_631_5e-21;
+/// `1.5 * 2^52`: adding and subtracting it rounds to the nearest integer.
+const ROUNDER: f64 = 6_755_399_441_055_744.0;
+
+/// `(sin x, cos x)`, within 2 ulp of 1 of `f64::sin_cos` (libm for `|x| > 1e5` or non-finite).
+#[inline(always)]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    if !(x.abs() <= 1e5) {
+        return x.sin_cos();
+    }
+    let k = x * std::f64::consts::FRAC_2_PI + ROUNDER;
+    let quadrant = k.to_bits() & 3;
+    let n = k - ROUNDER;
+    let r = ((x - n * PIO2_1) - n * PIO2_2) - n * PIO2_3;
+    let z = r * r;
+    // fdlibm __kernel_sin / __kernel_cos (tails of the reduction ignored: |r| error ~1e-27).
+    let sp = 8.333_333_333_322_489_461_24e-3
+        + z * (-1.984_126_982_985_794_931_34e-4
+            + z * (2.755_731_370_707_006_767_89e-6
+                + z * (-2.505_076_025_340_686_341_95e-8 + z * 1.589_690_995_211_550_102_21e-10)));
+    let s = r + r * z * (-1.666_666_666_666_663_243_48e-1 + z * sp);
+    let cp = 4.166_666_666_666_660_190_37e-2
+        + z * (-1.388_888_888_887_410_957_49e-3
+            + z * (2.480_158_728_947_672_941_78e-5
+                + z * (-2.755_731_435_139_066_330_35e-7
+                    + z * (2.087_572_321_298_174_827_90e-9
+                        + z * -1.135_964_755_778_819_482_65e-11))));
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    let c = w + (((1.0 - w) - hz) + z * z * cp);
+    match quadrant {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+/// Hyperbolic tangent, within a few ulp of `f64::tanh`.
+#[inline(always)]
+pub fn tanh(x: f64) -> f64 {
+    let a = x.abs();
+    if a > 0.625 {
+        if a > 22.0 {
+            // 1 - 2 / (e^44 + 1) rounds to 1 (also for +-inf); NaN falls through below.
+            return 1.0f64.copysign(x);
+        }
+        let z = 1.0 - 2.0 / ((2.0 * a).exp() + 1.0);
+        return z.copysign(x);
+    }
+    if !(a > 0.0) {
+        return x; // +-0 and NaN
+    }
+    let s = x * x;
+    let p =
+        (-9.643_991_794_250_523e-1 * s - 9.928_772_310_019_186e1) * s - 1.614_687_684_417_084_5e3;
+    let q = ((s + 1.128_116_784_916_329_3e2) * s + 2.235_488_390_601_004_5e3) * s
+        + 4.844_063_053_251_255e3;
+    x + x * s * (p / q)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn matches_libm_tanh() {
+        let mut s = 0x1234_5678_9abc_def1u64;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut worst = 0.0f64;
+        for _ in 0..300_000 {
+            let x = next() * 10f64.powf(3.0 * next() - 1.5);
+            let (a, b) = (tanh(x), x.tanh());
+            worst = worst.max((a - b).abs() / b.abs().max(1e-300));
+        }
+        assert!(
+            worst <= 4.0 * f64::EPSILON,
+            "worst relative error {worst:e}"
+        );
+        for x in [
+            0.0,
+            -0.0,
+            0.625,
+            -0.625,
+            22.0,
+            23.0,
+            -40.0,
+            f64::INFINITY,
+            1e-300,
+        ] {
+            assert!(
+                (tanh(x) - x.tanh()).abs() <= 2.0 * f64::EPSILON * x.tanh().abs(),
+                "{x}"
+            );
+        }
+        assert!(tanh(f64::NAN).is_nan());
+        assert_eq!(tanh(-0.0).to_bits(), (-0.0f64).to_bits());
+    }
+
+    #[test]
+    fn matches_libm_sin_cos() {
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut worst = 0.0f64;
+        for k in 0..400_000 {
+            // Joint angles (-2 pi, 2 pi), then ever larger arguments up to 1e5.
+            let x = if k < 300_000 {
+                next() * 2.0 * PI
+            } else {
+                next() * 10f64.powf(5.0 * next().abs())
+            };
+            let (a, b) = (sin_cos(x), x.sin_cos());
+            worst = worst.max((a.0 - b.0).abs()).max((a.1 - b.1).abs());
+        }
+        assert!(
+            worst <= 2.0 * f64::EPSILON,
+            "worst absolute error {worst:e}"
+        );
+        for x in [
+            0.0, -0.0, PI, -PI, FRAC_PI_2, -FRAC_PI_4, 1e5, -1e5, 3e5, 1e300,
+        ] {
+            let (a, b) = (sin_cos(x), x.sin_cos());
+            assert!((a.0 - b.0).abs() <= 2.0 * f64::EPSILON, "{x}");
+            assert!((a.1 - b.1).abs() <= 2.0 * f64::EPSILON, "{x}");
+        }
+        assert!(sin_cos(f64::NAN).0.is_nan() && sin_cos(f64::INFINITY).1.is_nan());
+        assert_eq!(sin_cos(0.0), (0.0, 1.0));
+    }
 
     #[test]
     fn matches_libm_atan2() {

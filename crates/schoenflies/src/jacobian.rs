@@ -24,78 +24,65 @@ pub struct Jacobians {
     pub det_jx: f64,
 }
 
-/// Adjugate and determinant of a 4x4 matrix by cofactors (`inverse = adj / det`); the same
-/// expansion nalgebra's `try_inverse` uses, without computing the determinant twice.
-#[inline]
+/// Adjugate and determinant of a 4x4 matrix (`inverse = adj / det`) by the Laplace expansion
+/// in the twelve 2x2 minors of its first two and last two rows: about half the products of
+/// the full cofactor expansion, the determinant a by-product.
+#[inline(always)]
 pub fn adjugate_det(a: &Matrix4<f64>) -> (Matrix4<f64>, f64) {
-    let m = a.as_slice(); // column-major; the formulas hold for either layout
-    let mut inv = [0.0f64; 16];
-    inv[0] = m[5] * m[10] * m[15] - m[5] * m[11] * m[14] - m[9] * m[6] * m[15]
-        + m[9] * m[7] * m[14]
-        + m[13] * m[6] * m[11]
-        - m[13] * m[7] * m[10];
-    inv[4] = -m[4] * m[10] * m[15] + m[4] * m[11] * m[14] + m[8] * m[6] * m[15]
-        - m[8] * m[7] * m[14]
-        - m[12] * m[6] * m[11]
-        + m[12] * m[7] * m[10];
-    inv[8] = m[4] * m[9] * m[15] - m[4] * m[11] * m[13] - m[8] * m[5] * m[15]
-        + m[8] * m[7] * m[13]
-        + m[12] * m[5] * m[11]
-        - m[12] * m[7] * m[9];
-    inv[12] = -m[4] * m[9] * m[14] + m[4] * m[10] * m[13] + m[8] * m[5] * m[14]
-        - m[8] * m[6] * m[13]
-        - m[12] * m[5] * m[10]
-        + m[12] * m[6] * m[9];
-    inv[1] = -m[1] * m[10] * m[15] + m[1] * m[11] * m[14] + m[9] * m[2] * m[15]
-        - m[9] * m[3] * m[14]
-        - m[13] * m[2] * m[11]
-        + m[13] * m[3] * m[10];
-    inv[5] = m[0] * m[10] * m[15] - m[0] * m[11] * m[14] - m[8] * m[2] * m[15]
-        + m[8] * m[3] * m[14]
-        + m[12] * m[2] * m[11]
-        - m[12] * m[3] * m[10];
-    inv[9] = -m[0] * m[9] * m[15] + m[0] * m[11] * m[13] + m[8] * m[1] * m[15]
-        - m[8] * m[3] * m[13]
-        - m[12] * m[1] * m[11]
-        + m[12] * m[3] * m[9];
-    inv[13] = m[0] * m[9] * m[14] - m[0] * m[10] * m[13] - m[8] * m[1] * m[14]
-        + m[8] * m[2] * m[13]
-        + m[12] * m[1] * m[10]
-        - m[12] * m[2] * m[9];
-    inv[2] = m[1] * m[6] * m[15] - m[1] * m[7] * m[14] - m[5] * m[2] * m[15]
-        + m[5] * m[3] * m[14]
-        + m[13] * m[2] * m[7]
-        - m[13] * m[3] * m[6];
-    inv[6] = -m[0] * m[6] * m[15] + m[0] * m[7] * m[14] + m[4] * m[2] * m[15]
-        - m[4] * m[3] * m[14]
-        - m[12] * m[2] * m[7]
-        + m[12] * m[3] * m[6];
-    inv[10] = m[0] * m[5] * m[15] - m[0] * m[7] * m[13] - m[4] * m[1] * m[15]
-        + m[4] * m[3] * m[13]
-        + m[12] * m[1] * m[7]
-        - m[12] * m[3] * m[5];
-    inv[14] = -m[0] * m[5] * m[14] + m[0] * m[6] * m[13] + m[4] * m[1] * m[14]
-        - m[4] * m[2] * m[13]
-        - m[12] * m[1] * m[6]
-        + m[12] * m[2] * m[5];
-    inv[3] = -m[1] * m[6] * m[11] + m[1] * m[7] * m[10] + m[5] * m[2] * m[11]
-        - m[5] * m[3] * m[10]
-        - m[9] * m[2] * m[7]
-        + m[9] * m[3] * m[6];
-    inv[7] = m[0] * m[6] * m[11] - m[0] * m[7] * m[10] - m[4] * m[2] * m[11]
-        + m[4] * m[3] * m[10]
-        + m[8] * m[2] * m[7]
-        - m[8] * m[3] * m[6];
-    inv[11] = -m[0] * m[5] * m[11] + m[0] * m[7] * m[9] + m[4] * m[1] * m[11]
-        - m[4] * m[3] * m[9]
-        - m[8] * m[1] * m[7]
-        + m[8] * m[3] * m[5];
-    inv[15] = m[0] * m[5] * m[10] - m[0] * m[6] * m[9] - m[4] * m[1] * m[10]
-        + m[4] * m[2] * m[9]
-        + m[8] * m[1] * m[6]
-        - m[8] * m[2] * m[5];
-    let det = m[0] * inv[0] + m[1] * inv[4] + m[2] * inv[8] + m[3] * inv[12];
-    (Matrix4::from_column_slice(&inv), det)
+    let m = |r: usize, c: usize| a[(r, c)];
+    let s0 = m(0, 0) * m(1, 1) - m(1, 0) * m(0, 1);
+    let s1 = m(0, 0) * m(1, 2) - m(1, 0) * m(0, 2);
+    let s2 = m(0, 0) * m(1, 3) - m(1, 0) * m(0, 3);
+    let s3 = m(0, 1) * m(1, 2) - m(1, 1) * m(0, 2);
+    let s4 = m(0, 1) * m(1, 3) - m(1, 1) * m(0, 3);
+    let s5 = m(0, 2) * m(1, 3) - m(1, 2) * m(0, 3);
+    let c5 = m(2, 2) * m(3, 3) - m(3, 2) * m(2, 3);
+    let c4 = m(2, 1) * m(3, 3) - m(3, 1) * m(2, 3);
+    let c3 = m(2, 1) * m(3, 2) - m(3, 1) * m(2, 2);
+    let c2 = m(2, 0) * m(3, 3) - m(3, 0) * m(2, 3);
+    let c1 = m(2, 0) * m(3, 2) - m(3, 0) * m(2, 2);
+    let c0 = m(2, 0) * m(3, 1) - m(3, 0) * m(2, 1);
+    let det = s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0;
+    #[rustfmt::skip]
+    let adj = Matrix4::new(
+        m(1, 1) * c5 - m(1, 2) * c4 + m(1, 3) * c3,
+        -m(0, 1) * c5 + m(0, 2) * c4 - m(0, 3) * c3,
+        m(3, 1) * s5 - m(3, 2) * s4 + m(3, 3) * s3,
+        -m(2, 1) * s5 + m(2, 2) * s4 - m(2, 3) * s3,
+        -m(1, 0) * c5 + m(1, 2) * c2 - m(1, 3) * c1,
+        m(0, 0) * c5 - m(0, 2) * c2 + m(0, 3) * c1,
+        -m(3, 0) * s5 + m(3, 2) * s2 - m(3, 3) * s1,
+        m(2, 0) * s5 - m(2, 2) * s2 + m(2, 3) * s1,
+        m(1, 0) * c4 - m(1, 1) * c2 + m(1, 3) * c0,
+        -m(0, 0) * c4 + m(0, 1) * c2 - m(0, 3) * c0,
+        m(3, 0) * s4 - m(3, 1) * s2 + m(3, 3) * s0,
+        -m(2, 0) * s4 + m(2, 1) * s2 - m(2, 3) * s0,
+        -m(1, 0) * c3 + m(1, 1) * c1 - m(1, 2) * c0,
+        m(0, 0) * c3 - m(0, 1) * c1 + m(0, 2) * c0,
+        -m(3, 0) * s3 + m(3, 1) * s1 - m(3, 2) * s0,
+        m(2, 0) * s3 - m(2, 1) * s1 + m(2, 2) * s0,
+    );
+    (adj, det)
+}
+
+/// Determinant of a 4x4 matrix by the Laplace expansion in 2x2 minors of its first two and
+/// last two rows (the determinant of [`adjugate_det`] without the adjugate).
+#[inline]
+pub fn det4(a: &Matrix4<f64>) -> f64 {
+    let m = |r: usize, c: usize| a[(r, c)];
+    let s0 = m(0, 0) * m(1, 1) - m(1, 0) * m(0, 1);
+    let s1 = m(0, 0) * m(1, 2) - m(1, 0) * m(0, 2);
+    let s2 = m(0, 0) * m(1, 3) - m(1, 0) * m(0, 3);
+    let s3 = m(0, 1) * m(1, 2) - m(1, 1) * m(0, 2);
+    let s4 = m(0, 1) * m(1, 3) - m(1, 1) * m(0, 3);
+    let s5 = m(0, 2) * m(1, 3) - m(1, 2) * m(0, 3);
+    let c5 = m(2, 2) * m(3, 3) - m(3, 2) * m(2, 3);
+    let c4 = m(2, 1) * m(3, 3) - m(3, 1) * m(2, 3);
+    let c3 = m(2, 1) * m(3, 2) - m(3, 1) * m(2, 2);
+    let c2 = m(2, 0) * m(3, 3) - m(3, 0) * m(2, 3);
+    let c1 = m(2, 0) * m(3, 2) - m(3, 0) * m(2, 2);
+    let c0 = m(2, 0) * m(3, 1) - m(3, 0) * m(2, 1);
+    s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0
 }
 
 /// Singularity measures of one configuration (all dimensionless but `det_jx`).
@@ -117,14 +104,15 @@ pub struct SingularityMeasures {
 
 impl Model {
     /// Jacobians of a consistent `(pose, theta)`; `SingularityError` past the thresholds.
-    #[inline]
+    #[inline(always)]
     pub fn jacobians_of(&self, geo: &LoopGeometry, pose: &Vector4<f64>) -> Result<Jacobians> {
         let jx = self.jx(geo);
         // One cofactor expansion gives both the determinant for the check and the inverse.
         let (adj, det) = adjugate_det(&jx);
-        self.check_singular_det(det, geo, pose)?;
         let jtheta = Vector4::from_fn(|i, _| geo.links[i].dot(&geo.tangents[i]));
-        let jx_inv = adj / det;
+        self.check_singular_parts(det, &jtheta, pose)?;
+        // One division: the checked det is far from zero.
+        let jx_inv = adj * (1.0 / det);
         let mut j = jx_inv;
         for c in 0..N_LIMBS {
             for r in 0..N_LIMBS {
@@ -146,16 +134,18 @@ impl Model {
         pose: &Vector4<f64>,
         mode: Mode,
     ) -> Result<(Vector4<f64>, LoopGeometry, Jacobians)> {
-        let theta = self.inverse_kinematics(pose, mode)?;
-        let geo = self.loop_geometry(pose, &theta);
+        let half = self.half_angles(pose, mode)?;
+        let (sin, cos) = half.sin_cos();
+        let geo = self.loop_geometry_sc(pose, &sin, &cos);
         let jac = self.jacobians_of(&geo, pose)?;
-        Ok((theta, geo, jac))
+        Ok((half.theta(), geo, jac))
     }
 
     /// Acceleration bias `beta` (DESIGN §3):
     /// `beta_i = theta_dot_i^2 n_i . (u_i x (u_i x (B_i - A_i))) - |Cdot_i - Bdot_i|^2`,
-    /// with `pose_dot` the platform velocity consistent with `theta_dot`.
-    #[inline]
+    /// with `pose_dot` the platform velocity consistent with `theta_dot`. `B_i - A_i = b e_i` is
+    /// normal to `u_i`, so the double cross product is `-(B_i - A_i)`.
+    #[inline(always)]
     pub fn bias(
         &self,
         geo: &LoopGeometry,
@@ -164,14 +154,11 @@ impl Model {
     ) -> Vector4<f64> {
         let mut beta = Vector4::zeros();
         for i in 0..N_LIMBS {
-            let lf = &self.limbs[i];
-            let ba = geo.elbows[i] - lf.a;
-            let centripetal = lf.u.cross(&lf.u.cross(&ba));
+            let ba = geo.elbows[i] - self.limbs[i].a;
             let b_dot = geo.tangents[i] * theta_dot[i];
             let c_dot = self.platform_joint_velocity(i, pose_dot);
             let rel = c_dot - b_dot;
-            beta[i] =
-                theta_dot[i] * theta_dot[i] * geo.links[i].dot(&centripetal) - rel.norm_squared();
+            beta[i] = -theta_dot[i] * theta_dot[i] * geo.links[i].dot(&ba) - rel.norm_squared();
         }
         beta
     }
@@ -193,9 +180,15 @@ impl Model {
     ) -> Result<[Vector4<f64>; 3]> {
         check_finite("pose_dot", pose_dot.as_slice())?;
         check_finite("pose_ddot", pose_ddot.as_slice())?;
-        let (theta, geo, jac) = self.jacobians(pose, mode)?;
-        let a = jac.jx * pose_dot;
-        let theta_dot = a.component_div(&jac.jtheta);
+        // J_x and J_theta only (with the singularity checks): no inverse is needed.
+        let half = self.half_angles(pose, mode)?;
+        let (sin, cos) = half.sin_cos();
+        let geo = self.loop_geometry_sc(pose, &sin, &cos);
+        let jx = self.jx(&geo);
+        let jtheta = Vector4::from_fn(|i, _| geo.links[i].dot(&geo.tangents[i]));
+        self.check_singular_parts(det4(&jx), &jtheta, pose)?;
+        let inv_jtheta = jtheta.map(|v| 1.0 / v);
+        let theta_dot = (jx * pose_dot).component_mul(&inv_jtheta);
         check_output("theta_dot", "pose_dot", theta_dot.as_slice())?;
         let beta = self.bias(&geo, &theta_dot, pose_dot);
         check_output(
@@ -203,9 +196,9 @@ impl Model {
             "pose_dot",
             beta.as_slice(),
         )?;
-        let theta_ddot = (jac.jx * pose_ddot - beta).component_div(&jac.jtheta);
+        let theta_ddot = (jx * pose_ddot - beta).component_mul(&inv_jtheta);
         check_output("theta_ddot", "pose_ddot", theta_ddot.as_slice())?;
-        Ok([theta, theta_dot, theta_ddot])
+        Ok([half.theta(), theta_dot, theta_ddot])
     }
 
     /// Singularity measures of a consistent `(pose, theta)`; never fails (a singular
@@ -279,6 +272,7 @@ mod tests {
         assert!((det - a.determinant()).abs() < 1e-13);
         assert!((a * adj / det - Matrix4::identity()).amax() < 1e-14);
         assert!((adj / det - a.try_inverse().unwrap()).amax() < 1e-13);
+        assert!((det4(&a) - det).abs() <= 4.0 * f64::EPSILON * det.abs());
     }
 
     #[test]

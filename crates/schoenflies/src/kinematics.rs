@@ -55,6 +55,41 @@ pub struct LoopGeometry {
     pub tangents: [Vector3<f64>; N_LIMBS],
 }
 
+/// The inverse geometry's solution of one pose as half-angle pairs, `theta_i = 2 atan2(y_i,
+/// x_i)` ([`Model::half_angles`]): the sines and cosines of the angles follow without a
+/// trigonometric call, the angles themselves by one `atan2` each, only where needed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct HalfAngles {
+    y: Vector4<f64>,
+    x: Vector4<f64>,
+}
+
+impl HalfAngles {
+    /// `theta` [rad] in `(-pi, pi]`.
+    #[inline(always)]
+    pub(crate) fn theta(&self) -> Vector4<f64> {
+        Vector4::from_fn(|i, _| wrap_half_turns(2.0 * crate::fastmath::atan2(self.y[i], self.x[i])))
+    }
+
+    /// `(sin theta, cos theta)`: `2 x y / (x^2 + y^2)` and `(x - y)(x + y) / (x^2 + y^2)`
+    /// (`theta = 0` for `x = y = 0`, as `atan2(0, 0) = 0`).
+    #[inline(always)]
+    pub(crate) fn sin_cos(&self) -> (Vector4<f64>, Vector4<f64>) {
+        let mut sin = Vector4::zeros();
+        let mut cos = Vector4::repeat(1.0);
+        for i in 0..N_LIMBS {
+            let (y, x) = (self.y[i], self.x[i]);
+            let r2 = x * x + y * y;
+            if r2 > 0.0 {
+                let inv = 1.0 / r2;
+                sin[i] = 2.0 * x * y * inv;
+                cos[i] = (x - y) * (x + y) * inv;
+            }
+        }
+        (sin, cos)
+    }
+}
+
 /// Into `(-pi, pi]`, for `a` in `[-2 pi, 2 pi]` (the range of `2 atan2`): no `fmod`.
 #[inline]
 fn wrap_half_turns(a: f64) -> f64 {
@@ -77,7 +112,7 @@ impl Model {
     /// Arm direction `e_i(theta)` (unit) in the base frame.
     #[inline]
     pub fn arm_direction(&self, i: usize, theta: f64) -> Vector3<f64> {
-        let (s, c) = theta.sin_cos();
+        let (s, c) = crate::fastmath::sin_cos(theta);
         let r = &self.limbs[i].rot;
         Vector3::new(
             r[(0, 0)] * c + r[(0, 1)] * s,
@@ -98,9 +133,16 @@ impl Model {
         self.platform.joint(i, pose)
     }
 
-    /// Inverse geometry of one limb for the platform joint `c`: Eq. 3 with DESIGN's Eq. 4.
-    #[inline]
-    fn limb_ik(&self, i: usize, c: &Vector3<f64>, plus: bool, pose: &Vector4<f64>) -> Result<f64> {
+    /// Inverse geometry of one limb for the platform joint `c`: Eq. 3 with DESIGN's Eq. 4, as
+    /// the half-angle pair `(y, x)` with `theta = 2 atan2(y, x)`.
+    #[inline(always)]
+    fn limb_half_angle(
+        &self,
+        i: usize,
+        c: &Vector3<f64>,
+        plus: bool,
+        pose: &Vector4<f64>,
+    ) -> Result<(f64, f64)> {
         let g = &self.params.geometry;
         let lf = &self.limbs[i];
         let d = lf.rot_t * (c - lf.a);
@@ -117,26 +159,59 @@ impl Model {
             });
         }
         let root = if plus { disc.sqrt() } else { -disc.sqrt() };
-        Ok(wrap_half_turns(
-            2.0 * crate::fastmath::atan2(-ii + root, kk - jj),
-        ))
+        Ok((-ii + root, kk - jj))
     }
 
     /// Inverse geometry: joint angles `theta` [rad] of `pose = (x, y, z, phi)` [m, m, m, rad]
     /// in working mode `mode` (Eq. 3). Angles are in `(-pi, pi]`.
     pub fn inverse_kinematics(&self, pose: &Vector4<f64>, mode: Mode) -> Result<Vector4<f64>> {
+        Ok(self.half_angles(pose, mode)?.theta())
+    }
+
+    /// Inverse geometry as half-angle pairs ([`HalfAngles`]).
+    #[inline(always)]
+    pub(crate) fn half_angles(&self, pose: &Vector4<f64>, mode: Mode) -> Result<HalfAngles> {
         check_finite("pose", pose.as_slice())?;
-        let mut theta = Vector4::zeros();
+        let mut h = HalfAngles {
+            y: Vector4::zeros(),
+            x: Vector4::zeros(),
+        };
         for i in 0..N_LIMBS {
             let c = self.platform_joint(i, pose);
-            theta[i] = self.limb_ik(i, &c, mode.0[i], pose)?;
+            (h.y[i], h.x[i]) = self.limb_half_angle(i, &c, mode.0[i], pose)?;
         }
-        Ok(theta)
+        Ok(h)
     }
 
     /// Positions of every loop for a consistent `(pose, theta)`.
     #[inline]
     pub fn loop_geometry(&self, pose: &Vector4<f64>, theta: &Vector4<f64>) -> LoopGeometry {
+        self.loop_geometry_of(pose, theta).0
+    }
+
+    /// [`Model::loop_geometry`] and `sin theta`.
+    #[inline(always)]
+    pub(crate) fn loop_geometry_of(
+        &self,
+        pose: &Vector4<f64>,
+        theta: &Vector4<f64>,
+    ) -> (LoopGeometry, Vector4<f64>) {
+        let mut sin = Vector4::zeros();
+        let mut cos = Vector4::zeros();
+        for i in 0..N_LIMBS {
+            (sin[i], cos[i]) = crate::fastmath::sin_cos(theta[i]);
+        }
+        (self.loop_geometry_sc(pose, &sin, &cos), sin)
+    }
+
+    /// [`Model::loop_geometry`] from the sines and cosines of the joint angles.
+    #[inline(always)]
+    pub(crate) fn loop_geometry_sc(
+        &self,
+        pose: &Vector4<f64>,
+        sin: &Vector4<f64>,
+        cos: &Vector4<f64>,
+    ) -> LoopGeometry {
         let b = self.params.geometry.b;
         let mut geo = LoopGeometry {
             elbows: [Vector3::zeros(); N_LIMBS],
@@ -145,20 +220,32 @@ impl Model {
             tangents: [Vector3::zeros(); N_LIMBS],
         };
         for i in 0..N_LIMBS {
-            let e = self.arm_direction(i, theta[i]);
+            // e_i = R_i (c, s, 0) and, as u_i = R_i e_z, t_i = b u_i x e_i = b R_i (-s, c, 0).
+            let r = &self.limbs[i].rot;
+            let (s, c) = (sin[i], cos[i]);
+            let (r0, r1) = (r.column(0), r.column(1));
+            let e = Vector3::new(
+                r0.x * c + r1.x * s,
+                r0.y * c + r1.y * s,
+                r0.z * c + r1.z * s,
+            );
             let bi = self.limbs[i].a + b * e;
             let ci = self.platform_joint(i, pose);
             geo.elbows[i] = bi;
             geo.joints[i] = ci;
             geo.links[i] = ci - bi;
-            geo.tangents[i] = b * self.limbs[i].u.cross(&e);
+            geo.tangents[i] = Vector3::new(
+                b * (r1.x * c - r0.x * s),
+                b * (r1.y * c - r0.y * s),
+                b * (r1.z * c - r0.z * s),
+            );
         }
         geo
     }
 
     /// `J_x` (Eq. 6a, 7a): row `i` is [`Platform::jx_row`],
     /// `(n_i^T, s_i lead n_i . axis)`.
-    #[inline]
+    #[inline(always)]
     pub fn jx(&self, geo: &LoopGeometry) -> Matrix4<f64> {
         let mut jx = Matrix4::zeros();
         for i in 0..N_LIMBS {
@@ -390,42 +477,67 @@ impl Model {
     }
 
     /// [`Model::check_singular`] with `det J_x` already computed.
-    #[inline]
+    #[inline(always)]
     pub fn check_singular_det(
         &self,
         det_jx: f64,
         geo: &LoopGeometry,
         pose: &Vector4<f64>,
     ) -> Result<()> {
+        let jtheta = Vector4::from_fn(|i, _| geo.links[i].dot(&geo.tangents[i]));
+        self.check_singular_parts(det_jx, &jtheta, pose)
+    }
+
+    /// [`Model::check_singular`] from `det J_x` and the diagonal of `J_theta`.
+    #[inline(always)]
+    pub(crate) fn check_singular_parts(
+        &self,
+        det_jx: f64,
+        jtheta: &Vector4<f64>,
+        pose: &Vector4<f64>,
+    ) -> Result<()> {
+        let sp = &self.params.singularity;
+        let g = &self.params.geometry;
+        let inv_bl = 1.0 / (g.b * g.l);
+        let l2 = g.l * g.l;
+        let det_n = (det_jx / (l2 * l2 * sp.characteristic_length)).abs();
+        let serial_ok = jtheta
+            .iter()
+            .all(|v| v.abs() * inv_bl > sp.serial_threshold);
+        if serial_ok && det_n > sp.parallel_threshold {
+            return Ok(());
+        }
+        Err(self.singular_error(det_n, jtheta, pose))
+    }
+
+    /// The error of [`Model::check_singular_parts`] (out of line: the hot path only compares).
+    #[cold]
+    #[inline(never)]
+    fn singular_error(&self, det_n: f64, jtheta: &Vector4<f64>, pose: &Vector4<f64>) -> Error {
         let sp = &self.params.singularity;
         let g = &self.params.geometry;
         let pose_a = [pose[0], pose[1], pose[2], pose[3]];
         for i in 0..N_LIMBS {
-            let m = geo.links[i].dot(&geo.tangents[i]).abs() / (g.b * g.l);
+            let m = jtheta[i].abs() / (g.b * g.l);
             if !(m > sp.serial_threshold) {
-                return Err(Error::Singular {
+                return Error::Singular {
                     kind: SingularityKind::Serial,
                     limb: Some(i),
                     measure: m,
                     threshold: sp.serial_threshold,
                     sample: At(None),
                     pose: pose_a,
-                });
+                };
             }
         }
-        let l2 = g.l * g.l;
-        let det_n = (det_jx / (l2 * l2 * sp.characteristic_length)).abs();
-        if !(det_n > sp.parallel_threshold) {
-            return Err(Error::Singular {
-                kind: SingularityKind::Parallel,
-                limb: None,
-                measure: det_n,
-                threshold: sp.parallel_threshold,
-                sample: At(None),
-                pose: pose_a,
-            });
+        Error::Singular {
+            kind: SingularityKind::Parallel,
+            limb: None,
+            measure: det_n,
+            threshold: sp.parallel_threshold,
+            sample: At(None),
+            pose: pose_a,
         }
-        Ok(())
     }
 }
 

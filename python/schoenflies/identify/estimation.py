@@ -68,6 +68,7 @@ from .parameters import (
     base_parameters,
     parameterisation,
     physical_parameters,
+    pivoted_qr,
     regressor,
 )
 
@@ -513,15 +514,12 @@ def identify(
     bad = [j for j in range(r) if not rms[j] > EXCITATION_TOLERANCE * ref[j]]
     ok = [j for j in range(r) if j not in bad]
     if ok:
-        import scipy.linalg
-
         # Pivoted QR of a square factor R (R^T R = A^T A, from the Gram matrix's eigen
         # decomposition): the same pivots as of the tall matrix A, at m x m cost.
         sc = flat[:, ok] / rms[ok]
         lam, vec = np.linalg.eigh(sc.T @ sc)
         r_ok = np.sqrt(np.maximum(lam, 0.0))[:, None] * vec.T
-        _, rr, piv = scipy.linalg.qr(r_ok, pivoting=True)
-        d = np.abs(np.diag(rr))
+        d, piv = pivoted_qr(r_ok)
         bad += [ok[int(piv[m])] for m in range(len(ok)) if not d[m] > COLLINEARITY_TOLERANCE * d[0]]
     say("least squares")
     est = [j for j in range(r) if j not in bad]

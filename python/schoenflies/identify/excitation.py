@@ -210,30 +210,51 @@ def excitation_trajectory(
     shape = (4, 2, nl - 1)
     cache: dict[bytes, tuple[float, FloatArray]] = {}
 
+    n = round(duration * rate)
+    t_final = np.arange(n + 1) / rate
+
+    def constraints(pose: FloatArray, th: FloatArray, tau: FloatArray) -> FloatArray:
+        box = 1.0 - np.max(np.abs(pose - c0) / hw, axis=0)  # (4,)
+        torque = 1.0 - np.max(np.abs(tau), axis=0) / tau_max
+        joints = np.concatenate(
+            [np.min(th - lo - joint_margin, axis=0), np.min(hi - joint_margin - th, axis=0)]
+        )
+        return np.concatenate([box, torque, joints])
+
     def evaluate(x: FloatArray) -> tuple[float, FloatArray]:
         key = x.tobytes()
         if key in cache:
             return cache[key]
         pose, vel, acc = fourier_series(x.reshape(shape), period, t_opt, c0)
-        box = 1.0 - np.max(np.abs(pose - c0) / hw, axis=0)  # (4,)
         try:
             th, thd, thdd = robot.joint_reference(pose, vel, acc)
             tau = robot.inverse_dynamics(th, thd, thdd, model="rigid", friction="plant", pose=pose)
             y, _ = regressor(robot, th, thd, thdd)
         except ValueError:
+            box = 1.0 - np.max(np.abs(pose - c0) / hw, axis=0)
             out = (1e6, np.concatenate([box, -np.ones(12)]))
             cache[key] = out
             return out
         a = (y @ par.matrix)[:, :, list(bp.base)].reshape(-1, len(bp.base)) * col_scale
         sv = np.linalg.svd(a, compute_uv=False)
         cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else 1e12
-        torque = 1.0 - np.max(np.abs(tau), axis=0) / tau_max
-        joints = np.concatenate(
-            [np.min(th - lo - joint_margin, axis=0), np.min(hi - joint_margin - th, axis=0)]
-        )
-        out = (math.log10(cond), np.concatenate([box, torque, joints]))
+        out = (math.log10(cond), constraints(pose, th, tau))
         cache[key] = out
         return out
+
+    def margin(x: FloatArray) -> float:
+        """The worst constraint at the samples of the returned trajectory (the optimiser sees
+        only ``samples`` per period: between them the motion may leave the box)."""
+        pose, vel, acc = fourier_series(x.reshape(shape), period, t_final, c0)
+        try:
+            th, thd, thdd = robot.joint_reference(pose, vel, acc)
+            tau = robot.inverse_dynamics(th, thd, thdd, model="rigid", friction="plant", pose=pose)
+        except ValueError:
+            return -math.inf
+        return float(np.min(constraints(pose, th, tau)))
+
+    def feasible(x: FloatArray) -> bool:
+        return margin(x) >= 0.0
 
     rng = np.random.default_rng(seed)
     # Start: random coefficients scaled to about a third of the box.
@@ -257,26 +278,27 @@ def excitation_trajectory(
         callback=iterated,
     )
     x = sol.x
-    if np.any(evaluate(x)[1] < 0.0):
-        # SLSQP's last iterate may sit just outside an active constraint: scale the motion
-        # about the centre (positions linearly, torques about quadratically) until feasible.
+    if not feasible(x):
+        # SLSQP's last iterate may sit just outside an active constraint, or leave the box
+        # between its samples: scale the motion about the centre (positions linearly, torques
+        # about quadratically) until feasible at every returned sample.
         lo_s, hi_s = 0.0, 1.0
         for _ in range(30):
             mid = 0.5 * (lo_s + hi_s)
-            lo_s, hi_s = (mid, hi_s) if np.all(evaluate(mid * sol.x)[1] >= 0.0) else (lo_s, mid)
+            lo_s, hi_s = (mid, hi_s) if feasible(mid * sol.x) else (lo_s, mid)
         x = lo_s * sol.x
         if lo_s == 0.0 or evaluate(x)[0] > evaluate(x0)[0]:
             x = x0
-    log_cond, cons = evaluate(x)
-    if np.any(cons < 0.0):
+    log_cond, _ = evaluate(x)
+    worst = margin(x)
+    if not worst >= 0.0:
         raise TrajectoryError(
             "the excitation optimiser found no trajectory within the box, joint and torque "
-            f"limits (worst constraint {float(np.min(cons)):.3g}); use fewer harmonics, a "
-            "longer period or a smaller torque_margin",
+            f"limits (worst constraint {worst:.3g}); use fewer harmonics, a longer period or a "
+            "smaller torque_margin",
             key="excitation",
         )
-    n = round(duration * rate)
-    t = np.arange(n + 1) / rate
+    t = t_final
     pose, vel, acc = fourier_series(x.reshape(shape), period, t, c0)
     traj = CartesianTrajectory(
         t,

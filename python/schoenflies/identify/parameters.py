@@ -23,12 +23,12 @@ prints the mapping.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from .. import _checks, _core
@@ -264,6 +264,42 @@ class BaseParameters:
 
 #: Relative pivot below which a scaled regressor column counts as dependent.
 RANK_TOLERANCE = 1e-7
+#: Relative difference of squared column norms below which two pivot candidates tie.
+PIVOT_TIE = 1e-9
+
+
+def pivoted_qr(a: ArrayLike, tie: float = PIVOT_TIE) -> tuple[FloatArray, NDArray[np.intp]]:
+    """``|R_kk|`` and the column order of a QR factorisation of ``a`` with column pivoting
+    (Householder, the largest remaining column norm first).
+
+    Candidates whose remaining squared norm is within ``tie`` (relative) of the largest tie,
+    and the tie goes to the earliest column of ``a``. Equal columns (``carrier_mass`` and
+    ``ee_payload_mass`` move as one body) thus pivot in their order, whatever the last bits of
+    the rounding say; LAPACK's pivoting (``scipy.linalg.qr``) picks between them by those bits.
+    """
+    r = np.array(a, dtype=float)
+    m, n = r.shape
+    piv = np.arange(n)
+    d = np.zeros(min(m, n))
+    for k in range(min(m, n)):
+        rest = r[k:, k:]
+        norms = np.einsum("ij,ij->j", rest, rest)  # recomputed, not downdated: exact ties stay
+        top = float(norms.max())
+        if not top > 0.0:
+            break
+        cand = np.flatnonzero(norms >= (1.0 - tie) * top)
+        j = k + int(cand[np.argmin(piv[k + cand])])
+        r[:, [k, j]] = r[:, [j, k]]
+        piv[[k, j]] = piv[[j, k]]
+        x = r[k:, k]
+        alpha = -math.copysign(math.sqrt(float(x @ x)), float(x[0]))
+        v = x.copy()
+        v[0] -= alpha
+        vv = float(v @ v)
+        if vv > 0.0:
+            r[k:, k:] -= np.outer(v, (2.0 / vv) * (v @ r[k:, k:]))
+        d[k] = abs(alpha)
+    return d, piv
 
 
 def random_states(
@@ -331,8 +367,7 @@ def _base_from(a: FloatArray, par: Parameterisation, free: tuple[int, ...]) -> B
     s = a / scale
     # Pivoted QR of a square factor of s^T s (same pivots as of s, at m x m cost).
     lam, vec = np.linalg.eigh(s.T @ s)
-    _, r, piv = scipy.linalg.qr(np.sqrt(np.maximum(lam, 0.0))[:, None] * vec.T, pivoting=True)
-    d = np.abs(np.diag(r))
+    d, piv = pivoted_qr(np.sqrt(np.maximum(lam, 0.0))[:, None] * vec.T)
     rank = int(np.sum(d > RANK_TOLERANCE * d[0])) if d.size and d[0] > 0 else 0
     base_local = sorted(int(i) for i in piv[:rank])
     dep_local = sorted(int(i) for i in piv[rank:])

@@ -75,10 +75,9 @@ impl ComputedTorque {
         v: &Vector4<f64>,
     ) -> Result<Vector4<f64>> {
         let (e, e_dot) = tracking_error(&input.state, r);
-        let d = self.model.terms(input)?;
+        let (d, f) = self.model.terms(input)?;
         let u = r.theta_ddot - self.kp * e - self.kd * e_dot + v;
-        let s = &input.state;
-        Ok(d.m * u + d.c + d.g + self.model.friction.torque(&s.theta, &s.theta_dot))
+        Ok(d.m * u + d.c + d.g + f)
     }
 }
 

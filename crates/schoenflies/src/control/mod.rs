@@ -154,17 +154,27 @@ impl ControllerModel {
         }
     }
 
-    /// `M`, `C theta_dot`, `G` at the measured state, with the given kinematics or computed.
+    /// `M`, `C theta_dot`, `G` and the friction compensation `f` [N m] at the measured state,
+    /// with the given configuration or one built from the state.
     #[inline]
-    pub(crate) fn terms(&self, input: &ControlInput<'_>) -> Result<crate::DynamicsTerms> {
+    pub(crate) fn terms(
+        &self,
+        input: &ControlInput<'_>,
+    ) -> Result<(crate::DynamicsTerms, Vector4<f64>)> {
         let s = &input.state;
-        Ok(match input.configuration {
-            Some(cfg) => self.model.dynamics_terms(&self.mass, cfg, &s.theta_dot),
+        let owned;
+        let cfg = match input.configuration {
+            Some(cfg) => cfg,
             None => {
-                let cfg = Configuration::from_consistent(&self.model, &s.pose, &s.theta)?;
-                self.model.dynamics_terms(&self.mass, &cfg, &s.theta_dot)
+                owned = Configuration::from_consistent(&self.model, &s.pose, &s.theta)?;
+                &owned
             }
-        })
+        };
+        let d = self.model.dynamics_terms(&self.mass, cfg, &s.theta_dot);
+        let f = self
+            .friction
+            .torque_sin(&cfg.kinematics().sin_theta, &s.theta_dot);
+        Ok((d, f))
     }
 }
 

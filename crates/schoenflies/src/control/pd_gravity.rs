@@ -63,11 +63,8 @@ impl ControlLaw for PdGravity {
     #[inline]
     fn command(&mut self, input: &ControlInput<'_>, r: &Reference) -> Result<Vector4<f64>> {
         let (e, e_dot) = tracking_error(&input.state, r);
-        let d = self.model.terms(input)?;
-        let s = &input.state;
-        Ok(-self.kp * e - self.kd * e_dot
-            + d.g
-            + self.model.friction.torque(&s.theta, &s.theta_dot))
+        let (d, f) = self.model.terms(input)?;
+        Ok(-self.kp * e - self.kd * e_dot + d.g + f)
     }
 
     fn needs_pose(&self) -> bool {

@@ -60,15 +60,28 @@ impl Friction {
     /// `M theta_ddot + C theta_dot + G`.
     #[inline]
     pub fn torque(&self, theta: &Vector4<f64>, theta_dot: &Vector4<f64>) -> Vector4<f64> {
+        if self.lambda == 0.0 {
+            return self.torque_sin(theta, theta_dot);
+        }
+        self.torque_sin(&theta.map(|x| crate::fastmath::sin_cos(x).0), theta_dot)
+    }
+
+    /// [`Friction::torque`] from `sin theta` instead of `theta` (the only way the angles enter).
+    #[inline]
+    pub(crate) fn torque_sin(
+        &self,
+        sin_theta: &Vector4<f64>,
+        theta_dot: &Vector4<f64>,
+    ) -> Vector4<f64> {
         let inv_scale = 1.0 / self.velocity_scale;
         Vector4::from_fn(|i, _| {
             let w = theta_dot[i];
             let mut f = self.viscous[i] * w;
             if self.coulomb[i] != 0.0 {
-                f += self.coulomb[i] * (w * inv_scale).tanh();
+                f += self.coulomb[i] * crate::fastmath::tanh(w * inv_scale);
             }
             if self.lambda != 0.0 {
-                f += self.lambda * (theta[i].sin() - w.sin());
+                f += self.lambda * (sin_theta[i] - crate::fastmath::sin_cos(w).0);
             }
             f
         })

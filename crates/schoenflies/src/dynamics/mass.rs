@@ -87,6 +87,12 @@ pub struct MassModel {
     pub pose_mass: Matrix4<f64>,
     /// Pose-space gravity gradient `dV/dpose = g (H_s^T m_s + H_c^T m_c) e_z` (derived).
     pub pose_gravity: Vector4<f64>,
+    /// `pose_mass` plus the pose part of the distal-link midpoints,
+    /// `sum_i m_mid,i / 4 P_i^T P_i` with `P_i = dC_i/dpose` (derived): the constant matrix
+    /// the assembly projects once (`docs/model.md`).
+    pub projected_mass: Matrix4<f64>,
+    /// `pose_gravity` plus the midpoints' `sum_i m_mid,i g / 2 P_i^T e_z` (derived).
+    pub projected_gravity: Vector4<f64>,
 }
 
 impl MassModel {
@@ -181,11 +187,13 @@ impl MassModel {
             ),
             pose_mass: Matrix4::zeros(),
             pose_gravity: Vector4::zeros(),
+            projected_mass: Matrix4::zeros(),
+            projected_gravity: Vector4::zeros(),
         }
     }
 
-    /// Recompute the derived pose-space terms (`pose_mass`, `pose_gravity`) after editing the
-    /// coefficients.
+    /// Recompute the derived pose-space terms (`pose_mass`, `pose_gravity`,
+    /// `projected_mass`, `projected_gravity`) after editing the coefficients.
     #[must_use]
     pub fn refresh(mut self) -> MassModel {
         let (ms, mc) = (self.slider_mass, self.carrier_mass);
@@ -199,6 +207,19 @@ impl MassModel {
         // V = g (m_s z_s + m_c z_c): the gradient is g (m_s H_s + m_c H_c)^T e_z.
         let gz = self.gravity;
         self.pose_gravity = Vector4::from_fn(|c, _| gz * (ms * hs[(2, c)] + mc * hc[(2, c)]));
+        // The midpoint velocity is (Bdot_i + P_i pose_dot) / 2: its P_i part is constant in
+        // pose space, like the sub-platforms'.
+        let (mut wp, mut gp) = (w, self.pose_gravity);
+        for i in 0..N_LIMBS {
+            let mid = self.link_mid_mass[i];
+            if mid != 0.0 {
+                let p = self.platform.joint_jacobian(i);
+                wp += (0.25 * mid) * p.tr_mul(&p);
+                gp += (0.5 * mid * gz) * p.row(2).transpose();
+            }
+        }
+        self.projected_mass = wp;
+        self.projected_gravity = gp;
         self
     }
 
@@ -217,5 +238,31 @@ impl MassModel {
     #[inline]
     pub fn arm_moment(&self, i: usize) -> f64 {
         self.com_mass[i] * self.com_distance[i] + self.elbow_mass[i] * self.arm_length
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn projected_mass_has_the_structure_the_assembly_uses() {
+        // The assembly reads W' = [a I_3, v; v^T, w] from five entries: it must be exactly that.
+        for name in ["prototype", "i4l"] {
+            let p = RobotParams::builtin(name).unwrap();
+            for mm in [
+                MassModel::lumped(&p),
+                MassModel::rigid(&p, RigidOptions::default()),
+            ] {
+                let w = mm.projected_mass;
+                assert_eq!(w, w.transpose(), "{name}");
+                assert!(w[(0, 0)] > 0.0 && w[(1, 1)] == w[(0, 0)] && w[(2, 2)] == w[(0, 0)]);
+                assert_eq!([w[(0, 1)], w[(0, 2)], w[(1, 2)]], [0.0; 3], "{name}");
+                assert_eq!(
+                    mm.pose_mass.upper_triangle(),
+                    mm.pose_mass.lower_triangle().transpose()
+                );
+            }
+        }
     }
 }

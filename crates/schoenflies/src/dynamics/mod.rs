@@ -20,12 +20,11 @@ pub mod regressor;
 pub use friction::Friction;
 pub use mass::{DistalModel, MassModel, RigidOptions};
 
-use nalgebra::{Matrix3x4, Matrix4, Vector4};
+use nalgebra::{Matrix4, Vector4};
 
-use crate::config::Configuration;
+use crate::config::{Configuration, Kinematics};
 use crate::error::{check_finite, check_output, At, Error, Result};
-use crate::jacobian::Jacobians;
-use crate::kinematics::{LoopGeometry, Model};
+use crate::kinematics::Model;
 use crate::mode::N_LIMBS;
 
 /// `M(theta)`, `c = C(theta, theta_dot) theta_dot` and `G(theta)` of one state (Eq. 21-22).
@@ -39,6 +38,9 @@ pub struct DynamicsTerms {
     pub g: Vector4<f64>,
     /// Platform velocity `pose_dot = J theta_dot` [m/s, rad/s], a by-product.
     pub pose_dot: Vector4<f64>,
+    /// Pose acceleration at `theta_ddot = 0`, `J_x^-1 beta` [m/s^2, rad/s^2], a by-product:
+    /// `pose_ddot = J theta_ddot + pose_bias`.
+    pub pose_bias: Vector4<f64>,
 }
 
 /// Motor-sizing summary of a sampled joint trajectory, per joint.
@@ -55,78 +57,132 @@ pub struct TorqueProfile {
 }
 
 impl Model {
-    /// Assemble `M`, `c`, `G` from the loop geometry and Jacobians of one [`Configuration`]
-    /// (see the module docs): the kernel of [`Model::dynamics_terms`], private so that the
-    /// parts always come from one configuration.
-    #[inline]
-    fn assemble(
+    /// Assemble `M`, `c`, `G` from the loop geometry and Jacobians of one configuration (see
+    /// the module docs): the kernel of [`Model::dynamics_terms`], crate-private so that the
+    /// parts always come from one configuration (or, in the plant, from one pose).
+    #[inline(always)]
+    pub(crate) fn assemble(
         &self,
         mm: &MassModel,
-        geo: &LoopGeometry,
-        jac: &Jacobians,
+        kin: &Kinematics,
         theta_dot: &Vector4<f64>,
     ) -> DynamicsTerms {
+        let (geo, jac) = (&kin.geo, &kin.jac);
         let j = &jac.j;
         let pose_dot = j * theta_dot;
         let beta = self.bias(geo, theta_dot, &pose_dot);
         // Pose acceleration at theta_ddot = 0: Jdot theta_dot.
         let pose_bias = jac.jx_inv * beta;
 
-        // Platform terms: 1/2 pose_dot^T W pose_dot.
-        let wj = mm.pose_mass * j;
-        let mut m = j.tr_mul(&wj);
-        let mut c = j.tr_mul(&(mm.pose_mass * pose_bias));
-        let mut g = j.tr_mul(&mm.pose_gravity);
-
+        // Pose-space terms: the platform's 1/2 pose_dot^T W pose_dot and the P_i parts of the
+        // distal-link midpoints (velocity (t_i theta_dot_i + P_i pose_dot) / 2), folded into
+        // one constant W' = projected_mass (MassModel::refresh). W' = [a I_3, v; v^T, w] by
+        // construction (translations plus travel along the axis plus yaw): six non-zeros for a
+        // vertical axis, ten for a tilted one, used as such.
+        let pm = &mm.projected_mass;
+        debug_assert!(
+            pm[(1, 1)] == pm[(0, 0)]
+                && pm[(2, 2)] == pm[(0, 0)]
+                && pm[(0, 1)] == 0.0
+                && pm[(0, 2)] == 0.0
+                && pm[(1, 2)] == 0.0
+                && (pm - pm.transpose()).amax() == 0.0,
+            "projected_mass is not [a I_3, v; v^T, w]: {pm}"
+        );
+        let (a, w33) = (pm[(0, 0)], pm[(3, 3)]);
+        let v = [pm[(0, 3)], pm[(1, 3)], pm[(2, 3)]];
+        let wmul = |x: &Vector4<f64>| {
+            Vector4::new(
+                a * x[0] + v[0] * x[3],
+                a * x[1] + v[1] * x[3],
+                a * x[2] + v[2] * x[3],
+                v[0] * x[0] + v[1] * x[1] + v[2] * x[2] + w33 * x[3],
+            )
+        };
+        let wj = Matrix4::from_columns(&[
+            wmul(&j.column(0).into_owned()),
+            wmul(&j.column(1).into_owned()),
+            wmul(&j.column(2).into_owned()),
+            wmul(&j.column(3).into_owned()),
+        ]);
+        let mut m = Matrix4::zeros();
+        for col in 0..N_LIMBS {
+            for r in 0..=col {
+                let x = j.column(r).dot(&wj.column(col));
+                m[(r, col)] = x;
+                m[(col, r)] = x;
+            }
+        }
+        // The pose-space force of the velocity products: W' pose_bias, less the midpoints'
+        // centripetal part P_i^T (theta_dot_i^2 (B_i - A_i)) m_mid,i / 4.
+        let mut f = wmul(&pose_bias);
         let grav = mm.gravity;
         let inv_b = 1.0 / mm.arm_length;
+        let ax = self.platform.lead * self.platform.axis;
+        let mut cross = [0.0f64; N_LIMBS];
+        let mut g_own = [0.0f64; N_LIMBS];
         for i in 0..N_LIMBS {
-            let lf = &self.limbs[i];
             let t = &geo.tangents[i];
             // Arm-fixed masses: velocity along t_i theta_dot_i, so M_ii += I_i; their
             // centripetal acceleration is normal to t_i, so no C term.
             m[(i, i)] += mm.joint_inertia(i);
-            g[i] += grav * mm.arm_moment(i) * inv_b * t.z;
-
+            g_own[i] = grav * mm.arm_moment(i) * inv_b * t.z;
             let mid = mm.link_mid_mass[i];
             if mid != 0.0 {
-                // v_mid = (Bdot_i + Cdot_i) / 2 = Jm theta_dot,
-                // Jm = (t_i e_i^T + P_i J) / 2, P_i = dC_i/dpose = [I_3 | s_i lead axis].
-                let ax = self.platform.slider[i] * self.platform.lead * self.platform.axis;
-                let mut jm = Matrix3x4::zeros();
+                // Jm = (P_i J + t_i e_i^T) / 2; with P_i^T P_i in W' the rest of
+                // m_mid Jm^T Jm is the symmetric (m_mid / 4)(e_i r^T + r e_i^T + |t_i|^2 e_i e_i^T),
+                // r = J^T P_i^T t_i.
+                let axi = self.platform.slider[i] * ax;
+                let q = mid * 0.25;
+                let ta = t.dot(&axi);
                 for col in 0..N_LIMBS {
-                    for r in 0..3 {
-                        jm[(r, col)] = 0.5 * (j[(r, col)] + ax[r] * j[(3, col)]);
-                    }
+                    let r = t.x * j[(0, col)]
+                        + t.y * j[(1, col)]
+                        + t.z * j[(2, col)]
+                        + ta * j[(3, col)];
+                    m[(i, col)] += q * r;
+                    m[(col, i)] += q * r;
                 }
-                jm[(0, i)] += 0.5 * t.x;
-                jm[(1, i)] += 0.5 * t.y;
-                jm[(2, i)] += 0.5 * t.z;
-                // Bias: (Bddot_i + Cddot_i)/2 at theta_ddot = 0, with
-                // Bddot_i = theta_dot_i^2 u_i x (u_i x (B_i - A_i)) = -theta_dot_i^2 (B_i - A_i).
+                m[(i, i)] += q * t.norm_squared();
+                // Bias of the midpoint: (Bddot_i + Cddot_i)/2 at theta_ddot = 0 with
+                // Bddot_i = -theta_dot_i^2 (B_i - A_i), Cddot_i = P_i pose_bias.
                 let w2 = theta_dot[i] * theta_dot[i];
-                let ba = geo.elbows[i] - lf.a;
-                let a_mid = 0.5 * (pose_bias.xyz() + ax * pose_bias[3] - w2 * ba);
-                m += mid * jm.tr_mul(&jm);
-                c += mid * jm.tr_mul(&a_mid);
-                for col in 0..N_LIMBS {
-                    g[col] += mid * grav * jm[(2, col)];
-                }
+                let ba = geo.elbows[i] - self.limbs[i].a;
+                let qw = q * w2;
+                f[0] -= qw * ba.x;
+                f[1] -= qw * ba.y;
+                f[2] -= qw * ba.z;
+                f[3] -= qw * axi.dot(&ba);
+                let pb = pose_bias.xyz() + axi * pose_bias[3];
+                cross[i] = q * t.dot(&(pb - w2 * ba));
+                g_own[i] += 0.5 * mid * grav * t.z;
             }
         }
-        DynamicsTerms { m, c, g, pose_dot }
+        let mut c = j.tr_mul(&f);
+        let mut g = j.tr_mul(&mm.projected_gravity);
+        for i in 0..N_LIMBS {
+            c[i] += cross[i];
+            g[i] += g_own[i];
+        }
+        DynamicsTerms {
+            m,
+            c,
+            g,
+            pose_dot,
+            pose_bias,
+        }
     }
 
     /// `M(theta)`, `C(theta, theta_dot) theta_dot`, `G(theta)` (Eq. 21-22) of configuration
     /// `cfg` moving with joint rates `theta_dot` [rad/s].
-    #[inline]
+    #[inline(always)]
     pub fn dynamics_terms(
         &self,
         mm: &MassModel,
         cfg: &Configuration,
         theta_dot: &Vector4<f64>,
     ) -> DynamicsTerms {
-        self.assemble(mm, cfg.geometry(), cfg.jacobians(), theta_dot)
+        self.assemble(mm, cfg.kinematics(), theta_dot)
     }
 
     /// Inverse dynamics (Eq. 23): `tau = M theta_ddot + C theta_dot + G + f` [N m].
@@ -140,10 +196,10 @@ impl Model {
         theta_ddot: &Vector4<f64>,
     ) -> Vector4<f64> {
         let d = self.dynamics_terms(mm, cfg, theta_dot);
-        d.m * theta_ddot + d.c + d.g + friction.torque(cfg.theta(), theta_dot)
+        d.m * theta_ddot + d.c + d.g + friction.torque_sin(&cfg.kinematics().sin_theta, theta_dot)
     }
 
-    /// Forward dynamics: `theta_ddot = M^-1 (tau - C theta_dot - G - f)` [rad/s^2] by Cholesky
+    /// Forward dynamics: `theta_ddot = M^-1 (tau - C theta_dot - G - f)` [rad/s^2] by `L D L^T`
     /// of `M`; [`Error::NotPositiveDefinite`] if `M` is not positive definite.
     #[inline]
     pub fn forward_dynamics(
@@ -155,7 +211,7 @@ impl Model {
         tau: &Vector4<f64>,
     ) -> Result<Vector4<f64>> {
         let d = self.dynamics_terms(mm, cfg, theta_dot);
-        let rhs = tau - d.c - d.g - friction.torque(cfg.theta(), theta_dot);
+        let rhs = tau - d.c - d.g - friction.torque_sin(&cfg.kinematics().sin_theta, theta_dot);
         solve_mass(&d.m, &rhs, cfg.pose())
     }
 
@@ -191,20 +247,60 @@ impl Model {
     }
 }
 
-/// Solve `M x = rhs` by Cholesky; `pose` only labels the error.
+/// Solve `M x = rhs` for a symmetric `M` by an unrolled `L D L^T` factorisation (no square
+/// roots, one division per pivot; the lower triangle of `M` is read);
+/// [`Error::NotPositiveDefinite`] if a pivot is not > 0 (or not a number). `pose` only labels
+/// the error.
 #[inline]
 pub fn solve_mass(
     m: &Matrix4<f64>,
     rhs: &Vector4<f64>,
     pose: &Vector4<f64>,
 ) -> Result<Vector4<f64>> {
-    match m.cholesky() {
-        Some(ch) => Ok(ch.solve(rhs)),
-        None => Err(Error::NotPositiveDefinite {
-            sample: At(None),
-            pose: [pose[0], pose[1], pose[2], pose[3]],
-        }),
+    const N: usize = N_LIMBS;
+    // l[i][k] = L_ik for k < i; ld[i][k] = L_ik d_k; inv_d[k] = 1 / d_k.
+    let mut l = [[0.0f64; N]; N];
+    let mut ld = [[0.0f64; N]; N];
+    let mut inv_d = [0.0f64; N];
+    for jj in 0..N {
+        let mut d = m[(jj, jj)];
+        for k in 0..jj {
+            d -= l[jj][k] * ld[jj][k];
+        }
+        if !(d > 0.0) {
+            return Err(Error::NotPositiveDefinite {
+                sample: At(None),
+                pose: [pose[0], pose[1], pose[2], pose[3]],
+            });
+        }
+        inv_d[jj] = 1.0 / d;
+        for i in jj + 1..N {
+            let mut x = m[(i, jj)];
+            for k in 0..jj {
+                x -= l[i][k] * ld[jj][k];
+            }
+            ld[i][jj] = x;
+            l[i][jj] = x * inv_d[jj];
+        }
     }
+    // L y = rhs, then D z = y, then L^T x = z.
+    let mut y = [0.0f64; N];
+    for i in 0..N {
+        let mut v = rhs[i];
+        for k in 0..i {
+            v -= l[i][k] * y[k];
+        }
+        y[i] = v;
+    }
+    let mut x = [0.0f64; N];
+    for i in (0..N).rev() {
+        let mut v = y[i] * inv_d[i];
+        for k in i + 1..N {
+            v -= l[k][i] * x[k];
+        }
+        x[i] = v;
+    }
+    Ok(Vector4::new(x[0], x[1], x[2], x[3]))
 }
 
 /// Peak and RMS torque, peak speed and peak power per joint of a sampled trajectory

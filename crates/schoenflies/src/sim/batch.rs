@@ -32,7 +32,7 @@ use super::{
 /// compute it. The table stops before the first sample whose reference fails (the loop then
 /// computes that sample itself and reports its error as without a table).
 #[derive(Clone, Debug)]
-pub struct JointTable {
+pub(crate) struct JointTable {
     model: Model,
     t0: f64,
     period: f64,
@@ -43,7 +43,7 @@ pub struct JointTable {
 impl JointTable {
     /// The table of `samples` samples at period `period` (in parallel on the current rayon
     /// pool).
-    pub fn new(
+    pub(crate) fn new(
         model: &Model,
         reference: &CartesianReference<'_>,
         period: f64,
@@ -66,12 +66,14 @@ impl JointTable {
     }
 
     /// Samples tabulated (those before the first failing one).
-    pub fn len(&self) -> usize {
+    #[allow(dead_code)]
+    pub(crate) fn len(&self) -> usize {
         self.samples.len()
     }
 
     /// True if not even the first sample could be tabulated.
-    pub fn is_empty(&self) -> bool {
+    #[allow(dead_code)]
+    pub(crate) fn is_empty(&self) -> bool {
         self.samples.is_empty()
     }
 

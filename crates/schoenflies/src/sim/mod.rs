@@ -37,10 +37,10 @@ mod reference;
 pub mod sensor;
 
 pub use actuator::{Actuator, ActuatorConfig};
-pub use batch::{
-    simulate_batch, BatchOptions, BatchRun, JointTable, LawSpec, OwnedLog, RunOutput, RunSpec,
-};
+pub use batch::{simulate_batch, BatchOptions, BatchRun, LawSpec, OwnedLog, RunOutput, RunSpec};
 pub use metrics::{LogView, Metrics};
+
+use batch::JointTable;
 pub use noise::Gaussian;
 pub use plant::{Plant, PlantState, StagePoint, TaskSpacePlant};
 pub use reference::CartesianReference;
@@ -301,11 +301,11 @@ where
 }
 
 /// [`simulate_monitored`] with the joint reference at the samples taken from `joints` (built
-/// by [`JointTable::new`] for this model's geometry, this reference and this period; the
+/// by `JointTable::new` for this model's geometry, this reference and this period; the
 /// results are bit for bit those without it). `Error::Parameter` (key `joints`) if the table
 /// belongs to another geometry, period or start time.
 #[allow(clippy::too_many_arguments)]
-pub fn simulate_with<P, L>(
+pub(crate) fn simulate_with<P, L>(
     model: &Model,
     plant: &mut P,
     law: &mut L,

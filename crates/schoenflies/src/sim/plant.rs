@@ -15,7 +15,7 @@
 
 use nalgebra::Vector4;
 
-use crate::config::Configuration;
+use crate::config::{Configuration, Kinematics};
 use crate::dynamics::{solve_mass, Friction, MassModel};
 use crate::error::{check_finite, Error, Result};
 use crate::kinematics::Model;
@@ -114,11 +114,45 @@ impl<P: Plant + ?Sized> Plant for Box<P> {
     }
 }
 
+/// The kinematics of a task-space state in the RK4 body: its configuration (a sample, the
+/// state the plant reports, or a stage the controller sees), or only what the dynamics read
+/// (a stage under a held torque, which no one sees: the joint angles' `atan2` is skipped).
+#[derive(Clone, Copy, Debug)]
+enum Kin {
+    Configured(Configuration),
+    Dynamics(Kinematics),
+}
+
+impl Kin {
+    #[inline]
+    fn kinematics(&self) -> &Kinematics {
+        match self {
+            Kin::Configured(cfg) => cfg.kinematics(),
+            Kin::Dynamics(kin) => kin,
+        }
+    }
+
+    #[inline]
+    fn configuration(&self) -> Option<&Configuration> {
+        match self {
+            Kin::Configured(cfg) => Some(cfg),
+            Kin::Dynamics(_) => None,
+        }
+    }
+}
+
 /// The plant's joint-side quantities at a task-space state.
 #[derive(Clone, Copy, Debug)]
 struct Point {
-    cfg: Configuration,
+    kin: Kin,
     theta_dot: Vector4<f64>,
+}
+
+/// The torque of an RK4 body: held over the period (a zero-order hold) or evaluated at every
+/// stage by the controller.
+enum Torque<F> {
+    Held(Vector4<f64>),
+    AtStages(F),
 }
 
 /// The built-in plant: a mass model and friction integrated in task space by RK4.
@@ -274,93 +308,103 @@ impl TaskSpacePlant {
         self.substeps
     }
 
+    /// The point of a task-space state; its configuration (with the joint angles) only if
+    /// `configured`.
     #[inline]
-    fn point(&self, pose: &Vector4<f64>, pose_dot: &Vector4<f64>) -> Result<Point> {
+    fn point(
+        &self,
+        pose: &Vector4<f64>,
+        pose_dot: &Vector4<f64>,
+        configured: bool,
+    ) -> Result<Point> {
         check_finite("plant state", pose.as_slice())?;
         check_finite("plant state", pose_dot.as_slice())?;
-        let m = &self.model;
-        let cfg = Configuration::at_pose(m, pose, m.params.mode)?;
-        let jac = cfg.jacobians();
+        let (m, mode) = (&self.model, self.model.params.mode);
+        let kin = if configured {
+            Kin::Configured(Configuration::at_pose(m, pose, mode)?)
+        } else {
+            Kin::Dynamics(Kinematics::at_pose(m, pose, mode)?)
+        };
+        let jac = &kin.kinematics().jac;
         let theta_dot = (jac.jx * pose_dot).component_div(&jac.jtheta);
-        Ok(Point { cfg, theta_dot })
+        Ok(Point { kin, theta_dot })
     }
 
-    /// `pose_ddot = J theta_ddot + J_x^-1 beta` with `theta_ddot` from the forward dynamics.
+    /// `pose_ddot = J theta_ddot + J_x^-1 beta` with `theta_ddot` from the forward dynamics
+    /// (the bias `J_x^-1 beta` is the one the assembly computed).
     #[inline]
-    fn accel(
-        &mut self,
-        pose: &Vector4<f64>,
-        p: &Point,
-        tau: &Vector4<f64>,
-    ) -> Result<Vector4<f64>> {
-        self.rhs += 1;
-        let m = &self.model;
-        let d = m.dynamics_terms(&self.mass, &p.cfg, &p.theta_dot);
-        let rhs = tau - d.c - d.g - self.friction.torque(p.cfg.theta(), &p.theta_dot);
+    fn accel(&self, pose: &Vector4<f64>, p: &Point, tau: &Vector4<f64>) -> Result<Vector4<f64>> {
+        let kin = p.kin.kinematics();
+        let d = self.model.assemble(&self.mass, kin, &p.theta_dot);
+        let rhs = tau - d.c - d.g - self.friction.torque_sin(&kin.sin_theta, &p.theta_dot);
         let theta_ddot = solve_mass(&d.m, &rhs, pose)?;
-        let beta = m.bias(p.cfg.geometry(), &p.theta_dot, &d.pose_dot);
-        let jac = p.cfg.jacobians();
-        Ok(jac.j * theta_ddot + jac.jx_inv * beta)
+        Ok(kin.jac.j * theta_ddot + d.pose_bias)
     }
 
     /// The one RK4 body: `substeps` classical steps over `[t, t + period]` with the torque
-    /// `torque(stage)` at every stage (a constant for a zero-order hold). Errors of the plant
-    /// become [`Error::Diverged`] at the time of the failing step; errors of `torque` pass
-    /// through unchanged.
+    /// `torque(stage)` at every stage. Errors of the plant become [`Error::Diverged`] at the
+    /// time of the failing step; errors of `torque` pass through unchanged.
     #[inline]
-    pub fn rk4<F>(&mut self, t: f64, period: f64, mut torque: F) -> Result<()>
+    pub fn rk4<F>(&mut self, t: f64, period: f64, torque: F) -> Result<()>
+    where
+        F: FnMut(&StagePoint<'_>) -> Result<Vector4<f64>>,
+    {
+        self.rk4_with(t, period, Torque::AtStages(torque))
+    }
+
+    /// The RK4 body of [`TaskSpacePlant::rk4`] and of a held torque. Under a held torque the
+    /// stage points are not configurations (no joint angles, [`Kin::Dynamics`]); the state
+    /// at the end of every step always is.
+    #[inline]
+    fn rk4_with<F>(&mut self, t: f64, period: f64, mut torque: Torque<F>) -> Result<()>
     where
         F: FnMut(&StagePoint<'_>) -> Result<Vector4<f64>>,
     {
         let h = period / self.substeps as f64;
-        let mut p = match self.point {
-            Some(p) => p,
-            None => self
-                .point(&self.pose, &self.pose_dot)
-                .map_err(|e| diverged(e, t, 0))?,
-        };
+        let configured = matches!(torque, Torque::AtStages(_));
+        if self.point.is_none() {
+            let p = self
+                .point(&self.pose, &self.pose_dot, true)
+                .map_err(|e| diverged(e, t, 0))?;
+            self.point = Some(p);
+        }
         let (mut pose, mut pose_dot) = (self.pose, self.pose_dot);
         for j in 0..self.substeps {
             let ts = t + j as f64 * h;
             let fail = |e| diverged(e, ts, 0);
-            let mut stage = |s: &mut Self,
-                             ts: f64,
-                             pose: &Vector4<f64>,
-                             pose_dot: &Vector4<f64>,
-                             p: Option<&Point>|
-             -> Result<Vector4<f64>> {
-                let owned;
-                let q = match p {
-                    Some(q) => q,
-                    None => {
-                        owned = s.point(pose, pose_dot).map_err(fail)?;
-                        &owned
-                    }
+            // The points are used in place (each is about 1 kB): no copies per stage.
+            let this = &*self;
+            let mut evaluated = 0usize; // right-hand sides evaluated, also when a stage fails
+            let stages = (|| -> Result<[Vector4<f64>; 8]> {
+                let mut stage = |torque: &mut Torque<F>, ts, pose: &_, pose_dot: &_, q: &Point| {
+                    let r = this.stage(torque, ts, pose, pose_dot, q, fail);
+                    evaluated += 1;
+                    r
                 };
-                let sp = StagePoint {
-                    t: ts,
-                    state: PlantState {
-                        theta: *q.cfg.theta(),
-                        theta_dot: q.theta_dot,
-                        pose: *pose,
-                        pose_dot: *pose_dot,
-                    },
-                    configuration: &q.cfg,
+                // Set before the loop and after every step.
+                let Some(p1) = this.point.as_ref() else {
+                    return Err(Error::Diverged {
+                        time: ts,
+                        step: 0,
+                        value: f64::NAN,
+                        reason: "the plant has no state",
+                    });
                 };
-                let tau = torque(&sp)?;
-                s.accel(pose, q, &tau).map_err(fail)
-            };
-            let k1v = pose_dot;
-            let k1a = stage(self, ts, &pose, &pose_dot, Some(&p))?;
-            let (p2, v2) = (pose + 0.5 * h * k1v, pose_dot + 0.5 * h * k1a);
-            let k2v = v2;
-            let k2a = stage(self, ts + 0.5 * h, &p2, &v2, None)?;
-            let (p3, v3) = (pose + 0.5 * h * k2v, pose_dot + 0.5 * h * k2a);
-            let k3v = v3;
-            let k3a = stage(self, ts + 0.5 * h, &p3, &v3, None)?;
-            let (p4, v4) = (pose + h * k3v, pose_dot + h * k3a);
-            let k4v = v4;
-            let k4a = stage(self, ts + h, &p4, &v4, None)?;
+                let k1v = pose_dot;
+                let k1a = stage(&mut torque, ts, &pose, &pose_dot, p1)?;
+                let (p2, v2) = (pose + 0.5 * h * k1v, pose_dot + 0.5 * h * k1a);
+                let q2 = this.point(&p2, &v2, configured).map_err(fail)?;
+                let k2a = stage(&mut torque, ts + 0.5 * h, &p2, &v2, &q2)?;
+                let (p3, v3) = (pose + 0.5 * h * v2, pose_dot + 0.5 * h * k2a);
+                let q3 = this.point(&p3, &v3, configured).map_err(fail)?;
+                let k3a = stage(&mut torque, ts + 0.5 * h, &p3, &v3, &q3)?;
+                let (p4, v4) = (pose + h * v3, pose_dot + h * k3a);
+                let q4 = this.point(&p4, &v4, configured).map_err(fail)?;
+                let k4a = stage(&mut torque, ts + h, &p4, &v4, &q4)?;
+                Ok([k1v, k1a, v2, k2a, v3, k3a, v4, k4a])
+            })();
+            self.rhs += evaluated;
+            let [k1v, k1a, k2v, k2a, k3v, k3a, k4v, k4a] = stages?;
             pose += (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
             pose_dot += (h / 6.0) * (k1a + 2.0 * k2a + 2.0 * k3a + k4a);
             if !(pose.iter().chain(pose_dot.iter()).all(|v| v.is_finite())) {
@@ -371,16 +415,61 @@ impl TaskSpacePlant {
                     reason: "the plant state is not finite",
                 });
             }
-            // The next step's (and the next sample's) first stage.
-            self.point = None;
-            p = self
-                .point(&pose, &pose_dot)
-                .map_err(|e| diverged(e, ts + h, 0))?;
+            // The next step's (and the next sample's) first stage: always a configuration.
+            match self.point(&pose, &pose_dot, true) {
+                Ok(p) => self.point = Some(p),
+                Err(e) => {
+                    self.point = None;
+                    return Err(diverged(e, ts + h, 0));
+                }
+            }
         }
         self.pose = pose;
         self.pose_dot = pose_dot;
-        self.point = Some(p);
         Ok(())
+    }
+
+    /// One RK4 stage: the torque at the stage point `q` of `(pose, pose_dot)` and the
+    /// acceleration it gives. Errors of the torque pass through, the plant's through `fail`.
+    #[inline(always)]
+    fn stage<F>(
+        &self,
+        torque: &mut Torque<F>,
+        ts: f64,
+        pose: &Vector4<f64>,
+        pose_dot: &Vector4<f64>,
+        q: &Point,
+        fail: impl Fn(Error) -> Error,
+    ) -> Result<Vector4<f64>>
+    where
+        F: FnMut(&StagePoint<'_>) -> Result<Vector4<f64>>,
+    {
+        let tau = match torque {
+            Torque::Held(tau) => *tau,
+            Torque::AtStages(f) => {
+                // Stage points are configurations when the torque is evaluated at them.
+                let owned;
+                let cfg = match q.kin.configuration() {
+                    Some(cfg) => cfg,
+                    None => {
+                        let m = &self.model;
+                        owned = Configuration::at_pose(m, pose, m.params.mode).map_err(&fail)?;
+                        &owned
+                    }
+                };
+                f(&StagePoint {
+                    t: ts,
+                    state: PlantState {
+                        theta: *cfg.theta(),
+                        theta_dot: q.theta_dot,
+                        pose: *pose,
+                        pose_dot: *pose_dot,
+                    },
+                    configuration: cfg,
+                })?
+            }
+        };
+        self.accel(pose, q, &tau).map_err(fail)
     }
 }
 
@@ -390,14 +479,20 @@ impl Plant for TaskSpacePlant {
         self.pose_dot = *pose_dot;
         self.rhs = 0;
         self.point = None;
-        self.point = Some(self.point(pose, pose_dot).map_err(|e| diverged(e, t, 0))?);
+        self.point = Some(
+            self.point(pose, pose_dot, true)
+                .map_err(|e| diverged(e, t, 0))?,
+        );
         Ok(())
     }
 
     fn state(&self) -> PlantState {
         let (theta, theta_dot) = match &self.point {
-            Some(p) => (*p.cfg.theta(), p.theta_dot),
-            None => (Vector4::repeat(f64::NAN), Vector4::repeat(f64::NAN)),
+            Some(Point {
+                kin: Kin::Configured(cfg),
+                theta_dot,
+            }) => (*cfg.theta(), *theta_dot),
+            _ => (Vector4::repeat(f64::NAN), Vector4::repeat(f64::NAN)),
         };
         PlantState {
             theta,
@@ -408,13 +503,16 @@ impl Plant for TaskSpacePlant {
     }
 
     fn configuration(&self) -> Option<&Configuration> {
-        self.point.as_ref().map(|p| &p.cfg)
+        self.point.as_ref().and_then(|p| p.kin.configuration())
     }
 
     #[inline]
     fn step(&mut self, t: f64, period: f64, tau: &Vector4<f64>) -> Result<()> {
-        let tau = *tau;
-        self.rk4(t, period, |_| Ok(tau))
+        self.rk4_with(
+            t,
+            period,
+            Torque::<fn(&StagePoint<'_>) -> Result<Vector4<f64>>>::Held(*tau),
+        )
     }
 
     fn step_continuous(
