@@ -186,3 +186,29 @@ def test_bad_input(robot):
             np.zeros((3, 4)),
             pose=np.tile(robot.home, (2, 1)),
         )
+
+
+def test_friction_torque_from_the_core_against_the_robot_file(robots):
+    # The core's law (what the MuJoCo plant applies besides MJCF damping), written here from
+    # the robot file: viscous w + coulomb tanh(w / velocity_scale) + lam (sin theta - sin w).
+    from schoenflies import _core
+
+    robot, p = robots, robots.params
+    rng = np.random.default_rng(2)
+    th, w = rng.uniform(-3, 3, (20, 4)), rng.uniform(-5, 5, (20, 4))
+    visc, coul = np.asarray(p["friction.viscous"]), np.asarray(p["friction.coulomb"])
+    smooth = coul * np.tanh(w / p["friction.velocity_scale"])
+    paper = 0.4 * (np.sin(th) - np.sin(w))
+    f = _core.friction_torque(robot._model, th, w, "plant", 0.4)
+    np.testing.assert_allclose(f, visc * w + smooth + paper, rtol=1e-14, atol=1e-15)
+    f = _core.friction_torque(robot._model, th, w, "plant", 0.4, viscous=False)
+    np.testing.assert_allclose(f, smooth + paper, rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(_core.friction_torque(robot._model, th, w, "none", 0.0), 0.0)
+    bad = w.copy()
+    bad[5, 1] = np.nan
+    with pytest.raises(sf.ParameterError, match=r"theta_dot.*sample 5"):
+        _core.friction_torque(robot._model, th, bad)
+    with pytest.raises(sf.ParameterError, match="lam"):
+        _core.friction_torque(robot._model, th, w, "plant", -1.0)
+    with pytest.raises(sf.ParameterError, match="friction"):
+        _core.friction_torque(robot._model, th, w, "dry")

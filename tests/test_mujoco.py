@@ -100,6 +100,20 @@ def test_loop_residual_is_the_loop_equation_on_mujoco_s_own_points(robot: Robot)
     assert plant.residuals()["loop"] == pytest.approx(want, rel=1e-9)
 
 
+def test_applied_joint_torque_is_the_core_friction_less_its_viscous_part(robot: Robot) -> None:
+    # Viscous friction is MJCF damping; the rest (smoothed Coulomb, lam) is qfrc_applied,
+    # written here from the robot file.
+    p = robot.params
+    plant = MujocoPlant(robot, lam=0.3)
+    plant.reset(robot.home, np.array([0.2, -0.1, 0.3, 4.0]))
+    th, w = plant.theta, plant.theta_dot
+    coulomb = np.asarray(p["friction.coulomb"]) * np.tanh(w / p["friction.velocity_scale"])
+    want = -(coulomb + 0.3 * (np.sin(th) - np.sin(w)))
+    np.testing.assert_allclose(plant._joint_torque(), want, rtol=1e-13, atol=1e-15)
+    with pytest.raises(ParameterError, match="lam"):
+        MujocoPlant(robot, lam=-1.0)
+
+
 def test_energy_equals_the_core_rigid_model(robot: Robot) -> None:
     plant = MujocoPlant(robot, friction=False)
     plant.model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY

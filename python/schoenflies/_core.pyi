@@ -22,6 +22,7 @@ __all__ = [
     "dynamics_terms",
     "energy",
     "forward_dynamics",
+    "friction_torque",
     "inverse_dynamics",
     "log_metrics",
     "regressor",
@@ -276,6 +277,14 @@ def forward_dynamics(
 def energy(
     model: Model, pose: _F, theta: _F, theta_dot: _F, mass_model: str = "rigid"
 ) -> tuple[_F, _F]: ...
+def friction_torque(
+    model: Model,
+    theta: _F,
+    theta_dot: _F,
+    friction: str = "plant",
+    lam: float = 0.0,
+    viscous: bool = True,
+) -> _F: ...
 def torque_profile(tau: _F, theta_dot: _F) -> dict[str, list[float]]: ...
 
 # Identification (crates/schoenflies-py/src/identify.rs)

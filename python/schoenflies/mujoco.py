@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _checks
+from . import _checks, _core
 from .errors import MissingDependencyError, ParameterError, SimulationDivergedError
 
 if TYPE_CHECKING:
@@ -398,6 +398,7 @@ class MujocoPlant:
     data: Any = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
+        self.lam = _checks.real("lam", self.lam, nonneg=True, unit="N m")
         mj = _import_mujoco()
         self._mj = mj
         self._geo = _Geometry.of(self.robot)
@@ -425,9 +426,6 @@ class MujocoPlant:
         self._rod_quat0 = [
             [_rot_of(m.body_quat[m.body(f"rod{i + 1}{s}").id]) for s in "ab"] for i in range(4)
         ]
-        f = self.robot.params
-        self._coulomb = np.asarray(f["friction.coulomb"], dtype=float)
-        self._vscale = float(f["friction.velocity_scale"])
         self._eq = None
         self.max_residual = 0.0
         self.time = 0.0
@@ -509,17 +507,21 @@ class MujocoPlant:
         return self.state()
 
     # ---- stepping ------------------------------------------------------------------------
-    def _coulomb_torque(self) -> FloatArray:
-        return self._coulomb * np.tanh(self.theta_dot / self._vscale)
-
     def _joint_torque(self) -> FloatArray:
-        """Joint torques MuJoCo has no MJCF form for: smoothed Coulomb friction and the
-        ``lam`` term, as ``qfrc_applied`` (sign: applied to the joints)."""
-        tau = -self._coulomb_torque() if self.friction else np.zeros(4)
-        if self.lam:
-            th, thd = self.theta, self.theta_dot
-            tau = tau - self.lam * (np.sin(th) - np.sin(thd))
-        return tau
+        """Joint torques MuJoCo has no MJCF form for: the core's friction law without its
+        viscous part (MJCF joint damping), i.e. smoothed Coulomb friction and the ``lam``
+        term, as ``qfrc_applied`` (sign: applied to the joints)."""
+        if not (self.friction or self.lam):
+            return np.zeros(4)
+        f = _core.friction_torque(
+            self.robot._model,
+            self.theta[None],
+            self.theta_dot[None],
+            "plant" if self.friction else "none",
+            float(self.lam),
+            viscous=False,
+        )
+        return -f[0]
 
     def step(self, tau: ArrayLike, period: float | None = None) -> FloatArray:
         """Hold ``tau`` [N m] for ``period`` [s] (default: one physics step), in whole

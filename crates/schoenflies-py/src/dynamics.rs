@@ -314,6 +314,41 @@ pub fn energy<'py>(
     Ok((t_out.into_pyarray(py), v_out.into_pyarray(py)))
 }
 
+/// Friction torque `f(theta, theta_dot)` (N, 4) [N m] of the core's law (`friction`
+/// `"none"` or `"plant"`, plus the paper's `lam` term); `viscous=False` leaves the viscous
+/// part out (for a plant that applies it itself: MuJoCo's joint damping). Any angles.
+#[pyfunction]
+#[pyo3(signature = (model, theta, theta_dot, friction="plant", lam=0.0, viscous=true))]
+pub fn friction_torque<'py>(
+    py: Python<'py>,
+    model: PyRef<'py, Model>,
+    theta: PyReadonlyArray2<'py, f64>,
+    theta_dot: PyReadonlyArray2<'py, f64>,
+    friction: &str,
+    lam: f64,
+    viscous: bool,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let mut fr = self::friction(&model.inner, friction, lam)?;
+    if !viscous {
+        fr.viscous = [0.0; N_LIMBS];
+    }
+    let (tv, wv) = (rows4(&theta, "theta")?, rows4(&theta_dot, "theta_dot")?);
+    same_len(tv.nrows(), wv.nrows(), "theta_dot")?;
+    let out = py
+        .detach(|| -> Result<Array2<f64>, Error> {
+            let mut out = Array2::zeros((tv.nrows(), N_LIMBS));
+            for k in 0..tv.nrows() {
+                let (t, w) = (row(&tv, k), row(&wv, k));
+                schoenflies::error::check_finite_at("theta", t.as_slice(), k)?;
+                schoenflies::error::check_finite_at("theta_dot", w.as_slice(), k)?;
+                put4(&mut out, k, &fr.torque(&t, &w));
+            }
+            Ok(out)
+        })
+        .map_err(to_pyerr)?;
+    Ok(out.into_pyarray(py))
+}
+
 /// Motor-sizing figures of a torque history: dict of `(4,)` arrays `peak_torque` [N m],
 /// `rms_torque` [N m], `peak_speed` [rad/s], `peak_power` [W].
 #[pyfunction]

@@ -37,6 +37,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dynamics::inverse_dynamics, m)?)?;
     m.add_function(wrap_pyfunction!(dynamics::forward_dynamics, m)?)?;
     m.add_function(wrap_pyfunction!(dynamics::energy, m)?)?;
+    m.add_function(wrap_pyfunction!(dynamics::friction_torque, m)?)?;
     m.add_function(wrap_pyfunction!(dynamics::torque_profile, m)?)?;
     identify::register(m)?;
     m.add_class::<topp::PathTable>()?;

@@ -390,9 +390,7 @@ pub fn build(
         value: f64::NAN,
         reason: "unknown control law (the registered names are in control::LAWS)",
     })?;
-    model
-        .mass
-        .check_for(&model.model.platform, "controller_robot")?;
+    model.mass.check_for(&model.model, "controller_robot")?;
     let g = resolve_gains(spec, gains, model)?;
     let lam = model.friction.lambda;
     if !(lam.is_finite() && lam >= 0.0) {
@@ -549,9 +547,10 @@ pub(crate) mod tests {
         }
     }
 
-    /// The transmission's one home is the model: a mass model's derived pose-space terms are
-    /// checked against it, by the law and by the plant. One built for a robot with another
-    /// transmission, one edited without `refresh` and one with a NaN coefficient are refused;
+    /// The transmission's one home is the model: a mass model's derived pose-space terms and
+    /// arm length are checked against it, by the law and by the plant. One built for a robot
+    /// with another transmission, one edited without `refresh`, one with another arm length
+    /// and one with a NaN coefficient are refused;
     /// one edited and refreshed, and one of another payload, are the robot's.
     #[test]
     fn a_mass_model_not_of_this_robot_is_refused() {
@@ -601,9 +600,12 @@ pub(crate) mod tests {
         accepted(edited.refresh(&model.platform));
         let mut nan = MassModel::lumped(&model);
         nan.com_mass[2] = f64::NAN;
-        let e = nan.check_for(&model.platform, "plant").unwrap_err();
+        let e = nan.check_for(&model, "plant").unwrap_err();
         assert!(matches!(e, Error::Parameter { key: "plant", value, .. } if value.is_nan()));
         refused(nan, "NaN");
+        let mut long = MassModel::lumped(&model);
+        long.arm_length *= 1.1;
+        refused(long, "another arm length");
         accepted(MassModel::lumped(&model));
         // A payload override reaches the mass model (carrier mass) and keeps the transmission.
         let heavy = model

@@ -200,11 +200,12 @@ impl MassModel {
         self
     }
 
-    /// `Error::Parameter` with key `key` unless every coefficient is finite and the derived
-    /// terms are those of `platform` (the robot's transmission): a mass model built for a robot
-    /// with another transmission, or edited without [`MassModel::refresh`], is refused rather
-    /// than simulated with stale pose-space terms. The plant and the control laws call it.
-    pub fn check_for(&self, platform: &Platform, key: &'static str) -> Result<()> {
+    /// `Error::Parameter` with key `key` unless this is a mass model of `model`: every
+    /// coefficient finite, `arm_length` the model's `geometry.b` and the derived terms those of
+    /// its transmission (`model.platform`). A mass model built for a robot with another arm
+    /// length or transmission, or edited without [`MassModel::refresh`], is refused rather
+    /// than simulated with stale terms. The plant and the control laws call it.
+    pub fn check_for(&self, model: &Model, key: &'static str) -> Result<()> {
         let scalars = [
             self.slider_mass,
             self.carrier_mass,
@@ -229,7 +230,16 @@ impl MassModel {
                 reason: "every coefficient of the mass model must be finite",
             });
         }
-        if self.refresh(platform) != *self {
+        if self.arm_length != model.params.geometry.b {
+            return Err(Error::Parameter {
+                key,
+                limb: None,
+                value: self.arm_length,
+                reason: "the mass model's arm_length [m] is not this robot's geometry.b (a mass \
+                         model of another robot)",
+            });
+        }
+        if self.refresh(&model.platform) != *self {
             return Err(Error::Parameter {
                 key,
                 limb: None,

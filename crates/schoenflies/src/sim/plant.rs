@@ -201,7 +201,7 @@ impl TaskSpacePlant {
                 "must be between 1 and 1000 RK4 steps per control period",
             ));
         }
-        mass.check_for(&model.platform, "plant")?;
+        mass.check_for(model, "plant")?;
         let f = &friction;
         let bad = f
             .viscous
