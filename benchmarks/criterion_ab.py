@@ -1,4 +1,4 @@
-"""Criterion benchmarks of two builds side by side, run alternately (A, B, A, B, ...) so that a
+"""Criterion benchmarks of two builds side by side, run alternately (A B, B A, ...) so that a
 shared machine's load hits both alike; prints per benchmark the best of the N medians of each
 build and their ratio B / A.
 
@@ -72,9 +72,11 @@ def main() -> None:
     best: dict[str, dict[str, float]] = {"a": {}, "b": {}}
     loads = []
     with tempfile.TemporaryDirectory() as scratch:
-        for _ in range(args.n):
+        for k in range(args.n):
             for a, b in zip(args.a, args.b, strict=True):
-                for side, exe in (("a", a), ("b", b)):
+                # A first in even rounds, B first in odd ones: no order bias.
+                order = (("a", a), ("b", b)) if k % 2 == 0 else (("b", b), ("a", a))
+                for side, exe in order:
                     for name, t in run(exe, args.seconds, args.filter, scratch).items():
                         best[side][name] = min(best[side].get(name, float("inf")), t)
                     loads.append(os.getloadavg()[0])
