@@ -85,6 +85,31 @@ pub fn det4(a: &Matrix4<f64>) -> f64 {
     s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0
 }
 
+/// The Jacobians from `J_x`, `J_theta`, the adjugate and determinant of `J_x` (`det != 0`).
+#[inline(always)]
+fn jacobians_from(
+    jx: Matrix4<f64>,
+    jtheta: Vector4<f64>,
+    adj: &Matrix4<f64>,
+    det: f64,
+) -> Jacobians {
+    // One division.
+    let jx_inv = adj * (1.0 / det);
+    let mut j = jx_inv;
+    for c in 0..N_LIMBS {
+        for r in 0..N_LIMBS {
+            j[(r, c)] *= jtheta[c];
+        }
+    }
+    Jacobians {
+        jx,
+        jtheta,
+        jx_inv,
+        j,
+        det_jx: det,
+    }
+}
+
 /// Singularity measures of one configuration (all dimensionless but `det_jx`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SingularityMeasures {
@@ -111,21 +136,21 @@ impl Model {
         let (adj, det) = adjugate_det(&jx);
         let jtheta = Vector4::from_fn(|i, _| geo.links[i].dot(&geo.tangents[i]));
         self.check_singular_parts(det, &jtheta, pose)?;
-        // One division: the checked det is far from zero.
-        let jx_inv = adj * (1.0 / det);
-        let mut j = jx_inv;
-        for c in 0..N_LIMBS {
-            for r in 0..N_LIMBS {
-                j[(r, c)] *= jtheta[c];
-            }
+        Ok(jacobians_from(jx, jtheta, &adj, det))
+    }
+
+    /// [`Model::jacobians_of`] without the robot's singularity thresholds, for
+    /// [`Model::usable`], whose own thresholds passed; `None` if `det J_x` is zero or not
+    /// finite (no inverse).
+    #[inline]
+    pub(crate) fn jacobians_unchecked(&self, geo: &LoopGeometry) -> Option<Jacobians> {
+        let jx = self.jx(geo);
+        let (adj, det) = adjugate_det(&jx);
+        if !(det != 0.0 && det.is_finite()) {
+            return None;
         }
-        Ok(Jacobians {
-            jx,
-            jtheta,
-            jx_inv,
-            j,
-            det_jx: det,
-        })
+        let jtheta = Vector4::from_fn(|i, _| geo.links[i].dot(&geo.tangents[i]));
+        Some(jacobians_from(jx, jtheta, &adj, det))
     }
 
     /// Jacobians at `pose` (inverse geometry in `mode` first).

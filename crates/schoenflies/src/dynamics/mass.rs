@@ -261,10 +261,9 @@ impl MassModel {
             });
         }
         if self.refresh(&model.platform) != *self {
-            return Err(Error::Parameter {
+            return Err(Error::Invalid {
                 key,
                 limb: None,
-                value: f64::NAN,
                 reason: "the mass model's pose-space terms are not those of this robot's \
                          platform transmission (built for another robot, or coefficients edited \
                          without MassModel::refresh(&model.platform))",
