@@ -136,7 +136,9 @@ class Controller:
         forward geometry, warm-started at the previous call's, when omitted and the law needs
         it); ``pose_d``: the same for ``theta_d`` (only ``pd_feedforward`` reads it); ``t``
         [s]; ``period`` [s]: the step by which a law with state (the integral of
-        ``pid_computed_torque``) advances (0: it does not)."""
+        ``pid_computed_torque``) advances (0: it does not), with anti-windup from the previous
+        call's clipping. The core's ``sim::ControllerStep``, the same as ``sf_controller_step``
+        of the C ABI."""
     @property
     def saturation_counts(self) -> NDArray[np.uint64]: ...
     def reset(self) -> None: ...
