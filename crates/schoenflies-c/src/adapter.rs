@@ -12,7 +12,7 @@
 //! [`ControlStep`] adds the control period and the clock of the ABI.
 
 use nalgebra::Vector4;
-use schoenflies::control::{self, ControllerModel};
+use schoenflies::control::{self, Compensation, ControllerModel};
 use schoenflies::sim::{ControllerStep, Plant, TaskSpacePlant};
 use schoenflies::{Error, Friction, MassModel, Model, N_LIMBS};
 
@@ -40,20 +40,15 @@ impl ControlStep {
     /// `Error::Parameter` names `kp`, `kd`, `ki`, `lam`, ...; the torque limits by the
     /// actuator's check).
     pub fn new(model: &Model, spec: &ControllerSpec) -> CResult<ControlStep> {
-        let params = match spec.payload {
-            Some(p) => model.params.with_payload(p, "payload")?,
-            None => model.params,
+        // The spec's names are checked by its parser (spec.rs).
+        let compensation = match spec.friction {
+            "paper" => Compensation::Paper,
+            "params" => Compensation::Params,
+            _ => Compensation::None,
         };
-        let cmodel = ControllerModel {
-            model: *model,
-            mass: mass_model(&params, spec.model),
-            friction: match spec.friction {
-                "paper" => Friction::paper(0.0),
-                "params" => Friction::from_params(&params.friction, 0.0),
-                _ => Friction::none(),
-            },
-        };
-        let torque_max = spec.torque_limits.unwrap_or(params.limits.torque_max);
+        let cmodel =
+            ControllerModel::new(model, spec.payload, spec.model == "rigid", compensation)?;
+        let torque_max = spec.torque_limits.unwrap_or(model.params.limits.torque_max);
         let gains: Vec<(&str, f64)> = spec.gains().collect();
         let law = control::build(spec.law, &gains, &cmodel)?;
         Ok(ControlStep {

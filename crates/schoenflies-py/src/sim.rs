@@ -13,7 +13,7 @@ use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntyped
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyDictMethods, PyList};
-use schoenflies::control::{self, ControllerModel, LAWS};
+use schoenflies::control::{self, Compensation, ControllerModel, LAWS};
 use schoenflies::sim::{
     ActuatorConfig, BatchOptions, BatchRun, CartesianReference, ControllerStep, LawSpec, LogView,
     Metrics, OwnedLog, Plant, RunSpec, SensorConfig, SimConfig, SimSummary, StepReference,
@@ -120,15 +120,20 @@ impl Controller {
         torque_limits: Option<Vec<f64>>,
     ) -> PyResult<Self> {
         let m = model.inner;
-        let params = match payload {
-            Some(p) => m.params.with_payload(p, "payload").map_err(to_pyerr)?,
-            None => m.params,
+        let rigid = match mass_model {
+            "lumped" => false,
+            "rigid" => true,
+            other => {
+                return Err(parameter_error(
+                    "model",
+                    format!("model = {other:?}: expected \"lumped\" or \"rigid\""),
+                ))
+            }
         };
-        let mass = self::mass_model(&params, mass_model, "model")?;
-        let fr = match friction {
-            "paper" => Friction::paper(0.0),
-            "params" => Friction::from_params(&params.friction, 0.0),
-            "none" => Friction::none(),
+        let compensation = match friction {
+            "paper" => Compensation::Paper,
+            "params" => Compensation::Params,
+            "none" => Compensation::None,
             other => {
                 return Err(parameter_error(
                     "friction",
@@ -136,6 +141,7 @@ impl Controller {
                 ))
             }
         };
+        let cmodel = ControllerModel::new(&m, payload, rigid, compensation).map_err(to_pyerr)?;
         let mut g = Vec::with_capacity(gains.len());
         for (k, v) in gains.iter() {
             let key: String = k.extract()?;
@@ -144,12 +150,7 @@ impl Controller {
             })?;
             g.push((key, val));
         }
-        let torque_max = limits(torque_limits, params.limits.torque_max)?;
-        let cmodel = ControllerModel {
-            model: m,
-            mass,
-            friction: fr,
-        };
+        let torque_max = limits(torque_limits, m.params.limits.torque_max)?;
         let gv: Vec<(&str, f64)> = g.iter().map(|(k, v)| (k.as_str(), *v)).collect();
         let built = control::build(law, &gv, &cmodel).map_err(|e| law_error(e, law, &g))?;
         let step = ControllerStep::new(built, &m, torque_max).map_err(to_pyerr)?;

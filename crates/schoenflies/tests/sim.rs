@@ -744,3 +744,22 @@ fn controller_step_checks_its_inputs_and_counts_clipping() {
         })
     ));
 }
+
+/// The controller model of a robot with a payload: the mass model and friction of the robot
+/// with that payload (built by hand here); a payload outside the schema is named.
+#[test]
+fn controller_model_of_a_payload_is_the_robots_with_it() {
+    use schoenflies::control::Compensation;
+    let m = model();
+    let mut heavy = m.params;
+    heavy.mass.payload = 1.4;
+    let cm = ControllerModel::new(&m, Some(1.4), true, Compensation::Params).unwrap();
+    assert_eq!(cm.mass, MassModel::rigid(&heavy, Default::default()));
+    assert_eq!(cm.friction, Friction::from_params(&heavy.friction, 0.0));
+    let lumped = ControllerModel::new(&m, None, false, Compensation::Paper).unwrap();
+    assert_eq!(lumped, ControllerModel::paper(&m, 0.0));
+    assert!(matches!(
+        ControllerModel::new(&m, Some(-1.0), false, Compensation::None),
+        Err(Error::Parameter { key: "payload", .. })
+    ));
+}

@@ -153,6 +153,17 @@ pub struct ControllerModel {
     pub friction: Friction,
 }
 
+/// The friction a controller's model compensates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Compensation {
+    /// The paper's term `lambda (sin theta - sin theta_dot)` only.
+    Paper,
+    /// The robot's viscous and Coulomb friction plus that term.
+    Params,
+    /// None.
+    None,
+}
+
 impl ControllerModel {
     /// The paper's controller model (Eq. 24): lumped masses, `lambda (sin theta - sin theta_dot)`.
     pub fn paper(model: &Model, lambda: f64) -> ControllerModel {
@@ -161,6 +172,35 @@ impl ControllerModel {
             mass: MassModel::lumped(&model.params),
             friction: Friction::paper(lambda),
         }
+    }
+
+    /// The model a controller of `model`'s robot assumes: the robot with `payload` [kg] if given
+    /// (`Error::Parameter` key `payload` outside the schema's range), its lumped or (`rigid`)
+    /// rigid mass model, and `compensation` (with `lambda = 0`: a law sets its own from its
+    /// gain `lam`). The one constructor behind `_core.Controller` and `sf_controller_new`.
+    pub fn new(
+        model: &Model,
+        payload: Option<f64>,
+        rigid: bool,
+        compensation: Compensation,
+    ) -> Result<ControllerModel> {
+        let params = match payload {
+            Some(p) => model.params.with_payload(p, "payload")?,
+            None => model.params,
+        };
+        Ok(ControllerModel {
+            model: *model,
+            mass: if rigid {
+                MassModel::rigid(&params, Default::default())
+            } else {
+                MassModel::lumped(&params)
+            },
+            friction: match compensation {
+                Compensation::Paper => Friction::paper(0.0),
+                Compensation::Params => Friction::from_params(&params.friction, 0.0),
+                Compensation::None => Friction::none(),
+            },
+        })
     }
 
     /// `M`, `C theta_dot`, `G` at the measured state, with the given kinematics or computed.
