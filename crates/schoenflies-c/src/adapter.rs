@@ -19,10 +19,10 @@ use schoenflies::{Error, Friction, MassModel, Model, N_LIMBS};
 use crate::spec::{ControllerSpec, PlantSpec};
 use crate::status::{CError, CResult};
 
-fn mass_model(params: &schoenflies::RobotParams, name: &str) -> MassModel {
+fn mass_model(model: &Model, name: &str) -> MassModel {
     match name {
-        "rigid" => MassModel::rigid(params, Default::default()),
-        _ => MassModel::lumped(params),
+        "rigid" => MassModel::rigid(model, Default::default()),
+        _ => MassModel::lumped(model),
     }
 }
 
@@ -127,17 +127,17 @@ impl SimPlant {
     ) -> CResult<SimPlant> {
         finite4("pose", pose)?;
         finite4("pose_dot", pose_dot)?;
-        let params = match spec.payload {
-            Some(p) => model.params.with_payload(p, "payload")?,
-            None => model.params,
+        let loaded = match spec.payload {
+            Some(p) => model.with_payload(p, "payload")?,
+            None => *model,
         };
         let friction = match spec.friction {
-            "params" => Friction::from_params(&params.friction, 0.0),
+            "params" => Friction::from_params(&loaded.params.friction, 0.0),
             _ => Friction::none(),
         };
         let mut plant = TaskSpacePlant::new(
             model,
-            mass_model(&params, spec.model),
+            mass_model(&loaded, spec.model),
             friction,
             spec.substeps,
         )?;
