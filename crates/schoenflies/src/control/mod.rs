@@ -30,7 +30,7 @@ use crate::config::Configuration;
 use crate::dynamics::{Friction, MassModel};
 use crate::error::{Error, Result};
 use crate::kinematics::Model;
-use crate::params::N_LIMBS;
+use crate::params::{RobotParams, N_LIMBS};
 
 mod computed_torque;
 mod pd;
@@ -184,10 +184,12 @@ impl ControllerModel {
         rigid: bool,
         compensation: Compensation,
     ) -> Result<ControllerModel> {
-        let loaded = match payload {
-            Some(p) => model.with_payload(p, "payload")?,
-            None => *model,
-        };
+        // The robot with the payload: only its masses change (as `Model::with_payload`, which
+        // lives above this module in model.rs).
+        let mut loaded = *model;
+        if let Some(p) = payload {
+            loaded.params = RobotParams::with_payload(&model.params, p, "payload")?;
+        }
         Ok(ControllerModel {
             model: *model,
             mass: if rigid {
