@@ -87,6 +87,12 @@ pub struct MassModel {
     pub pose_mass: Matrix4<f64>,
     /// Pose-space gravity gradient `dV/dpose = g (H_s^T m_s + H_c^T m_c) e_z` (derived).
     pub pose_gravity: Vector4<f64>,
+    /// `pose_mass` plus the pose part of the distal-link midpoints,
+    /// `sum_i m_mid,i / 4 P_i^T P_i` with `P_i = dC_i/dpose` (derived): the constant matrix
+    /// the assembly projects once (`docs/model.md`).
+    pub projected_mass: Matrix4<f64>,
+    /// `pose_gravity` plus the midpoints' `sum_i m_mid,i g / 2 P_i^T e_z` (derived).
+    pub projected_gravity: Vector4<f64>,
 }
 
 impl MassModel {
@@ -181,12 +187,14 @@ impl MassModel {
             arm_length: params.geometry.b,
             pose_mass: Matrix4::zeros(),
             pose_gravity: Vector4::zeros(),
+            projected_mass: Matrix4::zeros(),
+            projected_gravity: Vector4::zeros(),
         }
     }
 
-    /// Recompute the derived pose-space terms (`pose_mass`, `pose_gravity`) for the
-    /// transmission `platform` (the robot's [`Model::platform`]) after editing the
-    /// coefficients.
+    /// Recompute the derived pose-space terms (`pose_mass`, `pose_gravity`,
+    /// `projected_mass`, `projected_gravity`) for the transmission `platform` (the robot's
+    /// [`Model::platform`]) after editing the coefficients.
     #[must_use]
     pub fn refresh(mut self, platform: &Platform) -> MassModel {
         let (ms, mc) = (self.slider_mass, self.carrier_mass);
@@ -197,14 +205,28 @@ impl MassModel {
         // V = g (m_s z_s + m_c z_c): the gradient is g (m_s H_s + m_c H_c)^T e_z.
         let gz = self.gravity;
         self.pose_gravity = Vector4::from_fn(|c, _| gz * (ms * hs[(2, c)] + mc * hc[(2, c)]));
+        // The midpoint velocity is (Bdot_i + P_i pose_dot) / 2: its P_i part is constant in
+        // pose space, like the sub-platforms'.
+        let (mut wp, mut gp) = (w, self.pose_gravity);
+        for i in 0..N_LIMBS {
+            let mid = self.link_mid_mass[i];
+            if mid != 0.0 {
+                let p = platform.joint_jacobian(i);
+                wp += (0.25 * mid) * p.tr_mul(&p);
+                gp += (0.5 * mid * gz) * p.row(2).transpose();
+            }
+        }
+        self.projected_mass = wp;
+        self.projected_gravity = gp;
         self
     }
 
-    /// `Error::Parameter` with key `key` unless every coefficient is finite and the derived
-    /// terms are those of `platform` (the robot's transmission): a mass model built for a robot
-    /// with another transmission, or edited without [`MassModel::refresh`], is refused rather
-    /// than simulated with stale pose-space terms. The plant and the control laws call it.
-    pub fn check_for(&self, platform: &Platform, key: &'static str) -> Result<()> {
+    /// `Error::Parameter` with key `key` unless this is a mass model of `model`: every
+    /// coefficient finite, `arm_length` the model's `geometry.b` and the derived terms those of
+    /// its transmission (`model.platform`). A mass model built for a robot with another arm
+    /// length or transmission, or edited without [`MassModel::refresh`], is refused rather
+    /// than simulated with stale terms. The plant and the control laws call it.
+    pub fn check_for(&self, model: &Model, key: &'static str) -> Result<()> {
         let scalars = [
             self.slider_mass,
             self.carrier_mass,
@@ -229,7 +251,16 @@ impl MassModel {
                 reason: "every coefficient of the mass model must be finite",
             });
         }
-        if self.refresh(platform) != *self {
+        if self.arm_length != model.params.geometry.b {
+            return Err(Error::Parameter {
+                key,
+                limb: None,
+                value: self.arm_length,
+                reason: "the mass model's arm_length [m] is not this robot's geometry.b (a mass \
+                         model of another robot)",
+            });
+        }
+        if self.refresh(&model.platform) != *self {
             return Err(Error::Parameter {
                 key,
                 limb: None,
@@ -257,5 +288,31 @@ impl MassModel {
     #[inline]
     pub fn arm_moment(&self, i: usize) -> f64 {
         self.com_mass[i] * self.com_distance[i] + self.elbow_mass[i] * self.arm_length
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn projected_mass_has_the_structure_the_assembly_uses() {
+        // The assembly reads W' = [a I_3, v; v^T, w] from five entries: it must be exactly that.
+        for name in ["prototype", "i4l"] {
+            let m = Model::new(crate::params::RobotParams::builtin(name).unwrap()).unwrap();
+            for mm in [
+                MassModel::lumped(&m),
+                MassModel::rigid(&m, RigidOptions::default()),
+            ] {
+                let w = mm.projected_mass;
+                assert_eq!(w, w.transpose(), "{name}");
+                assert!(w[(0, 0)] > 0.0 && w[(1, 1)] == w[(0, 0)] && w[(2, 2)] == w[(0, 0)]);
+                assert_eq!([w[(0, 1)], w[(0, 2)], w[(1, 2)]], [0.0; 3], "{name}");
+                assert_eq!(
+                    mm.pose_mass.upper_triangle(),
+                    mm.pose_mass.lower_triangle().transpose()
+                );
+            }
+        }
     }
 }
