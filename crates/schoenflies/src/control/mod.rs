@@ -28,7 +28,7 @@ use crate::config::Configuration;
 use crate::dynamics::{Friction, MassModel};
 use crate::error::{Error, Result};
 use crate::kinematics::Model;
-use crate::params::N_LIMBS;
+use crate::params::{RobotParams, N_LIMBS};
 
 mod computed_torque;
 mod pd;
@@ -151,6 +151,17 @@ pub struct ControllerModel {
     pub friction: Friction,
 }
 
+/// The friction a controller's model compensates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Compensation {
+    /// The paper's term `lambda (sin theta - sin theta_dot)` only.
+    Paper,
+    /// The robot's viscous and Coulomb friction plus that term.
+    Params,
+    /// None.
+    None,
+}
+
 impl ControllerModel {
     /// The paper's controller model (Eq. 24): lumped masses, `lambda (sin theta - sin theta_dot)`.
     pub fn paper(model: &Model, lambda: f64) -> ControllerModel {
@@ -159,6 +170,37 @@ impl ControllerModel {
             mass: MassModel::lumped(model),
             friction: Friction::paper(lambda),
         }
+    }
+
+    /// The model a controller of `model`'s robot assumes: the robot with `payload` [kg] if given
+    /// (`Error::Parameter` key `payload` outside the schema's range), its lumped or (`rigid`)
+    /// rigid mass model, and `compensation` (with `lambda = 0`: a law sets its own from its
+    /// gain `lam`). The one constructor behind `_core.Controller` and `sf_controller_new`.
+    pub fn new(
+        model: &Model,
+        payload: Option<f64>,
+        rigid: bool,
+        compensation: Compensation,
+    ) -> Result<ControllerModel> {
+        // The robot with the payload: only its masses change (as `Model::with_payload`, which
+        // lives above this module in model.rs).
+        let mut loaded = *model;
+        if let Some(p) = payload {
+            loaded.params = RobotParams::with_payload(&model.params, p, "payload")?;
+        }
+        Ok(ControllerModel {
+            model: *model,
+            mass: if rigid {
+                MassModel::rigid(&loaded, Default::default())
+            } else {
+                MassModel::lumped(&loaded)
+            },
+            friction: match compensation {
+                Compensation::Paper => Friction::paper(0.0),
+                Compensation::Params => Friction::from_params(&loaded.params.friction, 0.0),
+                Compensation::None => Friction::none(),
+            },
+        })
     }
 
     /// `M`, `C theta_dot`, `G` and the friction compensation `f` [N m] at the measured state,
