@@ -147,7 +147,7 @@ pub enum Error {
         sample: At,
         mode: crate::mode::Mode,
     },
-    /// The joint-space mass matrix `M(theta)` failed its Cholesky factorisation (not positive
+    /// The joint-space mass matrix `M(theta)` failed its `L D L^T` factorisation (not positive
     /// definite: a negative mass or inertia in the mass model, or a non-finite state).
     #[error(
         "mass matrix M(theta) is not positive definite{sample} (pose ({:.6} m, {:.6} m, {:.6} m, {:.6} rad)); \

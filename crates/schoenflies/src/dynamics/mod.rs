@@ -397,5 +397,22 @@ mod tests {
             .forward_dynamics(&mm, &Friction::none(), &cfg, &z, &z)
             .unwrap_err();
         assert!(matches!(e, Error::NotPositiveDefinite { .. }), "{e}");
+        // The message names the pose (its z of home, to the digits printed).
+        let z_home = format!("{:.4}", model.home[2]);
+        assert!(e.to_string().contains(&z_home), "{e} (home z {z_home})");
+        // The solve itself: a non-positive pivot, also a NaN one, is refused.
+        let pose = Vector4::new(0.1, 0.2, 0.3, 0.4);
+        let mut m = Matrix4::identity();
+        m[(2, 2)] = -1.0;
+        assert!(solve_mass(&m, &z, &pose).is_err());
+        m[(2, 2)] = f64::NAN;
+        assert!(solve_mass(&m, &z, &pose).is_err());
+        // And a positive-definite one solves: M x = rhs to rounding.
+        let a = Matrix4::new(
+            4.0, 1.0, 0.5, 0.2, 1.0, 3.0, 0.3, 0.1, 0.5, 0.3, 2.0, 0.4, 0.2, 0.1, 0.4, 1.5,
+        );
+        let rhs = Vector4::new(1.0, -2.0, 0.5, 3.0);
+        let x = solve_mass(&a, &rhs, &pose).unwrap();
+        assert!((a * x - rhs).amax() < 1e-14);
     }
 }

@@ -364,6 +364,7 @@ impl TaskSpacePlant {
         }
         let (mut pose, mut pose_dot) = (self.pose, self.pose_dot);
         for j in 0..self.substeps {
+            debug_assert!(pose == self.pose && pose_dot == self.pose_dot);
             let ts = t + j as f64 * h;
             let fail = |e| diverged(e, ts, 0);
             // The points are used in place (each is about 1 kB): no copies per stage.
@@ -410,16 +411,15 @@ impl TaskSpacePlant {
                 });
             }
             // The next step's (and the next sample's) first stage: always a configuration.
-            match self.point(&pose, &pose_dot, true) {
-                Ok(p) => self.point = Some(p),
-                Err(e) => {
-                    self.point = None;
-                    return Err(diverged(e, ts + h, 0));
-                }
-            }
+            // The state and its point advance together, substep by substep: after a failure
+            // the plant holds the last state it reached, consistent with its point.
+            let p = self
+                .point(&pose, &pose_dot, true)
+                .map_err(|e| diverged(e, ts + h, 0))?;
+            self.point = Some(p);
+            self.pose = pose;
+            self.pose_dot = pose_dot;
         }
-        self.pose = pose;
-        self.pose_dot = pose_dot;
         Ok(())
     }
 
@@ -520,5 +520,41 @@ impl Plant for TaskSpacePlant {
 
     fn rhs_evaluations(&self) -> usize {
         self.rhs
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::RobotParams;
+
+    #[test]
+    fn a_divergence_inside_a_call_leaves_the_last_state_reached() {
+        // Four substeps per call and a torque that throws the platform out of reach: the
+        // failing call had advanced some substeps; the plant reports the last state it reached,
+        // its angles and configuration those of its pose.
+        let model = Model::new(RobotParams::prototype()).unwrap();
+        let mass = MassModel::rigid(&model, Default::default());
+        let mut plant = TaskSpacePlant::new(&model, mass, Friction::none(), 4).unwrap();
+        plant.reset(0.0, &model.home, &Vector4::zeros()).unwrap();
+        let tau = Vector4::new(40.0, -40.0, 40.0, -40.0);
+        let (period, mut before) = (0.004, plant.state());
+        let err = (0..10_000)
+            .find_map(|k| {
+                before = plant.state();
+                plant.step(k as f64 * period, period, &tau).err()
+            })
+            .expect("the torque drives the plant out of reach");
+        assert!(matches!(err, Error::Diverged { .. }), "{err}");
+        let s = plant.state();
+        assert_ne!(
+            s.pose, before.pose,
+            "the failure came in the call's first substep"
+        );
+        let theta = model
+            .inverse_kinematics(&s.pose, model.params.mode)
+            .unwrap();
+        assert!((theta - s.theta).amax() < 1e-12, "{theta} vs {}", s.theta);
+        assert_eq!(plant.configuration().unwrap().pose(), &s.pose);
     }
 }
