@@ -577,3 +577,24 @@ def test_cli_excite_and_identify(tmp_path) -> None:
     assert proc.returncode == 2
     assert proc.stderr.startswith("error: ") and "missing column" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_random_states_pass_the_core_usability_check(name: str) -> None:
+    """random_states keeps only poses the core's `usable` accepts with a 10x singularity
+    margin; checked here independently: forward kinematics of the returned angles gives a pose
+    whose inverse kinematics closes, whose measures clear 10x the thresholds, and whose joints
+    lie within the robot file's limits."""
+    robot = sf.Robot.builtin(name)
+    theta, _, _ = random_states(robot, 60, np.random.default_rng(3))
+    assert theta.shape == (60, 4)
+    pose = robot.forward_kinematics(theta)
+    np.testing.assert_allclose(robot.inverse_kinematics(pose), theta, atol=1e-9)
+    m = robot.singularity_measures(pose)
+    thr = robot.singularity_thresholds
+    assert np.all(np.abs(m["det_jx_normalized"]) > 10 * thr["parallel"])
+    assert np.all(m["min_jtheta_normalized"] > 10 * thr["serial"])
+    lo, hi = robot.joint_limits
+    assert np.all((theta >= lo) & (theta <= hi))
+    with pytest.raises(ParameterError, match="usable poses"):
+        random_states(robot, 5, np.random.default_rng(0), half_widths=[5.0, 5.0, 5.0, 0.0])

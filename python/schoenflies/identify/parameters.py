@@ -306,8 +306,8 @@ def random_states(
     robot: Robot, n: int, rng: np.random.Generator, *, half_widths: ArrayLike | None = None
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """``n`` random joint states (theta, theta_dot, theta_ddot) at poses drawn around
-    ``robot.home`` (default box +-(80, 40, 60) mm, +-60 deg), kept where the inverse geometry
-    exists and both singularity measures are above 10 times their thresholds."""
+    ``robot.home`` (default box +-(80, 40, 60) mm, +-60 deg), kept where the core's
+    :meth:`Robot.usable` passes with 10 times the singularity thresholds."""
     hw = np.array([0.08, 0.04, 0.06, np.radians(60.0)] if half_widths is None else half_widths)
     thr = robot.singularity_thresholds
     poses: list[FloatArray] = []
@@ -315,21 +315,14 @@ def random_states(
     while sum(len(p) for p in poses) < n and tries < 20:
         tries += 1
         cand = robot.home + rng.uniform(-1.0, 1.0, (2 * n, 4)) * hw
-        ok = np.ones(len(cand), bool)
-        theta = np.zeros((len(cand), 4))
-        for k, x in enumerate(cand):
-            try:
-                theta[k] = robot.inverse_kinematics(x)
-            except ValueError:
-                ok[k] = False
-        cand, theta = cand[ok], theta[ok]
-        if len(cand):
-            m = robot.singularity_measures(cand)
-            good = (np.abs(m["det_jx_normalized"]) > 10 * thr["parallel"]) & (
-                m["min_jtheta_normalized"] > 10 * thr["serial"]
-            )
-            poses.append(theta[good])
-    theta = np.concatenate(poses)[:n]
+        # The core's one usability check, with 10 times the singularity thresholds as margin
+        # (random samples: no jump limit between them).
+        ok = robot.usable(
+            cand, parallel=10 * thr["parallel"], serial=10 * thr["serial"], max_jump=np.inf
+        ).usable
+        if ok.any():
+            poses.append(np.atleast_2d(robot.inverse_kinematics(cand[ok])))
+    theta = np.concatenate(poses)[:n] if poses else np.zeros((0, 4))
     if len(theta) < n:
         raise ParameterError(
             f"found only {len(theta)} usable poses around home for the base-parameter analysis",
