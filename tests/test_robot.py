@@ -366,3 +366,25 @@ def test_platform_functions_reject_bad_input(robot, call):
         call(robot, bad)
     with pytest.raises(sf.ParameterError, match=r"shape \(4,\) or \(N, 4\)"):
         call(robot, np.zeros(3))
+
+
+def test_elbow_velocities_match_finite_differences(robots: sf.Robot) -> None:
+    """The core's Bdot_i = theta_dot_i t_i against central differences of the elbows B_i
+    along a pose path moving with pose_dot (theta_dot from the core's J, i.e. d theta/dt);
+    bad inputs get the project's errors."""
+    pose = robots.home + np.array([0.02, -0.01, 0.015, 0.3])
+    pose_dot = np.array([0.3, -0.2, 0.1, 2.0])
+    _, theta_dot, _ = robots.joint_reference(pose, pose_dot, np.zeros(4))
+    h = 1e-6
+    _, b_plus, _ = robots.loop_geometry(pose + h * pose_dot)
+    _, b_minus, _ = robots.loop_geometry(pose - h * pose_dot)
+    fd = (b_plus - b_minus) / (2 * h)
+    v = robots.elbow_velocities(pose, theta_dot)
+    assert v.shape == (4, 3)
+    np.testing.assert_allclose(v, fd, atol=1e-7)
+    batch = robots.elbow_velocities(np.stack([pose, pose]), np.stack([theta_dot, 2 * theta_dot]))
+    np.testing.assert_allclose(batch[1], 2 * v, rtol=1e-14)
+    with pytest.raises(sf.ParameterError, match="theta_dot"):
+        robots.elbow_velocities(np.stack([pose, pose]), theta_dot[None])
+    with pytest.raises(sf.SchoenfliesError, match="theta_dot"):
+        robots.elbow_velocities(pose, [np.nan, 0.0, 0.0, 0.0])

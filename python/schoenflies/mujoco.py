@@ -484,12 +484,12 @@ class MujocoPlant:
         d.qpos[self._q_screw] = self.robot.slider_travel(p)
         d.qvel[self._v_screw] = self.robot.slider_travel_rate(pd)
         cdots = self.robot.platform_joint_velocities(pd)
+        bdots = self.robot.elbow_velocities(p, theta_dot)
         for i in range(4):
             arm = geo.frames[i] @ _rz(float(theta[i]))
             u = geo.frames[i][:, 2]
             n = (joints[i] - elbows[i]) / geo.link
-            bdot = theta_dot[i] * np.cross(u, elbows[i] - geo.base[i])
-            omega = np.cross(n, cdots[i] - bdot) / geo.link  # rod rate, no spin [rad/s]
+            omega = np.cross(n, cdots[i] - bdots[i]) / geo.link  # rod rate, no spin [rad/s]
             for k in range(2):
                 r0 = self._rod_quat0[i][k]
                 ball = _align_x(r0.T @ (arm.T @ n))  # rotation within the rod's ref frame

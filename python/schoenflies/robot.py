@@ -524,6 +524,16 @@ class Robot:
         a, b, c = chunked(self._model.loop_geometry, (p,), self._mode(mode))
         return _out(a, single), _out(b, single), _out(c, single)
 
+    def elbow_velocities(
+        self, pose: ArrayLike, theta_dot: ArrayLike, mode: str | None = None
+    ) -> FloatArray:
+        """Elbow velocities ``Bdot_i = theta_dot_i u_i x (B_i - A_i)`` [m/s], shape ``(4, 3)``
+        (or ``(N, 4, 3)``), at ``pose`` with joint rates ``theta_dot`` [rad/s] (the core's loop
+        geometry)."""
+        p, single = as_batch(pose, "pose")
+        td, _ = as_batch(theta_dot, "theta_dot")
+        return _out(self._model.elbow_velocities(p, td, self._mode(mode)), single)
+
     def arm_distances(self, theta: ArrayLike) -> FloatArray:
         """Shortest distance between the proximal-arm segments of the pairs
         ``(1,2), (1,3), (1,4), (2,3), (2,4), (3,4)`` [m]."""

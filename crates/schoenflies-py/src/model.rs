@@ -545,6 +545,44 @@ impl Model {
         ))
     }
 
+    /// Elbow velocities `Bdot_i = theta_dot_i t_i` (N, 4, 3) [m/s] at each pose moving with
+    /// joint rates `theta_dot` (N, 4) [rad/s] (the core's loop geometry).
+    #[pyo3(signature = (pose, theta_dot, mode=None))]
+    fn elbow_velocities<'py>(
+        &self,
+        py: Python<'py>,
+        pose: PyReadonlyArray2<'py, f64>,
+        theta_dot: PyReadonlyArray2<'py, f64>,
+        mode: Option<&str>,
+    ) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let mode = self.mode(mode)?;
+        let pv = rows4(&pose, "pose")?;
+        let tv = rows4(&theta_dot, "theta_dot")?;
+        same_len(pv.nrows(), tv.nrows(), "theta_dot")?;
+        let m = &self.inner;
+        let out = py
+            .detach(|| -> Result<Array3<f64>, Error> {
+                let n = pv.nrows();
+                let mut o = Array3::zeros((n, 4, 3));
+                for k in 0..n {
+                    let p = row(&pv, k);
+                    let td = row(&tv, k);
+                    schoenflies::error::check_finite_at("theta_dot", td.as_slice(), k)?;
+                    let th = m.inverse_kinematics(&p, mode).map_err(|e| e.at_sample(k))?;
+                    let geo = m.loop_geometry(&p, &th);
+                    for i in 0..N_LIMBS {
+                        let v = geo.elbow_velocity(i, td[i]);
+                        for c in 0..3 {
+                            o[(k, i, c)] = v[c];
+                        }
+                    }
+                }
+                Ok(o)
+            })
+            .map_err(to_pyerr)?;
+        Ok(out.into_pyarray(py))
+    }
+
     /// Shortest distance between the proximal-arm segments of each pair in `arm_pairs()`,
     /// `(N, 6)` [m].
     fn arm_distances<'py>(

@@ -155,7 +155,7 @@ impl Model {
         let mut beta = Vector4::zeros();
         for i in 0..N_LIMBS {
             let ba = geo.elbows[i] - self.limbs[i].a;
-            let b_dot = geo.tangents[i] * theta_dot[i];
+            let b_dot = geo.elbow_velocity(i, theta_dot[i]);
             let c_dot = self.platform_joint_velocity(i, pose_dot);
             let rel = c_dot - b_dot;
             beta[i] = -theta_dot[i] * theta_dot[i] * geo.links[i].dot(&ba) - rel.norm_squared();

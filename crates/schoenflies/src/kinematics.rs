@@ -55,6 +55,15 @@ pub struct LoopGeometry {
     pub tangents: [Vector3<f64>; N_LIMBS],
 }
 
+impl LoopGeometry {
+    /// Elbow velocity `Bdot_i = theta_dot_i t_i` [m/s] of limb `i` at joint rate
+    /// `theta_dot_i` [rad/s].
+    #[inline(always)]
+    pub fn elbow_velocity(&self, i: usize, theta_dot_i: f64) -> Vector3<f64> {
+        self.tangents[i] * theta_dot_i
+    }
+}
+
 /// The inverse geometry's solution of one pose as half-angle pairs, `theta_i = 2 atan2(y_i,
 /// x_i)` ([`Model::half_angles`]): the sines and cosines of the angles follow without a
 /// trigonometric call, the angles themselves by one `atan2` each, only where needed.
@@ -113,6 +122,12 @@ impl Model {
     #[inline]
     pub fn arm_direction(&self, i: usize, theta: f64) -> Vector3<f64> {
         let (s, c) = crate::fastmath::sin_cos(theta);
+        self.arm_direction_sc(i, s, c)
+    }
+
+    /// [`Model::arm_direction`] from `sin theta`, `cos theta`: `e_i = R_i (c, s, 0)`.
+    #[inline(always)]
+    pub(crate) fn arm_direction_sc(&self, i: usize, s: f64, c: f64) -> Vector3<f64> {
         let r = &self.limbs[i].rot;
         Vector3::new(
             r[(0, 0)] * c + r[(0, 1)] * s,
@@ -124,7 +139,14 @@ impl Model {
     /// Elbow `B_i = A_i + b e_i(theta_i)` [m] (Eq. 1b).
     #[inline]
     pub fn elbow(&self, i: usize, theta: f64) -> Vector3<f64> {
-        self.limbs[i].a + self.params.geometry.b * self.arm_direction(i, theta)
+        let (s, c) = crate::fastmath::sin_cos(theta);
+        self.elbow_sc(i, s, c)
+    }
+
+    /// [`Model::elbow`] from `sin theta`, `cos theta` (the one spelling of Eq. 1b).
+    #[inline(always)]
+    pub(crate) fn elbow_sc(&self, i: usize, s: f64, c: f64) -> Vector3<f64> {
+        self.limbs[i].a + self.params.geometry.b * self.arm_direction_sc(i, s, c)
     }
 
     /// Platform joint `C_i` [m] (Eq. 1c), from the platform transmission.
@@ -220,25 +242,14 @@ impl Model {
             tangents: [Vector3::zeros(); N_LIMBS],
         };
         for i in 0..N_LIMBS {
-            // e_i = R_i (c, s, 0) and, as u_i = R_i e_z, t_i = b u_i x e_i = b R_i (-s, c, 0).
-            let r = &self.limbs[i].rot;
             let (s, c) = (sin[i], cos[i]);
-            let (r0, r1) = (r.column(0), r.column(1));
-            let e = Vector3::new(
-                r0.x * c + r1.x * s,
-                r0.y * c + r1.y * s,
-                r0.z * c + r1.z * s,
-            );
-            let bi = self.limbs[i].a + b * e;
+            let bi = self.elbow_sc(i, s, c);
             let ci = self.platform_joint(i, pose);
             geo.elbows[i] = bi;
             geo.joints[i] = ci;
             geo.links[i] = ci - bi;
-            geo.tangents[i] = Vector3::new(
-                b * (r1.x * c - r0.x * s),
-                b * (r1.y * c - r0.y * s),
-                b * (r1.z * c - r0.z * s),
-            );
+            // t_i = dB_i/dtheta_i = b u_i x e_i = b R_i (-s, c, 0) = b e_i(theta_i + pi/2).
+            geo.tangents[i] = b * self.arm_direction_sc(i, c, -s);
         }
         geo
     }
@@ -610,6 +621,34 @@ mod tests {
 
     fn model() -> Model {
         Model::new(RobotParams::prototype()).unwrap()
+    }
+
+    /// `loop_geometry` through `elbow_sc`/`arm_direction_sc` is bit for bit the former inline
+    /// spelling of `B_i` and `t_i` (kept here as the reference).
+    #[test]
+    fn loop_geometry_is_bitwise_the_inline_spelling() {
+        let m = model();
+        let pose = m.home + Vector4::new(0.02, -0.03, 0.01, 0.7);
+        let theta = m.inverse_kinematics(&pose, m.params.mode).unwrap();
+        let geo = m.loop_geometry(&pose, &theta);
+        let b = m.params.geometry.b;
+        for i in 0..N_LIMBS {
+            let (s, c) = crate::fastmath::sin_cos(theta[i]);
+            let r = &m.limbs[i].rot;
+            let (r0, r1) = (r.column(0), r.column(1));
+            let e = Vector3::new(
+                r0.x * c + r1.x * s,
+                r0.y * c + r1.y * s,
+                r0.z * c + r1.z * s,
+            );
+            let t = Vector3::new(
+                b * (r1.x * c - r0.x * s),
+                b * (r1.y * c - r0.y * s),
+                b * (r1.z * c - r0.z * s),
+            );
+            assert_eq!(geo.elbows[i], m.limbs[i].a + b * e);
+            assert_eq!(geo.tangents[i], t);
+        }
     }
 
     #[test]

@@ -226,3 +226,36 @@ fn fk_reports_failure_not_a_wrong_pose() {
         ));
     }
 }
+
+/// `loop_geometry` spells B_i through `Model::elbow` (one home): its elbows equal `elbow()` and
+/// the robot file's formula `A_i + b Rz(pan) Ry(tilt) (cos, sin, 0)`, its tangents the
+/// central differences of `elbow()` in theta_i, its links `C_i - B_i`.
+#[test]
+fn loop_geometry_elbows_and_tangents_match_the_robot_file_and_differences() {
+    for m in models() {
+        let pose = m.home + Vector4::new(0.03, -0.02, 0.01, 0.4);
+        let theta = m.inverse_kinematics(&pose, m.params.mode).unwrap();
+        let geo = m.loop_geometry(&pose, &theta);
+        let g = &m.params.geometry;
+        for i in 0..4 {
+            let lp = &m.params.limbs[i];
+            let (s, c) = theta[i].sin_cos();
+            let (st, ct) = lp.tilt.sin_cos();
+            let (sp, cp) = lp.pan.sin_cos();
+            let el = Vector3::new(ct * c, s, -st * c);
+            let e = Vector3::new(cp * el.x - sp * el.y, sp * el.x + cp * el.y, el.z);
+            let b_file = Vector3::from(lp.base) + g.b * e;
+            assert!((geo.elbows[i] - b_file).norm() < 1e-12, "limb {}", i + 1);
+            assert!((geo.elbows[i] - m.elbow(i, theta[i])).norm() < 1e-15);
+            let h = 1e-6;
+            let fd = (m.elbow(i, theta[i] + h) - m.elbow(i, theta[i] - h)) / (2.0 * h);
+            assert!(
+                (geo.tangents[i] - fd).norm() < 1e-8,
+                "limb {} tangent",
+                i + 1
+            );
+            assert_eq!(geo.links[i], geo.joints[i] - geo.elbows[i]);
+            assert!((geo.joints[i] - m.platform_joint(i, &pose)).norm() == 0.0);
+        }
+    }
+}

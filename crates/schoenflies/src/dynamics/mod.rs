@@ -237,7 +237,7 @@ impl Model {
                 * ((mm.com_mass[i] + mm.elbow_mass[i]) * lf.a.z + mm.arm_moment(i) * e_z);
             let mid = mm.link_mid_mass[i];
             if mid != 0.0 {
-                let b_dot = geo.tangents[i] * theta_dot[i];
+                let b_dot = geo.elbow_velocity(i, theta_dot[i]);
                 let c_dot = self.platform_joint_velocity(i, &pose_dot);
                 t += 0.5 * mid * (0.25 * (b_dot + c_dot).norm_squared());
                 v += mm.gravity * mid * 0.5 * (geo.elbows[i].z + geo.joints[i].z);
