@@ -388,3 +388,15 @@ def test_elbow_velocities_match_finite_differences(robots: sf.Robot) -> None:
         robots.elbow_velocities(np.stack([pose, pose]), theta_dot[None])
     with pytest.raises(sf.SchoenfliesError, match="theta_dot"):
         robots.elbow_velocities(pose, [np.nan, 0.0, 0.0, 0.0])
+
+
+def test_platform_gearing_follows_the_robot_files_axis(robots: sf.Robot) -> None:
+    """The core names the transmission from `platform.axis` of the robot file: vertical is the
+    seed's screw pair (Heli4-type), horizontal the rack and pinion (I4L-type)."""
+    axis = np.asarray(robots.params["platform.axis"], dtype=float)
+    pf = robots.platform
+    if abs(axis[2]) == 1.0:
+        assert (pf.gearing, pf.architecture) == ("screw pair", "Heli4-type")
+    else:
+        assert abs(axis[2]) < 1e-12
+        assert (pf.gearing, pf.architecture) == ("rack and pinion", "I4L-type")

@@ -428,12 +428,12 @@ def _f(v: float, nd: int = 3) -> str:
 
 
 def _transmission(robot: Robot) -> str:
-    """The platform transmission in words (from ``[platform]``)."""
-    axis = np.asarray(robot.params["platform.axis"], dtype=float)
-    if abs(axis[2]) > 1.0 - 1e-12:
-        return "screw pair along z (Heli4-type platform)"
-    ax = ", ".join(f"{v:g}" for v in axis)
-    return f"rack and pinion along ({ax}) (I4L-type platform)"
+    """The platform transmission in words (the core's ``Platform`` gearing and architecture)."""
+    pf = robot.platform
+    if pf.gearing == "screw pair":
+        return f"screw pair along z ({pf.architecture} platform)"
+    ax = ", ".join(f"{v:g}" for v in pf.axis)
+    return f"{pf.gearing} along ({ax}) ({pf.architecture} platform)"
 
 
 def _robot_name(s: dict[str, Any]) -> str:

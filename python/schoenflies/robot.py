@@ -129,6 +129,8 @@ class Platform:
     :meth:`Robot.slider_travel`, :meth:`Robot.slider_centre`, :meth:`Robot.platform_joints`."""
 
     kind: str
+    gearing: str  # "screw pair" (vertical axis) or "rack and pinion" (the core's)
+    architecture: str  # "Heli4-type" or "I4L-type"
     axis: FloatArray  # unit, base frame
     lead: float  # h / 2 pi [m/rad]
     offset: float  # [m]
@@ -324,6 +326,8 @@ class Robot:
         d = self._model.platform
         return Platform(
             kind=str(d["kind"]),
+            gearing=str(d["gearing"]),
+            architecture=str(d["architecture"]),
             axis=np.asarray(d["axis"]),
             lead=float(d["lead"]),
             offset=float(d["offset"]),

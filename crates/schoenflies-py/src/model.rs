@@ -128,6 +128,8 @@ impl Model {
         let pf = &self.inner.platform;
         let d = PyDict::new(py);
         d.set_item("kind", pf.kind.name())?;
+        d.set_item("gearing", pf.gearing())?;
+        d.set_item("architecture", pf.architecture())?;
         d.set_item(
             "axis",
             Array1::from_iter(pf.axis.iter().copied()).into_pyarray(py),

@@ -115,6 +115,32 @@ pub struct Platform {
 }
 
 impl Platform {
+    /// How the translating transmission gears `phi` to the slider's travel: `"screw pair"` for
+    /// a vertical axis (the Heli4-type platform), `"rack and pinion"` for any other axis (the
+    /// I4L-type platform).
+    pub fn gearing(&self) -> &'static str {
+        if self.is_screw() {
+            "screw pair"
+        } else {
+            "rack and pinion"
+        }
+    }
+
+    /// The architecture this transmission is the platform of: `"Heli4-type"` (screw pair) or
+    /// `"I4L-type"` (rack and pinion).
+    pub fn architecture(&self) -> &'static str {
+        if self.is_screw() {
+            "Heli4-type"
+        } else {
+            "I4L-type"
+        }
+    }
+
+    /// The axis is vertical (to 1e-12): a screw pair.
+    fn is_screw(&self) -> bool {
+        self.axis.z.abs() > 1.0 - 1e-12
+    }
+
     /// The transmission of `pp` with the platform joints at radius `r` [m], angle `g_i`
     /// [rad] about the platform centre, on the sub-platform `on[i]` (the axis is normalised;
     /// validation rejects one that is not a unit vector).
