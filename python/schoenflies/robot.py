@@ -172,6 +172,8 @@ class Platform:
     :meth:`Robot.slider_travel`, :meth:`Robot.slider_centre`, :meth:`Robot.platform_joints`."""
 
     kind: str
+    gearing: str  # "screw pair" (vertical axis) or "rack and pinion" (the core's)
+    architecture: str  # "Heli4-type" or "I4L-type"
     axis: FloatArray  # unit, base frame
     lead: float  # h / 2 pi [m/rad]
     offset: float  # [m]
@@ -367,6 +369,8 @@ class Robot:
         d = self._model.platform
         return Platform(
             kind=str(d["kind"]),
+            gearing=str(d["gearing"]),
+            architecture=str(d["architecture"]),
             axis=np.asarray(d["axis"]),
             lead=float(d["lead"]),
             offset=float(d["offset"]),
@@ -582,6 +586,16 @@ class Robot:
         p, single = as_batch(pose, "pose")
         a, b, c = chunked(self._model.loop_geometry, (p,), self._mode(mode))
         return _out(a, single), _out(b, single), _out(c, single)
+
+    def elbow_velocities(
+        self, pose: ArrayLike, theta_dot: ArrayLike, mode: str | None = None
+    ) -> FloatArray:
+        """Elbow velocities ``Bdot_i = theta_dot_i u_i x (B_i - A_i)`` [m/s], shape ``(4, 3)``
+        (or ``(N, 4, 3)``), at ``pose`` with joint rates ``theta_dot`` [rad/s] (the core's loop
+        geometry)."""
+        p, single = as_batch(pose, "pose")
+        td, _ = as_batch(theta_dot, "theta_dot")
+        return _out(self._model.elbow_velocities(p, td, self._mode(mode)), single)
 
     def arm_distances(self, theta: ArrayLike) -> FloatArray:
         """Shortest distance between the proximal-arm segments of the pairs
