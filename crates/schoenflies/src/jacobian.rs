@@ -6,6 +6,7 @@
 use nalgebra::{Matrix4, Vector3, Vector4};
 
 use crate::error::{check_finite, check_output, Result};
+pub use crate::fastmath::{adjugate_det, det4};
 use crate::kinematics::{LoopGeometry, Model};
 use crate::mode::{Mode, N_LIMBS};
 
@@ -22,67 +23,6 @@ pub struct Jacobians {
     pub j: Matrix4<f64>,
     /// `det J_x` [m^4 * (m/rad)] (its sign changes across a parallel singularity).
     pub det_jx: f64,
-}
-
-/// Adjugate and determinant of a 4x4 matrix (`inverse = adj / det`) by the Laplace expansion
-/// in the twelve 2x2 minors of its first two and last two rows: about half the products of
-/// the full cofactor expansion, the determinant a by-product.
-#[inline(always)]
-pub fn adjugate_det(a: &Matrix4<f64>) -> (Matrix4<f64>, f64) {
-    let m = |r: usize, c: usize| a[(r, c)];
-    let s0 = m(0, 0) * m(1, 1) - m(1, 0) * m(0, 1);
-    let s1 = m(0, 0) * m(1, 2) - m(1, 0) * m(0, 2);
-    let s2 = m(0, 0) * m(1, 3) - m(1, 0) * m(0, 3);
-    let s3 = m(0, 1) * m(1, 2) - m(1, 1) * m(0, 2);
-    let s4 = m(0, 1) * m(1, 3) - m(1, 1) * m(0, 3);
-    let s5 = m(0, 2) * m(1, 3) - m(1, 2) * m(0, 3);
-    let c5 = m(2, 2) * m(3, 3) - m(3, 2) * m(2, 3);
-    let c4 = m(2, 1) * m(3, 3) - m(3, 1) * m(2, 3);
-    let c3 = m(2, 1) * m(3, 2) - m(3, 1) * m(2, 2);
-    let c2 = m(2, 0) * m(3, 3) - m(3, 0) * m(2, 3);
-    let c1 = m(2, 0) * m(3, 2) - m(3, 0) * m(2, 2);
-    let c0 = m(2, 0) * m(3, 1) - m(3, 0) * m(2, 1);
-    let det = s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0;
-    #[rustfmt::skip]
-    let adj = Matrix4::new(
-        m(1, 1) * c5 - m(1, 2) * c4 + m(1, 3) * c3,
-        -m(0, 1) * c5 + m(0, 2) * c4 - m(0, 3) * c3,
-        m(3, 1) * s5 - m(3, 2) * s4 + m(3, 3) * s3,
-        -m(2, 1) * s5 + m(2, 2) * s4 - m(2, 3) * s3,
-        -m(1, 0) * c5 + m(1, 2) * c2 - m(1, 3) * c1,
-        m(0, 0) * c5 - m(0, 2) * c2 + m(0, 3) * c1,
-        -m(3, 0) * s5 + m(3, 2) * s2 - m(3, 3) * s1,
-        m(2, 0) * s5 - m(2, 2) * s2 + m(2, 3) * s1,
-        m(1, 0) * c4 - m(1, 1) * c2 + m(1, 3) * c0,
-        -m(0, 0) * c4 + m(0, 1) * c2 - m(0, 3) * c0,
-        m(3, 0) * s4 - m(3, 1) * s2 + m(3, 3) * s0,
-        -m(2, 0) * s4 + m(2, 1) * s2 - m(2, 3) * s0,
-        -m(1, 0) * c3 + m(1, 1) * c1 - m(1, 2) * c0,
-        m(0, 0) * c3 - m(0, 1) * c1 + m(0, 2) * c0,
-        -m(3, 0) * s3 + m(3, 1) * s1 - m(3, 2) * s0,
-        m(2, 0) * s3 - m(2, 1) * s1 + m(2, 2) * s0,
-    );
-    (adj, det)
-}
-
-/// Determinant of a 4x4 matrix by the Laplace expansion in 2x2 minors of its first two and
-/// last two rows (the determinant of [`adjugate_det`] without the adjugate).
-#[inline]
-pub fn det4(a: &Matrix4<f64>) -> f64 {
-    let m = |r: usize, c: usize| a[(r, c)];
-    let s0 = m(0, 0) * m(1, 1) - m(1, 0) * m(0, 1);
-    let s1 = m(0, 0) * m(1, 2) - m(1, 0) * m(0, 2);
-    let s2 = m(0, 0) * m(1, 3) - m(1, 0) * m(0, 3);
-    let s3 = m(0, 1) * m(1, 2) - m(1, 1) * m(0, 2);
-    let s4 = m(0, 1) * m(1, 3) - m(1, 1) * m(0, 3);
-    let s5 = m(0, 2) * m(1, 3) - m(1, 2) * m(0, 3);
-    let c5 = m(2, 2) * m(3, 3) - m(3, 2) * m(2, 3);
-    let c4 = m(2, 1) * m(3, 3) - m(3, 1) * m(2, 3);
-    let c3 = m(2, 1) * m(3, 2) - m(3, 1) * m(2, 2);
-    let c2 = m(2, 0) * m(3, 3) - m(3, 0) * m(2, 3);
-    let c1 = m(2, 0) * m(3, 2) - m(3, 0) * m(2, 2);
-    let c0 = m(2, 0) * m(3, 1) - m(3, 0) * m(2, 1);
-    s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0
 }
 
 /// The Jacobians from `J_x`, `J_theta`, the adjugate and determinant of `J_x` (`det != 0`).

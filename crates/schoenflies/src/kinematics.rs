@@ -426,14 +426,17 @@ impl Model {
                     jac[(i, c)] = 2.0 * row[c];
                 }
             }
-            let Some(dx) = jac.lu().solve(&(-f)) else {
+            // The Newton step by the adjugate (one division; Newton corrects its rounding).
+            let (adj, det) = crate::fastmath::adjugate_det(&jac);
+            let dx = adj * (-f) * (1.0 / det);
+            if det == 0.0 || !dx.iter().all(|v| v.is_finite()) {
                 return Err(Error::NoConvergence {
                     iterations,
                     residual: fnorm,
                     sample: At(None),
                     theta: [theta[0], theta[1], theta[2], theta[3]],
                 });
-            };
+            }
             // Backtracking on the max-norm of the residual.
             let mut step = 1.0;
             loop {
@@ -484,7 +487,7 @@ impl Model {
         geo: &LoopGeometry,
         pose: &Vector4<f64>,
     ) -> Result<()> {
-        self.check_singular_det(jx.determinant(), geo, pose)
+        self.check_singular_det(crate::fastmath::det4(jx), geo, pose)
     }
 
     /// [`Model::check_singular`] with `det J_x` already computed.
