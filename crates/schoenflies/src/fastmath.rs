@@ -13,6 +13,10 @@
 //! `tanh` (the smoothed Coulomb friction): Cephes' `tanh.c` - a 2/3 rational in `x^2` for
 //! `|x| <= 0.625`, `1 - 2 / (exp(2|x|) + 1)` above; tests compare it with `f64::tanh` to a
 //! few ulp.
+//!
+//! `adjugate_det` / `det4`: the adjugate and determinant of a 4x4 matrix by the Laplace
+//! expansion in 2x2 minors (the `J_x` inverse, the forward geometry's Newton step and its
+//! final singularity check); tests compare them with nalgebra's inverse and determinant.
 
 // The polynomial and reduction constants are quoted with the digits of their sources (fdlibm,
 // Cephes), more than an f64 holds.
