@@ -106,6 +106,9 @@ def test_replace_derives_a_validated_copy(robot):
     assert robot.params["inertia.payload"] == 1.0
     with pytest.raises(sf.ParameterError, match="unknown parameter `nope`"):
         robot.replace(nope=1.0)
+    # A leaf in mm without its section still gets the SI key to write.
+    with pytest.raises(sf.ParameterError, match=r"write `b = \.\.\.` in m \(`geometry\.b`"):
+        robot.replace(b_mm=300.0)
     with pytest.raises(sf.ParameterError, match=r"inertia\.payload") as ei:
         robot.replace(payload=-1.0)
     assert ei.value.key == "inertia.payload"

@@ -616,7 +616,8 @@ pub fn unknown_key_hint(key: &str) -> String {
     if let Some(s) = leaf.strip_suffix("_mm").and_then(|stem| {
         SCHEMA
             .iter()
-            .find(|s| s.section() == section && s.leaf() == stem)
+            // Without a section (`robot.replace(b_mm=...)`), the leaf of any section.
+            .find(|s| (section.is_empty() || s.section() == section) && s.leaf() == stem)
     }) {
         return format!(
             "robot files are SI: write `{} = ...` in {} (`{}`, the value in mm / 1000) instead",
@@ -829,6 +830,11 @@ mod tests {
         let h = unknown_key_hint("geometry.l_mm");
         assert!(
             h.contains("write `l = ...` in m") && h.contains("mm / 1000"),
+            "{h}"
+        );
+        let h = unknown_key_hint("b_mm");
+        assert!(
+            h.contains("write `b = ...` in m") && h.contains("`geometry.b`"),
             "{h}"
         );
         let h = unknown_key_hint("inertia.paylod");
