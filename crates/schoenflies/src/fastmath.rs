@@ -149,11 +149,10 @@ pub fn tanh(x: f64) -> f64 {
     x + x * s * (p / q)
 }
 
-/// Adjugate and determinant of a 4x4 matrix (`inverse = adj / det`) by the Laplace expansion
-/// in the twelve 2x2 minors of its first two and last two rows: about half the products of
-/// the full cofactor expansion, the determinant a by-product.
+/// The twelve 2x2 minors of a 4x4 matrix's first two rows (`s`) and last two rows (`c`), in
+/// the order of the Laplace expansion `det = s0 c5 - s1 c4 + s2 c3 + s3 c2 - s4 c1 + s5 c0`.
 #[inline(always)]
-pub fn adjugate_det(a: &Matrix4<f64>) -> (Matrix4<f64>, f64) {
+fn minors(a: &Matrix4<f64>) -> ([f64; 6], [f64; 6]) {
     let m = |r: usize, c: usize| a[(r, c)];
     let s0 = m(0, 0) * m(1, 1) - m(1, 0) * m(0, 1);
     let s1 = m(0, 0) * m(1, 2) - m(1, 0) * m(0, 2);
@@ -167,6 +166,16 @@ pub fn adjugate_det(a: &Matrix4<f64>) -> (Matrix4<f64>, f64) {
     let c2 = m(2, 0) * m(3, 3) - m(3, 0) * m(2, 3);
     let c1 = m(2, 0) * m(3, 2) - m(3, 0) * m(2, 2);
     let c0 = m(2, 0) * m(3, 1) - m(3, 0) * m(2, 1);
+    ([s0, s1, s2, s3, s4, s5], [c0, c1, c2, c3, c4, c5])
+}
+
+/// Adjugate and determinant of a 4x4 matrix (`inverse = adj / det`) by the Laplace expansion
+/// in the twelve 2x2 minors of its first two and last two rows: about half the products of
+/// the full cofactor expansion, the determinant a by-product.
+#[inline(always)]
+pub fn adjugate_det(a: &Matrix4<f64>) -> (Matrix4<f64>, f64) {
+    let m = |r: usize, c: usize| a[(r, c)];
+    let ([s0, s1, s2, s3, s4, s5], [c0, c1, c2, c3, c4, c5]) = minors(a);
     let det = s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0;
     #[rustfmt::skip]
     let adj = Matrix4::new(
@@ -194,19 +203,7 @@ pub fn adjugate_det(a: &Matrix4<f64>) -> (Matrix4<f64>, f64) {
 /// last two rows (the determinant of [`adjugate_det`] without the adjugate).
 #[inline]
 pub fn det4(a: &Matrix4<f64>) -> f64 {
-    let m = |r: usize, c: usize| a[(r, c)];
-    let s0 = m(0, 0) * m(1, 1) - m(1, 0) * m(0, 1);
-    let s1 = m(0, 0) * m(1, 2) - m(1, 0) * m(0, 2);
-    let s2 = m(0, 0) * m(1, 3) - m(1, 0) * m(0, 3);
-    let s3 = m(0, 1) * m(1, 2) - m(1, 1) * m(0, 2);
-    let s4 = m(0, 1) * m(1, 3) - m(1, 1) * m(0, 3);
-    let s5 = m(0, 2) * m(1, 3) - m(1, 2) * m(0, 3);
-    let c5 = m(2, 2) * m(3, 3) - m(3, 2) * m(2, 3);
-    let c4 = m(2, 1) * m(3, 3) - m(3, 1) * m(2, 3);
-    let c3 = m(2, 1) * m(3, 2) - m(3, 1) * m(2, 2);
-    let c2 = m(2, 0) * m(3, 3) - m(3, 0) * m(2, 3);
-    let c1 = m(2, 0) * m(3, 2) - m(3, 0) * m(2, 2);
-    let c0 = m(2, 0) * m(3, 1) - m(3, 0) * m(2, 1);
+    let ([s0, s1, s2, s3, s4, s5], [c0, c1, c2, c3, c4, c5]) = minors(a);
     s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0
 }
 
