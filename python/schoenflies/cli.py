@@ -632,6 +632,7 @@ def optimize(
             callback=cb,
             cycles=cycles,
         )
+        bar.update(task, completed=maxiter)  # the search may stop early on its tolerance
     scored = "one cycle from rest" if cycles == 1 else f"the last of {cycles} cycles"
     on_bound = res.on_bound()
     if as_json:
@@ -990,6 +991,7 @@ def excite(
             seed=seed,
             progress=lambda k, n: bar.update(task, completed=k),
         )
+        bar.update(task, completed=maxiter)  # SLSQP may converge in fewer iterations
     traj.to_csv(out)
     m = traj.meta
     console.print(
