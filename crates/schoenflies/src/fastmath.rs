@@ -211,15 +211,19 @@ pub fn det4(a: &Matrix4<f64>) -> f64 {
 mod tests {
     use super::*;
 
-    #[test]
-    fn matches_libm_tanh() {
-        let mut s = 0x1234_5678_9abc_def1u64;
-        let mut next = || {
+    /// Xorshift64 numbers uniform in [-1, 1) from `seed` (reproducible test inputs).
+    fn uniform(mut s: u64) -> impl FnMut() -> f64 {
+        move || {
             s ^= s << 13;
             s ^= s >> 7;
             s ^= s << 17;
             (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        }
+    }
+
+    #[test]
+    fn matches_libm_tanh() {
+        let mut next = uniform(0x1234_5678_9abc_def1u64);
         let mut worst = 0.0f64;
         for _ in 0..300_000 {
             let x = next() * 10f64.powf(3.0 * next() - 1.5);
@@ -252,13 +256,7 @@ mod tests {
 
     #[test]
     fn matches_libm_sin_cos() {
-        let mut s = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut next = uniform(0x2545_f491_4f6c_dd1du64);
         let mut worst = 0.0f64;
         for k in 0..400_000 {
             // Joint angles (-2 pi, 2 pi), then ever larger arguments up to 1e5.
@@ -288,13 +286,7 @@ mod tests {
     #[test]
     fn matches_libm_atan2() {
         let mut worst = 0.0f64;
-        let mut s = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut next = uniform(0x9e37_79b9_7f4a_7c15u64);
         for _ in 0..200_000 {
             let (y, x) = (
                 next() * 10f64.powf(4.0 * next()),
