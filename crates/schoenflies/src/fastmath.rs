@@ -11,8 +11,8 @@
 //! it with `f64::sin_cos` to 2 ulp of 1.
 //!
 //! `tanh` (the smoothed Coulomb friction): Cephes' `tanh.c` - a 2/3 rational in `x^2` for
-//! `|x| <= 0.625`, `1 - 2 / (exp(2|x|) + 1)` above; tests compare it with `f64::tanh` to a
-//! few ulp.
+//! `|x| <= 0.625`, `1 - 2 / (exp(2|x|) + 1)` above with Cephes' `exp.c` inline (no libm call
+//! in the friction law); tests compare it with `f64::tanh` to a few ulp.
 //!
 //! `adjugate_det` / `det4`: the adjugate and determinant of a 4x4 matrix by the Laplace
 //! expansion in 2x2 minors (the `J_x` inverse, the forward geometry's Newton step and its
@@ -126,7 +126,71 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     }
 }
 
-/// Hyperbolic tangent, within a few ulp of `f64::tanh`.
+/// [`sin_cos`] of four angles at once, bit for bit: one range check for all four, then the
+/// reduction, the polynomials and the quadrant selection branch-free in every lane (so they
+/// vectorise); libm per lane if any `|x| > 1e5` or is not finite.
+#[inline(always)]
+pub fn sin_cos4(x: &[f64; 4]) -> ([f64; 4], [f64; 4]) {
+    if !x.iter().all(|v| v.abs() <= 1e5) {
+        let mut s = [0.0; 4];
+        let mut c = [0.0; 4];
+        for i in 0..4 {
+            (s[i], c[i]) = sin_cos(x[i]);
+        }
+        return (s, c);
+    }
+    let mut sin = [0.0; 4];
+    let mut cos = [0.0; 4];
+    for i in 0..4 {
+        let k = x[i] * std::f64::consts::FRAC_2_PI + ROUNDER;
+        let quadrant = k.to_bits() & 3;
+        let n = k - ROUNDER;
+        let r = ((x[i] - n * PIO2_1) - n * PIO2_2) - n * PIO2_3;
+        let z = r * r;
+        let sp = 8.333_333_333_322_489_461_24e-3
+            + z * (-1.984_126_982_985_794_931_34e-4
+                + z * (2.755_731_370_707_006_767_89e-6
+                    + z * (-2.505_076_025_340_686_341_95e-8
+                        + z * 1.589_690_995_211_550_102_21e-10)));
+        let s = r + r * z * (-1.666_666_666_666_663_243_48e-1 + z * sp);
+        let cp = 4.166_666_666_666_660_190_37e-2
+            + z * (-1.388_888_888_887_410_957_49e-3
+                + z * (2.480_158_728_947_672_941_78e-5
+                    + z * (-2.755_731_435_139_066_330_35e-7
+                        + z * (2.087_572_321_298_174_827_90e-9
+                            + z * -1.135_964_755_778_819_482_65e-11))));
+        let hz = 0.5 * z;
+        let w = 1.0 - hz;
+        let c = w + (((1.0 - w) - hz) + z * z * cp);
+        // Quadrant q: (s, c), (c, -s), (-s, -c), (-c, s) - a swap for odd q, the sign of the
+        // sine for q = 2, 3 and of the cosine for q = 1, 2 (multiplying by -1 is exact).
+        let odd = quadrant & 1 == 1;
+        let (a, b) = if odd { (c, s) } else { (s, c) };
+        let sa = if quadrant & 2 != 0 { -1.0 } else { 1.0 };
+        let sb = if (quadrant + 1) & 2 != 0 { -1.0 } else { 1.0 };
+        sin[i] = a * sa;
+        cos[i] = b * sb;
+    }
+    (sin, cos)
+}
+
+/// Cephes `exp.c`: `ln 2` in two parts (`EXP_C1` exact in a few bits) and the numerator and
+/// denominator of its Pade form of `e^r`.
+const EXP_C1: f64 = 6.931_457_519_531_25e-1;
+const EXP_C2: f64 = 1.428_606_820_309_417_232_12e-6;
+const EXP_P: [f64; 3] = [
+    1.261_771_930_748_105_908_78e-4,
+    3.029_944_077_074_419_613_00e-2,
+    9.999_999_999_999_999_999_10e-1,
+];
+const EXP_Q: [f64; 4] = [
+    3.001_985_051_386_644_550_42e-6,
+    2.524_483_403_496_841_041_92e-3,
+    2.272_655_482_081_550_287_66e-1,
+    2.000_000_000_000_000_000_09,
+];
+
+/// Hyperbolic tangent, within a few ulp of `f64::tanh` (no libm call).
 #[inline(always)]
 pub fn tanh(x: f64) -> f64 {
     let a = x.abs();
@@ -135,7 +199,18 @@ pub fn tanh(x: f64) -> f64 {
             // 1 - 2 / (e^44 + 1) rounds to 1 (also for +-inf); NaN falls through below.
             return 1.0f64.copysign(x);
         }
-        let z = 1.0 - 2.0 / ((2.0 * a).exp() + 1.0);
+        // 1 - 2 / (e^2a + 1) with Cephes' exp (exp.c) inline, no libm call: 2a = n ln 2 + r,
+        // |r| <= ln 2 / 2, e^r = (q + p) / (q - p) (a 2/3 Pade form), so
+        // 2 / (e^2a + 1) = 2 (q - p) / (2^n (q + p) + (q - p)): one division, no cancellation.
+        let x2 = 2.0 * a;
+        let n = (x2 * std::f64::consts::LOG2_E + ROUNDER) - ROUNDER;
+        let r = (x2 - n * EXP_C1) - n * EXP_C2;
+        let rr = r * r;
+        let p = r * ((EXP_P[0] * rr + EXP_P[1]) * rr + EXP_P[2]);
+        let q = ((EXP_Q[0] * rr + EXP_Q[1]) * rr + EXP_Q[2]) * rr + EXP_Q[3];
+        // n is in [2, 64] here: 2^n from its exponent bits.
+        let two_n = f64::from_bits(((n as i64 + 1023) as u64) << 52);
+        let z = 1.0 - 2.0 * (q - p) / (two_n * (q + p) + (q - p));
         return z.copysign(x);
     }
     if !(a > 0.0) {
@@ -234,6 +309,16 @@ mod tests {
             worst <= 4.0 * f64::EPSILON,
             "worst relative error {worst:e}"
         );
+        // The inline-exp branch on its own, densely (where the argument is 0.625 to 22).
+        let mut worst = 0.0f64;
+        for k in 0..=400_000 {
+            let x = 0.625 + 21.375 * k as f64 / 400_000.0;
+            worst = worst.max((tanh(x) - x.tanh()).abs() / x.tanh());
+        }
+        assert!(
+            worst <= 2.0 * f64::EPSILON,
+            "worst relative error {worst:e}"
+        );
         for x in [
             0.0,
             -0.0,
@@ -281,6 +366,49 @@ mod tests {
         }
         assert!(sin_cos(f64::NAN).0.is_nan() && sin_cos(f64::INFINITY).1.is_nan());
         assert_eq!(sin_cos(0.0), (0.0, 1.0));
+    }
+
+    #[test]
+    fn sin_cos4_is_sin_cos_bit_for_bit() {
+        let mut next = uniform(0x0bad_cafe_f00d_1234u64);
+        let bits = |(s, c): (f64, f64)| (s.to_bits(), c.to_bits());
+        for k in 0..100_000 {
+            let scale = if k % 2 == 0 {
+                2.0 * PI
+            } else {
+                10f64.powf(5.5 * next().abs())
+            };
+            let x = [
+                next() * scale,
+                next() * scale,
+                next() * scale,
+                next() * scale,
+            ];
+            let (s, c) = sin_cos4(&x);
+            for i in 0..4 {
+                assert_eq!(bits((s[i], c[i])), bits(sin_cos(x[i])), "{x:?}");
+            }
+        }
+        let special = [
+            0.0,
+            -0.0,
+            PI,
+            -FRAC_PI_2,
+            1e5,
+            -1e5,
+            3e5,
+            f64::NAN,
+            f64::INFINITY,
+        ];
+        for w in special.windows(4) {
+            let x = [w[0], w[1], w[2], w[3]];
+            let (s, c) = sin_cos4(&x);
+            for i in 0..4 {
+                let r = sin_cos(x[i]);
+                assert!(s[i].to_bits() == r.0.to_bits() || (s[i].is_nan() && r.0.is_nan()));
+                assert!(c[i].to_bits() == r.1.to_bits() || (c[i].is_nan() && r.1.is_nan()));
+            }
+        }
     }
 
     #[test]

@@ -218,11 +218,8 @@ impl Model {
         pose: &Vector4<f64>,
         theta: &Vector4<f64>,
     ) -> (LoopGeometry, Vector4<f64>) {
-        let mut sin = Vector4::zeros();
-        let mut cos = Vector4::zeros();
-        for i in 0..N_LIMBS {
-            (sin[i], cos[i]) = crate::fastmath::sin_cos(theta[i]);
-        }
+        let (s, c) = crate::fastmath::sin_cos4(&[theta[0], theta[1], theta[2], theta[3]]);
+        let (sin, cos) = (Vector4::from(s), Vector4::from(c));
         (self.loop_geometry_sc(pose, &sin, &cos), sin)
     }
 

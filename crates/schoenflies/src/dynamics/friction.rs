@@ -63,7 +63,8 @@ impl Friction {
         if self.lambda == 0.0 {
             return self.torque_sin(theta, theta_dot);
         }
-        self.torque_sin(&theta.map(|x| crate::fastmath::sin_cos(x).0), theta_dot)
+        let (sin, _) = crate::fastmath::sin_cos4(&[theta[0], theta[1], theta[2], theta[3]]);
+        self.torque_sin(&Vector4::from(sin), theta_dot)
     }
 
     /// [`Friction::torque`] from `sin theta` instead of `theta` (the only way the angles enter).
@@ -73,18 +74,26 @@ impl Friction {
         sin_theta: &Vector4<f64>,
         theta_dot: &Vector4<f64>,
     ) -> Vector4<f64> {
-        let inv_scale = 1.0 / self.velocity_scale;
-        Vector4::from_fn(|i, _| {
-            let w = theta_dot[i];
-            let mut f = self.viscous[i] * w;
-            if self.coulomb[i] != 0.0 {
-                f += self.coulomb[i] * crate::fastmath::tanh(w * inv_scale);
+        // Term by term over the four joints (each loop vectorises; the sines of the rates in
+        // one four-lane call).
+        let mut f = [0.0f64; N_LIMBS];
+        for i in 0..N_LIMBS {
+            f[i] = self.viscous[i] * theta_dot[i];
+        }
+        if self.coulomb.iter().any(|&c| c != 0.0) {
+            let inv_scale = 1.0 / self.velocity_scale;
+            for i in 0..N_LIMBS {
+                f[i] += self.coulomb[i] * crate::fastmath::tanh(theta_dot[i] * inv_scale);
             }
-            if self.lambda != 0.0 {
-                f += self.lambda * (sin_theta[i] - crate::fastmath::sin_cos(w).0);
+        }
+        if self.lambda != 0.0 {
+            let w = [theta_dot[0], theta_dot[1], theta_dot[2], theta_dot[3]];
+            let (sin_w, _) = crate::fastmath::sin_cos4(&w);
+            for i in 0..N_LIMBS {
+                f[i] += self.lambda * (sin_theta[i] - sin_w[i]);
             }
-            f
-        })
+        }
+        Vector4::from(f)
     }
 
     /// True if every coefficient is zero (the law adds nothing).
