@@ -67,9 +67,23 @@ impl Model {
         kin: &Kinematics,
         theta_dot: &Vector4<f64>,
     ) -> DynamicsTerms {
+        let pose_dot = kin.jac.j * theta_dot;
+        self.assemble_moving(mm, kin, theta_dot, &pose_dot)
+    }
+
+    /// [`Model::assemble`] for a state whose platform velocity `pose_dot = J theta_dot` is
+    /// known (the plant's task-space state: `theta_dot` was computed from it).
+    #[inline(always)]
+    pub(crate) fn assemble_moving(
+        &self,
+        mm: &MassModel,
+        kin: &Kinematics,
+        theta_dot: &Vector4<f64>,
+        pose_dot: &Vector4<f64>,
+    ) -> DynamicsTerms {
         let (geo, jac) = (&kin.geo, &kin.jac);
         let j = &jac.j;
-        let pose_dot = j * theta_dot;
+        let pose_dot = *pose_dot;
         let beta = self.bias(geo, theta_dot, &pose_dot);
         // Pose acceleration at theta_ddot = 0: Jdot theta_dot.
         let pose_bias = jac.jx_inv * beta;
@@ -105,14 +119,6 @@ impl Model {
             wmul(&j.column(2).into_owned()),
             wmul(&j.column(3).into_owned()),
         ]);
-        let mut m = Matrix4::zeros();
-        for col in 0..N_LIMBS {
-            for r in 0..=col {
-                let x = j.column(r).dot(&wj.column(col));
-                m[(r, col)] = x;
-                m[(col, r)] = x;
-            }
-        }
         // The pose-space force of the velocity products: W' pose_bias, less the midpoints'
         // centripetal part P_i^T (theta_dot_i^2 (B_i - A_i)) m_mid,i / 4.
         let mut f = wmul(&pose_bias);
@@ -122,41 +128,73 @@ impl Model {
         let mut cross = [0.0f64; N_LIMBS];
         let mut g_own = [0.0f64; N_LIMBS];
         for i in 0..N_LIMBS {
-            let t = &geo.tangents[i];
-            // Arm-fixed masses: velocity along t_i theta_dot_i, so M_ii += I_i; their
-            // centripetal acceleration is normal to t_i, so no C term.
-            m[(i, i)] += mm.joint_inertia(i);
-            g_own[i] = grav * mm.arm_moment(i) * inv_b * t.z;
-            let mid = mm.link_mid_mass[i];
-            if mid != 0.0 {
-                // Jm = (P_i J + t_i e_i^T) / 2; with P_i^T P_i in W' the rest of
-                // m_mid Jm^T Jm is the symmetric (m_mid / 4)(e_i r^T + r e_i^T + |t_i|^2 e_i e_i^T),
-                // r = J^T P_i^T t_i.
-                let axi = self.platform.slider[i] * ax;
-                let q = mid * 0.25;
-                let ta = t.dot(&axi);
-                for col in 0..N_LIMBS {
-                    let r = t.x * j[(0, col)]
-                        + t.y * j[(1, col)]
-                        + t.z * j[(2, col)]
-                        + ta * j[(3, col)];
-                    m[(i, col)] += q * r;
-                    m[(col, i)] += q * r;
+            g_own[i] = grav * mm.arm_moment(i) * inv_b * geo.tangents[i].z;
+        }
+        // Distal-link midpoints: Jm_i = (P_i J + t_i e_i^T) / 2; with P_i^T P_i in W' the
+        // rest of m_mid Jm^T Jm is the symmetric
+        // q_i (e_i r_i^T + r_i e_i^T + |t_i|^2 e_i e_i^T), q_i = m_mid,i / 4,
+        // r_i = J^T u_i, u_i = P_i^T t_i = (t_i, s_i lead t_i . axis): the rows u_i^T J of
+        // `rt`, one 4x4 product by columns.
+        let mut q = [0.0f64; N_LIMBS];
+        let mut tt = [0.0f64; N_LIMBS];
+        let mut rt = Matrix4::zeros();
+        let mids = mm.link_mid_mass.iter().any(|&mid| mid != 0.0);
+        if mids {
+            let mut ut = Matrix4::zeros();
+            for i in 0..N_LIMBS {
+                let mid = mm.link_mid_mass[i];
+                if mid == 0.0 {
+                    continue;
                 }
-                m[(i, i)] += q * t.norm_squared();
+                let t = &geo.tangents[i];
+                let axi = self.platform.slider[i] * ax;
+                q[i] = mid * 0.25;
+                ut[(i, 0)] = t.x;
+                ut[(i, 1)] = t.y;
+                ut[(i, 2)] = t.z;
+                ut[(i, 3)] = t.dot(&axi);
+                tt[i] = q[i] * t.norm_squared();
                 // Bias of the midpoint: (Bddot_i + Cddot_i)/2 at theta_ddot = 0 with
                 // Bddot_i = -theta_dot_i^2 (B_i - A_i), Cddot_i = P_i pose_bias.
                 let w2 = theta_dot[i] * theta_dot[i];
                 let ba = geo.elbows[i] - self.limbs[i].a;
-                let qw = q * w2;
+                let qw = q[i] * w2;
                 f[0] -= qw * ba.x;
                 f[1] -= qw * ba.y;
                 f[2] -= qw * ba.z;
                 f[3] -= qw * axi.dot(&ba);
                 let pb = pose_bias.xyz() + axi * pose_bias[3];
-                cross[i] = q * t.dot(&(pb - w2 * ba));
+                cross[i] = q[i] * t.dot(&(pb - w2 * ba));
                 g_own[i] += 0.5 * mid * grav * t.z;
             }
+            for col in 0..N_LIMBS {
+                let rc = ut.column(0) * j[(0, col)]
+                    + ut.column(1) * j[(1, col)]
+                    + ut.column(2) * j[(2, col)]
+                    + ut.column(3) * j[(3, col)];
+                rt.set_column(col, &rc);
+            }
+        }
+        // M = J^T W' J, plus on the diagonal the arm-fixed inertias I_i (their velocity is
+        // t_i theta_dot_i; their centripetal acceleration is normal to t_i, so no C term),
+        // plus the midpoints' terms (off the diagonal q_r r_r[c] + q_c r_c[r], the lower limb
+        // first: the same sum in both triangles).
+        let mut m = Matrix4::zeros();
+        for col in 0..N_LIMBS {
+            for r in 0..col {
+                let mut x = j.column(r).dot(&wj.column(col));
+                if mids {
+                    x = x + q[r] * rt[(r, col)] + q[col] * rt[(col, r)];
+                }
+                m[(r, col)] = x;
+                m[(col, r)] = x;
+            }
+            let mut x = j.column(col).dot(&wj.column(col)) + mm.joint_inertia(col);
+            if mids {
+                let qr = q[col] * rt[(col, col)];
+                x = x + qr + qr + tt[col];
+            }
+            m[(col, col)] = x;
         }
         let mut c = j.tr_mul(&f);
         let mut g = j.tr_mul(&mm.projected_gravity);
@@ -414,5 +452,56 @@ mod tests {
         let rhs = Vector4::new(1.0, -2.0, 0.5, 3.0);
         let x = solve_mass(&a, &rhs, &pose).unwrap();
         assert!((a * x - rhs).amax() < 1e-14);
+        // Positive diagonal, yet indefinite: the last pivot is negative.
+        let mut ind = Matrix4::identity();
+        ind[(2, 3)] = 2.0;
+        ind[(3, 2)] = 2.0;
+        assert!(ind.cholesky().is_none());
+        assert!(solve_mass(&ind, &rhs, &pose).is_err());
+        // Leading 2x2 minor negative with a positive diagonal.
+        let mut ind = Matrix4::identity();
+        ind[(0, 1)] = 1.5;
+        ind[(1, 0)] = 1.5;
+        assert!(solve_mass(&ind, &rhs, &pose).is_err());
+    }
+
+    /// The unrolled `L D L^T` against nalgebra's Cholesky on random SPD matrices spanning six
+    /// orders of condition number, and its verdict against Cholesky's on random symmetric ones.
+    #[test]
+    fn solve_mass_matches_cholesky() {
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let pose = Vector4::zeros();
+        for k in 0..20_000 {
+            let a = Matrix4::from_fn(|_, _| next());
+            let spread = 10f64.powf(3.0 * (k % 3) as f64);
+            let d = Matrix4::from_diagonal(&Vector4::new(1.0, spread.sqrt(), spread, 1.0));
+            let m = a * d * a.transpose() + Matrix4::identity() * 1e-3;
+            let rhs = Vector4::from_fn(|_, _| next());
+            let want = m.cholesky().unwrap().solve(&rhs);
+            let got = solve_mass(&m, &rhs, &pose).unwrap();
+            let cond = {
+                let e = m.symmetric_eigenvalues();
+                e.amax() / e.amin()
+            };
+            assert!(
+                (got - want).amax() <= 1e-13 * cond * want.amax(),
+                "{got} vs {want} (condition {cond:e})"
+            );
+            let sym = {
+                let b = Matrix4::from_fn(|_, _| next());
+                b + b.transpose() + Matrix4::identity() * (2.0 * next())
+            };
+            assert_eq!(
+                solve_mass(&sym, &rhs, &pose).is_ok(),
+                sym.cholesky().is_some(),
+                "{sym}"
+            );
+        }
     }
 }

@@ -326,9 +326,17 @@ impl TaskSpacePlant {
     /// `pose_ddot = J theta_ddot + J_x^-1 beta` with `theta_ddot` from the forward dynamics
     /// (the bias `J_x^-1 beta` is the one the assembly computed).
     #[inline]
-    fn accel(&self, pose: &Vector4<f64>, p: &Point, tau: &Vector4<f64>) -> Result<Vector4<f64>> {
+    fn accel(
+        &self,
+        pose: &Vector4<f64>,
+        pose_dot: &Vector4<f64>,
+        p: &Point,
+        tau: &Vector4<f64>,
+    ) -> Result<Vector4<f64>> {
         let kin = p.kin.kinematics();
-        let d = self.model.assemble(&self.mass, kin, &p.theta_dot);
+        let d = self
+            .model
+            .assemble_moving(&self.mass, kin, &p.theta_dot, pose_dot);
         let rhs = tau - d.c - d.g - self.friction.torque_sin(&kin.sin_theta, &p.theta_dot);
         let theta_ddot = solve_mass(&d.m, &rhs, pose)?;
         Ok(kin.jac.j * theta_ddot + d.pose_bias)
@@ -462,7 +470,7 @@ impl TaskSpacePlant {
                 })?
             }
         };
-        self.accel(pose, q, &tau).map_err(fail)
+        self.accel(pose, pose_dot, q, &tau).map_err(fail)
     }
 }
 
