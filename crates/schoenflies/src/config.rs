@@ -63,6 +63,23 @@ impl Configuration {
         Configuration::assemble(model, pose, &theta)
     }
 
+    /// At `pose` in `mode` with the loop geometry from the inverse geometry's half-angle pair
+    /// (as [`Kinematics::at_pose`]: no trigonometric call) and the angles by one `atan2`
+    /// each: [`Configuration::at_pose`] to rounding, not to the last bit. The plant's state
+    /// (the configuration an exact sensor hands the controller).
+    #[inline(always)]
+    pub(crate) fn at_pose_half_angles(
+        model: &Model,
+        pose: &Vector4<f64>,
+        mode: Mode,
+    ) -> Result<Configuration> {
+        let half = model.half_angles(pose, mode)?;
+        let (sin, cos) = half.sin_cos();
+        let geo = model.loop_geometry_sc(pose, &sin, &cos);
+        let jac = model.jacobians_of(&geo, pose)?;
+        Ok(Configuration::of(pose, &half.theta(), geo, sin, jac))
+    }
+
     /// From a `(pose, theta)` pair given by a caller, checked to be one configuration
     /// ([`Model::check_consistent`]: every loop closed, in any working mode).
     #[inline]
@@ -84,9 +101,9 @@ impl Configuration {
         Configuration::assemble(model, pose, theta)
     }
 
-    /// Every configuration is built here, from its `(pose, theta)`: the loop geometry from
+    /// Every public constructor builds here, from its `(pose, theta)`: the loop geometry from
     /// `sin theta`, `cos theta` of the angles themselves, so that a configuration is the same to
-    /// the last bit whichever constructor built it.
+    /// the last bit whichever of them built it.
     #[inline(always)]
     fn assemble(model: &Model, pose: &Vector4<f64>, theta: &Vector4<f64>) -> Result<Configuration> {
         let (geo, sin) = model.loop_geometry_of(pose, theta);
@@ -455,6 +472,41 @@ mod tests {
     use super::*;
     use crate::error::Error;
     use crate::params::RobotParams;
+
+    #[test]
+    fn the_plants_half_angle_configuration_is_at_pose_to_rounding() {
+        for m in [
+            Model::new(RobotParams::prototype()).unwrap(),
+            Model::new(RobotParams::i4l()).unwrap(),
+        ] {
+            for k in 0..50 {
+                let s = k as f64 / 50.0;
+                let pose = m.home
+                    + Vector4::new(
+                        0.08 * (7.0 * s).sin(),
+                        0.06 * (5.0 * s).cos(),
+                        0.03 * s,
+                        1.2 * s - 0.6,
+                    );
+                let a = Configuration::at_pose(&m, &pose, m.params.mode).unwrap();
+                let b = Configuration::at_pose_half_angles(&m, &pose, m.params.mode).unwrap();
+                // The same angles (one atan2 of the same pair), the rest to rounding.
+                assert_eq!(a.theta(), b.theta());
+                assert_eq!(a.pose(), b.pose());
+                let (ja, jb) = (a.jacobians(), b.jacobians());
+                assert!((ja.j - jb.j).amax() <= 1e-12 * ja.j.amax(), "{k}");
+                assert!(
+                    (ja.jx_inv - jb.jx_inv).amax() <= 1e-12 * ja.jx_inv.amax(),
+                    "{k}"
+                );
+                for i in 0..N_LIMBS {
+                    let (ga, gb) = (a.geometry(), b.geometry());
+                    assert!((ga.elbows[i] - gb.elbows[i]).amax() <= 1e-15, "{k} {i}");
+                    assert!((ga.tangents[i] - gb.tangents[i]).amax() <= 1e-15, "{k} {i}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn configuration_parts_belong_together() {

@@ -509,28 +509,32 @@ impl Model {
     ) -> Result<()> {
         let sp = &self.params.singularity;
         let g = &self.params.geometry;
-        let inv_bl = 1.0 / (g.b * g.l);
+        // The normalised measures against their thresholds without a division (the check runs
+        // at every configuration): |J_theta,ii| > serial b l, |det J_x| > parallel l^4 L.
         let l2 = g.l * g.l;
-        let det_n = (det_jx / (l2 * l2 * sp.characteristic_length)).abs();
-        let serial_ok = jtheta
-            .iter()
-            .all(|v| v.abs() * inv_bl > sp.serial_threshold);
-        if serial_ok && det_n > sp.parallel_threshold {
+        let serial_min = sp.serial_threshold * (g.b * g.l);
+        let det_min = sp.parallel_threshold * (l2 * l2 * sp.characteristic_length);
+        let serial_ok = jtheta.iter().all(|v| v.abs() > serial_min);
+        if serial_ok && det_jx.abs() > det_min {
             return Ok(());
         }
-        Err(self.singular_error(det_n, jtheta, pose))
+        Err(self.singular_error(det_jx, jtheta, pose))
     }
 
     /// The error of [`Model::check_singular_parts`] (out of line: the hot path only compares).
     #[cold]
     #[inline(never)]
-    fn singular_error(&self, det_n: f64, jtheta: &Vector4<f64>, pose: &Vector4<f64>) -> Error {
+    fn singular_error(&self, det_jx: f64, jtheta: &Vector4<f64>, pose: &Vector4<f64>) -> Error {
         let sp = &self.params.singularity;
         let g = &self.params.geometry;
+        let l2 = g.l * g.l;
+        let det_n = (det_jx / (l2 * l2 * sp.characteristic_length)).abs();
         let pose_a = [pose[0], pose[1], pose[2], pose[3]];
+        // The limb that failed the hot path's comparison (the same product), its measure.
+        let serial_min = sp.serial_threshold * (g.b * g.l);
         for i in 0..N_LIMBS {
             let m = jtheta[i].abs() / (g.b * g.l);
-            if !(m > sp.serial_threshold) {
+            if !(jtheta[i].abs() > serial_min) {
                 return Error::Singular {
                     kind: SingularityKind::Serial,
                     limb: Some(i),

@@ -93,6 +93,9 @@ pub struct MassModel {
     pub projected_mass: Matrix4<f64>,
     /// `pose_gravity` plus the midpoints' `sum_i m_mid,i g / 2 P_i^T e_z` (derived).
     pub projected_gravity: Vector4<f64>,
+    /// Per limb `g arm_moment_i / b` [N]: the arm-fixed masses' gravity torque is this times
+    /// `t_i . e_z` (derived; no division in the assembly).
+    pub arm_gravity: [f64; N_LIMBS],
 }
 
 impl MassModel {
@@ -189,11 +192,12 @@ impl MassModel {
             pose_gravity: Vector4::zeros(),
             projected_mass: Matrix4::zeros(),
             projected_gravity: Vector4::zeros(),
+            arm_gravity: [0.0; N_LIMBS],
         }
     }
 
     /// Recompute the derived pose-space terms (`pose_mass`, `pose_gravity`,
-    /// `projected_mass`, `projected_gravity`) for the transmission `platform` (the robot's
+    /// `projected_mass`, `projected_gravity`, `arm_gravity`) for the transmission `platform` (the robot's
     /// [`Model::platform`]) after editing the coefficients.
     #[must_use]
     pub fn refresh(mut self, platform: &Platform) -> MassModel {
@@ -218,6 +222,8 @@ impl MassModel {
         }
         self.projected_mass = wp;
         self.projected_gravity = gp;
+        let inv_b = 1.0 / self.arm_length;
+        self.arm_gravity = core::array::from_fn(|i| gz * self.arm_moment(i) * inv_b);
         self
     }
 

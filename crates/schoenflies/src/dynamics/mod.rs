@@ -123,12 +123,11 @@ impl Model {
         // centripetal part P_i^T (theta_dot_i^2 (B_i - A_i)) m_mid,i / 4.
         let mut f = wmul(&pose_bias);
         let grav = mm.gravity;
-        let inv_b = 1.0 / mm.arm_length;
         let ax = self.platform.lead * self.platform.axis;
         let mut cross = [0.0f64; N_LIMBS];
         let mut g_own = [0.0f64; N_LIMBS];
         for i in 0..N_LIMBS {
-            g_own[i] = grav * mm.arm_moment(i) * inv_b * geo.tangents[i].z;
+            g_own[i] = mm.arm_gravity[i] * geo.tangents[i].z;
         }
         // Distal-link midpoints: Jm_i = (P_i J + t_i e_i^T) / 2; with P_i^T P_i in W' the
         // rest of m_mid Jm^T Jm is the symmetric

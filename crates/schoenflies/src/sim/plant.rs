@@ -314,7 +314,7 @@ impl TaskSpacePlant {
         check_finite("plant state", pose_dot.as_slice())?;
         let (m, mode) = (&self.model, self.model.params.mode);
         let kin = if configured {
-            Kin::Configured(Configuration::at_pose(m, pose, mode)?)
+            Kin::Configured(Configuration::at_pose_half_angles(m, pose, mode)?)
         } else {
             Kin::Dynamics(Kinematics::at_pose(m, pose, mode)?)
         };
@@ -454,7 +454,8 @@ impl TaskSpacePlant {
                     Some(cfg) => cfg,
                     None => {
                         let m = &self.model;
-                        owned = Configuration::at_pose(m, pose, m.params.mode).map_err(&fail)?;
+                        owned = Configuration::at_pose_half_angles(m, pose, m.params.mode)
+                            .map_err(&fail)?;
                         &owned
                     }
                 };
