@@ -8,7 +8,8 @@
 //! `sin_cos`: Cody-Waite reduction by `pi/2` (the three-part constant of fdlibm's
 //! `__rem_pio2`) and fdlibm's `__kernel_sin` / `__kernel_cos` polynomials on `|r| <= pi/4`,
 //! branch-free so that four joint angles vectorise; libm beyond `|x| > 1e5`. Tests compare
-//! it with `f64::sin_cos` to 2 ulp of 1.
+//! it with `f64::sin_cos` to 2 ulp of 1. `sin_cos4` is it for four angles at once (one range
+//! check), bit for bit.
 //!
 //! `tanh` (the smoothed Coulomb friction): Cephes' `tanh.c` - a 2/3 rational in `x^2` for
 //! `|x| <= 0.625`, `1 - 2 / (exp(2|x|) + 1)` above with Cephes' `exp.c` inline (no libm call
