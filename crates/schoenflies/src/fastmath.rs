@@ -93,12 +93,10 @@ const PIO2_3: f64 = 2.022_266_248_795_950_631_5e-21;
 /// `1.5 * 2^52`: adding and subtracting it rounds to the nearest integer.
 const ROUNDER: f64 = 6_755_399_441_055_744.0;
 
-/// `(sin x, cos x)`, within 2 ulp of 1 of `f64::sin_cos` (libm for `|x| > 1e5` or non-finite).
+/// `sin r`, `cos r` of `x = r + n pi/2` (`|r| <= pi/4`) and the quadrant `n mod 4`, for
+/// `|x| <= 1e5`: Cody-Waite reduction and fdlibm's kernels.
 #[inline(always)]
-pub fn sin_cos(x: f64) -> (f64, f64) {
-    if !(x.abs() <= 1e5) {
-        return x.sin_cos();
-    }
+fn reduced_sin_cos(x: f64) -> (f64, f64, u64) {
     let k = x * std::f64::consts::FRAC_2_PI + ROUNDER;
     let quadrant = k.to_bits() & 3;
     let n = k - ROUNDER;
@@ -119,6 +117,16 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     let hz = 0.5 * z;
     let w = 1.0 - hz;
     let c = w + (((1.0 - w) - hz) + z * z * cp);
+    (s, c, quadrant)
+}
+
+/// `(sin x, cos x)`, within 2 ulp of 1 of `f64::sin_cos` (libm for `|x| > 1e5` or non-finite).
+#[inline(always)]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    if !(x.abs() <= 1e5) {
+        return x.sin_cos();
+    }
+    let (s, c, quadrant) = reduced_sin_cos(x);
     match quadrant {
         0 => (s, c),
         1 => (c, -s),
@@ -143,26 +151,7 @@ pub fn sin_cos4(x: &[f64; 4]) -> ([f64; 4], [f64; 4]) {
     let mut sin = [0.0; 4];
     let mut cos = [0.0; 4];
     for i in 0..4 {
-        let k = x[i] * std::f64::consts::FRAC_2_PI + ROUNDER;
-        let quadrant = k.to_bits() & 3;
-        let n = k - ROUNDER;
-        let r = ((x[i] - n * PIO2_1) - n * PIO2_2) - n * PIO2_3;
-        let z = r * r;
-        let sp = 8.333_333_333_322_489_461_24e-3
-            + z * (-1.984_126_982_985_794_931_34e-4
-                + z * (2.755_731_370_707_006_767_89e-6
-                    + z * (-2.505_076_025_340_686_341_95e-8
-                        + z * 1.589_690_995_211_550_102_21e-10)));
-        let s = r + r * z * (-1.666_666_666_666_663_243_48e-1 + z * sp);
-        let cp = 4.166_666_666_666_660_190_37e-2
-            + z * (-1.388_888_888_887_410_957_49e-3
-                + z * (2.480_158_728_947_672_941_78e-5
-                    + z * (-2.755_731_435_139_066_330_35e-7
-                        + z * (2.087_572_321_298_174_827_90e-9
-                            + z * -1.135_964_755_778_819_482_65e-11))));
-        let hz = 0.5 * z;
-        let w = 1.0 - hz;
-        let c = w + (((1.0 - w) - hz) + z * z * cp);
+        let (s, c, quadrant) = reduced_sin_cos(x[i]);
         // Quadrant q: (s, c), (c, -s), (-s, -c), (-c, s) - a swap for odd q, the sign of the
         // sine for q = 2, 3 and of the cosine for q = 1, 2 (multiplying by -1 is exact).
         let odd = quadrant & 1 == 1;
