@@ -361,6 +361,16 @@ fn bad_options_name_the_value() {
             ..
         })
     ));
+    // A subnormal velocity scale (1 / it overflows: NaN friction at rest) is refused too.
+    let mut tiny = plant.friction;
+    tiny.velocity_scale = 1e-310;
+    assert!(matches!(
+        TaskSpacePlant::new(&m, plant.mass, tiny, 1),
+        Err(Error::Parameter {
+            key: "plant_friction",
+            ..
+        })
+    ));
     let mut c = cfg(4000.0);
     c.actuator.torque_noise = -1.0;
     assert_eq!(key(c), "torque_noise");

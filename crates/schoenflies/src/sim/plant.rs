@@ -241,12 +241,13 @@ impl TaskSpacePlant {
             .iter()
             .chain(f.coulomb.iter())
             .any(|x| !(x.is_finite() && *x >= 0.0));
-        if bad || !(f.velocity_scale.is_finite() && f.velocity_scale > 0.0) {
+        // velocity_scale a normal number: 1 / velocity_scale must not overflow.
+        if bad || !(f.velocity_scale.is_finite() && f.velocity_scale >= f64::MIN_POSITIVE) {
             return Err(super::param(
                 "plant_friction",
                 f64::NAN,
                 "viscous and Coulomb coefficients must be finite and >= 0 (negative friction \
-                 feeds energy in), velocity_scale finite and > 0",
+                 feeds energy in), velocity_scale finite and > 0 (a normal number)",
             ));
         }
         if !(f.lambda.is_finite() && f.lambda >= 0.0) {
