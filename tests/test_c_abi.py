@@ -158,11 +158,19 @@ def _reference(cycle: Any) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _write_reference(path: Path, cycle: Any) -> np.ndarray:
+    """The reference table of the C examples, written by the public
+    ``CartesianTrajectory.to_control_table`` (what docs/realtime.md tells users to run) and
+    checked against the grid ``simulate`` samples, to the last bit."""
+    n = cycle.to_control_table(path, rate=RATE)
     t0, pose, pose_dot, pose_ddot = _reference(cycle)
-    rows = np.hstack([pose, pose_dot, pose_ddot])
-    with path.open("w") as f:
-        f.write(f"{t0!r} {1.0 / RATE!r} {rows.shape[0]}\n")
-        np.savetxt(f, rows, fmt="%.17g")
+    head = path.read_text().splitlines()[0].split()
+    assert (float(head[0]), float(head[1]), int(head[2])) == (t0, 1.0 / RATE, pose.shape[0]) == (
+        t0,
+        1.0 / RATE,
+        n,
+    )
+    rows = np.loadtxt(path, skiprows=1)
+    np.testing.assert_array_equal(rows, np.hstack([pose, pose_dot, pose_ddot]))
     return pose
 
 

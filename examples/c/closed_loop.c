@@ -15,7 +15,8 @@
  *                    kp = 955.0
  *                    kd = 1000.0
  *                    lam = 0.5
- *   REFERENCE.txt  the Cartesian reference sampled on the control grid: a first line
+ *   REFERENCE.txt  the Cartesian reference sampled on the control grid (written by Python:
+ *                  sf.pick_and_place_cycle(cpm=120).to_control_table("REFERENCE.txt")): a first line
  *                  "t0 period n" [s, s, -], then n lines of 12 numbers: pose (x, y, z [m],
  *                  phi [rad]), pose_dot [m/s, rad/s], pose_ddot [m/s^2, rad/s^2]
  *   OUT.txt        written: n lines "t tau_1 tau_2 tau_3 tau_4" [s, N m]

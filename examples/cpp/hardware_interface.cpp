@@ -12,7 +12,9 @@
 //
 // Usage: hardware_interface ROBOT.toml SPEC REFERENCE.txt OUT.txt (formats as closed_loop.c).
 // Build (shared library, pkg-config; see docs/realtime.md):
-//   c++ -std=c++17 -O2 examples/cpp/hardware_interface.cpp $(pkg-config --cflags --libs schoenflies)
+//   c++ -std=c++17 -O2 examples/cpp/hardware_interface.cpp $(pkg-config --cflags --libs schoenflies) \
+//       -Wl,-rpath,"$(pkg-config --variable=libdir schoenflies)"
+// REFERENCE.txt: CartesianTrajectory.to_control_table (docs/realtime.md, "Running the examples").
 
 #include <array>
 #include <cstdio>

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import io
 import math
 import os
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -269,6 +270,39 @@ class CartesianTrajectory:
             f.write("t,x,y,z,phi\n")
             data = np.column_stack([self.t, self.pose])
             np.savetxt(f, data, delimiter=",", fmt="%.17g")
+
+    #: Most rows :meth:`to_control_table` writes (about 3 GB of text at the limit).
+    MAX_TABLE_ROWS: ClassVar[int] = 10_000_000
+
+    def to_control_table(self, path: str | os.PathLike[str], rate: float = 4000.0) -> int:
+        """Write the reference sampled on the control grid of ``rate`` [Hz] in the format of
+        the C examples' ``REFERENCE.txt`` (``examples/c/closed_loop.c``,
+        ``examples/cpp/hardware_interface.cpp``, ``docs/realtime.md``): a first line
+        ``t0 period n`` [s, s, -], then ``n`` rows of 12 numbers, pose (x, y, z [m], phi [rad]),
+        pose_dot [m/s, rad/s], pose_ddot [m/s^2, rad/s^2], at ``t0 + k / rate``,
+        ``k = 0 .. floor(duration rate)`` (the grid :func:`schoenflies.simulate` samples).
+        Never written through a symbolic link. Returns ``n``."""
+        from .._checks import real
+        from .._files import write_text
+
+        rate = real("rate", rate, positive=True, unit="Hz")
+        steps = math.floor(self.duration * rate + 1e-9)
+        if steps + 1 > self.MAX_TABLE_ROWS:
+            raise ParameterError(
+                f"rate = {rate:g} Hz: {self.duration:g} s of trajectory is {steps + 1} rows, "
+                f"more than {self.MAX_TABLE_ROWS}; lower the rate",
+                key="rate",
+                value=rate,
+            )
+        t0 = float(self.t[0])
+        local = np.arange(steps + 1) / rate
+        pose, pose_dot, pose_ddot = self.sample(t0 + np.minimum(local, self.duration))
+        rows = np.hstack([pose, pose_dot, pose_ddot])
+        buf = io.StringIO()
+        buf.write(f"{t0!r} {1.0 / rate!r} {rows.shape[0]}\n")
+        np.savetxt(buf, rows, fmt="%.17g")
+        write_text(path, buf.getvalue())
+        return int(rows.shape[0])
 
 
 def _tangential(v: Array, a: Array) -> Array:
