@@ -164,10 +164,14 @@ def _write_reference(path: Path, cycle: Any) -> np.ndarray:
     n = cycle.to_control_table(path, rate=RATE)
     t0, pose, pose_dot, pose_ddot = _reference(cycle)
     head = path.read_text().splitlines()[0].split()
-    assert (float(head[0]), float(head[1]), int(head[2])) == (t0, 1.0 / RATE, pose.shape[0]) == (
-        t0,
-        1.0 / RATE,
-        n,
+    assert (
+        (float(head[0]), float(head[1]), int(head[2]))
+        == (t0, 1.0 / RATE, pose.shape[0])
+        == (
+            t0,
+            1.0 / RATE,
+            n,
+        )
     )
     rows = np.loadtxt(path, skiprows=1)
     np.testing.assert_array_equal(rows, np.hstack([pose, pose_dot, pose_ddot]))

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 import schoenflies as sf
@@ -58,8 +58,9 @@ def test_round_trip_property(robots, x, y, dz, phi, mode):
     robot = robots
     pose = np.array([x, y, robot.home[2] + dz, phi])
     m = robot.singularity_measures(pose, mode=mode)
-    if not (m["reachable"] and m["j_condition"] < 1e3 and m["min_jtheta_normalized"] > 1e-2):
-        return
+    # A pose outside the well-conditioned workspace is not a case: hypothesis draws another
+    # (a `return` here passed without reaching the assertion).
+    assume(bool(m["reachable"] and m["j_condition"] < 1e3 and m["min_jtheta_normalized"] > 1e-2))
     theta = robot.inverse_kinematics(pose, mode=mode)
     _fk_round_trip(robot, theta[None], pose[None], mode)
 

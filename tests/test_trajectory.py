@@ -358,6 +358,20 @@ def test_cycle_properties(cpm, length, height, dwell_fraction, rotation, blend_f
         ({"centre": [0.0, 0.0]}, "centre"),
         ({"centre": [0.0, 0.0, float("inf"), 0.0]}, "centre"),
         ({"rotation": float("nan")}, "rotation"),
+        # Booleans and strings are not numbers (numpy real scalars are: below).
+        ({"cpm": True}, "cpm"),
+        ({"cpm": "120"}, "cpm"),
+        ({"cpm": np.bool_(True)}, "cpm"),
+        ({"cpm": 120.0 + 0j}, "cpm"),
+        ({"length": False}, "length"),
+        ({"height": "0.025"}, "height"),
+        ({"rotation": "x"}, "rotation"),
+        ({"direction": True}, "direction"),
+        ({"dwell": b"0"}, "dwell"),
+        ({"blend": True}, "blend"),
+        ({"sample_rate": True}, "sample_rate"),
+        ({"dt": "1e-3"}, "dt"),
+        ({"sample_rate": None, "dt": [1e-3]}, "dt"),
     ],
 )
 def test_bad_cycle_parameters(kwargs, key):
@@ -775,31 +789,6 @@ def test_zero_and_subnormal_length_give_a_finite_cycle():
 # ---------------------------------------------------------------------------------------------
 # Argument types: booleans and strings are not numbers; numpy real scalars are
 # ---------------------------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize(
-    ("kwargs", "key"),
-    [
-        ({"cpm": True}, "cpm"),
-        ({"cpm": "120"}, "cpm"),
-        ({"cpm": np.bool_(True)}, "cpm"),
-        ({"cpm": 120.0 + 0j}, "cpm"),
-        ({"length": False}, "length"),
-        ({"height": "0.025"}, "height"),
-        ({"rotation": "x"}, "rotation"),
-        ({"direction": True}, "direction"),
-        ({"dwell": b"0"}, "dwell"),
-        ({"blend": True}, "blend"),
-        ({"sample_rate": True}, "sample_rate"),
-        ({"dt": "1e-3"}, "dt"),
-        ({"sample_rate": None, "dt": [1e-3]}, "dt"),
-    ],
-)
-def test_cycle_rejects_booleans_and_strings(kwargs, key):
-    with pytest.raises(ParameterError) as info:
-        pick_and_place_cycle(**kwargs)
-    assert info.value.key == key
-    assert key in str(info.value)
 
 
 def test_cycle_accepts_numpy_real_scalars():
