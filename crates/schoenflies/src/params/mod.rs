@@ -104,6 +104,159 @@ pub struct SingularityParams {
     pub serial_threshold: f64,
 }
 
+/// How the drive estimates the joint rate from the measured angles (`drive.velocity_estimator`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum VelocityEstimatorKind {
+    /// The true rate (an ideal tachometer; the only estimator in continuous time).
+    #[default]
+    Exact,
+    /// Backward difference of the measured angles.
+    Difference,
+    /// The backward difference through a first-order low-pass at `drive.velocity_cutoff`.
+    Filtered,
+}
+
+impl VelocityEstimatorKind {
+    /// Every kind, in the order of the schema's choices.
+    pub const ALL: [VelocityEstimatorKind; 3] = [
+        VelocityEstimatorKind::Exact,
+        VelocityEstimatorKind::Difference,
+        VelocityEstimatorKind::Filtered,
+    ];
+    /// The names of [`Self::ALL`] (the robot file's and `simulate`'s strings).
+    pub const NAMES: [&'static str; 3] = ["exact", "difference", "filtered"];
+
+    /// The kind's name.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[Self::ALL.iter().position(|k| *k == self).unwrap_or(0)]
+    }
+}
+
+impl std::str::FromStr for VelocityEstimatorKind {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        Self::NAMES
+            .iter()
+            .position(|n| *n == s)
+            .map(|i| Self::ALL[i])
+            .ok_or(Error::Invalid {
+                key: "drive.velocity_estimator",
+                limb: None,
+                reason: "expected \"exact\", \"difference\" or \"filtered\"",
+            })
+    }
+}
+
+/// The servo drive between the controller and the joints (TOML `[drive]`): the loop's rate,
+/// the sensor chain (encoder, velocity estimate, delay, noise) and the actuator's delay and
+/// noise. Integers (`encoder_counts`, the delays) are stored as numbers, as the file has
+/// them, and checked to be whole by [`RobotParams::validate`]. The simulation's sensor and
+/// actuator are built from it by `sim::drive` (the one conversion, for every binding).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DriveParams {
+    /// `drive.control_rate`: rate of the servo loop (sensor, controller, actuator) [Hz].
+    pub control_rate: f64,
+    /// `drive.encoder_counts`: encoder resolution at the joint [counts/rev]; 0 = exact angles,
+    /// else a whole number >= 4.
+    pub encoder_counts: f64,
+    /// `drive.velocity_estimator`: how the rate is obtained.
+    pub velocity_estimator: VelocityEstimatorKind,
+    /// `drive.velocity_cutoff`: cutoff of the filtered estimator [Hz], below the Nyquist
+    /// frequency `control_rate / 2`.
+    pub velocity_cutoff: f64,
+    /// `drive.sensor_delay`: the controller sees the measurement of this many periods ago
+    /// [control periods] (whole number).
+    pub sensor_delay: f64,
+    /// `drive.computation_delay`: the torque computed at `t_k` acts from `t_(k+d)` [control
+    /// periods] (whole number).
+    pub computation_delay: f64,
+    /// `drive.torque_noise`: standard deviation of white torque noise per joint, held over
+    /// the period [N m].
+    pub torque_noise: f64,
+    /// `drive.angle_noise`: standard deviation of white noise on every measured angle [rad].
+    pub angle_noise: f64,
+}
+
+impl DriveParams {
+    /// The ideal drive at 4 kHz: exact angles and rates, no delay, no noise (the paper's
+    /// Simscape model; and the drive of a robot file written before `[drive]` existed).
+    pub fn ideal() -> DriveParams {
+        DriveParams {
+            control_rate: 4000.0,
+            encoder_counts: 0.0,
+            velocity_estimator: VelocityEstimatorKind::Exact,
+            velocity_cutoff: 400.0,
+            sensor_delay: 0.0,
+            computation_delay: 0.0,
+            torque_noise: 0.0,
+            angle_noise: 0.0,
+        }
+    }
+
+    /// This drive made ideal at its own control rate (and cutoff): exact sensing, no delay,
+    /// no noise.
+    pub fn idealized(&self) -> DriveParams {
+        DriveParams {
+            control_rate: self.control_rate,
+            velocity_cutoff: self.velocity_cutoff,
+            ..DriveParams::ideal()
+        }
+    }
+
+    /// A typical industrial servo drive (the built-in robots' `[drive]`, `docs/parameters.md`):
+    /// 4 kHz loop, 17-bit absolute encoder at the joint, 400 Hz filtered velocity, one period of
+    /// computation delay, 0.05 N m torque noise.
+    pub fn typical() -> DriveParams {
+        DriveParams {
+            control_rate: 4000.0,
+            encoder_counts: 131072.0,
+            velocity_estimator: VelocityEstimatorKind::Filtered,
+            velocity_cutoff: 400.0,
+            sensor_delay: 0.0,
+            computation_delay: 1.0,
+            torque_noise: 0.05,
+            angle_noise: 0.0,
+        }
+    }
+
+    /// The relations the schema's ranges cannot say: whole counts (0 or >= 4) and delays, the
+    /// filter's cutoff below the Nyquist frequency. The error names the key.
+    pub fn validate(&self) -> Result<()> {
+        let whole = |key: &'static str, x: f64| {
+            if x.fract() != 0.0 {
+                Err(Error::Parameter {
+                    key,
+                    limb: None,
+                    value: x,
+                    reason: "must be a whole number",
+                })
+            } else {
+                Ok(())
+            }
+        };
+        whole("drive.encoder_counts", self.encoder_counts)?;
+        if self.encoder_counts > 0.0 && self.encoder_counts < 4.0 {
+            return Err(Error::Parameter {
+                key: "drive.encoder_counts",
+                limb: None,
+                value: self.encoder_counts,
+                reason: "must be 0 (exact angles) or >= 4 counts/rev",
+            });
+        }
+        whole("drive.sensor_delay", self.sensor_delay)?;
+        whole("drive.computation_delay", self.computation_delay)?;
+        if !(self.velocity_cutoff < 0.5 * self.control_rate) {
+            return Err(Error::Parameter {
+                key: "drive.velocity_cutoff",
+                limb: None,
+                value: self.velocity_cutoff,
+                reason: "must be below the Nyquist frequency drive.control_rate / 2 [Hz]",
+            });
+        }
+        Ok(())
+    }
+}
+
 /// The complete robot description.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RobotParams {
@@ -117,6 +270,8 @@ pub struct RobotParams {
     pub friction: FrictionParams,
     pub limits: Limits,
     pub singularity: SingularityParams,
+    /// The servo drive (`[drive]`).
+    pub drive: DriveParams,
 }
 
 impl RobotParams {
@@ -190,6 +345,7 @@ impl RobotParams {
                 parallel_threshold: 1.0e-6,
                 serial_threshold: 1.0e-6,
             },
+            drive: DriveParams::typical(),
         }
     }
 
@@ -256,6 +412,7 @@ impl RobotParams {
     /// then the relations between keys.
     pub fn validate(&self) -> Result<()> {
         schema::check_ranges(self)?;
+        self.drive.validate()?;
         let g = &self.geometry;
         let pp = &self.platform;
         let norm =
@@ -457,6 +614,53 @@ mod tests {
             if bad.is_finite() && bad > range.max {
                 assert!(text.contains(&format!("{}] kg", range.max)), "{text}");
             }
+        }
+    }
+
+    /// Every key of `[drive]`: a bad value is refused naming `drive.<key>`.
+    #[test]
+    fn bad_drive_values_name_the_key() {
+        type Edit = fn(&mut DriveParams);
+        let cases: [(&str, Edit); 12] = [
+            ("drive.control_rate", |d| d.control_rate = 0.0),
+            ("drive.control_rate", |d| d.control_rate = f64::NAN),
+            ("drive.encoder_counts", |d| d.encoder_counts = -1.0),
+            ("drive.encoder_counts", |d| d.encoder_counts = 2.0),
+            ("drive.encoder_counts", |d| d.encoder_counts = 1000.5),
+            ("drive.velocity_cutoff", |d| d.velocity_cutoff = 0.0),
+            ("drive.velocity_cutoff", |d| d.velocity_cutoff = 2000.0),
+            ("drive.sensor_delay", |d| d.sensor_delay = 0.5),
+            ("drive.sensor_delay", |d| d.sensor_delay = 10001.0),
+            ("drive.computation_delay", |d| d.computation_delay = -1.0),
+            ("drive.torque_noise", |d| d.torque_noise = -0.1),
+            ("drive.angle_noise", |d| d.angle_noise = f64::INFINITY),
+        ];
+        for (key, edit) in cases {
+            let mut p = RobotParams::prototype();
+            edit(&mut p.drive);
+            let e = p.validate().unwrap_err();
+            let named = match e {
+                Error::Parameter { key: k, .. } | Error::OutOfRange { key: k, .. } => k,
+                _ => "",
+            };
+            assert_eq!(named, key, "{e}");
+            assert!(e.to_string().contains(key), "{e}");
+        }
+        // At the Nyquist frequency itself: refused; just below: accepted.
+        let mut p = RobotParams::prototype();
+        p.drive.velocity_cutoff = 0.5 * p.drive.control_rate;
+        assert!(p.validate().is_err());
+        p.drive.velocity_cutoff = 1999.0;
+        p.validate().unwrap();
+        p.drive.encoder_counts = 0.0;
+        p.validate().unwrap();
+        assert_eq!(
+            "filtered".parse::<VelocityEstimatorKind>().unwrap(),
+            VelocityEstimatorKind::Filtered
+        );
+        assert!("kalman".parse::<VelocityEstimatorKind>().is_err());
+        for k in VelocityEstimatorKind::ALL {
+            assert_eq!(k.name().parse::<VelocityEstimatorKind>().unwrap(), k);
         }
     }
 }

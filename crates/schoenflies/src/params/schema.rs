@@ -8,7 +8,7 @@
 //! and `docs/parameters.md` (`python -m schoenflies.params --markdown`, kept equal by a test).
 //! [`RENAMED`] lists the keys of earlier versions, so loaders can say what replaced them.
 
-use super::{Mode, RobotParams, N_LIMBS};
+use super::{Mode, RobotParams, VelocityEstimatorKind, N_LIMBS};
 use crate::error::{Error, Result};
 use crate::platform::{PlatformKind, SubPlatform};
 
@@ -147,15 +147,34 @@ impl Spec {
 }
 
 /// Sections of a robot file, in file order (`limb` is the array of `[[limb]]` tables).
-pub const SECTIONS: [&str; 7] = [
+pub const SECTIONS: [&str; 8] = [
     "geometry",
     "platform",
     "inertia",
     "friction",
     "limits",
     "singularity",
+    "drive",
     "limb",
 ];
+
+/// Sections a robot file may leave out, with what stands in for them: `[drive]` came after
+/// the other sections, and a file without it gets the ideal drive
+/// ([`super::DriveParams::ideal`]: 4 kHz, exact sensing, no delay or noise), the drive every
+/// simulation had before. A section that is present must have every key.
+pub const OPTIONAL_SECTIONS: [&str; 1] = ["drive"];
+
+/// Fill the optional `section` of `p` with what stands in for it when a file leaves it out
+/// ([`OPTIONAL_SECTIONS`]); false for a required section.
+pub fn fill_missing_section(p: &mut RobotParams, section: &str) -> bool {
+    match section {
+        "drive" => {
+            p.drive = super::DriveParams::ideal();
+            true
+        }
+        _ => false,
+    }
+}
 
 /// Keys of earlier versions: `(old key, new key, how to convert)`.
 pub const RENAMED: [(&str, &str, &str); 5] = [
@@ -187,6 +206,7 @@ pub const RENAMED: [(&str, &str, &str); 5] = [
 ];
 
 const PLATFORM_KINDS: &[&str] = &["translating"];
+const ESTIMATORS: &[&str] = &VelocityEstimatorKind::NAMES;
 const SUB_PLATFORMS: &[&str] = &["carrier", "slider"];
 
 macro_rules! real {
@@ -510,6 +530,86 @@ pub static SCHEMA: &[Spec] = &[
         "smallest |J_theta,ii| / (b l) allowed",
         singularity.serial_threshold
     ),
+    real!(
+        "drive.control_rate",
+        "Hz",
+        Range::positive(1.0e6),
+        "rate of the servo loop (sensor, controller, actuator); typical EtherCAT servo drives \
+         close the position loop at 4-8 kHz (ours: 4 kHz, the paper's rate)",
+        drive.control_rate
+    ),
+    real!(
+        "drive.encoder_counts",
+        "counts/rev",
+        Range::closed(0.0, 4_294_967_296.0),
+        "encoder resolution at the joint, a whole number: 0 = exact angles, else >= 4 (ours: \
+         2^17 = 131072, a 17-bit absolute encoder; typical drives have 17-23 bits)",
+        drive.encoder_counts
+    ),
+    Spec {
+        key: "drive.velocity_estimator",
+        kind: Kind::Choice(ESTIMATORS),
+        unit: "-",
+        range: NONE,
+        doc: "joint rate seen by the controller: 'exact' (the true rate), 'difference' \
+              (backward difference of the measured angles) or 'filtered' (that through a \
+              first-order low-pass at drive.velocity_cutoff; ours)",
+        get: |p| {
+            Value::Choice(
+                VelocityEstimatorKind::ALL
+                    .iter()
+                    .position(|k| *k == p.drive.velocity_estimator)
+                    .unwrap_or(0),
+            )
+        },
+        set: |p, v| match v {
+            Value::Choice(k) if k < VelocityEstimatorKind::ALL.len() => {
+                p.drive.velocity_estimator = VelocityEstimatorKind::ALL[k];
+                true
+            }
+            _ => false,
+        },
+    },
+    real!(
+        "drive.velocity_cutoff",
+        "Hz",
+        Range::positive(1.0e6),
+        "cutoff of the filtered estimator's low-pass, below the Nyquist frequency \
+         control_rate / 2 (ours: 400 Hz, a tenth of the loop rate)",
+        drive.velocity_cutoff
+    ),
+    real!(
+        "drive.sensor_delay",
+        "periods",
+        Range::closed(0.0, 10000.0),
+        "measurement delay in control periods, a whole number (ours: 0, the drive samples \
+         the encoder at the start of the period)",
+        drive.sensor_delay
+    ),
+    real!(
+        "drive.computation_delay",
+        "periods",
+        Range::closed(0.0, 10000.0),
+        "actuator delay in control periods, a whole number: the torque computed at t_k acts \
+         from t_(k+d) (ours: 1, the typical one-cycle compute latency of a fieldbus drive)",
+        drive.computation_delay
+    ),
+    real!(
+        "drive.torque_noise",
+        "N m",
+        Range::closed(0.0, 1.0e6),
+        "std of white torque noise per joint, held over the period (ours: 0.05 N m, about \
+         0.1 % of the 80 N m peak torque); no torque ripple is modelled",
+        drive.torque_noise
+    ),
+    real!(
+        "drive.angle_noise",
+        "rad",
+        Range::closed(0.0, 1.0),
+        "std of white noise on every measured angle, drawn per period (ours: 0; the \
+         encoder's quantisation is drive.encoder_counts)",
+        drive.angle_noise
+    ),
     Spec {
         key: "limb.base",
         kind: Kind::LimbPoint,
@@ -743,7 +843,7 @@ mod tests {
     /// fails.
     fn all_different() -> RobotParams {
         use crate::params::{
-            FrictionParams, Geometry, LimbParams, Limits, MassParams, PlatformParams,
+            DriveParams, FrictionParams, Geometry, LimbParams, Limits, MassParams, PlatformParams,
             SingularityParams,
         };
         let limb = |i: f64, platform| LimbParams {
@@ -804,6 +904,16 @@ mod tests {
                 characteristic_length: 0.11,
                 parallel_threshold: 1.1e-6,
                 serial_threshold: 1.2e-6,
+            },
+            drive: DriveParams {
+                control_rate: 8000.0,
+                encoder_counts: 1048576.0,
+                velocity_estimator: VelocityEstimatorKind::Difference,
+                velocity_cutoff: 300.0,
+                sensor_delay: 2.0,
+                computation_delay: 3.0,
+                torque_noise: 0.07,
+                angle_noise: 1.0e-6,
             },
         }
     }

@@ -30,6 +30,7 @@ use crate::params::N_LIMBS;
 
 pub mod actuator;
 mod batch;
+pub mod drive;
 pub mod metrics;
 mod noise;
 mod plant;
