@@ -40,7 +40,7 @@ from .errors import (
     WorkingModeError,
 )
 from .robot import ALL_MODES, ArmPair, Jacobians, LimbMode, ModeDescription, Robot
-from .simulation import SimulationResult, simulate
+from .simulation import FROM_DRIVE, SimulationResult, simulate
 from .sweep import SweepResult, load_sweep, sweep
 from .trajectory import (
     CartesianTrajectory,
@@ -108,6 +108,7 @@ def __dir__() -> list[str]:
 
 __all__ = [
     "ALL_MODES",
+    "FROM_DRIVE",
     "PD",
     "ArmPair",
     "BatchResult",

@@ -495,22 +495,44 @@ def simulate(
     lam: Annotated[float, typer.Option(help="lambda of Eq. 23 [N m] (ct, pidct)")] = 0.5,
     model: Annotated[str, typer.Option(help="controller model: lumped or rigid")] = "lumped",
     plant: Annotated[str, typer.Option(help="plant: rigid, lumped or mujoco")] = "rigid",
-    rate: Annotated[float, typer.Option(help="control rate [Hz]; 0 = continuous time")] = 4000.0,
+    drive: Annotated[
+        str,
+        typer.Option(
+            help="robot: the robot file's [drive] (encoder, velocity filter, delays, noise); "
+            "ideal: exact sensing, no delay or noise (the paper's model). The options below "
+            "override single entries"
+        ),
+    ] = "robot",
+    rate: Annotated[
+        float | None,
+        typer.Option(help="control rate [Hz] (default the drive's); 0 = continuous time"),
+    ] = None,
     cpm: Annotated[float, typer.Option(help="test cycles per minute")] = 120.0,
     cycles: Annotated[int, typer.Option(help="number of cycles run back to back")] = 1,
     encoder_counts: Annotated[
-        int | None, typer.Option(help="encoder resolution [counts/rev] (default: exact)")
+        int | None,
+        typer.Option(help="encoder resolution [counts/rev], 0 = exact (default the drive's)"),
     ] = None,
     velocity_estimator: Annotated[
-        str, typer.Option(help="exact, difference or filtered (with --velocity-cutoff)")
-    ] = "exact",
-    velocity_cutoff: Annotated[
-        float | None, typer.Option(help="low-pass cutoff of the filtered estimator [Hz]")
+        str | None,
+        typer.Option(help="exact, difference or filtered (default the drive's)"),
     ] = None,
-    sensor_delay: Annotated[int, typer.Option(help="measurement delay [control periods]")] = 0,
-    angle_noise: Annotated[float, typer.Option(help="angle noise std [rad]")] = 0.0,
-    delay: Annotated[int, typer.Option(help="computation delay [control periods]")] = 0,
-    torque_noise: Annotated[float, typer.Option(help="torque noise std [N m]")] = 0.0,
+    velocity_cutoff: Annotated[
+        float | None,
+        typer.Option(help="low-pass cutoff of the filtered estimator [Hz] (default the drive's)"),
+    ] = None,
+    sensor_delay: Annotated[
+        int | None, typer.Option(help="measurement delay [control periods] (default the drive's)")
+    ] = None,
+    angle_noise: Annotated[
+        float | None, typer.Option(help="angle noise std [rad] (default the drive's)")
+    ] = None,
+    delay: Annotated[
+        int | None, typer.Option(help="computation delay [control periods] (default the drive's)")
+    ] = None,
+    torque_noise: Annotated[
+        float | None, typer.Option(help="torque noise std [N m] (default the drive's)")
+    ] = None,
     seed: Annotated[int, typer.Option(help="seed of the noises")] = 0,
     stroke: StrokeOpt = 305.0,
     height: HeightOpt = 25.0,
@@ -535,16 +557,24 @@ def simulate(
         _cycle(r, cpm, stroke, height, rotation),
         ctrl,
         plant=plant,
-        control_rate=rate or None,
         cycles=cycles,
-        encoder_counts=encoder_counts,
-        velocity_estimator=velocity_estimator,
-        velocity_cutoff=velocity_cutoff,
-        sensor_delay=sensor_delay,
-        angle_noise=angle_noise,
-        delay=delay,
-        torque_noise=torque_noise,
         seed=seed,
+        drive=drive,
+        # Only the drive options given on the command line override the drive's entries.
+        **{
+            k: v
+            for k, v in {
+                "control_rate": None if rate == 0 else rate,
+                "encoder_counts": encoder_counts,
+                "velocity_estimator": velocity_estimator,
+                "velocity_cutoff": velocity_cutoff,
+                "sensor_delay": sensor_delay,
+                "angle_noise": angle_noise,
+                "delay": delay,
+                "torque_noise": torque_noise,
+            }.items()
+            if v is not None or (k == "control_rate" and rate == 0)
+        },
     )
     if as_json:
         doc = {

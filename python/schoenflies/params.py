@@ -27,6 +27,7 @@ from . import _checks, _core, _files
 from .errors import ParameterError
 
 __all__ = [
+    "OPTIONAL_SECTIONS",
     "RENAMED",
     "SCHEMA",
     "SECTIONS",
@@ -109,6 +110,12 @@ SCHEMA: tuple[Key, ...] = tuple(
 RENAMED: dict[str, tuple[str, str]] = {old: (new, how) for old, new, how in _core.renamed_keys()}
 #: Sections of a robot file, in file order (``limb`` is the array of ``[[limb]]`` tables).
 SECTIONS: tuple[str, ...] = tuple(dict.fromkeys(k.section for k in SCHEMA))
+
+#: Sections a robot file may leave out -> the flat keys and values that stand in for them
+#: (the core's ``schema::OPTIONAL_SECTIONS``): ``drive`` -> the ideal drive (4 kHz, exact
+#: sensing, no delay or noise: what every simulation had before ``[drive]`` existed). A
+#: section that is present must have all its keys.
+OPTIONAL_SECTIONS: dict[str, dict[str, Any]] = _core.optional_sections()
 
 _BY_NAME = {k.name: k for k in SCHEMA}
 _TABLES = tuple(s for s in SECTIONS if s != "limb")
@@ -195,6 +202,9 @@ def nested_to_flat(doc: Mapping[str, Any], source: str = "robot") -> dict[str, A
             )
     for section in _TABLES:
         table = doc.get(section)
+        if table is None and section in OPTIONAL_SECTIONS:
+            flat.update(OPTIONAL_SECTIONS[section])
+            continue
         if not isinstance(table, Mapping):
             raise ParameterError(f"{source}: missing section [{section}]", key=section)
         keys = [k for k in SCHEMA if k.section == section]
@@ -243,7 +253,9 @@ def nested_to_flat(doc: Mapping[str, Any], source: str = "robot") -> dict[str, A
 def check_flat(flat: Mapping[str, Any], source: str = "Robot(params)") -> dict[str, Any]:
     """The flat dict of dotted keys, structure checked as a file's is: an unknown (misspelt)
     key, a missing one, ``True`` for a number or a string for a list is a
-    :class:`ParameterError` naming the key, not silently dropped or converted."""
+    :class:`ParameterError` naming the key, not silently dropped or converted. An optional
+    section (:data:`OPTIONAL_SECTIONS`) with none of its keys gets its stand-in, as in a
+    file."""
     if not isinstance(flat, Mapping):
         raise ParameterError(
             f"{source}: parameters are a dict of dotted keys, got {type(flat).__name__}",
@@ -254,6 +266,10 @@ def check_flat(flat: Mapping[str, Any], source: str = "Robot(params)") -> dict[s
         if not isinstance(name, str) or name not in _BY_NAME:
             raise _unknown(str(name), source, known)
     out: dict[str, Any] = {}
+    flat = dict(flat)
+    for stand_in in OPTIONAL_SECTIONS.values():
+        if not any(k in flat for k in stand_in):
+            flat.update(stand_in)
     for k in SCHEMA:
         if k.name not in flat:
             raise ParameterError(f"{source}: missing key `{k.name}` [{k.unit}]", key=k.name)

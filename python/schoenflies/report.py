@@ -38,6 +38,9 @@ __all__ = ["PAPER", "PID_KI", "STEADY_MAX_CYCLES", "STEADY_TOL", "ReproduceResul
 #: 1e3..1e5 at the paper's kp, kd (``docs/simulation.md``); stability with a perfect model
 #: needs ki < kp kd = 9.55e5.
 PID_KI = 3000.0
+#: The drive of every run of the reproduction: ideal (exact sensing, no delay or noise, at the
+#: robot's control rate), as the paper's Simscape model has ideal sensors.
+PAPER_DRIVE = "ideal"
 #: Cycles run back to back for the periodic steady state.
 STEADY_MAX_CYCLES = 30
 #: The steady state: per-cycle peak errors change by less than this (relative).
@@ -210,7 +213,14 @@ def reproduce(
             progress("optimize", nsim, best)
 
     opt = optimize_gains(
-        robot, cycle, seed=seed, maxiter=maxiter, popsize=popsize, workers=workers, callback=cb
+        robot,
+        cycle,
+        seed=seed,
+        maxiter=maxiter,
+        popsize=popsize,
+        workers=workers,
+        callback=cb,
+        drive=PAPER_DRIVE,
     )
     paper_ctrl = ComputedTorque(kp=PAPER["kp"], kd=PAPER["kd"], lam=PAPER["lam"])
 
@@ -218,7 +228,7 @@ def reproduce(
     # errors settle; the gains are then optimised on the last of that many cycles.
     if progress is not None:
         progress("steady state", 0, float("nan"))
-    long_paper = simulate(robot, cycle, paper_ctrl, cycles=steady_cycles)
+    long_paper = simulate(robot, cycle, paper_ctrl, cycles=steady_cycles, drive=PAPER_DRIVE)
     k_settle = long_paper.steady_state_cycle(STEADY_TOL)
     n_ss = steady_cycles if k_settle is None else k_settle + 1
 
@@ -235,6 +245,7 @@ def reproduce(
         workers=workers,
         callback=cb_ss,
         cycles=n_ss,
+        drive=PAPER_DRIVE,
     )
     pid_ctrl = PIDComputedTorque(kp=PAPER["kp"], kd=PAPER["kd"], ki=PID_KI, lam=PAPER["lam"])
     steady_ctrls = {
@@ -246,10 +257,12 @@ def reproduce(
     steady_runs: dict[str, SimulationResult] = {"paper's gains": long_paper}
     for name, ctrl in steady_ctrls.items():
         if name not in steady_runs:
-            steady_runs[name] = simulate(robot, cycle, ctrl, cycles=steady_cycles)
+            steady_runs[name] = simulate(
+                robot, cycle, ctrl, cycles=steady_cycles, drive=PAPER_DRIVE
+            )
     steady = {name: _steady_json(steady_runs[name], ctrl) for name, ctrl in steady_ctrls.items()}
-    res_paper = simulate(robot, cycle, paper_ctrl)
-    res_opt = simulate(robot, cycle, opt.controller)
+    res_paper = simulate(robot, cycle, paper_ctrl, drive=PAPER_DRIVE)
+    res_opt = simulate(robot, cycle, opt.controller, drive=PAPER_DRIVE)
     # Baselines at equivalent gains: the PD laws act on torque, so their gains are the paper's
     # times the mean joint inertia of the lumped model at home (same closed-loop bandwidth).
     kp_eq, kd_eq = torque_gains(robot, PAPER["kp"], PAPER["kd"])
@@ -266,7 +279,7 @@ def reproduce(
     baselines: dict[str, dict[str, Any]] = {}
     for name, ctrl in baseline_ctrls.items():
         try:
-            baselines[name] = _metrics_json(simulate(robot, cycle, ctrl))
+            baselines[name] = _metrics_json(simulate(robot, cycle, ctrl, drive=PAPER_DRIVE))
         except SimulationDivergedError as e:
             baselines[name] = {"diverged_at_s": e.time, "message": str(e)}
     elapsed = time.perf_counter() - t0
@@ -322,7 +335,8 @@ def reproduce(
         "setup": {
             "controller_model": "lumped",
             "plant": "rigid + joint friction",
-            "control_rate_Hz": 4000.0,
+            "control_rate_Hz": float(res_paper.options["control_rate"]),
+            "drive": PAPER_DRIVE,
         },
         "paper": PAPER,
         "optimization": {
@@ -639,7 +653,10 @@ def render_report(s: dict[str, Any]) -> str:
         "`fig5_trajectory.png`).",
         "- Controller: computed torque (Eq. 24-25) with the lumped model of the paper (Eq. 21-22) "
         "and the lambda term; plant: the rigid-body model with joint friction; control at "
-        f"{s['setup']['control_rate_Hz']:.0f} Hz with zero-order hold.",
+        f"{s['setup']['control_rate_Hz']:.0f} Hz with zero-order hold. Every run uses the "
+        '**ideal drive** (`drive="ideal"`: exact angles and rates, no delay, no noise): the '
+        "paper's Simscape model has ideal sensors. The robot file's `[drive]` section (encoder, "
+        "velocity filter, delays, noise) is not used here.",
         "",
         "## Our figures beside the paper's",
         "",

@@ -20,12 +20,13 @@ from typing import Any
 
 import numpy as np
 
-from . import _checks, _core
+from . import _checks, _core, _drive
+from ._drive import FROM_DRIVE
 from ._style import AXIS_COLOURS
 from .control import ComputedTorque, Controller
 from .errors import ParameterError
 
-__all__ = ["SimulationResult", "simulate"]
+__all__ = ["FROM_DRIVE", "SimulationResult", "simulate"]
 
 Array = np.ndarray
 
@@ -308,6 +309,8 @@ class SimulationResult:
                     else f", {o.get('substeps')} RK4 steps per sample"
                 )
             )
+            if "drive" in o:
+                lines.append(_drive_line(o["drive"], o.get("drive_source", "")))
         return "\n".join(lines)
 
     def __str__(self) -> str:
@@ -502,11 +505,74 @@ def _mujoco_plant(plant_robot: Any, friction: bool, lam: float, rate: float, tim
     return MujocoPlant(plant_robot, friction=friction, timestep=period / n, lam=lam)
 
 
+def _drive_line(d: dict[str, Any], source: str) -> str:
+    """One line of :meth:`SimulationResult.summary`: the run's drive with units."""
+    rate = "continuous time" if d["control_rate"] is None else f"{d['control_rate']:g} Hz"
+    counts = int(d["encoder_counts"])
+    enc = "exact angles" if counts == 0 else f"{counts} counts/rev"
+    est = d["velocity_estimator"]
+    if est == "filtered":
+        est = f"filtered at {d['velocity_cutoff']:g} Hz"
+    return (
+        f"drive ({source}): {rate}, {enc}, velocity {est}, sensor delay "
+        f"{int(d['sensor_delay'])} and computation delay {int(d['computation_delay'])} periods, "
+        f"torque noise {d['torque_noise']:g} N m, angle noise {d['angle_noise']:g} rad"
+    )
+
+
 def _delay(key: str, value: Any) -> int:
     """A delay in control periods: True = 1, False = 0, or an integer in [0, 10000]."""
     if isinstance(value, bool | np.bool_):
         return int(bool(value))
     return _checks.integer(key, value, 0, MAX_DELAY)
+
+
+def _resolve_drive(robot: Any, kw: dict[str, Any]) -> tuple[dict[str, Any], str, bool]:
+    """The run's drive ([drive] leaf -> value; ``control_rate`` None in continuous time), its
+    source, and whether ``velocity_cutoff`` was given explicitly (``_drive`` has the rules)."""
+    given = {name: kw[name] for name in _drive.OPTION_LEAF if kw[name] is not FROM_DRIVE}
+    explicit: dict[str, Any] = {}
+    continuous = "control_rate" in given and given["control_rate"] is None
+    if "control_rate" in given and not continuous:
+        explicit["control_rate"] = _positive("control_rate", given["control_rate"])
+    if "encoder_counts" in given:
+        c = given["encoder_counts"]
+        explicit["encoder_counts"] = (
+            0
+            if c is None or (isinstance(c, int | np.integer) and not isinstance(c, bool) and c == 0)
+            else _checks.integer("encoder_counts", c, 4, 2**32)
+        )
+    if "velocity_estimator" in given:
+        explicit["velocity_estimator"] = _checks.choice(
+            "velocity_estimator", given["velocity_estimator"], ("exact", "difference", "filtered")
+        )
+    explicit_cutoff = given.get("velocity_cutoff") is not None
+    if explicit_cutoff:
+        explicit["velocity_cutoff"] = _checks.real(
+            "velocity_cutoff", given["velocity_cutoff"], positive=True, unit="Hz"
+        )
+    for name in ("sensor_delay", "delay"):
+        if name in given:
+            explicit[_drive.OPTION_LEAF[name]] = _delay(name, given[name])
+    if "torque_noise" in given:
+        explicit["torque_noise"] = _checks.real(
+            "torque_noise", given["torque_noise"], nonneg=True, unit="N m"
+        )
+    if "angle_noise" in given:
+        explicit["angle_noise"] = _checks.real(
+            "angle_noise", given["angle_noise"], nonneg=True, unit="rad"
+        )
+    flat = robot._flat
+    robot_drive = {leaf: flat[f"drive.{leaf}"] for leaf in _drive.OPTION_LEAF.values()}
+    base = kw["drive"]
+    # Continuous time has no sampled drive: the robot's is replaced by the ideal one.
+    d, source = _drive.resolve(
+        robot_drive, "ideal" if continuous and base == "robot" else base, explicit
+    )
+    if continuous:
+        d["control_rate"] = None
+    _drive.check_nyquist(d, d["control_rate"])
+    return d, source, explicit_cutoff
 
 
 def simulate(
@@ -518,18 +584,19 @@ def simulate(
     plant: Any = "rigid",
     plant_friction: str | dict[str, Any] = "params",
     plant_payload: float | None = None,
-    control_rate: float | None = 4000.0,
+    drive: str | dict[str, Any] = "robot",
+    control_rate: Any = FROM_DRIVE,
     sample_rate: float | None = None,
     substeps: int = 1,
     cycles: int = 1,
     torque_limits: Any = None,
-    encoder_counts: int | None = None,
-    velocity_estimator: str = "exact",
-    velocity_cutoff: float | None = None,
-    sensor_delay: int = 0,
-    angle_noise: float = 0.0,
-    delay: bool | int = False,
-    torque_noise: float = 0.0,
+    encoder_counts: Any = FROM_DRIVE,
+    velocity_estimator: Any = FROM_DRIVE,
+    velocity_cutoff: Any = FROM_DRIVE,
+    sensor_delay: Any = FROM_DRIVE,
+    angle_noise: Any = FROM_DRIVE,
+    delay: Any = FROM_DRIVE,
+    torque_noise: Any = FROM_DRIVE,
     seed: int = 0,
     controller_payload: float | None = None,
     initial_offset: Any = None,
@@ -540,8 +607,18 @@ def simulate(
 
     The loop (``docs/simulation.md``): reference -> controller -> actuator -> plant ->
     sensor -> controller, the same parts for every plant. The defaults are the paper's
-    situation: :class:`ComputedTorque` ``(955, 1000, 0.5)`` with the lumped model, rigid plant
-    with the robot's friction, 4 kHz control.
+    controller on the user's robot: :class:`ComputedTorque` ``(955, 1000, 0.5)`` with the
+    lumped model, rigid plant with the robot's friction, and the robot's drive (its ``[drive]``
+    section: control rate, encoder, velocity estimate, delays, noise). ``drive="ideal"`` is the
+    paper's situation (exact sensing, no delay or noise, at the drive's control rate).
+
+    The drive options (``control_rate``, ``encoder_counts``, ``velocity_estimator``,
+    ``velocity_cutoff``, ``sensor_delay``, ``angle_noise``, ``delay``, ``torque_noise``) default
+    to :data:`FROM_DRIVE`, "not given": the value comes from ``drive``. Given explicitly they
+    override that one entry (precedence: explicit option > ``drive`` dict > the robot's
+    section). ``None`` keeps its meaning: ``control_rate=None`` is continuous time (which runs
+    the ideal drive: delays, estimators and noise are per control period),
+    ``encoder_counts=None`` exact angles.
 
     Args:
         robot: a :class:`schoenflies.Robot`: the plant's machine (and the reference's
@@ -567,8 +644,15 @@ def simulate(
             first three are the plant robot's keys ``friction.*``, checked by its schema).
         plant_payload: the plant's payload [kg] (default the robot's; the plant robot's
             ``inertia.payload``).
-        control_rate: controller rate [Hz] with a zero-order hold; ``None``: continuous time
-            (the controller at every RK4 stage; built-in plants and controllers only).
+        drive: ``"robot"`` (default: the robot's ``[drive]`` section), ``"ideal"`` (the robot's
+            control rate, exact angles and rates, no delay, no noise: the paper's Simscape
+            model) or a dict of ``[drive]`` leaf keys (``{"encoder_counts": 4096, ...}``)
+            overriding the robot's section; an unknown key or a value outside its schema row
+            is a :class:`ParameterError` naming ``drive.<key>``. The resolved drive is
+            ``result.options["drive"]`` (its source ``options["drive_source"]``).
+        control_rate: controller rate [Hz] with a zero-order hold (default the drive's
+            ``control_rate``); ``None``: continuous time (the controller at every RK4 stage;
+            built-in plants and controllers only).
         sample_rate: log rate [Hz] in continuous time (default 4000); with a control rate the
             log is at the control rate and ``sample_rate`` must be None or equal to it.
         substeps: RK4 steps per sample (>= 1) of the built-in plants (MuJoCo's step is
@@ -578,10 +662,11 @@ def simulate(
             trajectory whose duration is not a whole number of periods ends at the last one.
             :meth:`SimulationResult.cycle` cuts the result into cycles.
         torque_limits: actuator limits per joint (4,) [N m]; default ``limits.torque_max``.
-        encoder_counts: encoder resolution [counts/rev] (None: exact angles).
+        encoder_counts: encoder resolution [counts/rev] (None or 0: exact angles).
         velocity_estimator: ``"exact"``, ``"difference"`` (backward difference of the measured
             angles) or ``"filtered"`` (that through a first-order low-pass at ``velocity_cutoff``
-            Hz); the estimators need a control rate.
+            Hz, below the Nyquist frequency ``control_rate / 2``); the estimators need a
+            control rate.
         sensor_delay: the controller sees the measurement of this many control periods ago
             (needs a control rate).
         angle_noise: std of white Gaussian noise on every measured angle [rad], drawn per
@@ -671,13 +756,6 @@ def _prepare(
     substeps = kw["substeps"]
     cycles = kw["cycles"]
     torque_limits = kw["torque_limits"]
-    encoder_counts = kw["encoder_counts"]
-    velocity_estimator = kw["velocity_estimator"]
-    velocity_cutoff = kw["velocity_cutoff"]
-    sensor_delay = kw["sensor_delay"]
-    angle_noise = kw["angle_noise"]
-    delay = kw["delay"]
-    torque_noise = kw["torque_noise"]
     seed = kw["seed"]
     controller_payload = kw["controller_payload"]
     initial_offset = kw["initial_offset"]
@@ -702,6 +780,17 @@ def _prepare(
             "a subclass overriding torque)",
             key="controller",
         )
+    drive, drive_source, explicit_cutoff = _resolve_drive(robot, kw)
+    control_rate = drive["control_rate"]
+    encoder_counts = int(drive["encoder_counts"]) or None
+    velocity_estimator = drive["velocity_estimator"]
+    velocity_cutoff = drive["velocity_cutoff"] if velocity_estimator == "filtered" else None
+    if velocity_cutoff is None and explicit_cutoff:
+        velocity_cutoff = drive["velocity_cutoff"]  # refused by the core, by name
+    sensor_delay = int(drive["sensor_delay"])
+    angle_noise = drive["angle_noise"]
+    delay = int(drive["computation_delay"])
+    torque_noise = drive["torque_noise"]
     if control_rate is not None:
         rate = _positive("control_rate", control_rate)
         if sample_rate is not None and _positive("sample_rate", sample_rate) != rate:
@@ -715,14 +804,7 @@ def _prepare(
         rate = _positive("sample_rate", 4000.0 if sample_rate is None else sample_rate)
     substeps = _checks.integer("substeps", substeps, 1, MAX_SUBSTEPS)
     cycles = _int("cycles", cycles, 1)
-    if encoder_counts is not None:
-        encoder_counts = _checks.integer("encoder_counts", encoder_counts, 4, 2**32)
     seed = _checks.seed("seed", seed)
-    velocity_estimator = _checks.choice(
-        "velocity_estimator", velocity_estimator, ("exact", "difference", "filtered")
-    )
-    if velocity_cutoff is not None:
-        velocity_cutoff = _checks.real("velocity_cutoff", velocity_cutoff, positive=True, unit="Hz")
     plant_name = plant if isinstance(plant, str) else type(plant).__name__
     if isinstance(plant, str) and plant not in ("rigid", "lumped", "mujoco"):
         raise ParameterError(
@@ -730,10 +812,6 @@ def _prepare(
             key="plant",
             value=plant,
         )
-    delay = _delay("delay", delay)
-    sensor_delay = _delay("sensor_delay", sensor_delay)
-    torque_noise = _checks.real("torque_noise", torque_noise, nonneg=True, unit="N m")
-    angle_noise = _checks.real("angle_noise", angle_noise, nonneg=True, unit="rad")
     max_error = _checks.real("max_error", max_error, positive=True, unit="rad")
     if plant_payload is not None:
         plant_payload = _checks.real("plant_payload", plant_payload, nonneg=True, unit="kg")
@@ -871,6 +949,8 @@ def _prepare(
         "torque_noise": float(torque_noise),
         "seed": int(seed),
         "controller_payload": controller_payload,
+        "drive": drive,
+        "drive_source": drive_source,
     }
     return _Prepared(
         model=robot._model,

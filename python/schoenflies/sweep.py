@@ -82,6 +82,7 @@ SIMULATE_KEYS = (
     "plant",
     "plant_friction",
     "plant_payload",
+    "drive",
     "control_rate",
     "sample_rate",
     "substeps",

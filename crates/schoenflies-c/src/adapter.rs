@@ -53,7 +53,10 @@ impl ControlStep {
         let law = control::build(spec.law, &gains, &cmodel)?;
         Ok(ControlStep {
             inner: ControllerStep::new(law, model, torque_max)?,
-            period: 1.0 / spec.control_rate,
+            // The spec's rate, else the robot's drive (the one conversion: sim::drive).
+            period: spec
+                .control_rate
+                .map_or_else(|| model.params.drive.period(), |r| 1.0 / r),
             last_t: None,
         })
     }

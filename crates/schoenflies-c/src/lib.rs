@@ -437,7 +437,7 @@ pub unsafe extern "C" fn sf_joint_reference(
 /// `{"law": "pd", "kp": 40.0, "kd": 2.0}`. Laws: `"computed_torque"`,
 /// `"pid_computed_torque"`, `"pd"`, `"pd_gravity"`, `"pd_feedforward"`; keys `kp`, `kd`, `ki`,
 /// `integral_limit`, `lam`, `model`, `friction`, `torque_limits`, `payload`, `control_rate`
-/// (see `docs/realtime.md`). The law is built by the core's registry; the controller copies
+/// (see `docs/realtime.md`; `control_rate` defaults to the robot file's `drive.control_rate`). The law is built by the core's registry; the controller copies
 /// the robot's model. Free with `sf_controller_free`. Not real-time: call before the loop
 /// starts.
 ///
@@ -492,7 +492,7 @@ pub unsafe extern "C" fn sf_controller_reset(ctl: *mut SfController) -> SfStatus
 /// (`computed_torque`, `pd_gravity`), the measured pose by forward geometry warm-started at
 /// its previous pose. `t` must not decrease between steps (`SF_ERR_TIME`; reset to restart).
 /// A law with state (`pid_computed_torque`) advances it once per call by the spec's
-/// `control_rate`, with anti-windup from the previous step's clipping.
+/// `control_rate` (default the robot's `drive.control_rate`), with anti-windup from the previous step's clipping.
 ///
 /// Real-time safe: no allocation, no lock, no I/O, bounded work (forward geometry: at most 60
 /// Newton iterations, typically a few from the warm start). On any error `tau` is not written

@@ -6,7 +6,8 @@
 //! row's [`Kind`] (per-limb rows from the four `[[limb]]` tables); unknown keys (worded by
 //! [`schema::unknown_key_hint`]: the replacement of a renamed key, the SI key of a `*_mm` key,
 //! the nearest key), missing keys (with
-//! their unit) and wrong types are named here; the values' ranges are checked by the core's
+//! their unit) and wrong types are named here; an optional section left out
+//! ([`schema::OPTIONAL_SECTIONS`]: `[drive]`) gets what stands in for it (the ideal drive); the values' ranges are checked by the core's
 //! `Model::new`, exactly as the Python package does (`params.nested_to_flat`, then the native
 //! model). `tests/test_c_abi.py` checks that every robot Python writes reads back here to the
 //! same robot.
@@ -161,6 +162,10 @@ pub fn model_from_toml(text: &str) -> CResult<Model> {
     let mut p = RobotParams::prototype();
     for name in schema::SECTIONS {
         if name == "limb" {
+            continue;
+        }
+        // An optional section left out (a file older than `[drive]`): what stands in for it.
+        if top.get(name).is_none() && schema::fill_missing_section(&mut p, name) {
             continue;
         }
         let t = section(&top, name)?;

@@ -15,7 +15,8 @@
 //! friction = "paper"        # "paper" | "params" | "none"; not for "pd"
 //! torque_limits = [80.0, 80.0, 80.0, 80.0]  # [N m], or one number; "inf" = none; default the robot's
 //! payload = 1.0             # [kg] payload the controller's model assumes; default the robot's
-//! control_rate = 4000.0     # [Hz] the loop's rate: the integration step of laws with state
+//! control_rate = 4000.0     # [Hz] the loop's rate: the integration step of laws with state;
+//!                           # default the robot's drive.control_rate
 //! ```
 //!
 //! `pid_computed_torque` adds `ki` [1/s^3] (default 0) and `integral_limit` [rad s] (default
@@ -48,8 +49,8 @@ pub struct ControllerSpec {
     pub friction: &'static str,
     pub torque_limits: Option<[f64; N_LIMBS]>,
     pub payload: Option<f64>,
-    /// The loop's rate [Hz] (> 0).
-    pub control_rate: f64,
+    /// The loop's rate [Hz] (> 0); `None`: the robot's `drive.control_rate`.
+    pub control_rate: Option<f64>,
 }
 
 impl ControllerSpec {
@@ -256,9 +257,11 @@ pub fn controller_spec(text: &str) -> CResult<ControllerSpec> {
         Some(v) => Some([limit(&t, "torque_limits", v, "N m")?; N_LIMBS]),
     };
     let control_rate = match t.opt_number("control_rate")? {
-        None => 4000.0,
-        Some(r) if r > 0.0 => r,
-        Some(r) => return Err(t.key_error("control_rate", format!("= {r} Hz must be > 0"))),
+        None => None,
+        Some(r) if r > 0.0 && r.is_finite() => Some(r),
+        Some(r) => {
+            return Err(t.key_error("control_rate", format!("= {r} Hz must be finite and > 0")))
+        }
     };
     Ok(ControllerSpec {
         law: info.name,
@@ -314,7 +317,7 @@ mod tests {
         assert_eq!(named, [("kp", 955.0), ("kd", 1000.0), ("lam", 0.5)]);
         assert_eq!(
             (c.model, c.friction, c.control_rate),
-            ("lumped", "paper", 4000.0)
+            ("lumped", "paper", None)
         );
         let g = controller_spec(r#"{"law": "pd_gravity", "kp": 3, "kd": 0.5}"#).unwrap();
         assert_eq!(g.gains().collect::<Vec<_>>(), [("kp", 3.0), ("kd", 0.5)]);

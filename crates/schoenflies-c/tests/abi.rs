@@ -732,3 +732,73 @@ fn statuses_have_names_and_messages_are_per_thread() {
     );
     unsafe { sf_robot_free(r) };
 }
+
+/// The prototype's file with `[drive]` cut out (a robot file written before the section).
+fn without_drive_section(text: &str) -> String {
+    let start = text.find("[drive]").expect("the prototype has [drive]");
+    let end = start + text[start..].find("\n\n").expect("a blank line ends it") + 2;
+    format!("{}{}", &text[..start], &text[end..])
+}
+
+/// The integral's torque after 100 steps of a constant 10 mrad error, stepped at 1 kHz.
+fn integral_after_100_steps(r: *mut SfRobot, spec: &str) -> [f64; 4] {
+    let ctl = controller(r, spec).unwrap();
+    let h = home(r);
+    let z = [0.0; 4];
+    let mut theta = [0.0; 4];
+    unsafe { ok(sf_inverse_kinematics(r, h.as_ptr(), theta.as_mut_ptr())) };
+    let off = [theta[0] + 0.01, theta[1], theta[2], theta[3]];
+    let mut tau = [0.0; 4];
+    for k in 0..100 {
+        unsafe {
+            ok(sf_controller_step(
+                ctl,
+                k as f64 / 1000.0,
+                off.as_ptr(),
+                z.as_ptr(),
+                h.as_ptr(),
+                z.as_ptr(),
+                z.as_ptr(),
+                tau.as_mut_ptr(),
+            ))
+        };
+    }
+    unsafe { sf_controller_free(ctl) };
+    tau
+}
+
+#[test]
+fn the_control_rate_defaults_to_the_robot_s_drive() {
+    const PID: &str = "law = \"pid_computed_torque\"\nki = 2000.0";
+    let at = |rate: f64| format!("{PID}\ncontrol_rate = {rate:?}");
+    // A robot whose drive runs at 1 kHz: a spec without control_rate integrates at 1 kHz.
+    let text = PROTOTYPE_TOML.replacen("control_rate = 4000.0", "control_rate = 1000.0", 1);
+    assert_ne!(text, PROTOTYPE_TOML);
+    let r = robot_from(&text).unwrap();
+    let default = integral_after_100_steps(r, PID);
+    assert_eq!(default, integral_after_100_steps(r, &at(1000.0)));
+    assert_ne!(default, integral_after_100_steps(r, &at(4000.0)));
+    unsafe { sf_robot_free(r) };
+    // A file without [drive] reads, with the ideal drive's 4 kHz.
+    let old = without_drive_section(PROTOTYPE_TOML);
+    assert!(!old.contains("[drive]") && old.contains("[[limb]]"));
+    let r = robot_from(&old).unwrap();
+    assert_eq!(
+        integral_after_100_steps(r, PID),
+        integral_after_100_steps(r, &at(4000.0))
+    );
+    unsafe { sf_robot_free(r) };
+    // A [drive] that is present must be whole: a missing key is named.
+    let partial = PROTOTYPE_TOML.replacen("torque_noise = 0.05", "", 1);
+    let (status, msg) = robot_from(&partial).unwrap_err();
+    assert_eq!(status, SfStatus::SfErrParameter, "{msg}");
+    assert!(msg.contains("drive.torque_noise"), "{msg}");
+    // A bad drive value is the core's error, naming the key.
+    let bad = PROTOTYPE_TOML.replacen("velocity_cutoff = 400.0", "velocity_cutoff = 2500.0", 1);
+    let (status, msg) = robot_from(&bad).unwrap_err();
+    assert_eq!(status, SfStatus::SfErrParameter, "{msg}");
+    assert!(
+        msg.contains("drive.velocity_cutoff") && msg.contains("Nyquist"),
+        "{msg}"
+    );
+}

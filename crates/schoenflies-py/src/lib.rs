@@ -29,6 +29,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(model::builtin_robots, m)?)?;
     m.add_function(wrap_pyfunction!(model::schema, m)?)?;
     m.add_function(wrap_pyfunction!(model::renamed_keys, m)?)?;
+    m.add_function(wrap_pyfunction!(model::optional_sections, m)?)?;
     m.add_function(wrap_pyfunction!(model::unknown_key_hint, m)?)?;
     m.add_function(wrap_pyfunction!(sim::control_laws, m)?)?;
     m.add_function(wrap_pyfunction!(model::arm_pairs, m)?)?;

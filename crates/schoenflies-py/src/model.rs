@@ -733,6 +733,25 @@ pub fn renamed_keys() -> Vec<(&'static str, &'static str, &'static str)> {
     schoenflies::params::schema::RENAMED.to_vec()
 }
 
+/// The sections a robot file may leave out, each with the flat keys and values that stand in
+/// for it (`schema::OPTIONAL_SECTIONS`: `drive` -> the ideal drive).
+#[pyfunction]
+pub fn optional_sections(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    use schoenflies::params::schema;
+    let out = PyDict::new(py);
+    for section in schema::OPTIONAL_SECTIONS {
+        let mut p = schoenflies::RobotParams::prototype();
+        schema::fill_missing_section(&mut p, section);
+        let all = conv::params_to_dict(py, &p)?;
+        let d = PyDict::new(py);
+        for s in schema::SCHEMA.iter().filter(|s| s.section() == section) {
+            d.set_item(s.key, all.get_item(s.key)?)?;
+        }
+        out.set_item(section, d)?;
+    }
+    Ok(out)
+}
+
 /// What to write instead of a key the schema does not know (the core's wording).
 #[pyfunction]
 pub fn unknown_key_hint(key: &str) -> String {
