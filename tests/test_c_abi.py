@@ -223,7 +223,7 @@ def test_c_closed_loop_equals_simulate(
     cycle = sf.pick_and_place_cycle(cpm=120, robot=robot)
     args = _setup(tmp_path, robot, ctrl, fmt)
     pose = _write_reference(tmp_path / "ref.txt", cycle)
-    res = sf.simulate(robot, cycle, ctrl, control_rate=RATE)
+    res = sf.simulate(robot, cycle, ctrl, control_rate=RATE, drive="ideal")
     # The reference written is the one simulate tracked.
     np.testing.assert_array_equal(res.pose_d, pose)
 
@@ -246,7 +246,7 @@ def test_c_loop_paced_in_real_time(c_loop: Path, tmp_path: Path) -> None:
     cycle = sf.pick_and_place_cycle(cpm=120, robot=robot)
     args = _setup(tmp_path, robot, sf.ComputedTorque(), "json")
     _write_reference(tmp_path / "ref.txt", cycle)
-    res = sf.simulate(robot, cycle, sf.ComputedTorque(), control_rate=RATE)
+    res = sf.simulate(robot, cycle, sf.ComputedTorque(), control_rate=RATE, drive="ideal")
     proc = _run([str(c_loop), *args, str(tmp_path / "tau.txt"), "--realtime"])
     assert "(paced)" in proc.stdout and "deadline overruns:" in proc.stdout
     _, tau = _torques(tmp_path / "tau.txt")
@@ -259,7 +259,7 @@ def test_cpp_hardware_interface_equals_simulate(cpp_hw: Path, tmp_path: Path) ->
     ctrl = sf.ComputedTorque(kp=400.0, kd=40.0, lam=0.5, model="rigid", friction="params")
     args = _setup(tmp_path, robot, ctrl, "toml")
     _write_reference(tmp_path / "ref.txt", cycle)
-    res = sf.simulate(robot, cycle, ctrl, control_rate=RATE)
+    res = sf.simulate(robot, cycle, ctrl, control_rate=RATE, drive="ideal")
     proc = _run([str(cpp_hw), *args, str(tmp_path / "tau.txt")])
     assert "2001 cycles of read/update/write at 4000 Hz" in proc.stdout
     _, tau = _torques(tmp_path / "tau.txt")

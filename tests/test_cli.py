@@ -202,8 +202,10 @@ def test_fk_mode_and_guess(robot):
 
 
 def test_cycle_geometry_and_workspace_z(tmp_path):
-    short = json.loads(ok("simulate", "--rate", "1000", "--stroke", "100", "--json"))
-    full = json.loads(ok("simulate", "--rate", "1000", "--json"))
+    short = json.loads(
+        ok("simulate", "--drive", "ideal", "--rate", "1000", "--stroke", "100", "--json")
+    )
+    full = json.loads(ok("simulate", "--drive", "ideal", "--rate", "1000", "--json"))
     # A third of the stroke in the same time: smaller accelerations, smaller torques.
     assert max(short["metrics"]["peak_tau_Nm"]) < max(full["metrics"]["peak_tau_Nm"])
     out = ok("workspace", "--resolution", "50", "--z", "-450", "--z", "-550")

@@ -123,7 +123,7 @@ def test_a_bad_drive_dict_value_names_the_key(robot_module, cycle, leaf, value):
 
 
 def test_a_drive_dict_with_an_unknown_key_gets_the_nearest(robot_module, cycle):
-    with pytest.raises(sf.ParameterError, match="did you mean `drive.encoder_counts`") as ei:
+    with pytest.raises(sf.ParameterError, match=r"did you mean `drive\.encoder_counts`") as ei:
         sf.simulate(robot_module, cycle, drive={"encoder_count": 4096})
     assert ei.value.key == "drive.encoder_count"
     with pytest.raises(sf.ParameterError, match="'robot', 'ideal'") as ei:

@@ -139,6 +139,7 @@ def test_noisy_core_log_recovers_ground_truth(pair) -> None:
         sf.ComputedTorque(model="rigid", friction="params"),
         control_rate=1000.0,
         cycles=4,
+        drive="ideal",
     )
     log = load_log(res).with_measurement(encoder_counts=ENCODER, torque_noise=SIGMA, seed=4)
     result = identify(prior, log)
@@ -261,6 +262,7 @@ def test_noise_free_rigid_closed_loop_recovers_base_parameters(
         sample_rate=2000.0,
         substeps=16,
         cycles=3,
+        drive="ideal",
     )
     log = load_log(res).slice(0.1, 10.0)  # past the controller's 1 ms start transient
     result = identify(prior, log, cutoff=None)
@@ -286,6 +288,7 @@ def test_identified_robot_round_trips_as_toml(
         control_rate=1000.0,
         cycles=2,
         substeps=4,
+        drive="ideal",
     )
     result = identify(prior, res)
     path = tmp_path / "robot.toml"
@@ -314,9 +317,13 @@ def test_identified_robot_round_trips_as_toml(
 def mujoco_runs(real: sf.Robot, excitation: sf.CartesianTrajectory):
     pytest.importorskip("mujoco")
     ctrl = sf.ComputedTorque(model="rigid", friction="params")
-    ident = sf.simulate(real, excitation, ctrl, plant="mujoco", control_rate=1000.0, cycles=5)
+    ident = sf.simulate(
+        real, excitation, ctrl, plant="mujoco", control_rate=1000.0, cycles=5, drive="ideal"
+    )
     cycle = sf.pick_and_place_cycle(robot=real)
-    check = sf.simulate(real, cycle, ctrl, plant="mujoco", control_rate=1000.0, cycles=2)
+    check = sf.simulate(
+        real, cycle, ctrl, plant="mujoco", control_rate=1000.0, cycles=2, drive="ideal"
+    )
     return ident, check
 
 
@@ -372,6 +379,7 @@ def short_run(real: sf.Robot, excitation: sf.CartesianTrajectory) -> sf.Simulati
         sf.ComputedTorque(model="rigid", friction="params"),
         control_rate=500.0,
         cycles=1,
+        drive="ideal",
     )
 
 
@@ -444,7 +452,11 @@ def test_a_log_that_does_not_excite_names_the_parameters(prior: sf.Robot, real: 
     still = np.tile(real.home, (t.size, 1))
     traj = sf.CartesianTrajectory(t, still, 0 * still, 0 * still)
     res = sf.simulate(
-        real, traj, sf.ComputedTorque(model="rigid", friction="params"), control_rate=1000.0
+        real,
+        traj,
+        sf.ComputedTorque(model="rigid", friction="params"),
+        control_rate=1000.0,
+        drive="ideal",
     )
     log = load_log(res).with_measurement(encoder_counts=ENCODER, torque_noise=SIGMA)
     with pytest.raises(IdentificationError, match="does not excite") as e:

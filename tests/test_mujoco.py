@@ -208,8 +208,8 @@ def test_closed_loop_computed_torque_on_mujoco_matches_the_rigid_plant(robot: Ro
     (lumped model, kp = 955, kd = 1000, lam = 0.5, the same core controller) at 4 kHz with
     zero-order hold over the whole test cycle, plant friction on both."""
     traj = pick_and_place_cycle(robot=robot)
-    core = simulate(robot, traj, plant="rigid")
-    mj = simulate(robot, traj, plant="mujoco")
+    core = simulate(robot, traj, plant="rigid", drive="ideal")
+    mj = simulate(robot, traj, plant="mujoco", drive="ideal")
     mc, mm = core.metrics, mj.metrics
     # The cycle is really tracked on both robots (measured: 0.76 mm prototype, 0.53 mm i4l).
     assert np.max(mc["peak_position_error_mm"]) < 1.0
@@ -290,7 +290,8 @@ def test_every_loop_option_runs_on_mujoco_and_agrees_with_the_rigid_plant(
     """The sensor chain and the actuator are the native loop's, whatever the plant: with the
     same option MuJoCo and the rigid plant agree as without (measured on both robots: peak
     torque to 5e-5, peak joint error to 0.04 %, theta to 4e-6 rad)."""
-    opts = _loop_options(robot_name, name)
+    # One option at a time on the ideal drive (exact sensing otherwise).
+    opts = {"drive": "ideal", **_loop_options(robot_name, name)}
     traj = pick_and_place_cycle(robot=robot)
     core = simulate(robot, traj, plant="rigid", **opts)
     mj = simulate(robot, traj, plant="mujoco", **opts)
@@ -303,7 +304,7 @@ def test_every_loop_option_runs_on_mujoco_and_agrees_with_the_rigid_plant(
         assert mj.saturation.sum() > 100
     if name in ("plant_payload", "plant_friction"):
         # The option reaches the MuJoCo model: without it the run differs.
-        plain = simulate(robot, traj, plant="mujoco")
+        plain = simulate(robot, traj, plant="mujoco", drive="ideal")
         assert np.abs(plain.tau - mj.tau).max() > 1e-3
 
 

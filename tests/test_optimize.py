@@ -28,6 +28,7 @@ def test_known_optimum_kd_ends_at_the_bound(robot, cycle):
         maxiter=8,
         popsize=5,
         **EXACT,
+        drive="ideal",
     )
     assert res.kd == pytest.approx(1000.0, rel=1e-3)
     assert res.kp == 500.0 and res.lam == 0.0
@@ -41,20 +42,21 @@ def test_known_optimum_kp_ends_at_the_bound(robot, cycle):
         maxiter=8,
         popsize=5,
         **EXACT,
+        drive="ideal",
     )
     assert res.kp == pytest.approx(1000.0, rel=1e-2)
     # Cross-check the claim the test rests on: the objective falls as kp rises.
     f = [
-        sf.simulate(robot, cycle, sf.ComputedTorque(kp=kp, kd=1000.0, lam=0.0), **EXACT).metrics[
-            "iae_rad_s"
-        ]
+        sf.simulate(
+            robot, cycle, sf.ComputedTorque(kp=kp, kd=1000.0, lam=0.0), **EXACT, drive="ideal"
+        ).metrics["iae_rad_s"]
         for kp in (200.0, 600.0, 1000.0)
     ]
     assert f[0] > f[1] > f[2]
 
 
 def test_result_fields_and_the_best_controller(robot, cycle):
-    res = sf.optimize_gains(robot, cycle, maxiter=3, popsize=4, seed=1)
+    res = sf.optimize_gains(robot, cycle, maxiter=3, popsize=4, seed=1, drive="ideal")
     assert isinstance(res, OptimizeResult) and isinstance(res, sf.GainOptimizationResult)
     assert res.x.tolist() == [res.kp, res.kd, res.lam]
     assert res.history.shape == (res.nsim, 4)
@@ -62,15 +64,15 @@ def test_result_fields_and_the_best_controller(robot, cycle):
     assert res.fun == pytest.approx(res.history[:, 3].min())
     assert res.controller == sf.ComputedTorque(kp=res.kp, kd=res.kd, lam=res.lam)
     # The objective is the simulation's own metric at the optimum.
-    sim = sf.simulate(robot, cycle, res.controller)
+    sim = sf.simulate(robot, cycle, res.controller, drive="ideal")
     assert sim.metrics["iae_rad_s"] == pytest.approx(res.fun, rel=1e-12)
     for k, (lo, hi) in sf.optimize.DEFAULT_BOUNDS.items():
         assert lo <= getattr(res, k) <= hi
 
 
 def test_deterministic_for_a_seed_and_any_worker_count(robot, cycle):
-    a = sf.optimize_gains(robot, cycle, maxiter=3, popsize=4, seed=7, workers=1)
-    b = sf.optimize_gains(robot, cycle, maxiter=3, popsize=4, seed=7, workers=2)
+    a = sf.optimize_gains(robot, cycle, maxiter=3, popsize=4, seed=7, workers=1, drive="ideal")
+    b = sf.optimize_gains(robot, cycle, maxiter=3, popsize=4, seed=7, workers=2, drive="ideal")
     assert np.array_equal(a.x, b.x) and a.fun == b.fun
     # The history itself, in order (each generation in population order), not only its set.
     assert np.array_equal(a.history, b.history)
@@ -80,11 +82,15 @@ def test_custom_and_named_objectives(robot, cycle):
     def peak_x(res):
         return float(np.max(np.abs(res.pose_error[:, 0])))
 
-    res = sf.optimize_gains(robot, cycle, objective=peak_x, maxiter=2, popsize=3, polish=False)
-    assert res.objective == "peak_x"
-    assert res.fun == pytest.approx(peak_x(sf.simulate(robot, cycle, res.controller)))
     res = sf.optimize_gains(
-        robot, cycle, objective="max_pose_error", maxiter=2, popsize=3, polish=False
+        robot, cycle, objective=peak_x, maxiter=2, popsize=3, polish=False, drive="ideal"
+    )
+    assert res.objective == "peak_x"
+    assert res.fun == pytest.approx(
+        peak_x(sf.simulate(robot, cycle, res.controller, drive="ideal"))
+    )
+    res = sf.optimize_gains(
+        robot, cycle, objective="max_pose_error", maxiter=2, popsize=3, polish=False, drive="ideal"
     )
     assert 0 < res.fun < 0.01  # m
 
@@ -101,6 +107,7 @@ def test_divergent_gains_are_penalised_not_raised(robot, cycle):
         popsize=4,
         polish=False,
         torque_limits=[np.inf] * 4,
+        drive="ideal",
     )
     assert res.ndiverged > 0
     assert np.isfinite(res.fun) and res.fun < sf.optimize.DIVERGED_PENALTY
@@ -127,21 +134,26 @@ def test_divergent_gains_are_penalised_not_raised(robot, cycle):
 )
 def test_bad_input(robot, cycle, kwargs, key):
     with pytest.raises(sf.ParameterError) as ei:
-        sf.optimize_gains(robot, cycle, **kwargs)
+        sf.optimize_gains(robot, cycle, **kwargs, drive="ideal")
     assert ei.value.key == key
 
 
 def test_cycles_score_the_last_cycle(robot, cycle):
     fixed = {"kp": (955.0, 955.0), "kd": (1000.0, 1000.0), "lam": (0.5, 0.5)}
-    one = sf.optimize_gains(robot, cycle, bounds=fixed)
-    three = sf.optimize_gains(robot, cycle, bounds=fixed, cycles=3)
-    run = sf.simulate(robot, cycle, cycles=3)
-    assert one.fun == sf.simulate(robot, cycle).metrics["iae_rad_s"]
+    one = sf.optimize_gains(robot, cycle, bounds=fixed, drive="ideal")
+    three = sf.optimize_gains(robot, cycle, bounds=fixed, cycles=3, drive="ideal")
+    run = sf.simulate(robot, cycle, cycles=3, drive="ideal")
+    assert one.fun == sf.simulate(robot, cycle, drive="ideal").metrics["iae_rad_s"]
     assert three.fun == run.cycle(-1).metrics["iae_rad_s"] and three.cycles == 3
     # The steady cycle's error is several times the first cycle's.
     assert three.fun > 2.0 * one.fun
     pid = sf.optimize_gains(
-        robot, cycle, bounds=fixed, controller=sf.PIDComputedTorque(ki=3000.0), cycles=3
+        robot,
+        cycle,
+        bounds=fixed,
+        controller=sf.PIDComputedTorque(ki=3000.0),
+        cycles=3,
+        drive="ideal",
     )
     assert pid.controller.ki == 3000.0 and pid.fun < 0.5 * three.fun
 

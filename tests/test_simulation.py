@@ -24,7 +24,8 @@ def cycle(robot):
 
 @pytest.fixture(scope="module")
 def paper(robot, cycle):
-    return sf.simulate(robot, cycle)
+    # The sensor-chain tests change one option of the exact loop at a time: the ideal drive.
+    return sf.simulate(robot, cycle, drive="ideal")
 
 
 def peak(res) -> float:
@@ -39,7 +40,9 @@ def robot_cycle(robots):
 
 def test_continuous_time_with_a_perfect_model_tracks_to_1e_8(robot_cycle):
     robot, cycle = robot_cycle
-    res = sf.simulate(robot, cycle, PERFECT, plant_friction="none", control_rate=None)
+    res = sf.simulate(
+        robot, cycle, PERFECT, plant_friction="none", control_rate=None, drive="ideal"
+    )
     assert peak(res) <= 1e-8  # measured 1.2e-9 rad
     assert res.options["control_rate"] is None
 
@@ -48,7 +51,9 @@ def test_sampled_error_falls_at_first_order_in_the_control_period(robot_cycle):
     robot, cycle = robot_cycle
     rates = [1000.0, 2000.0, 4000.0, 8000.0]
     errs = [
-        peak(sf.simulate(robot, cycle, PERFECT, plant_friction="none", control_rate=f))
+        peak(
+            sf.simulate(robot, cycle, PERFECT, plant_friction="none", control_rate=f, drive="ideal")
+        )
         for f in rates
     ]
     slopes = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
@@ -59,11 +64,11 @@ def test_sampled_error_falls_at_first_order_in_the_control_period(robot_cycle):
 
 def test_model_mismatch_costs_accuracy_gains_buy_it_back_pd_is_worse(robot_cycle):
     robot, cycle = robot_cycle
-    exact = peak(sf.simulate(robot, cycle, PERFECT, plant_friction="none"))
-    paper = sf.simulate(robot, cycle)
+    exact = peak(sf.simulate(robot, cycle, PERFECT, plant_friction="none", drive="ideal"))
+    paper = sf.simulate(robot, cycle, drive="ideal")
     base = peak(paper)
-    stiff = peak(sf.simulate(robot, cycle, ComputedTorque(kp=4 * 955.0, kd=2000.0)))
-    pd = peak(sf.simulate(robot, cycle, PD(kp=50.0, kd=50.0)))
+    stiff = peak(sf.simulate(robot, cycle, ComputedTorque(kp=4 * 955.0, kd=2000.0), drive="ideal"))
+    pd = peak(sf.simulate(robot, cycle, PD(kp=50.0, kd=50.0), drive="ideal"))
     # Measured (prototype): 2.7e-5, 1.67e-3, 8.9e-4, 4.3e-2 rad.
     assert base > 20 * exact
     assert stiff < 0.7 * base
@@ -75,13 +80,13 @@ def test_model_mismatch_costs_accuracy_gains_buy_it_back_pd_is_worse(robot_cycle
 
 
 def test_controller_payload_mismatch_changes_the_result(robot, cycle, paper):
-    light = sf.simulate(robot, cycle, controller_payload=0.0)
+    light = sf.simulate(robot, cycle, controller_payload=0.0, drive="ideal")
     assert peak(light) > 1.2 * peak(paper)
 
 
 def test_low_torque_limits_saturate_and_say_so(robot, cycle, paper):
     # The cycle needs ~21 N m peak; 18 N m clips every joint (measured 350-420 samples each).
-    res = sf.simulate(robot, cycle, torque_limits=18.0)
+    res = sf.simulate(robot, cycle, torque_limits=18.0, drive="ideal")
     assert np.all(res.saturation > 0)
     assert np.all(np.abs(res.tau) <= 18.0)
     np.testing.assert_array_equal(res.metrics["saturation_counts"], res.saturation)
@@ -90,23 +95,23 @@ def test_low_torque_limits_saturate_and_say_so(robot, cycle, paper):
     assert peak(res) > 3 * peak(paper)
     # Far too little torque: the platform falls behind until the error limit trips.
     with pytest.raises(sf.SimulationDivergedError, match="max_error"):
-        sf.simulate(robot, cycle, torque_limits=12.0)
+        sf.simulate(robot, cycle, torque_limits=12.0, drive="ideal")
 
 
 def test_the_stability_limit_kd_T_2_shows_when_the_rate_falls(robot, cycle):
     # Perfect model, zero-order hold: stable iff kd T < 2 (Jury test; 500 Hz at kd = 1000).
     kw = dict(plant_friction="none", torque_limits=np.inf)
-    ok = sf.simulate(robot, cycle, PERFECT, control_rate=520.0, **kw)
+    ok = sf.simulate(robot, cycle, PERFECT, control_rate=520.0, **kw, drive="ideal")
     assert peak(ok) < 1e-3
     with pytest.raises(sf.SimulationDivergedError) as ei:
-        sf.simulate(robot, cycle, PERFECT, control_rate=450.0, **kw)
+        sf.simulate(robot, cycle, PERFECT, control_rate=450.0, **kw, drive="ideal")
     assert 0.0 < ei.value.time < 0.5
     assert "t = " in str(ei.value)
 
 
 def test_runaway_error_is_reported_with_the_time(robot, cycle):
     with pytest.raises(sf.SimulationDivergedError, match="max_error") as ei:
-        sf.simulate(robot, cycle, PD(kp=1.0, kd=1.0), max_error=0.01)
+        sf.simulate(robot, cycle, PD(kp=1.0, kd=1.0), max_error=0.01, drive="ideal")
     assert 0.0 < ei.value.time < 0.5
 
 
@@ -119,11 +124,11 @@ def test_same_inputs_same_outputs_bit_for_bit(robot, cycle):
         velocity_cutoff=800.0,
         delay=True,
     )
-    a = sf.simulate(robot, cycle, **kw)
-    b = sf.simulate(robot, cycle, **kw)
+    a = sf.simulate(robot, cycle, **kw, drive="ideal")
+    b = sf.simulate(robot, cycle, **kw, drive="ideal")
     for name in ("theta", "theta_dot", "tau", "pose", "pose_dot"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
-    c = sf.simulate(robot, cycle, **{**kw, "seed": 6})
+    c = sf.simulate(robot, cycle, **{**kw, "seed": 6}, drive="ideal")
     assert not np.array_equal(a.tau, c.tau)
 
 
@@ -138,7 +143,7 @@ def test_encoder_quantisation_changes_the_run_by_less_than_a_count(robot, cycle,
     devs = []
     for counts in (2**10, 2**12, 2**14, 2**16):
         q = 2.0 * np.pi / counts
-        d = _dev(sf.simulate(robot, cycle, encoder_counts=counts), paper)
+        d = _dev(sf.simulate(robot, cycle, encoder_counts=counts, drive="ideal"), paper)
         assert 0.0 < d < 0.5 * q, counts
         devs.append(d)
     assert devs[0] > devs[1] > devs[2] > devs[3]
@@ -156,7 +161,7 @@ def test_velocity_estimators_lag_in_order(robot, cycle, paper):
         )
         for fc in (1000.0, 300.0, 100.0)
     ]
-    devs = [_dev(sf.simulate(robot, cycle, **kw), paper) for _, kw in runs]
+    devs = [_dev(sf.simulate(robot, cycle, **kw, drive="ideal"), paper) for _, kw in runs]
     assert devs[0] > 0.0 and devs == sorted(devs)
     per_lag = [d / lag for d, (lag, _) in zip(devs, runs, strict=True)]
     assert max(per_lag) / min(per_lag) < 2.0
@@ -167,10 +172,10 @@ def test_delays_shift_the_run_in_proportion(robot, cycle, paper):
     # for small d. A measurement T old lags by theta_dot T, which the loop tracks away.
     period = 1.0 / 4000.0
     for key in ("delay", "sensor_delay"):
-        d1, d2 = (_dev(sf.simulate(robot, cycle, **{key: d}), paper) for d in (1, 2))
+        d1, d2 = (_dev(sf.simulate(robot, cycle, **{key: d}, drive="ideal"), paper) for d in (1, 2))
         assert d1 > 0.0 and d2 / d1 == pytest.approx(2.0, rel=0.05), key
     lag = np.max(np.abs(paper.theta_dot_d)) * period
-    d1 = _dev(sf.simulate(robot, cycle, sensor_delay=1), paper)
+    d1 = _dev(sf.simulate(robot, cycle, sensor_delay=1, drive="ideal"), paper)
     assert 0.5 * lag < d1 < 1.5 * lag
 
 
@@ -178,8 +183,8 @@ def test_noises_act_in_proportion_to_their_std(robot, cycle, paper):
     # Same seed: the same unit-variance sequence scaled by the std; the loop is linear in so
     # small a disturbance.
     for key, std in (("torque_noise", 0.5), ("angle_noise", 1e-5)):
-        d1 = _dev(sf.simulate(robot, cycle, **{key: std}), paper)
-        d2 = _dev(sf.simulate(robot, cycle, **{key: 2 * std}), paper)
+        d1 = _dev(sf.simulate(robot, cycle, **{key: std}, drive="ideal"), paper)
+        d2 = _dev(sf.simulate(robot, cycle, **{key: 2 * std}, drive="ideal"), paper)
         assert d1 > 0.0 and d2 / d1 == pytest.approx(2.0, rel=0.02), key
 
 
@@ -195,7 +200,8 @@ def test_noises_act_in_proportion_to_their_std(robot, cycle, paper):
         (dict(cycles=0), "cycles"),
         (dict(encoder_counts=2), "encoder_counts"),
         (dict(velocity_estimator="kalman"), "velocity_estimator"),
-        (dict(velocity_estimator="filtered"), "velocity_cutoff"),
+        # A cutoff given for an estimator that has none (the drive's cutoff is the default).
+        (dict(velocity_estimator="difference", velocity_cutoff=300.0), "velocity_cutoff"),
         (dict(velocity_estimator="filtered", velocity_cutoff=-5.0), "velocity_cutoff"),
         # Above the Nyquist frequency of the 4 kHz control rate.
         (dict(velocity_estimator="filtered", velocity_cutoff=2000.0), "velocity_cutoff"),

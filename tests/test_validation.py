@@ -191,7 +191,7 @@ def test_singularity_measures_flag_non_finite_poses(robot):
 
 def test_diverged_error_carries_time_and_step(robot, cycle):
     with pytest.raises(sf.SimulationDivergedError) as ei:
-        sf.simulate(robot, cycle, control_rate=400.0, torque_limits=[np.inf] * 4)
+        sf.simulate(robot, cycle, control_rate=400.0, torque_limits=[np.inf] * 4, drive="ideal")
     e = ei.value
     assert e.time is not None and e.sample is not None
     assert e.time == pytest.approx(e.sample / 400.0)

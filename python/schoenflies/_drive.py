@@ -154,7 +154,8 @@ def check_nyquist(d: Mapping[str, Any], rate: float | None) -> None:
     if not d["velocity_cutoff"] < 0.5 * rate:
         raise ParameterError(
             f"velocity_cutoff = {d['velocity_cutoff']:g} Hz: the filtered estimator's cutoff must "
-            f"be below the Nyquist frequency control_rate / 2 = {0.5 * rate:g} Hz",
+            f"be below the Nyquist frequency control_rate / 2 = {0.5 * rate:g} Hz: give a lower "
+            "velocity_cutoff, another velocity_estimator, or drive='ideal'",
             key="velocity_cutoff",
             value=d["velocity_cutoff"],
         )

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from . import _checks, _core
+from ._drive import OPTION_LEAF
 from .control import ComputedTorque, Controller
 from .errors import MissingDependencyError, ParameterError, SchoenfliesError
 from .simulation import SimulationResult, _prepare, _result, metrics_from_core
@@ -182,8 +183,15 @@ def _row_inputs(
         cycles=int(o["cycles"]),
         seed=int(o["seed"]),
     )
+    drive = o.get("drive", {})
     for k in extra:
-        v = kw[k]
+        # A drive option's effective value (the drive's when the run did not give it).
+        if k in OPTION_LEAF and drive:
+            v = drive[OPTION_LEAF[k]]
+        elif k == "drive":
+            v = o["drive_source"]
+        else:
+            v = kw[k]
         row[k] = v if v is None or np.isscalar(v) else repr(v)
     return row
 

@@ -744,14 +744,17 @@ def verify(
     controller: Any = None,
     cycles: int = 2,
 ) -> Verification:
-    """Run ``trajectory`` in closed loop (rigid plant with the robot's friction, 4 kHz) with
-    ``controller`` (default :func:`default_controller`), torques clipped at
-    ``torque_limits`` (default ``limits.torque_max``)."""
+    """Run ``trajectory`` in closed loop (rigid plant with the robot's friction, the ideal
+    drive at the robot's control rate) with ``controller`` (default
+    :func:`default_controller`), torques clipped at ``torque_limits`` (default
+    ``limits.torque_max``)."""
     from .simulation import simulate
 
     tl, _ = _limits(robot, torque_limits, None, 1.0)
     ctrl = default_controller() if controller is None else controller
-    res = simulate(robot, trajectory, ctrl, plant="rigid", torque_limits=tl, cycles=cycles)
+    res = simulate(
+        robot, trajectory, ctrl, plant="rigid", torque_limits=tl, cycles=cycles, drive="ideal"
+    )
     m = res.metrics
     return Verification(
         cpm=60.0 / float(trajectory.period),

@@ -176,7 +176,8 @@ def optimize_gains(
     ``cycles``: run the trajectory ``cycles`` times back to back and evaluate the objective
     on the **last** cycle only (the periodic steady state the robot runs in; ``1``, the
     default, is Eq. 26 as the paper wrote it: one cycle from rest). Other keywords go to
-    :func:`schoenflies.simulate` (``plant``, ``control_rate``, ...; the built-in plants and
+    :func:`schoenflies.simulate` (``plant``, ``drive`` (default the robot's ``[drive]``;
+    ``"ideal"`` for the paper's exact sensing), ``control_rate``, ...; the built-in plants and
     controllers only: the runs are batches). Diverging simulations are penalised, not raised.
     """
     from .control import ComputedTorque, PIDComputedTorque

@@ -571,7 +571,6 @@ def _resolve_drive(robot: Any, kw: dict[str, Any]) -> tuple[dict[str, Any], str,
     )
     if continuous:
         d["control_rate"] = None
-    _drive.check_nyquist(d, d["control_rate"])
     return d, source, explicit_cutoff
 
 
@@ -878,6 +877,7 @@ def _prepare(
                 key="cycles",
                 value=cycles,
             )
+    _drive.check_nyquist(drive, drive["control_rate"])
     reference_key, reference = _reference(trajectory, rate, steps, cycles, _cache)
 
     offset = None

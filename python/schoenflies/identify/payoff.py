@@ -9,7 +9,7 @@ robot (``controller_robot=``; same geometry, other masses and friction).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -73,11 +73,14 @@ def payoff(
     plant_model: str = "rigid",
     cycles: int = 3,
     control_rate: float = 4000.0,
+    drive: Any = "ideal",
 ) -> PayoffTable:
     """Track ``trajectory`` (default the pick-and-place cycle) on ``plant`` with
     ``controller`` (default computed torque with the rigid model and its friction, the
     paper's gains) built on each robot of ``models`` ({label: robot}); metrics of the last
-    of ``cycles`` cycles (the periodic steady state, not the transient from rest)."""
+    of ``cycles`` cycles (the periodic steady state, not the transient from rest).
+    ``drive``: as :func:`~schoenflies.simulate`'s; ``"ideal"`` by default, so the table shows
+    what the model buys without the drive's noise floor (``"robot"`` for the robot's drive)."""
     from ..simulation import simulate
     from ..trajectory import pick_and_place_cycle
 
@@ -93,6 +96,7 @@ def payoff(
             plant=plant_model,
             control_rate=control_rate,
             cycles=cycles,
+            drive=drive,
         )
         last = res.t >= res.t[-1] - traj.duration + 0.5 / control_rate
         e = res.e[last]

@@ -11,7 +11,9 @@
 //!   lumped mass model) or any other implementation (MuJoCo through the Python bindings);
 //! - the sensor chain ([`sensor`]): angle noise, encoder quantisation, velocity estimation, delay;
 //! - the [`ControlLaw`] ([`crate::control`]), stateful, built by name;
-//! - the actuator ([`actuator`]): torque noise, saturation, computation delay.
+//! - the actuator ([`actuator`]): torque noise, saturation, computation delay;
+//! - the robot's drive ([`drive`]): the robot file's `[drive]` section as the control period,
+//!   the sensor and the actuator (the one conversion for every binding).
 //!
 //! The controller runs at the control period `T` with a zero-order hold (sampled mode), or at
 //! every integrator stage of a plant that has stages (continuous-time mode). The reference is
