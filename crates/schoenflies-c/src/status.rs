@@ -152,6 +152,8 @@ impl CError {
                 // (Inconsistent), time-optimal path timing (PathInfeasible).
                 E::Inconsistent { .. } | E::PathInfeasible { .. } => SfStatus::SfErrParameter,
                 E::Diverged { .. } => SfStatus::SfErrDiverged,
+                // Not produced by this ABI (the stability analysis); closest: divergence.
+                E::NoPeriodicOrbit { .. } => SfStatus::SfErrDiverged,
             },
             CError::Null { .. } => SfStatus::SfErrNullPointer,
             CError::Handle { .. } => SfStatus::SfErrInvalidHandle,

@@ -25,6 +25,7 @@ fn build(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
         Error::NoConvergence { .. } => "ConvergenceError",
         Error::WrongMode { .. } => "WorkingModeError",
         Error::Diverged { .. } => "SimulationDivergedError",
+        Error::NoPeriodicOrbit { .. } => "PeriodicOrbitError",
         Error::PathInfeasible { .. } => "InfeasiblePathError",
     };
     let module = py.import("schoenflies.errors")?;
@@ -54,6 +55,24 @@ fn build(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
         } => {
             kw.set_item("time", *time)?;
             kw.set_item("sample", *step)?;
+            kw.set_item("value", *value)?;
+        }
+        Error::NoPeriodicOrbit {
+            cycles,
+            iterations,
+            residual,
+            growth,
+            time,
+            value,
+            ..
+        } => {
+            kw.set_item("growth", *growth)?;
+            kw.set_item("residual", *residual)?;
+            kw.set_item("cycles", *cycles)?;
+            kw.set_item("iterations", *iterations)?;
+            if time.is_finite() {
+                kw.set_item("time", *time)?;
+            }
             kw.set_item("value", *value)?;
         }
         Error::Inconsistent { difference, .. } => {

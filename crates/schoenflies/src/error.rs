@@ -207,6 +207,33 @@ pub enum Error {
         value: f64,
         reason: &'static str,
     },
+    /// The periodic closed loop has no periodic orbit that could be found (stability
+    /// analysis, `analysis::stability`): a cycle run diverged, or the shooting
+    /// iteration did not converge.
+    #[error(
+        "no periodic orbit of the closed loop: {reason} (after {cycles} cycle runs, {iterations} \
+         Newton steps; residual |F(x) - x| = {residual:.3e} in natural units, growth {growth:.3e} \
+         per step; the divergence's value {value:.3e} at t = {time:.6} s into the cycle)"
+    )]
+    NoPeriodicOrbit {
+        /// One-cycle runs done.
+        cycles: usize,
+        /// Newton (shooting) steps done.
+        iterations: usize,
+        /// The last fixed-point residual `max_i |F(x) - x|_i / s_i` (natural units `s_i` of
+        /// the state; NaN if no cycle finished).
+        residual: f64,
+        /// The growth seen: ratio of the last two residuals (> 1: growing), infinite when a
+        /// cycle run diverged.
+        growth: f64,
+        /// Time into the cycle at which a cycle run diverged [s] (NaN if none did).
+        time: f64,
+        /// The value of the divergence of a cycle run (the joint error [rad] for a runaway
+        /// error, else the plant's measure; NaN if none diverged).
+        value: f64,
+        /// What happened (a diverged run's own reason).
+        reason: &'static str,
+    },
 }
 
 /// A number as a message prints it: plain for magnitudes in `[1e-4, 1e6)`, otherwise in
@@ -284,7 +311,8 @@ impl Error {
             | Error::Invalid { .. }
             | Error::OutOfRange { .. }
             | Error::Shape { .. }
-            | Error::Diverged { .. } => {}
+            | Error::Diverged { .. }
+            | Error::NoPeriodicOrbit { .. } => {}
         }
         self
     }

@@ -24,6 +24,7 @@
 // true for NaN, which must fail the check.
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod analysis;
 pub mod config;
 pub mod control;
 pub mod dynamics;

@@ -100,6 +100,23 @@ pub trait ControlLaw {
     /// Forget all state (integrators, filters): the law as built.
     fn reset(&mut self) {}
 
+    /// Number of values of the law's state between two samples (0: a law without state).
+    fn state_len(&self) -> usize {
+        0
+    }
+
+    /// Name and unit of every value of the state, in the order of [`ControlLaw::save_state`]
+    /// (`state_len` entries).
+    fn state_names(&self) -> Vec<(String, &'static str)> {
+        Vec::new()
+    }
+
+    /// Write the state into `out` (`state_len` values), e.g. to restart a run from it.
+    fn save_state(&self, _out: &mut [f64]) {}
+
+    /// Continue from a state written by [`ControlLaw::save_state`] (`state_len` values).
+    fn load_state(&mut self, _x: &[f64]) {}
+
     /// True if the law evaluates its model at the measured state (it needs `state.pose`).
     fn needs_pose(&self) -> bool {
         false
@@ -127,6 +144,18 @@ impl<L: ControlLaw + ?Sized> ControlLaw for Box<L> {
     }
     fn reset(&mut self) {
         (**self).reset()
+    }
+    fn state_len(&self) -> usize {
+        (**self).state_len()
+    }
+    fn state_names(&self) -> Vec<(String, &'static str)> {
+        (**self).state_names()
+    }
+    fn save_state(&self, out: &mut [f64]) {
+        (**self).save_state(out)
+    }
+    fn load_state(&mut self, x: &[f64]) {
+        (**self).load_state(x)
     }
     fn needs_pose(&self) -> bool {
         (**self).needs_pose()

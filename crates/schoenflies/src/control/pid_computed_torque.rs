@@ -2,7 +2,11 @@
 //! `z = integral e dt` [rad s], `tau = M u + C theta_dot + G + f` (as `computed_torque`).
 //!
 //! With a perfect model every joint error obeys `e''' + k_d e'' + k_p e' + k_i e = 0`: stable
-//! for `k_d k_p > k_i` (Routh-Hurwitz). The integral removes the error a constant (or slowly
+//! for `k_d k_p > k_i` (Routh-Hurwitz). The build refuses `k_i >= k_p k_d`; that condition is
+//! necessary, not sufficient: a controller model that is not the plant, a sampled controller, a
+//! filter or a delay can make a loop that passes it unstable (e.g. `k_p = 1e4, k_d = 200,
+//! k_i = 1e5` on the lumped model grows about x1.2 per cycle). The stability certificate of
+//! the periodic loop (`analysis::stability`, `sf.stability`) decides. The integral removes the error a constant (or slowly
 //! varying) model mismatch leaves, e.g. a wrong payload or friction.
 //!
 //! `z` is advanced once per control sample (`z += e T`, forward Euler; in a continuous-time run
@@ -38,7 +42,8 @@ pub(super) const SPEC: LawSpec = LawSpec {
                 key: "ki",
                 limb: None,
                 value: g.get(2),
-                reason: "unstable: needs ki < kp kd [1/s^3] (Routh-Hurwitz, perfect model)",
+                reason: "unstable: needs ki < kp kd [1/s^3] (Routh-Hurwitz for a perfect model: \
+                         necessary, not sufficient; check the loop with sf.stability)",
             });
         }
         Ok(Box::new(PidComputedTorque {
@@ -88,6 +93,24 @@ impl ControlLaw for PidComputedTorque {
 
     fn reset(&mut self) {
         self.z = Vector4::zeros();
+    }
+
+    fn state_len(&self) -> usize {
+        N_LIMBS
+    }
+
+    fn state_names(&self) -> Vec<(String, &'static str)> {
+        (1..=N_LIMBS)
+            .map(|i| (format!("law.integral_e_{i}"), "rad s"))
+            .collect()
+    }
+
+    fn save_state(&self, out: &mut [f64]) {
+        out.copy_from_slice(self.z.as_slice());
+    }
+
+    fn load_state(&mut self, x: &[f64]) {
+        self.z = Vector4::from_column_slice(x);
     }
 
     fn needs_pose(&self) -> bool {

@@ -139,6 +139,49 @@ impl Actuator {
         &self.config
     }
 
+    /// Number of values of the actuator's state between two samples: the computed torques
+    /// [N m] of the last `delay` samples (see [`Actuator::save_state`]).
+    pub fn state_len(&self) -> usize {
+        N_LIMBS * self.config.delay
+    }
+
+    /// Name and unit of every value of the state, in the order of [`Actuator::save_state`].
+    pub fn state_names(&self) -> Vec<(String, &'static str)> {
+        (1..=self.config.delay)
+            .flat_map(|j| (1..=N_LIMBS).map(move |i| (format!("actuator.delay{j}.tau_{i}"), "N m")))
+            .collect()
+    }
+
+    /// Write the delay line into `out`: the torques computed 1, 2, .., `delay` samples ago
+    /// (saturated) [N m]. The held noise is not state (the stability analysis runs without
+    /// noise); the clip flags are [`Actuator::last_clipped`].
+    pub fn save_state(&self, out: &mut [f64]) {
+        debug_assert_eq!(out.len(), self.state_len());
+        let n = self.line.len();
+        for j in 1..=self.config.delay {
+            let v = if self.count == 0 {
+                Vector4::zeros()
+            } else {
+                self.line[(self.head + n - j.min(self.count)) % n]
+            };
+            out[N_LIMBS * (j - 1)..N_LIMBS * j].copy_from_slice(v.as_slice());
+        }
+    }
+
+    /// Load a state written by [`Actuator::save_state`] and the clip flags of the last
+    /// sample; the saturation counters restart from zero.
+    pub fn load_state(&mut self, x: &[f64], clipped: [bool; N_LIMBS]) {
+        debug_assert_eq!(x.len(), self.state_len());
+        let n = self.line.len();
+        for j in 1..=self.config.delay {
+            self.line[(n - j) % n] = Vector4::from_column_slice(&x[N_LIMBS * (j - 1)..N_LIMBS * j]);
+        }
+        self.head = 0;
+        self.count = n;
+        self.last_clipped = clipped;
+        self.saturation = [0; N_LIMBS];
+    }
+
     /// The torque applied over the coming period for the command `cmd` computed at this
     /// control sample: noise drawn (and held), saturation counted, delay applied.
     #[inline]

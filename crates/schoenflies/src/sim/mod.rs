@@ -35,6 +35,7 @@ mod noise;
 mod plant;
 mod reference;
 pub mod sensor;
+mod state;
 mod step;
 
 pub use actuator::{Actuator, ActuatorConfig};
@@ -46,6 +47,7 @@ pub use noise::Gaussian;
 pub use plant::{Plant, PlantState, StagePoint, TaskSpacePlant};
 pub use reference::CartesianReference;
 pub use sensor::{Sensor, SensorConfig, VelocityEstimator};
+pub use state::{LoopState, StateLayout, StateName};
 pub use step::{ControllerStep, StepReference};
 
 use plant::diverged;
@@ -321,6 +323,44 @@ where
     P: Plant + ?Sized,
     L: ControlLaw + ?Sized,
 {
+    let table = prepare(model, law, reference, joints, config)?;
+    let samples = config.steps + 1;
+    log.check(samples)?;
+    let mut sensor = Sensor::new(config.sensor, config.period, config.seed);
+    let mut actuator = Actuator::new(config.actuator, config.seed);
+    law.reset();
+    let t0 = reference.t0();
+    let r0 = reference.at(model, t0).map_err(|e| e.at_sample(0))?;
+    plant
+        .reset(t0, &(r0.pose + config.initial_offset), &r0.pose_dot)
+        .map_err(|e| diverged(e, t0, 0))?;
+    let parts = Parts {
+        model,
+        plant,
+        law,
+        sensor: &mut sensor,
+        actuator: &mut actuator,
+    };
+    run_loop(
+        parts,
+        reference,
+        table,
+        config,
+        r0,
+        Some(log),
+        Last::Sampled,
+        monitor,
+    )
+}
+
+/// The checks before a run: the options, the joint table, the law's geometry.
+fn prepare<'t, L: ControlLaw + ?Sized>(
+    model: &Model,
+    law: &L,
+    reference: &CartesianReference<'_>,
+    joints: Option<&'t JointTable>,
+    config: &SimConfig,
+) -> Result<&'t [crate::control::Reference]> {
     config.validate(reference)?;
     let table: &[crate::control::Reference] = match joints {
         Some(j) => j.check(model, reference, config.period)?,
@@ -329,21 +369,141 @@ where
     if let Some(cm) = law.model() {
         check_same_geometry(model, cm)?;
     }
-    let samples = config.steps + 1;
-    log.check(samples)?;
-    let period = config.period;
-    let mut sensor = Sensor::new(config.sensor, period, config.seed);
-    let mut actuator = Actuator::new(config.actuator, config.seed);
-    let exact = config.sensor.exact_angles();
-    let needs_pose = law.needs_pose();
-    law.reset();
+    Ok(table)
+}
 
+/// Where a run of [`simulate_cycle`] starts.
+#[derive(Clone, Copy, Debug)]
+pub enum Start<'s> {
+    /// As [`simulate`]: the plant on the reference (plus `initial_offset`), the law reset,
+    /// the sensor and the actuator as built (their first sample initialises them).
+    Reference,
+    /// From a whole loop state (plant, law, sensor, actuator), e.g. the end of a cycle.
+    State(&'s LoopState),
+}
+
+/// Run the loop for `config.steps` periods from `start` and return the whole loop state at
+/// the last sample, before it is measured (the state a next run would continue from; see
+/// [`LoopState`]), with the summary of the periods run. No log is written; the plant and the
+/// law are left at that state. With `config.steps` the periods of one cycle of a periodic
+/// reference this is the one-cycle map of the periodic loop (`analysis::stability`).
+///
+/// The same loop as [`simulate`] (the same checks, errors and monitor); from
+/// [`Start::Reference`] the states it passes through are those of [`simulate`] bit for bit, and
+/// a run from the state it returns continues them as one longer run would: bit for bit when
+/// the sample times `t0 + k T` are exact (e.g. `T = 2^-12 s`; otherwise the reference's
+/// interpolation weights differ in the last bit), the noises excepted (their generators
+/// restart from `config.seed`). `Error::Parameter` (key
+/// `state`) for a state of another layout than this loop's ([`StateLayout::of`]).
+pub fn simulate_cycle<P, L>(
+    model: &Model,
+    plant: &mut P,
+    law: &mut L,
+    reference: &CartesianReference<'_>,
+    config: &SimConfig,
+    start: Start<'_>,
+    monitor: &mut dyn FnMut(usize, f64) -> Result<()>,
+) -> Result<(LoopState, SimSummary)>
+where
+    P: Plant + ?Sized,
+    L: ControlLaw + ?Sized,
+{
+    let table = prepare(model, law, reference, None, config)?;
+    let mut sensor = Sensor::new(config.sensor, config.period, config.seed);
+    let mut actuator = Actuator::new(config.actuator, config.seed);
+    law.reset();
+    let layout = StateLayout::of(law, &sensor, &actuator);
     let t0 = reference.t0();
     let r0 = reference.at(model, t0).map_err(|e| e.at_sample(0))?;
+    let (pose, pose_dot) = match start {
+        Start::Reference => (r0.pose + config.initial_offset, r0.pose_dot),
+        Start::State(x) => {
+            if x.layout != layout || x.x.len() != layout.len() {
+                return Err(param(
+                    "state",
+                    x.x.len() as f64,
+                    "the loop state has another layout than this loop's (law, sensor or \
+                     actuator state of other options)",
+                ));
+            }
+            check_finite("state", &x.x)?;
+            law.load_state(x.law());
+            sensor.load_state(x.sensor());
+            actuator.load_state(x.actuator(), x.clipped);
+            (x.pose(), x.pose_dot())
+        }
+    };
     plant
-        .reset(t0, &(r0.pose + config.initial_offset), &r0.pose_dot)
+        .reset(t0, &pose, &pose_dot)
         .map_err(|e| diverged(e, t0, 0))?;
+    let summary = run_loop(
+        Parts {
+            model,
+            plant: &mut *plant,
+            law: &mut *law,
+            sensor: &mut sensor,
+            actuator: &mut actuator,
+        },
+        reference,
+        table,
+        config,
+        r0,
+        None,
+        Last::Unmeasured,
+        monitor,
+    )?;
+    let s = plant.state();
+    let state = LoopState::save(layout, &s.pose, &s.pose_dot, law, &sensor, &actuator);
+    Ok((state, summary))
+}
 
+/// The parts of one run.
+struct Parts<'a, P: Plant + ?Sized, L: ControlLaw + ?Sized> {
+    model: &'a Model,
+    plant: &'a mut P,
+    law: &'a mut L,
+    sensor: &'a mut Sensor,
+    actuator: &'a mut Actuator,
+}
+
+/// What the loop does at its last sample.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Last {
+    /// Measure, command and log it (a simulation's last row).
+    Sampled,
+    /// Stop before measuring it (the loop state is that at the start of the next period).
+    Unmeasured,
+}
+
+/// The one sampled-data loop: samples `0..=config.steps` from the plant, law, sensor and
+/// actuator as they are (set up by the caller), the reference at sample 0 `r0`.
+#[allow(clippy::too_many_arguments)]
+fn run_loop<P, L>(
+    parts: Parts<'_, P, L>,
+    reference: &CartesianReference<'_>,
+    table: &[crate::control::Reference],
+    config: &SimConfig,
+    r0: crate::control::Reference,
+    mut log: Option<&mut SimLog<'_>>,
+    last: Last,
+    monitor: &mut dyn FnMut(usize, f64) -> Result<()>,
+) -> Result<SimSummary>
+where
+    P: Plant + ?Sized,
+    L: ControlLaw + ?Sized,
+{
+    let Parts {
+        model,
+        plant,
+        law,
+        sensor,
+        actuator,
+    } = parts;
+    let samples = config.steps + 1;
+    let period = config.period;
+    let exact = config.sensor.exact_angles();
+    let needs_pose = law.needs_pose();
+    let t0 = reference.t0();
     for k in 0..samples {
         let t = t0 + k as f64 * period;
         if k > 0 && k % config.monitor_every == 0 {
@@ -382,6 +542,9 @@ where
                 reason,
             });
         }
+        if k == config.steps && last == Last::Unmeasured {
+            break;
+        }
         let (theta_m, theta_dot_m) = sensor.measure(k, &s.theta, &s.theta_dot);
         let cfg = if exact { plant.configuration() } else { None };
         let pose_m = measured_pose(model, needs_pose, exact, &s.pose, &theta_m)
@@ -409,16 +572,18 @@ where
             });
         }
 
-        log.t[k] = t;
-        put(log.theta, k, &s.theta);
-        put(log.theta_dot, k, &s.theta_dot);
-        put(log.theta_d, k, &r.theta);
-        put(log.theta_dot_d, k, &r.theta_dot);
-        put(log.theta_ddot_d, k, &r.theta_ddot);
-        put(log.tau, k, &applied);
-        put(log.pose, k, &s.pose);
-        put(log.pose_dot, k, &s.pose_dot);
-        put(log.pose_d, k, &r.pose);
+        if let Some(log) = log.as_deref_mut() {
+            log.t[k] = t;
+            put(log.theta, k, &s.theta);
+            put(log.theta_dot, k, &s.theta_dot);
+            put(log.theta_d, k, &r.theta);
+            put(log.theta_dot_d, k, &r.theta_dot);
+            put(log.theta_ddot_d, k, &r.theta_ddot);
+            put(log.tau, k, &applied);
+            put(log.pose, k, &s.pose);
+            put(log.pose_dot, k, &s.pose_dot);
+            put(log.pose_d, k, &r.pose);
+        }
         if k == config.steps {
             break;
         }

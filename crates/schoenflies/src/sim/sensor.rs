@@ -128,6 +128,8 @@ pub struct Sensor {
     line: Vec<(Vector4<f64>, Vector4<f64>)>,
     head: usize,
     count: usize,
+    /// The state was loaded ([`Sensor::load_state`]): sample 0 is not the first measurement.
+    resumed: bool,
 }
 
 impl Sensor {
@@ -154,12 +156,108 @@ impl Sensor {
             line: vec![(Vector4::zeros(), Vector4::zeros()); config.delay + 1],
             head: 0,
             count: 0,
+            resumed: false,
         }
     }
 
     /// The options.
     pub fn config(&self) -> &SensorConfig {
         &self.config
+    }
+
+    /// Number of values of the chain's state between two samples (see [`Sensor::save_state`]).
+    pub fn state_len(&self) -> usize {
+        let velocity = match self.config.velocity {
+            VelocityEstimator::Exact => 0,
+            VelocityEstimator::Difference => 4,
+            VelocityEstimator::Filtered { .. } => 8,
+        };
+        velocity + 8 * self.config.delay
+    }
+
+    /// Name, unit and whether it is a joint angle (its difference is wrapped) of every value
+    /// of the state, in the order of [`Sensor::save_state`].
+    pub fn state_names(&self) -> Vec<(String, &'static str, bool)> {
+        let mut out = Vec::with_capacity(self.state_len());
+        let joints = |out: &mut Vec<(String, &'static str, bool)>, what: &str, unit, angle| {
+            for i in 1..=4 {
+                out.push((format!("{what}_{i}"), unit, angle));
+            }
+        };
+        if self.config.velocity != VelocityEstimator::Exact {
+            joints(&mut out, "sensor.theta_prev", "rad", true);
+        }
+        if let VelocityEstimator::Filtered { .. } = self.config.velocity {
+            joints(&mut out, "sensor.theta_dot_filtered", "rad/s", false);
+        }
+        for j in 1..=self.config.delay {
+            joints(&mut out, &format!("sensor.delay{j}.theta"), "rad", true);
+            joints(
+                &mut out,
+                &format!("sensor.delay{j}.theta_dot"),
+                "rad/s",
+                false,
+            );
+        }
+        out
+    }
+
+    /// Write the state into `out` ([`Sensor::state_len`] values): the previous measured
+    /// angles [rad] (difference estimators), the filtered rate [rad/s] (filtered estimator),
+    /// then the delay line's measurements `(theta, theta_dot)` of 1, 2, .., `delay` samples ago.
+    /// Noise draws are not state (the stability analysis runs without noise).
+    pub fn save_state(&self, out: &mut [f64]) {
+        debug_assert_eq!(out.len(), self.state_len());
+        let mut w = 0;
+        let mut put = |v: &Vector4<f64>| {
+            out[w..w + 4].copy_from_slice(v.as_slice());
+            w += 4;
+        };
+        if self.config.velocity != VelocityEstimator::Exact {
+            put(&self.prev_theta);
+        }
+        if let VelocityEstimator::Filtered { .. } = self.config.velocity {
+            put(&self.filtered);
+        }
+        let n = self.line.len();
+        for j in 1..=self.config.delay {
+            // Before the line has filled, the samples older than the first are the first
+            // (what the line returns for them).
+            let (th, w) = if self.count == 0 {
+                (Vector4::zeros(), Vector4::zeros())
+            } else {
+                self.line[(self.head + n - j.min(self.count)) % n]
+            };
+            put(&th);
+            put(&w);
+        }
+    }
+
+    /// Load a state written by [`Sensor::save_state`]: the chain continues from it (the next
+    /// sample is not a first measurement, whatever its index).
+    pub fn load_state(&mut self, x: &[f64]) {
+        debug_assert_eq!(x.len(), self.state_len());
+        let mut r = 0;
+        let mut get = || {
+            let v = Vector4::from_column_slice(&x[r..r + 4]);
+            r += 4;
+            v
+        };
+        if self.config.velocity != VelocityEstimator::Exact {
+            self.prev_theta = get();
+        }
+        if let VelocityEstimator::Filtered { .. } = self.config.velocity {
+            self.filtered = get();
+        }
+        let n = self.line.len();
+        for j in 1..=self.config.delay {
+            let th = get();
+            let w = get();
+            self.line[(n - j) % n] = (th, w);
+        }
+        self.head = 0;
+        self.count = n;
+        self.resumed = true;
     }
 
     /// Encoder quantisation of `theta` (identity without an encoder).
@@ -192,13 +290,14 @@ impl Sensor {
             VelocityEstimator::Difference | VelocityEstimator::Filtered { .. } => {
                 // At k = 0 the estimator starts from the true rate (the machine at rest or
                 // on a known trajectory before the run).
-                let d = if k == 0 {
+                let first = k == 0 && !self.resumed;
+                let d = if first {
                     *theta_dot
                 } else {
                     Vector4::from_fn(|i, _| wrap_angle(th[i] - self.prev_theta[i]) / self.period)
                 };
                 if let VelocityEstimator::Filtered { .. } = self.config.velocity {
-                    if k == 0 {
+                    if first {
                         self.filtered = d;
                     } else {
                         self.filtered = self.alpha * self.filtered + (1.0 - self.alpha) * d;

@@ -1,0 +1,413 @@
+//! The stability certificate of the periodic closed loop: its Floquet multipliers.
+//!
+//! With `x` the whole loop state at the start of a cycle ([`LoopState`]: the plant's pose and
+//! pose rate, the law's state such as the PID integral, the sensor's previous angles, velocity
+//! filter and delay line, the actuator's delay line) and `F` the one-cycle map of the loop
+//! tracking a periodic reference of period `D` ([`simulate_cycle`] over one cycle: the one loop
+//! of [`crate::sim`]), the periodic orbit is `x* = F(x*)` and the **Floquet multipliers** are
+//! the eigenvalues `mu` of `dF/dx` at `x*`. The loop is (locally, exponentially) stable when
+//! every `|mu| < 1`; a small perturbation of the orbit shrinks by the spectral radius
+//! `rho = max |mu|` per cycle. For a perfect model and continuous-time control the multipliers
+//! are `exp(p D)` over the closed-loop poles `p` (DESIGN §1c; `docs/stability.md`).
+//!
+//! Method:
+//! 1. `warmup_cycles` cycles of the loop from the reference (as [`crate::sim::simulate`]
+//!    starts), then Newton shooting `x <- x - (J - I)^-1 (F(x) - x)`: it converges in one or
+//!    two steps for a near-affine map and finds unstable orbits too (plain iteration cannot).
+//! 2. `J = dF/dx` by forward differences, one cycle run per state component plus one at `x`,
+//!    on the rayon pool, in natural units `s_i` of the components (1 mm, 1 mrad, 10 mm/s,
+//!    10 mrad/s, 1e-4 rad s, 0.1 N m): `J_nat = S^-1 J S`, the same eigenvalues. The step is
+//!    `step * s_j`. Angle differences are wrapped.
+//! 3. The Jacobian of the last Newton step is kept for the multipliers when the step showed
+//!    the map affine to within `reuse_tolerance` (`2 |F(x+) - x+| / |dx|` in natural units);
+//!    else it is evaluated once more at the orbit.
+//! 4. The multipliers: the eigenvalues of `J_nat` (nalgebra's real Schur form), sorted by
+//!    modulus, largest first.
+//!
+//! Noise is off: angle and torque noise are set to zero and the encoder quantisation is
+//! removed (a quantiser is a staircase: its derivative is zero almost everywhere and the
+//! differences would measure its steps); [`Stability::noise_off`] lists what was turned off.
+//! Delays and the velocity estimator stay, as state. An orbit on which the actuator saturates
+//! has a non-smooth map: [`Stability::saturation`] counts the clipped samples of its cycle.
+
+use core::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use nalgebra::{Complex, DMatrix, DVector};
+use rayon::prelude::*;
+
+use crate::config::wrap_angle;
+use crate::error::{Error, Result};
+use crate::kinematics::Model;
+use crate::params::N_LIMBS;
+use crate::sim::{
+    simulate_cycle, Actuator, CartesianReference, LawSpec, LoopState, Plant, Sensor, SimConfig,
+    SimSummary, Start, StateName,
+};
+
+/// Options of [`stability`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StabilityOptions {
+    /// Cycles run from the reference before the shooting starts (>= 1).
+    pub warmup_cycles: usize,
+    /// Most Newton steps (>= 1).
+    pub max_iterations: usize,
+    /// Convergence: `max_i |F(x) - x|_i / s_i` below this (natural units, > 0).
+    pub tolerance: f64,
+    /// Forward-difference step in natural units (> 0).
+    pub step: f64,
+    /// Keep the last Newton step's Jacobian when the map was affine to within this (>= 0;
+    /// 0: always evaluate it at the orbit).
+    pub reuse_tolerance: f64,
+}
+
+impl Default for StabilityOptions {
+    fn default() -> Self {
+        StabilityOptions {
+            warmup_cycles: 1,
+            max_iterations: 10,
+            tolerance: 1e-8,
+            step: 1e-4,
+            reuse_tolerance: 1e-6,
+        }
+    }
+}
+
+/// The certificate: multipliers, the orbit, and how they were found.
+#[derive(Clone, Debug)]
+pub struct Stability {
+    /// The Floquet multipliers, sorted by modulus, largest first.
+    pub multipliers: Vec<Complex<f64>>,
+    /// `max |mu|`.
+    pub spectral_radius: f64,
+    /// The periodic orbit's state at the start of a cycle.
+    pub orbit: LoopState,
+    /// Name, unit and kind of every state value.
+    pub names: Vec<StateName>,
+    /// The natural unit `s_i` of every state value (SI).
+    pub scales: Vec<f64>,
+    /// `dF/dx` in natural units (`J_ij s_j / s_i`), row-major, `n x n`.
+    pub jacobian: DMatrix<f64>,
+    /// `max_i |F(x*) - x*|_i / s_i` at the orbit found (natural units).
+    pub residual: f64,
+    /// Newton steps taken.
+    pub iterations: usize,
+    /// One-cycle runs done in all.
+    pub cycle_runs: usize,
+    /// The Jacobian was evaluated at the orbit (false: kept from the last Newton step, whose
+    /// map was affine to within `reuse_tolerance`).
+    pub jacobian_at_orbit: bool,
+    /// The options of the run that were turned off (noise, quantisation), by key.
+    pub noise_off: Vec<&'static str>,
+    /// Per joint: the clipped samples in the orbit's cycle.
+    pub saturation: [u64; N_LIMBS],
+    /// Periods per cycle.
+    pub steps: usize,
+    /// The control (or, in continuous time, the integration) period [s].
+    pub period: f64,
+}
+
+/// The natural unit of a state value of SI unit `unit` (the size of a small perturbation).
+pub fn natural_scale(unit: &str) -> f64 {
+    match unit {
+        "m" | "rad" => 1e-3,
+        "m/s" | "rad/s" => 1e-2,
+        "rad s" => 1e-4,
+        "N m" => 0.1,
+        _ => 1.0,
+    }
+}
+
+/// The part of `config` the certificate runs: noise and quantisation off (and the keys of
+/// what was on).
+fn noise_free(config: &SimConfig) -> (SimConfig, Vec<&'static str>) {
+    let mut c = *config;
+    let mut off = Vec::new();
+    if c.sensor.angle_noise > 0.0 {
+        c.sensor.angle_noise = 0.0;
+        off.push("angle_noise");
+    }
+    if c.sensor.encoder_counts.is_some() {
+        c.sensor.encoder_counts = None;
+        off.push("encoder_counts");
+    }
+    if c.actuator.torque_noise > 0.0 {
+        c.actuator.torque_noise = 0.0;
+        off.push("torque_noise");
+    }
+    (c, off)
+}
+
+/// Refuse a reference that is not one closed cycle of `config.steps` periods.
+fn check_cycle(reference: &CartesianReference<'_>, config: &SimConfig) -> Result<()> {
+    let end = reference.t0() + config.steps as f64 * config.period;
+    if (end - reference.t_end()).abs() > 1e-9 * config.period.max(1.0) {
+        return Err(Error::Parameter {
+            key: "steps",
+            limb: None,
+            value: config.steps as f64,
+            reason: "the stability analysis maps one cycle: steps * period must be the whole \
+                     reference (one period of the trajectory, a whole number of control periods)",
+        });
+    }
+    let [p0, v0, _] = reference.sample(reference.t0());
+    let [p1, v1, _] = reference.sample(reference.t_end());
+    let gap = (p1 - p0).amax().max((v1 - v0).amax());
+    if !(gap <= 1e-9) {
+        return Err(Error::Parameter {
+            key: "trajectory",
+            limb: None,
+            value: gap,
+            reason:
+                "the trajectory is not closed (its end pose or velocity differs from its start \
+                     by more than 1e-9 m, rad, m/s, rad/s): a periodic orbit needs a cycle that \
+                     repeats",
+        });
+    }
+    Ok(())
+}
+
+/// The Floquet multipliers of the loop of `plant` (cloned per run), the law `law` (built per
+/// run) and `config` tracking the periodic `reference`: one cycle of `config.steps` periods,
+/// closed (end pose and velocity those of the start). See the module docs.
+///
+/// `cancel` stops the runs (checked every `config.monitor_every` periods; the error is
+/// `Error::Invalid` with key `interrupt`); `progress` counts the cycle runs done.
+///
+/// Errors: `Error::Parameter` key `trajectory` (not closed), `steps` (not one whole cycle),
+/// the options' keys ([`SimConfig::validate`]), `stability` (bad options); the law's build
+/// errors; [`Error::NoPeriodicOrbit`] when a cycle run diverges or the shooting does not
+/// converge (with the residuals' growth, or the joint error and time of the divergence).
+#[allow(clippy::too_many_arguments)]
+pub fn stability<P>(
+    model: &Model,
+    plant: &P,
+    law: &LawSpec,
+    reference: &CartesianReference<'_>,
+    config: &SimConfig,
+    options: &StabilityOptions,
+    cancel: &AtomicBool,
+    progress: &AtomicUsize,
+) -> Result<Stability>
+where
+    P: Plant + Clone + Send + Sync,
+{
+    let o = options;
+    let bad = |key, value: f64, reason| Error::Parameter {
+        key,
+        limb: None,
+        value,
+        reason,
+    };
+    if o.warmup_cycles == 0 || o.max_iterations == 0 {
+        return Err(bad(
+            "stability",
+            0.0,
+            "warmup_cycles and max_iterations must be >= 1",
+        ));
+    }
+    if !(o.tolerance > 0.0 && o.step > 0.0 && o.reuse_tolerance >= 0.0) {
+        return Err(bad(
+            "stability",
+            f64::NAN,
+            "tolerance and step must be > 0, reuse_tolerance >= 0",
+        ));
+    }
+    let (cfg, noise_off) = noise_free(config);
+    cfg.validate(reference)?;
+    check_cycle(reference, &cfg)?;
+
+    // The layout and names of the loop's state.
+    let probe = law.build()?;
+    let names = LoopState::names(
+        &probe,
+        &Sensor::new(cfg.sensor, cfg.period, cfg.seed),
+        &Actuator::new(cfg.actuator, cfg.seed),
+    );
+    drop(probe);
+    let n = names.len();
+    let scales: Vec<f64> = names.iter().map(|s| natural_scale(s.unit)).collect();
+
+    let runs = AtomicUsize::new(0);
+    let run = |start: Start<'_>| -> Result<(LoopState, SimSummary)> {
+        let mut p = plant.clone();
+        let mut l = law.build()?;
+        let mut monitor = |_: usize, _: f64| -> Result<()> {
+            if cancel.load(Ordering::Relaxed) {
+                Err(Error::Invalid {
+                    key: "interrupt",
+                    limb: None,
+                    reason: "the stability analysis was cancelled",
+                })
+            } else {
+                Ok(())
+            }
+        };
+        let out = simulate_cycle(model, &mut p, &mut l, reference, &cfg, start, &mut monitor);
+        runs.fetch_add(1, Ordering::Relaxed);
+        progress.fetch_add(1, Ordering::Relaxed);
+        out.map_err(|e| match e {
+            Error::Diverged {
+                time,
+                value,
+                reason,
+                ..
+            } => Error::NoPeriodicOrbit {
+                cycles: runs.load(Ordering::Relaxed),
+                iterations: 0,
+                residual: f64::NAN,
+                growth: f64::INFINITY,
+                time: time - reference.t0(),
+                value,
+                reason,
+            },
+            other => other,
+        })
+    };
+    // F(x) - x in natural units, angle differences wrapped.
+    let diff = |a: &LoopState, b: &LoopState| -> DVector<f64> {
+        DVector::from_fn(n, |i, _| {
+            let d = a.x[i] - b.x[i];
+            let d = if names[i].angle { wrap_angle(d) } else { d };
+            d / scales[i]
+        })
+    };
+    let h = o.step;
+    // F(x) and the Jacobian at x in natural units (F(x) given or run as column 0).
+    let jacobian = |x: &LoopState,
+                    fx: Option<&(LoopState, SimSummary)>|
+     -> Result<((LoopState, SimSummary), DMatrix<f64>)> {
+        let cols: Vec<Result<(LoopState, SimSummary)>> = (0..=n)
+            .into_par_iter()
+            .map(|j| {
+                if j == 0 {
+                    return match fx {
+                        Some(f) => Ok(f.clone()),
+                        None => run(Start::State(x)),
+                    };
+                }
+                let mut xp = x.clone();
+                xp.x[j - 1] += h * scales[j - 1];
+                run(Start::State(&xp))
+            })
+            .collect();
+        let mut cols = cols.into_iter().collect::<Result<Vec<_>>>()?;
+        let f0 = cols.remove(0);
+        let mut jac = DMatrix::zeros(n, n);
+        for (j, fj) in cols.iter().enumerate() {
+            jac.set_column(j, &(diff(&fj.0, &f0.0) / h));
+        }
+        Ok((f0, jac))
+    };
+    let fail = |iterations: usize, residual: f64, growth: f64, reason| Error::NoPeriodicOrbit {
+        cycles: runs.load(Ordering::Relaxed),
+        iterations,
+        residual,
+        growth,
+        time: f64::NAN,
+        value: f64::NAN,
+        reason,
+    };
+
+    // 1. Warm-up from the reference.
+    let mut x = run(Start::Reference)?.0;
+    for _ in 1..o.warmup_cycles {
+        x = run(Start::State(&x))?.0;
+    }
+    // 2. Newton shooting.
+    let mut known: Option<(LoopState, SimSummary)> = None;
+    let mut prev = f64::INFINITY;
+    let mut grew = 0usize;
+    let mut iterations = 0usize;
+    let ident = DMatrix::<f64>::identity(n, n);
+    let (orbit, fx, jac, residual, at_orbit) = loop {
+        let (fx, jac) = jacobian(&x, known.as_ref())?;
+        let r = diff(&fx.0, &x);
+        let rn = r.amax();
+        if !rn.is_finite() {
+            return Err(fail(
+                iterations,
+                rn,
+                f64::INFINITY,
+                "the cycle map is not finite",
+            ));
+        }
+        if rn <= o.tolerance {
+            break (x, fx, jac, rn, true);
+        }
+        if iterations >= o.max_iterations {
+            return Err(fail(
+                iterations,
+                rn,
+                rn / prev,
+                "the Newton shooting did not converge within max_iterations steps",
+            ));
+        }
+        let Some(dy) = (&jac - &ident).lu().solve(&(-&r)) else {
+            return Err(fail(
+                iterations,
+                rn,
+                f64::NAN,
+                "J - I is singular (a multiplier at 1: the orbit is not isolated)",
+            ));
+        };
+        let mut xn = x.clone();
+        for i in 0..n {
+            xn.x[i] += dy[i] * scales[i];
+        }
+        iterations += 1;
+        let fxn = run(Start::State(&xn))?;
+        let rn_new = diff(&fxn.0, &xn).amax();
+        if !rn_new.is_finite() {
+            return Err(fail(
+                iterations,
+                rn_new,
+                f64::INFINITY,
+                "the cycle map is not finite",
+            ));
+        }
+        let converged = rn_new <= o.tolerance
+            // The noise floor of the map: the residual stopped shrinking at a tiny value.
+            || (rn_new < 1e-5 && rn_new > 0.2 * rn);
+        if converged {
+            let affine = 2.0 * rn_new / dy.amax().max(f64::MIN_POSITIVE);
+            if affine <= o.reuse_tolerance {
+                break (xn, fxn, jac, rn_new, false);
+            }
+            let (fxn, jac) = jacobian(&xn, Some(&fxn))?;
+            break (xn, fxn, jac, rn_new, true);
+        }
+        grew = if rn_new > rn { grew + 1 } else { 0 };
+        if grew >= 2 {
+            return Err(fail(
+                iterations,
+                rn_new,
+                rn_new / rn,
+                "the Newton shooting diverged (the residual grew twice in a row)",
+            ));
+        }
+        prev = rn;
+        x = xn;
+        known = Some(fxn);
+    };
+    // 3. The multipliers.
+    let mut multipliers: Vec<Complex<f64>> =
+        jac.clone().complex_eigenvalues().iter().copied().collect();
+    multipliers.sort_by(|a, b| b.norm().total_cmp(&a.norm()));
+    let spectral_radius = multipliers.first().map_or(0.0, |m| m.norm());
+    Ok(Stability {
+        multipliers,
+        spectral_radius,
+        orbit,
+        names,
+        scales,
+        jacobian: jac,
+        residual,
+        iterations,
+        cycle_runs: runs.load(Ordering::Relaxed),
+        jacobian_at_orbit: at_orbit,
+        noise_off,
+        saturation: fx.1.saturation,
+        steps: cfg.steps,
+        period: cfg.period,
+    })
+}

@@ -1,0 +1,312 @@
+//! The one-cycle map and the stability certificate: a run restarted from the loop state it
+//! returned continues one long run bit for bit; the Floquet multipliers of a perfect model in
+//! continuous time are `exp(p D)` of the closed-loop poles; bad input is named.
+
+use std::f64::consts::TAU;
+use std::sync::atomic::{AtomicBool, AtomicUsize};
+
+use nalgebra::Vector4;
+use schoenflies::analysis::{stability, StabilityOptions};
+use schoenflies::control::ControllerModel;
+use schoenflies::sim::{
+    simulate, simulate_cycle, CartesianReference, LawSpec, OwnedLog, SimConfig, Start,
+    TaskSpacePlant, VelocityEstimator,
+};
+use schoenflies::{Error, Friction, MassModel, Model, RobotParams};
+
+const D: f64 = 0.5;
+const RATE: f64 = 4000.0;
+/// A rate whose period 2^-12 s is exact: the sample times `k T` of a long run and of a
+/// restarted one are then the same numbers (at 4 kHz they differ in the last bit, and so do
+/// the reference's interpolation weights).
+const EXACT_RATE: f64 = 4096.0;
+
+/// A smooth closed cycle of period `D` around home (150 mm in x, 25 mm in z, 0.2 rad in phi),
+/// sampled at `RATE` for `cycles` cycles; the nodes of every cycle are those of the first,
+/// and the last node is the first (a closed grid, bit for bit).
+fn grid(model: &Model, cycles: usize) -> [Vec<f64>; 3] {
+    grid_at(model, cycles, RATE)
+}
+
+fn grid_at(model: &Model, cycles: usize, rate: f64) -> [Vec<f64>; 3] {
+    let w = TAU / D;
+    let (ax, az, ap) = (0.075, 0.0125, 0.2);
+    let n = (D * rate).round() as usize;
+    let mut g = [Vec::new(), Vec::new(), Vec::new()];
+    for k in 0..=cycles * n {
+        let t = (k % n) as f64 / rate;
+        let (s1, c1) = (w * t).sin_cos();
+        let (s2, c2) = (2.0 * w * t).sin_cos();
+        let pose = model.home + Vector4::new(ax * (1.0 - c1) - ax, 0.0, az * (1.0 - c2), ap * s1);
+        let vel = Vector4::new(ax * w * s1, 0.0, az * 2.0 * w * s2, ap * w * c1);
+        let acc = Vector4::new(
+            ax * w * w * c1,
+            0.0,
+            az * 4.0 * w * w * c2,
+            -ap * w * w * s1,
+        );
+        for (a, v) in g.iter_mut().zip([pose, vel, acc]) {
+            a.extend_from_slice(v.as_slice());
+        }
+    }
+    g
+}
+
+fn model() -> Model {
+    Model::new(RobotParams::prototype()).unwrap()
+}
+
+fn spec(model: &Model, name: &str, gains: &[(&str, f64)], rigid: bool) -> LawSpec {
+    let mass = if rigid {
+        MassModel::rigid(model, Default::default())
+    } else {
+        MassModel::lumped(model)
+    };
+    LawSpec {
+        name: name.into(),
+        gains: gains.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+        model: ControllerModel {
+            model: *model,
+            mass,
+            friction: Friction::from_params(&model.params.friction, 0.0),
+        },
+    }
+}
+
+/// A loop with state everywhere: PID integral, filtered velocity, sensor and actuator
+/// delays.
+fn stateful(steps: usize) -> SimConfig {
+    let mut c = SimConfig::new(1.0 / EXACT_RATE, steps);
+    c.sensor.velocity = VelocityEstimator::Filtered { cutoff: 400.0 };
+    c.sensor.delay = 2;
+    c.actuator.delay = 1;
+    c
+}
+
+#[test]
+fn a_run_restarted_from_its_loop_state_continues_one_long_run_bit_for_bit() {
+    let m = model();
+    let n = (D * EXACT_RATE).round() as usize;
+    let law = spec(
+        &m,
+        "pid_computed_torque",
+        &[("kp", 400.0), ("kd", 40.0), ("ki", 2000.0), ("lam", 0.0)],
+        false,
+    );
+    let plant = TaskSpacePlant::rigid(&m);
+    let long = grid_at(&m, 2, EXACT_RATE);
+    let one = grid_at(&m, 1, EXACT_RATE);
+    let offset = Vector4::new(1e-3, -5e-4, 2e-4, 1e-3);
+
+    // Two cycles in one run.
+    let mut cfg = stateful(2 * n);
+    cfg.initial_offset = offset;
+    let r2 = CartesianReference::new(0.0, 1.0 / EXACT_RATE, &long[0], &long[1], &long[2]).unwrap();
+    let mut log = OwnedLog {
+        t: vec![0.0; 2 * n + 1],
+        rows: core::array::from_fn(|_| vec![0.0; 4 * (2 * n + 1)]),
+    };
+    simulate(
+        &m,
+        &mut plant.clone(),
+        &mut law.build().unwrap(),
+        &r2,
+        &cfg,
+        &mut log.log(2 * n + 1),
+    )
+    .unwrap();
+    let pose_at = |k: usize| &log.rows[6][4 * k..4 * k + 4];
+    let pose_dot_at = |k: usize| &log.rows[7][4 * k..4 * k + 4];
+
+    // The same as two one-cycle maps.
+    let mut cfg1 = stateful(n);
+    cfg1.initial_offset = offset;
+    let r1 = CartesianReference::new(0.0, 1.0 / EXACT_RATE, &one[0], &one[1], &one[2]).unwrap();
+    let mut none = |_: usize, _: f64| Ok(());
+    let (x1, _) = simulate_cycle(
+        &m,
+        &mut plant.clone(),
+        &mut law.build().unwrap(),
+        &r1,
+        &cfg1,
+        Start::Reference,
+        &mut none,
+    )
+    .unwrap();
+    assert_eq!(
+        x1.x.len(),
+        8 + 4 + 8 + 16 + 4,
+        "plant, integral, filter, 2 delayed samples, 1 delayed torque"
+    );
+    assert_eq!(&x1.x[0..4], pose_at(n));
+    assert_eq!(&x1.x[4..8], pose_dot_at(n));
+    let (x2, _) = simulate_cycle(
+        &m,
+        &mut plant.clone(),
+        &mut law.build().unwrap(),
+        &r1,
+        &cfg1,
+        Start::State(&x1),
+        &mut none,
+    )
+    .unwrap();
+    assert_eq!(
+        &x2.x[0..4],
+        pose_at(2 * n),
+        "the second cycle continues the first bit for bit"
+    );
+    assert_eq!(&x2.x[4..8], pose_dot_at(2 * n));
+    // The integral is e integrated: not zero after a cycle with an offset.
+    assert!(x2.law().iter().any(|z| *z != 0.0));
+    // A state of another layout is refused by name.
+    let mut plain = SimConfig::new(1.0 / EXACT_RATE, n);
+    plain.sensor.delay = 0;
+    let e = simulate_cycle(
+        &m,
+        &mut plant.clone(),
+        &mut law.build().unwrap(),
+        &r1,
+        &plain,
+        Start::State(&x1),
+        &mut none,
+    )
+    .unwrap_err();
+    assert!(matches!(e, Error::Parameter { key: "state", .. }), "{e}");
+}
+
+/// Slowest root of `s^2 + kd s + kp` (real part, and imaginary part if complex).
+fn slow_pole(kp: f64, kd: f64) -> (f64, f64) {
+    let disc = kd * kd - 4.0 * kp;
+    if disc >= 0.0 {
+        ((-kd + disc.sqrt()) / 2.0, 0.0)
+    } else {
+        (-kd / 2.0, (-disc).sqrt() / 2.0)
+    }
+}
+
+#[test]
+fn a_perfect_model_in_continuous_time_has_the_multipliers_exp_p_d() {
+    let m = model();
+    let n = (D * RATE).round() as usize;
+    let one = grid(&m, 1);
+    let r1 = CartesianReference::new(0.0, 1.0 / RATE, &one[0], &one[1], &one[2]).unwrap();
+    let plant = TaskSpacePlant::rigid(&m);
+    let mut cfg = SimConfig::new(1.0 / RATE, n);
+    cfg.continuous = true;
+    let (cancel, progress) = (AtomicBool::new(false), AtomicUsize::new(0));
+    // The paper's gains (slow real pole -0.957 1/s), a faster real pair, a complex pair.
+    for (kp, kd) in [(955.0, 1000.0), (100.0, 25.0), (100.0, 4.0)] {
+        let law = spec(
+            &m,
+            "computed_torque",
+            &[("kp", kp), ("kd", kd), ("lam", 0.0)],
+            true,
+        );
+        let s = stability(
+            &m,
+            &plant,
+            &law,
+            &r1,
+            &cfg,
+            &StabilityOptions::default(),
+            &cancel,
+            &progress,
+        )
+        .unwrap();
+        let (re, im) = slow_pole(kp, kd);
+        let want = (re * D).exp();
+        let rho = s.spectral_radius;
+        assert!(
+            (rho / want - 1.0).abs() < 0.01,
+            "kp {kp} kd {kd}: rho {rho} vs exp(pD) {want}"
+        );
+        // Four joints: the slow multiplier four times (a complex pair eight times over).
+        let k = if im == 0.0 { 4 } else { 8 };
+        for mu in &s.multipliers[..k] {
+            assert!(
+                (mu.norm() / want - 1.0).abs() < 0.01,
+                "kp {kp} kd {kd}: {mu}"
+            );
+            if im != 0.0 {
+                // The angle of exp(p D) is im * D (mod 2 pi), up to the sign.
+                let d = (mu.arg().abs() - (im * D).rem_euclid(TAU)).abs();
+                let d = d.min((TAU - (im * D).rem_euclid(TAU) - mu.arg().abs()).abs());
+                assert!(d < 0.01, "kp {kp} kd {kd}: arg {} vs {}", mu.arg(), im * D);
+            }
+        }
+        assert_eq!(s.names.len(), 8);
+        assert!(s.residual <= 1e-5, "{}", s.residual);
+    }
+}
+
+#[test]
+fn bad_input_is_named() {
+    let m = model();
+    let n = (D * RATE).round() as usize;
+    let mut g = grid(&m, 1);
+    let plant = TaskSpacePlant::rigid(&m);
+    let law = spec(
+        &m,
+        "computed_torque",
+        &[("kp", 955.0), ("kd", 1000.0), ("lam", 0.0)],
+        false,
+    );
+    let (cancel, progress) = (AtomicBool::new(false), AtomicUsize::new(0));
+    let o = StabilityOptions::default();
+    // Not closed: the end 1 mm off the start.
+    g[0][4 * n] += 1e-3;
+    let r = CartesianReference::new(0.0, 1.0 / RATE, &g[0], &g[1], &g[2]).unwrap();
+    let cfg = SimConfig::new(1.0 / RATE, n);
+    let e = stability(&m, &plant, &law, &r, &cfg, &o, &cancel, &progress).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::Parameter {
+                key: "trajectory",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    g[0][4 * n] -= 1e-3;
+    // Not one whole cycle.
+    let r = CartesianReference::new(0.0, 1.0 / RATE, &g[0], &g[1], &g[2]).unwrap();
+    let short = SimConfig::new(1.0 / RATE, n - 1);
+    let e = stability(&m, &plant, &law, &r, &short, &o, &cancel, &progress).unwrap_err();
+    assert!(matches!(e, Error::Parameter { key: "steps", .. }), "{e}");
+    // A loop unstable per sample (kd T = 3): the first cycle diverges, no orbit.
+    let wild = spec(
+        &m,
+        "computed_torque",
+        &[("kp", 1e4), ("kd", 12_000.0), ("lam", 0.0)],
+        false,
+    );
+    let e = stability(&m, &plant, &wild, &r, &cfg, &o, &cancel, &progress).unwrap_err();
+    match e {
+        Error::NoPeriodicOrbit {
+            growth,
+            time,
+            cycles,
+            ..
+        } => {
+            assert!(
+                growth.is_infinite() && time > 0.0 && time < D && cycles == 1,
+                "{e}"
+            );
+        }
+        other => panic!("{other}"),
+    }
+    // Cancelled: stops with the interrupt key.
+    let cancelled = AtomicBool::new(true);
+    let e = stability(&m, &plant, &law, &r, &cfg, &o, &cancelled, &progress).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::Invalid {
+                key: "interrupt",
+                ..
+            }
+        ),
+        "{e}"
+    );
+}
