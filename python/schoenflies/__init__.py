@@ -28,6 +28,7 @@ from .errors import (
     LogError,
     MissingDependencyError,
     ParameterError,
+    PeriodicOrbitError,
     PlantError,
     ResourceError,
     SchedulerError,
@@ -41,6 +42,7 @@ from .errors import (
 )
 from .robot import ALL_MODES, ArmPair, Jacobians, LimbMode, ModeDescription, Robot
 from .simulation import SimulationResult, simulate
+from .stability import StabilityResult, stability
 from .sweep import SweepResult, load_sweep, sweep
 from .trajectory import (
     CartesianTrajectory,
@@ -134,6 +136,7 @@ __all__ = [
     "PDGravity",
     "PIDComputedTorque",
     "ParameterError",
+    "PeriodicOrbitError",
     "PlantError",
     "ResourceError",
     "Robot",
@@ -143,6 +146,7 @@ __all__ = [
     "SimulationResult",
     "SingularityError",
     "SizingReport",
+    "StabilityResult",
     "SweepResult",
     "TorqueProfile",
     "TrajectoryError",
@@ -165,6 +169,7 @@ __all__ = [
     "simulate",
     "simulate_batch",
     "sizing",
+    "stability",
     "sweep",
     "time_optimal",
 ]

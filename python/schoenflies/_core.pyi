@@ -1,5 +1,6 @@
 """Stubs of the native core module (checked against the built module by mypy.stubtest)."""
 
+from collections.abc import Callable
 from typing import Any, Required, TypedDict, Unpack, final
 
 import numpy as np
@@ -31,6 +32,7 @@ __all__ = [
     "schema",
     "simulate",
     "simulate_batch",
+    "stability",
     "time_optimal_pieces",
     "torque_profile",
     "unknown_key_hint",
@@ -214,6 +216,32 @@ def simulate(
     pose_dot). Ctrl-C is checked every 256 periods. Returns the logs (``t``, ``theta``,
     ``theta_dot``, ``theta_d``, ``theta_dot_d``, ``theta_ddot_d``, ``tau``, ``pose``,
     ``pose_dot``, ``pose_d``), ``saturation`` (4,) and ``rhs_evaluations``."""
+
+def stability(
+    model: Model,
+    controller: Any,
+    t0: float,
+    dt_ref: float,
+    pose: _F,
+    pose_dot: _F,
+    pose_ddot: _F,
+    *,
+    progress: Callable[[int, int], object] | None = None,
+    warmup_cycles: int = 1,
+    max_iterations: int = 20,
+    tolerance: float = 1e-8,
+    step: float = 1e-4,
+    reuse_tolerance: float = 1e-4,
+    **options: Unpack[_RunOptions],
+) -> dict[str, Any]:
+    """The Floquet multipliers of the periodic loop of a run (the options of
+    :func:`simulate`; ``steps`` periods = one closed cycle of the reference), without the GIL:
+    built-in plants and controllers only. ``progress(cycle runs done, estimated total)`` about
+    every 50 ms; Ctrl-C checked as often. Returns ``multipliers_re``/``multipliers_im`` (n,)
+    sorted by modulus, ``spectral_radius``, ``orbit`` (n,), ``clipped``, ``names``, ``units``,
+    ``scales`` (n,), ``jacobian`` (n, n) in natural units, ``residual``, ``iterations``,
+    ``cycle_runs``, ``jacobian_at_orbit``, ``noise_off``, ``saturation`` (4,), ``steps``,
+    ``period``, ``wall_time_s``. Raises ``PeriodicOrbitError`` when no orbit is found."""
 
 def simulate_batch(
     references: list[tuple[float, float, _F, _F, _F]],

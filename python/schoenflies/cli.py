@@ -580,6 +580,121 @@ def simulate(
         err_console.print(f"wrote {out}/timeseries.csv and sim_*.png/svg")
 
 
+@app.command("stability")
+def stability_cmd(
+    controller: Annotated[
+        str,
+        typer.Option(
+            help="ct (computed torque), pidct (computed torque with integral action), pd, "
+            "pdg (PD + gravity), pdff (PD + feedforward)"
+        ),
+    ] = "ct",
+    kp: Annotated[
+        float | None, typer.Option(help="proportional gain (as for simulate; default 955)")
+    ] = None,
+    kd: Annotated[
+        float | None, typer.Option(help="derivative gain (as for simulate; default 1000)")
+    ] = None,
+    ki: Annotated[float, typer.Option(help="integral gain [1/s^3] (pidct only)")] = 0.0,
+    lam: Annotated[float, typer.Option(help="lambda of Eq. 23 [N m] (ct, pidct)")] = 0.5,
+    model: Annotated[str, typer.Option(help="controller model: lumped or rigid")] = "lumped",
+    plant: Annotated[str, typer.Option(help="plant: rigid or lumped")] = "rigid",
+    rate: Annotated[float, typer.Option(help="control rate [Hz]; 0 = continuous time")] = 4000.0,
+    cpm: Annotated[float, typer.Option(help="test cycles per minute")] = 120.0,
+    velocity_estimator: Annotated[
+        str, typer.Option(help="exact, difference or filtered (with --velocity-cutoff)")
+    ] = "exact",
+    velocity_cutoff: Annotated[
+        float | None, typer.Option(help="low-pass cutoff of the filtered estimator [Hz]")
+    ] = None,
+    sensor_delay: Annotated[int, typer.Option(help="measurement delay [control periods]")] = 0,
+    delay: Annotated[int, typer.Option(help="computation delay [control periods]")] = 0,
+    stroke: StrokeOpt = 305.0,
+    height: HeightOpt = 25.0,
+    rotation: RotationOpt = 0.0,
+    as_json: JsonOpt = False,
+    robot: RobotOpt = None,
+) -> None:
+    """Stability certificate of the periodic closed loop: its Floquet multipliers (noise off).
+    Exit status 0 if the loop is stable (spectral radius < 1), 1 if not, 2 for bad input."""
+    import math
+    import time
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    from .stability import stability
+
+    r = _robot(robot)
+    ctrl = _controller(controller, kp, kd, lam, model, r, ki=ki)
+    bar = Progress(
+        TextColumn("stability"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("cycle runs"),
+        console=err_console,
+    )
+    start, task = time.perf_counter(), None
+
+    def progress(done: int, total: int) -> None:
+        nonlocal task
+        # A bar only for an analysis longer than a second.
+        if task is None and time.perf_counter() - start > 1.0:
+            bar.start()
+            task = bar.add_task("stability", total=total)
+        if task is not None:
+            bar.update(task, completed=done, total=total)
+
+    try:
+        res = stability(
+            r,
+            _cycle(r, cpm, stroke, height, rotation),
+            ctrl,
+            progress=progress,
+            plant=plant,
+            control_rate=rate or None,
+            velocity_estimator=velocity_estimator,
+            velocity_cutoff=velocity_cutoff,
+            sensor_delay=sensor_delay,
+            delay=delay,
+        )
+    finally:
+        if task is not None:
+            bar.stop()
+    settle = res.settle_cycles(0.01)
+    if as_json:
+        _print_json(
+            {
+                "controller": type(ctrl).__name__,
+                "gains": {k: float(v) for k, v in ctrl.gains().items()},  # type: ignore[attr-defined]
+                "stable": res.stable,
+                "spectral_radius": res.spectral_radius,
+                "settle_cycles_1pct": None if math.isinf(settle) else int(settle),
+                "multiplier_moduli": [float(abs(m)) for m in res.multipliers],
+                "cycle_duration_s": res.cycle_duration_s,
+                "state_names": list(res.state_names),
+                "noise_off": list(res.noise_off),
+                "cycle_runs": res.cycle_runs,
+                "wall_time_s": res.wall_time_s,
+            }
+        )
+    else:
+        table = Table(title=f"Floquet multipliers of {type(ctrl).__name__} on the {plant} plant")
+        table.add_column("#", justify="right")
+        table.add_column("|mu| [per cycle]", justify="right")
+        table.add_column("arg mu [deg]", justify="right")
+        for i, m in enumerate(res.multipliers[:12]):
+            table.add_row(str(i + 1), f"{abs(m):.5g}", f"{math.degrees(np.angle(m)):.1f}")
+        console.print(table)
+        console.print(res.summary())
+        console.print(
+            f"verdict: {'STABLE' if res.stable else 'UNSTABLE'} (spectral radius "
+            f"{res.spectral_radius:.4g} per {res.cycle_duration_s:g} s cycle"
+            + (f"; settles to 1 % in {settle:.0f} cycles)" if res.stable else ")")
+        )
+    if not res.stable:
+        raise typer.Exit(1)
+
+
 @app.command()
 def optimize(
     objective: Annotated[str, typer.Option(help="iae (Eq. 26), ise, itae, max_pose_error")] = "iae",

@@ -211,7 +211,11 @@ class PIDComputedTorque(Controller):
 
     ``u = theta_ddot_d - kp e - kd e_dot - ki z``, ``z = integral e dt`` (advanced once per
     control period), ``tau = M u + C theta_dot + G + f``. With a perfect model the error obeys
-    ``e''' + kd e'' + kp e' + ki e = 0``, stable for ``kd kp > ki``. Anti-windup: a joint stops
+    ``e''' + kd e'' + kp e' + ki e = 0``, stable for ``kd kp > ki``; building refuses
+    ``ki >= kp kd``. That condition is necessary, not sufficient: with the controller's model
+    not the plant, a sampled controller, a filter or a delay, a loop that passes it can be
+    unstable (``PIDComputedTorque(kp=1e4, kd=200, lam=0, ki=1e5)`` on the lumped model grows
+    about x1.2 per cycle); :func:`schoenflies.stability` decides. Anti-windup: a joint stops
     integrating while the actuator clipped its last command and the integral would grow, and
     ``|z_i| <= integral_limit`` always.
 

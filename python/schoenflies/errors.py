@@ -16,6 +16,7 @@ __all__ = [
     "LogError",
     "MissingDependencyError",
     "ParameterError",
+    "PeriodicOrbitError",
     "PlantError",
     "ResourceError",
     "SchedulerError",
@@ -93,6 +94,19 @@ class InfeasiblePathError(TrajectoryError):
 
 class SimulationDivergedError(SchoenfliesError, RuntimeError):
     """A simulation produced a non-finite or runaway state at ``time``."""
+
+
+class PeriodicOrbitError(SimulationDivergedError):
+    """The periodic closed loop has no periodic orbit that :func:`schoenflies.stability` could
+    find: a cycle run diverged (``time`` [s] into the cycle, ``value`` its joint error or the
+    plant's measure, ``growth`` infinite), or the Newton shooting did not converge (``growth``
+    the ratio of its last two residuals, ``residual`` the last one in the state's natural units,
+    ``iterations`` its steps). ``cycles`` is the number of one-cycle runs done."""
+
+    growth: float | None = None
+    residual: float | None = None
+    cycles: int | None = None
+    iterations: int | None = None
 
 
 class MissingDependencyError(SchoenfliesError, ImportError):

@@ -11,6 +11,7 @@ mod errors;
 mod identify;
 mod model;
 mod sim;
+mod stability;
 mod topp;
 
 use pyo3::prelude::*;
@@ -23,6 +24,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<callback::PyReference>()?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(stability::stability, m)?)?;
     m.add_function(wrap_pyfunction!(sim::log_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(sim::cycle_window, m)?)?;
     m.add_function(wrap_pyfunction!(model::builtin_params, m)?)?;

@@ -51,7 +51,7 @@ fn limits(v: Option<Vec<f64>>, default: [f64; N_LIMBS]) -> PyResult<[f64; N_LIMB
 }
 
 /// A registry error with the name the caller used (the core's key is static).
-fn law_error(e: Error, law: &str, gains: &[(String, f64)]) -> PyErr {
+pub(crate) fn law_error(e: Error, law: &str, gains: &[(String, f64)]) -> PyErr {
     if let Error::Parameter {
         key: "gains",
         value,
@@ -256,7 +256,7 @@ pub fn control_laws(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
 
 /// A `(N, 4)` batch as row-major values: borrowed if C-contiguous, else copied in logical
 /// order (a Fortran-ordered or strided array is read as the values it shows, not its memory).
-fn flat<'a>(a: &'a PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<Cow<'a, [f64]>> {
+pub(crate) fn flat<'a>(a: &'a PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<Cow<'a, [f64]>> {
     let v = a.as_array();
     if v.shape()[1] != N_LIMBS {
         return Err(parameter_error(
@@ -274,21 +274,21 @@ fn flat<'a>(a: &'a PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<Cow<'a, [f
 
 /// Either plant of a run (one per run: its size does not matter).
 #[allow(clippy::large_enum_variant)]
-enum AnyPlant {
+pub(crate) enum AnyPlant {
     Native(Box<TaskSpacePlant>),
     Python(PyPlant),
 }
 
 /// Either controller of a run (one per run: its size does not matter).
 #[allow(clippy::large_enum_variant)]
-enum AnyLaw {
+pub(crate) enum AnyLaw {
     Native(LawSpec),
     Python(PyLaw),
 }
 
 /// The options of one run as Python passes them (`_core.simulate`'s keywords, or one dict of
 /// `_core.simulate_batch`'s runs).
-struct RunArgs<'py> {
+pub(crate) struct RunArgs<'py> {
     period: f64,
     steps: usize,
     substeps: usize,
@@ -373,7 +373,7 @@ fn opt_item<'py, T: FromPyObjectOwned<'py>>(
 impl<'py> RunArgs<'py> {
     /// The options of `d` (the keys of [`RUN_KEYS`], defaults for those missing or `None`);
     /// any other key but those of `extra` is refused by name.
-    fn from_dict(d: &Bound<'py, PyDict>, extra: &[&str]) -> PyResult<Self> {
+    pub(crate) fn from_dict(d: &Bound<'py, PyDict>, extra: &[&str]) -> PyResult<Self> {
         for k in d.keys() {
             let k: String = k.extract()?;
             if !RUN_KEYS.contains(&k.as_str()) && !extra.contains(&k.as_str()) {
@@ -423,7 +423,7 @@ impl<'py> RunArgs<'py> {
     }
 
     /// Plant, controller and configuration of the run on `m` (the plant's kinematics).
-    fn build(
+    pub(crate) fn build(
         &self,
         py: Python<'py>,
         m: &schoenflies::Model,

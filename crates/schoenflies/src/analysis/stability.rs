@@ -12,15 +12,16 @@
 //!
 //! Method:
 //! 1. `warmup_cycles` cycles of the loop from the reference (as [`crate::sim::simulate`]
-//!    starts), then Newton shooting `x <- x - (J - I)^-1 (F(x) - x)`: it converges in one or
-//!    two steps for a near-affine map and finds unstable orbits too (plain iteration cannot).
+//!    starts), then Newton shooting `x <- x - (J - I)^-1 (F(x) - x)`: it finds unstable
+//!    orbits too (plain iteration cannot). The Jacobian is kept while the residual shrinks
+//!    tenfold per step (a chord method: one cycle run per step), else evaluated afresh.
 //! 2. `J = dF/dx` by forward differences, one cycle run per state component plus one at `x`,
 //!    on the rayon pool, in natural units `s_i` of the components (1 mm, 1 mrad, 10 mm/s,
 //!    10 mrad/s, 1e-4 rad s, 0.1 N m): `J_nat = S^-1 J S`, the same eigenvalues. The step is
 //!    `step * s_j`. Angle differences are wrapped.
-//! 3. The Jacobian of the last Newton step is kept for the multipliers when the step showed
-//!    the map affine to within `reuse_tolerance` (`2 |F(x+) - x+| / |dx|` in natural units);
-//!    else it is evaluated once more at the orbit.
+//! 3. The Jacobian in hand is kept for the multipliers when the orbit lies within
+//!    `reuse_tolerance` (default: the difference step) of where it was evaluated; else it is
+//!    evaluated once more at the orbit.
 //! 4. The multipliers: the eigenvalues of `J_nat` (nalgebra's real Schur form), sorted by
 //!    modulus, largest first.
 //!
@@ -49,14 +50,16 @@ use crate::sim::{
 pub struct StabilityOptions {
     /// Cycles run from the reference before the shooting starts (>= 1).
     pub warmup_cycles: usize,
-    /// Most Newton steps (>= 1).
+    /// Most shooting steps (>= 1).
     pub max_iterations: usize,
     /// Convergence: `max_i |F(x) - x|_i / s_i` below this (natural units, > 0).
     pub tolerance: f64,
     /// Forward-difference step in natural units (> 0).
     pub step: f64,
-    /// Keep the last Newton step's Jacobian when the map was affine to within this (>= 0;
-    /// 0: always evaluate it at the orbit).
+    /// Keep the Jacobian in hand for the multipliers when the orbit lies within this distance
+    /// (natural units, max norm) of where it was evaluated (>= 0; 0: always at the orbit).
+    /// The default, the difference step, costs no accuracy: the differences' own error is
+    /// of that order.
     pub reuse_tolerance: f64,
 }
 
@@ -64,10 +67,10 @@ impl Default for StabilityOptions {
     fn default() -> Self {
         StabilityOptions {
             warmup_cycles: 1,
-            max_iterations: 10,
+            max_iterations: 20,
             tolerance: 1e-8,
             step: 1e-4,
-            reuse_tolerance: 1e-6,
+            reuse_tolerance: 1e-4,
         }
     }
 }
@@ -93,8 +96,8 @@ pub struct Stability {
     pub iterations: usize,
     /// One-cycle runs done in all.
     pub cycle_runs: usize,
-    /// The Jacobian was evaluated at the orbit (false: kept from the last Newton step, whose
-    /// map was affine to within `reuse_tolerance`).
+    /// The Jacobian was evaluated at the orbit itself (false: at a point within
+    /// `reuse_tolerance` of it).
     pub jacobian_at_orbit: bool,
     /// The options of the run that were turned off (noise, quantisation), by key.
     pub noise_off: Vec<&'static str>,
@@ -313,16 +316,19 @@ where
     for _ in 1..o.warmup_cycles {
         x = run(Start::State(&x))?.0;
     }
-    // 2. Newton shooting.
-    let mut known: Option<(LoopState, SimSummary)> = None;
-    let mut prev = f64::INFINITY;
-    let mut grew = 0usize;
-    let mut iterations = 0usize;
+    // 2. Shooting: Newton steps with the Jacobian kept while it contracts well (a chord
+    // method: one cycle run per step), evaluated afresh when the residual shrinks by less
+    // than 10x per step.
     let ident = DMatrix::<f64>::identity(n, n);
-    let (orbit, fx, jac, residual, at_orbit) = loop {
-        let (fx, jac) = jacobian(&x, known.as_ref())?;
-        let r = diff(&fx.0, &x);
-        let rn = r.amax();
+    let (mut fx, mut jac) = jacobian(&x, None)?;
+    // Where the Jacobian was evaluated.
+    let mut at = x.clone();
+    let mut lu = (&jac - &ident).lu();
+    let mut r = diff(&fx.0, &x);
+    let mut rn = r.amax();
+    let mut iterations = 0usize;
+    let mut grew = 0usize;
+    loop {
         if !rn.is_finite() {
             return Err(fail(
                 iterations,
@@ -332,17 +338,17 @@ where
             ));
         }
         if rn <= o.tolerance {
-            break (x, fx, jac, rn, true);
+            break;
         }
         if iterations >= o.max_iterations {
             return Err(fail(
                 iterations,
                 rn,
-                rn / prev,
+                f64::NAN,
                 "the Newton shooting did not converge within max_iterations steps",
             ));
         }
-        let Some(dy) = (&jac - &ident).lu().solve(&(-&r)) else {
+        let Some(dy) = lu.solve(&(-&r)) else {
             return Err(fail(
                 iterations,
                 rn,
@@ -365,18 +371,9 @@ where
                 "the cycle map is not finite",
             ));
         }
-        let converged = rn_new <= o.tolerance
-            // The noise floor of the map: the residual stopped shrinking at a tiny value.
-            || (rn_new < 1e-5 && rn_new > 0.2 * rn);
-        if converged {
-            let affine = 2.0 * rn_new / dy.amax().max(f64::MIN_POSITIVE);
-            if affine <= o.reuse_tolerance {
-                break (xn, fxn, jac, rn_new, false);
-            }
-            let (fxn, jac) = jacobian(&xn, Some(&fxn))?;
-            break (xn, fxn, jac, rn_new, true);
-        }
-        grew = if rn_new > rn { grew + 1 } else { 0 };
+        // The noise floor of the map: the residual stopped shrinking at a tiny value.
+        let floor = rn_new < 1e-5 && rn_new > 0.2 * rn;
+        grew = if rn_new > rn && !floor { grew + 1 } else { 0 };
         if grew >= 2 {
             return Err(fail(
                 iterations,
@@ -385,10 +382,33 @@ where
                 "the Newton shooting diverged (the residual grew twice in a row)",
             ));
         }
-        prev = rn;
+        let slow = rn_new > 0.1 * rn && rn_new > o.tolerance && !floor;
         x = xn;
-        known = Some(fxn);
+        fx = fxn;
+        r = diff(&fx.0, &x);
+        rn = rn_new;
+        if floor {
+            break;
+        }
+        if slow {
+            // A fresh Jacobian at the new point (a full Newton step next).
+            let (f, j) = jacobian(&x, Some(&fx))?;
+            fx = f;
+            jac = j;
+            at = x.clone();
+            lu = (&jac - &ident).lu();
+        }
+    }
+    // The Jacobian at the orbit: the one in hand if the orbit is within `reuse_tolerance`
+    // of where it was evaluated, else evaluated there.
+    let moved = diff(&x, &at).amax();
+    let (fx, jac, at_orbit) = if moved <= o.reuse_tolerance {
+        (fx, jac, moved == 0.0)
+    } else {
+        let (f, j) = jacobian(&x, Some(&fx))?;
+        (f, j, true)
     };
+    let (orbit, residual) = (x, rn);
     // 3. The multipliers.
     let mut multipliers: Vec<Complex<f64>> =
         jac.clone().complex_eigenvalues().iter().copied().collect();

@@ -1,0 +1,228 @@
+"""sf.stability: the Floquet multipliers of the periodic closed loop against linear theory
+(perfect model, continuous time: exp(p D)) and against long simulations (the per-cycle decay
+or growth of a perturbation of the orbit), the loop state's parts, and bad input."""
+
+from __future__ import annotations
+
+import inspect
+import math
+
+import numpy as np
+import pytest
+
+import schoenflies as sf
+from schoenflies import ComputedTorque, PIDComputedTorque
+
+#: Exact sensors, ideal actuator: given explicitly (the default drive may become the robot's).
+IDEAL: dict = dict(
+    encoder_counts=None,
+    velocity_estimator="exact",
+    sensor_delay=0,
+    angle_noise=0.0,
+    delay=0,
+    torque_noise=0.0,
+    torque_limits=np.inf,
+)
+if "drive" in inspect.signature(sf.simulate).parameters:
+    IDEAL["drive"] = "ideal"
+
+
+@pytest.fixture(scope="module")
+def cycle(robot):
+    return sf.pick_and_place_cycle(robot=robot)
+
+
+def slow_pole(kp: float, kd: float) -> complex:
+    """The root of s^2 + kd s + kp with the largest real part."""
+    return complex(max(np.roots([1.0, kd, kp]), key=lambda p: p.real))
+
+
+@pytest.mark.parametrize(
+    "kp, kd",
+    [(955.0, 1000.0), (100.0, 25.0), (100.0, 4.0), (1e4, 200.0)],
+    ids=["paper", "real-pair", "complex-pair", "well-damped"],
+)
+def test_a_perfect_model_in_continuous_time_has_multipliers_exp_p_d(robot, cycle, kp, kd):
+    ctrl = ComputedTorque(kp=kp, kd=kd, lam=0.0, model="rigid", friction="params")
+    res = sf.stability(
+        robot, cycle, ctrl, plant="rigid", plant_friction="params", control_rate=None, **IDEAL
+    )
+    p = slow_pole(kp, kd)
+    want = math.exp(p.real * cycle.duration)
+    assert res.state_names[:2] == ("plant.x [m]", "plant.y [m]") and len(res.state_names) == 8
+    if want < 1e-6:
+        # kp = 1e4, kd = 200: a double pole at -100 1/s, exp(-50) = 2e-22 per cycle, below
+        # what finite differences resolve: the certificate says "settled in one cycle".
+        assert res.spectral_radius < 1e-6 and res.settle_cycles() == 1
+        return
+    assert res.spectral_radius == pytest.approx(want, rel=0.01)
+    assert res.stable and res.settle_cycles(0.01) == math.ceil(math.log(0.01) / math.log(want))
+    # Four joints, the slow multiplier four times (a complex pair: eight).
+    k = 4 if p.imag == 0 else 8
+    np.testing.assert_allclose(np.abs(res.multipliers[:k]), want, rtol=0.01)
+    if p.imag:
+        # exp(p D) = |.| exp(i Im(p) D): the angle mod 2 pi.
+        ang = np.angle(res.multipliers[:k])
+        want_ang = math.remainder(p.imag * cycle.duration, 2 * math.pi)
+        assert np.all(np.abs(np.abs(ang) - abs(want_ang)) < 0.01), (ang, want_ang)
+    assert np.all(np.diff(np.abs(res.multipliers)) <= 1e-15), "sorted by modulus, largest first"
+    assert "stable" in res.summary() and "per cycle" in res.summary()
+
+
+def _decay_rate(res, sim, first: int, last: int) -> float:
+    """Per-cycle ratio of the deviation of a long run's cycle-start states from the orbit:
+    ``(d_last / d_first)^(1 / (last - first))``, d the largest deviation in natural units."""
+    n = res.steps
+    x = np.hstack([sim.pose[::n], sim.pose_dot[::n]])
+    d = np.max(np.abs((x - res.orbit[:8]) / res.scales[:8]), axis=1)
+    return float((d[last] / d[first]) ** (1.0 / (last - first)))
+
+
+def test_the_lumped_model_sampled_agrees_with_a_long_simulation(robot, cycle):
+    ctrl = ComputedTorque()  # the paper's: lumped model, 955 / 1000 / 0.5, at 4 kHz
+    res = sf.stability(robot, cycle, ctrl, **IDEAL)
+    assert res.stable and 0.3 < res.spectral_radius < 1.0
+    sim = sf.simulate(robot, cycle, ctrl, cycles=20, initial_offset=[1e-3, 0, 0, 0], **IDEAL)
+    got = _decay_rate(res, sim, 3, 15)
+    assert got == pytest.approx(res.spectral_radius, rel=0.05), (got, res.summary())
+
+
+def test_a_pid_that_passes_the_routh_hurwitz_guard_is_reported_unstable(robot, cycle):
+    ctrl = PIDComputedTorque(kp=1e4, kd=200.0, lam=0.0, ki=1e5)
+    res = sf.stability(robot, cycle, ctrl, **IDEAL)
+    assert not res.stable and res.spectral_radius > 1.0
+    assert res.settle_cycles() == math.inf and "UNSTABLE" in res.summary()
+    assert sum(name.startswith("law.integral_e_") for name in res.state_names) == 4
+    assert res.state_names[8] == "law.integral_e_1 [rad s]"
+    # The growth of a long run away from the (unstable) orbit, per cycle.
+    sim = sf.simulate(robot, cycle, ctrl, cycles=25, max_error=3.0, **IDEAL)
+    got = _decay_rate(res, sim, 8, 20)
+    assert got == pytest.approx(res.spectral_radius, rel=0.05), (got, res.summary())
+
+
+def test_delays_and_a_filter_are_state_and_agree_with_a_long_simulation(robot, cycle):
+    ctrl = ComputedTorque()
+    kw = IDEAL | dict(velocity_estimator="filtered", velocity_cutoff=400.0, sensor_delay=1, delay=1)
+    res = sf.stability(robot, cycle, ctrl, **kw)
+    names = res.state_names
+    assert len(names) == 8 + 8 + 8 + 4
+    for name in (
+        "sensor.theta_prev_1 [rad]",
+        "sensor.theta_dot_filtered_4 [rad/s]",
+        "sensor.delay1.theta_2 [rad]",
+        "sensor.delay1.theta_dot_3 [rad/s]",
+        "actuator.delay1.tau_1 [N m]",
+    ):
+        assert name in names
+    plain = sf.stability(robot, cycle, ctrl, **IDEAL)
+    assert res.spectral_radius != plain.spectral_radius
+    sim = sf.simulate(robot, cycle, ctrl, cycles=20, initial_offset=[1e-3, 0, 0, 0], **kw)
+    got = _decay_rate(res, sim, 3, 15)
+    assert got == pytest.approx(res.spectral_radius, rel=0.05), (got, res.summary())
+
+
+def test_noise_and_quantisation_are_turned_off_and_said(robot, cycle):
+    noisy = IDEAL | dict(encoder_counts=2**17, torque_noise=0.05, angle_noise=1e-5)
+    res = sf.stability(robot, cycle, ComputedTorque(), **noisy)
+    assert set(res.noise_off) == {"encoder_counts", "torque_noise", "angle_noise"}
+    assert "noise off" in res.summary()
+    plain = sf.stability(robot, cycle, ComputedTorque(), **IDEAL)
+    assert res.spectral_radius == plain.spectral_radius and plain.noise_off == ()
+
+
+class PythonPD(sf.Controller):
+    def torque(self, t, theta, theta_dot, reference):
+        return -10.0 * (theta - reference.theta)
+
+
+def test_bad_input_is_named(robot, cycle):
+    # Not closed: the first 0.4 s of the cycle ends elsewhere.
+    k = int(0.8 * len(cycle.t))
+    part = sf.CartesianTrajectory(
+        cycle.t[:k], cycle.pose[:k], cycle.pose_dot[:k], cycle.pose_ddot[:k]
+    )
+    with pytest.raises(sf.ParameterError) as ei:
+        sf.stability(robot, part, **IDEAL)
+    assert ei.value.key == "trajectory" and "not closed" in str(ei.value)
+    for kw, key in (
+        (dict(cycles=3), "cycles"),
+        (dict(plant="mujoco"), "plant"),
+        (dict(frobnicate=1), "frobnicate"),
+        (dict(control_rate=3001.0), "control_rate"),
+        (dict(velocity_estimator="fast"), "velocity_estimator"),
+    ):
+        with pytest.raises(sf.ParameterError) as ei:
+            sf.stability(robot, cycle, **(IDEAL | kw))
+        assert ei.value.key == key, (kw, ei.value)
+    with pytest.raises(sf.ParameterError) as ei:
+        sf.stability(robot, cycle, PythonPD(), **IDEAL)
+    assert ei.value.key == "controller" and "Python" in str(ei.value)
+    with pytest.raises(sf.ParameterError, match=r"ki < kp kd.*necessary, not sufficient"):
+        sf.stability(robot, cycle, PIDComputedTorque(kp=1.0, kd=1.0, ki=2.0))
+    # No periodic orbit: unstable per sample (kd T = 3), the first cycle runs away.
+    with pytest.raises(sf.PeriodicOrbitError) as pe:
+        sf.stability(robot, cycle, ComputedTorque(kp=1e4, kd=12_000.0, lam=0.0), **IDEAL)
+    e = pe.value
+    assert isinstance(e, sf.SimulationDivergedError)
+    assert e.growth == math.inf and 0.0 < e.time < cycle.duration and e.cycles == 1
+    with pytest.raises(sf.ParameterError) as ei:
+        sf.stability(robot, cycle, **IDEAL).settle_cycles(1.5)
+    assert ei.value.key == "tol"
+
+
+def test_progress_is_reported_and_ctrl_c_stops_it(robot, cycle):
+    import os
+    import signal
+    import threading
+
+    seen: list[tuple[int, int]] = []
+    # 10 delayed samples (88 state values: about 180 cycle runs) under soft gains.
+    soft = ComputedTorque(kp=100.0, kd=20.0)
+    kw = IDEAL | dict(sensor_delay=10)
+    res = sf.stability(robot, cycle, soft, progress=lambda k, n: seen.append((k, n)), **kw)
+    assert seen and seen[-1] == (res.cycle_runs, res.cycle_runs)
+    assert all(0 < k <= n for k, n in seen) and len(res.state_names) == 8 + 80
+    # The same with 8 RK4 steps per period: seconds of work, stopped 0.3 s in.
+    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt) as ei:
+            sf.stability(robot, cycle, soft, substeps=8, **kw)
+    finally:
+        timer.cancel()
+    notes = getattr(ei.value, "__notes__", [])
+    assert any("stability analysis interrupted" in n for n in notes), notes
+
+
+def test_cli_prints_the_verdict_and_exits_by_it():
+    import json
+
+    from typer.testing import CliRunner
+
+    from schoenflies.cli import app
+
+    runner = CliRunner()
+    ok = runner.invoke(app, ["stability"])
+    assert ok.exit_code == 0, ok.output
+    assert "STABLE" in ok.output and "|mu| [per cycle]" in ok.output
+    bad = runner.invoke(
+        app,
+        [
+            "stability",
+            "--controller",
+            "pidct",
+            "--kp",
+            "1e4",
+            "--kd",
+            "200",
+            "--ki",
+            "1e5",
+            "--lam",
+            "0",
+            "--json",
+        ],
+    )
+    assert bad.exit_code == 1, bad.output
+    doc = json.loads(bad.output)
+    assert doc["stable"] is False and doc["spectral_radius"] > 1.0
+    assert doc["settle_cycles_1pct"] is None
