@@ -226,3 +226,12 @@ def test_cli_prints_the_verdict_and_exits_by_it():
     doc = json.loads(bad.output)
     assert doc["stable"] is False and doc["spectral_radius"] > 1.0
     assert doc["settle_cycles_1pct"] is None
+
+
+def test_an_integral_without_gain_is_no_state(robot, cycle):
+    # ki = 0: the integral does not reach the command (and, integrating an error that need
+    # not average out over a cycle, has no periodic value): the loop is computed torque's.
+    pid = sf.stability(robot, cycle, PIDComputedTorque(ki=0.0), **IDEAL)
+    ct = sf.stability(robot, cycle, ComputedTorque(), **IDEAL)
+    assert pid.state_names == ct.state_names and len(pid.state_names) == 8
+    assert pid.spectral_radius == pytest.approx(ct.spectral_radius, rel=1e-9)

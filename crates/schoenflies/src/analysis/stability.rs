@@ -373,13 +373,25 @@ where
         }
         // The noise floor of the map: the residual stopped shrinking at a tiny value.
         let floor = rn_new < 1e-5 && rn_new > 0.2 * rn;
-        grew = if rn_new > rn && !floor { grew + 1 } else { 0 };
+        // Two steps in a row that do not halve the residual, the second with a fresh
+        // Jacobian: the map has no isolated fixed point near (a multiplier at 1, e.g. an
+        // integrator whose input does not average out) or Newton left its basin.
+        grew = if rn_new > 0.5 * rn && !floor {
+            grew + 1
+        } else {
+            0
+        };
         if grew >= 2 {
             return Err(fail(
                 iterations,
                 rn_new,
                 rn_new / rn,
-                "the Newton shooting diverged (the residual grew twice in a row)",
+                if rn_new > rn {
+                    "the Newton shooting diverged (the residual grew twice in a row)"
+                } else {
+                    "the Newton shooting stalled (the residual did not halve twice in a row: a \
+                     multiplier at or near 1, no isolated orbit)"
+                },
             ));
         }
         let slow = rn_new > 0.1 * rn && rn_new > o.tolerance && !floor;

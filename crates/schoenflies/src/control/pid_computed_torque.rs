@@ -95,22 +95,32 @@ impl ControlLaw for PidComputedTorque {
         self.z = Vector4::zeros();
     }
 
+    /// The integral (4 values), none when `ki = 0`: it then has no effect on the command (and,
+    /// integrating an error that need not average out, no periodic value).
     fn state_len(&self) -> usize {
-        N_LIMBS
+        if self.ki == 0.0 {
+            0
+        } else {
+            N_LIMBS
+        }
     }
 
     fn state_names(&self) -> Vec<(String, &'static str)> {
-        (1..=N_LIMBS)
+        (1..=self.state_len())
             .map(|i| (format!("law.integral_e_{i}"), "rad s"))
             .collect()
     }
 
     fn save_state(&self, out: &mut [f64]) {
-        out.copy_from_slice(self.z.as_slice());
+        if self.state_len() > 0 {
+            out.copy_from_slice(self.z.as_slice());
+        }
     }
 
     fn load_state(&mut self, x: &[f64]) {
-        self.z = Vector4::from_column_slice(x);
+        if self.state_len() > 0 {
+            self.z = Vector4::from_column_slice(x);
+        }
     }
 
     fn needs_pose(&self) -> bool {
