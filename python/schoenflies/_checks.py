@@ -15,13 +15,17 @@ from .errors import ParameterError, SchoenfliesError
 
 __all__ = [
     "CHUNK",
+    "MAX_ALLOC",
     "MAX_BATCH",
     "MAX_COUNT",
+    "allocation",
     "array",
     "as_batch",
     "boolean",
     "choice",
     "chunked",
+    "count",
+    "fmt_bytes",
     "integer",
     "real",
     "seed",
@@ -34,6 +38,38 @@ __all__ = [
 MAX_COUNT = 10**9
 #: Most samples (rows) one batch call takes: its outputs are up to 128 bytes a sample.
 MAX_BATCH = 10_000_000
+#: Most memory the arrays of one call may take [bytes] unless it says otherwise: a size the
+#: user sets (samples, harmonics, grid points) that needs more is refused before anything is
+#: allocated, with the size in the message.
+MAX_ALLOC = 4 << 30
+
+
+def fmt_bytes(n: float) -> str:
+    """``n`` bytes for a human (kB, MB, GB, ... powers of 1000)."""
+    for unit in ("bytes", "kB", "MB", "GB", "TB", "PB", "EB"):
+        if abs(n) < 1000.0 or unit == "EB":
+            return f"{n:.0f} {unit}" if unit == "bytes" else f"{n:.3g} {unit}"
+        n /= 1000.0
+    return f"{n:.3g} EB"  # pragma: no cover
+
+
+def allocation(what: str, nbytes: float, key: str, value: Any, limit: int = MAX_ALLOC) -> None:
+    """Refuse a call whose arrays would take ``nbytes`` (float: it may be beyond any int)
+    if that is over ``limit``: a :class:`ParameterError` naming ``key`` (the user's size that
+    makes it so), ``value`` and ``what`` (e.g. ``"2e+10 samples"``)."""
+    if not nbytes <= limit:  # also NaN
+        raise ParameterError(
+            f"{key} = {show(value)}: {what} would take {fmt_bytes(nbytes)} of memory, more "
+            f"than the {fmt_bytes(limit)} one call may use; make it smaller",
+            key=key,
+            value=value,
+        )
+
+
+def count(key: str, value: Any, minimum: int = 0, maximum: int = MAX_COUNT) -> int:
+    """A count (cycles, delays in periods, samples): an integer, not a bool, not a float
+    (``True`` is not 1, ``1.5`` not 1)."""
+    return integer(key, value, minimum, maximum)
 
 
 def show(value: Any, width: int = 40) -> str:

@@ -8,12 +8,20 @@ beside it and renamed over the old one, so a link planted after the check is rep
 written through, and a reader never sees half a file. Earlier results are replaced, and the
 writer says so: :class:`OutputDir` records every file it replaced, and the command line prints
 them.
+
+Every file the package writes goes through one of three writers here: :func:`write_bytes`
+(and :func:`write_text`, :func:`write_figure`), :func:`write_file` (a writer given the open
+temporary file: pandas, pyarrow, numpy, MCAP) and :func:`write_via_path` (a writer that needs a
+file name: matplotlib animations, Pillow): the temporary file is created by this module in the
+target's directory (``O_EXCL``, or inside a fresh private directory), so neither the final
+path nor the temporary one can be a link that is followed.
 """
 
 from __future__ import annotations
 
-import io
 import os
+import shutil
+import stat
 import tempfile
 import tomllib
 from collections.abc import Callable
@@ -22,7 +30,18 @@ from typing import Any
 
 from .errors import ParameterError
 
-__all__ = ["MAX_TOML_BYTES", "OutputDir", "check_target", "read_toml", "write_bytes", "write_text"]
+__all__ = [
+    "MAX_TOML_BYTES",
+    "OutputDir",
+    "check_target",
+    "decode_text",
+    "read_toml",
+    "write_bytes",
+    "write_figure",
+    "write_file",
+    "write_text",
+    "write_via_path",
+]
 
 #: Largest TOML input file read [bytes]: a robot file is ~3 kB, a sweep spec or design task
 #: less; a bigger file is not one (refused before it is read or parsed).
@@ -51,21 +70,41 @@ def read_toml(path: str | os.PathLike[str], what: str) -> dict[str, Any]:
         raise ParameterError(f"cannot read {what} {p}: {e.strerror}", key=str(p)) from None
     if len(raw) > MAX_TOML_BYTES:  # grew since stat, or a device
         raise ParameterError(f"{p}: larger than {MAX_TOML_BYTES} bytes", key=str(p))
-    try:
-        text = raw.decode("utf-8-sig")  # a leading BOM (Windows editors) is not content
-    except UnicodeDecodeError as e:
-        line = raw.count(b"\n", 0, e.start) + 1
-        col = e.start - (raw.rfind(b"\n", 0, e.start) + 1) + 1
-        raise ParameterError(
-            f"{p}, line {line}, column {col}: byte 0x{raw[e.start]:02x} is not UTF-8 "
-            f"(a {what} is UTF-8 text; save it as UTF-8)",
-            key=str(p),
-            value=e.start,
-        ) from None
+    text = decode_text(raw, p, what)
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ParameterError(f"{p}: not valid TOML: {e}", key=str(p)) from None
+
+
+def decode_text(
+    raw: bytes, path: str | os.PathLike[str], what: str, error: type[Exception] = ParameterError
+) -> str:
+    """``raw`` as UTF-8 text (a leading byte-order mark, as Windows editors write, is not
+    content); anything else is ``error`` naming the file, the line and column of the first bad
+    byte, and what the file looks like (UTF-16, binary)."""
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        start = e.start
+    else:
+        if "\x00" not in text:
+            return text
+        start = raw.index(b"\x00")  # valid UTF-8, but no text file has a NUL byte
+    line = raw.count(b"\n", 0, start) + 1
+    col = start - (raw.rfind(b"\n", 0, start) + 1) + 1
+    if raw[:2] in (b"\xff\xfe", b"\xfe\xff") or (b"\x00" in raw[:64] and raw[1:2] == b"\x00"):
+        looks = "it looks like UTF-16: save it as UTF-8"
+    elif b"\x00" in raw[:4096]:
+        looks = "it looks like a binary file"
+    else:
+        looks = "save it as UTF-8 (Latin-1 and other code pages are not read)"
+    raise error(
+        f"{path}, line {line}, column {col}: byte 0x{raw[start]:02x} is not UTF-8 text (a "
+        f"{what} is UTF-8 text; {looks})",
+        key=str(path),
+        value=start,
+    )
 
 
 def check_target(path: str | os.PathLike[str], root: str | os.PathLike[str] | None = None) -> Path:
@@ -108,6 +147,7 @@ def check_target(path: str | os.PathLike[str], root: str | os.PathLike[str] | No
 
 
 def _atomic(p: Path, write: Callable[[Any], None]) -> None:
+    # mkstemp opens with O_CREAT | O_EXCL: the temporary name is never an existing link.
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
     try:
         with os.fdopen(fd, "wb") as f:
@@ -119,14 +159,26 @@ def _atomic(p: Path, write: Callable[[Any], None]) -> None:
         raise
 
 
+def write_file(
+    path: str | os.PathLike[str],
+    write: Callable[[Any], None],
+    root: str | os.PathLike[str] | None = None,
+) -> bool:
+    """``write(f)`` into a temporary file ``f`` (binary, open) beside ``path``, then renamed
+    over it (see the module); returns whether a file was replaced. For writers that take a
+    file object: ``DataFrame.to_parquet``, ``pyarrow.parquet.write_table``, ``np.savetxt``,
+    the MCAP writer."""
+    p = check_target(path, root)
+    existed = p.exists()
+    _atomic(p, write)
+    return existed
+
+
 def write_bytes(
     path: str | os.PathLike[str], data: bytes, root: str | os.PathLike[str] | None = None
 ) -> bool:
     """Write ``data`` to ``path`` safely (see the module); returns whether a file was replaced."""
-    p = check_target(path, root)
-    existed = p.exists()
-    _atomic(p, lambda f: f.write(data))
-    return existed
+    return write_file(path, lambda f: f.write(data), root)
 
 
 def write_text(
@@ -134,6 +186,43 @@ def write_text(
 ) -> bool:
     """Write UTF-8 ``text`` to ``path`` safely; returns whether a file was replaced."""
     return write_bytes(path, text.encode("utf-8"), root)
+
+
+def write_figure(
+    path: str | os.PathLike[str],
+    fig: Any,
+    root: str | os.PathLike[str] | None = None,
+    **savefig: Any,
+) -> bool:
+    """``fig.savefig`` (format from the suffix) into the temporary file, renamed over
+    ``path``; returns whether a file was replaced."""
+    fmt = Path(path).suffix.lstrip(".").lower() or None
+    return write_file(path, lambda f: fig.savefig(f, format=fmt, **savefig), root)
+
+
+def write_via_path(
+    path: str | os.PathLike[str],
+    write: Callable[[str], None],
+    root: str | os.PathLike[str] | None = None,
+) -> bool:
+    """``write(name)`` for a writer that needs a file name (an animation, a GIF): the name is
+    in a fresh directory (mode 0700, made here) beside ``path`` and has its suffix; the file
+    written there, if it is a regular file and not a link, is renamed over ``path``. Returns
+    whether a file was replaced."""
+    p = check_target(path, root)
+    existed = p.exists()
+    tmpdir = tempfile.mkdtemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    tmp = os.path.join(tmpdir, "out" + p.suffix)
+    try:
+        write(tmp)
+        st = os.lstat(tmp)
+        if not stat.S_ISREG(st.st_mode):
+            raise ParameterError(f"{p}: the writer did not produce a regular file", key="out")
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, p)
+    finally:
+        shutil.rmtree(tmpdir, ignore_errors=True)  # never follows a link inside
+    return existed
 
 
 class OutputDir:
@@ -178,27 +267,20 @@ class OutputDir:
     def text(self, name: str, text: str) -> Path:
         return self.bytes(name, text.encode("utf-8"))
 
+    def file(self, name: str, write: Callable[[Any], None]) -> Path:
+        """A file written by ``write(open binary file)`` (see :func:`write_file`)."""
+        p = self.root / name
+        return self._record(p, write_file(p, write, self.root))
+
     def figure(self, name: str, fig: Any, **savefig: Any) -> Path:
-        """``fig.savefig`` into memory, then written safely (format from the suffix)."""
-        buf = io.BytesIO()
-        fig.savefig(buf, format=Path(name).suffix.lstrip(".").lower(), **savefig)
-        return self.bytes(name, buf.getvalue())
+        """``fig.savefig`` into the temporary file (format from the suffix), renamed."""
+        p = self.root / name
+        return self._record(p, write_figure(p, fig, self.root, **savefig))
 
     def stream(self, name: str, write: Callable[[str], None]) -> Path:
-        """A file written by ``write(temporary path)`` (e.g. ``to_csv``), then renamed over
-        ``name``; the temporary file is created here, in the directory."""
-        p = self.path(name)
-        existed = p.exists()
-        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=p.suffix, dir=p.parent)
-        os.close(fd)
-        try:
-            write(tmp)
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, p)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return self._record(p, existed)
+        """A file written by ``write(temporary path)`` (see :func:`write_via_path`)."""
+        p = self.root / name
+        return self._record(p, write_via_path(p, write, self.root))
 
     def replaced_note(self) -> str | None:
         """One line naming the files replaced, or None."""

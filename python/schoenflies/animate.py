@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _checks
-from ._files import check_target
+from ._files import check_target, write_figure, write_file, write_via_path
 from .errors import ParameterError
 
 if TYPE_CHECKING:
@@ -173,18 +173,21 @@ def _matplotlib(
     fig, _, update = _matplotlib_figure(robot, traj, times)
     if out.suffix.lower() == ".png":
         update(len(times) // 3)
-        fig.savefig(out, dpi=dpi)
+        write_figure(out, fig, dpi=dpi)
     else:
         anim = animation.FuncAnimation(fig, update, frames=len(times), blit=False)
         if out.suffix.lower() == ".mp4":
             writer: Any = animation.FFMpegWriter(fps=fps)
         else:
             writer = animation.PillowWriter(fps=fps)
-        anim.save(
+        write_via_path(
             out,
-            writer=writer,
-            dpi=dpi,
-            progress_callback=None if progress is None else (lambda i, n: progress(i + 1, n)),
+            lambda tmp: anim.save(
+                tmp,
+                writer=writer,
+                dpi=dpi,
+                progress_callback=None if progress is None else (lambda i, n: progress(i + 1, n)),
+            ),
         )
     plt.close(fig)
     return out
@@ -235,7 +238,8 @@ def _mujoco(
     if out.suffix.lower() == ".png":
         from PIL import Image
 
-        Image.fromarray(images[len(images) // 3]).save(out)
+        frame = Image.fromarray(images[len(images) // 3])
+        write_file(out, lambda f: frame.save(f, format="PNG"))
         return out
     if out.suffix.lower() == ".mp4":
         import matplotlib.pyplot as plt
@@ -246,13 +250,23 @@ def _mujoco(
         anim = animation.FuncAnimation(
             fig, lambda k: [im.set_data(images[k])], frames=len(images), blit=False
         )
-        anim.save(out, writer=animation.FFMpegWriter(fps=fps))
+        write_via_path(out, lambda tmp: anim.save(tmp, writer=animation.FFMpegWriter(fps=fps)))
         plt.close(fig)
         return out
     from PIL import Image
 
     frames = [Image.fromarray(a) for a in images]
-    frames[0].save(out, save_all=True, append_images=frames[1:], duration=round(1000 / fps), loop=0)
+    write_file(
+        out,
+        lambda f: frames[0].save(
+            f,
+            format="GIF",
+            save_all=True,
+            append_images=frames[1:],
+            duration=round(1000 / fps),
+            loop=0,
+        ),
+    )
     return out
 
 

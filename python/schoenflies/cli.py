@@ -43,8 +43,10 @@ app = typer.Typer(
 )
 # No console markup: units are written in brackets ("z [mm]"), which rich would take for
 # style tags. Piped or captured output gets a width that keeps every table header on one
-# line; a terminal keeps its own width.
-console = Console(markup=False, width=None if sys.stdout.isatty() else 140)
+# line; a terminal keeps its own width. Text is never wrapped (soft_wrap): a line of TOML,
+# Markdown or a message stays one line whatever the width; machine-readable output (TOML,
+# JSON, Markdown) is written with _print_plain, past rich altogether.
+console = Console(markup=False, soft_wrap=True, width=None if sys.stdout.isatty() else 140)
 err_console = Console(stderr=True, markup=False, width=None if sys.stderr.isatty() else 400)
 
 RobotOpt = Annotated[
@@ -88,12 +90,17 @@ def _print_json(doc: Any) -> None:
     sys.stdout.write(json.dumps(doc, indent=2) + "\n")
 
 
+def _print_plain(text: str) -> None:
+    """``text`` on stdout as it is: no wrapping, no markup, no highlighting (TOML, Markdown)."""
+    sys.stdout.write(text if text.endswith("\n") else text + "\n")
+
+
 class _LazyProgress:
     """A rich progress bar drawn only from its first update: arguments are validated (and
     refused in one line) before any bar appears."""
 
     def __init__(self, *columns: Any, enabled: bool = True):
-        self._bar = Progress(*columns, console=console)
+        self._bar = Progress(*columns, console=err_console)  # stderr: stdout is the result
         self._on = False
         self._enabled = enabled
 
@@ -294,7 +301,7 @@ app.add_typer(params_app, name="params")
 @params_app.command("show")
 def params_show(robot: RobotOpt = None) -> None:
     """Print the robot description as TOML (SI units, documented keys)."""
-    console.print(_robot(robot).to_toml(), highlight=False, markup=False)
+    _print_plain(_robot(robot).to_toml())
 
 
 @params_app.command("validate")
@@ -939,14 +946,14 @@ def identify(
             table = payoff(res.robot, {"robot file (nominal)": r, "identified": res.robot})
         step("report")
         files = write_report(res, out, prediction=pred, payoff=table)
-    console.print(res.summary())
+    _print_plain(res.summary())
     if pred is not None:
         console.print(
             f"prediction on {pred.source}: RMS residual [N m] "
             + ", ".join(f"{v:.4g}" for v in pred.rms)
         )
     if table is not None:
-        console.print(str(table))
+        _print_plain(str(table))
     console.print(f"wrote {len(files)} files to {out}/ (robot.toml, report.md, figures)")
 
 
@@ -1154,14 +1161,21 @@ def sweep_cmd(
     timeout: Annotated[
         float, typer.Option(help="seconds to reach the scheduler and find a worker")
     ] = 10.0,
+    robot: Annotated[
+        Path | None,
+        typer.Option(
+            "--robot", "-r", help="Robot TOML file (default: the spec's robot, else the prototype)"
+        ),
+    ] = None,
 ) -> None:
     """Run a parameter sweep (cartesian product of the spec's values) locally or on Dask."""
-    import shutil
-
     from .sweep import count_runs, load_spec, normalize_spec
 
-    s = load_spec(spec)
+    s = load_spec(spec, robot=None if robot is None else Robot.from_toml(robot))
     n = count_runs(normalize_spec(s.spec, s.controller))
+    d = _files.OutputDir(out)
+    d.preflight(["results.parquet", "spec.json", "spec.toml"])  # before the runs, not after
+    spec_bytes = spec.read_bytes()
     where = f"Dask scheduler {scheduler}" if scheduler else "local threads"
     console.print(f"{n} runs on {where}")
     with _progress_bar("sweep", "runs") as bar:  # type: ignore[attr-defined]
@@ -1173,8 +1187,10 @@ def sweep_cmd(
             timeout=timeout,
             progress=lambda done, total: bar.update(task, completed=done),
         )
-    path = res.save(out)
-    shutil.copyfile(spec, out / "spec.toml")
+    res._save(d)
+    path = out / "results.parquet"
+    d.bytes("spec.toml", spec_bytes)
+    _replaced(d)
     t = res.table
     ok = t[t["status"] == "ok"]
     table = Table(
@@ -1228,9 +1244,18 @@ def design_cmd(
     import matplotlib
 
     matplotlib.use("Agg")
-    from .design import DESIGN_VARIABLES, DesignTask, load_task, optimize_design, write_design
+    from .design import (
+        DESIGN_FILES,
+        DESIGN_VARIABLES,
+        DesignTask,
+        _write_design,
+        load_task,
+        optimize_design,
+    )
 
     t, bounds = load_task(task) if task is not None else (DesignTask(), {})
+    d = _files.OutputDir(out)
+    d.preflight(DESIGN_FILES)  # before the search, not after
     if cpm is not None:
         t = dataclasses.replace(t, cpm=cpm)
     if payload is not None:
@@ -1249,7 +1274,8 @@ def design_cmd(
             progress=lambda g, n: bar.update(job, completed=g),
         )
         bar.update(job, completed=maxiter)  # the search may stop early on its tolerance
-    paths = write_design(res, out)
+    paths = _write_design(res, d).written
+    _replaced(d)
     if not res.success:
         from .errors import ParameterError
 

@@ -704,12 +704,15 @@ def _max_rates(robots: list[Any], task: DesignTask, client: Any) -> list[float]:
 
 def write_design(result: DesignResult, out: str | os.PathLike[str]) -> list[Path]:
     """Write ``best_robot.toml`` (loads back with :meth:`Robot.from_toml`), ``designs.parquet``,
-    ``front.csv`` and ``front.png`` into ``out``; returns the paths."""
-    d = Path(out)
-    d.mkdir(parents=True, exist_ok=True)
-    paths = []
+    ``front.csv`` and ``front.png`` into ``out`` (never through a symbolic link:
+    :class:`ParameterError` naming it); returns the paths."""
+    return _write_design(result, _files.OutputDir(out)).written
+
+
+def _write_design(result: DesignResult, d: _files.OutputDir) -> _files.OutputDir:
+    """:func:`write_design` into ``d`` (which records what it replaced)."""
+    d.preflight(DESIGN_FILES)
     if result.robot is not None:
-        p = d / "best_robot.toml"
         t = result.task
         header = (
             f"Design of schoenflies.optimize_design: {result.objective} = "
@@ -718,19 +721,21 @@ def write_design(result: DesignResult, out: str | os.PathLike[str]) -> list[Path
             + " x ".join(f"[{lo * 1e3:.0f}, {hi * 1e3:.0f}]" for lo, hi in t.box or ())
             + " mm"
         )
-        p.write_text(dump_toml(result.robot.params, header=header), encoding="utf-8")
-        paths.append(p)
+        d.text("best_robot.toml", dump_toml(result.robot.params, header=header))
     try:
-        result.designs.to_parquet(d / "designs.parquet", index=False)
-        paths.append(d / "designs.parquet")
+        import pyarrow  # noqa: F401
     except ImportError:  # pragma: no cover - pyarrow is in the same extra as pandas
         pass
-    result.front.to_csv(d / "front.csv", index=False)
-    paths.append(d / "front.csv")
+    else:
+        d.file("designs.parquet", lambda f: result.designs.to_parquet(f, index=False))
+    d.text("front.csv", result.front.to_csv(index=False))
     fig = result.plot_front()
-    fig.savefig(d / "front.png", dpi=130)
-    paths.append(d / "front.png")
-    return paths
+    d.figure("front.png", fig, dpi=130)
+    return d
+
+
+#: The files :func:`write_design` writes.
+DESIGN_FILES = ["best_robot.toml", "designs.parquet", "front.csv", "front.png"]
 
 
 _TASK_KEYS = tuple(f for f in DesignTask.__dataclass_fields__)

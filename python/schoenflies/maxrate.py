@@ -167,6 +167,12 @@ def _segments(traj: Any, length_scale: float) -> list[tuple[float, float]]:
 
 
 def _robot_for(robot: Any, payload: float | None) -> Any:
+    from .robot import Robot
+
+    if not isinstance(robot, Robot):
+        raise ParameterError(
+            f"robot = {_checks.show(robot)} must be a schoenflies.Robot", key="robot"
+        )
     if payload is None:
         return robot
     p = _checks.real("payload", payload, nonneg=True, unit="kg")
@@ -376,7 +382,16 @@ def time_optimal(
     params = rob.params  # one copy
     scale = _length_scale(params)
     pieces = []
-    segs = [_Segment(path, t0, t1, scale, grid) for t0, t1 in _segments(path, scale)]
+    spans = _segments(path, scale)
+    # The result's samples, bounded before anything is allocated: the dwells' now, the
+    # motion's once its duration is known (before the result is sampled).
+    _checks.allocation(
+        f"{len(spans)} rests of {dwell:g} s at {rate:g} Hz",
+        len(spans) * dwell * rate * _BYTES_PER_RESULT_SAMPLE,
+        "dwell",
+        dwell,
+    )
+    segs = [_Segment(path, t0, t1, scale, grid) for t0, t1 in spans]
     for seg, (sig, t_at, prof) in zip(
         segs, _solve_pieces(rob, segs, grid, tl, sl, model, friction), strict=True
     ):
@@ -384,7 +399,20 @@ def time_optimal(
         _check_usable(rob, seg, sig, t_at)
         pieces.append((seg, prof))
     payload_kg = float(params.get("inertia.payload", math.nan))
+    total = sum(float(prof["t"][-1]) for _, prof in pieces) + len(pieces) * dwell
+    slow = bool(np.any(np.isfinite(sl)))
+    _checks.allocation(
+        f"the timed motion of {total:.3g} s at {rate:g} Hz",
+        (total * rate + 2.0) * _BYTES_PER_RESULT_SAMPLE,
+        "speed_limits" if slow else "sample_rate",
+        sl.tolist() if slow else rate,
+    )
     return _assemble(path, pieces, dwell, rate, tl, sl, margin, model, friction, payload_kg)
+
+
+#: Bytes a sample of :func:`time_optimal`'s result takes while it is made (pose, rate,
+#: acceleration, time and the evaluator's temporaries).
+_BYTES_PER_RESULT_SAMPLE = 512
 
 
 def _fmt(v: Array) -> str:
@@ -590,6 +618,10 @@ def _joint_motion(rob: Any, traj: Any) -> tuple[Array, Array, Array]:
     return rob.joint_reference(traj.pose, traj.pose_dot, traj.pose_ddot)
 
 
+#: Fewest samples a cycle of :func:`sizing`'s default test cycle has.
+SIZING_SAMPLES = 2000
+
+
 def sizing(
     robot: Any,
     trajectory: Any = None,
@@ -623,6 +655,13 @@ def sizing(
     from .trajectory import CartesianTrajectory, pick_and_place_cycle
 
     rob = _robot_for(robot, payload)
+    if trajectory is not None and cpm is not None:
+        raise ParameterError(
+            f"cpm = {_checks.show(cpm)} applies to the default test cycle; the trajectory "
+            "given has its own timing (pass one or the other)",
+            key="cpm",
+            value=cpm,
+        )
     tl, sl = _limits(rob, torque_limits, speed_limits, 1.0)
     rl = None
     if rms_limits is not None:
@@ -633,7 +672,14 @@ def sizing(
         )
     if trajectory is None:
         rate = 120.0 if cpm is None else _checks.real("cpm", cpm, positive=True)
-        trajectory = pick_and_place_cycle(cpm=rate, motion_law=motion_law, robot=rob)
+        # At least SIZING_SAMPLES samples a cycle, whatever the rate (a fast cycle at the
+        # default 4 kHz would have two samples, and a peak speed of zero).
+        trajectory = pick_and_place_cycle(
+            cpm=rate,
+            motion_law=motion_law,
+            robot=rob,
+            sample_rate=max(4000.0, SIZING_SAMPLES * rate / 60.0),
+        )
     elif not isinstance(trajectory, CartesianTrajectory):
         raise ParameterError(
             f"trajectory = {type(trajectory).__name__} must be a CartesianTrajectory",
@@ -1029,9 +1075,22 @@ def max_rate(
         TrajectoryError: the cycle leaves the workspace.
         ParameterError: a bad option.
     """
+    from .control import Controller
     from .trajectory import pick_and_place_cycle
 
     rob = _robot_for(robot, payload)
+    verify_closed_loop = _checks.boolean("verify_closed_loop", verify_closed_loop)
+    if controller is not None and not isinstance(controller, Controller):
+        raise ParameterError(
+            f"controller = {_checks.show(controller)} must be a schoenflies.Controller or None",
+            key="controller",
+        )
+    if isinstance(motion_laws, str) or not isinstance(motion_laws, Sequence):
+        raise ParameterError(
+            f"motion_laws = {_checks.show(motion_laws)}: expected a non-empty list of "
+            f"{_MOTION_LAWS}",
+            key="motion_laws",
+        )
     tl_full, sl = _limits(rob, torque_limits, speed_limits, 1.0)
     _, _ = _limits(rob, tl_full, None, margin)  # validates margin
     tl = margin * tl_full

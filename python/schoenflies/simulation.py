@@ -338,15 +338,20 @@ class SimulationResult:
     def to_csv(self, path: str | os.PathLike[str]) -> None:
         """Write every log column (SI, the unit in each header) to a CSV file (never through
         a symbolic link)."""
-        from ._files import check_target
+        from ._files import write_file
 
-        check_target(path)
         cols = self._columns()
         data = np.column_stack(list(cols.values()))
-        np.savetxt(path, data, delimiter=",", header=",".join(cols), comments="", fmt="%.17g")
+        write_file(
+            path,
+            lambda f: np.savetxt(
+                f, data, delimiter=",", header=",".join(cols), comments="", fmt="%.17g"
+            ),
+        )
 
     def to_mcap(self, path: str | os.PathLike[str]) -> None:
-        """Write the run as MCAP (ROS 2 JointState and PoseStamped; see ``identify.logs``)."""
+        """Write the run as MCAP (ROS 2 JointState and PoseStamped; see ``identify.logs``;
+        never through a symbolic link)."""
         from .identify.logs import write_mcap
 
         write_mcap(self, path)

@@ -518,25 +518,28 @@ class SweepResult:
 
     def save(self, out: str | os.PathLike[str]) -> Path:
         """Write ``results.parquet`` (pyarrow; spec and meta in its metadata under
-        ``schoenflies``) and ``spec.json`` beside it into directory ``out``; returns the
+        ``schoenflies``) and ``spec.json`` beside it into directory ``out`` (never through
+        a symbolic link: :class:`~schoenflies.ParameterError` naming it); returns the
         Parquet path. :func:`load_sweep` reads them back."""
+        return self._save(_files.OutputDir(out)).root / "results.parquet"
+
+    def _save(self, d: _files.OutputDir) -> _files.OutputDir:
+        """:meth:`save` into ``d`` (which records what it replaced)."""
         try:
             import pyarrow as pa
             import pyarrow.parquet as pq
         except ImportError:
             raise _scale_dependency("SweepResult.save") from None
-        d = Path(out)
-        d.mkdir(parents=True, exist_ok=True)
+        d.preflight(["results.parquet", "spec.json"])
         doc = {"spec": self.spec, "meta": self.meta}
         text = json.dumps(doc, indent=2, default=str)
         table = pa.Table.from_pandas(self.table, preserve_index=False)
         md = dict(table.schema.metadata or {})
         md[b"schoenflies"] = text.encode()
         table = table.replace_schema_metadata(md)
-        path = d / "results.parquet"
-        pq.write_table(table, path)
-        (d / "spec.json").write_text(text + "\n", encoding="utf-8")
-        return path
+        d.file("results.parquet", lambda f: pq.write_table(table, f))
+        d.text("spec.json", text + "\n")
+        return d
 
 
 def load_sweep(path: str | os.PathLike[str]) -> SweepResult:
@@ -965,18 +968,36 @@ def _run_local(
 ) -> list[dict]:
     """The chunks, each one native batch on ``n_threads`` threads, two in flight: while one
     chunk's batch runs in the core (GIL released), the other thread prepares the next
-    chunk's runs in Python, so the cores are not left idle during the preparation."""
-    from concurrent.futures import ThreadPoolExecutor
+    chunk's runs in Python, so the cores are not left idle during the preparation.
+
+    Chunks are submitted as earlier ones finish (at most two in flight, never all at once):
+    on Ctrl-C the one waiting is cancelled and the call returns once the running chunk ends
+    (a chunk is well under a second), not after the whole sweep."""
+    from concurrent.futures import Future, ThreadPoolExecutor
 
     out: list[dict] = []
     done = 0
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        futures = [pool.submit(_run_chunk, ctx, chunk, n_threads) for chunk in chunks]
-        for chunk, fut in zip(chunks, futures, strict=True):
-            out.append(fut.result())
+    pool = ThreadPoolExecutor(max_workers=2)
+    pending: list[Future[dict]] = []
+    try:
+        for k in range(min(2, len(chunks))):
+            pending.append(pool.submit(_run_chunk, ctx, chunks[k], n_threads))
+        nxt = len(pending)
+        for chunk in chunks:
+            fut = pending.pop(0)
+            out.append(fut.result())  # a lock wait: Ctrl-C interrupts it
+            if nxt < len(chunks):
+                pending.append(pool.submit(_run_chunk, ctx, chunks[nxt], n_threads))
+                nxt += 1
             done += len(chunk)
             if progress is not None:
                 progress(done, n_runs)
+    except BaseException:
+        for fut in pending:
+            fut.cancel()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
     return out
 
 
@@ -1010,11 +1031,12 @@ class SweepSpec:
         )
 
 
-def load_spec(path: str | os.PathLike[str]) -> SweepSpec:
+def load_spec(path: str | os.PathLike[str], robot: Any = None) -> SweepSpec:
     """Read a sweep spec TOML file: ``robot`` (a robot file, relative to the spec; default the
-    prototype), ``[trajectory]`` (arguments of :func:`pick_and_place_cycle`; the centre
-    defaults to the robot's home), ``[controller]`` (``law`` and its fields), ``[simulate]``
-    (fixed options) and ``[sweep]`` (key -> values) or ``[[sweep]]`` (a list of those).
+    prototype; a :class:`~schoenflies.Robot` given as ``robot`` replaces it), ``[trajectory]``
+    (arguments of :func:`pick_and_place_cycle`; the centre defaults to the robot's home),
+    ``[controller]`` (``law`` and its fields), ``[simulate]`` (fixed options)
+    and ``[sweep]`` (key -> values) or ``[[sweep]]`` (a list of those).
 
     Raises:
         ParameterError: unreadable or invalid TOML, an unknown section or key (named).
@@ -1034,7 +1056,12 @@ def load_spec(path: str | os.PathLike[str]) -> SweepSpec:
     if "sweep" not in doc:
         raise ParameterError(f"{p}: the sweep is empty: no [sweep] table", key="sweep", value=0)
     robot_file = doc.get("robot")
-    if robot_file is None:
+    if robot is not None:
+        if not isinstance(robot, Robot):
+            raise ParameterError(
+                f"robot = {_checks.show(robot)} must be a schoenflies.Robot", key="robot"
+            )
+    elif robot_file is None:
         robot = Robot.prototype()
     elif isinstance(robot_file, str):
         rp = Path(robot_file)

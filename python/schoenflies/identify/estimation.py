@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -417,6 +417,33 @@ def _regress(robot: Robot, st: States, distal: str) -> tuple[FloatArray, FloatAr
         ) from exc
 
 
+def _check_bounds(bounds: Any) -> dict[str, tuple[float, float]]:
+    """``{name: (low, high)}`` with low < high, numbers (inf allowed, not NaN)."""
+    if bounds is None:
+        return {}
+    if not isinstance(bounds, Mapping):
+        raise ParameterError(
+            f"bounds = {_checks.show(bounds)} must be a dict {{name: (low, high)}}",
+            key="bounds",
+            value=bounds,
+        )
+    out = {}
+    for name, b in bounds.items():
+        key = f"bounds[{name!r}]"
+        if isinstance(b, str | bytes) or not isinstance(b, Sequence) or len(b) != 2:
+            raise ParameterError(
+                f"{key} = {_checks.show(b)} must be a pair (low, high)", key="bounds", value=b
+            )
+        lo = _checks.real(f"{key} low", b[0], allow_inf=True)
+        hi = _checks.real(f"{key} high", b[1], allow_inf=True)
+        if not lo < hi:
+            raise ParameterError(
+                f"{key} = ({lo:g}, {hi:g}): low must be below high", key="bounds", value=(lo, hi)
+            )
+        out[name] = (lo, hi)
+    return out
+
+
 def identify(
     robot: Robot,
     log: Any,
@@ -458,11 +485,35 @@ def identify(
         IdentificationError: parameters the log does not excite (``value``: their names).
         ParameterError: a bad option.
     """
+    from ..robot import Robot
+
+    if not isinstance(robot, Robot):
+        raise ParameterError(
+            f"robot = {_checks.show(robot)} must be a schoenflies.Robot (the prior)", key="robot"
+        )
+    if progress is not None and not callable(progress):
+        raise ParameterError(
+            f"progress = {_checks.show(progress)} must be a function of the stage name or None",
+            key="progress",
+        )
     say = progress or (lambda _stage: None)
     if unexcited not in ("error", "prior"):
         raise ParameterError(
             f"unexcited = {unexcited!r}: expected 'error' or 'prior'", key="unexcited"
         )
+    if isinstance(known, str) or not isinstance(known, Sequence):
+        raise ParameterError(
+            f"known = {_checks.show(known)} must be a list of parameter names (() for none)",
+            key="known",
+            value=known,
+        )
+    for name in known:
+        if not isinstance(name, str):
+            raise ParameterError(
+                f"known: {_checks.show(name)} is not a parameter name", key="known", value=name
+            )
+    max_relative_std = _checks.real("max_relative_std", max_relative_std, positive=True, unit="%")
+    bounds = _check_bounds(bounds)
     say("reading the log")
     lg = load_log(log, **log_options)
     say("filtering")

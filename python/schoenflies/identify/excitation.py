@@ -36,7 +36,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from .. import _checks
 from ..errors import ParameterError, TrajectoryError
-from .parameters import base_parameters, parameterisation, physical_parameters, regressor
+from .parameters import (
+    PHYSICAL_NAMES,
+    base_parameters,
+    parameterisation,
+    physical_parameters,
+    regressor,
+)
 
 if TYPE_CHECKING:
     from ..robot import Robot
@@ -45,6 +51,10 @@ if TYPE_CHECKING:
 __all__ = ["excitation_trajectory", "fourier_series"]
 
 FloatArray = NDArray[np.float64]
+
+#: Most harmonics of the series: SLSQP works on 8 (L - 1) coefficients with dense
+#: matrices of their square (L = 100: 792 coefficients, 5 MB, seconds an iteration).
+MAX_HARMONICS = 100
 
 #: Default half-widths of the excitation box about the centre (x, y, z [m], phi [rad]).
 DEFAULT_HALF_WIDTHS = (0.10, 0.05, 0.08, math.radians(150.0))
@@ -172,8 +182,13 @@ def excitation_trajectory(
     """
     from scipy.optimize import minimize
 
+    from ..robot import Robot
     from ..trajectory import CartesianTrajectory
 
+    if not isinstance(robot, Robot):
+        raise ParameterError(
+            f"robot = {_checks.show(robot)} must be a schoenflies.Robot", key="robot"
+        )
     duration = _checks.real("duration", duration, positive=True, unit="s")
     period = min(duration, 1.0) if period is None else period
     period = _checks.real("period", period, positive=True, unit="s")
@@ -184,10 +199,38 @@ def excitation_trajectory(
             key="duration",
             value=duration,
         )
-    nl = _checks.integer("harmonics", harmonics, 2)
+    nl = _checks.integer("harmonics", harmonics, 2, MAX_HARMONICS)
     rate = _checks.real("rate", rate, positive=True, unit="Hz")
     samples = _checks.integer("samples", samples, 20)
     maxiter = _checks.integer("maxiter", maxiter, 1)
+    seed = _checks.seed("seed", seed)
+    if progress is not None and not callable(progress):
+        raise ParameterError(
+            f"progress = {_checks.show(progress)} must be a function (k, maxiter) or None",
+            key="progress",
+        )
+    if samples <= 2 * nl:
+        raise ParameterError(
+            f"samples = {samples} per period cannot resolve harmonic {nl} (it needs more than "
+            f"2 x harmonics = {2 * nl}): more samples or fewer harmonics",
+            key="samples",
+            value=samples,
+        )
+    if not rate * period > 2 * nl:
+        raise ParameterError(
+            f"rate = {rate:g} Hz gives {rate * period:.3g} samples per period of {period:g} s, "
+            f"too few for harmonic {nl} (more than {2 * nl}): a higher rate or a longer period",
+            key="rate",
+            value=rate,
+        )
+    # Bytes before anything is allocated: the optimiser's arrays per sample (regressor,
+    # sines and cosines of every harmonic, states) and those of the returned trajectory.
+    per_sample = 8.0 * (4 * 2 * len(PHYSICAL_NAMES) + 6 * nl + 64)
+    _checks.allocation(f"{samples} samples per period", samples * per_sample, "samples", samples)
+    n_final = duration * rate + 1.0
+    _checks.allocation(
+        f"{n_final:.3g} samples at rate = {rate:g} Hz", n_final * per_sample, "duration", duration
+    )
     torque_margin = _checks.real("torque_margin", torque_margin, nonneg=True)
     if torque_margin >= 1.0:
         raise ParameterError(f"torque_margin = {torque_margin} must be < 1", key="torque_margin")

@@ -41,6 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _checks
+from .._files import decode_text
 from ..errors import LogError, MissingDependencyError, ParameterError
 
 __all__ = [
@@ -59,6 +60,9 @@ FloatArray = NDArray[np.float64]
 JOINT_NAMES = ("theta1", "theta2", "theta3", "theta4")
 #: Fewest samples a log may have.
 MIN_SAMPLES = 50
+#: Shortest and longest median sample period of a log [s] (1 MHz to 0.1 Hz): outside, the
+#: time column is in another unit than seconds (or is not time).
+MIN_PERIOD, MAX_PERIOD = 1e-6, 10.0
 
 _JOINT_STATE = """std_msgs/Header header
 string[] name
@@ -246,6 +250,14 @@ def _uniform(
     _check_samples(source, t, arrays)
     dt = np.diff(t)
     h = float(np.median(dt))
+    if not MIN_PERIOD <= h <= MAX_PERIOD:
+        raise LogError(
+            f"{source}: the median sample period is {h:.3g} s ({1.0 / h:.3g} Hz); a joint log "
+            f"is sampled every {MIN_PERIOD:g} to {MAX_PERIOD:g} s: is the time column t_s in "
+            "seconds (not ms, us or ns)?",
+            key="t",
+            value=h,
+        )
     k = int(np.argmax(dt))
     if dt[k] > max_gap * h:
         raise LogError(
@@ -278,10 +290,16 @@ def read_csv(path: str | os.PathLike[str], *, hold: bool = False, max_gap: float
     """Read a CSV log (columns in the module docs; ``LogError`` names a missing column, a
     bad cell with its line, NaN with its sample and time, non-increasing time). ``hold``:
     the torques are commands held over each period (see :class:`Log`)."""
+    hold = _checks.boolean("hold", hold)
+    max_gap = _gap(max_gap)
     path = Path(path)
     if not path.is_file():
         raise LogError(f"no such log file: {path}", key="log")
-    lines = path.read_text(encoding="utf-8").splitlines()
+    try:
+        raw = path.read_bytes()
+    except OSError as e:
+        raise LogError(f"cannot read log {path}: {e.strerror}", key="log") from None
+    lines = decode_text(raw, path, "CSV log", LogError).splitlines()
     rows = [(n + 1, s) for n, s in enumerate(lines) if s.strip() and not s.lstrip().startswith("#")]
     if not rows:
         raise LogError(f"{path}: empty (no header row)", key="log")
@@ -329,6 +347,18 @@ def read_csv(path: str | os.PathLike[str], *, hold: bool = False, max_gap: float
     if deg:
         notes.append("angles converted from degrees")
     return Log(t, theta, tau, td, hold=bool(hold), source=str(path), notes=tuple(notes))
+
+
+def _gap(max_gap: Any) -> float:
+    """``max_gap`` [sample periods]: a number >= 1 (inf: no limit)."""
+    g = _checks.real("max_gap", max_gap, allow_inf=True, unit="sample periods")
+    if not g >= 1.0:
+        raise ParameterError(
+            f"max_gap = {g:g} sample periods must be >= 1 (a gap is longer than one period)",
+            key="max_gap",
+            value=g,
+        )
+    return g
 
 
 def _parse_rows(path: Path, rows: list[tuple[int, str]], cols: list[str]) -> FloatArray:
@@ -391,26 +421,54 @@ def read_mcap(
     torques are held commands (default: what the file's ``schoenflies`` metadata says, as
     :func:`write_mcap` records it; else measured torques)."""
     make_reader, decoder_factory = _mcap()
+    if hold is not None:
+        hold = _checks.boolean("hold", hold)
+    max_gap = _gap(max_gap)
+    joint_names = _joint_names(joint_names)
+    if topic is not None and not isinstance(topic, str):
+        raise ParameterError(f"topic = {_checks.show(topic)} must be a string", key="topic")
     path = Path(path)
     if not path.is_file():
         raise LogError(f"no such log file: {path}", key="log")
+    if path.stat().st_size == 0:
+        raise LogError(f"{path}: the file is empty (0 bytes), not an MCAP log", key="log")
     with path.open("rb") as f:
-        reader = make_reader(f, decoder_factories=[decoder_factory()])
+        if f.read(8) != b"\x89MCAP0\r\n":
+            raise LogError(
+                f"{path}: not an MCAP file (it does not start with the MCAP magic bytes; a CSV "
+                "log must be named .csv)",
+                key="log",
+            )
+        f.seek(0)
         try:
+            reader = make_reader(f, decoder_factories=[decoder_factory()])
             summary = reader.get_summary()
         except Exception as exc:  # mcap raises its own error types for damaged files
-            raise LogError(f"{path}: not a readable MCAP file ({exc})", key="log") from exc
+            raise LogError(f"{path}: not a readable MCAP file ({_why(exc)})", key="log") from exc
+        every: list[Any] | None = None
         if summary is None:
-            raise LogError(f"{path}: the MCAP file has no summary section", key="log")
+            # No summary section (a recorder that stopped, or one that writes none): the
+            # channels are those of the messages, read once from the start.
+            every = _records(path, reader, None)
+            topics = {ch.topic: sc.name if sc is not None else "?" for sc, ch, _ in every}
+        else:
+            topics = {
+                ch.topic: summary.schemas[ch.schema_id].name
+                if ch.schema_id in summary.schemas
+                else "?"
+                for ch in summary.channels.values()
+            }
         if hold is None:
-            hold = any(
-                m.name == "schoenflies" and m.metadata.get("torque_hold") == "true"
-                for m in reader.iter_metadata()
-            )
-        topics = {
-            ch.topic: summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else "?"
-            for ch in summary.channels.values()
-        }
+            try:
+                hold = any(
+                    m.name == "schoenflies" and m.metadata.get("torque_hold") == "true"
+                    for m in reader.iter_metadata()
+                )
+            except Exception as exc:
+                raise LogError(
+                    f"{path}: damaged MCAP file: its metadata cannot be read ({_why(exc)})",
+                    key="log",
+                ) from exc
         listing = ", ".join(f"{k} ({v})" for k, v in sorted(topics.items())) or "none"
         states = [k for k, v in topics.items() if v == "sensor_msgs/msg/JointState"]
         if topic is None:
@@ -441,7 +499,12 @@ def read_mcap(
         names: list[str] | None = None
         cols: list[int] = []
         has_vel = True
-        for k, msg in enumerate(_joint_states(reader, topic)):
+        records = (
+            _records(path, reader, [topic])
+            if every is None
+            else [r for r in every if r[1].topic == topic]
+        )
+        for k, msg in enumerate(_joint_states(path, records)):
             sec, nanosec, msg_names, position, velocity, effort = msg
             stamp = sec + 1e-9 * nanosec
             if msg_names != names:
@@ -527,26 +590,69 @@ def _cdr_joint_state(data: bytes) -> tuple[int, int, list[str], Any, Any, Any]:
     return sec, nanosec, names, arrays[0], arrays[1], arrays[2]
 
 
-def _joint_states(reader: Any, topic: str) -> Any:
-    """The JointState messages of ``topic`` as (sec, nanosec, names, position, velocity,
+def _why(exc: BaseException) -> str:
+    """An exception of the mcap package in words (some have no message)."""
+    text = str(exc)
+    name = type(exc).__name__
+    if name == "EndOfFile":
+        return "it ends in the middle of a record: truncated"
+    return f"{name}: {text}" if text else name
+
+
+def _joint_names(names: Any) -> tuple[str, ...]:
+    """Four distinct joint names (joint 1 first)."""
+    if (
+        isinstance(names, str)
+        or not isinstance(names, tuple | list)
+        or len(names) != 4
+        or not all(isinstance(n, str) and n for n in names)
+        or len(set(names)) != 4
+    ):
+        raise ParameterError(
+            f"joint_names = {_checks.show(names)} must be four distinct names, joint 1 first "
+            f"(default {JOINT_NAMES})",
+            key="joint_names",
+            value=names,
+        )
+    return tuple(names)
+
+
+def _records(path: Path, reader: Any, topics: list[str] | None) -> list[Any]:
+    """The ``(schema, channel, message)`` records of ``topics`` (None: all) in file order
+    (the log-time merge of mcap's reader costs more than the decoding), then sorted by the
+    recorder's log time; a damaged file (bad chunk, truncated) is a :class:`LogError`."""
+    try:
+        records = list(reader.iter_messages(topics=topics, log_time_order=False))
+    except Exception as exc:  # zstd/lz4 errors, bad records, a truncated file
+        raise LogError(
+            f"{path}: damaged MCAP file: its messages cannot be read ({_why(exc)})", key="log"
+        ) from exc
+    records.sort(key=lambda r: r[2].log_time)
+    return records
+
+
+def _joint_states(path: Path, records: list[Any]) -> Any:
+    """The JointState messages of ``records`` as (sec, nanosec, names, position, velocity,
     effort): decoded by :func:`_cdr_joint_state`, or by mcap-ros2-support's decoder if a
     message is not plain little-endian CDR."""
     slow = None
-    # File order (the log-time merge of mcap's reader costs more than the decoding), then
-    # sorted by the recorder's log time.
-    records = sorted(
-        reader.iter_messages(topics=[topic], log_time_order=False),
-        key=lambda r: r[2].log_time,
-    )
-    for schema, _, message in records:
+    for k, (schema, _, message) in enumerate(records):
         try:
             yield _cdr_joint_state(message.data)
         except (ValueError, IndexError):
-            if slow is None:
-                from mcap_ros2.decoder import DecoderFactory
+            try:
+                if slow is None:
+                    from mcap_ros2.decoder import DecoderFactory
 
-                slow = DecoderFactory().decoder_for("cdr", schema)
-            m = slow(message.data)
+                    slow = DecoderFactory().decoder_for("cdr", schema)
+                m = slow(message.data)
+            except Exception as exc:
+                raise LogError(
+                    f"{path}: message {k} is not a decodable sensor_msgs/msg/JointState "
+                    f"({_why(exc)})",
+                    key="log",
+                    sample=k,
+                ) from exc
             yield (
                 m.header.stamp.sec,
                 m.header.stamp.nanosec,
@@ -566,10 +672,15 @@ def write_mcap(result: Any, path: str | os.PathLike[str], *, start_ns: int = 0) 
     _mcap()
     from mcap_ros2.writer import Writer
 
+    from .._files import check_target, write_file
+
+    check_target(path)
+
     t = np.asarray(result.t, dtype=float)
     stamps = start_ns + np.round(t * 1e9).astype(np.int64)
     names = list(JOINT_NAMES)
-    with Path(path).open("wb") as f:
+
+    def write(f: Any) -> None:
         w = Writer(f)
         opts = getattr(result, "options", {}) or {}
         rate = opts.get("control_rate")
@@ -632,6 +743,8 @@ def write_mcap(result: Any, path: str | os.PathLike[str], *, start_ns: int = 0) 
                 sequence=k,
             )
         w.finish()
+
+    write_file(path, write)  # never through a link (see _files)
 
 
 # ------------------------------------------------------------------------------------ any

@@ -261,14 +261,16 @@ class CartesianTrajectory:
     def to_csv(self, path: str | os.PathLike[str]) -> None:
         """Write ``t, x, y, z, phi`` (SI) in the format :func:`from_csv` reads (never through
         a symbolic link)."""
-        from .._files import check_target
+        from .._files import write_file
 
-        check_target(path)
-        with open(path, "w", newline="") as f:
-            f.write("# schoenflies trajectory: t [s], x y z [m], phi [rad]\n")
-            f.write("t,x,y,z,phi\n")
-            data = np.column_stack([self.t, self.pose])
+        data = np.column_stack([self.t, self.pose])
+
+        def write(f: Any) -> None:
+            f.write(b"# schoenflies trajectory: t [s], x y z [m], phi [rad]\n")
+            f.write(b"t,x,y,z,phi\n")
             np.savetxt(f, data, delimiter=",", fmt="%.17g")
+
+        write_file(path, write)
 
 
 def _tangential(v: Array, a: Array) -> Array:

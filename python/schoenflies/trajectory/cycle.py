@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import _checks
 from ..errors import ParameterError
 from ._common import (
     _DEFAULT_SAMPLE_RATE,
@@ -23,6 +24,10 @@ from ._common import (
 )
 from .container import CartesianTrajectory
 from .laws import MotionLaw, _law, _Move, _periodic_evaluator
+
+#: Longest stroke or rise of the test cycle [m]: far beyond any robot, short of the range
+#: where its accelerations overflow.
+MAX_SPAN = 1000.0
 
 
 def pick_and_place_cycle(
@@ -82,12 +87,27 @@ def pick_and_place_cycle(
     cpm = _positive("cpm", cpm)
     length = _non_negative("length", length)
     height = _non_negative("height", height)
+    for key, v in (("length", length), ("height", height)):
+        if v > MAX_SPAN:
+            raise ParameterError(
+                f"{key} = {v:.6g} m is not the size of a robot's cycle (at most {MAX_SPAN:g} m; "
+                "the cycle is in metres)",
+                key=key,
+                value=v,
+            )
     direction = _finite("direction", direction)
     rotation = _finite("rotation", rotation)
     dwell = _non_negative("dwell", dwell)
     law = _law(motion_law)
-    if isinstance(cycles, bool) or not isinstance(cycles, (int, np.integer)) or cycles < 1:
-        raise ParameterError(f"cycles = {_short(cycles)} must be an integer >= 1", key="cycles")
+    if (
+        isinstance(cycles, bool)
+        or not isinstance(cycles, (int, np.integer))
+        or not 1 <= cycles <= _checks.MAX_COUNT
+    ):
+        raise ParameterError(
+            f"cycles = {_short(cycles)} must be an integer between 1 and {_checks.MAX_COUNT:.0e}",
+            key="cycles",
+        )
     period = 60.0 / cpm
     if dwell >= period / 2.0:
         raise ParameterError(
