@@ -117,7 +117,7 @@ def test_same_inputs_same_outputs_bit_for_bit(robot, cycle):
         encoder_counts=2**17,
         velocity_estimator="filtered",
         velocity_cutoff=800.0,
-        delay=True,
+        delay=1,
     )
     a = sf.simulate(robot, cycle, **kw)
     b = sf.simulate(robot, cycle, **kw)
@@ -200,7 +200,7 @@ def test_noises_act_in_proportion_to_their_std(robot, cycle, paper):
         # Above the Nyquist frequency of the 4 kHz control rate.
         (dict(velocity_estimator="filtered", velocity_cutoff=2000.0), "velocity_cutoff"),
         (dict(control_rate=None, velocity_estimator="difference"), "velocity_estimator"),
-        (dict(control_rate=None, delay=True), "delay"),
+        (dict(control_rate=None, delay=1), "delay"),
         (dict(torque_noise=-0.1), "torque_noise"),
         (dict(seed=-1), "seed"),
         (dict(plant="soft"), "plant"),

@@ -54,6 +54,12 @@ def read_toml(path: str | os.PathLike[str], what: str) -> dict[str, Any]:
     The file must be UTF-8 (a byte-order mark is accepted) and at most
     :data:`MAX_TOML_BYTES`; anything else (unreadable, too large, a bad byte, invalid TOML) is
     a :class:`ParameterError` naming the file and, for a bad byte, its line and column."""
+    if not isinstance(path, str | os.PathLike):
+        raise ParameterError(
+            f"the {what}'s path = {type(path).__name__} must be a file name (str or Path)",
+            key="path",
+            value=path,
+        )
     p = Path(path)
     try:
         size = p.stat().st_size
@@ -98,7 +104,7 @@ def decode_text(
     elif b"\x00" in raw[:4096]:
         looks = "it looks like a binary file"
     else:
-        looks = "save it as UTF-8 (Latin-1 and other code pages are not read)"
+        looks = "save it as UTF-8: Latin-1 and other code pages are not read"
     raise error(
         f"{path}, line {line}, column {col}: byte 0x{raw[start]:02x} is not UTF-8 text (a "
         f"{what} is UTF-8 text; {looks})",

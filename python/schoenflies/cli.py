@@ -135,11 +135,77 @@ def _pose_si(x: float, y: float, z: float | None, phi: float, robot: Robot) -> n
     return np.array([x * 1e-3, y * 1e-3, zz, np.radians(phi)])
 
 
+def _num(v: float, fmt: str = ".3f") -> str:
+    """``v`` formatted, a negative zero (``-0.000``) printed as ``0.000`` (``+0.000``)."""
+    text = format(float(v), fmt)
+    if text.lstrip("+-").strip("0.") == "" and text.startswith("-"):
+        text = ("+" if "+" in fmt else "") + text[1:]
+    return text
+
+
 def _fmt_pose(p: np.ndarray) -> str:
     return (
-        f"x = {p[0] * 1e3:.3f} mm, y = {p[1] * 1e3:.3f} mm, z = {p[2] * 1e3:.3f} mm, "
-        f"phi = {np.degrees(p[3]):.3f} deg"
+        f"x = {_num(p[0] * 1e3)} mm, y = {_num(p[1] * 1e3)} mm, z = {_num(p[2] * 1e3)} mm, "
+        f"phi = {_num(np.degrees(p[3]))} deg"
     )
+
+
+def _check_phi(phi: float, robot: Robot, flag: str) -> None:
+    """``phi`` [deg] within the platform's travel (``platform.phi_min/max``), as
+    :meth:`Robot.usable` judges it."""
+    lo, hi = (float(np.degrees(robot.params[f"platform.phi_{k}"])) for k in ("min", "max"))
+    if not lo <= phi <= hi:
+        raise typer.BadParameter(
+            f"{phi:g} deg is outside the platform's travel [{lo:g}, {hi:g}] deg "
+            "(platform.phi_min/max of the robot file)",
+            param_hint=flag,
+        )
+
+
+#: Options of simulate and their flag and unit on the command line, for its errors.
+_SIMULATE_FLAGS = {
+    "control_rate": ("--rate", "Hz"),
+    "sample_rate": ("--rate", "Hz"),
+    "cycles": ("--cycles", ""),
+    "encoder_counts": ("--encoder-counts", "counts/rev"),
+    "velocity_estimator": ("--velocity-estimator", ""),
+    "velocity_cutoff": ("--velocity-cutoff", "Hz"),
+    "sensor_delay": ("--sensor-delay", "control periods"),
+    "angle_noise": ("--angle-noise", "rad"),
+    "delay": ("--delay", "control periods"),
+    "torque_noise": ("--torque-noise", "N m"),
+    "seed": ("--seed", ""),
+    "plant": ("--plant", ""),
+}
+
+
+def _in_flags(e: SchoenfliesError, flags: dict[str, tuple[str, str]], typed: dict[str, Any]) -> Any:
+    """``e`` (about a Python keyword ``key = value``) in the words of the command line: the
+    flag and the value as typed, with its unit; other errors unchanged."""
+    key = e.key
+    if key not in flags:
+        return e
+    flag, unit = flags[key]
+    value = typed.get(flag)
+    shown = f"{value:g}" if isinstance(value, float) else str(value)
+    text = str(e)
+    # "control_rate = -5.0 must be > 0" -> "--rate -5 Hz: must be > 0"
+    for prefix in (f"{key} = {e.value!r}", f"{key} = {_show(e.value)}", f"{key} = {shown}"):
+        if text.startswith(prefix):
+            text = text[len(prefix) :].lstrip(" :")
+            break
+    else:
+        text = text.replace(f"{key} ", f"{flag} ", 1)
+    if unit and text.startswith(unit):
+        text = text[len(unit) :].lstrip(" :")
+    text = text.replace(" or a plant object", "")
+    return type(e)(f"{flag} {shown}{' ' + unit if unit else ''}: {text}", **vars(e))
+
+
+def _show(v: Any) -> str:
+    from ._checks import show
+
+    return show(v)
 
 
 def _pose_text(x: float, y: float, z: float | None, phi: float, robot: Robot) -> str:
@@ -170,6 +236,7 @@ def ik(
     """Inverse geometry: joint angles [deg] of a pose given in mm and deg."""
     _check_mode(mode)
     r = _robot(robot)
+    _check_phi(phi, r, "--phi")
     pose = _pose_si(x, y, z, phi, r)
     from .robot import ALL_MODES
 
@@ -324,6 +391,11 @@ def workspace(
 ) -> None:
     """Workspace map: usable area per height, optionally a figure."""
     r = _robot(robot)
+    if not (np.isfinite(resolution) and resolution > 0.0):
+        raise typer.BadParameter(f"{resolution:g} mm: must be > 0", param_hint="--resolution")
+    if not np.isfinite(phi):
+        raise typer.BadParameter(f"{phi:g} deg: must be finite", param_hint="--phi")
+    _check_phi(phi, r, "--phi")
     w = r.workspace(
         z=None if not z else [v * 1e-3 for v in z],
         phi=np.radians(phi),
@@ -398,21 +470,53 @@ def _cycle(
     robot: Robot, cpm: float, stroke: float = 305.0, height: float = 25.0, rotation: float = 0.0
 ) -> object:
     """The test cycle from the CLI's units (mm, deg)."""
+    from .errors import ParameterError, TrajectoryError
     from .trajectory import pick_and_place_cycle
 
     for name, v in (("--stroke", stroke), ("--height", height)):
         if not (np.isfinite(v) and v >= 0.0):
             raise typer.BadParameter(f"{v:g} mm: must be finite and >= 0", param_hint=name)
+        if 0.0 < v < 1.0:
+            err_console.print(
+                f"note: {name} {v:g} is in mm: a {v:g} mm move; if that was {v * 1e3:g} mm "
+                f"({v:g} m), give {name} {v * 1e3:g}",
+                highlight=False,
+                soft_wrap=True,
+            )
     if not np.isfinite(rotation):
         raise typer.BadParameter(f"{rotation:g} deg: must be finite", param_hint="--rotation")
-
-    return pick_and_place_cycle(
-        cpm=cpm,
-        length=stroke * 1e-3,
-        height=height * 1e-3,
-        rotation=float(np.radians(rotation)),
-        robot=robot,
-    )
+    if not (np.isfinite(cpm) and cpm > 0.0):
+        raise typer.BadParameter(f"{cpm:g} cycles/min: must be > 0", param_hint="--cpm")
+    where = f"--stroke {stroke:g} mm, --height {height:g} mm, --rotation {rotation:g} deg"
+    try:
+        cycle = pick_and_place_cycle(
+            cpm=cpm,
+            length=stroke * 1e-3,
+            height=height * 1e-3,
+            rotation=float(np.radians(rotation)),
+            robot=robot,
+        )
+    except ParameterError as e:
+        flag = {"length": "--stroke", "height": "--height", "cpm": "--cpm"}.get(str(e.key))
+        raise ParameterError(
+            f"{where}: {e}" if flag is None else f"{flag}: {e}", **vars(e)
+        ) from None
+    # Reachability and the platform's travel, in mm and deg, before any simulation (the
+    # run would report the first unreachable reference in SI, or a torque divergence).
+    u = robot.usable(cycle.pose)
+    hard = np.isin(np.asarray(u.reason), (2, 6))
+    if np.any(hard):
+        k = int(np.argmax(hard))
+        cls = UnreachablePoseError if int(u.reason[k]) == 2 else TrajectoryError
+        raise cls(
+            f"{where}: the test cycle leaves the workspace at t = {cycle.t[k]:.4f} s, pose "
+            f"{_fmt_pose(cycle.pose[k])}: {u.describe(k)}",
+            key="--stroke",
+            sample=k,
+            time=float(cycle.t[k]),
+            limb=int(u.limb[k]) or None,
+        )
+    return cycle
 
 
 def _save_figures(figs: dict[str, object], out: _files.OutputDir, prefix: str) -> None:
@@ -444,7 +548,9 @@ def _metrics_table(res: object, title: str) -> Table:
 def _cycles_table(res: object) -> Table:
     n = res.n_cycles  # type: ignore[attr-defined]
     first, last = res.cycle(0).metrics, res.cycle(-1).metrics  # type: ignore[attr-defined]
-    table = Table(title=f"first and last of {n} cycles (periodic steady state)")
+    # The last cycle is the periodic steady state only once the tracking error has settled
+    # (10 to 30 cycles for the built-in laws): the title says what it is, not what it may be.
+    table = Table(title=f"first and last of {n} cycles run back to back")
     for col in ("quantity", "cycle 1", f"cycle {n}"):
         table.add_column(col, justify="right" if col != "quantity" else "left")
     table.add_row(
@@ -469,8 +575,8 @@ def _pose_line(res: object) -> str:
     m = res.metrics  # type: ignore[attr-defined]
     e = m["position_error_at_peak_mm"]
     return (
-        f"peak pose error: x {e[0]:+.4f} mm, y {e[1]:+.4f} mm, z {e[2]:+.4f} mm, "
-        f"phi {m['peak_orientation_error_deg']:.4f} deg; "
+        f"peak pose error: x {_num(e[0], '+.4f')} mm, y {_num(e[1], '+.4f')} mm, "
+        f"z {_num(e[2], '+.4f')} mm, phi {_num(m['peak_orientation_error_deg'], '.4f')} deg; "
         f"integral |e|_2 dt = {1e3 * m['iae_rad_s']:.4f} mrad s"
     )
 
@@ -531,28 +637,53 @@ def simulate(
     from .simulation import simulate as run
 
     r = _robot(robot)
+    if not (np.isfinite(rate) and rate >= 0.0):
+        raise typer.BadParameter(
+            f"{rate:g} Hz: must be > 0, or 0 for continuous time", param_hint="--rate"
+        )
+    if plant not in ("rigid", "lumped", "mujoco"):
+        raise typer.BadParameter(
+            f"{plant!r}: expected rigid, lumped or mujoco", param_hint="--plant"
+        )
     ctrl = _controller(controller, kp, kd, lam, model, r, ki=ki)
     if out is not None:
         _files.OutputDir(out).preflight(
             ["timeseries.csv"]
             + [f"sim_{n}.{e}" for n in ("joints", "rates", "pose") for e in ("png", "svg")]
         )
-    res = run(
-        r,
-        _cycle(r, cpm, stroke, height, rotation),
-        ctrl,
-        plant=plant,
-        control_rate=rate or None,
-        cycles=cycles,
-        encoder_counts=encoder_counts,
-        velocity_estimator=velocity_estimator,
-        velocity_cutoff=velocity_cutoff,
-        sensor_delay=sensor_delay,
-        angle_noise=angle_noise,
-        delay=delay,
-        torque_noise=torque_noise,
-        seed=seed,
-    )
+    typed = {
+        "--rate": rate,
+        "--cycles": cycles,
+        "--encoder-counts": encoder_counts,
+        "--velocity-estimator": velocity_estimator,
+        "--velocity-cutoff": velocity_cutoff,
+        "--sensor-delay": sensor_delay,
+        "--angle-noise": angle_noise,
+        "--delay": delay,
+        "--torque-noise": torque_noise,
+        "--seed": seed,
+        "--plant": plant,
+    }
+    cycle = _cycle(r, cpm, stroke, height, rotation)
+    try:
+        res = run(
+            r,
+            cycle,
+            ctrl,
+            plant=plant,
+            control_rate=rate or None,
+            cycles=cycles,
+            encoder_counts=encoder_counts,
+            velocity_estimator=velocity_estimator,
+            velocity_cutoff=velocity_cutoff,
+            sensor_delay=sensor_delay,
+            angle_noise=angle_noise,
+            delay=delay,
+            torque_noise=torque_noise,
+            seed=seed,
+        )
+    except SchoenfliesError as e:
+        raise _in_flags(e, _SIMULATE_FLAGS, typed) from None
     if as_json:
         doc = {
             "controller": type(ctrl).__name__,
@@ -1247,12 +1378,19 @@ def design_cmd(
     from .design import (
         DESIGN_FILES,
         DESIGN_VARIABLES,
+        OBJECTIVES,
         DesignTask,
         _write_design,
         load_task,
         optimize_design,
     )
+    from .sweep import _pandas
 
+    if objective not in OBJECTIVES:  # before the extras, the task file, anything else
+        raise typer.BadParameter(
+            f"{objective!r}: expected one of {', '.join(OBJECTIVES)}", param_hint="--objective"
+        )
+    _pandas("schoenflies design")
     t, bounds = load_task(task) if task is not None else (DesignTask(), {})
     d = _files.OutputDir(out)
     d.preflight(DESIGN_FILES)  # before the search, not after

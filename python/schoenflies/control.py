@@ -157,6 +157,14 @@ class Controller:
                 "native controller to build",
                 key="controller",
             )
+        from .robot import Robot
+
+        if not isinstance(robot, Robot):
+            raise ParameterError(
+                f"robot = {_checks.show(robot)} must be a schoenflies.Robot (the controller's "
+                "model of the machine)",
+                key="robot",
+            )
         model, friction = self._model_options()
         limits = None
         if torque_limits is not None:

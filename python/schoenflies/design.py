@@ -414,11 +414,22 @@ class DesignResult:
 # ---- the search ----------------------------------------------------------------------------
 
 
+#: Largest high bound of a design variable [m or m/rev]: far beyond any robot, short of the
+#: range where scaled masses and inertias overflow.
+MAX_DIMENSION = 100.0
+
+
 def _check_bounds(
     robot: Any, bounds: Mapping[str, Sequence[float]] | None
 ) -> dict[str, tuple[float, float]]:
     base = _base_values(robot)
     b = {k: (f[0] * base[k], f[1] * base[k]) for k, (_, _, f) in DESIGN_VARIABLES.items()}
+    if bounds is not None and not isinstance(bounds, Mapping):
+        raise ParameterError(
+            f"bounds = {_checks.show(bounds)} must be a dict {{variable: (low, high)}} "
+            f"(variables: {', '.join(DESIGN_VARIABLES)})",
+            key="bounds",
+        )
     for k, v in (bounds or {}).items():
         if k not in DESIGN_VARIABLES:
             raise ParameterError(
@@ -432,8 +443,32 @@ def _check_bounds(
                 key=f"bounds.{k}",
                 value=(lo, hi),
             )
+        if hi > MAX_DIMENSION:
+            raise ParameterError(
+                f"bounds.{k} = ({lo:g}, {hi:g}) {DESIGN_VARIABLES[k][0]}: the high bound is "
+                f"not a robot's size (at most {MAX_DIMENSION:g} {DESIGN_VARIABLES[k][0]})",
+                key=f"bounds.{k}",
+                value=(lo, hi),
+            )
         b[k] = (float(lo), float(hi))
     return b
+
+
+def _unwrapped(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """``fn`` (scipy's differential evolution), re-raising a schoenflies error of the
+    objective as itself: scipy wraps what the vectorised objective raises in a
+    ``RuntimeError`` ("the map-like callable must be ...") with the real error as the cause."""
+
+    def call(*args: Any, **kw: Any) -> Any:
+        try:
+            return fn(*args, **kw)
+        except RuntimeError as e:
+            cause = e.__cause__ or e.__context__
+            if isinstance(cause, SchoenfliesError):
+                raise cause from None
+            raise
+
+    return call
 
 
 def optimize_design(
@@ -490,7 +525,32 @@ def optimize_design(
     from .robot import Robot
     from .sweep import _pandas, sweep
 
-    pd = _pandas()
+    if objective not in OBJECTIVES:
+        raise ParameterError(
+            f"objective = {objective!r}: expected one of {', '.join(OBJECTIVES)}",
+            key="objective",
+        )
+    pd = _pandas("optimize_design (the design command)")
+    if robot is not None and not isinstance(robot, Robot):
+        raise ParameterError(
+            f"robot = {_checks.show(robot)} must be a schoenflies.Robot or None", key="robot"
+        )
+    if task is not None and not isinstance(task, DesignTask):
+        raise ParameterError(
+            f"task = {_checks.show(task)} must be a DesignTask or None", key="task"
+        )
+    if controller is not None and not isinstance(controller, Controller):
+        raise ParameterError(
+            f"controller = {_checks.show(controller)} must be a schoenflies.Controller or None",
+            key="controller",
+        )
+    if progress is not None and not callable(progress):
+        raise ParameterError(
+            f"progress = {_checks.show(progress)} must be a function (generation, maxiter)",
+            key="progress",
+        )
+    if seed is not None:
+        seed = _checks.seed("seed", seed)
     base = Robot.prototype() if robot is None else robot
     if objective not in OBJECTIVES:
         raise ParameterError(
@@ -608,7 +668,7 @@ def optimize_design(
         client = connect(client)
     try:
         if free:
-            de = differential_evolution(
+            de = _unwrapped(differential_evolution)(
                 evaluate,
                 bounds=[b[k] for k in free],
                 seed=seed,

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -286,6 +287,11 @@ class Robot:
     @classmethod
     def from_toml(cls, path: str | Path) -> Robot:
         """Read a robot file (SI, documented keys; see ``docs/parameters.md``)."""
+        if not isinstance(path, str | os.PathLike):
+            raise ParameterError(
+                f"path = {_checks.show(path)} must be a robot file name (str or Path)",
+                key="path",
+            )
         return cls(load_toml(path))
 
     @classmethod

@@ -508,10 +508,39 @@ def _mujoco_plant(plant_robot: Any, friction: bool, lam: float, rate: float, tim
 
 
 def _delay(key: str, value: Any) -> int:
-    """A delay in control periods: True = 1, False = 0, or an integer in [0, 10000]."""
-    if isinstance(value, bool | np.bool_):
-        return int(bool(value))
-    return _checks.integer(key, value, 0, MAX_DELAY)
+    """A delay in control periods: an integer in [0, 10000] (not a bool: True is not 1)."""
+    return _checks.count(key, value, 0, MAX_DELAY)
+
+
+def _check_objects(controller_robot: Any, plant: Any, mujoco_timestep: Any) -> None:
+    """The object options of :func:`~schoenflies.simulate`: ``controller_robot`` a Robot or
+    None, ``plant`` a name or an object with ``reset`` and ``step`` (not None), and
+    ``mujoco_timestep`` only with ``plant="mujoco"`` (a positive time)."""
+    from .robot import Robot
+
+    if controller_robot is not None and not isinstance(controller_robot, Robot):
+        raise ParameterError(
+            f"controller_robot = {_checks.show(controller_robot)} must be a schoenflies.Robot "
+            "or None",
+            key="controller_robot",
+        )
+    if not isinstance(plant, str) and not all(
+        callable(getattr(plant, m, None)) for m in ("reset", "step")
+    ):
+        raise ParameterError(
+            f"plant = {_checks.show(plant)}: expected 'rigid', 'lumped', 'mujoco' or a plant "
+            "object with reset(pose, pose_dot) and step(tau, period)",
+            key="plant",
+        )
+    if mujoco_timestep is not None:
+        _checks.real("mujoco_timestep", mujoco_timestep, positive=True, unit="s")
+        if plant != "mujoco":
+            raise ParameterError(
+                f"mujoco_timestep = {_checks.show(mujoco_timestep)} s applies to "
+                f"plant='mujoco' only (plant = {_checks.show(plant)})",
+                key="mujoco_timestep",
+                value=mujoco_timestep,
+            )
 
 
 def simulate(
@@ -533,7 +562,7 @@ def simulate(
     velocity_cutoff: float | None = None,
     sensor_delay: int = 0,
     angle_noise: float = 0.0,
-    delay: bool | int = False,
+    delay: int = 0,
     torque_noise: float = 0.0,
     seed: int = 0,
     controller_payload: float | None = None,
@@ -591,7 +620,7 @@ def simulate(
             (needs a control rate).
         angle_noise: std of white Gaussian noise on every measured angle [rad], drawn per
             control period (needs a control rate).
-        delay: computation delay of the actuator in control periods (``True`` = 1): the
+        delay: computation delay of the actuator in control periods (an integer): the
             torque computed at ``t_k`` acts over ``[t_k+d, t_k+d+1)`` (needs a control rate).
         torque_noise: std of white Gaussian torque noise per joint, held per sample [N m].
         seed: seed of the noises (runs are bit-for-bit repeatable).
@@ -737,6 +766,7 @@ def _prepare(
         )
     delay = _delay("delay", delay)
     sensor_delay = _delay("sensor_delay", sensor_delay)
+    _check_objects(controller_robot, plant, mujoco_timestep)
     torque_noise = _checks.real("torque_noise", torque_noise, nonneg=True, unit="N m")
     angle_noise = _checks.real("angle_noise", angle_noise, nonneg=True, unit="rad")
     max_error = _checks.real("max_error", max_error, positive=True, unit="rad")

@@ -139,11 +139,11 @@ def _scale_dependency(what: str) -> MissingDependencyError:
     )
 
 
-def _pandas() -> Any:
+def _pandas(what: str = "sweep") -> Any:
     try:
         import pandas as pd
     except ImportError:
-        raise _scale_dependency("sweep") from None
+        raise _scale_dependency(what) from None
     return pd
 
 
@@ -211,8 +211,9 @@ def _kind(key: str, controller: Controller) -> str:
 
 
 def _values(key: str, values: Any) -> list[Any]:
-    """A spec entry -> the list of its candidate values (a scalar is one candidate of a
-    scalar key; list-valued keys take a list of lists)."""
+    """A spec entry -> the list of its candidate values (always a list: a bare value is
+    refused, as it is not clear whether it is one candidate or a typo for a list;
+    list-valued keys take a list of lists)."""
     # Scalar kinds of the schema; every other robot key (per joint, per limb, a point) holds
     # a list in the flat form the robot takes.
     list_valued = key in _ROBOT_KEYS and _ROBOT_KEYS[key].kind not in _SCALAR_KINDS
@@ -232,7 +233,13 @@ def _values(key: str, values: Any) -> list[Any]:
             f"spec key `{key}`: give a list of candidate values (each a list), got {values!r}",
             key=key,
         )
-    return [_plain(values)]
+    raise ParameterError(
+        f"spec key `{key}` = {_checks.show(values)}: give a list of candidate values, e.g. "
+        f"`{key} = [{_checks.show(values)}]` for one run (a fixed option goes to the "
+        "simulate section or keywords instead)",
+        key=key,
+        value=values,
+    )
 
 
 def normalize_spec(spec: Any, controller: Controller | None = None) -> list[dict[str, list[Any]]]:
@@ -656,6 +663,20 @@ def connect(address: str, timeout: float = 10.0) -> Any:
         raise ParameterError(
             f"scheduler address = {address!r}: expected e.g. 'tcp://host:8786'", key="scheduler"
         )
+    # A malformed address is refused here: a Client built on one fails half-way and its
+    # finaliser then waits seconds at exit for a connection that never was.
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    try:
+        scheme, loc = parse_address(address)
+        if scheme in ("tcp", "tls", "ucx", "ws", "wss"):
+            parse_host_port(loc)
+    except (ValueError, TypeError) as e:
+        raise SchedulerError(
+            f"invalid scheduler address {address!r} ({e}): expected e.g. 'tcp://host:8786'",
+            key="scheduler",
+            address=address,
+        ) from None
     try:
         return distributed.Client(address, timeout=timeout, set_as_default=False)
     except Exception as e:
@@ -804,6 +825,12 @@ def sweep(
     from .trajectory import pick_and_place_cycle
 
     pd = _pandas()
+    if progress is not None and not callable(progress):
+        raise ParameterError(
+            f"progress = {_checks.show(progress)} must be a function (done, total) or None",
+            key="progress",
+        )
+    timeout = _checks.real("timeout", timeout, positive=True, unit="s")
     ctrl = ComputedTorque() if controller is None else controller
     if not isinstance(ctrl, Controller):
         raise ParameterError(

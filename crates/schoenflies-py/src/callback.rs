@@ -8,7 +8,7 @@
 
 use nalgebra::Vector4;
 use numpy::ndarray::Array1;
-use numpy::{IntoPyArray, PyArray1, PyUntypedArrayMethods};
+use numpy::{IntoPyArray, PyArray1, PyArrayDescrMethods, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use schoenflies::sim::{Plant, PlantState};
@@ -84,6 +84,33 @@ impl Failure {
     /// The kept exception, if any.
     pub fn take(&mut self) -> Option<PyErr> {
         self.0.take()
+    }
+}
+
+/// What `out` holds if it is not real numbers: numpy's type-changing conversion below would
+/// turn booleans into 0/1, drop an imaginary part (a `ComplexWarning` at most) and parse
+/// numeric strings, so those are refused first. `None` for real numbers (ints, floats).
+fn not_real(py: Python<'_>, out: &Bound<'_, PyAny>) -> Option<&'static str> {
+    let kind = match out.downcast::<PyUntypedArray>() {
+        Ok(a) => a.dtype().kind(),
+        Err(_) => {
+            let asarray = || -> PyResult<u8> {
+                let a = py.import("numpy")?.call_method1("asarray", (out,))?;
+                Ok(a.downcast::<PyUntypedArray>()?.dtype().kind())
+            };
+            match asarray() {
+                Ok(k) => k,
+                Err(_) => return Some("not an array of numbers"),
+            }
+        }
+    };
+    match kind {
+        b'i' | b'u' | b'f' => None,
+        b'b' => Some("booleans"),
+        b'c' => Some("complex numbers"),
+        b'U' | b'S' => Some("strings"),
+        b'O' => Some("Python objects, not numbers"),
+        _ => Some("not real numbers"),
     }
 }
 
@@ -218,6 +245,12 @@ impl PyLaw {
                 None,
             )
         };
+        if let Some(what) = not_real(py, &out) {
+            return Err(bad(format!(
+                "torque() returned {} ({what}), expected 4 torques [N m] (real numbers)",
+                out.repr().map(|r| r.to_string()).unwrap_or_default()
+            )));
+        }
         let a = numpy::PyArrayLike1::<f64, numpy::AllowTypeChange>::extract(out.as_borrowed())
             .map_err(|_| {
                 bad(format!(
@@ -334,6 +367,21 @@ impl PyPlant {
                 None,
             )
         };
+        if let Some(what) = not_real(py, out) {
+            return Err(typed(
+                py,
+                "PlantError",
+                format!(
+                    "plant {} at t = {t:.6} s: {method}() returned {} ({what}); the state is a \
+                     (4, 4) array of real numbers (rows theta, theta_dot, pose, pose_dot)",
+                    self.name,
+                    out.repr().map(|r| r.to_string()).unwrap_or_default()
+                ),
+                t,
+                &[("plant", &self.name)],
+                None,
+            ));
+        }
         let a = numpy::PyArrayLike2::<f64, numpy::AllowTypeChange>::extract(out.as_borrowed())
             .map_err(|_| bad())?;
         let v = a.as_array();
