@@ -511,7 +511,7 @@ def _cycle(
         raise cls(
             f"{where}: the test cycle leaves the workspace at t = {cycle.t[k]:.4f} s, pose "
             f"{_fmt_pose(cycle.pose[k])}: {u.describe(k)}",
-            key="--stroke",
+            key="trajectory",
             sample=k,
             time=float(cycle.t[k]),
             limb=int(u.limb[k]) or None,

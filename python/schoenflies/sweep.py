@@ -986,6 +986,10 @@ def sweep(
     return SweepResult(df, norm, meta)
 
 
+#: Chunks submitted at once by a local sweep: its two threads busy and one chunk queued.
+_IN_FLIGHT = 3
+
+
 def _run_local(
     ctx: _Context,
     chunks: list[list[tuple[int, tuple[tuple[str, Any], ...]]]],
@@ -997,9 +1001,9 @@ def _run_local(
     chunk's batch runs in the core (GIL released), the other thread prepares the next
     chunk's runs in Python, so the cores are not left idle during the preparation.
 
-    Chunks are submitted as earlier ones finish (at most two in flight, never all at once):
-    on Ctrl-C the one waiting is cancelled and the call returns once the running chunk ends
-    (a chunk is well under a second), not after the whole sweep."""
+    Chunks are submitted as earlier ones finish (two running and one queued, never all at
+    once): on Ctrl-C the queued one is cancelled and the call returns at once; the two running
+    finish in the background (a chunk is well under a second), not the whole sweep."""
     from concurrent.futures import Future, ThreadPoolExecutor
 
     out: list[dict] = []
@@ -1007,7 +1011,7 @@ def _run_local(
     pool = ThreadPoolExecutor(max_workers=2)
     pending: list[Future[dict]] = []
     try:
-        for k in range(min(2, len(chunks))):
+        for k in range(min(_IN_FLIGHT, len(chunks))):
             pending.append(pool.submit(_run_chunk, ctx, chunks[k], n_threads))
         nxt = len(pending)
         for chunk in chunks:

@@ -91,12 +91,12 @@ impl Failure {
 /// turn booleans into 0/1, drop an imaginary part (a `ComplexWarning` at most) and parse
 /// numeric strings, so those are refused first. `None` for real numbers (ints, floats).
 fn not_real(py: Python<'_>, out: &Bound<'_, PyAny>) -> Option<&'static str> {
-    let kind = match out.downcast::<PyUntypedArray>() {
+    let kind = match out.cast::<PyUntypedArray>() {
         Ok(a) => a.dtype().kind(),
         Err(_) => {
             let asarray = || -> PyResult<u8> {
                 let a = py.import("numpy")?.call_method1("asarray", (out,))?;
-                Ok(a.downcast::<PyUntypedArray>()?.dtype().kind())
+                Ok(a.cast::<PyUntypedArray>()?.dtype().kind())
             };
             match asarray() {
                 Ok(k) => k,
