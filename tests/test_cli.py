@@ -139,7 +139,7 @@ def _cli(*args: str) -> subprocess.CompletedProcess[str]:
         (("simulate", "--robot", "NEGATIVE"), "parameter `geometry.b` = -0.3: must be positive"),
         (("simulate", "--plant", "simscape"), "plant"),
         (("simulate", "--ki", "10"), "--ki applies to --controller pidct"),
-        (("simulate", "--sensor-delay", "-1"), "sensor_delay"),
+        (("simulate", "--sensor-delay", "-1"), "--sensor-delay -1 control periods"),
         (("animate", "x.gif", "--fps", "inf"), "fps"),
     ],
 )

@@ -222,8 +222,7 @@ def test_simulate_counts_are_bounded_and_typed(value, key):
     ok = isinstance(value, int) and not isinstance(value, bool) and lo <= value <= hi
     if key == "encoder_counts" and value is None:
         return  # None: exact angles, the default
-    if key == "sensor_delay" and isinstance(value, bool):
-        ok = True  # True = one period
+    # A bool is not a count: sensor_delay=True is refused, not one period (issue #26).
     if ok and value > 64:
         return  # valid but long: the run itself is not what is tested here
     if ok and key == "cycles" and value > 1:

@@ -1130,10 +1130,11 @@ def excite(
             progress=lambda k, n: bar.update(task, completed=k),
         )
         bar.update(task, completed=maxiter)  # SLSQP may converge in fewer iterations
+    verb = "replaced" if out.exists() else "wrote"
     traj.to_csv(out)
     m = traj.meta
     console.print(
-        f"wrote {out}: {duration:g} s, period {period:g} s, {harmonics} harmonics; condition "
+        f"{verb} {out}: {duration:g} s, period {period:g} s, {harmonics} harmonics; condition "
         f"number of the scaled base regressor {m['condition_number']:.4g} "
         f"({m['optimiser']['message']})"
     )
@@ -1151,11 +1152,12 @@ def excite(
             sample_rate=1000.0,
             substeps=4,
         )
+        verb = "replaced" if log.exists() else "wrote"
         if log.suffix.lower() == ".mcap":
             res.to_mcap(log)
         else:
             res.to_csv(log)
-        console.print(f"wrote the simulated log {log} ({duration:g} s at 1000 Hz)")
+        console.print(f"{verb} the simulated log {log} ({duration:g} s at 1000 Hz)")
 
 
 # ---- end of the identification block ----------------------------------------------------------
