@@ -140,11 +140,11 @@ def _scale_dependency(what: str) -> MissingDependencyError:
     )
 
 
-def _pandas() -> Any:
+def _pandas(what: str = "sweep") -> Any:
     try:
         import pandas as pd
     except ImportError:
-        raise _scale_dependency("sweep") from None
+        raise _scale_dependency(what) from None
     return pd
 
 
@@ -212,8 +212,9 @@ def _kind(key: str, controller: Controller) -> str:
 
 
 def _values(key: str, values: Any) -> list[Any]:
-    """A spec entry -> the list of its candidate values (a scalar is one candidate of a
-    scalar key; list-valued keys take a list of lists)."""
+    """A spec entry -> the list of its candidate values (always a list: a bare value is
+    refused, as it is not clear whether it is one candidate or a typo for a list;
+    list-valued keys take a list of lists)."""
     # Scalar kinds of the schema; every other robot key (per joint, per limb, a point) holds
     # a list in the flat form the robot takes.
     list_valued = key in _ROBOT_KEYS and _ROBOT_KEYS[key].kind not in _SCALAR_KINDS
@@ -233,7 +234,13 @@ def _values(key: str, values: Any) -> list[Any]:
             f"spec key `{key}`: give a list of candidate values (each a list), got {values!r}",
             key=key,
         )
-    return [_plain(values)]
+    raise ParameterError(
+        f"spec key `{key}` = {_checks.show(values)}: give a list of candidate values, e.g. "
+        f"`{key} = [{_checks.show(values)}]` for one run (a fixed option goes to the "
+        "simulate section or keywords instead)",
+        key=key,
+        value=values,
+    )
 
 
 def normalize_spec(spec: Any, controller: Controller | None = None) -> list[dict[str, list[Any]]]:
@@ -519,25 +526,28 @@ class SweepResult:
 
     def save(self, out: str | os.PathLike[str]) -> Path:
         """Write ``results.parquet`` (pyarrow; spec and meta in its metadata under
-        ``schoenflies``) and ``spec.json`` beside it into directory ``out``; returns the
+        ``schoenflies``) and ``spec.json`` beside it into directory ``out`` (never through
+        a symbolic link: :class:`~schoenflies.ParameterError` naming it); returns the
         Parquet path. :func:`load_sweep` reads them back."""
+        return self._save(_files.OutputDir(out)).root / "results.parquet"
+
+    def _save(self, d: _files.OutputDir) -> _files.OutputDir:
+        """:meth:`save` into ``d`` (which records what it replaced)."""
         try:
             import pyarrow as pa
             import pyarrow.parquet as pq
         except ImportError:
             raise _scale_dependency("SweepResult.save") from None
-        d = Path(out)
-        d.mkdir(parents=True, exist_ok=True)
+        d.preflight(["results.parquet", "spec.json"])
         doc = {"spec": self.spec, "meta": self.meta}
         text = json.dumps(doc, indent=2, default=str)
         table = pa.Table.from_pandas(self.table, preserve_index=False)
         md = dict(table.schema.metadata or {})
         md[b"schoenflies"] = text.encode()
         table = table.replace_schema_metadata(md)
-        path = d / "results.parquet"
-        pq.write_table(table, path)
-        (d / "spec.json").write_text(text + "\n", encoding="utf-8")
-        return path
+        d.file("results.parquet", lambda f: pq.write_table(table, f))
+        d.text("spec.json", text + "\n")
+        return d
 
 
 def load_sweep(path: str | os.PathLike[str]) -> SweepResult:
@@ -654,6 +664,20 @@ def connect(address: str, timeout: float = 10.0) -> Any:
         raise ParameterError(
             f"scheduler address = {address!r}: expected e.g. 'tcp://host:8786'", key="scheduler"
         )
+    # A malformed address is refused here: a Client built on one fails half-way and its
+    # finaliser then waits seconds at exit for a connection that never was.
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    try:
+        scheme, loc = parse_address(address)
+        if scheme in ("tcp", "tls", "ucx", "ws", "wss"):
+            parse_host_port(loc)
+    except (ValueError, TypeError) as e:
+        raise SchedulerError(
+            f"invalid scheduler address {address!r} ({e}): expected e.g. 'tcp://host:8786'",
+            key="scheduler",
+            address=address,
+        ) from None
     try:
         return distributed.Client(address, timeout=timeout, set_as_default=False)
     except Exception as e:
@@ -802,6 +826,12 @@ def sweep(
     from .trajectory import pick_and_place_cycle
 
     pd = _pandas()
+    if progress is not None and not callable(progress):
+        raise ParameterError(
+            f"progress = {_checks.show(progress)} must be a function (done, total) or None",
+            key="progress",
+        )
+    timeout = _checks.real("timeout", timeout, positive=True, unit="s")
     ctrl = ComputedTorque() if controller is None else controller
     if not isinstance(ctrl, Controller):
         raise ParameterError(
@@ -957,6 +987,10 @@ def sweep(
     return SweepResult(df, norm, meta)
 
 
+#: Chunks submitted at once by a local sweep: its two threads busy and one chunk queued.
+_IN_FLIGHT = 3
+
+
 def _run_local(
     ctx: _Context,
     chunks: list[list[tuple[int, tuple[tuple[str, Any], ...]]]],
@@ -966,18 +1000,36 @@ def _run_local(
 ) -> list[dict]:
     """The chunks, each one native batch on ``n_threads`` threads, two in flight: while one
     chunk's batch runs in the core (GIL released), the other thread prepares the next
-    chunk's runs in Python, so the cores are not left idle during the preparation."""
-    from concurrent.futures import ThreadPoolExecutor
+    chunk's runs in Python, so the cores are not left idle during the preparation.
+
+    Chunks are submitted as earlier ones finish (two running and one queued, never all at
+    once): on Ctrl-C the queued one is cancelled and the call returns at once; the two running
+    finish in the background (a chunk is well under a second), not the whole sweep."""
+    from concurrent.futures import Future, ThreadPoolExecutor
 
     out: list[dict] = []
     done = 0
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        futures = [pool.submit(_run_chunk, ctx, chunk, n_threads) for chunk in chunks]
-        for chunk, fut in zip(chunks, futures, strict=True):
-            out.append(fut.result())
+    pool = ThreadPoolExecutor(max_workers=2)
+    pending: list[Future[dict]] = []
+    try:
+        for k in range(min(_IN_FLIGHT, len(chunks))):
+            pending.append(pool.submit(_run_chunk, ctx, chunks[k], n_threads))
+        nxt = len(pending)
+        for chunk in chunks:
+            fut = pending.pop(0)
+            out.append(fut.result())  # a lock wait: Ctrl-C interrupts it
+            if nxt < len(chunks):
+                pending.append(pool.submit(_run_chunk, ctx, chunks[nxt], n_threads))
+                nxt += 1
             done += len(chunk)
             if progress is not None:
                 progress(done, n_runs)
+    except BaseException:
+        for fut in pending:
+            fut.cancel()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
     return out
 
 
@@ -1011,11 +1063,12 @@ class SweepSpec:
         )
 
 
-def load_spec(path: str | os.PathLike[str]) -> SweepSpec:
+def load_spec(path: str | os.PathLike[str], robot: Any = None) -> SweepSpec:
     """Read a sweep spec TOML file: ``robot`` (a robot file, relative to the spec; default the
-    prototype), ``[trajectory]`` (arguments of :func:`pick_and_place_cycle`; the centre
-    defaults to the robot's home), ``[controller]`` (``law`` and its fields), ``[simulate]``
-    (fixed options) and ``[sweep]`` (key -> values) or ``[[sweep]]`` (a list of those).
+    prototype; a :class:`~schoenflies.Robot` given as ``robot`` replaces it), ``[trajectory]``
+    (arguments of :func:`pick_and_place_cycle`; the centre defaults to the robot's home),
+    ``[controller]`` (``law`` and its fields), ``[simulate]`` (fixed options)
+    and ``[sweep]`` (key -> values) or ``[[sweep]]`` (a list of those).
 
     Raises:
         ParameterError: unreadable or invalid TOML, an unknown section or key (named).
@@ -1035,7 +1088,12 @@ def load_spec(path: str | os.PathLike[str]) -> SweepSpec:
     if "sweep" not in doc:
         raise ParameterError(f"{p}: the sweep is empty: no [sweep] table", key="sweep", value=0)
     robot_file = doc.get("robot")
-    if robot_file is None:
+    if robot is not None:
+        if not isinstance(robot, Robot):
+            raise ParameterError(
+                f"robot = {_checks.show(robot)} must be a schoenflies.Robot", key="robot"
+            )
+    elif robot_file is None:
         robot = Robot.prototype()
     elif isinstance(robot_file, str):
         rp = Path(robot_file)
