@@ -12,8 +12,9 @@
 //
 // Usage: hardware_interface ROBOT.toml SPEC REFERENCE.txt OUT.txt (formats as closed_loop.c).
 // Build (shared library, pkg-config; see docs/realtime.md):
-//   c++ -std=c++17 -O2 examples/cpp/hardware_interface.cpp $(pkg-config --cflags --libs schoenflies) \
-//       -Wl,-rpath,"$(pkg-config --variable=libdir schoenflies)"
+//   c++ -std=c++17 -O2 examples/cpp/hardware_interface.cpp $(pkg-config --cflags --libs schoenflies)
+//       -Wl,-rpath,"$(pkg-config --variable=libdir schoenflies)"    (one command line; the rpath
+//       lets the binary find libschoenflies_c.so)
 // REFERENCE.txt: CartesianTrajectory.to_control_table (docs/realtime.md, "Running the examples").
 
 #include <array>
