@@ -15,7 +15,7 @@
 //! friction = "paper"        # "paper" | "params" | "none"; not for "pd"
 //! torque_limits = [80.0, 80.0, 80.0, 80.0]  # [N m], or one number; "inf" = none; default the robot's
 //! payload = 1.0             # [kg] payload the controller's model assumes; default the robot's
-//! control_rate = 4000.0     # [Hz] the loop's rate: the integration step of laws with state
+//! control_rate = 4000.0     # [Hz] the loop's rate: the integration step of laws with state (1e-3 to 1e9)
 //! ```
 //!
 //! `pid_computed_torque` adds `ki` [1/s^3] (default 0) and `integral_limit` [rad s] (default
@@ -173,6 +173,27 @@ fn payload(t: &Table<'_>) -> CResult<Option<f64>> {
     t.opt_number("payload")
 }
 
+/// Slowest and fastest control rate [Hz] a spec may give: a period of 1000 s to 1 ns. The core
+/// needs a finite period > 0 (`ControllerStep::step`); `5e-324` Hz would be an infinite one.
+pub const CONTROL_RATE_RANGE: (f64, f64) = (1e-3, 1e9);
+
+/// The spec's `control_rate` [Hz] (finite: `number_of` checked it), within
+/// [`CONTROL_RATE_RANGE`].
+fn control_rate(t: &Table<'_>, r: f64) -> CResult<f64> {
+    let (lo, hi) = CONTROL_RATE_RANGE;
+    if (lo..=hi).contains(&r) {
+        Ok(r)
+    } else {
+        Err(t.key_error(
+            "control_rate",
+            format!(
+                "= {} Hz must be within {lo} to {hi:e} Hz (a control period of 1 ns to 1000 s)",
+                schoenflies::error::Num(r)
+            ),
+        ))
+    }
+}
+
 /// Parse a controller spec.
 pub fn controller_spec(text: &str) -> CResult<ControllerSpec> {
     let entries = parse(text, WHAT, true)?;
@@ -257,8 +278,7 @@ pub fn controller_spec(text: &str) -> CResult<ControllerSpec> {
     };
     let control_rate = match t.opt_number("control_rate")? {
         None => 4000.0,
-        Some(r) if r > 0.0 => r,
-        Some(r) => return Err(t.key_error("control_rate", format!("= {r} Hz must be > 0"))),
+        Some(r) => control_rate(&t, r)?,
     };
     Ok(ControllerSpec {
         law: info.name,

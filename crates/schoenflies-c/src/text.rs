@@ -49,19 +49,65 @@ fn from_toml(v: toml::Value) -> Value {
     }
 }
 
-fn from_json(v: serde_json::Value) -> Value {
-    match v {
-        serde_json::Value::Null => Value::Other("null"),
-        serde_json::Value::Bool(b) => Value::Bool(b),
-        serde_json::Value::Number(n) => match n.as_f64() {
-            Some(x) => Value::Num(x),
-            None => Value::Other("a number out of the range of a double"),
-        },
-        serde_json::Value::String(s) => Value::Str(s),
-        serde_json::Value::Array(a) => Value::Arr(a.into_iter().map(from_json).collect()),
-        serde_json::Value::Object(o) => {
-            Value::Table(o.into_iter().map(|(k, v)| (k, from_json(v))).collect())
+/// A JSON text read straight into a [`Value`] (keys in the order of the text), refusing a
+/// key given twice in one object: `serde_json::Value` would keep the last silently, where
+/// TOML refuses the text.
+struct Json(Value);
+
+impl<'de> serde::Deserialize<'de> for Json {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Json, D::Error> {
+        d.deserialize_any(JsonVisitor).map(Json)
+    }
+}
+
+struct JsonVisitor;
+
+impl<'de> serde::de::Visitor<'de> for JsonVisitor {
+    type Value = Value;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("a JSON value")
+    }
+    fn visit_unit<E>(self) -> Result<Value, E> {
+        Ok(Value::Other("null"))
+    }
+    fn visit_bool<E>(self, b: bool) -> Result<Value, E> {
+        Ok(Value::Bool(b))
+    }
+    fn visit_i64<E>(self, i: i64) -> Result<Value, E> {
+        Ok(Value::Num(i as f64))
+    }
+    fn visit_u64<E>(self, u: u64) -> Result<Value, E> {
+        Ok(Value::Num(u as f64))
+    }
+    fn visit_f64<E>(self, x: f64) -> Result<Value, E> {
+        Ok(Value::Num(x))
+    }
+    fn visit_str<E>(self, s: &str) -> Result<Value, E> {
+        Ok(Value::Str(s.to_owned()))
+    }
+    fn visit_string<E>(self, s: String) -> Result<Value, E> {
+        Ok(Value::Str(s))
+    }
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Value, A::Error> {
+        let mut out = Vec::new();
+        while let Some(Json(v)) = seq.next_element()? {
+            out.push(v);
         }
+        Ok(Value::Arr(out))
+    }
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Value, A::Error> {
+        let mut out: Vec<(String, Value)> = Vec::new();
+        while let Some(key) = map.next_key::<String>()? {
+            if out.iter().any(|(k, _)| *k == key) {
+                return Err(serde::de::Error::custom(format_args!(
+                    "duplicate key `{key}`"
+                )));
+            }
+            let Json(v) = map.next_value()?;
+            out.push((key, v));
+        }
+        Ok(Value::Table(out))
     }
 }
 
@@ -86,11 +132,11 @@ pub unsafe fn c_text<'a>(p: *const c_char, arg: &'static str) -> CResult<&'a str
 pub fn parse(text: &str, what: &'static str, allow_json: bool) -> CResult<Vec<(String, Value)>> {
     let json = allow_json && text.trim_start().starts_with('{');
     let v = if json {
-        let v: serde_json::Value = serde_json::from_str(text).map_err(|e| CError::Parse {
+        let Json(v) = serde_json::from_str(text).map_err(|e| CError::Parse {
             what,
             detail: format!("not valid JSON: {e}"),
         })?;
-        from_json(v)
+        v
     } else {
         let t: toml::Table = text.parse().map_err(|e: toml::de::Error| CError::Parse {
             what,

@@ -336,6 +336,49 @@ fn bad_controller_specs_name_the_key() {
         &["spec: not valid TOML"],
     );
     case("", SfStatus::SfErrParameter, &["`law` is missing"]);
+    // A rate whose period 1 / rate the core cannot step (5e-324 Hz: an infinite period; every
+    // step failed after the controller was accepted) or out of any loop's range: refused at
+    // creation, naming the key and the value.
+    for (rate, shown) in [
+        ("5e-324", "5e-324 Hz"),
+        ("0", "= 0 Hz"),
+        ("-4000", "= -4000 Hz"),
+        ("1e-4", "= 0.0001 Hz"),
+        ("2e9", "= 2e9 Hz"),
+        ("1e300", "= 1e300 Hz"),
+    ] {
+        for spec in [
+            format!("law = 'pd'\nkp = 1\nkd = 1\ncontrol_rate = {rate}"),
+            format!(r#"{{"law": "pd", "kp": 1, "kd": 1, "control_rate": {rate}}}"#),
+        ] {
+            case(
+                &spec,
+                SfStatus::SfErrParameter,
+                &["`control_rate`", shown, "must be within 0.001 to 1e9 Hz"],
+            );
+        }
+    }
+    case(
+        "law = 'pd'\nkp = 1\nkd = 1\ncontrol_rate = inf",
+        SfStatus::SfErrParameter,
+        &["`control_rate` = inf must be finite"],
+    );
+    // A key given twice: TOML's parser refuses it; JSON's kept the last one silently.
+    case(
+        r#"{"law": "pd", "kp": 1, "kd": 1, "kp": 2}"#,
+        SfStatus::SfErrParse,
+        &["spec: not valid JSON", "duplicate key `kp`", "line 1"],
+    );
+    case(
+        "{\n  \"law\": \"pd\",\n  \"law\": \"pd\",\n  \"kp\": 1, \"kd\": 1\n}",
+        SfStatus::SfErrParse,
+        &["duplicate key `law`", "line 3"],
+    );
+    case(
+        "law = 'pd'\nkp = 1\nkd = 1\nkp = 2",
+        SfStatus::SfErrParse,
+        &["spec: not valid TOML", "duplicate key", "kp"],
+    );
     // The payload override is the core's (RobotParams::with_payload): the range of
     // inertia.payload's schema row, by the option's name.
     case(
@@ -368,6 +411,42 @@ fn bad_controller_specs_name_the_key() {
         );
         sf_robot_free(r);
     }
+}
+
+#[test]
+fn the_control_rates_at_the_bounds_step() {
+    // The slowest and fastest rate a spec may give make a law with state (the integral of
+    // pid_computed_torque, advanced by 1 / control_rate) that steps, at home and off it.
+    let r = robot();
+    let h = home(r);
+    let z = [0.0; 4];
+    let mut theta = [0.0; 4];
+    unsafe { ok(sf_inverse_kinematics(r, h.as_ptr(), theta.as_mut_ptr())) };
+    for rate in ["0.001", "1e9"] {
+        let spec = format!(
+            "law = 'pid_computed_torque'\nkp = 955\nkd = 1000\nki = 2000\ncontrol_rate = {rate}"
+        );
+        let ctl = controller(r, &spec).unwrap();
+        let off = [theta[0] + 1e-3, theta[1], theta[2], theta[3]];
+        for (k, th) in [theta, off, off].iter().enumerate() {
+            let mut tau = [f64::NAN; 4];
+            unsafe {
+                ok(sf_controller_step(
+                    ctl,
+                    k as f64 * 1e-3,
+                    th.as_ptr(),
+                    z.as_ptr(),
+                    h.as_ptr(),
+                    z.as_ptr(),
+                    z.as_ptr(),
+                    tau.as_mut_ptr(),
+                ))
+            };
+            assert!(tau.iter().all(|x| x.is_finite()), "{rate} Hz: {tau:?}");
+        }
+        unsafe { ok(sf_controller_free(ctl)) };
+    }
+    unsafe { sf_robot_free(r) };
 }
 
 #[test]
@@ -632,6 +711,18 @@ fn plant_errors() {
             ),
             SfStatus::SfErrParameter,
             &["plant spec: `model` = \"stiff\""],
+        );
+        assert!(p.is_null());
+        err(
+            sf_plant_new(
+                r,
+                c"{\"substeps\": 1, \"substeps\": 4}".as_ptr(),
+                h.as_ptr(),
+                z.as_ptr(),
+                &mut p,
+            ),
+            SfStatus::SfErrParse,
+            &["plant spec: not valid JSON", "duplicate key `substeps`"],
         );
         assert!(p.is_null());
         err(
