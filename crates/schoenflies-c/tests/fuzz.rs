@@ -249,7 +249,9 @@ proptest! {
 fn the_seeds_themselves_are_valid() {
     let r = robot();
     for s in SEEDS {
-        controller(r, s).unwrap_or_else(|e| panic!("{s}: {e:?}"));
+        let c = controller(r, s).unwrap_or_else(|e| panic!("{s}: {e:?}"));
+        // Freed: .ci/run runs these tests under valgrind, which counts a leak as an error.
+        assert_eq!(unsafe { sf_controller_free(c) }, SfStatus::SfOk);
     }
     unsafe { sf_robot_free(r) };
 }
