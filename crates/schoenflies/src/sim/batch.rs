@@ -266,18 +266,33 @@ fn groups(runs: &[RunSpec]) -> Vec<Group> {
     out
 }
 
+/// Most samples one run of [`simulate_batch`] may log (`steps + 1`; each sample takes 296
+/// bytes: `t` and nine rows of 4).
+pub const MAX_LOG_SAMPLES: usize = 10_000_000;
+
 /// Run every run of `runs` (their references in `references`) on `options.threads` threads.
 ///
 /// Returns one [`BatchRun`] per run, in order. `cancel` (e.g. set on Ctrl-C) stops the runs
 /// under way at their next monitor check (every `config.monitor_every` periods) and skips the
-/// rest. Fails as a whole only if the thread pool cannot be built or a run names a reference
-/// that does not exist (`Error::Parameter`, key `reference`).
+/// rest. Fails as a whole only if the thread pool cannot be built, a run names a reference
+/// that does not exist (`Error::Parameter`, key `reference`) or would log more than
+/// [`MAX_LOG_SAMPLES`] samples (key `steps`, checked before anything is allocated).
 pub fn simulate_batch(
     references: &[CartesianReference<'_>],
     runs: &[RunSpec],
     options: &BatchOptions,
     cancel: &AtomicBool,
 ) -> Result<Vec<BatchRun>> {
+    // Every run's log is allocated (joint table, buffers) before its options are checked by
+    // the loop: bound its size first.
+    if let Some(r) = runs.iter().find(|r| r.config.steps >= MAX_LOG_SAMPLES) {
+        return Err(super::param(
+            "steps",
+            r.config.steps as f64,
+            "a run would log more than 10000000 samples (296 bytes each, 3 GB): lower the \
+             control rate or the duration",
+        ));
+    }
     if let Some(r) = runs.iter().find(|r| r.reference >= references.len()) {
         return Err(super::param(
             "reference",

@@ -38,7 +38,7 @@ mod piece;
 pub use path::PathTable;
 pub use piece::{
     time_optimal_piece, time_optimal_pieces, PathPlace, PieceError, PieceModel, PieceTiming,
-    Refinement,
+    Refinement, MAX_GRID_POINTS, MAX_REFINE_FACTOR, MAX_REFINE_LEVELS,
 };
 
 use crate::config::Configuration;

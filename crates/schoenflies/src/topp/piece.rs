@@ -22,6 +22,13 @@ use crate::error::{At, Error, SingularityKind};
 use crate::kinematics::{Mode, Model};
 use crate::params::N_LIMBS;
 
+/// Most grid points of one piece, the uniform grid's and the refined one's (each point holds
+/// its path dynamics and its interval's middle: about 700 bytes, so 0.7 GB at the limit).
+pub const MAX_GRID_POINTS: usize = 1_000_000;
+/// Most refinement levels and parts per split interval of a [`Refinement`].
+pub const MAX_REFINE_LEVELS: usize = 32;
+pub const MAX_REFINE_FACTOR: usize = 1024;
+
 /// How the grid is refined at the switches (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Refinement {
@@ -408,6 +415,36 @@ pub fn time_optimal_piece(
         }
         .into());
     }
+    for (key, value, max, reason) in [
+        (
+            "grid",
+            grid,
+            MAX_GRID_POINTS,
+            "more than 1000000 grid points (about 700 bytes each)",
+        ),
+        (
+            "refine.levels",
+            refine.levels,
+            MAX_REFINE_LEVELS,
+            "more than 32 refinement levels",
+        ),
+        (
+            "refine.factor",
+            refine.factor,
+            MAX_REFINE_FACTOR,
+            "more than 1024 parts per split interval",
+        ),
+    ] {
+        if value > max {
+            return Err(Error::Parameter {
+                key,
+                limb: None,
+                value: value as f64,
+                reason,
+            }
+            .into());
+        }
+    }
     let vs = m.friction.velocity_scale;
     let ev = Eval { table, m };
     let length = table.length();
@@ -459,6 +496,19 @@ pub fn time_optimal_piece(
                     }
                 }
             }
+        }
+        // The refined grid's size before it is built: bounded like the uniform grid.
+        let marked = mark[..n - 1].iter().filter(|&&m| m).count();
+        let size = n + marked * (refine.factor - 1);
+        if size > MAX_GRID_POINTS {
+            return Err(Error::Parameter {
+                key: "refine",
+                limb: None,
+                value: size as f64,
+                reason: "the refined grid would have more than 1000000 points (about 700 bytes \
+                         each): fewer levels, a smaller factor or a coarser grid",
+            }
+            .into());
         }
         // Split the marked intervals; the nodes and middles already evaluated are kept.
         let mut next = Grid {
