@@ -235,3 +235,48 @@ def test_an_integral_without_gain_is_no_state(robot, cycle):
     ct = sf.stability(robot, cycle, ComputedTorque(), **IDEAL)
     assert pid.state_names == ct.state_names and len(pid.state_names) == 8
     assert pid.spectral_radius == pytest.approx(ct.spectral_radius, rel=1e-9)
+
+
+def test_batch_and_sweep_tables_carry_the_certificate_on_request(robot, cycle):
+    """``simulate_batch(stability=True)`` and ``sweep(stability=True)``: each row's spectral
+    radius is ``sf.stability`` of that run (the same options), the PID that passes the guard
+    is not stable; without the option the columns are absent."""
+    pytest.importorskip("pandas")
+    ctrls = [
+        ComputedTorque(kp=955.0, kd=1000.0, lam=0.5),
+        PIDComputedTorque(kp=1e4, kd=200.0, lam=0.0, ki=1e5),
+    ]
+    batch = sf.simulate_batch(robot, cycle, controllers=ctrls, stability=True, drive="ideal")
+    for row, c in zip(batch.rows, ctrls, strict=True):
+        ref = sf.stability(robot, cycle, c, drive="ideal")
+        assert row["spectral_radius"] == ref.spectral_radius
+        assert row["stable"] == ref.stable
+        assert row["settle_cycles"] == ref.settle_cycles(0.01)
+    assert batch.rows[0]["stable"] and not batch.rows[1]["stable"]
+    assert batch.rows[1]["spectral_radius"] > 1.0
+    plain = sf.simulate_batch(robot, cycle, controllers=ctrls[:1], drive="ideal")
+    assert "spectral_radius" not in plain.rows[0]
+    with pytest.raises(sf.ParameterError, match="stability"):
+        sf.simulate_batch(robot, cycle, controllers=ctrls[:1], stability="yes")
+
+    pytest.importorskip("dask")
+    grid = sf.sweep(robot, cycle, {"controller.kp": [300.0, 955.0]}, stability=True)
+    t = grid.table
+    for kp, rho in zip(t["controller.kp"], t["spectral_radius"], strict=True):
+        ref = sf.stability(robot, cycle, ComputedTorque(kp=kp))
+        assert rho == ref.spectral_radius
+    assert t["stable"].all()
+    assert "spectral_radius" not in sf.sweep(robot, cycle, {"controller.kp": [955.0]}).table
+
+
+def test_runs_with_different_drives_differ_in_the_batch_table(robot, cycle):
+    """Two runs with different drive dicts: the table shows each one's resolved drive."""
+    batch = sf.simulate_batch(
+        robot,
+        cycle,
+        runs=[{"drive": {"velocity_cutoff": 300.0}}, {"drive": {"velocity_cutoff": 600.0}}],
+    )
+    a, b = batch.rows
+    assert a["drive"] == b["drive"] == "dict"
+    assert (a["drive_velocity_cutoff_Hz"], b["drive_velocity_cutoff_Hz"]) == (300.0, 600.0)
+    assert a["drive_control_rate_Hz"] == robot.params["drive.control_rate"]

@@ -190,11 +190,26 @@ def _row_inputs(
             v = drive[OPTION_LEAF[k]]
         elif k == "drive":
             v = o["drive_source"]
+            # Runs with different drive dicts differ in these columns, not in "dict".
+            for leaf, col in _DRIVE_COLUMNS.items():
+                row[col] = drive.get(leaf)
         else:
             v = kw[k]
         row[k] = v if v is None or np.isscalar(v) else repr(v)
     return row
 
+
+#: The resolved drive of a run that sets ``drive``: one table column per entry, unit in the name.
+_DRIVE_COLUMNS = {
+    "control_rate": "drive_control_rate_Hz",
+    "encoder_counts": "drive_encoder_counts",
+    "velocity_estimator": "drive_velocity_estimator",
+    "velocity_cutoff": "drive_velocity_cutoff_Hz",
+    "sensor_delay": "drive_sensor_delay_periods",
+    "computation_delay": "drive_computation_delay_periods",
+    "torque_noise": "drive_torque_noise_Nm",
+    "angle_noise": "drive_angle_noise_rad",
+}
 
 _NAN4 = (math.nan,) * 4
 
@@ -292,6 +307,44 @@ def _runs(
     return out
 
 
+#: Options of a run that :func:`schoenflies.stability` does not take (it maps one cycle).
+_NOT_FOR_STABILITY = ("robot", "controller", "cycles", "mujoco_timestep")
+
+
+def _stability_columns(run: tuple[Any, Any, Any, Mapping[str, Any]] | None) -> dict[str, Any]:
+    """The opt-in stability columns of one row: :func:`schoenflies.stability` of the run
+    ``(plant robot, trajectory, controller, its options)`` (``None``: a failed run, NaN). A
+    loop without a periodic orbit gets NaN and the message; any other error (a trajectory that
+    is not closed, ...) propagates."""
+    from .errors import PeriodicOrbitError
+    from .stability import stability
+
+    if run is None:
+        return {
+            "spectral_radius": math.nan,
+            "stable": False,
+            "settle_cycles": math.nan,
+            "stability_error": "",
+        }
+    robot, trajectory, controller, kw = run
+    options = {k: v for k, v in kw.items() if k not in _NOT_FOR_STABILITY}
+    try:
+        res = stability(robot, trajectory, controller, **options)
+    except PeriodicOrbitError as e:
+        return {
+            "spectral_radius": math.nan,
+            "stable": False,
+            "settle_cycles": math.nan,
+            "stability_error": str(e),
+        }
+    return {
+        "spectral_radius": float(res.spectral_radius),
+        "stable": bool(res.stable),
+        "settle_cycles": res.settle_cycles(0.01),
+        "stability_error": "",
+    }
+
+
 def simulate_batch(
     robot: Any,
     trajectory: Any,
@@ -303,6 +356,7 @@ def simulate_batch(
     keep_results: bool = True,
     on_error: str = "raise",
     metrics_cycle: int | None = None,
+    stability: bool = False,
     **options: Any,
 ) -> BatchResult:
     """Run many closed-loop simulations in one native call on ``threads`` threads.
@@ -334,6 +388,12 @@ def simulate_batch(
             (an unknown option, a bad value) always raise before any run starts.
         metrics_cycle: the table's metrics over cycle ``k`` of each run (as
             :meth:`SimulationResult.cycle`, ``-1`` the last); ``None``: over the whole run.
+        stability: add the Floquet certificate of each run's periodic loop to the table
+            (opt-in: it costs 20-60 one-cycle runs per run; :func:`schoenflies.stability` with
+            the run's options, noise and quantisation off): ``spectral_radius``, ``stable``,
+            ``settle_cycles`` (cycles for a perturbation to shrink to 1 %) and
+            ``stability_error`` (the message where no periodic orbit was found: NaN radius,
+            ``stable`` False). A failed run gets NaN. The trajectory must be closed.
         options: keywords of :func:`schoenflies.simulate` common to every run.
 
     Only the built-in plants (``"rigid"``, ``"lumped"``) and controllers run in a batch: a
@@ -351,6 +411,7 @@ def simulate_batch(
             f"on_error = {on_error!r}: expected 'raise' or 'record'", key="on_error", value=on_error
         )
     keep_results = _checks.boolean("keep_results", keep_results)
+    stability = _checks.boolean("stability", stability)
     n_threads = 0 if threads is None else _checks.integer("threads", threads, 1)
     defaults = _defaults()
     for k in options:
@@ -459,6 +520,8 @@ def simulate_batch(
             errors[i] = e  # type: ignore[assignment]
             row |= _row_metrics(None)
             row.update(status=type(out).__name__, error=str(out))
+            if stability:
+                row |= _stability_columns(None)
             results.append(None)
         elif out is None:
             continue  # skipped after an earlier failure: that error is raised above
@@ -466,6 +529,13 @@ def simulate_batch(
             m = metrics_from_core(out["metrics"], out["window_saturation"])
             row |= _row_metrics(m)
             row.update(status="ok", error="")
+            if stability:
+                try:
+                    row |= _stability_columns(
+                        (plant_robots[i], trajectory, kws[i].get("controller"), kws[i])
+                    )
+                except SchoenfliesError as e:
+                    raise _in_run(e, i, per_run[i]) from None
             results.append(
                 _result(out, preps[i], float(out["wall_time_s"])) if keep_results else None
             )

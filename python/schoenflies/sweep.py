@@ -52,6 +52,7 @@ from .errors import (
 __all__ = [
     "METRIC_COLUMNS",
     "SIMULATE_KEYS",
+    "STABILITY_COLUMNS",
     "TRAJECTORY_KEYS",
     "SweepResult",
     "SweepSpec",
@@ -118,6 +119,20 @@ METRIC_COLUMNS: tuple[str, ...] = (
     *(f"saturation_{i}" for i in _JOINTS),
 )
 _STATUS_COLUMNS = ("run", "status", "error", "error_time_s")
+#: The opt-in columns of ``sweep(..., stability=True)``: the Floquet certificate of each run's
+#: periodic loop (:func:`schoenflies.stability`; ``settle_cycles`` to 1 %).
+STABILITY_COLUMNS: tuple[str, ...] = (
+    "spectral_radius",
+    "stable",
+    "settle_cycles",
+    "stability_error",
+)
+_NO_STABILITY: dict[str, Any] = {
+    "spectral_radius": math.nan,
+    "stable": False,
+    "settle_cycles": math.nan,
+    "stability_error": "",
+}
 
 #: Bytes one run takes at the client while the sweep is assembled: its run tuple, the boxed
 #: floats of its chunk's columns, the concatenated lists, the numpy columns and the
@@ -318,6 +333,8 @@ class _Context:
     trajectory: Any
     controller: Controller
     options: dict[str, Any]
+    #: Add the stability columns (``simulate_batch(stability=True)``).
+    stability: bool = False
 
 
 def _trajectory_args(trajectory: Any) -> dict[str, Any] | None:
@@ -457,6 +474,7 @@ def _run_chunk(
                     threads=threads,
                     keep_results=False,
                     on_error="record",
+                    stability=ctx.stability,
                     **ctx.options,
                 )
             except SchoenfliesError as e:
@@ -474,16 +492,22 @@ def _run_chunk(
             for k, ((index, kw), brow) in enumerate(zip(pending, batch.rows, strict=True)):
                 if brow["status"] == "ok":
                     rows[index].update(_batch_metrics(brow))
+                    if ctx.stability:
+                        rows[index].update({c: brow[c] for c in STABILITY_COLUMNS})
                 else:
                     e = batch.errors[k]
                     prefix = f"run {k} ({_describe(kw)}): "
                     msg = str(e)
                     _failed(rows[index], e, msg[len(prefix) :] if msg.startswith(prefix) else msg)
             break
-    cols: dict[str, list[Any]] = {c: [] for c in (*_STATUS_COLUMNS, *METRIC_COLUMNS)}
+    names = (*_STATUS_COLUMNS, *METRIC_COLUMNS, *(STABILITY_COLUMNS if ctx.stability else ()))
+    cols: dict[str, list[Any]] = {c: [] for c in names}
     for index, _ in runs:
+        row = rows[index]
         for c in cols:
-            cols[c].append(rows[index][c])
+            # A run that failed, or that no batch could certify (MuJoCo, a Python
+            # controller): NaN radius, not stable.
+            cols[c].append(row.get(c, _NO_STABILITY.get(c)))
     return cols
 
 
@@ -782,6 +806,7 @@ def sweep(
     progress: Callable[[int, int], None] | None = None,
     timeout: float = 10.0,
     max_memory: int | None = None,
+    stability: bool = False,
     **simulate_kwargs: Any,
 ) -> SweepResult:
     """Run the closed-loop simulations of ``spec`` (module docstring, ``docs/sweep.md``).
@@ -807,6 +832,9 @@ def sweep(
         timeout: seconds to reach the scheduler and to wait for a worker.
         max_memory: memory the sweep may plan to use [bytes] (default: 80 % of the available
             memory); a larger grid is refused before anything is allocated.
+        stability: add the columns :data:`STABILITY_COLUMNS` (opt-in, 20-60 one-cycle runs
+            per run): each run's spectral radius by :func:`~schoenflies.stability` with its
+            options (NaN for a failed run, a MuJoCo plant or a Python controller).
         simulate_kwargs: fixed options of every :func:`~schoenflies.simulate` call
             (``plant``, ``control_rate``, ...; see :data:`SIMULATE_KEYS`).
 
@@ -901,13 +929,14 @@ def sweep(
                     ) from None
 
     runs = list(enumerate(expand_spec(norm)))
-    ctx = _Context(robot, trajectory, ctrl, options)
+    ctx = _Context(robot, trajectory, ctrl, options, _checks.boolean("stability", stability))
     ctx_token = _token(
         {
             "robot": robot.to_toml(),
             "trajectory": _traj_token(trajectory),
             "controller": repr(ctrl),
             "options": options,
+            "stability": ctx.stability,
         }
     )
     t0 = time.perf_counter()
@@ -951,7 +980,8 @@ def sweep(
             client.close()
     wall = time.perf_counter() - t0
 
-    cols: dict[str, list[Any]] = {c: [] for c in (*_STATUS_COLUMNS, *METRIC_COLUMNS)}
+    names = (*_STATUS_COLUMNS, *METRIC_COLUMNS, *(STABILITY_COLUMNS if ctx.stability else ()))
+    cols: dict[str, list[Any]] = {c: [] for c in names}
     for part_cols in parts:
         for c in cols:
             cols[c].extend(part_cols[c])
@@ -968,6 +998,11 @@ def sweep(
     table["error_time_s"] = np.asarray(cols["error_time_s"], dtype=np.float64)
     for c in METRIC_COLUMNS:
         table[c] = np.asarray(cols[c], dtype=np.float64)
+    if ctx.stability:
+        table["spectral_radius"] = np.asarray(cols["spectral_radius"], dtype=np.float64)
+        table["stable"] = np.asarray(cols["stable"], dtype=bool)
+        table["settle_cycles"] = np.asarray(cols["settle_cycles"], dtype=np.float64)
+        table["stability_error"] = cols["stability_error"]
     df = pd.DataFrame(table)
     from . import __version__
 
