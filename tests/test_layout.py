@@ -299,3 +299,15 @@ def test_python_modules_have_no_import_cycle() -> None:
     # simulation imports identify.logs, so it runs identify/__init__ too.
     assert "identify" in graph["simulation"]
     assert _cycle(graph) is None, f"import cycle: {' -> '.join(_cycle(graph) or [])}"
+
+
+def test_the_version_is_one_number_everywhere():
+    """The workspace version (Cargo.toml) is the package's and the one the install commands
+    of docs/realtime.md write into the pkg-config file (bumped together, never stale)."""
+    import tomllib
+
+    import schoenflies as sf
+
+    version = tomllib.loads((ROOT / "Cargo.toml").read_text())["workspace"]["package"]["version"]
+    assert sf.__version__ == version
+    assert f'-e "s|@VERSION@|{version}|"' in (ROOT / "docs" / "realtime.md").read_text()
