@@ -28,7 +28,9 @@ calls it once per control period (``docs/simulation.md``).
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import os
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -97,6 +99,90 @@ class Controller:
         """True for the built-in laws (run in the core), False for a Python ``torque``."""
         return self.law is not None and type(self).torque is Controller.torque
 
+    # ---- controller files (controller.toml) ------------------------------------------------
+    @property
+    def file_options(self) -> dict[str, Any]:
+        """The options of :meth:`build` and the loop that came from a controller file
+        (``torque_limits`` [N m] (4,), ``payload`` [kg], ``control_rate`` [Hz]; those the file
+        sets), for a controller read by :meth:`from_toml`; empty otherwise. :meth:`build` uses
+        them as its defaults. They are not dataclass fields: ``dataclasses.replace`` and
+        ``==`` ignore them."""
+        return dict(getattr(self, "_file_options", {}))
+
+    @classmethod
+    def from_toml(cls, path: str | os.PathLike[str]) -> Controller:
+        """The built-in controller of a controller file (``controller.toml``, written by
+        :meth:`to_toml` or ``schoenflies tune``): the dataclass of its ``law``, with the file's
+        ``torque_limits``, ``payload`` and ``control_rate`` in :attr:`file_options`.
+
+        The vocabulary is the C ABI's (``sf_controller_new`` reads the same file as it is):
+        ``law``, ``kp``, ``kd``, ``lam``, ``model``, ``friction``, ``ki``, ``integral_limit``
+        (the dataclass's fields, with its defaults), ``torque_limits`` (one number or 4 [N m],
+        ``inf`` or ``"inf"`` for none), ``payload`` [kg], ``control_rate`` [Hz]. An unknown
+        key, a missing gain without default or a bad value is a :class:`ParameterError`
+        naming the key and the file. Called on a subclass, the file's law must be that
+        class's."""
+        from ._files import read_toml
+
+        doc = read_toml(path, "controller file")
+        where = f"controller file {os.fspath(path)}"
+        return _from_dict(doc, where, cls)
+
+    def to_toml(
+        self,
+        path: str | os.PathLike[str] | None = None,
+        *,
+        torque_limits: Any = None,
+        payload: float | None = None,
+        control_rate: float | None = None,
+        comment: str | None = None,
+    ) -> str:
+        """The controller file of a built-in controller (see :meth:`from_toml`), written to
+        ``path`` if given (never through a symbolic link) and returned. ``torque_limits``
+        [N m], ``payload`` [kg] and ``control_rate`` [Hz] are written when given (default:
+        those of :attr:`file_options`); ``comment``: lines put at the top as TOML comments.
+        ``Controller.from_toml(path)`` gives back an equal controller, and the C ABI's
+        ``sf_controller_new`` builds the same law from the text as it is."""
+        if not self.is_native:
+            raise ParameterError(
+                f"{type(self).__name__} is written in Python: it has no controller file",
+                key="controller",
+            )
+        units = self.gain_units()
+        opts = self.file_options
+        torque_limits = opts.get("torque_limits") if torque_limits is None else torque_limits
+        payload = opts.get("payload") if payload is None else payload
+        control_rate = opts.get("control_rate") if control_rate is None else control_rate
+        lines = [f"# {line}".rstrip() for line in (comment or "").splitlines()]
+        lines.append(f'law = "{self.law}"')
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            v = getattr(self, f.name)
+            if isinstance(v, str):
+                lines.append(f'{f.name} = "{v}"  # {_FIELD_DOCS.get(f.name, "")}'.rstrip())
+            else:
+                unit = units.get(f.name) or _FIELD_UNITS.get(f.name, "")
+                lines.append(f"{f.name} = {_toml_float(float(v))}  # [{unit}]")
+        if torque_limits is not None:
+            tl = _checks.vector(
+                "torque_limits", torque_limits, 4, allow_inf=True, broadcast=True, unit="N m"
+            )
+            vals = ", ".join(_toml_float(float(x)) for x in tl)
+            lines.append(f"torque_limits = [{vals}]  # [N m] actuator limits per joint")
+        if payload is not None:
+            p = _checks.real("payload", payload, nonneg=True, unit="kg")
+            lines.append(
+                f"payload = {_toml_float(p)}  # [kg] the payload of the controller's model"
+            )
+        if control_rate is not None:
+            r = _checks.real("control_rate", control_rate, positive=True, unit="Hz")
+            lines.append(f"control_rate = {_toml_float(r)}  # [Hz] the loop's rate")
+        text = "\n".join(lines) + "\n"
+        if path is not None:
+            from ._files import write_text
+
+            write_text(path, text)
+        return text
+
     # ---- built-in laws ---------------------------------------------------------------------
     def _model_options(self) -> tuple[str, str]:
         """(mass model, friction) passed to the native controller: the ``model`` and
@@ -157,6 +243,12 @@ class Controller:
                 "native controller to build",
                 key="controller",
             )
+        # A controller read by from_toml brings the file's torque_limits and payload.
+        loaded = self.file_options
+        if torque_limits is None:
+            torque_limits = loaded.get("torque_limits")
+        if payload is None:
+            payload = loaded.get("payload")
         model, friction = self._model_options()
         limits = None
         if torque_limits is not None:
@@ -292,3 +384,96 @@ def torque_gains(robot: Any, kp: float, kd: float) -> tuple[float, float]:
     m = robot.dynamics_terms(theta, np.zeros(4), model="lumped", pose=robot.home).M
     m_bar = float(np.mean(np.diag(m)))
     return kp * m_bar, kd * m_bar
+
+
+#: Units of the dataclass fields that are not gains of the registry (controller files).
+_FIELD_UNITS = {"lam": "N m", "integral_limit": "rad s"}
+_FIELD_DOCS = {
+    "model": "the controller's mass model: lumped | rigid",
+    "friction": "friction compensation: paper | params | none",
+}
+#: Keys of a controller file besides the dataclass fields (the C ABI's spec, spec.rs).
+_FILE_KEYS = ("torque_limits", "payload", "control_rate")
+
+
+def _toml_float(x: float) -> str:
+    """``x`` as a TOML float that reads back exactly (``inf`` for infinity)."""
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return repr(float(x))
+
+
+def _laws() -> dict[str, type[Controller]]:
+    return {
+        c.law: c  # type: ignore[misc]
+        for c in (ComputedTorque, PIDComputedTorque, PD, PDGravity, PDFeedforward)
+    }
+
+
+def _from_dict(doc: dict[str, Any], where: str, cls: type[Controller]) -> Controller:
+    """The controller of a parsed controller file (``where`` names it in the messages)."""
+    laws = _laws()
+    law = doc.get("law")
+    if law is None:
+        raise ParameterError(
+            f"{where}: `law` is missing: name the law, one of {', '.join(map(repr, laws))}",
+            key="law",
+        )
+    if not isinstance(law, str) or law not in laws:
+        raise ParameterError(
+            f"{where}: law = {_checks.show(law)}: expected one of {', '.join(map(repr, laws))}",
+            key="law",
+            value=law,
+        )
+    klass = laws[law]
+    if cls is not Controller and not issubclass(klass, cls):
+        raise ParameterError(
+            f"{where}: law = {law!r} is a {klass.__name__}, not a {cls.__name__}",
+            key="law",
+            value=law,
+        )
+    fields = {f.name for f in dataclasses.fields(klass)}  # type: ignore[arg-type]
+    known = {"law", *fields, *_FILE_KEYS}
+    for k in doc:
+        if k not in known:
+            raise ParameterError(
+                f"{where}: `{k}` is not a key of a {law} controller file (known: "
+                f"{', '.join(sorted(known))})",
+                key=str(k),
+            )
+    kwargs: dict[str, Any] = {}
+    for k in fields:
+        if k in doc:
+            v = doc[k]
+            if k == "integral_limit" and v == "inf":
+                v = math.inf
+            kwargs[k] = v
+    try:
+        ctrl = klass(**kwargs)
+    except TypeError as e:  # a gain without default is missing
+        missing = sorted(fields - set(kwargs) - {"model", "friction", "lam"})
+        raise ParameterError(
+            f"{where}: {', '.join(f'`{m}`' for m in missing)} missing (no default for {law})",
+            key=missing[0] if missing else "law",
+        ) from e
+    except ParameterError as e:
+        raise ParameterError(f"{where}: {e}", key=e.key, value=e.value) from None
+    opts: dict[str, Any] = {}
+    if "torque_limits" in doc:
+        raw = doc["torque_limits"]
+        raw = [math.inf if x == "inf" else x for x in raw] if isinstance(raw, list) else raw
+        raw = math.inf if raw == "inf" else raw
+        try:
+            opts["torque_limits"] = _checks.vector(
+                "torque_limits", raw, 4, allow_inf=True, broadcast=True, unit="N m"
+            )
+        except ParameterError as e:
+            raise ParameterError(f"{where}: {e}", key="torque_limits") from None
+    for k, unit, positive in (("payload", "kg", False), ("control_rate", "Hz", True)):
+        if k in doc:
+            try:
+                opts[k] = _checks.real(k, doc[k], positive=positive, nonneg=True, unit=unit)
+            except ParameterError as e:
+                raise ParameterError(f"{where}: {e}", key=k, value=doc[k]) from None
+    object.__setattr__(ctrl, "_file_options", opts)
+    return ctrl

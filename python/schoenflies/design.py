@@ -295,17 +295,25 @@ def workspace_scale(robot: Any, task: DesignTask, s_max: float = 3.0, iterations
 # ---- results -------------------------------------------------------------------------------
 
 
+def nondominated(objectives: np.ndarray) -> np.ndarray:
+    """Indices (in order) of the rows of ``objectives`` (n, k), all minimised, that no other
+    row dominates (no worse in every column and better in one): the Pareto front."""
+    f = np.asarray(objectives, dtype=np.float64)
+    f = f.reshape(len(f), -1)
+    idx = []
+    for i in range(len(f)):
+        dominated = np.any(np.all(f <= f[i], axis=1) & np.any(f < f[i], axis=1))
+        if not dominated:
+            idx.append(i)
+    return np.asarray(idx, dtype=np.int64)
+
+
 def pareto_front(torque: np.ndarray, volume: np.ndarray) -> np.ndarray:
     """Indices of the designs no other design beats in both (lower ``torque``, larger
     ``volume``), sorted by volume."""
-    t = np.asarray(torque, dtype=np.float64)
-    v = np.asarray(volume, dtype=np.float64)
-    idx = []
-    for i in range(t.size):
-        dominated = np.any((t <= t[i]) & (v >= v[i]) & ((t < t[i]) | (v > v[i])))
-        if not dominated:
-            idx.append(i)
-    idx_arr = np.asarray(idx, dtype=np.int64)
+    t = np.asarray(torque, dtype=np.float64).reshape(-1)
+    v = np.asarray(volume, dtype=np.float64).reshape(-1)
+    idx_arr = nondominated(np.column_stack([t, -v]))
     return idx_arr[np.argsort(v[idx_arr], kind="stable")]
 
 

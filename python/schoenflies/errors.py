@@ -140,3 +140,10 @@ class IdentificationError(SchoenfliesError, ValueError):
 
 class UnidentifiableWarning(UserWarning):
     """Parameters the data do not excite were held at the prior robot's values."""
+
+
+class TuningError(SchoenfliesError, RuntimeError):
+    """:func:`schoenflies.tune` found no controller that meets its constraints (or the law
+    has no gains to tune). ``key`` names the constraint that failed (``"max_spectral_radius"``,
+    ``"torque_reserve"``, ``"rms_feedback_budget"``, ...) and ``value`` the best value it
+    saw; the message gives the numbers and the limit."""
