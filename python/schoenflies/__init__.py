@@ -35,6 +35,7 @@ from .errors import (
     SimulationDivergedError,
     SingularityError,
     TrajectoryError,
+    TuningError,
     UnidentifiableWarning,
     UnreachablePoseError,
     WorkingModeError,
@@ -59,15 +60,19 @@ _LAZY = {
     "IdentificationResult": "identify",
     "excitation_trajectory": "identify",
     "identify": "identify",
+    "HeldRate": "maxrate",
     "MaxRateResult": "maxrate",
     "SizingReport": "maxrate",
     "Verification": "maxrate",
+    "held_rate": "maxrate",
     "max_rate": "maxrate",
     "max_rate_curve": "maxrate",
     "sizing": "maxrate",
     "time_optimal": "maxrate",
     "GainOptimizationResult": "optimize",
     "optimize_gains": "optimize",
+    "TuningResult": "tuning",
+    "tune": "tuning",
     "WorkspaceMap": "workspace",
 }
 
@@ -75,15 +80,18 @@ if TYPE_CHECKING:  # static analysers see the lazy names as ordinary imports
     from .batch import BatchResult, simulate_batch
     from .identify import IdentificationResult, excitation_trajectory, identify
     from .maxrate import (
+        HeldRate,
         MaxRateResult,
         SizingReport,
         Verification,
+        held_rate,
         max_rate,
         max_rate_curve,
         sizing,
         time_optimal,
     )
     from .optimize import GainOptimizationResult, optimize_gains
+    from .tuning import TuningResult, tune
     from .workspace import WorkspaceMap
 
 
@@ -121,6 +129,7 @@ __all__ = [
     "DesignTask",
     "DynamicsTerms",
     "GainOptimizationResult",
+    "HeldRate",
     "IdentificationError",
     "IdentificationResult",
     "InfeasiblePathError",
@@ -146,6 +155,8 @@ __all__ = [
     "SweepResult",
     "TorqueProfile",
     "TrajectoryError",
+    "TuningError",
+    "TuningResult",
     "UnidentifiableWarning",
     "UnreachablePoseError",
     "Verification",
@@ -155,6 +166,7 @@ __all__ = [
     "excitation_trajectory",
     "from_csv",
     "from_waypoints",
+    "held_rate",
     "identify",
     "load_sweep",
     "max_rate",
@@ -167,4 +179,5 @@ __all__ = [
     "sizing",
     "sweep",
     "time_optimal",
+    "tune",
 ]

@@ -1113,6 +1113,118 @@ def max_rate_cmd(
 # ---- end of the max-rate block --------------------------------------------------------------
 
 
+@app.command()
+def tune(
+    out: Annotated[Path, typer.Option(help="output directory (controller.toml, tuning.json)")],
+    law: Annotated[
+        str,
+        typer.Option(help="computed_torque, pid_computed_torque, pd, pd_gravity or pd_feedforward"),
+    ] = "computed_torque",
+    payload: Annotated[
+        list[float] | None,
+        typer.Option(help="plant payload [kg]; repeat for several (default 0, half, nominal)"),
+    ] = None,
+    noise_seed: Annotated[
+        list[int] | None, typer.Option(help="noise seed; repeat for several (default 0 and 1)")
+    ] = None,
+    drive: Annotated[str, typer.Option(help="robot (the robot's drive) or ideal")] = "robot",
+    max_spectral_radius: Annotated[
+        float, typer.Option(help="largest Floquet multiplier modulus accepted, in (0, 1]")
+    ] = 0.9,
+    torque_reserve: Annotated[
+        float, typer.Option(help="share of torque_max the steady-state peak leaves free")
+    ] = 0.1,
+    rms_feedback_budget: Annotated[
+        float | None, typer.Option(help="largest RMS feedback torque [N m] (default none)")
+    ] = None,
+    maxiter: Annotated[int, typer.Option(help="differential-evolution generations")] = 10,
+    popsize: Annotated[int, typer.Option(help="population per tuned variable")] = 6,
+    seed: Annotated[int, typer.Option(help="seed of the search")] = 0,
+    cpm: Annotated[float, typer.Option(help="test cycles per minute")] = 120.0,
+    stroke: StrokeOpt = 305.0,
+    height: HeightOpt = 25.0,
+    rotation: RotationOpt = 0.0,
+    as_json: JsonOpt = False,
+    robot: RobotOpt = None,
+) -> None:
+    """Tune a control law for the periodic steady state on the robot's drive; write
+    controller.toml (read by sf.Controller.from_toml and the C ABI's sf_controller_new)."""
+    from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
+
+    from .tuning import tune as tune_fn
+
+    r = _robot(robot)
+    cycle = _cycle(r, cpm, stroke, height, rotation)
+    d = _files.OutputDir(out)
+    d.preflight(["controller.toml", "tuning.json", "tuning.csv"])
+    bar = Progress(
+        TextColumn("tuning"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total} steps"),
+        TimeElapsedColumn(),
+        console=err_console,
+        transient=True,
+    )
+    task = bar.add_task("tune", total=1)
+    started = [False]
+
+    def progress(k: int, n: int) -> None:
+        if not started[0]:
+            bar.start()
+            started[0] = True
+        bar.update(task, completed=k, total=n)
+
+    try:
+        res = tune_fn(
+            r,
+            cycle,
+            law,
+            payloads=payload,
+            seeds=tuple(noise_seed) if noise_seed else (0, 1),
+            drive=drive,
+            max_spectral_radius=max_spectral_radius,
+            torque_reserve=torque_reserve,
+            rms_feedback_budget=rms_feedback_budget,
+            maxiter=maxiter,
+            popsize=popsize,
+            seed=seed,
+            progress=progress,
+        )
+    finally:
+        if started[0]:
+            bar.stop()
+    d.text("controller.toml", res.to_toml())
+    doc = res.as_dict()
+    d.text("tuning.json", json.dumps(doc, indent=2, default=float) + "\n")
+    cols = list(res.rows[0])
+    lines = [",".join(cols)] + [",".join(f"{row[c]!r}" for c in cols) for row in res.rows]
+    d.text("tuning.csv", "\n".join(lines) + "\n")
+    _replaced(d)
+    if as_json:
+        _print_json(doc)
+        return
+    console.print(res.summary(), highlight=False)
+    table = Table(title="steady-state cycle per payload and seed")
+    heads = {
+        "payload_kg": "payload [kg]",
+        "seed": "seed",
+        "peak_position_error_mm": "peak pos. [mm]",
+        "rms_position_error_mm": "RMS pos. [mm]",
+        "peak_orientation_error_deg": "peak orient. [deg]",
+        "peak_tau_Nm": "peak tau [N m]",
+        "rms_tau_Nm": "RMS tau [N m]",
+        "rms_feedback_tau_Nm": "RMS feedback [N m]",
+        "saturated_samples": "saturated",
+        "spectral_radius": "spectral radius",
+    }
+    for c in heads.values():
+        table.add_column(c, justify="right")
+    for row in res.rows:
+        table.add_row(*(str(row[k]) if isinstance(row[k], int) else f"{row[k]:.4g}" for k in heads))
+    console.print(table)
+    console.print(f"wrote controller.toml, tuning.json and tuning.csv to {out}")
+
+
 # ---- scale block (issue 14): sweeps on Dask, design optimisation -------------------------------
 
 

@@ -31,15 +31,18 @@ from . import _checks, _core
 from .errors import (
     InfeasiblePathError,
     ParameterError,
+    SchoenfliesError,
     SingularityError,
     TrajectoryError,
     UnreachablePoseError,
 )
 
 __all__ = [
+    "HeldRate",
     "MaxRateResult",
     "SizingReport",
     "Verification",
+    "held_rate",
     "max_rate",
     "max_rate_curve",
     "plot_max_rate",
@@ -794,6 +797,13 @@ class MaxRateResult:
     verification_standard: Verification | None = field(repr=False)
     sizing_time_optimal: SizingReport = field(repr=False)
     sizing_standard: SizingReport = field(repr=False)
+    held: HeldRate | None = field(default=None, repr=False)
+
+    @property
+    def rate(self) -> float:
+        """The rate [cycles/min] this result reports: the one the closed loop holds
+        (:attr:`held`, with ``accuracy``), else the standard law's feed-forward rate."""
+        return self.held.cpm if self.held is not None else self.cpm_standard
 
     @property
     def period_time_optimal(self) -> float:
@@ -836,6 +846,8 @@ class MaxRateResult:
                     "peak_position_error_mm": [float(x) for x in v.peak_position_error_mm],
                     "peak_orientation_error_deg": v.peak_orientation_error_deg,
                 }
+        if self.held is not None:
+            out["held"] = self.held.summary()
         return out
 
     def __str__(self) -> str:
@@ -856,6 +868,8 @@ class MaxRateResult:
         ):
             if v is not None:
                 lines.append(f"  {name} {v}")
+        if self.held is not None:
+            lines.append(f"  {self.held}")
         return "\n".join(lines)
 
 
@@ -997,6 +1011,8 @@ def max_rate(
     height: float = 0.025,
     blend: float | None = None,
     centre: ArrayLike | None = None,
+    accuracy: tuple[float, float] | None = None,
+    drive: Any = "robot",
 ) -> MaxRateResult:
     """The shortest period of the pick-and-place cycle (``height`` up, ``length`` across,
     ``height`` down and back; default 25/305/25 mm) within ``margin * torque_limits``:
@@ -1023,6 +1039,12 @@ def max_rate(
         grid: TOPP-RA grid points per stroke.
         rtol: relative tolerance of the bisection on cpm.
         length, height, blend, centre: the cycle (as :func:`~schoenflies.pick_and_place_cycle`).
+        accuracy: ``(mm, deg)``: also find the rate the closed loop HOLDS (:func:`held_rate`:
+            ``controller``, or a tuned one, on the robot's ``drive``, periodic steady state,
+            no saturated sample, peak position error <= mm and orientation error <= deg);
+            it is :attr:`MaxRateResult.rate`, and the feed-forward rates above are upper
+            bounds of it.
+        drive: the drive of the held-rate checks (``"robot"``, ``"ideal"`` or a dict).
 
     Raises:
         InfeasiblePathError: the cycle cannot be run at any rate within the limits.
@@ -1072,6 +1094,18 @@ def max_rate(
         verification_standard=v_std,
         sizing_time_optimal=sizing(rob, fast, torque_limits=tl_full, speed_limits=sl),
         sizing_standard=sizing(rob, std, torque_limits=tl_full, speed_limits=sl),
+        held=None
+        if accuracy is None
+        else held_rate(
+            rob,
+            accuracy,
+            controller=controller,
+            torque_limits=tl_full,
+            motion_law=best,
+            drive=drive,
+            friction=friction,
+            **cycle,
+        ),
     )
 
 
@@ -1129,3 +1163,267 @@ def plot_max_rate(curve: Sequence[MaxRateResult]) -> dict[str, Any]:
         fontsize="medium",
     )
     return {"max_rate": fig, "torque_speed": ts}
+
+
+# --------------------------------------------------------------------------------------------
+# The rate the closed loop holds (issue 22)
+# --------------------------------------------------------------------------------------------
+
+#: Relative tolerance of the held rate's bisection (each step: multipliers + a steady state).
+HELD_RTOL = 2e-3
+#: Cycles of a held-rate check's steady-state run (from the multipliers, within these).
+HELD_MIN_CYCLES, HELD_MAX_CYCLES = 3, 40
+
+
+@dataclass(frozen=True)
+class HeldRate:
+    """The highest rate at which the closed loop holds an accuracy (:func:`held_rate`).
+
+    Attributes:
+        cpm: the held rate [cycles/min]; cpm_upper_bound: the feed-forward-only rate of the
+            same motion law (its inverse-dynamics torque reaches the full torque limit; no
+            room for feedback): an upper bound of ``cpm``.
+        accuracy_mm, accuracy_deg: the accuracy asked for (steady-state peak errors).
+        motion_law: the cycle's law; controller: the controller checked (tuned or given);
+        drive: the drive's entries (:class:`~schoenflies.tuning.DriveModel`).
+        spectral_radius: of the periodic loop at ``cpm``; cycles: steady-state cycles run.
+        peak_position_error_mm, peak_orientation_error_deg: in the steady-state cycle.
+        saturated_samples: in that cycle (0 at a held rate).
+        peak_torque_ratio: per joint, peak |tau| / torque limit in that cycle (4,).
+        torque_reserve: ``1 - max(peak_torque_ratio)``: the reserve the loop leaves, measured.
+        feedforward_share: the peak inverse-dynamics torque / limit at ``cpm``: the share the
+            feed-forward takes (the rest of the peak is the feedback's).
+        limited_by: what fails just above ``cpm``: ``"saturation"``, ``"accuracy"``,
+            ``"stability"`` or ``"upper bound"`` (the loop holds up to the bound).
+        checks: every check ``(cpm, held, why)`` in order.
+    """
+
+    cpm: float
+    cpm_upper_bound: float
+    accuracy_mm: float
+    accuracy_deg: float
+    motion_law: str
+    controller: Any = field(repr=False)
+    drive: Any = field(repr=False)
+    spectral_radius: float
+    cycles: int
+    peak_position_error_mm: float
+    peak_orientation_error_deg: float
+    saturated_samples: int
+    peak_torque_ratio: Array
+    torque_reserve: float
+    feedforward_share: float
+    limited_by: str
+    checks: list[tuple[float, bool, str]] = field(default_factory=list, repr=False)
+
+    def summary(self) -> dict[str, Any]:
+        """Plain numbers (units in the keys), for JSON."""
+        c = self.controller
+        return {
+            "cpm": self.cpm,
+            "cpm_upper_bound_feedforward": self.cpm_upper_bound,
+            "accuracy_mm": self.accuracy_mm,
+            "accuracy_deg": self.accuracy_deg,
+            "motion_law": self.motion_law,
+            "controller": {"law": c.law, **c.gains()},
+            "drive": self.drive.summary(),
+            "spectral_radius": self.spectral_radius,
+            "cycles": self.cycles,
+            "peak_position_error_mm": self.peak_position_error_mm,
+            "peak_orientation_error_deg": self.peak_orientation_error_deg,
+            "saturated_samples": self.saturated_samples,
+            "peak_torque_ratio": [float(x) for x in self.peak_torque_ratio],
+            "torque_reserve": self.torque_reserve,
+            "feedforward_share": self.feedforward_share,
+            "limited_by": self.limited_by,
+            "checks": [list(c) for c in self.checks],
+        }
+
+    def __str__(self) -> str:
+        return (
+            f"held in closed loop ({self.motion_law}, steady state, the robot's drive): "
+            f"{self.cpm:.1f} cycles/min at {self.peak_position_error_mm:.3f} mm / "
+            f"{self.peak_orientation_error_deg:.3f} deg (asked {self.accuracy_mm:g} mm / "
+            f"{self.accuracy_deg:g} deg), {self.saturated_samples} saturated samples, "
+            f"measured torque reserve {100 * self.torque_reserve:.1f} % (feed-forward "
+            f"{100 * self.feedforward_share:.1f} %), spectral radius "
+            f"{self.spectral_radius:.3f}; limited by {self.limited_by}; feed-forward only "
+            f"(upper bound): {self.cpm_upper_bound:.1f} cycles/min"
+        )
+
+
+def _accuracy(accuracy: Any) -> tuple[float, float]:
+    pair = isinstance(accuracy, Sequence | np.ndarray) and not isinstance(accuracy, str | bytes)
+    if not pair or len(accuracy) != 2:
+        raise ParameterError(
+            f"accuracy = {_checks.show(accuracy)}: expected (mm, deg), the steady-state peak "
+            "position and orientation errors allowed",
+            key="accuracy",
+        )
+    mm = _checks.real("accuracy[0]", accuracy[0], positive=True, unit="mm")
+    deg = _checks.real("accuracy[1]", accuracy[1], positive=True, unit="deg")
+    return mm, deg
+
+
+def held_rate(
+    robot: Any,
+    accuracy: tuple[float, float],
+    *,
+    controller: Any = None,
+    payload: float | None = None,
+    torque_limits: ArrayLike | None = None,
+    motion_law: str = "cycloidal",
+    drive: Any = "robot",
+    friction: str = "plant",
+    seed: int = 0,
+    rtol: float = HELD_RTOL,
+    settle_tol: float = 0.01,
+    progress: Any = None,
+    length: float = 0.305,
+    height: float = 0.025,
+    blend: float | None = None,
+    centre: ArrayLike | None = None,
+) -> HeldRate:
+    """The highest cycles/min at which the closed loop holds ``accuracy = (mm, deg)``.
+
+    Each check at a rate ``cpm`` runs the pick-and-place cycle of ``motion_law`` at ``cpm``:
+    the Floquet multipliers of the periodic loop (:func:`schoenflies.stability`; the loop
+    must have a periodic orbit with spectral radius < 1), then ``settle_cycles(settle_tol)``
+    cycles back to back (3 to 40) on the drive (noise seed ``seed``), torques clipped at
+    ``torque_limits``; the rate is held if the LAST cycle has no saturated sample, a peak
+    position error <= mm and an orientation error <= deg. Bisection on cpm (to ``rtol``)
+    between a held rate and the feed-forward-only rate (the law's inverse-dynamics torque at
+    the full limit: the upper bound; above it even a perfect loop saturates). The torque
+    reserve at the held rate is measured (``1 -`` its peak ratio), not assumed.
+
+    ``controller``: the closed loop's (default: :func:`schoenflies.tune` of
+    :func:`default_controller` on the 120 cycles/min cycle, on the same drive). The check is
+    assumed monotone in cpm (faster is harder); ``checks`` lists every one.
+    """
+    from .control import Controller
+    from .simulation import simulate
+    from .stability import stability
+    from .trajectory import pick_and_place_cycle
+    from .tuning import drive_model, tune
+
+    mm, deg = _accuracy(accuracy)
+    rob = _robot_for(robot, payload)
+    tl_full, sl = _limits(rob, torque_limits, None, 1.0)
+    if motion_law not in _MOTION_LAWS:
+        raise ParameterError(
+            f"motion_law = {_checks.show(motion_law)}: expected one of {_MOTION_LAWS}",
+            key="motion_law",
+        )
+    if friction not in _FRICTIONS:
+        raise ParameterError(
+            f"friction = {friction!r}: expected one of {_FRICTIONS}", key="friction"
+        )
+    rtol = _checks.real("rtol", rtol, positive=True)
+    if not 1e-6 <= rtol <= 0.5:
+        raise ParameterError(f"rtol = {rtol!r} must be in [1e-6, 0.5]", key="rtol", value=rtol)
+    seed = _checks.seed("seed", seed)
+    settle_tol = _checks.real("settle_tol", settle_tol, positive=True)
+    d = drive_model(rob, drive)
+    sim = d.simulate_options()
+    cycle = {"length": length, "height": height, "blend": blend, "centre": centre}
+    if controller is None:
+        base = pick_and_place_cycle(cpm=120.0, robot=rob, **cycle)
+        controller = tune(rob, base, controller=default_controller(), drive=drive).controller
+    elif not isinstance(controller, Controller) or not controller.is_native:
+        raise ParameterError(
+            f"controller = {_checks.show(controller)}: a built-in controller is needed",
+            key="controller",
+        )
+    upper = _bisect_cpm(rob, motion_law, tl_full, sl, friction, 120.0, 1e-4, cycle)
+    checks: list[tuple[float, bool, str]] = []
+    stab_opts = {k: v for k, v in sim.items() if k not in ("torque_noise", "angle_noise")}
+
+    def check(cpm: float) -> tuple[bool, str, dict[str, Any]]:
+        traj = pick_and_place_cycle(cpm=cpm, motion_law=motion_law, robot=rob, **cycle)
+        try:
+            st = stability(rob, traj, controller, torque_limits=tl_full, **stab_opts)
+        except SchoenfliesError as e:
+            return False, f"stability: {e}", {}
+        if not st.spectral_radius < 1.0:
+            return False, f"stability: spectral radius {st.spectral_radius:.3f}", {}
+        n = st.settle_cycles(settle_tol)
+        n = HELD_MAX_CYCLES if n is None else int(n) + 1
+        n = min(max(n, HELD_MIN_CYCLES), HELD_MAX_CYCLES)
+        try:
+            res = simulate(rob, traj, controller, cycles=n, torque_limits=tl_full, seed=seed, **sim)
+        except SchoenfliesError as e:
+            return False, f"stability: {e}", {}
+        last = res.cycle(-1)
+        m = last.metrics
+        pos = float(np.max(m["peak_position_error_mm"]))
+        ori = float(m["peak_orientation_error_deg"])
+        sat = int(np.sum(last.saturation))
+        info = {
+            "spectral_radius": float(st.spectral_radius),
+            "cycles": n,
+            "pos": pos,
+            "ori": ori,
+            "sat": sat,
+            "ratio": np.max(np.abs(last.tau), axis=0) / tl_full,
+            "traj": traj,
+        }
+        if sat > 0:
+            return False, f"saturation: {sat} samples", info
+        if pos > mm or ori > deg:
+            return False, f"accuracy: {pos:.4f} mm, {ori:.4f} deg", info
+        return True, "held", info
+
+    def run(cpm: float) -> tuple[bool, str, dict[str, Any]]:
+        ok, why, info = check(cpm)
+        checks.append((cpm, ok, why))
+        if progress is not None:
+            progress(len(checks))
+        return ok, why, info
+
+    hi = upper
+    ok, why, info = run(hi)
+    if ok:
+        lo, lo_info, limited = hi, info, "upper bound"
+    else:
+        limited = why.split(":")[0]
+        lo = 0.5 * hi
+        while True:
+            ok, why_lo, lo_info = run(lo)
+            if ok:
+                break
+            hi, limited = lo, why_lo.split(":")[0]
+            lo *= 0.5
+            if lo < 1.0:
+                raise InfeasiblePathError(
+                    f"the closed loop holds {mm:g} mm / {deg:g} deg at no rate above 1 "
+                    f"cycle/min (last check: {why_lo})",
+                    key="accuracy",
+                )
+        while hi - lo > rtol * lo:
+            mid = 0.5 * (lo + hi)
+            ok, why, info = run(mid)
+            if ok:
+                lo, lo_info = mid, info
+            else:
+                hi, limited = mid, why.split(":")[0]
+    ff = _peak_ratio(rob, lo_info["traj"], tl_full, np.full(4, np.inf), friction)
+    ratio = np.asarray(lo_info["ratio"], dtype=float)
+    return HeldRate(
+        cpm=lo,
+        cpm_upper_bound=upper,
+        accuracy_mm=mm,
+        accuracy_deg=deg,
+        motion_law=motion_law,
+        controller=controller,
+        drive=d,
+        spectral_radius=lo_info["spectral_radius"],
+        cycles=lo_info["cycles"],
+        peak_position_error_mm=lo_info["pos"],
+        peak_orientation_error_deg=lo_info["ori"],
+        saturated_samples=lo_info["sat"],
+        peak_torque_ratio=ratio,
+        torque_reserve=1.0 - float(np.max(ratio)),
+        feedforward_share=ff,
+        limited_by=limited,
+        checks=checks,
+    )

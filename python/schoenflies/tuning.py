@@ -733,7 +733,6 @@ def tune(
         TuningError: no candidate met the constraints (``key``: which; the message: the
             numbers).
     """
-    from .stability import stability
     from .trajectory import pick_and_place_cycle
 
     t_start = time.perf_counter()
@@ -788,6 +787,8 @@ def tune(
             progress(min(done[0], total), total)
 
     def rho_of(ctrl: Any, payload: float) -> Any:
+        from .stability import stability
+
         return stability(robot, trajectory, ctrl, plant_payload=payload, **_stability_opts(sim))
 
     # Cycles of the search: how fast the box centre's loop forgets its start.
