@@ -192,7 +192,13 @@ def reproduce(
     robot = robot or Robot.prototype()
     steady_cycles = _checks.integer("steady_cycles", steady_cycles, 6)
     outdir = OutputDir(out)
-    figures = ["fig5_trajectory", "workspace", "optimization", "steady_state"] + [
+    figures = [
+        "fig5_trajectory",
+        "workspace",
+        "optimization",
+        "steady_state",
+        "drive_steady_state",
+    ] + [
         f"{fig}_{tag}"
         for tag in ("paper_gains", "optimized")
         for fig in ("fig7_joint_errors_torques", "fig8_rate_errors", "fig9_pose_errors")
@@ -366,6 +372,17 @@ def reproduce(
         },
     }
     summary["max_rate_1kg"] = _max_rate_summary(robot)  # issue 13
+    # Issue 22: the controller one would run, on the robot's drive.
+    if progress is not None:
+        progress("tune on the drive", 0, float("nan"))
+    summary["drive"], drive_runs, tuned = _drive_summary(
+        robot, cycle, paper_ctrl, opt.controller, seed, min(maxiter, 10), min(popsize, 6)
+    )
+    _save(_drive_figure(drive_runs, summary["drive"]), outdir, "drive_steady_state")
+    if progress is not None:
+        progress("max rate held", 0, float("nan"))
+    summary["max_rate_1kg"]["held"] = _held_summary(robot, tuned)
+    summary["elapsed_s"] = time.perf_counter() - t0
     outdir.text("summary.json", json.dumps(summary, indent=2))
     outdir.text("report.md", render_report(summary))
     return ReproduceResult(
@@ -398,9 +415,22 @@ def _max_rate_lines(s: dict[str, Any]) -> list[str]:
         return []
     vo, vs = m["closed_loop_time_optimal"], m["closed_loop_standard"]
     gain = 100.0 * (m["cpm_time_optimal"] / m["cpm_standard"] - 1.0)
+    h = m.get("held")
+    held = []
+    if h:
+        held = [
+            f"**{h['cpm']:.1f} cycles/min held in closed loop**: the highest rate at which the "
+            f"loop tuned on the robot's drive (section below), in its periodic steady state, has "
+            f"no saturated sample and meets {h['accuracy_mm']:g} mm / {h['accuracy_deg']:g} deg "
+            f"(measured torque reserve {100 * h['torque_reserve']:.1f} %). The feed-forward "
+            "rates that follow are upper bounds of it: they give the feedback a fixed share of "
+            "the torque and do not ask whether the loop holds.",
+            "",
+        ]
     return [
         "## Maximum rate at 1 kg",
         "",
+        *held,
         f"Within {100 * m['margin']:.0f} % of the motor torque "
         f"({', '.join(f'{v:g}' for v in m['torque_limits_Nm'])} N m; the rest is the "
         "controller's), the 25/305/25 mm cycle with a 1 kg payload runs at "
@@ -421,6 +451,189 @@ def _max_rate_lines(s: dict[str, Any]) -> list[str]:
 
 
 # ---- end of issue 13 ----------------------------------------------------------------------
+
+
+# ---- issue 22: the controller one would run, on the robot's drive ----------------------------
+
+#: Accuracy the report's held max rate asks for: steady-state peak position error [mm] and
+#: orientation error [deg] (about the paper's Fig. 9 figures, 0.491 mm and 0.8 deg).
+HELD_ACCURACY = (0.5, 1.0)
+#: Cycles run back to back on the drive (cycle 1 and the last are reported).
+DRIVE_CYCLES = 20
+
+
+def _drive_summary(
+    robot: Robot,
+    cycle: Any,
+    paper_ctrl: Any,
+    one_cycle: Any,
+    seed: int,
+    maxiter: int,
+    popsize: int,
+) -> tuple[dict[str, Any], dict[str, SimulationResult], Any]:
+    """The paper's gains, the one-cycle optimum and the tuned controller on the robot's
+    drive: cycle 1 and the steady state, spectral radius, cycles to settle, torques; the
+    runs; the tuned controller."""
+    from .stability import stability
+    from .tuning import drive_model, tune
+
+    d = drive_model(robot, "robot")
+    sim = d.simulate_options()
+    tuned = tune(robot, cycle, seed=seed, maxiter=maxiter, popsize=popsize)
+    ctrls = {
+        "paper's gains": paper_ctrl,
+        "one-cycle optimum (Eq. 26)": one_cycle,
+        "tuned on the drive": tuned.controller,
+    }
+    runs: dict[str, SimulationResult] = {}
+    out: dict[str, Any] = {}
+    stab_opts = {k: v for k, v in sim.items() if "noise" not in k}
+    for name, ctrl in ctrls.items():
+        st = stability(robot, cycle, ctrl, **stab_opts)
+        res = simulate(robot, cycle, ctrl, cycles=DRIVE_CYCLES, **sim)
+        runs[name] = res
+        first, last = res.cycle(0), res.cycle(-1)
+        n = st.settle_cycles(STEADY_TOL)
+        out[name] = {
+            "gains": {k: float(v) for k, v in ctrl.gains().items() if np.isfinite(v)},
+            "spectral_radius": float(st.spectral_radius),
+            "settle_cycles": None if n is None else int(n),
+            "cycle_1": _metrics_json(first),
+            "steady_state": _metrics_json(last),
+        }
+    return (
+        {
+            "drive": d.summary(),
+            "cycles": DRIVE_CYCLES,
+            "controllers": out,
+            "tuning": {
+                "payloads_kg": list(tuned.payloads),
+                "seeds": list(tuned.seeds),
+                "box": tuned.box.summary(),
+                "simulations": tuned.nsim,
+                "wall_time_s": tuned.wall_time,
+                "worst_peak_position_error_mm": tuned.worst("peak_position_error_mm"),
+                "worst_peak_orientation_error_deg": tuned.worst("peak_orientation_error_deg"),
+                "worst_saturated_samples": int(tuned.worst("saturated_samples")),
+                "controller_toml": tuned.to_toml(),
+            },
+        },
+        runs,
+        tuned.controller,
+    )
+
+
+def _held_summary(robot: Robot, tuned: Any) -> dict[str, Any]:
+    """The rate the tuned loop holds at 1 kg with :data:`HELD_ACCURACY` (the headline)."""
+    from .maxrate import held_rate
+
+    return held_rate(robot, HELD_ACCURACY, controller=tuned, payload=1.0).summary()
+
+
+def _drive_figure(runs: dict[str, SimulationResult], drive: dict[str, Any]) -> Any:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(8.0, 3.6), layout="constrained")
+    a, b = fig.subplots(1, 2)
+    for i, (name, res) in enumerate(runs.items()):
+        p = res.cycle_peaks()
+        k = np.arange(1, res.n_cycles + 1)
+        rho = drive["controllers"][name]["spectral_radius"]
+        label = f"{name} (spectral radius {rho:.3f})"
+        a.semilogy(k, p["peak_position_error_mm"], "o-", ms=3, color=f"C{i}", label=label)
+        b.semilogy(k, p["peak_orientation_error_deg"], "o-", ms=3, color=f"C{i}")
+    a.set_ylabel("peak position error [mm]")
+    b.set_ylabel("peak orientation error [deg]")
+    for ax in (a, b):
+        ax.set_xlabel("cycle")
+        ax.grid(True, which="both", alpha=0.3)
+    fig.legend(loc="outside lower center", ncol=2, frameon=False, fontsize=8)
+    dr = drive["drive"]
+    fig.suptitle(
+        f"On the robot's drive ({dr['control_rate_Hz']:g} Hz, {dr['encoder_counts']} counts/rev, "
+        f"{dr['velocity_estimator']} velocity, {dr['computation_delay_periods']} period delay, "
+        f"{dr['torque_noise_Nm']:g} N m noise): per-cycle peak errors",
+        fontsize=9,
+    )
+    return fig
+
+
+def _drive_lines(s: dict[str, Any]) -> list[str]:
+    """The section of ``report.md`` on ``s["drive"]`` (none if absent)."""
+    dv = s.get("drive")
+    if not dv:
+        return []
+    d = dv["drive"]
+    head = (
+        "| controller | gains | spectral radius | cycles to settle (1 %) | cycle 1: pos. [mm] / "
+        "orient. [deg] | steady state: pos. [mm] / orient. [deg] | peak / RMS tau [N m] | "
+        "saturated samples |"
+    )
+    lines = [
+        "## On the robot's drive",
+        "",
+        f"The paper's figures above run with exact sensors (the paper's Simscape model). The "
+        f"robot's drive: {d['control_rate_Hz']:g} Hz, {d['encoder_counts']} counts/rev encoder, "
+        f"{d['velocity_estimator']} velocity"
+        + (f" ({d['velocity_cutoff_Hz']:g} Hz)" if d["velocity_cutoff_Hz"] else "")
+        + f", {d['sensor_delay_periods']} period(s) sensor and "
+        f"{d['computation_delay_periods']} period(s) computation delay, "
+        f"{d['torque_noise_Nm']:g} N m torque noise. {dv['cycles']} cycles back to back from "
+        "rest; the spectral radius is that of the periodic loop (Floquet multipliers, "
+        "`sf.stability`), the steady state the last cycle (`drive_steady_state.png`).",
+        "",
+        head,
+        "|---|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name, c in dv["controllers"].items():
+        g = ", ".join(f"{k} {v:.4g}" for k, v in c["gains"].items())
+        c1, ss = c["cycle_1"], c["steady_state"]
+        n = "-" if c["settle_cycles"] is None else str(c["settle_cycles"])
+        lines.append(
+            f"| {name} | {g} | {c['spectral_radius']:.3f} | {n} | "
+            f"{max(c1['peak_position_error_mm']):.3f} / {c1['peak_orientation_error_deg']:.3f} | "
+            f"{max(ss['peak_position_error_mm']):.3f} / {ss['peak_orientation_error_deg']:.3f} | "
+            f"{max(ss['peak_tau_Nm']):.1f} / {max(ss['rms_tau_Nm']):.1f} | "
+            f"{sum(ss['saturation_counts'])} |"
+        )
+    t = dv["tuning"]
+    lines += [
+        "",
+        f"Tuned (`sf.tune`, `schoenflies tune`): computed torque with the lumped model, "
+        f"searched in a box from the drive (bandwidth {t['box']['w_rad_s'][0]:.0f} to "
+        f"{t['box']['w_rad_s'][1]:.0f} rad/s, upper end set by the drive's "
+        f"{t['box']['w_max_set_by']}), for the steady state over payloads "
+        f"{', '.join(f'{p:g}' for p in t['payloads_kg'])} kg and noise seeds {t['seeds']}: "
+        f"worst {t['worst_peak_position_error_mm']:.3f} mm / "
+        f"{t['worst_peak_orientation_error_deg']:.3f} deg, "
+        f"{t['worst_saturated_samples']} saturated samples ({t['simulations']} simulations, "
+        f"{t['wall_time_s']:.1f} s). Its `controller.toml`:",
+        "",
+        "```toml",
+        t["controller_toml"].rstrip(),
+        "```",
+        "",
+    ]
+    h = s.get("max_rate_1kg", {}).get("held")
+    if h:
+        lines += [
+            f"**Max rate held at 1 kg: {h['cpm']:.1f} cycles/min**: the highest rate at which "
+            f"the tuned loop on this drive, in its periodic steady state, has no saturated "
+            f"sample and meets {h['accuracy_mm']:g} mm / {h['accuracy_deg']:g} deg "
+            f"({h['peak_position_error_mm']:.3f} mm / {h['peak_orientation_error_deg']:.3f} "
+            f"deg there, spectral radius {h['spectral_radius']:.3f}, limited by "
+            f"{h['limited_by']}). The torque reserve it leaves is measured: "
+            f"{100 * h['torque_reserve']:.1f} % of the limit at the peak, where the "
+            f"feed-forward alone takes {100 * h['feedforward_share']:.1f} %. The "
+            f"feed-forward-only rate of the same law ({h['motion_law']}), "
+            f"{h['cpm_upper_bound_feedforward']:.1f} cycles/min, is an upper bound "
+            "(`docs/maxrate.md`, `docs/tuning.md`).",
+            "",
+        ]
+    return lines
+
+
+# ---- end of issue 22 ----------------------------------------------------------------------
 
 
 def _f(v: float, nd: int = 3) -> str:
@@ -744,10 +957,13 @@ def render_report(s: dict[str, Any]) -> str:
         "- `fig7_joint_errors_torques_*.*`, `fig8_rate_errors_*.*`, `fig9_pose_errors_*.*`: "
         "paper Fig. 7-9, with the paper's and the optimised gains.",
         "- `workspace.*`: usable workspace at three heights; `optimization.*`: the search; "
-        "`steady_state.*`: per-cycle peak errors over the cycles run back to back.",
+        "`steady_state.*`: per-cycle peak errors over the cycles run back to back; "
+        "`drive_steady_state.*`: the same on the robot's drive (paper's gains, one-cycle "
+        "optimum, tuned controller).",
         "- `timeseries_*.csv`: time series (SI units, header names); `summary.json`: every "
         "number of this report.",
         "",
     ]
     lines += _max_rate_lines(s)  # issue 13
+    lines += _drive_lines(s)  # issue 22
     return "\n".join(lines)
