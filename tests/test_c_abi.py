@@ -316,3 +316,46 @@ def test_every_python_controller_spec_is_accepted(c_loop: Path, tmp_path: Path) 
         for fmt in ("json", "toml"):
             args = _setup(tmp_path, robot, ctrl, fmt)
             _run([str(c_loop), *args, str(tmp_path / "tau.txt")])
+
+
+def test_tuned_controller_file_is_read_by_the_c_abi_as_it_is(c_loop: Path, tmp_path: Path) -> None:
+    """``tune`` -> ``controller.toml`` -> ``sf_controller_new`` (the C loop reads the file as
+    the SPEC, unchanged): the torques equal those of ``Controller.from_toml(...).build(robot)``
+    in ``simulate`` (exact sensors, like the C loop), and its first torque is that one control
+    step of the built controller."""
+    from schoenflies.tuning import drive_model
+
+    robot = sf.Robot.prototype()
+    cycle = sf.pick_and_place_cycle(cpm=120, robot=robot)
+    tuned = sf.tune(robot, cycle, payloads=(1.0,), seeds=(0,), maxiter=1, popsize=2)
+    spec = tmp_path / "controller.toml"
+    tuned.to_toml(spec)
+    robot.to_toml(tmp_path / "robot.toml")
+    _write_reference(tmp_path / "ref.txt", cycle)
+    _run(
+        [
+            str(c_loop),
+            str(tmp_path / "robot.toml"),
+            str(spec),
+            str(tmp_path / "ref.txt"),
+            str(tmp_path / "tau.txt"),
+        ]
+    )
+    _, tau = _torques(tmp_path / "tau.txt")
+    ctrl = sf.Controller.from_toml(spec)
+    assert ctrl == tuned.controller
+    ideal = drive_model(robot, "ideal").simulate_options()
+    res = sf.simulate(robot, cycle, ctrl, **ideal)
+    assert float(np.max(np.abs(tau - res.tau))) <= TOL_NM
+    native = ctrl.build(robot)
+    first = native.torque(
+        res.theta[0],
+        res.theta_dot[0],
+        res.theta_d[0],
+        res.theta_dot_d[0],
+        res.theta_ddot_d[0],
+        pose=res.pose[0],
+        pose_d=res.pose_d[0],
+    )
+    assert float(np.max(np.abs(np.asarray(first) - tau[0]))) <= TOL_NM
+    assert float(np.max(np.abs(tau))) > 0.1

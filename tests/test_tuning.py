@@ -312,3 +312,41 @@ def test_held_rate_is_held_by_an_independent_run(robot: sf.Robot) -> None:
     with pytest.raises(ParameterError) as e:
         sf.held_rate(robot, (0.5, -1.0), controller=ctrl)
     assert e.value.key == "accuracy[1]"
+
+
+# ---- the command line ----------------------------------------------------------------------
+
+
+def test_cli_tune_writes_a_controller_file(tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from schoenflies.cli import app
+
+    out = tmp_path / "tuned"
+    r = CliRunner().invoke(
+        app,
+        [
+            "tune",
+            "--out",
+            str(out),
+            "--payload",
+            "1",
+            "--noise-seed",
+            "0",
+            "--maxiter",
+            "1",
+            "--popsize",
+            "2",
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    assert "spectral radius" in r.stdout and "wrote controller.toml" in r.stdout
+    ctrl = sf.Controller.from_toml(out / "controller.toml")
+    doc = __import__("json").loads((out / "tuning.json").read_text())
+    assert doc["gains"] == ctrl.gains() and doc["spectral_radius"] < 0.9
+    assert (out / "tuning.csv").read_text().startswith("payload_kg,seed,")
+    # Bad input: one line, exit status 2, nothing written.
+    bad = tmp_path / "bad"
+    r = CliRunner().invoke(app, ["tune", "--out", str(bad), "--torque-reserve", "1.5"])
+    assert r.exit_code == 2 and "torque_reserve" in r.output
+    assert not (bad / "controller.toml").exists()
