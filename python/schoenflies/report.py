@@ -381,7 +381,9 @@ def reproduce(
     _save(_drive_figure(drive_runs, summary["drive"]), outdir, "drive_steady_state")
     if progress is not None:
         progress("max rate held", 0, float("nan"))
-    summary["max_rate_1kg"]["held"] = _held_summary(robot, tuned)
+    summary["max_rate_1kg"]["held"] = _held_summary(
+        robot, tuned, summary["max_rate_1kg"]["standard_law"]
+    )
     summary["elapsed_s"] = time.perf_counter() - t0
     outdir.text("summary.json", json.dumps(summary, indent=2))
     outdir.text("report.md", render_report(summary))
@@ -427,6 +429,7 @@ def _max_rate_lines(s: dict[str, Any]) -> list[str]:
             "the torque and do not ask whether the loop holds.",
             "",
         ]
+    bold = "" if h else "**"  # the held rate is the headline when there is one
     return [
         "## Maximum rate at 1 kg",
         "",
@@ -434,7 +437,8 @@ def _max_rate_lines(s: dict[str, Any]) -> list[str]:
         f"Within {100 * m['margin']:.0f} % of the motor torque "
         f"({', '.join(f'{v:g}' for v in m['torque_limits_Nm'])} N m; the rest is the "
         "controller's), the 25/305/25 mm cycle with a 1 kg payload runs at "
-        f"**{m['cpm_time_optimal']:.1f} cycles/min** with the time-optimal timing (TOPP-RA on "
+        f"{bold}{m['cpm_time_optimal']:.1f} cycles/min{bold} with the time-optimal timing "
+        "(TOPP-RA on "
         f"the rigid model with friction) and {m['cpm_standard']:.1f} cycles/min with the best "
         f"standard motion law ({m['standard_law']}, bisection on cpm): +{gain:.1f} %; the "
         "paper runs it at 120 cycles/min. Closed loop (computed torque with the rigid model, "
@@ -523,11 +527,12 @@ def _drive_summary(
     )
 
 
-def _held_summary(robot: Robot, tuned: Any) -> dict[str, Any]:
-    """The rate the tuned loop holds at 1 kg with :data:`HELD_ACCURACY` (the headline)."""
+def _held_summary(robot: Robot, tuned: Any, law: str) -> dict[str, Any]:
+    """The rate the tuned loop holds at 1 kg with :data:`HELD_ACCURACY` on the standard
+    motion law ``law`` (the headline)."""
     from .maxrate import held_rate
 
-    return held_rate(robot, HELD_ACCURACY, controller=tuned, payload=1.0).summary()
+    return held_rate(robot, HELD_ACCURACY, controller=tuned, payload=1.0, motion_law=law).summary()
 
 
 def _drive_figure(runs: dict[str, SimulationResult], drive: dict[str, Any]) -> Any:
@@ -544,9 +549,15 @@ def _drive_figure(runs: dict[str, SimulationResult], drive: dict[str, Any]) -> A
         b.semilogy(k, p["peak_orientation_error_deg"], "o-", ms=3, color=f"C{i}")
     a.set_ylabel("peak position error [mm]")
     b.set_ylabel("peak orientation error [deg]")
+    from matplotlib.ticker import FuncFormatter
+
+    plain = FuncFormatter(lambda v, _: f"{v:g}")
     for ax in (a, b):
         ax.set_xlabel("cycle")
         ax.grid(True, which="both", alpha=0.3)
+        ax.yaxis.set_major_formatter(plain)
+        ax.yaxis.set_minor_formatter(plain)
+        ax.tick_params(axis="y", which="minor", labelsize=7)
     fig.legend(loc="outside lower center", ncol=2, frameon=False, fontsize=8)
     dr = drive["drive"]
     fig.suptitle(
