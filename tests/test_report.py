@@ -109,3 +109,40 @@ def test_steady_state_section_is_the_result_objects(run):
     six = pid["sixth_cycle"]["peak_orientation_error_deg"]
     assert f"{six:.3f} deg against" in text
     assert (out / "steady_state.png").stat().st_size > 5000
+
+
+def test_drive_section_is_the_result_objects(run):
+    """Issue 22: the paper's gains, the one-cycle optimum and the tuned controller on the
+    robot's drive; the held max rate is the max-rate section's headline."""
+    out, res = run
+    s = json.loads((out / "summary.json").read_text())
+    dv = s["drive"]
+    assert dv["drive"]["encoder_counts"] == 2**17 and dv["drive"]["computation_delay_periods"] == 1
+    names = list(dv["controllers"])
+    assert names == ["paper's gains", "one-cycle optimum (Eq. 26)", "tuned on the drive"]
+    assert dv["controllers"]["one-cycle optimum (Eq. 26)"]["gains"]["kp"] == res.optimization.kp
+    tuned = dv["controllers"]["tuned on the drive"]
+    assert tuned["spectral_radius"] < 0.9 and sum(tuned["steady_state"]["saturation_counts"]) == 0
+    # The tuned loop beats the paper's gains on the drive in the steady state.
+    paper = dv["controllers"]["paper's gains"]
+    assert max(tuned["steady_state"]["peak_position_error_mm"]) < max(
+        paper["steady_state"]["peak_position_error_mm"]
+    )
+    # The controller file in the report reads back as the tuned gains.
+    assert (
+        sf.Controller.from_toml(_write(out / "c.toml", dv["tuning"]["controller_toml"])).gains()
+        == tuned["gains"]
+    )
+    held = s["max_rate_1kg"]["held"]
+    assert held["saturated_samples"] == 0 and held["cpm"] <= held["cpm_upper_bound_feedforward"]
+    assert held["controller"] == {"law": "computed_torque", **tuned["gains"]}
+    text = (out / "report.md").read_text()
+    assert "## On the robot's drive" in text
+    assert f"**{held['cpm']:.1f} cycles/min held in closed loop**" in text
+    assert f"{tuned['spectral_radius']:.3f}" in text
+    assert (out / "drive_steady_state.png").stat().st_size > 5000
+
+
+def _write(path, text):
+    path.write_text(text)
+    return path
