@@ -350,3 +350,17 @@ def test_cli_tune_writes_a_controller_file(tmp_path: Path) -> None:
     r = CliRunner().invoke(app, ["tune", "--out", str(bad), "--torque-reserve", "1.5"])
     assert isinstance(r.exception, ParameterError) and r.exception.key == "torque_reserve"
     assert not (bad / "controller.toml").exists()
+
+
+def test_nondominated_is_the_brute_force_front() -> None:
+    from schoenflies._pareto import nondominated
+
+    rng = np.random.default_rng(7)
+    for k in (1, 2, 3):
+        f = rng.integers(0, 6, size=(60, k)).astype(float)  # ties on purpose
+        want = [
+            i
+            for i in range(len(f))
+            if not any((f[j] <= f[i]).all() and (f[j] < f[i]).any() for j in range(len(f)))
+        ]
+        assert nondominated(f).tolist() == want

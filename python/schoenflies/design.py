@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from . import _checks, _files
+from ._pareto import nondominated
 from .control import ComputedTorque, Controller
 from .errors import ParameterError, SchoenfliesError
 from .params import SCHEMA, dump_toml
@@ -293,19 +294,6 @@ def workspace_scale(robot: Any, task: DesignTask, s_max: float = 3.0, iterations
 
 
 # ---- results -------------------------------------------------------------------------------
-
-
-def nondominated(objectives: np.ndarray) -> np.ndarray:
-    """Indices (in order) of the rows of ``objectives`` (n, k), all minimised, that no other
-    row dominates (no worse in every column and better in one): the Pareto front."""
-    f = np.asarray(objectives, dtype=np.float64)
-    f = f.reshape(len(f), -1)
-    idx = []
-    for i in range(len(f)):
-        dominated = np.any(np.all(f <= f[i], axis=1) & np.any(f < f[i], axis=1))
-        if not dominated:
-            idx.append(i)
-    return np.asarray(idx, dtype=np.int64)
 
 
 def pareto_front(torque: np.ndarray, volume: np.ndarray) -> np.ndarray:

@@ -1026,7 +1026,7 @@ def _front(
 ) -> list[dict[str, Any]]:
     """The Pareto front of the feasible candidates of the search (minimise all three:
     position error, orientation error, RMS torque or RMS feedback torque)."""
-    from .design import nondominated
+    from ._pareto import nondominated
 
     ok = [h for h in history if h[1] < PENALTY]
     if not ok:
