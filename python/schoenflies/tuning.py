@@ -167,7 +167,7 @@ def drive_model(robot: Any, drive: str | Mapping[str, Any] = "robot") -> DriveMo
         if drive == "robot":
             base = _robot_drive(robot)
         elif drive == "ideal":
-            base = dict(IDEAL_DRIVE)
+            base = dict(IDEAL_DRIVE, control_rate=_robot_drive(robot)["control_rate"])
         else:
             raise ParameterError(
                 f"drive = {_checks.show(drive)}: expected 'robot', 'ideal' or a dict of "
@@ -193,6 +193,10 @@ def drive_model(robot: Any, drive: str | Mapping[str, Any] = "robot") -> DriveMo
         )
     rate = _checks.real("drive.control_rate", base["control_rate"], positive=True, unit="Hz")
     counts = base["encoder_counts"]
+    if isinstance(counts, float) and counts.is_integer():  # the robot file's whole numbers
+        counts = int(counts)
+    if counts == 0:  # the robot file's "exact angles"
+        counts = None
     if counts is not None:
         counts = _checks.integer("drive.encoder_counts", counts, 2)
     est = _checks.choice(
@@ -211,13 +215,18 @@ def drive_model(robot: Any, drive: str | Mapping[str, Any] = "robot") -> DriveMo
         encoder_counts=counts,
         velocity_estimator=est,
         velocity_cutoff=cutoff if est == "filtered" else None,
-        sensor_delay=_checks.integer("drive.sensor_delay", base["sensor_delay"], 0, 1000),
+        sensor_delay=_checks.integer("drive.sensor_delay", _whole(base["sensor_delay"]), 0, 1000),
         computation_delay=_checks.integer(
-            "drive.computation_delay", base["computation_delay"], 0, 1000
+            "drive.computation_delay", _whole(base["computation_delay"]), 0, 1000
         ),
         torque_noise=_checks.real("drive.torque_noise", base["torque_noise"], nonneg=True),
         angle_noise=_checks.real("drive.angle_noise", base["angle_noise"], nonneg=True),
     )
+
+
+def _whole(v: Any) -> Any:
+    """A whole float of the robot file (``1.0``) as an int; anything else as it is."""
+    return int(v) if isinstance(v, float) and v.is_integer() else v
 
 
 def _robot_drive(robot: Any) -> dict[str, Any]:
