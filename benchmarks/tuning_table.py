@@ -13,6 +13,7 @@ minute); the search's own figures are printed when it runs.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import time
 
@@ -93,6 +94,7 @@ def main() -> None:
         rows = batch.rows[i * per : (i + 1) * per]
         st = sf.stability(robot, cycle, c, **stab)
         n = st.settle_cycles(0.01)
+        settle = "-" if not math.isfinite(n) else str(int(n))
         if any(r["status"] != "ok" for r in rows):
             print(f"| {name} | {c.kp:.4g} | {c.kd:.4g} | {st.spectral_radius:.3f} | diverged |")
             continue
@@ -104,7 +106,7 @@ def main() -> None:
         sat = int(sum(r[f"saturation_{j}"] for r in rows for j in range(1, 5)))
         print(
             f"| {name} | {c.kp:.4g} | {c.kd:.4g} | {st.spectral_radius:.3f} | "
-            f"{'-' if n is None else n} | {pos:.3f} / {nominal['peak_position_error_mm']:.3f} | "
+            f"{settle} | {pos:.3f} / {nominal['peak_position_error_mm']:.3f} | "
             f"{ori:.3f} / {nominal['peak_orientation_error_deg']:.3f} | {peak:.1f} | "
             f"{rms:.1f} | {sat} |"
         )

@@ -1304,7 +1304,7 @@ def held_rate(
     from .simulation import simulate
     from .stability import stability
     from .trajectory import pick_and_place_cycle
-    from .tuning import drive_model, tune
+    from .tuning import drive_model, settle_count, tune
 
     mm, deg = _accuracy(accuracy)
     rob = _robot_for(robot, payload)
@@ -1346,9 +1346,7 @@ def held_rate(
             return False, f"stability: {e}", {}
         if not st.spectral_radius < 1.0:
             return False, f"stability: spectral radius {st.spectral_radius:.3f}", {}
-        n = st.settle_cycles(settle_tol)
-        n = HELD_MAX_CYCLES if n is None else int(n) + 1
-        n = min(max(n, HELD_MIN_CYCLES), HELD_MAX_CYCLES)
+        n = settle_count(st, settle_tol, HELD_MIN_CYCLES, HELD_MAX_CYCLES)
         try:
             res = simulate(rob, traj, controller, cycles=n, torque_limits=tl_full, seed=seed, **sim)
         except SchoenfliesError as e:

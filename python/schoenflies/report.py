@@ -501,7 +501,7 @@ def _drive_summary(
         out[name] = {
             "gains": {k: float(v) for k, v in ctrl.gains().items() if np.isfinite(v)},
             "spectral_radius": float(st.spectral_radius),
-            "settle_cycles": None if n is None else int(n),
+            "settle_cycles": None if n is None or not np.isfinite(n) else int(n),
             "cycle_1": _metrics_json(first),
             "steady_state": _metrics_json(last),
         }

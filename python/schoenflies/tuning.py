@@ -805,8 +805,7 @@ def tune(
     if cycles is None:
         try:
             s0 = rho_of(make(centre), nominal)
-            n0 = s0.settle_cycles(settle_tol)
-            cycles = MAX_SEARCH_CYCLES if n0 is None else int(n0) + 1
+            cycles = settle_count(s0, settle_tol, MIN_CYCLES, MAX_SEARCH_CYCLES)
         except SchoenfliesError:
             cycles = MAX_SEARCH_CYCLES
         cycles = min(max(cycles, MIN_CYCLES), MAX_SEARCH_CYCLES)
@@ -925,10 +924,7 @@ def tune(
             entry["rejected"] = f"spectral radius {rho:.4f} > {rho_max:g}"
             _worse(failures, "max_spectral_radius", rho, rho_max)
             continue
-        n_settle = stabs[nominal].settle_cycles(settle_tol)
-        final_cycles = min(
-            max(search_cycles, (MAX_CYCLES if n_settle is None else int(n_settle)) + 1), MAX_CYCLES
-        )
+        final_cycles = settle_count(stabs[nominal], settle_tol, search_cycles, MAX_CYCLES)
         batch = _steady(robot, trajectory, [ctrl], loads, noise_seeds, final_cycles, sim, True)
         nsim[0] += len(batch.rows)
         tick()
@@ -994,6 +990,15 @@ def tune(
         },
         checked=checked,
     )
+
+
+def settle_count(st: Any, tol: float, lo: int, hi: int) -> int:
+    """Cycles to run for the steady state from a :class:`StabilityResult`: one more than its
+    ``settle_cycles(tol)`` (a perturbation of the start shrunk to ``tol``), within
+    ``[lo, hi]`` (``hi`` for a loop that does not settle)."""
+    n = st.settle_cycles(tol)
+    n = hi if n is None or not math.isfinite(n) else int(n) + 1
+    return min(max(n, lo), hi)
 
 
 def _stability_opts(sim: dict[str, Any]) -> dict[str, Any]:
