@@ -175,11 +175,18 @@ def test_tune_refuses_bad_input(
         ({"cycles": 1}, "cycles"),
         ({"maxiter": 0}, "maxiter"),
         ({"zeta": (2.0, 1.0)}, "zeta"),
+        ({"progress": 3}, "progress"),
     ]
     for kw, key in bad:
         with pytest.raises(ParameterError) as e:
             sf.tune(robot, cycle, **kw)
         assert e.value.key == key, kw
+    with pytest.raises(ParameterError) as e:
+        sf.tune("prototype")  # type: ignore[arg-type]
+    assert e.value.key == "robot"
+    with pytest.raises(ParameterError) as e:
+        sf.tune(robot, cycle.pose)  # type: ignore[arg-type]
+    assert e.value.key == "trajectory"
     # A registered law without gains to tune is refused by name (the registry as the core
     # would list such a law).
     laws = dict(sf._core.control_laws())

@@ -744,7 +744,24 @@ def tune(
     """
     from .trajectory import pick_and_place_cycle
 
+    from .robot import Robot as RobotClass
+    from .trajectory import CartesianTrajectory as Trajectory
+
     t_start = time.perf_counter()
+    if not isinstance(robot, RobotClass):
+        raise ParameterError(
+            f"robot = {_checks.show(robot)} must be a schoenflies.Robot", key="robot"
+        )
+    if trajectory is not None and not isinstance(trajectory, Trajectory):
+        raise ParameterError(
+            f"trajectory = {_checks.show(trajectory)} must be a CartesianTrajectory (a closed "
+            "cycle)",
+            key="trajectory",
+        )
+    if progress is not None and not callable(progress):
+        raise ParameterError(
+            f"progress = {_checks.show(progress)} must be callable", key="progress"
+        )
     template = _template(law, controller)
     loads = _payloads(robot, payloads)
     noise_seeds = _seeds(seeds)
