@@ -742,10 +742,9 @@ def tune(
         TuningError: no candidate met the constraints (``key``: which; the message: the
             numbers).
     """
-    from .trajectory import pick_and_place_cycle
-
     from .robot import Robot as RobotClass
     from .trajectory import CartesianTrajectory as Trajectory
+    from .trajectory import pick_and_place_cycle
 
     t_start = time.perf_counter()
     if not isinstance(robot, RobotClass):
