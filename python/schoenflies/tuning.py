@@ -55,30 +55,6 @@ if TYPE_CHECKING:
 
 __all__ = ["DriveModel", "TuningResult", "search_box", "tune"]
 
-#: The drive of the prototype (docs/tuning.md): 4 kHz, 17-bit encoder, velocity by a
-#: first-order filter at 400 Hz, one period of computation delay, 0.05 N m torque noise.
-PROTOTYPE_DRIVE: dict[str, Any] = {
-    "control_rate": 4000.0,
-    "encoder_counts": 2**17,
-    "velocity_estimator": "filtered",
-    "velocity_cutoff": 400.0,
-    "sensor_delay": 0,
-    "computation_delay": 1,
-    "torque_noise": 0.05,
-    "angle_noise": 0.0,
-}
-#: Exact sensors, no delay, no noise (the paper's Simscape model).
-IDEAL_DRIVE: dict[str, Any] = {
-    "control_rate": 4000.0,
-    "encoder_counts": None,
-    "velocity_estimator": "exact",
-    "velocity_cutoff": None,
-    "sensor_delay": 0,
-    "computation_delay": 0,
-    "torque_noise": 0.0,
-    "angle_noise": 0.0,
-}
-
 #: Penalty of an infeasible candidate (far above any steady-state error in mm).
 PENALTY = 1e4
 #: Bounds of the search's cycle count and of the final check's.
@@ -89,7 +65,8 @@ MAX_CHECKS = 6
 
 @dataclass(frozen=True)
 class DriveModel:
-    """The drive entries the tuning uses (the robot file's ``[drive]`` section, SI).
+    """The drive entries the tuning uses (the robot file's ``[drive]`` section, SI, as
+    :func:`schoenflies.simulate` resolves it; ``entries`` the resolved leaf -> value).
 
     Attributes:
         control_rate [Hz]; encoder_counts [counts/rev] (``None``: exact angles);
@@ -106,6 +83,7 @@ class DriveModel:
     computation_delay: int
     torque_noise: float
     angle_noise: float
+    entries: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def delay_s(self) -> float:
@@ -133,17 +111,9 @@ class DriveModel:
         return lag
 
     def simulate_options(self) -> dict[str, Any]:
-        """The keywords of :func:`schoenflies.simulate` that run this drive."""
-        return {
-            "control_rate": self.control_rate,
-            "encoder_counts": self.encoder_counts,
-            "velocity_estimator": self.velocity_estimator,
-            "velocity_cutoff": self.velocity_cutoff,
-            "sensor_delay": self.sensor_delay,
-            "delay": self.computation_delay,
-            "torque_noise": self.torque_noise,
-            "angle_noise": self.angle_noise,
-        }
+        """The keywords of :func:`schoenflies.simulate` that run this drive: ``drive=`` the
+        resolved ``[drive]`` entries."""
+        return {"drive": dict(self.entries)}
 
     def summary(self) -> dict[str, Any]:
         """Plain values with units in the keys (JSON)."""
@@ -160,85 +130,30 @@ class DriveModel:
 
 
 def drive_model(robot: Any, drive: str | Mapping[str, Any] = "robot") -> DriveModel:
-    """The drive of ``drive``: ``"robot"`` (the robot's drive), ``"ideal"`` (exact sensors, no
-    delay or noise) or a dict of entries overriding the robot's (keys of :class:`DriveModel`).
-    Unknown keys and bad values are :class:`ParameterError` naming them."""
-    if isinstance(drive, str):
-        if drive == "robot":
-            base = _robot_drive(robot)
-        elif drive == "ideal":
-            base = dict(IDEAL_DRIVE, control_rate=_robot_drive(robot)["control_rate"])
-        else:
-            raise ParameterError(
-                f"drive = {_checks.show(drive)}: expected 'robot', 'ideal' or a dict of "
-                f"drive entries ({', '.join(PROTOTYPE_DRIVE)})",
-                key="drive",
-                value=drive,
-            )
-    elif isinstance(drive, Mapping):
-        base = _robot_drive(robot)
-        for k, v in drive.items():
-            if k not in PROTOTYPE_DRIVE:
-                raise ParameterError(
-                    f"drive: {_checks.show(k)} is not a drive entry (known: "
-                    f"{', '.join(PROTOTYPE_DRIVE)})",
-                    key=f"drive.{k}",
-                )
-            base[k] = v
-    else:
-        raise ParameterError(
-            f"drive = {_checks.show(drive)}: expected 'robot', 'ideal' or a dict",
-            key="drive",
-            value=drive,
-        )
-    rate = _checks.real("drive.control_rate", base["control_rate"], positive=True, unit="Hz")
-    counts = base["encoder_counts"]
-    if isinstance(counts, float) and counts.is_integer():  # the robot file's whole numbers
-        counts = int(counts)
-    if counts == 0:  # the robot file's "exact angles"
-        counts = None
-    if counts is not None:
-        counts = _checks.integer("drive.encoder_counts", counts, 2)
-    est = _checks.choice(
-        "drive.velocity_estimator", base["velocity_estimator"], ("exact", "difference", "filtered")
-    )
-    cutoff = base["velocity_cutoff"]
-    if est == "filtered":
-        if cutoff is None:
-            raise ParameterError(
-                "drive.velocity_cutoff is needed with the filtered velocity estimator [Hz]",
-                key="drive.velocity_cutoff",
-            )
-        cutoff = _checks.real("drive.velocity_cutoff", cutoff, positive=True, unit="Hz")
+    """The drive of ``drive`` as :func:`schoenflies.simulate` resolves it: ``"robot"`` (the
+    robot file's ``[drive]`` section), ``"ideal"`` (exact sensing, no delay or noise, at the
+    robot's control rate) or a dict of ``[drive]`` entries over the robot's. Unknown keys and
+    bad values are :class:`ParameterError` naming them (``drive.<entry>``)."""
+    from . import _drive
+
+    flat = robot.params
+    robot_drive = {leaf: flat[f"drive.{leaf}"] for leaf in _drive.OPTION_LEAF.values()}
+    entries, _ = _drive.resolve(robot_drive, drive, {})
+    _drive.check_nyquist(entries, entries["control_rate"])
+    counts = int(entries["encoder_counts"])
+    est = str(entries["velocity_estimator"])
+    cutoff = float(entries["velocity_cutoff"])
     return DriveModel(
-        control_rate=rate,
-        encoder_counts=counts,
+        control_rate=float(entries["control_rate"]),
+        encoder_counts=None if counts == 0 else counts,
         velocity_estimator=est,
         velocity_cutoff=cutoff if est == "filtered" else None,
-        sensor_delay=_checks.integer("drive.sensor_delay", _whole(base["sensor_delay"]), 0, 1000),
-        computation_delay=_checks.integer(
-            "drive.computation_delay", _whole(base["computation_delay"]), 0, 1000
-        ),
-        torque_noise=_checks.real("drive.torque_noise", base["torque_noise"], nonneg=True),
-        angle_noise=_checks.real("drive.angle_noise", base["angle_noise"], nonneg=True),
+        sensor_delay=int(entries["sensor_delay"]),
+        computation_delay=int(entries["computation_delay"]),
+        torque_noise=float(entries["torque_noise"]),
+        angle_noise=float(entries["angle_noise"]),
+        entries=dict(entries),
     )
-
-
-def _whole(v: Any) -> Any:
-    """A whole float of the robot file (``1.0``) as an int; anything else as it is."""
-    return int(v) if isinstance(v, float) and v.is_integer() else v
-
-
-def _robot_drive(robot: Any) -> dict[str, Any]:
-    """The robot's drive entries: its ``[drive]`` section where the robot file has one, else
-    the prototype's drive."""
-    params = robot.params
-    out = dict(PROTOTYPE_DRIVE)
-    for k in out:
-        v = params.get(f"drive.{k}")
-        if v is not None:
-            out[k] = v
-    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -1018,9 +933,9 @@ def settle_count(st: Any, tol: float, lo: int, hi: int) -> int:
 
 
 def _stability_opts(sim: dict[str, Any]) -> dict[str, Any]:
-    """The drive options of :func:`schoenflies.stability` (noise off: the certificate is of
-    the deterministic loop)."""
-    return {k: v for k, v in sim.items() if k not in ("torque_noise", "angle_noise")}
+    """The drive options of :func:`schoenflies.stability` (it turns noise and quantisation off
+    itself: the certificate is of the deterministic loop)."""
+    return dict(sim)
 
 
 def _worse(failures: dict[str, tuple[float, float]], key: str, value: float, limit: float) -> None:
