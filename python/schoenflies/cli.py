@@ -1167,8 +1167,8 @@ def tune(
     rms_feedback_budget: Annotated[
         float | None, typer.Option(help="largest RMS feedback torque [N m] (default none)")
     ] = None,
-    maxiter: Annotated[int, typer.Option(help="differential-evolution generations")] = 10,
-    popsize: Annotated[int, typer.Option(help="population per tuned variable")] = 6,
+    maxiter: Annotated[int, typer.Option(help="differential-evolution generations")] = 8,
+    popsize: Annotated[int, typer.Option(help="population per tuned variable")] = 4,
     seed: Annotated[int, typer.Option(help="seed of the search")] = 0,
     cpm: Annotated[float, typer.Option(help="test cycles per minute")] = 120.0,
     stroke: StrokeOpt = 305.0,

@@ -390,7 +390,7 @@ def reproduce(
     if progress is not None:
         progress("tune on the drive", 0, float("nan"))
     summary["drive"], drive_runs, tuned = _drive_summary(
-        robot, cycle, paper_ctrl, opt.controller, seed, min(maxiter, 10), min(popsize, 6)
+        robot, cycle, paper_ctrl, opt.controller, seed, min(maxiter, 8), min(popsize, 4)
     )
     _save(_drive_figure(drive_runs, summary["drive"]), outdir, "drive_steady_state")
     if progress is not None:

@@ -616,8 +616,8 @@ def tune(
     rms_feedback_budget: float | None = None,
     cycles: int | None = None,
     settle_tol: float = 0.01,
-    maxiter: int = 10,
-    popsize: int = 6,
+    maxiter: int = 8,
+    popsize: int = 4,
     seed: int = 0,
     phase_budget: float = 0.35,
     noise_share: float = 0.1,
@@ -790,6 +790,11 @@ def tune(
 
     from scipy.optimize import differential_evolution
 
+    # Sobol's start needs a power of two: round the population up to one only when it is
+    # close (the budget is the point of a small search); Latin hypercube otherwise.
+    n_pop = popsize * len(box.bounds())
+    init = "sobol" if n_pop & (n_pop - 1) == 0 else "latinhypercube"
+
     def de_callback(intermediate_result: Any) -> None:
         tick()
 
@@ -802,7 +807,7 @@ def tune(
             popsize=popsize,
             tol=1e-3,
             polish=False,
-            init="sobol",
+            init=init,
             updating="deferred",
             vectorized=True,
             callback=de_callback,
