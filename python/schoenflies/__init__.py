@@ -28,6 +28,7 @@ from .errors import (
     LogError,
     MissingDependencyError,
     ParameterError,
+    PeriodicOrbitError,
     PlantError,
     ResourceError,
     SchedulerError,
@@ -42,6 +43,7 @@ from .errors import (
 )
 from .robot import ALL_MODES, ArmPair, Jacobians, LimbMode, ModeDescription, Robot
 from .simulation import FROM_DRIVE, SimulationResult, simulate
+from .stability import StabilityResult, stability
 from .sweep import SweepResult, load_sweep, sweep
 from .trajectory import (
     CartesianTrajectory,
@@ -144,6 +146,7 @@ __all__ = [
     "PDGravity",
     "PIDComputedTorque",
     "ParameterError",
+    "PeriodicOrbitError",
     "PlantError",
     "ResourceError",
     "Robot",
@@ -153,6 +156,7 @@ __all__ = [
     "SimulationResult",
     "SingularityError",
     "SizingReport",
+    "StabilityResult",
     "SweepResult",
     "TorqueProfile",
     "TrajectoryError",
@@ -178,6 +182,7 @@ __all__ = [
     "simulate",
     "simulate_batch",
     "sizing",
+    "stability",
     "sweep",
     "time_optimal",
     "tune",
