@@ -92,11 +92,15 @@ def main() -> None:
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for i, (name, c) in enumerate(ctrls.items()):
         rows = batch.rows[i * per : (i + 1) * per]
-        st = sf.stability(robot, cycle, c, **stab)
-        n = st.settle_cycles(0.01)
-        settle = "-" if not math.isfinite(n) else str(int(n))
+        try:
+            st = sf.stability(robot, cycle, c, **stab)
+            n = st.settle_cycles(0.01)
+            rho = f"{st.spectral_radius:.3f}"
+            settle = "-" if not math.isfinite(n) else str(int(n))
+        except sf.PeriodicOrbitError:  # e.g. a loop pinned at the torque limit
+            rho, settle = "no periodic orbit", "-"
         if any(r["status"] != "ok" for r in rows):
-            print(f"| {name} | {c.kp:.4g} | {c.kd:.4g} | {st.spectral_radius:.3f} | diverged |")
+            print(f"| {name} | {c.kp:.4g} | {c.kd:.4g} | {rho} | diverged |")
             continue
         nominal = next(r for r in rows if r["plant_payload_kg"] == 1.0 and r["seed"] == 0)
         pos = max(r["peak_position_error_mm"] for r in rows)
@@ -105,7 +109,7 @@ def main() -> None:
         rms = max(r[f"rms_tau_{j}_Nm"] for r in rows for j in range(1, 5))
         sat = int(sum(r[f"saturation_{j}"] for r in rows for j in range(1, 5)))
         print(
-            f"| {name} | {c.kp:.4g} | {c.kd:.4g} | {st.spectral_radius:.3f} | "
+            f"| {name} | {c.kp:.4g} | {c.kd:.4g} | {rho} | "
             f"{settle} | {pos:.3f} / {nominal['peak_position_error_mm']:.3f} | "
             f"{ori:.3f} / {nominal['peak_orientation_error_deg']:.3f} | {peak:.1f} | "
             f"{rms:.1f} | {sat} |"

@@ -31,7 +31,7 @@ from . import _checks, _core
 from .errors import (
     InfeasiblePathError,
     ParameterError,
-    SchoenfliesError,
+    SimulationDivergedError,
     SingularityError,
     TrajectoryError,
     UnreachablePoseError,
@@ -1291,9 +1291,11 @@ def held_rate(
     must have a periodic orbit with spectral radius < 1), then ``settle_cycles(settle_tol)``
     cycles back to back (3 to 40) on the drive (noise seed ``seed``), torques clipped at
     ``torque_limits``; the rate is held if the LAST cycle has no saturated sample, a peak
-    position error <= mm and an orientation error <= deg. Bisection on cpm (to ``rtol``)
-    between a held rate and the feed-forward-only rate (the law's inverse-dynamics torque at
-    the full limit: the upper bound; above it even a perfect loop saturates). The torque
+    position error <= mm and an orientation error <= deg. Bisection (to ``rtol``) on the
+    whole number ``N`` of control periods a cycle lasts (``cpm = 60 f_s / N``: the periodic
+    loop needs one) between a held rate and the feed-forward-only rate (the law's
+    inverse-dynamics torque at the full limit: the upper bound; above it even a perfect loop
+    saturates). The torque
     reserve at the held rate is measured (``1 -`` its peak ratio), not assumed.
 
     ``controller``: the closed loop's (default: :func:`schoenflies.tune` of
@@ -1342,14 +1344,14 @@ def held_rate(
         traj = pick_and_place_cycle(cpm=cpm, motion_law=motion_law, robot=rob, **cycle)
         try:
             st = stability(rob, traj, controller, torque_limits=tl_full, **stab_opts)
-        except SchoenfliesError as e:
+        except SimulationDivergedError as e:  # PeriodicOrbitError: no periodic orbit
             return False, f"stability: {e}", {}
         if not st.spectral_radius < 1.0:
             return False, f"stability: spectral radius {st.spectral_radius:.3f}", {}
         n = settle_count(st, settle_tol, HELD_MIN_CYCLES, HELD_MAX_CYCLES)
         try:
             res = simulate(rob, traj, controller, cycles=n, torque_limits=tl_full, seed=seed, **sim)
-        except SchoenfliesError as e:
+        except SimulationDivergedError as e:
             return False, f"stability: {e}", {}
         last = res.cycle(-1)
         m = last.metrics
@@ -1378,32 +1380,40 @@ def held_rate(
             progress(len(checks))
         return ok, why, info
 
-    hi = upper
-    ok, why, info = run(hi)
+    # The periodic loop runs a whole number N of control periods per cycle: bisect on N
+    # (cpm = 60 f_s / N), from the upper bound's N down to a held one.
+    rate = d.control_rate
+
+    def cpm_of(n: int) -> float:
+        return 60.0 * rate / n
+
+    n_fast = max(1, math.ceil(60.0 * rate / upper - 1e-9))
+    ok, why, info = run(cpm_of(n_fast))
     if ok:
-        lo, lo_info, limited = hi, info, "upper bound"
+        n_ok, ok_info, limited = n_fast, info, "upper bound"
     else:
         limited = why.split(":")[0]
-        lo = 0.5 * hi
+        n_ok = 2 * n_fast
         while True:
-            ok, why_lo, lo_info = run(lo)
+            ok, why_lo, ok_info = run(cpm_of(n_ok))
             if ok:
                 break
-            hi, limited = lo, why_lo.split(":")[0]
-            lo *= 0.5
-            if lo < 1.0:
+            n_fast, limited = n_ok, why_lo.split(":")[0]
+            n_ok *= 2
+            if cpm_of(n_ok) < 1.0:
                 raise InfeasiblePathError(
                     f"the closed loop holds {mm:g} mm / {deg:g} deg at no rate above 1 "
                     f"cycle/min (last check: {why_lo})",
                     key="accuracy",
                 )
-        while hi - lo > rtol * lo:
-            mid = 0.5 * (lo + hi)
-            ok, why, info = run(mid)
+        while n_ok - n_fast > max(1.0, rtol * n_fast):
+            mid = (n_ok + n_fast) // 2
+            ok, why, info = run(cpm_of(mid))
             if ok:
-                lo, lo_info = mid, info
+                n_ok, ok_info = mid, info
             else:
-                hi, limited = mid, why.split(":")[0]
+                n_fast, limited = mid, why.split(":")[0]
+    lo, lo_info = cpm_of(n_ok), ok_info
     ff = _peak_ratio(rob, lo_info["traj"], tl_full, np.full(4, np.inf), friction)
     ratio = np.asarray(lo_info["ratio"], dtype=float)
     return HeldRate(

@@ -737,7 +737,7 @@ def tune(
         try:
             s0 = rho_of(make(centre), nominal)
             cycles = settle_count(s0, settle_tol, MIN_CYCLES, MAX_SEARCH_CYCLES)
-        except SchoenfliesError:
+        except SimulationDivergedError:  # no periodic orbit (PeriodicOrbitError) or diverged
             cycles = MAX_SEARCH_CYCLES
         cycles = min(max(cycles, MIN_CYCLES), MAX_SEARCH_CYCLES)
     search_cycles = int(cycles)
@@ -848,7 +848,7 @@ def tune(
         try:
             for p in loads if nominal in loads else (*loads, nominal):
                 stabs[p] = rho_of(ctrl, p)
-        except SchoenfliesError as e:
+        except SimulationDivergedError as e:  # PeriodicOrbitError: no periodic orbit
             entry["rejected"] = f"no periodic orbit: {e}"
             _worse(failures, "max_spectral_radius", math.inf, rho_max)
             tick()
