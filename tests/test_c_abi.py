@@ -346,7 +346,10 @@ def test_tuned_controller_file_is_read_by_the_c_abi_as_it_is(c_loop: Path, tmp_p
     assert ctrl == tuned.controller
     ideal = drive_model(robot, "ideal").simulate_options()
     res = sf.simulate(robot, cycle, ctrl, **ideal)
-    assert float(np.max(np.abs(tau - res.tau))) <= TOL_NM
+    # One control step agrees to 1e-12 N m (below); over the 2000 steps of the loop the
+    # round-off of the two runs is fed back through the tuned gain (kp ~ 2e5 1/s^2, 200 x the
+    # paper's): the runs stay within 1e-9 N m of each other.
+    assert float(np.max(np.abs(tau - res.tau))) <= 1e-9
     native = ctrl.build(robot)
     first = native.torque(
         res.theta[0],
