@@ -360,9 +360,11 @@ class TuningResult:
         lines = [
             f"tuned {self.law} on the robot's drive ({_drive_text(self.drive)})",
             f"  gains: {gains}",
-            f"  spectral radius {s.spectral_radius:.4f} at {self.payloads_text()} "
-            f"(limit {self.constraints['max_spectral_radius']:g}); steady state judged on "
-            f"cycle {self.cycles} of {self.cycles}",
+            f"  spectral radius {s.spectral_radius:.4f} at the nominal payload "
+            f"{self.constraints['controller_payload_kg']:g} kg, at most "
+            f"{self.worst('spectral_radius'):.4f} over {self.payloads_text()} (limit "
+            f"{self.constraints['max_spectral_radius']:g}); steady state judged on cycle "
+            f"{self.cycles} of {self.cycles}",
             f"  worst over payloads {self.payloads_text()} and seeds {list(self.seeds)}: "
             f"peak position error {self.worst('peak_position_error_mm'):.4f} mm, "
             f"orientation {self.worst('peak_orientation_error_deg'):.4f} deg, "
