@@ -371,3 +371,32 @@ def test_nondominated_is_the_brute_force_front() -> None:
             if not any((f[j] <= f[i]).all() and (f[j] < f[i]).any() for j in range(len(f)))
         ]
         assert nondominated(f).tolist() == want
+
+
+def test_tune_reports_progress_and_stops_on_ctrl_c(
+    robot: sf.Robot, cycle: sf.CartesianTrajectory
+) -> None:
+    import signal
+    import threading
+
+    seen: list[tuple[int, int]] = []
+    sf.tune(
+        robot,
+        cycle,
+        payloads=(1.0,),
+        seeds=(0,),
+        maxiter=1,
+        popsize=2,
+        progress=lambda k, n: seen.append((k, n)),
+    )
+    assert seen and all(0 < k <= n for k, n in seen)
+    assert [k for k, _ in seen] == sorted(k for k, _ in seen)
+    # A search of minutes, interrupted 0.5 s in, raises KeyboardInterrupt (the batches stop
+    # within about 50 ms of it).
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            sf.tune(robot, cycle, maxiter=50, popsize=10)
+    finally:
+        timer.cancel()
