@@ -243,6 +243,14 @@ class Controller:
                 "native controller to build",
                 key="controller",
             )
+        from .robot import Robot
+
+        if not isinstance(robot, Robot):
+            raise ParameterError(
+                f"robot = {_checks.show(robot)} must be a schoenflies.Robot (the controller's "
+                "model of the machine)",
+                key="robot",
+            )
         # A controller read by from_toml brings the file's torque_limits and payload.
         loaded = self.file_options
         if torque_limits is None:
