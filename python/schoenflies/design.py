@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from . import _checks, _files
+from ._pareto import nondominated
 from .control import ComputedTorque, Controller
 from .errors import ParameterError, SchoenfliesError
 from .params import SCHEMA, dump_toml
@@ -298,14 +299,9 @@ def workspace_scale(robot: Any, task: DesignTask, s_max: float = 3.0, iterations
 def pareto_front(torque: np.ndarray, volume: np.ndarray) -> np.ndarray:
     """Indices of the designs no other design beats in both (lower ``torque``, larger
     ``volume``), sorted by volume."""
-    t = np.asarray(torque, dtype=np.float64)
-    v = np.asarray(volume, dtype=np.float64)
-    idx = []
-    for i in range(t.size):
-        dominated = np.any((t <= t[i]) & (v >= v[i]) & ((t < t[i]) | (v > v[i])))
-        if not dominated:
-            idx.append(i)
-    idx_arr = np.asarray(idx, dtype=np.int64)
+    t = np.asarray(torque, dtype=np.float64).reshape(-1)
+    v = np.asarray(volume, dtype=np.float64).reshape(-1)
+    idx_arr = nondominated(np.column_stack([t, -v]))
     return idx_arr[np.argsort(v[idx_arr], kind="stable")]
 
 
