@@ -145,7 +145,7 @@ def test_ideal_is_the_old_exact_defaults_bit_for_bit(robot_module, cycle):
         velocity_estimator="exact",
         sensor_delay=0,
         angle_noise=0.0,
-        delay=False,
+        delay=0,
         torque_noise=0.0,
     )
     same(ideal, exact)

@@ -660,7 +660,7 @@ def simulate(
     from .simulation import simulate as run
 
     r = _robot(robot)
-    if not (np.isfinite(rate) and rate >= 0.0):
+    if rate is not None and not (np.isfinite(rate) and rate >= 0.0):
         raise typer.BadParameter(
             f"{rate:g} Hz: must be > 0, or 0 for continuous time", param_hint="--rate"
         )
