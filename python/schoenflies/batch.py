@@ -9,7 +9,6 @@ reference, period and geometry; no allocation per step). Each run's log is bit f
 
 from __future__ import annotations
 
-import functools
 import math
 import os
 import time
@@ -24,7 +23,7 @@ from . import _checks, _core
 from ._drive import OPTION_LEAF
 from .control import ComputedTorque, Controller
 from .errors import MissingDependencyError, ParameterError, SchoenfliesError
-from .simulation import SimulationResult, _prepare, _result, metrics_from_core
+from .simulation import SimulationResult, _prepare, _result, metrics_from_core, simulate_defaults
 
 __all__ = ["BatchResult", "simulate_batch"]
 
@@ -45,19 +44,6 @@ def _cores() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not on Linux
         return os.cpu_count() or 1
-
-
-@functools.cache
-def _defaults() -> dict[str, Any]:
-    """The keyword defaults of :func:`schoenflies.simulate` (one home for them)."""
-    import inspect
-
-    from .simulation import simulate
-
-    sig = inspect.signature(simulate)
-    return {
-        k: p.default for k, p in sig.parameters.items() if p.kind is inspect.Parameter.KEYWORD_ONLY
-    } | {"controller": None}
 
 
 def _describe(run: Mapping[str, Any]) -> str:
@@ -285,7 +271,7 @@ def _runs(
     if n == 0:
         raise ParameterError("simulate_batch: the batch is empty (0 runs)", key="runs")
     out: list[dict[str, Any]] = [{} for _ in range(n)]
-    defaults = _defaults()
+    defaults = simulate_defaults()
     for i in range(n):
         if runs is not None:
             r = runs[i]
@@ -413,7 +399,7 @@ def simulate_batch(
     keep_results = _checks.boolean("keep_results", keep_results)
     stability = _checks.boolean("stability", stability)
     n_threads = 0 if threads is None else _checks.integer("threads", threads, 1)
-    defaults = _defaults()
+    defaults = simulate_defaults()
     for k in options:
         if k not in defaults:
             raise ParameterError(f"{k!r} is not an option of simulate", key=k)

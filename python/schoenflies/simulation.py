@@ -10,6 +10,7 @@ export and the paper's Figures 7-9.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 import re
@@ -726,6 +727,19 @@ def simulate(
             the time reached.
     """
     return _run(_prepare(**locals()))
+
+
+@functools.cache
+def simulate_defaults() -> dict[str, Any]:
+    """The keyword defaults of :func:`simulate` (and ``controller``: None), read from its
+    signature: the one home of the run options' defaults for :func:`simulate_batch`,
+    :func:`schoenflies.stability` and :func:`schoenflies.sweep`."""
+    import inspect
+
+    sig = inspect.signature(simulate)
+    return {
+        k: p.default for k, p in sig.parameters.items() if p.kind is inspect.Parameter.KEYWORD_ONLY
+    } | {"controller": None}
 
 
 @dataclass

@@ -170,10 +170,9 @@ def stability(
             not converge): ``.growth``, ``.residual``, ``.time``, ``.value``.
         KeyboardInterrupt: Ctrl-C (stops within about 50 ms).
     """
-    from .batch import _defaults
-    from .simulation import _prepare
+    from .simulation import _prepare, simulate_defaults
 
-    defaults = _defaults()
+    defaults = simulate_defaults()
     for key in simulate_options:
         if key in _NOT_TAKEN:
             raise ParameterError(

@@ -897,10 +897,9 @@ def sweep(
 
     # The fixed options, on the base case, by the one home of simulate's option checks (no
     # simulation is run): a bad one raises with simulate's message.
-    from .batch import _defaults
-    from .simulation import _prepare
+    from .simulation import _prepare, simulate_defaults
 
-    base_kw = {k: v for k, v in _defaults().items() if k != "controller"} | options
+    base_kw = {k: v for k, v in simulate_defaults().items() if k != "controller"} | options
     cache: dict[Any, Any] = {}
     _prepare(robot, trajectory, ctrl, _cache=cache, **base_kw)
     # Every value on its own, against the base: a bad value raises here, named, before any
