@@ -1,5 +1,7 @@
-"""The paper's gain optimisation (Eq. 26) with the defaults of ``schoenflies.optimize_gains``:
-wall time, simulations and the optimum, on this machine's cores. One untimed short search
+"""The paper's gain optimisation (Eq. 26) with the defaults of ``schoenflies.optimize_gains``
+in the paper's situation (``drive="ideal"``: exact sensing, no delay or noise, as the
+reproduction; the function's own default is the robot's drive): wall time, simulations and the
+optimum, on this machine's cores. One untimed short search
 first (imports, e.g. scipy.stats for the Sobol start, and caches warm), then 1 worker and all
 cores, alternated over ``--rounds`` (the issue's target: <= 1.5 s on 2 cores).
 
@@ -26,14 +28,15 @@ def main() -> None:
     model = next(
         (ln.split(":", 1)[1].strip() for ln in cpu.splitlines() if "Model name" in ln), "?"
     )
-    sf.optimize_gains(robot, cycle, maxiter=1, polish=False)
+    sf.optimize_gains(robot, cycle, maxiter=1, polish=False, drive="ideal")
     counts = [args.workers] if args.workers else [1, os.cpu_count() or 1]
     runs = [c for k in range(args.rounds) for c in (counts if k % 2 == 0 else counts[::-1])]
     for workers in runs:
-        res = sf.optimize_gains(robot, cycle, workers=workers)
+        res = sf.optimize_gains(robot, cycle, workers=workers, drive="ideal")
         print(
-            f"{model}, {workers} worker(s): {res.wall_time:.2f} s, {res.nsim} simulations "
-            f"({res.nsim / res.wall_time:.0f}/s, {res.ndiverged} diverged); optimum kp = "
+            f"{model}, ideal drive, {workers} worker(s): {res.wall_time:.2f} s, "
+            f"{res.nsim} simulations ({res.nsim / res.wall_time:.0f}/s, {res.ndiverged} "
+            f"diverged); optimum kp = "
             f"{res.kp:.1f} 1/s^2, kd = {res.kd:.1f} 1/s, lam = {res.lam:.4f} N m, "
             f"IAE = {res.fun * 1e3:.5f} mrad s; load {os.getloadavg()[0]:.1f}"
         )

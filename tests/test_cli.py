@@ -80,6 +80,22 @@ def test_optimize():
     assert "the last of 2 cycles" in out
 
 
+def test_optimize_drive():
+    # --drive reaches the optimiser: the ideal drive scores as optimize_gains(drive="ideal").
+    args = ("optimize", "--maxiter", "1", "--popsize", "2", "--json")
+    ideal = json.loads(ok(*args, "--drive", "ideal"))
+    robot = json.loads(ok(*args))
+    assert (ideal["drive"], robot["drive"]) == ("ideal", "robot")
+    r = sf.Robot.prototype()
+    lib = sf.optimize_gains(
+        r, sf.pick_and_place_cycle(cpm=120.0, robot=r), maxiter=1, popsize=2, drive="ideal"
+    )
+    assert ideal["objective_value"] == lib.fun and ideal["kp_per_s2"] == lib.kp
+    assert ideal["objective_value"] != robot["objective_value"]
+    r = runner.invoke(app, [*args, "--drive", "real"])
+    assert r.exit_code != 0 and "--drive" in r.output
+
+
 def test_reproduce(tmp_path):
     out = ok(
         "reproduce",

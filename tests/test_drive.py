@@ -145,7 +145,7 @@ def test_ideal_is_the_old_exact_defaults_bit_for_bit(robot_module, cycle):
         velocity_estimator="exact",
         sensor_delay=0,
         angle_noise=0.0,
-        delay=False,
+        delay=0,
         torque_noise=0.0,
     )
     same(ideal, exact)
@@ -215,6 +215,53 @@ def test_continuous_time_runs_the_ideal_drive(robot_module, cycle):
     assert ei.value.key == "delay"
 
 
+def test_continuous_time_puts_a_drive_dict_over_the_ideal_drive(robot_module, cycle):
+    # A dict's entries apply over the ideal drive: the robot's filtered estimator and delay
+    # are not brought in (they used to be, and were refused as "velocity_estimator = NaN").
+    ideal = sf.simulate(robot_module, cycle, control_rate=None, drive="ideal")
+    res = sf.simulate(robot_module, cycle, control_rate=None, drive={"torque_noise": 0.0})
+    same(res, ideal)
+    assert res.options["drive_source"] == "dict"
+    assert res.options["drive"]["velocity_estimator"] == "exact"
+    noisy = sf.simulate(robot_module, cycle, control_rate=None, drive={"torque_noise": 0.5})
+    assert not np.array_equal(noisy.tau, ideal.tau)
+    # A dict entry that needs a control rate: refused by name, saying why.
+    for leaf, value in (
+        ("velocity_estimator", "filtered"),
+        ("sensor_delay", 2),
+        ("computation_delay", 1),
+        ("angle_noise", 1e-4),
+    ):
+        with pytest.raises(sf.ParameterError, match="continuous time") as ei:
+            sf.simulate(robot_module, cycle, control_rate=None, drive={leaf: value})
+        assert ei.value.key == f"drive.{leaf}", str(ei.value)
+        assert "nan" not in str(ei.value).lower()
+    with pytest.raises(sf.ParameterError) as ei:
+        sf.simulate(robot_module, cycle, control_rate=None, velocity_estimator="difference")
+    assert ei.value.key == "velocity_estimator" and "nan" not in str(ei.value).lower()
+
+
+@pytest.mark.parametrize("estimator", ["exact", "difference", "filtered"])
+def test_the_cutoff_rule_is_one_verdict_for_a_file_and_a_dict(robot_module, estimator):
+    # 500 Hz: the robot's 400 Hz cutoff is above Nyquist, which matters to the filter only.
+    entries = {"control_rate": 500.0, "velocity_estimator": estimator}
+    doc = robot_module.to_dict()
+    doc["drive"].update(entries)
+    slow = sf.pick_and_place_cycle(cpm=20.0, robot=robot_module)
+    if estimator == "filtered":
+        with pytest.raises(sf.ParameterError, match="Nyquist") as file_error:
+            sf.Robot.from_dict(doc)
+        with pytest.raises(sf.ParameterError, match="Nyquist") as dict_error:
+            sf.simulate(robot_module, slow, drive=entries)
+        assert file_error.value.key == dict_error.value.key == "drive.velocity_cutoff"
+    else:
+        robot = sf.Robot.from_dict(doc)
+        from_file = sf.simulate(robot, slow, drive="robot")
+        from_dict = sf.simulate(robot_module, slow, drive=entries)
+        same(from_file, from_dict)
+        assert from_file.options["control_rate"] == 500.0
+
+
 def test_batch_takes_drive_per_run_and_as_default(robot_module, cycle):
     b = sf.simulate_batch(
         robot_module,
@@ -225,6 +272,24 @@ def test_batch_takes_drive_per_run_and_as_default(robot_module, cycle):
     same(b.results[0], sf.simulate(robot_module, cycle, drive="ideal"))
     same(b.results[1], sf.simulate(robot_module, cycle))
     same(b.results[2], sf.simulate(robot_module, cycle, drive={"torque_noise": 0.0}))
+
+
+def test_batch_drive_columns_keep_whole_numbers(robot_module, cycle):
+    b = sf.simulate_batch(
+        robot_module,
+        cycle,
+        runs=[
+            {"drive": {"computation_delay": 0}, "encoder_counts": 0},
+            {"drive": {"computation_delay": 1}, "encoder_counts": 65536},
+        ],
+    )
+    a, c = b.rows
+    assert (a["drive_computation_delay_periods"], c["drive_computation_delay_periods"]) == (0, 1)
+    assert type(c["drive_computation_delay_periods"]) is int
+    # The single option in its own words: None for exact angles, a whole count otherwise.
+    assert (a["encoder_counts"], c["encoder_counts"]) == (None, 65536)
+    assert type(c["encoder_counts"]) is int
+    assert a["drive_encoder_counts"] == 0 and a["drive_velocity_estimator"] == "filtered"
 
 
 def test_cli_simulate_drive():

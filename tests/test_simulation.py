@@ -439,7 +439,7 @@ def test_integral_action_lowers_the_last_cycle_orientation_error_over_6_cycles(r
 
 
 def test_cycles_cut_the_run_and_the_summary_shows_first_and_last(robot, cycle, paper):
-    res = sf.simulate(robot, cycle, cycles=3)
+    res = sf.simulate(robot, cycle, cycles=3, drive="ideal")
     first, last = res.cycle(0), res.cycle(-1)
     # A run is causal: its first cycle is the one-cycle run.
     np.testing.assert_allclose(first.tau[:-1], paper.tau[:-1], rtol=0, atol=1e-12)
@@ -458,7 +458,7 @@ def test_cycles_cut_the_run_and_the_summary_shows_first_and_last(robot, cycle, p
     # t0 + (k + 1) D, both ends included, as an independent mask finds them; saturation counts
     # as counted here (every sample of the window but the last, at a limit).
     limits = 0.95 * np.abs(paper.tau).max(axis=0)  # clipped a little, still tracking
-    clipped = sf.simulate(robot, cycle, cycles=3, torque_limits=limits)
+    clipped = sf.simulate(robot, cycle, cycles=3, torque_limits=limits, drive="ideal")
     span, tol = cycle.duration, 1e-9
     for k in range(3):
         c = clipped.cycle(k)
@@ -480,9 +480,9 @@ def test_cycles_cut_the_run_and_the_summary_shows_first_and_last(robot, cycle, p
 
 def test_the_controller_model_may_come_from_another_robot(robot, cycle, paper):
     heavier = robot.replace(payload=1.5)
-    res = sf.simulate(robot, cycle, controller_robot=heavier)
+    res = sf.simulate(robot, cycle, controller_robot=heavier, drive="ideal")
     assert np.abs(res.tau - paper.tau).max() > 1e-3
-    same = sf.simulate(robot, cycle, controller_robot=robot)
+    same = sf.simulate(robot, cycle, controller_robot=robot, drive="ideal")
     np.testing.assert_array_equal(same.tau, paper.tau)
     with pytest.raises(sf.ParameterError) as ei:
         sf.simulate(robot, cycle, controller_robot=robot.replace({"geometry.b": 0.31}))

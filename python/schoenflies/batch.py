@@ -187,7 +187,10 @@ def _row_inputs(
     for k in extra:
         # A drive option's effective value (the drive's when the run did not give it).
         if k in OPTION_LEAF and drive:
+            # Whole counts and delays are ints in the resolved drive; 0 counts: exact (None).
             v = drive[OPTION_LEAF[k]]
+            if k == "encoder_counts" and v == 0:
+                v = None
         elif k == "drive":
             v = o["drive_source"]
             # Runs with different drive dicts differ in these columns, not in "dict".

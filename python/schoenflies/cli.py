@@ -880,17 +880,27 @@ def optimize(
             "cycle from rest, as the paper)"
         ),
     ] = 1,
+    drive: Annotated[
+        str,
+        typer.Option(
+            help="robot: the robot file's [drive] (encoder, velocity filter, delays, noise); "
+            "ideal: exact sensing, no delay or noise (the paper's situation, as in reproduce)"
+        ),
+    ] = "robot",
     stroke: StrokeOpt = 305.0,
     height: HeightOpt = 25.0,
     rotation: RotationOpt = 0.0,
     as_json: JsonOpt = False,
     robot: RobotOpt = None,
 ) -> None:
-    """Optimise kp, kd, lambda of computed torque on the test cycle (Eq. 26)."""
+    """Optimise kp, kd, lambda of computed torque on the test cycle (the paper's Eq. 26
+    search; on the robot's drive, --drive ideal for the paper's ideal sensing)."""
     from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
 
     from .optimize import optimize_gains
 
+    if drive not in ("robot", "ideal"):
+        raise typer.BadParameter(f"{drive!r}: expected robot or ideal", param_hint="--drive")
     r = _robot(robot)
     cycle = _cycle(r, cpm, stroke, height, rotation)
     with _LazyProgress(
@@ -916,6 +926,7 @@ def optimize(
             workers=workers,
             callback=cb,
             cycles=cycles,
+            drive=drive,
         )
         bar.update(task, completed=maxiter)  # the search may stop early on its tolerance
     scored = "one cycle from rest" if cycles == 1 else f"the last of {cycles} cycles"
@@ -929,6 +940,7 @@ def optimize(
                 "objective": objective,
                 "objective_value": res.fun,
                 "scored_on": scored,
+                "drive": drive,
                 "simulations": res.nsim,
                 "diverged": res.ndiverged,
                 "on_bound": on_bound,
@@ -937,7 +949,7 @@ def optimize(
             }
         )
         return
-    table = Table(title=f"optimal gains ({objective} over {scored})")
+    table = Table(title=f"optimal gains ({objective} over {scored}, {drive} drive)")
     for col in ("k_p [1/s^2]", "k_D [1/s]", "lambda [N m]", "objective", "simulations", "time [s]"):
         table.add_column(col, justify="right")
     table.add_row(

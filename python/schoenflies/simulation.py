@@ -563,7 +563,7 @@ def _check_objects(controller_robot: Any, plant: Any, mujoco_timestep: Any) -> N
 
 def _resolve_drive(robot: Any, kw: dict[str, Any]) -> tuple[dict[str, Any], str, bool]:
     """The run's drive ([drive] leaf -> value; ``control_rate`` None in continuous time), its
-    source, and whether ``velocity_cutoff`` was given explicitly (``_drive`` has the rules)."""
+    source, and whether ``velocity_cutoff`` was given explicitly (``_drive.resolve``)."""
     given = {name: kw[name] for name in _drive.OPTION_LEAF if kw[name] is not FROM_DRIVE}
     explicit: dict[str, Any] = {}
     continuous = "control_rate" in given and given["control_rate"] is None
@@ -598,11 +598,9 @@ def _resolve_drive(robot: Any, kw: dict[str, Any]) -> tuple[dict[str, Any], str,
         )
     flat = robot._flat
     robot_drive = {leaf: flat[f"drive.{leaf}"] for leaf in _drive.OPTION_LEAF.values()}
-    base = kw["drive"]
-    # Continuous time has no sampled drive: the robot's is replaced by the ideal one.
-    d, source = _drive.resolve(
-        robot_drive, "ideal" if continuous and base == "robot" else base, explicit
-    )
+    # Continuous time has no sampled drive: the base is the ideal one, and a dict entry that
+    # needs a control rate is refused by name.
+    d, source = _drive.resolve(robot_drive, kw["drive"], explicit, continuous=continuous)
     if continuous:
         d["control_rate"] = None
     return d, source, explicit_cutoff
@@ -912,7 +910,6 @@ def _prepare(
                 key="cycles",
                 value=cycles,
             )
-    _drive.check_nyquist(drive, drive["control_rate"])
     reference_key, reference = _reference(trajectory, rate, steps, cycles, _cache)
 
     offset = None

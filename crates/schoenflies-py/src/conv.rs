@@ -7,7 +7,7 @@ use numpy::PyReadonlyArray2;
 use pyo3::prelude::*;
 use pyo3::types::{PyAnyMethods, PyBool, PyDict, PyDictMethods};
 use schoenflies::params::schema::{self, Kind, Value};
-use schoenflies::params::RobotParams;
+use schoenflies::params::{DriveParams, RobotParams};
 use schoenflies::{Mode, N_LIMBS};
 
 use crate::errors::parameter_error;
@@ -118,6 +118,37 @@ pub fn params_from_dict(d: &Bound<'_, PyDict>) -> PyResult<RobotParams> {
         }
     }
     Ok(p)
+}
+
+/// The drive of a run (`[drive]` leaf -> value, every leaf, e.g. `{"control_rate": 4000.0,
+/// ...}`) -> [`DriveParams`], each value converted by its schema row; an unknown, missing or
+/// wrongly typed entry is a `ParameterError` naming `drive.<leaf>`. Not yet checked: the
+/// caller runs [`DriveParams::check`].
+pub fn drive_from_dict(d: &Bound<'_, PyDict>) -> PyResult<DriveParams> {
+    for (k, _) in d.iter() {
+        let leaf: String = k.extract()?;
+        let key = format!("drive.{leaf}");
+        if schema::spec(&key).is_none() {
+            return Err(parameter_error(
+                &key,
+                format!("drive key `{leaf}` {}", schema::unknown_key_hint(&key)),
+            ));
+        }
+    }
+    let mut p = RobotParams::prototype();
+    for s in schema::SCHEMA.iter().filter(|s| s.section() == "drive") {
+        let leaf = &s.key["drive.".len()..];
+        let v = d
+            .get_item(leaf)?
+            .ok_or_else(|| parameter_error(s.key, format!("missing drive key `{}`", s.key)))?;
+        if !(s.set)(&mut p, value_of(s, &v)?) {
+            return Err(parameter_error(
+                s.key,
+                format!("parameter `{}`: value of the wrong kind", s.key),
+            ));
+        }
+    }
+    Ok(p.drive)
 }
 
 fn wrong_type(s: &schema::Spec, what: &str) -> PyErr {

@@ -33,6 +33,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(model::renamed_keys, m)?)?;
     m.add_function(wrap_pyfunction!(model::optional_sections, m)?)?;
     m.add_function(wrap_pyfunction!(model::unknown_key_hint, m)?)?;
+    m.add_function(wrap_pyfunction!(model::check_drive, m)?)?;
     m.add_function(wrap_pyfunction!(sim::control_laws, m)?)?;
     m.add_function(wrap_pyfunction!(model::arm_pairs, m)?)?;
     m.add_function(wrap_pyfunction!(model::verdicts, m)?)?;

@@ -758,6 +758,19 @@ pub fn unknown_key_hint(key: &str) -> String {
     schoenflies::params::schema::unknown_key_hint(key)
 }
 
+/// Check a run's drive (`[drive]` leaf -> value, every leaf) by the core's rules
+/// (`DriveParams::check`: the schema's rows, whole counts and delays, the filtered
+/// estimator's cutoff below Nyquist; with `continuous` the sampled-only entries ideal). The
+/// one home of those rules: `simulate`'s `drive=` resolution calls this. A bad entry is a
+/// `ParameterError` naming `drive.<leaf>`.
+#[pyfunction]
+#[pyo3(signature = (drive, continuous = false))]
+pub fn check_drive(drive: &Bound<'_, PyDict>, continuous: bool) -> PyResult<()> {
+    conv::drive_from_dict(drive)?
+        .check(continuous)
+        .map_err(to_pyerr)
+}
+
 /// All 16 working modes.
 #[pyfunction]
 pub fn all_modes() -> Vec<String> {

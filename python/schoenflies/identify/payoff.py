@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._drive import FROM_DRIVE
 from ..control import ComputedTorque, Controller
 
 if TYPE_CHECKING:
@@ -72,7 +73,7 @@ def payoff(
     controller: Controller | None = None,
     plant_model: str = "rigid",
     cycles: int = 3,
-    control_rate: float = 4000.0,
+    control_rate: Any = FROM_DRIVE,
     drive: Any = "ideal",
 ) -> PayoffTable:
     """Track ``trajectory`` (default the pick-and-place cycle) on ``plant`` with
@@ -80,13 +81,15 @@ def payoff(
     paper's gains) built on each robot of ``models`` ({label: robot}); metrics of the last
     of ``cycles`` cycles (the periodic steady state, not the transient from rest).
     ``drive``: as :func:`~schoenflies.simulate`'s; ``"ideal"`` by default, so the table shows
-    what the model buys without the drive's noise floor (``"robot"`` for the robot's drive)."""
+    what the model buys without the drive's noise floor (``"robot"`` for the robot's drive).
+    ``control_rate`` [Hz]: default the drive's (the robot file's ``drive.control_rate``)."""
     from ..simulation import simulate
     from ..trajectory import pick_and_place_cycle
 
     traj = pick_and_place_cycle(robot=plant) if trajectory is None else trajectory
     ctrl = controller or ComputedTorque(model="rigid", friction="params", lam=0.0)
     rows = []
+    rate = 0.0
     for label, model in models.items():
         res = simulate(
             plant,
@@ -98,7 +101,8 @@ def payoff(
             cycles=cycles,
             drive=drive,
         )
-        last = res.t >= res.t[-1] - traj.duration + 0.5 / control_rate
+        rate = res.options["sample_rate"]
+        last = res.t >= res.t[-1] - traj.duration + 0.5 / rate
         e = res.e[last]
         pe = res.pose_error[last]
         norm = np.linalg.norm(e, axis=1)
@@ -115,7 +119,8 @@ def payoff(
     setting = (
         f"{type(ctrl).__name__}(kp={ctrl.kp:g}, kd={ctrl.kd:g}"
         + (f", model {ctrl.model}" if hasattr(ctrl, "model") else "")  # type: ignore[attr-defined]
-        + f") on the {plant_model} plant of the real robot, {control_rate:g} Hz, "
+        + f") on the {plant_model} plant of the real robot, "
+        f"{drive if isinstance(drive, str) else 'given'} drive at {rate:g} Hz, "
         f"last of {cycles} cycles of a {traj.duration:g} s trajectory"
     )
     return PayoffTable(tuple(rows), setting)

@@ -219,8 +219,50 @@ impl DriveParams {
         }
     }
 
+    /// The whole check of a drive on its own (a `drive=` dict of `simulate`, the C ABI's
+    /// overrides): every entry against its row of [`schema::SCHEMA`], then [`Self::validate`];
+    /// with `continuous` (no control rate) also that the sampled-only entries are ideal
+    /// (exact velocity, no sensor or computation delay, no angle noise: they are per control
+    /// period). The error names `drive.<key>`.
+    pub fn check(&self, continuous: bool) -> Result<()> {
+        let mut p = RobotParams::prototype();
+        p.drive = *self;
+        schema::check_section_ranges(&p, "drive")?;
+        self.validate()?;
+        if continuous {
+            const WHY: &str = "continuous time (no control rate) has no sampled drive: this \
+                               entry is per control period, give 0 or a control rate";
+            if self.velocity_estimator != VelocityEstimatorKind::Exact {
+                return Err(Error::Invalid {
+                    key: "drive.velocity_estimator",
+                    limb: None,
+                    reason: "continuous time (no control rate) has no sampled drive: an \
+                             estimator from sampled angles needs a control rate, give \
+                             \"exact\" or a control rate",
+                });
+            }
+            for (key, x) in [
+                ("drive.sensor_delay", self.sensor_delay),
+                ("drive.computation_delay", self.computation_delay),
+                ("drive.angle_noise", self.angle_noise),
+            ] {
+                if x != 0.0 {
+                    return Err(Error::Parameter {
+                        key,
+                        limb: None,
+                        value: x,
+                        reason: WHY,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// The relations the schema's ranges cannot say: whole counts (0 or >= 4) and delays, the
-    /// filter's cutoff below the Nyquist frequency. The error names the key.
+    /// filtered estimator's cutoff below the Nyquist frequency (the cutoff is used by that
+    /// estimator only, so the other estimators take any cutoff in its range). The error
+    /// names the key.
     pub fn validate(&self) -> Result<()> {
         let whole = |key: &'static str, x: f64| {
             if x.fract() != 0.0 {
@@ -245,12 +287,15 @@ impl DriveParams {
         }
         whole("drive.sensor_delay", self.sensor_delay)?;
         whole("drive.computation_delay", self.computation_delay)?;
-        if !(self.velocity_cutoff < 0.5 * self.control_rate) {
+        if self.velocity_estimator == VelocityEstimatorKind::Filtered
+            && !(self.velocity_cutoff < 0.5 * self.control_rate)
+        {
             return Err(Error::Parameter {
                 key: "drive.velocity_cutoff",
                 limb: None,
                 value: self.velocity_cutoff,
-                reason: "must be below the Nyquist frequency drive.control_rate / 2 [Hz]",
+                reason: "the filtered estimator's cutoff must be below the Nyquist frequency \
+                         drive.control_rate / 2 [Hz]: give a lower cutoff or another estimator",
             });
         }
         Ok(())
@@ -617,6 +662,54 @@ mod tests {
         }
     }
 
+    /// A drive on its own (`DriveParams::check`) gets the robot file's verdicts, and in
+    /// continuous time refuses each sampled-only entry by name.
+    #[test]
+    fn a_drive_alone_is_checked_as_in_a_robot_file() {
+        let bad: [(&str, fn(&mut DriveParams)); 4] = [
+            ("drive.control_rate", |d| d.control_rate = 2.0e6),
+            ("drive.torque_noise", |d| d.torque_noise = f64::NAN),
+            ("drive.encoder_counts", |d| d.encoder_counts = 2.0),
+            ("drive.velocity_cutoff", |d| d.control_rate = 500.0),
+        ];
+        for (key, edit) in bad {
+            let mut p = RobotParams::prototype();
+            edit(&mut p.drive);
+            let (a, b) = (p.validate().unwrap_err(), p.drive.check(false).unwrap_err());
+            assert_eq!(a.to_string(), b.to_string());
+            assert!(b.to_string().contains(key), "{b}");
+        }
+        let ideal = DriveParams::ideal();
+        ideal.check(true).unwrap();
+        let typical = DriveParams::typical();
+        typical.check(false).unwrap();
+        let named = |d: DriveParams| match d.check(true).unwrap_err() {
+            Error::Parameter { key, .. } | Error::Invalid { key, .. } => key,
+            e => panic!("{e}"),
+        };
+        assert_eq!(named(typical), "drive.velocity_estimator");
+        let sampled: [(&str, fn(&mut DriveParams)); 3] = [
+            ("drive.sensor_delay", |d| d.sensor_delay = 1.0),
+            ("drive.computation_delay", |d| d.computation_delay = 2.0),
+            ("drive.angle_noise", |d| d.angle_noise = 1e-4),
+        ];
+        for (key, edit) in sampled {
+            let mut d = ideal;
+            edit(&mut d);
+            assert_eq!(named(d), key);
+            assert!(d
+                .check(true)
+                .unwrap_err()
+                .to_string()
+                .contains("continuous"));
+        }
+        // Quantisation and torque noise exist in continuous time too.
+        let mut d = ideal;
+        d.encoder_counts = 4096.0;
+        d.torque_noise = 0.1;
+        d.check(true).unwrap();
+    }
+
     /// Every key of `[drive]`: a bad value is refused naming `drive.<key>`.
     #[test]
     fn bad_drive_values_name_the_key() {
@@ -654,6 +747,17 @@ mod tests {
         p.validate().unwrap();
         p.drive.encoder_counts = 0.0;
         p.validate().unwrap();
+        // The cutoff is the filtered estimator's only: any cutoff in range for the others.
+        for k in [
+            VelocityEstimatorKind::Exact,
+            VelocityEstimatorKind::Difference,
+        ] {
+            let mut p = RobotParams::prototype();
+            p.drive.control_rate = 500.0;
+            p.drive.velocity_estimator = k;
+            p.validate().unwrap();
+            p.drive.check(false).unwrap();
+        }
         assert_eq!(
             "filtered".parse::<VelocityEstimatorKind>().unwrap(),
             VelocityEstimatorKind::Filtered

@@ -790,8 +790,18 @@ impl Spec {
     }
 }
 
+/// Every number of `p` against its row (finite, within the range); the error names the key.
 pub fn check_ranges(p: &RobotParams) -> Result<()> {
-    for s in SCHEMA {
+    check_rows(p, SCHEMA.iter())
+}
+
+/// The numbers of one section of `p` (e.g. `"drive"`) against their rows.
+pub fn check_section_ranges(p: &RobotParams, section: &str) -> Result<()> {
+    check_rows(p, SCHEMA.iter().filter(|s| s.section() == section))
+}
+
+fn check_rows<'a>(p: &RobotParams, rows: impl Iterator<Item = &'a Spec>) -> Result<()> {
+    for s in rows {
         let check = |limb: Option<usize>, x: f64| s.check_value(s.key, limb, x);
         match (s.get)(p) {
             Value::Real(x) => check(None, x)?,

@@ -1,7 +1,13 @@
-//! The robot's drive (`[drive]`, [`DriveParams`]) as the loop's parts: the one conversion of
-//! the robot file's drive into the control period, the [`SensorConfig`] and the
-//! [`ActuatorConfig`], used by every binding (the PyO3 crate, the C ABI), so none of them maps
-//! the drive's keys on its own.
+//! The robot's drive (`[drive]`, [`DriveParams`]) as the loop's parts: the control period,
+//! the [`SensorConfig`] and the [`ActuatorConfig`] of a drive, for a Rust caller running the
+//! loop on a robot file's drive (the tests below, [`DriveParams::sim_config`]).
+//!
+//! The checks of a drive live in `params` ([`DriveParams::check`]: the schema rows, whole
+//! counts and delays, the filtered estimator's cutoff below Nyquist, continuous time). The
+//! Python package resolves a run's drive (the robot's section, a `drive=` dict, the single
+//! options) and has it checked there through the PyO3 crate's `check_drive`; it then hands
+//! the sensor and actuator options to the core by name (`schoenflies-py/src/sim.rs`), not
+//! through these functions. The C ABI uses only `control_rate` (its controller's period).
 //!
 //! - `control_rate` [Hz] -> the control period `T = 1 / control_rate` [s];
 //! - `encoder_counts` (0 = exact), `velocity_estimator` + `velocity_cutoff`, `sensor_delay`,
@@ -45,10 +51,10 @@ impl DriveParams {
         }
     }
 
-    /// A sampled run of `steps` periods on this drive (checked first): period, sensor and
-    /// actuator set, the rest [`SimConfig::new`]'s defaults.
+    /// A sampled run of `steps` periods on this drive (checked first, [`DriveParams::check`]):
+    /// period, sensor and actuator set, the rest [`SimConfig::new`]'s defaults.
     pub fn sim_config(&self, steps: usize, torque_max: [f64; N_LIMBS]) -> Result<SimConfig> {
-        self.validate()?;
+        self.check(false)?;
         let mut cfg = SimConfig::new(self.period(), steps);
         cfg.sensor = self.sensor_config();
         cfg.actuator = self.actuator_config(torque_max);

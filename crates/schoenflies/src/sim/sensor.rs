@@ -16,7 +16,7 @@ use nalgebra::Vector4;
 use super::noise::Gaussian;
 use super::param;
 use crate::control::wrap_angle;
-use crate::error::Result;
+use crate::error::{Error, Result};
 
 /// How the controller obtains `theta_dot`.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -89,11 +89,12 @@ impl SensorConfig {
         }
         if continuous {
             if self.velocity != VelocityEstimator::Exact {
-                return Err(param(
-                    "velocity_estimator",
-                    f64::NAN,
-                    "a difference estimator needs a sampled controller (a control rate)",
-                ));
+                return Err(Error::Invalid {
+                    key: "velocity_estimator",
+                    limb: None,
+                    reason: "an estimator from sampled angles needs a sampled controller (a \
+                             control rate); continuous time has the exact rate only",
+                });
             }
             if self.delay > 0 {
                 return Err(param(
