@@ -666,7 +666,8 @@ mod tests {
     /// continuous time refuses each sampled-only entry by name.
     #[test]
     fn a_drive_alone_is_checked_as_in_a_robot_file() {
-        let bad: [(&str, fn(&mut DriveParams)); 4] = [
+        type Edit = fn(&mut DriveParams);
+        let bad: [(&str, Edit); 4] = [
             ("drive.control_rate", |d| d.control_rate = 2.0e6),
             ("drive.torque_noise", |d| d.torque_noise = f64::NAN),
             ("drive.encoder_counts", |d| d.encoder_counts = 2.0),
@@ -688,7 +689,7 @@ mod tests {
             e => panic!("{e}"),
         };
         assert_eq!(named(typical), "drive.velocity_estimator");
-        let sampled: [(&str, fn(&mut DriveParams)); 3] = [
+        let sampled: [(&str, Edit); 3] = [
             ("drive.sensor_delay", |d| d.sensor_delay = 1.0),
             ("drive.computation_delay", |d| d.computation_delay = 2.0),
             ("drive.angle_noise", |d| d.angle_noise = 1e-4),
