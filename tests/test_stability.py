@@ -219,6 +219,8 @@ def test_cli_prints_the_verdict_and_exits_by_it():
             "1e5",
             "--lam",
             "0",
+            "--drive",
+            "ideal",
             "--json",
         ],
     )
@@ -226,6 +228,78 @@ def test_cli_prints_the_verdict_and_exits_by_it():
     doc = json.loads(bad.output)
     assert doc["stable"] is False and doc["spectral_radius"] > 1.0
     assert doc["settle_cycles_1pct"] is None
+
+
+@pytest.mark.parametrize(
+    "args, kw",
+    [
+        ([], {}),
+        (["--drive", "ideal"], dict(drive="ideal")),
+        (["--delay", "0", "--velocity-cutoff", "300"], dict(delay=0, velocity_cutoff=300.0)),
+    ],
+    ids=["robot-drive", "ideal", "overrides"],
+)
+def test_cli_certifies_the_loop_sf_stability_does(robot, cycle, args, kw):
+    """The command analyses sf.stability's loop with its defaults (the robot's drive) and
+    only the drive options given on the command line."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from schoenflies.cli import app
+
+    out = CliRunner().invoke(app, ["stability", "--json", *args])
+    assert out.exit_code == 0, out.output
+    doc = json.loads(out.output)
+    res = sf.stability(robot, cycle, ComputedTorque(), **kw)
+    assert doc["spectral_radius"] == res.spectral_radius
+    assert doc["state_names"] == list(res.state_names)
+
+
+def test_a_loop_near_its_delay_margin_is_set_by_the_delays_and_agrees_with_a_long_run(robot):
+    """A multiplier that only the delay lines make: 500 Hz, 2 + 2 periods of sensor and
+    computation delay, kd = 130 1/s (kd tau near pi / 2) and a double pole at -65 1/s that
+    the plant alone would shed to 0.5 % per 0.1 s cycle. The delayed loop's spectral radius is
+    ~0.6; a long run's per-cycle decay (a least-squares fit of the log of the joint-angle
+    deviation from its settled cycle, cycles 8 to 24) agrees within 5 %. If the delay lines were
+    not state (or their columns of J wrong), the certificate would miss this mode."""
+    cyc = sf.pick_and_place_cycle(robot=robot, cpm=600.0, length=0.05, height=0.01)
+    ctrl = ComputedTorque(kp=130.0**2 / 4, kd=130.0, lam=0.0, model="rigid", friction="params")
+    base = dict(drive="ideal", control_rate=500.0, torque_limits=np.inf, plant_friction="params")
+    delayed = base | dict(sensor_delay=2, delay=2)
+    res = sf.stability(robot, cyc, ctrl, **delayed)
+    plain = sf.stability(robot, cyc, ctrl, **base)
+    assert len(res.state_names) == 8 + 16 + 8
+    assert plain.spectral_radius < 0.05 and 0.3 < res.spectral_radius < 0.9
+    cycles = 40
+    sim = sf.simulate(robot, cyc, ctrl, cycles=cycles, initial_offset=[1e-3, 0, 0, 0], **delayed)
+    n = res.steps
+    theta = np.asarray(sim.theta)
+    settled = theta[-n - 1 :]
+    dev = np.array(
+        [np.max(np.abs(theta[c * n : (c + 1) * n + 1] - settled)) for c in range(cycles)]
+    )
+    k = np.arange(8, 25)
+    got = math.exp(np.polyfit(k, np.log(dev[k]), 1)[0])
+    assert got == pytest.approx(res.spectral_radius, rel=0.05), (got, res.summary())
+
+
+def test_a_state_beyond_the_bound_is_refused_by_its_delay_key(robot, cycle):
+    # 8 + 8 * 100 values: more than the 512 the analysis takes (an n x n Jacobian, n + 1
+    # cycle runs, an O(n^3) eigen-solve), refused before any run.
+    seen: list[tuple[int, int]] = []
+    with pytest.raises(sf.ParameterError) as ei:
+        sf.stability(
+            robot,
+            cycle,
+            ComputedTorque(),
+            progress=lambda k, n: seen.append((k, n)),
+            **(IDEAL | dict(sensor_delay=100)),
+        )
+    assert ei.value.key == "sensor_delay" and "512" in str(ei.value) and not seen
+    with pytest.raises(sf.ParameterError) as ei:
+        sf.stability(robot, cycle, ComputedTorque(), **(IDEAL | dict(delay=200)))
+    assert ei.value.key == "delay"
 
 
 def test_an_integral_without_gain_is_no_state(robot, cycle):

@@ -242,7 +242,8 @@ def stability(
     every 50 ms; Ctrl-C checked as often. Returns ``multipliers_re``/``multipliers_im`` (n,)
     sorted by modulus, ``spectral_radius``, ``orbit`` (n,), ``clipped``, ``names``, ``units``,
     ``scales`` (n,), ``jacobian`` (n, n) in natural units, ``residual``, ``iterations``,
-    ``cycle_runs``, ``jacobian_at_orbit``, ``noise_off``, ``saturation`` (4,), ``steps``,
+    ``cycle_runs``, ``jacobian_at_orbit``, ``clip_mismatch``, ``noise_off``, ``saturation``
+    (4,), ``steps``,
     ``period``, ``wall_time_s``. Raises ``PeriodicOrbitError`` when no orbit is found."""
 
 def simulate_batch(

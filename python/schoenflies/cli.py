@@ -769,16 +769,48 @@ def stability_cmd(
     lam: Annotated[float, typer.Option(help="lambda of Eq. 23 [N m] (ct, pidct)")] = 0.5,
     model: Annotated[str, typer.Option(help="controller model: lumped or rigid")] = "lumped",
     plant: Annotated[str, typer.Option(help="plant: rigid or lumped")] = "rigid",
-    rate: Annotated[float, typer.Option(help="control rate [Hz]; 0 = continuous time")] = 4000.0,
-    cpm: Annotated[float, typer.Option(help="test cycles per minute")] = 120.0,
-    velocity_estimator: Annotated[
-        str, typer.Option(help="exact, difference or filtered (with --velocity-cutoff)")
-    ] = "exact",
-    velocity_cutoff: Annotated[
-        float | None, typer.Option(help="low-pass cutoff of the filtered estimator [Hz]")
+    drive: Annotated[
+        str,
+        typer.Option(
+            help="robot: the robot file's [drive] (encoder, velocity filter, delays); "
+            "ideal: exact sensing, no delay (the paper's model). The options below override "
+            "single entries; noise and quantisation are off in the certificate"
+        ),
+    ] = "robot",
+    rate: Annotated[
+        float | None,
+        typer.Option(help="control rate [Hz] (default the drive's); 0 = continuous time"),
     ] = None,
-    sensor_delay: Annotated[int, typer.Option(help="measurement delay [control periods]")] = 0,
-    delay: Annotated[int, typer.Option(help="computation delay [control periods]")] = 0,
+    cpm: Annotated[float, typer.Option(help="test cycles per minute")] = 120.0,
+    encoder_counts: Annotated[
+        int | None,
+        typer.Option(
+            help="encoder resolution [counts/rev], 0 = exact (default the drive's; "
+            "the certificate removes the quantisation)"
+        ),
+    ] = None,
+    velocity_estimator: Annotated[
+        str | None,
+        typer.Option(help="exact, difference or filtered (default the drive's)"),
+    ] = None,
+    velocity_cutoff: Annotated[
+        float | None,
+        typer.Option(help="low-pass cutoff of the filtered estimator [Hz] (default the drive's)"),
+    ] = None,
+    sensor_delay: Annotated[
+        int | None, typer.Option(help="measurement delay [control periods] (default the drive's)")
+    ] = None,
+    angle_noise: Annotated[
+        float | None,
+        typer.Option(help="angle noise std [rad] (default the drive's; off in the certificate)"),
+    ] = None,
+    delay: Annotated[
+        int | None, typer.Option(help="computation delay [control periods] (default the drive's)")
+    ] = None,
+    torque_noise: Annotated[
+        float | None,
+        typer.Option(help="torque noise std [N m] (default the drive's; off in the certificate)"),
+    ] = None,
     stroke: StrokeOpt = 305.0,
     height: HeightOpt = 25.0,
     rotation: RotationOpt = 0.0,
@@ -795,7 +827,23 @@ def stability_cmd(
     from .stability import stability
 
     r = _robot(robot)
+    if rate is not None and not (np.isfinite(rate) and rate >= 0.0):
+        raise typer.BadParameter(
+            f"{rate:g} Hz: must be > 0, or 0 for continuous time", param_hint="--rate"
+        )
     ctrl = _controller(controller, kp, kd, lam, model, r, ki=ki)
+    typed = {
+        "--rate": rate,
+        "--encoder-counts": encoder_counts,
+        "--velocity-estimator": velocity_estimator,
+        "--velocity-cutoff": velocity_cutoff,
+        "--sensor-delay": sensor_delay,
+        "--angle-noise": angle_noise,
+        "--delay": delay,
+        "--torque-noise": torque_noise,
+        "--plant": plant,
+        "--drive": drive,
+    }
     bar = Progress(
         TextColumn("stability"),
         BarColumn(),
@@ -821,12 +869,26 @@ def stability_cmd(
             ctrl,
             progress=progress,
             plant=plant,
-            control_rate=rate or None,
-            velocity_estimator=velocity_estimator,
-            velocity_cutoff=velocity_cutoff,
-            sensor_delay=sensor_delay,
-            delay=delay,
+            drive=drive,
+            # Only the drive options given on the command line override the drive's entries
+            # (as simulate does: the certificate is of the loop sf.stability analyses).
+            **{
+                k: v
+                for k, v in {
+                    "control_rate": None if rate == 0 else rate,
+                    "encoder_counts": encoder_counts,
+                    "velocity_estimator": velocity_estimator,
+                    "velocity_cutoff": velocity_cutoff,
+                    "sensor_delay": sensor_delay,
+                    "angle_noise": angle_noise,
+                    "delay": delay,
+                    "torque_noise": torque_noise,
+                }.items()
+                if v is not None or (k == "control_rate" and rate == 0)
+            },
         )
+    except SchoenfliesError as e:
+        raise _in_flags(e, _SIMULATE_FLAGS, typed) from None
     finally:
         if task is not None:
             bar.stop()
@@ -848,7 +910,10 @@ def stability_cmd(
             }
         )
     else:
-        table = Table(title=f"Floquet multipliers of {type(ctrl).__name__} on the {plant} plant")
+        table = Table(
+            title=f"Floquet multipliers of {type(ctrl).__name__} on the {plant} plant, "
+            f"{drive} drive"
+        )
         table.add_column("#", justify="right")
         table.add_column("|mu| [per cycle]", justify="right")
         table.add_column("arg mu [deg]", justify="right")

@@ -52,13 +52,17 @@ class StabilityResult:
         iterations: Newton steps.
         jacobian: ``dF/dx`` (n, n) in natural units (``J_ij s_j / s_i``).
         scales: the natural units ``s_i`` (n,) [SI].
-        jacobian_at_orbit: the Jacobian was evaluated at the orbit (False: kept from the last
-            Newton step, the map being affine to within 1e-6 there).
+        jacobian_at_orbit: the Jacobian was evaluated at the orbit (False: kept from a
+            point within ``reuse_tolerance`` = 1e-4 natural units of it, the differences' own
+            step).
         noise_off: the options that were turned off for the certificate (``angle_noise``,
             ``encoder_counts``, ``torque_noise``): the multipliers are those of the noise-free
             loop.
         saturation: per joint, clipped samples in the orbit's cycle (4,); a loop saturating
             on its orbit has a non-smooth map.
+        clip_mismatch: the actuator's clip flags at the cycle's end differ from those at its
+            start: the orbit is not periodic in this discrete part (the anti-windup input) and
+            the certificate does not hold there.
         wall_time_s: wall time of the analysis [s].
         options: the run's options as :func:`schoenflies.simulate` records them.
     """
@@ -78,6 +82,7 @@ class StabilityResult:
     jacobian_at_orbit: bool
     noise_off: tuple[str, ...]
     saturation: Array
+    clip_mismatch: bool
     wall_time_s: float
     options: dict[str, Any] = field(default_factory=dict, repr=False)
 
@@ -132,6 +137,11 @@ class StabilityResult:
             lines.append(
                 f"  the orbit saturates ({int(np.sum(self.saturation))} clipped joint samples "
                 "per cycle): the map is not smooth there"
+            )
+        if self.clip_mismatch:
+            lines.append(
+                "  the clip flags at the cycle's end differ from its start: the orbit is not "
+                "periodic in the anti-windup input, the certificate does not hold"
             )
         return "\n".join(lines)
 
@@ -248,6 +258,7 @@ def stability(
         jacobian_at_orbit=bool(raw["jacobian_at_orbit"]),
         noise_off=tuple(raw["noise_off"]),
         saturation=np.asarray(raw["saturation"]).astype(np.int64),
+        clip_mismatch=bool(raw["clip_mismatch"]),
         wall_time_s=float(raw["wall_time_s"]),
         options=options,
     )

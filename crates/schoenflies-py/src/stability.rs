@@ -166,6 +166,7 @@ pub fn stability<'py>(
     d.set_item("iterations", s.iterations)?;
     d.set_item("cycle_runs", s.cycle_runs)?;
     d.set_item("jacobian_at_orbit", s.jacobian_at_orbit)?;
+    d.set_item("clip_mismatch", s.clip_mismatch)?;
     d.set_item("noise_off", s.noise_off.clone())?;
     d.set_item(
         "saturation",

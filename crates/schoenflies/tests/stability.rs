@@ -117,12 +117,39 @@ fn a_run_restarted_from_its_loop_state_continues_one_long_run_bit_for_bit() {
     .unwrap();
     let pose_at = |k: usize| &log.rows[6][4 * k..4 * k + 4];
     let pose_dot_at = |k: usize| &log.rows[7][4 * k..4 * k + 4];
+    // A torque limit at 70 % of each joint's peak command: the actuator clips, so the clip
+    // flags (the PID's anti-windup input) are state that has to carry over.
+    let mut limit = [0.0; 4];
+    for k in 0..=2 * n {
+        for (i, l) in limit.iter_mut().enumerate() {
+            *l = f64::max(*l, 0.7 * log.rows[5][4 * k + i].abs());
+        }
+    }
+    cfg.actuator.torque_max = limit;
+
+    // The whole loop state after two cycles in one run of the map.
+    let mut none = |_: usize, _: f64| Ok(());
+    let (x2_long, sum2) = simulate_cycle(
+        &m,
+        &mut plant.clone(),
+        &mut law.build().unwrap(),
+        &r2,
+        &cfg,
+        Start::Reference,
+        &mut none,
+    )
+    .unwrap();
+    assert!(
+        sum2.saturation.iter().all(|&k| k > 0),
+        "every joint clips: {:?}",
+        sum2.saturation
+    );
 
     // The same as two one-cycle maps.
     let mut cfg1 = stateful(n);
     cfg1.initial_offset = offset;
+    cfg1.actuator.torque_max = limit;
     let r1 = CartesianReference::new(0.0, 1.0 / EXACT_RATE, &one[0], &one[1], &one[2]).unwrap();
-    let mut none = |_: usize, _: f64| Ok(());
     let (x1, _) = simulate_cycle(
         &m,
         &mut plant.clone(),
@@ -138,8 +165,6 @@ fn a_run_restarted_from_its_loop_state_continues_one_long_run_bit_for_bit() {
         8 + 4 + 8 + 16 + 4,
         "plant, integral, filter, 2 delayed samples, 1 delayed torque"
     );
-    assert_eq!(&x1.x[0..4], pose_at(n));
-    assert_eq!(&x1.x[4..8], pose_dot_at(n));
     let (x2, _) = simulate_cycle(
         &m,
         &mut plant.clone(),
@@ -150,14 +175,53 @@ fn a_run_restarted_from_its_loop_state_continues_one_long_run_bit_for_bit() {
         &mut none,
     )
     .unwrap();
+    // Every part bit for bit: plant, the law's integral, the sensor's previous angles,
+    // filter and delay line, the actuator's delay line, and the clip flags.
+    assert_eq!(x2.layout, x2_long.layout);
+    for (i, (a, b)) in x2.x.iter().zip(&x2_long.x).enumerate() {
+        assert_eq!(
+            a.to_bits(),
+            b.to_bits(),
+            "value {i} of the loop state: {a} (two one-cycle runs) vs {b} (one run)"
+        );
+    }
+    assert_eq!(x2.clipped, x2_long.clipped, "the clip flags carry over");
+    assert_eq!(x2, x2_long);
+    // Without the limit, the one-cycle maps continue `simulate`'s log (the plant part).
+    let mut free1 = stateful(n);
+    free1.initial_offset = offset;
+    let (y1, _) = simulate_cycle(
+        &m,
+        &mut plant.clone(),
+        &mut law.build().unwrap(),
+        &r1,
+        &free1,
+        Start::Reference,
+        &mut none,
+    )
+    .unwrap();
+    let (y2, _) = simulate_cycle(
+        &m,
+        &mut plant.clone(),
+        &mut law.build().unwrap(),
+        &r1,
+        &free1,
+        Start::State(&y1),
+        &mut none,
+    )
+    .unwrap();
+    assert_eq!(&y1.x[0..4], pose_at(n));
+    assert_eq!(&y1.x[4..8], pose_dot_at(n));
     assert_eq!(
-        &x2.x[0..4],
+        &y2.x[0..4],
         pose_at(2 * n),
         "the second cycle continues the first bit for bit"
     );
-    assert_eq!(&x2.x[4..8], pose_dot_at(2 * n));
-    // The integral is e integrated: not zero after a cycle with an offset.
+    assert_eq!(&y2.x[4..8], pose_dot_at(2 * n));
+    // Every part is live: the integral (e integrated, not zero after a cycle with an
+    // offset), the filter, the delay lines, and some clip flag set during the cycle.
     assert!(x2.law().iter().any(|z| *z != 0.0));
+    assert!(x2.sensor().iter().any(|v| *v != 0.0) && x2.actuator().iter().any(|v| *v != 0.0));
     // A state of another layout is refused by name.
     let mut plain = SimConfig::new(1.0 / EXACT_RATE, n);
     plain.sensor.delay = 0;
@@ -172,6 +236,113 @@ fn a_run_restarted_from_its_loop_state_continues_one_long_run_bit_for_bit() {
     )
     .unwrap_err();
     assert!(matches!(e, Error::Parameter { key: "state", .. }), "{e}");
+}
+
+#[test]
+fn the_jacobian_acts_on_the_sensor_and_actuator_state_as_the_map_does() {
+    // J times a perturbation of a filter, delay-line or delayed-torque value of the orbit
+    // is what one cycle run from the perturbed orbit gives (10 times the difference step).
+    let m = model();
+    let n = (D * EXACT_RATE).round() as usize;
+    let one = grid_at(&m, 1, EXACT_RATE);
+    let r1 = CartesianReference::new(0.0, 1.0 / EXACT_RATE, &one[0], &one[1], &one[2]).unwrap();
+    let plant = TaskSpacePlant::rigid(&m);
+    let law = spec(
+        &m,
+        "computed_torque",
+        &[("kp", 4e4), ("kd", 400.0), ("lam", 0.0)],
+        false,
+    );
+    let cfg = stateful(n);
+    let (cancel, progress) = (AtomicBool::new(false), AtomicUsize::new(0));
+    let s = stability(
+        &m,
+        &plant,
+        &law,
+        &r1,
+        &cfg,
+        &StabilityOptions::default(),
+        &cancel,
+        &progress,
+    )
+    .unwrap();
+    let mut none = |_: usize, _: f64| Ok(());
+    let mut f = |x: &schoenflies::sim::LoopState| {
+        simulate_cycle(
+            &m,
+            &mut plant.clone(),
+            &mut law.build().unwrap(),
+            &r1,
+            &cfg,
+            Start::State(x),
+            &mut none,
+        )
+        .unwrap()
+        .0
+    };
+    let f0 = f(&s.orbit);
+    let eps = 1e-3;
+    let first_sensor = 8 + s.orbit.layout.law;
+    let mut checked = 0;
+    for (j, name) in s.names.iter().enumerate().skip(first_sensor) {
+        let mut xp = s.orbit.clone();
+        xp.x[j] += eps * s.scales[j];
+        let fp = f(&xp);
+        let col = s.jacobian.column(j);
+        let big = col.amax();
+        for i in 0..s.names.len() {
+            let got = (fp.x[i] - f0.x[i]) / s.scales[i] / eps;
+            assert!(
+                (got - col[i]).abs() <= 1e-3 * big + 1e-6,
+                "d {} / d {}: one run {got}, J {}",
+                s.names[i].name,
+                name.name,
+                col[i]
+            );
+        }
+        // The column is not empty: a delayed value moves the next cycle's state.
+        checked += usize::from(big > 1e-8);
+    }
+    assert!(
+        checked > 0,
+        "no sensor or actuator value acts on the cycle's end"
+    );
+}
+
+#[test]
+fn a_state_beyond_max_state_is_refused_before_anything_is_allocated() {
+    let m = model();
+    let n = (D * RATE).round() as usize;
+    let one = grid(&m, 1);
+    let r1 = CartesianReference::new(0.0, 1.0 / RATE, &one[0], &one[1], &one[2]).unwrap();
+    let plant = TaskSpacePlant::rigid(&m);
+    let law = spec(
+        &m,
+        "computed_torque",
+        &[("kp", 955.0), ("kd", 1000.0), ("lam", 0.0)],
+        false,
+    );
+    let (cancel, progress) = (AtomicBool::new(false), AtomicUsize::new(0));
+    let o = StabilityOptions::default();
+    let mut cfg = SimConfig::new(1.0 / RATE, n);
+    // 808 values: refused by the delay that makes them, before any cycle run.
+    cfg.sensor.delay = 100;
+    let e = stability(&m, &plant, &law, &r1, &cfg, &o, &cancel, &progress).unwrap_err();
+    assert!(
+        matches!(e, Error::Parameter { key: "sensor_delay", value, .. } if value == 100.0),
+        "{e}"
+    );
+    assert!(e.to_string().contains("512"), "{e}");
+    cfg.sensor.delay = 0;
+    cfg.actuator.delay = 200;
+    let e = stability(&m, &plant, &law, &r1, &cfg, &o, &cancel, &progress).unwrap_err();
+    assert!(matches!(e, Error::Parameter { key: "delay", .. }), "{e}");
+    assert_eq!(
+        progress.load(core::sync::atomic::Ordering::Relaxed),
+        0,
+        "no cycle was run"
+    );
+    assert_eq!(schoenflies::analysis::MAX_STATE, 512);
 }
 
 /// Slowest root of `s^2 + kd s + kp` (real part, and imaginary part if complex).

@@ -6,4 +6,4 @@
 
 pub mod stability;
 
-pub use stability::{stability, Stability, StabilityOptions};
+pub use stability::{stability, Stability, StabilityOptions, MAX_STATE};

@@ -45,6 +45,12 @@ use crate::sim::{
     SimSummary, Start, StateName,
 };
 
+/// Most values of the loop state the analysis takes (see [`stability`]): the Jacobian is
+/// `n x n`, costs `n + 1` cycle runs and its eigenvalues `O(n^3)` operations; 512 values
+/// (a 2 MB Jacobian, about 60 sensor or 125 computation delay periods) bound the memory and the
+/// time before anything of that size is allocated.
+pub const MAX_STATE: usize = 512;
+
 /// Options of [`stability`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StabilityOptions {
@@ -103,6 +109,10 @@ pub struct Stability {
     pub noise_off: Vec<&'static str>,
     /// Per joint: the clipped samples in the orbit's cycle.
     pub saturation: [u64; N_LIMBS],
+    /// The actuator's clip flags at the cycle's end differ from those at its start (the
+    /// orbit is periodic in its continuous values but not in this discrete part: the map is
+    /// not smooth there and the certificate does not hold).
+    pub clip_mismatch: bool,
     /// Periods per cycle.
     pub steps: usize,
     /// The control (or, in continuous time, the integration) period [s].
@@ -221,6 +231,27 @@ where
 
     // The layout and names of the loop's state.
     let probe = law.build()?;
+    let sensor_len = Sensor::new(cfg.sensor, cfg.period, cfg.seed).state_len();
+    let actuator_len = Actuator::new(cfg.actuator, cfg.seed).state_len();
+    let total = 8 + probe.state_len() + sensor_len + actuator_len;
+    if total > MAX_STATE {
+        // Name the delay that contributes most (each sensor delay period 8 values, each
+        // computation delay period 4).
+        let (key, value) = if sensor_len >= actuator_len {
+            ("sensor_delay", cfg.sensor.delay as f64)
+        } else {
+            ("delay", cfg.actuator.delay as f64)
+        };
+        return Err(Error::Parameter {
+            key,
+            limb: None,
+            value,
+            reason: "the loop state would exceed the stability analysis's 512 values \
+                     (MAX_STATE: an n x n Jacobian from n + 1 cycle runs and an O(n^3) \
+                     eigenvalue solve); each sensor delay period adds 8 values, each \
+                     computation delay period 4",
+        });
+    }
     let names = LoopState::names(
         &probe,
         &Sensor::new(cfg.sensor, cfg.period, cfg.seed),
@@ -231,6 +262,8 @@ where
     let scales: Vec<f64> = names.iter().map(|s| natural_scale(s.unit)).collect();
 
     let runs = AtomicUsize::new(0);
+    // The Newton steps done so far (for the error of a run that diverges).
+    let steps_done = AtomicUsize::new(0);
     let run = |start: Start<'_>| -> Result<(LoopState, SimSummary)> {
         let mut p = plant.clone();
         let mut l = law.build()?;
@@ -256,7 +289,7 @@ where
                 ..
             } => Error::NoPeriodicOrbit {
                 cycles: runs.load(Ordering::Relaxed),
-                iterations: 0,
+                iterations: steps_done.load(Ordering::Relaxed),
                 residual: f64::NAN,
                 growth: f64::INFINITY,
                 time: time - reference.t0(),
@@ -328,6 +361,8 @@ where
     let mut rn = r.amax();
     let mut iterations = 0usize;
     let mut grew = 0usize;
+    // The last step was taken with a Jacobian evaluated at its start (a full Newton step).
+    let mut fresh = true;
     loop {
         if !rn.is_finite() {
             return Err(fail(
@@ -361,6 +396,7 @@ where
             xn.x[i] += dy[i] * scales[i];
         }
         iterations += 1;
+        steps_done.store(iterations, Ordering::Relaxed);
         let fxn = run(Start::State(&xn))?;
         let rn_new = diff(&fxn.0, &xn).amax();
         if !rn_new.is_finite() {
@@ -371,8 +407,10 @@ where
                 "the cycle map is not finite",
             ));
         }
-        // The noise floor of the map: the residual stopped shrinking at a tiny value.
-        let floor = rn_new < 1e-5 && rn_new > 0.2 * rn;
+        // The round-off floor of the map: a full Newton step (Jacobian fresh at its start)
+        // stopped shrinking a tiny residual. After a chord step a slow decrease only says the
+        // Jacobian in hand is stale: a fresh one follows.
+        let floor = fresh && rn_new < 1e-5 && rn_new > 0.2 * rn;
         // Two steps in a row that do not halve the residual, the second with a fresh
         // Jacobian: the map has no isolated fixed point near (a multiplier at 1, e.g. an
         // integrator whose input does not average out) or Newton left its basin.
@@ -402,6 +440,7 @@ where
         if floor {
             break;
         }
+        fresh = slow;
         if slow {
             // A fresh Jacobian at the new point (a full Newton step next).
             let (f, j) = jacobian(&x, Some(&fx))?;
@@ -421,6 +460,7 @@ where
         (f, j, true)
     };
     let (orbit, residual) = (x, rn);
+    let clip_mismatch = fx.0.clipped != orbit.clipped;
     // 3. The multipliers.
     let mut multipliers: Vec<Complex<f64>> =
         jac.clone().complex_eigenvalues().iter().copied().collect();
@@ -439,6 +479,7 @@ where
         jacobian_at_orbit: at_orbit,
         noise_off,
         saturation: fx.1.saturation,
+        clip_mismatch,
         steps: cfg.steps,
         period: cfg.period,
     })
