@@ -225,7 +225,7 @@ def test_cli_prints_the_verdict_and_exits_by_it():
         ],
     )
     assert bad.exit_code == 1, bad.output
-    doc = json.loads(bad.output)
+    doc = json.loads(bad.stdout)  # the progress bar (on stderr) shows when it takes over 1 s
     assert doc["stable"] is False and doc["spectral_radius"] > 1.0
     assert doc["settle_cycles_1pct"] is None
 
@@ -250,7 +250,7 @@ def test_cli_certifies_the_loop_sf_stability_does(robot, cycle, args, kw):
 
     out = CliRunner().invoke(app, ["stability", "--json", *args])
     assert out.exit_code == 0, out.output
-    doc = json.loads(out.output)
+    doc = json.loads(out.stdout)
     res = sf.stability(robot, cycle, ComputedTorque(), **kw)
     assert doc["spectral_radius"] == res.spectral_radius
     assert doc["state_names"] == list(res.state_names)

@@ -898,6 +898,7 @@ def stability_cmd(
             {
                 "controller": type(ctrl).__name__,
                 "gains": {k: float(v) for k, v in ctrl.gains().items()},  # type: ignore[attr-defined]
+                "drive": drive,
                 "stable": res.stable,
                 "spectral_radius": res.spectral_radius,
                 "settle_cycles_1pct": None if math.isinf(settle) else int(settle),
