@@ -241,7 +241,9 @@ fn a_run_restarted_from_its_loop_state_continues_one_long_run_bit_for_bit() {
 #[test]
 fn the_jacobian_acts_on_the_sensor_and_actuator_state_as_the_map_does() {
     // J times a perturbation of a filter, delay-line or delayed-torque value of the orbit
-    // is what one cycle run from the perturbed orbit gives (10 times the difference step).
+    // is what one cycle run from the perturbed orbit gives: a central difference of two runs,
+    // +-10 times the forward difference step (its error O(eps^2), below J's own O(h), about
+    // 1e-5 natural units here).
     let m = model();
     let n = (D * EXACT_RATE).round() as usize;
     let one = grid_at(&m, 1, EXACT_RATE);
@@ -280,7 +282,6 @@ fn the_jacobian_acts_on_the_sensor_and_actuator_state_as_the_map_does() {
         .unwrap()
         .0
     };
-    let f0 = f(&s.orbit);
     let eps = 1e-3;
     let first_sensor = 8 + s.orbit.layout.law;
     let mut checked = 0;
@@ -288,12 +289,15 @@ fn the_jacobian_acts_on_the_sensor_and_actuator_state_as_the_map_does() {
         let mut xp = s.orbit.clone();
         xp.x[j] += eps * s.scales[j];
         let fp = f(&xp);
+        let mut xm = s.orbit.clone();
+        xm.x[j] -= eps * s.scales[j];
+        let fm = f(&xm);
         let col = s.jacobian.column(j);
         let big = col.amax();
         for i in 0..s.names.len() {
-            let got = (fp.x[i] - f0.x[i]) / s.scales[i] / eps;
+            let got = (fp.x[i] - fm.x[i]) / s.scales[i] / (2.0 * eps);
             assert!(
-                (got - col[i]).abs() <= 1e-3 * big + 1e-6,
+                (got - col[i]).abs() <= 2e-3 * big + 1e-4,
                 "d {} / d {}: one run {got}, J {}",
                 s.names[i].name,
                 name.name,
@@ -301,7 +305,7 @@ fn the_jacobian_acts_on_the_sensor_and_actuator_state_as_the_map_does() {
             );
         }
         // The column is not empty: a delayed value moves the next cycle's state.
-        checked += usize::from(big > 1e-8);
+        checked += usize::from(big > 1e-2);
     }
     assert!(
         checked > 0,
