@@ -187,7 +187,8 @@ fn check_cycle(reference: &CartesianReference<'_>, config: &SimConfig) -> Result
 /// `Error::Invalid` with key `interrupt`); `progress` counts the cycle runs done.
 ///
 /// Errors: `Error::Parameter` key `trajectory` (not closed), `steps` (not one whole cycle),
-/// the options' keys ([`SimConfig::validate`]), `stability` (bad options); the law's build
+/// the options' keys ([`SimConfig::validate`]), `stability` (bad options), `sensor_delay` or
+/// `delay` (a state of more than [`MAX_STATE`] values, before any run); the law's build
 /// errors; [`Error::NoPeriodicOrbit`] when a cycle run diverges or the shooting does not
 /// converge (with the residuals' growth, or the joint error and time of the divergence).
 #[allow(clippy::too_many_arguments)]
