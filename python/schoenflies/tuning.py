@@ -139,7 +139,6 @@ def drive_model(robot: Any, drive: str | Mapping[str, Any] = "robot") -> DriveMo
     flat = robot.params
     robot_drive = {leaf: flat[f"drive.{leaf}"] for leaf in _drive.OPTION_LEAF.values()}
     entries, _ = _drive.resolve(robot_drive, drive, {})
-    _drive.check_nyquist(entries, entries["control_rate"])
     counts = int(entries["encoder_counts"])
     est = str(entries["velocity_estimator"])
     cutoff = float(entries["velocity_cutoff"])
