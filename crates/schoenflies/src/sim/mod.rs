@@ -481,6 +481,7 @@ enum Last {
 /// The one sampled-data loop: samples `0..=config.steps` from the plant, law, sensor and
 /// actuator as they are (set up by the caller), the reference at sample 0 `r0`.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn run_loop<P, L>(
     parts: Parts<'_, P, L>,
     reference: &CartesianReference<'_>,
