@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import platform
 import time
 from collections.abc import Callable
@@ -566,11 +567,17 @@ def _drive_figure(runs: dict[str, SimulationResult], drive: dict[str, Any]) -> A
     from matplotlib.ticker import FuncFormatter
 
     plain = FuncFormatter(lambda v, _: f"{v:g}")
+
+    def sparse(v: float, _: object) -> str:
+        # Minor ticks labelled at 2, 3 and 5 times a decade only: 0.9 beside 1 overlaps.
+        lead = v / 10 ** math.floor(math.log10(v)) if v > 0 else 0.0
+        return f"{v:g}" if round(lead) in (2, 3, 5) else ""
+
     for ax in (a, b):
         ax.set_xlabel("cycle")
         ax.grid(True, which="both", alpha=0.3)
         ax.yaxis.set_major_formatter(plain)
-        ax.yaxis.set_minor_formatter(plain)
+        ax.yaxis.set_minor_formatter(FuncFormatter(sparse))
         ax.tick_params(axis="y", which="minor", labelsize=7)
     fig.legend(loc="outside lower center", ncol=2, frameon=False, fontsize=8)
     dr = drive["drive"]
