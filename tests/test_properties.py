@@ -62,19 +62,21 @@ def test_log_metrics_equal_a_numpy_reference(n, seed):
     pose_d = np.ascontiguousarray(pose + 1e-3 * rng.normal(size=(n, 4)))
     m = _core.log_metrics(t, theta, theta_dot, theta_d, theta_dot_d, tau, pose, pose_d)
     e = (theta - theta_d + np.pi) % (2 * np.pi) - np.pi
-    np.testing.assert_allclose(m["peak_e"], np.abs(e).max(axis=0), rtol=1e-14)
+    # Wrapped angles agree to a few ulp of pi (the wrap's own rounding), not relatively.
+    wrap_tol = 8 * np.finfo(float).eps * np.pi
+    np.testing.assert_allclose(m["peak_e"], np.abs(e).max(axis=0), rtol=1e-14, atol=wrap_tol)
     np.testing.assert_allclose(m["peak_e_dot"], np.abs(theta_dot - theta_dot_d).max(axis=0))
     np.testing.assert_allclose(m["peak_tau"], np.abs(tau).max(axis=0))
     norm = np.linalg.norm(e, axis=1)
     dt = np.diff(t)
     iae = float(np.sum(dt * (norm[1:] + norm[:-1]) / 2))
     ise = float(np.sum(dt * (norm[1:] ** 2 + norm[:-1] ** 2) / 2))
-    np.testing.assert_allclose(m["iae"], iae, rtol=1e-12)
-    np.testing.assert_allclose(m["ise"], ise, rtol=1e-12)
+    np.testing.assert_allclose(m["iae"], iae, rtol=1e-12, atol=wrap_tol * t[-1])
+    np.testing.assert_allclose(m["ise"], ise, rtol=1e-12, atol=wrap_tol * t[-1])
     dpos = np.abs(pose[:, :3] - pose_d[:, :3]).max(axis=0)
     np.testing.assert_allclose(m["peak_position_error"], dpos, rtol=1e-14)
     dphi = np.abs((pose[:, 3] - pose_d[:, 3] + np.pi) % (2 * np.pi) - np.pi).max()
-    np.testing.assert_allclose(m["peak_orientation_error"], dphi, rtol=1e-12)
+    np.testing.assert_allclose(m["peak_orientation_error"], dphi, rtol=1e-12, atol=wrap_tol)
 
 
 # ---- the quintic Hermite reference ---------------------------------------------------------
