@@ -180,6 +180,31 @@ _SIMULATE_FLAGS = {
 }
 
 
+def _drive_overrides(
+    rate: float | None,
+    encoder_counts: Any,
+    velocity_estimator: Any,
+    velocity_cutoff: Any,
+    sensor_delay: Any,
+    angle_noise: Any,
+    delay: Any,
+    torque_noise: Any,
+) -> dict[str, Any]:
+    """The drive options given on the command line (None: not given, the drive's entry),
+    as keywords of simulate and stability; ``--rate 0`` is continuous time."""
+    given = {
+        "control_rate": None if rate == 0 else rate,
+        "encoder_counts": encoder_counts,
+        "velocity_estimator": velocity_estimator,
+        "velocity_cutoff": velocity_cutoff,
+        "sensor_delay": sensor_delay,
+        "angle_noise": angle_noise,
+        "delay": delay,
+        "torque_noise": torque_noise,
+    }
+    return {k: v for k, v in given.items() if v is not None or (k == "control_rate" and rate == 0)}
+
+
 def _in_flags(e: SchoenfliesError, flags: dict[str, tuple[str, str]], typed: dict[str, Any]) -> Any:
     """``e`` (about a Python keyword ``key = value``) in the words of the command line: the
     flag and the value as typed, with its unit; other errors unchanged."""
@@ -698,21 +723,16 @@ def simulate(
             cycles=cycles,
             seed=seed,
             drive=drive,
-            # Only the drive options given on the command line override the drive's entries.
-            **{
-                k: v
-                for k, v in {
-                    "control_rate": None if rate == 0 else rate,
-                    "encoder_counts": encoder_counts,
-                    "velocity_estimator": velocity_estimator,
-                    "velocity_cutoff": velocity_cutoff,
-                    "sensor_delay": sensor_delay,
-                    "angle_noise": angle_noise,
-                    "delay": delay,
-                    "torque_noise": torque_noise,
-                }.items()
-                if v is not None or (k == "control_rate" and rate == 0)
-            },
+            **_drive_overrides(
+                rate,
+                encoder_counts,
+                velocity_estimator,
+                velocity_cutoff,
+                sensor_delay,
+                angle_noise,
+                delay,
+                torque_noise,
+            ),
         )
     except SchoenfliesError as e:
         raise _in_flags(e, _SIMULATE_FLAGS, typed) from None
@@ -870,22 +890,16 @@ def stability_cmd(
             progress=progress,
             plant=plant,
             drive=drive,
-            # Only the drive options given on the command line override the drive's entries
-            # (as simulate does: the certificate is of the loop sf.stability analyses).
-            **{
-                k: v
-                for k, v in {
-                    "control_rate": None if rate == 0 else rate,
-                    "encoder_counts": encoder_counts,
-                    "velocity_estimator": velocity_estimator,
-                    "velocity_cutoff": velocity_cutoff,
-                    "sensor_delay": sensor_delay,
-                    "angle_noise": angle_noise,
-                    "delay": delay,
-                    "torque_noise": torque_noise,
-                }.items()
-                if v is not None or (k == "control_rate" and rate == 0)
-            },
+            **_drive_overrides(
+                rate,
+                encoder_counts,
+                velocity_estimator,
+                velocity_cutoff,
+                sensor_delay,
+                angle_noise,
+                delay,
+                torque_noise,
+            ),
         )
     except SchoenfliesError as e:
         raise _in_flags(e, _SIMULATE_FLAGS, typed) from None
