@@ -10,6 +10,9 @@ Prints two Markdown tables:
 2. Sampled loops, their state parts and drives: the spectral radius against the per-cycle
    decay (or growth) of a long ``sf.simulate`` (the paper's gains on the lumped model, the
    unstable PID, delays and a filter, a loop near its delay margin, the robot's drive).
+3. The default method (Anderson-accelerated start, the Jacobian kept within 0.1 natural
+   units of the orbit) against ``strict=True`` (the Jacobian at the orbit itself), beside the
+   forward differences' own error (the multipliers with a step of 1e-5 instead of 1e-4).
 """
 
 from __future__ import annotations
@@ -141,6 +144,72 @@ def simulation_table(robot: sf.Robot, cyc) -> None:
     )
 
 
+def nearest_gap(a: np.ndarray, b: np.ndarray) -> float:
+    """The largest distance from a multiplier of ``a`` to the nearest of ``b``."""
+    return float(max(np.min(np.abs(b - z)) for z in a))
+
+
+def method_table(robot: sf.Robot, cyc) -> None:
+    # The difference step is not a public option: the core's binding takes it.
+    from schoenflies import _core
+    from schoenflies.simulation import _prepare, simulate_defaults
+
+    short = sf.pick_and_place_cycle(robot=robot, cpm=600.0, length=0.05, height=0.01)
+    near = ComputedTorque(kp=130.0**2 / 4, kd=130.0, lam=0.0, model="rigid", friction="params")
+    filt = dict(velocity_estimator="filtered", velocity_cutoff=400.0, sensor_delay=1, delay=1)
+    cases = [
+        ("`ComputedTorque()`, ideal drive", cyc, ComputedTorque(), IDEAL),
+        ("`ComputedTorque()`, the prototype's `[drive]`", cyc, ComputedTorque(), {}),
+        ("the same, lumped plant", cyc, ComputedTorque(), dict(plant="lumped")),
+        ("`ComputedTorque()`, filter 400 Hz, delays 1 + 1", cyc, ComputedTorque(), IDEAL | filt),
+        (
+            "`ComputedTorque(kp=100, kd=20, lam=0)`, `[drive]` (complex pair)",
+            cyc,
+            ComputedTorque(kp=100.0, kd=20.0, lam=0.0),
+            {},
+        ),
+        (
+            "`ComputedTorque(kp=1.6e5, kd=800, lam=0)`, `[drive]`",
+            cyc,
+            ComputedTorque(kp=1.6e5, kd=800.0, lam=0.0),
+            {},
+        ),
+        (
+            "unstable PID of table 2, ideal drive",
+            cyc,
+            PIDComputedTorque(kp=1e4, kd=200.0, lam=0.0, ki=1e5),
+            IDEAL,
+        ),
+        (
+            "near the delay margin (table 2)",
+            short,
+            near,
+            IDEAL | dict(control_rate=500.0, plant_friction="params", sensor_delay=2, delay=2),
+        ),
+    ]
+    print(
+        "| loop | spectral radius (strict) | default: rho - strict | default: largest multiplier "
+        "gap | step 1e-5 vs 1e-4: largest gap | cycle runs: strict -> default |"
+    )
+    print("|---|---|---|---|---|---|")
+    defaults = {k: v for k, v in simulate_defaults().items() if k != "controller"}
+    for name, c, ctrl, opt in cases:
+        fast = sf.stability(robot, c, ctrl, **opt)
+        exact = sf.stability(robot, c, ctrl, strict=True, **opt)
+        p = _prepare(robot, c, ctrl, **(defaults | opt | dict(cycles=1)))
+        fine = _core.stability(
+            p.model, p.ctrl, *p.reference, extrapolate=0, reuse_tolerance=0.0, step=1e-5, **p.core
+        )
+        fine_mu = np.asarray(fine["multipliers_re"]) + 1j * np.asarray(fine["multipliers_im"])
+        print(
+            f"| {name} | {exact.spectral_radius:.6f} | "
+            f"{fast.spectral_radius - exact.spectral_radius:+.1e} | "
+            f"{nearest_gap(fast.multipliers, exact.multipliers):.1e} | "
+            f"{nearest_gap(fine_mu, exact.multipliers):.1e} | "
+            f"{exact.cycle_runs} -> {fast.cycle_runs} |"
+        )
+
+
 def main() -> None:
     robot = sf.Robot.prototype()
     cyc = sf.pick_and_place_cycle(robot=robot)
@@ -149,6 +218,8 @@ def main() -> None:
     perfect_model_table(robot, cyc)
     print()
     simulation_table(robot, cyc)
+    print()
+    method_table(robot, cyc)
 
 
 if __name__ == "__main__":

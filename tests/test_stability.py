@@ -236,8 +236,9 @@ def test_cli_prints_the_verdict_and_exits_by_it():
         ([], {}),
         (["--drive", "ideal"], dict(drive="ideal")),
         (["--delay", "0", "--velocity-cutoff", "300"], dict(delay=0, velocity_cutoff=300.0)),
+        (["--strict"], dict(strict=True)),
     ],
-    ids=["robot-drive", "ideal", "overrides"],
+    ids=["robot-drive", "ideal", "overrides", "strict"],
 )
 def test_cli_certifies_the_loop_sf_stability_does(robot, cycle, args, kw):
     """The command analyses sf.stability's loop with its defaults (the robot's drive) and
@@ -354,3 +355,20 @@ def test_runs_with_different_drives_differ_in_the_batch_table(robot, cycle):
     assert a["drive"] == b["drive"] == "dict"
     assert (a["drive_velocity_cutoff_Hz"], b["drive_velocity_cutoff_Hz"]) == (300.0, 600.0)
     assert a["drive_control_rate_Hz"] == robot.params["drive.control_rate"]
+
+
+def test_strict_evaluates_the_jacobian_at_the_orbit_and_agrees_with_the_default(robot, cycle):
+    # The robot's drive (20 state values): the default's accelerated start keeps one
+    # Jacobian near the orbit; strict evaluates one at the warm-up's end and one at the orbit.
+    fast = sf.stability(robot, cycle, ComputedTorque())
+    exact = sf.stability(robot, cycle, ComputedTorque(), strict=True)
+    n = len(exact.state_names)
+    assert n == 20 and exact.jacobian_at_orbit
+    assert exact.cycle_runs >= 2 * n and fast.cycle_runs <= n + 12
+    assert fast.spectral_radius == pytest.approx(exact.spectral_radius, abs=1e-5)
+    gap = max(np.min(np.abs(exact.multipliers - z)) for z in fast.multipliers)
+    assert gap <= 1e-4
+    # The same orbit (both converged to 1e-8 natural units).
+    assert np.max(np.abs((fast.orbit - exact.orbit) / exact.scales)) <= 1e-6
+    with pytest.raises(sf.ParameterError, match="strict"):
+        sf.stability(robot, cycle, ComputedTorque(), strict="yes")

@@ -231,22 +231,24 @@ def stability(
     pose_ddot: _F,
     *,
     progress: Callable[[int, int], object] | None = None,
-    warmup_cycles: int = 1,
-    max_iterations: int = 20,
-    tolerance: float = 1e-8,
-    step: float = 1e-4,
-    reuse_tolerance: float = 1e-4,
+    warmup_cycles: int | None = None,
+    extrapolate: int | None = None,
+    max_iterations: int | None = None,
+    tolerance: float | None = None,
+    step: float | None = None,
+    reuse_tolerance: float | None = None,
     **options: Unpack[_RunOptions],
 ) -> dict[str, Any]:
     """The Floquet multipliers of the periodic loop of a run (the options of
     :func:`simulate`; ``steps`` periods = one closed cycle of the reference), without the GIL:
-    built-in plants and controllers only. ``progress(cycle runs done, estimated total)`` about
-    every 50 ms; Ctrl-C checked as often. Returns ``multipliers_re``/``multipliers_im`` (n,)
-    sorted by modulus, ``spectral_radius``, ``orbit`` (n,), ``clipped``, ``names``, ``units``,
-    ``scales`` (n,), ``jacobian`` (n, n) in natural units, ``residual``, ``iterations``,
-    ``cycle_runs``, ``jacobian_at_orbit``, ``clip_mismatch``, ``noise_off``, ``saturation``
-    (4,), ``steps``,
-    ``period``, ``wall_time_s``. Raises ``PeriodicOrbitError`` when no orbit is found."""
+    built-in plants and controllers only. The analysis's own options (``warmup_cycles`` ...
+    ``reuse_tolerance``; None: the core's ``StabilityOptions::default()``).
+    ``progress(cycle runs done, estimated total)`` about every 50 ms; Ctrl-C checked as often.
+    Returns ``multipliers_re``/``multipliers_im`` (n,) sorted by modulus, ``spectral_radius``,
+    ``orbit`` (n,), ``clipped``, ``names``, ``units``, ``scales`` (n,), ``jacobian`` (n, n) in
+    natural units, ``residual``, ``iterations``, ``cycle_runs``, ``jacobian_at_orbit``,
+    ``clip_mismatch``, ``noise_off``, ``saturation`` (4,), ``steps``, ``period``,
+    ``wall_time_s``. Raises ``PeriodicOrbitError`` when no orbit is found."""
 
 def simulate_batch(
     references: list[tuple[float, float, _F, _F, _F]],

@@ -831,6 +831,13 @@ def stability_cmd(
         float | None,
         typer.Option(help="torque noise std [N m] (default the drive's; off in the certificate)"),
     ] = None,
+    strict: Annotated[
+        bool,
+        typer.Option(
+            help="the Jacobian always at the orbit itself, no accelerated start (about twice "
+            "the cycle runs; a check of the default)"
+        ),
+    ] = False,
     stroke: StrokeOpt = 305.0,
     height: HeightOpt = 25.0,
     rotation: RotationOpt = 0.0,
@@ -888,6 +895,7 @@ def stability_cmd(
             _cycle(r, cpm, stroke, height, rotation),
             ctrl,
             progress=progress,
+            strict=strict,
             plant=plant,
             drive=drive,
             **_drive_overrides(

@@ -7,7 +7,8 @@ trajectory repeated, the periodic orbit is ``x* = F(x*)`` and the multipliers ar
 eigenvalues of ``dF/dx`` at ``x*``. The loop is stable when every ``|mu| < 1``; a small
 perturbation of the orbit shrinks by the spectral radius per cycle. The core finds the orbit
 by Newton shooting and the Jacobian by finite differences of the native one-cycle map (the
-one loop of :func:`schoenflies.simulate`); noise and encoder quantisation are off.
+one loop of :func:`schoenflies.simulate`), after an Anderson-accelerated iteration that brings
+the shooting's start near the orbit; noise and encoder quantisation are off.
 ``docs/stability.md`` has the method and the checks against theory.
 """
 
@@ -53,8 +54,9 @@ class StabilityResult:
         jacobian: ``dF/dx`` (n, n) in natural units (``J_ij s_j / s_i``).
         scales: the natural units ``s_i`` (n,) [SI].
         jacobian_at_orbit: the Jacobian was evaluated at the orbit (False: kept from a
-            point within ``reuse_tolerance`` = 1e-4 natural units of it, the differences' own
-            step).
+            point within 0.1 natural units of it, where the accelerated iteration left the
+            shooting's start; the multipliers then differ from those at the orbit by less
+            than the differences' own error, see ``docs/stability.md``).
         noise_off: the options that were turned off for the certificate (``angle_noise``,
             ``encoder_counts``, ``torque_noise``): the multipliers are those of the noise-free
             loop.
@@ -155,6 +157,7 @@ def stability(
     controller: Controller | None = None,
     *,
     progress: Callable[[int, int], None] | None = None,
+    strict: bool = False,
     **simulate_options: Any,
 ) -> StabilityResult:
     """The Floquet multipliers of the periodic closed loop of :func:`schoenflies.simulate`
@@ -166,6 +169,10 @@ def stability(
             control periods (in continuous time, of sample periods).
         progress: ``progress(cycle runs done, estimated total)``, called about every 50 ms
             while the analysis runs (a progress bar).
+        strict: no accelerated iteration before the shooting, and the Jacobian always
+            evaluated at the orbit itself (about twice the cycle runs; the default's
+            multipliers agree with it within the differences' own error,
+            ``docs/stability.md``).
         **simulate_options: the keywords of :func:`schoenflies.simulate` (checked by it) but
             ``cycles`` and ``mujoco_timestep``. ``initial_offset`` offsets the start of the
             warm-up cycle. Noise and encoder quantisation are turned off for the certificate
@@ -192,6 +199,8 @@ def stability(
             )
         if key not in defaults or key == "controller":
             raise ParameterError(f"stability() got an unknown option {key!r}", key=key)
+    if not isinstance(strict, bool | np.bool_):
+        raise ParameterError(f"strict = {_checks.show(strict)} must be True or False", key="strict")
     if progress is not None and not callable(progress):
         raise ParameterError(
             f"progress = {_checks.show(progress)} must be callable", key="progress"
@@ -234,7 +243,8 @@ def stability(
             key=rate_key,
             value=1.0 / period,
         )
-    raw = _core.stability(p.model, p.ctrl, *p.reference, progress=progress, **p.core)
+    method = dict(extrapolate=0, reuse_tolerance=0.0) if strict else {}
+    raw = _core.stability(p.model, p.ctrl, *p.reference, progress=progress, **method, **p.core)
     mult = np.asarray(raw["multipliers_re"]) + 1j * np.asarray(raw["multipliers_im"])
     names = tuple(f"{n} [{u}]" for n, u in zip(raw["names"], raw["units"], strict=True))
     if progress is not None:

@@ -22,7 +22,7 @@ use crate::sim::{flat, law_error, AnyLaw, AnyPlant, RunArgs};
 
 /// The stability certificate of one periodic run (see `_core.pyi` and `schoenflies.stability`).
 #[pyfunction]
-#[pyo3(signature = (model, controller, t0, dt_ref, pose, pose_dot, pose_ddot, *, progress=None, warmup_cycles=1, max_iterations=20, tolerance=1e-8, step=1e-4, reuse_tolerance=1e-4, **options))]
+#[pyo3(signature = (model, controller, t0, dt_ref, pose, pose_dot, pose_ddot, *, progress=None, warmup_cycles=None, extrapolate=None, max_iterations=None, tolerance=None, step=None, reuse_tolerance=None, **options))]
 #[allow(clippy::too_many_arguments)]
 pub fn stability<'py>(
     py: Python<'py>,
@@ -34,11 +34,12 @@ pub fn stability<'py>(
     pose_dot: PyReadonlyArray2<'py, f64>,
     pose_ddot: PyReadonlyArray2<'py, f64>,
     progress: Option<Bound<'py, PyAny>>,
-    warmup_cycles: usize,
-    max_iterations: usize,
-    tolerance: f64,
-    step: f64,
-    reuse_tolerance: f64,
+    warmup_cycles: Option<usize>,
+    extrapolate: Option<usize>,
+    max_iterations: Option<usize>,
+    tolerance: Option<f64>,
+    step: Option<f64>,
+    reuse_tolerance: Option<f64>,
     options: Option<Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let m = model.inner;
@@ -64,27 +65,31 @@ pub fn stability<'py>(
     let built = law
         .build()
         .map_err(|e| law_error(e, &law.name, &law.gains))?;
-    // The state's size, for the progress bar's total (about 2 n + 3 cycle runs).
+    // The options not given: the core's defaults.
+    let d = StabilityOptions::default();
+    let opts = StabilityOptions {
+        warmup_cycles: warmup_cycles.unwrap_or(d.warmup_cycles),
+        extrapolate: extrapolate.unwrap_or(d.extrapolate),
+        max_iterations: max_iterations.unwrap_or(d.max_iterations),
+        tolerance: tolerance.unwrap_or(d.tolerance),
+        step: step.unwrap_or(d.step),
+        reuse_tolerance: reuse_tolerance.unwrap_or(d.reuse_tolerance),
+    };
+    // The state's size, for the progress bar's total (usually the warm-up, 3 cycles of the
+    // Anderson step, n + 1 for the Jacobian and 2 Newton steps).
     let n = StateLayout::of(
         &built,
         &Sensor::new(cfg.sensor, cfg.period, cfg.seed),
         &Actuator::new(cfg.actuator, cfg.seed),
     )
     .len();
-    let total = warmup_cycles + 2 * n + 2;
+    let total = opts.warmup_cycles + opts.extrapolate.min(4) + n + 3;
     let (p, pd, pdd) = (
         flat(&pose, "pose")?,
         flat(&pose_dot, "pose_dot")?,
         flat(&pose_ddot, "pose_ddot")?,
     );
     let reference = CartesianReference::new(t0, dt_ref, &p, &pd, &pdd).map_err(to_pyerr)?;
-    let opts = StabilityOptions {
-        warmup_cycles,
-        max_iterations,
-        tolerance,
-        step,
-        reuse_tolerance,
-    };
     let (cancel, done) = (AtomicBool::new(false), AtomicUsize::new(0));
     let mut stop: Option<PyErr> = None;
     let wall = std::time::Instant::now();

@@ -414,6 +414,70 @@ fn a_perfect_model_in_continuous_time_has_the_multipliers_exp_p_d() {
     }
 }
 
+/// The multiplier of `b` nearest to `mu`, and the distance.
+fn nearest(mu: &nalgebra::Complex<f64>, b: &[nalgebra::Complex<f64>]) -> f64 {
+    b.iter()
+        .map(|z| (z - mu).norm())
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn the_accelerated_start_keeps_the_multipliers_and_saves_a_jacobian() {
+    // The default (Anderson-accelerated iteration before the shooting, the Jacobian kept
+    // when the orbit is within 0.1 natural units of where it was evaluated) against the plain
+    // method (no acceleration, the Jacobian always evaluated at the orbit itself): the same
+    // multipliers within 1e-4 (the forward differences' own error is about that: a step of
+    // 1e-5 instead of 1e-4 moves them by up to 2.7e-4 on these loops), one Jacobian instead
+    // of two. A loop with the paper's slow pole (a real dominant multiplier, the warm-up's end
+    // far from the orbit), one with a complex dominant pair, both on a drive with a velocity
+    // filter and delays (20 and more state values).
+    let m = model();
+    let n = (D * EXACT_RATE).round() as usize;
+    let one = grid_at(&m, 1, EXACT_RATE);
+    let r1 = CartesianReference::new(0.0, 1.0 / EXACT_RATE, &one[0], &one[1], &one[2]).unwrap();
+    let plant = TaskSpacePlant::rigid(&m);
+    let mut cfg = stateful(n);
+    cfg.sensor.delay = 0;
+    let (cancel, progress) = (AtomicBool::new(false), AtomicUsize::new(0));
+    let plain = StabilityOptions {
+        extrapolate: 0,
+        reuse_tolerance: 0.0,
+        ..StabilityOptions::default()
+    };
+    for gains in [
+        [("kp", 955.0), ("kd", 1000.0), ("lam", 0.5)],
+        [("kp", 100.0), ("kd", 20.0), ("lam", 0.0)],
+    ] {
+        let law = spec(&m, "computed_torque", &gains, false);
+        let run = |o: &StabilityOptions| {
+            stability(&m, &plant, &law, &r1, &cfg, o, &cancel, &progress).unwrap()
+        };
+        let (fast, slow) = (run(&StabilityOptions::default()), run(&plain));
+        let k = fast.names.len();
+        assert!(k >= 20, "{k} state values");
+        assert!(
+            (fast.spectral_radius - slow.spectral_radius).abs() <= 1e-5,
+            "{gains:?}: rho {} vs {} at the orbit",
+            fast.spectral_radius,
+            slow.spectral_radius
+        );
+        assert!(slow.spectral_radius > 0.5, "{}", slow.spectral_radius);
+        for mu in &fast.multipliers {
+            let d = nearest(mu, &slow.multipliers);
+            assert!(d <= 1e-4, "{gains:?}: {mu} is {d} from the plain method's");
+        }
+        // Plain: a Jacobian at the warm-up's end and one at the orbit (2 k runs and more);
+        // accelerated: one, plus a few runs of the iteration and the shooting.
+        assert!(slow.cycle_runs >= 2 * k, "{}", slow.cycle_runs);
+        assert!(
+            fast.cycle_runs <= k + 12,
+            "{gains:?}: {} cycle runs for {k} state values",
+            fast.cycle_runs
+        );
+        assert!(fast.residual <= 1e-8 && slow.residual <= 1e-8);
+    }
+}
+
 #[test]
 fn bad_input_is_named() {
     let m = model();

@@ -12,17 +12,27 @@
 //!
 //! Method:
 //! 1. `warmup_cycles` cycles of the loop from the reference (as [`crate::sim::simulate`]
-//!    starts), then Newton shooting `x <- x - (J - I)^-1 (F(x) - x)`: it finds unstable
-//!    orbits too (plain iteration cannot). The Jacobian is kept while the residual shrinks
-//!    tenfold per step (a chord method: one cycle run per step), else evaluated afresh.
-//! 2. `J = dF/dx` by forward differences, one cycle run per state component plus one at `x`,
-//!    on the rayon pool, in natural units `s_i` of the components (1 mm, 1 mrad, 10 mm/s,
-//!    10 mrad/s, 1e-4 rad s, 0.1 N m): `J_nat = S^-1 J S`, the same eigenvalues. The step is
-//!    `step * s_j`. Angle differences are wrapped.
-//! 3. The Jacobian in hand is kept for the multipliers when the orbit lies within
-//!    `reuse_tolerance` (default: the difference step) of where it was evaluated; else it is
-//!    evaluated once more at the orbit.
-//! 4. The multipliers: the eigenvalues of `J_nat` (nalgebra's real Schur form), sorted by
+//!    starts), then up to `extrapolate` cycles of the fixed-point iteration `x <- F(x)`
+//!    accelerated by Anderson's method of depth 2 (Walker and Ni, SIAM J. Numer. Anal. 49,
+//!    2011), which is exact for a deviation in one real mode or one complex pair: the slow
+//!    modes that leave the warm-up's end far from the orbit (tens of natural units for the
+//!    paper's gains). It stops once the residual is below `reuse_tolerance / 10`.
+//! 2. Newton shooting from the best point found, `x <- x - (J - I)^-1 (F(x) - x)`: it finds
+//!    unstable orbits too (plain iteration cannot). The Jacobian is kept while the residual
+//!    shrinks tenfold per step (a chord method: one cycle run per step), else evaluated
+//!    afresh.
+//! 3. `J = dF/dx` by forward differences, one cycle run per state component (plus one at `x`
+//!    unless known), on the rayon pool, in natural units `s_i` of the components (1 mm,
+//!    1 mrad, 10 mm/s, 10 mrad/s, 1e-4 rad s, 0.1 N m): `J_nat = S^-1 J S`, the same
+//!    eigenvalues. The step is `step * s_j`. Angle differences are wrapped. The joint
+//!    reference at the samples is tabulated once for all runs (bit for bit what each would
+//!    compute).
+//! 4. The Jacobian in hand is kept for the multipliers when the orbit lies within
+//!    `reuse_tolerance` (default 0.1 natural units) of where it was evaluated; else it is
+//!    evaluated once more at the orbit. Measured on eight loops (`docs/stability.md`), the
+//!    kept Jacobian's multipliers are within 2e-5 of those at the orbit, below the
+//!    differences' own error (a step of 1e-5 instead of 1e-4 moves them by up to 3e-4).
+//! 5. The multipliers: the eigenvalues of `J_nat` (nalgebra's real Schur form), sorted by
 //!    modulus, largest first.
 //!
 //! Noise is off: angle and torque noise are set to zero and the encoder quantisation is
@@ -41,9 +51,13 @@ use crate::error::{Error, Result};
 use crate::kinematics::Model;
 use crate::params::N_LIMBS;
 use crate::sim::{
-    simulate_cycle, Actuator, CartesianReference, LawSpec, LoopState, Plant, Sensor, SimConfig,
-    SimSummary, Start, StateName,
+    simulate_cycle_with, Actuator, CartesianReference, JointTable, LawSpec, LoopState, Plant,
+    Sensor, SimConfig, SimSummary, Start, StateName,
 };
+
+/// Most samples of the joint reference the analysis tabulates once for all its runs (160
+/// bytes each: 42 MB); a longer cycle computes the reference in every run, as `simulate` does.
+const MAX_TABLE: usize = 1 << 18;
 
 /// Most values of the loop state the analysis takes (see [`stability`]): the Jacobian is
 /// `n x n`, costs `n + 1` cycle runs and its eigenvalues `O(n^3)` operations; 512 values
@@ -56,6 +70,9 @@ pub const MAX_STATE: usize = 512;
 pub struct StabilityOptions {
     /// Cycles run from the reference before the shooting starts (>= 1).
     pub warmup_cycles: usize,
+    /// Most cycle runs of Anderson-accelerated iteration after the warm-up (see the module
+    /// docs): they put the point where the Jacobian is evaluated near the orbit (0: none).
+    pub extrapolate: usize,
     /// Most shooting steps (>= 1).
     pub max_iterations: usize,
     /// Convergence: `max_i |F(x) - x|_i / s_i` below this (natural units, > 0).
@@ -64,8 +81,8 @@ pub struct StabilityOptions {
     pub step: f64,
     /// Keep the Jacobian in hand for the multipliers when the orbit lies within this distance
     /// (natural units, max norm) of where it was evaluated (>= 0; 0: always at the orbit).
-    /// The default, the difference step, costs no accuracy: the differences' own error is
-    /// of that order.
+    /// The default, 0.1, moves the multipliers by less than the differences' own error (see
+    /// the module docs).
     pub reuse_tolerance: f64,
 }
 
@@ -73,10 +90,11 @@ impl Default for StabilityOptions {
     fn default() -> Self {
         StabilityOptions {
             warmup_cycles: 1,
+            extrapolate: 8,
             max_iterations: 20,
             tolerance: 1e-8,
             step: 1e-4,
-            reuse_tolerance: 1e-4,
+            reuse_tolerance: 0.1,
         }
     }
 }
@@ -219,6 +237,13 @@ where
             "warmup_cycles and max_iterations must be >= 1",
         ));
     }
+    if o.extrapolate > 1000 {
+        return Err(bad(
+            "stability",
+            o.extrapolate as f64,
+            "extrapolate (cycle runs of the accelerated iteration) must be <= 1000",
+        ));
+    }
     if !(o.tolerance > 0.0 && o.step > 0.0 && o.reuse_tolerance >= 0.0) {
         return Err(bad(
             "stability",
@@ -262,6 +287,10 @@ where
     let n = names.len();
     let scales: Vec<f64> = names.iter().map(|s| natural_scale(s.unit)).collect();
 
+    // The joint reference at the samples, once for all runs (bit for bit what each run would
+    // compute itself).
+    let table = (cfg.steps < MAX_TABLE)
+        .then(|| JointTable::new(model, reference, cfg.period, cfg.steps + 1));
     let runs = AtomicUsize::new(0);
     // The Newton steps done so far (for the error of a run that diverges).
     let steps_done = AtomicUsize::new(0);
@@ -279,7 +308,16 @@ where
                 Ok(())
             }
         };
-        let out = simulate_cycle(model, &mut p, &mut l, reference, &cfg, start, &mut monitor);
+        let out = simulate_cycle_with(
+            model,
+            &mut p,
+            &mut l,
+            reference,
+            table.as_ref(),
+            &cfg,
+            start,
+            &mut monitor,
+        );
         runs.fetch_add(1, Ordering::Relaxed);
         progress.fetch_add(1, Ordering::Relaxed);
         out.map_err(|e| match e {
@@ -350,11 +388,78 @@ where
     for _ in 1..o.warmup_cycles {
         x = run(Start::State(&x))?.0;
     }
+    // 1b. Anderson acceleration of the fixed-point iteration x <- F(x) (depth 2; Walker and
+    // Ni, SIAM J. Numer. Anal. 49, 2011): with g_k = F(x_k) - x_k in natural units, the next
+    // point is x_k + g_k - (dX + dG) gamma, gamma the least-squares solution of
+    // dG gamma = g_k over the last two differences dX, dG of the points and residuals. It is
+    // exact for a deviation from the orbit in one real mode or one complex pair, the slow
+    // modes of a loop that settles in tens of cycles, which leave the warm-up's end far from
+    // the orbit. It stops when the residual is below reuse_tolerance / 10 (the orbit is then
+    // about that close: the Jacobian evaluated there is kept), after `extrapolate` runs, or
+    // when two runs in a row do not improve on the best point; the shooting starts at the
+    // best point found, whose F is known.
+    let mut fx_known: Option<(LoopState, SimSummary)> = None;
+    if o.extrapolate > 0 {
+        let f0 = run(Start::State(&x))?;
+        let g0 = diff(&f0.0, &x);
+        // Points (natural units, relative to x1) and their residuals.
+        let x1 = x.clone();
+        let at_point = |y: &DVector<f64>| {
+            let mut s = x1.clone();
+            for i in 0..n {
+                s.x[i] += y[i] * scales[i];
+            }
+            s
+        };
+        let mut ys = vec![DVector::<f64>::zeros(n)];
+        let mut gs = vec![g0];
+        let mut best = (0usize, gs[0].amax(), f0);
+        let mut worse = 0;
+        let stop_at = (o.reuse_tolerance / 10.0).max(o.tolerance);
+        for _ in 0..o.extrapolate {
+            if best.1 <= stop_at || worse >= 2 {
+                break;
+            }
+            let k = ys.len() - 1;
+            let depth = k.min(2);
+            let mut y = &ys[k] + &gs[k];
+            if depth > 0 {
+                let dg = DMatrix::from_fn(n, depth, |i, j| gs[k - j][i] - gs[k - j - 1][i]);
+                let dy = DMatrix::from_fn(n, depth, |i, j| ys[k - j][i] - ys[k - j - 1][i]);
+                if let Ok(gamma) = dg.clone().svd(true, true).solve(&gs[k], 1e-12) {
+                    if gamma.iter().all(|v| v.is_finite()) {
+                        y -= (dy + dg) * gamma;
+                    }
+                }
+            }
+            let xy = at_point(&y);
+            let fy = match run(Start::State(&xy)) {
+                Ok(f) => f,
+                // A step too far (the run diverged): stop here.
+                Err(Error::NoPeriodicOrbit { .. }) => break,
+                Err(e) => return Err(e),
+            };
+            let g = diff(&fy.0, &xy);
+            let r = g.amax();
+            ys.push(y);
+            gs.push(g);
+            if r < best.1 {
+                best = (ys.len() - 1, r, fy);
+                worse = 0;
+            } else {
+                worse += 1;
+            }
+        }
+        if best.0 > 0 {
+            x = at_point(&ys[best.0]);
+        }
+        fx_known = Some(best.2);
+    }
     // 2. Shooting: Newton steps with the Jacobian kept while it contracts well (a chord
     // method: one cycle run per step), evaluated afresh when the residual shrinks by less
     // than 10x per step.
     let ident = DMatrix::<f64>::identity(n, n);
-    let (mut fx, mut jac) = jacobian(&x, None)?;
+    let (mut fx, mut jac) = jacobian(&x, fx_known.as_ref())?;
     // Where the Jacobian was evaluated.
     let mut at = x.clone();
     let mut lu = (&jac - &ident).lu();

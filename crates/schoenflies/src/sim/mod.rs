@@ -45,7 +45,7 @@ pub use actuator::{Actuator, ActuatorConfig};
 pub use batch::{simulate_batch, BatchOptions, BatchRun, LawSpec, OwnedLog, RunOutput, RunSpec};
 pub use metrics::{LogView, Metrics};
 
-use batch::JointTable;
+pub(crate) use batch::JointTable;
 pub use noise::Gaussian;
 pub use plant::{Plant, PlantState, StagePoint, TaskSpacePlant};
 pub use reference::CartesianReference;
@@ -411,7 +411,28 @@ where
     P: Plant + ?Sized,
     L: ControlLaw + ?Sized,
 {
-    let table = prepare(model, law, reference, None, config)?;
+    simulate_cycle_with(model, plant, law, reference, None, config, start, monitor)
+}
+
+/// [`simulate_cycle`] with the joint reference at the samples taken from `joints` (as
+/// [`simulate_with`]: bit for bit the results without it; the stability analysis builds the
+/// table once for its many runs of one cycle).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn simulate_cycle_with<P, L>(
+    model: &Model,
+    plant: &mut P,
+    law: &mut L,
+    reference: &CartesianReference<'_>,
+    joints: Option<&JointTable>,
+    config: &SimConfig,
+    start: Start<'_>,
+    monitor: &mut dyn FnMut(usize, f64) -> Result<()>,
+) -> Result<(LoopState, SimSummary)>
+where
+    P: Plant + ?Sized,
+    L: ControlLaw + ?Sized,
+{
+    let table = prepare(model, law, reference, joints, config)?;
     let mut sensor = Sensor::new(config.sensor, config.period, config.seed);
     let mut actuator = Actuator::new(config.actuator, config.seed);
     law.reset();
