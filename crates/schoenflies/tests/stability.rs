@@ -535,6 +535,36 @@ fn bad_input_is_named() {
         }
         other => panic!("{other}"),
     }
+    // The analysis's own options out of range, before any run.
+    for bad in [
+        StabilityOptions {
+            warmup_cycles: 0,
+            ..o
+        },
+        StabilityOptions {
+            extrapolate: 1001,
+            ..o
+        },
+        StabilityOptions {
+            reuse_tolerance: f64::NAN,
+            ..o
+        },
+        StabilityOptions { step: 0.0, ..o },
+    ] {
+        let before = progress.load(std::sync::atomic::Ordering::Relaxed);
+        let e = stability(&m, &plant, &law, &r, &cfg, &bad, &cancel, &progress).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                Error::Parameter {
+                    key: "stability",
+                    ..
+                }
+            ),
+            "{bad:?}: {e}"
+        );
+        assert_eq!(progress.load(std::sync::atomic::Ordering::Relaxed), before);
+    }
     // Cancelled: stops with the interrupt key.
     let cancelled = AtomicBool::new(true);
     let e = stability(&m, &plant, &law, &r, &cfg, &o, &cancelled, &progress).unwrap_err();
