@@ -104,10 +104,15 @@ def test_replace_derives_a_validated_copy(robot):
     r2 = robot.replace(payload=0.5)
     assert r2.params["inertia.payload"] == 0.5
     assert robot.params["inertia.payload"] == 1.0
-    with pytest.raises(sf.ParameterError, match="unknown parameter `nope`"):
+    with pytest.raises(
+        sf.ParameterError,
+        match=r"parameter `nope` is not a key of any section \(docs/parameters\.md",
+    ):
         robot.replace(nope=1.0)
     # A leaf in mm without its section still gets the SI key to write.
-    with pytest.raises(sf.ParameterError, match=r"write `b = \.\.\.` in m \(`geometry\.b`"):
+    with pytest.raises(
+        sf.ParameterError, match=r"write `geometry\.b` in m \(the value in mm / 1000\)"
+    ):
         robot.replace(b_mm=300.0)
     with pytest.raises(sf.ParameterError, match=r"inertia\.payload") as ei:
         robot.replace(payload=-1.0)
@@ -183,11 +188,11 @@ def _toml(v) -> str:
             "positive",
         ),
         (lambda d: d["geometry"].update(working_mode="-+-"), "geometry.working_mode", "four"),
-        (lambda d: d["geometry"].update(bee=1.0), "geometry.bee", "unknown key"),
+        (lambda d: d["geometry"].update(bee=1.0), "geometry.bee", "is not a key of [geometry]"),
         (lambda d: d["geometry"].update(bb=1.0), "geometry.bb", "did you mean `geometry.b`"),
         (lambda d: d["geometry"].update(h=0.05), "geometry.h", "renamed to `platform.lead`"),
         (lambda d: d["limb"][0].update(upper=True), "limb.upper", 'platform = "slider"'),
-        (lambda d: d["geometry"].update(l_mm=600.0), "geometry.l_mm", "write `l = ...` in m"),
+        (lambda d: d["geometry"].update(l_mm=600.0), "geometry.l_mm", "write `geometry.l` in m"),
         (
             lambda d: d["geometry"].update(l=600.0),
             "geometry.l",
@@ -199,7 +204,7 @@ def _toml(v) -> str:
         (lambda d: d["platform"].update(axis=[0.0, 1.0, 1.0]), "platform.axis", "unit vector"),
         (lambda d: d["platform"].update(phi_max=-1.0), "platform.phi_max", "must not be negative"),
         (lambda d: d.pop("friction"), "friction", "missing section"),
-        (lambda d: d.update(extra={"a": 1}), "extra", "unknown section"),
+        (lambda d: d.update(extra={"a": 1}), "extra", "[extra] is not a section of a robot file"),
         (lambda d: d["limb"].pop(), "limb", "expected 4 [[limb]]"),
         (lambda d: d["limb"][2].update(tilt="45deg"), "limb[3].tilt", "must be a number"),
         (lambda d: d["limb"][1].update(base=[0.1, 0.2]), "limb[2].base", "point"),
@@ -231,6 +236,45 @@ def test_bad_robot_files_name_the_key(robot, tmp_path, edit, key, text):
     assert text in msg, msg
     assert ei.value.key == key, (ei.value.key, msg)
     assert isinstance(ei.value, ValueError)
+
+
+def test_unknown_key_is_said_once_with_the_nearest_key_or_the_sections_keys(tmp_path):
+    """A misspelt key of a robot file: one plain sentence, through the command line too (it
+    said "unknown key ...: is not a known key ... (known: ...)", twice over)."""
+    import subprocess
+    import sys
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[geometry]\nlink_lenght = 0.3\n")
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "from schoenflies.cli import main; main()",
+            "params",
+            "show",
+            "--robot",
+            str(bad),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr == (
+        f"error: {bad}: `geometry.link_lenght` is not a key of [geometry] "
+        "(its keys: b, l, r, working_mode)\n"
+    )
+    doc = sf.Robot.prototype().to_dict()
+    doc["inertia"]["paylod"] = doc["inertia"].pop("payload")
+    with pytest.raises(sf.ParameterError) as ei:
+        sf.Robot.from_toml(_write(tmp_path, doc))
+    msg = str(ei.value)
+    assert msg.endswith(
+        "`inertia.paylod` is not a key of [inertia]; did you mean `inertia.payload`?"
+    )
+    for m in (msg, proc.stderr):
+        m = m.split(".toml: ", 1)[1]  # the words after the file's path
+        assert "unknown" not in m and "known" not in m and m.count("not a key") == 1, m
 
 
 def test_unreadable_and_invalid_toml(tmp_path):

@@ -160,7 +160,10 @@ def test_robot_pickles_as_its_parameters(robot):
         ([], "the sweep is empty"),
         ({"inertia.payload": []}, "`inertia.payload` has no values"),
         ([{"cpm": [60.0]}, {}], r"spec\[1\] has no keys"),
-        ({"inertia.paylod": [1.0]}, "`inertia.paylod` is not a parameter .*`inertia.payload`"),
+        (
+            {"inertia.paylod": [1.0]},
+            r"`inertia.paylod` is not a parameter; did you mean `inertia\.payload`\?$",
+        ),
         ({"payload_kg": [1.0]}, "`payload_kg` is not a parameter"),
         ({"controller.kx": [1.0]}, "ComputedTorque has no field `kx`"),
         ({"limb.tilt": [[0.0, 0.0, 0.0, "a"]]}, r"`limb.tilt` value 0 .* must be a number"),

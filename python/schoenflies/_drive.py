@@ -101,7 +101,7 @@ def resolve(
             if not isinstance(leaf, str) or leaf.removeprefix("drive.") not in _ROWS:
                 hint = _core.unknown_key_hint(f"drive.{str(leaf).removeprefix('drive.')}")
                 raise ParameterError(
-                    f"drive key `{leaf}` {hint} (the keys of [drive]: {', '.join(_ROWS)})",
+                    f"drive key `{leaf}` {hint}",
                     key=f"drive.{leaf}",
                 )
             base[leaf.removeprefix("drive.")] = value

@@ -121,15 +121,11 @@ _BY_NAME = {k.name: k for k in SCHEMA}
 _TABLES = tuple(s for s in SECTIONS if s != "limb")
 
 
-def _unknown(name: str, where: str, known: list[str]) -> ParameterError:
-    """The error for a key the schema does not know, with what to write instead (the core's
-    wording, ``schema::unknown_key_hint``: renamed keys, ``*_mm`` keys, the nearest key)."""
-    hint = _core.unknown_key_hint(name)
-    if name in RENAMED:
-        return ParameterError(f"{where}: `{name}` {hint}", key=name, value=None)
-    return ParameterError(
-        f"{where}: unknown key `{name}`: {hint} (known: {', '.join(sorted(known))})", key=name
-    )
+def _unknown(name: str, where: str) -> ParameterError:
+    """The error for a key the schema does not know, with what to write instead, said once
+    (the core's wording, ``schema::unknown_key_hint``: renamed keys, ``*_mm`` keys, the
+    nearest key of the section when one is close, else the section's keys)."""
+    return ParameterError(f"{where}: `{name}` {_core.unknown_key_hint(name)}", key=name)
 
 
 def _number(value: Any, where: str, key: Key) -> float:
@@ -194,11 +190,17 @@ def nested_to_flat(doc: Mapping[str, Any], source: str = "robot") -> dict[str, A
     flat: dict[str, Any] = {}
     for name in doc:
         if name not in SECTIONS:
+            if not isinstance(doc[name], Mapping | list):
+                # A key above every section (`b = 0.3` before `[geometry]`): the core's hint.
+                raise _unknown(str(name), source)
             close = difflib.get_close_matches(name, SECTIONS, n=1)
-            hint = f"; did you mean [{close[0]}]?" if close else ""
+            hint = (
+                f"; did you mean [{close[0]}]?"
+                if close
+                else f" (its sections: {', '.join(SECTIONS)})"
+            )
             raise ParameterError(
-                f"{source}: unknown section or key `{name}`{hint} (known: {', '.join(SECTIONS)})",
-                key=name,
+                f"{source}: [{name}] is not a section of a robot file{hint}", key=name
             )
     for section in _TABLES:
         table = doc.get(section)
@@ -208,10 +210,9 @@ def nested_to_flat(doc: Mapping[str, Any], source: str = "robot") -> dict[str, A
         if not isinstance(table, Mapping):
             raise ParameterError(f"{source}: missing section [{section}]", key=section)
         keys = [k for k in SCHEMA if k.section == section]
-        known = [k.name for k in keys]
         for leaf in table:
             if f"{section}.{leaf}" not in _BY_NAME:
-                raise _unknown(f"{section}.{leaf}", source, known)
+                raise _unknown(f"{section}.{leaf}", source)
         for k in keys:
             if k.leaf not in table:
                 raise ParameterError(f"{source}: missing key `{k.name}` [{k.unit}]", key=k.name)
@@ -223,7 +224,6 @@ def nested_to_flat(doc: Mapping[str, Any], source: str = "robot") -> dict[str, A
             f"{source}: expected 4 [[limb]] tables, got {got}", key="limb", value=got
         )
     limb_keys = [k for k in SCHEMA if k.section == "limb"]
-    known = [k.name for k in limb_keys]
     for k in limb_keys:
         flat[k.name] = []
     for i, table in enumerate(limbs):
@@ -235,7 +235,7 @@ def nested_to_flat(doc: Mapping[str, Any], source: str = "robot") -> dict[str, A
             )
         for leaf in table:
             if f"limb.{leaf}" not in _BY_NAME:
-                err = _unknown(f"limb.{leaf}", f"{source}, limb {i + 1}", known)
+                err = _unknown(f"limb.{leaf}", f"{source}, limb {i + 1}")
                 err.limb = i + 1
                 raise err
         for k in limb_keys:
@@ -261,10 +261,9 @@ def check_flat(flat: Mapping[str, Any], source: str = "Robot(params)") -> dict[s
             f"{source}: parameters are a dict of dotted keys, got {type(flat).__name__}",
             key="params",
         )
-    known = [k.name for k in SCHEMA]
     for name in flat:
         if not isinstance(name, str) or name not in _BY_NAME:
-            raise _unknown(str(name), source, known)
+            raise _unknown(str(name), source)
     out: dict[str, Any] = {}
     flat = dict(flat)
     for stand_in in OPTIONAL_SECTIONS.values():
@@ -379,10 +378,7 @@ def resolve_key(name: str) -> str:
         raise ParameterError(
             f"parameter name `{name}` is ambiguous: use one of {', '.join(hits)}", key=name
         )
-    hint = _core.unknown_key_hint(name)
-    if name in RENAMED:
-        raise ParameterError(f"parameter `{name}` {hint}", key=name)
-    raise ParameterError(f"unknown parameter `{name}`: {hint}", key=name)
+    raise ParameterError(f"parameter `{name}` {_core.unknown_key_hint(name)}", key=name)
 
 
 if __name__ == "__main__":  # pragma: no cover - `python -m schoenflies.params`

@@ -217,9 +217,12 @@ def _kind(key: str, controller: Controller) -> str:
         )
     known = [*_ROBOT_KEYS, *SIMULATE_KEYS, "cpm", *(f"trajectory.{k}" for k in TRAJECTORY_KEYS)]
     close = difflib.get_close_matches(key, known, n=1, cutoff=0.75)
-    hint = f" (did you mean `{close[0]}`?)" if close else ""
+    if close:
+        raise ParameterError(
+            f"spec key `{key}` is not a parameter; did you mean `{close[0]}`?", key=key
+        )
     raise ParameterError(
-        f"spec key `{key}` is not a parameter{hint}: use a robot-file key (e.g. inertia.payload, "
+        f"spec key `{key}` is not a parameter: use a robot-file key (e.g. inertia.payload, "
         f"geometry.b; docs/parameters.md), controller.<field>, cpm, trajectory.<argument> "
         f"({', '.join(TRAJECTORY_KEYS)}) or a simulate option ({', '.join(SIMULATE_KEYS)})",
         key=key,

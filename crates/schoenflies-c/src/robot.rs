@@ -43,9 +43,7 @@ fn only_schema_keys(t: &Table<'_>, section: &'static str) -> CResult<()> {
             continue;
         }
         let dotted = format!("{section}.{key}");
-        let hint = schema::unknown_key_hint(&dotted);
-        let known: Vec<&str> = rows(section).map(|s| s.leaf()).collect();
-        return Err(t.key_error(key, format!("{hint} (known: {})", known.join(", "))));
+        return Err(t.key_error(key, schema::unknown_key_hint(&dotted)));
     }
     Ok(())
 }

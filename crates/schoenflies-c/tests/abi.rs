@@ -155,12 +155,12 @@ fn bad_robot_files_name_the_key() {
     case(
         &PROTOTYPE_TOML.replace("payload = 1.0", "payload_mass = 1.0"),
         SfStatus::SfErrParameter,
-        &["`inertia.payload_mass` is not a known key"],
+        &["`inertia.payload_mass` is not a key of [inertia] (its keys: "],
     );
     case(
         &PROTOTYPE_TOML.replace("payload = 1.0", "paylod = 1.0"),
         SfStatus::SfErrParameter,
-        &["`inertia.paylod` is not a known key; did you mean `inertia.payload`?"],
+        &["`inertia.paylod` is not a key of [inertia]; did you mean `inertia.payload`?"],
     );
     case(
         &PROTOTYPE_TOML.replace("coulomb = [0.2, 0.2, 0.2, 0.2]", "coulomb = [0.2, 0.2]"),

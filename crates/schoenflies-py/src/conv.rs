@@ -97,10 +97,7 @@ pub fn params_from_dict(d: &Bound<'_, PyDict>) -> PyResult<RobotParams> {
     for (k, _) in d.iter() {
         let k: String = k.extract()?;
         if schema::spec(&k).is_none() {
-            let msg = match schema::renamed(&k) {
-                Some(_) => format!("parameter `{k}` {}", schema::unknown_key_hint(&k)),
-                None => format!("unknown parameter `{k}`: {}", schema::unknown_key_hint(&k)),
-            };
+            let msg = format!("parameter `{k}` {}", schema::unknown_key_hint(&k));
             return Err(parameter_error(&k, msg));
         }
     }

@@ -704,31 +704,45 @@ fn edit_distance(a: &str, b: &str) -> usize {
     prev[b.len()]
 }
 
-/// What to write instead of `key` (`section.leaf`; the keys of `[[limb]]` tables as
-/// `limb.leaf`), a key the schema does not know: its replacement if it was renamed
-/// ([`RENAMED`]), the SI key for a `*_mm` key, or the nearest key of its section. Every loader
-/// (the Python package, the bindings, the C ABI) words its unknown-key errors with it.
+/// What is wrong with `key` (`section.leaf`; the keys of `[[limb]]` tables as `limb.leaf`), a
+/// key the schema does not know, and what to write instead, as the words that follow the
+/// backticked key in a message (`` `inertia.paylod` is not a key of [inertia]; did you mean
+/// `inertia.payload`? ``): its replacement if it was renamed ([`RENAMED`]), the SI key for a
+/// `*_mm` key, the nearest key of its section when one is close, otherwise the section's keys.
+/// Every loader (the Python package, the bindings, the C ABI) words its unknown-key errors
+/// with it, once: callers write `` `{key}` {hint} `` and add no list of their own.
 pub fn unknown_key_hint(key: &str) -> String {
     if let Some((new, how)) = renamed(key) {
         return format!("was renamed to `{new}`: {how}");
     }
     let (section, leaf) = key.split_once('.').unwrap_or(("", key));
-    if let Some(s) = leaf.strip_suffix("_mm").and_then(|stem| {
-        SCHEMA
-            .iter()
-            // Without a section (`robot.replace(b_mm=...)`), the leaf of any section.
-            .find(|s| (section.is_empty() || s.section() == section) && s.leaf() == stem)
-    }) {
-        return format!(
-            "robot files are SI: write `{} = ...` in {} (`{}`, the value in mm / 1000) instead",
-            s.leaf(),
-            s.unit,
-            s.key
-        );
-    }
-    let nearest = SCHEMA
+    let rows: Vec<&Spec> = SCHEMA
         .iter()
         .filter(|s| section.is_empty() || s.section() == section)
+        .collect();
+    let place = match section {
+        "" => "any section".to_string(),
+        "limb" => "[[limb]]".to_string(),
+        s => format!("[{s}]"),
+    };
+    if rows.is_empty() {
+        return format!(
+            "is not a key: a robot file has no section [{section}] (its sections: {})",
+            SECTIONS.join(", ")
+        );
+    }
+    if let Some(s) = leaf
+        .strip_suffix("_mm")
+        .and_then(|stem| rows.iter().find(|s| s.leaf() == stem))
+    {
+        // Without a section (`robot.replace(b_mm=...)`), the leaf of any section.
+        return format!(
+            "is not a key: robot files are SI, write `{}` in {} (the value in mm / 1000)",
+            s.key, s.unit
+        );
+    }
+    let nearest = rows
+        .iter()
         .map(|s| {
             // Without a section, a leaf name (`payload`) or a dotted key may be meant.
             let d = edit_distance(s.leaf(), leaf);
@@ -742,9 +756,15 @@ pub fn unknown_key_hint(key: &str) -> String {
         .min_by_key(|(d, _)| *d);
     match nearest {
         Some((d, s)) if d <= (leaf.len() / 4).max(2) => {
-            format!("is not a known key; did you mean `{}`?", s.key)
+            format!("is not a key of {place}; did you mean `{}`?", s.key)
         }
-        _ => "is not a known key (docs/parameters.md lists every key)".to_string(),
+        _ if section.is_empty() => {
+            format!("is not a key of {place} (docs/parameters.md lists every key)")
+        }
+        _ => {
+            let leaves: Vec<&str> = rows.iter().map(|s| s.leaf()).collect();
+            format!("is not a key of {place} (its keys: {})", leaves.join(", "))
+        }
     }
 }
 
@@ -948,23 +968,60 @@ mod tests {
         let h = unknown_key_hint("geometry.h");
         assert!(h.contains("renamed to `platform.lead`"), "{h}");
         let h = unknown_key_hint("geometry.l_mm");
-        assert!(
-            h.contains("write `l = ...` in m") && h.contains("mm / 1000"),
-            "{h}"
+        assert_eq!(
+            h,
+            "is not a key: robot files are SI, write `geometry.l` in m (the value in mm / 1000)"
         );
         let h = unknown_key_hint("b_mm");
+        assert!(h.contains("write `geometry.b` in m"), "{h}");
+        let h = unknown_key_hint("inertia.paylod");
+        assert_eq!(
+            h,
+            "is not a key of [inertia]; did you mean `inertia.payload`?"
+        );
+        let h = unknown_key_hint("limb.attach_angel");
+        assert_eq!(
+            h,
+            "is not a key of [[limb]]; did you mean `limb.attach_angle`?"
+        );
+        // Nothing close: the section's keys, all of them, once.
+        let h = unknown_key_hint("geometry.link_lenght");
+        assert_eq!(
+            h,
+            "is not a key of [geometry] (its keys: b, l, r, working_mode)"
+        );
+        let h = unknown_key_hint("inertia.colour");
+        let keys: Vec<&str> = SCHEMA
+            .iter()
+            .filter(|s| s.section() == "inertia")
+            .map(|s| s.leaf())
+            .collect();
+        assert_eq!(
+            h,
+            format!("is not a key of [inertia] (its keys: {})", keys.join(", "))
+        );
+        let h = unknown_key_hint("paylod");
+        assert_eq!(
+            h,
+            "is not a key of any section; did you mean `inertia.payload`?"
+        );
+        let h = unknown_key_hint("colour");
+        assert!(h.contains("(docs/parameters.md lists every key)"), "{h}");
+        let h = unknown_key_hint("geometri.b");
         assert!(
-            h.contains("write `b = ...` in m") && h.contains("`geometry.b`"),
+            h.contains("no section [geometri] (its sections: geometry, "),
             "{h}"
         );
-        let h = unknown_key_hint("inertia.paylod");
-        assert!(h.contains("did you mean `inertia.payload`?"), "{h}");
-        let h = unknown_key_hint("limb.attach_angel");
-        assert!(h.contains("did you mean `limb.attach_angle`?"), "{h}");
-        let h = unknown_key_hint("inertia.colour");
-        assert!(h.contains("is not a known key (docs"), "{h}");
-        let h = unknown_key_hint("paylod");
-        assert!(h.contains("did you mean `inertia.payload`?"), "{h}");
+        // Said once: the hint never repeats what the key's own words say ("unknown ... not known").
+        for k in [
+            "geometry.link_lenght",
+            "inertia.paylod",
+            "colour",
+            "geometry.l_mm",
+        ] {
+            let h = unknown_key_hint(k);
+            assert!(!h.contains("known key") && !h.contains("unknown"), "{h}");
+        }
         assert_eq!(edit_distance("kitten", "sitting"), 3);
     }
 
