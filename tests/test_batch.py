@@ -211,6 +211,25 @@ def test_too_many_logs_are_refused_before_allocating(robot, cycle, monkeypatch):
     assert len(b) == 2
 
 
+def test_functions_named_like_their_module_stay_functions():
+    """``sf.identify`` is the function however its subpackage was first imported (the import
+    system binds a loaded submodule as its package's attribute: after
+    ``sf.excitation_trajectory``, ``sf.identify`` was the module, and docs/identification.md's
+    snippet failed with "'module' object is not callable")."""
+    import subprocess
+    import sys
+
+    code = (
+        "import schoenflies as sf, types; sf.excitation_trajectory; "
+        "import schoenflies.identify, schoenflies.sweep, schoenflies.stability; "
+        "from schoenflies.identify import load_log; "
+        "bad = [n for n in ('identify', 'sweep', 'stability') "
+        "       if isinstance(getattr(sf, n), types.ModuleType) or not callable(getattr(sf, n))]; "
+        "assert not bad, bad; assert sf.identify.__module__ == 'schoenflies.identify.estimation'"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
 def test_import_schoenflies_leaves_the_heavy_dependencies_for_later():
     """``import schoenflies`` loads no scipy, matplotlib, pandas or mujoco (the lazy names
     load them on first use), and every name of ``__all__`` still resolves."""

@@ -27,7 +27,7 @@ from typer.testing import CliRunner
 import schoenflies as sf
 from schoenflies import _files
 from schoenflies.cli import app
-from schoenflies.identify import excitation_trajectory, identify, read_csv, read_mcap
+from schoenflies.identify import excitation_trajectory, identify, load_log, read_csv, read_mcap
 
 ROBOT = sf.Robot.prototype()
 runner = CliRunner()
@@ -288,7 +288,7 @@ def test_log_readers_refuse_bad_files_by_name(tmp_path, logs):
     for name, data in cases.items():
         p = _write(tmp_path / name, data)
         with pytest.raises(sf.LogError) as ei:
-            sf.identify.load_log(p)
+            load_log(p)
         assert str(p) in str(ei.value), name
         assert str(ei.value).strip() and "()" not in str(ei.value), name
     with pytest.raises(sf.LogError, match="UTF-16"):

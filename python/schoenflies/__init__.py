@@ -7,6 +7,8 @@ Start with :meth:`Robot.prototype` (the Ragnar-architecture robot of the seed pa
 from __future__ import annotations
 
 import importlib
+import sys
+import types
 from typing import TYPE_CHECKING, Any
 
 from ._core import __version__
@@ -110,6 +112,27 @@ def __getattr__(name: str) -> Any:
         if exc.name != f"{__name__}.{name}":
             raise
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+
+
+#: Functions named like the submodule they live in. The import system binds every submodule it
+#: loads as an attribute of its package (``schoenflies.identify`` = the subpackage, as soon as
+#: anything imports from it: ``sf.excitation_trajectory``, the CLI, ``from schoenflies.identify
+#: import load_log``), which would hide the function ``sf.identify``; :class:`_Package` keeps
+#: the function. The submodules stay importable by name (``from schoenflies.identify import``).
+_NAMED_LIKE_THEIR_MODULE = ("identify", "stability", "sweep")
+
+
+class _Package(types.ModuleType):
+    """The type of the ``schoenflies`` module object: binding a submodule in place of the
+    function of the same name (:data:`_NAMED_LIKE_THEIR_MODULE`) binds the function."""
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name in _NAMED_LIKE_THEIR_MODULE and isinstance(value, types.ModuleType):
+            value = getattr(value, name)
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
 
 
 def __dir__() -> list[str]:
