@@ -657,13 +657,29 @@ def _fails(*args: str) -> str:
         (("simulate", "--angle-noise", "-1"), ["--angle-noise -1 rad", ">= 0"]),
         (("simulate", "--sensor-delay", "-1"), ["--sensor-delay -1 control periods"]),
         (("workspace", "--resolution", "0"), ["--resolution", "0 mm"]),
+        (("max-rate", "--torque", "-1", "--no-verify"), ["--torque", "-1 N m"]),
+        (("max-rate", "--speed", "-1", "--no-verify"), ["--speed", "-1 rpm"]),
+        (("max-rate", "--margin", "2", "--no-verify"), ["--margin", "(0, 1]"]),
+        (("max-rate", "--payload", "-1", "--no-verify"), ["--payload", "-1 kg"]),
+        (("max-rate", "--payload", "1e9", "--no-verify"), ["--payload", "[0, 1000] kg"]),
     ],
 )
 def test_cli_errors_in_the_words_typed(args, words):
     message = _fails(*args)
     for w in words:
         assert w in message, message
-    for python_words in ("control_rate =", "or a plant object", " m must", "rad must"):
+    for python_words in (
+        "control_rate =",
+        "or a plant object",
+        " m must",
+        "rad must",
+        "torque_limits",
+        "speed_limits",
+        "rad/s",
+        "margin =",
+        "payloads =",
+        "inertia.payload",
+    ):
         assert python_words not in message, message
 
 

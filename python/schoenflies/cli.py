@@ -7,6 +7,7 @@ Humans read mm and degrees: every command takes and prints those, and says so. U
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Annotated, Any
@@ -846,7 +847,7 @@ def stability_cmd(
 ) -> None:
     """Stability certificate of the periodic closed loop: its Floquet multipliers (noise off).
     Exit status 0 if the loop is stable (spectral radius < 1), 1 if not, 2 for bad input."""
-    import math
+
     import time
 
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
@@ -1444,6 +1445,19 @@ def max_rate_cmd(
 
     r = _robot(robot)
     loads = list(payload) if payload else [0.5 * k for k in range(7)]
+    # The options in the words and units typed (the Python API names torque_limits[0] and
+    # speeds in rad/s).
+    for flag, value, unit in (("--torque", torque, "N m"), ("--speed", speed, "rpm")):
+        if value is not None and not (math.isfinite(value) and value > 0.0):
+            raise typer.BadParameter(f"{value:g} {unit}: must be finite and > 0", param_hint=flag)
+    if not (math.isfinite(margin) and 0.0 < margin <= 1.0):
+        raise typer.BadParameter(
+            f"{margin:g}: the share of the torque the timing may use must be in (0, 1]",
+            param_hint="--margin",
+        )
+    for p in loads:
+        if not (math.isfinite(p) and p >= 0.0):
+            raise typer.BadParameter(f"{p:g} kg: must be finite and >= 0", param_hint="--payload")
     limits = None if torque is None else [torque] * 4
     speeds = None if speed is None else [speed * 2.0 * np.pi / 60.0] * 4
     with _LazyProgress(  # drawn from the first finished payload: options are checked first
@@ -1453,15 +1467,22 @@ def max_rate_cmd(
         TimeElapsedColumn(),
     ) as bar:
         task = bar.add_task("rate", total=len(loads))
-        curve = max_rate_curve(
-            r,
-            loads,
-            torque_limits=limits,
-            speed_limits=speeds,
-            margin=margin,
-            verify_closed_loop=verify,
-            progress=lambda k, n: bar.update(task, completed=k),
-        )
+        try:
+            curve = max_rate_curve(
+                r,
+                loads,
+                torque_limits=limits,
+                speed_limits=speeds,
+                margin=margin,
+                verify_closed_loop=verify,
+                progress=lambda k, n: bar.update(task, completed=k),
+            )
+        except SchoenfliesError as e:
+            if e.key != "inertia.payload":
+                raise
+            # The robot file's range of the payload, said of the flag.
+            why = str(e).split(": ", 1)[-1]
+            raise typer.BadParameter(f"{e.value:g} kg: {why}", param_hint="--payload") from None
     table = Table(title=f"maximum cycle rate, 25/305/25 mm cycle, {100 * margin:.0f} % of torque")
     cols = ["payload [kg]", "time-optimal [cpm]", "standard [cpm]", "law", "gain [%]", "joint"]
     if verify:
