@@ -186,12 +186,18 @@ def method_table(robot: sf.Robot, cyc) -> None:
             near,
             IDEAL | dict(control_rate=500.0, plant_friction="params", sensor_delay=2, delay=2),
         ),
+        (
+            "`ComputedTorque()`, `[drive]`, 245 cycles/min (the orbit saturates)",
+            sf.pick_and_place_cycle(robot=robot, cpm=240000.0 / 980.0),
+            ComputedTorque(),
+            {},
+        ),
     ]
     print(
         "| loop | spectral radius (strict) | default: rho - strict | default: largest multiplier "
-        "gap | step 1e-5 vs 1e-4: largest gap | cycle runs: strict -> default |"
+        "gap | step 1e-5: rho - strict | step 1e-5: largest gap | cycle runs: strict -> default |"
     )
-    print("|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|")
     defaults = {k: v for k, v in simulate_defaults().items() if k != "controller"}
     for name, c, ctrl, opt in cases:
         fast = sf.stability(robot, c, ctrl, **opt)
@@ -205,6 +211,7 @@ def method_table(robot: sf.Robot, cyc) -> None:
             f"| {name} | {exact.spectral_radius:.6f} | "
             f"{fast.spectral_radius - exact.spectral_radius:+.1e} | "
             f"{nearest_gap(fast.multipliers, exact.multipliers):.1e} | "
+            f"{fine['spectral_radius'] - exact.spectral_radius:+.1e} | "
             f"{nearest_gap(fine_mu, exact.multipliers):.1e} | "
             f"{exact.cycle_runs} -> {fast.cycle_runs} |"
         )

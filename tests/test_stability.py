@@ -372,3 +372,14 @@ def test_strict_evaluates_the_jacobian_at_the_orbit_and_agrees_with_the_default(
     assert np.max(np.abs((fast.orbit - exact.orbit) / exact.scales)) <= 1e-6
     with pytest.raises(sf.ParameterError, match="strict"):
         sf.stability(robot, cycle, ComputedTorque(), strict="yes")
+
+
+def test_a_saturating_orbit_gets_its_jacobian_at_the_orbit(robot):
+    # 245 cycles/min on the prototype's drive: the orbit clips some 40 samples per cycle, so
+    # the map is only piecewise smooth and a Jacobian from a point 0.1 natural units away
+    # was 5.7e-4 off in the spectral radius; the default now evaluates it at the orbit.
+    fast_cycle = sf.pick_and_place_cycle(robot=robot, cpm=240000.0 / 980.0)
+    fast = sf.stability(robot, fast_cycle, ComputedTorque())
+    exact = sf.stability(robot, fast_cycle, ComputedTorque(), strict=True)
+    assert np.sum(fast.saturation) > 0 and fast.jacobian_at_orbit
+    assert fast.spectral_radius == pytest.approx(exact.spectral_radius, abs=1e-6)

@@ -83,7 +83,12 @@ pub fn stability<'py>(
         &Actuator::new(cfg.actuator, cfg.seed),
     )
     .len();
-    let total = opts.warmup_cycles + opts.extrapolate.min(4) + n + 3;
+    let total = if opts.extrapolate == 0 && opts.reuse_tolerance == 0.0 {
+        // Strict: a Jacobian at the warm-up's end, a few chord steps, one at the orbit.
+        opts.warmup_cycles + 2 * n + 6
+    } else {
+        opts.warmup_cycles + opts.extrapolate.min(4) + n + 3
+    };
     let (p, pd, pdd) = (
         flat(&pose, "pose")?,
         flat(&pose_dot, "pose_dot")?,

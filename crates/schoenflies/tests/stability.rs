@@ -550,6 +550,14 @@ fn bad_input_is_named() {
             ..o
         },
         StabilityOptions { step: 0.0, ..o },
+        StabilityOptions {
+            step: f64::INFINITY,
+            ..o
+        },
+        StabilityOptions {
+            tolerance: f64::INFINITY,
+            ..o
+        },
     ] {
         let before = progress.load(std::sync::atomic::Ordering::Relaxed);
         let e = stability(&m, &plant, &law, &r, &cfg, &bad, &cancel, &progress).unwrap_err();

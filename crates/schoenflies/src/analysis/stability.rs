@@ -16,7 +16,9 @@
 //!    accelerated by Anderson's method of depth 2 (Walker and Ni, SIAM J. Numer. Anal. 49,
 //!    2011), which is exact for a deviation in one real mode or one complex pair: the slow
 //!    modes that leave the warm-up's end far from the orbit (tens of natural units for the
-//!    paper's gains). It stops once the residual is below `reuse_tolerance / 10`.
+//!    paper's gains). It stops once the residual is below `reuse_tolerance / 10` (the orbit
+//!    is then about `residual / (1 - rho)` away), after `extrapolate` more runs, or when two
+//!    runs in a row do not improve on the best point.
 //! 2. Newton shooting from the best point found, `x <- x - (J - I)^-1 (F(x) - x)`: it finds
 //!    unstable orbits too (plain iteration cannot). The Jacobian is kept while the residual
 //!    shrinks tenfold per step (a chord method: one cycle run per step), else evaluated
@@ -28,10 +30,12 @@
 //!    reference at the samples is tabulated once for all runs (bit for bit what each would
 //!    compute).
 //! 4. The Jacobian in hand is kept for the multipliers when the orbit lies within
-//!    `reuse_tolerance` (default 0.1 natural units) of where it was evaluated; else it is
-//!    evaluated once more at the orbit. Measured on eight loops (`docs/stability.md`), the
-//!    kept Jacobian's multipliers are within 2e-5 of those at the orbit, below the
-//!    differences' own error (a step of 1e-5 instead of 1e-4 moves them by up to 3e-4).
+//!    `reuse_tolerance` (default 0.1 natural units) of where it was evaluated and the orbit's
+//!    cycle has no clipped sample (a saturating loop's map is only piecewise smooth); else it
+//!    is evaluated once more at the orbit. Measured on eight smooth loops
+//!    (`docs/stability.md`), the kept Jacobian's spectral radius is within 4e-7 of the one at
+//!    the orbit, its multipliers within 3e-5, below the differences' own error (a step of
+//!    1e-5 instead of 1e-4 moves the spectral radius by up to 5e-5).
 //! 5. The multipliers: the eigenvalues of `J_nat` (nalgebra's real Schur form), sorted by
 //!    modulus, largest first.
 //!
@@ -244,11 +248,16 @@ where
             "extrapolate (cycle runs of the accelerated iteration) must be <= 1000",
         ));
     }
-    if !(o.tolerance > 0.0 && o.step > 0.0 && o.reuse_tolerance >= 0.0) {
+    if !(o.tolerance > 0.0
+        && o.tolerance.is_finite()
+        && o.step > 0.0
+        && o.step.is_finite()
+        && o.reuse_tolerance >= 0.0)
+    {
         return Err(bad(
             "stability",
             f64::NAN,
-            "tolerance and step must be > 0, reuse_tolerance >= 0",
+            "tolerance and step must be finite and > 0, reuse_tolerance >= 0",
         ));
     }
     let (cfg, noise_off) = noise_free(config);
@@ -557,9 +566,13 @@ where
         }
     }
     // The Jacobian at the orbit: the one in hand if the orbit is within `reuse_tolerance`
-    // of where it was evaluated, else evaluated there.
+    // of where it was evaluated and its cycle does not saturate, else evaluated there. A
+    // clipped sample makes the map piecewise smooth: a Jacobian from a point a little away
+    // may belong to another piece (the paper's controller at 245 cycles/min, 43 clipped
+    // samples: 5.7e-4 off in the spectral radius at 0.1 natural units).
     let moved = diff(&x, &at).amax();
-    let (fx, jac, at_orbit) = if moved <= o.reuse_tolerance {
+    let saturates = fx.1.saturation.iter().any(|&c| c > 0);
+    let (fx, jac, at_orbit) = if moved <= o.reuse_tolerance && !saturates {
         (fx, jac, moved == 0.0)
     } else {
         let (f, j) = jacobian(&x, Some(&fx))?;
