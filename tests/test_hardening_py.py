@@ -662,6 +662,14 @@ def _fails(*args: str) -> str:
         (("max-rate", "--margin", "2", "--no-verify"), ["--margin", "(0, 1]"]),
         (("max-rate", "--payload", "-1", "--no-verify"), ["--payload", "-1 kg"]),
         (("max-rate", "--payload", "1e9", "--no-verify"), ["--payload", "[0, 1000] kg"]),
+        (
+            ("max-rate", "--speed", "1e-6", "--no-verify", "--payload", "0"),
+            ["--speed", "1e-06 rpm"],
+        ),
+        (
+            ("max-rate", "--torque", "1e300", "--no-verify", "--payload", "0"),
+            ["--torque", "1e+300 N m", "check --torque"],
+        ),
     ],
 )
 def test_cli_errors_in_the_words_typed(args, words):

@@ -1478,11 +1478,24 @@ def max_rate_cmd(
                 progress=lambda k, n: bar.update(task, completed=k),
             )
         except SchoenfliesError as e:
-            if e.key != "inertia.payload":
+            # Said of the flag, with the value and unit typed (the API names torque_limits,
+            # speeds in rad/s, the robot file's inertia.payload).
+            flags = {
+                "speed_limits": ("--speed", speed, "rpm"),
+                "torque_limits": ("--torque", torque, "N m"),
+                "inertia.payload": ("--payload", e.value, "kg"),
+                "payloads": ("--payload", e.value, "kg"),
+            }
+            if e.key not in flags or flags[e.key][1] is None:
                 raise
-            # The robot file's range of the payload, said of the flag.
-            why = str(e).split(": ", 1)[-1]
-            raise typer.BadParameter(f"{e.value:g} kg: {why}", param_hint="--payload") from None
+            flag, typed, unit = flags[e.key]
+            why = str(e)
+            if why.startswith(f"{e.key} ") or why.startswith(f"parameter `{e.key}`"):
+                why = why.split(": ", 1)[-1]
+            why = why.replace(f"check {e.key}", f"check {flag}")
+            if flag == "--speed":
+                why = why.replace("make it smaller", "a higher --speed shortens it")
+            raise typer.BadParameter(f"{typed:g} {unit}: {why}", param_hint=flag) from None
     table = Table(title=f"maximum cycle rate, 25/305/25 mm cycle, {100 * margin:.0f} % of torque")
     cols = ["payload [kg]", "time-optimal [cpm]", "standard [cpm]", "law", "gain [%]", "joint"]
     if verify:
