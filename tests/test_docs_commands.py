@@ -55,8 +55,12 @@ DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 SHELL_LANGS = {"sh", "bash", "shell", "console", "zsh", "shell-session"}
 #: A line of a bare or ``text`` block that starts with one of these is a command.
 PROGRAM = re.compile(
-    r"^(\$ )?(schoenflies|python3?|pip3?|cargo|cc|c\+\+|\.venv[\w-]*/bin/\S+|\.ci/\S+|\./\S+)(\s|$)"
+    r"^(\$ )?(schoenflies|python3?|pip3?|cargo|cc|c\+\+|\.venv[\w-]*/bin/\S+|\.ci/\S+|\./\S+"
+    r"|git|cd|maturin|pytest|ruff|mypy|make|cmake|bash|sh|sudo|apt-get|export|pkg-config"
+    r"|[A-Z_][A-Z0-9_]*=\S*)(\s|$)"
 )
+#: The fence languages of Python blocks.
+PYTHON_LANGS = {"python", "py", "python3", "pycon"}
 BIN = Path(sys.executable).parent
 SCHOENFLIES = shutil.which("schoenflies", path=str(BIN))
 
@@ -195,6 +199,17 @@ class Parse:
 class Skip:
     why: str
     check: Callable[[], None] | None = None
+
+
+def _in_stability_doc(out: str) -> None:
+    """The certificate rows of the robot's drive and the method table's header, as printed
+    by benchmarks/stability_checks.py, are in docs/stability.md (the figures the docs give)."""
+    doc = (ROOT / "docs/stability.md").read_text(encoding="utf-8")
+    rows = [ln for ln in out.splitlines() if "[drive]` (default; noise off)" in ln]
+    rows += [ln for ln in out.splitlines() if ln.startswith("| loop | spectral radius (strict)")]
+    assert len(rows) == 2, out
+    for row in rows:
+        assert row in doc, f"not in docs/stability.md: {row}"
 
 
 def _exists(*paths: str) -> Callable[[], None]:
@@ -390,9 +405,11 @@ SHELL: dict[str, Run | Parse | Skip] = {
         "the C ABI under valgrind: .ci/run runs it", _exists(".ci/valgrind")
     ),
     # docs/stability.md
-    "python benchmarks/stability_checks.py": Skip(
-        "a benchmark (minutes; its numbers are in docs/stability.md)",
-        _exists("benchmarks/stability_checks.py"),
+    "python benchmarks/stability_checks.py": Run(
+        "the script of docs/stability.md's three tables (about 10 s): its rows as the docs "
+        "show them for the default drive and the method table's header",
+        subst=(("benchmarks/stability_checks.py", str(ROOT / "benchmarks/stability_checks.py")),),
+        check=lambda d, out: _in_stability_doc(out),
     ),
     # docs/sweep.md
     'pip install "schoenflies[scale]"': Skip("an install", _extra("scale")),
@@ -611,7 +628,7 @@ def _options(path: list[str]) -> tuple[Command, set[str]]:
 
 
 SHELL_BLOCKS = [b for b in blocks() if is_shell(b)]
-PY_BLOCKS = [b for b in blocks() if b.lang == "python"]
+PY_BLOCKS = [b for b in blocks() if b.lang in PYTHON_LANGS]
 
 
 def _row(cmd: str) -> Run | Parse | Skip:
