@@ -52,6 +52,57 @@ pub struct RigidOptions {
     pub distal: DistalModel,
 }
 
+/// Which mass model, by the name every interface uses: `"lumped"` (the paper's Eq. 21-22,
+/// [`MassModel::lumped`]) or `"rigid"` (the plant, [`MassModel::rigid`] with the default
+/// options). The one mapping of these names (the run options, the controller's model, the
+/// dynamics bindings, the C ABI's specs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MassModelKind {
+    /// The paper's lumped model.
+    Lumped,
+    /// The rigid model (slender distal rods, end effector, reflected rotor inertia).
+    Rigid,
+}
+
+impl MassModelKind {
+    /// Every kind, in the order of [`Self::NAMES`].
+    pub const ALL: [MassModelKind; 2] = [MassModelKind::Lumped, MassModelKind::Rigid];
+    /// The names of [`Self::ALL`].
+    pub const NAMES: [&'static str; 2] = ["lumped", "rigid"];
+
+    /// The kind's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            MassModelKind::Lumped => "lumped",
+            MassModelKind::Rigid => "rigid",
+        }
+    }
+
+    /// The mass model of this kind for `model`'s robot.
+    pub fn build(self, model: &Model) -> MassModel {
+        match self {
+            MassModelKind::Lumped => MassModel::lumped(model),
+            MassModelKind::Rigid => MassModel::rigid(model, RigidOptions::default()),
+        }
+    }
+}
+
+impl std::str::FromStr for MassModelKind {
+    type Err = Error;
+    /// `Error::Invalid` (key `mass_model`; a caller re-keys it with its own option's name).
+    fn from_str(s: &str) -> Result<Self> {
+        Self::NAMES
+            .iter()
+            .position(|n| *n == s)
+            .map(|i| Self::ALL[i])
+            .ok_or(Error::Invalid {
+                key: "mass_model",
+                limb: None,
+                reason: "expected \"lumped\" or \"rigid\"",
+            })
+    }
+}
+
 /// Coefficients of the energy terms of one mass model (SI: kg, m, kg m^2, m/s^2).
 ///
 /// Fields are public so a controller can use a perturbed model; keep masses and inertias

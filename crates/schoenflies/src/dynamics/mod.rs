@@ -18,7 +18,7 @@ mod mass;
 pub mod regressor;
 
 pub use friction::Friction;
-pub use mass::{DistalModel, MassModel, RigidOptions};
+pub use mass::{DistalModel, MassModel, MassModelKind, RigidOptions};
 
 use nalgebra::{Matrix4, Vector4};
 

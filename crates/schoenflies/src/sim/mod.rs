@@ -35,6 +35,7 @@ mod batch;
 pub mod drive;
 pub mod metrics;
 mod noise;
+pub mod options;
 mod plant;
 mod reference;
 pub mod sensor;
@@ -47,6 +48,7 @@ pub use metrics::{LogView, Metrics};
 
 pub(crate) use batch::JointTable;
 pub use noise::Gaussian;
+pub use options::{FrictionSource, RunOptions};
 pub use plant::{Plant, PlantState, StagePoint, TaskSpacePlant};
 pub use reference::CartesianReference;
 pub use sensor::{Sensor, SensorConfig, VelocityEstimator};
