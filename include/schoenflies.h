@@ -241,8 +241,8 @@ SfStatus sf_controller_check_robot(const SfController *ctl, const SfRobot *robot
 // A simulated machine for closed-loop tests without hardware: the core's task-space plant
 // (the one `schoenflies.simulate` integrates) at `pose[4]` moving at `pose_dot[4]`. `spec`:
 // TOML or JSON with `model` ("rigid" | "lumped", default "rigid"), `friction` ("params" |
-// "none", default "params"), `substeps` (RK4 steps per period, default 1), `payload` [kg]
-// (default the robot's); `""` is the default plant. Free with `sf_plant_free`.
+// "none", default "params"), `substeps` (RK4 steps per period, 1 to 1000, default 1),
+// `payload` [kg] (default the robot's); `""` is the default plant. Free with `sf_plant_free`.
 //
 // # Safety
 // `robot` is NULL or a robot; `spec` is NULL or a NUL-terminated string; `pose`, `pose_dot`

@@ -12,19 +12,12 @@
 //! [`ControlStep`] adds the control period and the clock of the ABI.
 
 use nalgebra::Vector4;
-use schoenflies::control::{self, Compensation, ControllerModel};
+use schoenflies::control::{self, ControllerModel};
 use schoenflies::sim::{ControllerStep, Plant, TaskSpacePlant};
-use schoenflies::{Error, Friction, MassModel, Model, N_LIMBS};
+use schoenflies::{Error, MassModelKind, Model, N_LIMBS};
 
 use crate::spec::{ControllerSpec, PlantSpec};
 use crate::status::{CError, CResult};
-
-fn mass_model(model: &Model, name: &str) -> MassModel {
-    match name {
-        "rigid" => MassModel::rigid(model, Default::default()),
-        _ => MassModel::lumped(model),
-    }
-}
 
 /// A control law with the state one real-time step needs around it: the core's
 /// [`ControllerStep`] (warm starts, clip flags, counters), its control period and the time of
@@ -40,14 +33,8 @@ impl ControlStep {
     /// `Error::Parameter` names `kp`, `kd`, `ki`, `lam`, ...; the torque limits by the
     /// actuator's check).
     pub fn new(model: &Model, spec: &ControllerSpec) -> CResult<ControlStep> {
-        // The spec's names are checked by its parser (spec.rs).
-        let compensation = match spec.friction {
-            "paper" => Compensation::Paper,
-            "params" => Compensation::Params,
-            _ => Compensation::None,
-        };
-        let cmodel =
-            ControllerModel::new(model, spec.payload, spec.model == "rigid", compensation)?;
+        let rigid = spec.model == MassModelKind::Rigid;
+        let cmodel = ControllerModel::new(model, spec.payload, rigid, spec.friction)?;
         let torque_max = spec.torque_limits.unwrap_or(model.params.limits.torque_max);
         let gains: Vec<(&str, f64)> = spec.gains().collect();
         let law = control::build(spec.law, &gains, &cmodel)?;
@@ -134,16 +121,9 @@ impl SimPlant {
             Some(p) => model.with_payload(p, "payload")?,
             None => *model,
         };
-        let friction = match spec.friction {
-            "params" => Friction::from_params(&loaded.params.friction, 0.0),
-            _ => Friction::none(),
-        };
-        let mut plant = TaskSpacePlant::new(
-            model,
-            mass_model(&loaded, spec.model),
-            friction,
-            spec.substeps,
-        )?;
+        // The core's run options build the plant (mass model, friction, substeps) of the
+        // loaded robot, as for `schoenflies.simulate`.
+        let mut plant = spec.options.plant(model, Some(&loaded))?;
         // The initial state is the caller's input: its own error (unreachable, singular), not
         // a divergence.
         model.jacobians(pose, model.params.mode)?;

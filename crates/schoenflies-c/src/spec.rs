@@ -28,9 +28,15 @@
 //! A plant spec (for the simulated plant, `sf_plant_new`) has the vocabulary of
 //! `schoenflies.simulate`: `model` (`plant`: "rigid" | "lumped", default "rigid"),
 //! `friction` (`plant_friction`: "params" | "none", default "params"), `substeps` (RK4 steps
-//! per control period, integer >= 1, default 1) and `payload` [kg] (`plant_payload`).
+//! per control period, 1 to 1000, default 1) and `payload` [kg] (`plant_payload`). The first
+//! three are the core's run options (`schoenflies::sim::options`: names, defaults and ranges
+//! there, read through `RunOptions::set` under the core's keys); the payload's range is the
+//! core's robot schema's (`RobotParams::with_payload`). The controller spec's `model` and
+//! `friction` are the core's `MassModelKind` and `Compensation` names (their `FromStr`).
 
-use schoenflies::N_LIMBS;
+use schoenflies::control::Compensation;
+use schoenflies::sim::options::{self, RunOptions};
+use schoenflies::{Error, MassModelKind, N_LIMBS};
 
 use crate::status::CResult;
 use crate::text::{parse, Table, Value};
@@ -45,8 +51,8 @@ pub struct ControllerSpec {
     /// The named gains for `control::build`, the first `n_gains` of them.
     gains: [(&'static str, f64); MAX_SPEC_GAINS],
     n_gains: usize,
-    pub model: &'static str,
-    pub friction: &'static str,
+    pub model: MassModelKind,
+    pub friction: Compensation,
     pub torque_limits: Option<[f64; N_LIMBS]>,
     pub payload: Option<f64>,
     /// The loop's rate [Hz] (> 0); `None`: the robot's `drive.control_rate`.
@@ -64,11 +70,18 @@ impl ControllerSpec {
 /// A parsed plant spec.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlantSpec {
-    pub model: &'static str,
-    pub friction: &'static str,
-    pub substeps: usize,
+    /// The core's run options of the built-in plant (`plant`, `plant_friction`, `substeps`;
+    /// the rest at their defaults): `RunOptions::plant` builds it.
+    pub options: RunOptions,
     pub payload: Option<f64>,
 }
+
+/// The plant spec's keys -> the core's run options (`sim::options::OPTIONS`).
+pub const PLANT_KEYS: [(&str, &str); 3] = [
+    ("model", "plant"),
+    ("friction", "plant_friction"),
+    ("substeps", "substeps"),
+];
 
 /// One law of the vocabulary: its name and the defaults of its dataclass (`None`: required).
 struct LawInfo {
@@ -78,7 +91,7 @@ struct LawInfo {
     /// False for the plain PD, which has no model, friction or lambda.
     model_based: bool,
     lam: f64,
-    friction: &'static str,
+    friction: Compensation,
     /// True for the law with integral action (`ki`, `integral_limit`).
     integral: bool,
 }
@@ -90,7 +103,7 @@ const LAWS: [LawInfo; 5] = [
         kd: Some(1000.0),
         model_based: true,
         lam: 0.5,
-        friction: "paper",
+        friction: Compensation::Paper,
         integral: false,
     },
     LawInfo {
@@ -99,7 +112,7 @@ const LAWS: [LawInfo; 5] = [
         kd: Some(1000.0),
         model_based: true,
         lam: 0.5,
-        friction: "paper",
+        friction: Compensation::Paper,
         integral: true,
     },
     LawInfo {
@@ -108,7 +121,7 @@ const LAWS: [LawInfo; 5] = [
         kd: None,
         model_based: false,
         lam: 0.0,
-        friction: "none",
+        friction: Compensation::None,
         integral: false,
     },
     LawInfo {
@@ -117,7 +130,7 @@ const LAWS: [LawInfo; 5] = [
         kd: None,
         model_based: true,
         lam: 0.0,
-        friction: "none",
+        friction: Compensation::None,
         integral: false,
     },
     LawInfo {
@@ -126,7 +139,7 @@ const LAWS: [LawInfo; 5] = [
         kd: None,
         model_based: true,
         lam: 0.0,
-        friction: "none",
+        friction: Compensation::None,
         integral: false,
     },
 ];
@@ -251,10 +264,18 @@ pub fn controller_spec(text: &str) -> CResult<ControllerSpec> {
     if !(lam >= 0.0) {
         return Err(t.key_error("lam", format!("= {lam} must be finite and >= 0 [N m]")));
     }
-    let model = t.choice("model", &["lumped", "rigid"], "lumped")?;
-    let friction = t.choice("friction", &["paper", "params", "none"], info.friction)?;
+    let model = match t.string("model")? {
+        None => MassModelKind::Lumped,
+        Some(name) => name.parse().map_err(|e| name_error(&t, "model", name, e))?,
+    };
+    let friction = match t.string("friction")? {
+        None => info.friction,
+        Some(name) => name
+            .parse()
+            .map_err(|e| name_error(&t, "friction", name, e))?,
+    };
     // As the Python dataclasses: with no friction compensation, lambda is not used.
-    if info.model_based && friction != "none" {
+    if info.model_based && friction != Compensation::None {
         push("lam", lam);
     }
     let torque_limits = match t.get("torque_limits") {
@@ -293,25 +314,58 @@ pub fn controller_spec(text: &str) -> CResult<ControllerSpec> {
     })
 }
 
-/// Parse a plant spec (an empty text is the default plant).
+/// `key = "name"`, a name the core's `FromStr` refused (`e`), as the spec's error.
+fn name_error(t: &Table<'_>, key: &str, name: &str, e: Error) -> crate::status::CError {
+    match e {
+        Error::Invalid { reason, .. } => t.key_error(key, format!("= \"{name}\": {reason}")),
+        other => other.into(),
+    }
+}
+
+/// Parse a plant spec (an empty text is the default plant): its keys read by the core's run
+/// options ([`PLANT_KEYS`]), their errors under the spec's key names.
 pub fn plant_spec(text: &str) -> CResult<PlantSpec> {
     let entries = parse(text, PLANT_WHAT, true)?;
     let t = Table::new(PLANT_WHAT, String::new(), &entries);
     t.only(&["model", "friction", "substeps", "payload"])?;
-    let substeps = match t.opt_number("substeps")? {
-        None => 1,
-        Some(n) if (1.0..=1.0e6).contains(&n) && n.fract() == 0.0 => n as usize,
-        Some(n) => {
-            return Err(t.key_error(
-                "substeps",
-                format!("= {n} must be a whole number of RK4 steps per period, 1 to 1000000"),
-            ))
-        }
-    };
+    let mut opts = RunOptions::new();
+    for (key, core_key) in PLANT_KEYS {
+        let Some(v) = t.get(key) else { continue };
+        let value = match v {
+            Value::Str(s) => options::Value::Text(s),
+            Value::Bool(b) => options::Value::Bool(*b),
+            // Whole numbers as integers (a TOML or JSON number is a float here).
+            Value::Num(x) if x.fract() == 0.0 && x.abs() < 9.0e18 => {
+                options::Value::Int(*x as i128)
+            }
+            Value::Num(x) => options::Value::Real(*x),
+            other => {
+                return Err(t.key_error(
+                    key,
+                    format!("must be a string or a number, got {}", other.kind()),
+                ))
+            }
+        };
+        opts.set(core_key, value).map_err(|e| match e {
+            Error::Invalid { reason, .. } => {
+                let shown = match v {
+                    Value::Str(s) => format!("\"{s}\""),
+                    Value::Num(x) => schoenflies::error::Num(*x).to_string(),
+                    Value::Bool(b) => b.to_string(),
+                    _ => String::new(),
+                };
+                t.key_error(key, format!("= {shown}: {reason}"))
+            }
+            other => {
+                // The core's message without its own "parameter `key`" (the spec's key leads).
+                let m = other.to_string();
+                let prefix = format!("parameter `{core_key}` ");
+                t.key_error(key, m.strip_prefix(&prefix).unwrap_or(&m).to_string())
+            }
+        })?;
+    }
     Ok(PlantSpec {
-        model: t.choice("model", &["rigid", "lumped"], "rigid")?,
-        friction: t.choice("friction", &["params", "none"], "params")?,
-        substeps,
+        options: opts,
         payload: payload(&t)?,
     })
 }
@@ -335,11 +389,11 @@ mod tests {
         assert_eq!(named, [("kp", 955.0), ("kd", 1000.0), ("lam", 0.5)]);
         assert_eq!(
             (c.model, c.friction, c.control_rate),
-            ("lumped", "paper", None)
+            (MassModelKind::Lumped, Compensation::Paper, None)
         );
         let g = controller_spec(r#"{"law": "pd_gravity", "kp": 3, "kd": 0.5}"#).unwrap();
         assert_eq!(g.gains().collect::<Vec<_>>(), [("kp", 3.0), ("kd", 0.5)]);
-        assert_eq!(g.friction, "none");
+        assert_eq!(g.friction, Compensation::None);
         let i =
             controller_spec("law = 'pid_computed_torque'\nki = 20\nfriction = 'params'").unwrap();
         assert_eq!(
@@ -408,6 +462,51 @@ mod tests {
         assert!(msg("[1, 2]").contains("not valid TOML"));
         let m = plant_spec("substeps = 2.5").unwrap_err().to_string();
         assert!(m.contains("`substeps` = 2.5"), "{m}");
-        assert_eq!(plant_spec("").unwrap().substeps, 1);
+        assert_eq!(plant_spec("").unwrap().options, RunOptions::new());
+        assert!(
+            msg("law = 'pd_gravity'\nkp = 1\nkd = 1\nfriction = 'plant'")
+                .contains("`friction` = \"plant\": expected \"paper\", \"params\" or \"none\"")
+        );
+    }
+
+    #[test]
+    fn the_plant_spec_reads_the_core_s_run_options() {
+        // The core's range of substeps (the spec once took up to 1000000).
+        let m = plant_spec("substeps = 1001").unwrap_err().to_string();
+        assert!(m.contains("`substeps` = 1001: outside [1, 1000]"), "{m}");
+        let mut want = RunOptions::new();
+        want.set("substeps", options::Value::Int(1000)).unwrap();
+        want.set("plant", options::Value::Text("lumped")).unwrap();
+        want.set("plant_friction", options::Value::Text("none"))
+            .unwrap();
+        let got = plant_spec("substeps = 1000\nmodel = 'lumped'\nfriction = 'none'").unwrap();
+        assert_eq!(got.options, want);
+        // The spec's names for the core's keys, in its errors.
+        for (text, key, detail) in [
+            (
+                "model = 'mujoco'",
+                "model",
+                "= \"mujoco\": expected \"lumped\" or \"rigid\"",
+            ),
+            (
+                "friction = 'plant'",
+                "friction",
+                "= \"plant\": expected \"params\" or \"none\"",
+            ),
+            ("substeps = 0", "substeps", "= 0: outside [1, 1000]"),
+            (
+                "substeps = 'many'",
+                "substeps",
+                "= \"many\": expected a whole number",
+            ),
+            ("model = 1", "model", "= 1: expected a name"),
+        ] {
+            let m = plant_spec(text).unwrap_err().to_string();
+            assert!(m.contains(&format!("`{key}` {detail}")), "{text}: {m}");
+        }
+        // Every spec key maps onto a core option.
+        for (_, core) in PLANT_KEYS {
+            assert!(options::spec(core).is_some(), "{core}");
+        }
     }
 }

@@ -23,7 +23,7 @@ pub enum Value {
 }
 
 impl Value {
-    fn kind(&self) -> &'static str {
+    pub(crate) fn kind(&self) -> &'static str {
         match self {
             Value::Num(_) => "a number",
             Value::Bool(_) => "a boolean",

@@ -305,3 +305,76 @@ pub fn schema_rows<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
         })
         .collect()
 }
+
+/// A name of one of the core's option enums (`FromStr` of the core: the one mapping of the
+/// names) -> the enum; a name it does not know is a `ParameterError` naming `key` and the value.
+pub fn parse_name<T>(s: &str, key: &str) -> PyResult<T>
+where
+    T: std::str::FromStr<Err = schoenflies::Error>,
+{
+    s.parse().map_err(|e| match e {
+        schoenflies::Error::Invalid { reason, .. } => {
+            parameter_error(key, format!("{key} = {s:?}: {reason}"))
+        }
+        other => crate::errors::to_pyerr(other),
+    })
+}
+
+/// A 1-D array-like of real numbers (ints or floats; not bools, strings, objects), any length.
+fn real_list(obj: &Bound<'_, PyAny>) -> Option<Vec<f64>> {
+    let arr = obj.py().import("numpy").ok()?;
+    let arr = arr.call_method1("asarray", (obj,)).ok()?;
+    let kind: String = arr
+        .getattr("dtype")
+        .ok()?
+        .getattr("kind")
+        .ok()?
+        .extract()
+        .ok()?;
+    let ndim: usize = arr.getattr("ndim").ok()?.extract().ok()?;
+    if !matches!(kind.as_str(), "i" | "u" | "f") || ndim != 1 {
+        return None;
+    }
+    let arr = arr.call_method1("astype", ("float64",)).ok()?;
+    arr.call_method0("tolist").ok()?.extract().ok()
+}
+
+/// Set the run option of row `spec` (the core's table, `sim::options::OPTIONS`) to the Python
+/// value `v`: converted to the core's value of the row's kind, then checked by the core
+/// (`RunOptions::set`); every error a `ParameterError` naming the key (and the value).
+pub fn set_run_option(
+    options: &mut schoenflies::sim::RunOptions,
+    spec: &schoenflies::sim::options::OptionSpec,
+    v: &Bound<'_, PyAny>,
+) -> PyResult<()> {
+    use schoenflies::sim::options::{Kind as K, Value as V};
+    let key = spec.name;
+    let show = || v.repr().map_or_else(|_| "?".into(), |r| r.to_string());
+    let wrong = |what: &str| parameter_error(key, format!("{key} = {}: expected {what}", show()));
+    let (text, reals);
+    let value = match spec.kind {
+        K::Bool => V::Bool(v.extract().map_err(|_| wrong("true or false"))?),
+        K::Int => V::Int(v.extract().map_err(|_| {
+            if v.is_instance_of::<pyo3::types::PyInt>() {
+                wrong(&format!("a whole number, {}", spec.range.describe()))
+            } else {
+                wrong("a whole number")
+            }
+        })?),
+        K::Real => V::Real(v.extract().map_err(|_| wrong("a real number"))?),
+        K::Text => {
+            text = v.extract::<String>().map_err(|_| wrong("a name"))?;
+            V::Text(&text)
+        }
+        K::Reals4 => {
+            reals = real_list(v).ok_or_else(|| wrong("4 real numbers"))?;
+            V::Reals(&reals)
+        }
+    };
+    options.set(key, value).map_err(|e| match e {
+        schoenflies::Error::Invalid { reason, .. } => {
+            parameter_error(key, format!("{key} = {}: {reason}", show()))
+        }
+        other => crate::errors::to_pyerr(other),
+    })
+}

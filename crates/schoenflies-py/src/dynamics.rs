@@ -6,24 +6,17 @@ use numpy::ndarray::{Array1, Array2, Array3, ArrayView2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use schoenflies::dynamics::{Friction, MassModel, RigidOptions};
+use schoenflies::dynamics::{Friction, MassModel, MassModelKind};
 use schoenflies::error::check_output;
 use schoenflies::{Configuration, Error, N_LIMBS};
 
-use crate::conv::{row, rows4, same_len};
+use crate::conv::{parse_name, row, rows4, same_len};
 use crate::errors::{parameter_error, to_pyerr};
 use crate::model::Model;
 
 /// `"lumped"` (the paper's Eq. 21-22) or `"rigid"` (the plant) -> the mass model.
 pub fn mass_model(model: &schoenflies::Model, name: &str) -> PyResult<MassModel> {
-    match name {
-        "lumped" => Ok(MassModel::lumped(model)),
-        "rigid" => Ok(MassModel::rigid(model, RigidOptions::default())),
-        _ => Err(parameter_error(
-            "model",
-            format!("model = {name:?}: expected \"lumped\" or \"rigid\""),
-        )),
-    }
+    Ok(parse_name::<MassModelKind>(name, "model")?.build(model))
 }
 
 /// `"none"` or `"plant"` (the `[friction]` of the robot file), plus the paper's `lambda` term.

@@ -35,6 +35,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(model::unknown_key_hint, m)?)?;
     m.add_function(wrap_pyfunction!(model::check_drive, m)?)?;
     m.add_function(wrap_pyfunction!(sim::control_laws, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::run_options, m)?)?;
     m.add_function(wrap_pyfunction!(model::arm_pairs, m)?)?;
     m.add_function(wrap_pyfunction!(model::verdicts, m)?)?;
     m.add_function(wrap_pyfunction!(model::all_modes, m)?)?;

@@ -12,17 +12,16 @@ use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyDictMethods, PyList};
+use pyo3::types::{PyDict, PyDictMethods, PyList, PyString};
 use schoenflies::control::{self, Compensation, ControllerModel, LAWS};
 use schoenflies::sim::{
-    ActuatorConfig, BatchOptions, BatchRun, CartesianReference, ControllerStep, LawSpec, LogView,
-    Metrics, OwnedLog, Plant, RunSpec, SensorConfig, SimConfig, SimSummary, StepReference,
-    TaskSpacePlant, VelocityEstimator,
+    options, BatchOptions, BatchRun, CartesianReference, ControllerStep, LawSpec, LogView, Metrics,
+    OwnedLog, Plant, RunOptions, RunSpec, SimConfig, SimSummary, StepReference, TaskSpacePlant,
 };
-use schoenflies::{ControlLaw, Error, Friction, MassModel, N_LIMBS};
+use schoenflies::{ControlLaw, Error, MassModelKind, N_LIMBS};
 
 use crate::callback::{add_note, Failure, PyLaw, PyPlant};
-use crate::conv::{per_joint, vec4_any};
+use crate::conv::{parse_name, per_joint, set_run_option, vec4_any};
 use crate::errors::{parameter_error, to_pyerr};
 use crate::model::Model;
 
@@ -31,17 +30,6 @@ const MAX_LOG_SAMPLES: usize = 10_000_000;
 
 /// Periods between two checks for Ctrl-C (about 1 ms of the built-in loop at 4 kHz).
 const SIGNAL_CHECK_EVERY: usize = 256;
-
-fn mass_model(model: &schoenflies::Model, which: &str, key: &str) -> PyResult<MassModel> {
-    match which {
-        "lumped" => Ok(MassModel::lumped(model)),
-        "rigid" => Ok(MassModel::rigid(model, Default::default())),
-        other => Err(parameter_error(
-            key,
-            format!("{key} = {other:?}: expected \"lumped\" or \"rigid\""),
-        )),
-    }
-}
 
 fn limits(v: Option<Vec<f64>>, default: [f64; N_LIMBS]) -> PyResult<[f64; N_LIMBS]> {
     match v {
@@ -120,27 +108,8 @@ impl Controller {
         torque_limits: Option<Vec<f64>>,
     ) -> PyResult<Self> {
         let m = model.inner;
-        let rigid = match mass_model {
-            "lumped" => false,
-            "rigid" => true,
-            other => {
-                return Err(parameter_error(
-                    "model",
-                    format!("model = {other:?}: expected \"lumped\" or \"rigid\""),
-                ))
-            }
-        };
-        let compensation = match friction {
-            "paper" => Compensation::Paper,
-            "params" => Compensation::Params,
-            "none" => Compensation::None,
-            other => {
-                return Err(parameter_error(
-                    "friction",
-                    format!("friction = {other:?}: expected \"paper\", \"params\" or \"none\""),
-                ))
-            }
-        };
+        let rigid = parse_name::<MassModelKind>(mass_model, "model")? == MassModelKind::Rigid;
+        let compensation: Compensation = parse_name(friction, "friction")?;
         let cmodel = ControllerModel::new(&m, payload, rigid, compensation).map_err(to_pyerr)?;
         let mut g = Vec::with_capacity(gains.len());
         for (k, v) in gains.iter() {
@@ -287,55 +256,21 @@ pub(crate) enum AnyLaw {
 }
 
 /// The options of one run as Python passes them (`_core.simulate`'s keywords, or one dict of
-/// `_core.simulate_batch`'s runs).
+/// `_core.simulate_batch`'s runs): the core's run options (`schoenflies::sim::options`, every
+/// value converted and checked there) and what is a Python object: a plant written in Python
+/// (`plant` given as an object, not a name) and the robot of the built-in plant's dynamics.
 pub(crate) struct RunArgs<'py> {
-    period: f64,
-    steps: usize,
-    substeps: usize,
-    continuous: bool,
+    options: RunOptions,
+    /// A plant written in Python (`None`: the built-in plant of `options`).
     plant: Option<Bound<'py, PyAny>>,
     /// The robot of the plant's dynamics (masses, payload, friction), of the run's geometry;
     /// `None`: the run's model.
     plant_model: Option<schoenflies::Model>,
-    /// `"params"` (the plant robot's viscous and Coulomb friction) or `"none"`.
-    plant_friction: String,
-    /// The paper's friction term `lambda` [N m] of the plant (with `"params"` only).
-    plant_lambda: f64,
-    encoder_counts: Option<u64>,
-    velocity_estimator: String,
-    velocity_cutoff: Option<f64>,
-    sensor_delay: usize,
-    angle_noise: f64,
-    torque_limits: Option<Vec<f64>>,
-    delay: usize,
-    torque_noise: f64,
-    seed: u64,
-    max_error: f64,
-    initial_offset: Option<Vector4<f64>>,
 }
 
-/// The keys of a run dict besides `model`, `controller`, `reference`, `metrics_cycle`.
-const RUN_KEYS: [&str; 19] = [
-    "period",
-    "steps",
-    "substeps",
-    "continuous",
-    "plant",
-    "plant_model",
-    "plant_friction",
-    "plant_lambda",
-    "encoder_counts",
-    "velocity_estimator",
-    "velocity_cutoff",
-    "sensor_delay",
-    "angle_noise",
-    "torque_limits",
-    "delay",
-    "torque_noise",
-    "seed",
-    "max_error",
-    "initial_offset",
-];
+/// The one key of a run besides the core's options (`sim::options::OPTIONS`) and a caller's
+/// `extra` keys: the built-in plant's robot, a `_core.Model`.
+const PLANT_MODEL: &str = "plant_model";
 
 fn item<'py, T: FromPyObjectOwned<'py>>(
     d: &Bound<'py, PyDict>,
@@ -371,142 +306,87 @@ fn opt_item<'py, T: FromPyObjectOwned<'py>>(
 }
 
 impl<'py> RunArgs<'py> {
-    /// The options of `d` (the keys of [`RUN_KEYS`], defaults for those missing or `None`);
-    /// any other key but those of `extra` is refused by name.
+    /// The options of `d` (the core's keys, `plant_model`; a key missing or `None` keeps the
+    /// core's default); any other key but those of `extra` is refused by name, with the
+    /// nearest option as a hint.
     pub(crate) fn from_dict(d: &Bound<'py, PyDict>, extra: &[&str]) -> PyResult<Self> {
         for k in d.keys() {
             let k: String = k.extract()?;
-            if !RUN_KEYS.contains(&k.as_str()) && !extra.contains(&k.as_str()) {
+            if options::spec(&k).is_none() && k != PLANT_MODEL && !extra.contains(&k.as_str()) {
                 return Err(parameter_error(
                     &k,
-                    format!("run option {k:?} is not known"),
+                    format!("`{k}` {}", options::unknown_key_hint(&k)),
                 ));
             }
         }
-        let initial_offset = match d.get_item("initial_offset")? {
-            Some(v) if !v.is_none() => Some(vec4_any(&v, "initial_offset")?),
-            _ => None,
+        let mut args = RunArgs {
+            options: RunOptions::new(),
+            plant: None,
+            plant_model: None,
         };
-        Ok(RunArgs {
-            period: item(d, "period", None)?,
-            steps: item(d, "steps", None)?,
-            substeps: item(d, "substeps", Some(1))?,
-            continuous: item(d, "continuous", Some(false))?,
-            plant: d.get_item("plant")?.filter(|v| !v.is_none()),
-            plant_model: match d.get_item("plant_model")? {
-                Some(v) if !v.is_none() => Some(
-                    v.extract::<PyRef<'_, Model>>()
-                        .map_err(|_| {
-                            parameter_error(
-                                "plant_model",
-                                "plant_model must be a _core.Model".into(),
-                            )
-                        })?
-                        .inner,
-                ),
-                _ => None,
-            },
-            plant_friction: item(d, "plant_friction", Some("params".to_string()))?,
-            plant_lambda: item(d, "plant_lambda", Some(0.0))?,
-            encoder_counts: opt_item(d, "encoder_counts")?,
-            velocity_estimator: item(d, "velocity_estimator", Some("exact".to_string()))?,
-            velocity_cutoff: opt_item(d, "velocity_cutoff")?,
-            sensor_delay: item(d, "sensor_delay", Some(0))?,
-            angle_noise: item(d, "angle_noise", Some(0.0))?,
-            torque_limits: opt_item(d, "torque_limits")?,
-            delay: item(d, "delay", Some(0))?,
-            torque_noise: item(d, "torque_noise", Some(0.0))?,
-            seed: item(d, "seed", Some(0))?,
-            max_error: item(d, "max_error", Some(0.5))?,
-            initial_offset,
-        })
+        for (k, v) in d.iter() {
+            if v.is_none() {
+                continue;
+            }
+            let k: String = k.extract()?;
+            if k == PLANT_MODEL {
+                let m = v.extract::<PyRef<'_, Model>>().map_err(|_| {
+                    parameter_error(PLANT_MODEL, "plant_model must be a _core.Model".into())
+                })?;
+                args.plant_model = Some(m.inner);
+            } else if let Some(spec) = options::spec(&k) {
+                if spec.name == "plant" && !v.is_instance_of::<PyString>() {
+                    args.plant = Some(v);
+                } else {
+                    set_run_option(&mut args.options, spec, &v)?;
+                }
+            }
+        }
+        Ok(args)
     }
 
     /// Plant, controller and configuration of the run on `m` (the plant's kinematics).
     pub(crate) fn build(
         &self,
-        py: Python<'py>,
+        _py: Python<'py>,
         m: &schoenflies::Model,
         controller: &Bound<'py, PyAny>,
     ) -> PyResult<(AnyPlant, AnyLaw, SimConfig)> {
-        let loaded = match &self.plant_model {
-            Some(pm) => {
-                control::check_same_geometry(m, pm).map_err(|_| {
-                    parameter_error(
-                        "plant_model",
-                        "plant_model has another geometry than the run's model (limbs, \
-                         geometry, platform or working mode differ); only masses and friction \
-                         may differ"
+        let the_plant = match &self.plant {
+            None => AnyPlant::Native(Box::new(
+                self.options
+                    .plant(m, self.plant_model.as_ref())
+                    .map_err(to_pyerr)?,
+            )),
+            Some(plant) => {
+                if self.plant_model.is_some() {
+                    return Err(parameter_error(
+                        PLANT_MODEL,
+                        "plant_model belongs to a built-in plant; a plant object carries its own"
                             .into(),
-                    )
-                })?;
-                *pm
-            }
-            None => *m,
-        };
-        let params = loaded.params;
-        let plant = match &self.plant {
-            Some(p) => p.clone(),
-            None => pyo3::types::PyString::new(py, "rigid").into_any(),
-        };
-        let the_plant = if let Ok(kind) = plant.extract::<String>() {
-            let mass = mass_model(&loaded, &kind, "plant")?;
-            let friction = match (self.plant_friction.as_str(), self.plant_lambda) {
-                ("params", lam) => Friction::from_params(&params.friction, lam),
-                ("none", 0.0) => Friction::none(),
-                ("none", _) => {
-                    return Err(parameter_error(
-                        "plant_lambda",
-                        "plant_lambda is a term of the plant's friction: plant_friction = \
-                         \"none\" has none"
-                            .into(),
-                    ))
-                }
-                (other, _) => {
-                    return Err(parameter_error(
-                        "plant_friction",
-                        format!("plant_friction = {other:?}: expected \"params\" or \"none\""),
-                    ))
-                }
-            };
-            AnyPlant::Native(Box::new(
-                TaskSpacePlant::new(m, mass, friction, self.substeps).map_err(to_pyerr)?,
-            ))
-        } else {
-            for (key, given) in [
-                ("plant_model", self.plant_model.is_some()),
-                ("plant_friction", self.plant_friction != "params"),
-                ("plant_lambda", self.plant_lambda != 0.0),
-                ("substeps", self.substeps != 1),
-            ] {
-                if given {
-                    return Err(parameter_error(
-                        key,
-                        format!(
-                            "{key} belongs to a built-in plant; a plant object carries its own"
-                        ),
                     ));
                 }
-            }
-            for method in ["reset", "step"] {
-                if !plant.hasattr(method)? {
-                    return Err(parameter_error(
-                        "plant",
-                        format!(
-                            "plant = {}: expected \"rigid\", \"lumped\" or an object with \
-                             reset(pose, pose_dot) and step(tau, period)",
-                            plant.repr()?
-                        ),
-                    ));
+                self.options.check_external_plant().map_err(to_pyerr)?;
+                for method in ["reset", "step"] {
+                    if !plant.hasattr(method)? {
+                        return Err(parameter_error(
+                            "plant",
+                            format!(
+                                "plant = {}: expected \"rigid\", \"lumped\" or an object with \
+                                 reset(pose, pose_dot) and step(tau, period)",
+                                plant.repr()?
+                            ),
+                        ));
+                    }
                 }
+                AnyPlant::Python(PyPlant::new(plant)?)
             }
-            AnyPlant::Python(PyPlant::new(&plant)?)
         };
         let (the_law, default_limits) = if let Ok(c) = controller.cast::<Controller>() {
             let c = c.borrow();
             (AnyLaw::Native(c.spec()), c.torque_max)
         } else if controller.hasattr("torque")? {
-            if self.continuous {
+            if self.options.continuous() {
                 return Err(parameter_error(
                     "control_rate",
                     "a controller written in Python runs once per control period: it needs a \
@@ -514,9 +394,10 @@ impl<'py> RunArgs<'py> {
                         .into(),
                 ));
             }
+            let robot = self.plant_model.as_ref().unwrap_or(m);
             (
                 AnyLaw::Python(PyLaw::new(controller)?),
-                params.limits.torque_max,
+                robot.params.limits.torque_max,
             )
         } else {
             return Err(parameter_error(
@@ -528,54 +409,38 @@ impl<'py> RunArgs<'py> {
                 ),
             ));
         };
-        let velocity = match (self.velocity_estimator.as_str(), self.velocity_cutoff) {
-            ("exact", None) => VelocityEstimator::Exact,
-            ("difference", None) => VelocityEstimator::Difference,
-            ("filtered", Some(cutoff)) => VelocityEstimator::Filtered { cutoff },
-            ("filtered", None) => {
-                return Err(parameter_error(
-                    "velocity_cutoff",
-                    "velocity_estimator = \"filtered\" needs velocity_cutoff [Hz]".into(),
-                ))
-            }
-            ("exact" | "difference", Some(_)) => {
-                return Err(parameter_error(
-                    "velocity_cutoff",
-                    "velocity_cutoff only applies to velocity_estimator = \"filtered\"".into(),
-                ))
-            }
-            (other, _) => {
-                return Err(parameter_error(
-                    "velocity_estimator",
-                    format!(
-                        "velocity_estimator = {other:?}: expected \"exact\", \"difference\" or \
-                         \"filtered\""
-                    ),
-                ))
-            }
-        };
-        let mut cfg = SimConfig::new(self.period, self.steps);
-        cfg.continuous = self.continuous;
-        cfg.sensor = SensorConfig {
-            encoder_counts: self.encoder_counts,
-            velocity,
-            delay: self.sensor_delay,
-            angle_noise: self.angle_noise,
-        };
-        cfg.actuator = ActuatorConfig {
-            torque_max: limits(self.torque_limits.clone(), default_limits)?,
-            delay: self.delay,
-            torque_noise: self.torque_noise,
-        };
-        cfg.seed = self.seed;
-        cfg.max_error = self.max_error;
+        let mut cfg = self.options.config(default_limits).map_err(to_pyerr)?;
         cfg.monitor_every = SIGNAL_CHECK_EVERY;
-        if let Some(o) = self.initial_offset {
-            cfg.initial_offset = o;
-        }
-        samples_of(self.steps)?;
+        samples_of(cfg.steps)?;
         Ok((the_plant, the_law, cfg))
     }
+}
+
+/// The core's run options (`sim::options::OPTIONS`): `[(name, kind, unit, default, range,
+/// doc)]`, the default `None` where a run has none (required, or unset).
+#[pyfunction]
+pub fn run_options(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
+    use schoenflies::sim::options::{Kind as K, Value as V};
+    let out = PyList::empty(py);
+    for s in &options::OPTIONS {
+        let kind = match s.kind {
+            K::Bool => "bool",
+            K::Int => "int",
+            K::Real => "real",
+            K::Text => "name",
+            K::Reals4 => "4 reals",
+        };
+        let default: Bound<'_, PyAny> = match s.default {
+            None => py.None().into_bound(py),
+            Some(V::Bool(b)) => b.into_pyobject(py)?.to_owned().into_any(),
+            Some(V::Int(n)) => n.into_pyobject(py)?.into_any(),
+            Some(V::Real(x)) => x.into_pyobject(py)?.into_any(),
+            Some(V::Text(t)) => t.into_pyobject(py)?.into_any(),
+            Some(V::Reals(v)) => PyList::new(py, v)?.into_any(),
+        };
+        out.append((s.name, kind, s.unit, default, s.range.describe(), s.doc))?;
+    }
+    Ok(out)
 }
 
 /// `steps + 1`, refused above [`MAX_LOG_SAMPLES`].
@@ -746,8 +611,8 @@ pub fn simulate<'py>(
     let m = model.inner;
     let options = options.unwrap_or_else(|| PyDict::new(py));
     let args = RunArgs::from_dict(&options, &[])?;
-    let steps = args.steps;
     let (mut the_plant, the_law, cfg) = args.build(py, &m, &controller)?;
+    let steps = cfg.steps;
     let mut the_law = match the_law {
         AnyLaw::Native(spec) => NativeOrPy::Native(
             spec.build()
