@@ -642,6 +642,75 @@ def test_a_failing_python_plant_names_the_plant_and_time(robot, cycle):
     assert pe.value.key == "plant"
 
 
+def test_simulate_passes_exactly_the_core_s_run_options(robot, cycle, monkeypatch):
+    """The native options of a run are the core's table (``sim::options::OPTIONS``), plus the
+    binding's ``plant_model``: an option added in one place only fails here. The stub's
+    ``_RunOptions`` lists the same keys."""
+    import ast
+    from pathlib import Path
+
+    from schoenflies import _core
+
+    table = _core.run_options()
+    core_keys = {row[0] for row in table}
+    assert len(core_keys) == len(table) == 18
+    native = _core.simulate
+    seen: list[set[str]] = []
+
+    def spy(*args, **kwargs):
+        seen.append(set(kwargs))
+        return native(*args, **kwargs)
+
+    monkeypatch.setattr(_core, "simulate", spy)
+    sf.simulate(robot, cycle, control_rate=1000.0)
+    sf.simulate(robot, cycle, control_rate=1000.0, plant="lumped", plant_payload=0.5, seed=3)
+    sf.simulate(robot, cycle, control_rate=None, sample_rate=1000.0, drive="ideal")
+    assert len(seen) == 3
+    for keys in seen:
+        assert keys == core_keys | {"plant_model"}, keys ^ (core_keys | {"plant_model"})
+    stub = ast.parse((Path(sf.__file__).parent / "_core.pyi").read_text())
+    (run_dict,) = (n for n in stub.body if isinstance(n, ast.ClassDef) and n.name == "_RunOptions")
+    stub_keys = {n.target.id for n in run_dict.body if isinstance(n, ast.AnnAssign)}
+    assert stub_keys == core_keys | {"plant_model"}
+    # The table as the core applies it: each row's default is what a run gets without it.
+    rows = {row[0]: row for row in table}
+    assert rows["max_error"][3] == 0.5 and rows["max_error"][2] == "rad"
+    assert rows["substeps"][3] == 1 and rows["substeps"][4] == "1 to 1000"
+    assert rows["period"][3] is None and "required" in rows["period"][5]
+    assert rows["plant"][3] == "rigid" and rows["plant"][4] == '"lumped" | "rigid"'
+    assert rows["initial_offset"][3] == [0.0] * 4
+
+
+def test_the_core_refuses_run_options_by_key(robot):
+    """``_core.simulate`` only converts: ranges, names and the rules between options are the
+    core's, each refused under its key (with the value), an unknown key with the nearest."""
+    from schoenflies import _core
+
+    pose = np.tile(robot.home, (11, 1))
+    zero = np.zeros((11, 4))
+    ctrl = sf.ComputedTorque().build(robot)
+    base = {"period": 1e-3, "steps": 10}
+    for bad, key, text in (
+        ({"torque_limit": [1.0] * 4}, "torque_limit", "did you mean `torque_limits`?"),
+        ({"substeps": 1001}, "substeps", "= 1001: must be a whole number of RK4 steps"),
+        ({"substeps": 1.5}, "substeps", "substeps = 1.5: expected a whole number"),
+        ({"seed": 2**64}, "seed", "0 to 2^64 - 1"),
+        ({"seed": -1}, "seed", "`seed` = -1: must be a whole number"),
+        ({"plant": "mujoco"}, "plant", 'plant = \'mujoco\': expected "lumped" or "rigid"'),
+        ({"velocity_estimator": "kalman"}, "velocity_estimator", "'kalman'"),
+        ({"velocity_estimator": "filtered"}, "velocity_cutoff", "needs velocity_cutoff"),
+        ({"velocity_cutoff": 100.0}, "velocity_cutoff", "only applies"),
+        ({"encoder_counts": 3}, "encoder_counts", "= 3: must be a whole number >= 4"),
+        ({"torque_limits": [1.0, -1.0, 1.0, 1.0]}, "torque_limits", "of limb 2"),
+        ({"initial_offset": [0.0, 0.0]}, "initial_offset", "expected 4 values, got 2"),
+        ({"continuous": 1}, "continuous", "expected true or false"),
+    ):
+        with pytest.raises(sf.ParameterError) as ei:
+            _core.simulate(robot._model, ctrl, 0.0, 1e-3, pose, zero, zero, **base, **bad)
+        assert ei.value.key == key, str(ei.value)
+        assert text in str(ei.value), str(ei.value)
+
+
 def test_ctrl_c_interrupts_a_long_run(robot, cycle, monkeypatch):
     import os
     import signal

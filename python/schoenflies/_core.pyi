@@ -31,6 +31,7 @@ __all__ = [
     "regressor",
     "regressor_parameters",
     "renamed_keys",
+    "run_options",
     "schema",
     "simulate",
     "simulate_batch",
@@ -178,9 +179,19 @@ class Reference:
 def control_laws() -> dict[str, tuple[str, list[tuple[str, str, float | None]]]]:
     """The registered laws: name -> (summary, [(gain, unit, default or None if required)])."""
 
+_Default = bool | int | float | str | list[float] | None
+
+def run_options() -> list[tuple[str, str, str, _Default, str, str]]:
+    """The core's run options (``schoenflies::sim::options::OPTIONS``: every key of
+    :class:`_RunOptions` but ``plant_model``), each ``(name, kind, unit, default, range, doc)``;
+    ``kind`` is ``"bool"``, ``"int"``, ``"real"``, ``"name"`` or ``"4 reals"``, ``default``
+    ``None`` where there is none (required, or unset: the doc says what unset means)."""
+
 class _RunOptions(TypedDict, total=False):
     """The options of one run: the keywords of :func:`simulate`, the keys of a run dict of
-    :func:`simulate_batch` (a missing key or ``None``: the default shown)."""
+    :func:`simulate_batch` (a missing key or ``None``: the default shown). Checked by the core
+    (:func:`run_options` lists them, with units, ranges and docs); ``plant`` may be a plant
+    object and ``plant_model`` a :class:`Model`, which the binding keeps."""
 
     period: Required[float]
     steps: Required[int]

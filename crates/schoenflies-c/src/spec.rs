@@ -473,7 +473,12 @@ mod tests {
     fn the_plant_spec_reads_the_core_s_run_options() {
         // The core's range of substeps (the spec once took up to 1000000).
         let m = plant_spec("substeps = 1001").unwrap_err().to_string();
-        assert!(m.contains("`substeps` = 1001: outside [1, 1000]"), "{m}");
+        assert!(
+            m.contains(
+                "`substeps` = 1001: must be a whole number of RK4 steps per period, 1 to 1000"
+            ),
+            "{m}"
+        );
         let mut want = RunOptions::new();
         want.set("substeps", options::Value::Int(1000)).unwrap();
         want.set("plant", options::Value::Text("lumped")).unwrap();
@@ -493,7 +498,11 @@ mod tests {
                 "friction",
                 "= \"plant\": expected \"params\" or \"none\"",
             ),
-            ("substeps = 0", "substeps", "= 0: outside [1, 1000]"),
+            (
+                "substeps = 0",
+                "substeps",
+                "= 0: must be a whole number of RK4 steps per period, 1 to 1000",
+            ),
             (
                 "substeps = 'many'",
                 "substeps",

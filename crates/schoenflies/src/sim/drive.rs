@@ -6,8 +6,8 @@
 //! counts and delays, the filtered estimator's cutoff below Nyquist, continuous time). The
 //! Python package resolves a run's drive (the robot's section, a `drive=` dict, the single
 //! options) and has it checked there through the PyO3 crate's `check_drive`; it then hands
-//! the sensor and actuator options to the core by name (`schoenflies-py/src/sim.rs`), not
-//! through these functions. The C ABI uses only `control_rate` (its controller's period).
+//! the sensor and actuator options to the core by name (the run options of [`super::options`],
+//! through `schoenflies-py/src/sim.rs`), not through these functions. The C ABI uses only `control_rate` (its controller's period).
 //!
 //! - `control_rate` [Hz] -> the control period `T = 1 / control_rate` [s];
 //! - `encoder_counts` (0 = exact), `velocity_estimator` + `velocity_cutoff`, `sensor_delay`,

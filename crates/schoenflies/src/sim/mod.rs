@@ -13,7 +13,10 @@
 //! - the [`ControlLaw`] ([`crate::control`]), stateful, built by name;
 //! - the actuator ([`actuator`]): torque noise, saturation, computation delay;
 //! - the robot's drive ([`drive`]): the robot file's `[drive]` section as the control period,
-//!   the sensor and the actuator (the one conversion for every binding).
+//!   the sensor and the actuator (the one conversion for every binding);
+//! - the run options ([`options`]): the one table of a run's options (defaults, ranges, the
+//!   rules between them) that every binding converts into, building the [`SimConfig`] and the
+//!   built-in plant.
 //!
 //! The controller runs at the control period `T` with a zero-order hold (sampled mode), or at
 //! every integrator stage of a plant that has stages (continuous-time mode). The reference is

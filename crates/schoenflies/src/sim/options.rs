@@ -109,8 +109,12 @@ pub enum Kind {
 pub enum Range {
     /// Any value of the kind (finite, for numbers).
     Any,
-    /// Whole numbers `min..=max`.
-    Int { min: i128, max: i128 },
+    /// Whole numbers `min..=max`; `reason` is the message of a value outside.
+    Int {
+        min: i128,
+        max: i128,
+        reason: &'static str,
+    },
     /// Real numbers in `[min, max]` (`(min, max]` when `min_open`); for 4 values, each.
     Real { min: f64, max: f64, min_open: bool },
     /// One of these names.
@@ -123,8 +127,8 @@ impl Range {
         let num = |x: f64| crate::error::Num(x).to_string();
         match self {
             Range::Any => "any".into(),
-            Range::Int { min, max } if *max == U64_MAX => format!(">= {min}"),
-            Range::Int { min, max } => format!("{min} to {max}"),
+            Range::Int { min, max, .. } if *max == U64_MAX => format!(">= {min}"),
+            Range::Int { min, max, .. } => format!("{min} to {max}"),
             Range::Real { min, max, min_open } => match (min_open, max.is_infinite()) {
                 (true, true) => format!("> {}", num(*min)),
                 (false, true) => format!(">= {}", num(*min)),
@@ -190,6 +194,7 @@ const U64_MAX: i128 = u64::MAX as i128;
 const DELAY: Range = Range::Int {
     min: 0,
     max: MAX_DELAY as i128,
+    reason: "must be a whole number of samples, 0 to 10000",
 };
 
 /// Every option of a run: the one table (the Python package's `_core.run_options()` and the
@@ -198,22 +203,29 @@ const DELAY: Range = Range::Int {
 pub const OPTIONS: [OptionSpec; 18] = [
     row("period", Kind::Real, "s", None, POSITIVE,
         "control (sampled mode) and logging period T; required"),
-    row("steps", Kind::Int, "-", None, Range::Int { min: 1, max: U64_MAX },
+    row("steps", Kind::Int, "-", None,
+        Range::Int { min: 1, max: U64_MAX, reason: "must be a whole number >= 1" },
         "number of periods (the log has steps + 1 samples); required"),
-    row("substeps", Kind::Int, "-", Some(Value::Int(1)), Range::Int { min: 1, max: MAX_SUBSTEPS as i128 },
+    row("substeps", Kind::Int, "-", Some(Value::Int(1)),
+        Range::Int { min: 1, max: MAX_SUBSTEPS as i128,
+                     reason: "must be a whole number of RK4 steps per period, 1 to 1000" },
         "RK4 steps of the built-in plant per period"),
     row("continuous", Kind::Bool, "-", Some(Value::Bool(false)), Range::Any,
         "evaluate the controller at every integrator stage instead of holding it over a period"),
     row("plant", Kind::Text, "-", Some(Value::Text("rigid")), Range::Names(&MassModelKind::NAMES),
         "mass model of the built-in plant"),
-    row("plant_friction", Kind::Text, "-", Some(Value::Text("params")), Range::Names(&FrictionSource::NAMES),
+    row("plant_friction", Kind::Text, "-", Some(Value::Text("params")),
+        Range::Names(&FrictionSource::NAMES),
         "friction of the built-in plant: the plant robot's [friction], or none"),
     row("plant_lambda", Kind::Real, "N m", Some(Value::Real(0.0)), Range::Any,
         "the paper's term lambda (sin theta - sin theta_dot) of the plant, >= 0 (checked with the \
          plant's friction, key plant_friction); \"params\" only"),
-    row("encoder_counts", Kind::Int, "counts/rev", None, Range::Int { min: 4, max: U64_MAX },
+    row("encoder_counts", Kind::Int, "counts/rev", None,
+        Range::Int { min: 4, max: U64_MAX,
+                     reason: "must be a whole number >= 4 counts/rev (unset: exact angles)" },
         "encoder resolution: measured angles rounded to 2 pi / counts; unset: exact angles"),
-    row("velocity_estimator", Kind::Text, "-", Some(Value::Text("exact")), Range::Names(&VelocityEstimatorKind::NAMES),
+    row("velocity_estimator", Kind::Text, "-", Some(Value::Text("exact")),
+        Range::Names(&VelocityEstimatorKind::NAMES),
         "theta_dot for the controller: the true rate, the backward difference, or it low-passed"),
     row("velocity_cutoff", Kind::Real, "Hz", None, POSITIVE,
         "cutoff of the \"filtered\" estimator (below Nyquist, 1 / (2 T)); \"filtered\" only"),
@@ -227,7 +239,8 @@ pub const OPTIONS: [OptionSpec; 18] = [
         "computation delay of the actuator (sampled mode only)"),
     row("torque_noise", Kind::Real, "N m", Some(Value::Real(0.0)), NON_NEGATIVE,
         "standard deviation of the white torque noise, held over a period"),
-    row("seed", Kind::Int, "-", Some(Value::Int(0)), Range::Int { min: 0, max: U64_MAX },
+    row("seed", Kind::Int, "-", Some(Value::Int(0)),
+        Range::Int { min: 0, max: U64_MAX, reason: "must be a whole number, 0 to 2^64 - 1" },
         "seed of the noises (sensor and actuator draw from separate streams)"),
     row("max_error", Kind::Real, "rad", Some(Value::Real(0.5)), POSITIVE,
         "divergence limit on the largest joint error"),
@@ -378,7 +391,8 @@ impl RunOptions {
         };
         // `component` of 4 values; `limb` for a per-joint limit (which may be infinite).
         let real = |x: f64, component: usize, limb: Option<usize>| -> Result<f64> {
-            if !x.is_finite() && !(limb.is_some() && x == f64::INFINITY) {
+            let unlimited = limb.is_some() && x == f64::INFINITY;
+            if !(x.is_finite() || unlimited) {
                 return Err(Error::NonFinite {
                     what: k,
                     component,
@@ -404,16 +418,13 @@ impl RunOptions {
         match (s.kind, value) {
             (Kind::Bool, Value::Bool(b)) => self.continuous = b,
             (Kind::Int, Value::Int(n)) => {
-                if let Range::Int { min, max } = s.range {
+                if let Range::Int { min, max, reason } = s.range {
                     if n < min || n > max {
-                        return Err(Error::OutOfRange {
+                        return Err(Error::Parameter {
                             key: k,
                             limb: None,
                             value: n as f64,
-                            min: min as f64,
-                            max: max as f64,
-                            min_open: false,
-                            unit: s.unit,
+                            reason,
                         });
                     }
                 }
@@ -757,7 +768,7 @@ mod tests {
     #[test]
     fn the_ranges_agree_with_the_loop_s_own_checks() {
         let m = model();
-        let pose = vec![m.home[0], m.home[1], m.home[2], m.home[3]].repeat(11);
+        let pose = [m.home[0], m.home[1], m.home[2], m.home[3]].repeat(11);
         let zero = vec![0.0; 44];
         let reference = CartesianReference::new(0.0, 1e-3, &pose, &zero, &zero).unwrap();
         let base = SimConfig::new(1e-3, 10);
