@@ -679,6 +679,16 @@ def test_simulate_passes_exactly_the_core_s_run_options(robot, cycle, monkeypatc
     assert rows["period"][3] is None and "required" in rows["period"][5]
     assert rows["plant"][3] == "rigid" and rows["plant"][4] == '"lumped" | "rigid"'
     assert rows["initial_offset"][3] == [0.0] * 4
+    # The Python layer's own copies of the core's ranges and names, kept equal.
+    from schoenflies import batch, control, simulation
+
+    def names(*ns: str) -> str:
+        return " | ".join(f'"{n}"' for n in ns)
+
+    assert rows["substeps"][4] == f"1 to {simulation.MAX_SUBSTEPS}"
+    assert rows["plant"][4] == names(*control.MODELS) == names(*sorted(batch._BATCH_PLANTS))
+    assert rows["plant_friction"][4] == names("params", "none")
+    assert rows["velocity_estimator"][4] == names("exact", "difference", "filtered")
 
 
 def test_the_core_refuses_run_options_by_key(robot):
