@@ -13,7 +13,10 @@
 //! - the [`ControlLaw`] ([`crate::control`]), stateful, built by name;
 //! - the actuator ([`actuator`]): torque noise, saturation, computation delay;
 //! - the robot's drive ([`drive`]): the robot file's `[drive]` section as the control period,
-//!   the sensor and the actuator (the one conversion for every binding).
+//!   the sensor and the actuator (the one conversion for every binding);
+//! - the run options ([`options`]): the one table of a run's options (defaults, ranges, the
+//!   rules between them) that every binding converts into, building the [`SimConfig`] and the
+//!   built-in plant.
 //!
 //! The controller runs at the control period `T` with a zero-order hold (sampled mode), or at
 //! every integrator stage of a plant that has stages (continuous-time mode). The reference is
@@ -35,6 +38,7 @@ mod batch;
 pub mod drive;
 pub mod metrics;
 mod noise;
+pub mod options;
 mod plant;
 mod reference;
 pub mod sensor;
@@ -47,6 +51,7 @@ pub use metrics::{LogView, Metrics};
 
 pub(crate) use batch::JointTable;
 pub use noise::Gaussian;
+pub use options::{FrictionSource, RunOptions};
 pub use plant::{Plant, PlantState, StagePoint, TaskSpacePlant};
 pub use reference::CartesianReference;
 pub use sensor::{Sensor, SensorConfig, VelocityEstimator};
