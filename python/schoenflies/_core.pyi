@@ -26,6 +26,7 @@ __all__ = [
     "forward_dynamics",
     "friction_torque",
     "inverse_dynamics",
+    "laws",
     "log_metrics",
     "optional_sections",
     "regressor",
@@ -107,10 +108,9 @@ class Controller:
     """A law of the core's registry (see ``schoenflies.control`` and ``control_laws()``) with
     its model, torque limits and saturation counters.
 
-    ``law``: a registered name (``"computed_torque"``, ``"pid_computed_torque"``, ``"pd"``,
-    ``"pd_gravity"``, ``"pd_feedforward"``); ``gains``: its named gains (``kp``, ``kd``,
-    ``ki`` [1/s^3], ``integral_limit`` [rad s], ``lam`` [N m]; units per law in
-    ``control_laws()``); ``mass_model``: ``"lumped"`` or ``"rigid"``; ``friction``:
+    ``law``: a registered name (``laws()``, e.g. ``"computed_torque"``); ``gains``: its named
+    gains (``kp``, ``kd``, ``ki`` [1/s^3], ``integral_limit`` [rad s], ``lam`` [N m]; units
+    and defaults per law in ``laws()``); ``mass_model``: ``"lumped"`` or ``"rigid"``; ``friction``:
     ``"paper"``, ``"params"`` or ``"none"`` (``lam`` adds the paper's term to it); ``payload``:
     the payload the controller's model assumes [kg]; ``torque_limits``: 4 values [N m]
     (default the robot's ``limits.torque_max``). ``model`` is the robot the controller's model
@@ -177,6 +177,20 @@ class Reference:
 
 def control_laws() -> dict[str, tuple[str, list[tuple[str, str, float | None]]]]:
     """The registered laws: name -> (summary, [(gain, unit, default or None if required)])."""
+
+class _Law(TypedDict):
+    """One law of the core's registry (``laws()``)."""
+
+    name: str  # the registered name, e.g. "computed_torque"
+    short: str  # the CLI's --controller name, e.g. "ct"
+    title: str  # the law in words, e.g. "computed torque"
+    summary: str  # what it computes, one line
+    model_based: bool  # uses the controller's model (keys model, friction, lam)
+    friction: str  # default friction compensation: "paper", "params" or "none"
+    gains: list[tuple[str, str, float | None]]  # (gain, unit, default or None if required)
+
+def laws() -> list[_Law]:
+    """Every registered law with its vocabulary, in the registry's order."""
 
 class _RunOptions(TypedDict, total=False):
     """The options of one run: the keywords of :func:`simulate`, the keys of a run dict of

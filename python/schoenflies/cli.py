@@ -450,7 +450,30 @@ def workspace(
 
 
 # ---- simulation, optimisation, the paper's pipeline -------------------------------------------
-_CONTROLLERS = ("ct", "pidct", "pd", "pdg", "pdff")
+def _cli_laws() -> dict[str, dict[str, Any]]:
+    """The core's registry of laws by their CLI short name (``ct``, ``pidct``, ...)."""
+    from .control import registry
+
+    return {law["short"]: law for law in registry().values()}
+
+
+_CLI_LAWS = _cli_laws()
+_CONTROLLERS = tuple(_CLI_LAWS)
+_CONTROLLER_HELP = ", ".join(
+    k if law["title"].lower() == k else f"{k} ({law['title']})" for k, law in _CLI_LAWS.items()
+)
+#: The CLI names of the laws with integral action (a gain ``ki``).
+_WITH_KI = ", ".join(k for k, law in _CLI_LAWS.items() if "ki" in {g[0] for g in law["gains"]})
+#: The laws whose friction compensation is on by default: --lam is theirs.
+_WITH_LAM = ", ".join(k for k, law in _CLI_LAWS.items() if law["friction"] != "none")
+#: The paper's gains (Eq. 27), the registry's defaults of computed torque.
+_PAPER: dict[str, float] = {
+    name: float(default)
+    for law in _CLI_LAWS.values()
+    if law["name"] == "computed_torque"
+    for name, _, default in law["gains"]
+    if default is not None
+}
 
 
 def _controller(
@@ -462,35 +485,33 @@ def _controller(
     robot: Robot,
     ki: float = 0.0,
 ) -> object:
-    from .control import (
-        PD,
-        ComputedTorque,
-        PDFeedforward,
-        PDGravity,
-        PIDComputedTorque,
-        torque_gains,
-    )
+    from .control import law_classes, torque_gains
 
     if kind not in _CONTROLLERS:
         raise typer.BadParameter(f"controller {kind!r}: expected one of {', '.join(_CONTROLLERS)}")
-    if ki and kind != "pidct":
+    law = _CLI_LAWS[kind]
+    gains = {name: default for name, _, default in law["gains"]}
+    if ki and "ki" not in gains:
         from .errors import ParameterError
 
-        raise ParameterError(f"--ki applies to --controller pidct, not {kind!r}", key="ki")
-    if kind in ("ct", "pidct"):
-        gains = {"kp": 955.0 if kp is None else kp, "kd": 1000.0 if kd is None else kd}
-        if kind == "pidct":
-            return PIDComputedTorque(**gains, ki=ki, lam=lam, model=model)
-        return ComputedTorque(**gains, lam=lam, model=model)
-    # PD laws act on torque: default to the paper's bandwidth times the joint inertia.
-    kp_eq, kd_eq = torque_gains(robot, 955.0, 1000.0)
-    kp = kp_eq if kp is None else kp
-    kd = kd_eq if kd is None else kd
-    if kind == "pd":
-        return PD(kp=kp, kd=kd)
-    if kind == "pdg":
-        return PDGravity(kp=kp, kd=kd, model=model)
-    return PDFeedforward(kp=kp, kd=kd, model=model)
+        raise ParameterError(f"--ki applies to --controller {_WITH_KI}, not {kind!r}", key="ki")
+    kwargs: dict[str, Any] = {}
+    if gains.get("kp") is not None and gains.get("kd") is not None:
+        # Acceleration gains with defaults (the paper's for computed torque).
+        kwargs["kp"] = gains["kp"] if kp is None else kp
+        kwargs["kd"] = gains["kd"] if kd is None else kd
+    else:
+        # PD laws act on torque: default to the paper's bandwidth times the joint inertia.
+        kp_eq, kd_eq = torque_gains(robot, _PAPER["kp"], _PAPER["kd"])
+        kwargs["kp"] = kp_eq if kp is None else kp
+        kwargs["kd"] = kd_eq if kd is None else kd
+    if "ki" in gains:
+        kwargs["ki"] = ki
+    if law["friction"] != "none":
+        kwargs["lam"] = lam
+    if law["model_based"]:
+        kwargs["model"] = model
+    return law_classes()[law["name"]](**kwargs)
 
 
 def _cycle(
@@ -612,27 +633,26 @@ def _pose_line(res: object) -> str:
 def simulate(
     controller: Annotated[
         str,
-        typer.Option(
-            help="ct (computed torque), pidct (computed torque with integral action), pd, "
-            "pdg (PD + gravity), pdff (PD + feedforward)"
-        ),
+        typer.Option(help=_CONTROLLER_HELP),
     ] = "ct",
     kp: Annotated[
         float | None,
         typer.Option(
-            help="proportional gain: [1/s^2] for ct (default 955), [N m/rad] for the "
-            "PD laws (default 955 times the mean joint inertia)"
+            help=f"proportional gain: [1/s^2] for ct (default {_PAPER['kp']:g}), [N m/rad] for "
+            f"the PD laws (default {_PAPER['kp']:g} times the mean joint inertia)"
         ),
     ] = None,
     kd: Annotated[
         float | None,
         typer.Option(
-            help="derivative gain: [1/s] for ct (default 1000), [N m s/rad] for the "
-            "PD laws (default 1000 times the mean joint inertia)"
+            help=f"derivative gain: [1/s] for ct (default {_PAPER['kd']:g}), [N m s/rad] for "
+            f"the PD laws (default {_PAPER['kd']:g} times the mean joint inertia)"
         ),
     ] = None,
-    ki: Annotated[float, typer.Option(help="integral gain [1/s^3] (pidct only)")] = 0.0,
-    lam: Annotated[float, typer.Option(help="lambda of Eq. 23 [N m] (ct, pidct)")] = 0.5,
+    ki: Annotated[float, typer.Option(help=f"integral gain [1/s^3] ({_WITH_KI} only)")] = 0.0,
+    lam: Annotated[float, typer.Option(help=f"lambda of Eq. 23 [N m] ({_WITH_LAM})")] = _PAPER[
+        "lam"
+    ],
     model: Annotated[str, typer.Option(help="controller model: lumped or rigid")] = "lumped",
     plant: Annotated[str, typer.Option(help="plant: rigid, lumped or mujoco")] = "rigid",
     drive: Annotated[
@@ -775,19 +795,20 @@ def simulate(
 def stability_cmd(
     controller: Annotated[
         str,
-        typer.Option(
-            help="ct (computed torque), pidct (computed torque with integral action), pd, "
-            "pdg (PD + gravity), pdff (PD + feedforward)"
-        ),
+        typer.Option(help=_CONTROLLER_HELP),
     ] = "ct",
     kp: Annotated[
-        float | None, typer.Option(help="proportional gain (as for simulate; default 955)")
+        float | None,
+        typer.Option(help=f"proportional gain (as for simulate; default {_PAPER['kp']:g})"),
     ] = None,
     kd: Annotated[
-        float | None, typer.Option(help="derivative gain (as for simulate; default 1000)")
+        float | None,
+        typer.Option(help=f"derivative gain (as for simulate; default {_PAPER['kd']:g})"),
     ] = None,
-    ki: Annotated[float, typer.Option(help="integral gain [1/s^3] (pidct only)")] = 0.0,
-    lam: Annotated[float, typer.Option(help="lambda of Eq. 23 [N m] (ct, pidct)")] = 0.5,
+    ki: Annotated[float, typer.Option(help=f"integral gain [1/s^3] ({_WITH_KI} only)")] = 0.0,
+    lam: Annotated[float, typer.Option(help=f"lambda of Eq. 23 [N m] ({_WITH_LAM})")] = _PAPER[
+        "lam"
+    ],
     model: Annotated[str, typer.Option(help="controller model: lumped or rigid")] = "lumped",
     plant: Annotated[str, typer.Option(help="plant: rigid or lumped")] = "rigid",
     drive: Annotated[
@@ -1526,7 +1547,7 @@ def tune(
     out: Annotated[Path, typer.Option(help="output directory (controller.toml, tuning.json)")],
     law: Annotated[
         str,
-        typer.Option(help="computed_torque, pid_computed_torque, pd, pd_gravity or pd_feedforward"),
+        typer.Option(help=", ".join(law["name"] for law in _CLI_LAWS.values())),
     ] = "computed_torque",
     payload: Annotated[
         list[float] | None,

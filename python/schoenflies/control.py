@@ -46,16 +46,37 @@ __all__ = [
     "PDFeedforward",
     "PDGravity",
     "PIDComputedTorque",
+    "law_classes",
+    "registry",
 ]
 
 MODELS = ("lumped", "rigid")
 FRICTIONS = ("paper", "params", "none")
 
 
+def registry() -> dict[str, dict[str, Any]]:
+    """The core's registry of laws, by name, in its order: for each law its ``name``,
+    ``short`` (the CLI's ``--controller``), ``title``, ``summary``, ``model_based`` (it has the
+    fields ``model``, ``friction`` and ``lam``), ``friction`` (its default compensation) and
+    ``gains`` as ``(name, unit, default or None if required)``. The dataclasses below take
+    their names, gains and defaults from it (a test keeps them equal)."""
+    return {law["name"]: dict(law) for law in _core.laws()}
+
+
+_REGISTRY = registry()
+
 #: Unit of every gain of every registered law, from the core's registry (for the messages).
 _GAIN_UNITS: dict[str, dict[str, str]] = {
-    law: {name: unit for name, unit, _ in gains} for law, (_, gains) in _core.control_laws().items()
+    law: {name: unit for name, unit, _ in spec["gains"]} for law, spec in _REGISTRY.items()
 }
+
+
+def _default(law: str, gain: str) -> float:
+    """The registry's default of ``gain`` of ``law`` (the paper's Eq. 27 gains live there)."""
+    value = next(d for name, _, d in _REGISTRY[law]["gains"] if name == gain)
+    if value is None:
+        raise RuntimeError(f"the core's registry has no default for {law}.{gain}")
+    return float(value)
 
 
 def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:
@@ -294,11 +315,11 @@ class ComputedTorque(Controller):
             lambda term) or ``"none"``.
     """
 
-    kp: float = 955.0
-    kd: float = 1000.0
-    lam: float = 0.5
+    kp: float = _default("computed_torque", "kp")  # 955 [1/s^2]
+    kd: float = _default("computed_torque", "kd")  # 1000 [1/s]
+    lam: float = _default("computed_torque", "lam")  # 0.5 [N m]
     model: str = "lumped"
-    friction: str = "paper"
+    friction: str = _REGISTRY["computed_torque"]["friction"]  # "paper"
     law: ClassVar[str] = "computed_torque"
 
     def gains(self) -> dict[str, float]:
@@ -325,13 +346,13 @@ class PIDComputedTorque(Controller):
         integral_limit: bound on ``|z_i|`` [rad s] (``inf``: none).
     """
 
-    kp: float = 955.0
-    kd: float = 1000.0
-    ki: float = 0.0
-    lam: float = 0.5
-    integral_limit: float = math.inf
+    kp: float = _default("pid_computed_torque", "kp")  # 955 [1/s^2]
+    kd: float = _default("pid_computed_torque", "kd")  # 1000 [1/s]
+    ki: float = _default("pid_computed_torque", "ki")  # 0 [1/s^3]
+    lam: float = _default("pid_computed_torque", "lam")  # 0.5 [N m]
+    integral_limit: float = _default("pid_computed_torque", "integral_limit")  # inf [rad s]
     model: str = "lumped"
-    friction: str = "paper"
+    friction: str = _REGISTRY["pid_computed_torque"]["friction"]  # "paper"
     law: ClassVar[str] = "pid_computed_torque"
 
     def gains(self) -> dict[str, float]:
@@ -415,16 +436,26 @@ def _toml_float(x: float) -> str:
     return repr(float(x))
 
 
-def _laws() -> dict[str, type[Controller]]:
-    return {
-        c.law: c  # type: ignore[misc]
-        for c in (ComputedTorque, PIDComputedTorque, PD, PDGravity, PDFeedforward)
-    }
+#: The dataclass of each law; a new law of the registry adds its class here.
+_CLASSES: tuple[type[Controller], ...] = (
+    ComputedTorque,
+    PIDComputedTorque,
+    PD,
+    PDGravity,
+    PDFeedforward,
+)
+
+
+def law_classes() -> dict[str, type[Controller]]:
+    """The dataclass of every law of the core's registry, by law name, in the registry's order
+    (every registered law has one: a test checks it)."""
+    by_law = {str(c.law): c for c in _CLASSES}
+    return {name: by_law[name] for name in _REGISTRY if name in by_law}
 
 
 def _from_dict(doc: dict[str, Any], where: str, cls: type[Controller]) -> Controller:
     """The controller of a parsed controller file (``where`` names it in the messages)."""
-    laws = _laws()
+    laws = law_classes()
     law = doc.get("law")
     if law is None:
         raise ParameterError(

@@ -782,7 +782,7 @@ def default_controller() -> Any:
     friction compensation, the paper's gains ``kp = 955 1/s^2``, ``kd = 1000 1/s``."""
     from .control import ComputedTorque
 
-    return ComputedTorque(kp=955.0, kd=1000.0, lam=0.0, model="rigid", friction="params")
+    return ComputedTorque(lam=0.0, model="rigid", friction="params")  # the paper's kp, kd
 
 
 def verify(

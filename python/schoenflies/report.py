@@ -47,11 +47,12 @@ STEADY_MAX_CYCLES = 30
 #: The steady state: per-cycle peak errors change by less than this (relative).
 STEADY_TOL = 0.01
 
-#: The paper's reported figures (Eq. 27 and the text around Figures 7-9).
+#: The paper's reported figures (Eq. 27 and the text around Figures 7-9); its gains are the
+#: defaults of :class:`ComputedTorque` (955 1/s^2, 1000 1/s, 0.5 N m, from the core's registry).
 PAPER: dict[str, Any] = {
-    "kp": 955.0,
-    "kd": 1000.0,
-    "lam": 0.5,
+    "kp": ComputedTorque().kp,
+    "kd": ComputedTorque().kd,
+    "lam": ComputedTorque().lam,
     "peak_torque_Nm": 48.0,  # "approximately, for joints 2 and 4"
     "peak_torque_joints": [2, 4],
     "peak_position_error_mm": -0.491,  # at z

@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from . import _checks, _files, params
-from .control import ComputedTorque, Controller
+from .control import ComputedTorque, Controller, law_classes
 from .errors import (
     MissingDependencyError,
     ParameterError,
@@ -1072,8 +1072,10 @@ def _run_local(
 
 # ---- spec files ----------------------------------------------------------------------------
 
-#: Controller laws a spec file names in ``[controller] law``.
-_LAWS = ("ComputedTorque", "PIDComputedTorque", "PD", "PDGravity", "PDFeedforward")
+#: Controller laws a spec file names in ``[controller] law``: the class names of the
+#: dataclasses of the core's registry (``ComputedTorque``, ``PIDComputedTorque``, ``PD``, ...).
+_LAWS = tuple(c.__name__ for c in law_classes().values())
+_LAW_NAMES = {c.__name__: name for name, c in law_classes().items()}
 _FILE_SECTIONS = ("robot", "trajectory", "controller", "simulate", "sweep")
 
 
@@ -1110,7 +1112,6 @@ def load_spec(path: str | os.PathLike[str], robot: Any = None) -> SweepSpec:
     Raises:
         ParameterError: unreadable or invalid TOML, an unknown section or key (named).
     """
-    from . import control
     from .robot import Robot
     from .trajectory import pick_and_place_cycle
 
@@ -1163,7 +1164,7 @@ def load_spec(path: str | os.PathLike[str], robot: Any = None) -> SweepSpec:
             f"{p}: controller.law = {law!r}: expected one of {', '.join(_LAWS)}",
             key="controller.law",
         )
-    cls = getattr(control, law)
+    cls = law_classes()[_LAW_NAMES[law]]
     known = [f.name for f in dataclasses.fields(cls)]
     for k in cargs:
         if k not in known:

@@ -159,8 +159,13 @@ def drive_model(robot: Any, drive: str | Mapping[str, Any] = "robot") -> DriveMo
 # The search box
 # --------------------------------------------------------------------------------------------
 
-#: Laws whose gains are computed-torque gains (1/s^2, 1/s); the others are PD gains on torque.
-_CT_LAWS = ("computed_torque", "pid_computed_torque")
+#: Laws whose gains are computed-torque gains (kp in 1/s^2, by the core's registry); the others
+#: are PD gains on torque.
+_CT_LAWS = tuple(
+    law
+    for law, (_, gains) in _core.control_laws().items()
+    if ("kp", "1/s^2") in {(name, unit) for name, unit, _ in gains}
+)
 
 
 @dataclass(frozen=True)
@@ -463,7 +468,7 @@ def _drive_text(d: DriveModel) -> str:
 def _template(law: str, controller: Any) -> Any:
     """The controller whose gains are tuned: ``controller`` or the law's dataclass with its
     defaults (the PD laws with the model's gravity and friction compensation off)."""
-    from .control import PD, ComputedTorque, Controller, PDFeedforward, PDGravity, PIDComputedTorque
+    from .control import Controller, law_classes
 
     laws = _core.control_laws()
     if not isinstance(law, str) or law not in laws:
@@ -487,13 +492,7 @@ def _template(law: str, controller: Any) -> Any:
                 key="controller",
             )
         return controller
-    classes = {
-        "computed_torque": ComputedTorque,
-        "pid_computed_torque": PIDComputedTorque,
-        "pd": PD,
-        "pd_gravity": PDGravity,
-        "pd_feedforward": PDFeedforward,
-    }
+    classes = law_classes()
     if law not in classes:  # a law of the registry without a dataclass
         raise ParameterError(
             f"law = {law!r} has no dataclass in schoenflies.control to tune", key="law"
@@ -631,8 +630,8 @@ def tune(
         robot: a :class:`~schoenflies.Robot` (plant and the controller's model).
         trajectory: the closed cycle to run (default: the paper's test cycle,
             :func:`~schoenflies.pick_and_place_cycle` at 120 cycles/min).
-        law: a registered law with gains (``_core.control_laws()``): ``"computed_torque"``,
-            ``"pid_computed_torque"``, ``"pd"``, ``"pd_gravity"``, ``"pd_feedforward"``.
+        law: a registered law with gains ``kp``, ``kd`` (``schoenflies.control.registry()``,
+            e.g. ``"computed_torque"``, ``"pd"``).
         controller: the template whose gains are tuned (its model, friction, ``lam``,
             ``integral_limit`` are kept); default the law's dataclass defaults.
         payloads: the plant's payloads [kg] (default ``0``, half and all of the robot's); the

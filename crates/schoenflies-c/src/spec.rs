@@ -1,9 +1,8 @@
 //! Controller and plant specs: TOML or JSON texts in the vocabulary of the Python package.
 //!
-//! A controller spec names the law by the `law` of the Python dataclass
-//! (`schoenflies.control`: `ComputedTorque.law == "computed_torque"`, `PIDComputedTorque`
-//! `"pid_computed_torque"`, `PD` `"pd"`, `PDGravity` `"pd_gravity"`, `PDFeedforward`
-//! `"pd_feedforward"`) and takes that dataclass's fields with the same defaults, plus the two
+//! A controller spec names the law by its name in the core's registry, the `law` of its Python
+//! dataclass (`schoenflies.control`: `ComputedTorque.law == "computed_torque"`, ...), and takes
+//! that dataclass's fields with the same defaults (both are the registry's), plus the two
 //! options of `Controller.build` and the control rate:
 //!
 //! ```toml
@@ -22,28 +21,28 @@
 //! `pid_computed_torque` adds `ki` [1/s^3] (default 0) and `integral_limit` [rad s] (default
 //! `"inf"`). The same as JSON: `{"law": "pd", "kp": 40.0, "kd": 2.0}`. A key the law does not
 //! have is an error (as a dataclass rejects it), so is a missing gain without a default (`kp`,
-//! `kd` of the PD laws). The law itself is built by the core's registry
-//! (`schoenflies::control::build`) from the named gains.
+//! `kd` of the PD laws). Names, gains, units, defaults and which laws have a model (`lam`,
+//! `model`, `friction`) are the core's registry's (`schoenflies::control::LAWS`): a law added
+//! there is a law of the spec, with nothing to add here. The law itself is built by the
+//! registry (`schoenflies::control::build`) from the named gains.
 //!
 //! A plant spec (for the simulated plant, `sf_plant_new`) has the vocabulary of
 //! `schoenflies.simulate`: `model` (`plant`: "rigid" | "lumped", default "rigid"),
 //! `friction` (`plant_friction`: "params" | "none", default "params"), `substeps` (RK4 steps
 //! per control period, integer >= 1, default 1) and `payload` [kg] (`plant_payload`).
 
+use schoenflies::control::{self, LawSpec, LAWS, MAX_GAINS};
 use schoenflies::N_LIMBS;
 
 use crate::status::CResult;
 use crate::text::{parse, Table, Value};
-
-/// Most named gains a spec hands to the registry.
-const MAX_SPEC_GAINS: usize = 5;
 
 /// A parsed controller spec (values of the gains are checked by the core's registry).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControllerSpec {
     pub law: &'static str,
     /// The named gains for `control::build`, the first `n_gains` of them.
-    gains: [(&'static str, f64); MAX_SPEC_GAINS],
+    gains: [(&'static str, f64); MAX_GAINS],
     n_gains: usize,
     pub model: &'static str,
     pub friction: &'static str,
@@ -70,89 +69,8 @@ pub struct PlantSpec {
     pub payload: Option<f64>,
 }
 
-/// One law of the vocabulary: its name and the defaults of its dataclass (`None`: required).
-struct LawInfo {
-    name: &'static str,
-    kp: Option<f64>,
-    kd: Option<f64>,
-    /// False for the plain PD, which has no model, friction or lambda.
-    model_based: bool,
-    lam: f64,
-    friction: &'static str,
-    /// True for the law with integral action (`ki`, `integral_limit`).
-    integral: bool,
-}
-
-const LAWS: [LawInfo; 5] = [
-    LawInfo {
-        name: "computed_torque",
-        kp: Some(955.0),
-        kd: Some(1000.0),
-        model_based: true,
-        lam: 0.5,
-        friction: "paper",
-        integral: false,
-    },
-    LawInfo {
-        name: "pid_computed_torque",
-        kp: Some(955.0),
-        kd: Some(1000.0),
-        model_based: true,
-        lam: 0.5,
-        friction: "paper",
-        integral: true,
-    },
-    LawInfo {
-        name: "pd",
-        kp: None,
-        kd: None,
-        model_based: false,
-        lam: 0.0,
-        friction: "none",
-        integral: false,
-    },
-    LawInfo {
-        name: "pd_gravity",
-        kp: None,
-        kd: None,
-        model_based: true,
-        lam: 0.0,
-        friction: "none",
-        integral: false,
-    },
-    LawInfo {
-        name: "pd_feedforward",
-        kp: None,
-        kd: None,
-        model_based: true,
-        lam: 0.0,
-        friction: "none",
-        integral: false,
-    },
-];
-
-/// The law names a spec accepts (the core's registry has the same set: `tests/abi.rs`).
-pub const LAW_NAMES: [&str; 5] = [
-    "computed_torque",
-    "pid_computed_torque",
-    "pd",
-    "pd_gravity",
-    "pd_feedforward",
-];
-
 const WHAT: &str = "spec";
 const PLANT_WHAT: &str = "plant spec";
-
-fn gain(t: &Table<'_>, key: &str, default: Option<f64>, unit: &str) -> CResult<f64> {
-    match (t.get(key), default) {
-        (Some(v), _) => t.number_of(key, v),
-        (None, Some(d)) => Ok(d),
-        (None, None) => Err(t.key_error(
-            key,
-            format!("is missing (no default for this law) [{unit}]"),
-        )),
-    }
-}
 
 /// A limit: a number [unit], or infinite (`inf` in TOML, `"inf"` in both formats).
 fn limit(t: &Table<'_>, key: &str, v: &Value, unit: &str) -> CResult<f64> {
@@ -195,6 +113,26 @@ fn control_rate(t: &Table<'_>, r: f64) -> CResult<f64> {
     }
 }
 
+/// The registered law names, quoted, for messages.
+fn law_names() -> String {
+    LAWS.iter()
+        .map(|l| format!("\"{}\"", l.name))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The keys a controller spec of `law` may have: `law`, its gains, `model` and `friction` for
+/// a law with a model, and the options of the controller and the loop.
+fn known_keys(law: &LawSpec) -> Vec<&'static str> {
+    let mut known = vec!["law"];
+    known.extend(law.gains.iter().map(|g| g.name));
+    if law.model_based {
+        known.extend(["model", "friction"]);
+    }
+    known.extend(["torque_limits", "payload", "control_rate"]);
+    known
+}
+
 /// Parse a controller spec.
 pub fn controller_spec(text: &str) -> CResult<ControllerSpec> {
     let entries = parse(text, WHAT, true)?;
@@ -202,60 +140,46 @@ pub fn controller_spec(text: &str) -> CResult<ControllerSpec> {
     let law_name = t.string("law")?.ok_or_else(|| {
         t.key_error(
             "law",
-            format!("is missing: name the law, one of {}", quoted(&LAW_NAMES)),
+            format!("is missing: name the law, one of {}", law_names()),
         )
     })?;
-    let info = LAWS.iter().find(|l| l.name == law_name).ok_or_else(|| {
+    let info = control::law_spec(law_name).ok_or_else(|| {
         t.key_error(
             "law",
-            format!("= \"{law_name}\": expected one of {}", quoted(&LAW_NAMES)),
+            format!("= \"{law_name}\": expected one of {}", law_names()),
         )
     })?;
-    let mut known: Vec<&str> = vec![
-        "law",
-        "kp",
-        "kd",
-        "torque_limits",
-        "payload",
-        "control_rate",
-    ];
-    if info.model_based {
-        known.extend(["lam", "model", "friction"]);
-    }
-    if info.integral {
-        known.extend(["ki", "integral_limit"]);
-    }
-    t.only(&known)?;
-    let (unit_p, unit_d) = if info.model_based && info.name.ends_with("computed_torque") {
-        ("1/s^2", "1/s")
-    } else {
-        ("N m/rad", "N m s/rad")
-    };
-    let mut gains = [("", 0.0); MAX_SPEC_GAINS];
-    let mut n = 0;
-    let mut push = |name: &'static str, v: f64| {
-        gains[n] = (name, v);
-        n += 1;
-    };
-    push("kp", gain(&t, "kp", info.kp, unit_p)?);
-    push("kd", gain(&t, "kd", info.kd, unit_d)?);
-    if info.integral {
-        push("ki", gain(&t, "ki", Some(0.0), "1/s^3")?);
-        let lim = match t.get("integral_limit") {
-            None => f64::INFINITY,
-            Some(v) => limit(&t, "integral_limit", v, "rad s")?,
+    t.only(&known_keys(info))?;
+    let mut gains = [("", 0.0); MAX_GAINS];
+    for (slot, g) in gains.iter_mut().zip(info.gains) {
+        let v = match (t.get(g.name), g.default) {
+            (Some(v), _) if control::MAY_BE_INFINITE.contains(&g.name) => {
+                limit(&t, g.name, v, g.unit)?
+            }
+            (Some(v), _) => t.number_of(g.name, v)?,
+            (None, Some(d)) => d,
+            (None, None) => {
+                return Err(t.key_error(
+                    g.name,
+                    format!("is missing (no default for this law) [{}]", g.unit),
+                ))
+            }
         };
-        push("integral_limit", lim);
-    }
-    let lam = gain(&t, "lam", Some(info.lam), "N m")?;
-    if !(lam >= 0.0) {
-        return Err(t.key_error("lam", format!("= {lam} must be finite and >= 0 [N m]")));
+        // Checked here: with no friction compensation it is not handed on.
+        if g.name == "lam" && !(v >= 0.0) {
+            return Err(t.key_error("lam", format!("= {v} must be finite and >= 0 [N m]")));
+        }
+        *slot = (g.name, v);
     }
     let model = t.choice("model", &["lumped", "rigid"], "lumped")?;
     let friction = t.choice("friction", &["paper", "params", "none"], info.friction)?;
     // As the Python dataclasses: with no friction compensation, lambda is not used.
-    if info.model_based && friction != "none" {
-        push("lam", lam);
+    let mut n = 0;
+    for k in 0..info.gains.len() {
+        if !(gains[k].0 == "lam" && friction == "none") {
+            gains[n] = gains[k];
+            n += 1;
+        }
     }
     let torque_limits = match t.get("torque_limits") {
         None => None,
@@ -314,14 +238,6 @@ pub fn plant_spec(text: &str) -> CResult<PlantSpec> {
         substeps,
         payload: payload(&t)?,
     })
-}
-
-fn quoted(names: &[&str]) -> String {
-    names
-        .iter()
-        .map(|n| format!("\"{n}\""))
-        .collect::<Vec<_>>()
-        .join(", ")
 }
 
 #[cfg(test)]

@@ -597,12 +597,16 @@ fn bad_step_input_and_wrong_handles() {
 
 #[test]
 fn every_law_of_the_core_registry_is_reachable_from_a_spec() {
-    let mut core: Vec<&str> = schoenflies::control::LAWS.iter().map(|s| s.name).collect();
-    let mut ours = schoenflies_c::spec::LAW_NAMES.to_vec();
-    core.sort_unstable();
-    ours.sort_unstable();
-    assert_eq!(core, ours);
+    // Each law of the registry, with its required gains and nothing else: the spec reads
+    // the registry, so a law added there needs nothing in the C crate.
     let r = robot();
+    for s in schoenflies::control::LAWS {
+        let mut text = format!("law = \"{}\"\n", s.name);
+        for g in s.gains.iter().filter(|g| g.default.is_none()) {
+            text.push_str(&format!("{} = 1.0\n", g.name));
+        }
+        unsafe { sf_controller_free(controller(r, &text).unwrap()) };
+    }
     for law in LAWS {
         unsafe { sf_controller_free(controller(r, spec_of(law)).unwrap()) };
     }

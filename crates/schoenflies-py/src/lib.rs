@@ -9,6 +9,7 @@ mod conv;
 mod dynamics;
 mod errors;
 mod identify;
+mod laws;
 mod model;
 mod sim;
 mod stability;
@@ -35,6 +36,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(model::unknown_key_hint, m)?)?;
     m.add_function(wrap_pyfunction!(model::check_drive, m)?)?;
     m.add_function(wrap_pyfunction!(sim::control_laws, m)?)?;
+    m.add_function(wrap_pyfunction!(laws::laws, m)?)?;
     m.add_function(wrap_pyfunction!(model::arm_pairs, m)?)?;
     m.add_function(wrap_pyfunction!(model::verdicts, m)?)?;
     m.add_function(wrap_pyfunction!(model::all_modes, m)?)?;

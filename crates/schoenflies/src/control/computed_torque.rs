@@ -12,15 +12,23 @@ use super::{
 use crate::error::Result;
 use crate::kinematics::Model;
 
+/// The paper's gains (Eq. 27): `k_p` [1/s^2], `k_D` [1/s] and `lambda` [N m] of the friction
+/// term; the defaults of `computed_torque` and `pid_computed_torque` in every interface.
+pub const PAPER_GAINS: [GainSpec; 3] = [
+    GainSpec::optional("kp", "1/s^2", 955.0),
+    GainSpec::optional("kd", "1/s", 1000.0),
+    GainSpec::optional("lam", "N m", 0.5),
+];
+
 /// The registration of `computed_torque`.
 pub(super) const SPEC: LawSpec = LawSpec {
     name: "computed_torque",
+    short: "ct",
+    title: "computed torque",
     summary: "M (theta_ddot_d - kp e - kd e_dot) + C theta_dot + G + f (Eq. 24-25)",
-    gains: &[
-        GainSpec::required("kp", "1/s^2"),
-        GainSpec::required("kd", "1/s"),
-        GainSpec::required("lam", "N m"),
-    ],
+    model_based: true,
+    friction: "paper",
+    gains: &PAPER_GAINS,
     build: |g, m| {
         Ok(Box::new(ComputedTorque::new(
             g.get(0),

@@ -19,8 +19,12 @@
 //! robot than the plant's, with the same geometry ([`check_same_geometry`]).
 //!
 //! Build a law by name with named gains ([`build`]); adding a law is one new file with a
-//! [`LawSpec`] plus one line in [`LAWS`] (`docs/architecture.md`). Nothing here allocates after
-//! construction.
+//! [`LawSpec`] plus one line in [`LAWS`], and its Python dataclass (`docs/architecture.md`).
+//! The spec is the one vocabulary of a law: its name and CLI short name, gains with units and
+//! defaults (the paper's Eq. 27 gains in [`PAPER_GAINS`]), whether it has a model and its
+//! default friction compensation; the bindings, the C ABI's controller spec, the Python
+//! dataclasses, the CLI and the sweep files read it or are tested equal to it. Nothing here
+//! allocates after construction.
 
 use nalgebra::Vector4;
 
@@ -36,7 +40,7 @@ mod pd_feedforward;
 mod pd_gravity;
 mod pid_computed_torque;
 
-pub use computed_torque::ComputedTorque;
+pub use computed_torque::{ComputedTorque, PAPER_GAINS};
 pub use pd::Pd;
 pub use pd_feedforward::PdFeedforward;
 pub use pd_gravity::PdGravity;
@@ -296,13 +300,19 @@ pub fn tracking_error(state: &JointState, r: &Reference) -> (Vector4<f64>, Vecto
 pub const MAX_GAINS: usize = 6;
 
 /// One gain of a law: its name, unit and default (`None`: required).
+///
+/// The default is the one of every interface (the Python dataclass's field, the C ABI's
+/// controller spec, the CLI). One exception in [`build`] itself: a build without `lam` takes
+/// the controller model's own `lambda` ([`ControllerModel::paper`]); the interfaces build
+/// their model with `lambda = 0` and pass `lam` (its default here) whenever the law
+/// compensates friction.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GainSpec {
     /// Name (`kp`, `kd`, ...).
     pub name: &'static str,
     /// Unit, for messages and docs (e.g. `"1/s^2"`).
     pub unit: &'static str,
-    /// Default value; `None` for a required gain. `lam` defaults to the model's `lambda`.
+    /// Default value; `None` for a required gain.
     pub default: Option<f64>,
 }
 
@@ -338,13 +348,26 @@ impl Gains {
     }
 }
 
-/// A registered law: name, gains and constructor.
+/// A registered law: everything an interface needs to name, document and build it (the
+/// Python dataclasses, the CLI, the sweep files and the C ABI's controller spec read this,
+/// `_core.laws()`).
 #[derive(Clone, Copy)]
 pub struct LawSpec {
-    /// Registered name.
+    /// Registered name (`law` of the Python dataclass and of a controller spec).
     pub name: &'static str,
+    /// Short name of the CLI's `--controller` (e.g. `ct`).
+    pub short: &'static str,
+    /// The law in words, for help texts (e.g. `"computed torque"`).
+    pub title: &'static str,
     /// One line of what the law computes.
     pub summary: &'static str,
+    /// True if the law uses the controller's model (mass model and friction compensation:
+    /// the keys `model`, `friction` and the gain `lam` of the interfaces); false for a law
+    /// without a model (`pd`), which has none of them.
+    pub model_based: bool,
+    /// The friction compensation a model-based law has by default (the name of a
+    /// [`Compensation`]: `"paper"`, `"params"` or `"none"`); `"none"` for a law without model.
+    pub friction: &'static str,
     /// Its gains in order (at most [`MAX_GAINS`]); every gain must be finite and >= 0
     /// (`integral_limit` may be infinite).
     pub gains: &'static [GainSpec],
@@ -356,18 +379,22 @@ impl std::fmt::Debug for LawSpec {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("LawSpec")
             .field("name", &self.name)
+            .field("short", &self.short)
+            .field("model_based", &self.model_based)
+            .field("friction", &self.friction)
             .field("gains", &self.gains)
             .finish()
     }
 }
 
-/// Every law, by name. Registration of a new law: one line here.
+/// Every law, by name, in the order the interfaces list them. Registration of a new law:
+/// one line here (`docs/architecture.md`).
 pub const LAWS: &[LawSpec] = &[
     computed_torque::SPEC,
+    pid_computed_torque::SPEC,
     pd::SPEC,
     pd_gravity::SPEC,
     pd_feedforward::SPEC,
-    pid_computed_torque::SPEC,
 ];
 
 /// The spec of the law called `name`.
@@ -375,8 +402,15 @@ pub fn law_spec(name: &str) -> Option<&'static LawSpec> {
     LAWS.iter().find(|s| s.name == name)
 }
 
-/// Gain names that may be infinite (limits).
-const MAY_BE_INFINITE: &[&str] = &["integral_limit"];
+impl LawSpec {
+    /// The gain called `name`, if the law has it.
+    pub fn gain(&self, name: &str) -> Option<&'static GainSpec> {
+        self.gains.iter().find(|g| g.name == name)
+    }
+}
+
+/// Gain names that may be infinite (limits; `inf` or `"inf"` in a controller spec).
+pub const MAY_BE_INFINITE: &[&str] = &["integral_limit"];
 
 /// Resolve `gains` (name, value) against the law's spec: `Error::Parameter` with key `gains`
 /// (`value` = the index of the entry) for a name no law knows, with the gain's name as key for
@@ -619,6 +653,56 @@ pub(crate) mod tests {
         for s in LAWS {
             assert_eq!(law_spec(s.name).unwrap().name, s.name);
             assert!(s.gains.len() <= MAX_GAINS);
+        }
+    }
+
+    /// The registry's vocabulary is consistent: unique names and short names, `lam` exactly
+    /// for the model-based laws, a known default compensation, defaults that pass the
+    /// registry's own checks, and `model_based` true exactly for the laws that carry a model.
+    #[test]
+    fn every_spec_says_what_the_interfaces_need() {
+        let (model, ..) = setup();
+        let cm = ControllerModel::paper(&model, 0.0);
+        for (i, s) in LAWS.iter().enumerate() {
+            for t in &LAWS[i + 1..] {
+                assert_ne!(s.name, t.name);
+                assert_ne!(s.short, t.short);
+            }
+            assert!(!s.short.is_empty() && !s.title.is_empty() && !s.summary.is_empty());
+            assert_eq!(s.gain("lam").is_some(), s.model_based, "{}", s.name);
+            assert!(
+                ["paper", "params", "none"].contains(&s.friction),
+                "{}",
+                s.name
+            );
+            if !s.model_based {
+                assert_eq!(s.friction, "none");
+            }
+            for (j, g) in s.gains.iter().enumerate() {
+                assert!(s.gains[j + 1..].iter().all(|h| h.name != g.name));
+                assert!(!g.unit.is_empty());
+            }
+            // The required gains at 1, the others at their defaults: a valid law whose
+            // `model()` says whether it has a model.
+            let given: Vec<(&str, f64)> = s
+                .gains
+                .iter()
+                .map(|g| (g.name, g.default.unwrap_or(1.0)))
+                .collect();
+            let law = build(s.name, &given, &cm).unwrap();
+            assert_eq!(law.name(), s.name);
+            assert_eq!(law.model().is_some(), s.model_based, "{}", s.name);
+            assert_eq!(s.gain("kp").map(|g| g.name), Some("kp"));
+            assert!(s.gain("nope").is_none());
+        }
+        // The paper's gains (Eq. 27) are the defaults of both computed-torque laws.
+        for name in ["computed_torque", "pid_computed_torque"] {
+            let s = law_spec(name).unwrap();
+            let d = |k: &str| s.gain(k).unwrap().default;
+            assert_eq!(
+                (d("kp"), d("kd"), d("lam")),
+                (Some(955.0), Some(1000.0), Some(0.5))
+            );
         }
     }
 

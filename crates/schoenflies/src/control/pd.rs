@@ -8,7 +8,11 @@ use crate::error::Result;
 /// The registration of `pd`.
 pub(super) const SPEC: LawSpec = LawSpec {
     name: "pd",
+    short: "pd",
+    title: "PD",
     summary: "-kp e - kd e_dot (no model)",
+    model_based: false,
+    friction: "none",
     gains: &[
         GainSpec::required("kp", "N m/rad"),
         GainSpec::required("kd", "N m s/rad"),

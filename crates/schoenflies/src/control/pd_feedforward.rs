@@ -13,7 +13,11 @@ use crate::kinematics::Model;
 /// The registration of `pd_feedforward`.
 pub(super) const SPEC: LawSpec = LawSpec {
     name: "pd_feedforward",
+    short: "pdff",
+    title: "PD + feedforward",
     summary: "tau_id(reference) - kp e - kd e_dot",
+    model_based: true,
+    friction: "none",
     gains: MODEL_PD_GAINS,
     build: |g, m| {
         Ok(Box::new(PdFeedforward {

@@ -11,17 +11,22 @@ use crate::error::Result;
 use crate::kinematics::Model;
 
 /// The gains of the model-based PD laws (`pd_gravity`, `pd_feedforward`): `kp` [N m/rad],
-/// `kd` [N m s/rad] and the paper's friction term `lam` [N m].
+/// `kd` [N m s/rad] (required) and the paper's friction term `lam` [N m] (default 0: these
+/// laws compensate no friction by default).
 pub(super) const MODEL_PD_GAINS: &[GainSpec] = &[
     GainSpec::required("kp", "N m/rad"),
     GainSpec::required("kd", "N m s/rad"),
-    GainSpec::required("lam", "N m"),
+    GainSpec::optional("lam", "N m", 0.0),
 ];
 
 /// The registration of `pd_gravity`.
 pub(super) const SPEC: LawSpec = LawSpec {
     name: "pd_gravity",
+    short: "pdg",
+    title: "PD + gravity",
     summary: "-kp e - kd e_dot + G(theta) + f(theta, theta_dot)",
+    model_based: true,
+    friction: "none",
     gains: MODEL_PD_GAINS,
     build: |g, m| {
         Ok(Box::new(PdGravity {

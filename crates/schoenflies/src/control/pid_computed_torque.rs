@@ -13,11 +13,12 @@
 //! the stages between samples use the held `z`). Anti-windup: joint `i` stops integrating while
 //! its previous command was clipped by the actuator and the new error would drive it further
 //! into the limit (conditional integration), and `|z_i| <= integral_limit` [rad s] always.
-//! This file was added as docs/architecture.md describes: one file plus its line in `LAWS`.
+//! This file was added as docs/architecture.md describes: one file plus its line in `LAWS`
+//! (and its Python dataclass).
 
 use nalgebra::Vector4;
 
-use super::computed_torque::{with_lambda, ComputedTorque};
+use super::computed_torque::{with_lambda, ComputedTorque, PAPER_GAINS};
 use super::{tracking_error, ControlInput, ControlLaw, GainSpec, LawSpec, Reference};
 use crate::error::{Error, Result};
 use crate::kinematics::Model;
@@ -26,13 +27,17 @@ use crate::params::N_LIMBS;
 /// The registration of `pid_computed_torque`.
 pub(super) const SPEC: LawSpec = LawSpec {
     name: "pid_computed_torque",
+    short: "pidct",
+    title: "computed torque with integral action",
     summary: "computed torque with u -= ki integral(e) dt, anti-windup",
+    model_based: true,
+    friction: "paper",
     gains: &[
-        GainSpec::required("kp", "1/s^2"),
-        GainSpec::required("kd", "1/s"),
-        GainSpec::required("ki", "1/s^3"),
+        PAPER_GAINS[0],
+        PAPER_GAINS[1],
+        GainSpec::optional("ki", "1/s^3", 0.0),
         GainSpec::optional("integral_limit", "rad s", f64::INFINITY),
-        GainSpec::required("lam", "N m"),
+        PAPER_GAINS[2],
     ],
     build: |g, m| {
         // e''' + kd e'' + kp e' + ki e = 0 (perfect model) is stable iff kd kp > ki
