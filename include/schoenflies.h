@@ -168,8 +168,9 @@ SfStatus sf_joint_reference(const SfRobot *robot,
 // Build a controller for `robot` from a spec: a TOML or JSON text naming the law and its
 // gains in the vocabulary of the Python dataclasses (`schoenflies.control`), e.g.
 // `law = "computed_torque"\nkp = 955.0\nkd = 1000.0\nlam = 0.5` or
-// `{"law": "pd", "kp": 40.0, "kd": 2.0}`. Laws: `"computed_torque"`,
-// `"pid_computed_torque"`, `"pd"`, `"pd_gravity"`, `"pd_feedforward"`; keys `kp`, `kd`, `ki`,
+// `{"law": "pd", "kp": 40.0, "kd": 2.0}`. Laws: every law of the core's registry
+// (`schoenflies::control::LAWS`, listed in `docs/realtime.md`) by its name, with its gains
+// and defaults; keys `kp`, `kd`, `ki`,
 // `integral_limit`, `lam`, `model`, `friction`, `torque_limits`, `payload`, `control_rate`
 // (see `docs/realtime.md`; `control_rate` defaults to the robot file's `drive.control_rate`). The law is built by the core's registry; the controller copies
 // the robot's model. Free with `sf_controller_free`. Not real-time: call before the loop
