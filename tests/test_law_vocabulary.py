@@ -7,7 +7,6 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import inspect
-import math
 import re
 from pathlib import Path
 
@@ -44,12 +43,12 @@ def test_every_law_has_its_dataclass_with_the_registry_s_gains(law: dict) -> Non
     fields = {f.name: f for f in dataclasses.fields(cls)}
     extra = {"model", "friction"} if law["model_based"] else set()
     assert set(fields) == {g[0] for g in law["gains"]} | extra
-    for name, unit, default in law["gains"]:
+    for name, _unit, default in law["gains"]:
         f = fields[name]
         if default is None:
             assert f.default is dataclasses.MISSING, name
         else:
-            assert f.default == default or (math.isinf(default) and f.default == default), name
+            assert f.default == default, name
     if law["model_based"]:
         assert fields["friction"].default == law["friction"]
         assert fields["model"].default == "lumped"
