@@ -155,7 +155,21 @@ fn read_limbs(top: &Table<'_>, p: &mut RobotParams) -> CResult<()> {
 pub fn model_from_toml(text: &str) -> CResult<Model> {
     let entries = parse(text, WHAT, false)?;
     let top = Table::new(WHAT, String::new(), &entries);
-    top.only(&schema::SECTIONS)?;
+    // An unknown section, in the words of the other loaders (the Python package's and the
+    // core's): `[geometri]` is not a section of a robot file; did you mean `geometry`?
+    for key in top.keys() {
+        if !schema::SECTIONS.contains(&key) {
+            return Err(top.key_error(
+                key,
+                schoenflies::vocabulary::unknown_hint(
+                    key,
+                    "section",
+                    "a robot file",
+                    &schema::SECTIONS,
+                ),
+            ));
+        }
+    }
     // Every row is written below: the prototype only gives the struct its shape.
     let mut p = RobotParams::prototype();
     for name in schema::SECTIONS {
@@ -176,4 +190,26 @@ pub fn model_from_toml(text: &str) -> CResult<Model> {
     }
     read_limbs(&top, &mut p)?;
     Ok(Model::new(p)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_unknown_section_is_said_as_the_other_loaders_say_it() {
+        let text = "[geometri]\nb = 0.3\n";
+        let m = model_from_toml(text).unwrap_err().to_string();
+        assert!(
+            m.contains("is not a section of a robot file; did you mean `geometry`?"),
+            "{m}"
+        );
+        let m = model_from_toml("[frobnicate]\nx = 1\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            m.contains("is not a section of a robot file (its sections: geometry"),
+            "{m}"
+        );
+    }
 }

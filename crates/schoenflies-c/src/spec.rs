@@ -341,20 +341,24 @@ mod tests {
         );
         assert!(msg("law = 'pid'").contains("\"pid\": expected one of"));
         assert!(msg("law = 'pd'\nkp = 1").contains("`kd` is missing"));
-        assert!(msg("law = 'pd'\nkp = 1\nkd = 1\nlam = 0.5").contains("`lam` is not a known key"));
-        assert!(msg("law = 'computed_torque'\nki = 1").contains("`ki` is not a known key"));
+        assert!(msg("law = 'pd'\nkp = 1\nkd = 1\nlam = 0.5").contains("`lam` is not a key of the spec (its keys: law, kp, kd, torque_limits, payload, control_rate)"));
+        assert!(msg("law = 'computed_torque'\nki = 1").contains("`ki` is not a key of the spec"));
         assert!(msg("law = 'pid_computed_torque'\nintegral_limit = 'big'")
             .contains("[rad s] or \"inf\""));
         assert!(
             msg("law = 'pd'\nkp = 1\nkd = 1\ncontrol_rate = 0").contains("`control_rate` = 0 Hz")
         );
-        assert!(msg("law = 'computed_torque'\nki = 1").contains("`ki` is not a known key"));
+        assert!(msg("law = 'computed_torque'\nki = 1").contains("`ki` is not a key of the spec"));
         assert!(msg("law = 'pid_computed_torque'\nintegral_limit = 'big'")
             .contains("[rad s] or \"inf\""));
         assert!(
             msg("law = 'pd'\nkp = 1\nkd = 1\ncontrol_rate = 0").contains("`control_rate` = 0 Hz")
         );
         assert!(msg("law = 'pd_gravity'\nkp = 'a'\nkd = 1").contains("`kp` must be a number"));
+        // A misspelt key: the nearest key the text does not have yet (not `law` for `lam`).
+        assert!(msg("law = 'pd'\nkp = 1\nkdd = 1")
+            .contains("`kdd` is not a key of the spec; did you mean `kd`?"));
+        assert!(msg("kp = 1\nlaw = 'pd'\nkd = 1\nlam = 1").contains("(its keys: law, kp, kd"));
         assert!(msg("law = 'computed_torque'\nkd = nan").contains("`kd` = NaN must be finite"));
         assert!(msg("law = 'computed_torque'\nmodel = 'exact'").contains("`model` = \"exact\""));
         assert!(msg("law = 'computed_torque'\ntorque_limits = [1, 2]").contains("got 2 values"));

@@ -284,10 +284,22 @@ impl<'a> Table<'a> {
     pub fn only(&self, known: &[&str]) -> CResult<()> {
         for (key, _) in self.entries {
             if !known.contains(&key.as_str()) {
-                return Err(self.key_error(
-                    key,
-                    format!("is not a known key here (known: {})", known.join(", ")),
-                ));
+                let place = if self.prefix.is_empty() {
+                    format!("the {}", self.what)
+                } else {
+                    format!("[{}]", self.prefix.trim_end_matches('.'))
+                };
+                // A key the text already has is not what a misspelt one meant.
+                let unused: Vec<&str> = known
+                    .iter()
+                    .copied()
+                    .filter(|k| !self.keys().any(|given| given == *k))
+                    .collect();
+                let hint = match schoenflies::vocabulary::nearest(key, unused) {
+                    Some(k) => format!("is not a key of {place}; did you mean `{k}`?"),
+                    None => format!("is not a key of {place} (its keys: {})", known.join(", ")),
+                };
+                return Err(self.key_error(key, hint));
             }
         }
         Ok(())

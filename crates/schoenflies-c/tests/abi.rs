@@ -318,7 +318,7 @@ fn bad_controller_specs_name_the_key() {
     case(
         "law = 'computed_torque'\nki = 10",
         SfStatus::SfErrParameter,
-        &["`ki` is not a known key here"],
+        &["`ki` is not a key of the spec"],
     );
     case(
         "law = 'PD'",

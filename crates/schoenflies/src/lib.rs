@@ -38,6 +38,7 @@ pub mod params;
 pub mod platform;
 pub mod sim;
 pub mod topp;
+pub mod vocabulary;
 
 pub use config::{Configuration, UsableOptions, Verdict};
 pub use control::{ControlInput, ControlLaw, ControllerModel, JointState, Reference};

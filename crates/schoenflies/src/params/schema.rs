@@ -688,21 +688,7 @@ pub fn renamed(key: &str) -> Option<(&'static str, &'static str)> {
         .map(|&(_, new, how)| (new, how))
 }
 
-/// Edit distance between two keys (Levenshtein, on bytes; keys are ASCII).
-fn edit_distance(a: &str, b: &str) -> usize {
-    let (a, b) = (a.as_bytes(), b.as_bytes());
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    let mut row = vec![0; b.len() + 1];
-    for (i, &ca) in a.iter().enumerate() {
-        row[0] = i + 1;
-        for (j, &cb) in b.iter().enumerate() {
-            let sub = prev[j] + usize::from(ca != cb);
-            row[j + 1] = sub.min(prev[j + 1] + 1).min(row[j] + 1);
-        }
-        std::mem::swap(&mut prev, &mut row);
-    }
-    prev[b.len()]
-}
+use crate::vocabulary::{close_enough, edit_distance};
 
 /// What is wrong with `key` (`section.leaf`; the keys of `[[limb]]` tables as `limb.leaf`), a
 /// key the schema does not know, and what to write instead, as the words that follow the
@@ -755,7 +741,7 @@ pub fn unknown_key_hint(key: &str) -> String {
         })
         .min_by_key(|(d, _)| *d);
     match nearest {
-        Some((d, s)) if d <= (leaf.len() / 4).max(2) => {
+        Some((d, s)) if close_enough(leaf, d) => {
             format!("is not a key of {place}; did you mean `{}`?", s.key)
         }
         _ if section.is_empty() => {

@@ -257,35 +257,13 @@ pub fn spec(key: &str) -> Option<&'static OptionSpec> {
 /// edit distance), if one is close. Every binding words its unknown-key errors with it (the
 /// key itself is the caller's text, which an [`Error`] cannot hold).
 pub fn unknown_key_hint(key: &str) -> String {
-    let nearest = OPTIONS
-        .iter()
-        .map(|s| (edit_distance(s.name, key), s.name))
-        .min_by_key(|(d, _)| *d);
-    match nearest {
-        Some((d, name)) if d <= (key.len() / 4).max(2) => {
-            format!("is not a run option; did you mean `{name}`?")
-        }
+    match crate::vocabulary::nearest(key, OPTIONS.iter().map(|s| s.name)) {
+        Some(name) => format!("is not a run option; did you mean `{name}`?"),
         _ => format!(
             "is not a run option (the options: {})",
             OPTIONS.map(|s| s.name).join(", ")
         ),
     }
-}
-
-/// Edit distance between two keys (Levenshtein on bytes; keys are ASCII).
-fn edit_distance(a: &str, b: &str) -> usize {
-    let (a, b) = (a.as_bytes(), b.as_bytes());
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    let mut row = vec![0; b.len() + 1];
-    for (i, &ca) in a.iter().enumerate() {
-        row[0] = i + 1;
-        for (j, &cb) in b.iter().enumerate() {
-            let sub = prev[j] + usize::from(ca != cb);
-            row[j + 1] = sub.min(prev[j + 1] + 1).min(row[j] + 1);
-        }
-        std::mem::swap(&mut prev, &mut row);
-    }
-    prev[b.len()]
 }
 
 /// The options of one run (see the module docs). Build with [`RunOptions::new`] (every
