@@ -4,6 +4,47 @@
 //!
 //! Callers write `` `{name}` {hint} ``: `` `kp2` is not a key of the spec; did you mean
 //! `kp`? `` or `` `foo` is not a key of the spec (its keys: law, kp, kd) ``.
+//!
+//! [`named_enum!`](crate::named_enum) gives an option enum its names: `ALL`, `NAMES`,
+//! `name()` and `FromStr`, the one mapping of those strings for every interface.
+
+/// `ALL`, `NAMES`, `name()` and `FromStr` (an `Error::Invalid` with the given key and reason)
+/// for an enum of unit variants, each with its name:
+/// `named_enum!(Kind, "key", "expected \"a\" or \"b\"", { A => "a", B => "b" });`.
+#[macro_export]
+macro_rules! named_enum {
+    ($ty:ident, $key:literal, $reason:literal, { $($variant:ident => $name:literal),+ $(,)? }) => {
+        impl $ty {
+            /// Every variant, in the order of [`Self::NAMES`].
+            pub const ALL: [$ty; [$($name),+].len()] = [$($ty::$variant),+];
+            /// The names of [`Self::ALL`], as every interface writes them.
+            pub const NAMES: [&'static str; [$($name),+].len()] = [$($name),+];
+
+            /// The variant's name.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $($ty::$variant => $name),+
+                }
+            }
+        }
+
+        impl ::core::str::FromStr for $ty {
+            type Err = $crate::error::Error;
+            /// The variant of this name; else `Error::Invalid` naming the option's key.
+            fn from_str(s: &str) -> $crate::error::Result<Self> {
+                Self::NAMES
+                    .iter()
+                    .position(|n| *n == s)
+                    .map(|i| Self::ALL[i])
+                    .ok_or($crate::error::Error::Invalid {
+                        key: $key,
+                        limb: None,
+                        reason: $reason,
+                    })
+            }
+        }
+    };
+}
 
 /// Edit distance between two names (Levenshtein, on bytes; the names are ASCII).
 pub fn edit_distance(a: &str, b: &str) -> usize {

@@ -3,7 +3,7 @@
 //! With `x` the whole loop state at the start of a cycle ([`LoopState`]: the plant's pose and
 //! pose rate, the law's state such as the PID integral, the sensor's previous angles, velocity
 //! filter and delay line, the actuator's delay line) and `F` the one-cycle map of the loop
-//! tracking a periodic reference of period `D` ([`simulate_cycle`] over one cycle: the one loop
+//! tracking a periodic reference of period `D` ([`crate::sim::simulate_cycle`] over one cycle: the one loop
 //! of [`crate::sim`]), the periodic orbit is `x* = F(x*)` and the **Floquet multipliers** are
 //! the eigenvalues `mu` of `dF/dx` at `x*`. The loop is (locally, exponentially) stable when
 //! every `|mu| < 1`; a small perturbation of the orbit shrinks by the spectral radius

@@ -195,41 +195,12 @@ pub enum Compensation {
     None,
 }
 
-impl Compensation {
-    /// Every compensation, in the order of [`Self::NAMES`].
-    pub const ALL: [Compensation; 3] = [
-        Compensation::Paper,
-        Compensation::Params,
-        Compensation::None,
-    ];
-    /// The names of [`Self::ALL`] (the controller's `friction` in every interface).
-    pub const NAMES: [&'static str; 3] = ["paper", "params", "none"];
-
-    /// The compensation's name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Compensation::Paper => "paper",
-            Compensation::Params => "params",
-            Compensation::None => "none",
-        }
-    }
-}
-
-impl std::str::FromStr for Compensation {
-    type Err = Error;
-    /// `Error::Invalid` with key `friction` (the controller's option in every interface).
-    fn from_str(s: &str) -> Result<Self> {
-        Self::NAMES
-            .iter()
-            .position(|n| *n == s)
-            .map(|i| Self::ALL[i])
-            .ok_or(Error::Invalid {
-                key: "friction",
-                limb: None,
-                reason: "expected \"paper\", \"params\" or \"none\"",
-            })
-    }
-}
+crate::named_enum!(
+    Compensation,
+    "friction",
+    "expected \"paper\", \"params\" or \"none\"",
+    { Paper => "paper", Params => "params", None => "none" }
+);
 
 impl ControllerModel {
     /// The paper's controller model (Eq. 24): lumped masses, `lambda (sin theta - sin theta_dot)`.

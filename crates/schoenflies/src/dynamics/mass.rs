@@ -64,42 +64,18 @@ pub enum MassModelKind {
     Rigid,
 }
 
+crate::named_enum!(MassModelKind, "mass_model", "expected \"lumped\" or \"rigid\"", {
+    Lumped => "lumped",
+    Rigid => "rigid",
+});
+
 impl MassModelKind {
-    /// Every kind, in the order of [`Self::NAMES`].
-    pub const ALL: [MassModelKind; 2] = [MassModelKind::Lumped, MassModelKind::Rigid];
-    /// The names of [`Self::ALL`].
-    pub const NAMES: [&'static str; 2] = ["lumped", "rigid"];
-
-    /// The kind's name.
-    pub fn name(self) -> &'static str {
-        match self {
-            MassModelKind::Lumped => "lumped",
-            MassModelKind::Rigid => "rigid",
-        }
-    }
-
     /// The mass model of this kind for `model`'s robot.
     pub fn build(self, model: &Model) -> MassModel {
         match self {
             MassModelKind::Lumped => MassModel::lumped(model),
             MassModelKind::Rigid => MassModel::rigid(model, RigidOptions::default()),
         }
-    }
-}
-
-impl std::str::FromStr for MassModelKind {
-    type Err = Error;
-    /// `Error::Invalid` (key `mass_model`; a caller re-keys it with its own option's name).
-    fn from_str(s: &str) -> Result<Self> {
-        Self::NAMES
-            .iter()
-            .position(|n| *n == s)
-            .map(|i| Self::ALL[i])
-            .ok_or(Error::Invalid {
-                key: "mass_model",
-                limb: None,
-                reason: "expected \"lumped\" or \"rigid\"",
-            })
     }
 }
 

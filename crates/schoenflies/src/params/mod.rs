@@ -116,36 +116,12 @@ pub enum VelocityEstimatorKind {
     Filtered,
 }
 
-impl VelocityEstimatorKind {
-    /// Every kind, in the order of the schema's choices.
-    pub const ALL: [VelocityEstimatorKind; 3] = [
-        VelocityEstimatorKind::Exact,
-        VelocityEstimatorKind::Difference,
-        VelocityEstimatorKind::Filtered,
-    ];
-    /// The names of [`Self::ALL`] (the robot file's and `simulate`'s strings).
-    pub const NAMES: [&'static str; 3] = ["exact", "difference", "filtered"];
-
-    /// The kind's name.
-    pub fn name(self) -> &'static str {
-        Self::NAMES[Self::ALL.iter().position(|k| *k == self).unwrap_or(0)]
-    }
-}
-
-impl std::str::FromStr for VelocityEstimatorKind {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        Self::NAMES
-            .iter()
-            .position(|n| *n == s)
-            .map(|i| Self::ALL[i])
-            .ok_or(Error::Invalid {
-                key: "drive.velocity_estimator",
-                limb: None,
-                reason: "expected \"exact\", \"difference\" or \"filtered\"",
-            })
-    }
-}
+crate::named_enum!(
+    VelocityEstimatorKind,
+    "drive.velocity_estimator",
+    "expected \"exact\", \"difference\" or \"filtered\"",
+    { Exact => "exact", Difference => "difference", Filtered => "filtered" }
+);
 
 /// The servo drive between the controller and the joints (TOML `[drive]`): the loop's rate,
 /// the sensor chain (encoder, velocity estimate, delay, noise) and the actuator's delay and

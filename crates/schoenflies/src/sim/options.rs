@@ -43,36 +43,10 @@ pub enum FrictionSource {
     None,
 }
 
-impl FrictionSource {
-    /// Every source, in the order of [`Self::NAMES`].
-    pub const ALL: [FrictionSource; 2] = [FrictionSource::Params, FrictionSource::None];
-    /// The names of [`Self::ALL`].
-    pub const NAMES: [&'static str; 2] = ["params", "none"];
-
-    /// The source's name.
-    pub fn name(self) -> &'static str {
-        match self {
-            FrictionSource::Params => "params",
-            FrictionSource::None => "none",
-        }
-    }
-}
-
-impl std::str::FromStr for FrictionSource {
-    type Err = Error;
-    /// `Error::Invalid` with key `plant_friction`.
-    fn from_str(s: &str) -> Result<Self> {
-        Self::NAMES
-            .iter()
-            .position(|n| *n == s)
-            .map(|i| Self::ALL[i])
-            .ok_or(Error::Invalid {
-                key: "plant_friction",
-                limb: None,
-                reason: "expected \"params\" or \"none\"",
-            })
-    }
-}
+crate::named_enum!(FrictionSource, "plant_friction", "expected \"params\" or \"none\"", {
+    Params => "params",
+    None => "none",
+});
 
 /// The value of one option as a caller gives it.
 #[derive(Clone, Copy, Debug, PartialEq)]
