@@ -212,8 +212,8 @@ pub enum Error {
     /// iteration did not converge.
     #[error(
         "no periodic orbit of the closed loop: {reason} (after {cycles} cycle runs, {iterations} \
-         Newton steps; residual |F(x) - x| = {residual:.3e} in natural units, growth {growth:.3e} \
-         per step; the divergence's value {value:.3e} at t = {time:.6} s into the cycle)"
+         Newton steps; {})",
+        orbit_detail(*residual, *growth, *time, *value)
     )]
     NoPeriodicOrbit {
         /// One-cycle runs done.
@@ -234,6 +234,20 @@ pub enum Error {
         /// What happened (a diverged run's own reason).
         reason: &'static str,
     },
+}
+
+/// The figures of [`Error::NoPeriodicOrbit`] that apply: those of a cycle run that diverged
+/// (its value and time), or those of a shooting that did not converge (residual, growth).
+fn orbit_detail(residual: f64, growth: f64, time: f64, value: f64) -> String {
+    if time.is_finite() {
+        format!(
+            "a cycle run diverged {time:.6} s into the cycle, the divergence's value {value:.3e}"
+        )
+    } else {
+        format!(
+            "residual |F(x) - x| = {residual:.3e} in natural units, growth {growth:.3e} per step"
+        )
+    }
 }
 
 /// A number as a message prints it: plain for magnitudes in `[1e-4, 1e6)`, otherwise in

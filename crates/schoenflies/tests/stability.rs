@@ -521,6 +521,12 @@ fn bad_input_is_named() {
         false,
     );
     let e = stability(&m, &plant, &wild, &r, &cfg, &o, &cancel, &progress).unwrap_err();
+    // The message has the figures that apply to a run that diverged, no NaN placeholders.
+    let text = e.to_string();
+    assert!(
+        text.contains("a cycle run diverged") && !text.contains("NaN"),
+        "{text}"
+    );
     match e {
         Error::NoPeriodicOrbit {
             growth,
