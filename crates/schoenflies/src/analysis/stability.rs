@@ -404,9 +404,9 @@ where
     // exact for a deviation from the orbit in one real mode or one complex pair, the slow
     // modes of a loop that settles in tens of cycles, which leave the warm-up's end far from
     // the orbit. It stops when the residual is below reuse_tolerance / 10 (the orbit is then
-    // about that close: the Jacobian evaluated there is kept), after `extrapolate` runs, or
-    // when two runs in a row do not improve on the best point; the shooting starts at the
-    // best point found, whose F is known.
+    // about residual / (1 - rho) away; the distance actually moved decides the Jacobian's
+    // reuse below), after `extrapolate` more runs, or when two runs in a row do not improve
+    // on the best point; the shooting starts at the best point found, whose F is known.
     let mut fx_known: Option<(LoopState, SimSummary)> = None;
     if o.extrapolate > 0 {
         let f0 = run(Start::State(&x))?;
@@ -422,7 +422,8 @@ where
         };
         let mut ys = vec![DVector::<f64>::zeros(n)];
         let mut gs = vec![g0];
-        let mut best = (0usize, gs[0].amax(), f0);
+        // The best point, its residual and its F.
+        let mut best = (x1.clone(), gs[0].amax(), f0);
         let mut worse = 0;
         let stop_at = (o.reuse_tolerance / 10.0).max(o.tolerance);
         for _ in 0..o.extrapolate {
@@ -453,15 +454,13 @@ where
             ys.push(y);
             gs.push(g);
             if r < best.1 {
-                best = (ys.len() - 1, r, fy);
+                best = (xy, r, fy);
                 worse = 0;
             } else {
                 worse += 1;
             }
         }
-        if best.0 > 0 {
-            x = at_point(&ys[best.0]);
-        }
+        x = best.0;
         fx_known = Some(best.2);
     }
     // 2. Shooting: Newton steps with the Jacobian kept while it contracts well (a chord
