@@ -43,8 +43,8 @@ pub mod vocabulary;
 pub use config::{Configuration, UsableOptions, Verdict};
 pub use control::{ControlInput, ControlLaw, ControllerModel, JointState, Reference};
 pub use dynamics::{
-    torque_profile, DistalModel, DynamicsTerms, Friction, MassModel, MassModelKind, RigidOptions,
-    TorqueProfile,
+    torque_profile, DistalModel, DynamicsTerms, Friction, MassModel, MassModelKind,
+    PayloadSchedule, RigidOptions, TorqueProfile,
 };
 pub use error::{Error, Result, SingularityKind};
 pub use jacobian::{Jacobians, SingularityMeasures};

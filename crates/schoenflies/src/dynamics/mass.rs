@@ -254,6 +254,24 @@ impl MassModel {
         self
     }
 
+    /// This model with the payload changed by `mass` [kg] (moving with the carrier, as the
+    /// payload of [`MassModel::lumped`] and [`MassModel::rigid`]) and `yaw_inertia` [kg m^2]
+    /// about `e_z` (turning with `phi`), derived terms refreshed for `platform`. Both models
+    /// are linear in the payload, so this is the model built with the other payload (to
+    /// rounding). A [`PayloadSchedule`](crate::dynamics::PayloadSchedule) applies its jumps
+    /// with it. Nothing allocates.
+    #[must_use]
+    pub fn with_payload_change(
+        mut self,
+        mass: f64,
+        yaw_inertia: f64,
+        platform: &Platform,
+    ) -> MassModel {
+        self.carrier_mass += mass;
+        self.yaw_inertia += yaw_inertia;
+        self.refresh(platform)
+    }
+
     /// `Error::Parameter` with key `key` unless this is a mass model of `model`: every
     /// coefficient finite, `arm_length` the model's `geometry.b` and the derived terms those of
     /// its transmission (`model.platform`). A mass model built for a robot with another arm
@@ -346,5 +364,44 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn a_payload_change_is_the_model_built_with_the_other_payload() {
+        for name in ["prototype", "i4l"] {
+            let m = Model::new(crate::params::RobotParams::builtin(name).unwrap()).unwrap();
+            let p0 = m.params.mass.payload;
+            let m2 = m.with_payload(p0 + 0.7, "payload").unwrap();
+            let di = 0.7 * m.params.mass.payload_inertia / p0;
+            let mut p = m2.params;
+            p.mass.payload_inertia += di;
+            let m2 = Model::new(p).unwrap();
+            for (a, b) in [
+                (
+                    MassModel::lumped(&m).with_payload_change(0.7, 0.0, &m.platform),
+                    MassModel::lumped(&m2),
+                ),
+                (
+                    MassModel::rigid(&m, RigidOptions::default()).with_payload_change(
+                        0.7,
+                        di,
+                        &m.platform,
+                    ),
+                    MassModel::rigid(&m2, RigidOptions::default()),
+                ),
+            ] {
+                assert!((a.pose_mass - b.pose_mass).abs().max() < 1e-12, "{name}");
+                assert!((a.projected_gravity - b.projected_gravity).abs().max() < 1e-12);
+                assert!((a.carrier_mass - b.carrier_mass).abs() < 1e-12);
+                assert!((a.yaw_inertia - b.yaw_inertia).abs() < 1e-15);
+            }
+        }
+    }
+    #[test]
+    fn the_schedule_s_payload_cap_is_the_schema_s() {
+        let r = crate::params::schema::spec("inertia.payload")
+            .unwrap()
+            .range;
+        assert_eq!(r.max, crate::dynamics::payload::MAX_PAYLOAD);
     }
 }

@@ -15,10 +15,12 @@
 
 mod friction;
 mod mass;
+pub mod payload;
 pub mod regressor;
 
 pub use friction::Friction;
 pub use mass::{DistalModel, MassModel, MassModelKind, RigidOptions};
+pub use payload::PayloadSchedule;
 
 use nalgebra::{Matrix4, Vector4};
 
