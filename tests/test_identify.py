@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 
 import schoenflies as sf
 from conftest import ROBOTS
-from schoenflies import IdentificationError, LogError, ParameterError, UnidentifiableWarning
+from schoenflies import IdentificationError, LogError, ParameterError
 from schoenflies.identify import (
     Log,
     base_parameters,
@@ -266,6 +266,10 @@ def test_noise_free_rigid_closed_loop_recovers_base_parameters(
     )
     log = load_log(res).slice(0.1, 10.0)  # past the controller's 1 ms start transient
     result = identify(prior, log, cutoff=None)
+    # An excitation identifies every base parameter (the cycle log does not: see
+    # tests/test_identify_feedback.py), each excited well above min_excitation.
+    assert result.not_identified == {} and result.identifiable == tuple(result.base.base_names)
+    assert result.excitation is not None and np.all(result.excitation > 0.1)
     truth = _truth(result, real)
     rel = np.abs(result.beta - truth) / np.abs(truth)
     assert np.max(rel) < 1e-6, dict(zip(result.base.base_names, rel, strict=True))
@@ -463,12 +467,12 @@ def test_a_log_that_does_not_excite_names_the_parameters(prior: sf.Robot, real: 
         identify(prior, log)
     for name in ("arm_inertia", "ee_payload_inertia", "viscous_2", "coulomb_4"):
         assert name in e.value.value, e.value.value
-    with pytest.warns(UnidentifiableWarning, match="ee_payload_inertia"):
-        held = identify(prior, log, unexcited="prior")
-    assert "coulomb_1" in held.unexcited and "coulomb_1" in held.held
-    assert held.parameters["ee_payload_inertia"] == pytest.approx(
-        prior.params["inertia.ee_inertia"] + prior.params["inertia.payload_inertia"]
-    )
+    assert "not excited by this log" in str(e.value) and "standard deviation" in str(e.value)
+    # Holding the unidentifiable ones at the prior leaves nothing to estimate: said so, not a
+    # result that silently equals the prior.
+    with pytest.raises(IdentificationError, match="nothing is identifiable") as e:
+        identify(prior, log, unexcited="prior")
+    assert len(e.value.value) == 14
 
 
 def test_bad_options(prior: sf.Robot, short_run) -> None:

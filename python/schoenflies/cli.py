@@ -1297,18 +1297,45 @@ def identify(
             "(default: measured for CSV, the file's metadata for MCAP)",
         ),
     ] = None,
+    write_robot: Annotated[
+        Path | None,
+        typer.Option(
+            help="also write the updated robot file here (the robot file with the identified "
+            "values, every other key as it was; read by --robot / sf.Robot.from_toml)"
+        ),
+    ] = None,
     robot: RobotOpt = None,
 ) -> None:
     """Identify the robot's dynamic parameters from a log: writes the identified robot file,
     the parameter table with standard deviations, torque figures and the payoff of computed
-    torque with the identified model (report.md)."""
+    torque with the identified model (report.md). A log of the robot's normal cycle keeps the
+    model current: with --hold-unexcited what it does not excite keeps the robot file's
+    values, and the summary says which and why."""
+    import warnings
+
     from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
 
+    from .errors import ParameterError, UnidentifiableWarning
     from .identify import identify as run
     from .identify.payoff import payoff
     from .identify.report import write_report
 
     r = _robot(robot)
+    if write_robot is not None:
+        # Checked before the work: a link, a directory or a missing directory is refused now.
+        if limbs != "shared":
+            raise ParameterError(
+                f"--write-robot with --limbs {limbs}: per-limb estimates have no robot file "
+                "(the robot file has one arm and one distal link for all limbs)",
+                key="write_robot",
+            )
+        _files.check_target(write_robot)
+        if not write_robot.parent.is_dir():
+            raise ParameterError(
+                f"--write-robot {write_robot}: the directory {write_robot.parent} does not exist",
+                key="write_robot",
+                value=str(write_robot),
+            )
     stages = ["reading the log", "filtering", "regressor", "identifiability", "least squares"]
     extra = ["prediction"] * (predict is not None) + ["payoff", "report"]
     with _LazyProgress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn()) as bar:
@@ -1325,16 +1352,19 @@ def identify(
         kw: dict[str, object] = {"topic": topic} if topic is not None else {}
         if held_torque is not None:
             kw["hold"] = held_torque
-        res = run(
-            r,
-            log,
-            cutoff=cutoff,
-            limbs=limbs,
-            known=tuple(known) if known else ("carrier_mass",),
-            unexcited="prior" if hold_unexcited else "error",
-            progress=step,
-            **kw,
-        )
+        with warnings.catch_warnings():
+            # --hold-unexcited: what the log does not identify is in the summary, with why.
+            warnings.simplefilter("ignore", UnidentifiableWarning)
+            res = run(
+                r,
+                log,
+                cutoff=cutoff,
+                limbs=limbs,
+                known=tuple(known) if known else ("carrier_mass",),
+                unexcited="prior" if hold_unexcited else "error",
+                progress=step,
+                **kw,
+            )
         pred = None
         if predict is not None:
             step("prediction")
@@ -1346,6 +1376,9 @@ def identify(
             table = payoff(res.robot, {"robot file (nominal)": r, "identified": res.robot})
         step("report")
         files = write_report(res, out, prediction=pred, payoff=table)
+        if write_robot is not None:
+            verb = "replaced" if write_robot.exists() else "wrote"
+            _files.write_text(write_robot, res.robot.to_toml())  # atomic, never through a link
     _print_plain(res.summary())
     if pred is not None:
         console.print(
@@ -1355,6 +1388,11 @@ def identify(
     if table is not None:
         _print_plain(str(table))
     console.print(f"wrote {len(files)} files to {out}/ (robot.toml, report.md, figures)")
+    if write_robot is not None:
+        console.print(
+            f"{verb} {write_robot}: the robot file with the identified values "
+            f"({len(res.identifiable)} of {len(res.base.base)} base parameters from this log)"
+        )
 
 
 @app.command()

@@ -24,12 +24,18 @@
    base parameters. The fit (``result.fit``) compares the *measured* (unfiltered) torque at
    every sample.
 3. **Identifiability on these data.** A base column that the log does not excite (RMS below
-   ``1e-6`` of its RMS over random states), that is collinear with the others in this log
+   ``min_excitation``, :data:`MIN_EXCITATION` = 1 %, of its RMS over random states of the
+   workspace: a coordinate that only the tracking error moves, such as ``phi`` in a cycle
+   without rotation, sits at 0.1-0.2 % and biases its estimate by 2-20 %; a commanded motion
+   excites every column at 9 % or more), that is collinear with the others in this log
    (pivoted QR of the scaled columns, relative pivot below ``1e-6``), or whose estimate has
    a standard deviation above ``max_relative_std`` (100 %) of its prior value is
-   *unidentifiable*:
-   :class:`IdentificationError` naming it, or (``unexcited="prior"``) held at the prior
-   robot's value with an :class:`UnidentifiableWarning`.
+   *unidentifiable*: :class:`IdentificationError` naming it and why, or
+   (``unexcited="prior"``, for a log of the robot's normal cycle) held at the prior robot's
+   value with an :class:`UnidentifiableWarning`, the others estimated with the held ones'
+   torque taken off (least squares in the identifiable subspace).
+   ``IdentificationResult.identifiable`` and ``.not_identified`` (name -> reason) say which.
+   A log that identifies nothing is an :class:`IdentificationError` in either mode.
 4. **Weighted, bounded least squares.** Ordinary least squares first; each joint's equations
    are then weighted by ``1 / sigma_j`` (its residual standard deviation) and solved with
    the physical bounds (every mass, first moment, inertia and friction coefficient ``>= 0``,
@@ -77,6 +83,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "DEFAULT_CUTOFF",
+    "MIN_EXCITATION",
     "IdentificationResult",
     "TorquePrediction",
     "identify",
@@ -95,8 +102,16 @@ FloatArray = NDArray[np.float64]
 DEFAULT_CUTOFF = 40.0
 #: Parallel filter cut-off over the position filter's.
 PARALLEL_FACTOR = 0.5
-#: Relative excitation and pivot thresholds of step 3.
-EXCITATION_TOLERANCE = 1e-6
+#: Default ``min_excitation`` (step 3): a base column whose RMS on the log is below this
+#: share of its RMS over random states of the usable workspace (joint rates to 3 rad/s,
+#: accelerations to 50 rad/s^2) is not excited by the log. Measured on the prototype
+#: (``docs/identification.md``): the pick-and-place cycle without rotation moves ``phi`` only
+#: by the tracking error and excites ``ee_payload_inertia`` at 0.08-0.2 % (its estimate then
+#: off by 2-21 %, several standard deviations); the same cycle turning 90 deg per stroke at
+#: 8.7 %, the optimal excitation every column at 17 % or more. 1 % lies a factor 5 above the
+#: first and 9 below the second.
+MIN_EXCITATION = 1e-2
+#: Relative pivot threshold of step 3 (collinear columns on this log).
 COLLINEARITY_TOLERANCE = 1e-6
 
 
@@ -225,11 +240,17 @@ class IdentificationResult:
         beta_prior: the prior robot's base parameters (r,).
         values: every parameter's estimate (n,) (known and unidentifiable ones at the prior).
         held: names held at the prior's values (``known`` and unexcited ones).
-        unexcited: names the data did not excite (held, with a warning).
+        unexcited: base parameters the data do not identify (held, with a warning); the
+            reasons are in ``not_identified``.
         at_bound: names whose bounded estimate sits on a bound.
         fit: measured vs predicted torque on the identification data.
-        options: cutoff [Hz], rate [Hz], samples, limbs, distal, velocity.
+        options: cutoff [Hz], rate [Hz], samples, limbs, distal, velocity, known,
+            min_excitation, max_relative_std [%].
         notes: what was done (resampling, conversions, ...).
+        not_identified: base parameter -> why this log does not identify it ("not excited
+            by this log ...", "collinear ...", "standard deviation ..."); held at the prior.
+        excitation: each base column's RMS on this log over its RMS at random states of the
+            workspace (r,) (the ``min_excitation`` test).
     """
 
     prior: Robot
@@ -245,8 +266,16 @@ class IdentificationResult:
     fit: TorquePrediction
     options: dict[str, Any] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    not_identified: dict[str, str] = field(default_factory=dict)
+    excitation: FloatArray | None = None
 
     # ---- numbers --------------------------------------------------------------------
+    @property
+    def identifiable(self) -> tuple[str, ...]:
+        """The base parameters this log identifies (estimated; the others are in
+        ``not_identified`` and keep the prior robot's values)."""
+        return tuple(n for n in self.base.base_names if n not in self.not_identified)
+
     @property
     def relative_std(self) -> FloatArray:
         """Standard deviation of each base parameter in % of its estimate (r,)."""
@@ -280,8 +309,21 @@ class IdentificationResult:
     @property
     def robot(self) -> Robot:
         """The identified robot (a :class:`Robot`, writable with ``.to_toml``): the prior with
-        the identified parameters (``limbs="shared"`` only; see :func:`robot_from`)."""
-        return robot_from(self.prior, self.parameters, self.parameterisation.limbs)
+        the identified parameters and nothing else changed (geometry, drive, limits, and
+        every parameter held or not identified keep the prior's keys as they are;
+        ``limbs="shared"`` only; see :func:`robot_from`). The controller's model in one line:
+        ``sf.simulate(plant, trajectory, controller, controller_robot=result.robot)``."""
+        prior = self.parameterisation.of(physical_parameters(self.prior))
+        return robot_from(
+            self.prior,
+            self.parameters,
+            self.parameterisation.limbs,
+            unchanged={
+                n
+                for n, v, v0 in zip(self.parameterisation.names, self.values, prior, strict=True)
+                if v == v0
+            },
+        )
 
     def predict(
         self, log: Any, *, cutoff: float | str | None = "same", **kw: Any
@@ -299,12 +341,13 @@ class IdentificationResult:
 
     # ---- text -----------------------------------------------------------------------
     def table(self) -> str:
-        """The base parameters: estimate, prior, standard deviation (SI and %)."""
+        """The base parameters: estimate, prior, standard deviation (SI and %), and how much
+        the log excites each (% of its level at random states of the workspace)."""
         names = self.base.base_names
         w = max(24, *(len(n) for n in names)) + 2
         head = (
             f"{'base parameter':<{w}}{'unit':<11}{'estimate':>13}{'prior':>13}"
-            f"{'std':>11}{'std %':>8}"
+            f"{'std':>11}{'std %':>8}{'excited %':>11}"
         )
         lines = [head, "-" * len(head)]
         for j, name in enumerate(names):
@@ -313,13 +356,28 @@ class IdentificationResult:
                 spread = f"{'held':>11}{'-':>8}"
             else:
                 spread = f"{self.beta_std[j]:>11.3g}{self.relative_std[j]:>8.2f}"
+            exc = f"{100.0 * self.excitation[j]:>11.3g}" if self.excitation is not None else ""
             lines.append(
-                f"{name:<{w}}{unit:<11}{self.beta[j]:>13.6g}{self.beta_prior[j]:>13.6g}{spread}"
+                f"{name:<{w}}{unit:<11}{self.beta[j]:>13.6g}{self.beta_prior[j]:>13.6g}"
+                f"{spread}{exc}"
             )
         if self.held:
             lines.append("held at the prior robot's values: " + ", ".join(self.held))
         if self.at_bound:
             lines.append("estimates on a physical bound (>= 0): " + ", ".join(self.at_bound))
+        return "\n".join(lines)
+
+    def identifiability(self) -> str:
+        """Which base parameters this log identifies and, for the others, why not (they keep
+        the prior robot's values)."""
+        r = len(self.base.base)
+        lines = [
+            f"identified from this log: {len(self.identifiable)} of {r} base parameters"
+            + (f" ({', '.join(self.identifiable)})" if self.not_identified else "")
+        ]
+        if self.not_identified:
+            lines.append("not identified by this log (kept at the prior robot's values):")
+            lines += [f"  {name}: {why}" for name, why in self.not_identified.items()]
         return "\n".join(lines)
 
     def summary(self) -> str:
@@ -332,6 +390,7 @@ class IdentificationResult:
             f"position filter {o['cutoff'] if o['cutoff'] is not None else 'none'} Hz, "
             f"{o['limbs']} limbs, distal {o['distal']}",
             self.table(),
+            self.identifiability(),
             "",
             "torque residual RMS per joint [N m]: "
             + ", ".join(f"{v:.4g}" for v in fit.rms)
@@ -351,7 +410,13 @@ class IdentificationResult:
         return self.fit.plot(f"Identification fit - {self.fit.source}")
 
 
-def robot_from(prior: Robot, values: dict[str, float], limbs: str = "shared") -> Robot:
+def robot_from(
+    prior: Robot,
+    values: dict[str, float],
+    limbs: str = "shared",
+    *,
+    unchanged: set[str] | frozenset[str] = frozenset(),
+) -> Robot:
     """The prior robot with identified parameters (``limbs="shared"`` names).
 
     The robot file holds ``arm_mass, arm_com, arm_inertia, rotor_inertia``; the model sees
@@ -360,6 +425,11 @@ def robot_from(prior: Robot, values: dict[str, float], limbs: str = "shared") ->
     bound); otherwise the smallest consistent arm mass is used. ``ee_payload_mass`` and
     ``ee_payload_inertia`` go into ``payload`` and ``payload_inertia`` (the prior's end
     effector kept) unless they are below the prior's end effector alone.
+
+    The robot-file keys of parameters named in ``unchanged`` (held at the prior's values or
+    not identified by the log) are not touched: the prior's values stay as they are, bit for
+    bit, and so does everything the identification does not estimate (geometry, drive,
+    limits, the Coulomb law's speed scale).
     """
     if limbs != "shared":
         raise ParameterError(
@@ -370,35 +440,48 @@ def robot_from(prior: Robot, values: dict[str, float], limbs: str = "shared") ->
             value=limbs,
         )
     f = prior.params
-    b = float(f["geometry.b"])
-    j_arm = max(float(values["arm_inertia"]), 0.0)
-    mom = max(float(values["arm_moment"]), 0.0)
-    m_arm = max(float(f["inertia.arm_mass"]), mom / b, 1e-9)
-    rotor = float(f["inertia.rotor_inertia"])
-    if j_arm - rotor < mom**2 / m_arm:
-        rotor = max(0.0, j_arm - mom**2 / m_arm)
-    if j_arm - rotor < mom**2 / m_arm:
-        m_arm = mom**2 / max(j_arm - rotor, 1e-300)
-    arm_com = mom / m_arm if m_arm > 0 else 0.0
-    arm_inertia = max(j_arm - rotor, m_arm * arm_com**2)
-    ee_mass, ee_inertia = float(f["inertia.ee_mass"]), float(f["inertia.ee_inertia"])
-    me, ie = float(values["ee_payload_mass"]), float(values["ee_payload_inertia"])
-    changes: dict[str, Any] = {
-        "inertia.arm_mass": m_arm,
-        "inertia.arm_com": arm_com,
-        "inertia.arm_inertia": arm_inertia,
-        "inertia.rotor_inertia": rotor,
-        "inertia.distal_mass": max(float(values["distal_mass"]), 0.0),
-        "inertia.slider_mass": max(float(values["slider_mass"]), 1e-9),
-        "inertia.carrier_mass": max(float(values["carrier_mass"]), 1e-9),
-        "inertia.ee_mass": min(ee_mass, max(me, 0.0)),
-        "inertia.payload": max(me - ee_mass, 0.0),
-        "inertia.ee_inertia": min(ee_inertia, max(ie, 0.0)),
-        "inertia.payload_inertia": max(ie - ee_inertia, 0.0),
-        "friction.viscous": [max(float(values[f"viscous_{i}"]), 0.0) for i in range(1, 5)],
-        "friction.coulomb": [max(float(values[f"coulomb_{i}"]), 0.0) for i in range(1, 5)],
-    }
-    return prior.replace(changes)
+    changes: dict[str, Any] = {}
+    if not {"arm_inertia", "arm_moment"} <= unchanged:
+        b = float(f["geometry.b"])
+        j_arm = max(float(values["arm_inertia"]), 0.0)
+        mom = max(float(values["arm_moment"]), 0.0)
+        m_arm = max(float(f["inertia.arm_mass"]), mom / b, 1e-9)
+        rotor = float(f["inertia.rotor_inertia"])
+        if j_arm - rotor < mom**2 / m_arm:
+            rotor = max(0.0, j_arm - mom**2 / m_arm)
+        if j_arm - rotor < mom**2 / m_arm:
+            m_arm = mom**2 / max(j_arm - rotor, 1e-300)
+        arm_com = mom / m_arm if m_arm > 0 else 0.0
+        changes.update(
+            {
+                "inertia.arm_mass": m_arm,
+                "inertia.arm_com": arm_com,
+                "inertia.arm_inertia": max(j_arm - rotor, m_arm * arm_com**2),
+                "inertia.rotor_inertia": rotor,
+            }
+        )
+    if "distal_mass" not in unchanged:
+        changes["inertia.distal_mass"] = max(float(values["distal_mass"]), 0.0)
+    for name in ("slider_mass", "carrier_mass"):
+        if name not in unchanged:
+            changes[f"inertia.{name}"] = max(float(values[name]), 1e-9)
+    if "ee_payload_mass" not in unchanged:
+        ee_mass, me = float(f["inertia.ee_mass"]), float(values["ee_payload_mass"])
+        changes["inertia.ee_mass"] = min(ee_mass, max(me, 0.0))
+        changes["inertia.payload"] = max(me - ee_mass, 0.0)
+    if "ee_payload_inertia" not in unchanged:
+        ee_inertia, ie = float(f["inertia.ee_inertia"]), float(values["ee_payload_inertia"])
+        changes["inertia.ee_inertia"] = min(ee_inertia, max(ie, 0.0))
+        changes["inertia.payload_inertia"] = max(ie - ee_inertia, 0.0)
+    for kind in ("viscous", "coulomb"):
+        names = [f"{kind}_{i}" for i in range(1, 5)]
+        if not set(names) <= unchanged:
+            old = list(f[f"friction.{kind}"])
+            changes[f"friction.{kind}"] = [
+                old[i] if n in unchanged else max(float(values[n]), 0.0)
+                for i, n in enumerate(names)
+            ]
+    return prior.replace(changes) if changes else prior
 
 
 def _regress(robot: Robot, st: States, distal: str) -> tuple[FloatArray, FloatArray]:
@@ -456,6 +539,7 @@ def identify(
     bounds: dict[str, tuple[float, float]] | None = None,
     unexcited: str = "error",
     max_relative_std: float = 100.0,
+    min_excitation: float = MIN_EXCITATION,
     progress: Callable[[str], None] | None = None,
     **log_options: Any,
 ) -> IdentificationResult:
@@ -472,17 +556,24 @@ def identify(
         distal: ``"slender_rod"`` (the plant) or ``"end_masses"`` (the paper's lumping).
         velocity: ``"differentiate"`` the filtered angles (default) or use the ``"log"``'s rates.
         bounds: ``{name: (low, high)}`` replacing the physical bound ``(0, inf)``.
-        unexcited: ``"error"`` (default) or ``"prior"`` (hold them at the prior's values with
-            an :class:`UnidentifiableWarning`).
+        unexcited: what to do with base parameters the log does not identify: ``"error"``
+            (default) or ``"prior"`` (hold them at the prior's values with an
+            :class:`UnidentifiableWarning` and estimate the others: a log of the robot's
+            normal cycle keeps the model current where it can; ``result.not_identified``
+            says which and why).
         max_relative_std: a base parameter whose standard deviation exceeds this [%] of its
             prior value (of its estimate if the prior is zero) counts as unidentifiable on
             these data.
+        min_excitation: a base column whose RMS on the log is below this share of its RMS
+            at random states of the workspace is not excited by the log (0 < x < 1; default
+            :data:`MIN_EXCITATION`, 1 %).
         progress: called with the name of each stage (for progress bars).
         log_options: passed to the log reader (``topic``, ``joint_names``, ``max_gap``).
 
     Raises:
         LogError: an unusable log (what and where).
-        IdentificationError: parameters the log does not excite (``value``: their names).
+        IdentificationError: parameters the log does not identify (``value``: their names),
+            or, whatever ``unexcited``, a log that identifies none.
         ParameterError: a bad option.
     """
     from ..robot import Robot
@@ -513,6 +604,14 @@ def identify(
                 f"known: {_checks.show(name)} is not a parameter name", key="known", value=name
             )
     max_relative_std = _checks.real("max_relative_std", max_relative_std, positive=True, unit="%")
+    min_excitation = _checks.real("min_excitation", min_excitation, positive=True)
+    if not min_excitation < 1.0:
+        raise ParameterError(
+            f"min_excitation = {min_excitation:g} must be below 1 (a share of the column's RMS "
+            "at random states; default 0.01)",
+            key="min_excitation",
+            value=min_excitation,
+        )
     bounds = _check_bounds(bounds)
     say("reading the log")
     lg = load_log(log, **log_options)
@@ -562,8 +661,16 @@ def identify(
     ref = _random_column_rms(robot, bp, par, distal)
     flat = a_base.reshape(-1, r)
     rms = np.sqrt(np.mean(flat**2, axis=0))
-    bad = [j for j in range(r) if not rms[j] > EXCITATION_TOLERANCE * ref[j]]
-    ok = [j for j in range(r) if j not in bad]
+    excitation = rms / ref
+    why: dict[int, str] = {}
+    for j in range(r):
+        if not excitation[j] >= min_excitation:
+            why[j] = (
+                f"not excited by this log (its regressor column's RMS is "
+                f"{100.0 * excitation[j]:.2g} % of its RMS at random states of the workspace, "
+                f"below min_excitation = {100.0 * min_excitation:g} %)"
+            )
+    ok = [j for j in range(r) if j not in why]
     if ok:
         # Pivoted QR of a square factor R (R^T R = A^T A, from the Gram matrix's eigen
         # decomposition): the same pivots as of the tall matrix A, at m x m cost.
@@ -571,7 +678,13 @@ def identify(
         lam, vec = np.linalg.eigh(sc.T @ sc)
         r_ok = np.sqrt(np.maximum(lam, 0.0))[:, None] * vec.T
         d, piv = pivoted_qr(r_ok)
-        bad += [ok[int(piv[m])] for m in range(len(ok)) if not d[m] > COLLINEARITY_TOLERANCE * d[0]]
+        for m in range(len(ok)):
+            if not d[m] > COLLINEARITY_TOLERANCE * d[0]:
+                why[ok[int(piv[m])]] = (
+                    f"collinear with the others on this log (relative pivot "
+                    f"{d[m] / d[0]:.2g} of the scaled regressor's pivoted QR, below "
+                    f"{COLLINEARITY_TOLERANCE:g})"
+                )
     say("least squares")
 
     def fit(bad: list[int]) -> tuple[list[int], Any, Any, Any]:
@@ -580,28 +693,52 @@ def identify(
         tau_est = tau - a_base[:, :, bad] @ beta0[bad]
         return est, *_solve(a_base[:, :, est], tau_est, bp, par, p0, est, bounds, cutoff, est_rate)
 
+    def nothing(bad: list[int]) -> IdentificationError:
+        return IdentificationError(
+            f"{lg.source}: nothing is identifiable from this log: none of the {r} base "
+            "parameters is excited enough (" + _reasons(bp, why) + "). Record the robot "
+            "moving (the normal cycle or an exciting trajectory: schoenflies excite)",
+            key="unexcited",
+            value=[bp.base_names[j] for j in bad],
+        )
+
+    def loose_of(est: list[int], beta_e: Any, std_e: Any) -> list[int]:
+        # Statistically unidentifiable: a standard deviation above max_relative_std of the
+        # parameter's size (the prior's value; the estimate's if the prior is zero), not of
+        # the estimate, which a noise-driven fit can make arbitrarily large.
+        size = np.where(beta0[est] != 0.0, np.abs(beta0[est]), np.abs(beta_e))
+        out = []
+        for m in range(len(est)):
+            if std_e[m] > 0.01 * max_relative_std * size[m]:
+                out.append(est[m])
+                rel = 100.0 * std_e[m] / size[m] if size[m] > 0 else math.inf
+                why[est[m]] = (
+                    f"standard deviation {rel:.3g} % of its size on this log, above "
+                    f"max_relative_std = {max_relative_std:g} %"
+                )
+        return out
+
+    bad = sorted(why)
+    if len(bad) == r:
+        raise nothing(bad)
     est, beta_e, std_e, at_bound = fit(bad)
-    # Statistically unidentifiable: a standard deviation above max_relative_std of the
-    # parameter's size (the prior's value; the estimate's if the prior is zero), not of
-    # the estimate, which a noise-driven fit can make arbitrarily large.
-    size = np.where(beta0[est] != 0.0, np.abs(beta0[est]), np.abs(beta_e))
-    loose = [est[m] for m in range(len(est)) if std_e[m] > 0.01 * max_relative_std * size[m]]
-    bad = sorted(set(bad) | set(loose))
+    bad = sorted(set(bad) | set(loose_of(est, beta_e, std_e)))
     bad_names = [bp.base_names[j] for j in bad]
     if bad and unexcited == "error":
         raise IdentificationError(
-            f"{lg.source}: the log does not excite {', '.join(bad_names)} "
-            f"({len(bad)} of {r} base parameters): they are unidentifiable from these data "
-            f"(no excitation, collinear, or a standard deviation above {max_relative_std:g} % "
-            "of their size). Use an exciting trajectory (schoenflies excite), add them to "
-            "known=, or pass unexcited='prior' to hold them at the prior robot's values",
+            f"{lg.source}: the log does not excite {', '.join(bad_names)} enough to be "
+            f"identified ({len(bad)} of {r} base parameters): " + _reasons(bp, why) + ". Use an "
+            "exciting trajectory (schoenflies excite), add them to known=, or pass "
+            "unexcited='prior' to hold them at the prior robot's values and update the others",
             key="unexcited",
             value=bad_names,
         )
+    if len(bad) == r:
+        raise nothing(bad)
     if bad:
         warnings.warn(
-            f"{lg.source}: the log does not excite {', '.join(bad_names)}; held at the prior "
-            "robot's values",
+            f"{lg.source}: the log does not excite {', '.join(bad_names)} enough to be "
+            "identified; held at the prior robot's values (result.not_identified says why)",
             UnidentifiableWarning,
             stacklevel=2,
         )
@@ -612,7 +749,8 @@ def identify(
     beta_std[est] = std_e
     values = p0.copy()
     for j, i in enumerate(bp.base):
-        values[i] = beta[j] - (bp.k[j] @ p0[list(bp.dependent)] if bp.dependent else 0.0)
+        if j in est:
+            values[i] = beta[j] - (bp.k[j] @ p0[list(bp.dependent)] if bp.dependent else 0.0)
     pred = a_full @ values
     fit = TorquePrediction(st.t, st.tau, pred, lg.source)
     options = {
@@ -623,6 +761,8 @@ def identify(
         "distal": distal,
         "velocity": velocity,
         "known": tuple(known),
+        "min_excitation": min_excitation,
+        "max_relative_std": max_relative_std,
     }
     unexc = tuple(bad_names)
     return IdentificationResult(
@@ -639,7 +779,14 @@ def identify(
         fit=fit,
         options=options,
         notes=lg.notes,
+        not_identified={bp.base_names[j]: why[j] for j in bad},
+        excitation=excitation,
     )
+
+
+def _reasons(bp: BaseParameters, why: dict[int, str]) -> str:
+    """``name: reason; ...`` of the base parameters in ``why`` (in base order)."""
+    return "; ".join(f"{bp.base_names[j]}: {why[j]}" for j in sorted(why))
 
 
 def _random_column_rms(

@@ -52,6 +52,11 @@ def write_report(
             )
         ],
         "held_at_prior": list(result.held),
+        "identifiable": list(result.identifiable),
+        "not_identified": dict(result.not_identified),
+        "excitation_percent": (
+            None if result.excitation is None else (100.0 * result.excitation).tolist()
+        ),
         "at_bound": list(result.at_bound),
         "fit_rms_Nm": result.fit.rms.tolist(),
         "options": {k: (list(v) if isinstance(v, tuple) else v) for k, v in result.options.items()},
@@ -83,6 +88,14 @@ def write_report(
         "```",
         result.table(),
         "```",
+        "",
+        result.identifiability().splitlines()[0] + ".",
+        *(
+            ["", "Not identified by this log (kept at the prior robot's values):", ""]
+            + [f"- `{n}`: {why}" for n, why in result.not_identified.items()]
+            if result.not_identified
+            else []
+        ),
         "",
         f"Payload: {m:.4f} kg" + (f" +- {s:.2g} kg (1 sigma)." if s is not None else "."),
         "",
