@@ -15,7 +15,7 @@ this drive (``docs/tuning.md``), both with the rigid model and its friction, no 
 
 Run: python benchmarks/identify_feedback.py [--cpm 120] [--payload-change 0.5]
 [--friction-scale 1.5] [--record-cycles 10] [--cycles 20] [--seed 0] [--drive robot]
-[--log cycle.mcap]   (about 15 s; progress on stderr)
+[--log cycle.mcap]   (about 5 s; progress on stderr)
 """
 
 from __future__ import annotations

@@ -212,6 +212,33 @@ def _in_stability_doc(out: str) -> None:
         assert row in doc, f"not in docs/stability.md: {row}"
 
 
+#: A log of the normal cycle as a drive records it (the CSV of a 4 kHz run: held commands).
+_CYCLE_CSV = (
+    'python -c "import schoenflies as sf; sf.simulate(sf.Robot.prototype(), '
+    "sf.pick_and_place_cycle(), sf.ComputedTorque(model='rigid', friction='params'), "
+    "cycles=4).to_csv('cycle.csv')\""
+)
+
+
+def _same_robot(path: Path) -> None:
+    """The robot file --write-robot wrote reads back, with the prototype's geometry and drive."""
+    r = sf.Robot.from_toml(path)
+    proto = sf.Robot.prototype().params
+    for key, value in r.params.items():
+        if key.startswith(("geometry.", "drive.", "limits.", "limb.", "platform.")):
+            assert value == proto[key], key
+
+
+def _in_identification_doc(out: str) -> None:
+    """benchmarks/identify_feedback.py prints its table with the header docs/identification.md
+    shows, the identified and true rows, and what the cycle does not identify."""
+    doc = (ROOT / "docs/identification.md").read_text(encoding="utf-8")
+    head = [ln for ln in out.splitlines() if ln.startswith("| controller | model |")]
+    assert len(head) == 1 and head[0] in doc, out
+    assert "| identified |" in out and "| true |" in out, out
+    assert "ee_payload_inertia: not excited by this log" in out, out
+
+
 def _exists(*paths: str) -> Callable[[], None]:
     def check() -> None:
         for p in paths:
@@ -313,6 +340,27 @@ SHELL: dict[str, Run | Parse | Skip] = {
         setup="schoenflies excite --duration 4 --maxiter 3 --out e4.csv --log run.mcap\n"
         "schoenflies params show > nominal.toml",
         check=_files("identified/robot.toml", "identified/report.md"),
+    ),
+    "schoenflies params show > nominal.toml": Run(check=_files("nominal.toml")),
+    "schoenflies identify cycle.csv --robot nominal.toml --held-torque --hold-unexcited "
+    "--write-robot updated.toml": Run(
+        "on a log of 4 normal cycles on the prototype's drive (its CSV: held commands)",
+        setup=_CYCLE_CSV,
+        check=lambda d, out: (
+            _files("updated.toml", "identified/report.md")(d, out),
+            _same_robot(d / "updated.toml"),
+        ),
+    ),
+    "python benchmarks/identify_feedback.py": Run(
+        "the script of docs/identification.md section 7, short (3 cycles logged, 4-cycle runs; "
+        "the documented 10 and 20 take ~5 s): its table's header is the docs'",
+        subst=(
+            (
+                "benchmarks/identify_feedback.py",
+                str(ROOT / "benchmarks/identify_feedback.py") + " --record-cycles 3 --cycles 4",
+            ),
+        ),
+        check=lambda d, out: _in_identification_doc(out),
     ),
     # docs/mujoco.md
     "python -c ' import numpy as np, schoenflies as sf from schoenflies.mujoco import "
@@ -500,6 +548,14 @@ PYTHON = [
         "schoenflies excite --duration 4 --maxiter 3 --out e4.csv --log run.csv\n"
         "cp run.csv other_run.csv",
         outputs=("identified.toml",),
+    ),
+    Py(
+        "docs/identification.md",
+        'sf.identify(nominal, "cycle.csv"',
+        run=True,
+        why="on a log of 4 normal cycles on the prototype's drive",
+        setup="schoenflies params show > nominal.toml\n" + _CYCLE_CSV,
+        outputs=("updated.toml",),
     ),
     Py("docs/maxrate.md", "sf.max_rate(robot, payload=1.0, margin=0.9)", run=True),
     Py(

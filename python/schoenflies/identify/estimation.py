@@ -26,7 +26,7 @@
 3. **Identifiability on these data.** A base column that the log does not excite (RMS below
    ``min_excitation``, :data:`MIN_EXCITATION` = 1 %, of its RMS over random states of the
    workspace: a coordinate that only the tracking error moves, such as ``phi`` in a cycle
-   without rotation, sits at 0.1-0.2 % and biases its estimate by 2-20 %; a commanded motion
+   without rotation, sits at 0.08-0.2 % and biases its estimate by 1-22 %; a commanded motion
    excites every column at 9 % or more), that is collinear with the others in this log
    (pivoted QR of the scaled columns, relative pivot below ``1e-6``), or whose estimate has
    a standard deviation above ``max_relative_std`` (100 %) of its prior value is
@@ -107,7 +107,7 @@ PARALLEL_FACTOR = 0.5
 #: accelerations to 50 rad/s^2) is not excited by the log. Measured on the prototype
 #: (``docs/identification.md``): the pick-and-place cycle without rotation moves ``phi`` only
 #: by the tracking error and excites ``ee_payload_inertia`` at 0.08-0.2 % (its estimate then
-#: off by 2-21 %, several standard deviations); the same cycle turning 90 deg per stroke at
+#: off by 1-22 %, up to 35 standard deviations); the same cycle turning 90 deg per stroke at
 #: 8.7 %, the optimal excitation every column at 17 % or more. 1 % lies a factor 5 above the
 #: first and 9 below the second.
 MIN_EXCITATION = 1e-2
