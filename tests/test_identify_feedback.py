@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import schoenflies as sf
-from schoenflies import IdentificationError, ParameterError, UnidentifiableWarning
+from schoenflies import IdentificationError, LogError, ParameterError, UnidentifiableWarning
 from schoenflies.identify import identify, load_log, physical_parameters
 from schoenflies.identify.estimation import MIN_EXCITATION
 from schoenflies.identify.payoff import kept_current
@@ -160,6 +160,10 @@ def test_kept_current_from_an_mcap_log(nominal: sf.Robot, plant: sf.Robot, tmp_p
 
 
 def test_bad_input_of_the_new_surfaces(nominal: sf.Robot, plant: sf.Robot, cycle_log) -> None:
+    # Too short for the filters: named, with how long it is.
+    with pytest.raises(LogError, match="record longer") as e:
+        identify(nominal, cycle_log.slice(0.0, 0.3), unexcited="prior")
+    assert e.value.key == "t"
     for bad in (0.0, 1.0, -0.1, float("nan")):
         with pytest.raises(ParameterError, match="min_excitation") as e:
             identify(nominal, cycle_log, min_excitation=bad)

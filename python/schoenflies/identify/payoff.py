@@ -306,8 +306,8 @@ def kept_current(
             )
     setting = (
         f"{traj.duration:g} s cycle on the plant's drive ({rec.options['drive_source']}, "
-        f"{rate:g} Hz); log: {record_cycles} cycles under the nominal model, angles through "
-        f"the {counts or 'exact'}-count encoder, held commands; steady state: cycle {cycles} "
-        f"of {cycles}"
+        f"{rate:g} Hz); log: {record_cycles} cycles under the nominal model, "
+        + (f"angles through the {counts}-count encoder" if counts else "exact angles")
+        + f", held commands; steady state: cycle {cycles} of {cycles}"
     )
     return KeptCurrent(ident, tuple(rows), setting)

@@ -89,7 +89,7 @@ def write_report(
         result.table(),
         "```",
         "",
-        result.identifiability().splitlines()[0] + ".",
+        result.identifiability().splitlines()[0].capitalize() + ".",
         *(
             ["", "Not identified by this log (kept at the prior robot's values):", ""]
             + [f"- `{n}`: {why}" for n, why in result.not_identified.items()]
