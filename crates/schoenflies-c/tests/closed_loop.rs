@@ -24,6 +24,7 @@ fn core_law(model: &Model, law: &str) -> Box<dyn ControlLaw + Send> {
         model: *model,
         mass,
         friction,
+        schedule: None,
     };
     let lumped = MassModel::lumped(model);
     match law {

@@ -44,7 +44,7 @@ pub use config::{Configuration, UsableOptions, Verdict};
 pub use control::{ControlInput, ControlLaw, ControllerModel, JointState, Reference};
 pub use dynamics::{
     torque_profile, DistalModel, DynamicsTerms, Friction, MassModel, MassModelKind,
-    PayloadSchedule, RigidOptions, TorqueProfile,
+    PayloadSchedule, RigidOptions, ScheduledMass, TorqueProfile,
 };
 pub use error::{Error, Result, SingularityKind};
 pub use jacobian::{Jacobians, SingularityMeasures};

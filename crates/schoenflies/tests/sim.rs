@@ -164,6 +164,7 @@ fn matched(model: &Model, kp: f64, kd: f64) -> (TaskSpacePlant, LawDef) {
         model: *model,
         mass,
         friction: Friction::none(),
+        schedule: None,
     };
     (plant, law("computed_torque", &[("kp", kp), ("kd", kd)], cm))
 }
@@ -492,6 +493,7 @@ fn integral_action_removes_the_error_of_a_wrong_payload() {
         model: m,
         mass: MassModel::rigid(&m, Default::default()),
         friction: Friction::none(),
+        schedule: None,
     };
     let rate = 2000.0;
     let mut c = SimConfig::new(1.0 / rate, (4.0 * T_CYCLE * rate) as usize);

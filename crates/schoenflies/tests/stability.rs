@@ -69,6 +69,7 @@ fn spec(model: &Model, name: &str, gains: &[(&str, f64)], rigid: bool) -> LawSpe
             model: *model,
             mass,
             friction: Friction::from_params(&model.params.friction, 0.0),
+            schedule: None,
         },
     }
 }

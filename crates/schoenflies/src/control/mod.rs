@@ -29,7 +29,7 @@
 use nalgebra::Vector4;
 
 use crate::config::Configuration;
-use crate::dynamics::{Friction, MassModel};
+use crate::dynamics::{Friction, MassModel, MassModelKind, PayloadSchedule, ScheduledMass};
 use crate::error::{Error, Result};
 use crate::kinematics::Model;
 use crate::params::{RobotParams, N_LIMBS};
@@ -173,15 +173,20 @@ impl<L: ControlLaw + ?Sized> ControlLaw for Box<L> {
 }
 
 /// The controller's own model of the robot: kinematics (of the robot it was built for), mass
-/// model and friction compensation (incl. the paper's `lambda` term).
+/// model and friction compensation (incl. the paper's `lambda` term), and optionally the
+/// payload schedule the model follows (the gripper's signal, known to the controller).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControllerModel {
     /// Kinematic model (its geometry must equal the plant's).
     pub model: Model,
-    /// Mass model (unused by `pd`).
+    /// Mass model (unused by `pd`); with a schedule, the model of the schedule's breakpoint in
+    /// force is used instead ([`ControllerModel::mass_at`]).
     pub mass: MassModel,
     /// Friction compensation (unused by `pd`).
     pub friction: Friction,
+    /// The payload schedule's mass models (`None`: the fixed payload of `mass`), built by
+    /// [`ControllerModel::with_schedule`].
+    pub schedule: Option<ScheduledMass>,
 }
 
 /// The friction a controller's model compensates.
@@ -209,6 +214,7 @@ impl ControllerModel {
             model: *model,
             mass: MassModel::lumped(model),
             friction: Friction::paper(lambda),
+            schedule: None,
         }
     }
 
@@ -240,7 +246,34 @@ impl ControllerModel {
                 Compensation::Params => Friction::from_params(&loaded.params.friction, 0.0),
                 Compensation::None => Friction::none(),
             },
+            schedule: None,
         })
+    }
+
+    /// This model with its payload following `schedule`: the lumped or (`rigid`) rigid mass
+    /// model of the model's robot at every breakpoint (`dynamics::payload::scheduled_params`:
+    /// the payload and its inertia scaled with it), in place of the fixed payload. Built once;
+    /// the laws read the breakpoint in force at each sample ([`ControllerModel::mass_at`]).
+    pub fn with_schedule(mut self, schedule: PayloadSchedule, rigid: bool) -> ControllerModel {
+        let kind = if rigid {
+            MassModelKind::Rigid
+        } else {
+            MassModelKind::Lumped
+        };
+        self.schedule = Some(ScheduledMass::of_robot(&self.model, kind, schedule));
+        self
+    }
+
+    /// The mass model at time `t` [s] for a command held over `period` [s] (0 for an
+    /// instant): `mass` without a schedule, else the schedule's breakpoint in force at `t`
+    /// (a jump takes effect at the first sample at or after its instant, as in the plant;
+    /// `dynamics::payload`).
+    #[inline]
+    pub fn mass_at(&self, t: f64, period: f64) -> &MassModel {
+        match &self.schedule {
+            None => &self.mass,
+            Some(s) => s.at(t, period),
+        }
     }
 
     /// `M`, `C theta_dot`, `G` and the friction compensation `f` [N m] at the measured state,
@@ -259,7 +292,8 @@ impl ControllerModel {
                 &owned
             }
         };
-        let d = self.model.dynamics_terms(&self.mass, cfg, &s.theta_dot);
+        let mass = self.mass_at(input.t, input.period);
+        let d = self.model.dynamics_terms(mass, cfg, &s.theta_dot);
         let f = self
             .friction
             .torque_sin(&cfg.kinematics().sin_theta, &s.theta_dot);
@@ -506,6 +540,11 @@ pub fn build(
         reason: "unknown control law (the registered names are in control::LAWS)",
     })?;
     model.mass.check_for(&model.model, "controller_robot")?;
+    if let Some(s) = &model.schedule {
+        for m in s.models() {
+            m.check_for(&model.model, "controller_payload")?;
+        }
+    }
     let g = resolve_gains(spec, gains, model)?;
     let lam = model.friction.lambda;
     if !(lam.is_finite() && lam >= 0.0) {
@@ -725,6 +764,7 @@ pub(crate) mod tests {
                 model,
                 mass,
                 friction: Friction::none(),
+                schedule: None,
             };
             assert!(
                 matches!(
@@ -753,6 +793,7 @@ pub(crate) mod tests {
                 model,
                 mass,
                 friction: Friction::none(),
+                schedule: None,
             };
             let gains = [("kp", 100.0), ("kd", 20.0), ("lam", 0.0)];
             assert!(build("computed_torque", &gains, &cm).is_ok());

@@ -49,9 +49,13 @@ impl ControlLaw for PdFeedforward {
         let (e, e_dot) = tracking_error(&input.state, r);
         let m = &self.model;
         let cfg = crate::config::Configuration::from_consistent(&m.model, &r.pose, &r.theta)?;
-        let ff = m
-            .model
-            .inverse_dynamics(&m.mass, &m.friction, &cfg, &r.theta_dot, &r.theta_ddot);
+        let ff = m.model.inverse_dynamics(
+            m.mass_at(input.t, input.period),
+            &m.friction,
+            &cfg,
+            &r.theta_dot,
+            &r.theta_ddot,
+        );
         Ok(ff - self.kp * e - self.kd * e_dot)
     }
 

@@ -20,7 +20,7 @@ pub mod regressor;
 
 pub use friction::Friction;
 pub use mass::{DistalModel, MassModel, MassModelKind, RigidOptions};
-pub use payload::PayloadSchedule;
+pub use payload::{PayloadSchedule, ScheduledMass};
 
 use nalgebra::{Matrix4, Vector4};
 

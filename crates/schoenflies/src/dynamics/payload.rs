@@ -12,8 +12,30 @@
 //! scheduled plant or controller model is the model at the schedule's mass
 //! ([`MassModel::with_payload_change`](crate::MassModel::with_payload_change)). Fixed capacity,
 //! `Copy`: nothing allocates.
+//!
+//! A scheduled plant or controller model holds one mass model per breakpoint
+//! ([`ScheduledMass`], built once): the model at breakpoint `k` is the robot's with
+//! `inertia.payload = m_k` and the part's inertia about z scaled with its mass,
+//! `inertia.payload_inertia = m_k I_p / m_p` from the robot's own `I_p / m_p` (0 when the robot
+//! file's payload is 0; the lumped model has no yaw inertia at all) ([`scheduled_params`]).
+//! A constant schedule at the robot's payload is therefore that robot's model bit for bit.
+//!
+//! **When a jump takes effect.** The mass is held over each integrator step: a step (an RK4
+//! substep of the plant, a control period of the controller's model) carries the mass in force
+//! at its start, so a jump takes effect at the first step boundary at or after its instant
+//! ([`ScheduledMass::at`]; a breakpoint within [`ON_BOUNDARY`] of a step after a boundary counts
+//! as on it, against rounding of `t0 + k T`). The cycle's pick and place instants are on the
+//! control grid, where this is exact; splitting steps would cost every step a branch and an
+//! uneven RK4 step, for instants that are almost never off the grid.
 
+use crate::dynamics::{MassModel, MassModelKind};
 use crate::error::{Error, Result};
+use crate::kinematics::Model;
+use crate::params::RobotParams;
+
+/// How far after a step boundary (as a share of the step) a breakpoint still counts as on the
+/// boundary: the sample times `t0 + k T` are rounded, the schedule's instants too.
+pub const ON_BOUNDARY: f64 = 1e-6;
 
 /// Most breakpoints a schedule may have.
 pub const MAX_BREAKPOINTS: usize = 16;
@@ -137,16 +159,34 @@ impl PayloadSchedule {
     /// the period).
     #[inline]
     pub fn mass_at(&self, t: f64) -> f64 {
+        self.masses[self.index_at(t)]
+    }
+
+    /// The breakpoint in force at time `t` [s] (`t` modulo the period; before the first
+    /// breakpoint, the last one's of the previous period).
+    #[inline]
+    pub fn index_at(&self, t: f64) -> usize {
         let tau = t.rem_euclid(self.period);
-        let mut m = self.masses[self.len - 1];
-        for k in 0..self.len {
-            if self.times[k] <= tau {
-                m = self.masses[k];
+        let mut k = self.len - 1;
+        for j in 0..self.len {
+            if self.times[j] <= tau {
+                k = j;
             } else {
                 break;
             }
         }
-        m
+        k
+    }
+
+    /// The number of breakpoints (1 to [`MAX_BREAKPOINTS`]).
+    #[allow(clippy::len_without_is_empty)]
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// True if every breakpoint carries the same mass (the payload never jumps).
+    pub fn is_constant(&self) -> bool {
+        self.masses[..self.len].iter().all(|&m| m == self.masses[0])
     }
 
     /// True while the gripper holds a part (a payload above zero) at time `t` [s].
@@ -181,6 +221,76 @@ impl PayloadSchedule {
             pts[k] = (t, m * factor);
         }
         PayloadSchedule::new(self.period, &pts[..self.len])
+    }
+}
+
+/// `params` with the payload `mass` [kg] of a schedule: `mass.payload = mass` and the part's
+/// inertia about z scaled with it, `payload_inertia = I_p (mass / m_p)` from the robot's own
+/// `payload_inertia` `I_p` and `payload` `m_p` (0 if `m_p = 0`). At `mass = m_p` these are the
+/// robot's own values exactly. (A fixed payload given as a number, `plant_payload = 2.0`,
+/// replaces the mass only and keeps the robot's `payload_inertia`: the interfaces' meaning of a
+/// number, unchanged.)
+pub fn scheduled_params(params: &RobotParams, mass: f64) -> RobotParams {
+    let mut p = *params;
+    let (m0, i0) = (params.mass.payload, params.mass.payload_inertia);
+    p.mass.payload = mass;
+    p.mass.payload_inertia = if m0 > 0.0 { i0 * (mass / m0) } else { 0.0 };
+    p
+}
+
+/// A mass model per breakpoint of a [`PayloadSchedule`], built once: what a scheduled plant or
+/// controller model reads at every step (no allocation, no rebuild in the loop). `Copy`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScheduledMass {
+    schedule: PayloadSchedule,
+    models: [MassModel; MAX_BREAKPOINTS],
+}
+
+impl ScheduledMass {
+    /// The models `build(m_k)` of every breakpoint mass `m_k` [kg] of `schedule` (the first
+    /// error of `build` is returned).
+    pub fn new(
+        schedule: PayloadSchedule,
+        mut build: impl FnMut(f64) -> Result<MassModel>,
+    ) -> Result<ScheduledMass> {
+        let first = build(schedule.masses[0])?;
+        let mut models = [first; MAX_BREAKPOINTS];
+        for k in 1..schedule.len {
+            models[k] = build(schedule.masses[k])?;
+        }
+        Ok(ScheduledMass { schedule, models })
+    }
+
+    /// The mass model `kind` of `model`'s robot at every breakpoint, with the payload and its
+    /// inertia of [`scheduled_params`].
+    pub fn of_robot(
+        model: &Model,
+        kind: MassModelKind,
+        schedule: PayloadSchedule,
+    ) -> ScheduledMass {
+        ScheduledMass::new(schedule, |m| {
+            let mut loaded = *model;
+            loaded.params = scheduled_params(&model.params, m);
+            Ok(kind.build(&loaded))
+        })
+        .expect("building a mass model does not fail")
+    }
+
+    /// The schedule.
+    pub fn schedule(&self) -> &PayloadSchedule {
+        &self.schedule
+    }
+
+    /// The mass models, one per breakpoint, in order.
+    pub fn models(&self) -> &[MassModel] {
+        &self.models[..self.schedule.len]
+    }
+
+    /// The mass model held over a step of length `step` [s] (>= 0) that starts at `t` [s]: the
+    /// breakpoint in force at `t + ON_BOUNDARY * step` (see the module docs).
+    #[inline]
+    pub fn at(&self, t: f64, step: f64) -> &MassModel {
+        &self.models[self.schedule.index_at(t + ON_BOUNDARY * step)]
     }
 }
 

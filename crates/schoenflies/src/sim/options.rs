@@ -29,7 +29,7 @@ use super::plant::MAX_SUBSTEPS;
 use super::sensor::MAX_DELAY;
 use super::{ActuatorConfig, SensorConfig, SimConfig, TaskSpacePlant, VelocityEstimator};
 use crate::control::check_same_geometry;
-use crate::dynamics::{Friction, MassModelKind};
+use crate::dynamics::{Friction, MassModelKind, PayloadSchedule, ScheduledMass};
 use crate::error::{Error, Result};
 use crate::kinematics::Model;
 use crate::params::{VelocityEstimatorKind, N_LIMBS};
@@ -61,6 +61,8 @@ pub enum Value<'a> {
     Text(&'a str),
     /// Real numbers, one per joint or per pose coordinate.
     Reals(&'a [f64]),
+    /// A payload schedule (checked when it was built).
+    Schedule(&'a PayloadSchedule),
 }
 
 /// What an option's value is.
@@ -76,6 +78,8 @@ pub enum Kind {
     Text,
     /// [`Value::Reals`] of 4 values.
     Reals4,
+    /// [`Value::Schedule`].
+    Schedule,
 }
 
 /// The values an option accepts.
@@ -174,7 +178,7 @@ const DELAY: Range = Range::Int {
 /// Every option of a run: the one table (the Python package's `_core.run_options()` and the
 /// docs show it; `simulate` passes exactly these keys, a test checks it).
 #[rustfmt::skip]
-pub const OPTIONS: [OptionSpec; 18] = [
+pub const OPTIONS: [OptionSpec; 19] = [
     row("period", Kind::Real, "s", None, POSITIVE,
         "control (sampled mode) and logging period T; required"),
     row("steps", Kind::Int, "-", None,
@@ -191,6 +195,9 @@ pub const OPTIONS: [OptionSpec; 18] = [
     row("plant_friction", Kind::Text, "-", Some(Value::Text("params")),
         Range::Names(&FrictionSource::NAMES),
         "friction of the built-in plant: the plant robot's [friction], or none"),
+    row("plant_payload", Kind::Schedule, "kg", None, Range::Any,
+        "the built-in plant's payload over the cycle (picked, released, repeated); unset: the \
+         plant robot's inertia.payload, constant"),
     row("plant_lambda", Kind::Real, "N m", Some(Value::Real(0.0)), Range::Any,
         "the paper's term lambda (sin theta - sin theta_dot) of the plant, >= 0 (checked with the \
          plant's friction, key plant_friction); \"params\" only"),
@@ -251,6 +258,7 @@ pub struct RunOptions {
     plant: MassModelKind,
     plant_friction: FrictionSource,
     plant_lambda: f64,
+    plant_payload: Option<PayloadSchedule>,
     encoder_counts: Option<u64>,
     velocity_estimator: VelocityEstimatorKind,
     velocity_cutoff: Option<f64>,
@@ -297,6 +305,7 @@ impl RunOptions {
             plant: MassModelKind::Rigid,
             plant_friction: FrictionSource::Params,
             plant_lambda: 0.0,
+            plant_payload: None,
             encoder_counts: None,
             velocity_estimator: VelocityEstimatorKind::Exact,
             velocity_cutoff: None,
@@ -338,6 +347,7 @@ impl RunOptions {
                     Kind::Real => "expected a real number",
                     Kind::Text => "expected a name",
                     Kind::Reals4 => "expected 4 real numbers",
+                    Kind::Schedule => "expected a payload schedule",
                 },
             )
         };
@@ -438,6 +448,7 @@ impl RunOptions {
                     _ => unreachable!("every 4-value row is stored"),
                 }
             }
+            (Kind::Schedule, Value::Schedule(sch)) => self.plant_payload = Some(*sch),
             _ => return Err(wrong()),
         }
         Ok(())
@@ -500,6 +511,7 @@ impl RunOptions {
         for (key, given) in [
             ("plant_friction", self.plant_friction != d.plant_friction),
             ("plant_lambda", self.plant_lambda != d.plant_lambda),
+            ("plant_payload", self.plant_payload.is_some()),
             ("substeps", self.substeps != d.substeps),
         ] {
             if given {
@@ -560,7 +572,8 @@ impl RunOptions {
     /// The built-in plant of the run on `model` (the run's kinematics): the mass model `plant`
     /// of `plant_model`'s robot (masses, payload, friction; `None`: `model`'s), which must have
     /// `model`'s geometry (`Error::Invalid` key `plant_model`), its friction `plant_friction`
-    /// with `plant_lambda`, `substeps` RK4 steps per period.
+    /// with `plant_lambda`, `substeps` RK4 steps per period; with `plant_payload`, the payload
+    /// follows that schedule (`dynamics::payload`: that robot's model per breakpoint).
     pub fn plant(&self, model: &Model, plant_model: Option<&Model>) -> Result<TaskSpacePlant> {
         self.check_plant()?;
         let loaded = match plant_model {
@@ -583,7 +596,11 @@ impl RunOptions {
             }
             FrictionSource::None => Friction::none(),
         };
-        TaskSpacePlant::new(model, self.plant.build(loaded), friction, self.substeps)
+        let plant = TaskSpacePlant::new(model, self.plant.build(loaded), friction, self.substeps)?;
+        match &self.plant_payload {
+            None => Ok(plant),
+            Some(s) => plant.with_schedule(ScheduledMass::of_robot(loaded, self.plant, *s)),
+        }
     }
 }
 
@@ -647,13 +664,14 @@ mod tests {
         // One value out of range (or of the wrong name or size) and one of the wrong kind per
         // key; plant_lambda's range is the plant's check (below).
         let too_many = [1.0; 5];
-        let bad: [(&str, Value<'_>); 18] = [
+        let bad: [(&str, Value<'_>); 19] = [
             ("period", Value::Real(0.0)),
             ("steps", Value::Int(0)),
             ("substeps", Value::Int(MAX_SUBSTEPS as i128 + 1)),
             ("continuous", Value::Int(1)),
             ("plant", Value::Text("mujoco")),
             ("plant_friction", Value::Text("plant")),
+            ("plant_payload", Value::Real(1.0)),
             ("plant_lambda", Value::Text("0.5")),
             ("encoder_counts", Value::Int(3)),
             ("velocity_estimator", Value::Text("kalman")),

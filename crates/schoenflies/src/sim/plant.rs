@@ -9,6 +9,12 @@
 //! (one RK4 body, [`TaskSpacePlant::rk4`]), so the torque discontinuities of a zero-order hold
 //! fall on step boundaries and every step integrates a smooth right-hand side.
 //!
+//! The payload may follow a [`PayloadSchedule`](crate::PayloadSchedule)
+//! ([`TaskSpacePlant::with_schedule`]): the mass model jumps between precomputed ones
+//! ([`ScheduledMass`], one per breakpoint), the state does not. Each RK4 substep holds the
+//! mass in force at its start: a jump takes effect at the first substep boundary at or after
+//! its instant (`dynamics::payload`'s module docs, `docs/payload.md`).
+//!
 //! Other plants (MuJoCo through the Python bindings, a C callback) implement [`Plant`] with
 //! [`Plant::step`] only; they run every sensor and actuator option, but not the continuous-time
 //! controller (which needs the torque at every integrator stage).
@@ -16,7 +22,7 @@
 use nalgebra::Vector4;
 
 use crate::config::{Configuration, Kinematics};
-use crate::dynamics::{solve_mass, Friction, MassModel};
+use crate::dynamics::{solve_mass, Friction, MassModel, ScheduledMass};
 use crate::error::{check_finite, Error, Result};
 use crate::kinematics::Model;
 
@@ -158,8 +164,11 @@ enum Torque<F> {
 #[derive(Clone, Debug)]
 pub struct TaskSpacePlant {
     model: Model,
-    /// Mass model of the plant.
+    /// Mass model of the plant (without a schedule; with one, the schedule's models are used,
+    /// [`TaskSpacePlant::mass_over`]).
     pub mass: MassModel,
+    /// The payload schedule's mass models, if the payload follows one.
+    schedule: Option<ScheduledMass>,
     /// Friction of the plant.
     pub friction: Friction,
     substeps: usize,
@@ -262,6 +271,7 @@ impl TaskSpacePlant {
             mass,
             friction,
             substeps,
+            schedule: None,
             pose: model.home,
             pose_dot: Vector4::zeros(),
             point: None,
@@ -302,6 +312,32 @@ impl TaskSpacePlant {
         self.substeps
     }
 
+    /// This plant with its payload following `schedule`'s mass models (one per breakpoint,
+    /// each checked to be this plant's robot's, [`MassModel::check_for`], key `plant_payload`).
+    /// The state is kept: the part is at rest relative to the gripper when it is gripped.
+    pub fn with_schedule(mut self, schedule: ScheduledMass) -> Result<Self> {
+        for m in schedule.models() {
+            m.check_for(&self.model, "plant_payload")?;
+        }
+        self.schedule = Some(schedule);
+        Ok(self)
+    }
+
+    /// The payload schedule's mass models, if the payload follows one.
+    pub fn schedule(&self) -> Option<&ScheduledMass> {
+        self.schedule.as_ref()
+    }
+
+    /// The mass model held over an integrator step of `h` [s] from `t` [s]: [`Self::mass`]
+    /// without a schedule, else the schedule's at the step's start ([`ScheduledMass::at`]).
+    #[inline]
+    pub fn mass_over(&self, t: f64, h: f64) -> &MassModel {
+        match &self.schedule {
+            None => &self.mass,
+            Some(s) => s.at(t, h),
+        }
+    }
+
     /// The point of a task-space state; its configuration (with the joint angles) only if
     /// `configured`.
     #[inline]
@@ -329,6 +365,7 @@ impl TaskSpacePlant {
     #[inline]
     fn accel(
         &self,
+        mass: &MassModel,
         pose: &Vector4<f64>,
         pose_dot: &Vector4<f64>,
         p: &Point,
@@ -337,7 +374,7 @@ impl TaskSpacePlant {
         let kin = p.kin.kinematics();
         let d = self
             .model
-            .assemble_moving(&self.mass, kin, &p.theta_dot, pose_dot);
+            .assemble_moving(mass, kin, &p.theta_dot, pose_dot);
         let rhs = tau - d.c - d.g - self.friction.torque_sin(&kin.sin_theta, &p.theta_dot);
         let theta_ddot = solve_mass(&d.m, &rhs, pose)?;
         Ok(kin.jac.j * theta_ddot + d.pose_bias)
@@ -377,10 +414,11 @@ impl TaskSpacePlant {
             let fail = |e| diverged(e, ts, 0);
             // The points are used in place (each is about 1 kB): no copies per stage.
             let this = &*self;
+            let mass = this.mass_over(ts, h);
             let mut evaluated = 0usize; // right-hand sides evaluated, also when a stage fails
             let stages = (|| -> Result<[Vector4<f64>; 8]> {
                 let mut stage = |torque: &mut Torque<F>, ts, pose: &_, pose_dot: &_, q: &Point| {
-                    let r = this.stage(torque, ts, pose, pose_dot, q, fail);
+                    let r = this.stage(mass, torque, ts, pose, pose_dot, q, fail);
                     evaluated += 1;
                     r
                 };
@@ -434,8 +472,10 @@ impl TaskSpacePlant {
     /// One RK4 stage: the torque at the stage point `q` of `(pose, pose_dot)` and the
     /// acceleration it gives. Errors of the torque pass through, the plant's through `fail`.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn stage<F>(
         &self,
+        mass: &MassModel,
         torque: &mut Torque<F>,
         ts: f64,
         pose: &Vector4<f64>,
@@ -472,7 +512,7 @@ impl TaskSpacePlant {
                 })?
             }
         };
-        self.accel(pose, pose_dot, q, &tau).map_err(fail)
+        self.accel(mass, pose, pose_dot, q, &tau).map_err(fail)
     }
 }
 
