@@ -213,7 +213,7 @@ def test_noises_act_in_proportion_to_their_std(robot, cycle, paper):
         (dict(plant_friction="lots"), "plant_friction"),
         (dict(plant_friction={"viscous": [1.0, 2.0]}), "plant_friction"),
         (dict(plant_payload=-1.0), "plant_payload"),
-        (dict(controller_payload=float("inf")), "payload"),
+        (dict(controller_payload=float("inf")), "controller_payload"),
         (dict(max_error=0.0), "max_error"),
         (dict(controller="pd"), "controller"),
     ],
@@ -653,7 +653,7 @@ def test_simulate_passes_exactly_the_core_s_run_options(robot, cycle, monkeypatc
 
     table = _core.run_options()
     core_keys = {row[0] for row in table}
-    assert len(core_keys) == len(table) == 18
+    assert len(core_keys) == len(table) == 19
     native = _core.simulate
     seen: list[set[str]] = []
 

@@ -43,6 +43,7 @@ from .errors import (
     UnreachablePoseError,
     WorkingModeError,
 )
+from .payload import PayloadSchedule
 from .robot import ALL_MODES, ArmPair, Jacobians, LimbMode, ModeDescription, Robot
 from .simulation import FROM_DRIVE, SimulationResult, simulate
 from .stability import StabilityResult, stability
@@ -169,6 +170,7 @@ __all__ = [
     "PDGravity",
     "PIDComputedTorque",
     "ParameterError",
+    "PayloadSchedule",
     "PeriodicOrbitError",
     "PlantError",
     "ResourceError",

@@ -12,6 +12,7 @@ __all__ = [
     "Controller",
     "Model",
     "PathTable",
+    "PayloadSchedule",
     "Reference",
     "__version__",
     "all_modes",
@@ -46,6 +47,28 @@ __all__ = [
 __version__: str
 
 _F = NDArray[np.float64]
+
+@final
+class PayloadSchedule:
+    """The end effector's payload [kg] over one period [s], repeated (the core's
+    ``PayloadSchedule``; ``schoenflies.PayloadSchedule`` wraps it). ``breakpoints``:
+    ``[(t [s], mass [kg]), ...]``, times in ``[0, period)`` strictly increasing, 1 to 16 of them,
+    masses in ``[0, 1000]`` kg; a bad one is a ``ParameterError`` (keys ``payload_schedule.*``)."""
+
+    def __new__(cls, period: float, breakpoints: list[tuple[float, float]]) -> PayloadSchedule: ...
+    @staticmethod
+    def pick_and_place(period: float, pick: float, place: float, mass: float) -> PayloadSchedule:
+        """``mass`` [kg] from ``pick`` to ``place`` [s] (in either order), nothing otherwise."""
+    @property
+    def period(self) -> float: ...
+    @property
+    def breakpoints(self) -> list[tuple[float, float]]: ...
+    def mass_at(self, t: _F) -> _F:
+        """The payload [kg] at each time of ``t`` (1-D float64) [s]."""
+    @property
+    def max_mass(self) -> float: ...
+    @property
+    def mean_mass(self) -> float: ...
 
 @final
 class Model:
@@ -113,7 +136,8 @@ class Controller:
     gains (``kp``, ``kd``, ``ki`` [1/s^3], ``integral_limit`` [rad s], ``lam`` [N m]; units
     and defaults per law in ``laws()``); ``mass_model``: ``"lumped"`` or ``"rigid"``; ``friction``:
     ``"paper"``, ``"params"`` or ``"none"`` (``lam`` adds the paper's term to it); ``payload``:
-    the payload the controller's model assumes [kg]; ``torque_limits``: 4 values [N m]
+    the payload the controller's model assumes [kg], or a :class:`PayloadSchedule` it follows;
+    ``torque_limits``: 4 values [N m]
     (default the robot's ``limits.torque_max``). ``model`` is the robot the controller's model
     comes from: in a run its geometry must be the plant's.
     """
@@ -126,7 +150,7 @@ class Controller:
         *,
         mass_model: str = "lumped",
         friction: str = "paper",
-        payload: float | None = None,
+        payload: float | PayloadSchedule | None = None,
         torque_limits: list[float] | None = None,
     ) -> Controller: ...
     def torque(
@@ -184,7 +208,8 @@ _Default = bool | int | float | str | list[float] | None
 def run_options() -> list[tuple[str, str, str, _Default, str, str]]:
     """The core's run options (``schoenflies::sim::options::OPTIONS``: every key of
     :class:`_RunOptions` but ``plant_model``), each ``(name, kind, unit, default, range, doc)``;
-    ``kind`` is ``"bool"``, ``"int"``, ``"real"``, ``"name"`` or ``"4 reals"``, ``default``
+    ``kind`` is ``"bool"``, ``"int"``, ``"real"``, ``"name"``, ``"4 reals"`` or
+    ``"payload schedule"``, ``default``
     ``None`` where there is none (required, or unset: the doc says what unset means)."""
 
 class _Law(TypedDict):
@@ -215,6 +240,7 @@ class _RunOptions(TypedDict, total=False):
     plant_model: Model | None  # the run's model: the plant's masses, payload, friction
     plant_friction: str  # "params" (plant_model's viscous + Coulomb) or "none"
     plant_lambda: float  # 0.0: the paper's friction term [N m], with "params"
+    plant_payload: PayloadSchedule | None  # the plant's payload schedule; None: plant_model's
     encoder_counts: int | None
     velocity_estimator: str  # "exact"
     velocity_cutoff: float | None

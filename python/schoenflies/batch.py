@@ -23,6 +23,7 @@ from . import _checks, _core
 from ._drive import OPTION_LEAF
 from .control import ComputedTorque, Controller
 from .errors import MissingDependencyError, ParameterError, SchoenfliesError
+from .payload import PayloadSchedule
 from .simulation import SimulationResult, _prepare, _result, metrics_from_core, simulate_defaults
 
 __all__ = ["BatchResult", "simulate_batch"]
@@ -139,6 +140,11 @@ _NORMALISED = (
 )
 
 
+def _kg(payload: Any) -> float:
+    """A payload's mass [kg]: the number, or a schedule's largest (the part's) mass."""
+    return payload.max_mass if isinstance(payload, PayloadSchedule) else float(payload)
+
+
 def _row_inputs(
     i: int, kw: dict[str, Any], extra: Sequence[str], prep: Any, robot: Any, robot_id: int | None
 ) -> dict[str, Any]:
@@ -155,14 +161,18 @@ def _row_inputs(
     if robot_id is not None:
         row["robot"] = robot_id
     payload = float(robot.params["inertia.payload"])
-    cp = o["controller_payload"]
+    pp, cp = o["plant_payload"], o["controller_payload"]
+    # A schedule: the part's mass in the kg column, the schedule itself in a column of its own.
+    for key, v in (("plant_payload", pp), ("controller_payload", cp)):
+        if isinstance(v, PayloadSchedule):
+            row[f"{key}_schedule"] = repr(v)
     row.update(
         plant=o["plant"],
-        plant_payload_kg=payload if o["plant_payload"] is None else float(o["plant_payload"]),
+        plant_payload_kg=payload if pp is None else _kg(pp),
         controller_payload_kg=(
             float((o["controller_robot"] or robot).params["inertia.payload"])
             if cp is None
-            else float(cp)
+            else _kg(cp)
         ),
         control_rate_Hz=math.nan if o["control_rate"] is None else float(o["control_rate"]),
         sample_rate_Hz=float(o["sample_rate"]),

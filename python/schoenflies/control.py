@@ -246,7 +246,7 @@ class Controller:
         robot: Any,
         *,
         torque_limits: Any = None,
-        payload: float | None = None,
+        payload: Any = None,
     ) -> _core.Controller:
         """The native controller of a built-in law for ``robot``.
 
@@ -256,7 +256,8 @@ class Controller:
             torque_limits: per-joint limits (4,) [N m] (``inf`` for none) of
                 ``_core.Controller.torque``; default the robot's ``limits.torque_max``.
             payload: payload [kg] the controller's model assumes (default the robot's): a
-                mismatch between controller and plant.
+                mismatch between controller and plant; or a
+                :class:`~schoenflies.PayloadSchedule` the model follows (``docs/payload.md``).
         """
         if not self.is_native:
             raise ParameterError(
@@ -290,9 +291,17 @@ class Controller:
             self.gains(),
             mass_model=model,
             friction=friction,
-            payload=None if payload is None else _checks.real("payload", payload, nonneg=True),
+            payload=_native_payload(payload),
             torque_limits=limits,
         )
+
+
+def _native_payload(payload: Any) -> Any:
+    """The core's payload of a controller's model: None, a number [kg] or the core's schedule."""
+    from .payload import PayloadSchedule, as_payload
+
+    p = as_payload("payload", payload)
+    return p._core if isinstance(p, PayloadSchedule) else p
 
 
 def _with_lam(c: Any, gains: dict[str, float]) -> dict[str, float]:

@@ -387,6 +387,14 @@ class MujocoPlant:
             applied with the Coulomb part.
         max_residual: largest loop-closure (``connect``) error since the last :meth:`reset`
             [m], sampled after every :meth:`step`.
+        payload: a :class:`~schoenflies.PayloadSchedule` the end effector's payload follows
+            (``None``: the robot's ``inertia.payload``, constant). Before every control period
+            the ``ee`` body's mass and inertia are set to the end effector's plus the part's
+            in force at the period's start (its inertia the robot's ``payload_inertia`` scaled
+            by ``mass / payload``, as the core's plant; ``docs/payload.md``) and MuJoCo's
+            constants that depend on ``body_mass`` are recomputed (``mj_setConst`` on a scratch
+            ``MjData``: the state is not touched).
+        t0: the time [s] of :meth:`reset` on the schedule's clock (the run's start).
     """
 
     robot: Robot
@@ -394,11 +402,22 @@ class MujocoPlant:
     timestep: float = SOLVER["timestep"]
     pose0: FloatArray | None = None
     lam: float = 0.0
+    payload: Any = None
+    t0: float = 0.0
     model: Any = field(init=False, repr=False)
     data: Any = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
+        from .payload import PayloadSchedule
+
         self.lam = _checks.real("lam", self.lam, nonneg=True, unit="N m")
+        self.t0 = _checks.real("t0", self.t0, unit="s")
+        if self.payload is not None and not isinstance(self.payload, PayloadSchedule):
+            raise ParameterError(
+                f"payload = {_checks.show(self.payload)}: expected a schoenflies.PayloadSchedule "
+                "or None (a fixed payload is the robot's inertia.payload)",
+                key="payload",
+            )
         mj = _import_mujoco()
         self._mj = mj
         self._geo = _Geometry.of(self.robot)
@@ -429,6 +448,14 @@ class MujocoPlant:
         self._eq = None
         self.max_residual = 0.0
         self.time = 0.0
+        f = self.robot._flat
+        self._ee_body = m.body("ee").id
+        self._ee_mass = float(f["inertia.ee_mass"])
+        self._ee_inertia = float(f["inertia.ee_inertia"])
+        m_p = float(f["inertia.payload"])
+        self._inertia_per_kg = float(f["inertia.payload_inertia"]) * (1.0 / m_p) if m_p > 0 else 0.0
+        self._payload_now = float("nan")
+        self._scratch = mj.MjData(m) if self.payload is not None else None
 
     # ---- state ---------------------------------------------------------------------------
     @property
@@ -537,6 +564,10 @@ class MujocoPlant:
                 key="timestep",
                 value=float(m.opt.timestep),
             )
+        if self.payload is not None:
+            # The mass in force at the period's start (the core's rule: a jump takes effect at
+            # the first step at or after its instant, ON_BOUNDARY against rounding).
+            self._set_payload(self.payload.mass_at(self.t0 + self.time + 1e-6 * n * m.opt.timestep))
         d.ctrl[:] = np.asarray(tau, dtype=float)
         applied = self.friction or self.lam
         for _ in range(n):
@@ -554,6 +585,20 @@ class MujocoPlant:
             res = float(np.max(np.abs(d.efc_pos[self._eq][:24])))
             self.max_residual = max(self.max_residual, res)
         return self.state()
+
+    def _set_payload(self, mass: float) -> None:
+        """The ``ee`` body with the part of ``mass`` [kg]: mass and inertia (the core's
+        ``scheduled_params``: ``payload_inertia`` scaled with the mass), then MuJoCo's
+        constants of ``body_mass`` (``body_subtreemass``, the inverse weights of the
+        constraint solver) recomputed on a scratch ``MjData``."""
+        if mass == self._payload_now:
+            return
+        m = self.model
+        i_ee = self._ee_inertia + self._inertia_per_kg * mass
+        m.body_mass[self._ee_body] = max(self._ee_mass + mass, 1e-9)
+        m.body_inertia[self._ee_body] = max(i_ee, 1e-9)
+        self._mj.mj_setConst(m, self._scratch)
+        self._payload_now = mass
 
     def residuals(self) -> dict[str, float]:
         """Loop-closure errors of the current state (after ``mj_forward``).

@@ -26,6 +26,7 @@ from ._drive import FROM_DRIVE
 from ._style import AXIS_COLOURS
 from .control import ComputedTorque, Controller
 from .errors import ParameterError
+from .payload import PayloadSchedule, as_payload, check_period
 
 __all__ = ["FROM_DRIVE", "SimulationResult", "simulate"]
 
@@ -501,14 +502,24 @@ def _plant_dynamics(
     return robot, plant_friction != "none", float(lam)
 
 
-def _mujoco_plant(plant_robot: Any, friction: bool, lam: float, rate: float, timestep: Any) -> Any:
+def _mujoco_plant(
+    plant_robot: Any,
+    friction: bool,
+    lam: float,
+    rate: float,
+    timestep: Any,
+    payload: PayloadSchedule | None = None,
+    t0: float = 0.0,
+) -> Any:
     from .mujoco import SOLVER, MujocoPlant
 
     ts = SOLVER["timestep"] if timestep is None else _positive("mujoco_timestep", timestep)
     # Whole physics steps per control period: the largest step <= the requested one.
     period = 1.0 / rate
     n = max(1, math.ceil(period / ts - 1e-9))
-    return MujocoPlant(plant_robot, friction=friction, timestep=period / n, lam=lam)
+    return MujocoPlant(
+        plant_robot, friction=friction, timestep=period / n, lam=lam, payload=payload, t0=t0
+    )
 
 
 def _drive_line(d: dict[str, Any], source: str) -> str:
@@ -615,7 +626,7 @@ def simulate(
     controller_robot: Any = None,
     plant: Any = "rigid",
     plant_friction: str | dict[str, Any] = "params",
-    plant_payload: float | None = None,
+    plant_payload: float | PayloadSchedule | None = None,
     drive: str | dict[str, Any] = "robot",
     control_rate: Any = FROM_DRIVE,
     sample_rate: float | None = None,
@@ -630,7 +641,7 @@ def simulate(
     delay: Any = FROM_DRIVE,
     torque_noise: Any = FROM_DRIVE,
     seed: int = 0,
-    controller_payload: float | None = None,
+    controller_payload: float | PayloadSchedule | None = None,
     initial_offset: Any = None,
     max_error: float = 0.5,
     mujoco_timestep: float | None = None,
@@ -675,7 +686,9 @@ def simulate(
             ``velocity_scale`` [rad/s], ``lambda`` [N m] overriding the robot's values (the
             first three are the plant robot's keys ``friction.*``, checked by its schema).
         plant_payload: the plant's payload [kg] (default the robot's; the plant robot's
-            ``inertia.payload``).
+            ``inertia.payload``), or a :class:`~schoenflies.PayloadSchedule` the plant's
+            payload follows (picked, released, repeated; its period must be the trajectory's
+            ``period``; ``docs/payload.md``): the mass jumps, the state does not.
         drive: ``"robot"`` (default: the robot's ``[drive]`` section), ``"ideal"`` (the robot's
             control rate, exact angles and rates, no delay, no noise: the paper's Simscape
             model) or a dict of ``[drive]`` leaf keys (``{"encoder_counts": 4096, ...}``)
@@ -707,7 +720,9 @@ def simulate(
             torque computed at ``t_k`` acts over ``[t_k+d, t_k+d+1)`` (needs a control rate).
         torque_noise: std of white Gaussian torque noise per joint, held per sample [N m].
         seed: seed of the noises (runs are bit-for-bit repeatable).
-        controller_payload: the payload [kg] the controller's model assumes (mismatch).
+        controller_payload: the payload [kg] the controller's model assumes (mismatch), or a
+            :class:`~schoenflies.PayloadSchedule` its model follows (the gripper's signal is
+            known to the controller; e.g. the plant's schedule).
         initial_offset: initial pose offset from the reference (x, y, z, phi) [m, m, m, rad].
         max_error: divergence threshold on ``max |e_i|`` [rad].
         mujoco_timestep: MuJoCo's physics step [s] with ``plant="mujoco"`` (default
@@ -859,8 +874,14 @@ def _prepare(
         )
     _check_objects(controller_robot, plant, mujoco_timestep)
     max_error = _checks.real("max_error", max_error, positive=True, unit="rad")
-    if plant_payload is not None:
-        plant_payload = _checks.real("plant_payload", plant_payload, nonneg=True, unit="kg")
+    plant_payload = as_payload("plant_payload", plant_payload)
+    controller_payload = as_payload("controller_payload", controller_payload)
+    for key, value in (
+        ("plant_payload", plant_payload),
+        ("controller_payload", controller_payload),
+    ):
+        check_period(key, value, float(trajectory.period), "the trajectory's cycle")
+    plant_schedule = plant_payload if isinstance(plant_payload, PayloadSchedule) else None
     limits = _checks.vector(
         "torque_limits",
         robot.torque_limits if torque_limits is None else torque_limits,
@@ -934,7 +955,9 @@ def _prepare(
     core_plant: Any = plant
     plant_dynamics: dict[str, Any] = {}
     if isinstance(plant, str):
-        plant_robot, friction_on, lam = _plant_dynamics(robot, plant_friction, plant_payload)
+        plant_robot, friction_on, lam = _plant_dynamics(
+            robot, plant_friction, None if plant_schedule is not None else plant_payload
+        )
         if plant == "mujoco":
             if substeps != 1:
                 raise ParameterError(
@@ -943,12 +966,15 @@ def _prepare(
                     key="substeps",
                     value=substeps,
                 )
-            core_plant = _mujoco_plant(plant_robot, friction_on, lam, rate, mujoco_timestep)
+            core_plant = _mujoco_plant(
+                plant_robot, friction_on, lam, rate, mujoco_timestep, plant_schedule, t0
+            )
         else:
             plant_dynamics = {
                 "plant_model": None if plant_robot is robot else plant_robot._model,
                 "plant_friction": "params" if friction_on else "none",
                 "plant_lambda": lam,
+                "plant_payload": None if plant_schedule is None else plant_schedule._core,
             }
     elif plant_friction != "params" or plant_payload is not None:
         raise ParameterError(
@@ -962,6 +988,7 @@ def _prepare(
         "substeps": substeps,
         "continuous": control_rate is None,
         "plant": core_plant,
+        "plant_payload": None,
         **plant_dynamics,
         "encoder_counts": encoder_counts,
         "velocity_estimator": velocity_estimator,

@@ -348,7 +348,7 @@ pub fn set_run_option(
     let key = spec.name;
     let show = || v.repr().map_or_else(|_| "?".into(), |r| r.to_string());
     let wrong = |what: &str| parameter_error(key, format!("{key} = {}: expected {what}", show()));
-    let (text, reals);
+    let (text, reals, schedule);
     let value = match spec.kind {
         K::Bool => V::Bool(v.extract().map_err(|_| wrong("true or false"))?),
         K::Int => V::Int(v.extract().map_err(|_| {
@@ -366,6 +366,13 @@ pub fn set_run_option(
         K::Reals4 => {
             reals = real_list(v).ok_or_else(|| wrong("4 real numbers"))?;
             V::Reals(&reals)
+        }
+        K::Schedule => {
+            schedule = v
+                .extract::<crate::payload::PayloadSchedule>()
+                .map_err(|_| wrong("a payload schedule (schoenflies.PayloadSchedule)"))?
+                .inner;
+            V::Schedule(&schedule)
         }
     };
     options.set(key, value).map_err(|e| match e {

@@ -11,6 +11,7 @@ mod errors;
 mod identify;
 mod laws;
 mod model;
+mod payload;
 mod sim;
 mod stability;
 mod topp;
@@ -23,6 +24,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::Model>()?;
     m.add_class::<sim::Controller>()?;
     m.add_class::<callback::PyReference>()?;
+    m.add_class::<payload::PayloadSchedule>()?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate_batch, m)?)?;
     m.add_function(wrap_pyfunction!(stability::stability, m)?)?;

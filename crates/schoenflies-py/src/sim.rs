@@ -104,13 +104,36 @@ impl Controller {
         gains: Bound<'_, PyDict>,
         mass_model: &str,
         friction: &str,
-        payload: Option<f64>,
+        payload: Option<Bound<'_, PyAny>>,
         torque_limits: Option<Vec<f64>>,
     ) -> PyResult<Self> {
         let m = model.inner;
         let rigid = parse_name::<MassModelKind>(mass_model, "model")? == MassModelKind::Rigid;
         let compensation: Compensation = parse_name(friction, "friction")?;
-        let cmodel = ControllerModel::new(&m, payload, rigid, compensation).map_err(to_pyerr)?;
+        // A number [kg] (the fixed payload) or a schedule (the gripper's signal).
+        let (fixed, schedule) = match &payload {
+            None => (None, None),
+            Some(p) => match p.extract::<crate::payload::PayloadSchedule>() {
+                Ok(s) => (None, Some(s.inner)),
+                Err(_) => (
+                    Some(p.extract::<f64>().map_err(|_| {
+                        crate::errors::parameter_error(
+                            "payload",
+                            format!(
+                                "payload = {}: expected a number [kg] or a payload schedule",
+                                p.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+                            ),
+                        )
+                    })?),
+                    None,
+                ),
+            },
+        };
+        let mut cmodel =
+            ControllerModel::new(&m, fixed, rigid, compensation).map_err(to_pyerr)?;
+        if let Some(s) = schedule {
+            cmodel = cmodel.with_schedule(s, rigid);
+        }
         let mut g = Vec::with_capacity(gains.len());
         for (k, v) in gains.iter() {
             let key: String = k.extract()?;
@@ -429,6 +452,7 @@ pub fn run_options(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
             K::Real => "real",
             K::Text => "name",
             K::Reals4 => "4 reals",
+            K::Schedule => "payload schedule",
         };
         let default: Bound<'_, PyAny> = match s.default {
             None => py.None().into_bound(py),
@@ -437,6 +461,9 @@ pub fn run_options(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
             Some(V::Real(x)) => x.into_pyobject(py)?.into_any(),
             Some(V::Text(t)) => t.into_pyobject(py)?.into_any(),
             Some(V::Reals(v)) => PyList::new(py, v)?.into_any(),
+            Some(V::Schedule(s)) => crate::payload::PayloadSchedule { inner: *s }
+                .into_pyobject(py)?
+                .into_any(),
         };
         out.append((s.name, kind, s.unit, default, s.range.describe(), s.doc))?;
     }
