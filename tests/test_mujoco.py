@@ -356,3 +356,30 @@ def test_a_mujoco_plant_object_and_a_python_controller(robot: Robot) -> None:
     b = simulate(robot, traj, schoenflies.PD(kp=200.0, kd=4.0), plant="mujoco")
     assert np.abs(a.tau - b.tau).max() <= 1e-12
     assert a.options["plant"] == "MujocoPlant" and a.options["max_loop_residual_m"] < 1e-6
+
+
+@pytest.mark.parametrize("controller_follows", [False, True])
+def test_a_payload_schedule_on_mujoco_agrees_with_the_rigid_plant(
+    robot: Robot, controller_follows: bool
+) -> None:
+    """The pick-and-place schedule (1.5 kg over the out-stroke): MuJoCo's ``ee`` body takes the
+    part's mass and inertia between control periods as the core's plant switches its mass
+    model, and the two plants agree as with a fixed payload (measured on both robots: peak
+    torque to 1.5e-5, peak joint error to 0.04 %, theta to 1e-6 rad), with the controller's
+    model told the schedule or holding the robot's payload."""
+    traj = pick_and_place_cycle(robot=robot)
+    sched = schoenflies.PayloadSchedule.pick_and_place(traj, mass=1.5)
+    opts = dict(drive="ideal", plant_payload=sched)
+    if controller_follows:
+        opts["controller_payload"] = sched
+    core = simulate(robot, traj, plant="rigid", **opts)
+    mj = simulate(robot, traj, plant="mujoco", **opts)
+    mc, mm = core.metrics, mj.metrics
+    np.testing.assert_allclose(mm["peak_tau_Nm"], mc["peak_tau_Nm"], rtol=1e-4)
+    np.testing.assert_allclose(mm["peak_e_rad"], mc["peak_e_rad"], rtol=0.01)
+    assert np.abs(mj.theta - core.theta).max() < 1e-5
+    # The schedule reaches the MuJoCo model: a fixed 1.5 kg runs otherwise, and the payload's
+    # jump shows in the torque at the place instant (half the cycle).
+    fixed = simulate(robot, traj, plant="mujoco", drive="ideal", plant_payload=1.5)
+    assert np.abs(fixed.tau - mj.tau).max() > 1e-2
+    assert mj.options["max_loop_residual_m"] < 1e-7
