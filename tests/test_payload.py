@@ -257,3 +257,75 @@ def test_bad_uses_of_a_schedule_are_refused_by_name(robot, cycle):
     with pytest.raises(sf.ParameterError) as ei:
         sf.simulate(robot, cycle, plant=Still(), plant_payload=sched)
     assert ei.value.key == "plant_payload"
+
+
+def test_a_sweep_picks_and_places_on_each_run_s_own_cycle(robot, cycle):
+    """``pick_and_place`` [kg] is a sweep key in user words: each run's schedule is built on
+    that run's cycle (here 100 and 120 cycles/min), equal to the run made by hand."""
+    res = sf.sweep(robot, cycle, {"pick_and_place": [1.5], "cpm": [100.0, 120.0]}, drive="ideal")
+    for cpm, iae in zip([100.0, 120.0], res.table["iae_rad_s"], strict=True):
+        c = sf.pick_and_place_cycle(cpm=cpm, robot=robot)
+        s = PayloadSchedule.pick_and_place(c, mass=1.5)
+        assert iae == sf.simulate(robot, c, drive="ideal", plant_payload=s).metrics["iae_rad_s"]
+    told = sf.sweep(robot, cycle, {"seed": [0]}, pick_and_place=1.5, gripper_signal=True)
+    s = PayloadSchedule.pick_and_place(cycle, mass=1.5)
+    want = sf.simulate(robot, cycle, plant_payload=s, controller_payload=s).metrics["iae_rad_s"]
+    assert told.table["iae_rad_s"][0] == want
+    for kw, key in (
+        (dict(gripper_signal=True), "gripper_signal"),
+        (dict(pick_and_place=1.0, plant_payload=0.5), "pick_and_place"),
+        (dict(pick_and_place=-1.0), "pick_and_place"),
+    ):
+        with pytest.raises(sf.ParameterError) as ei:
+            sf.sweep(robot, cycle, {"seed": [0]}, **kw)
+        assert ei.value.key == key, str(ei.value)
+
+
+def test_max_rate_verifies_the_picked_and_placed_payload(robot):
+    """The closed-loop checks of max_rate run the schedule on the timed cycle itself: the part
+    is placed where the time-optimal out-stroke ends (its first piece)."""
+    plain = sf.max_rate(robot, payload=2.0, motion_laws=["cycloidal"])
+    res = sf.max_rate(robot, payload=2.0, motion_laws=["cycloidal"], pick_and_place=True)
+    assert res.cpm_time_optimal == plain.cpm_time_optimal  # the timing carries it all cycle
+    v = res.verification_time_optimal
+    s = v.result.options["plant_payload"]
+    fast = res.time_optimal
+    assert s.period == fast.period
+    assert s.breakpoints == [(0.0, 2.0), (fast.meta["pieces"][0]["duration"], 0.0)]
+    std = res.verification_standard.result.options["plant_payload"]
+    assert std == PayloadSchedule.pick_and_place(res.standard, mass=2.0)
+    # The controller holds the 2 kg all cycle: the empty return stroke is tracked worse.
+    assert max(v.peak_position_error_mm) > max(
+        plain.verification_time_optimal.peak_position_error_mm
+    )
+
+
+def test_the_cli_picks_and_places(tmp_path):
+    import json
+
+    from typer.testing import CliRunner
+
+    from schoenflies.cli import app
+
+    runner = CliRunner()
+    args = ["simulate", "--drive", "ideal", "--json", "--pick-and-place", "1.5"]
+    r = runner.invoke(app, args)
+    assert r.exit_code == 0, r.output
+    fixed = json.loads(r.stdout)
+    r = runner.invoke(app, [*args, "--gripper-signal"])
+    told = json.loads(r.stdout)
+    assert told["pick_and_place_kg"] == 1.5
+    robot = sf.Robot.prototype()
+    c = sf.pick_and_place_cycle(robot=robot)
+    s = PayloadSchedule.pick_and_place(c, mass=1.5)
+    want = sf.simulate(robot, c, drive="ideal", plant_payload=s, controller_payload=s)
+    assert told["metrics"]["iae_rad_s"] == pytest.approx(want.metrics["iae_rad_s"], rel=1e-12)
+    assert fixed["metrics"]["iae_rad_s"] > told["metrics"]["iae_rad_s"]
+    for bad, flag in (
+        (["--pick-and-place", "-1"], "--pick-and-place"),
+        (["--gripper-signal"], "--gripper-signal"),
+    ):
+        r = runner.invoke(app, ["simulate", "--drive", "ideal", *bad])
+        assert r.exit_code == 2 and flag in r.output, r.output
+    r = runner.invoke(app, ["max-rate", "--payload", "1", "--pick-and-place"])
+    assert r.exit_code == 0, r.output

@@ -694,6 +694,22 @@ def simulate(
         float | None, typer.Option(help="torque noise std [N m] (default the drive's)")
     ] = None,
     seed: Annotated[int, typer.Option(help="seed of the noises")] = 0,
+    pick_and_place: Annotated[
+        float | None,
+        typer.Option(
+            "--pick-and-place",
+            help="a part of this mass [kg] is picked at the start of the out-stroke and placed "
+            "at its end, every cycle (default: the robot's payload, carried all cycle)",
+        ),
+    ] = None,
+    gripper_signal: Annotated[
+        bool,
+        typer.Option(
+            "--gripper-signal",
+            help="with --pick-and-place: the controller's model follows the pick and place "
+            "(default: it holds the robot's payload)",
+        ),
+    ] = False,
     stroke: StrokeOpt = 305.0,
     height: HeightOpt = 25.0,
     rotation: RotationOpt = 0.0,
@@ -735,6 +751,22 @@ def simulate(
         "--drive": drive,
     }
     cycle = _cycle(r, cpm, stroke, height, rotation)
+    load: dict[str, Any] = {}
+    if pick_and_place is not None:
+        if not (math.isfinite(pick_and_place) and pick_and_place >= 0.0):
+            raise typer.BadParameter(
+                f"{pick_and_place:g} kg: must be finite and >= 0", param_hint="--pick-and-place"
+            )
+        from .payload import PayloadSchedule
+
+        load["plant_payload"] = PayloadSchedule.pick_and_place(cycle, mass=pick_and_place)
+        if gripper_signal:
+            load["controller_payload"] = load["plant_payload"]
+    elif gripper_signal:
+        raise typer.BadParameter(
+            "--gripper-signal needs --pick-and-place KG (the schedule the controller follows)",
+            param_hint="--gripper-signal",
+        )
     try:
         res = run(
             r,
@@ -744,6 +776,7 @@ def simulate(
             cycles=cycles,
             seed=seed,
             drive=drive,
+            **load,
             **_drive_overrides(
                 rate,
                 encoder_counts,
@@ -763,6 +796,7 @@ def simulate(
             "gains": {k: float(v) for k, v in ctrl.gains().items()},  # type: ignore[attr-defined]
             "plant": plant,
             "cycles": cycles,
+            "pick_and_place_kg": pick_and_place,
             "metrics": _metrics_json(res),
             "saturated": bool(np.any(res.saturation)),
         }
@@ -1453,6 +1487,14 @@ def max_rate_cmd(
     verify: Annotated[
         bool, typer.Option(help="verify each rate in closed loop (computed torque, rigid plant)")
     ] = True,
+    pick_and_place: Annotated[
+        bool,
+        typer.Option(
+            "--pick-and-place",
+            help="the payload is picked and placed each cycle (carried on the out-stroke only) "
+            "in the closed-loop checks; the timings carry it all cycle (conservative)",
+        ),
+    ] = False,
     out: Annotated[
         Path | None, typer.Option(help="write max_rate.json and the figures (PNG) here")
     ] = None,
@@ -1496,6 +1538,7 @@ def max_rate_cmd(
                 speed_limits=speeds,
                 margin=margin,
                 verify_closed_loop=verify,
+                pick_and_place=pick_and_place,
                 progress=lambda k, n: bar.update(task, completed=k),
             )
         except SchoenfliesError as e:

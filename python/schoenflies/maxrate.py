@@ -785,6 +785,16 @@ def default_controller() -> Any:
     return ComputedTorque(lam=0.0, model="rigid", friction="params")  # the paper's kp, kd
 
 
+def _schedule_of(robot: Any, trajectory: Any, pick_and_place: Any) -> Any:
+    """The plant's payload of a closed-loop check: ``None`` (the robot's, constant) or, with
+    ``pick_and_place``, the robot's payload picked and placed on ``trajectory``."""
+    from .payload import PayloadSchedule
+
+    if not _checks.boolean("pick_and_place", pick_and_place):
+        return None
+    return PayloadSchedule.pick_and_place(trajectory, float(robot.params["inertia.payload"]))
+
+
 def verify(
     robot: Any,
     trajectory: Any,
@@ -792,17 +802,28 @@ def verify(
     torque_limits: ArrayLike | None = None,
     controller: Any = None,
     cycles: int = 2,
+    pick_and_place: bool = False,
 ) -> Verification:
     """Run ``trajectory`` in closed loop (rigid plant with the robot's friction, the ideal
     drive at the robot's control rate) with ``controller`` (default
     :func:`default_controller`), torques clipped at ``torque_limits`` (default
-    ``limits.torque_max``)."""
+    ``limits.torque_max``). ``pick_and_place``: the plant's payload is the robot's
+    ``inertia.payload`` picked and placed every cycle
+    (:meth:`~schoenflies.PayloadSchedule.pick_and_place` of ``trajectory``), the controller's
+    model holds the robot's payload."""
     from .simulation import simulate
 
     tl, _ = _limits(robot, torque_limits, None, 1.0)
     ctrl = default_controller() if controller is None else controller
     res = simulate(
-        robot, trajectory, ctrl, plant="rigid", torque_limits=tl, cycles=cycles, drive="ideal"
+        robot,
+        trajectory,
+        ctrl,
+        plant="rigid",
+        torque_limits=tl,
+        cycles=cycles,
+        drive="ideal",
+        plant_payload=_schedule_of(robot, trajectory, pick_and_place),
     )
     m = res.metrics
     return Verification(
@@ -1062,6 +1083,7 @@ def max_rate(
     centre: ArrayLike | None = None,
     accuracy: tuple[float, float] | None = None,
     drive: Any = "robot",
+    pick_and_place: bool = False,
 ) -> MaxRateResult:
     """The shortest period of the pick-and-place cycle (``height`` up, ``length`` across,
     ``height`` down and back; default 25/305/25 mm) within ``margin * torque_limits``:
@@ -1094,6 +1116,11 @@ def max_rate(
             it is :attr:`MaxRateResult.rate`, and the feed-forward rates above are upper
             bounds of it.
         drive: the drive of the held-rate checks (``"robot"``, ``"ideal"`` or a dict).
+        pick_and_place: the payload is picked and placed every cycle (carried over the
+            out-stroke only, :meth:`~schoenflies.PayloadSchedule.pick_and_place`) in the
+            closed-loop checks (:func:`verify`, :func:`held_rate`); the feed-forward timings
+            and the sizing stay conservative: they carry the payload all cycle
+            (``docs/payload.md``).
 
     Raises:
         InfeasiblePathError: the cycle cannot be run at any rate within the limits.
@@ -1105,6 +1132,7 @@ def max_rate(
 
     rob = _robot_for(robot, payload)
     verify_closed_loop = _checks.boolean("verify_closed_loop", verify_closed_loop)
+    pick_and_place = _checks.boolean("pick_and_place", pick_and_place)
     if controller is not None and not isinstance(controller, Controller):
         raise ParameterError(
             f"controller = {_checks.show(controller)} must be a schoenflies.Controller or None",
@@ -1139,8 +1167,9 @@ def max_rate(
     std = pick_and_place_cycle(cpm=by_law[best], motion_law=best, robot=rob, **cycle)
     v_opt = v_std = None
     if verify_closed_loop:
-        v_opt = verify(rob, fast, torque_limits=tl_full, controller=controller)
-        v_std = verify(rob, std, torque_limits=tl_full, controller=controller)
+        pp = {"pick_and_place": pick_and_place}
+        v_opt = verify(rob, fast, torque_limits=tl_full, controller=controller, **pp)
+        v_std = verify(rob, std, torque_limits=tl_full, controller=controller, **pp)
     return MaxRateResult(
         payload=float(rob.params.get("inertia.payload", math.nan)),
         torque_limits=tl_full,
@@ -1166,6 +1195,7 @@ def max_rate(
             motion_law=best,
             drive=drive,
             friction=friction,
+            pick_and_place=pick_and_place,
             **cycle,
         ),
     )
@@ -1345,6 +1375,7 @@ def held_rate(
     height: float = 0.025,
     blend: float | None = None,
     centre: ArrayLike | None = None,
+    pick_and_place: bool = False,
 ) -> HeldRate:
     """The highest cycles/min at which the closed loop holds ``accuracy = (mm, deg)``.
 
@@ -1363,6 +1394,9 @@ def held_rate(
     ``controller``: the closed loop's (default: :func:`schoenflies.tune` of
     :func:`default_controller` on the 120 cycles/min cycle, on the same drive). The check is
     assumed monotone in cpm (faster is harder); ``checks`` lists every one.
+    ``pick_and_place``: the plant's payload (``payload``, default the robot's) is picked and
+    placed every cycle in the checks (:meth:`~schoenflies.PayloadSchedule.pick_and_place`);
+    the upper bound still carries it all cycle.
     """
     from .control import Controller
     from .simulation import simulate
@@ -1372,6 +1406,7 @@ def held_rate(
 
     mm, deg = _accuracy(accuracy)
     rob = _robot_for(robot, payload)
+    pick_and_place = _checks.boolean("pick_and_place", pick_and_place)
     tl_full, sl = _limits(rob, torque_limits, None, 1.0)
     if motion_law not in _MOTION_LAWS:
         raise ParameterError(
@@ -1404,15 +1439,18 @@ def held_rate(
 
     def check(cpm: float) -> tuple[bool, str, dict[str, Any]]:
         traj = pick_and_place_cycle(cpm=cpm, motion_law=motion_law, robot=rob, **cycle)
+        load = {"plant_payload": _schedule_of(rob, traj, pick_and_place)}
         try:
-            st = stability(rob, traj, controller, torque_limits=tl_full, **stab_opts)
+            st = stability(rob, traj, controller, torque_limits=tl_full, **stab_opts, **load)
         except SimulationDivergedError as e:  # PeriodicOrbitError: no periodic orbit
             return False, f"stability: {e}", {}
         if not st.spectral_radius < 1.0:
             return False, f"stability: spectral radius {st.spectral_radius:.3f}", {}
         n = settle_count(st, settle_tol, HELD_MIN_CYCLES, HELD_MAX_CYCLES)
         try:
-            res = simulate(rob, traj, controller, cycles=n, torque_limits=tl_full, seed=seed, **sim)
+            res = simulate(
+                rob, traj, controller, cycles=n, torque_limits=tl_full, seed=seed, **sim, **load
+            )
         except SimulationDivergedError as e:
             return False, f"stability: {e}", {}
         last = res.cycle(-1)

@@ -86,18 +86,30 @@ class PayloadSchedule:
 
     @classmethod
     def pick_and_place(cls, cycle: Any, mass: float = 1.0) -> PayloadSchedule:
-        """The gripper's schedule on ``cycle`` (a :func:`~schoenflies.pick_and_place_cycle`):
-        the part of ``mass`` [kg] is carried over the out-stroke, from the pick instant
-        ``t = 0`` (the end of the rest at the pick point) to the place instant
-        ``T/2 - dwell`` (the arrival at the place point); the return stroke and both rests
-        are empty. The period is the cycle's ``T = 60 / cpm``.
+        """The gripper's schedule on ``cycle`` (a :func:`~schoenflies.pick_and_place_cycle`,
+        or the time-optimal timing of one, :func:`~schoenflies.time_optimal`): the part of
+        ``mass`` [kg] is carried over the out-stroke, from the pick instant ``t = 0`` (the end
+        of the rest at the pick point) to the place instant, the arrival at the place point
+        (``T/2 - dwell``; the time-optimal cycle: its first piece's end); the return stroke and
+        both rests are empty. The period is the cycle's ``T = 60 / cpm``.
 
         Raises:
             ParameterError: ``cycle`` is not a pick-and-place cycle (a general trajectory has
                 no pick and place instants; key ``cycle``), or a bad ``mass``.
         """
         meta = getattr(cycle, "meta", None)
-        if not (isinstance(meta, dict) and meta.get("kind") == "pick_and_place_cycle"):
+        meta = meta if isinstance(meta, dict) else {}
+        pieces = meta.get("pieces", [])
+        if meta.get("kind") == "pick_and_place_cycle":
+            place = float(cycle.period) / 2.0 - float(meta["dwell"])
+        elif (
+            meta.get("kind") == "time_optimal"
+            and meta.get("source") == "pick_and_place_cycle"
+            and len(pieces) == 2
+        ):
+            # The time-optimal timing of the cycle: out-stroke, dwell, return stroke, dwell.
+            place = float(pieces[0]["duration"])
+        else:
             raise ParameterError(
                 f"cycle = {_checks.show(cycle)} has no pick and place instants: "
                 "PayloadSchedule.pick_and_place needs a pick_and_place_cycle (for another "
@@ -106,7 +118,6 @@ class PayloadSchedule:
             )
         mass = _checks.real("payload_schedule.mass", mass, unit="kg")
         period = float(cycle.period)
-        place = period / 2.0 - float(meta["dwell"])
         return cls._of(_core.PayloadSchedule.pick_and_place(period, 0.0, place, mass))
 
     @property

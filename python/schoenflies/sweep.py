@@ -12,7 +12,9 @@ varies fastest), or, given a list of such dicts, the products one after the othe
 - ``cpm`` and ``trajectory.<argument>`` (``length``, ``height``, ``rotation``, ``dwell``,
   ``blend``, ``direction``, ``motion_law``) of a :func:`~schoenflies.pick_and_place_cycle`;
 - options of :func:`~schoenflies.simulate` (``control_rate``, ``cycles``, ``plant``,
-  ``torque_noise``, ``seed``, ...).
+  ``torque_noise``, ``seed``, ...), and ``pick_and_place`` [kg] (the part picked and placed
+  every cycle of the run's own cycle; ``gripper_signal = true``: the controller's model
+  follows it; ``docs/payload.md``).
 
 Each run is one :func:`~schoenflies.simulate` call and gives one row (its spec values, status
 and metrics with units in the column names); rows are ordered by run index whichever engine
@@ -101,7 +103,13 @@ SIMULATE_KEYS = (
     "initial_offset",
     "max_error",
     "mujoco_timestep",
+    *("pick_and_place", "gripper_signal"),
 )
+#: The sweep's payload keys in user words (``docs/payload.md``), turned into each run's
+#: ``plant_payload`` (and ``controller_payload``) schedule on that run's own cycle:
+#: ``pick_and_place`` [kg], the part picked and placed every cycle; ``gripper_signal`` (true:
+#: the controller's model follows it).
+PAYLOAD_KEYS = ("pick_and_place", "gripper_signal")
 
 _JOINTS = range(1, 5)
 #: The metric columns of every row (NaN where a run failed), units in the names.
@@ -413,6 +421,39 @@ def _failed(row: dict[str, Any], e: SchoenfliesError, message: str | None = None
     row["error_time_s"] = math.nan if e.time is None else float(e.time)
 
 
+def _with_loads(options: Mapping[str, Any], trajectory: Any) -> dict[str, Any]:
+    """``options`` with :data:`PAYLOAD_KEYS` turned into :func:`simulate`'s payload options:
+    ``pick_and_place`` [kg] -> ``plant_payload`` = the part picked and placed on
+    ``trajectory`` (:meth:`PayloadSchedule.pick_and_place`), and with ``gripper_signal``
+    also ``controller_payload``. Both set with the option they replace: a ParameterError."""
+    from .payload import PayloadSchedule
+
+    o = dict(options)
+    mass = o.pop("pick_and_place", None)
+    signal = _checks.boolean("gripper_signal", o.pop("gripper_signal", False))
+    if mass is None:
+        if signal:
+            raise ParameterError(
+                "gripper_signal = true needs pick_and_place [kg] (the schedule the controller "
+                "follows)",
+                key="gripper_signal",
+            )
+        return o
+    mass = _checks.real("pick_and_place", mass, nonneg=True, unit="kg")
+    for key in ("plant_payload", *(("controller_payload",) if signal else ())):
+        if o.get(key) is not None:
+            raise ParameterError(
+                f"pick_and_place = {mass:g} kg sets {key}: give one of the two",
+                key="pick_and_place",
+                value=mass,
+            )
+    sched = PayloadSchedule.pick_and_place(trajectory, mass=mass)
+    o["plant_payload"] = sched
+    if signal:
+        o["controller_payload"] = sched
+    return o
+
+
 def _batchable(ctrl: Controller, options: Mapping[str, Any]) -> bool:
     """Whether :func:`simulate_batch` can run it: a built-in law on a built-in plant."""
     plant = options.get("plant", "rigid")
@@ -456,7 +497,7 @@ def _run_chunk(
                 else:
                     trajectories[tkey] = ctx.trajectory
             ctrl = dataclasses.replace(ctx.controller, **c_changes) if c_changes else ctx.controller
-            options = {**ctx.options, **s_changes}
+            options = _with_loads({**ctx.options, **s_changes}, trajectories[tkey])
             if not _batchable(ctrl, options):
                 res = simulate(robots[rkey], trajectories[tkey], ctrl, **options)
                 row.update(_metric_row(res.metrics))
@@ -464,8 +505,10 @@ def _run_chunk(
         except SchoenfliesError as e:
             _failed(row, e)
             continue
+        # The run's own options (a payload key of the fixed ones becomes the run's schedule).
+        own = {k: v for k, v in options.items() if k in s_changes or ctx.options.get(k) is not v}
         batches.setdefault(tkey, []).append(
-            (index, {"robot": robots[rkey], "controller": ctrl, **s_changes})
+            (index, {"robot": robots[rkey], "controller": ctrl, **own})
         )
     for tkey, pending in batches.items():
         while pending:
@@ -478,7 +521,7 @@ def _run_chunk(
                     keep_results=False,
                     on_error="record",
                     stability=ctx.stability,
-                    **ctx.options,
+                    **{k: v for k, v in ctx.options.items() if k not in PAYLOAD_KEYS},
                 )
             except SchoenfliesError as e:
                 # A run the batch refused before running any (its options): that run's row,
@@ -904,7 +947,7 @@ def sweep(
 
     base_kw = {k: v for k, v in simulate_defaults().items() if k != "controller"} | options
     cache: dict[Any, Any] = {}
-    _prepare(robot, trajectory, ctrl, _cache=cache, **base_kw)
+    _prepare(robot, trajectory, ctrl, _cache=cache, **_with_loads(base_kw, trajectory))
     # Every value on its own, against the base: a bad value raises here, named, before any
     # simulation (a combination that fails is a row with its status).
     for part in norm:
@@ -920,7 +963,8 @@ def sweep(
                         assert base_traj is not None
                         pick_and_place_cycle(**{**base_traj, key.split(".", 1)[-1]: v})
                     else:
-                        _prepare(robot, trajectory, ctrl, _cache=cache, **(base_kw | {key: v}))
+                        kw = _with_loads(base_kw | {key: v}, trajectory)
+                        _prepare(robot, trajectory, ctrl, _cache=cache, **kw)
                 except ParameterError as e:
                     raise ParameterError(
                         f"spec `{key}` value {j} ({v!r}): {e}", key=key, value=v
