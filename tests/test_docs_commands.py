@@ -404,6 +404,10 @@ SHELL: dict[str, Run | Parse | Skip] = {
     ".ci/valgrind .venv-test/bin/python": Skip(
         "the C ABI under valgrind: .ci/run runs it", _exists(".ci/valgrind")
     ),
+    # docs/payload.md
+    "schoenflies simulate --drive ideal --cycles 2 --pick-and-place 1.5": Run(),
+    "schoenflies simulate --drive ideal --cycles 2 --pick-and-place 1.5 --gripper-signal": Run(),
+    "schoenflies max-rate --payload 1 --pick-and-place": Run(),
     # docs/stability.md
     "python benchmarks/stability_checks.py": Run(
         "the script of docs/stability.md's three tables (about 10 s): its rows as the docs "
@@ -510,6 +514,7 @@ PYTHON = [
         "trajectory = sf.pick_and_place_cycle(robot=robot)\n",
         needs=("mujoco",),
     ),
+    Py("docs/payload.md", "sf.PayloadSchedule.pick_and_place(cycle, mass=1.5)", run=True),
     Py("docs/stability.md", "sf.stability(r, c, sf.ComputedTorque())", run=True),
     Py(
         "docs/sweep.md",

@@ -129,8 +129,7 @@ impl Controller {
                 ),
             },
         };
-        let mut cmodel =
-            ControllerModel::new(&m, fixed, rigid, compensation).map_err(to_pyerr)?;
+        let mut cmodel = ControllerModel::new(&m, fixed, rigid, compensation).map_err(to_pyerr)?;
         if let Some(s) = schedule {
             cmodel = cmodel.with_schedule(s, rigid);
         }
