@@ -383,3 +383,7 @@ def test_a_payload_schedule_on_mujoco_agrees_with_the_rigid_plant(
     fixed = simulate(robot, traj, plant="mujoco", drive="ideal", plant_payload=1.5)
     assert np.abs(fixed.tau - mj.tau).max() > 1e-2
     assert mj.options["max_loop_residual_m"] < 1e-7
+    # A number where the plant takes a schedule (its fixed payload is the robot's).
+    with pytest.raises(ParameterError) as ei:
+        MujocoPlant(robot, payload=1.5)
+    assert ei.value.key == "payload"
