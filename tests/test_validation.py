@@ -40,7 +40,7 @@ def test_dynamics_accept_every_working_mode(robot):
         ({"initial_offset": [0.0, 0.0]}, "initial_offset"),
         ({"torque_limits": [1.0, 2.0]}, "torque_limits"),
         ({"torque_limits": "x"}, "torque_limits"),
-        ({"controller_payload": "x"}, "payload"),
+        ({"controller_payload": "x"}, "controller_payload"),
         ({"plant_friction": {"viscous": [-0.5] * 4}}, "plant_friction"),
         ({"plant_friction": {"lambda": -1.0}}, "plant_friction"),
         ({"plant": "mujoco", "substeps": 2}, "substeps"),
