@@ -41,6 +41,23 @@ def test_bad_duration(robot, tmp_path, duration):
     assert info.value.key == "duration"
 
 
+def _frames_of(path):
+    """The frames of an image file as grey-level arrays (one for a PNG)."""
+    from PIL import Image, ImageSequence
+
+    with Image.open(path) as img:
+        fmt = img.format
+        frames = [np.asarray(f.convert("L"), dtype=float) for f in ImageSequence.Iterator(img)]
+    return fmt, frames
+
+
+def _assert_drawn(frame):
+    """A drawn frame, not an empty canvas: ink on a share of it, many grey levels."""
+    ink = np.mean(np.abs(frame - np.median(frame)) > 16)
+    assert 0.005 < ink < 0.9, ink
+    assert len(np.unique(frame)) > 16
+
+
 def test_numpy_fps_and_duration(robot, tmp_path):
     out, used = animate(
         robot,
@@ -48,8 +65,12 @@ def test_numpy_fps_and_duration(robot, tmp_path):
         renderer="matplotlib",
         fps=np.float64(50.0),
         duration=np.float64(0.04),
+        dpi=50,
     )
-    assert used == "matplotlib" and out.exists()
+    assert used == "matplotlib" and out == tmp_path / "a.png"
+    fmt, frames = _frames_of(out)
+    assert fmt == "PNG" and len(frames) == 1
+    _assert_drawn(frames[0])
 
 
 def test_explicit_mujoco_without_mujoco_says_what_to_do(robot, tmp_path, monkeypatch):
@@ -62,10 +83,27 @@ def test_explicit_mujoco_without_mujoco_says_what_to_do(robot, tmp_path, monkeyp
     assert isinstance(info.value.__cause__, ImportError)
 
 
-def test_auto_falls_back_to_matplotlib(robot, tmp_path, monkeypatch):
+def test_auto_falls_back_to_matplotlib_and_writes_every_frame(robot, tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "mujoco", None)
-    out, used = animate(robot, tmp_path / "a.png", renderer="auto", duration=0.04)
-    assert used == "matplotlib" and out.exists()
+    calls = []
+    out, used = animate(
+        robot,
+        tmp_path / "a.gif",
+        renderer="auto",
+        fps=25.0,
+        duration=0.08,
+        dpi=40,
+        progress=lambda done, total: calls.append((done, total)),
+    )
+    assert used == "matplotlib" and out == tmp_path / "a.gif"
+    # One frame per 1/fps over the duration, both ends included: t = 0, 0.04, 0.08 s.
+    fmt, frames = _frames_of(out)
+    assert fmt == "GIF" and len(frames) == 3
+    assert [c[0] for c in calls] == [1, 2, 3] and {c[1] for c in calls} == {3}
+    for frame in frames:
+        _assert_drawn(frame)
+    # The robot moves along the cycle: the last frame is not the first.
+    assert np.mean(frames[0] != frames[-1]) > 1e-3
 
 
 @pytest.mark.mujoco

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 from scipy.optimize import OptimizeResult
@@ -56,11 +58,18 @@ def test_known_optimum_kp_ends_at_the_bound(robot, cycle):
 
 
 def test_result_fields_and_the_best_controller(robot, cycle):
+    start = time.perf_counter()
     res = sf.optimize_gains(robot, cycle, maxiter=3, popsize=4, seed=1, drive="ideal")
+    elapsed = time.perf_counter() - start
     assert isinstance(res, OptimizeResult) and isinstance(res, sf.GainOptimizationResult)
     assert res.x.tolist() == [res.kp, res.kd, res.lam]
     assert res.history.shape == (res.nsim, 4)
-    assert res.nsim > 12 and res.wall_time > 0
+    # wall_time is the search's own time in seconds: within the call's.
+    assert res.nsim > 12 and 0.0 < res.wall_time <= elapsed
+    # Every row of the history is a simulation of its gains: one checked again.
+    kp, kd, lam, f = res.history[res.nsim // 2]
+    again = sf.simulate(robot, cycle, sf.ComputedTorque(kp=kp, kd=kd, lam=lam), drive="ideal")
+    assert again.metrics["iae_rad_s"] == pytest.approx(f, rel=1e-12)
     assert res.fun == pytest.approx(res.history[:, 3].min())
     assert res.controller == sf.ComputedTorque(kp=res.kp, kd=res.kd, lam=res.lam)
     # The objective is the simulation's own metric at the optimum.
