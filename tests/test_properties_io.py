@@ -3,6 +3,8 @@ reference:
 
 - the quintic Hermite of a plain ``CartesianTrajectory``: polynomials of degree <= 5
   reproduced exactly (``numpy.polynomial``), a sextic not; C2 at the knots (both sides);
+- ``from_waypoints``: straight segments timed by the textbook's cycloidal, 3-4-5 and
+  4-5-6-7 laws (written here);
 - ``from_csv``: samples of a polynomial of degree <= the spline's degree, columns shuffled
   and an extra column, give the polynomial and its derivatives; ``to_csv`` and
   ``to_control_table`` read back by numpy equal the samples bit for bit;
@@ -131,6 +133,50 @@ def test_hermite_is_the_c2_quintic_through_the_nodes(n, seed):
         )
         scale = 1.0 + np.abs(want).max()
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * scale)
+
+
+# ---- waypoints -----------------------------------------------------------------------------
+
+#: The rest-to-rest laws as the textbook writes them (q, dq/dtau, d2q/dtau2 on tau in [0, 1]).
+_LAWS = {
+    "cycloidal": (
+        lambda u: u - np.sin(2 * np.pi * u) / (2 * np.pi),
+        lambda u: 1 - np.cos(2 * np.pi * u),
+        lambda u: 2 * np.pi * np.sin(2 * np.pi * u),
+    ),
+    "poly5": (
+        lambda u: 10 * u**3 - 15 * u**4 + 6 * u**5,
+        lambda u: 30 * u**2 - 60 * u**3 + 30 * u**4,
+        lambda u: 60 * u - 180 * u**2 + 120 * u**3,
+    ),
+    "poly7": (
+        lambda u: 35 * u**4 - 84 * u**5 + 70 * u**6 - 20 * u**7,
+        lambda u: 140 * u**3 - 420 * u**4 + 420 * u**5 - 140 * u**6,
+        lambda u: 420 * u**2 - 1680 * u**3 + 2100 * u**4 - 840 * u**5,
+    ),
+}
+
+
+@settings(max_examples=30, deadline=None)
+@given(k=st.integers(2, 5), law=st.sampled_from(sorted(_LAWS)), seed=SEEDS)
+def test_waypoints_move_on_straight_segments_by_the_motion_law(k, law, seed):
+    rng = np.random.default_rng(seed)
+    poses = rng.normal(scale=0.05, size=(k, 4))
+    times = 0.5 + np.concatenate([[0.0], np.cumsum(rng.uniform(0.05, 0.5, k - 1))])
+    traj = sf.from_waypoints(poses, times=times, motion_law=law, sample_rate=500.0)
+    tt = rng.uniform(times[0], times[-1], 60)
+    seg = np.clip(np.searchsorted(times, tt, side="right") - 1, 0, k - 2)
+    span = times[seg + 1] - times[seg]
+    u = (tt - times[seg]) / span
+    q, dq, ddq = _LAWS[law]
+    step = poses[seg + 1] - poses[seg]
+    p, v, a = traj.sample(tt)
+    np.testing.assert_allclose(p, poses[seg] + step * q(u)[:, None], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(v, step * (dq(u) / span)[:, None], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(a, step * (ddq(u) / span**2)[:, None], rtol=0, atol=1e-7)
+    # The samples are the law at the grid's times, the waypoints at theirs.
+    np.testing.assert_allclose(traj.sample(times)[0], poses, rtol=0, atol=1e-12)
+    assert traj.t[0] == times[0] and traj.t[-1] == pytest.approx(times[-1], abs=1e-12)
 
 
 # ---- CSV and control tables ----------------------------------------------------------------
