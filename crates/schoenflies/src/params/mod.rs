@@ -484,7 +484,11 @@ impl RobotParams {
                 reason: "lies beyond the elbow (greater than geometry.b)",
             });
         }
-        if m.arm_inertia + 1e-15 < m.arm_mass * m.arm_com * m.arm_com {
+        // The parallel-axis bound with a relative allowance of a few roundings: `m c^2`
+        // computed as `(m c) c` or `m c c` differs by an ulp, which for a heavy arm is more
+        // than any absolute slack.
+        let bound = m.arm_mass * m.arm_com * m.arm_com;
+        if m.arm_inertia < bound - 4.0 * f64::EPSILON * bound.abs() - 1e-15 {
             return Err(Error::Parameter {
                 key: "inertia.arm_inertia",
                 limb: None,
@@ -605,6 +609,26 @@ mod tests {
             "{s}"
         );
         assert!(s.contains("600 mm") && s.contains("0.6"), "{s}");
+    }
+
+    #[test]
+    fn the_parallel_axis_bound_allows_rounding_for_heavy_arms_and_nothing_more() {
+        let mut p = RobotParams::prototype();
+        let (m, c) = (249.13047704915647_f64, 0.2578125_f64);
+        p.mass.arm_mass = m;
+        p.mass.arm_com = c;
+        for inertia in [m * c * c, (m * c) * c, m * (c * c)] {
+            p.mass.arm_inertia = inertia;
+            assert!(p.validate().is_ok(), "{inertia:e}");
+        }
+        p.mass.arm_inertia = m * c * c * (1.0 - 1e-12);
+        assert!(matches!(
+            p.validate(),
+            Err(Error::Parameter {
+                key: "inertia.arm_inertia",
+                ..
+            })
+        ));
     }
 
     #[test]
