@@ -104,6 +104,7 @@ fn abi_loop_equals_the_core_loop() {
                 pose,
                 pose_dot,
                 pose_d,
+                law_state: &mut [],
             };
             let mut cfg = SimConfig::new(PERIOD, STEPS);
             cfg.actuator = ActuatorConfig::limited(model.params.limits.torque_max);

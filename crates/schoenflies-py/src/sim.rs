@@ -13,11 +13,12 @@ use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntyped
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyDictMethods, PyList, PyString};
-use schoenflies::control::{self, Compensation, ControllerModel, LAWS};
+use schoenflies::control::{self, Compensation, ControllerModel, LawOptions, OptionValue, LAWS};
 use schoenflies::sim::{
     options, BatchOptions, BatchRun, CartesianReference, ControllerStep, LawSpec, LogView, Metrics,
     OwnedLog, Plant, RunOptions, RunSpec, SimConfig, SimSummary, StepReference, TaskSpacePlant,
 };
+use schoenflies::PayloadSchedule;
 use schoenflies::{ControlLaw, Error, MassModelKind, N_LIMBS};
 
 use crate::callback::{add_note, Failure, PyLaw, PyPlant};
@@ -39,7 +40,39 @@ fn limits(v: Option<Vec<f64>>, default: [f64; N_LIMBS]) -> PyResult<[f64; N_LIMB
 }
 
 /// A registry error with the name the caller used (the core's key is static).
-pub(crate) fn law_error(e: Error, law: &str, gains: &[(String, f64)]) -> PyErr {
+pub(crate) fn law_error(
+    e: Error,
+    law: &str,
+    gains: &[(String, f64)],
+    options: &LawOptions,
+) -> PyErr {
+    if let Error::Parameter {
+        key: "options",
+        value,
+        reason,
+        ..
+    } = e
+    {
+        let name = options
+            .0
+            .get(value as usize)
+            .map(|o| o.0.as_str())
+            .unwrap_or("?");
+        let known: Vec<&str> = control::law_spec(law)
+            .map(|s| s.options.iter().map(|o| o.name).collect())
+            .unwrap_or_default();
+        return parameter_error(
+            name,
+            format!(
+                "law {law:?}, option {name:?}: {reason} (its options: {})",
+                if known.is_empty() {
+                    "none".to_string()
+                } else {
+                    known.join(", ")
+                }
+            ),
+        );
+    }
     if let Error::Parameter {
         key: "gains",
         value,
@@ -77,6 +110,7 @@ pub struct Controller {
     name: String,
     gains: Vec<(String, f64)>,
     cmodel: ControllerModel,
+    options: LawOptions,
     torque_max: [f64; N_LIMBS],
     /// The core's step of the law (warm starts, clip flags, counters) for `torque` calls.
     step: Mutex<ControllerStep>,
@@ -89,15 +123,62 @@ impl Controller {
             name: self.name.clone(),
             gains: self.gains.clone(),
             model: self.cmodel,
+            options: self.options.clone(),
         }
     }
+}
+
+/// A law's options from a dict: a `str` is a name, a dict `{"period": T [s], "points":
+/// [(t [s], kg), ...]}` a payload schedule, anything else a list of numbers.
+fn law_options(options: Option<Bound<'_, PyDict>>) -> PyResult<LawOptions> {
+    let mut out = LawOptions::default();
+    let Some(d) = options else {
+        return Ok(out);
+    };
+    for (k, v) in d.iter() {
+        let key: String = k.extract()?;
+        let value = if let Ok(t) = v.extract::<String>() {
+            OptionValue::Text(t)
+        } else if let Ok(sd) = v.cast::<PyDict>() {
+            let bad = || {
+                parameter_error(
+                    &key,
+                    format!(
+                        "option {key}: a schedule is {{\"period\": T [s], \"points\": [(t [s],                          kg), ...]}}"
+                    ),
+                )
+            };
+            let period: f64 = sd
+                .get_item("period")?
+                .ok_or_else(bad)?
+                .extract()
+                .map_err(|_| bad())?;
+            let points: Vec<(f64, f64)> = sd
+                .get_item("points")?
+                .ok_or_else(bad)?
+                .extract()
+                .map_err(|_| bad())?;
+            OptionValue::Schedule(PayloadSchedule::new(period, &points).map_err(to_pyerr)?)
+        } else {
+            let x: Vec<f64> = v.extract().map_err(|_| {
+                parameter_error(
+                    &key,
+                    format!("option {key} = {v}: expected a name, numbers or a schedule"),
+                )
+            })?;
+            OptionValue::Numbers(x)
+        };
+        out.0.push((key, value));
+    }
+    Ok(out)
 }
 
 #[pymethods]
 impl Controller {
     /// See `_core.pyi`.
     #[new]
-    #[pyo3(signature = (model, law, gains, *, mass_model="lumped", friction="paper", payload=None, torque_limits=None))]
+    #[pyo3(signature = (model, law, gains, *, mass_model="lumped", friction="paper", payload=None, torque_limits=None, options=None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         model: PyRef<'_, Model>,
         law: &str,
@@ -106,7 +187,9 @@ impl Controller {
         friction: &str,
         payload: Option<f64>,
         torque_limits: Option<Vec<f64>>,
+        options: Option<Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
+        let options = law_options(options)?;
         let m = model.inner;
         let rigid = parse_name::<MassModelKind>(mass_model, "model")? == MassModelKind::Rigid;
         let compensation: Compensation = parse_name(friction, "friction")?;
@@ -121,12 +204,14 @@ impl Controller {
         }
         let torque_max = limits(torque_limits, m.params.limits.torque_max)?;
         let gv: Vec<(&str, f64)> = g.iter().map(|(k, v)| (k.as_str(), *v)).collect();
-        let built = control::build(law, &gv, &cmodel).map_err(|e| law_error(e, law, &g))?;
+        let built = control::build_with(law, &gv, &cmodel, &options)
+            .map_err(|e| law_error(e, law, &g, &options))?;
         let step = ControllerStep::new(built, &m, torque_max).map_err(to_pyerr)?;
         Ok(Controller {
             name: law.to_string(),
             gains: g,
             cmodel,
+            options,
             torque_max,
             step: Mutex::new(step),
         })
@@ -199,6 +284,17 @@ impl Controller {
             d.set_item(k, v)?;
         }
         Ok(d)
+    }
+
+    /// Name and unit of each value of the law's state (e.g. an adaptive law's estimate), in
+    /// the order of a run's `law_state` columns.
+    #[getter]
+    fn state_names(&self) -> PyResult<Vec<(String, &'static str)>> {
+        let law = self
+            .spec()
+            .build()
+            .map_err(|e| law_error(e, &self.name, &self.gains, &self.options))?;
+        Ok(law.state_names())
     }
 
     /// Per-joint torque limits [N m].
@@ -484,6 +580,10 @@ fn log_dict<'py>(
         let a = Array2::from_shape_vec((n, N_LIMBS), a).expect("(n, 4) row-major");
         out.set_item(name, a.into_pyarray(py))?;
     }
+    let w = log.law_width;
+    let ls = Array2::from_shape_vec((if w == 0 { 0 } else { n }, w), log.law_state)
+        .expect("(n, width) row-major");
+    out.set_item("law_state", ls.into_pyarray(py))?;
     out.set_item(
         "saturation",
         Array1::from_iter(summary.saturation.iter().copied()).into_pyarray(py),
@@ -616,7 +716,7 @@ pub fn simulate<'py>(
     let mut the_law = match the_law {
         AnyLaw::Native(spec) => NativeOrPy::Native(
             spec.build()
-                .map_err(|e| law_error(e, &spec.name, &spec.gains))?,
+                .map_err(|e| law_error(e, &spec.name, &spec.gains, &spec.options))?,
         ),
         AnyLaw::Python(l) => NativeOrPy::Python(l),
     };
@@ -630,9 +730,15 @@ pub fn simulate<'py>(
     let result = py.detach(|| {
         let reference = CartesianReference::new(t0, dt_ref, &p, &pd, &pdd)?;
         cfg.validate(&reference)?;
+        let width = match &the_law {
+            NativeOrPy::Native(l) => l.state_len(),
+            NativeOrPy::Python(l) => l.state_len(),
+        };
         let mut log = OwnedLog {
             t: vec![0.0; n],
             rows: core::array::from_fn(|_| vec![0.0; N_LIMBS * n]),
+            law_state: vec![0.0; width * n],
+            law_width: width,
         };
         let summary = {
             let mut sim_log = log.log(n);
@@ -767,7 +873,7 @@ pub fn simulate_batch<'py>(
                 ));
             };
             law.build()
-                .map_err(|e| law_error(e, &law.name, &law.gains))?;
+                .map_err(|e| law_error(e, &law.name, &law.gains, &law.options))?;
             cfg.validate(&grids[reference]).map_err(to_pyerr)?;
             Ok(RunSpec {
                 plant: *plant,

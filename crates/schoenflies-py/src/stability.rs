@@ -64,7 +64,7 @@ pub fn stability<'py>(
     };
     let built = law
         .build()
-        .map_err(|e| law_error(e, &law.name, &law.gains))?;
+        .map_err(|e| law_error(e, &law.name, &law.gains, &law.options))?;
     // The options not given: the core's defaults.
     let d = StabilityOptions::default();
     let opts = StabilityOptions {

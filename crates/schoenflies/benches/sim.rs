@@ -78,6 +78,7 @@ fn bench(c: &mut Criterion) {
                     pose,
                     pose_dot: posed,
                     pose_d: posr,
+                    law_state: &mut [],
                 };
                 simulate(
                     &model,

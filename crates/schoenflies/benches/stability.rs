@@ -69,6 +69,7 @@ fn bench(c: &mut Criterion) {
         name: "computed_torque".into(),
         gains: vec![("kp".into(), 955.0), ("kd".into(), 1000.0)],
         model: ControllerModel::paper(&model, 0.5),
+        options: Default::default(),
     };
     let mut cfg = SimConfig::new(1.0 / rate, steps);
     cfg.actuator = ActuatorConfig::limited(model.params.limits.torque_max);

@@ -103,6 +103,7 @@ fn run_on(
         pose: &mut pose,
         pose_dot: &mut pose_dot,
         pose_d: &mut pose_d,
+        law_state: &mut [],
     };
     let summary = simulate_monitored(model, plant, ctrl, &reference, cfg, &mut log, monitor)?;
     Ok(Run {

@@ -106,6 +106,7 @@ fn a_batch_run_longer_than_the_log_limit_is_refused_before_allocating() {
             ("lam".into(), 0.5),
         ],
         model: ControllerModel::new(&m, None, true, Compensation::Params).unwrap(),
+        options: Default::default(),
     };
     let run = |steps: usize| RunSpec {
         plant: plant.clone(),

@@ -70,6 +70,7 @@ fn spec(model: &Model, name: &str, gains: &[(&str, f64)], rigid: bool) -> LawSpe
             mass,
             friction: Friction::from_params(&model.params.friction, 0.0),
         },
+        options: Default::default(),
     }
 }
 

@@ -29,7 +29,8 @@ pub(super) const SPEC: LawSpec = LawSpec {
     model_based: true,
     friction: super::Compensation::Paper,
     gains: &PAPER_GAINS,
-    build: |g, m| {
+    options: &[],
+    build: |g, m, _| {
         Ok(Box::new(ComputedTorque::new(
             g.get(0),
             g.get(1),

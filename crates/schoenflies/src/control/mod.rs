@@ -29,17 +29,19 @@
 use nalgebra::Vector4;
 
 use crate::config::Configuration;
-use crate::dynamics::{Friction, MassModel};
+use crate::dynamics::{Friction, MassModel, PayloadSchedule};
 use crate::error::{Error, Result};
 use crate::kinematics::Model;
 use crate::params::{RobotParams, N_LIMBS};
 
+mod adaptive_computed_torque;
 mod computed_torque;
 mod pd;
 mod pd_feedforward;
 mod pd_gravity;
 mod pid_computed_torque;
 
+pub use adaptive_computed_torque::{Adapt, AdaptiveComputedTorque};
 pub use computed_torque::{ComputedTorque, PAPER_GAINS};
 pub use pd::Pd;
 pub use pd_feedforward::PdFeedforward;
@@ -378,8 +380,63 @@ pub struct LawSpec {
     /// Its gains in order (at most [`MAX_GAINS`]); every gain must be finite and >= 0
     /// (`integral_limit` may be infinite).
     pub gains: &'static [GainSpec],
-    /// Build the law from validated gains and its model.
-    pub build: fn(&Gains, &ControllerModel) -> Result<Box<dyn ControlLaw + Send>>,
+    /// Its options that are not scalar gains (a mode name, a vector, a schedule), in order;
+    /// empty for most laws.
+    pub options: &'static [OptionSpec],
+    /// Build the law from validated gains, its model and its options (only keys of
+    /// `options`, each once: checked by [`build_with`]).
+    pub build: fn(&Gains, &ControllerModel, &LawOptions) -> Result<Box<dyn ControlLaw + Send>>,
+}
+
+/// What kind of value a law option takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OptionKind {
+    /// A name (e.g. a mode).
+    Text,
+    /// A list of numbers.
+    Numbers,
+    /// A periodic payload schedule ([`PayloadSchedule`]).
+    Schedule,
+}
+
+/// One option of a law beyond its scalar gains: name, kind, unit and what it is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OptionSpec {
+    /// Name (`adapt`, `gammas`, ...).
+    pub name: &'static str,
+    /// Kind of value.
+    pub kind: OptionKind,
+    /// Unit of its numbers (`""` for a name).
+    pub unit: &'static str,
+    /// One line of what it is, for help texts.
+    pub doc: &'static str,
+}
+
+/// The value of a law option.
+#[derive(Clone, Debug, PartialEq)]
+pub enum OptionValue {
+    /// A name.
+    Text(String),
+    /// Numbers.
+    Numbers(Vec<f64>),
+    /// A payload schedule.
+    Schedule(PayloadSchedule),
+}
+
+/// The options of one law by name (built once; the law keeps what it needs, fixed-size).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LawOptions(pub Vec<(String, OptionValue)>);
+
+impl LawOptions {
+    /// The value of option `name`, if given.
+    pub fn get(&self, name: &str) -> Option<&OptionValue> {
+        self.0.iter().find(|(k, _)| k == name).map(|(_, v)| v)
+    }
+
+    /// True if no option is given.
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
 }
 
 impl std::fmt::Debug for LawSpec {
@@ -390,6 +447,7 @@ impl std::fmt::Debug for LawSpec {
             .field("model_based", &self.model_based)
             .field("friction", &self.friction)
             .field("gains", &self.gains)
+            .field("options", &self.options)
             .finish()
     }
 }
@@ -402,6 +460,7 @@ pub const LAWS: &[LawSpec] = &[
     pd::SPEC,
     pd_gravity::SPEC,
     pd_feedforward::SPEC,
+    adaptive_computed_torque::SPEC,
 ];
 
 /// The spec of the law called `name`.
@@ -413,6 +472,11 @@ impl LawSpec {
     /// The gain called `name`, if the law has it.
     pub fn gain(&self, name: &str) -> Option<&'static GainSpec> {
         self.gains.iter().find(|g| g.name == name)
+    }
+
+    /// The option called `name`, if the law has it.
+    pub fn option(&self, name: &str) -> Option<&'static OptionSpec> {
+        self.options.iter().find(|o| o.name == name)
     }
 }
 
@@ -500,6 +564,20 @@ pub fn build(
     gains: &[(&str, f64)],
     model: &ControllerModel,
 ) -> Result<Box<dyn ControlLaw + Send>> {
+    build_with(name, gains, model, &LawOptions::default())
+}
+
+/// [`build`] with the law's options beyond its gains ([`LawSpec::options`]).
+///
+/// Errors besides [`build`]'s: `Error::Parameter` key `options` (`value` = the index of the
+/// entry) for an option the law does not have, given twice or of the wrong kind; the law's own
+/// checks of the values (named by the option's key).
+pub fn build_with(
+    name: &str,
+    gains: &[(&str, f64)],
+    model: &ControllerModel,
+    options: &LawOptions,
+) -> Result<Box<dyn ControlLaw + Send>> {
     let spec = law_spec(name).ok_or(Error::Invalid {
         key: "law",
         limb: None,
@@ -516,7 +594,33 @@ pub fn build(
             reason: "must be finite and >= 0",
         });
     }
-    (spec.build)(&g, model)
+    for (index, (key, value)) in options.0.iter().enumerate() {
+        let bad = |reason| Error::Parameter {
+            key: "options",
+            limb: None,
+            value: index as f64,
+            reason,
+        };
+        let Some(o) = spec.option(key) else {
+            return Err(bad(
+                "not an option of this control law (value = its index in the options)",
+            ));
+        };
+        if options.0[..index].iter().any(|(k, _)| k == key) {
+            return Err(bad("option given twice (value = its index in the options)"));
+        }
+        let kind = match value {
+            OptionValue::Text(_) => OptionKind::Text,
+            OptionValue::Numbers(_) => OptionKind::Numbers,
+            OptionValue::Schedule(_) => OptionKind::Schedule,
+        };
+        if kind != o.kind {
+            return Err(bad(
+                "option of the wrong kind: a name, numbers or a schedule (value = its index)",
+            ));
+        }
+    }
+    (spec.build)(&g, model, options)
 }
 
 #[cfg(test)]

@@ -17,7 +17,8 @@ pub(super) const SPEC: LawSpec = LawSpec {
         GainSpec::required("kp", "N m/rad"),
         GainSpec::required("kd", "N m s/rad"),
     ],
-    build: |g, _| {
+    options: &[],
+    build: |g, _, _| {
         Ok(Box::new(Pd {
             kp: g.get(0),
             kd: g.get(1),

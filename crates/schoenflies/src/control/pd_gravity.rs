@@ -28,7 +28,8 @@ pub(super) const SPEC: LawSpec = LawSpec {
     model_based: true,
     friction: super::Compensation::None,
     gains: MODEL_PD_GAINS,
-    build: |g, m| {
+    options: &[],
+    build: |g, m, _| {
         Ok(Box::new(PdGravity {
             kp: g.get(0),
             kd: g.get(1),

@@ -39,7 +39,8 @@ pub(super) const SPEC: LawSpec = LawSpec {
         GainSpec::optional("integral_limit", "rad s", f64::INFINITY),
         PAPER_GAINS[2],
     ],
-    build: |g, m| {
+    options: &[],
+    build: |g, m, _| {
         // e''' + kd e'' + kp e' + ki e = 0 (perfect model) is stable iff kd kp > ki
         // (Routh-Hurwitz): refuse a divergent integral gain before the run.
         if g.get(2) > 0.0 && g.get(2) >= g.get(0) * g.get(1) {

@@ -83,12 +83,38 @@ impl Model {
         theta_dot: &Vector4<f64>,
         pose_dot: &Vector4<f64>,
     ) -> DynamicsTerms {
+        // Pose acceleration at theta_ddot = 0: Jdot theta_dot.
+        let pose_bias = self.pose_bias(kin, theta_dot, pose_dot);
+        self.assemble_biased(mm, kin, theta_dot, pose_dot, &pose_bias)
+    }
+
+    /// The pose acceleration at `theta_ddot = 0`, `Jdot theta_dot = J_x^-1 beta` [m/s^2,
+    /// rad/s^2], of a state moving with `theta_dot` and `pose_dot = J theta_dot`: the part of
+    /// the assembly that does not depend on the masses (shared by the regressor's columns).
+    #[inline(always)]
+    pub(crate) fn pose_bias(
+        &self,
+        kin: &Kinematics,
+        theta_dot: &Vector4<f64>,
+        pose_dot: &Vector4<f64>,
+    ) -> Vector4<f64> {
+        kin.jac.jx_inv * self.bias(&kin.geo, theta_dot, pose_dot)
+    }
+
+    /// [`Model::assemble_moving`] with the pose bias [`Model::pose_bias`] already computed.
+    #[inline(always)]
+    pub(crate) fn assemble_biased(
+        &self,
+        mm: &MassModel,
+        kin: &Kinematics,
+        theta_dot: &Vector4<f64>,
+        pose_dot: &Vector4<f64>,
+        pose_bias: &Vector4<f64>,
+    ) -> DynamicsTerms {
         let (geo, jac) = (&kin.geo, &kin.jac);
         let j = &jac.j;
         let pose_dot = *pose_dot;
-        let beta = self.bias(geo, theta_dot, &pose_dot);
-        // Pose acceleration at theta_ddot = 0: Jdot theta_dot.
-        let pose_bias = jac.jx_inv * beta;
+        let pose_bias = *pose_bias;
 
         // Pose-space terms: the platform's 1/2 pose_dot^T W pose_dot and the P_i parts of the
         // distal-link midpoints (velocity (t_i theta_dot_i + P_i pose_dot) / 2), folded into

@@ -37,7 +37,7 @@
 
 use nalgebra::{SMatrix, SVector, Vector4};
 
-use crate::config::Configuration;
+use crate::config::{Configuration, Kinematics};
 use crate::dynamics::{DistalModel, MassModel, RigidOptions};
 use crate::error::{check_finite_at, Error, Result};
 use crate::kinematics::Model;
@@ -113,11 +113,69 @@ pub const PARAMETER_UNITS: [&str; N_PARAMS] = [
 ];
 
 /// Index of the first viscous-friction parameter in `pi`.
-const VISCOUS: usize = 16;
+pub const VISCOUS: usize = 16;
 /// Index of the first Coulomb parameter in `pi`.
-const COULOMB: usize = 20;
-/// Index of `ee_payload_mass` in `pi` (no basis element of its own).
-const EE_MASS: usize = 14;
+pub const COULOMB: usize = 20;
+/// Index of `ee_payload_mass` in `pi` (no basis element of its own: its column is the
+/// carrier's).
+pub const EE_MASS: usize = 14;
+/// Index of `carrier_mass` in `pi`.
+pub const CARRIER_MASS: usize = 13;
+
+/// The motion of a Slotine-Li reference at one state, the mass-independent part of
+/// `M(theta) theta_ddot_r + C(theta, theta_dot) theta_dot_r + G(theta)`.
+///
+/// `C theta_dot = sum_k J_k^T W_k (Jdot_k(theta_dot) theta_dot)` (the assembler's
+/// factorisation) is a quadratic form `c(v)` of the rates whose bilinear form is symmetric
+/// (through the Hessian of each point's position: `Jdot_k(a) b = H_k[a, b] = Jdot_k(b) a`), so
+/// `C(theta, theta_dot) theta_dot_r = [c(theta_dot + theta_dot_r) - c(theta_dot - theta_dot_r)] / 4`
+/// by polarisation: two assemblies at the rates `theta_dot +- theta_dot_r`, whose pose
+/// velocities and pose biases (no mass in them) are computed once here for every column.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ReferenceMotion {
+    plus: Vector4<f64>,
+    minus: Vector4<f64>,
+    pose_dot_plus: Vector4<f64>,
+    pose_dot_minus: Vector4<f64>,
+    bias_plus: Vector4<f64>,
+    bias_minus: Vector4<f64>,
+    theta_ddot_r: Vector4<f64>,
+}
+
+impl ReferenceMotion {
+    /// The shared part at the configuration `kin` moving with `theta_dot` [rad/s] for the
+    /// reference rates `theta_dot_r` [rad/s] and accelerations `theta_ddot_r` [rad/s^2].
+    #[inline(always)]
+    pub(crate) fn new(
+        model: &Model,
+        kin: &Kinematics,
+        theta_dot: &Vector4<f64>,
+        theta_dot_r: &Vector4<f64>,
+        theta_ddot_r: &Vector4<f64>,
+    ) -> ReferenceMotion {
+        let plus = theta_dot + theta_dot_r;
+        let minus = theta_dot - theta_dot_r;
+        let pose_dot_plus = kin.jac.j * plus;
+        let pose_dot_minus = kin.jac.j * minus;
+        ReferenceMotion {
+            plus,
+            minus,
+            pose_dot_plus,
+            pose_dot_minus,
+            bias_plus: model.pose_bias(kin, &plus, &pose_dot_plus),
+            bias_minus: model.pose_bias(kin, &minus, &pose_dot_minus),
+            theta_ddot_r: *theta_ddot_r,
+        }
+    }
+
+    /// `M theta_ddot_r + C(theta, theta_dot) theta_dot_r + G` [N m] of the mass model `mm`.
+    #[inline(always)]
+    pub(crate) fn torque(&self, model: &Model, mm: &MassModel, kin: &Kinematics) -> Vector4<f64> {
+        let p = model.assemble_biased(mm, kin, &self.plus, &self.pose_dot_plus, &self.bias_plus);
+        let m = model.assemble_biased(mm, kin, &self.minus, &self.pose_dot_minus, &self.bias_minus);
+        p.m * self.theta_ddot_r + (p.c - m.c) * 0.25 + p.g
+    }
+}
 
 /// The regressor of one robot: its model, unit mass models (built once for the model's
 /// transmission) and the Coulomb speed scale.
@@ -197,6 +255,59 @@ impl Regressor {
     /// The robot this regressor is of.
     pub fn model(&self) -> &Model {
         &self.model
+    }
+
+    /// The unit mass model of mass parameter `k < 16` (`ee_payload_mass`'s is the carrier's).
+    #[inline]
+    pub(crate) fn basis_model(&self, k: usize) -> &MassModel {
+        &self.basis[if k == EE_MASS { CARRIER_MASS } else { k }]
+    }
+
+    /// The Coulomb speed scale [rad/s] of the friction columns.
+    pub fn velocity_scale(&self) -> f64 {
+        self.velocity_scale
+    }
+
+    /// The Slotine-Li regressor `Y_r(theta, theta_dot, theta_dot_r, theta_ddot_r)`, only the
+    /// physical columns `columns` (indices into `pi`, each < [`N_PARAMS`]): column `c` of `out`
+    /// is column `columns[c]` of
+    /// `Y_r pi = M(theta) theta_ddot_r + C(theta, theta_dot) theta_dot_r + G(theta) + f(theta_dot)`
+    /// (friction at the measured rate `theta_dot`), at the configuration `cfg`. The kinematics
+    /// is the configuration's, the rate-dependent part shared by every column
+    /// ([`ReferenceMotion`]); nothing allocates. `Y_r(q, qd, qd, qdd) = Y(q, qd, qdd)`.
+    #[inline]
+    pub fn reference_columns_at(
+        &self,
+        cfg: &Configuration,
+        theta_dot: &Vector4<f64>,
+        theta_dot_r: &Vector4<f64>,
+        theta_ddot_r: &Vector4<f64>,
+        columns: &[usize],
+        out: &mut RegressorRow,
+    ) {
+        let kin = cfg.kinematics();
+        let needs_motion = columns.iter().any(|&k| k < VISCOUS);
+        let motion = needs_motion
+            .then(|| ReferenceMotion::new(&self.model, kin, theta_dot, theta_dot_r, theta_ddot_r));
+        let inv = 1.0 / self.velocity_scale;
+        for (c, &k) in columns.iter().enumerate() {
+            let col = match (k, &motion) {
+                (0..VISCOUS, Some(mo)) => mo.torque(&self.model, self.basis_model(k), kin),
+                (VISCOUS..COULOMB, _) => {
+                    let i = k - VISCOUS;
+                    let mut v = Vector4::zeros();
+                    v[i] = theta_dot[i];
+                    v
+                }
+                _ => {
+                    let i = k - COULOMB;
+                    let mut v = Vector4::zeros();
+                    v[i] = (theta_dot[i] * inv).tanh();
+                    v
+                }
+            };
+            out.set_column(c, &col);
+        }
     }
 
     /// `Y` at configuration `cfg` (of [`Regressor::model`]) moving with joint rates

@@ -108,13 +108,15 @@ pub struct LawSpec {
     pub gains: Vec<(String, f64)>,
     /// The controller's model (geometry equal to the plant's).
     pub model: ControllerModel,
+    /// The law's options beyond its gains (`control::LawSpec::options`).
+    pub options: control::LawOptions,
 }
 
 impl LawSpec {
     /// A fresh law (a run starts from the law as built).
     pub fn build(&self) -> Result<Box<dyn ControlLaw + Send>> {
         let g: Vec<(&str, f64)> = self.gains.iter().map(|(k, v)| (k.as_str(), *v)).collect();
-        control::build(&self.name, &g, &self.model)
+        control::build_with(&self.name, &g, &self.model, &self.options)
     }
 }
 
@@ -152,6 +154,10 @@ pub struct OwnedLog {
     pub t: Vec<f64>,
     /// `theta, theta_dot, theta_d, theta_dot_d, theta_ddot_d, tau, pose, pose_dot, pose_d`.
     pub rows: [Vec<f64>; 9],
+    /// The law's state per sample, row-major `(n, law_width)` (empty: not logged).
+    pub law_state: Vec<f64>,
+    /// Values of the law's state per sample.
+    pub law_width: usize,
 }
 
 impl OwnedLog {
@@ -161,6 +167,7 @@ impl OwnedLog {
         for b in &mut self.rows {
             b.resize(N_LIMBS * n, 0.0);
         }
+        self.law_state.resize(self.law_width * n, 0.0);
     }
 
     /// The first `n` samples as the loop's log buffers.
@@ -178,6 +185,7 @@ impl OwnedLog {
             pose: &mut pose[..N_LIMBS * n],
             pose_dot: &mut pose_dot[..N_LIMBS * n],
             pose_d: &mut pose_d[..N_LIMBS * n],
+            law_state: &mut self.law_state[..self.law_width * n],
         }
     }
 
@@ -378,7 +386,10 @@ fn run_one(
     let mut plant = run.plant.clone();
     let model = *plant.model();
     let n = run.config.steps.saturating_add(1);
-    let mut own = OwnedLog::default();
+    let mut own = OwnedLog {
+        law_width: law.state_len(),
+        ..OwnedLog::default()
+    };
     let buf = if options.keep_logs { &mut own } else { scratch };
     buf.sized(n);
     let mut aborted = false;

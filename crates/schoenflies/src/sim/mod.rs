@@ -183,10 +183,20 @@ pub struct SimLog<'a> {
     pub pose_dot: &'a mut [f64],
     /// Reference pose [m, m, m, rad].
     pub pose_d: &'a mut [f64],
+    /// The law's state after each sample ([`ControlLaw::save_state`], e.g. an adaptive law's
+    /// estimate), row-major `(steps + 1, law.state_len())`; empty: not logged.
+    pub law_state: &'a mut [f64],
 }
 
 impl SimLog<'_> {
-    fn check(&self, samples: usize) -> Result<()> {
+    fn check(&self, samples: usize, law_width: usize) -> Result<()> {
+        if !self.law_state.is_empty() && self.law_state.len() != samples * law_width {
+            return Err(Error::Shape {
+                what: "log buffer law_state (samples x the law's state, or empty)",
+                expected: samples * law_width,
+                got: self.law_state.len(),
+            });
+        }
         if self.t.len() != samples {
             return Err(Error::Shape {
                 what: "log buffer t",
@@ -333,7 +343,7 @@ where
 {
     let table = prepare(model, law, reference, joints, config)?;
     let samples = config.steps + 1;
-    log.check(samples)?;
+    log.check(samples, law.state_len())?;
     let mut sensor = Sensor::new(config.sensor, config.period, config.seed);
     let mut actuator = Actuator::new(config.actuator, config.seed);
     law.reset();
@@ -533,6 +543,7 @@ where
     let period = config.period;
     let exact = config.sensor.exact_angles();
     let needs_pose = law.needs_pose();
+    let law_width = law.state_len();
     let t0 = reference.t0();
     for k in 0..samples {
         let t = t0 + k as f64 * period;
@@ -613,6 +624,9 @@ where
             put(log.pose, k, &s.pose);
             put(log.pose_dot, k, &s.pose_dot);
             put(log.pose_d, k, &r.pose);
+            if law_width > 0 && !log.law_state.is_empty() {
+                law.save_state(&mut log.law_state[k * law_width..(k + 1) * law_width]);
+            }
         }
         if k == config.steps {
             break;
