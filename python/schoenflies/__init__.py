@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 from ._core import __version__
 from .control import (
     PD,
+    AdaptiveComputedTorque,
     ComputedTorque,
     Controller,
     PDFeedforward,
@@ -44,7 +45,7 @@ from .errors import (
     WorkingModeError,
 )
 from .robot import ALL_MODES, ArmPair, Jacobians, LimbMode, ModeDescription, Robot
-from .simulation import FROM_DRIVE, SimulationResult, simulate
+from .simulation import FROM_DRIVE, ParameterEstimate, SimulationResult, simulate
 from .stability import StabilityResult, stability
 from .sweep import SweepResult, load_sweep, sweep
 from .trajectory import (
@@ -169,6 +170,7 @@ __all__ = [
     "PDGravity",
     "PIDComputedTorque",
     "ParameterError",
+    "ParameterEstimate",
     "PeriodicOrbitError",
     "PlantError",
     "ResourceError",

@@ -16,6 +16,8 @@ gains ``K_p = kp I``, ``K_D = kd I``:
 - :class:`PDGravity`: PD plus ``G(theta) + f(theta, theta_dot)`` of the controller's model.
 - :class:`PDFeedforward`: PD plus the inverse dynamics of the controller's model along the
   reference.
+- :class:`AdaptiveComputedTorque`: Slotine-Li adaptive computed torque, whose estimate of the
+  payload (or of the base parameters) adapts online (``docs/control.md``).
 
 ``controller.build(robot)`` gives the native :class:`schoenflies._core.Controller`, whose
 ``torque(theta, theta_dot, theta_d, theta_dot_d, theta_ddot_d, pose=..., pose_d=...)`` is one
@@ -41,6 +43,7 @@ from .errors import ParameterError
 
 __all__ = [
     "PD",
+    "AdaptiveComputedTorque",
     "ComputedTorque",
     "Controller",
     "PDFeedforward",
@@ -178,7 +181,11 @@ class Controller:
         lines.append(f'law = "{self.law}"')
         for f in dataclasses.fields(self):  # type: ignore[arg-type]
             v = getattr(self, f.name)
-            if isinstance(v, str):
+            if v is None:
+                continue
+            if isinstance(v, dict | tuple | list):
+                lines.append(f"{f.name} = {_toml_value(v)}")
+            elif isinstance(v, str):
                 lines.append(f'{f.name} = "{v}"  # {_FIELD_DOCS.get(f.name, "")}'.rstrip())
             else:
                 unit = units.get(f.name) or _FIELD_UNITS.get(f.name, "")
@@ -213,6 +220,12 @@ class Controller:
     def gains(self) -> dict[str, float]:
         """The native law's named gains."""
         raise NotImplementedError(f"{type(self).__name__} is not a built-in law")
+
+    def options(self) -> dict[str, Any]:
+        """The native law's options beyond its gains (the registry's ``options``): a name, a
+        list of numbers or a schedule ``{"period": s, "points": [(t, kg), ...]}`` each; empty
+        for most laws."""
+        return {}
 
     def gain_units(self) -> dict[str, str]:
         """The unit of each of :meth:`gains` (e.g. ``{"kp": "1/s^2", "kd": "1/s", "lam": "N m"}``),
@@ -292,6 +305,7 @@ class Controller:
             friction=friction,
             payload=None if payload is None else _checks.real("payload", payload, nonneg=True),
             torque_limits=limits,
+            options=self.options() or None,
         )
 
 
@@ -436,6 +450,182 @@ def _toml_float(x: float) -> str:
     return repr(float(x))
 
 
+def _toml_value(v: Any) -> str:
+    """A number, name, array or inline table as TOML (a law's options)."""
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    if isinstance(v, tuple | list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, str):
+        return f'"{v}"'
+    return _toml_float(float(v))
+
+
+#: What :class:`AdaptiveComputedTorque` can adapt.
+ADAPT = ("payload", "base")
+
+
+def _schedule(value: Any) -> dict[str, Any]:
+    """A gripper schedule as the core takes it: ``{"period": s, "points": [(t, kg), ...]}``
+    from such a dict, a pair ``(period, points)`` or an object with ``period`` and
+    ``points`` (or ``breakpoints``) attributes (e.g. ``sf.PayloadSchedule``)."""
+    if isinstance(value, dict):
+        period, points = value.get("period"), value.get("points")
+    elif isinstance(value, tuple | list) and len(value) == 2:
+        period, points = value
+    else:
+        period = getattr(value, "period", None)
+        points = getattr(value, "points", getattr(value, "breakpoints", None))
+        if callable(points):
+            points = points()
+    if period is None or points is None:
+        raise ParameterError(
+            f"gripper = {_checks.show(value)}: expected a payload schedule, e.g. "
+            "{'period': 0.5, 'points': [(0.0, 1.0), (0.25, 0.0)]} [s, kg]",
+            key="gripper",
+            value=value,
+        )
+    period = _checks.real("gripper period", period, positive=True, unit="s")
+    try:
+        pts = [(float(t), float(m)) for t, m in points]
+    except (TypeError, ValueError):
+        raise ParameterError(
+            f"gripper points = {_checks.show(points)}: expected [(t [s], mass [kg]), ...]",
+            key="gripper",
+            value=points,
+        ) from None
+    return {"period": period, "points": pts}
+
+
+@dataclass(frozen=True)
+class AdaptiveComputedTorque(Controller):
+    """Adaptive computed torque (Slotine-Li, passivity-based; ``docs/control.md``).
+
+    ``s = e_dot + Lambda e``, ``Lambda = kp / kd``, ``tau = Y_r(theta, theta_dot, theta_dot_r,
+    theta_ddot_r) pi_hat - K_D s + lam (sin theta - sin theta_dot)`` with
+    ``theta_dot_r = theta_dot_d - Lambda e``, ``K_D = kd M_0`` (``M_0`` the model's mass matrix
+    at home), and the estimate ``pi_hat_dot = -Gamma Y_r^T s - sigma (pi_hat - pi_0)``
+    (once per control sample) projected onto its bounds. With a perfect model near home the
+    error obeys ``(p + kd)(p + kp/kd) e = 0``: the paper's gains are the defaults.
+    The estimate is read back per sample as :attr:`SimulationResult.parameter_estimate`.
+
+    Attributes:
+        kp: [1/s^2] and kd: [1/s] (> 0), as for :class:`ComputedTorque`.
+        gamma: adaptation gain [N m/rad] (> 0) on the normalised parameters (each parameter
+            times the RMS torque of its regressor column at random states), or one per adapted
+            parameter (a sequence).
+        sigma: leakage toward the initial estimate [1/s] (>= 0): a direction the cycle does
+            not excite then decays instead of drifting (its Floquet multiplier
+            ``exp(-sigma T_cycle)`` instead of 1).
+        lam: ``lambda`` of the fixed term ``lam (sin theta - sin theta_dot)`` [N m] (>= 0).
+        adapt: ``"payload"`` (the payload mass only; default) or ``"base"`` (the base
+            parameters of the rigid model + friction).
+        bounds: ``{name: (low, high)}`` replacing the physical bound ``(0, inf)`` of a
+            parameter (``schoenflies.identify.PHYSICAL_NAMES``; SI) or, with
+            ``adapt="payload"``, of ``"payload"`` [kg].
+        gripper: the gripper's signal, a payload schedule (``sf.PayloadSchedule``,
+            ``{"period": s, "points": [(t, kg), ...]}``): the payload column counts while its
+            mass is > 0, so the estimate is the part's mass.
+        model, friction: the controller's model as for :class:`ComputedTorque`; it gives the
+            initial estimate ``pi_0`` (default friction ``"params"``: the robot's viscous and
+            Coulomb friction, adapted in ``"base"`` mode).
+    """
+
+    kp: float = _default("adaptive_computed_torque", "kp")  # 955 [1/s^2]
+    kd: float = _default("adaptive_computed_torque", "kd")  # 1000 [1/s]
+    gamma: Any = _default("adaptive_computed_torque", "gamma")  # [N m/rad]
+    sigma: float = _default("adaptive_computed_torque", "sigma")  # [1/s]
+    lam: float = _default("adaptive_computed_torque", "lam")  # [N m]
+    model: str = "lumped"
+    friction: str = _REGISTRY["adaptive_computed_torque"]["friction"]  # "params"
+    adapt: str = "payload"
+    bounds: Any = None
+    gripper: Any = None
+    law: ClassVar[str] = "adaptive_computed_torque"
+    #: Fields that are the law's options, not gains (see :meth:`options`).
+    option_fields: ClassVar[tuple[str, ...]] = ("adapt", "bounds", "gripper")
+
+    def __post_init__(self) -> None:
+        units = _GAIN_UNITS["adaptive_computed_torque"]
+        g = self.gamma
+        if isinstance(g, str) or not np.isscalar(g):
+            try:
+                arr = np.asarray(g, dtype=float).reshape(-1)
+            except (TypeError, ValueError):
+                raise ParameterError(
+                    f"gamma = {_checks.show(g)}: expected a number or one per adapted "
+                    "parameter [N m/rad]",
+                    key="gamma",
+                    value=g,
+                ) from None
+            for i, x in enumerate(arr):
+                if not (math.isfinite(x) and x > 0.0):
+                    raise ParameterError(
+                        f"gamma[{i}] = {x:g} N m/rad: every adaptation gain must be finite "
+                        "and > 0 (Gamma positive definite)",
+                        key="gamma",
+                        value=float(x),
+                    )
+            if arr.size == 0:
+                raise ParameterError("gamma = []: no adaptation gain", key="gamma", value=g)
+            object.__setattr__(self, "gamma", tuple(float(x) for x in arr))
+        else:
+            v = _checks.real("gamma", g, positive=True, unit=units["gamma"])
+            object.__setattr__(self, "gamma", v)
+        for name in ("kp", "kd"):
+            _checks.real(name, getattr(self, name), positive=True, unit=units[name])
+        v = _checks.real("sigma", self.sigma, nonneg=True, unit=units["sigma"])
+        object.__setattr__(self, "sigma", v)
+        _choice("adapt", self.adapt, ADAPT)
+        if self.bounds is not None:
+            from .identify.estimation import _check_bounds
+
+            b = _check_bounds(self.bounds)
+            names = (*_core.REGRESSOR_NAMES, "payload")
+            for k in b:
+                if k not in names:
+                    raise ParameterError(
+                        f"bounds[{k!r}]: not a parameter (one of {', '.join(names)})",
+                        key="bounds",
+                        value=k,
+                    )
+                if (k == "payload") != (self.adapt == "payload"):
+                    raise ParameterError(
+                        f"bounds[{k!r}] does not apply to adapt = {self.adapt!r} (payload mode "
+                        "bounds 'payload' [kg]; base mode the physical parameters)",
+                        key="bounds",
+                        value=k,
+                    )
+            object.__setattr__(self, "bounds", b)
+        if self.gripper is not None:
+            object.__setattr__(self, "gripper", _schedule(self.gripper))
+        super().__post_init__()
+
+    def gains(self) -> dict[str, float]:
+        g: dict[str, float] = {"kp": self.kp, "kd": self.kd, "sigma": self.sigma}
+        if isinstance(self.gamma, float):
+            g["gamma"] = self.gamma
+        return _with_lam(self, g)
+
+    def options(self) -> dict[str, Any]:
+        o: dict[str, Any] = {"adapt": self.adapt}
+        if not isinstance(self.gamma, float):
+            o["gammas"] = list(self.gamma)
+        if self.bounds:
+            if self.adapt == "payload":
+                o["payload_bounds"] = list(self.bounds["payload"])
+            else:
+                names = list(_core.REGRESSOR_NAMES)
+                lo = [0.0] * len(names)
+                hi = [math.inf] * len(names)
+                for k, (a, b) in self.bounds.items():
+                    lo[names.index(k)], hi[names.index(k)] = a, b
+                o["lower"], o["upper"] = lo, hi
+        if self.gripper is not None:
+            o["gripper"] = self.gripper
+        return o
+
+
 #: The dataclass of each law; a new law of the registry adds its class here.
 _CLASSES: tuple[type[Controller], ...] = (
     ComputedTorque,
@@ -443,6 +633,7 @@ _CLASSES: tuple[type[Controller], ...] = (
     PD,
     PDGravity,
     PDFeedforward,
+    AdaptiveComputedTorque,
 )
 
 

@@ -27,7 +27,7 @@ from ._style import AXIS_COLOURS
 from .control import ComputedTorque, Controller
 from .errors import ParameterError
 
-__all__ = ["FROM_DRIVE", "SimulationResult", "simulate"]
+__all__ = ["FROM_DRIVE", "ParameterEstimate", "SimulationResult", "simulate"]
 
 Array = np.ndarray
 
@@ -94,6 +94,41 @@ def metrics_from_core(native: dict[str, Any], saturation: Any) -> dict[str, Any]
 
 
 @dataclass(frozen=True, eq=False)
+class ParameterEstimate:
+    """An adaptive law's estimate per logged sample (:attr:`SimulationResult.parameter_estimate`).
+
+    Attributes:
+        t: time (N,) [s].
+        values: the estimate after each sample's update (N, n), SI units.
+        names: the adapted parameters (n,): ``"payload"`` [kg], or the base parameters, each
+            named after its regressor column and the parameters it absorbs (e.g.
+            ``"carrier_mass+ee_payload_mass"``).
+        units: SI unit of each (n,).
+    """
+
+    t: Array
+    values: Array
+    names: tuple[str, ...]
+    units: tuple[str, ...]
+
+    def __getitem__(self, name: str) -> Array:
+        """The estimate of ``name`` over time (N,)."""
+        try:
+            return self.values[:, self.names.index(name)]
+        except ValueError:
+            raise ParameterError(
+                f"no adapted parameter {name!r} (adapted: {', '.join(self.names)})",
+                key="parameter",
+                value=name,
+            ) from None
+
+    @property
+    def final(self) -> dict[str, float]:
+        """The last estimate, by name."""
+        return {n: float(v) for n, v in zip(self.names, self.values[-1], strict=True)}
+
+
+@dataclass(frozen=True, eq=False)
 class SimulationResult:
     """Logs of one closed-loop run, sampled at the control (or sample) rate.
 
@@ -106,6 +141,9 @@ class SimulationResult:
         pose_d: reference pose (N, 4).
         saturation: per joint, the number of control samples whose command was clipped (4,).
         options: the settings of the run (controller, plant, rates, ...).
+        law_state: the native law's state after each sample (N, n) (e.g. the integral of
+            :class:`PIDComputedTorque`, the estimate of :class:`AdaptiveComputedTorque`);
+            ``law_state_names``: its ``(name, unit)`` pairs.
     """
 
     t: Array
@@ -120,6 +158,19 @@ class SimulationResult:
     pose_d: Array
     saturation: Array
     options: dict[str, Any] = field(default_factory=dict)
+    law_state: Array = field(default_factory=lambda: np.zeros((0, 0)))
+    law_state_names: tuple[tuple[str, str], ...] = ()
+
+    @property
+    def parameter_estimate(self) -> ParameterEstimate | None:
+        """The estimate of an adaptive law per sample, with names and units (``None`` for a
+        law that estimates nothing)."""
+        c = self.options.get("controller")
+        if getattr(c, "law", None) != "adaptive_computed_torque" or not self.law_state_names:
+            return None
+        names = tuple(n.removeprefix("law.") for n, _ in self.law_state_names)
+        units = tuple(u for _, u in self.law_state_names)
+        return ParameterEstimate(self.t, self.law_state, names, units)
 
     @property
     def e(self) -> Array:
@@ -217,6 +268,7 @@ class SimulationResult:
             pose_d=self.pose_d[sl],
             saturation=sat.astype(np.int64),
             options=opts,
+            law_state=self.law_state[sl] if len(self.law_state) else self.law_state,
         )
 
     def cycle_peaks(self) -> dict[str, Array]:
@@ -1037,4 +1089,6 @@ def _result(raw: dict[str, Any], p: _Prepared, wall: float) -> SimulationResult:
         pose_d=raw["pose_d"],
         saturation=raw["saturation"].astype(np.int64),
         options=options,
+        law_state=raw["law_state"],
+        law_state_names=tuple(getattr(p.ctrl, "state_names", ())),
     )

@@ -99,7 +99,7 @@ pub(super) const SPEC: LawSpec = LawSpec {
     gains: &[
         GainSpec::optional("kp", "1/s^2", 955.0),
         GainSpec::optional("kd", "1/s", 1000.0),
-        GainSpec::optional("gamma", "N m/rad", 2000.0),
+        GainSpec::optional("gamma", "N m/rad", 200.0),
         GainSpec::optional("sigma", "1/s", 0.0),
         GainSpec::optional("lam", "N m", 0.0),
     ],
