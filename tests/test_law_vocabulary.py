@@ -42,7 +42,11 @@ def test_every_law_has_its_dataclass_with_the_registry_s_gains(law: dict) -> Non
     assert cls.__name__ in control.__all__ and cls.__name__ in sf.__all__
     fields = {f.name: f for f in dataclasses.fields(cls)}
     extra = {"model", "friction"} if law["model_based"] else set()
-    assert set(fields) == {g[0] for g in law["gains"]} | extra
+    # A law with options beyond its gains (the registry's `options`) has fields for them,
+    # declared in `option_fields`, and hands them over by `options()`.
+    option_fields = set(getattr(cls, "option_fields", ()))
+    assert bool(option_fields) == bool(law["options"]), law["name"]
+    assert set(fields) == {g[0] for g in law["gains"]} | extra | option_fields
     for name, _unit, default in law["gains"]:
         f = fields[name]
         if default is None:
@@ -63,6 +67,7 @@ def test_every_law_has_its_dataclass_with_the_registry_s_gains(law: dict) -> Non
     required = {g[0]: 1.0 for g in law["gains"] if g[2] is None}
     ctrl = cls(**required)
     assert set(ctrl.gains()) <= {g[0] for g in law["gains"]}
+    assert set(ctrl.options()) <= {o[0] for o in law["options"]}
     assert ctrl.gain_units() == {g[0]: g[1] for g in law["gains"]}
 
 

@@ -144,6 +144,7 @@ __all__ = [
     "ALL_MODES",
     "FROM_DRIVE",
     "PD",
+    "AdaptiveComputedTorque",
     "ArmPair",
     "BatchResult",
     "CartesianTrajectory",

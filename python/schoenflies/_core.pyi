@@ -115,7 +115,9 @@ class Controller:
     ``"paper"``, ``"params"`` or ``"none"`` (``lam`` adds the paper's term to it); ``payload``:
     the payload the controller's model assumes [kg]; ``torque_limits``: 4 values [N m]
     (default the robot's ``limits.torque_max``). ``model`` is the robot the controller's model
-    comes from: in a run its geometry must be the plant's.
+    comes from: in a run its geometry must be the plant's. ``options``: the law's options
+    beyond its gains (``laws()``'s ``options``): a name (``str``), a list of numbers, or a
+    schedule ``{"period": s, "points": [(t, kg), ...]}``.
     """
 
     def __new__(
@@ -128,6 +130,7 @@ class Controller:
         friction: str = "paper",
         payload: float | None = None,
         torque_limits: list[float] | None = None,
+        options: dict[str, Any] | None = None,
     ) -> Controller: ...
     def torque(
         self,
@@ -160,6 +163,10 @@ class Controller:
     def gains(self) -> dict[str, float]: ...
     @property
     def torque_limits(self) -> _F: ...
+    @property
+    def state_names(self) -> list[tuple[str, str]]:
+        """``(name, unit)`` of each value of the law's state (a run's ``law_state``
+        columns)."""
 
 @final
 class Reference:
@@ -197,6 +204,7 @@ class _Law(TypedDict):
     model_based: bool  # uses the controller's model (keys model, friction, lam)
     friction: str  # default friction compensation: "paper", "params" or "none"
     gains: list[tuple[str, str, float | None]]  # (gain, unit, default or None if required)
+    options: list[tuple[str, str, str, str]]  # (option, kind: text|numbers|schedule, unit, doc)
 
 def laws() -> list[_Law]:
     """Every registered law with its vocabulary, in the registry's order."""

@@ -26,7 +26,15 @@ import numpy as np
 
 from . import _checks
 from ._files import OutputDir
-from .control import PD, ComputedTorque, PDFeedforward, PDGravity, PIDComputedTorque, torque_gains
+from .control import (
+    PD,
+    AdaptiveComputedTorque,
+    ComputedTorque,
+    PDFeedforward,
+    PDGravity,
+    PIDComputedTorque,
+    torque_gains,
+)
 from .errors import SimulationDivergedError
 from .optimize import optimize_gains
 from .robot import Robot
@@ -280,6 +288,7 @@ def reproduce(
         "computed torque (lumped model, lambda = 0)": ComputedTorque(
             kp=PAPER["kp"], kd=PAPER["kd"], lam=0.0
         ),
+        "adaptive computed torque (lumped model, payload adapted)": AdaptiveComputedTorque(),
         "PD + feedforward (lumped)": PDFeedforward(kp=kp_eq, kd=kd_eq),
         "PD + gravity (lumped)": PDGravity(kp=kp_eq, kd=kd_eq),
         "PD": PD(kp=kp_eq, kd=kd_eq),

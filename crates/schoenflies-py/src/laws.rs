@@ -3,11 +3,12 @@
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use schoenflies::control::LAWS;
+use schoenflies::control::{OptionKind, LAWS};
 
 /// Every registered law, in the registry's order: a dict of `name`, `short` (the CLI's
-/// name), `title`, `summary`, `model_based`, `friction` (the default compensation) and
-/// `gains`, a list of `(name, unit, default or None if required)`.
+/// name), `title`, `summary`, `model_based`, `friction` (the default compensation),
+/// `gains`, a list of `(name, unit, default or None if required)`, and `options`, a list of
+/// `(name, kind, unit, doc)` (`kind`: `text`, `numbers` or `schedule`).
 #[pyfunction]
 pub fn laws(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
     let out = PyList::empty(py);
@@ -25,6 +26,19 @@ pub fn laws(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
             .map(|g| (g.name, g.unit, g.default))
             .collect();
         d.set_item("gains", gains)?;
+        let options: Vec<(&str, &str, &str, &str)> = s
+            .options
+            .iter()
+            .map(|o| {
+                let kind = match o.kind {
+                    OptionKind::Text => "text",
+                    OptionKind::Numbers => "numbers",
+                    OptionKind::Schedule => "schedule",
+                };
+                (o.name, kind, o.unit, o.doc)
+            })
+            .collect();
+        d.set_item("options", options)?;
         out.append(d)?;
     }
     Ok(out)
