@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import schoenflies as sf
 from schoenflies import _core
@@ -177,3 +179,177 @@ def test_python_controllers_are_told_apart_from_built_in_ones(robot):
     assert ei.value.key == "controller"
     with pytest.raises(NotImplementedError, match="torque"):
         sf.Controller().torque(0.0, np.zeros(4), np.zeros(4), None)
+
+
+# ---- adaptive computed torque ---------------------------------------------------------------
+
+ACT = sf.AdaptiveComputedTorque
+
+
+@pytest.fixture(scope="module")
+def cycle120():
+    return sf.trajectory.pick_and_place_cycle(120.0)
+
+
+def _steady_peak(res, k: int = -1) -> float:
+    return float(max(res.cycle(k).metrics["peak_position_error_mm"]))
+
+
+@pytest.mark.parametrize(
+    ("make", "key"),
+    [
+        (lambda: ACT(gamma=0.0), "gamma"),
+        (lambda: ACT(gamma=-1.0), "gamma"),
+        (lambda: ACT(gamma=math.nan), "gamma"),
+        (lambda: ACT(gamma=(1.0, 0.0)), "gamma"),
+        (lambda: ACT(gamma=[]), "gamma"),
+        (lambda: ACT(kd=0.0), "kd"),
+        (lambda: ACT(sigma=-1.0), "sigma"),
+        (lambda: ACT(adapt="all"), "adapt"),
+        (lambda: ACT(bounds={"payload": (2.0, 1.0)}), "bounds"),
+        (lambda: ACT(bounds={"nope": (0.0, 1.0)}), "bounds"),
+        (lambda: ACT(adapt="base", bounds={"payload": (0.0, 1.0)}), "bounds"),
+        (lambda: ACT(gripper="open"), "gripper"),
+    ],
+)
+def test_adaptive_bad_input_is_named(make, key):
+    with pytest.raises(sf.ParameterError) as e:
+        make()
+    assert e.value.key == key
+
+
+def test_adaptive_bad_input_found_by_the_core(robot):
+    """A gain vector of the wrong length and bounds that exclude the nominal parameters are
+    found when the law is built (the core knows how many base parameters there are)."""
+    with pytest.raises(sf.ParameterError, match="gammas") as e:
+        ACT(gamma=(1.0, 2.0)).build(robot)
+    assert e.value.key == "gammas"
+    with pytest.raises(sf.ParameterError, match="slider_mass") as e:
+        ACT(adapt="base", bounds={"slider_mass": (0.0, 0.01)}).build(robot)
+    assert e.value.key == "slider_mass"
+    with pytest.raises(sf.ParameterError) as e:
+        ACT(bounds={"payload": (1.5, 3.0)}).build(robot)  # the robot's payload is 1 kg
+    assert e.value.key == "payload_bounds"
+    with pytest.raises(sf.ParameterError) as e:
+        _core.Controller(robot._model, "computed_torque", {}, options={"adapt": "base"})
+    assert e.value.key == "adapt"
+
+
+def test_adaptive_with_a_perfect_model_is_computed_torque(robot, cycle120):
+    """Controller model = plant (rigid, same friction), continuous time: the estimate does not
+    move and the tracking is computed torque's. What is left is the plant's RK4 error: it
+    falls by more than 100x from 4 to 16 kHz (fourth order), for both laws."""
+    drift = {}
+    for rate in (4000.0, 16000.0):
+        kw = dict(drive="ideal", control_rate=None, sample_rate=rate)
+        ctl = ComputedTorque(model="rigid", friction="params", lam=0)
+        ct = sf.simulate(robot, cycle120, ctl, **kw)
+        for adapt in ("payload", "base"):
+            act = sf.simulate(robot, cycle120, ACT(model="rigid", adapt=adapt), **kw)
+            est = act.parameter_estimate
+            assert est is not None and est.values.shape == (act.t.size, len(est.names))
+            rel = np.abs(est.values - est.values[0]) / np.maximum(np.abs(est.values[0]), 1.0)
+            drift[rate, adapt] = float(np.max(rel))
+            assert np.max(np.abs(act.e)) < 1e-7 and np.max(np.abs(ct.e)) < 1e-8
+            assert np.max(np.abs(act.tau - ct.tau)) < 1e-4 * np.max(np.abs(ct.tau))
+    for adapt in ("payload", "base"):
+        assert drift[16000.0, adapt] < 1e-6
+        assert drift[16000.0, adapt] < drift[4000.0, adapt] / 100.0, drift
+
+
+def test_adaptive_payload_estimate_converges_and_tracks(robot, cycle120):
+    """The plant carries 2 kg, the controller's model 1 kg: the payload estimate converges to
+    the true mass within 5 % (1 % on the ideal drive), and the periodic steady-state error on
+    the robot's drive is within 1.5x of computed torque told the truth and far below computed
+    torque with the wrong payload. (On the ideal drive computed torque told the truth tracks to
+    6.5 um, the sampling's floor; the adaptive law settles at about 25 um there, its estimate
+    absorbing part of the zero-order hold's effect: 2 % of the wrong payload's 8 mm.)"""
+    for drive, tol in (("ideal", 0.01), ("robot", 0.05)):
+        kw = dict(drive=drive, cycles=8, plant_payload=2.0)
+        act = sf.simulate(robot, cycle120, ACT(model="rigid"), **kw)
+        ct = ComputedTorque(model="rigid", friction="params", lam=0.0)
+        wrong = sf.simulate(robot, cycle120, ct, **kw)
+        told = sf.simulate(robot, cycle120, ct, controller_payload=2.0, **kw)
+        est = act.parameter_estimate
+        assert est.names == ("payload",) and est.units == ("kg",)
+        last = act.cycle(-1).law_state[:, 0]
+        assert np.all(np.abs(last - 2.0) < tol * 2.0), (drive, last.min(), last.max())
+        assert est.final["payload"] == pytest.approx(2.0, rel=tol)
+        if drive == "robot":
+            assert _steady_peak(act) < 1.5 * _steady_peak(told)
+            assert _steady_peak(act) < 0.3 * _steady_peak(wrong)
+        else:
+            assert _steady_peak(act) < 0.01 * _steady_peak(wrong)
+
+
+def test_adaptive_base_parameters_adapt(robot, cycle120):
+    """Base mode, 1 kg too little in the model: the carrier + payload base parameter moves
+    toward the truth and the steady-state error is far below computed torque's."""
+    kw = dict(drive="ideal", cycles=6, plant_payload=2.0)
+    act = sf.simulate(robot, cycle120, ACT(model="rigid", adapt="base"), **kw)
+    ct = sf.simulate(robot, cycle120, ComputedTorque(model="rigid", friction="params"), **kw)
+    est = act.parameter_estimate
+    name = next(n for n in est.names if "ee_payload_mass" in n)
+    assert est.units[est.names.index(name)] == "kg"
+    first, final = est[name][0], est.final[name]
+    truth = first + 1.0
+    assert abs(final - truth) < 0.25 * abs(first - truth)
+    assert _steady_peak(act) < 0.1 * _steady_peak(ct)
+
+
+def test_adaptive_gripper_signal_gates_the_payload_column(robot, state):
+    """While the gripper schedule's mass is 0 the payload column is off: the command is the
+    model without payload; while holding it is the model with the estimate."""
+    pose, th, thd, thdd = state
+    grip = {"period": 1.0, "points": [(0.0, 1.0), (0.5, 0.0)]}
+    # On the reference (s = 0, so K_D s, the only other difference, drops out).
+    args = (th, thd, th, thd, thdd)
+    with_grip = ACT(model="rigid", gripper=grip).build(robot)
+    none = ACT(model="rigid").build(robot, payload=0.0)
+    full = ACT(model="rigid").build(robot)
+    np.testing.assert_allclose(with_grip.torque(*args, t=0.75), none.torque(*args), rtol=1e-12)
+    np.testing.assert_allclose(with_grip.torque(*args, t=1.25), full.torque(*args), rtol=1e-12)
+    assert not np.allclose(none.torque(*args), full.torque(*args))
+
+
+def test_adaptive_is_certified_by_the_floquet_multipliers(robot, cycle120):
+    """At the paper's gains on the robot's drive, 1 kg model error: payload mode is stable
+    (the estimator state in the periodic state); base mode with leakage sigma = 2 1/s too,
+    the unexcited directions at exp(-sigma T) = 0.37."""
+    s = sf.stability(robot, cycle120, ACT(model="rigid"), plant_payload=2.0)
+    assert s.stable and s.spectral_radius < 1.0
+    assert [n for n in s.state_names if n.startswith("law.")] == ["law.payload [kg]"]
+    c = ACT(model="rigid", adapt="base", sigma=2.0)
+    b = sf.stability(robot, cycle120, c, plant_payload=2.0)
+    assert b.stable and sum(n.startswith("law.") for n in b.state_names) > 10
+    m = np.abs(b.multipliers)
+    assert np.any(np.abs(m - math.exp(-2.0 * 0.5)) < 1e-3)
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    gamma=st.floats(10.0, 1e5),
+    lo=st.floats(0.0, 0.99),
+    hi=st.floats(0.01, 0.8),
+    adapt=st.sampled_from(["payload", "base"]),
+)
+def test_adaptive_projection_keeps_the_estimate_in_bounds(robot, cycle120, gamma, lo, hi, adapt):
+    """Whatever the gain, the estimate stays in its bounds (here tighter than the truth, 2 kg
+    of payload, so the projection acts)."""
+    if adapt == "payload":
+        nominal, name, bounds = 1.0, "payload", {"payload": (lo, 1.0 + hi)}
+    else:
+        # The base parameter carrier + ee_payload: its interval is the sum of theirs.
+        nominal, name = 1.05, "ee_payload_mass"  # end effector 0.05 kg + payload 1 kg
+        bounds = {"carrier_mass": (0.09, 0.11), name: (lo, nominal + hi)}
+    c = ACT(model="rigid", adapt=adapt, gamma=gamma, bounds=bounds)
+    try:
+        res = sf.simulate(robot, cycle120, c, drive="ideal", plant_payload=2.0, cycles=2)
+    except sf.SimulationDivergedError:
+        return  # a gain this high may lose track; the bounds are checked on runs that finish
+    est = res.parameter_estimate
+    j = next(i for i, n in enumerate(est.names) if name in n)
+    v = est.values[:, j]
+    low, high = (lo, 1.0 + hi) if adapt == "payload" else (0.09 + lo, 0.11 + nominal + hi)
+    assert np.all((v >= low - 1e-12) & (v <= high + 1e-12)), (v.min(), v.max())
+    assert v.max() >= high - 1e-9 or v.max() < high  # reached the bound or stayed inside
