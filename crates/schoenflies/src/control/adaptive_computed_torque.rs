@@ -305,11 +305,7 @@ impl AdaptiveComputedTorque {
     /// model and the options (see the module docs). Errors name the value: `kp`, `kd` not > 0;
     /// `gamma`/`gammas` not > 0 (or the wrong number of them); `adapt` unknown; a bound that
     /// excludes the initial value (the parameter's name as key) or is not a number.
-    pub(super) fn new(
-        g: &Gains,
-        cm: &ControllerModel,
-        o: &LawOptions,
-    ) -> Result<AdaptiveComputedTorque> {
+    pub fn new(g: &Gains, cm: &ControllerModel, o: &LawOptions) -> Result<AdaptiveComputedTorque> {
         let (kp, kd, gamma, sigma, lam) = (g.get(0), g.get(1), g.get(2), g.get(3), g.get(4));
         for (key, v) in [("kp", kp), ("kd", kd), ("gamma", gamma)] {
             if !(v > 0.0) {
