@@ -221,15 +221,15 @@ def test_adaptive_bad_input_is_named(make, key):
 def test_adaptive_bad_input_found_by_the_core(robot):
     """A gain vector of the wrong length and bounds that exclude the nominal parameters are
     found when the law is built (the core knows how many base parameters there are)."""
-    with pytest.raises(sf.ParameterError, match="gammas") as e:
+    with pytest.raises(sf.ParameterError, match="one gain per adapted parameter") as e:
         ACT(gamma=(1.0, 2.0)).build(robot)
-    assert e.value.key == "gammas"
+    assert e.value.key == "gamma"
     with pytest.raises(sf.ParameterError, match="slider_mass") as e:
         ACT(adapt="base", bounds={"slider_mass": (0.0, 0.01)}).build(robot)
     assert e.value.key == "slider_mass"
     with pytest.raises(sf.ParameterError) as e:
         ACT(bounds={"payload": (1.5, 3.0)}).build(robot)  # the robot's payload is 1 kg
-    assert e.value.key == "payload_bounds"
+    assert e.value.key == "payload"
     with pytest.raises(sf.ParameterError) as e:
         _core.Controller(robot._model, "computed_torque", {}, options={"adapt": "base"})
     assert e.value.key == "adapt"

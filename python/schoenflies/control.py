@@ -610,17 +610,9 @@ class AdaptiveComputedTorque(Controller):
     def options(self) -> dict[str, Any]:
         o: dict[str, Any] = {"adapt": self.adapt}
         if not isinstance(self.gamma, float):
-            o["gammas"] = list(self.gamma)
+            o["gamma"] = list(self.gamma)
         if self.bounds:
-            if self.adapt == "payload":
-                o["payload_bounds"] = list(self.bounds["payload"])
-            else:
-                names = list(_core.REGRESSOR_NAMES)
-                lo = [0.0] * len(names)
-                hi = [math.inf] * len(names)
-                for k, (a, b) in self.bounds.items():
-                    lo[names.index(k)], hi[names.index(k)] = a, b
-                o["lower"], o["upper"] = lo, hi
+            o["bounds"] = {k: (float(a), float(b)) for k, (a, b) in self.bounds.items()}
         if self.gripper is not None:
             o["gripper"] = self.gripper
         return o

@@ -37,7 +37,7 @@ impl ControlStep {
         let cmodel = ControllerModel::new(model, spec.payload, rigid, spec.friction)?;
         let torque_max = spec.torque_limits.unwrap_or(model.params.limits.torque_max);
         let gains: Vec<(&str, f64)> = spec.gains().collect();
-        let law = control::build(spec.law, &gains, &cmodel)?;
+        let law = control::build_with(spec.law, &gains, &cmodel, &spec.options)?;
         Ok(ControlStep {
             inner: ControllerStep::new(law, model, torque_max)?,
             // The spec's rate, else the robot's drive (the one conversion: sim::drive).

@@ -35,15 +35,18 @@
 //! core's robot schema's (`RobotParams::with_payload`). The controller spec's `model` and
 //! `friction` are the core's `MassModelKind` and `Compensation` names (their `FromStr`).
 
-use schoenflies::control::{self, Compensation, LawSpec, LAWS, MAX_GAINS};
+use schoenflies::control::{
+    self, Compensation, LawOptions, LawSpec, OptionKind, OptionValue, LAWS, MAX_GAINS,
+};
 use schoenflies::sim::options::{self, RunOptions};
+use schoenflies::PayloadSchedule;
 use schoenflies::{Error, MassModelKind, N_LIMBS};
 
 use crate::status::CResult;
 use crate::text::{parse, Table, Value};
 
 /// A parsed controller spec (values of the gains are checked by the core's registry).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ControllerSpec {
     pub law: &'static str,
     /// The named gains for `control::build`, the first `n_gains` of them.
@@ -55,6 +58,8 @@ pub struct ControllerSpec {
     pub payload: Option<f64>,
     /// The loop's rate [Hz] (> 0); `None`: the robot's `drive.control_rate`.
     pub control_rate: Option<f64>,
+    /// The law's options beyond its gains (`control::LawSpec::options`), by their names.
+    pub options: LawOptions,
 }
 
 impl ControllerSpec {
@@ -141,8 +146,88 @@ fn known_keys(law: &LawSpec) -> Vec<&'static str> {
     if law.model_based {
         known.extend(["model", "friction"]);
     }
+    known.extend(law.options.iter().map(|o| o.name));
     known.extend(["torque_limits", "payload", "control_rate"]);
     known
+}
+
+/// A number that may be infinite (`inf`, `-inf`, or the strings `"inf"`, `"-inf"`).
+fn extended(t: &Table<'_>, key: &str, v: &Value) -> CResult<f64> {
+    match v {
+        Value::Str(s) if s == "inf" => Ok(f64::INFINITY),
+        Value::Str(s) if s == "-inf" => Ok(f64::NEG_INFINITY),
+        Value::Num(x) if x.is_infinite() => Ok(*x),
+        _ => t.number_of(key, v),
+    }
+}
+
+/// The law's options of the spec (the registry's names and kinds): a name, a list of numbers
+/// (`inf` allowed), or a schedule `{ period = T, points = [[t, kg], ...] }` [s, kg].
+fn law_options(t: &Table<'_>, law: &LawSpec) -> CResult<LawOptions> {
+    let mut out = LawOptions::default();
+    for o in law.options {
+        let Some(v) = t.get(o.name) else { continue };
+        let bad = |what: &str| t.key_error(o.name, format!("must be {what}, got {}", v.kind()));
+        let value = match (o.kind, v) {
+            (OptionKind::Text, Value::Str(s)) => OptionValue::Text(s.clone()),
+            (OptionKind::Text, _) => return Err(bad("a name")),
+            (OptionKind::Numbers, Value::Arr(a)) => {
+                let mut x = Vec::with_capacity(a.len());
+                for (j, e) in a.iter().enumerate() {
+                    x.push(extended(t, &format!("{}[{j}]", o.name), e)?);
+                }
+                OptionValue::Numbers(x)
+            }
+            (OptionKind::Numbers, _) => {
+                return Err(bad(&format!("a list of numbers [{}]", o.unit)))
+            }
+            (OptionKind::Schedule, Value::Table(entries)) => {
+                let sub = Table::new(WHAT, format!("{}.", o.name), entries);
+                sub.only(&["period", "points"])?;
+                let period = sub.number("period", "s")?;
+                let Some(Value::Arr(rows)) = sub.get("points") else {
+                    return Err(sub.key_error("points", "must be a list of [t, kg] pairs".into()));
+                };
+                let mut pts = Vec::with_capacity(rows.len());
+                for (j, r) in rows.iter().enumerate() {
+                    match r {
+                        Value::Arr(p) if p.len() == 2 => pts.push((
+                            sub.number_of(&format!("points[{j}][0]"), &p[0])?,
+                            sub.number_of(&format!("points[{j}][1]"), &p[1])?,
+                        )),
+                        _ => {
+                            return Err(sub.key_error(
+                                &format!("points[{j}]"),
+                                "must be a pair [t [s], mass [kg]]".into(),
+                            ))
+                        }
+                    }
+                }
+                OptionValue::Schedule(PayloadSchedule::new(period, &pts)?)
+            }
+            (OptionKind::Schedule, _) => {
+                return Err(bad("a schedule { period = T, points = [[t, kg], ...] }"))
+            }
+            (OptionKind::Bounds, Value::Table(entries)) => {
+                let sub = Table::new(WHAT, format!("{}.", o.name), entries);
+                let mut b = Vec::with_capacity(entries.len());
+                for (name, pair) in entries {
+                    match pair {
+                        Value::Arr(p) if p.len() == 2 => b.push((
+                            name.clone(),
+                            extended(&sub, &format!("{name}[0]"), &p[0])?,
+                            extended(&sub, &format!("{name}[1]"), &p[1])?,
+                        )),
+                        _ => return Err(sub.key_error(name, "must be a pair [low, high]".into())),
+                    }
+                }
+                OptionValue::Bounds(b)
+            }
+            (OptionKind::Bounds, _) => return Err(bad("a table { name = [low, high], ... }")),
+        };
+        out.0.push((o.name.to_string(), value));
+    }
+    Ok(out)
 }
 
 /// Parse a controller spec.
@@ -164,7 +249,15 @@ pub fn controller_spec(text: &str) -> CResult<ControllerSpec> {
     t.only(&known_keys(info))?;
     let mut gains = [("", 0.0); MAX_GAINS];
     for (slot, g) in gains.iter_mut().zip(info.gains) {
-        let v = match (t.get(g.name), g.default) {
+        // A list where a gain is expected: the law's option of that name (e.g. one
+        // adaptation gain per parameter), the gain at its default.
+        let given = t.get(g.name).filter(|v| {
+            !(matches!(v, Value::Arr(_))
+                && info
+                    .option(g.name)
+                    .is_some_and(|o| o.kind == OptionKind::Numbers))
+        });
+        let v = match (given, g.default) {
             (Some(v), _) if control::MAY_BE_INFINITE.contains(&g.name) => {
                 limit(&t, g.name, v, g.unit)?
             }
@@ -234,6 +327,7 @@ pub fn controller_spec(text: &str) -> CResult<ControllerSpec> {
         torque_limits,
         payload: payload(&t)?,
         control_rate,
+        options: law_options(&t, info)?,
     })
 }
 

@@ -8,7 +8,7 @@ use schoenflies::control::{OptionKind, LAWS};
 /// Every registered law, in the registry's order: a dict of `name`, `short` (the CLI's
 /// name), `title`, `summary`, `model_based`, `friction` (the default compensation),
 /// `gains`, a list of `(name, unit, default or None if required)`, and `options`, a list of
-/// `(name, kind, unit, doc)` (`kind`: `text`, `numbers` or `schedule`).
+/// `(name, kind, unit, doc)` (`kind`: `text`, `numbers`, `schedule` or `bounds`).
 #[pyfunction]
 pub fn laws(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
     let out = PyList::empty(py);
@@ -34,6 +34,7 @@ pub fn laws(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
                     OptionKind::Text => "text",
                     OptionKind::Numbers => "numbers",
                     OptionKind::Schedule => "schedule",
+                    OptionKind::Bounds => "bounds",
                 };
                 (o.name, kind, o.unit, o.doc)
             })

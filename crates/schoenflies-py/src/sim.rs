@@ -129,7 +129,8 @@ impl Controller {
 }
 
 /// A law's options from a dict: a `str` is a name, a dict `{"period": T [s], "points":
-/// [(t [s], kg), ...]}` a payload schedule, anything else a list of numbers.
+/// [(t [s], kg), ...]}` a payload schedule, another dict `{name: (low, high)}` bounds,
+/// anything else a list of numbers.
 fn law_options(options: Option<Bound<'_, PyDict>>) -> PyResult<LawOptions> {
     let mut out = LawOptions::default();
     let Some(d) = options else {
@@ -140,30 +141,27 @@ fn law_options(options: Option<Bound<'_, PyDict>>) -> PyResult<LawOptions> {
         let value = if let Ok(t) = v.extract::<String>() {
             OptionValue::Text(t)
         } else if let Ok(sd) = v.cast::<PyDict>() {
-            let bad = || {
-                parameter_error(
-                    &key,
-                    format!(
-                        "option {key}: a schedule is {{\"period\": T [s], \"points\": [(t [s],                          kg), ...]}}"
-                    ),
-                )
-            };
-            let period: f64 = sd
-                .get_item("period")?
-                .ok_or_else(bad)?
-                .extract()
-                .map_err(|_| bad())?;
-            let points: Vec<(f64, f64)> = sd
-                .get_item("points")?
-                .ok_or_else(bad)?
-                .extract()
-                .map_err(|_| bad())?;
-            OptionValue::Schedule(PayloadSchedule::new(period, &points).map_err(to_pyerr)?)
+            if sd.contains("period")? {
+                schedule(&key, sd)?
+            } else {
+                let mut b = Vec::with_capacity(sd.len());
+                for (name, pair) in sd.iter() {
+                    let name: String = name.extract()?;
+                    let (lo, hi): (f64, f64) = pair.extract().map_err(|_| {
+                        parameter_error(
+                            &key,
+                            format!("option {key}[{name:?}] = {pair}: expected (low, high)"),
+                        )
+                    })?;
+                    b.push((name, lo, hi));
+                }
+                OptionValue::Bounds(b)
+            }
         } else {
             let x: Vec<f64> = v.extract().map_err(|_| {
                 parameter_error(
                     &key,
-                    format!("option {key} = {v}: expected a name, numbers or a schedule"),
+                    format!("option {key} = {v}: expected a name, numbers, a schedule or bounds"),
                 )
             })?;
             OptionValue::Numbers(x)
@@ -171,6 +169,31 @@ fn law_options(options: Option<Bound<'_, PyDict>>) -> PyResult<LawOptions> {
         out.0.push((key, value));
     }
     Ok(out)
+}
+
+/// A payload schedule option `{"period": T [s], "points": [(t [s], kg), ...]}`.
+fn schedule(key: &str, sd: &Bound<'_, PyDict>) -> PyResult<OptionValue> {
+    let bad = || {
+        parameter_error(
+            key,
+            format!(
+                "option {key}: a schedule is {{\"period\": T [s], \"points\": [(t [s], kg), ...]}}"
+            ),
+        )
+    };
+    let period: f64 = sd
+        .get_item("period")?
+        .ok_or_else(bad)?
+        .extract()
+        .map_err(|_| bad())?;
+    let points: Vec<(f64, f64)> = sd
+        .get_item("points")?
+        .ok_or_else(bad)?
+        .extract()
+        .map_err(|_| bad())?;
+    Ok(OptionValue::Schedule(
+        PayloadSchedule::new(period, &points).map_err(to_pyerr)?,
+    ))
 }
 
 #[pymethods]

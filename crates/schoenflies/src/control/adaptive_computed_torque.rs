@@ -38,16 +38,16 @@
 //!
 //! `Gamma = diag(gamma_j / rms_j^2)` with `rms_j` [N m per unit] the RMS of parameter `j`'s
 //! column at the random states: `gamma` [N m/rad] is the gain on the normalised parameter
-//! `rms_j pi_j` [N m], so one scalar suits parameters of every unit (option `gammas`: one per
-//! adapted parameter). Leakage `sigma` [1/s] (sigma-modification toward the initial estimate)
+//! `rms_j pi_j` [N m], so one scalar suits parameters of every unit (or the option `gamma`: one
+//! per adapted parameter). Leakage `sigma` [1/s] (sigma-modification toward the initial estimate)
 //! makes a direction the cycle does not excite decay instead of drifting (a Floquet multiplier
 //! `exp(-sigma T_cycle)` instead of 1, `sf.stability`); it biases the estimate by about
 //! `sigma / (sigma + adaptation rate)` of the initial error.
 //!
 //! Bounds: physical parameters `>= 0` (masses, first moments, inertias, friction: the bounds
-//! `identify` uses), options `lower`/`upper` (24 values, order of
-//! [`PARAMETER_NAMES`]) or `payload_bounds` (low, high) [kg]; a base parameter's interval is the
-//! range of `pi_b + K pi_d` over the box. Bounds that exclude the initial parameters are an
+//! `identify` uses) or the option `bounds` (`(name, low, high)`: a physical parameter of
+//! [`PARAMETER_NAMES`] for `base`, `"payload"` [kg] for `payload`); a base parameter's interval
+//! is the range of `pi_b + K pi_d` over the box. Bounds that exclude the initial parameters are an
 //! error naming the parameter. `pi_0` is the controller's model (mass model and friction
 //! compensation, its payload). Nothing allocates after construction.
 
@@ -111,28 +111,17 @@ pub(super) const SPEC: LawSpec = LawSpec {
             doc: "what adapts: \"payload\" (default) or \"base\" (the base parameters)",
         },
         OptionSpec {
-            name: "gammas",
+            name: "gamma",
             kind: OptionKind::Numbers,
             unit: "N m/rad",
-            doc: "adaptation gain per adapted parameter (replaces gamma), each > 0",
+            doc: "one adaptation gain per adapted parameter (instead of the scalar gain), each > 0",
         },
         OptionSpec {
-            name: "lower",
-            kind: OptionKind::Numbers,
+            name: "bounds",
+            kind: OptionKind::Bounds,
             unit: "SI",
-            doc: "lower bounds of the 24 physical parameters (default 0)",
-        },
-        OptionSpec {
-            name: "upper",
-            kind: OptionKind::Numbers,
-            unit: "SI",
-            doc: "upper bounds of the 24 physical parameters (default inf)",
-        },
-        OptionSpec {
-            name: "payload_bounds",
-            kind: OptionKind::Numbers,
-            unit: "kg",
-            doc: "(low, high) of the payload estimate (default (0, inf))",
+            doc: "(low, high) by name: physical parameters (default (0, inf)) or, adapting the \
+                  payload, \"payload\" [kg]",
         },
         OptionSpec {
             name: "gripper",
@@ -169,30 +158,35 @@ pub struct AdaptiveComputedTorque {
     names: Vec<String>,
 }
 
-/// A number option of `want` values (`None` if not given).
-fn numbers<'a>(o: &'a LawOptions, key: &'static str, want: usize) -> Result<Option<&'a [f64]>> {
-    match o.get(key) {
-        Some(OptionValue::Numbers(v)) => {
-            if v.len() != want {
-                return Err(Error::Parameter {
-                    key,
-                    limb: None,
-                    value: v.len() as f64,
-                    reason: "wrong number of values (value = how many were given)",
-                });
-            }
-            if let Some(x) = v.iter().find(|x| x.is_nan()) {
-                return Err(Error::Parameter {
-                    key,
-                    limb: None,
-                    value: *x,
-                    reason: "a bound is not a number",
-                });
-            }
-            Ok(Some(v))
+/// The bounds option: `(index, low, high)` per entry, the index into `names`; an unknown
+/// name, a NaN bound or `low > high` is an `Error::Parameter` with key `bounds` (`value` = the
+/// entry's index, or the bad bound).
+fn bounds_of(o: &LawOptions, names: &[&str]) -> Result<Vec<(usize, f64, f64)>> {
+    let Some(OptionValue::Bounds(b)) = o.get("bounds") else {
+        return Ok(Vec::new());
+    };
+    let mut out = Vec::with_capacity(b.len());
+    for (index, (name, lo, hi)) in b.iter().enumerate() {
+        let Some(k) = names.iter().position(|n| n == name) else {
+            return Err(Error::Parameter {
+                key: "bounds",
+                limb: None,
+                value: index as f64,
+                reason: "not a parameter this law adapts (value = the entry's index): the \
+                         physical parameters, or \"payload\" with adapt = \"payload\"",
+            });
+        };
+        if lo.is_nan() || hi.is_nan() || lo > hi {
+            return Err(Error::Parameter {
+                key: "bounds",
+                limb: None,
+                value: if lo.is_nan() { *lo } else { *hi },
+                reason: "a bound is not a number or low > high (value = the bad bound)",
+            });
         }
-        _ => Ok(None),
+        out.push((k, *lo, *hi));
     }
+    Ok(out)
 }
 
 /// The physical parameters of a controller's mass model and friction (the rigid model's
@@ -303,8 +297,9 @@ fn random_regressor(reg: &Regressor) -> Result<DMatrix<f64>> {
 impl AdaptiveComputedTorque {
     /// The law from the registry's gains (`kp`, `kd`, `gamma`, `sigma`, `lam`), the controller's
     /// model and the options (see the module docs). Errors name the value: `kp`, `kd` not > 0;
-    /// `gamma`/`gammas` not > 0 (or the wrong number of them); `adapt` unknown; a bound that
-    /// excludes the initial value (the parameter's name as key) or is not a number.
+    /// `gamma` not > 0 (or the wrong number of them); `adapt` unknown; `bounds` naming no
+    /// adapted parameter, NaN or reversed; bounds that exclude the initial value (the
+    /// parameter's name as key: a physical name, or `payload`).
     pub fn new(g: &Gains, cm: &ControllerModel, o: &LawOptions) -> Result<AdaptiveComputedTorque> {
         let (kp, kd, gamma, sigma, lam) = (g.get(0), g.get(1), g.get(2), g.get(3), g.get(4));
         for (key, v) in [("kp", kp), ("kd", kd), ("gamma", gamma)] {
@@ -332,11 +327,18 @@ impl AdaptiveComputedTorque {
 
         let mut lower = [0.0; N_PARAMS];
         let mut upper = [f64::INFINITY; N_PARAMS];
-        if let Some(v) = numbers(o, "lower", N_PARAMS)? {
-            lower.copy_from_slice(v);
-        }
-        if let Some(v) = numbers(o, "upper", N_PARAMS)? {
-            upper.copy_from_slice(v);
+        let mut payload_bounds = (0.0, f64::INFINITY);
+        match adapt {
+            Adapt::Payload => {
+                for (_, l, h) in bounds_of(o, &["payload"])? {
+                    payload_bounds = (l, h);
+                }
+            }
+            Adapt::Base => {
+                for (k, l, h) in bounds_of(o, &PARAMETER_NAMES)? {
+                    (lower[k], upper[k]) = (l, h);
+                }
+            }
         }
         let mut columns = [0usize; N_PARAMS];
         let mut initial = [0.0; N_PARAMS];
@@ -351,13 +353,10 @@ impl AdaptiveComputedTorque {
                 columns[0] = EE_MASS;
                 initial[0] = payload0;
                 scale[0] = rms[EE_MASS];
-                let (l, h) = match numbers(o, "payload_bounds", 2)? {
-                    Some(v) => (v[0], v[1]),
-                    None => (0.0, f64::INFINITY),
-                };
+                let (l, h) = payload_bounds;
                 if !(l <= payload0 && payload0 <= h) {
                     return Err(Error::Parameter {
-                        key: "payload_bounds",
+                        key: "payload",
                         limb: None,
                         value: payload0,
                         reason: "the bounds exclude the controller's payload [kg] (the initial \
@@ -449,11 +448,11 @@ impl AdaptiveComputedTorque {
             }
         }
         let mut gain = [0.0; N_PARAMS];
-        match o.get("gammas") {
+        match o.get("gamma") {
             Some(OptionValue::Numbers(v)) => {
                 if v.len() != n {
                     return Err(Error::Parameter {
-                        key: "gammas",
+                        key: "gamma",
                         limb: None,
                         value: v.len() as f64,
                         reason: "needs one gain per adapted parameter (1 for adapt = \"payload\", \
@@ -463,7 +462,7 @@ impl AdaptiveComputedTorque {
                 for (j, &x) in v.iter().enumerate() {
                     if !(x > 0.0 && x.is_finite()) {
                         return Err(Error::Parameter {
-                            key: "gammas",
+                            key: "gamma",
                             limb: None,
                             value: x,
                             reason: "every adaptation gain must be finite and > 0 (Gamma \
@@ -825,13 +824,16 @@ mod tests {
             }
         };
         let num = |v: &[f64]| OptionValue::Numbers(v.to_vec());
+        let bounds = |b: &[(&str, f64, f64)]| {
+            OptionValue::Bounds(b.iter().map(|(n, l, h)| (n.to_string(), *l, *h)).collect())
+        };
         assert_eq!(key(&[("gamma", 0.0)], vec![]), "gamma");
         assert_eq!(key(&[("gamma", -1.0)], vec![]), "gamma");
         assert_eq!(key(&[("gamma", f64::NAN)], vec![]), "gamma");
         assert_eq!(key(&[("kd", 0.0)], vec![]), "kd");
-        assert_eq!(key(&[], vec![("gammas", num(&[1.0, 2.0]))]), "gammas");
-        assert_eq!(key(&[], vec![("gammas", num(&[0.0]))]), "gammas");
-        assert_eq!(key(&[], vec![("gammas", num(&[f64::NAN]))]), "gammas");
+        assert_eq!(key(&[], vec![("gamma", num(&[1.0, 2.0]))]), "gamma");
+        assert_eq!(key(&[], vec![("gamma", num(&[0.0]))]), "gamma");
+        assert_eq!(key(&[], vec![("gamma", num(&[f64::NAN]))]), "gamma");
         assert_eq!(
             key(&[], vec![("adapt", OptionValue::Text("all".into()))]),
             "adapt"
@@ -839,24 +841,29 @@ mod tests {
         assert_eq!(key(&[], vec![("adapt", num(&[1.0]))]), "options");
         assert_eq!(key(&[], vec![("nope", num(&[1.0]))]), "options");
         assert_eq!(
-            key(&[], vec![("payload_bounds", num(&[2.0, 3.0]))]),
-            "payload_bounds"
+            key(&[], vec![("bounds", bounds(&[("payload", 2.0, 3.0)]))]),
+            "payload"
         );
         assert_eq!(
-            key(&[], vec![("payload_bounds", num(&[0.0]))]),
-            "payload_bounds"
+            key(&[], vec![("bounds", bounds(&[("payload", 2.0, 0.0)]))]),
+            "bounds"
+        );
+        assert_eq!(
+            key(&[], vec![("bounds", bounds(&[("slider_mass", 0.0, 1.0)]))]),
+            "bounds"
         );
         let base = || ("adapt", OptionValue::Text("base".into()));
-        let mut upper = [f64::INFINITY; N_PARAMS];
-        upper[12] = 0.01; // below the slider's mass
+        let b = bounds(&[("slider_mass", 0.0, 0.01)]); // below the slider's mass
+        assert_eq!(key(&[], vec![base(), ("bounds", b)]), "slider_mass");
+        let b = bounds(&[("distal_mass_1", f64::NAN, 1.0)]);
+        assert_eq!(key(&[], vec![base(), ("bounds", b)]), "bounds");
         assert_eq!(
-            key(&[], vec![base(), ("upper", num(&upper))]),
-            "slider_mass"
+            key(
+                &[],
+                vec![base(), ("bounds", bounds(&[("payload", 0.0, 3.0)]))]
+            ),
+            "bounds"
         );
-        let mut lower = [0.0; N_PARAMS];
-        lower[8] = f64::NAN;
-        assert_eq!(key(&[], vec![base(), ("lower", num(&lower))]), "lower");
-        assert_eq!(key(&[], vec![base(), ("lower", num(&lower[..3]))]), "lower");
         // Other laws have no options.
         let o = LawOptions(vec![("adapt".into(), OptionValue::Text("base".into()))]);
         assert!(matches!(

@@ -397,6 +397,8 @@ pub enum OptionKind {
     Numbers,
     /// A periodic payload schedule ([`PayloadSchedule`]).
     Schedule,
+    /// Bounds by parameter name: `(name, low, high)`.
+    Bounds,
 }
 
 /// One option of a law beyond its scalar gains: name, kind, unit and what it is.
@@ -421,6 +423,8 @@ pub enum OptionValue {
     Numbers(Vec<f64>),
     /// A payload schedule.
     Schedule(PayloadSchedule),
+    /// Bounds by parameter name: `(name, low, high)`.
+    Bounds(Vec<(String, f64, f64)>),
 }
 
 /// The options of one law by name (built once; the law keeps what it needs, fixed-size).
@@ -554,7 +558,9 @@ pub fn resolve_gains(
     Ok(Gains(out))
 }
 
-/// Build the law `name` with named `gains` and the controller's `model`.
+/// Build the law `name` with named `gains` and the controller's `model`. A gain may also be
+/// an option of the same name (a vector form, e.g. one adaptation gain per parameter): given
+/// as the option, the gain keeps its default and the law uses the option.
 ///
 /// Errors (`Error::Parameter`): key `law` for an unknown name; key `controller_robot` for a
 /// mass model that is not its kinematic model's ([`MassModel::check_for`]); the gain keys of
@@ -613,10 +619,11 @@ pub fn build_with(
             OptionValue::Text(_) => OptionKind::Text,
             OptionValue::Numbers(_) => OptionKind::Numbers,
             OptionValue::Schedule(_) => OptionKind::Schedule,
+            OptionValue::Bounds(_) => OptionKind::Bounds,
         };
         if kind != o.kind {
             return Err(bad(
-                "option of the wrong kind: a name, numbers or a schedule (value = its index)",
+                "option of the wrong kind: a name, numbers, a schedule or bounds (value = its index)",
             ));
         }
     }
