@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 import schoenflies as sf
-from schoenflies.control import torque_gains
+from schoenflies.control import _toml_value, torque_gains
 
 ROOT = Path(__file__).resolve().parents[1]
 RATE = 4000.0
@@ -178,16 +178,29 @@ def _write_reference(path: Path, cycle: Any) -> np.ndarray:
     return pose
 
 
-def _spec_json(ctrl: sf.Controller) -> str:
+def _json_value(v: Any) -> Any:
     # JSON has no infinity: the spec takes "inf" for an unbounded limit.
-    fields = {k: "inf" if v == math.inf else v for k, v in dataclasses.asdict(ctrl).items()}
+    if isinstance(v, dict):
+        return {k: _json_value(x) for k, x in v.items()}
+    if isinstance(v, tuple | list):
+        return [_json_value(x) for x in v]
+    return "inf" if v == math.inf else v
+
+
+def _spec_json(ctrl: sf.Controller) -> str:
+    fields = {k: _json_value(v) for k, v in dataclasses.asdict(ctrl).items() if v is not None}
     return json.dumps({"law": ctrl.law, **fields}, allow_nan=False)
 
 
 def _spec_toml(ctrl: sf.Controller) -> str:
     lines = [f'law = "{ctrl.law}"']
     for k, v in dataclasses.asdict(ctrl).items():
-        lines.append(f'{k} = "{v}"' if isinstance(v, str) else f"{k} = {float(v)!r}")
+        if v is None:
+            continue
+        if isinstance(v, dict | tuple | list):
+            lines.append(f"{k} = {_toml_value(v)}")
+        else:
+            lines.append(f'{k} = "{v}"' if isinstance(v, str) else f"{k} = {float(v)!r}")
     return "\n".join(lines) + "\n"
 
 
@@ -208,6 +221,20 @@ def _cases(robot: sf.Robot) -> list[tuple[str, sf.Controller, str]]:
         ("pd", sf.PD(kp=kp, kd=kd), "toml"),
         ("pd_gravity", sf.PDGravity(kp=kp, kd=kd, model="rigid", friction="params"), "toml"),
         ("pd_feedforward", sf.PDFeedforward(kp=kp, kd=kd, lam=0.3, friction="paper"), "json"),
+        (
+            "adaptive_computed_torque",
+            sf.AdaptiveComputedTorque(
+                model="rigid",
+                bounds={"payload": (0.0, 5.0)},
+                gripper={"period": 0.5, "points": [(0.0, 1.0), (0.25, 0.0)]},
+            ),
+            "toml",
+        ),
+        (
+            "adaptive_computed_torque base",
+            sf.AdaptiveComputedTorque(adapt="base", sigma=2.0, bounds={"slider_mass": (0.0, 1.0)}),
+            "json",
+        ),
     ]
 
 
@@ -218,7 +245,15 @@ def _setup(tmp: Path, robot: sf.Robot, ctrl: sf.Controller, fmt: str) -> list[st
     return [str(tmp / "robot.toml"), str(tmp / "spec.txt"), str(tmp / "ref.txt")]
 
 
-LAWS = ["computed_torque", "pid_computed_torque", "pd", "pd_gravity", "pd_feedforward"]
+LAWS = [
+    "computed_torque",
+    "pid_computed_torque",
+    "pd",
+    "pd_gravity",
+    "pd_feedforward",
+    "adaptive_computed_torque",
+    "adaptive_computed_torque base",
+]
 
 
 @pytest.mark.parametrize("robot_name", ["prototype", "i4l"])
@@ -247,6 +282,10 @@ def test_c_closed_loop_equals_simulate(
     err = float(np.max(np.abs(tau - res.tau)))
     print(f"{name}: max |tau_C - tau_simulate| = {err:.3e} N m")
     tol = max(TOL_NM, TOL_REL * float(np.max(np.abs(res.tau))))
+    if law.startswith("adaptive"):
+        # Its estimate integrates the rounding of the measured pose (forward geometry in C,
+        # the plant's own pose in simulate) over the 2000 samples.
+        tol *= 10.0
     assert err <= tol, f"{name}: max |tau_C - tau_simulate| = {err:.3e} N m"
     assert float(np.max(np.abs(res.tau))) > 0.1, "the cycle loads the joints"
 
@@ -310,8 +349,13 @@ def test_every_python_controller_spec_is_accepted(c_loop: Path, tmp_path: Path) 
     robot = sf.Robot.prototype()
     cycle = sf.pick_and_place_cycle(cpm=120, robot=robot)
     _write_reference(tmp_path / "ref.txt", cycle)
-    cases = [c[1] for c in _cases(robot)] + [sf.PIDComputedTorque(), sf.ComputedTorque()]
-    assert {c.law for c in cases} == set(LAWS)
+    cases = [c[1] for c in _cases(robot)] + [
+        sf.PIDComputedTorque(),
+        sf.ComputedTorque(),
+        sf.AdaptiveComputedTorque(),
+        sf.AdaptiveComputedTorque(gamma=(300.0,)),
+    ]
+    assert {c.law for c in cases} == {law.split()[0] for law in LAWS}
     for ctrl in cases:
         for fmt in ("json", "toml"):
             args = _setup(tmp_path, robot, ctrl, fmt)

@@ -167,6 +167,9 @@ fn law_options(t: &Table<'_>, law: &LawSpec) -> CResult<LawOptions> {
     let mut out = LawOptions::default();
     for o in law.options {
         let Some(v) = t.get(o.name) else { continue };
+        if law.gain(o.name).is_some() && !matches!(v, Value::Arr(_)) {
+            continue; // the gain of that name (a number), not its vector form
+        }
         let bad = |what: &str| t.key_error(o.name, format!("must be {what}, got {}", v.kind()));
         let value = match (o.kind, v) {
             (OptionKind::Text, Value::Str(s)) => OptionValue::Text(s.clone()),

@@ -7,11 +7,11 @@ mod common;
 use std::ptr;
 
 use common::*;
-use schoenflies::control::{self, ControlLaw, ControllerModel};
+use schoenflies::control::{self, ControlLaw, ControllerModel, LawOptions, OptionValue};
 use schoenflies::sim::{
     simulate, ActuatorConfig, CartesianReference, SimConfig, SimLog, TaskSpacePlant,
 };
-use schoenflies::{Friction, MassModel, Model, RobotParams};
+use schoenflies::{Friction, MassModel, Model, PayloadSchedule, RobotParams};
 use schoenflies_c::*;
 
 const PERIOD: f64 = 1.0 / 4000.0;
@@ -64,6 +64,43 @@ fn core_law(model: &Model, law: &str) -> Box<dyn ControlLaw + Send> {
             &[("kp", 60.0), ("kd", 3.0), ("lam", 0.2)],
             &cm(lumped, Friction::paper(0.0)),
         ),
+        "adaptive_computed_torque" => {
+            let schedule = PayloadSchedule::new(0.5, &[(0.0, 1.0), (0.25, 0.0)]).unwrap();
+            let options = LawOptions(vec![
+                (
+                    "bounds".into(),
+                    OptionValue::Bounds(vec![("payload".into(), 0.0, 5.0)]),
+                ),
+                ("gripper".into(), OptionValue::Schedule(schedule)),
+            ]);
+            control::build_with(
+                law,
+                &[],
+                &cm(
+                    MassModel::rigid(model, Default::default()),
+                    Friction::from_params(&p.friction, 0.0),
+                ),
+                &options,
+            )
+        }
+        "adaptive_computed_torque base" => {
+            let options = LawOptions(vec![
+                ("adapt".into(), OptionValue::Text("base".into())),
+                (
+                    "bounds".into(),
+                    OptionValue::Bounds(vec![("slider_mass".into(), 0.0, f64::INFINITY)]),
+                ),
+            ]);
+            control::build_with(
+                "adaptive_computed_torque",
+                &[("sigma", 2.0)],
+                &cm(
+                    MassModel::rigid(model, Default::default()),
+                    Friction::from_params(&p.friction, 0.0),
+                ),
+                &options,
+            )
+        }
         _ => unreachable!(),
     }
     .unwrap()

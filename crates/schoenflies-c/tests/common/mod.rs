@@ -6,12 +6,14 @@ use std::ptr;
 
 use schoenflies_c::*;
 
-pub const LAWS: [&str; 5] = [
+pub const LAWS: [&str; 7] = [
     "computed_torque",
     "pid_computed_torque",
     "pd",
     "pd_gravity",
     "pd_feedforward",
+    "adaptive_computed_torque",
+    "adaptive_computed_torque base",
 ];
 
 /// A spec of each law with gains that track the test reference.
@@ -27,6 +29,14 @@ pub fn spec_of(law: &str) -> &'static str {
         }
         "pd_feedforward" => {
             "law = \"pd_feedforward\"\nkp = 60.0\nkd = 3.0\nlam = 0.2\nfriction = \"paper\""
+        }
+        "adaptive_computed_torque" => {
+            "law = \"adaptive_computed_torque\"\nmodel = \"rigid\"\ncontrol_rate = 4000.0\nbounds = { payload = [0.0, 5.0] }\ngripper = { period = 0.5, points = [[0.0, 1.0], [0.25, 0.0]] }"
+        }
+        // The base parameters, one gain each (the number is the core's: 20 for the
+        // prototype's rigid model with friction, checked by the build).
+        "adaptive_computed_torque base" => {
+            "law = \"adaptive_computed_torque\"\nadapt = \"base\"\nsigma = 2.0\nmodel = \"rigid\"\nbounds = { slider_mass = [0.0, inf] }"
         }
         other => panic!("no spec for {other}"),
     }
