@@ -300,7 +300,7 @@ def test_adaptive_base_parameters_adapt(robot, cycle120):
 def test_adaptive_gripper_signal_gates_the_payload_column(robot, state):
     """While the gripper schedule's mass is 0 the payload column is off: the command is the
     model without payload; while holding it is the model with the estimate."""
-    pose, th, thd, thdd = state
+    _pose, th, thd, thdd = state
     grip = {"period": 1.0, "points": [(0.0, 1.0), (0.5, 0.0)]}
     # On the reference (s = 0, so K_D s, the only other difference, drops out).
     args = (th, thd, th, thd, thdd)
@@ -353,3 +353,21 @@ def test_adaptive_projection_keeps_the_estimate_in_bounds(robot, cycle120, gamma
     low, high = (lo, 1.0 + hi) if adapt == "payload" else (0.09 + lo, 0.11 + nominal + hi)
     assert np.all((v >= low - 1e-12) & (v <= high + 1e-12)), (v.min(), v.max())
     assert v.max() >= high - 1e-9 or v.max() < high  # reached the bound or stayed inside
+
+
+def test_adaptive_controller_file_round_trips(tmp_path):
+    """Controller files carry the options (a gain vector, bounds, the gripper schedule) in the
+    C ABI's vocabulary and read back equal."""
+    c = ACT(
+        gamma=(150.0,),
+        sigma=0.1,
+        bounds={"payload": (0.0, 4.0)},
+        gripper={"period": 0.5, "points": [(0.0, 1.0), (0.25, 0.0)]},
+    )
+    text = c.to_toml(tmp_path / "c.toml")
+    assert 'adapt = "payload"' in text and "gamma = [150.0]" in text
+    back = sf.Controller.from_toml(tmp_path / "c.toml")
+    assert back == c
+    b = ACT(adapt="base", bounds={"slider_mass": (0.0, math.inf)})
+    b.to_toml(tmp_path / "b.toml")
+    assert sf.Controller.from_toml(tmp_path / "b.toml") == b

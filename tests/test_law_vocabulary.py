@@ -100,7 +100,15 @@ def test_each_cli_name_builds_its_law_with_the_defaults() -> None:
         if law["model_based"]:
             assert c.model == "rigid"
             assert c.lam == (0.5 if law["friction"] != "none" else 0.0)
+            # Without --lam: the law's own default.
+            d = cli._controller(law["short"], None, None, None, "rigid", robot)
+            assert d.lam == (defaults["lam"] if law["friction"] != "none" else 0.0)
     assert cli._controller("ct", None, None, 0.5, "lumped", robot) == sf.ComputedTorque()
+    assert cli._controller("ct", None, None, None, "lumped", robot) == sf.ComputedTorque()
+    act = cli._controller("act", None, None, None, "rigid", robot, adapt="base")
+    assert act == sf.AdaptiveComputedTorque(model="rigid", adapt="base")
+    with pytest.raises(sf.ParameterError, match="--adapt applies to --controller act"):
+        cli._controller("ct", None, None, None, "lumped", robot, adapt="base")
     with pytest.raises(sf.ParameterError, match="--ki applies to --controller pidct"):
         cli._controller("pd", 1.0, 1.0, 0.5, "lumped", robot, ki=1.0)
 

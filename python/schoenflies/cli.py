@@ -177,6 +177,7 @@ _SIMULATE_FLAGS = {
     "torque_noise": ("--torque-noise", "N m"),
     "seed": ("--seed", ""),
     "plant": ("--plant", ""),
+    "plant_payload": ("--plant-payload", "kg"),
     "drive": ("--drive", ""),
 }
 
@@ -480,10 +481,11 @@ def _controller(
     kind: str,
     kp: float | None,
     kd: float | None,
-    lam: float,
+    lam: float | None,
     model: str,
     robot: Robot,
     ki: float = 0.0,
+    adapt: str | None = None,
 ) -> object:
     from .control import law_classes, torque_gains
 
@@ -508,9 +510,20 @@ def _controller(
     if "ki" in gains:
         kwargs["ki"] = ki
     if law["friction"] != "none":
-        kwargs["lam"] = lam
+        kwargs["lam"] = gains["lam"] if lam is None else lam
     if law["model_based"]:
         kwargs["model"] = model
+    if adapt is not None:
+        if "adapt" not in {o[0] for o in law["options"]}:
+            from .errors import ParameterError
+
+            with_adapt = ", ".join(
+                k for k, v in _CLI_LAWS.items() if "adapt" in {o[0] for o in v["options"]}
+            )
+            raise ParameterError(
+                f"--adapt applies to --controller {with_adapt}, not {kind!r}", key="adapt"
+            )
+        kwargs["adapt"] = adapt
     return law_classes()[law["name"]](**kwargs)
 
 
@@ -650,11 +663,23 @@ def simulate(
         ),
     ] = None,
     ki: Annotated[float, typer.Option(help=f"integral gain [1/s^3] ({_WITH_KI} only)")] = 0.0,
-    lam: Annotated[float, typer.Option(help=f"lambda of Eq. 23 [N m] ({_WITH_LAM})")] = _PAPER[
-        "lam"
-    ],
+    lam: Annotated[
+        float | None,
+        typer.Option(
+            help=f"lambda of Eq. 23 [N m] ({_WITH_LAM}; default the law's: "
+            f"{_PAPER['lam']:g} for ct, pidct, 0 for act)"
+        ),
+    ] = None,
     model: Annotated[str, typer.Option(help="controller model: lumped or rigid")] = "lumped",
+    adapt: Annotated[
+        str | None,
+        typer.Option(help="what act adapts: payload (default) or base (the base parameters)"),
+    ] = None,
     plant: Annotated[str, typer.Option(help="plant: rigid, lumped or mujoco")] = "rigid",
+    plant_payload: Annotated[
+        float | None,
+        typer.Option(help="the plant's payload [kg] (default the robot's): a model mismatch"),
+    ] = None,
     drive: Annotated[
         str,
         typer.Option(
@@ -714,7 +739,7 @@ def simulate(
         raise typer.BadParameter(
             f"{plant!r}: expected rigid, lumped or mujoco", param_hint="--plant"
         )
-    ctrl = _controller(controller, kp, kd, lam, model, r, ki=ki)
+    ctrl = _controller(controller, kp, kd, lam, model, r, ki=ki, adapt=adapt)
     if out is not None:
         _files.OutputDir(out).preflight(
             ["timeseries.csv"]
@@ -732,6 +757,7 @@ def simulate(
         "--torque-noise": torque_noise,
         "--seed": seed,
         "--plant": plant,
+        "--plant-payload": plant_payload,
         "--drive": drive,
     }
     cycle = _cycle(r, cpm, stroke, height, rotation)
@@ -741,6 +767,7 @@ def simulate(
             cycle,
             ctrl,
             plant=plant,
+            plant_payload=plant_payload,
             cycles=cycles,
             seed=seed,
             drive=drive,
@@ -768,10 +795,22 @@ def simulate(
         }
         if cycles > 1:
             doc["last_cycle"] = _metrics_json(res.cycle(-1))
+        est = res.parameter_estimate
+        if est is not None:
+            doc["parameter_estimate"] = {
+                f"{n}_{u.replace(' ', '_').replace('^', '')}": v
+                for (n, v), u in zip(est.final.items(), est.units, strict=True)
+            }
         _print_json(doc)
     else:
         console.print(_metrics_table(res, f"{type(ctrl).__name__} on the {plant} plant"))
         console.print(_pose_line(res))
+        est = res.parameter_estimate
+        if est is not None:
+            shown = ", ".join(
+                f"{n} {v:.4g} {u}" for (n, v), u in zip(est.final.items(), est.units, strict=True)
+            )
+            console.print(f"final estimate: {shown}", highlight=False, soft_wrap=True)
         if np.any(res.saturation):
             console.print(
                 "torque saturation: the commands of joint(s) "
@@ -806,10 +845,18 @@ def stability_cmd(
         typer.Option(help=f"derivative gain (as for simulate; default {_PAPER['kd']:g})"),
     ] = None,
     ki: Annotated[float, typer.Option(help=f"integral gain [1/s^3] ({_WITH_KI} only)")] = 0.0,
-    lam: Annotated[float, typer.Option(help=f"lambda of Eq. 23 [N m] ({_WITH_LAM})")] = _PAPER[
-        "lam"
-    ],
+    lam: Annotated[
+        float | None,
+        typer.Option(
+            help=f"lambda of Eq. 23 [N m] ({_WITH_LAM}; default the law's: "
+            f"{_PAPER['lam']:g} for ct, pidct, 0 for act)"
+        ),
+    ] = None,
     model: Annotated[str, typer.Option(help="controller model: lumped or rigid")] = "lumped",
+    adapt: Annotated[
+        str | None,
+        typer.Option(help="what act adapts: payload (default) or base (the base parameters)"),
+    ] = None,
     plant: Annotated[str, typer.Option(help="plant: rigid or lumped")] = "rigid",
     drive: Annotated[
         str,
@@ -880,7 +927,7 @@ def stability_cmd(
         raise typer.BadParameter(
             f"{rate:g} Hz: must be > 0, or 0 for continuous time", param_hint="--rate"
         )
-    ctrl = _controller(controller, kp, kd, lam, model, r, ki=ki)
+    ctrl = _controller(controller, kp, kd, lam, model, r, ki=ki, adapt=adapt)
     typed = {
         "--rate": rate,
         "--encoder-counts": encoder_counts,

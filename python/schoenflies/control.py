@@ -533,7 +533,7 @@ class AdaptiveComputedTorque(Controller):
 
     kp: float = _default("adaptive_computed_torque", "kp")  # 955 [1/s^2]
     kd: float = _default("adaptive_computed_torque", "kd")  # 1000 [1/s]
-    gamma: Any = _default("adaptive_computed_torque", "gamma")  # [N m/rad]
+    gamma: float | tuple[float, ...] = _default("adaptive_computed_torque", "gamma")  # [N m/rad]
     sigma: float = _default("adaptive_computed_torque", "sigma")  # [1/s]
     lam: float = _default("adaptive_computed_torque", "lam")  # [N m]
     model: str = "lumped"

@@ -15,7 +15,7 @@ use std::time::Instant;
 
 use schoenflies_c::*;
 
-const LAWS: [(&str, &str); 5] = [
+const LAWS: [(&str, &str); 7] = [
     (
         "computed_torque",
         "law = \"computed_torque\"\nkp = 955.0\nkd = 1000.0\nlam = 0.5",
@@ -32,6 +32,14 @@ const LAWS: [(&str, &str); 5] = [
     (
         "pd_feedforward",
         "law = \"pd_feedforward\"\nkp = 60.0\nkd = 3.0\nlam = 0.5\nfriction = \"paper\"",
+    ),
+    (
+        "adaptive_computed_torque",
+        "law = \"adaptive_computed_torque\"\nkp = 955.0\nkd = 1000.0\nlam = 0.5",
+    ),
+    (
+        "adaptive_computed_torque (base)",
+        "law = \"adaptive_computed_torque\"\nadapt = \"base\"\nsigma = 2.0\nlam = 0.5",
     ),
 ];
 const PERIOD: f64 = 1.0 / 4000.0;

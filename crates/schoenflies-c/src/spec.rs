@@ -19,7 +19,11 @@
 //! ```
 //!
 //! `pid_computed_torque` adds `ki` [1/s^3] (default 0) and `integral_limit` [rad s] (default
-//! `"inf"`). The same as JSON: `{"law": "pd", "kp": 40.0, "kd": 2.0}`. A key the law does not
+//! `"inf"`). A law's options beyond its gains (`LawSpec::options`, e.g. those of
+//! `adaptive_computed_torque`) are keys of the same names: a name (`adapt = "base"`), a list of
+//! numbers (`gamma = [200.0]`, the vector form of the gain of that name; `inf` allowed), bounds
+//! (`bounds = { payload = [0.0, 5.0] }`) or a schedule
+//! (`gripper = { period = 0.5, points = [[0.0, 1.0], [0.25, 0.0]] }` [s, kg]). The same as JSON: `{"law": "pd", "kp": 40.0, "kd": 2.0}`. A key the law does not
 //! have is an error (as a dataclass rejects it), so is a missing gain without a default (`kp`,
 //! `kd` of the PD laws). Names, gains, units, defaults and which laws have a model (`lam`,
 //! `model`, `friction`) are the core's registry's (`schoenflies::control::LAWS`): a law added
@@ -206,7 +210,7 @@ fn law_options(t: &Table<'_>, law: &LawSpec) -> CResult<LawOptions> {
                         }
                     }
                 }
-                OptionValue::Schedule(PayloadSchedule::new(period, &pts)?)
+                OptionValue::Schedule(Box::new(PayloadSchedule::new(period, &pts)?))
             }
             (OptionKind::Schedule, _) => {
                 return Err(bad("a schedule { period = T, points = [[t, kg], ...] }"))

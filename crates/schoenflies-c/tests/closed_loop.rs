@@ -71,7 +71,7 @@ fn core_law(model: &Model, law: &str) -> Box<dyn ControlLaw + Send> {
                     "bounds".into(),
                     OptionValue::Bounds(vec![("payload".into(), 0.0, 5.0)]),
                 ),
-                ("gripper".into(), OptionValue::Schedule(schedule)),
+                ("gripper".into(), OptionValue::Schedule(Box::new(schedule))),
             ]);
             control::build_with(
                 law,

@@ -191,9 +191,9 @@ fn schedule(key: &str, sd: &Bound<'_, PyDict>) -> PyResult<OptionValue> {
         .ok_or_else(bad)?
         .extract()
         .map_err(|_| bad())?;
-    Ok(OptionValue::Schedule(
+    Ok(OptionValue::Schedule(Box::new(
         PayloadSchedule::new(period, &points).map_err(to_pyerr)?,
-    ))
+    )))
 }
 
 #[pymethods]

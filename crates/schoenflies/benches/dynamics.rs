@@ -1,11 +1,14 @@
 //! Dynamics benchmarks (single thread): `M`, `C theta_dot`, `G` of the lumped and rigid
-//! models, inverse and forward dynamics, at a generic moving state near `home`.
+//! models, inverse and forward dynamics, at a generic moving state near `home`; the regressor
+//! `Y` (24 columns) and the Slotine-Li reference regressor `Y_r` (all 24 columns; the one
+//! payload column; 16 mass columns) at a configuration already built.
 //! Run: `cargo bench -p schoenflies --bench dynamics`. Results: `docs/benchmarks.md`.
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector4;
+use schoenflies::dynamics::regressor::{Regressor, RegressorRow};
 use schoenflies::{Configuration, Friction, MassModel, Model, RigidOptions, RobotParams};
 
 fn bench(c: &mut Criterion) {
@@ -93,6 +96,39 @@ fn bench(c: &mut Criterion) {
                 .unwrap()
         })
     });
+    let cfg = Configuration::from_consistent(&model, &pose, &theta).unwrap();
+    let reg = Regressor::new(&model, RigidOptions::default());
+    let qd_r = theta_dot * 0.9;
+    g.bench_function("regressor_row_24", |b| {
+        b.iter(|| {
+            reg.row_at(
+                black_box(&cfg),
+                black_box(&theta_dot),
+                black_box(&theta_ddot),
+            )
+        })
+    });
+    let all: Vec<usize> = (0..24).collect();
+    for (name, cols) in [
+        ("reference_regressor_24", &all[..]),
+        ("reference_regressor_payload", &[14][..]),
+        ("reference_regressor_16_masses", &all[..16]),
+    ] {
+        g.bench_function(name, |b| {
+            let mut y = RegressorRow::zeros();
+            b.iter(|| {
+                reg.reference_columns_at(
+                    black_box(&cfg),
+                    black_box(&theta_dot),
+                    black_box(&qd_r),
+                    black_box(&theta_ddot),
+                    cols,
+                    &mut y,
+                );
+                black_box(&y);
+            })
+        });
+    }
     g.finish();
 }
 

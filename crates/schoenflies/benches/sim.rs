@@ -1,6 +1,8 @@
 //! Simulation benchmark (single thread): one 0.5 s cycle at 4 kHz control (2000 periods, one
 //! RK4 step each), rigid plant with friction, the paper's computed-torque controller (lumped
-//! model, kp = 955, kd = 1000, lambda = 0.5), sampled and continuous-time.
+//! model, kp = 955, kd = 1000, lambda = 0.5), sampled and continuous-time; and sampled with
+//! adaptive computed torque (the same gains and model, the payload or the base parameters
+//! adapted, the estimate logged per sample).
 //! Run: `cargo bench -p schoenflies --bench sim`. Results: `docs/benchmarks.md`.
 
 use std::f64::consts::TAU;
@@ -8,7 +10,7 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use nalgebra::Vector4;
-use schoenflies::control::{self, ControllerModel};
+use schoenflies::control::{self, ControlLaw, ControllerModel, LawOptions, OptionValue};
 use schoenflies::sim::{
     simulate, ActuatorConfig, CartesianReference, SimConfig, SimLog, TaskSpacePlant,
 };
@@ -53,11 +55,26 @@ fn bench(c: &mut Criterion) {
     let mut bufs: Vec<Vec<f64>> = (0..9).map(|_| vec![0.0; 4 * n]).collect();
     let mut t = vec![0.0; n];
 
+    let paper = ControllerModel::paper(&model, 0.5);
+    let base = LawOptions(vec![("adapt".into(), OptionValue::Text("base".into()))]);
+    let mut adaptive = control::build_with(
+        "adaptive_computed_torque",
+        &[],
+        &paper,
+        &LawOptions::default(),
+    )
+    .unwrap();
+    let mut adaptive_base =
+        control::build_with("adaptive_computed_torque", &[("sigma", 2.0)], &paper, &base).unwrap();
+    let mut est = vec![0.0; n * adaptive_base.state_len()];
+
     let mut g = c.benchmark_group("sim");
     g.throughput(Throughput::Elements(steps as u64));
-    for (name, continuous) in [
-        ("cycle_4khz_rigid_sampled", false),
-        ("cycle_4khz_rigid_continuous", true),
+    for (name, continuous, law) in [
+        ("cycle_4khz_rigid_sampled", false, 0),
+        ("cycle_4khz_rigid_continuous", true, 0),
+        ("cycle_4khz_rigid_sampled_adaptive", false, 1),
+        ("cycle_4khz_rigid_sampled_adaptive_base", false, 2),
     ] {
         let mut cfg = SimConfig::new(1.0 / rate, steps);
         cfg.continuous = continuous;
@@ -67,6 +84,12 @@ fn bench(c: &mut Criterion) {
                 let [th, thd, thr, thdr, thddr, tau, pose, posed, posr] = &mut bufs[..] else {
                     unreachable!()
                 };
+                let law: &mut dyn ControlLaw = match law {
+                    0 => &mut ctrl,
+                    1 => &mut adaptive,
+                    _ => &mut adaptive_base,
+                };
+                let width = law.state_len();
                 let mut log = SimLog {
                     t: &mut t,
                     theta: th,
@@ -78,12 +101,12 @@ fn bench(c: &mut Criterion) {
                     pose,
                     pose_dot: posed,
                     pose_d: posr,
-                    law_state: &mut [],
+                    law_state: &mut est[..n * width],
                 };
                 simulate(
                     &model,
                     &mut plant,
-                    &mut ctrl,
+                    law,
                     black_box(&reference),
                     &cfg,
                     &mut log,

@@ -106,6 +106,7 @@ fn a_run_restarted_from_its_loop_state_continues_one_long_run_bit_for_bit() {
     let mut log = OwnedLog {
         t: vec![0.0; 2 * n + 1],
         rows: core::array::from_fn(|_| vec![0.0; 4 * (2 * n + 1)]),
+        ..Default::default()
     };
     simulate(
         &m,

@@ -493,7 +493,7 @@ impl AdaptiveComputedTorque {
             fixed,
             fixed_friction,
             gripper: match o.get("gripper") {
-                Some(OptionValue::Schedule(s)) => Some(*s),
+                Some(OptionValue::Schedule(s)) => Some(**s),
                 _ => None,
             },
             n,

@@ -421,8 +421,8 @@ pub enum OptionValue {
     Text(String),
     /// Numbers.
     Numbers(Vec<f64>),
-    /// A payload schedule.
-    Schedule(PayloadSchedule),
+    /// A payload schedule (boxed: it is fixed-size and large).
+    Schedule(Box<PayloadSchedule>),
     /// Bounds by parameter name: `(name, low, high)`.
     Bounds(Vec<(String, f64, f64)>),
 }
