@@ -13,6 +13,8 @@ import schoenflies as sf
 from schoenflies import _core
 from schoenflies.control import PD, ComputedTorque, PDFeedforward, PDGravity, PIDComputedTorque
 
+ACT = sf.AdaptiveComputedTorque
+
 
 def test_defaults_are_the_papers():
     c = ComputedTorque()
@@ -140,7 +142,7 @@ def test_torque_checks_its_inputs(robot, state):
 
 def test_the_registry_lists_every_built_in_law():
     laws = _core.control_laws()
-    classes = (ComputedTorque, PIDComputedTorque, PD, PDGravity, PDFeedforward)
+    classes = (ComputedTorque, PIDComputedTorque, PD, PDGravity, PDFeedforward, ACT)
     assert sorted(laws) == sorted(c.law for c in classes)
     summary, gains = laws["pid_computed_torque"]
     assert "ki" in summary
@@ -182,8 +184,6 @@ def test_python_controllers_are_told_apart_from_built_in_ones(robot):
 
 
 # ---- adaptive computed torque ---------------------------------------------------------------
-
-ACT = sf.AdaptiveComputedTorque
 
 
 @pytest.fixture(scope="module")
