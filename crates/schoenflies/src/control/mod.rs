@@ -11,6 +11,7 @@
 //! | `pd` | `pd.rs` | `-k_p e - k_d e_dot` |
 //! | `pd_gravity` | `pd_gravity.rs` | `-k_p e - k_d e_dot + G(theta) + f` |
 //! | `pd_feedforward` | `pd_feedforward.rs` | `tau_id(theta_d, theta_dot_d, theta_ddot_d) - k_p e - k_d e_dot` |
+//! | `adaptive_computed_torque` | `adaptive_computed_torque.rs` | `Y_r pi_hat - K_D s`, `pi_hat_dot = -Gamma Y_r^T s` (Slotine-Li, projected) |
 //!
 //! A law is stateful (`command(&mut self, ..)`, [`ControlLaw::reset`]); it returns the
 //! unsaturated command: saturation, delay and noise belong to the actuator
@@ -18,8 +19,9 @@
 //! compensation, and the kinematic [`Model`] of the robot it was built for) may come from another
 //! robot than the plant's, with the same geometry ([`check_same_geometry`]).
 //!
-//! Build a law by name with named gains ([`build`]); adding a law is one new file with a
-//! [`LawSpec`] plus one line in [`LAWS`], and its Python dataclass (`docs/architecture.md`).
+//! Build a law by name with named gains ([`build`]; with options beyond gains, [`build_with`]);
+//! adding a law is one new file with a [`LawSpec`] plus one line in [`LAWS`], and its Python
+//! dataclass (`docs/architecture.md`).
 //! The spec is the one vocabulary of a law: its name and CLI short name, gains with units and
 //! defaults (the paper's Eq. 27 gains in [`PAPER_GAINS`]), whether it has a model and its
 //! default friction compensation; the bindings, the C ABI's controller spec, the Python

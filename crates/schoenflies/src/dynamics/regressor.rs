@@ -274,7 +274,7 @@ impl Regressor {
     /// `Y_r pi = M(theta) theta_ddot_r + C(theta, theta_dot) theta_dot_r + G(theta) + f(theta_dot)`
     /// (friction at the measured rate `theta_dot`), at the configuration `cfg`. The kinematics
     /// is the configuration's, the rate-dependent part shared by every column
-    /// ([`ReferenceMotion`]); nothing allocates. `Y_r(q, qd, qd, qdd) = Y(q, qd, qdd)`.
+    /// (a crate-private `ReferenceMotion`); nothing allocates. `Y_r(q, qd, qd, qdd) = Y(q, qd, qdd)`.
     #[inline]
     pub fn reference_columns_at(
         &self,
