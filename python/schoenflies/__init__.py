@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 from ._core import __version__
 from .control import (
     PD,
+    AdaptiveComputedTorque,
     ComputedTorque,
     Controller,
     PDFeedforward,
@@ -45,7 +46,7 @@ from .errors import (
 )
 from .payload import PayloadSchedule
 from .robot import ALL_MODES, ArmPair, Jacobians, LimbMode, ModeDescription, Robot
-from .simulation import FROM_DRIVE, SimulationResult, simulate
+from .simulation import FROM_DRIVE, ParameterEstimate, SimulationResult, simulate
 from .stability import StabilityResult, stability
 from .sweep import SweepResult, load_sweep, sweep
 from .trajectory import (
@@ -144,6 +145,7 @@ __all__ = [
     "ALL_MODES",
     "FROM_DRIVE",
     "PD",
+    "AdaptiveComputedTorque",
     "ArmPair",
     "BatchResult",
     "CartesianTrajectory",
@@ -170,6 +172,7 @@ __all__ = [
     "PDGravity",
     "PIDComputedTorque",
     "ParameterError",
+    "ParameterEstimate",
     "PayloadSchedule",
     "PeriodicOrbitError",
     "PlantError",

@@ -66,6 +66,7 @@ fn run(m: &Model, plant: &TaskSpacePlant, cm: &ControllerModel) -> [Vec<f64>; 3]
         pose,
         pose_dot,
         pose_d,
+        law_state: &mut [],
     };
     let mut law = control::build("computed_torque", &[("kp", 955.0), ("kd", 60.0)], cm).unwrap();
     let mut plant = plant.clone();

@@ -11,6 +11,7 @@
 //! | `pd` | `pd.rs` | `-k_p e - k_d e_dot` |
 //! | `pd_gravity` | `pd_gravity.rs` | `-k_p e - k_d e_dot + G(theta) + f` |
 //! | `pd_feedforward` | `pd_feedforward.rs` | `tau_id(theta_d, theta_dot_d, theta_ddot_d) - k_p e - k_d e_dot` |
+//! | `adaptive_computed_torque` | `adaptive_computed_torque.rs` | `Y_r pi_hat - K_D s`, `pi_hat_dot = -Gamma Y_r^T s` (Slotine-Li, projected) |
 //!
 //! A law is stateful (`command(&mut self, ..)`, [`ControlLaw::reset`]); it returns the
 //! unsaturated command: saturation, delay and noise belong to the actuator
@@ -18,8 +19,9 @@
 //! compensation, and the kinematic [`Model`] of the robot it was built for) may come from another
 //! robot than the plant's, with the same geometry ([`check_same_geometry`]).
 //!
-//! Build a law by name with named gains ([`build`]); adding a law is one new file with a
-//! [`LawSpec`] plus one line in [`LAWS`], and its Python dataclass (`docs/architecture.md`).
+//! Build a law by name with named gains ([`build`]; with options beyond gains, [`build_with`]);
+//! adding a law is one new file with a [`LawSpec`] plus one line in [`LAWS`], and its Python
+//! dataclass (`docs/architecture.md`).
 //! The spec is the one vocabulary of a law: its name and CLI short name, gains with units and
 //! defaults (the paper's Eq. 27 gains in [`PAPER_GAINS`]), whether it has a model and its
 //! default friction compensation; the bindings, the C ABI's controller spec, the Python
@@ -34,12 +36,14 @@ use crate::error::{Error, Result};
 use crate::kinematics::Model;
 use crate::params::{RobotParams, N_LIMBS};
 
+mod adaptive_computed_torque;
 mod computed_torque;
 mod pd;
 mod pd_feedforward;
 mod pd_gravity;
 mod pid_computed_torque;
 
+pub use adaptive_computed_torque::{Adapt, AdaptiveComputedTorque};
 pub use computed_torque::{ComputedTorque, PAPER_GAINS};
 pub use pd::Pd;
 pub use pd_feedforward::PdFeedforward;
@@ -412,8 +416,67 @@ pub struct LawSpec {
     /// Its gains in order (at most [`MAX_GAINS`]); every gain must be finite and >= 0
     /// (`integral_limit` may be infinite).
     pub gains: &'static [GainSpec],
-    /// Build the law from validated gains and its model.
-    pub build: fn(&Gains, &ControllerModel) -> Result<Box<dyn ControlLaw + Send>>,
+    /// Its options that are not scalar gains (a mode name, a vector, a schedule), in order;
+    /// empty for most laws.
+    pub options: &'static [OptionSpec],
+    /// Build the law from validated gains, its model and its options (only keys of
+    /// `options`, each once: checked by [`build_with`]).
+    pub build: fn(&Gains, &ControllerModel, &LawOptions) -> Result<Box<dyn ControlLaw + Send>>,
+}
+
+/// What kind of value a law option takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OptionKind {
+    /// A name (e.g. a mode).
+    Text,
+    /// A list of numbers.
+    Numbers,
+    /// A periodic payload schedule ([`PayloadSchedule`]).
+    Schedule,
+    /// Bounds by parameter name: `(name, low, high)`.
+    Bounds,
+}
+
+/// One option of a law beyond its scalar gains: name, kind, unit and what it is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OptionSpec {
+    /// Name (`adapt`, `gammas`, ...).
+    pub name: &'static str,
+    /// Kind of value.
+    pub kind: OptionKind,
+    /// Unit of its numbers (`""` for a name).
+    pub unit: &'static str,
+    /// One line of what it is, for help texts.
+    pub doc: &'static str,
+}
+
+/// The value of a law option.
+#[derive(Clone, Debug, PartialEq)]
+pub enum OptionValue {
+    /// A name.
+    Text(String),
+    /// Numbers.
+    Numbers(Vec<f64>),
+    /// A payload schedule (boxed: it is fixed-size and large).
+    Schedule(Box<PayloadSchedule>),
+    /// Bounds by parameter name: `(name, low, high)`.
+    Bounds(Vec<(String, f64, f64)>),
+}
+
+/// The options of one law by name (built once; the law keeps what it needs, fixed-size).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LawOptions(pub Vec<(String, OptionValue)>);
+
+impl LawOptions {
+    /// The value of option `name`, if given.
+    pub fn get(&self, name: &str) -> Option<&OptionValue> {
+        self.0.iter().find(|(k, _)| k == name).map(|(_, v)| v)
+    }
+
+    /// True if no option is given.
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
 }
 
 impl std::fmt::Debug for LawSpec {
@@ -424,6 +487,7 @@ impl std::fmt::Debug for LawSpec {
             .field("model_based", &self.model_based)
             .field("friction", &self.friction)
             .field("gains", &self.gains)
+            .field("options", &self.options)
             .finish()
     }
 }
@@ -436,6 +500,7 @@ pub const LAWS: &[LawSpec] = &[
     pd::SPEC,
     pd_gravity::SPEC,
     pd_feedforward::SPEC,
+    adaptive_computed_torque::SPEC,
 ];
 
 /// The spec of the law called `name`.
@@ -447,6 +512,11 @@ impl LawSpec {
     /// The gain called `name`, if the law has it.
     pub fn gain(&self, name: &str) -> Option<&'static GainSpec> {
         self.gains.iter().find(|g| g.name == name)
+    }
+
+    /// The option called `name`, if the law has it.
+    pub fn option(&self, name: &str) -> Option<&'static OptionSpec> {
+        self.options.iter().find(|o| o.name == name)
     }
 }
 
@@ -524,7 +594,9 @@ pub fn resolve_gains(
     Ok(Gains(out))
 }
 
-/// Build the law `name` with named `gains` and the controller's `model`.
+/// Build the law `name` with named `gains` and the controller's `model`. A gain may also be
+/// an option of the same name (a vector form, e.g. one adaptation gain per parameter): given
+/// as the option, the gain keeps its default and the law uses the option.
 ///
 /// Errors (`Error::Parameter`): key `law` for an unknown name; key `controller_robot` for a
 /// mass model that is not its kinematic model's ([`MassModel::check_for`]); the gain keys of
@@ -533,6 +605,20 @@ pub fn build(
     name: &str,
     gains: &[(&str, f64)],
     model: &ControllerModel,
+) -> Result<Box<dyn ControlLaw + Send>> {
+    build_with(name, gains, model, &LawOptions::default())
+}
+
+/// [`build`] with the law's options beyond its gains ([`LawSpec::options`]).
+///
+/// Errors besides [`build`]'s: `Error::Parameter` key `options` (`value` = the index of the
+/// entry) for an option the law does not have, given twice or of the wrong kind; the law's own
+/// checks of the values (named by the option's key).
+pub fn build_with(
+    name: &str,
+    gains: &[(&str, f64)],
+    model: &ControllerModel,
+    options: &LawOptions,
 ) -> Result<Box<dyn ControlLaw + Send>> {
     let spec = law_spec(name).ok_or(Error::Invalid {
         key: "law",
@@ -555,7 +641,34 @@ pub fn build(
             reason: "must be finite and >= 0",
         });
     }
-    (spec.build)(&g, model)
+    for (index, (key, value)) in options.0.iter().enumerate() {
+        let bad = |reason| Error::Parameter {
+            key: "options",
+            limb: None,
+            value: index as f64,
+            reason,
+        };
+        let Some(o) = spec.option(key) else {
+            return Err(bad(
+                "not an option of this control law (value = its index in the options)",
+            ));
+        };
+        if options.0[..index].iter().any(|(k, _)| k == key) {
+            return Err(bad("option given twice (value = its index in the options)"));
+        }
+        let kind = match value {
+            OptionValue::Text(_) => OptionKind::Text,
+            OptionValue::Numbers(_) => OptionKind::Numbers,
+            OptionValue::Schedule(_) => OptionKind::Schedule,
+            OptionValue::Bounds(_) => OptionKind::Bounds,
+        };
+        if kind != o.kind {
+            return Err(bad(
+                "option of the wrong kind: a name, numbers, a schedule or bounds (value = its index)",
+            ));
+        }
+    }
+    (spec.build)(&g, model, options)
 }
 
 #[cfg(test)]
