@@ -6,6 +6,7 @@ Humans read mm and degrees: every command takes and prints those, and says so. U
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import sys
@@ -732,7 +733,8 @@ def simulate(
         typer.Option(
             "--gripper-signal",
             help="with --pick-and-place: the controller's model follows the pick and place "
-            "(default: it holds the robot's payload)",
+            "(adaptive computed torque: its estimate is the part's mass, counted while the "
+            "gripper holds it; default: the model holds the robot's payload)",
         ),
     ] = False,
     stroke: StrokeOpt = 305.0,
@@ -785,10 +787,24 @@ def simulate(
             )
         from .payload import PayloadSchedule
 
-        load["plant_payload"] = PayloadSchedule.pick_and_place(cycle, mass=pick_and_place)
-        if gripper_signal:
-            load["controller_payload"] = load["plant_payload"]
-    elif gripper_signal:
+        if plant_payload is not None:
+            raise typer.BadParameter(
+                "give either --plant-payload KG (carried all cycle) or --pick-and-place KG "
+                "(picked and placed every cycle), not both",
+                param_hint="--pick-and-place",
+            )
+        from .control import AdaptiveComputedTorque
+
+        part = PayloadSchedule.pick_and_place(cycle, mass=pick_and_place)
+        load["plant_payload"] = part
+        if gripper_signal and isinstance(ctrl, AdaptiveComputedTorque):
+            # The adaptive law's own use of the signal: its estimate is the part's mass.
+            ctrl = dataclasses.replace(ctrl, gripper=part)
+        elif gripper_signal:
+            load["controller_payload"] = part
+    else:
+        load["plant_payload"] = plant_payload
+    if gripper_signal and pick_and_place is None:
         raise typer.BadParameter(
             "--gripper-signal needs --pick-and-place KG (the schedule the controller follows)",
             param_hint="--gripper-signal",
@@ -799,7 +815,6 @@ def simulate(
             cycle,
             ctrl,
             plant=plant,
-            plant_payload=plant_payload,
             cycles=cycles,
             seed=seed,
             drive=drive,

@@ -14,8 +14,13 @@
 //! before the command of that sample; the stages between samples of a continuous-time run use
 //! the held estimate).
 //!
-//! `K_D = k_d M_0` with `M_0` the controller model's `M` at the robot's home: constant and
-//! positive definite, as the passivity proof needs, and with the gains of computed torque
+//! `K_D = k_d M_0` with `M_0` the controller model's `M` at the robot's home: positive
+//! definite, as the passivity proof needs (in `payload` mode with a gripper signal `M_0` follows
+//! the gripper: `M_0,fixed + m_g(t) M_0,part` with `m_g(t)` the gripper schedule's mass, its
+//! nominal part; a part whose inertia is most of the platform's, as with a screw platform's
+//! yaw, must not leave the empty robot's derivative gain ten times too high for the sampled
+//! loop. Not the running estimate: fed into the gain, the estimate's bias from a filtered
+//! velocity runs away. `V_dot` below holds for any `K_D(t) > 0`), and with the gains of computed torque
 //! (`k_p` [1/s^2], `k_d` [1/s]: with a perfect model near home every joint error obeys
 //! `(p + k_d)(p + k_p/k_d) e = 0`, i.e. `e'' + (k_d + k_p/k_d) e' + k_p e = 0`). The paper's
 //! gains are the defaults. With `V = 1/2 s^T M s + 1/2 pi~^T Gamma^-1 pi~` and `sigma = 0`,
@@ -99,7 +104,7 @@ pub(super) const SPEC: LawSpec = LawSpec {
     gains: &[
         GainSpec::optional("kp", "1/s^2", 955.0),
         GainSpec::optional("kd", "1/s", 1000.0),
-        GainSpec::optional("gamma", "N m/rad", 200.0),
+        GainSpec::optional("gamma", "N m/rad", 100.0),
         GainSpec::optional("sigma", "1/s", 0.0),
         GainSpec::optional("lam", "N m", 0.0),
     ],
@@ -141,9 +146,19 @@ pub struct AdaptiveComputedTorque {
     adapt: Adapt,
     lam_s: f64,
     k_d: Matrix4<f64>,
-    /// Payload mode: the controller's model without its payload; friction fixed (its
-    /// viscous and Coulomb terms and the lambda term).
+    /// Payload mode: `k_d M_0` of the model without the part, and of one kilogram of it:
+    /// with a gripper signal `K_D = k_d (M_0,fixed + m_g(t) M_0,part)`, `m_g(t)` the gripper
+    /// schedule's mass (its nominal part).
+    k_d_fixed: Matrix4<f64>,
+    k_d_part: Matrix4<f64>,
+    /// Payload mode: the controller's model without its payload (mass and inertia); friction
+    /// fixed (its viscous and Coulomb terms and the lambda term).
     fixed: MassModel,
+    /// Payload mode: one kilogram of the part, moving with the carrier and, in a model with
+    /// yaw inertia (the rigid one), turning with `phi` with the robot file's inertia per kilogram
+    /// (`payload_inertia / payload`, the rule of a scheduled payload,
+    /// [`scheduled_params`](crate::dynamics::payload::scheduled_params)).
+    part: MassModel,
     fixed_friction: Friction,
     gripper: Option<PayloadSchedule>,
     /// Number of adapted values; their physical columns (base mode).
@@ -481,7 +496,24 @@ impl AdaptiveComputedTorque {
         // K_D = kd M_0, M_0 the model's M at home.
         let home = Configuration::at_pose(model, &model.home, model.params.mode)?;
         let m0 = model.dynamics_terms(&cm.mass, &home, &Vector4::zeros()).m;
-        let fixed = cm.mass.with_payload_change(-payload0, 0.0, &model.platform);
+        // The part's yaw inertia per kilogram, as a scheduled payload has it; a model without
+        // yaw inertia (the lumped one) has none. The model's own payload inertia is the file's.
+        let pm = &model.params.mass;
+        let per_kg = if cm.mass.yaw_inertia > 0.0 && pm.payload > 0.0 {
+            pm.payload_inertia / pm.payload
+        } else {
+            0.0
+        };
+        let own_inertia = if per_kg > 0.0 {
+            pm.payload_inertia
+        } else {
+            0.0
+        };
+        let fixed = cm
+            .mass
+            .with_payload_change(-payload0, -own_inertia, &model.platform);
+        let part =
+            MassModel::platform_only(model).with_payload_change(1.0, per_kg, &model.platform);
         let mut fixed_friction = cm.friction;
         fixed_friction.lambda = lam;
         Ok(AdaptiveComputedTorque {
@@ -490,7 +522,10 @@ impl AdaptiveComputedTorque {
             adapt,
             lam_s: kp / kd,
             k_d: kd * m0,
+            k_d_fixed: kd * model.dynamics_terms(&fixed, &home, &Vector4::zeros()).m,
+            k_d_part: kd * model.dynamics_terms(&part, &home, &Vector4::zeros()).m,
             fixed,
+            part,
             fixed_friction,
             gripper: match o.get("gripper") {
                 Some(OptionValue::Schedule(s)) => Some(**s),
@@ -582,18 +617,26 @@ impl ControlLaw for AdaptiveComputedTorque {
             Adapt::Payload => {
                 let model = self.regressor.model();
                 let motion = ReferenceMotion::new(model, kin, &st.theta_dot, &qd_r, &qdd_r);
-                let col = motion.torque(model, self.regressor.basis_model(EE_MASS), kin)
-                    * self.holding(input.t);
+                let held = self.holding(input.t);
+                let col = motion.torque(model, &self.part, kin) * held;
+                // K_D follows the gripper's schedule (its nominal part), not the running estimate:
+                // fed back into the gain, the estimate's bias from the velocity filter's lag runs
+                // away (measured: 2 kg -> 200 kg in 8 cycles on the prototype's drive).
+                let k_d = match &self.gripper {
+                    Some(g) => self.k_d_fixed + self.k_d_part * g.mass_at(input.t),
+                    None => self.k_d,
+                };
                 if input.sample {
                     let x = self.estimate[0];
                     let dx = -self.gain[0] * col.dot(&s) - self.sigma * (x - self.initial[0]);
                     self.estimate[0] = (x + dt * dx).clamp(self.lower[0], self.upper[0]);
                 }
-                motion.torque(model, &self.fixed, kin)
+                return Ok(motion.torque(model, &self.fixed, kin)
                     + self
                         .fixed_friction
                         .torque_sin(&kin.sin_theta, &st.theta_dot)
                     + col * self.estimate[0]
+                    - k_d * s);
             }
             Adapt::Base => {
                 let mut y = RegressorRow::zeros();
