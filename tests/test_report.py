@@ -146,3 +146,31 @@ def test_drive_section_is_the_result_objects(run):
 def _write(path, text):
     path.write_text(text)
     return path
+
+
+def test_pick_and_place_section_is_the_result_objects(run):
+    """Issue 23: the part picked and placed every cycle; five controllers at 120 cycles/min
+    and at the held rate, in report.md as in summary.json; the figure written."""
+    out, _res = run
+    s = json.loads((out / "summary.json").read_text())
+    pp = s["pick_and_place"]
+    rates = list(pp["rates"].values())
+    assert rates[0]["cpm"] == 120.0 and len(rates) == 2
+    assert rates[1]["cpm"] == s["max_rate_1kg"]["held"]["cpm"]
+    text = (out / "report.md").read_text()
+    assert "## Pick and place: the part picked and released each cycle" in text
+    for rate in rates:
+        rows = rate["rows"]
+        told = rows["computed torque, told the schedule"]
+        nominal = rows["computed torque, nominal model"]
+        act = rows["adaptive computed torque (payload, gripper signal)"]
+        # Told the schedule beats the nominal model; the adaptive law without being told the
+        # mass beats it too and has its estimate recorded.
+        assert told["peak_position_error_mm"] < nominal["peak_position_error_mm"]
+        assert act["peak_position_error_mm"] < nominal["peak_position_error_mm"]
+        assert 0.5 < act["estimate_kg"] < 1.5
+        assert (
+            f"| computed torque, told the schedule | {told['peak_position_error_mm']:.4g} |" in text
+        )
+    for ext in ("png", "svg"):
+        assert (out / f"payload_steady_state.{ext}").stat().st_size > 5000

@@ -37,6 +37,7 @@ from .control import (
 )
 from .errors import SimulationDivergedError
 from .optimize import optimize_gains
+from .report_payload import payload_figure, payload_lines, payload_summary
 from .robot import Robot
 from .simulation import SimulationResult, simulate
 from .trajectory import pick_and_place_cycle
@@ -211,6 +212,7 @@ def reproduce(
         "optimization",
         "steady_state",
         "drive_steady_state",
+        "payload_steady_state",
     ] + [
         f"{fig}_{tag}"
         for tag in ("paper_gains", "optimized")
@@ -409,6 +411,14 @@ def reproduce(
     summary["max_rate_1kg"]["held"] = _held_summary(
         robot, tuned, summary["max_rate_1kg"]["standard_law"]
     )
+    # Issue 23: the part picked and placed every cycle, at 120 cycles/min and the held rate.
+    if progress is not None:
+        progress("pick and place", 0, float("nan"))
+    held = summary["max_rate_1kg"]["held"]
+    summary["pick_and_place"], payload_runs = payload_summary(
+        robot, tuned, held.get("cpm"), summary["max_rate_1kg"]["standard_law"], PID_KI
+    )
+    _save(payload_figure(payload_runs), outdir, "payload_steady_state")
     summary["elapsed_s"] = time.perf_counter() - t0
     outdir.text("summary.json", json.dumps(summary, indent=2))
     outdir.text("report.md", render_report(summary))
@@ -1004,11 +1014,13 @@ def render_report(s: dict[str, Any]) -> str:
         "- `workspace.*`: usable workspace at three heights; `optimization.*`: the search; "
         "`steady_state.*`: per-cycle peak errors over the cycles run back to back; "
         "`drive_steady_state.*`: the same on the robot's drive (paper's gains, one-cycle "
-        "optimum, tuned controller).",
+        "optimum, tuned controller); `payload_steady_state.*`: the part picked and placed "
+        "every cycle, per-cycle peak errors and the adaptive law's estimate.",
         "- `timeseries_*.csv`: time series (SI units, header names); `summary.json`: every "
         "number of this report.",
         "",
     ]
     lines += _max_rate_lines(s)  # issue 13
     lines += _drive_lines(s)  # issue 22
+    lines += payload_lines(s.get("pick_and_place"))  # issue 23
     return "\n".join(lines)
