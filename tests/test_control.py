@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import schoenflies as sf
@@ -346,13 +346,16 @@ def test_adaptive_projection_keeps_the_estimate_in_bounds(robot, cycle120, gamma
     try:
         res = sf.simulate(robot, cycle120, c, drive="ideal", plant_payload=2.0, cycles=2)
     except sf.SimulationDivergedError:
-        return  # a gain this high may lose track; the bounds are checked on runs that finish
+        assume(False)  # a gain this high may lose track; the bounds are checked on runs that finish
     est = res.parameter_estimate
     j = next(i for i, n in enumerate(est.names) if name in n)
     v = est.values[:, j]
     low, high = (lo, 1.0 + hi) if adapt == "payload" else (0.09 + lo, 0.11 + nominal + hi)
     assert np.all((v >= low - 1e-12) & (v <= high + 1e-12)), (v.min(), v.max())
-    assert v.max() >= high - 1e-9 or v.max() < high  # reached the bound or stayed inside
+    if adapt == "payload":
+        # The truth (2 kg) lies above the bound and the payload is excited every cycle: the
+        # estimate climbs to the bound and the projection holds it there.
+        assert v.max() == pytest.approx(high, abs=1e-9), (v.max(), high)
 
 
 def test_adaptive_controller_file_round_trips(tmp_path):

@@ -83,3 +83,49 @@ def test_the_adaptive_loop_is_certified_with_its_estimate_in_the_state(setup, ru
     last = runs["adaptive"].cycle(-1).law_state[0, 0]
     assert st.orbit[k] == pytest.approx(last, abs=0.02)
     assert st.orbit[k] == pytest.approx(1.0, rel=0.05)
+
+
+def test_the_gripper_signal_s_bad_input_is_named(setup):
+    robot, cycle, part = setup
+    c100 = sf.pick_and_place_cycle(cpm=100, robot=robot)
+    p100 = sf.PayloadSchedule.pick_and_place(c100, mass=1.0)
+    act = sf.AdaptiveComputedTorque(gripper=part, **MODEL)  # a 120 cpm gripper
+    # A gripper schedule of another cycle (100 cpm): refused, not read modulo its own period.
+    with pytest.raises(sf.ParameterError, match="period") as e:
+        sf.simulate(robot, c100, act, plant_payload=p100)
+    assert e.value.key == "gripper"
+    with pytest.raises(sf.ParameterError) as e:
+        sf.stability(robot, c100, act, plant_payload=p100)
+    assert e.value.key == "gripper"
+    # The law estimates the payload: a model following a schedule is refused, not ignored.
+    with pytest.raises(sf.ParameterError) as e:
+        sf.simulate(
+            robot,
+            cycle,
+            sf.AdaptiveComputedTorque(**MODEL),
+            plant_payload=part,
+            controller_payload=part,
+        )
+    assert e.value.key == "controller_payload"
+    # The gripper's own values, checked when the law is made, named `gripper`.
+    for bad in ({"period": 0.5, "points": [(0.0, -1.0)]}, {"period": 0.5, "points": [(0.6, 1.0)]}):
+        with pytest.raises(sf.ParameterError) as e:
+            sf.AdaptiveComputedTorque(gripper=bad)
+        assert e.value.key == "gripper"
+
+
+def test_a_sweep_s_gripper_signal_reaches_the_adaptive_law(setup):
+    robot, cycle, _part = setup
+    r = sf.sweep(
+        robot,
+        cycle,
+        {"gripper_signal": [True, False]},
+        controller=sf.AdaptiveComputedTorque(**MODEL),
+        drive="ideal",
+        pick_and_place=1.5,
+    )
+    iae = r.table["iae_rad_s"].to_numpy()
+    assert list(r.table["status"]) == ["ok", "ok"]
+    assert iae[0] < 0.5 * iae[1]  # the signal gates the payload column: it tracks better
+    # The part's mass swept, the signal fixed: accepted (the base case takes the first mass).
+    sf.sweep(robot, cycle, {"pick_and_place": [0.5, 1.5]}, gripper_signal=True, drive="ideal")

@@ -17,7 +17,7 @@ gains ``K_p = kp I``, ``K_D = kd I``:
 - :class:`PDFeedforward`: PD plus the inverse dynamics of the controller's model along the
   reference.
 - :class:`AdaptiveComputedTorque`: Slotine-Li adaptive computed torque, whose estimate of the
-  payload (or of the base parameters) adapts online (``docs/control.md``).
+  payload (or of the base parameters) adapts online (``docs/simulation.md``).
 
 ``controller.build(robot)`` gives the native :class:`schoenflies._core.Controller`, whose
 ``torque(theta, theta_dot, theta_d, theta_dot_d, theta_ddot_d, pose=..., pose_d=...)`` is one
@@ -503,12 +503,18 @@ def _schedule(value: Any) -> dict[str, Any]:
             key="gripper",
             value=points,
         ) from None
+    from .payload import PayloadSchedule
+
+    try:  # the core's checks (times in [0, period), increasing, masses), named `gripper`
+        PayloadSchedule(pts, period=period)
+    except ParameterError as e:
+        raise ParameterError(f"gripper: {e}", key="gripper", value=value) from None
     return {"period": period, "points": pts}
 
 
 @dataclass(frozen=True)
 class AdaptiveComputedTorque(Controller):
-    """Adaptive computed torque (Slotine-Li, passivity-based; ``docs/control.md``).
+    """Adaptive computed torque (Slotine-Li, passivity-based; ``docs/simulation.md``).
 
     ``s = e_dot + Lambda e``, ``Lambda = kp / kd``, ``tau = Y_r(theta, theta_dot, theta_dot_r,
     theta_ddot_r) pi_hat - K_D s + lam (sin theta - sin theta_dot)`` with

@@ -933,6 +933,15 @@ def _prepare(
         ("controller_payload", controller_payload),
     ):
         check_period(key, value, float(trajectory.period), "the trajectory's cycle")
+    gripper = getattr(controller, "gripper", None)
+    if isinstance(gripper, dict) and "period" in gripper:
+        # The adaptive law's gripper signal: one period of the same cycle as the plant's.
+        check_period(
+            "gripper",
+            PayloadSchedule(gripper["points"], period=gripper["period"]),
+            float(trajectory.period),
+            "the trajectory's cycle",
+        )
     plant_schedule = plant_payload if isinstance(plant_payload, PayloadSchedule) else None
     limits = _checks.vector(
         "torque_limits",

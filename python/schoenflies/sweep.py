@@ -454,6 +454,19 @@ def _with_loads(options: Mapping[str, Any], trajectory: Any) -> dict[str, Any]:
     return o
 
 
+def _signal_to_law(ctrl: Any, options: dict[str, Any]) -> tuple[Any, dict[str, Any]]:
+    """The gripper's signal (``controller_payload`` = the run's schedule, from
+    ``gripper_signal``) given to an adaptive law as its own ``gripper`` option: the law
+    estimates the payload, its model does not follow a schedule."""
+    from .control import AdaptiveComputedTorque
+    from .payload import PayloadSchedule
+
+    sched = options.get("controller_payload")
+    if isinstance(ctrl, AdaptiveComputedTorque) and isinstance(sched, PayloadSchedule):
+        return dataclasses.replace(ctrl, gripper=sched), {**options, "controller_payload": None}
+    return ctrl, options
+
+
 def _batchable(ctrl: Controller, options: Mapping[str, Any]) -> bool:
     """Whether :func:`simulate_batch` can run it: a built-in law on a built-in plant."""
     plant = options.get("plant", "rigid")
@@ -498,6 +511,7 @@ def _run_chunk(
                     trajectories[tkey] = ctx.trajectory
             ctrl = dataclasses.replace(ctx.controller, **c_changes) if c_changes else ctx.controller
             options = _with_loads({**ctx.options, **s_changes}, trajectories[tkey])
+            ctrl, options = _signal_to_law(ctrl, options)
             if not _batchable(ctrl, options):
                 res = simulate(robots[rkey], trajectories[tkey], ctrl, **options)
                 row.update(_metric_row(res.metrics))
@@ -947,7 +961,12 @@ def sweep(
 
     base_kw = {k: v for k, v in simulate_defaults().items() if k != "controller"} | options
     cache: dict[Any, Any] = {}
-    _prepare(robot, trajectory, ctrl, _cache=cache, **_with_loads(base_kw, trajectory))
+    # A gripper signal with the part's mass swept: the base case takes the first mass.
+    swept_mass = next((p["pick_and_place"][0] for p in norm if "pick_and_place" in p), None)
+    if base_kw.get("pick_and_place") is None and swept_mass is not None:
+        base_kw = base_kw | {"pick_and_place": swept_mass}
+    c0, kw0 = _signal_to_law(ctrl, _with_loads(base_kw, trajectory))
+    _prepare(robot, trajectory, c0, _cache=cache, **kw0)
     # Every value on its own, against the base: a bad value raises here, named, before any
     # simulation (a combination that fails is a row with its status).
     for part in norm:
@@ -963,8 +982,8 @@ def sweep(
                         assert base_traj is not None
                         pick_and_place_cycle(**{**base_traj, key.split(".", 1)[-1]: v})
                     else:
-                        kw = _with_loads(base_kw | {key: v}, trajectory)
-                        _prepare(robot, trajectory, ctrl, _cache=cache, **kw)
+                        c, kw = _signal_to_law(ctrl, _with_loads(base_kw | {key: v}, trajectory))
+                        _prepare(robot, trajectory, c, _cache=cache, **kw)
                 except ParameterError as e:
                     raise ParameterError(
                         f"spec `{key}` value {j} ({v!r}): {e}", key=key, value=v

@@ -1,4 +1,4 @@
-//! Adaptive computed torque (Slotine-Li, passivity-based; `docs/control.md`).
+//! Adaptive computed torque (Slotine-Li, passivity-based; `docs/simulation.md`, "Adaptive computed torque").
 //!
 //! With `e = theta - theta_d`, `Lambda = k_p / k_d` [1/s] and
 //!
@@ -63,6 +63,7 @@ use super::{
     LawOptions, LawSpec, OptionKind, OptionSpec, OptionValue, Reference,
 };
 use crate::config::Configuration;
+use crate::dynamics::payload::ON_BOUNDARY;
 use crate::dynamics::regressor::{
     ReferenceMotion, Regressor, RegressorRow, CARRIER_MASS, EE_MASS, N_PARAMS, PARAMETER_NAMES,
     PARAMETER_UNITS,
@@ -361,6 +362,17 @@ impl AdaptiveComputedTorque {
         let mut scale = [1.0; N_PARAMS];
         let mut names = Vec::new();
         let n;
+        if cm.schedule.is_some() {
+            // The law estimates the payload: a model that follows a schedule would be a second,
+            // silently ignored, payload. The gripper's signal is the law's own option.
+            return Err(Error::Invalid {
+                key: "controller_payload",
+                limb: None,
+                reason: "adaptive computed torque estimates the payload: give the gripper's \
+                         schedule as its option `gripper`, and the initial estimate as a \
+                         number (controller_payload = kg), not a schedule",
+            });
+        }
         let payload0 = payload_of(model, &cm.mass);
         match adapt {
             Adapt::Payload => {
@@ -589,6 +601,15 @@ impl AdaptiveComputedTorque {
     }
 }
 
+/// The time at which the gripper's schedule is read for the sample at `input.t`: nudged by
+/// [`ON_BOUNDARY`] of a period, as the plant's and a scheduled model's
+/// ([`ScheduledMass::at`](crate::dynamics::ScheduledMass::at)), so all switch at the same sample
+/// although `t0 + k T` and the schedule's instants are both rounded.
+#[inline]
+fn gripper_time(input: &ControlInput<'_>) -> f64 {
+    input.t + ON_BOUNDARY * input.period
+}
+
 impl ControlLaw for AdaptiveComputedTorque {
     fn name(&self) -> &'static str {
         SPEC.name
@@ -617,13 +638,13 @@ impl ControlLaw for AdaptiveComputedTorque {
             Adapt::Payload => {
                 let model = self.regressor.model();
                 let motion = ReferenceMotion::new(model, kin, &st.theta_dot, &qd_r, &qdd_r);
-                let held = self.holding(input.t);
+                let held = self.holding(gripper_time(input));
                 let col = motion.torque(model, &self.part, kin) * held;
                 // K_D follows the gripper's schedule (its nominal part), not the running estimate:
                 // fed back into the gain, the estimate's bias from the velocity filter's lag runs
                 // away (measured: 2 kg -> 200 kg in 8 cycles on the prototype's drive).
                 let k_d = match &self.gripper {
-                    Some(g) => self.k_d_fixed + self.k_d_part * g.mass_at(input.t),
+                    Some(g) => self.k_d_fixed + self.k_d_part * g.mass_at(gripper_time(input)),
                     None => self.k_d,
                 };
                 if input.sample {
