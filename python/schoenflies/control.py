@@ -494,22 +494,13 @@ def _schedule(value: Any) -> dict[str, Any]:
             key="gripper",
             value=value,
         )
-    period = _checks.real("gripper period", period, positive=True, unit="s")
-    try:
-        pts = [(float(t), float(m)) for t, m in points]
-    except (TypeError, ValueError):
-        raise ParameterError(
-            f"gripper points = {_checks.show(points)}: expected [(t [s], mass [kg]), ...]",
-            key="gripper",
-            value=points,
-        ) from None
     from .payload import PayloadSchedule
 
-    try:  # the core's checks (times in [0, period), increasing, masses), named `gripper`
-        PayloadSchedule(pts, period=period)
+    try:  # the one home of a schedule's checks (the core's), the error named `gripper`
+        sched = PayloadSchedule(points, period=period)
     except ParameterError as e:
         raise ParameterError(f"gripper: {e}", key="gripper", value=value) from None
-    return {"period": period, "points": pts}
+    return {"period": sched.period, "points": sched.breakpoints}
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,13 @@ fn cycle(model: &Model, t: f64) -> [Vector4<f64>; 3] {
 #[test]
 fn the_lyapunov_function_does_not_increase() {
     let model = Model::new(RobotParams::prototype()).unwrap();
-    let truth = model.with_payload(2.0, "payload").unwrap();
+    // The truth in the law's parameterisation: a 2 kg part whose yaw inertia scales with its
+    // mass (the rule of a scheduled payload, which the law's payload column follows).
+    let truth = Model::new(schoenflies::dynamics::payload::scheduled_params(
+        &model.params,
+        2.0,
+    ))
+    .unwrap();
     let plant_mass = MassModel::rigid(&truth, Default::default());
     let mut plant = TaskSpacePlant::new(&truth, plant_mass, Friction::none(), 1).unwrap();
     // The controller believes 1 kg; no friction anywhere.
