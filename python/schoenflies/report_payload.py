@@ -146,11 +146,14 @@ def payload_figure(runs: dict[str, SimulationResult]) -> Any:
         ax.semilogy(np.arange(1, len(pos) + 1), pos, marker=".", label=name)
         est = res.parameter_estimate
         if est is not None and "payload" in est.names:
-            bx.plot(est.t, est.values[:, list(est.names).index("payload")], lw=0.6)
+            gamma = getattr(res.options.get("controller"), "gamma", None)
+            lab = name if gamma is None else f"gamma = {gamma:g} N m/rad"
+            bx.plot(est.t, est.values[:, list(est.names).index("payload")], lw=0.6, label=lab)
     ax.set_xlabel("cycle")
     ax.set_ylabel("peak position error [mm]")
     ax.set_title("Part picked and placed, 120 cycles/min")
-    fig.legend(loc="outside lower center", ncols=3, fontsize=7)
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=3, fontsize=7)
     bx.axhline(PART_KG, color="k", ls="--", lw=0.8, label=f"part {PART_KG:g} kg")
     bx.set_xlabel("time [s]")
     bx.set_ylabel("payload estimate [kg]")
