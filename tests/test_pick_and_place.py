@@ -51,6 +51,9 @@ def test_adaptive_tracks_within_1_5x_of_the_told_schedule_and_beats_the_nominal(
     # Position and orientation, each: within 1.5x of computed torque told the schedule ...
     assert adaptive[0] <= 1.5 * told[0], (adaptive, told)
     assert adaptive[1] <= 1.5 * told[1], (adaptive, told)
+    # A headline the loop holds: no saturated sample in the steady-state cycle.
+    for k in ("told", "adaptive"):
+        assert sum(runs[k].cycle(-1).metrics["saturation_counts"]) == 0, k
     # ... and far better than the fixed nominal payload (tens of mm and degrees there).
     assert adaptive[0] < 0.2 * nominal[0], (adaptive, nominal)
     assert adaptive[1] < 0.2 * nominal[1], (adaptive, nominal)
