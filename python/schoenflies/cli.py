@@ -477,6 +477,21 @@ _PAPER: dict[str, float] = {
     if default is not None
 }
 
+#: The law options simulate and stability share (one declaration, one help text).
+KiOpt = Annotated[float, typer.Option(help=f"integral gain [1/s^3] ({_WITH_KI} only)")]
+LamOpt = Annotated[
+    float | None,
+    typer.Option(
+        help=f"lambda of Eq. 23 [N m] ({_WITH_LAM}; default the law's: "
+        f"{_PAPER['lam']:g} for ct, pidct, 0 for act)"
+    ),
+]
+ModelOpt = Annotated[str, typer.Option(help="controller model: lumped or rigid")]
+AdaptOpt = Annotated[
+    str | None,
+    typer.Option(help="what act adapts: payload (default) or base (the base parameters)"),
+]
+
 
 def _controller(
     kind: str,
@@ -663,19 +678,10 @@ def simulate(
             f"the PD laws (default {_PAPER['kd']:g} times the mean joint inertia)"
         ),
     ] = None,
-    ki: Annotated[float, typer.Option(help=f"integral gain [1/s^3] ({_WITH_KI} only)")] = 0.0,
-    lam: Annotated[
-        float | None,
-        typer.Option(
-            help=f"lambda of Eq. 23 [N m] ({_WITH_LAM}; default the law's: "
-            f"{_PAPER['lam']:g} for ct, pidct, 0 for act)"
-        ),
-    ] = None,
-    model: Annotated[str, typer.Option(help="controller model: lumped or rigid")] = "lumped",
-    adapt: Annotated[
-        str | None,
-        typer.Option(help="what act adapts: payload (default) or base (the base parameters)"),
-    ] = None,
+    ki: KiOpt = 0.0,
+    lam: LamOpt = None,
+    model: ModelOpt = "lumped",
+    adapt: AdaptOpt = None,
     plant: Annotated[str, typer.Option(help="plant: rigid, lumped or mujoco")] = "rigid",
     plant_payload: Annotated[
         float | None,
@@ -893,19 +899,10 @@ def stability_cmd(
         float | None,
         typer.Option(help=f"derivative gain (as for simulate; default {_PAPER['kd']:g})"),
     ] = None,
-    ki: Annotated[float, typer.Option(help=f"integral gain [1/s^3] ({_WITH_KI} only)")] = 0.0,
-    lam: Annotated[
-        float | None,
-        typer.Option(
-            help=f"lambda of Eq. 23 [N m] ({_WITH_LAM}; default the law's: "
-            f"{_PAPER['lam']:g} for ct, pidct, 0 for act)"
-        ),
-    ] = None,
-    model: Annotated[str, typer.Option(help="controller model: lumped or rigid")] = "lumped",
-    adapt: Annotated[
-        str | None,
-        typer.Option(help="what act adapts: payload (default) or base (the base parameters)"),
-    ] = None,
+    ki: KiOpt = 0.0,
+    lam: LamOpt = None,
+    model: ModelOpt = "lumped",
+    adapt: AdaptOpt = None,
     plant: Annotated[str, typer.Option(help="plant: rigid or lumped")] = "rigid",
     drive: Annotated[
         str,
